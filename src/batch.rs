@@ -20,12 +20,15 @@ pub struct BatchSpec<'a> {
     pub scenarios: &'a [Scenario],
     pub policies: &'a [String],
     pub seeds: &'a [u64],
-    /// Sessions go here, one file per episode; None records nothing.
+    /// Sessions go here (the results folder's `sessions/`), one file per episode; None
+    /// records nothing.
     pub sessions_dir: Option<PathBuf>,
     /// Episodes run at once.
     pub concurrency: usize,
     /// Few-shot examples for every episode come from here.
     pub memory: Option<&'a dyn crate::memory::Retriever>,
+    /// The part of the grid to run.
+    pub shard: crate::shard::Shard,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -70,13 +73,15 @@ pub type Launch<'a> = dyn Fn(usize) -> Result<Box<dyn Simulator>, SimError> + Sy
 pub type MakePolicy<'a> = dyn Fn(&str) -> Result<Box<dyn Policy>, PolicyError> + Sync + 'a;
 
 struct Job<'a> {
+    /// Position in the whole grid.
+    index: usize,
     scenario: &'a Scenario,
     policy: &'a str,
     seed: u64,
 }
 
 /// Run the grid; `progress` is told about each finished episode (in finishing order).
-/// Returns the rows in grid order and the simulator's description.
+/// Returns the rows in grid order and the simulator's version.
 pub fn run_batch(
     spec: &BatchSpec,
     config: &Config,
@@ -89,10 +94,11 @@ pub fn run_batch(
     for scenario in spec.scenarios {
         for policy in spec.policies {
             for &seed in spec.seeds {
-                jobs.push(Job { scenario, policy, seed });
+                jobs.push(Job { index: jobs.len(), scenario, policy, seed });
             }
         }
     }
+    jobs.retain(|j| spec.shard.owns(j.index));
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Result<(usize, EpisodeRow, String), BatchError>>();
@@ -161,7 +167,7 @@ fn run_job(
         *sim = Some(launch(worker)?);
     }
     let sim_ref = sim.as_mut().expect("launched above");
-    let describe = sim_ref.describe();
+    let describe = sim_ref.version();
     let slot = match policies.iter().position(|(s, _)| s == job.policy) {
         Some(i) => i,
         None => {
@@ -170,10 +176,8 @@ fn run_job(
         }
     };
     let policy = policies[slot].1.as_mut();
-    let session = spec
-        .sessions_dir
-        .as_ref()
-        .map(|d| d.join(format!("{}__{}__seed{}.jsonl", job.scenario.name, slug(job.policy), job.seed)));
+    let session_name = format!("{}__{}__seed{}.jsonl", job.scenario.name, slug(job.policy), job.seed);
+    let session = spec.sessions_dir.as_ref().map(|d| d.join(&session_name));
     let mut writer: Box<dyn Recorder> = match &session {
         Some(p) => Box::new(SessionWriter::create(p).map_err(|e| BatchError::Fatal(format!("cannot create {}: {e}", p.display())))?),
         None => Box::new(NullRecorder),
@@ -191,13 +195,60 @@ fn run_job(
         Err(EpisodeError::Record(e)) => return Err(BatchError::Fatal(format!("cannot write the session: {e}"))),
     };
     let row = EpisodeRow {
+        index: job.index,
         scenario: job.scenario.name.clone(),
         policy: job.policy.to_string(),
         seed: job.seed,
         outcome,
         metrics,
         stats,
-        session: session.map(|p| p.display().to_string()),
+        session: session.map(|_| format!("sessions/{session_name}")),
     };
     Ok((row, describe))
+}
+
+/// Everything a batch's results depend on, by part, for the shard manifest: shards of
+/// one grid must agree on all of it. The model server's address, SUMO's port, the cache
+/// folder and the concurrency are left out: they may differ from shard to shard without
+/// changing a result.
+pub fn grid_description(
+    spec: &BatchSpec,
+    config: &Config,
+    prompts_dir: &Path,
+) -> Result<std::collections::BTreeMap<String, serde_json::Value>, String> {
+    use serde_json::json;
+    let mut g = std::collections::BTreeMap::new();
+    let uses_llm = spec.policies.iter().any(|p| p == "llm");
+    let mut cfg = serde_json::to_value(config).map_err(|e| e.to_string())?;
+    if let Some(obj) = cfg.as_object_mut() {
+        obj.remove("sumo");
+        if uses_llm {
+            let model = match crate::llm::LlmSpec::parse(&config.llm.spec) {
+                Ok(crate::llm::LlmSpec::Local { model }) => json!({ "local": model }),
+                Ok(crate::llm::LlmSpec::Remote { kind, model, .. }) => json!({ "kind": kind, "model": model }),
+                Ok(crate::llm::LlmSpec::Pool { kind, model, .. }) => json!({ "kind": kind, "model": model }),
+                Err(e) => return Err(e),
+            };
+            obj.insert("llm".into(), json!({ "model": model, "params": config.llm.params }));
+        } else {
+            obj.remove("llm");
+        }
+    }
+    g.insert("config".into(), cfg);
+    g.insert("scenarios".into(), serde_json::to_value(spec.scenarios).map_err(|e| e.to_string())?);
+    let mut policies = Vec::new();
+    for p in spec.policies {
+        let file = p.split_once(':').map(|(_, f)| f);
+        let hash = match file {
+            Some(f) => Some(crate::shard::sha256_hex(&std::fs::read(f).map_err(|e| format!("policy `{p}`: cannot read {f}: {e}"))?)),
+            None => None,
+        };
+        policies.push(json!({ "spec": p, "file_sha256": hash }));
+    }
+    g.insert("policies".into(), json!(policies));
+    g.insert("seeds".into(), json!(spec.seeds));
+    g.insert("memory".into(), json!(spec.memory.map(|m| m.info())));
+    g.insert("prompts".into(), json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?));
+    g.insert("sessions".into(), json!(spec.sessions_dir.is_some()));
+    Ok(g)
 }

@@ -164,6 +164,7 @@ pub fn run_cells(
             sessions_dir: None,
             concurrency: spec.concurrency,
             memory: bank.as_ref().map(|b| b as &dyn Retriever),
+            shard: crate::shard::Shard::WHOLE,
         };
         let (rows, _) = run_batch(&bspec, &cfg, prompts, launch, make_policy, &mut |_| {}).map_err(|e| e.to_string())?;
         cell.policy = resolved;

@@ -31,3 +31,4 @@ pub mod memory;
 pub mod tui;
 pub mod learn;
 pub mod experiments;
+pub mod shard;

@@ -5,6 +5,7 @@ mod bank_cli;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use crosswalk::batch::{run_batch, seeds, slug, BatchSpec};
+use crosswalk::shard::{Manifest, Shard, MANIFEST};
 use crosswalk::config::{Config, ConfigError};
 use crosswalk::episode::{run_episode, RunContext};
 use crosswalk::llm::{self, LlmSetupError};
@@ -114,8 +115,23 @@ enum Command {
         /// Do not write a session file per episode.
         #[arg(long)]
         no_sessions: bool,
+        /// Run only shard I of N (0-based) of the grid, into OUT/shard-III-of-NNN; merge the
+        /// shards with `crosswalk merge`. Default: from $SLURM_ARRAY_TASK_ID or
+        /// $JOB_COMPLETION_INDEX, with the count from $CROSSWALK_SHARDS or
+        /// $SLURM_ARRAY_TASK_COUNT.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
         #[command(flatten)]
         common: Common,
+    },
+    /// Combine the shards of a grid into the files one unsharded run writes
+    /// (results.json, episodes.csv, summary.md, rows.jsonl, sessions/, cache/).
+    Merge {
+        /// Shard folders, or the --out folder of a sharded run (its shard-* folders).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Memory banks: new, import, export, stats, list, show, rm, undo, build.
     Bank {
@@ -428,19 +444,35 @@ fn cmd_batch(
     concurrency: usize,
     out: &Path,
     no_sessions: bool,
+    shard: Option<&str>,
     common: &Common,
 ) -> Result<()> {
     let mut setup = Setup::new(common)?;
     let seeds = seeds(seed_count, seed_range).map_err(UsageError)?;
+    let shard = match shard {
+        Some(s) => Some(Shard::parse(s).map_err(UsageError)?),
+        None => Shard::from_env(&|k| std::env::var(k).ok()).map_err(UsageError)?,
+    };
+    let out = &match shard {
+        Some(s) => out.join(s.dir_name()),
+        None => out.to_path_buf(),
+    };
+    let shard = shard.unwrap_or(Shard::WHOLE);
     if concurrency == 0 {
         return Err(UsageError("--concurrency must be at least 1".into()).into());
     }
     let scenarios: Vec<Scenario> = scenario_names.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?;
     let prompts = setup.prompts()?;
+    if shard.count > 1 {
+        // The shard's own response cache; answers already in the shared one are reused.
+        setup.config.llm.cache_read_also = Some(setup.config.llm.cache_path());
+        setup.config.llm.cache_dir = out.join("cache").display().to_string();
+    }
     let connection = setup.policies(policies, args)?;
     let client = connection.as_ref().map(|c| c.client.clone());
     let memory = setup.memory(&args.memory)?;
-    let total = (scenarios.len() * policies.len() * seeds.len()) as u64;
+    let grid_jobs = scenarios.len() * policies.len() * seeds.len();
+    let total = (0..grid_jobs).filter(|&i| shard.owns(i)).count() as u64;
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}")
@@ -454,7 +486,19 @@ fn cmd_batch(
         sessions_dir: (!no_sessions).then(|| out.join("sessions")),
         concurrency,
         memory: memory.as_deref(),
+        shard,
     };
+    let grid = crosswalk::batch::grid_description(&spec, &setup.config, &prompts.dir).map_err(UsageError)?;
+    let mut manifest = Manifest::new("batch", grid, shard, grid_jobs);
+    // A rerun of a killed shard starts it again from a clean folder (the cache stays).
+    for stale in [crosswalk::report::ROWS, "results.json", "episodes.csv", "summary.md"] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    let _ = std::fs::remove_dir_all(out.join("sessions"));
+    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    if shard.count > 1 {
+        eprintln!("shard {} of the grid: {total} of {grid_jobs} episodes, into {}", shard.label(), out.display());
+    }
     let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), worker, concurrency > 1);
     let make_policy = |spec: &str| policy::from_spec(spec, client.as_ref());
     let mut errors = 0;
@@ -469,8 +513,19 @@ fn cmd_batch(
     let (rows, simulator) = run_batch(&spec, &setup.config, &prompts, &launch, &make_policy, &mut progress)?;
     bar.finish_and_clear();
     let bank = memory.as_ref().map(|m| m.info());
-    let conds = report::write_all(out, &rows, &seeds, &simulator, bank.as_ref(), started.elapsed().as_secs_f64())
+    let mut wall = report::RunWall { elapsed_s: started.elapsed().as_secs_f64(), ..Default::default() };
+    if let Some(c) = &client {
+        wall.extra.insert("endpoints".into(), serde_json::to_value(c.endpoint_counts())?);
+    }
+    let conds = report::write_all(out, &rows, &seeds, &simulator, bank.as_ref(), &wall)
         .with_context(|| format!("cannot write results into {}", out.display()))?;
+    manifest.simulator = simulator.clone();
+    manifest.finished = true;
+    manifest.wall["elapsed_s"] = wall.elapsed_s.into();
+    if let Some(c) = &client {
+        manifest.wall["endpoints"] = serde_json::to_value(c.endpoint_counts())?;
+    }
+    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
     print!("{}", report::summary_markdown(&conds));
     println!(
         "{} episodes in {:.1} s ({simulator}); results in {}",
@@ -481,6 +536,22 @@ fn cmd_batch(
     if errors > 0 {
         println!("{errors} episode(s) ended in an error; see episodes.csv");
     }
+    Ok(())
+}
+
+fn cmd_merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let shards = crosswalk::shard::collect(dirs)?;
+    let shards = crosswalk::shard::check(shards)?;
+    let m = crosswalk::shard::merge_batch(&shards, out)?;
+    print!("{}", report::summary_markdown(&m.conditions));
+    println!(
+        "merged {} shards ({} episodes, {} session files, {} cached answers) into {}",
+        shards.len(),
+        m.episodes,
+        m.sessions,
+        m.cached,
+        out.join("results.json").display()
+    );
     Ok(())
 }
 
@@ -921,9 +992,10 @@ fn main() -> ExitCode {
         Command::Run { scenario, seed, policy, policy_args, gui, sessions, common } => {
             cmd_run(scenario, *seed, policy, policy_args, *gui, sessions, common)
         }
-        Command::Batch { scenario, seeds, seed_range, policy, policy_args, concurrency, out, no_sessions, common } => {
-            cmd_batch(scenario, *seeds, seed_range.as_deref(), policy, policy_args, *concurrency, out, *no_sessions, common)
+        Command::Batch { scenario, seeds, seed_range, policy, policy_args, concurrency, out, no_sessions, shard, common } => {
+            cmd_batch(scenario, *seeds, seed_range.as_deref(), policy, policy_args, *concurrency, out, *no_sessions, shard.as_deref(), common)
         }
+        Command::Merge { dirs, out } => cmd_merge(dirs, out),
         Command::Scenarios { common } => cmd_scenarios(common),
         Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, common } => {
             cmd_experiments(*quick, models, (*seeds, *llm_seeds), *train_steps, *llm_decisions, *concurrency, out, common)

@@ -5,21 +5,36 @@ use crate::metrics::{EpisodeMetrics, Outcome, PolicyStats};
 use std::collections::BTreeMap;
 use crate::observe::TTC_CAP;
 use crate::stats::{mean_ci, wilson, MeanCi};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// One episode of a batch.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeRow {
+    /// Position in the whole grid (scenario, policy, seed order).
+    #[serde(default)]
+    pub index: usize,
     pub scenario: String,
     pub policy: String,
     pub seed: u64,
     pub outcome: Outcome,
     pub metrics: Option<EpisodeMetrics>,
     /// Wall-time figures of the policy calls.
+    #[serde(rename = "wall")]
     pub stats: PolicyStats,
+    /// The session file, relative to the results folder.
     pub session: Option<String>,
+}
+
+/// Wall-time figures of a condition's policy calls (they differ from run to run).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContractWall {
+    pub latency_p50_s: Option<f64>,
+    pub latency_p95_s: Option<f64>,
+    pub latency_max_s: Option<f64>,
+    /// Answers served from the response cache (depends on what earlier runs cached).
+    pub cache_hits: u64,
 }
 
 /// The LLM contract of a condition: how often answers parse, why they fall back, how
@@ -29,12 +44,9 @@ pub struct LlmContract {
     pub parse_rate: Option<f64>,
     pub fallback_rate: Option<f64>,
     pub fallback_causes: BTreeMap<String, u64>,
-    pub latency_p50_s: Option<f64>,
-    pub latency_p95_s: Option<f64>,
-    pub latency_max_s: Option<f64>,
     pub prompt_tokens_mean: Option<f64>,
     pub completion_tokens_mean: Option<f64>,
-    pub cache_hits: u64,
+    pub wall: ContractWall,
 }
 
 /// Nearest-rank percentile of sorted values.
@@ -65,12 +77,14 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         parse_rate: (decisions > 0).then(|| (decisions - fallbacks) as f64 / decisions as f64),
         fallback_rate: (decisions > 0).then(|| fallbacks as f64 / decisions as f64),
         fallback_causes: causes,
-        latency_p50_s: percentile(&lat, 50.0),
-        latency_p95_s: percentile(&lat, 95.0),
-        latency_max_s: lat.last().copied(),
         prompt_tokens_mean: mean_u32(&|s| &s.prompt_tokens),
         completion_tokens_mean: mean_u32(&|s| &s.completion_tokens),
-        cache_hits: rows.iter().map(|r| r.stats.cache_hits as u64).sum(),
+        wall: ContractWall {
+            latency_p50_s: percentile(&lat, 50.0),
+            latency_p95_s: percentile(&lat, 95.0),
+            latency_max_s: lat.last().copied(),
+            cache_hits: rows.iter().map(|r| r.stats.cache_hits as u64).sum(),
+        },
     }
 }
 
@@ -228,14 +242,40 @@ pub fn summary_markdown(conds: &[Condition]) -> String {
     s
 }
 
-/// Write results.json, episodes.csv and summary.md into `dir`.
+/// Per-seed rows, one JSON object a line, with everything `merge` needs to recompute
+/// the results (wall-time figures under `wall`).
+pub const ROWS: &str = "rows.jsonl";
+
+/// Read the rows a batch wrote.
+pub fn read_rows(dir: &Path) -> Result<Vec<EpisodeRow>, String> {
+    let path = dir.join(ROWS);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(n, l)| {
+            let de = &mut serde_json::Deserializer::from_str(l);
+            serde_path_to_error::deserialize(de).map_err(|e| format!("{}:{}: {}: {}", path.display(), n + 1, e.path(), e.inner()))
+        })
+        .collect()
+}
+
+/// Wall-time figures of a whole run, for results.json.
+#[derive(Debug, Clone, Default)]
+pub struct RunWall {
+    pub elapsed_s: f64,
+    /// More wall-time figures (per-endpoint counts, shard timings).
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Write results.json, episodes.csv, summary.md and rows.jsonl into `dir`.
 pub fn write_all(
     dir: &Path,
     rows: &[EpisodeRow],
     seeds: &[u64],
     simulator: &str,
     bank: Option<&crate::memory::BankInfo>,
-    elapsed_s: f64,
+    run: &RunWall,
 ) -> std::io::Result<Vec<Condition>> {
     std::fs::create_dir_all(dir)?;
     let mut conds = conditions(rows);
@@ -247,9 +287,21 @@ pub fn write_all(
         simulator,
         seeds,
         conditions: &conds,
-        wall: serde_json::json!({ "elapsed_s": elapsed_s, "finished_unix_ms": crate::session::unix_ms() }),
+        wall: {
+            let mut w = serde_json::Map::new();
+            w.insert("elapsed_s".into(), run.elapsed_s.into());
+            w.insert("finished_unix_ms".into(), crate::session::unix_ms().into());
+            w.extend(run.extra.clone());
+            serde_json::Value::Object(w)
+        },
     };
     std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&results)? + "\n")?;
+    let mut lines = String::new();
+    for r in rows {
+        lines.push_str(&serde_json::to_string(r)?);
+        lines.push('\n');
+    }
+    std::fs::write(dir.join(ROWS), lines)?;
     let mut w = csv::Writer::from_path(dir.join("episodes.csv"))?;
     w.write_record([
         "scenario", "policy", "seed", "outcome", "success", "steps", "sim_time", "avg_speed", "min_ped_distance",
@@ -310,7 +362,7 @@ mod tests {
             fallback_causes: [("timeout".to_string(), 1)].into(),
         });
         let stats = PolicyStats { latencies_ms: vec![100.0 * seed as f64], ..PolicyStats::default() };
-        EpisodeRow { scenario: "s".into(), policy: "p".into(), seed, outcome, metrics, stats, session: None }
+        EpisodeRow { index: seed as usize, scenario: "s".into(), policy: "p".into(), seed, outcome, metrics, stats, session: None }
     }
 
     #[test]
@@ -329,8 +381,8 @@ mod tests {
         assert_eq!(c.fallbacks, 3);
         assert_eq!(c.llm.fallback_causes["timeout"], 3);
         assert_eq!(c.llm.parse_rate, Some(117.0 / 120.0));
-        assert_eq!(c.llm.latency_max_s, Some(0.4));
-        assert_eq!(c.llm.latency_p50_s, Some(0.2));
+        assert_eq!(c.llm.wall.latency_max_s, Some(0.4));
+        assert_eq!(c.llm.wall.latency_p50_s, Some(0.2));
         let md = summary_markdown(std::slice::from_ref(c));
         assert!(md.contains("| s | p | 4 | 66.7 ("), "{md}");
     }

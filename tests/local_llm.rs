@@ -62,7 +62,7 @@ fn the_local_model_drives_through_the_binary() {
     let llm = &c["llm"];
     assert_eq!(llm["parse_rate"], 1.0, "constrained answers always parse: {llm}");
     assert_eq!(llm["fallback_rate"], 0.0);
-    assert!(llm["latency_p50_s"].as_f64().unwrap() > 0.0);
+    assert!(llm["wall"]["latency_p50_s"].as_f64().unwrap() > 0.0);
     assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 100.0, "{llm}");
     assert!(llm["completion_tokens_mean"].as_f64().unwrap() > 1.0);
     let session = &sessions(&dir.path().join("res/sessions"))[0];
@@ -102,7 +102,7 @@ fn the_local_model_drives_through_the_binary() {
     }
     let hits = |i: usize| -> serde_json::Value {
         let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
-        r["conditions"][0]["llm"]["cache_hits"].clone()
+        r["conditions"][0]["llm"]["wall"]["cache_hits"].clone()
     };
     assert_eq!(hits(0), 0);
     assert_eq!(hits(1), 3);

@@ -126,6 +126,9 @@ impl Simulator for KillDuring {
     fn describe(&self) -> String {
         self.inner.describe()
     }
+    fn version(&self) -> String {
+        self.inner.version()
+    }
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         self.episode += 1;
         self.step = 0;

@@ -10,6 +10,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 #[derive(Debug)]
 pub struct ResponseCache {
     dir: PathBuf,
+    /// Read when `dir` misses; never written.
+    also: Option<PathBuf>,
     pub hits: AtomicU64,
     pub misses: AtomicU64,
 }
@@ -32,18 +34,29 @@ pub fn key(endpoint: &Endpoint, params: &LlmParams, req: &ChatRequest) -> String
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
+fn entry_path(dir: &Path, key: &str) -> PathBuf {
+    dir.join(&key[..2]).join(format!("{key}.json"))
+}
+
 impl ResponseCache {
     pub fn open(dir: &Path) -> std::io::Result<ResponseCache> {
         std::fs::create_dir_all(dir)?;
-        Ok(ResponseCache { dir: dir.to_path_buf(), hits: AtomicU64::new(0), misses: AtomicU64::new(0) })
+        Ok(ResponseCache { dir: dir.to_path_buf(), also: None, hits: AtomicU64::new(0), misses: AtomicU64::new(0) })
+    }
+
+    /// Also answer from `dir` (read-only) when this cache misses.
+    pub fn also_read(mut self, dir: &Path) -> ResponseCache {
+        self.also = Some(dir.to_path_buf());
+        self
     }
 
     fn path(&self, key: &str) -> PathBuf {
-        self.dir.join(&key[..2]).join(format!("{key}.json"))
+        entry_path(&self.dir, key)
     }
 
     pub fn get(&self, key: &str) -> Option<ChatResponse> {
-        let hit = std::fs::read(self.path(key)).ok().and_then(|b| serde_json::from_slice(&b).ok());
+        let read = |dir: &Path| std::fs::read(entry_path(dir, key)).ok().and_then(|b| serde_json::from_slice(&b).ok());
+        let hit = read(&self.dir).or_else(|| self.also.as_deref().and_then(read));
         match hit {
             Some(_) => self.hits.fetch_add(1, Ordering::Relaxed),
             None => self.misses.fetch_add(1, Ordering::Relaxed),
@@ -89,8 +102,14 @@ mod tests {
         let ep2 = Endpoint { model: "m2".into(), ..ep.clone() };
         assert_ne!(key(&ep2, &p, &req), k);
         // The URL is not part of the key: the same model behind another server shares it.
-        let ep3 = Endpoint { url: "http://y".into(), ..ep };
+        let ep3 = Endpoint { url: "http://y".into(), ..ep.clone() };
         assert_eq!(key(&ep3, &p, &req), k);
+        // A shard's own cache reads the shared one but writes only its own.
+        let own = tempfile::tempdir().unwrap();
+        let shard = ResponseCache::open(own.path()).unwrap().also_read(dir.path());
+        assert_eq!(shard.get(&k).map(|r| r.content), Some("{}".to_string()));
+        shard.put(&key(&ep, &p, &other), &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None });
+        assert!(cache.get(&key(&ep, &p, &other)).is_none(), "the shared cache is not written");
         std::fs::write(cache.path(&k), b"not json").unwrap();
         assert!(cache.get(&k).is_none(), "a corrupt entry is a miss");
     }

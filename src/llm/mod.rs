@@ -14,7 +14,8 @@ pub mod openai;
 pub mod schema;
 
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 pub use cache::ResponseCache;
@@ -31,6 +32,8 @@ pub enum ApiKind {
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LlmSpec {
     Remote { kind: ApiKind, model: String, url: String },
+    /// Several servers of one model: requests go to the least-loaded healthy one.
+    Pool { kind: ApiKind, model: String, urls: Vec<String> },
     /// The local llama.cpp server with one of the installed models.
     Local { model: String },
 }
@@ -39,8 +42,43 @@ pub const OLLAMA_DEFAULT_URL: &str = "http://localhost:11434";
 pub const OPENAI_DEFAULT_URL: &str = "http://localhost:8080";
 
 impl LlmSpec {
-    /// `ollama:MODEL[@URL]`, `openai:MODEL[@URL]`, `local[:MODEL]`.
+    /// One spec, or a pool: comma-separated specs of one kind and model, where a part
+    /// after the first may be a bare URL (`openai:m@http://a:8080,http://b:8080`).
     pub fn parse(spec: &str) -> Result<LlmSpec, String> {
+        let parts: Vec<&str> = spec.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
+        if parts.len() <= 1 {
+            return LlmSpec::parse_one(spec);
+        }
+        let (kind, model, first) = match LlmSpec::parse_one(parts[0])? {
+            LlmSpec::Remote { kind, model, url } => (kind, model, url),
+            _ => {
+                return Err(format!(
+                    "`{spec}`: a pool lists servers of one model as ollama:MODEL@URL or openai:MODEL@URL (a `local` server is one server; start more with scripts/llm_server.py and list their URLs)"
+                ))
+            }
+        };
+        let mut urls = vec![first];
+        for p in &parts[1..] {
+            let one = if p.starts_with("http://") || p.starts_with("https://") {
+                LlmSpec::Remote { kind, model: model.clone(), url: p.trim_end_matches('/').to_string() }
+            } else {
+                LlmSpec::parse_one(p)?
+            };
+            match one {
+                LlmSpec::Remote { kind: k, model: m, url } if k == kind && m == model => {
+                    if urls.contains(&url) {
+                        return Err(format!("`{spec}`: {url} is listed twice"));
+                    }
+                    urls.push(url)
+                }
+                _ => return Err(format!("`{spec}`: `{p}` is not the same model as `{}`: a pool serves one model", parts[0])),
+            }
+        }
+        Ok(LlmSpec::Pool { kind, model, urls })
+    }
+
+    /// `ollama:MODEL[@URL]`, `openai:MODEL[@URL]`, `local[:MODEL]`.
+    fn parse_one(spec: &str) -> Result<LlmSpec, String> {
         let spec = spec.trim();
         let remote = |kind: ApiKind, rest: &str, default_url: &str| -> Result<LlmSpec, String> {
             let (model, url) = match rest.rsplit_once('@') {
@@ -197,9 +235,93 @@ pub struct Completion {
     pub cached: bool,
 }
 
-/// A client for one endpoint, with its own runtime.
+/// One server of a pool, with its load and health.
+#[derive(Debug)]
+struct Member {
+    endpoint: Endpoint,
+    in_flight: AtomicUsize,
+    served: AtomicU64,
+    failures: AtomicU64,
+    moved: AtomicU64,
+    /// Out of the pool until then (None: healthy).
+    down_until: Mutex<Option<Instant>>,
+    /// Failures in a row, for the backoff.
+    strikes: AtomicU32,
+}
+
+impl Member {
+    fn new(endpoint: Endpoint) -> Member {
+        Member {
+            endpoint,
+            in_flight: AtomicUsize::new(0),
+            served: AtomicU64::new(0),
+            failures: AtomicU64::new(0),
+            moved: AtomicU64::new(0),
+            down_until: Mutex::new(None),
+            strikes: AtomicU32::new(0),
+        }
+    }
+
+    fn down_until(&self) -> Option<Instant> {
+        *self.down_until.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn healthy(&self, now: Instant) -> bool {
+        self.down_until().is_none_or(|t| t <= now)
+    }
+
+    /// Take the member out for 2, 4, 8, ... up to 60 s.
+    fn fail(&self) {
+        self.failures.fetch_add(1, Ordering::Relaxed);
+        let strikes = self.strikes.fetch_add(1, Ordering::Relaxed).min(5);
+        let out = Duration::from_secs((2u64 << strikes).min(60));
+        *self.down_until.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now() + out);
+    }
+
+    fn recover(&self) {
+        self.served.fetch_add(1, Ordering::Relaxed);
+        if self.strikes.swap(0, Ordering::Relaxed) > 0 {
+            *self.down_until.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        }
+    }
+}
+
+/// What one server of the pool did, for results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EndpointCount {
+    pub url: String,
+    /// Requests it answered.
+    pub served: u64,
+    /// Requests that failed there (connection, 5xx, timeout).
+    pub failures: u64,
+    /// Of those, requests then moved to another server.
+    pub moved: u64,
+}
+
+/// Pick the least-loaded healthy member not tried yet (ties: fewer served, then list
+/// order); when none is healthy, the untried one that comes back soonest.
+fn pick(members: &[Member], tried: &[usize], now: Instant) -> Option<usize> {
+    let untried = || (0..members.len()).filter(|i| !tried.contains(i));
+    untried()
+        .filter(|&i| members[i].healthy(now))
+        .min_by_key(|&i| (members[i].in_flight.load(Ordering::Relaxed), members[i].served.load(Ordering::Relaxed), i))
+        .or_else(|| untried().min_by_key(|&i| members[i].down_until()))
+}
+
+/// Is the server to blame (so the request may go elsewhere)?
+fn server_failure(e: &LlmError) -> bool {
+    match e {
+        LlmError::Connect { .. } | LlmError::Timeout(_) => true,
+        LlmError::Status { status, .. } => *status >= 500 || *status == 429,
+        LlmError::TooLarge(_) | LlmError::Invalid(_) => false,
+    }
+}
+
+/// A client for one endpoint or a pool of them, with its own runtime.
 pub struct LlmClient {
+    /// The first server (the model and API kind of all of them).
     pub endpoint: Endpoint,
+    members: Vec<Member>,
     pub params: LlmParams,
     http: reqwest::Client,
     runtime: Arc<tokio::runtime::Runtime>,
@@ -221,6 +343,12 @@ pub enum LlmSetupError {
 
 impl LlmClient {
     pub fn new(endpoint: Endpoint, params: LlmParams, cache: Option<ResponseCache>) -> Result<LlmClient, LlmSetupError> {
+        LlmClient::pool(vec![endpoint], params, cache)
+    }
+
+    /// A client over several servers of one model.
+    pub fn pool(endpoints: Vec<Endpoint>, params: LlmParams, cache: Option<ResponseCache>) -> Result<LlmClient, LlmSetupError> {
+        let Some(endpoint) = endpoints.first().cloned() else { return Err(LlmSetupError::Spec("no LLM server given".into())) };
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(2)
             .thread_name("crosswalk-llm")
@@ -236,23 +364,70 @@ impl LlmClient {
             ApiKind::OpenAi => std::env::var(&params.api_key_env).ok().filter(|k| !k.is_empty()),
             ApiKind::Ollama => None,
         };
-        Ok(LlmClient { endpoint, params, http, runtime: Arc::new(runtime), api_key, cache })
+        let members = endpoints.into_iter().map(Member::new).collect();
+        Ok(LlmClient { endpoint, members, params, http, runtime: Arc::new(runtime), api_key, cache })
     }
 
     pub fn runtime(&self) -> &tokio::runtime::Runtime {
         &self.runtime
     }
 
-    /// Check that the server answers, before any episode runs.
-    pub fn check(&self) -> Result<(), LlmSetupError> {
-        let ep = &self.endpoint;
-        let fut = async {
-            match ep.kind {
-                ApiKind::Ollama => ollama::check(&self.http, ep, &self.params).await,
-                ApiKind::OpenAi => openai::check(&self.http, ep, &self.params, self.api_key.as_deref()).await,
+    /// Check that the servers answer, before any episode runs. In a pool, a server that
+    /// does not is taken out (and tried again later) with a warning; an error only when
+    /// none answers.
+    pub fn check(&mut self) -> Result<(), LlmSetupError> {
+        let mut failed = Vec::new();
+        for m in &mut self.members {
+            let ep = &m.endpoint;
+            let fut = async {
+                match ep.kind {
+                    ApiKind::Ollama => ollama::check(&self.http, ep, &self.params).await.map(|()| false),
+                    ApiKind::OpenAi => openai::check(&self.http, ep, &self.params, self.api_key.as_deref()).await,
+                }
+            };
+            match self.runtime.block_on(fut) {
+                Ok(llama_cpp) => m.endpoint.llama_cpp |= llama_cpp,
+                Err(message) => failed.push(LlmSetupError::Unreachable { url: ep.url.clone(), message }),
             }
-        };
-        self.runtime.block_on(fut).map_err(|message| LlmSetupError::Unreachable { url: ep.url.clone(), message })
+        }
+        if let Some(m) = self.members.iter().find(|m| m.endpoint.url == self.endpoint.url) {
+            self.endpoint.llama_cpp = m.endpoint.llama_cpp;
+        }
+        if failed.len() == self.members.len() {
+            return Err(if failed.len() == 1 {
+                failed.remove(0)
+            } else {
+                LlmSetupError::Unreachable {
+                    url: self.urls().join(", "),
+                    message: failed.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("; "),
+                }
+            });
+        }
+        for e in &failed {
+            eprintln!("warning: {e}; it is left out of the pool and tried again later");
+            if let LlmSetupError::Unreachable { url, .. } = e {
+                self.members.iter().filter(|m| &m.endpoint.url == url).for_each(Member::fail);
+            }
+        }
+        Ok(())
+    }
+
+    /// The servers' addresses.
+    pub fn urls(&self) -> Vec<String> {
+        self.members.iter().map(|m| m.endpoint.url.clone()).collect()
+    }
+
+    /// What each server did so far.
+    pub fn endpoint_counts(&self) -> Vec<EndpointCount> {
+        self.members
+            .iter()
+            .map(|m| EndpointCount {
+                url: m.endpoint.url.clone(),
+                served: m.served.load(Ordering::Relaxed),
+                failures: m.failures.load(Ordering::Relaxed),
+                moved: m.moved.load(Ordering::Relaxed),
+            })
+            .collect()
     }
 
     /// The key under which an answer to `req` is cached.
@@ -269,21 +444,51 @@ impl LlmClient {
                 return Completion { result: Ok(hit), latency: started.elapsed(), cached: true };
             }
         }
-        let deadline = started + Duration::from_secs_f64(self.params.timeout_s);
-        let result = match self.endpoint.kind {
-            ApiKind::Ollama => ollama::chat(&self.http, &self.endpoint, &self.params, req, deadline).await,
-            ApiKind::OpenAi => openai::chat(&self.http, &self.endpoint, &self.params, self.api_key.as_deref(), req, deadline).await,
-        };
+        let result = self.ask_pool(req).await;
         if let (Some(cache), Some(key), Ok(resp)) = (&self.cache, &key, &result) {
             cache.put(key, resp);
         }
         Completion { result, latency: started.elapsed(), cached: false }
     }
 
+    /// Ask the least-loaded healthy server; when it fails (connection, 5xx, timeout),
+    /// take it out of the pool and move the request to the next one. Each attempt has
+    /// the whole timeout.
+    async fn ask_pool(&self, req: &ChatRequest) -> Result<ChatResponse, LlmError> {
+        let mut tried = Vec::new();
+        loop {
+            let i = pick(&self.members, &tried, Instant::now()).expect("the pool has a member not tried yet");
+            let m = &self.members[i];
+            let deadline = Instant::now() + Duration::from_secs_f64(self.params.timeout_s);
+            m.in_flight.fetch_add(1, Ordering::Relaxed);
+            let result = match m.endpoint.kind {
+                ApiKind::Ollama => ollama::chat(&self.http, &m.endpoint, &self.params, req, deadline).await,
+                ApiKind::OpenAi => openai::chat(&self.http, &m.endpoint, &self.params, self.api_key.as_deref(), req, deadline).await,
+            };
+            m.in_flight.fetch_sub(1, Ordering::Relaxed);
+            match result {
+                Ok(r) => {
+                    m.recover();
+                    return Ok(r);
+                }
+                Err(e) if server_failure(&e) && self.members.len() > 1 => {
+                    m.fail();
+                    tried.push(i);
+                    if tried.len() == self.members.len() {
+                        return Err(e);
+                    }
+                    m.moved.fetch_add(1, Ordering::Relaxed);
+                    eprintln!("warning: {} failed ({e}); request moved to another server", m.endpoint.url);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
     /// Parameters as recorded in sessions (never the API key).
     pub fn describe_parameters(&self) -> serde_json::Value {
         serde_json::json!({
-            "url": self.endpoint.url,
+            "url": if self.members.len() == 1 { serde_json::json!(self.endpoint.url) } else { serde_json::json!(self.urls()) },
             "temperature": self.params.temperature,
             "top_p": self.params.top_p,
             "max_tokens": self.params.max_tokens,
@@ -321,6 +526,14 @@ mod tests {
         assert!(LlmSpec::parse("claude").unwrap_err().contains("unknown LLM spec"));
         assert!(LlmSpec::parse("openai:@http://x").unwrap_err().contains("model name"));
         assert!(LlmSpec::parse("openai:m@ftp://x").unwrap_err().contains("http://"));
+        assert_eq!(
+            LlmSpec::parse("openai:m@http://a:1, http://b:2/,openai:m@http://c:3").unwrap(),
+            LlmSpec::Pool { kind: ApiKind::OpenAi, model: "m".into(), urls: vec!["http://a:1".into(), "http://b:2".into(), "http://c:3".into()] }
+        );
+        assert!(LlmSpec::parse("openai:m@http://a:1,openai:n@http://b:2").unwrap_err().contains("one model"));
+        assert!(LlmSpec::parse("openai:m@http://a:1,ollama:m@http://b:2").unwrap_err().contains("one model"));
+        assert!(LlmSpec::parse("openai:m@http://a:1,http://a:1").unwrap_err().contains("twice"));
+        assert!(LlmSpec::parse("local,local").unwrap_err().contains("pool"));
     }
 }
 
@@ -336,11 +549,15 @@ pub struct LlmConfig {
     pub cache: bool,
     /// Default: $XDG_CACHE_HOME/crosswalk/llm (or ~/.cache/crosswalk/llm).
     pub cache_dir: String,
+    /// A second cache answers are also read from (never written): a shard writes its own
+    /// cache and reuses the shared one.
+    #[serde(skip)]
+    pub cache_read_also: Option<std::path::PathBuf>,
 }
 
 impl Default for LlmConfig {
     fn default() -> Self {
-        LlmConfig { spec: "local".into(), params: LlmParams::default(), local: local::LocalConfig::default(), cache: true, cache_dir: String::new() }
+        LlmConfig { spec: "local".into(), params: LlmParams::default(), local: local::LocalConfig::default(), cache: true, cache_dir: String::new(), cache_read_also: None }
     }
 }
 
@@ -367,23 +584,27 @@ pub struct Connection {
 /// check that the server answers — one clear error naming the URL otherwise.
 pub fn connect(cfg: &LlmConfig, data_dir: &std::path::Path) -> Result<Connection, LlmSetupError> {
     let spec = LlmSpec::parse(&cfg.spec).map_err(LlmSetupError::Spec)?;
-    let (endpoint, local) = match spec {
-        LlmSpec::Remote { kind, model, url } => {
-            let llama_cpp = false;
-            (Endpoint { kind, url, model, llama_cpp }, None)
+    let (endpoints, local) = match spec {
+        LlmSpec::Remote { kind, model, url } => (vec![Endpoint { kind, url, model, llama_cpp: false }], None),
+        LlmSpec::Pool { kind, model, urls } => {
+            (urls.into_iter().map(|url| Endpoint { kind, url, model: model.clone(), llama_cpp: false }).collect(), None)
         }
         LlmSpec::Local { model } => {
             let (server, ep) = local::start(&model, &cfg.local, data_dir)?;
-            (ep, Some(server))
+            (vec![ep], Some(server))
         }
     };
     let cache = if cfg.cache {
         let dir = cfg.cache_path();
-        Some(ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?)
+        let cache = ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?;
+        Some(match &cfg.cache_read_also {
+            Some(also) if also != &dir => cache.also_read(also),
+            _ => cache,
+        })
     } else {
         None
     };
-    let client = LlmClient::new(endpoint, cfg.params.clone(), cache)?;
+    let mut client = LlmClient::pool(endpoints, cfg.params.clone(), cache)?;
     client.check()?;
     Ok(Connection { client: Arc::new(client), local })
 }

@@ -56,11 +56,16 @@ pub async fn chat(
     parse_response(&bytes)
 }
 
-pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams, api_key: Option<&str>) -> Result<(), String> {
+/// Check the server answers; Ok(true) when it is a llama.cpp server (its model list says
+/// `"owned_by": "llamacpp"`), whose extensions (grammar, cache_prompt) then apply.
+pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams, api_key: Option<&str>) -> Result<bool, String> {
     let url = format!("{}/v1/models", ep.url);
     let (status, text) = get(client, &url, api_key, Duration::from_secs_f64(params.connect_timeout_s.max(5.0))).await?;
     match status {
-        200..=299 => Ok(()),
+        200..=299 => Ok(serde_json::from_str::<Value>(&text)
+            .ok()
+            .and_then(|v| v["data"].as_array().map(|d| d.iter().any(|m| m["owned_by"] == "llamacpp")))
+            .unwrap_or(false)),
         401 | 403 => Err(format!("{url} refused the API key (HTTP {status}); set ${}", params.api_key_env)),
         _ => Err(format!("{url} answered HTTP {status}: {}", text.chars().take(200).collect::<String>())),
     }

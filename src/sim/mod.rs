@@ -57,6 +57,11 @@ pub trait Simulator {
     fn road(&self) -> &Road;
     /// A short description for reports ("sumo 1.15 on core 0 with the client", ...).
     fn describe(&self) -> String;
+    /// What the results depend on (the simulator and its version), without how this
+    /// process placed it (pinning), which differs from run to run.
+    fn version(&self) -> String {
+        self.describe()
+    }
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError>;
     /// Place the ego and the pedestrians and advance one step.
     fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError>;

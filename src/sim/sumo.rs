@@ -332,6 +332,10 @@ impl Simulator for SumoSim {
         format!("{}, {}{}", self.version, self.placement, if self.gui { ", gui" } else { "" })
     }
 
+    fn version(&self) -> String {
+        self.version.clone()
+    }
+
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = self.dir.path().join("episode.rou.xml");
         let xml = routes_xml(&self.road.edge, self.road.length, &self.ego_cfg, start.ego, start.ego_lane, start.pedestrians, start.traffic);
