@@ -465,8 +465,7 @@ fn cmd_batch(
     let prompts = setup.prompts()?;
     if shard.count > 1 {
         // The shard's own response cache; answers already in the shared one are reused.
-        setup.config.llm.cache_read_also = Some(setup.config.llm.cache_path());
-        setup.config.llm.cache_dir = out.join("cache").display().to_string();
+        setup.config.llm.shard_cache = Some(out.join("cache"));
     }
     let connection = setup.policies(policies, args)?;
     let client = connection.as_ref().map(|c| c.client.clone());

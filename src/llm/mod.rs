@@ -549,15 +549,15 @@ pub struct LlmConfig {
     pub cache: bool,
     /// Default: $XDG_CACHE_HOME/crosswalk/llm (or ~/.cache/crosswalk/llm).
     pub cache_dir: String,
-    /// A second cache answers are also read from (never written): a shard writes its own
-    /// cache and reuses the shared one.
+    /// A shard's own cache: answers are written there, and read from there or from the
+    /// shared cache (which is never written).
     #[serde(skip)]
-    pub cache_read_also: Option<std::path::PathBuf>,
+    pub shard_cache: Option<std::path::PathBuf>,
 }
 
 impl Default for LlmConfig {
     fn default() -> Self {
-        LlmConfig { spec: "local".into(), params: LlmParams::default(), local: local::LocalConfig::default(), cache: true, cache_dir: String::new(), cache_read_also: None }
+        LlmConfig { spec: "local".into(), params: LlmParams::default(), local: local::LocalConfig::default(), cache: true, cache_dir: String::new(), shard_cache: None }
     }
 }
 
@@ -595,12 +595,10 @@ pub fn connect(cfg: &LlmConfig, data_dir: &std::path::Path) -> Result<Connection
         }
     };
     let cache = if cfg.cache {
-        let dir = cfg.cache_path();
+        let shared = cfg.cache_path();
+        let dir = cfg.shard_cache.clone().unwrap_or_else(|| shared.clone());
         let cache = ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?;
-        Some(match &cfg.cache_read_also {
-            Some(also) if also != &dir => cache.also_read(also),
-            _ => cache,
-        })
+        Some(if dir != shared { cache.also_read(&shared) } else { cache })
     } else {
         None
     };

@@ -1,1 +1,2 @@
 pub mod mock_http;
+pub mod results;

@@ -1,0 +1,112 @@
+//! Sharded batches on real SUMO: the shards merged give the files of one unsharded run;
+//! merge refuses what does not fit together, naming it.
+
+mod support;
+
+use std::path::Path;
+use std::process::{Command, Output};
+use support::results::assert_same_results;
+
+fn run(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_crosswalk"));
+    c.env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"));
+    for k in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "CROSSWALK_SHARDS"] {
+        c.env_remove(k);
+    }
+    c.envs(env.iter().copied());
+    c.args(args).current_dir(cwd).output().expect("binary runs")
+}
+
+fn ok(o: &Output) -> String {
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(o.status.success(), "{out}{err}");
+    format!("{out}{err}")
+}
+
+fn fails(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "expected a failure: {}{err}", String::from_utf8_lossy(&o.stdout));
+    err
+}
+
+const GRID: [&str; 6] = ["--scenario", "single-crossing,turn-back", "--seeds", "4", "--policy", "expert,constant"];
+
+fn batch(out: &str, extra: &[&str]) -> Vec<String> {
+    let mut v: Vec<String> = ["batch", "--out", out].iter().chain(GRID.iter()).map(|s| s.to_string()).collect();
+    v.extend(extra.iter().map(|s| s.to_string()));
+    v
+}
+
+fn args(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ok(&run(&args(&batch("whole", &[])), d, &[]));
+    // Shard 0 from --shard, 1 from Slurm's variables, 2 from Kubernetes' index.
+    let out = ok(&run(&args(&batch("grid", &["--shard", "0/3"])), d, &[]));
+    assert!(out.contains("shard 0/3 of the grid: 6 of 16 episodes"), "{out}");
+    ok(&run(&args(&batch("grid", &[])), d, &[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]));
+    ok(&run(&args(&batch("grid", &[])), d, &[("JOB_COMPLETION_INDEX", "2"), ("CROSSWALK_SHARDS", "3")]));
+    for i in 0..3 {
+        assert!(d.join(format!("grid/shard-00{i}-of-003/manifest.json")).is_file());
+    }
+    let out = ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+    assert!(out.contains("merged 3 shards (16 episodes, 16 session files"), "{out}");
+    assert_same_results(&d.join("whole"), &d.join("merged"));
+    // The shard folders may also be named one by one, in any order.
+    ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out", "merged2"], d, &[]));
+    assert_same_results(&d.join("whole"), &d.join("merged2"));
+
+    // A missing shard is named.
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
+    assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
+    // A duplicated one too.
+    std::fs::create_dir_all(d.join("copy")).unwrap();
+    support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
+    let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out", "m4"], d, &[]));
+    assert!(err.contains("shard 1/3 is given twice"), "{err}");
+    // A shard of another grid (other seeds) is refused, saying what differs.
+    ok(&run(&["batch", "--out", "other", "--scenario", "single-crossing,turn-back", "--seeds", "5", "--policy", "expert,constant", "--shard", "1/3"], d, &[]));
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
+    assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
+    // A shard from another build is refused.
+    let m = d.join("copy/shard-001-of-003/manifest.json");
+    let text = std::fs::read_to_string(&m).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let build = v["crosswalk_build"].as_str().unwrap().to_string();
+    std::fs::write(&m, text.replace(&build, "0.0.9+0123456789ab")).unwrap();
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m6"], d, &[]));
+    assert!(err.contains("0.0.9+0123456789ab") && err.contains("one build"), "{err}");
+    // A shard killed before it finished: its manifest says so.
+    std::fs::write(&m, text.replace("\"finished\": true", "\"finished\": false")).unwrap();
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m7"], d, &[]));
+    assert!(err.contains("shard 1/3") && err.contains("did not finish") && err.contains("task 1 again"), "{err}");
+    // A truncated rows file is caught even when the manifest claims success.
+    std::fs::write(&m, &text).unwrap();
+    let rows = d.join("copy/shard-001-of-003/rows.jsonl");
+    let kept: Vec<String> = std::fs::read_to_string(&rows).unwrap().lines().take(2).map(String::from).collect();
+    std::fs::write(&rows, kept.join("\n") + "\n").unwrap();
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m8"], d, &[]));
+    assert!(err.contains("2 rows but shard 1/3 has 5 episodes"), "{err}");
+    // Bad shard settings are usage errors.
+    let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));
+    assert!(err.contains("0-based"), "{err}");
+    let err = fails(&run(&args(&batch("x", &[])), d, &[("JOB_COMPLETION_INDEX", "1")]));
+    assert!(err.contains("CROSSWALK_SHARDS"), "{err}");
+}
+
+fn support_copy(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            support_copy(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
