@@ -242,3 +242,97 @@ fn retrieved_examples_reach_the_model_and_the_session() {
         }
     }
 }
+
+fn pool_client(urls: &[String], params: LlmParams) -> Arc<LlmClient> {
+    let eps = urls.iter().map(|u| Endpoint { kind: ApiKind::OpenAi, url: u.clone(), model: "m".into(), llama_cpp: true }).collect();
+    Arc::new(LlmClient::pool(eps, params, None).unwrap())
+}
+
+fn dead_url() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    format!("http://127.0.0.1:{port}")
+}
+
+fn ask(client: &LlmClient, user: &str) -> llm::Completion {
+    client.runtime().block_on(client.complete(&ChatRequest { system: "s".into(), user: user.into() }))
+}
+
+#[test]
+fn a_pool_spreads_concurrent_requests_over_its_servers() {
+    let answer = chat_body(r#"{"reasoning":"clear","action":"idle"}"#);
+    let slow = |answer: String| {
+        move |_: &support::mock_http::Captured, _| {
+            std::thread::sleep(Duration::from_millis(150));
+            Reply::Json(200, answer.clone())
+        }
+    };
+    let (a, b) = (MockServer::start(slow(answer.clone())), MockServer::start(slow(answer)));
+    let client = pool_client(&[a.url(), b.url()], fast_params());
+    let handles: Vec<_> = (0..8)
+        .map(|i| {
+            let c = client.clone();
+            client.runtime().spawn(async move { c.complete(&ChatRequest { system: "s".into(), user: format!("u{i}") }).await })
+        })
+        .collect();
+    for h in handles {
+        assert!(client.runtime().block_on(h).unwrap().result.is_ok());
+    }
+    let counts = client.endpoint_counts();
+    assert_eq!(counts.iter().map(|c| c.served).sum::<u64>(), 8);
+    assert!(counts.iter().all(|c| c.served >= 2), "least-loaded choice spreads the load: {counts:?}");
+    assert_eq!((a.captured().len() + b.captured().len()), 8);
+}
+
+#[test]
+fn a_failing_server_is_taken_out_its_requests_moved_and_it_is_tried_again_later() {
+    let answer = chat_body(r#"{"reasoning":"clear","action":"idle"}"#);
+    // The first server fails its first request (503, and 503 on the retry), then recovers.
+    let a2 = answer.clone();
+    let flaky = MockServer::start(move |_, n| if n <= 2 { Reply::Json(503, "{\"error\":\"loading\"}".into()) } else { Reply::Json(200, a2.clone()) });
+    let good = MockServer::start(move |_, _| Reply::Json(200, answer.clone()));
+    let client = pool_client(&[flaky.url(), good.url()], fast_params());
+    for i in 0..3 {
+        let c = ask(&client, &format!("u{i}"));
+        assert!(c.result.is_ok(), "no request is lost: {:?}", c.result);
+    }
+    let counts = client.endpoint_counts();
+    assert_eq!((counts[0].served, counts[0].failures, counts[0].moved), (0, 1, 1), "{counts:?}");
+    assert_eq!(counts[1].served, 3, "{counts:?}");
+    assert_eq!(flaky.captured().len(), 2, "out of the pool after its failure: {counts:?}");
+    // After its time out of the pool (2 s) it is tried again, and serves.
+    std::thread::sleep(Duration::from_millis(2100));
+    assert!(ask(&client, "u3").result.is_ok());
+    let counts = client.endpoint_counts();
+    assert_eq!((counts[0].served, counts[0].failures), (1, 1), "{counts:?}");
+}
+
+#[test]
+fn a_dead_server_in_the_pool_loses_no_request_and_a_dead_pool_is_one_clear_error() {
+    let answer = chat_body(r#"{"reasoning":"clear","action":"idle"}"#);
+    let good = MockServer::start(move |req, _| {
+        if req.path.ends_with("/models") {
+            Reply::Json(200, r#"{"object":"list","data":[{"id":"m","object":"model","owned_by":"llamacpp"}]}"#.into())
+        } else {
+            Reply::Json(200, answer.clone())
+        }
+    });
+    let dead = dead_url();
+    let cfg = LlmConfig { spec: format!("openai:m@{dead},{}", good.url()), cache: false, params: fast_params(), ..LlmConfig::default() };
+    // Connecting warns about the dead one and goes on.
+    let conn = llm::connect(&cfg, Path::new(ROOT)).unwrap();
+    assert!(conn.client.endpoint.llama_cpp, "the llama.cpp server is recognised from its model list");
+    let decisions = episode_decisions(conn.client.clone(), false);
+    assert!(decisions.iter().all(|d| d.fallback_cause.is_none()), "no decision falls back");
+    let counts = conn.client.endpoint_counts();
+    assert_eq!(counts[0].url, dead);
+    assert_eq!(counts[0].served, 0);
+    assert_eq!(counts[1].served, 3, "{counts:?}");
+    assert!(conn.client.describe_parameters().to_string().contains(&dead), "sessions list every server");
+    // Nobody answers: one error naming them all.
+    let cfg = LlmConfig { spec: format!("openai:m@{dead},{}", dead_url()), cache: false, params: fast_params(), ..LlmConfig::default() };
+    match llm::connect(&cfg, Path::new(ROOT)) {
+        Err(LlmSetupError::Unreachable { url, .. }) => assert!(url.contains(&dead) && url.contains(", "), "{url}"),
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("a pool of dead servers connected"),
+    }
+}

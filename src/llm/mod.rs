@@ -390,9 +390,10 @@ impl LlmClient {
                 Err(message) => failed.push(LlmSetupError::Unreachable { url: ep.url.clone(), message }),
             }
         }
-        if let Some(m) = self.members.iter().find(|m| m.endpoint.url == self.endpoint.url) {
-            self.endpoint.llama_cpp = m.endpoint.llama_cpp;
-        }
+        // One model behind every server: what one says of its kind holds for all.
+        let llama_cpp = self.members.iter().any(|m| m.endpoint.llama_cpp);
+        self.endpoint.llama_cpp |= llama_cpp;
+        self.members.iter_mut().for_each(|m| m.endpoint.llama_cpp |= llama_cpp);
         if failed.len() == self.members.len() {
             return Err(if failed.len() == 1 {
                 failed.remove(0)
