@@ -29,6 +29,8 @@ pub struct BatchSpec<'a> {
     pub memory: Option<&'a dyn crate::memory::Retriever>,
     /// The part of the grid to run.
     pub shard: crate::shard::Shard,
+    /// The grid index of this batch's first job (when it is part of a larger grid).
+    pub first_index: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -94,7 +96,7 @@ pub fn run_batch(
     for scenario in spec.scenarios {
         for policy in spec.policies {
             for &seed in spec.seeds {
-                jobs.push(Job { index: jobs.len(), scenario, policy, seed });
+                jobs.push(Job { index: spec.first_index + jobs.len(), scenario, policy, seed });
             }
         }
     }
@@ -207,6 +209,28 @@ fn run_job(
     Ok((row, describe))
 }
 
+/// The config as far as results depend on it: without SUMO's binary and port, and with
+/// the LLM reduced to its model and sampling parameters (`llm_spec`: the model in use,
+/// if any; its servers' addresses may differ from shard to shard).
+pub fn config_description(config: &Config, llm_spec: Option<&str>) -> Result<serde_json::Value, String> {
+    use serde_json::json;
+    let mut cfg = serde_json::to_value(config).map_err(|e| e.to_string())?;
+    if let Some(obj) = cfg.as_object_mut() {
+        obj.remove("sumo");
+        obj.remove("llm");
+        if let Some(spec) = llm_spec {
+            let model = match crate::llm::LlmSpec::parse(spec)? {
+                crate::llm::LlmSpec::Local { model } => json!({ "local": model }),
+                crate::llm::LlmSpec::Remote { kind, model, .. } | crate::llm::LlmSpec::Pool { kind, model, .. } => json!({ "kind": kind, "model": model }),
+            };
+            obj.insert("llm".into(), json!({ "model": model, "params": config.llm.params }));
+        } else if let Some(params) = serde_json::to_value(&config.llm.params).ok() {
+            obj.insert("llm_params".into(), params);
+        }
+    }
+    Ok(cfg)
+}
+
 /// Everything a batch's results depend on, by part, for the shard manifest: shards of
 /// one grid must agree on all of it. The model server's address, SUMO's port, the cache
 /// folder and the concurrency are left out: they may differ from shard to shard without
@@ -219,22 +243,7 @@ pub fn grid_description(
     use serde_json::json;
     let mut g = std::collections::BTreeMap::new();
     let uses_llm = spec.policies.iter().any(|p| p == "llm");
-    let mut cfg = serde_json::to_value(config).map_err(|e| e.to_string())?;
-    if let Some(obj) = cfg.as_object_mut() {
-        obj.remove("sumo");
-        if uses_llm {
-            let model = match crate::llm::LlmSpec::parse(&config.llm.spec) {
-                Ok(crate::llm::LlmSpec::Local { model }) => json!({ "local": model }),
-                Ok(crate::llm::LlmSpec::Remote { kind, model, .. }) => json!({ "kind": kind, "model": model }),
-                Ok(crate::llm::LlmSpec::Pool { kind, model, .. }) => json!({ "kind": kind, "model": model }),
-                Err(e) => return Err(e),
-            };
-            obj.insert("llm".into(), json!({ "model": model, "params": config.llm.params }));
-        } else {
-            obj.remove("llm");
-        }
-    }
-    g.insert("config".into(), cfg);
+    g.insert("config".into(), config_description(config, uses_llm.then_some(config.llm.spec.as_str()))?);
     g.insert("scenarios".into(), serde_json::to_value(spec.scenarios).map_err(|e| e.to_string())?);
     let mut policies = Vec::new();
     for p in spec.policies {

@@ -228,7 +228,7 @@ pub fn llm_figures(
             let seeds: Vec<u64> = (1..=4).collect();
             let scenarios = [scenario.clone()];
             let policies = ["llm".to_string()];
-            let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: n, memory: None, shard: crate::shard::Shard::WHOLE };
+            let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: n, memory: None, shard: crate::shard::Shard::WHOLE, first_index: 0 };
             let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
             let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crate::policy::Policy>);
             let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {}).map_err(|e| e.to_string())?;

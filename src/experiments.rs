@@ -7,7 +7,6 @@ use crate::batch::{run_batch, BatchSpec, Launch, MakePolicy};
 use crate::config::Config;
 use crate::learn::{agent, env::LearnEnv, net::Algo};
 use crate::memory::{JsonlBank, Retriever};
-use crate::metrics::Outcome;
 use crate::prompt::PromptSet;
 use crate::report::{aggregate, EpisodeRow};
 use crate::scenario::Catalog;
@@ -79,6 +78,9 @@ pub fn cells(models: &[String]) -> Vec<Cell> {
 
 pub struct ExperimentSpec {
     pub out: PathBuf,
+    /// Trained baselines are read from (and, unsharded, written to) here; default
+    /// OUT/weights.
+    pub weights: PathBuf,
     pub seeds: Vec<u64>,
     /// Seeds for the model rows (a small CPU model is slow).
     pub llm_seeds: Vec<u64>,
@@ -86,16 +88,79 @@ pub struct ExperimentSpec {
     /// Decisions per LLM episode (None: whole episodes).
     pub llm_decisions: Option<u32>,
     pub concurrency: usize,
+    /// The part of the grid to run.
+    pub shard: crate::shard::Shard,
 }
 
-/// One evaluated cell.
+/// A cell of the grid with its place: its jobs (one per seed) are numbered from
+/// `first_index` in the whole grid, in plan order.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// Position in the plan.
+    pub index: usize,
+    pub cell: Cell,
+    pub first_index: usize,
+    pub seeds: Vec<u64>,
+}
+
+/// One evaluated cell (the rows of the shard's jobs only, when sharded).
 pub struct CellResult {
     pub cell: Cell,
+    pub index: usize,
     pub rows: Vec<EpisodeRow>,
 }
 
-fn weights_path(out: &Path, algo: Algo, scenario: &str) -> PathBuf {
-    out.join("weights").join(format!("{}-{scenario}.safetensors", algo.name()))
+/// An ego/pedestrian trace for the trajectory plot, from the cell it belongs to.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct Trajectory {
+    pub cell: usize,
+    pub label: String,
+    pub records: Vec<Record>,
+}
+
+pub fn weights_path(weights: &Path, algo: Algo, scenario: &str) -> PathBuf {
+    weights.join(format!("{}-{scenario}.safetensors", algo.name()))
+}
+
+/// The baselines the table needs: (algorithm, training scenario).
+pub const BASELINES: [(Algo, &str); 3] = [(Algo::Dueling, "vehicle-traffic"), (Algo::Rpf, "vehicle-traffic"), (Algo::Dqn, "single-crossing")];
+
+/// The weights files that are missing.
+pub fn missing_weights(weights: &Path) -> Vec<PathBuf> {
+    BASELINES
+        .iter()
+        .map(|(a, s)| weights_path(weights, *a, s))
+        .filter(|p| !(p.is_file() && p.with_extension("json").is_file()))
+        .collect()
+}
+
+/// The whole grid in run order: the baseline cells, then each model's cells; policies
+/// resolved (`dqn@single-crossing` becomes `dqn:WEIGHTS/dqn-single-crossing.safetensors`).
+pub fn plan(models: &[String], weights: &Path, seeds: &[u64], llm_seeds: &[u64]) -> Vec<Planned> {
+    let mut cells_in_order: Vec<Cell> = cells(&[]).into_iter().filter(|c| c.model.is_none()).collect();
+    for m in models {
+        cells_in_order.extend(cells(std::slice::from_ref(m)).into_iter().filter(|c| c.model.is_some()));
+    }
+    let mut next = 0;
+    cells_in_order
+        .into_iter()
+        .enumerate()
+        .map(|(index, mut cell)| {
+            if let Some((algo, trained_on)) = cell.policy.split_once('@') {
+                let algo = Algo::parse(algo).expect("the plan names known baselines");
+                cell.policy = format!("{}:{}", algo.name(), weights_path(weights, algo, trained_on).display());
+            }
+            let seeds = if cell.policy == "llm" { llm_seeds.to_vec() } else { seeds.to_vec() };
+            let p = Planned { index, cell, first_index: next, seeds };
+            next += p.seeds.len();
+            p
+        })
+        .collect()
+}
+
+/// Jobs in the whole plan.
+pub fn plan_jobs(plan: &[Planned]) -> usize {
+    plan.last().map_or(0, |p| p.first_index + p.seeds.len())
 }
 
 /// Train the baselines the table needs, unless their weights are there already.
@@ -106,8 +171,8 @@ pub fn ensure_weights(
     sim: &mut dyn Simulator,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(), String> {
-    for (algo, scenario) in [(Algo::Dueling, "vehicle-traffic"), (Algo::Rpf, "vehicle-traffic"), (Algo::Dqn, "single-crossing")] {
-        let path = weights_path(&spec.out, algo, scenario);
+    for (algo, scenario) in BASELINES {
+        let path = weights_path(&spec.weights, algo, scenario);
         if path.is_file() && path.with_extension("json").is_file() {
             progress(&format!("reusing {}", path.display()));
             continue;
@@ -122,7 +187,16 @@ pub fn ensure_weights(
     Ok(())
 }
 
-/// Run every cell; `make_policy` receives the resolved spec.
+/// The config a cell runs with: LLM episodes stop after `llm_decisions`.
+fn cell_config(config: &Config, spec_llm_decisions: Option<u32>, cell: &Cell) -> Config {
+    let mut cfg = config.clone();
+    if cell.policy == "llm" {
+        cfg.episode.max_decisions = spec_llm_decisions;
+    }
+    cfg
+}
+
+/// Run the shard's jobs of the planned cells; `make_policy` receives the resolved spec.
 #[allow(clippy::too_many_arguments)]
 pub fn run_cells(
     spec: &ExperimentSpec,
@@ -130,54 +204,89 @@ pub fn run_cells(
     prompts: &PromptSet,
     catalog: &Catalog,
     banks_dir: &Path,
-    cells: Vec<Cell>,
+    planned: &[Planned],
     launch: &Launch,
     make_policy: &MakePolicy,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<CellResult>, String> {
     let mut out = Vec::new();
-    for mut cell in cells {
-        let resolved = match cell.policy.split_once('@') {
-            Some((algo, trained_on)) => {
-                let algo = Algo::parse(algo).ok_or("bad baseline")?;
-                format!("{}:{}", algo.name(), weights_path(&spec.out, algo, trained_on).display())
-            }
-            None => cell.policy.clone(),
-        };
-        let mut cfg = config.clone();
-        if resolved == "llm" {
-            cfg.episode.max_decisions = spec.llm_decisions;
+    for p in planned {
+        let cell = &p.cell;
+        let cfg = cell_config(config, spec.llm_decisions, cell);
+        let owned = (0..p.seeds.len()).filter(|i| spec.shard.owns(p.first_index + i)).count();
+        if owned == 0 {
+            out.push(CellResult { cell: cell.clone(), index: p.index, rows: Vec::new() });
+            continue;
         }
         let bank = match cell.memory {
             Some(b) => Some(JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &cfg.memory).map_err(|e| e.to_string())?),
             None => None,
         };
         let scenario = catalog.resolve(cell.scenario).map_err(|e| e.to_string())?;
-        progress(&format!("Exp {} · {} · {}", cell.experiment, cell.condition, cell.scenario));
+        progress(&format!("Exp {} · {} · {} ({owned} episodes)", cell.experiment, cell.condition, cell.scenario));
         let scenarios = [scenario];
-        let policies = [resolved.clone()];
-        let seeds = if resolved == "llm" { &spec.llm_seeds } else { &spec.seeds };
+        let policies = [cell.policy.clone()];
         let bspec = BatchSpec {
             scenarios: &scenarios,
             policies: &policies,
-            seeds,
+            seeds: &p.seeds,
             sessions_dir: None,
             concurrency: spec.concurrency,
             memory: bank.as_ref().map(|b| b as &dyn Retriever),
-            shard: crate::shard::Shard::WHOLE,
+            shard: spec.shard,
+            first_index: p.first_index,
         };
         let (rows, _) = run_batch(&bspec, &cfg, prompts, launch, make_policy, &mut |_| {}).map_err(|e| e.to_string())?;
-        cell.policy = resolved;
-        out.push(CellResult { cell, rows });
+        out.push(CellResult { cell: cell.clone(), index: p.index, rows });
     }
     Ok(out)
+}
+
+/// Put shard rows back into their cells (rows must cover the whole plan).
+pub fn regroup(planned: &[Planned], rows: Vec<EpisodeRow>) -> Result<Vec<CellResult>, String> {
+    let mut results: Vec<CellResult> = planned.iter().map(|p| CellResult { cell: p.cell.clone(), index: p.index, rows: Vec::new() }).collect();
+    for r in rows {
+        let p = planned
+            .iter()
+            .find(|p| (p.first_index..p.first_index + p.seeds.len()).contains(&r.index))
+            .ok_or_else(|| format!("row {} ({} {} seed {}) is outside the plan", r.index, r.scenario, r.policy, r.seed))?;
+        results[p.index].rows.push(r);
+    }
+    for (p, res) in planned.iter().zip(&mut results) {
+        res.rows.sort_by_key(|r| r.index);
+        if res.rows.len() != p.seeds.len() {
+            return Err(format!("cell {} ({}, {}): {} of {} episodes", p.index, p.cell.condition, p.cell.scenario, res.rows.len(), p.seeds.len()));
+        }
+    }
+    Ok(results)
+}
+
+/// Table order: by experiment, as the reference lists them (stable within one).
+pub fn table_order(results: &mut [CellResult]) {
+    results.sort_by(|a, b| a.cell.experiment.cmp(b.cell.experiment));
+}
+
+/// Trajectory plot order: the model cells' traces, then the baselines'.
+pub fn trajectory_order(planned: &[Planned], t: &mut [Trajectory]) {
+    t.sort_by_key(|t| (planned.get(t.cell).is_none_or(|p| p.cell.model.is_none()), t.cell));
+}
+
+/// table.md, table.csv, latency.md and the three plots.
+pub fn write_outputs(out: &Path, results: &[CellResult], trajectories: &[Trajectory], seeds: usize, llm_seeds: usize) -> Result<String, String> {
+    let md = write_tables(out, results, seeds, llm_seeds).map_err(|e| format!("cannot write tables into {}: {e}", out.display()))?;
+    plot_metric(&out.join("min_distance.svg"), results, "Minimum pedestrian distance per episode", &|m| m.min_ped_distance)?;
+    plot_metric(&out.join("min_lateral.svg"), results, "Minimum lateral clearance per episode", &|m| m.min_lateral)?;
+    let runs: Vec<(String, Vec<Record>)> = trajectories.iter().map(|t| (t.label.clone(), t.records.clone())).collect();
+    plot_trajectories(&out.join("trajectories.svg"), &runs)?;
+    Ok(md)
 }
 
 fn pct(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{:.1}", v * 100.0))
 }
 
-/// table.md, table.csv, latency rows; returns the markdown.
+/// table.md and table.csv (the same for the same grid), and latency.md (wall time);
+/// returns table.md followed by latency.md.
 pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds: usize) -> std::io::Result<String> {
     std::fs::create_dir_all(out)?;
     let mut md = String::new();
@@ -232,8 +341,11 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
         ])?;
     }
     csv.flush()?;
-    // Latency per decision, per policy.
-    let _ = writeln!(md, "\n## Latency per decision\n\n| policy | decisions | avg ms | max ms | min ms | std ms |\n|---|---|---|---|---|---|");
+    let _ = writeln!(md, "\nPlots: `min_distance.svg`, `min_lateral.svg`, `trajectories.svg`; latency per decision in `latency.md`.");
+    std::fs::write(out.join("table.md"), &md)?;
+    // Latency per decision, per policy: wall time, so apart from the table.
+    let mut lat_md = String::new();
+    let _ = writeln!(lat_md, "## Latency per decision\n\n| policy | decisions | avg ms | max ms | min ms | std ms |\n|---|---|---|---|---|---|");
     let mut by_policy: Vec<(String, Vec<f64>)> = Vec::new();
     for r in results {
         let who = match &r.cell.model {
@@ -255,11 +367,11 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
         let sd = (lat.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
         let max = lat.iter().copied().fold(f64::MIN, f64::max);
         let min = lat.iter().copied().fold(f64::MAX, f64::min);
-        let _ = writeln!(md, "| {p} | {} | {mean:.3} | {max:.3} | {min:.3} | {sd:.3} |", lat.len());
+        let _ = writeln!(lat_md, "| {p} | {} | {mean:.3} | {max:.3} | {min:.3} | {sd:.3} |", lat.len());
     }
-    let _ = writeln!(md, "\nReference latency: Gemma3-1B avg 118 ms (max 1.26 s, std 0.19 s) on a GPU; Dueling DQN 1.3 ms.\n\nPlots: `min_distance.svg`, `min_lateral.svg`, `trajectories.svg`.");
-    std::fs::write(out.join("table.md"), &md)?;
-    Ok(md)
+    let _ = writeln!(lat_md, "\nReference latency: Gemma3-1B avg 118 ms (max 1.26 s, std 0.19 s) on a GPU; Dueling DQN 1.3 ms.");
+    std::fs::write(out.join("latency.md"), &lat_md)?;
+    Ok(md + "\n" + &lat_md)
 }
 
 /// Strip plots of a per-episode metric per condition.
@@ -326,34 +438,129 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
     root.present().map_err(|e| e.to_string())
 }
 
-/// One recorded episode per distinct policy of Exp 2, for the trajectory plot.
+/// One recorded episode (seed 1) per Exp 2 cell, for the trajectory plot; when sharded,
+/// recorded by the shard that runs the cell's first job.
+#[allow(clippy::too_many_arguments)]
 pub fn trajectory_runs(
-    results: &[CellResult],
+    spec: &ExperimentSpec,
+    planned: &[Planned],
     config: &Config,
     prompts: &PromptSet,
     catalog: &Catalog,
     banks_dir: &Path,
     sim: &mut dyn Simulator,
     make_policy: &MakePolicy,
-) -> Vec<(String, Vec<Record>)> {
+) -> Vec<Trajectory> {
     let mut out = Vec::new();
     let Ok(scenario) = catalog.resolve("single-crossing") else { return out };
-    for r in results.iter().filter(|r| r.cell.experiment.starts_with('2')) {
-        let Ok(mut policy) = make_policy(&r.cell.policy) else { continue };
-        let bank = r.cell.memory.and_then(|b| JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &config.memory).ok());
-        let mut cfg = config.clone();
-        if r.cell.policy == "llm" {
-            cfg.episode.max_decisions = r.rows.first().and_then(|row| row.metrics.as_ref()).filter(|_| r.rows.iter().any(|x| x.outcome == Outcome::Truncated)).map(|m| m.decisions);
-        }
+    for p in planned.iter().filter(|p| p.cell.experiment.starts_with('2') && spec.shard.owns(p.first_index)) {
+        let Ok(mut policy) = make_policy(&p.cell.policy) else { continue };
+        let bank = p.cell.memory.and_then(|b| JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &config.memory).ok());
+        let cfg = cell_config(config, spec.llm_decisions, &p.cell);
         let ctx = crate::episode::RunContext { config: &cfg, prompts, scenario: &scenario, memory: bank.as_ref().map(|b| b as &dyn Retriever) };
         let mut rec = MemoryRecorder::default();
         if crate::episode::run_episode(&ctx, 1, sim, policy.as_mut(), &mut rec).is_ok() {
-            let label = match &r.cell.model {
-                Some(m) => format!("{} ({m})", r.cell.condition),
-                None => r.cell.condition.clone(),
+            let label = match &p.cell.model {
+                Some(m) => format!("{} ({m})", p.cell.condition),
+                None => p.cell.condition.clone(),
             };
-            out.push((label, rec.records));
+            out.push(Trajectory { cell: p.index, label, records: rec.records });
         }
     }
     out
+}
+
+/// The trajectory traces a run recorded, one JSON object a line.
+pub const TRAJECTORIES: &str = "trajectories.jsonl";
+
+/// rows.jsonl and trajectories.jsonl: what `merge` rebuilds the tables and plots from.
+pub fn write_shard_files(out: &Path, rows: &[EpisodeRow], trajectories: &[Trajectory]) -> std::io::Result<()> {
+    std::fs::create_dir_all(out)?;
+    let lines = |items: Vec<String>| items.into_iter().map(|l| l + "\n").collect::<String>();
+    std::fs::write(out.join(crate::report::ROWS), lines(rows.iter().map(|r| serde_json::to_string(r).unwrap_or_default()).collect()))?;
+    std::fs::write(out.join(TRAJECTORIES), lines(trajectories.iter().map(|t| serde_json::to_string(t).unwrap_or_default()).collect()))
+}
+
+fn read_trajectories(dir: &Path) -> Result<Vec<Trajectory>, String> {
+    let path = dir.join(TRAJECTORIES);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(n, l)| serde_json::from_str(l).map_err(|e| format!("{}:{}: {e}", path.display(), n + 1)))
+        .collect()
+}
+
+/// Everything the experiments' results depend on, by part, for the shard manifest.
+pub fn grid_description(
+    models: &[String],
+    spec: &ExperimentSpec,
+    config: &Config,
+    prompts_dir: &Path,
+    banks_dir: &Path,
+) -> Result<std::collections::BTreeMap<String, serde_json::Value>, String> {
+    use serde_json::json;
+    let mut g = std::collections::BTreeMap::new();
+    let mut model_ids = Vec::new();
+    for m in models {
+        model_ids.push(crate::batch::config_description(config, Some(m))?["llm"].clone());
+    }
+    g.insert("config".into(), crate::batch::config_description(config, None)?);
+    g.insert("models".into(), json!(models));
+    g.insert("model_ids".into(), json!(model_ids));
+    g.insert("seeds".into(), json!(spec.seeds));
+    g.insert("llm_seeds".into(), json!(spec.llm_seeds));
+    g.insert("llm_decisions".into(), json!(spec.llm_decisions));
+    g.insert("weights_dir".into(), json!(spec.weights.display().to_string()));
+    let mut weights = serde_json::Map::new();
+    for (algo, scenario) in BASELINES {
+        let p = weights_path(&spec.weights, algo, scenario);
+        for f in [p.clone(), p.with_extension("json")] {
+            let bytes = std::fs::read(&f).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+            weights.insert(f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(), json!(crate::shard::sha256_hex(&bytes)));
+        }
+    }
+    g.insert("weights".into(), serde_json::Value::Object(weights));
+    g.insert("memory_store".into(), json!(crate::shard::hash_dir(banks_dir).map_err(|e| format!("cannot read {}: {e}", banks_dir.display()))?));
+    g.insert("prompts".into(), json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?));
+    Ok(g)
+}
+
+/// Combine checked `experiments` shards into `out`: the same table, CSV and plots as
+/// one unsharded run. Returns table.md and latency.md.
+pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, crate::shard::MergeError> {
+    use crate::shard::{Manifest, MergeError, Shard};
+    let first = &shards.first().ok_or_else(|| MergeError("no shards to merge".into()))?.manifest;
+    let part = |k: &str| first.grid.get(k).cloned().unwrap_or_default();
+    let bad = |k: &str| MergeError(format!("{}: the manifest's grid has no valid `{k}`", shards[0].dir.display()));
+    let models: Vec<String> = serde_json::from_value(part("models")).map_err(|_| bad("models"))?;
+    let seeds: Vec<u64> = serde_json::from_value(part("seeds")).map_err(|_| bad("seeds"))?;
+    let llm_seeds: Vec<u64> = serde_json::from_value(part("llm_seeds")).map_err(|_| bad("llm_seeds"))?;
+    let weights: String = serde_json::from_value(part("weights_dir")).map_err(|_| bad("weights_dir"))?;
+    let planned = plan(&models, Path::new(&weights), &seeds, &llm_seeds);
+    if plan_jobs(&planned) != first.grid_jobs {
+        return Err(MergeError(format!("the shards' grid has {} episodes but this build plans {}", first.grid_jobs, plan_jobs(&planned))));
+    }
+    let rows = crate::shard::collect_rows(shards)?;
+    let mut results = regroup(&planned, rows.clone()).map_err(MergeError)?;
+    let mut trajectories = Vec::new();
+    for s in shards {
+        trajectories.extend(read_trajectories(&s.dir).map_err(MergeError)?);
+    }
+    table_order(&mut results);
+    trajectory_order(&planned, &mut trajectories);
+    let md = write_outputs(out, &results, &trajectories, seeds.len(), llm_seeds.len()).map_err(MergeError)?;
+    let io = |e: std::io::Error| MergeError(format!("cannot write into {}: {e}", out.display()));
+    write_shard_files(out, &rows, &trajectories).map_err(io)?;
+    let mut cached = 0;
+    for s in shards {
+        cached += crate::shard::link_tree(&s.dir.join("cache"), &out.join("cache")).map_err(io)?;
+    }
+    let mut m = Manifest::new("experiments", first.grid.clone(), Shard::WHOLE, first.grid_jobs);
+    m.crosswalk_build = first.crosswalk_build.clone();
+    m.simulator = first.simulator.clone();
+    m.finished = true;
+    m.wall = serde_json::json!({ "merged_from": shards.len(), "cached_answers": cached });
+    m.write(out).map_err(io)?;
+    Ok(md)
 }

@@ -234,6 +234,19 @@ enum Command {
         concurrency: usize,
         #[arg(long, default_value = "results/experiments")]
         out: PathBuf,
+        /// Folder of the trained baselines (default OUT/weights): reused when there,
+        /// trained into otherwise. Shards of one grid must share it.
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Run only shard I of N (0-based) into OUT/shard-III-of-NNN (default: from
+        /// $SLURM_ARRAY_TASK_ID or $JOB_COMPLETION_INDEX, with $CROSSWALK_SHARDS); merge
+        /// with `crosswalk merge`. The weights must exist: train them first with --train-only.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Only train the missing baselines into --weights, then stop (the first job of a
+        /// sharded run).
+        #[arg(long)]
+        train_only: bool,
         #[command(flatten)]
         common: Common,
     },
@@ -449,10 +462,7 @@ fn cmd_batch(
 ) -> Result<()> {
     let mut setup = Setup::new(common)?;
     let seeds = seeds(seed_count, seed_range).map_err(UsageError)?;
-    let shard = match shard {
-        Some(s) => Some(Shard::parse(s).map_err(UsageError)?),
-        None => Shard::from_env(&|k| std::env::var(k).ok()).map_err(UsageError)?,
-    };
+    let shard = shard_arg(shard)?;
     let out = &match shard {
         Some(s) => out.join(s.dir_name()),
         None => out.to_path_buf(),
@@ -486,6 +496,7 @@ fn cmd_batch(
         concurrency,
         memory: memory.as_deref(),
         shard,
+        first_index: 0,
     };
     let grid = crosswalk::batch::grid_description(&spec, &setup.config, &prompts.dir).map_err(UsageError)?;
     let mut manifest = Manifest::new("batch", grid, shard, grid_jobs);
@@ -541,6 +552,12 @@ fn cmd_batch(
 fn cmd_merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
     let shards = crosswalk::shard::collect(dirs)?;
     let shards = crosswalk::shard::check(shards)?;
+    if shards[0].manifest.kind == "experiments" {
+        let md = crosswalk::experiments::merge(&shards, out)?;
+        print!("{md}");
+        println!("merged {} shards ({} episodes) into {}", shards.len(), shards[0].manifest.grid_jobs, out.display());
+        return Ok(());
+    }
     let m = crosswalk::shard::merge_batch(&shards, out)?;
     print!("{}", report::summary_markdown(&m.conditions));
     println!(
@@ -821,63 +838,122 @@ fn cmd_train(algo: &str, scenario: &str, steps: u64, out: &Path, seed: u64, comm
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn cmd_experiments(
+/// The shard from --shard, or from the cluster engine's environment.
+fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
+    Ok(match shard {
+        Some(s) => Some(Shard::parse(s).map_err(UsageError)?),
+        None => Shard::from_env(&|k| std::env::var(k).ok()).map_err(UsageError)?,
+    })
+}
+
+struct ExperimentArgs<'a> {
     quick: bool,
-    models: &[String],
-    (seeds, llm_seeds): (Option<u64>, Option<u64>),
+    models: &'a [String],
+    seeds: Option<u64>,
+    llm_seeds: Option<u64>,
     train_steps: Option<u64>,
     llm_decisions: Option<u32>,
     concurrency: usize,
-    out: &Path,
-    common: &Common,
-) -> Result<()> {
+    out: &'a Path,
+    weights: Option<&'a Path>,
+    shard: Option<&'a str>,
+    train_only: bool,
+}
+
+fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     use crosswalk::experiments as ex;
-    let setup = Setup::new(common)?;
+    let mut setup = Setup::new(common)?;
     let prompts = setup.prompts()?;
+    let shard = shard_arg(a.shard)?;
+    let out = &shard.map_or(a.out.to_path_buf(), |s| a.out.join(s.dir_name()));
     let spec = ex::ExperimentSpec {
-        out: out.to_path_buf(),
-        seeds: (1..=seeds.unwrap_or(if quick { 10 } else { 50 })).collect(),
-        llm_seeds: (1..=llm_seeds.or(seeds).unwrap_or(if quick { 2 } else { 50 })).collect(),
-        train_steps: train_steps.unwrap_or(if quick { 2000 } else { 200_000 }),
-        llm_decisions: llm_decisions.or(if quick { Some(3) } else { None }),
-        concurrency: concurrency.max(1),
+        out: out.clone(),
+        weights: a.weights.map_or_else(|| a.out.join("weights"), Path::to_path_buf),
+        seeds: (1..=a.seeds.unwrap_or(if a.quick { 10 } else { 50 })).collect(),
+        llm_seeds: (1..=a.llm_seeds.or(a.seeds).unwrap_or(if a.quick { 2 } else { 50 })).collect(),
+        train_steps: a.train_steps.unwrap_or(if a.quick { 2000 } else { 200_000 }),
+        llm_decisions: a.llm_decisions.or(if a.quick { Some(3) } else { None }),
+        concurrency: a.concurrency.max(1),
+        shard: shard.unwrap_or(Shard::WHOLE),
     };
     let started = Instant::now();
     let mut say = |m: &str| eprintln!("[{:>6.1} s] {m}", started.elapsed().as_secs_f64());
     let mut sim = setup.launch(false)?;
+    let missing = ex::missing_weights(&spec.weights);
+    if spec.shard.count > 1 && !a.train_only && !missing.is_empty() {
+        return Err(UsageError(format!(
+            "shard {}: the baselines' weights are missing ({}); train them once with `crosswalk experiments --train-only --weights {}` and give every shard the same --weights",
+            spec.shard.label(),
+            missing.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+            spec.weights.display()
+        ))
+        .into());
+    }
     ex::ensure_weights(&spec, &setup.config, &setup.catalog, &mut sim, &mut say).map_err(|e| anyhow::anyhow!(e))?;
-    // One model server per model spec; cells for each.
-    let mut results = Vec::new();
+    if a.train_only {
+        println!("baseline weights in {}", spec.weights.display());
+        return Ok(());
+    }
+    let planned = ex::plan(a.models, &spec.weights, &spec.seeds, &spec.llm_seeds);
     let banks = setup.data.join("memory_store");
+    let grid = ex::grid_description(a.models, &spec, &setup.config, &prompts.dir, &banks).map_err(UsageError)?;
+    let mut manifest = Manifest::new("experiments", grid, spec.shard, ex::plan_jobs(&planned));
+    for stale in [crosswalk::report::ROWS, ex::TRAJECTORIES] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    if spec.shard.count > 1 {
+        say(&format!("shard {}: {} of {} episodes", spec.shard.label(), manifest.jobs, manifest.grid_jobs));
+        setup.config.llm.shard_cache = Some(out.join("cache"));
+    }
+    let owns_any = |cells: &[ex::Planned]| cells.iter().any(|p| (0..p.seeds.len()).any(|i| spec.shard.owns(p.first_index + i)));
+    let mut results = Vec::new();
     let launch = |w: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), w, spec.concurrency > 1);
     let baseline_policy = |s: &str| policy::from_spec(s, None);
-    let baselines: Vec<ex::Cell> = ex::cells(&[]).into_iter().filter(|c| c.model.is_none()).collect();
+    let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     results.extend(
-        ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, baselines, &launch, &baseline_policy, &mut say).map_err(|e| anyhow::anyhow!(e))?,
+        ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, &baselines, &launch, &baseline_policy, &mut say)
+            .map_err(|e| anyhow::anyhow!(e))?,
     );
-    let mut trajectories = Vec::new();
-    for model in models {
+    let mut trajectories = ex::trajectory_runs(&spec, &baselines, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy);
+    let mut simulator = sim.version();
+    let mut endpoints = Vec::new();
+    // One model server per model spec, connected only when the shard runs its cells.
+    for model in a.models {
+        let mine: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.as_ref() == Some(model)).cloned().collect();
+        if !owns_any(&mine) {
+            continue;
+        }
         let mut cfg = setup.config.clone();
         cfg.llm.spec = model.clone();
         say(&format!("connecting to {model}"));
         let conn = llm::connect(&cfg.llm, &setup.data)?;
         let client = conn.client.clone();
         let make = |s: &str| policy::from_spec(s, Some(&client));
-        let cells: Vec<ex::Cell> = ex::cells(std::slice::from_ref(model)).into_iter().filter(|c| c.model.is_some()).collect();
-        let r = ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, cells, &launch, &make, &mut say).map_err(|e| anyhow::anyhow!(e))?;
-        trajectories.extend(ex::trajectory_runs(&r, &cfg, &prompts, &setup.catalog, &banks, &mut sim, &make));
-        results.extend(r);
+        results.extend(ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, &mine, &launch, &make, &mut say).map_err(|e| anyhow::anyhow!(e))?);
+        trajectories.extend(ex::trajectory_runs(&spec, &mine, &cfg, &prompts, &setup.catalog, &banks, &mut sim, &make));
+        endpoints.extend(client.endpoint_counts());
     }
-    trajectories.extend(ex::trajectory_runs(&results, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy));
-    // Table order: by experiment, as the reference lists them.
-    results.sort_by(|a, b| a.cell.experiment.cmp(b.cell.experiment));
-    let md = ex::write_tables(out, &results, spec.seeds.len(), spec.llm_seeds.len())?;
-    ex::plot_metric(&out.join("min_distance.svg"), &results, "Minimum pedestrian distance per episode", &|m| m.min_ped_distance).map_err(|e| anyhow::anyhow!(e))?;
-    ex::plot_metric(&out.join("min_lateral.svg"), &results, "Minimum lateral clearance per episode", &|m| m.min_lateral).map_err(|e| anyhow::anyhow!(e))?;
-    ex::plot_trajectories(&out.join("trajectories.svg"), &trajectories).map_err(|e| anyhow::anyhow!(e))?;
-    print!("{md}");
-    println!("written to {} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
+    simulator.clone_from(&sim.version());
+    let mut rows: Vec<report::EpisodeRow> = results.iter().flat_map(|r| r.rows.iter().cloned()).collect();
+    rows.sort_by_key(|r| r.index);
+    ex::write_shard_files(out, &rows, &trajectories).with_context(|| format!("cannot write into {}", out.display()))?;
+    if spec.shard.count == 1 {
+        ex::table_order(&mut results);
+        ex::trajectory_order(&planned, &mut trajectories);
+        let md = ex::write_outputs(out, &results, &trajectories, spec.seeds.len(), spec.llm_seeds.len()).map_err(|e| anyhow::anyhow!(e))?;
+        print!("{md}");
+    }
+    manifest.simulator = simulator;
+    manifest.finished = true;
+    manifest.wall["elapsed_s"] = started.elapsed().as_secs_f64().into();
+    manifest.wall["endpoints"] = serde_json::to_value(&endpoints)?;
+    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    if spec.shard.count > 1 {
+        println!("shard {} written to {} in {:.0} s; merge the shards with `crosswalk merge {} --out DIR`", spec.shard.label(), out.display(), started.elapsed().as_secs_f64(), a.out.display());
+    } else {
+        println!("written to {} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
+    }
     Ok(())
 }
 
@@ -996,8 +1072,21 @@ fn main() -> ExitCode {
         }
         Command::Merge { dirs, out } => cmd_merge(dirs, out),
         Command::Scenarios { common } => cmd_scenarios(common),
-        Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, common } => {
-            cmd_experiments(*quick, models, (*seeds, *llm_seeds), *train_steps, *llm_decisions, *concurrency, out, common)
+        Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, weights, shard, train_only, common } => {
+            let a = ExperimentArgs {
+                quick: *quick,
+                models,
+                seeds: *seeds,
+                llm_seeds: *llm_seeds,
+                train_steps: *train_steps,
+                llm_decisions: *llm_decisions,
+                concurrency: *concurrency,
+                out,
+                weights: weights.as_deref(),
+                shard: shard.as_deref(),
+                train_only: *train_only,
+            };
+            cmd_experiments(&a, common)
         }
         Command::Train { algo, scenario, steps, out, seed, common } => cmd_train(algo, scenario, *steps, out, *seed, common),
         Command::Curate { scenario, seed, seeds, policy, policy_args, bank, target, pause, keymap, sessions, common } => {

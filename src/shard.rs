@@ -379,39 +379,12 @@ mod tests {
     }
 }
 
-/// What `merge_batch` wrote.
-pub struct Merged {
-    pub conditions: Vec<crate::report::Condition>,
-    pub episodes: usize,
-    pub sessions: usize,
-    pub cached: usize,
-}
-
-/// Combine checked `batch` shards into `out`: the rows of all shards in grid order,
-/// written by the same code as an unsharded run, so the files are the same bytes apart
-/// from the `wall` fields; sessions and response caches are linked in beside them.
-pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError> {
-    use crate::report::{read_rows, write_all, EpisodeRow, RunWall};
-    let first = &shards.first().ok_or_else(|| MergeError("no shards to merge".into()))?.manifest;
-    if first.kind != "batch" {
-        return Err(MergeError(format!("{}: `{}` shards cannot be merged by this version", shards[0].dir.display(), first.kind)));
-    }
-    let out_abs = std::fs::canonicalize(out).ok();
-    for s in shards {
-        if out_abs.is_some() && std::fs::canonicalize(&s.dir).ok() == out_abs {
-            return Err(MergeError(format!("--out {} is one of the shards; merge into another folder", out.display())));
-        }
-        if s.manifest.simulator != first.simulator {
-            return Err(MergeError(format!(
-                "{} ran on `{}` but {} on `{}`: shards must run on the same SUMO",
-                s.dir.display(),
-                s.manifest.simulator,
-                shards[0].dir.display(),
-                first.simulator
-            )));
-        }
-    }
-    let mut rows: Vec<EpisodeRow> = Vec::with_capacity(first.grid_jobs);
+/// The rows of all shards in grid order, checked: each shard has all its rows, only its
+/// own, none twice, and together they cover the grid.
+pub fn collect_rows(shards: &[ShardDir]) -> Result<Vec<crate::report::EpisodeRow>, MergeError> {
+    use crate::report::read_rows;
+    let Some(first) = shards.first().map(|s| &s.manifest) else { return Err(MergeError("no shards to merge".into())) };
+    let mut rows = Vec::with_capacity(first.grid_jobs);
     for s in shards {
         let mine = read_rows(&s.dir).map_err(MergeError)?;
         if mine.len() != s.manifest.jobs {
@@ -441,6 +414,45 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
     if let Some(w) = rows.windows(2).find(|w| w[0].index == w[1].index) {
         return Err(MergeError(format!("episode {} ({} {} seed {}) appears twice", w[0].index, w[0].scenario, w[0].policy, w[0].seed)));
     }
+    if rows.len() != first.grid_jobs {
+        return Err(MergeError(format!("the shards hold {} of the grid's {} episodes", rows.len(), first.grid_jobs)));
+    }
+    Ok(rows)
+}
+
+/// What `merge_batch` wrote.
+pub struct Merged {
+    pub conditions: Vec<crate::report::Condition>,
+    pub episodes: usize,
+    pub sessions: usize,
+    pub cached: usize,
+}
+
+/// Combine checked `batch` shards into `out`: the rows of all shards in grid order,
+/// written by the same code as an unsharded run, so the files are the same bytes apart
+/// from the `wall` fields; sessions and response caches are linked in beside them.
+pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError> {
+    use crate::report::{write_all, RunWall};
+    let first = &shards.first().ok_or_else(|| MergeError("no shards to merge".into()))?.manifest;
+    if first.kind != "batch" {
+        return Err(MergeError(format!("{}: `{}` shards cannot be merged by this version", shards[0].dir.display(), first.kind)));
+    }
+    let out_abs = std::fs::canonicalize(out).ok();
+    for s in shards {
+        if out_abs.is_some() && std::fs::canonicalize(&s.dir).ok() == out_abs {
+            return Err(MergeError(format!("--out {} is one of the shards; merge into another folder", out.display())));
+        }
+        if s.manifest.simulator != first.simulator {
+            return Err(MergeError(format!(
+                "{} ran on `{}` but {} on `{}`: shards must run on the same SUMO",
+                s.dir.display(),
+                s.manifest.simulator,
+                shards[0].dir.display(),
+                first.simulator
+            )));
+        }
+    }
+    let rows = collect_rows(shards)?;
     let seeds: Vec<u64> = first.grid.get("seeds").and_then(|v| serde_json::from_value(v.clone()).ok()).unwrap_or_default();
     let bank: Option<crate::memory::BankInfo> = first.grid.get("memory").and_then(|v| serde_json::from_value(v.clone()).ok()).flatten();
     // Wall time: the longest shard (they run side by side), and each shard's figures.

@@ -228,9 +228,10 @@ fn experiments_quick_writes_the_table_and_plots() {
     assert!(o.status.success(), "{out}{err}");
     let ex = dir.path().join("ex");
     let table = std::fs::read_to_string(ex.join("table.md")).unwrap();
-    for want in ["| paper model | paper % |", "Dueling DQN", "RPF", "DQN (trained on single crossing)", "LLM, no memory", "LLM, memory (single-crossing bank)", "| 96.0 |", "Latency per decision"] {
+    for want in ["| paper model | paper % |", "Dueling DQN", "RPF", "DQN (trained on single crossing)", "LLM, no memory", "LLM, memory (single-crossing bank)", "| 96.0 |"] {
         assert!(table.contains(want), "{want} missing from\n{table}");
     }
+    assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
     let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 11, "one row per reference cell (3 + 3 + 2 + 3)");
     for svg in ["min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
@@ -240,4 +241,27 @@ fn experiments_quick_writes_the_table_and_plots() {
     for w in ["dqn-single-crossing", "dueling-vehicle-traffic", "rpf-vehicle-traffic"] {
         assert!(ex.join("weights").join(format!("{w}.safetensors")).is_file(), "{w}");
     }
+
+    // The same grid in two shards (sharing the trained weights and, read-only, the
+    // response cache), merged: the same table, CSV and plots.
+    let grid = ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--weights", "ex/weights", "--out", "exs", "--config", cfg.to_str().unwrap()];
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let o = run(&[&grid[..], &["--shard", &shard]].concat(), dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        assert!(out.contains(&format!("shard {shard} written to")), "{out}");
+    }
+    let o = run(&["merge", "exs", "--out", "exm"], dir.path());
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}{err}");
+    for f in ["table.md", "table.csv", "min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
+        let (a, b) = (std::fs::read(ex.join(f)).unwrap(), std::fs::read(dir.path().join("exm").join(f)).unwrap());
+        assert!(a == b, "{f} differs between the unsharded and the merged run:\n{}\n---\n{}", String::from_utf8_lossy(&a), String::from_utf8_lossy(&b));
+    }
+    // A shard without the trained weights is told how to get them.
+    let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out", "x", "--shard", "0/2"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--train-only --weights nowhere"), "{err}");
 }
