@@ -224,8 +224,6 @@ pub fn config_description(config: &Config, llm_spec: Option<&str>) -> Result<ser
                 crate::llm::LlmSpec::Remote { kind, model, .. } | crate::llm::LlmSpec::Pool { kind, model, .. } => json!({ "kind": kind, "model": model }),
             };
             obj.insert("llm".into(), json!({ "model": model, "params": config.llm.params }));
-        } else if let Some(params) = serde_json::to_value(&config.llm.params).ok() {
-            obj.insert("llm_params".into(), params);
         }
     }
     Ok(cfg)

@@ -304,81 +304,6 @@ pub fn link_tree(from: &Path, to: &Path) -> std::io::Result<usize> {
     Ok(n)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shards_partition_the_grid() {
-        for count in 1..6 {
-            let shards: Vec<Shard> = (0..count).map(|i| Shard::new(i, count).unwrap()).collect();
-            for job in 0..37 {
-                assert_eq!(shards.iter().filter(|s| s.owns(job)).count(), 1, "job {job} of {count} shards");
-            }
-        }
-        assert_eq!(Shard::parse("2/3").unwrap(), Shard { index: 2, count: 3 });
-        assert!(Shard::parse("3/3").unwrap_err().contains("0-based"));
-        assert!(Shard::parse("1").unwrap_err().contains("I/N"));
-        assert!(Shard::parse("a/3").unwrap_err().contains("`a`"));
-        assert!(Shard::parse("0/0").unwrap_err().contains("at least 1"));
-    }
-
-    #[test]
-    fn the_environment_names_the_shard() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| {
-            move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
-        };
-        assert_eq!(Shard::from_env(&env(&[])).unwrap(), None);
-        let slurm = env(&[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]);
-        assert_eq!(Shard::from_env(&slurm).unwrap(), Some(Shard { index: 1, count: 3 }));
-        // A resubmitted single task: Slurm says count 1, CROSSWALK_SHARDS says 3.
-        let resubmitted = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1"), ("CROSSWALK_SHARDS", "3")]);
-        assert_eq!(Shard::from_env(&resubmitted).unwrap(), Some(Shard { index: 2, count: 3 }));
-        let bad = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1")]);
-        assert!(Shard::from_env(&bad).unwrap_err().contains("not below the count 1"));
-        let k8s = env(&[("JOB_COMPLETION_INDEX", "4"), ("CROSSWALK_SHARDS", "5")]);
-        assert_eq!(Shard::from_env(&k8s).unwrap(), Some(Shard { index: 4, count: 5 }));
-        assert!(Shard::from_env(&env(&[("JOB_COMPLETION_INDEX", "4")])).unwrap_err().contains("CROSSWALK_SHARDS"));
-    }
-
-    fn shard_dir(root: &Path, index: usize, count: usize, grid: &str, finished: bool) -> ShardDir {
-        let mut m = Manifest::new("batch", [("seeds".to_string(), serde_json::json!(grid))].into(), Shard { index, count }, 9);
-        m.finished = finished;
-        let dir = root.join(Shard { index, count }.dir_name());
-        m.write(&dir).unwrap();
-        ShardDir { dir: dir.clone(), manifest: Manifest::read(&dir).unwrap() }
-    }
-
-    #[test]
-    fn merging_refuses_missing_duplicated_unfinished_and_foreign_shards() {
-        let root = tempfile::tempdir().unwrap();
-        let a = shard_dir(root.path(), 0, 3, "1-9", true);
-        let b = shard_dir(root.path(), 1, 3, "1-9", true);
-        let c = shard_dir(root.path(), 2, 3, "1-9", true);
-        assert_eq!(a.manifest.jobs, 3);
-        let ok = check(vec![c.clone(), a.clone(), b.clone()]).unwrap();
-        assert_eq!(ok.iter().map(|s| s.manifest.shard.index).collect::<Vec<_>>(), [0, 1, 2]);
-        let e = check(vec![a.clone(), c.clone()]).unwrap_err().0;
-        assert!(e.contains("shard 1/3 (shard-001-of-003) missing"), "{e}");
-        let e = check(vec![a.clone(), b.clone(), b.clone(), c.clone()]).unwrap_err().0;
-        assert!(e.contains("shard 1/3 is given twice"), "{e}");
-        let other = tempfile::tempdir().unwrap();
-        let foreign = shard_dir(other.path(), 1, 3, "1-10", true);
-        let e = check(vec![a.clone(), foreign, c.clone()]).unwrap_err().0;
-        assert!(e.contains("different grids") && e.contains("seeds"), "{e}");
-        let killed = shard_dir(other.path(), 1, 3, "1-9", false);
-        let e = check(vec![a.clone(), killed, c.clone()]).unwrap_err().0;
-        assert!(e.contains("did not finish") && e.contains("task 1"), "{e}");
-        let mut old = b.clone();
-        old.manifest.crosswalk_build = "0.0.1+abc".into();
-        let e = check(vec![a, old, c]).unwrap_err().0;
-        assert!(e.contains("0.0.1+abc") && e.contains("one build"), "{e}");
-        // The parent folder stands for its shards.
-        assert_eq!(collect(&[root.path().to_path_buf()]).unwrap().len(), 3);
-        assert!(collect(&[root.path().join("nope")]).unwrap_err().0.contains("no such folder"));
-    }
-}
-
 /// The rows of all shards in grid order, checked: each shard has all its rows, only its
 /// own, none twice, and together they cover the grid.
 pub fn collect_rows(shards: &[ShardDir]) -> Result<Vec<crate::report::EpisodeRow>, MergeError> {
@@ -499,4 +424,79 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
     m.wall = serde_json::json!({ "merged_from": shards.len(), "elapsed_s": wall.elapsed_s });
     m.write(out).map_err(io)?;
     Ok(Merged { conditions, episodes: rows.len(), sessions, cached })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_grid() {
+        for count in 1..6 {
+            let shards: Vec<Shard> = (0..count).map(|i| Shard::new(i, count).unwrap()).collect();
+            for job in 0..37 {
+                assert_eq!(shards.iter().filter(|s| s.owns(job)).count(), 1, "job {job} of {count} shards");
+            }
+        }
+        assert_eq!(Shard::parse("2/3").unwrap(), Shard { index: 2, count: 3 });
+        assert!(Shard::parse("3/3").unwrap_err().contains("0-based"));
+        assert!(Shard::parse("1").unwrap_err().contains("I/N"));
+        assert!(Shard::parse("a/3").unwrap_err().contains("`a`"));
+        assert!(Shard::parse("0/0").unwrap_err().contains("at least 1"));
+    }
+
+    #[test]
+    fn the_environment_names_the_shard() {
+        let env = |pairs: &'static [(&'static str, &'static str)]| {
+            move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
+        };
+        assert_eq!(Shard::from_env(&env(&[])).unwrap(), None);
+        let slurm = env(&[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]);
+        assert_eq!(Shard::from_env(&slurm).unwrap(), Some(Shard { index: 1, count: 3 }));
+        // A resubmitted single task: Slurm says count 1, CROSSWALK_SHARDS says 3.
+        let resubmitted = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1"), ("CROSSWALK_SHARDS", "3")]);
+        assert_eq!(Shard::from_env(&resubmitted).unwrap(), Some(Shard { index: 2, count: 3 }));
+        let bad = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1")]);
+        assert!(Shard::from_env(&bad).unwrap_err().contains("not below the count 1"));
+        let k8s = env(&[("JOB_COMPLETION_INDEX", "4"), ("CROSSWALK_SHARDS", "5")]);
+        assert_eq!(Shard::from_env(&k8s).unwrap(), Some(Shard { index: 4, count: 5 }));
+        assert!(Shard::from_env(&env(&[("JOB_COMPLETION_INDEX", "4")])).unwrap_err().contains("CROSSWALK_SHARDS"));
+    }
+
+    fn shard_dir(root: &Path, index: usize, count: usize, grid: &str, finished: bool) -> ShardDir {
+        let mut m = Manifest::new("batch", [("seeds".to_string(), serde_json::json!(grid))].into(), Shard { index, count }, 9);
+        m.finished = finished;
+        let dir = root.join(Shard { index, count }.dir_name());
+        m.write(&dir).unwrap();
+        ShardDir { dir: dir.clone(), manifest: Manifest::read(&dir).unwrap() }
+    }
+
+    #[test]
+    fn merging_refuses_missing_duplicated_unfinished_and_foreign_shards() {
+        let root = tempfile::tempdir().unwrap();
+        let a = shard_dir(root.path(), 0, 3, "1-9", true);
+        let b = shard_dir(root.path(), 1, 3, "1-9", true);
+        let c = shard_dir(root.path(), 2, 3, "1-9", true);
+        assert_eq!(a.manifest.jobs, 3);
+        let ok = check(vec![c.clone(), a.clone(), b.clone()]).unwrap();
+        assert_eq!(ok.iter().map(|s| s.manifest.shard.index).collect::<Vec<_>>(), [0, 1, 2]);
+        let e = check(vec![a.clone(), c.clone()]).unwrap_err().0;
+        assert!(e.contains("shard 1/3 (shard-001-of-003) missing"), "{e}");
+        let e = check(vec![a.clone(), b.clone(), b.clone(), c.clone()]).unwrap_err().0;
+        assert!(e.contains("shard 1/3 is given twice"), "{e}");
+        let other = tempfile::tempdir().unwrap();
+        let foreign = shard_dir(other.path(), 1, 3, "1-10", true);
+        let e = check(vec![a.clone(), foreign, c.clone()]).unwrap_err().0;
+        assert!(e.contains("different grids") && e.contains("seeds"), "{e}");
+        let killed = shard_dir(other.path(), 1, 3, "1-9", false);
+        let e = check(vec![a.clone(), killed, c.clone()]).unwrap_err().0;
+        assert!(e.contains("did not finish") && e.contains("task 1"), "{e}");
+        let mut old = b.clone();
+        old.manifest.crosswalk_build = "0.0.1+abc".into();
+        let e = check(vec![a, old, c]).unwrap_err().0;
+        assert!(e.contains("0.0.1+abc") && e.contains("one build"), "{e}");
+        // The parent folder stands for its shards.
+        assert_eq!(collect(&[root.path().to_path_buf()]).unwrap().len(), 3);
+        assert!(collect(&[root.path().join("nope")]).unwrap_err().0.contains("no such folder"));
+    }
 }

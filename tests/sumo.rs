@@ -151,7 +151,7 @@ fn sumo_killed_mid_episode_is_an_error_and_the_batch_goes_on() {
     let scenarios = [scenario("single-crossing")];
     let seeds = [1, 2, 3, 4];
     let policies = ["expert".to_string()];
-    let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: 1, memory: None };
+    let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: 1, memory: None, shard: crosswalk::shard::Shard::WHOLE, first_index: 0 };
     let launches = AtomicU32::new(0);
     let launcher = |_worker: usize| {
         let n = launches.fetch_add(1, Ordering::SeqCst) + 1;
