@@ -504,7 +504,10 @@ fn cmd_batch(
     for stale in [crosswalk::report::ROWS, "results.json", "episodes.csv", "summary.md"] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    let _ = std::fs::remove_dir_all(out.join("sessions"));
+    if shard.count > 1 {
+        // The shard folder is ours: old sessions would be merged with the new ones.
+        let _ = std::fs::remove_dir_all(out.join("sessions"));
+    }
     manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
     if shard.count > 1 {
         eprintln!("shard {} of the grid: {total} of {grid_jobs} episodes, into {}", shard.label(), out.display());
