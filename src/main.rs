@@ -45,7 +45,9 @@ struct Common {
 #[derive(Args, Clone)]
 struct PolicyArgs {
     /// Model server for the llm policy: local, local:gemma3-270m, ollama:MODEL@URL,
-    /// openai:MODEL@URL (API key from $OPENAI_API_KEY). Default: the config's, `local`.
+    /// openai:MODEL@URL (API key from $OPENAI_API_KEY); a pool of servers of one model as
+    /// openai:MODEL@URL1,URL2,... (least-loaded first, failover). Default: the config's,
+    /// `local`.
     #[arg(long)]
     llm: Option<String>,
     /// Do not read or write the response cache.

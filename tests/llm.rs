@@ -325,7 +325,7 @@ fn a_dead_server_in_the_pool_loses_no_request_and_a_dead_pool_is_one_clear_error
     assert!(decisions.iter().all(|d| d.fallback_cause.is_none()), "no decision falls back");
     let counts = conn.client.endpoint_counts();
     assert_eq!(counts[0].url, dead);
-    assert_eq!(counts[0].served, 0);
+    assert_eq!((counts[0].served, counts[0].failures), (0, 0), "out of the pool from the start, no request sent there: {counts:?}");
     assert_eq!(counts[1].served, 3, "{counts:?}");
     assert!(conn.client.describe_parameters().to_string().contains(&dead), "sessions list every server");
     // Nobody answers: one error naming them all.

@@ -270,9 +270,14 @@ impl Member {
         self.down_until().is_none_or(|t| t <= now)
     }
 
-    /// Take the member out for 2, 4, 8, ... up to 60 s.
+    /// A request failed here: take the member out.
     fn fail(&self) {
         self.failures.fetch_add(1, Ordering::Relaxed);
+        self.take_out();
+    }
+
+    /// Out of the pool for 2, 4, 8, ... up to 60 s.
+    fn take_out(&self) {
         let strikes = self.strikes.fetch_add(1, Ordering::Relaxed).min(5);
         let out = Duration::from_secs((2u64 << strikes).min(60));
         *self.down_until.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now() + out);
@@ -407,7 +412,7 @@ impl LlmClient {
         for e in &failed {
             eprintln!("warning: {e}; it is left out of the pool and tried again later");
             if let LlmSetupError::Unreachable { url, .. } = e {
-                self.members.iter().filter(|m| &m.endpoint.url == url).for_each(Member::fail);
+                self.members.iter().filter(|m| &m.endpoint.url == url).for_each(Member::take_out);
             }
         }
         Ok(())
