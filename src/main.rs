@@ -514,7 +514,8 @@ fn cmd_batch(
     if shard.count > 1 {
         eprintln!("shard {} of the grid: {total} of {grid_jobs} episodes, into {}", shard.label(), out.display());
     }
-    let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), worker, concurrency > 1);
+    // Shards that share a node (and are not bound to cores by the engine) spread over it.
+    let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), shard.index * concurrency + worker, concurrency > 1 || shard.count > 1);
     let make_policy = |spec: &str| policy::from_spec(spec, client.as_ref());
     let mut errors = 0;
     let mut progress = |row: &report::EpisodeRow| {
@@ -913,7 +914,9 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     }
     let owns_any = |cells: &[ex::Planned]| cells.iter().any(|p| (0..p.seeds.len()).any(|i| spec.shard.owns(p.first_index + i)));
     let mut results = Vec::new();
-    let launch = |w: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), w, spec.concurrency > 1);
+    let launch = |w: usize| {
+        SumoSim::launch_worker(&setup.config, &setup.net_dir(), spec.shard.index * spec.concurrency + w, spec.concurrency > 1 || spec.shard.count > 1)
+    };
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     results.extend(

@@ -92,6 +92,19 @@ pub fn current_core() -> Option<usize> {
     (c >= 0).then_some(c as usize)
 }
 
+/// The cores this process may run on (what a cluster engine's CPU binding left it),
+/// in order.
+pub fn allowed_cores() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set, filled in by the kernel.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize).filter(|&c| libc::CPU_ISSET(c, &set)).collect()
+    }
+}
+
 /// Pin the calling thread to one core.
 pub fn pin_current_thread(core: usize) -> bool {
     // SAFETY: a zeroed cpu_set_t is a valid empty set.

@@ -168,12 +168,16 @@ impl SumoSim {
     }
 
     /// A simulator for batch worker `worker`: with `spread`, the workers' SUMO instances
-    /// (and their client threads) are pinned round-robin over the cores.
+    /// (and their client threads) are pinned round-robin over the cores this process may
+    /// use (number the workers of all shards on a node together, so that shards started
+    /// at once do not share a core).
     pub fn launch_worker(config: &Config, net_dir: &Path, worker: usize, spread: bool) -> Result<Box<dyn Simulator>, SimError> {
         let mut config = config.clone();
-        if spread {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-            config.sumo.pin_core = Some(worker % cores);
+        if spread && config.sumo.pin_core.is_none() {
+            let cores = crate::process::allowed_cores();
+            if !cores.is_empty() {
+                config.sumo.pin_core = Some(cores[worker % cores.len()]);
+            }
         }
         SumoSim::launch(&config, net_dir, false).map(|s| Box::new(s) as Box<dyn Simulator>)
     }
