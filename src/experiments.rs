@@ -542,6 +542,7 @@ pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, cr
         return Err(MergeError(format!("the shards' grid has {} episodes but this build plans {}", first.grid_jobs, plan_jobs(&planned))));
     }
     let rows = crate::shard::collect_rows(shards)?;
+    crate::shard::prepare_out(out, &shards[0])?;
     let mut results = regroup(&planned, rows.clone()).map_err(MergeError)?;
     let mut trajectories = Vec::new();
     for s in shards {

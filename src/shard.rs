@@ -282,7 +282,7 @@ pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
 }
 
 /// Link (or copy, across file systems) every file below `from` into `to`, keeping the
-/// relative paths; a file already there with the same name is left as it is.
+/// relative paths; a file already there with the same name is replaced.
 pub fn link_tree(from: &Path, to: &Path) -> std::io::Result<usize> {
     let mut n = 0;
     if !from.is_dir() {
@@ -294,7 +294,11 @@ pub fn link_tree(from: &Path, to: &Path) -> std::io::Result<usize> {
         let (src, dst) = (e.path(), to.join(e.file_name()));
         if e.file_type()?.is_dir() {
             n += link_tree(&src, &dst)?;
-        } else if !dst.exists() {
+        } else {
+            // A file from an earlier merge may be of a shard since rerun: replace it.
+            if dst.exists() {
+                std::fs::remove_file(&dst)?;
+            }
             if std::fs::hard_link(&src, &dst).is_err() {
                 std::fs::copy(&src, &dst)?;
             }
@@ -345,6 +349,28 @@ pub fn collect_rows(shards: &[ShardDir]) -> Result<Vec<crate::report::EpisodeRow
     Ok(rows)
 }
 
+/// Make `out` ready for a merge: a new or empty folder, or the earlier merge of the same
+/// grid (whose sessions are cleared, as shards may have been rerun since). Anything else
+/// is refused rather than mixed in.
+pub fn prepare_out(out: &Path, first: &ShardDir) -> Result<(), MergeError> {
+    if out.join(MANIFEST).is_file() {
+        let old = Manifest::read(out)?;
+        if old.fingerprint != first.manifest.fingerprint || old.kind != first.manifest.kind {
+            return Err(MergeError(format!(
+                "--out {} holds the results of another grid; merge into a new folder (or remove it)",
+                out.display()
+            )));
+        }
+        let _ = std::fs::remove_dir_all(out.join("sessions"));
+        return Ok(());
+    }
+    let non_empty = std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false);
+    if non_empty {
+        return Err(MergeError(format!("--out {} is not empty and holds no merged results; merge into a new folder", out.display())));
+    }
+    Ok(())
+}
+
 /// What `merge_batch` wrote.
 pub struct Merged {
     pub conditions: Vec<crate::report::Condition>,
@@ -378,6 +404,7 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
         }
     }
     let rows = collect_rows(shards)?;
+    prepare_out(out, &shards[0])?;
     let seeds: Vec<u64> = first.grid.get("seeds").and_then(|v| serde_json::from_value(v.clone()).ok()).unwrap_or_default();
     let bank: Option<crate::memory::BankInfo> = first.grid.get("memory").and_then(|v| serde_json::from_value(v.clone()).ok()).flatten();
     // Wall time: the longest shard (they run side by side), and each shard's figures.

@@ -61,6 +61,15 @@ fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
     ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out", "merged2"], d, &[]));
     assert_same_results(&d.join("whole"), &d.join("merged2"));
 
+    // Merging again into the same folder is fine; into another grid's results it is not.
+    ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+    assert_same_results(&d.join("whole"), &d.join("merged"));
+    std::fs::create_dir_all(d.join("busy")).unwrap();
+    std::fs::write(d.join("busy/notes.txt"), "mine").unwrap();
+    let err = fails(&run(&["merge", "grid", "--out", "busy"], d, &[]));
+    assert!(err.contains("busy is not empty"), "{err}");
+    assert_eq!(std::fs::read_to_string(d.join("busy/notes.txt")).unwrap(), "mine");
+
     // A missing shard is named.
     let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
     assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
@@ -73,6 +82,9 @@ fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
     ok(&run(&["batch", "--out", "other", "--scenario", "single-crossing,turn-back", "--seeds", "5", "--policy", "expert,constant", "--shard", "1/3"], d, &[]));
     let err = fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
     assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
+    // Nor does merge write over another grid's results.
+    let err = fails(&run(&["merge", "grid", "--out", "other/shard-001-of-003"], d, &[]));
+    assert!(err.contains("holds the results of another grid"), "{err}");
     // A shard from another build is refused.
     let m = d.join("copy/shard-001-of-003/manifest.json");
     let text = std::fs::read_to_string(&m).unwrap();
