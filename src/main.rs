@@ -132,8 +132,13 @@ enum Command {
         /// Shard folders, or the --out folder of a sharded run (its shard-* folders).
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// Where the merged results go (required unless --check).
+        #[arg(long, required_unless_present = "check")]
+        out: Option<PathBuf>,
+        /// Only report each shard's state (finished, unfinished, missing) and whether the
+        /// set can be merged; write nothing.
         #[arg(long)]
-        out: PathBuf,
+        check: bool,
     },
     /// Memory banks: new, import, export, stats, list, show, rm, undo, build.
     Bank {
@@ -555,8 +560,19 @@ fn cmd_batch(
     Ok(())
 }
 
-fn cmd_merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+fn cmd_merge(dirs: &[PathBuf], out: Option<&Path>, check_only: bool) -> Result<()> {
     let shards = crosswalk::shard::collect(dirs)?;
+    if check_only {
+        for s in &shards {
+            let m = &s.manifest;
+            let state = if m.finished { "finished" } else { "not finished (running, killed or failed)" };
+            println!("shard {:>7}  {:<8} {:>6} episodes  {state}  {}", m.shard.label(), m.kind, m.jobs, s.dir.display());
+        }
+        crosswalk::shard::check(shards)?;
+        println!("ready to merge");
+        return Ok(());
+    }
+    let out = out.ok_or_else(|| UsageError("give --out DIR".into()))?;
     let shards = crosswalk::shard::check(shards)?;
     if shards[0].manifest.kind == "experiments" {
         let md = crosswalk::experiments::merge(&shards, out)?;
@@ -1078,7 +1094,7 @@ fn main() -> ExitCode {
         Command::Batch { scenario, seeds, seed_range, policy, policy_args, concurrency, out, no_sessions, shard, common } => {
             cmd_batch(scenario, *seeds, seed_range.as_deref(), policy, policy_args, *concurrency, out, *no_sessions, shard.as_deref(), common)
         }
-        Command::Merge { dirs, out } => cmd_merge(dirs, out),
+        Command::Merge { dirs, out, check } => cmd_merge(dirs, out.as_deref(), *check),
         Command::Scenarios { common } => cmd_scenarios(common),
         Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, weights, shard, train_only, common } => {
             let a = ExperimentArgs {

@@ -73,6 +73,13 @@ fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
     // A missing shard is named.
     let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
     assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
+    assert!(!d.join("m3").exists(), "nothing is written");
+    // --check reports the shards and writes nothing.
+    let out = ok(&run(&["merge", "--check", "grid"], d, &[]));
+    assert!(out.contains("shard     1/3  batch         5 episodes  finished") && out.contains("ready to merge"), "{out}");
+    let o = run(&["merge", "--check", "grid/shard-000-of-003"], d, &[]);
+    let (out, err) = (String::from_utf8_lossy(&o.stdout).into_owned(), fails(&o));
+    assert!(out.contains("shard     0/3") && err.contains("shards 1/3 (shard-001-of-003), 2/3 (shard-002-of-003) missing"), "{out}{err}");
     // A duplicated one too.
     std::fs::create_dir_all(d.join("copy")).unwrap();
     support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
