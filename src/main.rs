@@ -222,7 +222,8 @@ enum Command {
         /// 10 seeds, short training, 2 seeds of 3 decisions per model row (for CI).
         #[arg(long)]
         quick: bool,
-        /// Models for the llm rows (each a --llm spec).
+        /// Models for the llm rows (each a --llm spec); a pool's further servers follow
+        /// its spec as bare URLs: openai:m@http://a:8080,http://b:8080,local.
         #[arg(long, value_delimiter = ',', default_value = "local")]
         models: Vec<String>,
         /// Seeds per condition (default 50, or 10 with --quick).
@@ -868,6 +869,7 @@ fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
     })
 }
 
+#[derive(Clone, Copy)]
 struct ExperimentArgs<'a> {
     quick: bool,
     models: &'a [String],
@@ -882,8 +884,28 @@ struct ExperimentArgs<'a> {
     train_only: bool,
 }
 
+/// `--models` is split at commas: put a pool's bare URLs back with the spec before them.
+fn join_pools(parts: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for p in parts {
+        match out.last_mut() {
+            Some(last) if p.starts_with("http://") || p.starts_with("https://") => {
+                last.push(',');
+                last.push_str(p);
+            }
+            _ => out.push(p.clone()),
+        }
+    }
+    out
+}
+
 fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     use crosswalk::experiments as ex;
+    let models = join_pools(a.models);
+    for m in &models {
+        llm::LlmSpec::parse(m).map_err(|e| UsageError(format!("--models: {e}")))?;
+    }
+    let a = &ExperimentArgs { models: &models, ..*a };
     let mut setup = Setup::new(common)?;
     let prompts = setup.prompts()?;
     let shard = shard_arg(a.shard)?;
@@ -1132,5 +1154,16 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::join_pools;
+
+    #[test]
+    fn pools_in_models_keep_their_urls() {
+        let parts: Vec<String> = ["openai:m@http://a:1", "http://b:2", "local", "ollama:g@http://c:3", "https://d:4"].map(String::from).into();
+        assert_eq!(join_pools(&parts), ["openai:m@http://a:1,http://b:2", "local", "ollama:g@http://c:3,https://d:4"]);
     }
 }
