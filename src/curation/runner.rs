@@ -48,6 +48,9 @@ pub fn run(
     let road = sim.road().clone();
     let lanes = road.road_lane_range();
     let expert = Expert::default();
+    // Sessions of finished episodes stay open: a verdict may still come for one of their
+    // steps (an undo after the episode ended).
+    let mut finished: Vec<(u64, SessionWriter, PathBuf)> = Vec::new();
     for &seed in &spec.seeds {
         let ctx = RunContext { config: &spec.config, prompts: &spec.prompts, scenario: &spec.scenario, memory: None };
         let mut ep = Episode::new(&spec.config, &spec.scenario, seed, &road);
@@ -111,7 +114,7 @@ pub fn run(
                             }
                             break action;
                         }
-                        Ok(ToWorker::Record(v)) => rec(&mut writer, Record::Verdict(Box::new(v)))?,
+                        Ok(ToWorker::Record(v)) => route(v, Some((seed, &mut writer, &path)), &mut finished)?,
                         Ok(ToWorker::Stop) | Err(_) => {
                             let summary = Summary { outcome: Outcome::Truncated, metrics: ep.metrics(&Outcome::Truncated), wall: SummaryWall { elapsed_ms: 0.0, policy: Default::default() } };
                             let _ = rec(&mut writer, Record::Summary(Box::new(summary)));
@@ -145,6 +148,7 @@ pub fn run(
             wall: SummaryWall { elapsed_ms: started.elapsed().as_secs_f64() * 1e3, policy: Default::default() },
         };
         rec(&mut writer, Record::Summary(Box::new(summary)))?;
+        finished.push((seed, writer, path.clone()));
         let failed = matches!(outcome, Outcome::Error { .. });
         to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: outcome.clone() });
         if failed {
@@ -152,13 +156,115 @@ pub fn run(
         }
     }
     to_ui(Event::AllDone);
-    // Keep answering verdict records (undo after the last episode) until told to stop.
-    Ok(())
+    // Keep recording verdicts (an undo after the last episode) until told to stop.
+    loop {
+        match rx.recv() {
+            Ok(ToWorker::Record(v)) => route(v, None, &mut finished)?,
+            Ok(ToWorker::Resume { verdict: Some(v), .. }) => route(v, None, &mut finished)?,
+            Ok(ToWorker::Resume { verdict: None, .. }) => {}
+            Ok(ToWorker::Stop) | Err(_) => return Ok(()),
+        }
+    }
+}
+
+/// Write a verdict into the session of the episode it is about: the running one, or the
+/// latest finished one with its seed; failing both, the running one.
+fn route(
+    v: VerdictRecord,
+    current: Option<(u64, &mut SessionWriter, &PathBuf)>,
+    finished: &mut [(u64, SessionWriter, PathBuf)],
+) -> Result<(), String> {
+    let (writer, path) = match current {
+        Some((seed, w, p)) if seed == v.seed => (w, p),
+        current => match finished.iter_mut().rev().find(|(s, _, _)| *s == v.seed) {
+            Some((_, w, p)) => (w, &*p),
+            None => match current {
+                Some((_, w, p)) => (w, p),
+                None => match finished.last_mut() {
+                    Some((_, w, p)) => (w, &*p),
+                    None => return Ok(()),
+                },
+            },
+        },
+    };
+    writer.record(&Record::Verdict(Box::new(v))).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 fn outcome_message(o: &Outcome) -> String {
     match o {
         Outcome::Error { message } => message.clone(),
         other => other.label().to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Catalog;
+    use crate::sim::FreeSim;
+    use std::path::Path;
+    use std::sync::mpsc;
+
+    fn verdict(seed: u64, decision: u32, verdict: &str) -> VerdictRecord {
+        VerdictRecord { scenario: "single-crossing".into(), seed, decision, step: decision * 5, verdict: verdict.into(), action: None, label: None, entry: None }
+    }
+
+    /// Verdicts land in the session of the episode they are about, also after it ended
+    /// and after the last episode.
+    #[test]
+    fn late_verdicts_go_to_their_own_session() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dir = tempfile::tempdir().unwrap();
+        let spec = RunnerSpec {
+            config: Config::default(),
+            prompts: PromptSet::load(&root.join("prompts")).unwrap(),
+            scenario: Catalog::new(root.join("scenarios")).resolve("single-crossing").unwrap(),
+            seeds: vec![1, 2],
+            sessions_dir: dir.path().to_path_buf(),
+        };
+        let (to_worker, rx) = mpsc::channel();
+        let (ui_tx, ui_rx) = mpsc::channel::<Event>();
+        let worker = std::thread::spawn(move || {
+            let send = move |e: Event| {
+                let _ = ui_tx.send(e);
+            };
+            run(spec, &mut FreeSim::new(0.1), &mut Expert::default(), None, rx, &send)
+        });
+        let mut decisions = 0;
+        for ev in ui_rx.iter() {
+            match ev {
+                Event::Step(s) => {
+                    decisions += 1;
+                    let v = verdict(s.seed, s.index, "accept");
+                    // During seed 2, an undo about seed 1 arrives.
+                    if s.seed == 2 && s.index == 0 {
+                        to_worker.send(ToWorker::Record(verdict(1, 2, "undo"))).unwrap();
+                    }
+                    to_worker.send(ToWorker::Resume { action: s.parsed.action, verdict: Some(v) }).unwrap();
+                }
+                Event::AllDone => break,
+                Event::Failed(e) => panic!("{e}"),
+                _ => {}
+            }
+        }
+        assert!(decisions > 6, "two whole episodes: {decisions} decisions");
+        // After the last episode: an undo about seed 2, then stop.
+        to_worker.send(ToWorker::Record(verdict(2, 1, "undo"))).unwrap();
+        to_worker.send(ToWorker::Stop).unwrap();
+        worker.join().unwrap().unwrap();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
+        files.sort_by_key(|p| p.to_string_lossy().contains("seed2"));
+        let verdicts = |p: &Path| -> Vec<(u64, String)> {
+            crate::session::read_session(p)
+                .unwrap()
+                .into_iter()
+                .filter_map(|r| if let Record::Verdict(v) = r { Some((v.seed, v.verdict)) } else { None })
+                .collect()
+        };
+        let (one, two) = (verdicts(&files[0]), verdicts(&files[1]));
+        assert_eq!(one.iter().filter(|(s, v)| *s == 1 && v == "undo").count(), 1, "{one:?}");
+        assert!(one.iter().all(|(s, _)| *s == 1), "{one:?}");
+        assert_eq!(two.last().map(|(s, v)| (*s, v.as_str())), Some((2, "undo")), "{two:?}");
+        assert!(two.iter().all(|(s, _)| *s == 2), "{two:?}");
     }
 }
