@@ -251,6 +251,10 @@ pub struct MemoryFigures {
     pub large_bank_write_s: f64,
     pub large_bank_open_s: f64,
     pub large_bank_bytes: u64,
+    /// The first live count of the large bank (a scan), seconds.
+    pub large_live_first_s: f64,
+    /// One durable store and the live count after it, µs.
+    pub large_store_and_count_us: f64,
 }
 
 fn query_us(index: &crate::memory::Index, k: usize, queries: &[crate::observe::Features]) -> f64 {
@@ -329,9 +333,19 @@ pub fn memory_figures(cfg: &crate::memory::MemoryConfig, small: &Path, large: us
     let large_bank_write_s = t.elapsed().as_secs_f64();
     progress("opening it");
     let t = Instant::now();
-    let bank = Bank::open(&big_dir, cfg).map_err(|e| e.to_string())?;
+    let mut bank = Bank::open(&big_dir, cfg).map_err(|e| e.to_string())?;
     let large_bank_open_s = t.elapsed().as_secs_f64();
     let n = bank.len();
+    // The curation screen's status count: one scan on first use, then kept by the writes.
+    let t = Instant::now();
+    let live = bank.live_len();
+    let large_live_first_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    bank.insert(&synthetic(large as u64 + 1, 1, cfg)).map_err(|e| e.to_string())?;
+    if bank.live_len() != live + 1 {
+        return Err(format!("the live count went from {live} to {} after one store", bank.live_len()));
+    }
+    let large_store_and_count_us = t.elapsed().as_secs_f64() * 1e6;
     drop(bank);
     let large_bank_bytes = dir_bytes(&big_dir);
     let _ = std::fs::remove_dir_all(&big_dir);
@@ -350,5 +364,7 @@ pub fn memory_figures(cfg: &crate::memory::MemoryConfig, small: &Path, large: us
         large_bank_write_s,
         large_bank_open_s,
         large_bank_bytes,
+        large_live_first_s,
+        large_store_and_count_us,
     })
 }

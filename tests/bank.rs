@@ -72,6 +72,33 @@ fn revisions_undo_and_tombstones_survive_reopen() {
 }
 
 #[test]
+fn the_live_count_follows_every_change() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("b");
+    let mut b = new_bank(&dir);
+    let scan = |b: &Bank| b.entries().unwrap().iter().filter(|e| !e.is_deleted()).count();
+    assert_eq!(b.live_len(), 0);
+    let steps: Vec<Box<dyn Fn(&mut Bank)>> = vec![
+        Box::new(|b| b.insert(&entry("a", 10.0, Action::Decelerate)).unwrap()),
+        Box::new(|b| b.insert(&entry("b", 20.0, Action::Idle)).unwrap()),
+        Box::new(|b| b.insert(&entry("c", 30.0, Action::Idle)).unwrap()),
+        Box::new(|b| drop(b.remove("b").unwrap())),
+        Box::new(|b| drop(b.label("a", Label::Unsafe, &[]).unwrap())),
+        Box::new(|b| drop(b.undo("b").unwrap())),
+        Box::new(|b| drop(b.undo_last().unwrap())),
+        Box::new(|b| drop(b.remove("c").unwrap())),
+        Box::new(|b| drop(b.edit("a", "r", Action::Idle).unwrap())),
+    ];
+    for (i, step) in steps.iter().enumerate() {
+        step(&mut b);
+        assert_eq!(b.live_len(), scan(&b), "after step {i}");
+    }
+    let live = b.live_len();
+    drop(b);
+    assert_eq!(Bank::open(&dir, &MemoryConfig::default()).unwrap().live_len(), live, "the same after reopening");
+}
+
+#[test]
 fn retrieval_returns_k_nearest_with_distances() {
     let tmp = tempfile::tempdir().unwrap();
     let mut b = new_bank(&tmp.path().join("b"));

@@ -52,7 +52,12 @@ pub struct Bank {
     cfg: MemoryConfig,
     pub bank_id: String,
     count: usize,
+    /// Entries not removed; counted on first use, then kept up to date by every write
+    /// (`UNCOUNTED` until then).
+    live: std::sync::atomic::AtomicUsize,
 }
+
+const UNCOUNTED: usize = usize::MAX;
 
 fn encode_vector(f: &Features, retrievable: bool) -> Vec<u8> {
     let mut b = Vec::with_capacity(41);
@@ -150,7 +155,7 @@ impl Bank {
         let vectors = db.open_tree("vectors").map_err(st)?;
         let journal = db.open_tree("journal").map_err(st)?;
         let data_file = std::fs::OpenOptions::new().read(true).open(path.join("db")).ok();
-        let mut bank = Bank { path: path.to_path_buf(), db, entries, vectors, journal, meta, data_file, index: Index::new(cfg), cfg: cfg.clone(), bank_id, count: 0 };
+        let mut bank = Bank { path: path.to_path_buf(), db, entries, vectors, journal, meta, data_file, index: Index::new(cfg), cfg: cfg.clone(), bank_id, count: 0, live: UNCOUNTED.into() };
         if version < BANK_SCHEMA_VERSION {
             bank.migrate(version)?;
         }
@@ -205,9 +210,16 @@ impl Bank {
         self.count == 0
     }
 
-    /// Entries that are not removed.
+    /// Entries that are not removed: one scan on first use, then kept by the writes.
     pub fn live_len(&self) -> usize {
-        self.entries().map(|v| v.iter().filter(|e| !e.is_deleted()).count()).unwrap_or(0)
+        use std::sync::atomic::Ordering;
+        let known = self.live.load(Ordering::Relaxed);
+        if known != UNCOUNTED {
+            return known;
+        }
+        let n = self.entries().map(|v| v.iter().filter(|e| !e.is_deleted()).count()).unwrap_or(0);
+        self.live.store(n, Ordering::Relaxed);
+        n
     }
 
     pub fn retrievable_len(&self) -> usize {
@@ -261,6 +273,15 @@ impl Bank {
             })
             .collect::<Result<_, BankError>>()?;
         let new = list.iter().filter(|e| !self.contains(&e.id)).count();
+        // How the live count changes: +1 for a new live entry, ±1 for a removal or an undo.
+        let mut live_delta: isize = 0;
+        for e in list {
+            let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(x))? {
+                Some(v) => serde_json::from_slice::<Entry>(&v).map(|old| !old.is_deleted()).unwrap_or(true),
+                None => false,
+            };
+            live_delta += (!e.is_deleted()) as isize - was_live as isize;
+        }
         let push_key = match &journal {
             Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(e))?.to_be_bytes()),
             _ => None,
@@ -284,6 +305,9 @@ impl Bank {
         r.map_err(|e| self.storage(format!("{e:?}")))?;
         self.sync()?;
         self.count += new;
+        let _ = self.live.fetch_update(std::sync::atomic::Ordering::Relaxed, std::sync::atomic::Ordering::Relaxed, |n| {
+            (n != UNCOUNTED).then(|| n.saturating_add_signed(live_delta))
+        });
         for e in list {
             if retrievable(e, &self.cfg) {
                 self.index.insert(&e.id, &e.features);
@@ -417,6 +441,7 @@ impl Bank {
         }
         self.entries.apply_batch(be).map_err(|e| self.storage(e))?;
         self.vectors.apply_batch(bv).map_err(|e| self.storage(e))?;
+        self.live.store(UNCOUNTED, std::sync::atomic::Ordering::Relaxed);
         for e in list {
             self.count += 1;
             self.index.insert(&e.id, &e.features);
