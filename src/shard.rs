@@ -269,6 +269,15 @@ pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
         )));
     }
     for s in &shards {
+        if s.manifest.finished && shards[0].manifest.finished && s.manifest.simulator != shards[0].manifest.simulator {
+            return Err(MergeError(format!(
+                "{} ran on `{}` but {} on `{}`: shards must run on the same SUMO",
+                s.dir.display(),
+                s.manifest.simulator,
+                shards[0].dir.display(),
+                shards[0].manifest.simulator
+            )));
+        }
         if !s.manifest.finished {
             return Err(MergeError(format!(
                 "shard {} in {} did not finish (killed, failed or still running); run task {} again",
@@ -393,15 +402,6 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
         if out_abs.is_some() && std::fs::canonicalize(&s.dir).ok() == out_abs {
             return Err(MergeError(format!("--out {} is one of the shards; merge into another folder", out.display())));
         }
-        if s.manifest.simulator != first.simulator {
-            return Err(MergeError(format!(
-                "{} ran on `{}` but {} on `{}`: shards must run on the same SUMO",
-                s.dir.display(),
-                s.manifest.simulator,
-                shards[0].dir.display(),
-                first.simulator
-            )));
-        }
     }
     let rows = collect_rows(shards)?;
     prepare_out(out, &shards[0])?;
@@ -520,8 +520,12 @@ mod tests {
         assert!(e.contains("did not finish") && e.contains("task 1"), "{e}");
         let mut old = b.clone();
         old.manifest.crosswalk_build = "0.0.1+abc".into();
-        let e = check(vec![a, old, c]).unwrap_err().0;
+        let e = check(vec![a.clone(), old, c.clone()]).unwrap_err().0;
         assert!(e.contains("0.0.1+abc") && e.contains("one build"), "{e}");
+        let mut elsewhere = b.clone();
+        elsewhere.manifest.simulator = "SUMO 1.19.0".into();
+        let e = check(vec![a, elsewhere, c]).unwrap_err().0;
+        assert!(e.contains("SUMO 1.19.0") && e.contains("same SUMO"), "{e}");
         // The parent folder stands for its shards.
         assert_eq!(collect(&[root.path().to_path_buf()]).unwrap().len(), 3);
         assert!(collect(&[root.path().join("nope")]).unwrap_err().0.contains("no such folder"));
