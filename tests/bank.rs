@@ -78,7 +78,8 @@ fn the_live_count_follows_every_change() {
     let mut b = new_bank(&dir);
     let scan = |b: &Bank| b.entries().unwrap().iter().filter(|e| !e.is_deleted()).count();
     assert_eq!(b.live_len(), 0);
-    let steps: Vec<Box<dyn Fn(&mut Bank)>> = vec![
+    type Change = Box<dyn Fn(&mut Bank)>;
+    let steps: Vec<Change> = vec![
         Box::new(|b| b.insert(&entry("a", 10.0, Action::Decelerate)).unwrap()),
         Box::new(|b| b.insert(&entry("b", 20.0, Action::Idle)).unwrap()),
         Box::new(|b| b.insert(&entry("c", 30.0, Action::Idle)).unwrap()),
