@@ -22,7 +22,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "crosswalk", version, about = "An LLM drives a car in SUMO past pedestrians: run episodes, batches and benchmarks")]
+#[command(name = "crosswalk", version = crosswalk::shard::BUILD, about = "An LLM drives a car in SUMO past pedestrians: run episodes, batches and benchmarks")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
