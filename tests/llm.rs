@@ -75,9 +75,12 @@ fn refused_connection_falls_back() {
 #[test]
 fn server_errors_are_retried_then_fall_back() {
     let server = MockServer::start(|_, _| Reply::Json(500, "{\"error\":\"boom\"}".into()));
-    let d = episode_decisions(openai_client(&server.url(), fast_params()), false);
+    let client = openai_client(&server.url(), fast_params());
+    let d = episode_decisions(client.clone(), false);
     assert_all_fall_back(&d, "http_status");
     assert_eq!(server.captured().len(), 3 * 2, "one retry per decision");
+    let counts = client.endpoint_counts();
+    assert_eq!((counts[0].served, counts[0].failures, counts[0].moved), (0, 3, 0), "a lone server counts its failures: {counts:?}");
     // A 500 followed by a good answer is a good answer.
     let server = MockServer::start(|_, n| {
         if n % 2 == 1 {

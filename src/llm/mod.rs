@@ -477,7 +477,7 @@ impl LlmClient {
                     m.recover();
                     return Ok(r);
                 }
-                Err(e) if server_failure(&e) && self.members.len() > 1 => {
+                Err(e) if server_failure(&e) => {
                     m.fail();
                     tried.push(i);
                     if tried.len() == self.members.len() {
