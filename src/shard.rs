@@ -346,6 +346,17 @@ pub fn collect_rows(shards: &[ShardDir]) -> Result<Vec<crate::report::EpisodeRow
                 s.manifest.shard.label()
             )));
         }
+        if let Some((r, rel)) = mine.iter().find_map(|r| r.session.as_ref().filter(|rel| !s.dir.join(rel).is_file()).map(|rel| (r, rel))) {
+            return Err(MergeError(format!(
+                "{}: the session of {} {} seed {} is missing ({}); run task {} again",
+                s.dir.display(),
+                r.scenario,
+                r.policy,
+                r.seed,
+                rel,
+                s.manifest.shard.index
+            )));
+        }
         rows.extend(mine);
     }
     rows.sort_by_key(|r| r.index);

@@ -111,6 +111,12 @@ fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
     std::fs::write(&rows, kept.join("\n") + "\n").unwrap();
     let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m8"], d, &[]));
     assert!(err.contains("2 rows but shard 1/3 has 5 episodes"), "{err}");
+    // So is a lost session file.
+    support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy2/shard-001-of-003"));
+    let lost = std::fs::read_dir(d.join("copy2/shard-001-of-003/sessions")).unwrap().next().unwrap().unwrap();
+    std::fs::remove_file(lost.path()).unwrap();
+    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out", "m9"], d, &[]));
+    assert!(err.contains("is missing") && err.contains(&lost.file_name().to_string_lossy().into_owned()), "{err}");
     // Bad shard settings are usage errors.
     let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));
     assert!(err.contains("0-based"), "{err}");
