@@ -7,8 +7,8 @@
 #   kubectl wait --for=condition=complete job/crosswalk-grid --timeout=24h
 #   kubectl apply -f merge-job.yaml           # results in /results/grid/merged
 #
-# A failed shard is retried by the Job itself (backoffLimitPerIndex); a shard that
-# finished is never rerun. The image needs the crosswalk binary, its data folder
+# A failed shard is retried by the Job itself (backoffLimitPerIndex, Kubernetes 1.29 or
+# later; validated against the 1.33 schema); a shard that finished is never rerun. The image needs the crosswalk binary, its data folder
 # (CROSSWALK_HOME: scenarios/, prompts/, net/, memory_store/) and SUMO (Debian's `sumo`).
 # The model servers run as their own Deployment + Service (llama.cpp server, vLLM or
 # Ollama); list several replicas' addresses in --llm to pool them.
