@@ -255,6 +255,8 @@ pub struct MemoryFigures {
     pub large_live_first_s: f64,
     /// One durable store and the live count after it, µs.
     pub large_store_and_count_us: f64,
+    /// The live count after reopening (read back, no scan), µs.
+    pub large_live_reopened_us: f64,
 }
 
 fn query_us(index: &crate::memory::Index, k: usize, queries: &[crate::observe::Features]) -> f64 {
@@ -347,6 +349,13 @@ pub fn memory_figures(cfg: &crate::memory::MemoryConfig, small: &Path, large: us
     }
     let large_store_and_count_us = t.elapsed().as_secs_f64() * 1e6;
     drop(bank);
+    let bank = Bank::open(&big_dir, cfg).map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    if bank.live_len() != live + 1 {
+        return Err(format!("the live count read back as {}, not {}", bank.live_len(), live + 1));
+    }
+    let large_live_reopened_us = t.elapsed().as_secs_f64() * 1e6;
+    drop(bank);
     let large_bank_bytes = dir_bytes(&big_dir);
     let _ = std::fs::remove_dir_all(&big_dir);
     let _ = std::fs::remove_dir_all(&small_dir);
@@ -366,5 +375,6 @@ pub fn memory_figures(cfg: &crate::memory::MemoryConfig, small: &Path, large: us
         large_bank_bytes,
         large_live_first_s,
         large_store_and_count_us,
+        large_live_reopened_us,
     })
 }

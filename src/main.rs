@@ -1083,8 +1083,8 @@ fn cmd_bench_memory(large: usize, common: &Common) -> Result<()> {
         f.large_bank_open_s
     );
     println!(
-        "live count of that bank: {:.2} s the first time (a scan), then {:.0} µs for a durable store and the count after it",
-        f.large_live_first_s, f.large_store_and_count_us
+        "live count of that bank: {:.2} s the first time (a scan), then {:.0} µs for a durable store and the count after it, {:.1} µs after reopening",
+        f.large_live_first_s, f.large_store_and_count_us, f.large_live_reopened_us
     );
     Ok(())
 }

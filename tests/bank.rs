@@ -93,6 +93,12 @@ fn the_live_count_follows_every_change() {
     for (i, step) in steps.iter().enumerate() {
         step(&mut b);
         assert_eq!(b.live_len(), scan(&b), "after step {i}");
+        if i % 3 == 2 {
+            // The count is kept with the entries: right again after reopening.
+            drop(b);
+            b = Bank::open(&dir, &MemoryConfig::default()).unwrap();
+            assert_eq!(b.live_len(), scan(&b), "after step {i}, reopened");
+        }
     }
     let live = b.live_len();
     drop(b);

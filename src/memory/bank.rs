@@ -58,6 +58,9 @@ pub struct Bank {
 }
 
 const UNCOUNTED: usize = usize::MAX;
+/// Meta key of the live count, written in the same transaction as the entries (absent:
+/// not known, counted on first use).
+const LIVE_KEY: &str = "live_count";
 
 fn encode_vector(f: &Features, retrievable: bool) -> Vec<u8> {
     let mut b = Vec::with_capacity(41);
@@ -121,6 +124,7 @@ impl Bank {
         put("schema_version", BANK_SCHEMA_VERSION.to_be_bytes().to_vec())
             .and_then(|_| put("bank_id", bank_id.as_bytes().to_vec()))
             .and_then(|_| put("provenance", serde_json::to_vec(provenance).unwrap_or_default()))
+            .and_then(|_| put(LIVE_KEY, 0u64.to_be_bytes().to_vec()))
             .map_err(|e| BankError::Storage { path: path.display().to_string(), message: e.to_string() })?;
         drop(meta);
         // Keep this handle: a dropped sled Db releases its lock only once its background
@@ -155,7 +159,11 @@ impl Bank {
         let vectors = db.open_tree("vectors").map_err(st)?;
         let journal = db.open_tree("journal").map_err(st)?;
         let data_file = std::fs::OpenOptions::new().read(true).open(path.join("db")).ok();
-        let mut bank = Bank { path: path.to_path_buf(), db, entries, vectors, journal, meta, data_file, index: Index::new(cfg), cfg: cfg.clone(), bank_id, count: 0, live: UNCOUNTED.into() };
+        let live = match meta.get(LIVE_KEY).map_err(st)? {
+            Some(v) if v.len() == 8 => u64::from_be_bytes(v.as_ref().try_into().expect("8 bytes")) as usize,
+            _ => UNCOUNTED,
+        };
+        let mut bank = Bank { path: path.to_path_buf(), db, entries, vectors, journal, meta, data_file, index: Index::new(cfg), cfg: cfg.clone(), bank_id, count: 0, live: live.into() };
         if version < BANK_SCHEMA_VERSION {
             bank.migrate(version)?;
         }
@@ -217,8 +225,11 @@ impl Bank {
         if known != UNCOUNTED {
             return known;
         }
-        let n = self.entries().map(|v| v.iter().filter(|e| !e.is_deleted()).count()).unwrap_or(0);
+        let Ok(all) = self.entries() else { return 0 };
+        let n = all.iter().filter(|e| !e.is_deleted()).count();
         self.live.store(n, Ordering::Relaxed);
+        // Kept for the next opening; every later write updates it with its entries.
+        let _ = self.meta.insert(LIVE_KEY, &(n as u64).to_be_bytes());
         n
     }
 
@@ -286,7 +297,13 @@ impl Bank {
             Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(e))?.to_be_bytes()),
             _ => None,
         };
-        let r: Result<(), TransactionError<()>> = (&self.entries, &self.vectors, &self.journal).transaction(|(te, tv, tj)| {
+        let known = self.live.load(std::sync::atomic::Ordering::Relaxed);
+        let new_live = (known != UNCOUNTED).then(|| known.saturating_add_signed(live_delta));
+        let r: Result<(), TransactionError<()>> = (&self.entries, &self.vectors, &self.journal, &self.meta).transaction(|(te, tv, tj, tm)| {
+            match new_live {
+                Some(n) => tm.insert(LIVE_KEY, &(n as u64).to_be_bytes())?,
+                None => tm.remove(LIVE_KEY)?,
+            };
             for (id, json, vec) in &encoded {
                 te.insert(id.as_bytes(), json.as_slice())?;
                 tv.insert(id.as_bytes(), vec.as_slice())?;
@@ -305,9 +322,7 @@ impl Bank {
         r.map_err(|e| self.storage(format!("{e:?}")))?;
         self.sync()?;
         self.count += new;
-        let _ = self.live.fetch_update(std::sync::atomic::Ordering::Relaxed, std::sync::atomic::Ordering::Relaxed, |n| {
-            (n != UNCOUNTED).then(|| n.saturating_add_signed(live_delta))
-        });
+        self.live.store(new_live.unwrap_or(UNCOUNTED), std::sync::atomic::Ordering::Relaxed);
         for e in list {
             if retrievable(e, &self.cfg) {
                 self.index.insert(&e.id, &e.features);
@@ -442,6 +457,7 @@ impl Bank {
         self.entries.apply_batch(be).map_err(|e| self.storage(e))?;
         self.vectors.apply_batch(bv).map_err(|e| self.storage(e))?;
         self.live.store(UNCOUNTED, std::sync::atomic::Ordering::Relaxed);
+        self.meta.remove(LIVE_KEY).map_err(|e| self.storage(e))?;
         for e in list {
             self.count += 1;
             self.index.insert(&e.id, &e.features);
