@@ -103,6 +103,13 @@ pub struct Planned {
     pub seeds: Vec<u64>,
 }
 
+impl Planned {
+    /// How many of this cell's jobs `shard` runs.
+    pub fn owned_by(&self, shard: crate::shard::Shard) -> usize {
+        shard.owned_in(self.first_index..self.first_index + self.seeds.len())
+    }
+}
+
 /// One evaluated cell (the rows of the shard's jobs only, when sharded).
 pub struct CellResult {
     pub cell: Cell,
@@ -125,13 +132,14 @@ pub fn weights_path(weights: &Path, algo: Algo, scenario: &str) -> PathBuf {
 /// The baselines the table needs: (algorithm, training scenario).
 pub const BASELINES: [(Algo, &str); 3] = [(Algo::Dueling, "vehicle-traffic"), (Algo::Rpf, "vehicle-traffic"), (Algo::Dqn, "single-crossing")];
 
+/// Trained weights and the description beside them are both there.
+fn has_weights(path: &Path) -> bool {
+    path.is_file() && path.with_extension("json").is_file()
+}
+
 /// The weights files that are missing.
 pub fn missing_weights(weights: &Path) -> Vec<PathBuf> {
-    BASELINES
-        .iter()
-        .map(|(a, s)| weights_path(weights, *a, s))
-        .filter(|p| !(p.is_file() && p.with_extension("json").is_file()))
-        .collect()
+    BASELINES.iter().map(|(a, s)| weights_path(weights, *a, s)).filter(|p| !has_weights(p)).collect()
 }
 
 /// The whole grid in run order: the baseline cells, then each model's cells; policies
@@ -173,7 +181,7 @@ pub fn ensure_weights(
 ) -> Result<(), String> {
     for (algo, scenario) in BASELINES {
         let path = weights_path(&spec.weights, algo, scenario);
-        if path.is_file() && path.with_extension("json").is_file() {
+        if has_weights(&path) {
             progress(&format!("reusing {}", path.display()));
             continue;
         }
@@ -213,7 +221,7 @@ pub fn run_cells(
     for p in planned {
         let cell = &p.cell;
         let cfg = cell_config(config, spec.llm_decisions, cell);
-        let owned = (0..p.seeds.len()).filter(|i| spec.shard.owns(p.first_index + i)).count();
+        let owned = p.owned_by(spec.shard);
         if owned == 0 {
             out.push(CellResult { cell: cell.clone(), index: p.index, rows: Vec::new() });
             continue;
@@ -476,19 +484,8 @@ pub const TRAJECTORIES: &str = "trajectories.jsonl";
 /// rows.jsonl and trajectories.jsonl: what `merge` rebuilds the tables and plots from.
 pub fn write_shard_files(out: &Path, rows: &[EpisodeRow], trajectories: &[Trajectory]) -> std::io::Result<()> {
     std::fs::create_dir_all(out)?;
-    let lines = |items: Vec<String>| items.into_iter().map(|l| l + "\n").collect::<String>();
-    std::fs::write(out.join(crate::report::ROWS), lines(rows.iter().map(|r| serde_json::to_string(r).unwrap_or_default()).collect()))?;
-    std::fs::write(out.join(TRAJECTORIES), lines(trajectories.iter().map(|t| serde_json::to_string(t).unwrap_or_default()).collect()))
-}
-
-fn read_trajectories(dir: &Path) -> Result<Vec<Trajectory>, String> {
-    let path = dir.join(TRAJECTORIES);
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(n, l)| serde_json::from_str(l).map_err(|e| format!("{}:{}: {e}", path.display(), n + 1)))
-        .collect()
+    crate::report::write_jsonl(&out.join(crate::report::ROWS), rows)?;
+    crate::report::write_jsonl(&out.join(TRAJECTORIES), trajectories)
 }
 
 /// Everything the experiments' results depend on, by part, for the shard manifest.
@@ -529,7 +526,7 @@ pub fn grid_description(
 /// Combine checked `experiments` shards into `out`: the same table, CSV and plots as
 /// one unsharded run. Returns table.md and latency.md.
 pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, crate::shard::MergeError> {
-    use crate::shard::{Manifest, MergeError, Shard};
+    use crate::shard::MergeError;
     let first = &shards.first().ok_or_else(|| MergeError("no shards to merge".into()))?.manifest;
     let part = |k: &str| first.grid.get(k).cloned().unwrap_or_default();
     let bad = |k: &str| MergeError(format!("{}: the manifest's grid has no valid `{k}`", shards[0].dir.display()));
@@ -542,26 +539,21 @@ pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, cr
         return Err(MergeError(format!("the shards' grid has {} episodes but this build plans {}", first.grid_jobs, plan_jobs(&planned))));
     }
     let rows = crate::shard::collect_rows(shards)?;
-    crate::shard::prepare_out(out, &shards[0])?;
-    let mut results = regroup(&planned, rows.clone()).map_err(MergeError)?;
     let mut trajectories = Vec::new();
     for s in shards {
-        trajectories.extend(read_trajectories(&s.dir).map_err(MergeError)?);
+        trajectories.extend(crate::report::read_jsonl::<Trajectory>(&s.dir.join(TRAJECTORIES)).map_err(MergeError)?);
     }
-    table_order(&mut results);
     trajectory_order(&planned, &mut trajectories);
-    let md = write_outputs(out, &results, &trajectories, seeds.len(), llm_seeds.len()).map_err(MergeError)?;
+    crate::shard::prepare_out(out, &shards[0])?;
     let io = |e: std::io::Error| MergeError(format!("cannot write into {}: {e}", out.display()));
     write_shard_files(out, &rows, &trajectories).map_err(io)?;
+    let mut results = regroup(&planned, rows).map_err(MergeError)?;
+    table_order(&mut results);
+    let md = write_outputs(out, &results, &trajectories, seeds.len(), llm_seeds.len()).map_err(MergeError)?;
     let mut cached = 0;
     for s in shards {
         cached += crate::shard::link_tree(&s.dir.join("cache"), &out.join("cache")).map_err(io)?;
     }
-    let mut m = Manifest::new("experiments", first.grid.clone(), Shard::WHOLE, first.grid_jobs);
-    m.crosswalk_build = first.crosswalk_build.clone();
-    m.simulator = first.simulator.clone();
-    m.finished = true;
-    m.wall = serde_json::json!({ "merged_from": shards.len(), "cached_answers": cached });
-    m.write(out).map_err(io)?;
+    first.merged(serde_json::json!({ "merged_from": shards.len(), "cached_answers": cached })).write(out).map_err(io)?;
     Ok(md)
 }

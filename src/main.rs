@@ -489,7 +489,7 @@ fn cmd_batch(
     let client = connection.as_ref().map(|c| c.client.clone());
     let memory = setup.memory(&args.memory)?;
     let grid_jobs = scenarios.len() * policies.len() * seeds.len();
-    let total = (0..grid_jobs).filter(|&i| shard.owns(i)).count() as u64;
+    let total = shard.owned_in(0..grid_jobs) as u64;
     let bar = indicatif::ProgressBar::new(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}")
@@ -516,7 +516,7 @@ fn cmd_batch(
         // The shard folder is ours: old sessions would be merged with the new ones.
         let _ = std::fs::remove_dir_all(out.join("sessions"));
     }
-    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    save_manifest(&manifest, out)?;
     if shard.count > 1 {
         eprintln!("shard {} of the grid: {total} of {grid_jobs} episodes, into {}", shard.label(), out.display());
     }
@@ -537,17 +537,16 @@ fn cmd_batch(
     let bank = memory.as_ref().map(|m| m.info());
     let mut wall = report::RunWall { elapsed_s: started.elapsed().as_secs_f64(), ..Default::default() };
     if let Some(c) = &client {
-        wall.extra.insert("endpoints".into(), serde_json::to_value(c.endpoint_counts())?);
+        let endpoints = serde_json::to_value(c.endpoint_counts())?;
+        wall.extra.insert("endpoints".into(), endpoints.clone());
+        manifest.wall["endpoints"] = endpoints;
     }
     let conds = report::write_all(out, &rows, &seeds, &simulator, bank.as_ref(), &wall)
         .with_context(|| format!("cannot write results into {}", out.display()))?;
     manifest.simulator = simulator.clone();
     manifest.finished = true;
     manifest.wall["elapsed_s"] = wall.elapsed_s.into();
-    if let Some(c) = &client {
-        manifest.wall["endpoints"] = serde_json::to_value(c.endpoint_counts())?;
-    }
-    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    save_manifest(&manifest, out)?;
     print!("{}", report::summary_markdown(&conds));
     println!(
         "{} episodes in {:.1} s ({simulator}); results in {}",
@@ -861,6 +860,11 @@ fn cmd_train(algo: &str, scenario: &str, steps: u64, out: &Path, seed: u64, comm
     Ok(())
 }
 
+/// Write a shard's manifest into its folder.
+fn save_manifest(m: &Manifest, out: &Path) -> Result<()> {
+    m.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))
+}
+
 /// The shard from --shard, or from the cluster engine's environment.
 fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
     Ok(match shard {
@@ -869,9 +873,9 @@ fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
     })
 }
 
-#[derive(Clone, Copy)]
 struct ExperimentArgs<'a> {
     quick: bool,
+    /// Model specs, a pool's URLs joined back (see `join_pools`).
     models: &'a [String],
     seeds: Option<u64>,
     llm_seeds: Option<u64>,
@@ -901,11 +905,9 @@ fn join_pools(parts: &[String]) -> Vec<String> {
 
 fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     use crosswalk::experiments as ex;
-    let models = join_pools(a.models);
-    for m in &models {
+    for m in a.models {
         llm::LlmSpec::parse(m).map_err(|e| UsageError(format!("--models: {e}")))?;
     }
-    let a = &ExperimentArgs { models: &models, ..*a };
     let mut setup = Setup::new(common)?;
     let prompts = setup.prompts()?;
     let shard = shard_arg(a.shard)?;
@@ -945,12 +947,11 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     for stale in [crosswalk::report::ROWS, ex::TRAJECTORIES] {
         let _ = std::fs::remove_file(out.join(stale));
     }
-    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    save_manifest(&manifest, out)?;
     if spec.shard.count > 1 {
         say(&format!("shard {}: {} of {} episodes", spec.shard.label(), manifest.jobs, manifest.grid_jobs));
         setup.config.llm.shard_cache = Some(out.join("cache"));
     }
-    let owns_any = |cells: &[ex::Planned]| cells.iter().any(|p| (0..p.seeds.len()).any(|i| spec.shard.owns(p.first_index + i)));
     let mut results = Vec::new();
     let launch = |w: usize| {
         SumoSim::launch_worker(&setup.config, &setup.net_dir(), spec.shard.index * spec.concurrency + w, spec.concurrency > 1 || spec.shard.count > 1)
@@ -962,12 +963,11 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
             .map_err(|e| anyhow::anyhow!(e))?,
     );
     let mut trajectories = ex::trajectory_runs(&spec, &baselines, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy);
-    let mut simulator = sim.version();
     let mut endpoints = Vec::new();
     // One model server per model spec, connected only when the shard runs its cells.
     for model in a.models {
         let mine: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.as_ref() == Some(model)).cloned().collect();
-        if !owns_any(&mine) {
+        if mine.iter().all(|p| p.owned_by(spec.shard) == 0) {
             continue;
         }
         let mut cfg = setup.config.clone();
@@ -980,21 +980,20 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
         trajectories.extend(ex::trajectory_runs(&spec, &mine, &cfg, &prompts, &setup.catalog, &banks, &mut sim, &make));
         endpoints.extend(client.endpoint_counts());
     }
-    simulator.clone_from(&sim.version());
     let mut rows: Vec<report::EpisodeRow> = results.iter().flat_map(|r| r.rows.iter().cloned()).collect();
     rows.sort_by_key(|r| r.index);
+    ex::trajectory_order(&planned, &mut trajectories);
     ex::write_shard_files(out, &rows, &trajectories).with_context(|| format!("cannot write into {}", out.display()))?;
     if spec.shard.count == 1 {
         ex::table_order(&mut results);
-        ex::trajectory_order(&planned, &mut trajectories);
         let md = ex::write_outputs(out, &results, &trajectories, spec.seeds.len(), spec.llm_seeds.len()).map_err(|e| anyhow::anyhow!(e))?;
         print!("{md}");
     }
-    manifest.simulator = simulator;
+    manifest.simulator = sim.version();
     manifest.finished = true;
     manifest.wall["elapsed_s"] = started.elapsed().as_secs_f64().into();
     manifest.wall["endpoints"] = serde_json::to_value(&endpoints)?;
-    manifest.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))?;
+    save_manifest(&manifest, out)?;
     if spec.shard.count > 1 {
         println!("shard {} written to {} in {:.0} s; merge the shards with `crosswalk merge {} --out DIR`", spec.shard.label(), out.display(), started.elapsed().as_secs_f64(), a.out.display());
     } else {
@@ -1123,9 +1122,10 @@ fn main() -> ExitCode {
         Command::Merge { dirs, out, check } => cmd_merge(dirs, out.as_deref(), *check),
         Command::Scenarios { common } => cmd_scenarios(common),
         Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, weights, shard, train_only, common } => {
+            let models = join_pools(models);
             let a = ExperimentArgs {
                 quick: *quick,
-                models,
+                models: &models,
                 seeds: *seeds,
                 llm_seeds: *llm_seeds,
                 train_steps: *train_steps,

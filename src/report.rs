@@ -248,8 +248,12 @@ pub const ROWS: &str = "rows.jsonl";
 
 /// Read the rows a batch wrote.
 pub fn read_rows(dir: &Path) -> Result<Vec<EpisodeRow>, String> {
-    let path = dir.join(ROWS);
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    read_jsonl(&dir.join(ROWS))
+}
+
+/// One JSON object a line; errors name the file, the line and the field.
+pub fn read_jsonl<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
@@ -258,6 +262,16 @@ pub fn read_rows(dir: &Path) -> Result<Vec<EpisodeRow>, String> {
             serde_path_to_error::deserialize(de).map_err(|e| format!("{}:{}: {}: {}", path.display(), n + 1, e.path(), e.inner()))
         })
         .collect()
+}
+
+/// Write one JSON object a line.
+pub fn write_jsonl<T: Serialize>(path: &Path, items: &[T]) -> std::io::Result<()> {
+    let mut lines = String::new();
+    for item in items {
+        lines.push_str(&serde_json::to_string(item)?);
+        lines.push('\n');
+    }
+    std::fs::write(path, lines)
 }
 
 /// Wall-time figures of a whole run, for results.json.
@@ -296,12 +310,7 @@ pub fn write_all(
         },
     };
     std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(&results)? + "\n")?;
-    let mut lines = String::new();
-    for r in rows {
-        lines.push_str(&serde_json::to_string(r)?);
-        lines.push('\n');
-    }
-    std::fs::write(dir.join(ROWS), lines)?;
+    write_jsonl(&dir.join(ROWS), rows)?;
     let mut w = csv::Writer::from_path(dir.join("episodes.csv"))?;
     w.write_record([
         "scenario", "policy", "seed", "outcome", "success", "steps", "sim_time", "avg_speed", "min_ped_distance",

@@ -70,6 +70,11 @@ impl Shard {
         i % self.count == self.index
     }
 
+    /// How many of the jobs in `range` this shard runs.
+    pub fn owned_in(&self, range: std::ops::Range<usize>) -> usize {
+        range.filter(|&i| self.owns(i)).count()
+    }
+
     /// The folder a shard writes into, below the run's `--out`.
     pub fn dir_name(&self) -> String {
         format!("shard-{:03}-of-{:03}", self.index, self.count)
@@ -80,9 +85,13 @@ impl Shard {
     }
 }
 
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// Hex SHA-256 of bytes.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    hex(&Sha256::digest(bytes))
 }
 
 /// Hash of the files in a folder (names and contents, sorted by name), e.g. prompts/.
@@ -96,7 +105,7 @@ pub fn hash_dir(dir: &Path) -> std::io::Result<String> {
         h.update(std::fs::read(&p)?);
         h.update([0]);
     }
-    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+    Ok(hex(&h.finalize()))
 }
 
 /// What a shard says about itself.
@@ -126,7 +135,7 @@ pub const MANIFEST: &str = "manifest.json";
 impl Manifest {
     pub fn new(kind: &str, grid: BTreeMap<String, serde_json::Value>, shard: Shard, grid_jobs: usize) -> Manifest {
         let fingerprint = sha256_hex(serde_json::to_string(&grid).unwrap_or_default().as_bytes());
-        let jobs = (0..grid_jobs).filter(|&i| shard.owns(i)).count();
+        let jobs = shard.owned_in(0..grid_jobs);
         Manifest {
             kind: kind.into(),
             crosswalk_build: BUILD.into(),
@@ -138,6 +147,17 @@ impl Manifest {
             simulator: String::new(),
             finished: false,
             wall: serde_json::json!({ "started_unix_ms": crate::session::unix_ms() }),
+        }
+    }
+
+    /// The manifest of the merge of this manifest's grid: one whole, finished shard.
+    pub fn merged(&self, wall: serde_json::Value) -> Manifest {
+        Manifest {
+            shard: Shard::WHOLE,
+            jobs: self.grid_jobs,
+            finished: true,
+            wall,
+            ..self.clone()
         }
     }
 
@@ -455,12 +475,7 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
         sessions += link_tree(&s.dir.join("sessions"), &out.join("sessions")).map_err(io)?;
         cached += link_tree(&s.dir.join("cache"), &out.join("cache")).map_err(io)?;
     }
-    let mut m = Manifest::new("batch", first.grid.clone(), Shard::WHOLE, first.grid_jobs);
-    m.crosswalk_build = first.crosswalk_build.clone();
-    m.simulator = first.simulator.clone();
-    m.finished = true;
-    m.wall = serde_json::json!({ "merged_from": shards.len(), "elapsed_s": wall.elapsed_s });
-    m.write(out).map_err(io)?;
+    first.merged(serde_json::json!({ "merged_from": shards.len(), "elapsed_s": wall.elapsed_s })).write(out).map_err(io)?;
     Ok(Merged { conditions, episodes: rows.len(), sessions, cached })
 }
 

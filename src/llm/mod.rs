@@ -392,7 +392,10 @@ impl LlmClient {
             };
             match self.runtime.block_on(fut) {
                 Ok(llama_cpp) => m.endpoint.llama_cpp |= llama_cpp,
-                Err(message) => failed.push(LlmSetupError::Unreachable { url: ep.url.clone(), message }),
+                Err(message) => {
+                    failed.push(LlmSetupError::Unreachable { url: ep.url.clone(), message });
+                    m.take_out();
+                }
             }
         }
         // One model behind every server: what one says of its kind holds for all.
@@ -411,9 +414,6 @@ impl LlmClient {
         }
         for e in &failed {
             eprintln!("warning: {e}; it is left out of the pool and tried again later");
-            if let LlmSetupError::Unreachable { url, .. } = e {
-                self.members.iter().filter(|m| &m.endpoint.url == url).for_each(Member::take_out);
-            }
         }
         Ok(())
     }

@@ -283,13 +283,16 @@ impl Bank {
                 Ok((e.id.clone(), json, encode_vector(&e.features, retrievable(e, &self.cfg))))
             })
             .collect::<Result<_, BankError>>()?;
-        let new = list.iter().filter(|e| !self.contains(&e.id)).count();
-        // How the live count changes: +1 for a new live entry, ±1 for a removal or an undo.
-        let mut live_delta: isize = 0;
+        // New entries, and how the live count changes: +1 for a new live entry, ±1 for a
+        // removal or an undo.
+        let (mut new, mut live_delta) = (0, 0isize);
         for e in list {
             let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(x))? {
                 Some(v) => serde_json::from_slice::<Entry>(&v).map(|old| !old.is_deleted()).unwrap_or(true),
-                None => false,
+                None => {
+                    new += 1;
+                    false
+                }
             };
             live_delta += (!e.is_deleted()) as isize - was_live as isize;
         }
