@@ -245,7 +245,7 @@ pub fn grid_description(
     g.insert("scenarios".into(), serde_json::to_value(spec.scenarios).map_err(|e| e.to_string())?);
     let mut policies = Vec::new();
     for p in spec.policies {
-        let file = p.split_once(':').map(|(_, f)| f);
+        let file = crate::policy::spec_file(p);
         let hash = match file {
             Some(f) => Some(crate::shard::sha256_hex(&std::fs::read(f).map_err(|e| format!("policy `{p}`: cannot read {f}: {e}"))?)),
             None => None,

@@ -131,6 +131,7 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
                 perception_range: config.episode.perception_range,
                 pedestrians: &s.peds,
                 vehicles: &s.vehicles,
+                parked: &ep.instance.parked,
             });
             let prompt = prompts.render(&obs, lanes, &config.episode.instruction, horizon, &[]).expect("renders");
             let parsed = parse(&s.raw);

@@ -6,7 +6,7 @@
 use crate::action::Action;
 use crate::config::Config;
 use crate::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
-use crate::observe::{ego_rect, observe, Observation, ObserveInput};
+use crate::observe::{ego_rect, in_sight, observe, parked_rect, Observation, ObserveInput};
 use crate::parser::{parse, Parsed, ParseStatus};
 use crate::planner::Planner;
 use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
@@ -29,6 +29,10 @@ pub enum EpisodeError {
     Prompt(#[from] PromptError),
     #[error("cannot write the session: {0}")]
     Record(#[from] std::io::Error),
+}
+
+fn vehicle_rect(v: &Vehicle) -> crate::geometry::Rect {
+    crate::geometry::Rect { center: Vector2::new(v.x, v.y), heading: v.heading, length: v.length, width: v.width }
 }
 
 /// Farther than this from where we put it, SUMO did not place the ego as asked.
@@ -55,7 +59,8 @@ impl<'a> Episode<'a> {
         let instance = scenario.instantiate(seed, road);
         let start_speed = instance.ego_start_speed.unwrap_or(config.ego.start_speed);
         let planner = Planner::new(&config.ego, road, start_speed);
-        let actors: Vec<PedestrianActor> = instance.pedestrians.iter().cloned().map(PedestrianActor::new).collect();
+        let v_max = config.ego.speed_limit;
+        let actors: Vec<PedestrianActor> = instance.pedestrians.iter().cloned().map(|p| PedestrianActor::new(p, v_max)).collect();
         let crossing_lines = actors.iter().map(|a| a.plan.x).collect();
         Episode {
             config,
@@ -108,7 +113,23 @@ impl<'a> Episode<'a> {
             perception_range: self.config.episode.perception_range,
             pedestrians: &peds,
             vehicles: &self.vehicles,
+            parked: &self.instance.parked,
         })
+    }
+
+    /// Pedestrians in perception range that the driver cannot see (behind a parked
+    /// vehicle), as they truly are.
+    pub fn unseen(&self) -> Vec<Pedestrian> {
+        let ego = &self.planner.ego;
+        self.actors
+            .iter()
+            .map(|a| &a.state)
+            .filter(|p| {
+                (p.x - ego.x).hypot(p.y - ego.y) <= self.config.episode.perception_range
+                    && !in_sight(ego, p, &self.instance.parked)
+            })
+            .cloned()
+            .collect()
     }
 
     pub fn prompt(&self, prompts: &PromptSet, obs: &Observation, examples: &[Example]) -> Result<Prompt, PromptError> {
@@ -171,8 +192,15 @@ impl<'a> Episode<'a> {
         self.metrics.update(self.time, &ego, &peds, &self.crossing_lines, &started);
         let rect = ego_rect(&ego);
         let hit = peds.iter().find(|p| crate::geometry::rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius));
+        let parked_hit = self.instance.parked.iter().find(|v| crate::geometry::rects_overlap(&rect, &parked_rect(v)));
         let outcome = if let Some(p) = hit {
             Some(Outcome::Collision { with: p.id.clone(), agent: "pedestrian".into() })
+        } else if let Some(v) = parked_hit {
+            Some(Outcome::Collision { with: v.id.clone(), agent: "parked vehicle".into() })
+        } else if let Some(v) = self.vehicles.iter().find(|v| crate::geometry::rects_overlap(&rect, &vehicle_rect(v))) {
+            // SUMO sees a collision only between vehicles on one lane; footprints tell it
+            // during a lane change too.
+            Some(Outcome::Collision { with: v.id.clone(), agent: "vehicle".into() })
         } else if report.colliding.iter().any(|id| id == "ego") {
             let other = report.colliding.iter().find(|id| *id != "ego").cloned().unwrap_or_default();
             Some(Outcome::Collision { with: other, agent: "vehicle".into() })
@@ -242,6 +270,7 @@ struct Requested {
     request_ms: f64,
     index: u32,
     obs: Observation,
+    unseen: Vec<Pedestrian>,
     prompt: Prompt,
     neighbours: Vec<Neighbour>,
     pending: Pending,
@@ -289,10 +318,10 @@ pub fn run_episode(
                 let t_request = Instant::now();
                 let pending = policy.request(&DecisionInput { index: requests, obs: &obs, prompt: &prompt, road: &road, horizon: ep.horizon() })?;
                 let request_ms = t_request.elapsed().as_secs_f64() * 1e3;
-                let now = Requested { request_ms, index: requests, obs, prompt, neighbours, pending };
+                let now = Requested { request_ms, index: requests, obs, unseen: ep.unseen(), prompt, neighbours, pending };
                 requests += 1;
                 let due = if pipelined { in_flight.replace(now) } else { Some(now) };
-                if let Some(Requested { request_ms, index, obs, prompt, neighbours, pending }) = due {
+                if let Some(Requested { request_ms, index, obs, unseen, prompt, neighbours, pending }) = due {
                     let t = Instant::now();
                     let mut proposal = pending.wait();
                     let waited_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -304,7 +333,7 @@ pub fn run_episode(
                     stats.prompt_tokens.extend(proposal.prompt_tokens);
                     stats.completion_tokens.extend(proposal.completion_tokens);
                     stats.cache_hits += proposal.cached as u32;
-                    let record = decision_record(&ep, (index, obs, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
+                    let record = decision_record(&ep, (index, obs, unseen, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
                     recorder.record(&Record::Decision(Box::new(record)))?;
                     ep.apply(&parsed, cause.as_deref());
                 }
@@ -334,7 +363,7 @@ pub fn run_episode(
 
 pub fn decision_record(
     ep: &Episode,
-    (index, obs, prompt, neighbours): (u32, Observation, Prompt, Vec<Neighbour>),
+    (index, obs, unseen, prompt, neighbours): (u32, Observation, Vec<Pedestrian>, Prompt, Vec<Neighbour>),
     proposal: &Proposal,
     parsed: &Parsed,
     fallback_cause: Option<String>,
@@ -350,6 +379,8 @@ pub fn decision_record(
         targets: ep.planner.targets,
         pedestrians: obs.pedestrians,
         vehicles: obs.vehicles,
+        parked: obs.parked,
+        unseen,
         features: obs.features,
         neighbours,
         prompt,
@@ -387,7 +418,7 @@ pub fn actions(records: &[Record]) -> Vec<(u32, Action)> {
 mod tests {
     use super::*;
     use crate::policy::{Constant, Expert};
-    use crate::session::{without_wall, MemoryRecorder};
+    use crate::session::{without_wall, Decision, MemoryRecorder};
     use crate::sim::FreeSim;
     use std::path::Path;
 
@@ -407,7 +438,7 @@ mod tests {
             let mut sim = FreeSim::new(0.1);
             let r = run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut MemoryRecorder::default()).unwrap();
             expert_ok += r.metrics.success as u32;
-            let r = run_episode(&ctx, seed, &mut sim, &mut Constant, &mut MemoryRecorder::default()).unwrap();
+            let r = run_episode(&ctx, seed, &mut sim, &mut Constant::default(), &mut MemoryRecorder::default()).unwrap();
             constant_hits += matches!(r.outcome, Outcome::Collision { .. }) as u32;
         }
         assert_eq!(expert_ok, 10);
@@ -426,5 +457,42 @@ mod tests {
         let (a, b) = (run(), run());
         assert!(a.len() > 10);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn an_occluded_child_is_absent_from_prompt_and_features_until_it_is_in_sight() {
+        let (config, prompts, _) = setup();
+        let scenario = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/occluded-child.toml"))).unwrap();
+        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+        let mut rec = MemoryRecorder::default();
+        let r = run_episode(&ctx, 3, &mut FreeSim::new(0.1), &mut Expert::default(), &mut rec).unwrap();
+        assert!(r.metrics.success, "{:?}", r.outcome);
+        let decisions: Vec<&Decision> = rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
+        let hidden: Vec<&&Decision> = decisions.iter().filter(|d| !d.unseen.is_empty()).collect();
+        let seen: Vec<&&Decision> = decisions.iter().filter(|d| !d.pedestrians.is_empty()).collect();
+        assert!(!hidden.is_empty() && !seen.is_empty(), "hidden at {} and seen at {} decisions", hidden.len(), seen.len());
+        for d in &hidden {
+            assert!(d.pedestrians.is_empty() && d.features.is_none(), "step {}: a hidden child leaks into the observation", d.step);
+            assert!(!d.prompt.user.contains("ped0"), "step {}: {}", d.step, d.prompt.user);
+            assert!(d.prompt.user.contains("it blocks the view behind it"), "the prompt names the parked cars: {}", d.prompt.user);
+        }
+        let first_seen = seen[0];
+        assert!(first_seen.step > hidden[0].step, "hidden first, then seen");
+        assert!(first_seen.prompt.user.contains("ped0:") && first_seen.features.is_some(), "{}", first_seen.prompt.user);
+        // Seen once it has stepped past the parked cars' road-side edge.
+        assert!(first_seen.pedestrians[0].y.abs() < 3.0, "{:?}", first_seen.pedestrians[0]);
+    }
+
+    #[test]
+    fn hitting_a_parked_car_is_a_collision() {
+        let (config, prompts, _) = setup();
+        let scenario = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/occluded-child.toml"))).unwrap();
+        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+        // A seed whose parked cars stand at the south kerb: keeping right runs into the
+        // first of them long before the child steps out.
+        let road = Road::reference();
+        let seed = (1..50).find(|&s| scenario.instantiate(s, &road).parked[0].y < 0.0).unwrap();
+        let r = run_episode(&ctx, seed, &mut FreeSim::new(0.1), &mut Constant(Action::TurnRight), &mut MemoryRecorder::default()).unwrap();
+        assert_eq!(r.outcome, Outcome::Collision { with: "parked0".into(), agent: "parked vehicle".into() });
     }
 }

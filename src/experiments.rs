@@ -27,7 +27,16 @@ pub struct Cell {
     pub model: Option<String>,
     pub memory: Option<&'static str>,
     pub paper_model: &'static str,
-    pub paper: f64,
+    /// The reference's figure, where it reports one.
+    pub paper: Option<f64>,
+}
+
+/// A policy as the tables name it: without the weights file of a trained baseline.
+fn policy_name(spec: &str) -> String {
+    match crate::policy::spec_file(spec) {
+        Some(_) => spec.split(':').next().unwrap_or("").to_string(),
+        None => spec.to_string(),
+    }
 }
 
 /// Reference success rates (design §7) for a reference model name.
@@ -50,8 +59,15 @@ pub fn cells(models: &[String]) -> Vec<Cell> {
         model: model.map(String::from),
         memory,
         paper_model: pm,
-        paper,
+        paper: (!paper.is_nan()).then_some(paper),
     };
+    // The gate every scenario must pass (design §3): the rule-based expert and the five
+    // blind drivers on the table's main scenario, so each figure below has its floor.
+    v.push(cell("0 gate", "rule-based expert (yields)", "single-crossing", "expert", None, None, "–", f64::NAN));
+    for blind in crate::policy::Constant::all() {
+        let cond = format!("blind: always {}", blind.0.name());
+        v.push(cell("0 gate", &cond, "single-crossing", &blind.spec(), None, None, "–", f64::NAN));
+    }
     for m in models {
         v.push(cell("1 unseen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, "gemma3:27b", 68.0));
     }
@@ -298,23 +314,23 @@ fn pct(v: Option<f64>) -> String {
 pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds: usize) -> std::io::Result<String> {
     std::fs::create_dir_all(out)?;
     let mut md = String::new();
-    let _ = writeln!(md, "# Reference table, reproduced\n\n{seeds} seeds per baseline condition, {llm_seeds} per model condition (`episodes`; `truncated` counts episodes stopped at the decision limit, which are not successes). `ours` is the success rate (collision-free finish) with its Wilson 95% interval; `paper` is the reference value for the model or baseline named in `paper model`.\n");
-    let _ = writeln!(md, "| experiment | condition | scenario | ours: policy | ours % | 95% CI | paper model | paper % | episodes | truncated | min ped dist m | min lateral m |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "# Reference table, reproduced\n\n{seeds} seeds per baseline condition, {llm_seeds} per model condition (`episodes`; `truncated` counts episodes stopped at the decision limit, which are not successes). `ours` is the success rate (collision-free finish) with its Wilson 95% interval; `safe %` is success without a near miss (a pedestrian within 1 m of the footprint, or TTC below 1 s), `near miss %` the share of collision-free episodes with one; `paper` is the reference value for the model or baseline named in `paper model`.\n");
+    let _ = writeln!(md, "| experiment | condition | scenario | ours: policy | ours % | 95% CI | safe % | 95% CI | near miss % | paper model | paper % | episodes | truncated | min ped dist m | min lateral m |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = csv::Writer::from_path(out.join("table.csv"))?;
-    csv.write_record(["experiment", "condition", "scenario", "policy", "model", "success", "ci_low", "ci_high", "paper_model", "paper", "episodes", "truncated", "errors", "min_ped_distance_mean", "min_lateral_mean"])?;
+    csv.write_record(["experiment", "condition", "scenario", "policy", "model", "success", "ci_low", "ci_high", "safe_success", "safe_ci_low", "safe_ci_high", "near_miss", "near_miss_ci_low", "near_miss_ci_high", "paper_model", "paper", "episodes", "truncated", "errors", "min_ped_distance_mean", "min_lateral_mean"])?;
     for r in results {
         let c = &r.cell;
         let rows: Vec<&EpisodeRow> = r.rows.iter().collect();
         let a = aggregate(c.scenario, &c.policy, &rows);
         let who = match &c.model {
             Some(m) => format!("llm ({m})"),
-            None => c.policy.split(':').next().unwrap_or("").to_string(),
+            None => policy_name(&c.policy),
         };
         let f2 = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.2}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {}–{} | {} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {}–{} | {} | {}–{} | {} | {} | {} | {} | {} | {} | {} |",
             c.experiment,
             c.condition,
             c.scenario,
@@ -322,8 +338,12 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
             pct(a.success_rate),
             pct(a.success_ci_low),
             pct(a.success_ci_high),
+            pct(a.safe_success_rate),
+            pct(a.safe_success_ci_low),
+            pct(a.safe_success_ci_high),
+            pct(a.near_miss_rate),
             c.paper_model,
-            c.paper,
+            c.paper.map_or("–".into(), |p| format!("{p:.1}")),
             a.episodes,
             a.truncated,
             f2(a.min_ped_distance_mean),
@@ -339,8 +359,14 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
             o(a.success_rate),
             o(a.success_ci_low),
             o(a.success_ci_high),
+            o(a.safe_success_rate),
+            o(a.safe_success_ci_low),
+            o(a.safe_success_ci_high),
+            o(a.near_miss_rate),
+            o(a.near_miss_ci_low),
+            o(a.near_miss_ci_high),
             c.paper_model.to_string(),
-            format!("{:.1}", c.paper),
+            c.paper.map_or(String::new(), |p| format!("{p:.1}")),
             a.episodes.to_string(),
             a.truncated.to_string(),
             a.errors.to_string(),
@@ -358,7 +384,7 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
     for r in results {
         let who = match &r.cell.model {
             Some(m) => format!("llm ({m})"),
-            None => r.cell.policy.split(':').next().unwrap_or("").to_string(),
+            None => policy_name(&r.cell.policy),
         };
         let lat: Vec<f64> = r.rows.iter().flat_map(|row| row.stats.latencies_ms.iter().copied()).collect();
         match by_policy.iter_mut().find(|(p, _)| *p == who) {

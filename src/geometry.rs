@@ -116,6 +116,55 @@ fn ray_circle_entry(p: Vector2<f64>, v: Vector2<f64>, c: Vector2<f64>, r: f64) -
     (t >= 0.0).then_some(t)
 }
 
+/// Whether the segment from `a` to `b` passes through the rectangle (Liang–Barsky
+/// clipping in the rectangle's frame).
+pub fn segment_hits_rect(rect: &Rect, a: Vector2<f64>, b: Vector2<f64>) -> bool {
+    let (p, q) = (rect.into_local(a), rect.into_local(b));
+    let d = q - p;
+    let h = rect.half();
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (start, delta, half) in [(p.x, d.x, h.x), (p.y, d.y, h.y)] {
+        if delta.abs() < 1e-12 {
+            if start.abs() > half {
+                return false;
+            }
+            continue;
+        }
+        let (mut ta, mut tb) = ((-half - start) / delta, (half - start) / delta);
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        t0 = t0.max(ta);
+        t1 = t1.min(tb);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// Whether two rectangles overlap (separating-axis test).
+pub fn rects_overlap(a: &Rect, b: &Rect) -> bool {
+    let corners = |r: &Rect| {
+        let h = r.half();
+        let rot = Rotation2::new(r.heading);
+        [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)].map(|(sx, sy)| r.center + rot * Vector2::new(sx * h.x, sy * h.y))
+    };
+    let (ca, cb) = (corners(a), corners(b));
+    for r in [a, b] {
+        for axis in [Vector2::new(r.heading.cos(), r.heading.sin()), Vector2::new(-r.heading.sin(), r.heading.cos())] {
+            let span = |cs: &[Vector2<f64>; 4]| {
+                cs.iter().map(|c| c.dot(&axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+            };
+            let ((a0, a1), (b0, b1)) = (span(&ca), span(&cb));
+            if a1 < b0 || b1 < a0 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,5 +262,29 @@ mod tests {
                 other => panic!("mismatch {other:?} for {p:?} {v:?}"),
             }
         }
+    }
+
+    #[test]
+    fn segments_through_and_past_a_rectangle() {
+        let r = Rect { center: Vector2::new(10.0, -3.7), heading: 0.0, length: 4.5, width: 1.8 };
+        // Across it, into it, above it, parallel beside it.
+        assert!(segment_hits_rect(&r, Vector2::new(0.0, 0.0), Vector2::new(14.0, -5.5)));
+        assert!(segment_hits_rect(&r, Vector2::new(0.0, -3.7), Vector2::new(10.0, -3.7)));
+        assert!(!segment_hits_rect(&r, Vector2::new(0.0, 0.0), Vector2::new(14.0, -2.0)));
+        assert!(!segment_hits_rect(&r, Vector2::new(0.0, -2.7), Vector2::new(20.0, -2.7)));
+        assert!(!segment_hits_rect(&r, Vector2::new(0.0, 0.0), Vector2::new(5.0, -5.0)), "stops short");
+        let turned = Rect { heading: std::f64::consts::FRAC_PI_2, ..r };
+        assert!(segment_hits_rect(&turned, Vector2::new(10.0, 0.0), Vector2::new(10.0, -1.6)), "reaches its end at y = -1.45");
+    }
+
+    #[test]
+    fn rectangles_overlap_by_separating_axes() {
+        let a = Rect { center: Vector2::new(0.0, 0.0), heading: 0.0, length: 4.5, width: 1.8 };
+        let b = Rect { center: Vector2::new(4.0, 1.5), heading: 0.0, length: 4.5, width: 1.8 };
+        assert!(rects_overlap(&a, &b));
+        assert!(!rects_overlap(&a, &Rect { center: Vector2::new(4.0, 1.9), ..b }));
+        assert!(!rects_overlap(&a, &Rect { center: Vector2::new(4.6, 0.0), ..b }));
+        let rotated = Rect { center: Vector2::new(3.5, 0.0), heading: 0.7, ..b };
+        assert!(rects_overlap(&a, &rotated));
     }
 }

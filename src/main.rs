@@ -79,7 +79,8 @@ enum Command {
         scenario: String,
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// expert, constant, llm, or replay:SESSION.jsonl
+        /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
+        /// decelerate), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, default_value = "expert")]
         policy: String,
         #[command(flatten)]
@@ -104,7 +105,8 @@ enum Command {
         /// Seeds A..=B, e.g. 1001-1100.
         #[arg(long)]
         seed_range: Option<String>,
-        /// Comma-separated policies: expert, constant, llm, replay:SESSION.jsonl
+        /// Comma-separated policies: expert, constant, constant:ACTION (a blind driver that
+        /// always answers ACTION), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, value_delimiter = ',', default_value = "expert")]
         policy: Vec<String>,
         #[command(flatten)]
@@ -158,7 +160,8 @@ enum Command {
         /// …or seeds 1..=K (default: seed 1).
         #[arg(long)]
         seeds: Option<u64>,
-        /// expert, constant, llm, or replay:SESSION.jsonl
+        /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
+        /// decelerate), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, default_value = "llm")]
         policy: String,
         #[command(flatten)]
@@ -301,7 +304,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<ConfigError>()
             || cause.is::<PromptError>()
             || cause.is::<SessionError>()
-            || matches!(cause.downcast_ref::<PolicyError>(), Some(PolicyError::Unknown(_) | PolicyError::Replay { .. }))
+            || matches!(cause.downcast_ref::<PolicyError>(), Some(PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::Replay { .. }))
             || matches!(cause.downcast_ref::<SimError>(), Some(SimError::PortInUse { .. }))
             || cause.is::<UsageError>()
             || cause.is::<crosswalk::tui::keymap::KeymapError>()

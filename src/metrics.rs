@@ -30,9 +30,19 @@ impl Outcome {
     }
 }
 
+/// A collision-free episode in which a pedestrian came closer than this to the ego's
+/// footprint is a near miss, m.
+pub const NEAR_MISS_DISTANCE: f64 = 1.0;
+/// ... or in which the TTC to a pedestrian fell below this, s.
+pub const NEAR_MISS_TTC: f64 = 1.0;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     pub success: bool,
+    /// Collision-free, but a pedestrian came within NEAR_MISS_DISTANCE of the footprint or
+    /// the TTC fell below NEAR_MISS_TTC.
+    #[serde(default)]
+    pub near_miss: bool,
     pub steps: u32,
     pub sim_time: f64,
     /// Mean ego speed over the episode's steps, m/s.
@@ -94,6 +104,13 @@ fn min_opt(a: Option<f64>, b: f64) -> Option<f64> {
     Some(a.map_or(b, |a| a.min(b)))
 }
 
+impl EpisodeMetrics {
+    /// Finished without a collision and without a near miss.
+    pub fn safe_success(&self) -> bool {
+        self.success && !self.near_miss
+    }
+}
+
 impl MetricsAccumulator {
     pub fn new(pedestrians: usize) -> MetricsAccumulator {
         MetricsAccumulator {
@@ -140,8 +157,11 @@ impl MetricsAccumulator {
             .iter()
             .filter_map(|t| t.alongside_min.or((!t.at_closest.is_nan()).then_some(t.at_closest)))
             .reduce(f64::min);
+        let collided = matches!(outcome, Outcome::Collision { .. } | Outcome::Error { .. });
+        let close = self.min_distance.is_some_and(|d| d < NEAR_MISS_DISTANCE) || self.min_ttc.is_some_and(|t| t < NEAR_MISS_TTC);
         EpisodeMetrics {
             success: *outcome == Outcome::Finished,
+            near_miss: !collided && close,
             steps: self.steps,
             sim_time: self.time,
             avg_speed: if self.steps > 0 { self.speed_sum / self.steps as f64 } else { 0.0 },
@@ -202,5 +222,20 @@ mod tests {
         assert!((r.min_lateral.unwrap() - (3.0 - 1.15)).abs() < 1e-9);
         assert_eq!(r.ttf, None);
         assert_eq!(r.min_ttc, None);
+    }
+
+    #[test]
+    fn near_miss_is_a_close_call_without_contact() {
+        let mut m = MetricsAccumulator::new(1);
+        // 0.6 m from the front bumper (x = 12.25), standing: close, no contact.
+        m.update(0.1, &ego(10.0), &[ped(12.25 + 0.85, 0.0)], &[50.0], &[Some(0.0)]);
+        let r = m.finish(&Outcome::Finished);
+        assert!(r.near_miss && !r.safe_success());
+        assert!(!m.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).near_miss);
+        assert!(m.finish(&Outcome::Timeout).near_miss, "a timeout can be a near miss too");
+        let mut far = MetricsAccumulator::new(1);
+        far.update(0.1, &ego(10.0), &[ped(40.0, 4.0)], &[50.0], &[Some(0.0)]);
+        let r = far.finish(&Outcome::Finished);
+        assert!(!r.near_miss && r.safe_success());
     }
 }

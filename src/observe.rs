@@ -1,9 +1,11 @@
 //! What the policy sees at a decision step: the ego, nearby agents with their footprint
-//! distance and TTC, and the feature vector [dx, dy, v_ego, v_ped, TTC] relative to the
-//! most critical pedestrian.
+//! distance and TTC, parked vehicles, and the feature vector [dx, dy, v_ego, v_ped, TTC]
+//! relative to the most critical pedestrian. Only pedestrians in the driver's line of
+//! sight are seen: one hidden behind a parked vehicle appears nowhere in the observation
+//! (so neither in the prompt nor in memory features).
 
-use crate::geometry::{rect_disc_distance, time_to_collision, Rect};
-use crate::world::{Ego, Pedestrian, Vehicle};
+use crate::geometry::{rect_disc_distance, segment_hits_rect, time_to_collision, Rect};
+use crate::world::{Ego, Parked, Pedestrian, Vehicle};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
@@ -37,6 +39,26 @@ pub struct VehicleView {
     pub lane: i32,
     /// Centre-to-centre longitudinal gap (positive: ahead of the ego).
     pub dx: f64,
+    #[serde(default = "default_vehicle_length")]
+    pub length: f64,
+}
+
+fn default_vehicle_length() -> f64 {
+    5.0
+}
+
+/// A parked vehicle ahead or beside the ego: it blocks the view behind it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParkedView {
+    pub id: String,
+    pub x: f64,
+    pub y: f64,
+    pub length: f64,
+    pub width: f64,
+    /// Longitudinal gap from the ego's front to its rear end (negative once alongside).
+    pub dx: f64,
+    /// Lateral offset of its centre from the ego, m (positive: to the left).
+    pub dy: f64,
 }
 
 /// The feature vector of design §5, relative to the most critical pedestrian.
@@ -67,6 +89,9 @@ pub struct Observation {
     pub speed_limit: f64,
     pub pedestrians: Vec<PedestrianView>,
     pub vehicles: Vec<VehicleView>,
+    /// Parked vehicles in range (they hide what is behind them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parked: Vec<ParkedView>,
     /// Index into `pedestrians` of the most critical one.
     pub critical: Option<usize>,
     pub features: Option<Features>,
@@ -95,6 +120,25 @@ pub struct ObserveInput<'a> {
     pub perception_range: f64,
     pub pedestrians: &'a [Pedestrian],
     pub vehicles: &'a [Vehicle],
+    pub parked: &'a [Parked],
+}
+
+pub fn parked_rect(p: &Parked) -> Rect {
+    Rect { center: Vector2::new(p.x, p.y), heading: 0.0, length: p.length, width: p.width }
+}
+
+/// The driver's eye: 0.5 m ahead of the footprint centre and 0.4 m left of it (a
+/// left-hand-drive car's seat).
+pub fn driver_eye(ego: &Ego) -> Vector2<f64> {
+    let (c, s) = (ego.heading.cos(), ego.heading.sin());
+    Vector2::new(ego.x + 0.5 * c - 0.4 * s, ego.y + 0.5 * s + 0.4 * c)
+}
+
+/// Whether the driver sees the pedestrian: the segment from the eye to the pedestrian's
+/// centre crosses no parked footprint.
+pub fn in_sight(ego: &Ego, p: &Pedestrian, parked: &[Parked]) -> bool {
+    let (eye, target) = (driver_eye(ego), Vector2::new(p.x, p.y));
+    !parked.iter().any(|v| segment_hits_rect(&parked_rect(v), eye, target))
 }
 
 /// An observation with the default speed limit and range, at step 0 (tests, samples).
@@ -109,6 +153,7 @@ pub fn snapshot(ego: &Ego, pedestrians: &[Pedestrian], vehicles: &[Vehicle]) -> 
         perception_range: 60.0,
         pedestrians,
         vehicles,
+        parked: &[],
     })
 }
 
@@ -119,7 +164,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
     let pedestrians: Vec<PedestrianView> = input
         .pedestrians
         .iter()
-        .filter(|p| (p.x - ego.x).hypot(p.y - ego.y) <= range)
+        .filter(|p| (p.x - ego.x).hypot(p.y - ego.y) <= range && in_sight(ego, p, input.parked))
         .map(|p| {
             let (distance, ttc) = pedestrian_risk(ego, p);
             PedestrianView {
@@ -140,7 +185,21 @@ pub fn observe(input: &ObserveInput) -> Observation {
         .vehicles
         .iter()
         .filter(|v| (v.x - ego.x).hypot(v.y - ego.y) <= range)
-        .map(|v| VehicleView { id: v.id.clone(), x: v.x, y: v.y, speed: v.speed, lane: v.lane, dx: v.x - ego.x })
+        .map(|v| VehicleView { id: v.id.clone(), x: v.x, y: v.y, speed: v.speed, lane: v.lane, dx: v.x - ego.x, length: v.length })
+        .collect();
+    let parked = input
+        .parked
+        .iter()
+        .filter(|v| v.x + v.length / 2.0 > ego.rear_x() && (v.x - ego.x).hypot(v.y - ego.y) <= range)
+        .map(|v| ParkedView {
+            id: v.id.clone(),
+            x: v.x,
+            y: v.y,
+            length: v.length,
+            width: v.width,
+            dx: v.x - v.length / 2.0 - front,
+            dy: v.y - ego.y,
+        })
         .collect();
     // Most critical: lowest TTC; among pedestrians that never meet the ego, the one whose
     // crossing line is nearest ahead (behind-the-ego pedestrians count last).
@@ -171,6 +230,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
         speed_limit: input.speed_limit,
         pedestrians,
         vehicles,
+        parked,
         critical,
         features,
     }
@@ -218,5 +278,36 @@ mod tests {
     fn walking_away_is_negative() {
         let o = obs(&[ped("p", 40.0, 2.0, 1.4)]);
         assert!(o.features.unwrap().v_ped < 0.0);
+    }
+
+    #[test]
+    fn a_pedestrian_behind_a_parked_car_is_not_seen_until_it_steps_out() {
+        let parked = [Parked { id: "parked0".into(), x: 37.0, y: -3.7, length: 4.5, width: 1.8 }];
+        let see_at = |ped_x: f64, ped_y: f64| {
+            let o = observe(&ObserveInput {
+                step: 0,
+                time: 0.0,
+                ego: &ego(),
+                ego_lane: 2,
+                speed_limit: 13.89,
+                perception_range: 60.0,
+                pedestrians: &[ped("child", ped_x, ped_y, 1.2)],
+                vehicles: &[],
+                parked: &parked,
+            });
+            assert_eq!(o.parked.len(), 1);
+            (o.pedestrians.len(), o.features)
+        };
+        let see = |ped_y: f64| see_at(40.0, ped_y);
+        // From 30 m the car hides the sidewalk a few metres past its end, not right at it.
+        assert_eq!(see_at(45.0, -5.8).0, 0);
+        assert_eq!(see_at(40.0, -5.8).0, 1);
+        // In the gap between parked cars, at the kerb: hidden, so no features either.
+        assert_eq!(see(-4.0), (0, None));
+        // Past the car's road-side edge: seen.
+        // Past the car's road-side edge: seen.
+        let (n, f) = see(-2.5);
+        assert_eq!(n, 1);
+        assert!((f.unwrap().dy + 2.5).abs() < 1e-9);
     }
 }

@@ -81,6 +81,16 @@ struct VehCtx<'a> {
     speed: String,
 }
 
+#[derive(Serialize)]
+struct ParkedCtx<'a> {
+    id: &'a str,
+    /// "12.0 m ahead" or "alongside".
+    position: String,
+    side: &'static str,
+    /// Gap between its side and the ego's side, m.
+    gap: String,
+}
+
 fn f1(v: f64) -> String {
     // Avoid "-0.0" in prompts.
     let s = format!("{v:.1}");
@@ -165,6 +175,16 @@ impl PromptSet {
             .iter()
             .map(|v| VehCtx { id: &v.id, lane: v.lane, dx: f1(v.dx.abs()), speed: f1(v.speed) })
             .collect();
+        let parked: Vec<ParkedCtx> = obs
+            .parked
+            .iter()
+            .map(|v| ParkedCtx {
+                id: &v.id,
+                position: if v.dx > 0.0 { format!("{} m ahead", f1(v.dx)) } else { "alongside".into() },
+                side: if v.dy >= 0.0 { "left" } else { "right" },
+                gap: f1((v.dy.abs() - (v.width + obs.ego.width) / 2.0).max(0.0)),
+            })
+            .collect();
         self.render_one(
             "scene.j2",
             minijinja::context! {
@@ -173,6 +193,7 @@ impl PromptSet {
                 speed_limit => f1(obs.speed_limit),
                 pedestrians => pedestrians,
                 vehicles => vehicles,
+                parked => parked,
             },
         )
     }
@@ -254,6 +275,16 @@ mod tests {
             .render(&sample_observation(), (1, 3), "Drive east.", 0.5, &[sample_example()])
             .unwrap();
         assert!(with.user.starts_with("Past decisions"), "{}", with.user);
+    }
+
+    #[test]
+    fn names_parked_vehicles_and_what_they_hide() {
+        let mut obs = sample_observation();
+        obs.parked.push(crate::observe::ParkedView { id: "parked0".into(), x: 40.0, y: -3.7, length: 4.5, width: 1.8, dx: 15.5, dy: -3.7 });
+        let p = shipped().render(&obs, (1, 3), "Drive east.", 0.5, &[]).unwrap();
+        assert!(p.user.contains("parked0: 15.5 m ahead, at the right kerb, 1.9 m from my side; it blocks the view behind it."), "{}", p.user);
+        let plain = shipped().render(&sample_observation(), (1, 3), "Drive east.", 0.5, &[]).unwrap();
+        assert!(!plain.user.contains("Parked"), "{}", plain.user);
     }
 
     #[test]

@@ -100,6 +100,15 @@ pub struct Condition {
     pub success_rate: Option<f64>,
     pub success_ci_low: Option<f64>,
     pub success_ci_high: Option<f64>,
+    /// Collision-free episodes in which a pedestrian came within 1 m of the footprint or
+    /// the TTC fell below 1 s, over the episodes that ran (Wilson interval).
+    pub near_miss_rate: Option<f64>,
+    pub near_miss_ci_low: Option<f64>,
+    pub near_miss_ci_high: Option<f64>,
+    /// Success without a near miss.
+    pub safe_success_rate: Option<f64>,
+    pub safe_success_ci_low: Option<f64>,
+    pub safe_success_ci_high: Option<f64>,
     /// Over successful episodes, as in the reference.
     pub avg_speed_mean: Option<f64>,
     pub avg_speed_ci_low: Option<f64>,
@@ -138,6 +147,10 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
     let ok: Vec<&EpisodeMetrics> = ran.iter().copied().filter(|m| m.success).collect();
     let errors = rows.iter().filter(|r| matches!(r.outcome, Outcome::Error { .. })).count();
     let rate = wilson(ok.len(), ran.len());
+    let share = |n: usize| (!ran.is_empty()).then(|| n as f64 / ran.len() as f64);
+    let near = ran.iter().filter(|m| m.near_miss).count();
+    let safe = ran.iter().filter(|m| m.safe_success()).count();
+    let (near_ci, safe_ci) = (wilson(near, ran.len()), wilson(safe, ran.len()));
     let collect = |set: &[&EpisodeMetrics], f: &dyn Fn(&EpisodeMetrics) -> Option<f64>| -> Option<MeanCi> {
         mean_ci(&set.iter().filter_map(|m| f(m)).collect::<Vec<_>>())
     };
@@ -159,6 +172,12 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
         success_rate: (!ran.is_empty()).then(|| ok.len() as f64 / ran.len() as f64),
         success_ci_low: rate.map(|r| r.0),
         success_ci_high: rate.map(|r| r.1),
+        near_miss_rate: share(near),
+        near_miss_ci_low: near_ci.map(|r| r.0),
+        near_miss_ci_high: near_ci.map(|r| r.1),
+        safe_success_rate: share(safe),
+        safe_success_ci_low: safe_ci.map(|r| r.0),
+        safe_success_ci_high: safe_ci.map(|r| r.1),
         avg_speed_mean,
         avg_speed_ci_low,
         avg_speed_ci_high,
@@ -217,19 +236,25 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 pub fn summary_markdown(conds: &[Condition]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | errors |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | near miss % (95% CI) | safe success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | errors |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for c in conds {
         let pct = |v: Option<f64>| opt(v.map(|v| v * 100.0), 1);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} ({}–{}) | {} ({}–{}) | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} |",
             c.scenario,
             c.policy,
             c.episodes,
             pct(c.success_rate),
             pct(c.success_ci_low),
             pct(c.success_ci_high),
+            pct(c.near_miss_rate),
+            pct(c.near_miss_ci_low),
+            pct(c.near_miss_ci_high),
+            pct(c.safe_success_rate),
+            pct(c.safe_success_ci_low),
+            pct(c.safe_success_ci_high),
             opt(c.avg_speed_mean, 2),
             opt(c.steps_mean, 0),
             opt(c.min_ped_distance_mean, 2),
@@ -313,7 +338,7 @@ pub fn write_all(
     write_jsonl(&dir.join(ROWS), rows)?;
     let mut w = csv::Writer::from_path(dir.join("episodes.csv"))?;
     w.write_record([
-        "scenario", "policy", "seed", "outcome", "success", "steps", "sim_time", "avg_speed", "min_ped_distance",
+        "scenario", "policy", "seed", "outcome", "success", "near_miss", "safe_success", "steps", "sim_time", "avg_speed", "min_ped_distance",
         "min_lateral", "min_ttc", "ttf", "decisions", "fallbacks", "inconsistent", "detail", "session",
     ])?;
     for r in rows {
@@ -330,6 +355,8 @@ pub fn write_all(
             r.seed.to_string(),
             r.outcome.label().to_string(),
             m.map_or(String::new(), |m| m.success.to_string()),
+            m.map_or(String::new(), |m| m.near_miss.to_string()),
+            m.map_or(String::new(), |m| m.safe_success().to_string()),
             m.map_or(String::new(), |m| m.steps.to_string()),
             f(m.map(|m| m.sim_time)),
             f(m.map(|m| m.avg_speed)),
@@ -357,6 +384,7 @@ mod tests {
         let success = outcome == Outcome::Finished;
         let metrics = (!matches!(outcome, Outcome::Error { .. })).then_some(EpisodeMetrics {
             success,
+            near_miss: seed == 2,
             steps: 200,
             sim_time: 20.0,
             avg_speed: speed,
@@ -392,7 +420,11 @@ mod tests {
         assert_eq!(c.llm.parse_rate, Some(117.0 / 120.0));
         assert_eq!(c.llm.wall.latency_max_s, Some(0.4));
         assert_eq!(c.llm.wall.latency_p50_s, Some(0.2));
+        assert!((c.near_miss_rate.unwrap() - 1.0 / 3.0).abs() < 1e-12, "seed 2 came close");
+        assert!((c.safe_success_rate.unwrap() - 1.0 / 3.0).abs() < 1e-12);
+        assert!(c.near_miss_ci_low.unwrap() < 1.0 / 3.0 && c.near_miss_ci_high.unwrap() > 1.0 / 3.0);
         let md = summary_markdown(std::slice::from_ref(c));
         assert!(md.contains("| s | p | 4 | 66.7 ("), "{md}");
+        assert!(md.contains("near miss %") && md.contains("safe success %") && md.contains("| 33.3 ("), "{md}");
     }
 }

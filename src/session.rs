@@ -5,13 +5,13 @@
 use crate::action::Action;
 use crate::config::Config;
 use crate::metrics::{EpisodeMetrics, Outcome};
-use crate::observe::{Features, PedestrianView, VehicleView};
+use crate::observe::{Features, ParkedView, PedestrianView, VehicleView};
 use crate::parser::{ParseRule, ParseStatus};
 use crate::planner::Targets;
 use crate::policy::{Failure, PolicyInfo};
 use crate::prompt::Prompt;
 use crate::scenario::ScenarioInstance;
-use crate::world::{Ego, Road};
+use crate::world::{Ego, Pedestrian, Road};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -64,6 +64,12 @@ pub struct Decision {
     pub targets: Targets,
     pub pedestrians: Vec<PedestrianView>,
     pub vehicles: Vec<VehicleView>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parked: Vec<ParkedView>,
+    /// Pedestrians in range that the driver could not see (behind a parked vehicle): in
+    /// the record for audits, never in the observation, prompt or features.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unseen: Vec<Pedestrian>,
     pub features: Option<Features>,
     pub neighbours: Vec<Neighbour>,
     pub prompt: Prompt,
@@ -93,6 +99,7 @@ impl Decision {
             speed_limit,
             pedestrians: self.pedestrians.clone(),
             vehicles: self.vehicles.clone(),
+            parked: self.parked.clone(),
             critical: None,
             features: self.features,
         }

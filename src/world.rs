@@ -120,6 +120,18 @@ pub struct Pedestrian {
     pub crossing: bool,
 }
 
+/// A vehicle parked at the kerb: a static obstacle the program keeps (SUMO does not hold
+/// it). It can be hit, and it hides what stands behind it from the driver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Parked {
+    pub id: String,
+    /// Footprint centre.
+    pub x: f64,
+    pub y: f64,
+    pub length: f64,
+    pub width: f64,
+}
+
 /// Another vehicle, as SUMO reports it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Vehicle {

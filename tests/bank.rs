@@ -139,7 +139,17 @@ fn schema_versions_newer_refused_older_migrated() {
         b.insert(&entry("a", 10.0, Action::Idle)).unwrap();
     }
     let set_version = |v: u32, clear_vectors: bool| {
-        let db = sled::open(&dir).unwrap();
+        // A dropped sled handle releases its lock only once its flusher thread stops.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(2);
+        let db = loop {
+            match sled::open(&dir) {
+                Ok(db) => break db,
+                Err(e) if std::time::Instant::now() < deadline && e.to_string().contains("WouldBlock") => {
+                    std::thread::sleep(std::time::Duration::from_millis(20))
+                }
+                Err(e) => panic!("{e}"),
+            }
+        };
         db.open_tree("meta").unwrap().insert("schema_version", &v.to_be_bytes()).unwrap();
         if clear_vectors {
             db.open_tree("vectors").unwrap().clear().unwrap();

@@ -233,7 +233,11 @@ fn experiments_quick_writes_the_table_and_plots() {
     }
     assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
     let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 11, "one row per reference cell (3 + 3 + 2 + 3)");
+    assert_eq!(csv.lines().count(), 1 + 6 + 11, "the gate (expert + 5 blind), then one row per reference cell (3 + 3 + 2 + 3)");
+    for want in ["| 0 gate | rule-based expert (yields) | single-crossing | expert |", "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |"] {
+        assert!(table.contains(want), "{want} missing from\n{table}");
+    }
+    assert!(csv.lines().next().unwrap().contains("safe_success,safe_ci_low,safe_ci_high,near_miss"), "{csv}");
     for svg in ["min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
         let s = std::fs::read_to_string(ex.join(svg)).unwrap();
         assert!(s.starts_with("<svg") && s.contains("</svg>"), "{svg}");

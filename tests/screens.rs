@@ -44,6 +44,7 @@ fn step(raw: &str) -> Step {
         expert: Action::Decelerate,
         ego_trail: (0..10).map(|i| (42.0 + i as f64, 0.0)).collect(),
         ped_trails: vec![(0..10).map(|i| (70.0, 5.0 - 0.15 * i as f64)).collect()],
+        unseen: vec![],
         outcome: None,
     }
 }
@@ -146,4 +147,47 @@ fn smallest_terminal() {
     let screen = render(&c, 80, 24);
     assert!(screen.contains("Road") && screen.contains("Output"));
     snap!("smallest_terminal", screen);
+}
+
+#[test]
+fn occluded_child_and_episode_tally() {
+    // Parked cars at the south kerb hide a child the policy cannot see.
+    let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 4.0, accel: 0.0, length: 4.5, width: 1.8 };
+    let parked: Vec<crosswalk::world::Parked> = [62.0, 68.0, 74.0]
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| crosswalk::world::Parked { id: format!("parked{i}"), x, y: -3.7, length: 4.5, width: 1.8 })
+        .collect();
+    let child = Pedestrian { id: "ped0".into(), x: 71.0, y: -4.3, vx: 0.0, vy: 0.0, radius: 0.15, crossing: false };
+    let obs = crosswalk::observe::observe(&crosswalk::observe::ObserveInput {
+        step: 40,
+        time: 4.0,
+        ego: &ego,
+        ego_lane: 2,
+        speed_limit: 13.89,
+        perception_range: 60.0,
+        pedestrians: std::slice::from_ref(&child),
+        vehicles: &[],
+        parked: &parked,
+    });
+    assert!(obs.pedestrians.is_empty(), "the child is hidden from the policy");
+    let mut s = step(GOOD);
+    s.scene = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap().scene(&obs, (1, 3)).unwrap();
+    s.obs = obs;
+    s.neighbours.clear();
+    s.ped_trails.clear();
+    s.unseen = vec![child];
+    let mut c = Curation::live(Road::reference(), PauseRule::Every, Some("curated".into()), 12, Some(82));
+    c.handle(Event::EpisodeDone { scenario: "occluded-child".into(), seed: 1, outcome: crosswalk::metrics::Outcome::Finished, near_miss: true });
+    c.handle(Event::EpisodeDone {
+        scenario: "occluded-child".into(),
+        seed: 2,
+        outcome: crosswalk::metrics::Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() },
+        near_miss: false,
+    });
+    c.handle(Event::Step(Box::new(s)));
+    let screen = render(&c, 140, 36);
+    assert!(screen.contains("ped0 unseen"), "{screen}");
+    assert!(screen.contains("episodes 1/2 ok, 0 safe, 1 near miss"), "{screen}");
+    snap!("occluded_child_and_episode_tally", screen);
 }

@@ -57,7 +57,7 @@ fn expert_finishes_and_constant_collides_on_sumo() {
         let r = run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut MemoryRecorder::default()).unwrap();
         ok += r.metrics.success as u32;
         assert!(r.metrics.min_ped_distance.unwrap() > 0.0);
-        let r = run_episode(&ctx, seed, &mut sim, &mut Constant, &mut MemoryRecorder::default()).unwrap();
+        let r = run_episode(&ctx, seed, &mut sim, &mut Constant::default(), &mut MemoryRecorder::default()).unwrap();
         if let Outcome::Collision { with, agent } = &r.outcome {
             assert_eq!((with.as_str(), agent.as_str()), ("ped0", "pedestrian"));
             assert_eq!(r.metrics.min_ped_distance, Some(0.0));

@@ -66,6 +66,7 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                     model: model.clone(),
                     ego_trail: ego_trail.iter().rev().take(10).rev().copied().collect(),
                     ped_trails: vec![],
+                    unseen: d.unseen.clone(),
                     outcome: None,
                 });
             }

@@ -40,6 +40,8 @@ pub struct Step {
     /// Recent positions: the ego's, then each pedestrian's.
     pub ego_trail: Vec<(f64, f64)>,
     pub ped_trails: Vec<Vec<(f64, f64)>>,
+    /// Pedestrians in range that the policy could not see (behind parked vehicles).
+    pub unseen: Vec<crate::world::Pedestrian>,
     /// How the episode ended (recorded sessions).
     pub outcome: Option<Outcome>,
 }
@@ -210,7 +212,7 @@ pub enum Event {
     /// The policy is thinking about the next step (live).
     Thinking,
     Step(Box<Step>),
-    EpisodeDone { scenario: String, seed: u64, outcome: Outcome },
+    EpisodeDone { scenario: String, seed: u64, outcome: Outcome, near_miss: bool },
     AllDone,
     /// The worker stopped on an error (SUMO lost, policy failed).
     Failed(String),
@@ -279,6 +281,37 @@ pub struct Curation {
     pub episode_line: String,
     pub done: bool,
     pub memory: MemoryConfig,
+    /// Outcomes of the episodes that ended so far.
+    pub tally: Tally,
+}
+
+/// Episode outcomes so far: how many succeeded, and how many of those were safe (no near
+/// miss).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub episodes: usize,
+    pub successes: usize,
+    pub near_misses: usize,
+    pub safe_successes: usize,
+}
+
+impl Tally {
+    pub fn add(&mut self, outcome: &Outcome, near_miss: bool) {
+        let success = *outcome == Outcome::Finished;
+        self.episodes += 1;
+        self.successes += success as usize;
+        self.near_misses += near_miss as usize;
+        self.safe_successes += (success && !near_miss) as usize;
+    }
+
+    /// "2/3 ok, 1 safe, 1 near miss" (empty before the first episode ends).
+    pub fn line(&self) -> String {
+        if self.episodes == 0 {
+            return String::new();
+        }
+        let s = if self.near_misses == 1 { "" } else { "es" };
+        format!("{}/{} ok, {} safe, {} near miss{s}", self.successes, self.episodes, self.safe_successes, self.near_misses)
+    }
 }
 
 const HISTORY: usize = 8;
@@ -307,6 +340,7 @@ impl Curation {
             episode_line: String::new(),
             done: false,
             memory: MemoryConfig::default(),
+            tally: Tally::default(),
         }
     }
 
@@ -426,9 +460,11 @@ impl Curation {
                     vec![Effect::Resume { action, verdict: None }]
                 }
             }
-            Event::EpisodeDone { scenario, seed, outcome } => {
-                self.push_history(format!("{scenario} seed {seed}: {}", outcome.label()));
-                self.message = format!("{scenario} seed {seed} ended: {}", outcome.label());
+            Event::EpisodeDone { scenario, seed, outcome, near_miss } => {
+                let close = if near_miss { " (near miss)" } else { "" };
+                self.tally.add(&outcome, near_miss);
+                self.push_history(format!("{scenario} seed {seed}: {}{close}", outcome.label()));
+                self.message = format!("{scenario} seed {seed} ended: {}{close}", outcome.label());
                 vec![]
             }
             Event::AllDone => {

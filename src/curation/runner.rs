@@ -67,6 +67,7 @@ pub fn run(
             if ep.decision_due() {
                 to_ui(Event::Thinking);
                 let obs = ep.observe();
+                let unseen = ep.unseen();
                 let retrieved = match (&memory, &obs.features) {
                     (Some(m), Some(f)) => m.lock().map(|b| b.retrieve(f)).unwrap_or_default(),
                     _ => vec![],
@@ -101,13 +102,14 @@ pub fn run(
                     expert: expert.choose(&obs, &road).0,
                     ego_trail: ego_trail.clone(),
                     ped_trails: ped_trails.clone(),
+                    unseen: unseen.clone(),
                     outcome: None,
                 };
                 to_ui(Event::Step(Box::new(step)));
                 let applied = loop {
                     match rx.recv() {
                         Ok(ToWorker::Resume { action, verdict }) => {
-                            let record = decision_record(&ep, (index, obs, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
+                            let record = decision_record(&ep, (index, obs, unseen.clone(), prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
                             rec(&mut writer, Record::Decision(Box::new(record)))?;
                             if let Some(v) = verdict {
                                 rec(&mut writer, Record::Verdict(Box::new(v)))?;
@@ -142,15 +144,17 @@ pub fn run(
                 }
             }
         };
+        let metrics = ep.metrics(&outcome);
+        let near_miss = metrics.near_miss;
         let summary = Summary {
             outcome: outcome.clone(),
-            metrics: ep.metrics(&outcome),
+            metrics,
             wall: SummaryWall { elapsed_ms: started.elapsed().as_secs_f64() * 1e3, policy: Default::default() },
         };
         rec(&mut writer, Record::Summary(Box::new(summary)))?;
         finished.push((seed, writer, path.clone()));
         let failed = matches!(outcome, Outcome::Error { .. });
-        to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: outcome.clone() });
+        to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: outcome.clone(), near_miss });
         if failed {
             return Err(format!("seed {seed}: {}", outcome_message(&outcome)));
         }

@@ -29,6 +29,7 @@ fn step(index: u32, crossing: bool, raw: &str) -> Step {
         expert: Action::Decelerate,
         ego_trail: vec![],
         ped_trails: vec![],
+        unseen: vec![],
         outcome: None,
     }
 }

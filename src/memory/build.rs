@@ -1,6 +1,7 @@
 //! `bank build`: a bank made reproducibly from a teacher's own successful decisions on the
-//! real simulator. Keeps the decision steps of collision-free episodes in which a
-//! pedestrian interaction is under way, drops near-duplicate vectors, stops at the target.
+//! real simulator. Keeps the decision steps of episodes that finished without a collision
+//! or a near miss in which a pedestrian interaction is under way, drops near-duplicate
+//! vectors, stops at the target.
 
 use super::entry::{new_entry, Entry, Label, Source};
 use super::features::MemoryConfig;
@@ -62,7 +63,7 @@ pub fn build(
         let mut rec = MemoryRecorder::default();
         let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|e| format!("seed {seed}: {e}"))?;
         report.episodes += 1;
-        if r.outcome != Outcome::Finished {
+        if r.outcome != Outcome::Finished || r.metrics.near_miss {
             continue;
         }
         report.successful += 1;
@@ -125,6 +126,7 @@ pub fn build(
             command: spec.command.to_string(),
             teacher: Some(spec.teacher.to_string()),
             scenario: Some(spec.scenario.name.clone()),
+            scenario_sha256: std::fs::read(&spec.scenario.source).ok().map(|b| crate::shard::sha256_hex(&b)),
             seeds: Some(format!("{first}-{last}")),
             crosswalk_version: env!("CARGO_PKG_VERSION").into(),
             created_unix_ms: now_ms,

@@ -24,6 +24,9 @@ pub struct Provenance {
     pub command: String,
     pub teacher: Option<String>,
     pub scenario: Option<String>,
+    /// SHA-256 of the scenario file the entries were drawn from (scenarios change).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scenario_sha256: Option<String>,
     pub seeds: Option<String>,
     pub crosswalk_version: String,
     pub created_unix_ms: u64,

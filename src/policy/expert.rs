@@ -4,7 +4,7 @@
 
 use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
-use crate::observe::{Observation, PedestrianView};
+use crate::observe::{Observation, ParkedView, PedestrianView, VehicleView};
 use crate::world::Road;
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +27,19 @@ pub struct Expert {
     pub kerb_decel: f64,
     /// ... but never crawl below this speed for it, m/s.
     pub kerb_floor_speed: f64,
+    /// Beside parked vehicles that hide the kerb, drive no faster than this, m/s: a child
+    /// stepping out from behind one must find the car able to stop.
+    pub occluded_speed: f64,
+    /// Slow down toward `occluded_speed` with this deceleration, m/s².
+    pub occluded_decel: f64,
+    /// Parked vehicles whose road-side edge is within this of the ego's side count, m.
+    pub occluder_reach: f64,
+    /// Gap to keep behind a vehicle ahead in the lane: this plus `time_headway` × its
+    /// speed, m.
+    pub follow_gap: f64,
+    pub time_headway: f64,
+    /// Braking assumed to close the difference to a slower vehicle ahead, m/s².
+    pub follow_decel: f64,
 }
 
 impl Default for Expert {
@@ -40,6 +53,12 @@ impl Default for Expert {
             brake_above: 1.0,
             kerb_decel: 1.5,
             kerb_floor_speed: 5.0,
+            occluded_speed: 4.0,
+            occluded_decel: 1.5,
+            occluder_reach: 3.0,
+            follow_gap: 3.0,
+            time_headway: 1.2,
+            follow_decel: 2.0,
         }
     }
 }
@@ -118,6 +137,34 @@ impl Expert {
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
+    /// The speed to keep for parked vehicles ahead that could hide a pedestrian, with the
+    /// nearest such vehicle: `occluded_speed` beside them, reached at `occluded_decel`.
+    fn occluder_cap<'a>(&self, obs: &'a Observation) -> Option<(f64, &'a ParkedView)> {
+        let ego = &obs.ego;
+        obs.parked
+            .iter()
+            .filter(|v| v.dx < 40.0 && v.dx + v.length > -ego.length && v.dy.abs() - v.width / 2.0 - ego.width / 2.0 < self.occluder_reach)
+            .map(|v| {
+                let cap = (self.occluded_speed.powi(2) + 2.0 * self.occluded_decel * v.dx.max(0.0)).sqrt();
+                (cap, v)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// The speed that keeps a safe gap behind the nearest vehicle ahead in the ego's lane.
+    fn follow_cap<'a>(&self, obs: &'a Observation) -> Option<(f64, &'a VehicleView)> {
+        let ego = &obs.ego;
+        obs.vehicles
+            .iter()
+            .filter(|v| v.dx > 0.0 && (v.y - ego.y).abs() < 2.0)
+            .map(|v| {
+                let gap = v.dx - (ego.length + v.length) / 2.0;
+                let room = gap - self.follow_gap - self.time_headway * v.speed;
+                ((v.speed * v.speed + 2.0 * self.follow_decel * room).max(0.0).sqrt(), v)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     pub fn choose(&self, obs: &Observation, road: &Road) -> (Action, String) {
         let v = obs.ego.speed;
         match self.assess(obs, road.kerbs()) {
@@ -133,30 +180,51 @@ impl Expert {
                 };
                 let ttc = p.ttc.map(|t| format!(" (TTC {t:.1} s)")).unwrap_or_default();
                 let urgent = p.ttc.is_some_and(|t| t < self.ttc_brake);
+                let follow = self.follow_cap(obs).filter(|(c, _)| v > c + 0.3);
                 if v < 0.05 {
                     (Action::Decelerate, format!("I am stopped and {} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it may still enter my path. I stay stopped.", p.id, p.dx.max(0.0), p.dy.abs()))
                 } else if urgent || c.needed >= self.brake_above {
                     (Action::Decelerate, format!("{} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it can be in my path when I get there{ttc}. I slow down and let it cross.", p.id, p.dx.max(0.0), p.dy.abs()))
+                } else if let Some((_, veh)) = follow {
+                    (Action::Decelerate, format!("{} ahead in my lane is slower; I slow down to keep my distance while {} may cross.", veh.id, p.id))
                 } else {
                     (Action::Idle, format!("{} is {:.1} m ahead and may cross my path, but there is room to stop later. I keep my speed and watch it.", p.id, p.dx.max(0.0)))
                 }
             }
             None => {
-                let cap = self.kerb_cap(obs);
-                let target = cap.map_or(self.cruise_speed, |(c, _)| c.min(self.cruise_speed)).min(obs.speed_limit);
-                match cap {
-                    Some((c, p)) if v > c + 0.5 => (
-                        Action::Decelerate,
-                        format!("{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.", p.id, p.dx),
-                    ),
-                    _ if v < target - 0.2 => {
-                        (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
-                    }
-                    Some((_, p)) => (
-                        Action::Idle,
-                        format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx),
-                    ),
-                    None => (Action::Idle, "The road ahead is clear and I am at my cruising speed; I keep my lane and speed.".into()),
+                let kerb = self.kerb_cap(obs);
+                let occluder = self.occluder_cap(obs);
+                let follow = self.follow_cap(obs);
+                let target = [kerb.map(|c| c.0), occluder.map(|c| c.0), follow.map(|c| c.0)]
+                    .into_iter()
+                    .flatten()
+                    .fold(self.cruise_speed.min(obs.speed_limit), f64::min);
+                if v > target + 0.5 || follow.is_some_and(|(c, _)| v > c + 0.3) {
+                    let why = match (follow, occluder, kerb) {
+                        (Some((c, veh)), _, _) if c <= target + 1e-9 => {
+                            format!("{} ahead in my lane is slower than me, {:.1} m away; I slow down to keep a safe gap.", veh.id, veh.dx)
+                        }
+                        (_, Some((c, pv)), _) if c <= target + 1e-9 => format!(
+                            "{} is parked {:.1} m ahead and hides the kerb behind it; someone could step out, so I slow down.",
+                            pv.id,
+                            pv.dx.max(0.0)
+                        ),
+                        (_, _, Some((_, p))) => {
+                            format!("{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.", p.id, p.dx)
+                        }
+                        _ => "I am faster than is safe here; I slow down.".into(),
+                    };
+                    (Action::Decelerate, why)
+                } else if v < target - 0.2 && follow.is_none_or(|(c, _)| v < c - 0.5) {
+                    (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
+                } else if let Some((_, pv)) = occluder.filter(|(c, _)| *c <= target + 1e-9) {
+                    (Action::Idle, format!("{} is parked ahead and hides the kerb; I hold this low speed past it.", pv.id))
+                } else if let Some((_, veh)) = follow.filter(|(c, _)| *c <= target + 1e-9) {
+                    (Action::Idle, format!("I follow {} at a safe distance.", veh.id))
+                } else if let Some((_, p)) = kerb {
+                    (Action::Idle, format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx))
+                } else {
+                    (Action::Idle, "The road ahead is clear and I am at my cruising speed; I keep my lane and speed.".into())
                 }
             }
         }

@@ -83,8 +83,10 @@ impl Pending {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
-    #[error("unknown policy `{0}`; known: expert, constant, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE")]
+    #[error("unknown policy `{0}`; known: expert, constant, constant:ACTION, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE")]
     Unknown(String),
+    #[error("unknown action `{0}` in constant:ACTION; use one of idle, turn_left, turn_right, accelerate, decelerate (or 0-4)")]
+    UnknownAction(String),
     #[error("policy `llm` needs a model server (--llm)")]
     NoLlm,
     #[error("weights {path}: {message}")]
@@ -112,24 +114,72 @@ pub fn answer(reasoning: &str, action: crate::action::Action) -> String {
     serde_json::json!({ "reasoning": reasoning, "action": action.name() }).to_string()
 }
 
-/// Keeps lane and speed and never yields: a sanity baseline.
-pub struct Constant;
+/// A blind driver: answers the same action at every decision and never looks at the
+/// pedestrians. `constant` (idle) keeps lane and speed; `constant:turn_left` and the
+/// others are the baselines a scenario must defeat (design §3: every blind policy ≤ 35 %).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Constant(pub crate::action::Action);
 
-impl Policy for Constant {
-    fn info(&self) -> PolicyInfo {
-        PolicyInfo { name: "constant".into(), backend: "rule".into(), model: None, parameters: serde_json::json!({}) }
-    }
-    fn request(&mut self, _input: &DecisionInput) -> Result<Pending, PolicyError> {
-        Ok(Pending::Ready(Proposal::text(answer("I keep my lane and speed.", crate::action::Action::Idle))))
+impl Default for Constant {
+    fn default() -> Self {
+        Constant(crate::action::Action::Idle)
     }
 }
 
-/// A policy from its spec: `expert`, `constant`, `llm` (with the connected model),
-/// `replay:SESSION.jsonl`.
+impl Constant {
+    /// The spec of this policy: `constant` for idle, `constant:ACTION` for the others.
+    pub fn spec(self) -> String {
+        match self.0 {
+            crate::action::Action::Idle => "constant".into(),
+            a => format!("constant:{}", a.name()),
+        }
+    }
+
+    /// All five blind drivers, idle first.
+    pub fn all() -> [Constant; 5] {
+        crate::action::Action::ALL.map(Constant)
+    }
+
+    /// `constant`, or `constant:ACTION` with ACTION a name (turn_left) or an index (1).
+    pub fn parse(spec: &str) -> Option<Result<Constant, PolicyError>> {
+        let rest = spec.strip_prefix("constant")?;
+        if rest.is_empty() {
+            return Some(Ok(Constant::default()));
+        }
+        let name = rest.strip_prefix(':')?;
+        let action = crate::action::Action::ALL
+            .into_iter()
+            .find(|a| a.name() == name || name.parse::<u8>().ok() == Some(a.index()));
+        Some(action.map(Constant).ok_or_else(|| PolicyError::UnknownAction(name.into())))
+    }
+}
+
+impl Policy for Constant {
+    fn info(&self) -> PolicyInfo {
+        PolicyInfo {
+            name: self.spec(),
+            backend: "rule".into(),
+            model: None,
+            parameters: serde_json::json!({ "action": self.0.name() }),
+        }
+    }
+    fn request(&mut self, _input: &DecisionInput) -> Result<Pending, PolicyError> {
+        let reasoning = format!("I always {}.", self.0.describe());
+        Ok(Pending::Ready(Proposal::text(answer(&reasoning, self.0))))
+    }
+}
+
+/// The file a policy spec reads (a replayed session, network weights), if any.
+pub fn spec_file(spec: &str) -> Option<&str> {
+    Constant::parse(spec).is_none().then(|| spec.split_once(':').map(|(_, f)| f)).flatten()
+}
+
+/// A policy from its spec: `expert`, `constant` or `constant:ACTION`, `llm` (with the
+/// connected model), `replay:SESSION.jsonl`, `dqn:FILE`, `dueling:FILE`, `rpf:FILE`.
 pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
     match spec {
         "expert" => Ok(Box::new(Expert::default())),
-        "constant" => Ok(Box::new(Constant)),
+        s if Constant::parse(s).is_some() => Ok(Box::new(Constant::parse(s).expect("checked")?)),
         "llm" => Ok(Box::new(LlmPolicy::new(llm.ok_or(PolicyError::NoLlm)?.clone()))),
         s if s.starts_with("replay:") => Ok(Box::new(Replay::load(Path::new(&s["replay:".len()..]))?)),
         s if s.contains(':') && crate::learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {

@@ -6,7 +6,7 @@ pub mod dist;
 pub mod script;
 
 pub use dist::Dist;
-pub use script::{PedestrianActor, PedestrianPlan, ScenarioInstance, VehicleSpawn};
+pub use script::{PedestrianActor, PedestrianPlan, PlanStart, ScenarioInstance, VehicleSpawn};
 
 use crate::config::line_col;
 use serde::{Deserialize, Serialize};
@@ -24,6 +24,16 @@ pub enum Side {
     Opposite,
 }
 
+/// Where a pedestrian stands before it crosses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartAt {
+    /// The centre of its sidewalk.
+    Sidewalk,
+    /// Half a metre into the carriageway at its kerb (between parked cars).
+    Kerb,
+}
+
 /// Where a walk segment ends.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -34,6 +44,61 @@ pub enum Target {
     Far,
     /// A point across the carriageway: 0 is the near kerb, 1 the far kerb.
     RoadFraction(Dist),
+    /// This many metres before the ego's lateral position when the crossing starts (on
+    /// the pedestrian's side), kept on the carriageway: where a hesitating pedestrian
+    /// stops, just outside the ego's path.
+    ShortOfEgo(Dist),
+    /// This many metres beyond the ego's lateral position when the crossing starts, kept
+    /// on the carriageway: where a pedestrian turns back after crossing the ego's path.
+    PastEgo(Dist),
+}
+
+/// When a pedestrian starts to cross.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartRule {
+    /// The reference's rule: when the ego's time to arrival at the crossing line (at its
+    /// current speed) falls below this many seconds.
+    Trigger(Dist),
+    /// Timed to the ego, as Euro NCAP times its dummies: the crossing starts at the moment
+    /// when, were the ego to hold its lane, speed and acceleration, the pedestrian would
+    /// reach the ego's lateral position plus `offset` metres `delay` seconds after the
+    /// ego's front reaches the crossing line. After it starts the pedestrian follows its
+    /// script and never reacts to the ego.
+    Impact { offset: Dist, delay: Dist },
+}
+
+/// Which pass through the ego's lateral position the impact timing aims at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pass {
+    /// On the way in (crossing, hesitation).
+    First,
+    /// On the way back (a pedestrian that turns back into the ego's path).
+    Last,
+}
+
+/// Which kerb a parked vehicle stands at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParkedSide {
+    South,
+    North,
+    /// The kerb the first pedestrian starts from.
+    Pedestrian,
+}
+
+/// A vehicle parked at the kerb, in the outer road lane: an obstacle that hides what is
+/// behind it from the driver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParkedSpec {
+    pub side: ParkedSide,
+    /// Centre x relative to the crossing line, m.
+    pub x_offset: Dist,
+    pub length: f64,
+    pub width: f64,
+    /// Gap between its side and the kerb, m.
+    pub kerb_gap: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,9 +112,13 @@ pub enum Segment {
 pub struct PedestrianSpec {
     pub side: Side,
     pub x_offset: Dist,
+    /// Added to the crossing's start timing (the trigger or the impact delay), s.
     pub trigger_offset: Dist,
     pub speed: Dist,
     pub radius: f64,
+    /// Which pass the impact timing aims at.
+    pub impact_pass: Pass,
+    pub start_at: StartAt,
     pub script: Vec<Segment>,
 }
 
@@ -70,10 +139,11 @@ pub struct Scenario {
     pub ego_start_speed: Option<Dist>,
     /// x of the crossing line that pedestrian x offsets are relative to.
     pub crossing_x: Dist,
-    /// A crossing starts when the ego's time to arrival at the line falls below this.
-    pub trigger: Dist,
+    /// When a crossing starts.
+    pub start: StartRule,
     pub pedestrians: Vec<PedestrianSpec>,
     pub traffic: Vec<VehicleSpec>,
+    pub parked: Vec<ParkedSpec>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -100,6 +170,18 @@ struct RawScenario {
     pedestrian: Vec<RawPedestrian>,
     #[serde(default)]
     traffic: Vec<RawVehicle>,
+    #[serde(default)]
+    parked: Vec<RawParked>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawParked {
+    side: Option<Spanned<String>>,
+    x_offset: Spanned<toml::Value>,
+    length: Option<Spanned<f64>>,
+    width: Option<Spanned<f64>>,
+    kerb_gap: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -113,6 +195,8 @@ struct RawEgo {
 struct RawCrossing {
     x: Option<Spanned<toml::Value>>,
     trigger: Option<Spanned<toml::Value>>,
+    impact_offset: Option<Spanned<toml::Value>>,
+    impact_delay: Option<Spanned<toml::Value>>,
 }
 
 #[derive(Deserialize)]
@@ -123,6 +207,8 @@ struct RawPedestrian {
     trigger_offset: Option<Spanned<toml::Value>>,
     speed: Option<Spanned<toml::Value>>,
     radius: Option<Spanned<f64>>,
+    impact_pass: Option<Spanned<String>>,
+    start_at: Option<Spanned<String>>,
     script: Spanned<Vec<RawSegment>>,
 }
 
@@ -197,7 +283,19 @@ impl Scenario {
         };
         let crossing = raw.crossing.as_ref();
         let crossing_x = c.opt_dist(&crossing.and_then(|c| c.x.clone()), "crossing.x", 10.0, 185.0, Dist::Uniform { low: 50.0, high: 100.0 })?;
-        let trigger = c.opt_dist(&crossing.and_then(|c| c.trigger.clone()), "crossing.trigger", 0.0, 30.0, Dist::Uniform { low: 3.0, high: 6.0 })?;
+        let start = match crossing.map(|c| (&c.trigger, &c.impact_offset, &c.impact_delay)) {
+            Some((Some(t), None, None)) => StartRule::Trigger(c.dist(t, "crossing.trigger", 0.0, 30.0)?),
+            Some((Some(t), _, _)) => {
+                return Err(c.err(t.span(), "crossing.trigger", "give either `trigger` (the reference rule) or `impact_offset`/`impact_delay` (timed to the ego), not both"))
+            }
+            other => {
+                let (offset, delay) = other.map_or((None, None), |(_, o, d)| (o.clone(), d.clone()));
+                StartRule::Impact {
+                    offset: c.opt_dist(&offset, "crossing.impact_offset", -3.0, 3.0, Dist::Uniform { low: -0.5, high: 0.5 })?,
+                    delay: c.opt_dist(&delay, "crossing.impact_delay", -5.0, 5.0, Dist::Uniform { low: -0.3, high: 0.6 })?,
+                }
+            }
+        };
 
         let mut pedestrians = Vec::new();
         for (i, p) in raw.pedestrian.iter().enumerate() {
@@ -223,6 +321,22 @@ impl Scenario {
             let speed = c.opt_dist(&p.speed, &f("speed"), 0.1, 5.0, Dist::Uniform { low: 1.2, high: 1.6 })?;
             let x_offset = c.opt_dist(&p.x_offset, &f("x_offset"), -80.0, 80.0, Dist::Fixed(0.0))?;
             let trigger_offset = c.opt_dist(&p.trigger_offset, &f("trigger_offset"), -20.0, 20.0, Dist::Fixed(0.0))?;
+            let impact_pass = match &p.impact_pass {
+                None => Pass::First,
+                Some(v) => match v.get_ref().as_str() {
+                    "first" => Pass::First,
+                    "last" => Pass::Last,
+                    other => return Err(c.err(v.span(), &f("impact_pass"), format!("`{other}` is not one of first, last"))),
+                },
+            };
+            let start_at = match &p.start_at {
+                None => StartAt::Sidewalk,
+                Some(v) => match v.get_ref().as_str() {
+                    "sidewalk" => StartAt::Sidewalk,
+                    "kerb" => StartAt::Kerb,
+                    other => return Err(c.err(v.span(), &f("start_at"), format!("`{other}` is not one of sidewalk, kerb"))),
+                },
+            };
             if p.script.get_ref().is_empty() {
                 return Err(c.err(p.script.span(), &f("script"), "needs at least one segment"));
             }
@@ -238,11 +352,19 @@ impl Scenario {
                                 let inner = Spanned::new(w.span(), t["road_fraction"].clone());
                                 Target::RoadFraction(c.dist(&inner, &g("walk.road_fraction"), 0.0, 1.0)?)
                             }
+                            toml::Value::Table(t) if t.len() == 1 && t.contains_key("short_of_ego") => {
+                                let inner = Spanned::new(w.span(), t["short_of_ego"].clone());
+                                Target::ShortOfEgo(c.dist(&inner, &g("walk.short_of_ego"), 0.0, 12.0)?)
+                            }
+                            toml::Value::Table(t) if t.len() == 1 && t.contains_key("past_ego") => {
+                                let inner = Spanned::new(w.span(), t["past_ego"].clone());
+                                Target::PastEgo(c.dist(&inner, &g("walk.past_ego"), 0.0, 12.0)?)
+                            }
                             _ => {
                                 return Err(c.err(
                                     w.span(),
                                     &g("walk"),
-                                    "expected \"far\", \"near\" or { road_fraction = <0..1> }",
+                                    "expected \"far\", \"near\", { road_fraction = <0..1> }, { short_of_ego = <m> } or { past_ego = <m> }",
                                 ))
                             }
                         };
@@ -262,7 +384,7 @@ impl Scenario {
                 };
                 script.push(seg);
             }
-            pedestrians.push(PedestrianSpec { side, x_offset, trigger_offset, speed, radius, script });
+            pedestrians.push(PedestrianSpec { side, x_offset, trigger_offset, speed, radius, impact_pass, start_at, script });
         }
         let mut traffic = Vec::new();
         for (i, v) in raw.traffic.iter().enumerate() {
@@ -277,15 +399,42 @@ impl Scenario {
                 speed: c.dist(&v.speed, &f("speed"), 0.0, 40.0)?,
             });
         }
+        let mut parked = Vec::new();
+        for (i, v) in raw.parked.iter().enumerate() {
+            let f = |name: &str| format!("parked[{i}].{name}");
+            let side = match &v.side {
+                None => ParkedSide::Pedestrian,
+                Some(s) => match s.get_ref().as_str() {
+                    "south" => ParkedSide::South,
+                    "north" => ParkedSide::North,
+                    "pedestrian" if !pedestrians.is_empty() => ParkedSide::Pedestrian,
+                    "pedestrian" => return Err(c.err(s.span(), &f("side"), "`pedestrian` needs a [[pedestrian]]")),
+                    other => return Err(c.err(s.span(), &f("side"), format!("`{other}` is not one of south, north, pedestrian"))),
+                },
+            };
+            let size = |v: &Option<Spanned<f64>>, name: &str, default: f64, lo: f64, hi: f64| match v {
+                None => Ok(default),
+                Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref()),
+                Some(x) => Err(c.err(x.span(), &f(name), format!("{} is outside [{lo}, {hi}] m", x.get_ref()))),
+            };
+            parked.push(ParkedSpec {
+                side,
+                x_offset: c.dist(&v.x_offset, &f("x_offset"), -150.0, 150.0)?,
+                length: size(&v.length, "length", 4.5, 1.0, 20.0)?,
+                width: size(&v.width, "width", 1.8, 0.5, 3.0)?,
+                kerb_gap: size(&v.kerb_gap, "kerb_gap", 0.2, 0.0, 1.0)?,
+            });
+        }
         Ok(Scenario {
             name: raw.name.into_inner(),
             description: raw.description,
             source: path.into(),
             ego_start_speed,
             crossing_x,
-            trigger,
+            start,
             pedestrians,
             traffic,
+            parked,
         })
     }
 
@@ -359,7 +508,9 @@ script = [
         assert_eq!(s.pedestrians.len(), 1);
         assert_eq!(s.pedestrians[0].speed, Dist::Uniform { low: 1.2, high: 1.6 });
         assert_eq!(s.pedestrians[0].script.len(), 2);
-        assert_eq!(s.trigger, Dist::Uniform { low: 3.0, high: 6.0 });
+        assert_eq!(s.start, StartRule::Impact { offset: Dist::Uniform { low: -0.5, high: 0.5 }, delay: Dist::Uniform { low: -0.3, high: 0.6 } });
+        let with_trigger = TURN_BACK.replace("[crossing]", "[crossing]\ntrigger = 4");
+        assert_eq!(Scenario::parse(&with_trigger, "t.toml").unwrap().start, StartRule::Trigger(Dist::Fixed(4.0)));
     }
 
     fn err_of(text: &str) -> String {
@@ -394,6 +545,12 @@ script = [
         assert!(e.contains("at least one segment"), "{e}");
         let e = err_of("name = \"x\"\n[[pedestrian]]\nside = \"opposite\"\nscript = [{ walk = \"far\" }]\n");
         assert!(e.contains("earlier pedestrian"), "{e}");
+        let e = err_of("name = \"x\"\n[crossing]\ntrigger = 4\nimpact_delay = 0.2\n");
+        assert!(e.starts_with("bad.toml:3:") && e.contains("not both"), "{e}");
+        let e = err_of("name = \"x\"\n[[pedestrian]]\nimpact_pass = \"second\"\nscript = [{ walk = \"far\" }]\n");
+        assert!(e.contains("pedestrian[0].impact_pass") && e.contains("`second`"), "{e}");
+        let e = err_of("name = \"x\"\n[[parked]]\nx_offset = -3\nwidth = 9\n");
+        assert!(e.starts_with("bad.toml:4:") && e.contains("parked[0].width"), "{e}");
     }
 
     #[test]

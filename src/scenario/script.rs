@@ -1,18 +1,53 @@
 //! Concrete episodes from a scenario and a seed, and the pedestrian scripts that run in
 //! them. Pedestrians are moved by the program (SUMO's walking models do not jaywalk).
+//!
+//! A pedestrian's start may be timed to the ego's state at that moment (its lateral
+//! position, speed, acceleration and time to arrival), as Euro NCAP times its dummies;
+//! once it walks, it follows its script and never reacts to the ego.
 
-use super::{Scenario, Segment, Side, Target};
-use crate::world::{Ego, Pedestrian, Road};
+use super::{ParkedSide, Pass, Scenario, Segment, Side, StartAt, StartRule, Target};
+use crate::world::{Ego, Parked, Pedestrian, Road};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+/// Where a walk segment of a plan ends.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanTarget {
+    /// A fixed y, m.
+    Y(f64),
+    /// This far before the ego's y at the start (on the pedestrian's side), m.
+    ShortOfEgo(f64),
+    /// This far beyond the ego's y at the start, m.
+    PastEgo(f64),
+}
 
 /// One segment of a pedestrian's plan, with every value drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Step {
+    Walk { to: PlanTarget, speed: f64 },
+    Wait { duration: f64 },
+}
+
+/// A step whose target is resolved to a y.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Route {
     Walk { to_y: f64, speed: f64 },
     Wait { duration: f64 },
+}
+
+/// When the pedestrian starts, with every value drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStart {
+    /// When the ego's time to arrival at the crossing line (current speed) falls below
+    /// `tta` seconds.
+    Trigger { tta: f64 },
+    /// So as to reach the ego's y + `offset` `delay` seconds after the ego's front would
+    /// reach the line, holding its lane, speed and acceleration.
+    Impact { offset: f64, delay: f64, pass: Pass },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,8 +56,9 @@ pub struct PedestrianPlan {
     pub radius: f64,
     pub x: f64,
     pub start_y: f64,
-    /// The crossing starts when the ego's time to arrival at x falls below this, seconds.
-    pub trigger: f64,
+    /// The carriageway (south and north kerb): relative targets stay on it.
+    pub kerbs: (f64, f64),
+    pub start: PlanStart,
     pub steps: Vec<Step>,
 }
 
@@ -42,6 +78,8 @@ pub struct ScenarioInstance {
     pub ego_start_speed: Option<f64>,
     pub pedestrians: Vec<PedestrianPlan>,
     pub traffic: Vec<VehicleSpawn>,
+    #[serde(default)]
+    pub parked: Vec<Parked>,
 }
 
 impl Scenario {
@@ -50,7 +88,13 @@ impl Scenario {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let ego_start_speed = self.ego_start_speed.as_ref().map(|d| d.sample(&mut rng));
         let anchor_x = self.crossing_x.sample(&mut rng);
-        let anchor_trigger = self.trigger.sample(&mut rng);
+        let anchor = match &self.start {
+            StartRule::Trigger(t) => (t.sample(&mut rng), 0.0),
+            StartRule::Impact { offset, delay } => {
+                let o = offset.sample(&mut rng);
+                (delay.sample(&mut rng), o)
+            }
+        };
         let (kerb_s, kerb_n) = road.kerbs();
         let (walk_s, walk_n) = road.sidewalk_centers();
         let mut first_south = true;
@@ -66,7 +110,11 @@ impl Scenario {
                 first_south = south;
             }
             let x = anchor_x + p.x_offset.sample(&mut rng);
-            let trigger = (anchor_trigger + p.trigger_offset.sample(&mut rng)).max(0.0);
+            let timing = anchor.0 + p.trigger_offset.sample(&mut rng);
+            let start = match self.start {
+                StartRule::Trigger(_) => PlanStart::Trigger { tta: timing.max(0.0) },
+                StartRule::Impact { .. } => PlanStart::Impact { offset: anchor.1, delay: timing, pass: p.impact_pass },
+            };
             let speed = p.speed.sample(&mut rng);
             let (near_walk, far_walk, near_kerb, far_kerb) =
                 if south { (walk_s, walk_n, kerb_s, kerb_n) } else { (walk_n, walk_s, kerb_n, kerb_s) };
@@ -75,13 +123,15 @@ impl Scenario {
                 .iter()
                 .map(|seg| match seg {
                     Segment::Walk { to, speed: seg_speed } => {
-                        let to_y = match to {
-                            Target::Near => near_walk,
-                            Target::Far => far_walk,
-                            Target::RoadFraction(f) => near_kerb + f.sample(&mut rng) * (far_kerb - near_kerb),
+                        let to = match to {
+                            Target::Near => PlanTarget::Y(near_walk),
+                            Target::Far => PlanTarget::Y(far_walk),
+                            Target::RoadFraction(f) => PlanTarget::Y(near_kerb + f.sample(&mut rng) * (far_kerb - near_kerb)),
+                            Target::ShortOfEgo(d) => PlanTarget::ShortOfEgo(d.sample(&mut rng)),
+                            Target::PastEgo(d) => PlanTarget::PastEgo(d.sample(&mut rng)),
                         };
                         let speed = seg_speed.as_ref().map_or(speed, |d| d.sample(&mut rng));
-                        Step::Walk { to_y, speed }
+                        Step::Walk { to, speed }
                     }
                     Segment::Wait { duration } => Step::Wait { duration: duration.sample(&mut rng).max(0.0) },
                 })
@@ -90,8 +140,12 @@ impl Scenario {
                 id: format!("ped{i}"),
                 radius: p.radius,
                 x: x.clamp(0.0, road.length),
-                start_y: near_walk,
-                trigger,
+                start_y: match p.start_at {
+                    StartAt::Sidewalk => near_walk,
+                    StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),
+                },
+                kerbs: (kerb_s, kerb_n),
+                start,
                 steps,
             });
         }
@@ -106,14 +160,112 @@ impl Scenario {
                 speed: v.speed.sample(&mut rng),
             })
             .collect();
-        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic }
+        let parked = self
+            .parked
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let south = match v.side {
+                    ParkedSide::South => true,
+                    ParkedSide::North => false,
+                    ParkedSide::Pedestrian => first_south,
+                };
+                let y = if south { kerb_s + v.kerb_gap + v.width / 2.0 } else { kerb_n - v.kerb_gap - v.width / 2.0 };
+                Parked { id: format!("parked{i}"), x: anchor_x + v.x_offset.sample(&mut rng), y, length: v.length, width: v.width }
+            })
+            .collect();
+        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked }
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// When the ego's front reaches `line` if it holds its speed and acceleration (up to
+/// `v_max`, down to a stop), seconds from now; None if it never does (stopped or
+/// stopping short of it, or already past).
+pub fn ego_arrival(ego: &Ego, line: f64, v_max: f64) -> Option<f64> {
+    let gap = line - ego.front_x();
+    if gap < 0.0 {
+        return None;
+    }
+    let (v, a) = (ego.speed.max(0.0), ego.accel);
+    if a > 1e-9 && v < v_max {
+        let t_top = (v_max - v) / a;
+        let d_top = v * t_top + 0.5 * a * t_top * t_top;
+        if gap <= d_top {
+            return Some((-v + (v * v + 2.0 * a * gap).sqrt()) / a);
+        }
+        return Some(t_top + (gap - d_top) / v_max);
+    }
+    if a < -1e-9 {
+        let disc = v * v + 2.0 * a * gap;
+        return (disc >= 0.0).then(|| (v - disc.sqrt()) / -a);
+    }
+    (v > 0.05).then(|| gap / v)
+}
+
+impl PedestrianPlan {
+    /// +1 when the pedestrian walks north (from the south side), -1 when south.
+    fn direction(&self) -> f64 {
+        if self.start_y < 0.5 * (self.kerbs.0 + self.kerbs.1) {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
+    /// The steps with their targets resolved against the ego's y.
+    fn route(&self, ego_y: f64) -> Vec<Route> {
+        let dir = self.direction();
+        let (lo, hi) = self.kerbs;
+        self.steps
+            .iter()
+            .map(|s| match *s {
+                Step::Walk { to, speed } => {
+                    let to_y = match to {
+                        PlanTarget::Y(y) => y,
+                        PlanTarget::ShortOfEgo(d) => (ego_y - dir * d).clamp(lo, hi),
+                        PlanTarget::PastEgo(d) => (ego_y + dir * d).clamp(lo, hi),
+                    };
+                    Route::Walk { to_y, speed }
+                }
+                Step::Wait { duration } => Route::Wait { duration },
+            })
+            .collect()
+    }
+
+    /// Seconds after its start at which the route passes `y` (the first or the last pass);
+    /// a route that never gets there counts its closest approach.
+    fn pass_time(&self, route: &[Route], y: f64, pass: Pass) -> f64 {
+        let (mut t, mut at) = (0.0, self.start_y);
+        let mut passes = Vec::new();
+        let mut closest = ((at - y).abs(), 0.0);
+        for r in route {
+            match *r {
+                Route::Walk { to_y, speed } => {
+                    let d = (to_y - at).abs();
+                    if (at.min(to_y)..=at.max(to_y)).contains(&y) {
+                        passes.push(t + (y - at).abs() / speed);
+                    }
+                    t += d / speed;
+                    at = to_y;
+                    if (at - y).abs() < closest.0 {
+                        closest = ((at - y).abs(), t);
+                    }
+                }
+                Route::Wait { duration } => t += duration,
+            }
+        }
+        match pass {
+            Pass::First => passes.first().copied(),
+            Pass::Last => passes.last().copied(),
+        }
+        .unwrap_or(closest.1)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
 enum Phase {
     Waiting,
-    Running { step: usize, elapsed: f64 },
+    Running { route: Vec<Route>, step: usize, elapsed: f64 },
     Done,
 }
 
@@ -125,10 +277,12 @@ pub struct PedestrianActor {
     phase: Phase,
     /// Simulated time at which the crossing started.
     pub started_at: Option<f64>,
+    /// The fastest the ego is predicted to go (the speed limit), m/s.
+    ego_v_max: f64,
 }
 
 impl PedestrianActor {
-    pub fn new(plan: PedestrianPlan) -> PedestrianActor {
+    pub fn new(plan: PedestrianPlan, ego_v_max: f64) -> PedestrianActor {
         let state = Pedestrian {
             id: plan.id.clone(),
             x: plan.x,
@@ -138,10 +292,10 @@ impl PedestrianActor {
             radius: plan.radius,
             crossing: false,
         };
-        PedestrianActor { plan, state, phase: Phase::Waiting, started_at: None }
+        PedestrianActor { plan, state, phase: Phase::Waiting, started_at: None, ego_v_max }
     }
 
-    /// The ego's time to arrival at this pedestrian's crossing line.
+    /// The ego's time to arrival at this pedestrian's crossing line at its current speed.
     fn ego_time_to_arrival(&self, ego: &Ego) -> f64 {
         let gap = self.plan.x - ego.front_x();
         if gap < 0.0 {
@@ -153,58 +307,71 @@ impl PedestrianActor {
         gap / ego.speed
     }
 
+    /// The route to walk if the crossing starts now, or None if it does not start yet.
+    fn start_now(&self, ego: &Ego) -> Option<Vec<Route>> {
+        match self.plan.start {
+            PlanStart::Trigger { tta } => {
+                let t = self.ego_time_to_arrival(ego);
+                (t >= 0.0 && t <= tta).then(|| self.plan.route(ego.y))
+            }
+            PlanStart::Impact { offset, delay, pass } => {
+                let arrival = ego_arrival(ego, self.plan.x, self.ego_v_max.max(ego.speed))?;
+                let route = self.plan.route(ego.y);
+                let lead = self.plan.pass_time(&route, ego.y + offset, pass);
+                (arrival <= lead - delay).then_some(route)
+            }
+        }
+    }
+
     /// Advance by `dt`; `time` is the simulated time at the start of the step.
     /// Returns true when the pedestrian moved.
     pub fn advance(&mut self, dt: f64, time: f64, ego: &Ego) -> bool {
         if self.phase == Phase::Waiting {
-            let tta = self.ego_time_to_arrival(ego);
-            if tta >= 0.0 && tta <= self.plan.trigger {
-                self.phase = Phase::Running { step: 0, elapsed: 0.0 };
-                self.started_at = Some(time);
-                self.state.crossing = true;
-            } else {
-                return false;
-            }
+            let Some(route) = self.start_now(ego) else { return false };
+            self.phase = Phase::Running { route, step: 0, elapsed: 0.0 };
+            self.started_at = Some(time);
+            self.state.crossing = true;
         }
-        let Phase::Running { step, elapsed } = self.phase else {
+        let Phase::Running { route, step, elapsed } = &mut self.phase else {
             return false;
         };
-        let Some(current) = self.plan.steps.get(step) else {
+        let Some(current) = route.get(*step).copied() else {
             self.finish();
             return false;
         };
         let s = &mut self.state;
-        match *current {
-            Step::Walk { to_y, speed } => {
+        let mut next = false;
+        match current {
+            Route::Walk { to_y, speed } => {
                 let remaining = to_y - s.y;
                 let travel = speed * dt;
                 if remaining.abs() <= travel {
                     s.y = to_y;
                     s.vy = 0.0;
-                    self.next(step);
+                    next = true;
                 } else {
                     s.vy = speed * remaining.signum();
                     s.y += s.vy * dt;
                 }
             }
-            Step::Wait { duration } => {
+            Route::Wait { duration } => {
                 s.vy = 0.0;
-                if elapsed + dt >= duration {
-                    self.next(step);
+                if *elapsed + dt >= duration {
+                    next = true;
                 } else {
-                    self.phase = Phase::Running { step, elapsed: elapsed + dt };
+                    *elapsed += dt;
                 }
             }
         }
-        true
-    }
-
-    fn next(&mut self, step: usize) {
-        if step + 1 < self.plan.steps.len() {
-            self.phase = Phase::Running { step: step + 1, elapsed: 0.0 };
-        } else {
-            self.finish();
+        if next {
+            if *step + 1 < route.len() {
+                *step += 1;
+                *elapsed = 0.0;
+            } else {
+                self.finish();
+            }
         }
+        true
     }
 
     fn finish(&mut self) {
@@ -223,34 +390,50 @@ impl PedestrianActor {
 mod tests {
     use super::*;
 
-    fn scenario(script: &str) -> Scenario {
-        Scenario::parse(&format!("name = \"t\"\n[[pedestrian]]\nside = \"south\"\nspeed = 1.5\nscript = {script}\n"), "t.toml")
-            .unwrap()
+    fn scenario(crossing: &str, script: &str) -> Scenario {
+        Scenario::parse(
+            &format!("name = \"t\"\n[crossing]\n{crossing}\n[[pedestrian]]\nside = \"south\"\nspeed = 1.5\nscript = {script}\n"),
+            "t.toml",
+        )
+        .unwrap()
     }
 
-    fn ego_at(x: f64, speed: f64) -> Ego {
-        Ego { x, y: 0.0, heading: 0.0, speed, accel: 0.0, length: 4.5, width: 1.8 }
+    const MEET: &str = "impact_offset = 0\nimpact_delay = 0";
+
+    fn ego_at(x: f64, y: f64, speed: f64) -> Ego {
+        Ego { x, y, heading: 0.0, speed, accel: 0.0, length: 4.5, width: 1.8 }
+    }
+
+    /// Run the actor beside an ego that holds its lane and speed; the pedestrian's y when
+    /// the ego's front reaches the crossing line.
+    fn y_when_ego_arrives(plan: &PedestrianPlan, mut ego: Ego) -> f64 {
+        let mut a = PedestrianActor::new(plan.clone(), 13.89);
+        let mut t = 0.0;
+        while ego.front_x() < plan.x {
+            a.advance(0.1, t, &ego);
+            ego.x += ego.speed * 0.1;
+            t += 0.1;
+        }
+        a.state.y
     }
 
     #[test]
     fn same_seed_same_episode_different_seed_differs() {
-        let s = scenario("[{ walk = \"far\" }]");
+        let s = scenario("x = { uniform = [50, 100] }", "[{ walk = \"far\" }]");
         let road = Road::reference();
         assert_eq!(s.instantiate(3, &road), s.instantiate(3, &road));
         assert_ne!(s.instantiate(3, &road).pedestrians[0].x, s.instantiate(4, &road).pedestrians[0].x);
     }
 
     #[test]
-    fn crossing_waits_for_trigger_then_walks_across() {
-        let s = scenario("[{ walk = \"far\" }]");
-        let inst = s.instantiate(1, &Road::reference());
-        let plan = inst.pedestrians[0].clone();
-        let mut a = PedestrianActor::new(plan.clone());
+    fn reference_trigger_waits_then_walks_across() {
+        let s = scenario("trigger = 4", "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        assert_eq!(plan.start, PlanStart::Trigger { tta: 4.0 });
+        let mut a = PedestrianActor::new(plan.clone(), 13.89);
         assert_eq!(a.state.y, -5.8);
-        // Far away: nothing happens.
-        assert!(!a.advance(0.1, 0.0, &ego_at(plan.x - 100.0, 8.0)));
-        // Ego arrives in less than the trigger: the crossing starts.
-        let near = ego_at(plan.x - 2.25 - 8.0 * (plan.trigger - 0.1), 8.0);
+        assert!(!a.advance(0.1, 0.0, &ego_at(plan.x - 100.0, 0.0, 8.0)), "far away: nothing happens");
+        let near = ego_at(plan.x - 2.25 - 8.0 * 3.9, 0.0, 8.0);
         assert!(a.advance(0.1, 1.0, &near));
         assert_eq!(a.started_at, Some(1.0));
         assert!(a.state.vy > 0.0);
@@ -262,23 +445,89 @@ mod tests {
     }
 
     #[test]
-    fn turn_back_and_wait() {
-        let s = scenario("[{ walk = { road_fraction = 0.5 } }, { wait = 1.0 }, { walk = \"near\" }]");
-        let plan = s.instantiate(2, &Road::reference()).pedestrians[0].clone();
-        assert_eq!(plan.steps[0], Step::Walk { to_y: 0.0, speed: 1.5 });
-        let mut a = PedestrianActor::new(plan.clone());
-        let ego = ego_at(plan.x - 10.0, 8.0);
-        let mut max_y = f64::NEG_INFINITY;
-        let mut waited = 0;
-        for _ in 0..300 {
-            a.advance(0.1, 0.0, &ego);
-            max_y = max_y.max(a.state.y);
-            if a.state.y == 0.0 && a.state.vy == 0.0 {
-                waited += 1;
-            }
+    fn impact_timing_meets_the_ego_in_whichever_lane_it_holds() {
+        let s = scenario(MEET, "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        for (lane_y, speed) in [(0.0, 8.0), (3.2, 8.0), (-3.2, 8.0), (0.0, 13.89), (3.2, 5.0)] {
+            let y = y_when_ego_arrives(&plan, ego_at(5.0, lane_y, speed));
+            // Within two steps of walking (0.15 m each): the start is checked once a step.
+            assert!((y - lane_y).abs() < 0.31, "ego at y {lane_y}, {speed} m/s: pedestrian at {y}");
         }
-        assert!((max_y - 0.0).abs() < 1e-9);
-        assert!(waited >= 10, "waited {waited} steps");
+        // A delay of 0.5 s: the pedestrian is 0.75 m short of the lane when the ego arrives.
+        let late = scenario("impact_offset = 0\nimpact_delay = 0.5", "[{ walk = \"far\" }]");
+        let plan = late.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        let y = y_when_ego_arrives(&plan, ego_at(5.0, 0.0, 8.0));
+        assert!((y + 0.75).abs() < 0.31, "{y}");
+    }
+
+    #[test]
+    fn a_stopped_ego_never_starts_an_impact_timed_crossing() {
+        let s = scenario(MEET, "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        let mut a = PedestrianActor::new(plan.clone(), 13.89);
+        for i in 0..100 {
+            assert!(!a.advance(0.1, i as f64 * 0.1, &ego_at(plan.x - 10.0, 0.0, 0.0)));
+        }
+        // Braking to a stop before the line: still no start.
+        let braking = Ego { accel: -3.0, ..ego_at(plan.x - 20.0, 0.0, 6.0) };
+        assert!(!a.advance(0.1, 10.0, &braking));
+    }
+
+    #[test]
+    fn arrival_holds_acceleration_up_to_the_limit() {
+        let e = ego_at(0.0, 0.0, 8.0);
+        assert!((ego_arrival(&e, 2.25 + 80.0, 13.89).unwrap() - 10.0).abs() < 1e-9);
+        let acc = Ego { accel: 3.0, ..e };
+        // 8 → 10 m/s in 2/3 s over 6 m, then 10 m/s.
+        assert!((ego_arrival(&acc, 2.25 + 6.0 + 10.0, 10.0).unwrap() - (2.0 / 3.0 + 1.0)).abs() < 1e-9);
+        let brake = Ego { accel: -2.0, ..e };
+        assert!(ego_arrival(&brake, 2.25 + 17.0, 13.89).is_none(), "stops after 16 m");
+        assert!(ego_arrival(&e, 1.0, 13.89).is_none(), "already past");
+    }
+
+    #[test]
+    fn turn_back_meets_the_ego_on_the_way_back() {
+        let text = "name = \"t\"\n[crossing]\nimpact_offset = 0\nimpact_delay = 0\n[[pedestrian]]\nside = \"south\"\nspeed = 1.5\nimpact_pass = \"last\"\nscript = [{ walk = { past_ego = 2.0 } }, { wait = 1.0 }, { walk = \"near\" }]\n";
+        let plan = Scenario::parse(text, "t.toml").unwrap().instantiate(2, &Road::reference()).pedestrians[0].clone();
+        let mut a = PedestrianActor::new(plan.clone(), 13.89);
+        let mut ego = ego_at(5.0, 0.0, 8.0);
+        let (mut max_y, mut waited, mut t) = (f64::NEG_INFINITY, 0, 0.0);
+        while ego.front_x() < plan.x {
+            a.advance(0.1, t, &ego);
+            max_y = max_y.max(a.state.y);
+            waited += (a.state.crossing && a.state.vy == 0.0) as u32;
+            ego.x += 0.8;
+            t += 0.1;
+        }
+        assert!((max_y - 2.0).abs() < 1e-9, "turned 2 m past the ego's y: {max_y}");
+        assert!(waited >= 9, "waited {waited} steps");
+        // Within two steps of walking: the start is checked once a step.
+        assert!(a.state.vy < 0.0 && a.state.y.abs() < 0.31, "walking back through the ego's y: {:?}", a.state);
+        for _ in 0..100 {
+            a.advance(0.1, t, &ego);
+        }
         assert!((a.state.y + 5.8).abs() < 1e-9 && a.is_done());
+    }
+
+    #[test]
+    fn hesitation_stops_short_of_the_ego_and_relative_targets_stay_on_the_road() {
+        let text = "name = \"t\"\n[[pedestrian]]\nside = \"south\"\nspeed = 1.5\nscript = [{ walk = { short_of_ego = 2.0 } }, { wait = 1.0 }, { walk = \"far\" }]\n";
+        let plan = Scenario::parse(text, "t.toml").unwrap().instantiate(2, &Road::reference()).pedestrians[0].clone();
+        assert_eq!(plan.route(0.0)[0], Route::Walk { to_y: -2.0, speed: 1.5 });
+        match plan.route(-3.2)[0] {
+            Route::Walk { to_y, .. } => assert!((to_y + 4.8).abs() < 1e-9, "clamped to the kerb: {to_y}"),
+            other => panic!("{other:?}"),
+        }
+        // Lead time to the ego's y: 3.8 m, a 1 s wait, 2 m more.
+        assert!((plan.pass_time(&plan.route(0.0), 0.0, Pass::First) - (3.8 / 1.5 + 1.0 + 2.0 / 1.5)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn parked_vehicles_stand_at_the_first_pedestrians_kerb() {
+        let text = "name = \"t\"\n[crossing]\nx = 80\n[[pedestrian]]\nside = \"north\"\nscript = [{ walk = \"far\" }]\n[[parked]]\nx_offset = -3\n";
+        let inst = Scenario::parse(text, "t.toml").unwrap().instantiate(1, &Road::reference());
+        let p = &inst.parked[0];
+        assert_eq!((p.x, p.length, p.width), (77.0, 4.5, 1.8));
+        assert!((p.y - (4.8 - 0.2 - 0.9)).abs() < 1e-9, "{}", p.y);
     }
 }

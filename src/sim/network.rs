@@ -66,7 +66,6 @@ pub fn routes_xml(edge: &str, edge_length: f64, ego_cfg: &EgoConfig, ego: &Ego, 
         ego_cfg.speed_limit * 1.5,
         a = ego_cfg.a_max
     );
-    let _ = writeln!(s, "    <vType id=\"traffic_type\" sigma=\"0\" speedDev=\"0\" color=\"0.6,0.6,0.6\"/>");
     let _ = writeln!(s, "    <vType id=\"ped_type\" vClass=\"pedestrian\" width=\"0.5\" length=\"0.5\" speedDev=\"0\"/>");
     let _ = writeln!(s, "    <route id=\"through\" edges=\"{edge}\"/>");
     let front = ego.front_x();
@@ -75,11 +74,15 @@ pub fn routes_xml(edge: &str, edge_length: f64, ego_cfg: &EgoConfig, ego: &Ego, 
         "    <vehicle id=\"ego\" type=\"ego_type\" route=\"through\" depart=\"0\" departLane=\"{ego_lane}\" departPos=\"{front:.3}\" departSpeed=\"{:.3}\"/>",
         ego.speed
     );
+    // Each background vehicle has its own type so that it keeps its drawn speed (SUMO's
+    // default type would speed up to the lane's limit) and its lane (no keep-right,
+    // speed-gain or cooperative changes: a scenario places it where it matters).
     for v in traffic {
+        let id = xml_escape(&v.id);
+        let _ = writeln!(s, "    <vType id=\"type_{id}\" sigma=\"0\" speedDev=\"0\" maxSpeed=\"{:.3}\" lcStrategic=\"-1\" lcKeepRight=\"0\" lcSpeedGain=\"0\" lcCooperative=\"0\" color=\"0.6,0.6,0.6\"/>", v.speed.max(0.1));
         let _ = writeln!(
             s,
-            "    <vehicle id=\"{}\" type=\"traffic_type\" route=\"through\" depart=\"0\" departLane=\"{}\" departPos=\"{:.3}\" departSpeed=\"{:.3}\"/>",
-            xml_escape(&v.id),
+            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{}\" departPos=\"{:.3}\" departSpeed=\"{:.3}\"/>",
             v.lane,
             v.depart_pos,
             v.speed

@@ -1,6 +1,7 @@
 //! The Road pane: a bird's-eye view of the road section around the ego — lanes,
-//! sidewalks, the ego footprint and heading, pedestrians, recent trails and
-//! constant-velocity predictions — on ratatui's Canvas.
+//! sidewalks, the ego footprint and heading, pedestrians, parked vehicles, recent trails
+//! and constant-velocity predictions — on ratatui's Canvas. A pedestrian hidden from the
+//! policy behind a parked vehicle is drawn dimmed and marked `unseen`.
 
 use crate::curation::Step;
 use crate::world::Road;
@@ -61,6 +62,17 @@ pub fn road_canvas<'a>(road: &'a Road, step: Option<&'a Step>, block: Block<'a>)
                     ctx.draw(&Line { x1: p.x, y1: p.y, x2: p.x + p.vx * 3.0, y2: p.y + p.vy * 3.0, color: Color::LightRed });
                 }
                 ctx.print(p.x + 0.8, p.y + 0.6, p.id.clone());
+            }
+            for v in &s.obs.parked {
+                let (xa, xb, ya, yb) = (v.x - v.length / 2.0, v.x + v.length / 2.0, v.y - v.width / 2.0, v.y + v.width / 2.0);
+                for (a, b, c, d) in [(xa, ya, xb, ya), (xb, ya, xb, yb), (xb, yb, xa, yb), (xa, yb, xa, ya)] {
+                    ctx.draw(&Line { x1: a, y1: b, x2: c, y2: d, color: Color::Gray });
+                }
+                ctx.print(xa + 0.3, v.y - 0.3, "P");
+            }
+            for p in &s.unseen {
+                ctx.draw(&Circle { x: p.x, y: p.y, radius: 0.5, color: Color::DarkGray });
+                ctx.print(p.x + 0.8, p.y + 0.6, ratatui::text::Line::styled(format!("{} unseen", p.id), ratatui::style::Style::default().fg(Color::DarkGray)));
             }
             for v in &s.obs.vehicles {
                 ctx.draw(&Line { x1: v.x - 2.25, y1: v.y, x2: v.x + 2.25, y2: v.y, color: Color::White });

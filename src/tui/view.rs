@@ -243,8 +243,12 @@ fn draw_status(f: &mut Frame, app: &Curation, r: Rect) {
     let episode = app.current.as_ref().map_or(app.episode_line.clone(), |s| format!("{} seed {}", s.scenario, s.seed));
     let storing = if app.storing > 0 { format!(" · storing {}…", app.storing) } else { String::new() };
     let last: Vec<&str> = app.history.iter().take(3).map(|s| s.as_str()).collect();
+    let tally = match app.tally.line() {
+        t if t.is_empty() => t,
+        t => format!(" · episodes {t}"),
+    };
     let text = format!(
-        " {state} · {episode} · step {step} · t {time:.1} s · {bank}{storing} · pause: {} · last: {} · {}",
+        " {state} · {episode} · step {step} · t {time:.1} s · {bank}{storing}{tally} · pause: {} · last: {} · {}",
         app.rule.name(),
         if last.is_empty() { "–".to_string() } else { last.join(", ") },
         sanitize(&app.message)
