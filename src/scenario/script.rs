@@ -25,10 +25,27 @@ pub enum PlanTarget {
 
 /// One segment of a pedestrian's plan, with every value drawn.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", from = "StepRecord")]
 pub enum Step {
     Walk { to: PlanTarget, speed: f64 },
     Wait { duration: f64 },
+}
+
+/// A step as sessions hold it: sessions recorded before relative targets wrote `to_y`.
+#[derive(Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum StepRecord {
+    Walk { to: Option<PlanTarget>, to_y: Option<f64>, speed: f64 },
+    Wait { duration: f64 },
+}
+
+impl From<StepRecord> for Step {
+    fn from(r: StepRecord) -> Step {
+        match r {
+            StepRecord::Walk { to, to_y, speed } => Step::Walk { to: to.unwrap_or(PlanTarget::Y(to_y.unwrap_or(0.0))), speed },
+            StepRecord::Wait { duration } => Step::Wait { duration },
+        }
+    }
 }
 
 /// A step whose target is resolved to a y.
@@ -51,6 +68,7 @@ pub enum PlanStart {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "PlanRecord")]
 pub struct PedestrianPlan {
     pub id: String,
     pub radius: f64,
@@ -60,6 +78,34 @@ pub struct PedestrianPlan {
     pub kerbs: (f64, f64),
     pub start: PlanStart,
     pub steps: Vec<Step>,
+}
+
+/// A plan as sessions hold it: sessions recorded before the impact timing wrote a bare
+/// `trigger` and no kerbs (the reference road's).
+#[derive(Deserialize)]
+struct PlanRecord {
+    id: String,
+    radius: f64,
+    x: f64,
+    start_y: f64,
+    kerbs: Option<(f64, f64)>,
+    start: Option<PlanStart>,
+    trigger: Option<f64>,
+    steps: Vec<Step>,
+}
+
+impl From<PlanRecord> for PedestrianPlan {
+    fn from(r: PlanRecord) -> PedestrianPlan {
+        PedestrianPlan {
+            id: r.id,
+            radius: r.radius,
+            x: r.x,
+            start_y: r.start_y,
+            kerbs: r.kerbs.unwrap_or((-4.8, 4.8)),
+            start: r.start.unwrap_or(PlanStart::Trigger { tta: r.trigger.unwrap_or(0.0) }),
+            steps: r.steps,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -520,6 +566,19 @@ mod tests {
         }
         // Lead time to the ego's y: 3.8 m, a 1 s wait, 2 m more.
         assert!((plan.pass_time(&plan.route(0.0), 0.0, Pass::First) - (3.8 / 1.5 + 1.0 + 2.0 / 1.5)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn plans_round_trip_and_sessions_of_the_first_version_still_read() {
+        let s = scenario(MEET, "[{ walk = { past_ego = 2.0 } }, { wait = 1.0 }, { walk = \"near\" }]");
+        let plan = s.instantiate(5, &Road::reference()).pedestrians[0].clone();
+        let text = serde_json::to_string(&plan).unwrap();
+        assert_eq!(serde_json::from_str::<PedestrianPlan>(&text).unwrap(), plan);
+        let old = r#"{"id":"ped0","radius":0.25,"x":71.5,"start_y":-5.8,"trigger":4.2,"steps":[{"walk":{"to_y":5.8,"speed":1.3}},{"wait":{"duration":2.0}}]}"#;
+        let p: PedestrianPlan = serde_json::from_str(old).unwrap();
+        assert_eq!(p.start, PlanStart::Trigger { tta: 4.2 });
+        assert_eq!(p.steps, vec![Step::Walk { to: PlanTarget::Y(5.8), speed: 1.3 }, Step::Wait { duration: 2.0 }]);
+        assert_eq!(p.kerbs, (-4.8, 4.8));
     }
 
     #[test]
