@@ -282,9 +282,9 @@ mod tests {
         let mut obs = sample_observation();
         obs.parked.push(crate::observe::ParkedView { id: "parked0".into(), x: 40.0, y: -3.7, length: 4.5, width: 1.8, dx: 15.5, dy: -3.7 });
         let p = shipped().render(&obs, (1, 3), "Drive east.", 0.5, &[]).unwrap();
-        assert!(p.user.contains("parked0: 15.5 m ahead, at the right kerb, 1.9 m from my side; it blocks the view behind it."), "{}", p.user);
+        assert!(p.user.contains("parked0: 15.5 m ahead, 1.9 m to my right; it blocks the view behind it."), "{}", p.user);
         let plain = shipped().render(&sample_observation(), (1, 3), "Drive east.", 0.5, &[]).unwrap();
-        assert!(!plain.user.contains("Parked"), "{}", plain.user);
+        assert!(!plain.user.contains("parked"), "{}", plain.user);
     }
 
     #[test]

@@ -93,12 +93,16 @@ pub enum ParkedSide {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParkedSpec {
     pub side: ParkedSide,
-    /// Centre x relative to the crossing line, m.
+    /// Centre x relative to the crossing line (of pedestrian `pedestrian`, if set), m.
     pub x_offset: Dist,
+    pub pedestrian: Option<usize>,
     pub length: f64,
     pub width: f64,
     /// Gap between its side and the kerb, m.
     pub kerb_gap: f64,
+    /// Stopped in this road lane, on its centre line, instead of at a kerb (a bus at a
+    /// far-side stop, a car waiting to turn).
+    pub lane: Option<i32>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -182,6 +186,8 @@ struct RawParked {
     length: Option<Spanned<f64>>,
     width: Option<Spanned<f64>>,
     kerb_gap: Option<Spanned<f64>>,
+    lane: Option<Spanned<i64>>,
+    pedestrian: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -417,7 +423,24 @@ impl Scenario {
                 Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref()),
                 Some(x) => Err(c.err(x.span(), &f(name), format!("{} is outside [{lo}, {hi}] m", x.get_ref()))),
             };
+            let lane = match &v.lane {
+                None => None,
+                Some(l) if (0..=16).contains(l.get_ref()) && v.side.is_none() && v.kerb_gap.is_none() => Some(*l.get_ref() as i32),
+                Some(l) if (0..=16).contains(l.get_ref()) => {
+                    return Err(c.err(l.span(), &f("lane"), "a vehicle stopped in a lane has no `side` or `kerb_gap`"))
+                }
+                Some(l) => return Err(c.err(l.span(), &f("lane"), format!("{} is not a lane index", l.get_ref()))),
+            };
+            let pedestrian = match &v.pedestrian {
+                None => None,
+                Some(n) if (0..pedestrians.len() as i64).contains(n.get_ref()) => Some(*n.get_ref() as usize),
+                Some(n) => {
+                    return Err(c.err(n.span(), &f("pedestrian"), format!("there is no pedestrian {} (the file has {})", n.get_ref(), pedestrians.len())))
+                }
+            };
             parked.push(ParkedSpec {
+                pedestrian,
+                lane,
                 side,
                 x_offset: c.dist(&v.x_offset, &f("x_offset"), -150.0, 150.0)?,
                 length: size(&v.length, "length", 4.5, 1.0, 20.0)?,

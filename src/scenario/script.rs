@@ -216,8 +216,10 @@ impl Scenario {
                     ParkedSide::North => false,
                     ParkedSide::Pedestrian => first_south,
                 };
-                let y = if south { kerb_s + v.kerb_gap + v.width / 2.0 } else { kerb_n - v.kerb_gap - v.width / 2.0 };
-                Parked { id: format!("parked{i}"), x: anchor_x + v.x_offset.sample(&mut rng), y, length: v.length, width: v.width }
+                let at_kerb = if south { kerb_s + v.kerb_gap + v.width / 2.0 } else { kerb_n - v.kerb_gap - v.width / 2.0 };
+                let y = v.lane.and_then(|l| road.lane(l)).map_or(at_kerb, |l| l.y_center);
+                let line = v.pedestrian.and_then(|n| pedestrians.get(n)).map_or(anchor_x, |p: &PedestrianPlan| p.x);
+                Parked { id: format!("parked{i}"), x: line + v.x_offset.sample(&mut rng), y, length: v.length, width: v.width }
             })
             .collect();
         ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked }
@@ -588,5 +590,13 @@ mod tests {
         let p = &inst.parked[0];
         assert_eq!((p.x, p.length, p.width), (77.0, 4.5, 1.8));
         assert!((p.y - (4.8 - 0.2 - 0.9)).abs() < 1e-9, "{}", p.y);
+        let bus = text.replace("x_offset = -3", "x_offset = 9\nlane = 1\nlength = 12.0");
+        let inst = Scenario::parse(&bus, "t.toml").unwrap().instantiate(1, &Road::reference());
+        assert_eq!((inst.parked[0].x, inst.parked[0].y, inst.parked[0].length), (89.0, -3.2, 12.0));
+        let e = Scenario::parse(&bus.replace("lane = 1", "lane = 1\npedestrian = 1"), "t.toml").unwrap_err().to_string();
+        assert!(e.contains("parked[0].pedestrian") && e.contains("has 1"), "{e}");
+        let both = bus.replace("lane = 1", "lane = 1\nkerb_gap = 0.3");
+        let e = Scenario::parse(&both, "t.toml").unwrap_err().to_string();
+        assert!(e.contains("parked[0].lane") && e.contains("no `side` or `kerb_gap`"), "{e}");
     }
 }
