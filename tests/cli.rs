@@ -74,6 +74,24 @@ fn missing_sumo_is_reported_with_the_install_command() {
     assert!(err.contains("sumo-that-is-not-installed") && err.contains("apt-get install -y sumo"), "{err}");
 }
 
+#[test]
+fn blind_drivers_run_and_a_wrong_action_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--sessions", "s"], dir.path());
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{err}");
+    assert!(out.contains("outcome: collision"), "a blind driver meets the pedestrian: {out}");
+    let session = std::fs::read_to_string(session_in(&dir.path().join("s"))).unwrap();
+    let decisions: Vec<serde_json::Value> =
+        session.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()).filter(|r| r["type"] == "decision").collect();
+    assert!(!decisions.is_empty() && decisions.iter().all(|d| d["action"] == "turn_left"), "every decision turns left");
+    assert_eq!(session.lines().next().map(|h| h.contains(r#""name":"constant:turn_left""#)), Some(true));
+    let o = run(&["run", "--policy", "constant:fly"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("unknown action `fly`") && err.contains("turn_left"), "{err}");
+}
+
 fn session_in(dir: &Path) -> PathBuf {
     std::fs::read_dir(dir).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|e| e == "jsonl")).expect("a session file")
 }
