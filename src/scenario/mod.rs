@@ -64,8 +64,10 @@ pub enum StartRule {
     /// when, were the ego to hold its lane, speed and acceleration, the pedestrian would
     /// reach the ego's lateral position plus `offset` metres `delay` seconds after the
     /// ego's front reaches the crossing line. After it starts the pedestrian follows its
-    /// script and never reacts to the ego.
-    Impact { offset: Dist, delay: Dist },
+    /// script and never reacts to the ego. With `lane`, the pedestrian aims at that road
+    /// lane's centre instead of the ego's lateral position (the one lane a scenario leaves
+    /// open past the crossing).
+    Impact { offset: Dist, delay: Dist, lane: Option<i32> },
 }
 
 /// Which pass through the ego's lateral position the impact timing aims at.
@@ -203,6 +205,7 @@ struct RawCrossing {
     trigger: Option<Spanned<toml::Value>>,
     impact_offset: Option<Spanned<toml::Value>>,
     impact_delay: Option<Spanned<toml::Value>>,
+    impact_lane: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -289,16 +292,22 @@ impl Scenario {
         };
         let crossing = raw.crossing.as_ref();
         let crossing_x = c.opt_dist(&crossing.and_then(|c| c.x.clone()), "crossing.x", 10.0, 185.0, Dist::Uniform { low: 50.0, high: 100.0 })?;
-        let start = match crossing.map(|c| (&c.trigger, &c.impact_offset, &c.impact_delay)) {
-            Some((Some(t), None, None)) => StartRule::Trigger(c.dist(t, "crossing.trigger", 0.0, 30.0)?),
-            Some((Some(t), _, _)) => {
-                return Err(c.err(t.span(), "crossing.trigger", "give either `trigger` (the reference rule) or `impact_offset`/`impact_delay` (timed to the ego), not both"))
+        let impact_lane = match crossing.and_then(|c| c.impact_lane.as_ref()) {
+            None => None,
+            Some(l) if (0..=16).contains(l.get_ref()) => Some(*l.get_ref() as i32),
+            Some(l) => return Err(c.err(l.span(), "crossing.impact_lane", format!("{} is not a lane index", l.get_ref()))),
+        };
+        let start = match crossing.map(|c| (&c.trigger, &c.impact_offset, &c.impact_delay, &c.impact_lane)) {
+            Some((Some(t), None, None, None)) => StartRule::Trigger(c.dist(t, "crossing.trigger", 0.0, 30.0)?),
+            Some((Some(t), _, _, _)) => {
+                return Err(c.err(t.span(), "crossing.trigger", "give either `trigger` (the reference rule) or `impact_offset`/`impact_delay`/`impact_lane` (timed to the ego), not both"))
             }
             other => {
-                let (offset, delay) = other.map_or((None, None), |(_, o, d)| (o.clone(), d.clone()));
+                let (offset, delay) = other.map_or((None, None), |(_, o, d, _)| (o.clone(), d.clone()));
                 StartRule::Impact {
                     offset: c.opt_dist(&offset, "crossing.impact_offset", -3.0, 3.0, Dist::Uniform { low: -0.5, high: 0.5 })?,
                     delay: c.opt_dist(&delay, "crossing.impact_delay", -5.0, 5.0, Dist::Uniform { low: -0.3, high: 0.6 })?,
+                    lane: impact_lane,
                 }
             }
         };
@@ -531,7 +540,7 @@ script = [
         assert_eq!(s.pedestrians.len(), 1);
         assert_eq!(s.pedestrians[0].speed, Dist::Uniform { low: 1.2, high: 1.6 });
         assert_eq!(s.pedestrians[0].script.len(), 2);
-        assert_eq!(s.start, StartRule::Impact { offset: Dist::Uniform { low: -0.5, high: 0.5 }, delay: Dist::Uniform { low: -0.3, high: 0.6 } });
+        assert_eq!(s.start, StartRule::Impact { offset: Dist::Uniform { low: -0.5, high: 0.5 }, delay: Dist::Uniform { low: -0.3, high: 0.6 }, lane: None });
         let with_trigger = TURN_BACK.replace("[crossing]", "[crossing]\ntrigger = 4");
         assert_eq!(Scenario::parse(&with_trigger, "t.toml").unwrap().start, StartRule::Trigger(Dist::Fixed(4.0)));
     }

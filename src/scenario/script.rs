@@ -62,9 +62,16 @@ pub enum PlanStart {
     /// When the ego's time to arrival at the crossing line (current speed) falls below
     /// `tta` seconds.
     Trigger { tta: f64 },
-    /// So as to reach the ego's y + `offset` `delay` seconds after the ego's front would
-    /// reach the line, holding its lane, speed and acceleration.
-    Impact { offset: f64, delay: f64, pass: Pass },
+    /// So as to reach the ego's y (or `lane_y`, a fixed lane's centre) + `offset` `delay`
+    /// seconds after the ego's front would reach the line, holding its lane, speed and
+    /// acceleration. Relative targets count from the same y.
+    Impact {
+        offset: f64,
+        delay: f64,
+        pass: Pass,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        lane_y: Option<f64>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -136,7 +143,7 @@ impl Scenario {
         let anchor_x = self.crossing_x.sample(&mut rng);
         let anchor = match &self.start {
             StartRule::Trigger(t) => (t.sample(&mut rng), 0.0),
-            StartRule::Impact { offset, delay } => {
+            StartRule::Impact { offset, delay, .. } => {
                 let o = offset.sample(&mut rng);
                 (delay.sample(&mut rng), o)
             }
@@ -159,7 +166,12 @@ impl Scenario {
             let timing = anchor.0 + p.trigger_offset.sample(&mut rng);
             let start = match self.start {
                 StartRule::Trigger(_) => PlanStart::Trigger { tta: timing.max(0.0) },
-                StartRule::Impact { .. } => PlanStart::Impact { offset: anchor.1, delay: timing, pass: p.impact_pass },
+                StartRule::Impact { lane, .. } => PlanStart::Impact {
+                    offset: anchor.1,
+                    delay: timing,
+                    pass: p.impact_pass,
+                    lane_y: lane.and_then(|l| road.lane(l)).map(|l| l.y_center),
+                },
             };
             let speed = p.speed.sample(&mut rng);
             let (near_walk, far_walk, near_kerb, far_kerb) =
@@ -362,10 +374,11 @@ impl PedestrianActor {
                 let t = self.ego_time_to_arrival(ego);
                 (t >= 0.0 && t <= tta).then(|| self.plan.route(ego.y))
             }
-            PlanStart::Impact { offset, delay, pass } => {
+            PlanStart::Impact { offset, delay, pass, lane_y } => {
                 let arrival = ego_arrival(ego, self.plan.x, self.ego_v_max.max(ego.speed))?;
-                let route = self.plan.route(ego.y);
-                let lead = self.plan.pass_time(&route, ego.y + offset, pass);
+                let aim = lane_y.unwrap_or(ego.y);
+                let route = self.plan.route(aim);
+                let lead = self.plan.pass_time(&route, aim + offset, pass);
                 (arrival <= lead - delay).then_some(route)
             }
         }
@@ -506,6 +519,16 @@ mod tests {
         let plan = late.instantiate(1, &Road::reference()).pedestrians[0].clone();
         let y = y_when_ego_arrives(&plan, ego_at(5.0, 0.0, 8.0));
         assert!((y + 0.75).abs() < 0.31, "{y}");
+    }
+
+    #[test]
+    fn an_impact_lane_is_aimed_at_wherever_the_ego_is() {
+        let s = scenario("impact_offset = 0\nimpact_delay = 0\nimpact_lane = 2", "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        // The ego holds the left lane: the pedestrian still reaches the middle lane's centre
+        // as the ego arrives.
+        let y = y_when_ego_arrives(&plan, ego_at(5.0, 3.2, 8.0));
+        assert!(y.abs() < 0.31, "{y}");
     }
 
     #[test]
