@@ -263,6 +263,15 @@ impl Checker<'_> {
         Ok(d)
     }
 
+    /// One of a fixed set of words (the default when absent).
+    fn word<T: Copy>(&self, v: &Option<Spanned<String>>, field: &str, choices: &[(&str, T)], default: T) -> Result<T, ScenarioError> {
+        let Some(v) = v else { return Ok(default) };
+        choices.iter().find(|(w, _)| w == v.get_ref()).map(|(_, t)| *t).ok_or_else(|| {
+            let names: Vec<&str> = choices.iter().map(|(w, _)| *w).collect();
+            self.err(v.span(), field, format!("`{}` is not one of {}", v.get_ref(), names.join(", ")))
+        })
+    }
+
     fn opt_dist(
         &self,
         v: &Option<Spanned<toml::Value>>,
@@ -315,19 +324,15 @@ impl Scenario {
         let mut pedestrians = Vec::new();
         for (i, p) in raw.pedestrian.iter().enumerate() {
             let f = |name: &str| format!("pedestrian[{i}].{name}");
-            let side = match &p.side {
-                None => Side::Random,
-                Some(s) => match s.get_ref().as_str() {
-                    "south" => Side::South,
-                    "north" => Side::North,
-                    "random" => Side::Random,
-                    "opposite" if i > 0 => Side::Opposite,
-                    "opposite" => return Err(c.err(s.span(), &f("side"), "`opposite` needs an earlier pedestrian")),
-                    other => {
-                        return Err(c.err(s.span(), &f("side"), format!("`{other}` is not one of south, north, random, opposite")))
-                    }
-                },
-            };
+            let side = c.word(
+                &p.side,
+                &f("side"),
+                &[("south", Side::South), ("north", Side::North), ("random", Side::Random), ("opposite", Side::Opposite)],
+                Side::Random,
+            )?;
+            if let (Side::Opposite, 0, Some(s)) = (side, i, &p.side) {
+                return Err(c.err(s.span(), &f("side"), "`opposite` needs an earlier pedestrian"));
+            }
             let radius = match &p.radius {
                 None => 0.25,
                 Some(r) if *r.get_ref() > 0.0 && *r.get_ref() <= 1.0 => *r.get_ref(),
@@ -336,22 +341,8 @@ impl Scenario {
             let speed = c.opt_dist(&p.speed, &f("speed"), 0.1, 5.0, Dist::Uniform { low: 1.2, high: 1.6 })?;
             let x_offset = c.opt_dist(&p.x_offset, &f("x_offset"), -80.0, 80.0, Dist::Fixed(0.0))?;
             let trigger_offset = c.opt_dist(&p.trigger_offset, &f("trigger_offset"), -20.0, 20.0, Dist::Fixed(0.0))?;
-            let impact_pass = match &p.impact_pass {
-                None => Pass::First,
-                Some(v) => match v.get_ref().as_str() {
-                    "first" => Pass::First,
-                    "last" => Pass::Last,
-                    other => return Err(c.err(v.span(), &f("impact_pass"), format!("`{other}` is not one of first, last"))),
-                },
-            };
-            let start_at = match &p.start_at {
-                None => StartAt::Sidewalk,
-                Some(v) => match v.get_ref().as_str() {
-                    "sidewalk" => StartAt::Sidewalk,
-                    "kerb" => StartAt::Kerb,
-                    other => return Err(c.err(v.span(), &f("start_at"), format!("`{other}` is not one of sidewalk, kerb"))),
-                },
-            };
+            let impact_pass = c.word(&p.impact_pass, &f("impact_pass"), &[("first", Pass::First), ("last", Pass::Last)], Pass::First)?;
+            let start_at = c.word(&p.start_at, &f("start_at"), &[("sidewalk", StartAt::Sidewalk), ("kerb", StartAt::Kerb)], StartAt::Sidewalk)?;
             if p.script.get_ref().is_empty() {
                 return Err(c.err(p.script.span(), &f("script"), "needs at least one segment"));
             }
@@ -417,16 +408,15 @@ impl Scenario {
         let mut parked = Vec::new();
         for (i, v) in raw.parked.iter().enumerate() {
             let f = |name: &str| format!("parked[{i}].{name}");
-            let side = match &v.side {
-                None => ParkedSide::Pedestrian,
-                Some(s) => match s.get_ref().as_str() {
-                    "south" => ParkedSide::South,
-                    "north" => ParkedSide::North,
-                    "pedestrian" if !pedestrians.is_empty() => ParkedSide::Pedestrian,
-                    "pedestrian" => return Err(c.err(s.span(), &f("side"), "`pedestrian` needs a [[pedestrian]]")),
-                    other => return Err(c.err(s.span(), &f("side"), format!("`{other}` is not one of south, north, pedestrian"))),
-                },
-            };
+            let side = c.word(
+                &v.side,
+                &f("side"),
+                &[("south", ParkedSide::South), ("north", ParkedSide::North), ("pedestrian", ParkedSide::Pedestrian)],
+                ParkedSide::Pedestrian,
+            )?;
+            if let (ParkedSide::Pedestrian, true, Some(s)) = (side, pedestrians.is_empty(), &v.side) {
+                return Err(c.err(s.span(), &f("side"), "`pedestrian` needs a [[pedestrian]]"));
+            }
             let size = |v: &Option<Spanned<f64>>, name: &str, default: f64, lo: f64, hi: f64| match v {
                 None => Ok(default),
                 Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref()),
