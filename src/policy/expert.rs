@@ -40,6 +40,10 @@ pub struct Expert {
     pub time_headway: f64,
     /// Braking assumed to close the difference to a slower vehicle ahead, m/s².
     pub follow_decel: f64,
+    /// What one accelerate adds over a decision (a_max × horizon), m/s: it does not
+    /// speed up past its target by more than the tolerance, so it holds a low target
+    /// speed instead of see-sawing around it.
+    pub speed_step: f64,
 }
 
 impl Default for Expert {
@@ -59,6 +63,7 @@ impl Default for Expert {
             follow_gap: 3.0,
             time_headway: 1.2,
             follow_decel: 2.0,
+            speed_step: 1.5,
         }
     }
 }
@@ -215,7 +220,7 @@ impl Expert {
                         _ => "I am faster than is safe here; I slow down.".into(),
                     };
                     (Action::Decelerate, why)
-                } else if v < target - 0.2 && follow.is_none_or(|(c, _)| v < c - 0.5) {
+                } else if v < target - 0.2 && v + self.speed_step <= target + 0.5 && follow.is_none_or(|(c, _)| v < c - 0.5) {
                     (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
                 } else if let Some((_, pv)) = occluder.filter(|(c, _)| *c <= target + 1e-9) {
                     (Action::Idle, format!("{} is parked ahead and hides the kerb; I hold this low speed past it.", pv.id))
@@ -287,5 +292,43 @@ mod tests {
         assert_eq!(decide(8.0, ped(40.0, 3.5, 1.4, true)), Action::Decelerate);
         // Behind the ego.
         assert_eq!(decide(11.0, ped(5.0, 0.0, 1.4, true)), Action::Idle);
+    }
+
+    #[test]
+    fn slows_beside_parked_cars_and_holds_the_low_speed() {
+        let parked = [crate::world::Parked { id: "parked0".into(), x: 30.0, y: -3.7, length: 4.5, width: 1.8 }];
+        let at = |speed: f64| {
+            let ego = Ego { x: 25.0, y: 0.0, heading: 0.0, speed, accel: 0.0, length: 4.5, width: 1.8 };
+            let obs = crate::observe::observe(&crate::observe::ObserveInput {
+                step: 0,
+                time: 0.0,
+                ego: &ego,
+                ego_lane: 2,
+                speed_limit: 13.89,
+                perception_range: 60.0,
+                pedestrians: &[],
+                vehicles: &[],
+                parked: &parked,
+            });
+            Expert::default().choose(&obs, &Road::reference())
+        };
+        let (a, why) = at(8.0);
+        assert_eq!(a, Action::Decelerate);
+        assert!(why.contains("parked0") && why.contains("hides the kerb"), "{why}");
+        // 3.5 m/s under a 4 m/s cap: one more accelerate would overshoot to 5, so it holds.
+        assert_eq!(at(3.5).0, Action::Idle);
+    }
+
+    #[test]
+    fn keeps_a_gap_behind_a_slower_vehicle() {
+        let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
+        let slow = crate::world::Vehicle { id: "veh0".into(), x: 32.0, y: 0.0, heading: 0.0, speed: 5.0, lane: 2, length: 5.0, width: 1.8 };
+        let obs = snapshot(&ego, &[], &[slow.clone()]);
+        let (a, why) = Expert::default().choose(&obs, &Road::reference());
+        assert_eq!(a, Action::Decelerate, "{why}");
+        assert!(why.contains("veh0"), "{why}");
+        // The same vehicle in the next lane is no reason to slow down.
+        let beside = crate::world::Vehicle { y: 3.2, lane: 3, ..slow };
+        assert_eq!(Expert::default().choose(&snapshot(&ego, &[], &[beside]), &Road::reference()).0, Action::Accelerate);
     }
 }
