@@ -6,7 +6,7 @@
 use crate::action::Action;
 use crate::config::Config;
 use crate::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
-use crate::observe::{ego_rect, in_sight, observe, parked_rect, Observation, ObserveInput};
+use crate::observe::{ego_rect, observe, parked_rect, vehicle_rect, Observation, ObserveInput};
 use crate::parser::{parse, Parsed, ParseStatus};
 use crate::planner::Planner;
 use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
@@ -29,10 +29,6 @@ pub enum EpisodeError {
     Prompt(#[from] PromptError),
     #[error("cannot write the session: {0}")]
     Record(#[from] std::io::Error),
-}
-
-fn vehicle_rect(v: &Vehicle) -> crate::geometry::Rect {
-    crate::geometry::Rect { center: Vector2::new(v.x, v.y), heading: v.heading, length: v.length, width: v.width }
 }
 
 /// Farther than this from where we put it, SUMO did not place the ego as asked.
@@ -102,34 +98,28 @@ impl<'a> Episode<'a> {
         self.outcome.is_none() && self.step.is_multiple_of(self.config.episode.decision_every)
     }
 
-    pub fn observe(&self) -> Observation {
-        let peds = self.pedestrians();
-        observe(&ObserveInput {
+    fn observe_input<'e>(&'e self, pedestrians: &'e [Pedestrian]) -> ObserveInput<'e> {
+        ObserveInput {
             step: self.step,
             time: self.time,
             ego: &self.planner.ego,
             ego_lane: self.ego_lane,
             speed_limit: self.config.ego.speed_limit,
             perception_range: self.config.episode.perception_range,
-            pedestrians: &peds,
+            pedestrians,
             vehicles: &self.vehicles,
             parked: &self.instance.parked,
-        })
+        }
+    }
+
+    pub fn observe(&self) -> Observation {
+        observe(&self.observe_input(&self.pedestrians()))
     }
 
     /// Pedestrians in perception range that the driver cannot see (behind a parked
     /// vehicle), as they truly are.
     pub fn unseen(&self) -> Vec<Pedestrian> {
-        let ego = &self.planner.ego;
-        self.actors
-            .iter()
-            .map(|a| &a.state)
-            .filter(|p| {
-                (p.x - ego.x).hypot(p.y - ego.y) <= self.config.episode.perception_range
-                    && !in_sight(ego, p, &self.instance.parked)
-            })
-            .cloned()
-            .collect()
+        crate::observe::unseen(&self.observe_input(&self.pedestrians()))
     }
 
     pub fn prompt(&self, prompts: &PromptSet, obs: &Observation, examples: &[Example]) -> Result<Prompt, PromptError> {

@@ -51,7 +51,7 @@ fn paper_llm(model: &str) -> (&'static str, [f64; 3]) {
 
 pub fn cells(models: &[String]) -> Vec<Cell> {
     let mut v = Vec::new();
-    let cell = |exp: &'static str, cond: &str, scenario: &'static str, policy: &str, model: Option<&str>, memory: Option<&'static str>, pm: &'static str, paper: f64| Cell {
+    let cell = |exp: &'static str, cond: &str, scenario: &'static str, policy: &str, model: Option<&str>, memory: Option<&'static str>, pm: &'static str, paper: Option<f64>| Cell {
         experiment: exp,
         condition: cond.into(),
         scenario,
@@ -59,34 +59,34 @@ pub fn cells(models: &[String]) -> Vec<Cell> {
         model: model.map(String::from),
         memory,
         paper_model: pm,
-        paper: (!paper.is_nan()).then_some(paper),
+        paper,
     };
     // The gate every scenario must pass (design §3): the rule-based expert and the five
     // blind drivers on the table's main scenario, so each figure below has its floor.
-    v.push(cell("0 gate", "rule-based expert (yields)", "single-crossing", "expert", None, None, "–", f64::NAN));
+    v.push(cell("0 gate", "rule-based expert (yields)", "single-crossing", "expert", None, None, "–", None));
     for blind in crate::policy::Constant::all() {
         let cond = format!("blind: always {}", blind.0.name());
-        v.push(cell("0 gate", &cond, "single-crossing", &blind.spec(), None, None, "–", f64::NAN));
+        v.push(cell("0 gate", &cond, "single-crossing", &blind.spec(), None, None, "–", None));
     }
     for m in models {
-        v.push(cell("1 unseen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, "gemma3:27b", 68.0));
+        v.push(cell("1 unseen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, "gemma3:27b", Some(68.0)));
     }
-    v.push(cell("1 unseen single ped", "Dueling DQN (trained on vehicle traffic)", "single-crossing", "dueling@vehicle-traffic", None, None, "Dueling DQN", 17.7));
-    v.push(cell("1 unseen single ped", "RPF (trained on vehicle traffic)", "single-crossing", "rpf@vehicle-traffic", None, None, "RPF", 42.8));
-    for m in models {
-        let (pm, p) = paper_llm(m);
-        v.push(cell("2 seen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, pm, p[0]));
-        v.push(cell("2 seen single ped", "LLM, memory (single-crossing bank)", "single-crossing", "llm", Some(m), Some("single-crossing"), pm, p[1]));
-    }
-    v.push(cell("2 seen single ped", "DQN (trained on single crossing)", "single-crossing", "dqn@single-crossing", None, None, "DQN (200k steps)", 82.0));
+    v.push(cell("1 unseen single ped", "Dueling DQN (trained on vehicle traffic)", "single-crossing", "dueling@vehicle-traffic", None, None, "Dueling DQN", Some(17.7)));
+    v.push(cell("1 unseen single ped", "RPF (trained on vehicle traffic)", "single-crossing", "rpf@vehicle-traffic", None, None, "RPF", Some(42.8)));
     for m in models {
         let (pm, p) = paper_llm(m);
-        v.push(cell("3 three peds", "LLM, single-ped memory", "three-pedestrians", "llm", Some(m), Some("single-crossing"), pm, p[2]));
+        v.push(cell("2 seen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, pm, Some(p[0])));
+        v.push(cell("2 seen single ped", "LLM, memory (single-crossing bank)", "single-crossing", "llm", Some(m), Some("single-crossing"), pm, Some(p[1])));
     }
-    v.push(cell("3 three peds", "DQN (trained on single crossing)", "three-pedestrians", "dqn@single-crossing", None, None, "DQN", 92.0));
+    v.push(cell("2 seen single ped", "DQN (trained on single crossing)", "single-crossing", "dqn@single-crossing", None, None, "DQN (200k steps)", Some(82.0)));
+    for m in models {
+        let (pm, p) = paper_llm(m);
+        v.push(cell("3 three peds", "LLM, single-ped memory", "three-pedestrians", "llm", Some(m), Some("single-crossing"), pm, Some(p[2])));
+    }
+    v.push(cell("3 three peds", "DQN (trained on single crossing)", "three-pedestrians", "dqn@single-crossing", None, None, "DQN", Some(92.0)));
     for m in models {
         for (scenario, paper) in [("turn-back", 94.0), ("hesitation", 82.0), ("bidirectional", 90.0)] {
-            v.push(cell("4 turn-back memory", "LLM, turn-back memory", scenario, "llm", Some(m), Some("turn-back"), "gemma3:1b", paper));
+            v.push(cell("4 turn-back memory", "LLM, turn-back memory", scenario, "llm", Some(m), Some("turn-back"), "gemma3:1b", Some(paper)));
         }
     }
     v

@@ -127,6 +127,27 @@ pub fn parked_rect(p: &Parked) -> Rect {
     Rect { center: Vector2::new(p.x, p.y), heading: 0.0, length: p.length, width: p.width }
 }
 
+pub fn vehicle_rect(v: &Vehicle) -> Rect {
+    Rect { center: Vector2::new(v.x, v.y), heading: v.heading, length: v.length, width: v.width }
+}
+
+/// Whether a point is within the perception range of the ego's centre.
+fn in_range(ego: &Ego, x: f64, y: f64, range: f64) -> bool {
+    (x - ego.x).hypot(y - ego.y) <= range
+}
+
+/// The pedestrians in range that the driver cannot see: for audit records and the
+/// curation screen, never for the policy.
+pub fn unseen(input: &ObserveInput) -> Vec<Pedestrian> {
+    let ego = input.ego;
+    input
+        .pedestrians
+        .iter()
+        .filter(|p| in_range(ego, p.x, p.y, input.perception_range) && !in_sight(ego, p, input.parked))
+        .cloned()
+        .collect()
+}
+
 /// The driver's eye: 0.5 m ahead of the footprint centre and 0.4 m left of it (a
 /// left-hand-drive car's seat).
 pub fn driver_eye(ego: &Ego) -> Vector2<f64> {
@@ -164,7 +185,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
     let pedestrians: Vec<PedestrianView> = input
         .pedestrians
         .iter()
-        .filter(|p| (p.x - ego.x).hypot(p.y - ego.y) <= range && in_sight(ego, p, input.parked))
+        .filter(|p| in_range(ego, p.x, p.y, range) && in_sight(ego, p, input.parked))
         .map(|p| {
             let (distance, ttc) = pedestrian_risk(ego, p);
             PedestrianView {
@@ -184,13 +205,13 @@ pub fn observe(input: &ObserveInput) -> Observation {
     let vehicles = input
         .vehicles
         .iter()
-        .filter(|v| (v.x - ego.x).hypot(v.y - ego.y) <= range)
+        .filter(|v| in_range(ego, v.x, v.y, range))
         .map(|v| VehicleView { id: v.id.clone(), x: v.x, y: v.y, speed: v.speed, lane: v.lane, dx: v.x - ego.x, length: v.length })
         .collect();
     let parked = input
         .parked
         .iter()
-        .filter(|v| v.x + v.length / 2.0 > ego.rear_x() && (v.x - ego.x).hypot(v.y - ego.y) <= range)
+        .filter(|v| v.x + v.length / 2.0 > ego.rear_x() && in_range(ego, v.x, v.y, range))
         .map(|v| ParkedView {
             id: v.id.clone(),
             x: v.x,

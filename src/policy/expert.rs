@@ -323,7 +323,7 @@ mod tests {
     fn keeps_a_gap_behind_a_slower_vehicle() {
         let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
         let slow = crate::world::Vehicle { id: "veh0".into(), x: 32.0, y: 0.0, heading: 0.0, speed: 5.0, lane: 2, length: 5.0, width: 1.8 };
-        let obs = snapshot(&ego, &[], &[slow.clone()]);
+        let obs = snapshot(&ego, &[], std::slice::from_ref(&slow));
         let (a, why) = Expert::default().choose(&obs, &Road::reference());
         assert_eq!(a, Action::Decelerate, "{why}");
         assert!(why.contains("veh0"), "{why}");

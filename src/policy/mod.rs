@@ -177,9 +177,11 @@ pub fn spec_file(spec: &str) -> Option<&str> {
 /// A policy from its spec: `expert`, `constant` or `constant:ACTION`, `llm` (with the
 /// connected model), `replay:SESSION.jsonl`, `dqn:FILE`, `dueling:FILE`, `rpf:FILE`.
 pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
+    if let Some(constant) = Constant::parse(spec) {
+        return Ok(Box::new(constant?));
+    }
     match spec {
         "expert" => Ok(Box::new(Expert::default())),
-        s if Constant::parse(s).is_some() => Ok(Box::new(Constant::parse(s).expect("checked")?)),
         "llm" => Ok(Box::new(LlmPolicy::new(llm.ok_or(PolicyError::NoLlm)?.clone()))),
         s if s.starts_with("replay:") => Ok(Box::new(Replay::load(Path::new(&s["replay:".len()..]))?)),
         s if s.contains(':') && crate::learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {
