@@ -155,18 +155,26 @@ pub struct LlmFigures {
     pub latency_p50_s: f64,
     pub latency_p95_s: f64,
     pub calls: usize,
+    /// Mean prompt tokens per decision the server evaluated anew, and those its prompt
+    /// cache reused.
+    pub new_tokens: f64,
+    pub reused_tokens: f64,
+    /// Mean completion tokens per decision.
+    pub completion_tokens: f64,
     /// (label, decisions, seconds)
     pub rates: Vec<(String, u64, f64)>,
 }
 
-/// Latency of sequential calls on real prompts, then decisions/s of an episode with
-/// pipelining off and on, and of batches at the given concurrencies (pipelined).
+/// Latency of sequential calls on real prompts (an expert episode's decision steps, with
+/// the neighbours `memory` retrieves), then decisions/s of an episode with pipelining off
+/// and on, and of batches at the given concurrencies (pipelined).
 #[allow(clippy::too_many_arguments)]
 pub fn llm_figures(
     config: &Config,
     net_dir: &Path,
     prompts: &PromptSet,
     scenario: &Scenario,
+    memory: Option<&dyn crate::memory::Retriever>,
     client: &std::sync::Arc<crate::llm::LlmClient>,
     calls: usize,
     decisions: u32,
@@ -179,40 +187,59 @@ pub fn llm_figures(
     use crate::policy::LlmPolicy;
     use crate::session::NullRecorder;
 
-    // Real prompts from an expert episode.
-    let mut sim = FreeSim::new(config.episode.step_length);
-    let road = sim.road().clone();
-    let mut ep = Episode::new(config, scenario, 1, &road);
-    let _ = ep.start(&mut sim);
-    let expert = Expert::default();
+    // Real prompts from expert episodes (seed 1, 2, ...), in decision order.
     let mut reqs = Vec::new();
-    while reqs.len() < calls {
-        if ep.decision_due() {
-            let obs = ep.observe();
-            let p = ep.prompt(prompts, &obs, &[]).map_err(|e| e.to_string())?;
-            reqs.push(ChatRequest { system: p.system, user: p.user });
-            let (action, reasoning) = expert.choose(&obs, &road);
-            ep.apply(&parse(&crate::policy::answer(&reasoning, action)), None);
+    for seed in 1.. {
+        let mut sim = FreeSim::new(config.episode.step_length);
+        let road = sim.road().clone();
+        let mut ep = Episode::new(config, scenario, seed, &road);
+        let _ = ep.start(&mut sim);
+        let expert = Expert::default();
+        while reqs.len() < calls {
+            if ep.decision_due() {
+                let obs = ep.observe();
+                let examples: Vec<crate::prompt::Example> = match (memory, obs.memory_features()) {
+                    (Some(m), Some(f)) => m.retrieve(f).iter().map(|r| r.example()).collect(),
+                    _ => vec![],
+                };
+                let p = ep.prompt(prompts, &obs, &examples).map_err(|e| e.to_string())?;
+                reqs.push(ChatRequest::from(&p));
+                let (action, reasoning) = expert.choose(&obs, &road);
+                ep.apply(&parse(&crate::policy::answer(&reasoning, action)), None);
+            }
+            if !matches!(ep.advance(&mut sim), Ok(None)) {
+                break;
+            }
         }
-        if !matches!(ep.advance(&mut sim), Ok(None)) {
+        if reqs.len() >= calls || seed > 100 {
             break;
         }
     }
     let mut lat = Vec::new();
+    let (mut new_tokens, mut reused_tokens, mut completion_tokens) = (0.0, 0.0, 0.0);
     for (i, r) in reqs.iter().enumerate() {
         progress(&format!("latency: call {}/{}", i + 1, reqs.len()));
         let c = client.runtime().block_on(client.complete(r));
         lat.push(c.latency.as_secs_f64());
+        let resp = c.result.map_err(|e| format!("call {}: {e}", i + 1))?;
+        let reused = resp.cached_tokens.unwrap_or(0) as f64;
+        new_tokens += resp.prompt_tokens.unwrap_or(0) as f64 - reused;
+        reused_tokens += reused;
+        completion_tokens += resp.completion_tokens.unwrap_or(0) as f64;
     }
+    let n = reqs.len().max(1) as f64;
     lat.sort_by(f64::total_cmp);
     let pct = |p| crate::report::percentile(&lat, p).unwrap_or(f64::NAN);
     let mut cfg = config.clone();
     cfg.episode.max_decisions = Some(decisions);
     let mut rates = Vec::new();
     // (label, pipelined, concurrency; 0 = one episode)
-    let mut runs: Vec<(String, bool, usize)> =
-        vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)];
-    for &n in concurrencies {
+    let mut runs: Vec<(String, bool, usize)> = if decisions == 0 {
+        vec![]
+    } else {
+        vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)]
+    };
+    for &n in concurrencies.iter().filter(|_| decisions > 0) {
         runs.push((format!("batch of 4 episodes, concurrency {n}, pipelined"), true, n));
     }
     for (label, pipeline, n) in runs {
@@ -221,7 +248,7 @@ pub fn llm_figures(
         c.episode.pipeline = Some(pipeline);
         let t = Instant::now();
         let done: u64 = if n == 0 {
-            let ctx = RunContext { config: &c, prompts, scenario, memory: None };
+            let ctx = RunContext { config: &c, prompts, scenario, memory };
             let mut sim = SumoSim::launch(&c, net_dir, false).map_err(|e| e.to_string())?;
             let r = run_episode(&ctx, 1, &mut sim, &mut LlmPolicy::new(client.clone()), &mut NullRecorder).map_err(|e| e.to_string())?;
             r.metrics.decisions as u64
@@ -229,7 +256,7 @@ pub fn llm_figures(
             let seeds: Vec<u64> = (1..=4).collect();
             let scenarios = [scenario.clone()];
             let policies = ["llm".to_string()];
-            let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: n, memory: None, shard: crate::shard::Shard::WHOLE, first_index: 0 };
+            let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: n, memory, shard: crate::shard::Shard::WHOLE, first_index: 0 };
             let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
             let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crate::policy::Policy>);
             let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {}).map_err(|e| e.to_string())?;
@@ -237,7 +264,15 @@ pub fn llm_figures(
         };
         rates.push((label, done, t.elapsed().as_secs_f64()));
     }
-    Ok(LlmFigures { latency_p50_s: pct(50.0), latency_p95_s: pct(95.0), calls: lat.len(), rates })
+    Ok(LlmFigures {
+        latency_p50_s: pct(50.0),
+        latency_p95_s: pct(95.0),
+        calls: lat.len(),
+        new_tokens: new_tokens / n,
+        reused_tokens: reused_tokens / n,
+        completion_tokens: completion_tokens / n,
+        rates,
+    })
 }
 
 #[derive(Debug, Clone)]

@@ -33,6 +33,11 @@ pub struct EpisodeConfig {
     pub pipeline: Option<bool>,
     /// Stop the episode after this many decisions (reported as truncated).
     pub max_decisions: Option<u32>,
+    /// The prompt layout (`prompts/NAME.toml`): `chat`, `chat-reasoning`, `completion`,
+    /// `reference`. Unset: `completion` for the local base model gemma3-270m, `chat`
+    /// otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prompt_layout: Option<String>,
 }
 
 impl Default for EpisodeConfig {
@@ -48,6 +53,7 @@ impl Default for EpisodeConfig {
                 .into(),
             pipeline: None,
             max_decisions: None,
+            prompt_layout: None,
         }
     }
 }

@@ -298,7 +298,7 @@ pub fn run_episode(
                     return Ok(Outcome::Truncated);
                 }
                 let obs = ep.observe();
-                let retrieved = match (ctx.memory, &obs.features) {
+                let retrieved = match (ctx.memory, obs.memory_features()) {
                     (Some(m), Some(f)) => m.retrieve(f),
                     _ => vec![],
                 };
@@ -306,7 +306,7 @@ pub fn run_episode(
                 let neighbours = retrieved.iter().map(|r| r.neighbour()).collect();
                 let prompt = ep.prompt(ctx.prompts, &obs, &examples)?;
                 let t_request = Instant::now();
-                let pending = policy.request(&DecisionInput { index: requests, obs: &obs, prompt: &prompt, road: &road, horizon: ep.horizon() })?;
+                let pending = policy.request(&DecisionInput { index: requests, obs: &obs, prompt: &prompt, examples: &examples, road: &road, horizon: ep.horizon() })?;
                 let request_ms = t_request.elapsed().as_secs_f64() * 1e3;
                 let now = Requested { request_ms, index: requests, obs, unseen: ep.unseen(), prompt, neighbours, pending };
                 requests += 1;
@@ -388,6 +388,7 @@ pub fn decision_record(
             latency_ms: proposal.latency_ms.unwrap_or(waited_ms),
             waited_ms,
             cached: proposal.cached,
+            prompt_cached_tokens: proposal.cached_tokens,
             unix_ms: unix_ms(),
         },
     }

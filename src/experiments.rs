@@ -79,11 +79,14 @@ pub fn cells(models: &[String]) -> Vec<Cell> {
         v.push(cell("2 seen single ped", "LLM, memory (single-crossing bank)", "single-crossing", "llm", Some(m), Some("single-crossing"), pm, Some(p[1])));
     }
     v.push(cell("2 seen single ped", "DQN (trained on single crossing)", "single-crossing", "dqn@single-crossing", None, None, "DQN (200k steps)", Some(82.0)));
+    // Retrieval alone: what a model adds beyond its memory is its row minus this one.
+    v.push(cell("2 seen single ped", "kNN vote of the single-crossing bank (no model)", "single-crossing", "knn", None, Some("single-crossing"), "–", None));
     for m in models {
         let (pm, p) = paper_llm(m);
         v.push(cell("3 three peds", "LLM, single-ped memory", "three-pedestrians", "llm", Some(m), Some("single-crossing"), pm, Some(p[2])));
     }
     v.push(cell("3 three peds", "DQN (trained on single crossing)", "three-pedestrians", "dqn@single-crossing", None, None, "DQN", Some(92.0)));
+    v.push(cell("4 turn-back memory", "kNN vote of the turn-back bank (no model)", "turn-back", "knn", None, Some("turn-back"), "–", None));
     for m in models {
         for (scenario, paper) in [("turn-back", 94.0), ("hesitation", 82.0), ("bidirectional", 90.0)] {
             v.push(cell("4 turn-back memory", "LLM, turn-back memory", scenario, "llm", Some(m), Some("turn-back"), "gemma3:1b", Some(paper)));
@@ -220,6 +223,94 @@ fn cell_config(config: &Config, spec_llm_decisions: Option<u32>, cell: &Cell) ->
     cfg
 }
 
+/// Expected cost of one episode, seconds, on this 2-core machine: a model episode is about
+/// 50 decisions at ~1 s (the local SmolLM2 with the default layout, `crosswalk bench
+/// llm`); a rule or network episode on SUMO takes a few ms.
+pub const LLM_EPISODE_S: f64 = 50.0;
+pub const RULE_EPISODE_S: f64 = 0.02;
+/// Training rates measured here (steps/s): DQN and dueling DQN, RPF.
+const TRAIN_STEPS_PER_S: [(Algo, f64); 3] = [(Algo::Dqn, 850.0), (Algo::Dueling, 850.0), (Algo::Rpf, 147.0)];
+
+fn episode_cost(cell: &Cell) -> f64 {
+    if cell.policy == "llm" {
+        LLM_EPISODE_S
+    } else {
+        RULE_EPISODE_S
+    }
+}
+
+/// What the shard's part of the grid is expected to cost before it starts, seconds, and
+/// the sentence that says how that figure was made.
+pub fn estimate(planned: &[Planned], spec: &ExperimentSpec, missing: &[PathBuf]) -> (f64, String) {
+    let (mut llm, mut other) = (0usize, 0usize);
+    for p in planned {
+        let n = p.owned_by(spec.shard);
+        if p.cell.policy == "llm" {
+            llm += n;
+        } else {
+            other += n;
+        }
+    }
+    let llm_decisions = spec.llm_decisions.map_or(LLM_EPISODE_S, |d| (d as f64).min(LLM_EPISODE_S));
+    let episodes = (llm as f64 * llm_decisions + other as f64 * RULE_EPISODE_S) / spec.concurrency.max(1) as f64;
+    let training: f64 = BASELINES
+        .iter()
+        .filter(|(a, s)| missing.contains(&weights_path(&spec.weights, *a, s)))
+        .map(|(a, _)| spec.train_steps as f64 / TRAIN_STEPS_PER_S.iter().find(|(b, _)| b == a).map_or(850.0, |(_, r)| *r))
+        .sum();
+    let total = episodes + training;
+    let text = format!(
+        "expected wall time ≈ {}: {llm} model episodes × ~{llm_decisions:.0} decisions × ~1 s, {other} rule and network episodes{}; answers already in the response cache cost nothing",
+        human_secs(total),
+        if training > 0.0 { format!(", {} of baseline training", human_secs(training)) } else { String::new() }
+    );
+    (total, text)
+}
+
+/// 42 s, 3.5 min, 1.2 h.
+pub fn human_secs(s: f64) -> String {
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
+/// Progress over the grid with an ETA: the remaining episodes' expected cost, scaled by
+/// how the finished ones compared with theirs.
+pub struct GridProgress {
+    started: std::time::Instant,
+    total_cost: f64,
+    done_cost: f64,
+    pub total: usize,
+    pub done: usize,
+}
+
+impl GridProgress {
+    pub fn new(planned: &[Planned], shard: crate::shard::Shard) -> GridProgress {
+        let total_cost = planned.iter().map(|p| p.owned_by(shard) as f64 * episode_cost(&p.cell)).sum();
+        let total = planned.iter().map(|p| p.owned_by(shard)).sum();
+        GridProgress { started: std::time::Instant::now(), total_cost, done_cost: 0.0, total, done: 0 }
+    }
+
+    fn finished(&mut self, cell: &Cell) {
+        self.done += 1;
+        self.done_cost += episode_cost(cell);
+    }
+
+    /// Seconds left, once something has finished.
+    pub fn eta_s(&self) -> Option<f64> {
+        (self.done_cost > 0.0).then(|| self.started.elapsed().as_secs_f64() * (self.total_cost - self.done_cost).max(0.0) / self.done_cost)
+    }
+
+    pub fn line(&self) -> String {
+        let eta = self.eta_s().map_or("–".to_string(), human_secs);
+        format!("{}/{} episodes, {} elapsed, ETA {eta}", self.done, self.total, human_secs(self.started.elapsed().as_secs_f64()))
+    }
+}
+
 /// Run the shard's jobs of the planned cells; `make_policy` receives the resolved spec.
 #[allow(clippy::too_many_arguments)]
 pub fn run_cells(
@@ -231,6 +322,7 @@ pub fn run_cells(
     planned: &[Planned],
     launch: &Launch,
     make_policy: &MakePolicy,
+    grid: &mut GridProgress,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<CellResult>, String> {
     let mut out = Vec::new();
@@ -260,7 +352,18 @@ pub fn run_cells(
             shard: spec.shard,
             first_index: p.first_index,
         };
-        let (rows, _) = run_batch(&bspec, &cfg, prompts, launch, make_policy, &mut |_| {}).map_err(|e| e.to_string())?;
+        let model = cell.policy == "llm";
+        let (rows, _) = run_batch(&bspec, &cfg, prompts, launch, make_policy, &mut |row| {
+            grid.finished(cell);
+            if model {
+                // Model episodes take a minute each: say each one.
+                progress(&format!("  seed {} {}: {}", row.seed, row.outcome.label(), grid.line()));
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        if !model {
+            progress(&format!("  {}", grid.line()));
+        }
         out.push(CellResult { cell: cell.clone(), index: p.index, rows });
     }
     Ok(out)

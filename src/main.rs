@@ -44,10 +44,12 @@ struct Common {
 
 #[derive(Args, Clone)]
 struct PolicyArgs {
-    /// Model server for the llm policy: local, local:gemma3-270m, ollama:MODEL@URL,
-    /// openai:MODEL@URL (API key from $OPENAI_API_KEY); a pool of servers of one model as
-    /// openai:MODEL@URL1,URL2,... (least-loaded first, failover). Default: the config's,
-    /// `local`.
+    /// Model server for the llm policy: local, local:gemma3-270m, ollama:MODEL[@URL],
+    /// openai:MODEL[@URL] (API key from $OPENAI_API_KEY); a pool of servers of one model as
+    /// openai:MODEL@URL1,URL2,... (least-loaded first, failover). Without a URL, ollama:
+    /// reads $OLLAMA_HOST as the ollama CLI does (default http://127.0.0.1:11434) and
+    /// openai: reads $OPENAI_BASE_URL (default http://localhost:8080). Default: the
+    /// config's, `local`.
     #[arg(long)]
     llm: Option<String>,
     /// Do not read or write the response cache.
@@ -64,6 +66,12 @@ struct PolicyArgs {
     /// Stop each episode after N decisions (reported as truncated).
     #[arg(long)]
     max_decisions: Option<u32>,
+    /// Prompt layout from prompts/NAME.toml: chat (examples as chat turns, action-only
+    /// answers), chat-reasoning (a short reason first), completion (one text, for base
+    /// models), reference (the reference system's prompt). Default: completion for
+    /// local:gemma3-270m, chat otherwise.
+    #[arg(long, value_name = "NAME")]
+    prompt_layout: Option<String>,
     /// Few-shot examples from this memory bank: a bank directory, or a JSONL bank file
     /// (read-only, e.g. memory_store/single-crossing.jsonl).
     #[arg(long)]
@@ -222,7 +230,8 @@ enum Command {
     /// Regenerate the reference table (Exp 1–4): available models × memory off/on ×
     /// baselines, with the paper's values beside ours, a latency table and SVG plots.
     Experiments {
-        /// 10 seeds, short training, 2 seeds of 3 decisions per model row (for CI).
+        /// 10 seeds, short training, 3 seeds per model row (whole episodes; about 10 min with
+        /// the local model here).
         #[arg(long)]
         quick: bool,
         /// Models for the llm rows (each a --llm spec); a pool's further servers follow
@@ -232,13 +241,13 @@ enum Command {
         /// Seeds per condition (default 50, or 10 with --quick).
         #[arg(long)]
         seeds: Option<u64>,
-        /// Seeds per model condition (default: --seeds, or 2 with --quick).
+        /// Seeds per model condition (default: --seeds, or 3 with --quick).
         #[arg(long)]
         llm_seeds: Option<u64>,
         /// Training steps per baseline (default 200000, or 2000 with --quick).
         #[arg(long)]
         train_steps: Option<u64>,
-        /// Decisions per LLM episode (default whole episodes, or 4 with --quick).
+        /// Stop each LLM episode after N decisions (default: whole episodes).
         #[arg(long)]
         llm_decisions: Option<u32>,
         #[arg(long, default_value_t = 1)]
@@ -277,8 +286,10 @@ enum Command {
         large: usize,
         #[command(flatten)]
         policy_args: PolicyArgs,
-        /// llm: sequential calls timed for the latency figures.
-        #[arg(long, default_value_t = 8)]
+        /// llm: sequential calls timed for the latency and token figures (an expert episode's
+        /// decision steps with the neighbours --memory retrieves; default the 82-entry
+        /// memory_store/single-crossing.jsonl).
+        #[arg(long, default_value_t = 40)]
         calls: usize,
         /// llm: decisions per episode.
         #[arg(long, default_value_t = 8)]
@@ -345,8 +356,10 @@ impl Setup {
         Ok(Setup { config, data, catalog })
     }
 
+    /// The prompt layout the config names, or the default for the model.
     fn prompts(&self) -> Result<PromptSet> {
-        Ok(PromptSet::load(&self.data.join("prompts"))?)
+        let layout = self.config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&self.config.llm.spec).into());
+        Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
     }
 
     fn net_dir(&self) -> PathBuf {
@@ -373,6 +386,22 @@ impl Setup {
     /// Apply the policy options; connect the model server when a policy needs it (one clear
     /// error naming the URL before any episode runs).
     fn policies(&mut self, specs: &[String], args: &PolicyArgs) -> Result<Option<llm::Connection>> {
+        self.options(args);
+        let connection = if specs.iter().any(|s| s == "llm") {
+            eprintln!("connecting to the model server ({})…", self.config.llm.spec);
+            Some(llm::connect(&self.config.llm, &self.data)?)
+        } else {
+            None
+        };
+        for p in specs {
+            policy::from_spec(p, connection.as_ref().map(|c| &c.client))?;
+        }
+        Ok(connection)
+    }
+
+    /// Apply the policy options to the config (before the prompts load: `--prompt-layout`
+    /// and `--llm` choose the layout).
+    fn options(&mut self, args: &PolicyArgs) {
         if let Some(spec) = &args.llm {
             self.config.llm.spec = spec.clone();
         }
@@ -388,16 +417,9 @@ impl Setup {
         if let Some(n) = args.max_decisions {
             self.config.episode.max_decisions = Some(n);
         }
-        let connection = if specs.iter().any(|s| s == "llm") {
-            eprintln!("connecting to the model server ({})…", self.config.llm.spec);
-            Some(llm::connect(&self.config.llm, &self.data)?)
-        } else {
-            None
-        };
-        for p in specs {
-            policy::from_spec(p, connection.as_ref().map(|c| &c.client))?;
+        if let Some(l) = &args.prompt_layout {
+            self.config.episode.prompt_layout = Some(l.clone());
         }
-        Ok(connection)
     }
 }
 
@@ -425,6 +447,7 @@ fn print_metrics(outcome: &Outcome, m: &crosswalk::metrics::EpisodeMetrics) {
 fn cmd_run(scenario: &str, seed: u64, policy_spec: &str, args: &PolicyArgs, gui: bool, sessions: &Path, common: &Common) -> Result<()> {
     let mut setup = Setup::new(common)?;
     let scenario = setup.catalog.resolve(scenario)?;
+    setup.options(args);
     let prompts = setup.prompts()?;
     let connection = setup.policies(&[policy_spec.to_string()], args)?;
     let mut policy = policy::from_spec(policy_spec, connection.as_ref().map(|c| &c.client))?;
@@ -483,6 +506,7 @@ fn cmd_batch(
         return Err(UsageError("--concurrency must be at least 1".into()).into());
     }
     let scenarios: Vec<Scenario> = scenario_names.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?;
+    setup.options(args);
     let prompts = setup.prompts()?;
     if shard.count > 1 {
         // The shard's own response cache; answers already in the shared one are reused.
@@ -607,7 +631,7 @@ fn cmd_bank(command: &bank_cli::BankCommand, common: &Common) -> Result<()> {
         return Err(UsageError(format!("--teacher {teacher}: expected expert or llm")).into());
     }
     let prompts = setup.prompts()?;
-    let args = PolicyArgs { llm: None, no_cache: false, prompt_cache: false, pipeline: Some("off".into()), max_decisions: None, memory: None };
+    let args = PolicyArgs { llm: None, no_cache: false, prompt_cache: false, pipeline: Some("off".into()), max_decisions: None, memory: None, prompt_layout: None };
     let connection = setup.policies(std::slice::from_ref(teacher), &args)?;
     let mut policy = policy::from_spec(teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
@@ -693,9 +717,10 @@ fn cmd_curate(
         (None, None) => vec![1],
     };
     let keymap = crosswalk::tui::keymap::Keymap::load(keymap)?;
-    let prompts = setup.prompts()?;
     let mut args = args.clone();
     args.pipeline = Some("off".into());
+    setup.options(&args);
+    let prompts = setup.prompts()?;
     let connection = setup.policies(&[policy_spec.to_string()], &args)?;
     let client = connection.as_ref().map(|c| c.client.clone());
     let bank = open_or_create_bank(bank_dir, &setup.config.memory)?;
@@ -753,6 +778,7 @@ fn cmd_audit(
     use crosswalk::curation::{audit, Curation};
     let mut setup = Setup::new(common)?;
     let records = crosswalk::session::read_session(session)?;
+    setup.options(args);
     let prompts = setup.prompts()?;
     let keymap = crosswalk::tui::keymap::Keymap::load(keymap)?;
     let bank = match bank_dir {
@@ -790,14 +816,14 @@ fn cmd_audit(
         let road2 = road.clone();
         Some(std::sync::Arc::new(move |s: &crosswalk::curation::Step| {
             let mut policy = policy::from_spec(&spec, client.as_ref()).map_err(|e| e.to_string())?;
-            let examples: Vec<crosswalk::prompt::Example> = match (&memory, &s.obs.features) {
+            let examples: Vec<crosswalk::prompt::Example> = match (&memory, s.obs.memory_features()) {
                 (Some(m), Some(f)) => m.retrieve(f).iter().map(|r| r.example()).collect(),
                 _ => vec![],
             };
             let prompt = prompts
                 .render(&s.obs, road2.road_lane_range(), &config.episode.instruction, config.episode.decision_every as f64 * config.episode.step_length, &examples)
                 .map_err(|e| e.to_string())?;
-            let input = crosswalk::policy::DecisionInput { index: 0, obs: &s.obs, prompt: &prompt, road: &road2, horizon: 0.5 };
+            let input = crosswalk::policy::DecisionInput { index: 0, obs: &s.obs, prompt: &prompt, examples: &examples, road: &road2, horizon: 0.5 };
             let p = policy.request(&input).map_err(|e| e.to_string())?.wait();
             let parsed = crosswalk::parser::parse(&p.raw);
             Ok((p.raw, parsed.action))
@@ -919,9 +945,9 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
         out: out.clone(),
         weights: a.weights.map_or_else(|| a.out.join("weights"), Path::to_path_buf),
         seeds: (1..=a.seeds.unwrap_or(if a.quick { 10 } else { 50 })).collect(),
-        llm_seeds: (1..=a.llm_seeds.or(a.seeds).unwrap_or(if a.quick { 2 } else { 50 })).collect(),
+        llm_seeds: (1..=a.llm_seeds.or(if a.quick { None } else { a.seeds }).unwrap_or(if a.quick { 3 } else { 50 })).collect(),
         train_steps: a.train_steps.unwrap_or(if a.quick { 2000 } else { 200_000 }),
-        llm_decisions: a.llm_decisions.or(if a.quick { Some(3) } else { None }),
+        llm_decisions: a.llm_decisions,
         concurrency: a.concurrency.max(1),
         shard: shard.unwrap_or(Shard::WHOLE),
     };
@@ -929,6 +955,10 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     let mut say = |m: &str| eprintln!("[{:>6.1} s] {m}", started.elapsed().as_secs_f64());
     let mut sim = setup.launch(false)?;
     let missing = ex::missing_weights(&spec.weights);
+    let planned = ex::plan(a.models, &spec.weights, &spec.seeds, &spec.llm_seeds);
+    if !a.train_only {
+        say(&ex::estimate(&planned, &spec, &missing).1);
+    }
     if spec.shard.count > 1 && !a.train_only && !missing.is_empty() {
         return Err(UsageError(format!(
             "shard {}: the baselines' weights are missing ({}); train them once with `crosswalk experiments --train-only --weights {}` and give every shard the same --weights",
@@ -943,7 +973,6 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
         println!("baseline weights in {}", spec.weights.display());
         return Ok(());
     }
-    let planned = ex::plan(a.models, &spec.weights, &spec.seeds, &spec.llm_seeds);
     let banks = setup.data.join("memory_store");
     let grid = ex::grid_description(a.models, &spec, &setup.config, &prompts.dir, &banks).map_err(UsageError)?;
     let mut manifest = Manifest::new("experiments", grid, spec.shard, ex::plan_jobs(&planned));
@@ -961,8 +990,9 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     };
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
+    let mut grid_progress = ex::GridProgress::new(&planned, spec.shard);
     results.extend(
-        ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, &baselines, &launch, &baseline_policy, &mut say)
+        ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, &baselines, &launch, &baseline_policy, &mut grid_progress, &mut say)
             .map_err(|e| anyhow::anyhow!(e))?,
     );
     let mut trajectories = ex::trajectory_runs(&spec, &baselines, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy);
@@ -975,11 +1005,16 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
         }
         let mut cfg = setup.config.clone();
         cfg.llm.spec = model.clone();
-        say(&format!("connecting to {model}"));
+        // Each model its layout: the config's, or the default for that model.
+        let layout = cfg.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(model).into());
+        let prompts = PromptSet::load_layout(&setup.data.join("prompts"), &layout)?;
+        say(&format!("connecting to {model} (prompt layout {layout})"));
         let conn = llm::connect(&cfg.llm, &setup.data)?;
         let client = conn.client.clone();
         let make = |s: &str| policy::from_spec(s, Some(&client));
-        results.extend(ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, &mine, &launch, &make, &mut say).map_err(|e| anyhow::anyhow!(e))?);
+        results.extend(
+            ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, &mine, &launch, &make, &mut grid_progress, &mut say).map_err(|e| anyhow::anyhow!(e))?,
+        );
         trajectories.extend(ex::trajectory_runs(&spec, &mine, &cfg, &prompts, &setup.catalog, &banks, &mut sim, &make));
         endpoints.extend(client.endpoint_counts());
     }
@@ -1020,24 +1055,44 @@ fn cmd_bench_llm(args: &PolicyArgs, calls: usize, decisions: u32, concurrency: &
     let mut setup = Setup::new(common)?;
     let mut args = args.clone();
     args.no_cache = true;
+    setup.options(&args);
+    let prompts = setup.prompts()?;
+    let memory_path = args.memory.clone().unwrap_or_else(|| setup.data.join("memory_store/single-crossing.jsonl"));
+    let memory = setup.memory(&Some(memory_path.clone()))?;
     let connection = setup.policies(&["llm".to_string()], &args)?.context("no model server")?;
     let scenario = setup.catalog.resolve("single-crossing")?;
-    let prompts = setup.prompts()?;
     let client = &connection.client;
-    println!("model server: {} ({}), cache off", client.endpoint.url, setup.config.llm.spec);
-    let f = crosswalk::bench::llm_figures(
-        &setup.config,
-        &setup.net_dir(),
-        &prompts,
-        &scenario,
-        client,
-        calls,
-        decisions,
-        concurrency,
-        &mut |m| eprintln!("bench llm: {m}"),
-    )
-    .map_err(|e| anyhow::anyhow!(e))?;
-    println!("decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache off)", f.latency_p50_s, f.latency_p95_s, f.calls);
+    let entries = memory.as_ref().map_or(0, |m| m.info().entries);
+    println!(
+        "model server: {} ({}), response cache off; prompt layout {}; memory {} ({entries} entries)",
+        client.endpoint.url,
+        setup.config.llm.spec,
+        prompts.layout_name,
+        memory_path.display()
+    );
+    let figures = |client: &std::sync::Arc<crosswalk::llm::LlmClient>, concurrency: &[usize], label: &str| {
+        crosswalk::bench::llm_figures(
+            &setup.config,
+            &setup.net_dir(),
+            &prompts,
+            &scenario,
+            memory.as_deref(),
+            client,
+            calls,
+            decisions,
+            concurrency,
+            &mut |m| eprintln!("bench llm{label}: {m}"),
+        )
+        .map_err(|e| anyhow::anyhow!(e))
+    };
+    let say = |f: &crosswalk::bench::LlmFigures, cache: &str| {
+        println!(
+            "decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache {cache}); prompt tokens per decision: {:.0} new, {:.0} reused; {:.1} completion tokens",
+            f.latency_p50_s, f.latency_p95_s, f.calls, f.new_tokens, f.reused_tokens, f.completion_tokens
+        );
+    };
+    let f = figures(client, concurrency, "")?;
+    say(&f, if client.params.prompt_cache { "on" } else { "off" });
     let base = f.rates.first().map(|(_, d, s)| *d as f64 / s).unwrap_or(f64::NAN);
     let print = |f: &crosswalk::bench::LlmFigures, suffix: &str| {
         for (label, d, s) in &f.rates {
@@ -1047,22 +1102,11 @@ fn cmd_bench_llm(args: &PolicyArgs, calls: usize, decisions: u32, concurrency: &
     };
     print(&f, "");
     if !client.params.prompt_cache && client.endpoint.llama_cpp {
-        // The same server, with llama.cpp reusing the shared prompt prefix.
+        // The same server, with llama.cpp reusing the prompt prefix it still holds.
         let params = crosswalk::llm::LlmParams { prompt_cache: true, ..client.params.clone() };
         let cached = std::sync::Arc::new(crosswalk::llm::LlmClient::new(client.endpoint.clone(), params, None)?);
-        let g = crosswalk::bench::llm_figures(
-            &setup.config,
-            &setup.net_dir(),
-            &prompts,
-            &scenario,
-            &cached,
-            calls,
-            decisions,
-            &[2],
-            &mut |m| eprintln!("bench llm (prompt cache): {m}"),
-        )
-        .map_err(|e| anyhow::anyhow!(e))?;
-        println!("decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache on)", g.latency_p50_s, g.latency_p95_s, g.calls);
+        let g = figures(&cached, &[2], " (prompt cache)")?;
+        say(&g, "on");
         print(&g, ", prompt cache on");
     }
     Ok(())

@@ -97,6 +97,26 @@ pub struct Observation {
     pub features: Option<Features>,
 }
 
+/// A pedestrian is crossing and not yet behind the ego.
+pub fn interaction_under_way(pedestrians: &[PedestrianView], ego: &Ego) -> bool {
+    pedestrians.iter().any(|p| p.crossing && p.dx > -ego.length)
+}
+
+impl Observation {
+    /// A pedestrian interaction is under way (one crossing, not yet behind the ego).
+    pub fn interaction(&self) -> bool {
+        interaction_under_way(&self.pedestrians, &self.ego)
+    }
+
+    /// The features memory works with: those of the critical pedestrian while an
+    /// interaction is under way. Banks hold such steps only (`bank build`, and curation
+    /// stores nothing else), so a step without one retrieves nothing: the prompt then
+    /// shows its layout's default examples, and `knn` drives on.
+    pub fn memory_features(&self) -> Option<&Features> {
+        self.features.as_ref().filter(|_| self.interaction())
+    }
+}
+
 pub fn ego_rect(ego: &Ego) -> Rect {
     Rect { center: Vector2::new(ego.x, ego.y), heading: ego.heading, length: ego.length, width: ego.width }
 }

@@ -292,7 +292,8 @@ fn parse_action(text: &str) -> (Option<(Action, bool)>, ParseRule, String) {
                 .or_else(|| obj.get("reason"))
                 .and_then(|r| r.as_str())
                 .map(String::from)
-                .unwrap_or_else(|| text.to_string());
+                // An action-only answer ({"action": …}) gives no reasoning.
+                .unwrap_or_default();
             return (found, ParseRule::Json, reasoning);
         }
     }
@@ -400,6 +401,7 @@ mod tests {
     #[test]
     fn reasoning_is_extracted() {
         assert_eq!(parse(r#"{"reasoning": "Clear.", "action": "idle"}"#).reasoning, "Clear.");
+        assert_eq!(parse(r#"{"action":"decelerate"}"#).reasoning, "", "an action-only answer has none");
         assert_eq!(parse("Reasoning: ped ahead.\nAction: 4").reasoning, "ped ahead.");
         assert_eq!(parse("Action: 4").rule, ParseRule::Marker);
         assert_eq!(parse("slow down").rule, ParseRule::Mention);

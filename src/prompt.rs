@@ -1,14 +1,36 @@
 //! The prompt: templates from `prompts/` (editable without rebuilding) rendered from an
-//! observation. `system.j2` (role, rules, actions, answer format), `scene.j2` (ego and
-//! agents), `instruction.j2`, and `fewshot.j2` (the slot the memory bank fills).
+//! observation, assembled by a layout. A layout (`prompts/NAME.toml`) names its templates
+//! and says how the parts go together:
+//!
+//! - `inline` (the `reference` layout): a system message, and one user message holding the
+//!   few-shot examples, the scene and the instruction (`system.j2`, `scene.j2`,
+//!   `fewshot.j2`, `instruction.j2`).
+//! - `chat`: the system message, each example as a user turn (its scene) and an assistant
+//!   turn (its answer), nearest first, then the scene as the last user turn.
+//! - `completion`: one text for base models without a chat template.
+//!
+//! Static text comes first and the scene last, so a server's prompt cache can reuse what
+//! repeats between consecutive decisions. The answer form (`action` or
+//! `reasoning+action`) travels with the prompt to the answer constraint.
 
 use crate::action::Action;
-use crate::observe::{Observation, TTC_CAP};
+use crate::observe::{Features, Observation, TTC_CAP};
 use minijinja::{Environment, UndefinedBehavior};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// The templates of the reference layout (used when a folder has no `reference.toml`).
 pub const TEMPLATES: [&str; 4] = ["system.j2", "scene.j2", "instruction.j2", "fewshot.j2"];
+
+/// The layout the program uses unless told otherwise: `completion` for the local base
+/// model gemma3-270m (no chat template of its own), `chat` for every other model.
+pub fn default_layout(llm_spec: &str) -> &'static str {
+    if llm_spec.trim() == "local:gemma3-270m" {
+        "completion"
+    } else {
+        "chat"
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum PromptError {
@@ -16,33 +38,214 @@ pub enum PromptError {
     Read { path: String, source: std::io::Error },
     #[error("prompt template {path}: {message}")]
     Template { path: String, message: String },
+    #[error("prompt layout {path}: {message}")]
+    Layout { path: String, message: String },
+}
+
+/// What the model answers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum AnswerForm {
+    /// `{"action": "..."}`
+    #[serde(rename = "action")]
+    Action,
+    /// `{"reasoning": "...", "action": "..."}`
+    #[default]
+    #[serde(rename = "reasoning+action")]
+    ReasoningAction,
+}
+
+impl AnswerForm {
+    fn is_default(&self) -> bool {
+        *self == AnswerForm::default()
+    }
+}
+
+/// How the parts of a prompt are put together.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Form {
+    Inline,
+    Chat,
+    Completion,
+}
+
+/// What a scene template is rendered from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneInput {
+    /// The whole observation (ego, pedestrians, vehicles, parked cars); an example shows
+    /// the scene text stored with its entry.
+    #[default]
+    Observation,
+    /// The memory's feature vector (the critical pedestrian while an interaction is under
+    /// way, the ego's speed) and the speed limit, so an example and the query read alike.
+    Features,
+}
+
+/// An example shown when nothing is retrieved (no pedestrian in sight, or no memory).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DefaultExample {
+    /// The ego's speed, m/s (the scene has no pedestrian).
+    pub speed: f64,
+    pub action: Action,
+    #[serde(default)]
+    pub reasoning: String,
+}
+
+/// A layout file, `prompts/NAME.toml`. Template paths are relative to `prompts/`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layout {
+    #[serde(default)]
+    pub description: String,
+    pub form: Form,
+    pub answer: AnswerForm,
+    /// Longest reasoning the constraint allows (reasoning+action), characters; default: the
+    /// `[llm.params]` value.
+    #[serde(default)]
+    pub reasoning_max_chars: Option<u32>,
+    #[serde(default)]
+    pub scene_input: SceneInput,
+    pub system: String,
+    pub scene: String,
+    /// The scene stored with memory entries and shown to operators: the whole
+    /// observation, whatever the layout sends (default `scene.j2`).
+    #[serde(default = "default_entry_scene")]
+    pub entry_scene: String,
+    /// `inline`: the few-shot block and the instruction.
+    #[serde(default)]
+    pub fewshot: Option<String>,
+    #[serde(default)]
+    pub instruction: Option<String>,
+    /// `chat`/`completion`: how an answer is written (an example's, and the one asked for).
+    #[serde(default)]
+    pub example_answer: Option<String>,
+    /// `completion`: the whole text from `system`, `examples` (scene, answer) and `scene`.
+    #[serde(default)]
+    pub completion: Option<String>,
+    #[serde(default)]
+    pub default_examples: Vec<DefaultExample>,
+}
+
+fn default_entry_scene() -> String {
+    "scene.j2".into()
+}
+
+impl Layout {
+    /// The reference layout: today's four templates, inline examples, reasoning+action.
+    pub fn reference() -> Layout {
+        Layout {
+            description: "The reference system's prompt: rules, inline examples with their reasoning, the full scene.".into(),
+            form: Form::Inline,
+            answer: AnswerForm::ReasoningAction,
+            reasoning_max_chars: None,
+            scene_input: SceneInput::Observation,
+            system: "system.j2".into(),
+            scene: "scene.j2".into(),
+            entry_scene: default_entry_scene(),
+            fewshot: Some("fewshot.j2".into()),
+            instruction: Some("instruction.j2".into()),
+            example_answer: None,
+            completion: None,
+            default_examples: vec![],
+        }
+    }
+
+    fn templates(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = [Some(&self.system), Some(&self.scene), Some(&self.entry_scene), self.fewshot.as_ref(), self.instruction.as_ref(), self.example_answer.as_ref(), self.completion.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(String::as_str)
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let need = |what: &Option<String>, key: &str| if what.is_none() { Err(format!("a `{:?}` layout needs `{key}`", self.form).to_lowercase()) } else { Ok(()) };
+        match self.form {
+            Form::Inline => {
+                need(&self.fewshot, "fewshot")?;
+                need(&self.instruction, "instruction")
+            }
+            Form::Chat => need(&self.example_answer, "example_answer"),
+            Form::Completion => {
+                need(&self.example_answer, "example_answer")?;
+                need(&self.completion, "completion")
+            }
+        }
+    }
 }
 
 /// One few-shot example rendered into the prompt.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Example {
+    /// The scene text stored with the entry.
     pub scene: String,
     pub reasoning: String,
-    pub action: String,
+    pub action: Action,
+    /// The entry's features (layouts that render scenes from features need them).
+    #[serde(default)]
+    pub features: Option<Features>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A few-shot example as a pair of chat turns.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Turn {
+    pub user: String,
+    pub assistant: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Prompt {
     pub system: String,
+    /// The last user message (chat), or the user message (inline).
     pub user: String,
+    /// Few-shot examples as chat turns, before `user`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub turns: Vec<Turn>,
+    /// A completion layout's whole text (then `system` and `user` are only for display).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub completion: Option<String>,
+    #[serde(default, skip_serializing_if = "AnswerForm::is_default")]
+    pub answer: AnswerForm,
+    /// Longest reasoning the layout allows, characters (None: the client's setting).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reasoning_max_chars: Option<u32>,
+    /// The layout that made it (empty: reference, in records from before layouts).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub layout: String,
 }
 
 impl Prompt {
     /// The whole prompt as one text, as shown to an operator.
     pub fn full(&self) -> String {
-        format!("{}\n\n{}", self.system, self.user)
+        if let Some(text) = &self.completion {
+            return text.clone();
+        }
+        let mut out = self.system.clone();
+        for t in &self.turns {
+            out.push_str(&format!("\n\n[user] {}\n[assistant] {}", t.user, t.assistant));
+        }
+        if self.turns.is_empty() {
+            out.push_str(&format!("\n\n{}", self.user));
+        } else {
+            out.push_str(&format!("\n\n[user] {}", self.user));
+        }
+        out
     }
 }
 
-/// Compiled templates.
+/// Compiled templates of one layout.
 pub struct PromptSet {
     env: Environment<'static>,
+    /// The folder holding the layouts (`prompts/`).
     pub dir: PathBuf,
+    /// The layout's name (`reference`, `chat`, ...).
+    pub layout_name: String,
+    pub layout: Layout,
 }
 
 #[derive(Serialize)]
@@ -101,25 +304,108 @@ fn f1(v: f64) -> String {
     }
 }
 
+#[derive(Serialize)]
+struct FocusCtx {
+    dx: String,
+    ahead: bool,
+    dy: String,
+    side: &'static str,
+    /// Lateral speed, m/s.
+    v: String,
+    /// "toward", "away from" or "still".
+    motion: &'static str,
+    /// TTC in s, or empty when the paths do not meet.
+    ttc: String,
+}
+
+/// Whole metres for distances (digits cost tokens), one decimal for speeds and TTC.
+fn f0(v: f64) -> String {
+    let s = format!("{v:.0}");
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// The feature-scene context: the critical pedestrian (if any), the ego's speed, the limit.
+fn features_ctx(features: Option<&Features>, speed: f64, limit: f64) -> minijinja::Value {
+    let ped = features.map(|f| FocusCtx {
+        dx: f0(f.dx.abs()),
+        ahead: f.dx >= 0.0,
+        dy: f0(f.dy.abs()),
+        side: if f.dy >= 0.0 { "left" } else { "right" },
+        v: f1(f.v_ped.abs()),
+        motion: if f.v_ped > 0.05 {
+            "toward"
+        } else if f.v_ped < -0.05 {
+            "away from"
+        } else {
+            "still"
+        },
+        ttc: if f.ttc < TTC_CAP { f1(f.ttc) } else { String::new() },
+    });
+    let speed = features.map_or(speed, |f| f.v_ego);
+    minijinja::context! { ped => ped, speed => f0(speed), limit => f1(limit) }
+}
+
 impl PromptSet {
-    /// Load and check the templates in `dir`.
+    /// Load the reference layout from `dir` (its four templates; `reference.toml` when
+    /// there is one).
     pub fn load(dir: &Path) -> Result<PromptSet, PromptError> {
+        PromptSet::load_layout(dir, "reference")
+    }
+
+    /// The layouts in `dir`: each `NAME.toml`, and `reference` (built in).
+    pub fn layouts(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".toml")).map(String::from))
+            .collect();
+        if !names.iter().any(|n| n == "reference") {
+            names.push("reference".into());
+        }
+        names.sort();
+        names
+    }
+
+    /// Load and check layout `name` of `dir`: `dir/NAME.toml` and the templates it names.
+    pub fn load_layout(dir: &Path, name: &str) -> Result<PromptSet, PromptError> {
+        let file = dir.join(format!("{name}.toml"));
+        let layout = match std::fs::read_to_string(&file) {
+            Ok(text) => toml::from_str::<Layout>(&text).map_err(|e| PromptError::Layout { path: file.display().to_string(), message: e.to_string() })?,
+            Err(_) if name == "reference" => Layout::reference(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(PromptError::Layout {
+                    path: file.display().to_string(),
+                    message: format!("no such layout; the layouts here are {}", PromptSet::layouts(dir).join(", ")),
+                })
+            }
+            Err(source) => return Err(PromptError::Read { path: file.display().to_string(), source }),
+        };
+        layout.check().map_err(|message| PromptError::Layout { path: file.display().to_string(), message })?;
         let mut env = Environment::new();
         env.set_undefined_behavior(UndefinedBehavior::Strict);
         env.set_trim_blocks(false);
         env.set_keep_trailing_newline(true);
-        for name in TEMPLATES {
-            let path = dir.join(name);
-            let text = std::fs::read_to_string(&path)
-                .map_err(|source| PromptError::Read { path: path.display().to_string(), source })?;
-            env.add_template_owned(name.to_string(), text)
-                .map_err(|e| template_error(&path, &e))?;
+        for t in layout.templates() {
+            let path = dir.join(t);
+            let text = std::fs::read_to_string(&path).map_err(|source| PromptError::Read { path: path.display().to_string(), source })?;
+            env.add_template_owned(t.to_string(), text).map_err(|e| template_error(&path, &e))?;
         }
-        let set = PromptSet { env, dir: dir.to_path_buf() };
+        let set = PromptSet { env, dir: dir.to_path_buf(), layout_name: name.to_string(), layout };
         // Render once with a sample so a template that refers to a missing value fails now,
         // not in the middle of a batch.
         set.render(&sample_observation(), (1, 3), "check", 0.5, &[sample_example()])?;
+        set.render(&sample_observation(), (1, 3), "check", 0.5, &[])?;
         Ok(set)
+    }
+
+    /// The templates' folder and layout, as recorded in results.
+    pub fn describe(&self) -> String {
+        format!("{} (layout {})", self.dir.display(), self.layout_name)
     }
 
     fn render_one(&self, name: &str, ctx: minijinja::Value) -> Result<String, PromptError> {
@@ -127,75 +413,37 @@ impl PromptSet {
         t.render(ctx).map_err(|e| template_error(&self.dir.join(name), &e))
     }
 
-    /// The scene text alone (also stored with memory entries).
+    /// The scene text of an observation as memory entries store it and operators read it:
+    /// the whole observation (`entry_scene`, whatever the layout sends the model).
     pub fn scene(&self, obs: &Observation, road_lanes: (i32, i32)) -> Result<String, PromptError> {
-        let lane_name = match obs.ego_lane {
-            l if l == road_lanes.1 => "leftmost road lane",
-            l if l == road_lanes.0 => "rightmost road lane",
-            l if l > road_lanes.0 && l < road_lanes.1 => "middle road lane",
-            _ => "off the road lanes",
-        };
-        let e = &obs.ego;
-        let ego = EgoCtx {
-            x: f1(e.x),
-            y: f1(e.y),
-            speed: f1(e.speed),
-            heading_deg: f1(e.heading.to_degrees()),
-            lane: obs.ego_lane,
-            lane_name,
-        };
-        let pedestrians: Vec<PedCtx> = obs
-            .pedestrians
-            .iter()
-            .map(|p| {
-                let toward = -p.dy.signum() * p.vy;
-                let motion = if p.vy.abs() < 0.05 {
-                    if p.crossing { "standing in the crossing".to_string() } else { "standing".to_string() }
-                } else if toward > 0.0 {
-                    format!("walking toward the ego's lane at {} m/s", f1(p.vy.abs()))
-                } else {
-                    format!("walking away from the ego's lane at {} m/s", f1(p.vy.abs()))
-                };
-                PedCtx {
-                    id: &p.id,
-                    dx: f1(p.dx.abs()),
-                    dy: p.dy,
-                    dy_abs: f1(p.dy.abs()),
-                    motion,
-                    distance: f1(p.distance),
-                    ttc: match p.ttc {
-                        Some(t) if t < TTC_CAP => format!("{} s", f1(t)),
-                        _ => "none (paths do not meet)".into(),
-                    },
-                }
-            })
-            .collect();
-        let vehicles: Vec<VehCtx> = obs
-            .vehicles
-            .iter()
-            .map(|v| VehCtx { id: &v.id, lane: v.lane, dx: f1(v.dx.abs()), speed: f1(v.speed) })
-            .collect();
-        let parked: Vec<ParkedCtx> = obs
-            .parked
-            .iter()
-            .map(|v| ParkedCtx {
-                id: &v.id,
-                position: if v.dx > 0.0 { format!("{} m ahead", f1(v.dx)) } else { "alongside".into() },
-                side: if v.dy >= 0.0 { "left" } else { "right" },
-                gap: f1((v.dy.abs() - (v.width + obs.ego.width) / 2.0).max(0.0)),
-            })
-            .collect();
-        self.render_one(
-            "scene.j2",
-            minijinja::context! {
-                time => f1(obs.time),
-                ego => ego,
-                speed_limit => f1(obs.speed_limit),
-                pedestrians => pedestrians,
-                vehicles => vehicles,
-                parked => parked,
-            },
-        )
+        self.render_one(&self.layout.entry_scene, observation_ctx(obs, road_lanes))
+    }
+
+    /// The scene as this layout sends it to the model.
+    fn query_scene(&self, obs: &Observation, road_lanes: (i32, i32)) -> Result<String, PromptError> {
+        match self.layout.scene_input {
+            SceneInput::Observation => self.render_one(&self.layout.scene, observation_ctx(obs, road_lanes)),
+            SceneInput::Features => self.render_one(&self.layout.scene, features_ctx(obs.memory_features(), obs.ego.speed, obs.speed_limit)),
+        }
+    }
+
+    /// An example's scene as this layout writes it.
+    fn example_scene(&self, e: &Example, limit: f64) -> Result<String, PromptError> {
+        match (self.layout.scene_input, &e.features) {
+            (SceneInput::Features, Some(f)) => self.render_one(&self.layout.scene, features_ctx(Some(f), f.v_ego, limit)),
+            _ => Ok(e.scene.clone()),
+        }
+    }
+
+    fn answer_text(&self, reasoning: &str, action: Action) -> Result<String, PromptError> {
+        let t = self.layout.example_answer.as_deref().unwrap_or_default();
+        let clause = clause(reasoning, self.layout.reasoning_max_chars.unwrap_or(48) as usize);
+        let clause_json = serde_json::to_string(&clause).unwrap_or_default();
+        let text = self.render_one(
+            t,
+            minijinja::context! { reasoning => reasoning, clause => clause, clause_json => clause_json, action => action.name(), index => action.index() },
+        )?;
+        Ok(text.trim().to_string())
     }
 
     /// Render the whole prompt for a decision step.
@@ -210,24 +458,146 @@ impl PromptSet {
         let actions: Vec<ActionCtx> =
             Action::ALL.iter().map(|a| ActionCtx { index: a.index(), name: a.name(), describe: a.describe() }).collect();
         let names: Vec<&str> = Action::ALL.iter().map(|a| a.name()).collect();
-        let system = self.render_one(
-            "system.j2",
-            minijinja::context! {
-                horizon => horizon,
-                speed_limit => f1(obs.speed_limit),
-                speed_limit_kmh => format!("{:.0}", obs.speed_limit * 3.6),
-                lanes => format!("{} to {}", road_lanes.0, road_lanes.1),
-                actions => actions,
-                action_names => names.join(", "),
-            },
-        )?;
-        let fewshot = self.render_one("fewshot.j2", minijinja::context! { examples => examples })?;
-        let scene = self.scene(obs, road_lanes)?;
-        let instruction = self.render_one(
-            "instruction.j2",
-            minijinja::context! { instruction => instruction, horizon => horizon },
-        )?;
-        Ok(Prompt { system: system.trim_end().to_string(), user: format!("{fewshot}{scene}\n{instruction}").trim().to_string() })
+        let reasoning_max_chars = self.layout.reasoning_max_chars;
+        let system = self
+            .render_one(
+                &self.layout.system,
+                minijinja::context! {
+                    horizon => horizon,
+                    speed_limit => f1(obs.speed_limit),
+                    speed_limit_kmh => format!("{:.0}", obs.speed_limit * 3.6),
+                    lanes => format!("{} to {}", road_lanes.0, road_lanes.1),
+                    actions => actions,
+                    action_names => names.join(", "),
+                    instruction => instruction,
+                    reasoning_max_chars => reasoning_max_chars,
+                },
+            )?
+            .trim_end()
+            .to_string();
+        let scene = self.query_scene(obs, road_lanes)?.trim().to_string();
+        let base = Prompt { system, answer: self.layout.answer, reasoning_max_chars, layout: self.layout_name.clone(), ..Prompt::default() };
+        match self.layout.form {
+            Form::Inline => {
+                let fewshot = self.render_one(self.layout.fewshot.as_deref().unwrap_or_default(), minijinja::context! { examples => examples.iter().map(|e| minijinja::context! { scene => e.scene, reasoning => e.reasoning, action => e.action.to_string() }).collect::<Vec<_>>() })?;
+                let instruction = self.render_one(
+                    self.layout.instruction.as_deref().unwrap_or_default(),
+                    minijinja::context! { instruction => instruction, horizon => horizon },
+                )?;
+                // Records from before layouts have no layout name: keep it off the reference.
+                let layout = if self.layout_name == "reference" { String::new() } else { base.layout.clone() };
+                Ok(Prompt { user: format!("{fewshot}{scene}\n{instruction}").trim().to_string(), layout, ..base })
+            }
+            Form::Chat | Form::Completion => {
+                // The retrieved examples, nearest first; or, when nothing was retrieved, the
+                // layout's defaults (no pedestrian in sight, at their speeds).
+                let mut turns = Vec::new();
+                for e in examples {
+                    turns.push(Turn { user: self.example_scene(e, obs.speed_limit)?.trim().to_string(), assistant: self.answer_text(&e.reasoning, e.action)? });
+                }
+                if examples.is_empty() {
+                    for d in &self.layout.default_examples {
+                        let user = self.render_one(&self.layout.scene, features_ctx(None, d.speed, obs.speed_limit))?.trim().to_string();
+                        turns.push(Turn { user, assistant: self.answer_text(&d.reasoning, d.action)? });
+                    }
+                }
+                if self.layout.form == Form::Chat {
+                    return Ok(Prompt { user: scene, turns, ..base });
+                }
+                let text = self.render_one(
+                    self.layout.completion.as_deref().unwrap_or_default(),
+                    minijinja::context! {
+                        system => base.system,
+                        examples => turns.iter().map(|t| minijinja::context! { scene => t.user, answer => t.assistant }).collect::<Vec<_>>(),
+                        scene => scene,
+                    },
+                )?;
+                Ok(Prompt { user: scene, turns, completion: Some(text.trim_end().to_string()), ..base })
+            }
+        }
+    }
+}
+
+/// A reasoning bounded to a short clause: its last sentence (where the expert's and an
+/// operator's reasoning say what they do), cut at a word to at most `max` characters.
+pub fn clause(reasoning: &str, max: usize) -> String {
+    let text = reasoning.trim().trim_end_matches('.');
+    let last = text.rsplit(['.', ';']).map(str::trim).find(|s| !s.is_empty()).unwrap_or("");
+    let mut out = String::new();
+    for w in last.split_whitespace() {
+        if out.len() + w.len() + usize::from(!out.is_empty()) > max {
+            break;
+        }
+        if !out.is_empty() {
+            out.push(' ');
+        }
+        out.push_str(w);
+    }
+    if out.is_empty() {
+        last.chars().take(max).collect()
+    } else {
+        out
+    }
+}
+
+fn observation_ctx(obs: &Observation, road_lanes: (i32, i32)) -> minijinja::Value {
+    let lane_name = match obs.ego_lane {
+        l if l == road_lanes.1 => "leftmost road lane",
+        l if l == road_lanes.0 => "rightmost road lane",
+        l if l > road_lanes.0 && l < road_lanes.1 => "middle road lane",
+        _ => "off the road lanes",
+    };
+    let e = &obs.ego;
+    let ego = EgoCtx { x: f1(e.x), y: f1(e.y), speed: f1(e.speed), heading_deg: f1(e.heading.to_degrees()), lane: obs.ego_lane, lane_name };
+    let pedestrians: Vec<PedCtx> = obs
+        .pedestrians
+        .iter()
+        .map(|p| {
+            let toward = -p.dy.signum() * p.vy;
+            let motion = if p.vy.abs() < 0.05 {
+                if p.crossing {
+                    "standing in the crossing".to_string()
+                } else {
+                    "standing".to_string()
+                }
+            } else if toward > 0.0 {
+                format!("walking toward the ego's lane at {} m/s", f1(p.vy.abs()))
+            } else {
+                format!("walking away from the ego's lane at {} m/s", f1(p.vy.abs()))
+            };
+            PedCtx {
+                id: &p.id,
+                dx: f1(p.dx.abs()),
+                dy: p.dy,
+                dy_abs: f1(p.dy.abs()),
+                motion,
+                distance: f1(p.distance),
+                ttc: match p.ttc {
+                    Some(t) if t < TTC_CAP => format!("{} s", f1(t)),
+                    _ => "none (paths do not meet)".into(),
+                },
+            }
+        })
+        .collect();
+    let vehicles: Vec<VehCtx> =
+        obs.vehicles.iter().map(|v| VehCtx { id: &v.id, lane: v.lane, dx: f1(v.dx.abs()), speed: f1(v.speed) }).collect();
+    let parked: Vec<ParkedCtx> = obs
+        .parked
+        .iter()
+        .map(|v| ParkedCtx {
+            id: &v.id,
+            position: if v.dx > 0.0 { format!("{} m ahead", f1(v.dx)) } else { "alongside".into() },
+            side: if v.dy >= 0.0 { "left" } else { "right" },
+            gap: f1((v.dy.abs() - (v.width + obs.ego.width) / 2.0).max(0.0)),
+        })
+        .collect();
+    minijinja::context! {
+        time => f1(obs.time),
+        ego => ego,
+        speed_limit => f1(obs.speed_limit),
+        pedestrians => pedestrians,
+        vehicles => vehicles,
+        parked => parked,
     }
 }
 
@@ -240,7 +610,12 @@ fn template_error(path: &Path, e: &minijinja::Error) -> PromptError {
 }
 
 fn sample_example() -> Example {
-    Example { scene: "sample".into(), reasoning: "sample".into(), action: "idle".into() }
+    Example {
+        scene: "sample".into(),
+        reasoning: "sample".into(),
+        action: Action::Idle,
+        features: Some(Features { dx: 20.0, dy: -4.0, v_ego: 8.0, v_ped: 1.2, ttc: 3.0 }),
+    }
 }
 
 fn sample_observation() -> Observation {

@@ -113,6 +113,9 @@ pub struct DecisionWall {
     /// How long the loop waited for the answer (less than the latency when pipelined).
     pub waited_ms: f64,
     pub cached: bool,
+    /// Prompt tokens the server's prompt cache reused (depends on what ran before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt_cached_tokens: Option<u32>,
     pub unix_ms: u64,
 }
 

@@ -117,7 +117,7 @@ fn retrieval_returns_k_nearest_with_distances() {
     assert_eq!(got.iter().map(|r| r.entry.id.as_str()).collect::<Vec<_>>(), ["e10", "e11", "e09"]);
     assert_eq!(got.iter().map(|r| r.rank).collect::<Vec<_>>(), [1, 2, 3]);
     assert!(got[0].distance < got[1].distance && got[1].distance <= got[2].distance);
-    assert_eq!(got[0].example().action, "4 (decelerate)");
+    assert_eq!(got[0].example().action, crosswalk::action::Action::Decelerate);
 }
 
 #[test]

@@ -251,7 +251,10 @@ fn experiments_quick_writes_the_table_and_plots() {
     }
     assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
     let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 6 + 11, "the gate (expert + 5 blind), then one row per reference cell (3 + 3 + 2 + 3)");
+    assert_eq!(csv.lines().count(), 1 + 6 + 13, "the gate (expert + 5 blind), then one row per reference cell (3 + 4 + 2 + 4, with the two knn rows)");
+    assert!(table.contains("| kNN vote of the single-crossing bank (no model) | single-crossing | knn |"), "{table}");
+    assert!(err.contains("expected wall time ≈"), "the grid says what it will cost before it starts: {err}");
+    assert!(err.contains("ETA"), "progress with an ETA: {err}");
     for want in ["| 0 gate | rule-based expert (yields) | single-crossing | expert |", "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |"] {
         assert!(table.contains(want), "{want} missing from\n{table}");
     }

@@ -65,3 +65,41 @@ fn only_a_yielding_driver_passes_traffic_and_occlusion() {
     let scenarios = ["background-traffic", "vehicle-traffic", "occluded-child"];
     check(&gate(&scenarios, dir.path()), &scenarios);
 }
+
+/// The retrieval-only ablation: `knn` (the majority action of the k neighbours) with the
+/// shipped bank of a scenario yields and passes it where every blind driver fails; with
+/// nothing to retrieve it only drives on, and fails like one.
+#[test]
+fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
+        let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out", out];
+        let bank;
+        if let Some(m) = memory {
+            bank = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl"));
+            args.extend(["--memory", bank.to_str().unwrap()]);
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR")).current_dir(dir.path()).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
+        let mut actions = std::collections::BTreeMap::new();
+        for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
+            for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {
+                if let crosswalk::session::Record::Decision(d) = r {
+                    *actions.entry(d.action.name().to_string()).or_insert(0) += 1;
+                }
+            }
+        }
+        (results["conditions"][0].clone(), actions)
+    };
+    for (scenario, bank) in [("single-crossing", "single-crossing"), ("turn-back", "turn-back")] {
+        let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-mem"));
+        let rate = c["success_rate"].as_f64().unwrap();
+        assert!(rate >= 0.85, "{scenario}: knn with its bank {:.0} % ({actions:?})", rate * 100.0);
+        assert!(actions.get("decelerate").copied().unwrap_or(0) > 20, "{scenario}: it yields: {actions:?}");
+        assert!(!actions.contains_key("turn_left") && !actions.contains_key("turn_right"), "{actions:?}");
+        let (c, actions) = run(scenario, None, &format!("{scenario}-none"));
+        assert!(c["success_rate"].as_f64().unwrap() <= BLIND_MAX, "{scenario}: knn without memory is blind: {c}");
+        assert!(actions.keys().all(|a| a == "accelerate" || a == "idle"), "{scenario}: it only drives on: {actions:?}");
+    }
+}

@@ -206,7 +206,7 @@ fn cached_answers_cost_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let ep = Endpoint { kind: ApiKind::OpenAi, url: server.url(), model: "m".into(), llama_cpp: true };
     let client = LlmClient::new(ep, LlmParams::default(), Some(ResponseCache::open(dir.path()).unwrap())).unwrap();
-    let req = ChatRequest { system: "s".into(), user: "u".into() };
+    let req = ChatRequest { system: "s".into(), user: "u".into(), ..ChatRequest::default() };
     let a = client.runtime().block_on(client.complete(&req));
     let b = client.runtime().block_on(client.complete(&req));
     assert!(!a.cached && b.cached);
@@ -257,7 +257,7 @@ fn dead_url() -> String {
 }
 
 fn ask(client: &LlmClient, user: &str) -> llm::Completion {
-    client.runtime().block_on(client.complete(&ChatRequest { system: "s".into(), user: user.into() }))
+    client.runtime().block_on(client.complete(&ChatRequest { system: "s".into(), user: user.into(), ..ChatRequest::default() }))
 }
 
 #[test]
@@ -274,7 +274,7 @@ fn a_pool_spreads_concurrent_requests_over_its_servers() {
     let handles: Vec<_> = (0..8)
         .map(|i| {
             let c = client.clone();
-            client.runtime().spawn(async move { c.complete(&ChatRequest { system: "s".into(), user: format!("u{i}") }).await })
+            client.runtime().spawn(async move { c.complete(&ChatRequest { system: "s".into(), user: format!("u{i}"), ..ChatRequest::default() }).await })
         })
         .collect();
     for h in handles {

@@ -72,25 +72,35 @@ fn the_local_model_drives_through_the_binary() {
         let answer: serde_json::Value = serde_json::from_str(&d.raw_output).unwrap_or_else(|e| panic!("{e}: {:?}", d.raw_output));
         assert_eq!(answer["action"].as_str(), Some(d.action.name()));
         assert!(d.fallback_cause.is_none());
-        assert!(d.prompt.user.contains("Ego at x ="));
+        // The default layout: examples as chat turns, the compact scene last.
+        assert_eq!(d.prompt.layout, "chat");
+        assert!(d.prompt.user.starts_with("Pedestrian ") || d.prompt.user.starts_with("No pedestrian crossing ahead."), "{}", d.prompt.user);
     }
     // Pipelined by default: each answer is applied one decision step after its request.
     assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());
 
-    // Same seed, same model, cache off, one request at a time: identical decisions.
+    // The README's claim: same seed, same model, response cache off, prompt cache off (the
+    // default), one request at a time: identical decision records apart from `wall` — with
+    // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
     // (Pipelined, two requests share llama.cpp's batch and their arrival timing changes
     // the numerics, so pipelined runs are not reproducible; observed once in ~6 runs.)
+    let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
     for pipeline in ["off"] {
         let mut runs = Vec::new();
         for i in 0..2 {
             let out_dir = format!("det-{pipeline}-{i}");
             let (ok, out, err) = crosswalk(
-                &["run", "--policy", "llm", "--pipeline", pipeline, "--max-decisions", "3", "--no-cache", "--sessions", &out_dir, "--config", cfg],
+                &[
+                    "run", "--policy", "llm", "--pipeline", pipeline, "--max-decisions", "16", "--no-cache", "--memory", bank.to_str().unwrap(), "--sessions",
+                    &out_dir, "--config", cfg,
+                ],
                 dir.path(),
             );
             assert!(ok, "{out}{err}");
             let s = &sessions(&dir.path().join(&out_dir))[0];
             runs.push(read_session(s).unwrap().iter().skip(1).map(without_wall).collect::<Vec<_>>());
+            let ds = decisions(s);
+            assert!(ds.iter().filter(|d| !d.neighbours.is_empty()).count() >= 4, "the run must reach the crossing: {:?}", ds.iter().map(|d| d.neighbours.len()).collect::<Vec<_>>());
         }
         assert_eq!(runs[0], runs[1], "pipeline {pipeline}: two runs differ");
     }
@@ -112,22 +122,38 @@ fn the_local_model_drives_through_the_binary() {
 
     // With memory: the prompt carries the retrieved examples and the session their ids.
     // (A long perception range puts the pedestrian in view from the first decision.)
-    let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
     let far = dir.path().join("far.toml");
     std::fs::write(&far, format!("[episode]\nperception_range = 200.0\n[llm.local]\nport = {port}\n")).unwrap();
     let (ok, out, err) = crosswalk(
-        &["run", "--policy", "llm", "--memory", bank.to_str().unwrap(), "--max-decisions", "2", "--no-cache", "--sessions", "mem", "--config", far.to_str().unwrap()],
+        &["run", "--policy", "llm", "--memory", bank.to_str().unwrap(), "--max-decisions", "8", "--no-cache", "--sessions", "mem", "--config", far.to_str().unwrap()],
         dir.path(),
     );
     assert!(ok, "{out}{err}");
     let ds = decisions(&sessions(&dir.path().join("mem"))[0]);
-    assert!(ds.iter().all(|d| d.neighbours.len() == 3 && d.prompt.user.contains("Example 3:")), "{:?}", ds.iter().map(|d| &d.neighbours).collect::<Vec<_>>());
+    assert!(ds.iter().any(|d| !d.neighbours.is_empty()), "the crossing starts within 8 decisions");
+    assert!(
+        ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| d.neighbours.len() == 3 && d.prompt.turns.len() == 3),
+        "{:?}",
+        ds.iter().map(|d| &d.neighbours).collect::<Vec<_>>()
+    );
+    // The reference layout stays selectable: examples inline, the full scene.
+    let (ok, out, err) = crosswalk(
+        &[
+            "run", "--policy", "llm", "--prompt-layout", "reference", "--memory", bank.to_str().unwrap(), "--max-decisions", "2", "--no-cache", "--sessions", "ref",
+            "--config", far.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(ok, "{out}{err}");
+    let ds = decisions(&sessions(&dir.path().join("ref"))[0]);
+    assert!(ds.iter().all(|d| d.prompt.turns.is_empty() && d.prompt.user.contains("Ego at x =")), "{:?}", ds[0].prompt);
 
     // The base model Gemma 3 270M, served with the gemma template: its own server.
     let (ok, out, err) = crosswalk(&["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"], dir.path());
     assert!(ok, "{out}{err}");
     let ds = decisions(&sessions(&dir.path().join("gemma"))[0]);
     assert_eq!(ds.len(), 2);
+    assert!(ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))), "{:?}", ds[0].prompt);
     assert!(ds.iter().all(|d| d.fallback_cause.is_none()), "{:?}", ds.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
     drop(server);
 }

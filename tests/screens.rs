@@ -17,12 +17,17 @@ use std::path::Path;
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn step(raw: &str) -> Step {
+    step_in("reference", raw)
+}
+
+/// A paused step whose prompt was rendered by prompt layout `layout`.
+fn step_in(layout: &str, raw: &str) -> Step {
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: -3.0, length: 4.5, width: 1.8 };
     let ped = Pedestrian { id: "ped0".into(), x: 70.0, y: 2.4, vx: 0.0, vy: -1.4, radius: 0.25, crossing: true };
     let mut obs = snapshot(&ego, &[ped], &[]);
     obs.step = 55;
     obs.time = 5.5;
-    let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), layout).unwrap();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &MemoryConfig::default()).unwrap();
     let neighbours = bank.retrieve(obs.features.as_ref().unwrap());
     let examples: Vec<_> = neighbours.iter().map(|r| r.example()).collect();
@@ -81,6 +86,17 @@ fn reviewing() {
     }
     assert!(screen.contains("PAUSED") && screen.contains("bank curated 12/82"));
     snap!("reviewing", screen);
+}
+
+/// The panes show the layout that ran: with the default `chat` layout the Prompt pane
+/// reads the examples as chat turns and the action-only answer in the Output pane.
+#[test]
+fn reviewing_a_chat_layout_step() {
+    let mut c = Curation::live(Road::reference(), PauseRule::Interaction, Some("curated".into()), 12, Some(82));
+    c.handle(Event::Step(Box::new(step_in("chat", r#"{"action":"decelerate"}"#))));
+    let screen = render(&c, 120, 36);
+    assert!(screen.contains("[user] Pedestrian") && screen.contains("[assistant] {\"action\":\"decelerate\"}"), "{screen}");
+    snap!("reviewing_chat_layout", screen);
 }
 
 #[test]

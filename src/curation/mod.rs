@@ -51,7 +51,7 @@ impl Step {
         self.obs.features.map(|f| f.ttc)
     }
     pub fn interaction(&self) -> bool {
-        self.obs.pedestrians.iter().any(|p| p.crossing && p.dx > -self.obs.ego.length)
+        self.obs.interaction()
     }
     pub fn disagrees(&self) -> bool {
         self.parsed.action != self.expert
@@ -389,7 +389,8 @@ impl Curation {
             features,
             self.memory.normalize(&features),
             s.scene.clone(),
-            reasoning.to_string(),
+            // An action-only answer (the `chat` layout) gives no reasoning: say what it does.
+            if reasoning.trim().is_empty() { format!("I {}.", action.describe()) } else { reasoning.to_string() },
             action,
             label,
             tags,
@@ -656,8 +657,9 @@ impl Curation {
             self.message = "no bank: pass --bank DIR to store entries".into();
             return vec![];
         }
-        if stores && s.obs.features.is_none() {
-            self.message = "no pedestrian in view: nothing to remember at this step".into();
+        if stores && s.obs.memory_features().is_none() {
+            let why = if s.obs.features.is_none() { "no pedestrian in view" } else { "no pedestrian crossing ahead" };
+            self.message = format!("{why}: nothing to remember at this step");
             return vec![];
         }
         match a {

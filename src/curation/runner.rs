@@ -68,7 +68,7 @@ pub fn run(
                 to_ui(Event::Thinking);
                 let obs = ep.observe();
                 let unseen = ep.unseen();
-                let retrieved = match (&memory, &obs.features) {
+                let retrieved = match (&memory, obs.memory_features()) {
                     (Some(m), Some(f)) => m.lock().map(|b| b.retrieve(f)).unwrap_or_default(),
                     _ => vec![],
                 };
@@ -78,7 +78,7 @@ pub fn run(
                 let t = Instant::now();
                 let index = ep.decisions;
                 let proposal = policy
-                    .request(&DecisionInput { index, obs: &obs, prompt: &prompt, road: &road, horizon: ep.horizon() })
+                    .request(&DecisionInput { index, obs: &obs, prompt: &prompt, examples: &examples, road: &road, horizon: ep.horizon() })
                     .map_err(|e| e.to_string())?
                     .wait();
                 let waited_ms = t.elapsed().as_secs_f64() * 1e3;

@@ -17,7 +17,7 @@ fn step(index: u32, crossing: bool, raw: &str) -> Step {
         seed: 1,
         index,
         obs,
-        prompt: Prompt { system: "sys".into(), user: "user".into() },
+        prompt: Prompt { system: "sys".into(), user: "user".into(), ..Prompt::default() },
         scene: "scene".into(),
         neighbours: vec![],
         raw: raw.into(),
@@ -193,4 +193,24 @@ fn auto_driver_answers_pauses() {
     let mut fx = c.handle(Event::Step(Box::new(step(1, true, DECEL))));
     auto.respond(&mut c, &mut fx);
     assert!(matches!(fx[0], Effect::Store { .. }));
+}
+
+#[test]
+fn an_action_only_answer_is_stored_with_a_reasoning_that_says_what_it_does() {
+    let mut c = live(PauseRule::Every);
+    c.handle(Event::Step(Box::new(step(1, true, r#"{"action":"decelerate"}"#))));
+    let fx = c.handle(Event::Action(UiAction::Accept));
+    let Effect::Store { draft, .. } = &fx[0] else { panic!("{fx:?}") };
+    assert_eq!(draft.current().action, Action::Decelerate);
+    assert_eq!(draft.current().reasoning, "I slow down.");
+}
+
+#[test]
+fn a_step_after_the_crossing_has_nothing_to_remember() {
+    // The pedestrian is in view but not crossing: memory retrieves nothing there, so
+    // nothing is stored there either.
+    let mut c = live(PauseRule::Every);
+    c.handle(Event::Step(Box::new(step(1, false, ACCEL))));
+    assert!(c.handle(Event::Action(UiAction::Accept)).is_empty());
+    assert!(c.message.contains("no pedestrian crossing ahead: nothing to remember"), "{}", c.message);
 }

@@ -18,7 +18,7 @@ pub struct ResponseCache {
 
 pub fn key(endpoint: &Endpoint, params: &LlmParams, req: &ChatRequest) -> String {
     let mut h = Sha256::new();
-    let material = serde_json::json!({
+    let mut material = serde_json::json!({
         "kind": endpoint.kind,
         "model": endpoint.model,
         "temperature": params.temperature,
@@ -30,6 +30,17 @@ pub fn key(endpoint: &Endpoint, params: &LlmParams, req: &ChatRequest) -> String
         "system": req.system,
         "user": req.user,
     });
+    // Only what a layout adds, so the keys of reference prompts stay what they were.
+    if !req.turns.is_empty() {
+        material["turns"] = serde_json::json!(req.turns);
+    }
+    if let Some(text) = &req.completion {
+        material["completion"] = serde_json::json!(text);
+    }
+    if req.answer != crate::prompt::AnswerForm::default() || req.reasoning_max_chars.is_some() {
+        material["answer"] = serde_json::json!(req.answer);
+        material["reasoning_max"] = serde_json::json!(req.reasoning_max(params));
+    }
     h.update(material.to_string().as_bytes());
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -90,10 +101,10 @@ mod tests {
         let cache = ResponseCache::open(dir.path()).unwrap();
         let ep = Endpoint { kind: ApiKind::OpenAi, url: "http://x".into(), model: "m".into(), llama_cpp: true };
         let p = LlmParams::default();
-        let req = ChatRequest { system: "s".into(), user: "u".into() };
+        let req = ChatRequest { system: "s".into(), user: "u".into(), ..ChatRequest::default() };
         let k = key(&ep, &p, &req);
         assert!(cache.get(&k).is_none());
-        let resp = ChatResponse { content: "{}".into(), prompt_tokens: Some(3), completion_tokens: Some(4) };
+        let resp = ChatResponse { content: "{}".into(), prompt_tokens: Some(3), completion_tokens: Some(4), cached_tokens: None };
         cache.put(&k, &resp);
         assert_eq!(cache.get(&k), Some(resp));
         assert_eq!(cache.hits.load(Ordering::Relaxed), 1);
@@ -108,7 +119,7 @@ mod tests {
         let own = tempfile::tempdir().unwrap();
         let shard = ResponseCache::open(own.path()).unwrap().also_read(dir.path());
         assert_eq!(shard.get(&k).map(|r| r.content), Some("{}".to_string()));
-        shard.put(&key(&ep, &p, &other), &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None });
+        shard.put(&key(&ep, &p, &other), &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None, cached_tokens: None });
         assert!(cache.get(&key(&ep, &p, &other)).is_none(), "the shared cache is not written");
         std::fs::write(cache.path(&k), b"not json").unwrap();
         assert!(cache.get(&k).is_none(), "a corrupt entry is a miss");

@@ -38,18 +38,62 @@ pub enum LlmSpec {
     Local { model: String },
 }
 
-pub const OLLAMA_DEFAULT_URL: &str = "http://localhost:11434";
+pub const OLLAMA_DEFAULT_URL: &str = "http://127.0.0.1:11434";
 pub const OPENAI_DEFAULT_URL: &str = "http://localhost:8080";
+
+/// The server of `ollama:MODEL` without a URL: `$OLLAMA_HOST` read as the ollama CLI reads
+/// it (`host`, `host:port`, `http://host:port`, `https://host`; port 11434 unless a scheme
+/// is given, then 80 or 443), else http://127.0.0.1:11434.
+pub fn ollama_host_url(value: Option<&str>) -> String {
+    let s = value.map(|v| v.trim().trim_matches(|c| c == '"' || c == '\'')).unwrap_or("");
+    if s.is_empty() {
+        return OLLAMA_DEFAULT_URL.to_string();
+    }
+    let (scheme, rest, default_port) = match s.split_once("://") {
+        None => ("http", s, "11434"),
+        Some(("https", r)) => ("https", r, "443"),
+        Some((scheme, r)) => (scheme, r, if scheme == "http" { "80" } else { "11434" }),
+    };
+    let (hostport, path) = rest.split_once('/').map_or((rest, ""), |(h, p)| (h, p));
+    let (host, port) = match hostport.rsplit_once(':') {
+        Some((h, p)) if !h.is_empty() && !h.ends_with(':') && p.parse::<u16>().is_ok() => (h.to_string(), p.to_string()),
+        Some(("", p)) if p.parse::<u16>().is_ok() => ("127.0.0.1".to_string(), p.to_string()),
+        _ if hostport.is_empty() => ("127.0.0.1".to_string(), default_port.to_string()),
+        _ => (hostport.to_string(), default_port.to_string()),
+    };
+    let path = path.trim_end_matches('/');
+    if path.is_empty() {
+        format!("{scheme}://{host}:{port}")
+    } else {
+        format!("{scheme}://{host}:{port}/{path}")
+    }
+}
+
+/// The server of `openai:MODEL` without a URL: `$OPENAI_BASE_URL` (as the OpenAI SDKs read
+/// it, e.g. https://api.example.com/v1; a trailing /v1 is dropped, the client adds it),
+/// else http://localhost:8080 (the llama.cpp server).
+pub fn openai_base_url(value: Option<&str>) -> String {
+    match value.map(str::trim).filter(|v| !v.is_empty()) {
+        Some(v) => v.trim_end_matches('/').trim_end_matches("/v1").trim_end_matches('/').to_string(),
+        None => OPENAI_DEFAULT_URL.to_string(),
+    }
+}
 
 impl LlmSpec {
     /// One spec, or a pool: comma-separated specs of one kind and model, where a part
-    /// after the first may be a bare URL (`openai:m@http://a:8080,http://b:8080`).
+    /// after the first may be a bare URL (`openai:m@http://a:8080,http://b:8080`). A spec
+    /// without a URL takes `$OLLAMA_HOST` or `$OPENAI_BASE_URL`.
     pub fn parse(spec: &str) -> Result<LlmSpec, String> {
+        LlmSpec::parse_env(spec, &|k| std::env::var(k).ok())
+    }
+
+    /// `parse`, with the environment read through `env`.
+    pub fn parse_env(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, String> {
         let parts: Vec<&str> = spec.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
         if parts.len() <= 1 {
-            return LlmSpec::parse_one(spec);
+            return LlmSpec::parse_one(spec, env);
         }
-        let (kind, model, first) = match LlmSpec::parse_one(parts[0])? {
+        let (kind, model, first) = match LlmSpec::parse_one(parts[0], env)? {
             LlmSpec::Remote { kind, model, url } => (kind, model, url),
             _ => {
                 return Err(format!(
@@ -62,7 +106,7 @@ impl LlmSpec {
             let one = if p.starts_with("http://") || p.starts_with("https://") {
                 LlmSpec::Remote { kind, model: model.clone(), url: p.trim_end_matches('/').to_string() }
             } else {
-                LlmSpec::parse_one(p)?
+                LlmSpec::parse_one(p, env)?
             };
             match one {
                 LlmSpec::Remote { kind: k, model: m, url } if k == kind && m == model => {
@@ -78,12 +122,18 @@ impl LlmSpec {
     }
 
     /// `ollama:MODEL[@URL]`, `openai:MODEL[@URL]`, `local[:MODEL]`.
-    fn parse_one(spec: &str) -> Result<LlmSpec, String> {
+    fn parse_one(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, String> {
         let spec = spec.trim();
-        let remote = |kind: ApiKind, rest: &str, default_url: &str| -> Result<LlmSpec, String> {
+        let remote = |kind: ApiKind, rest: &str| -> Result<LlmSpec, String> {
             let (model, url) = match rest.rsplit_once('@') {
                 Some((m, u)) => (m, u.trim_end_matches('/').to_string()),
-                None => (rest, default_url.to_string()),
+                None => (
+                    rest,
+                    match kind {
+                        ApiKind::Ollama => ollama_host_url(env("OLLAMA_HOST").as_deref()),
+                        ApiKind::OpenAi => openai_base_url(env("OPENAI_BASE_URL").as_deref()),
+                    },
+                ),
             };
             if model.is_empty() {
                 return Err(format!("`{spec}`: the model name is missing"));
@@ -100,10 +150,10 @@ impl LlmSpec {
             return Ok(LlmSpec::Local { model: m.to_string() });
         }
         if let Some(rest) = spec.strip_prefix("ollama:") {
-            return remote(ApiKind::Ollama, rest, OLLAMA_DEFAULT_URL);
+            return remote(ApiKind::Ollama, rest);
         }
         if let Some(rest) = spec.strip_prefix("openai:") {
-            return remote(ApiKind::OpenAi, rest, OPENAI_DEFAULT_URL);
+            return remote(ApiKind::OpenAi, rest);
         }
         Err(format!(
             "unknown LLM spec `{spec}`; expected `local`, `local:MODEL`, `ollama:MODEL@URL` or `openai:MODEL@URL`"
@@ -166,20 +216,62 @@ impl Default for LlmParams {
     }
 }
 
-/// One chat request: the prompt's two parts.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One request: a prompt as the layout assembled it.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct ChatRequest {
     pub system: String,
     pub user: String,
+    /// Few-shot examples as (user, assistant) turns before `user`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub turns: Vec<crate::prompt::Turn>,
+    /// A completion layout's text: sent to the completion endpoint instead of the chat.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub completion: Option<String>,
+    #[serde(default)]
+    pub answer: crate::prompt::AnswerForm,
+    /// The layout's bound on the reasoning (None: the client's `reasoning_max_chars`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reasoning_max_chars: Option<u32>,
+}
+
+impl From<&crate::prompt::Prompt> for ChatRequest {
+    fn from(p: &crate::prompt::Prompt) -> ChatRequest {
+        ChatRequest {
+            system: p.system.clone(),
+            user: p.user.clone(),
+            turns: p.turns.clone(),
+            completion: p.completion.clone(),
+            answer: p.answer,
+            reasoning_max_chars: p.reasoning_max_chars,
+        }
+    }
 }
 
 impl ChatRequest {
-    /// The chat messages, as both APIs take them.
+    /// The chat messages, as both APIs take them: system, the example turns, the user.
     pub fn messages(&self) -> serde_json::Value {
-        serde_json::json!([
-            { "role": "system", "content": self.system },
-            { "role": "user", "content": self.user },
-        ])
+        let mut m = vec![serde_json::json!({ "role": "system", "content": self.system })];
+        for t in &self.turns {
+            m.push(serde_json::json!({ "role": "user", "content": t.user }));
+            m.push(serde_json::json!({ "role": "assistant", "content": t.assistant }));
+        }
+        m.push(serde_json::json!({ "role": "user", "content": self.user }));
+        serde_json::Value::Array(m)
+    }
+
+    /// The longest reasoning the constraint allows.
+    pub fn reasoning_max(&self, params: &LlmParams) -> u32 {
+        self.reasoning_max_chars.unwrap_or(params.reasoning_max_chars)
+    }
+
+    /// The JSON schema of the answer.
+    pub fn schema(&self, params: &LlmParams) -> serde_json::Value {
+        schema::answer_schema(self.answer, self.reasoning_max(params))
+    }
+
+    /// The GBNF grammar of the answer.
+    pub fn grammar(&self, params: &LlmParams) -> String {
+        schema::answer_grammar(self.answer, self.reasoning_max(params))
     }
 }
 
@@ -188,6 +280,9 @@ pub struct ChatResponse {
     pub content: String,
     pub prompt_tokens: Option<u32>,
     pub completion_tokens: Option<u32>,
+    /// Of the prompt tokens, those the server's prompt cache reused (llama.cpp reports it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cached_tokens: Option<u32>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -514,13 +609,47 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_spec_without_url_reads_ollama_host_and_openai_base_url() {
+        let env = |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
+        let url = |spec: &str, e: &dyn Fn(&str) -> Option<String>| match LlmSpec::parse_env(spec, e).unwrap() {
+            LlmSpec::Remote { url, .. } => url,
+            other => panic!("{other:?}"),
+        };
+        let none = env(&[]);
+        assert_eq!(url("ollama:gemma3:1b", &none), "http://127.0.0.1:11434");
+        assert_eq!(url("openai:m", &none), "http://localhost:8080");
+        // As the ollama CLI reads OLLAMA_HOST.
+        for (value, want) in [
+            ("gpu-box", "http://gpu-box:11434"),
+            ("gpu-box:9000", "http://gpu-box:9000"),
+            ("0.0.0.0", "http://0.0.0.0:11434"),
+            (":9000", "http://127.0.0.1:9000"),
+            ("http://gpu-box", "http://gpu-box:80"),
+            ("https://ollama.example.com", "https://ollama.example.com:443"),
+            ("https://ollama.example.com:8443/base/", "https://ollama.example.com:8443/base"),
+            ("\"gpu-box:9000\"", "http://gpu-box:9000"),
+        ] {
+            let e = move |k: &str| (k == "OLLAMA_HOST").then(|| value.to_string());
+            assert_eq!(url("ollama:qwen3:1.7b", &e), want, "OLLAMA_HOST={value}");
+            assert_eq!(url("openai:m", &e), "http://localhost:8080", "OLLAMA_HOST is Ollama's only");
+        }
+        let e = env(&[("OPENAI_BASE_URL", "https://api.example.com/v1/")]);
+        assert_eq!(url("openai:gpt-4o-mini", &e), "https://api.example.com");
+        assert_eq!(url("ollama:m", &e), "http://127.0.0.1:11434");
+        // A URL in the spec wins over the environment.
+        let e = env(&[("OPENAI_BASE_URL", "https://api.example.com/v1"), ("OLLAMA_HOST", "gpu-box")]);
+        assert_eq!(url("openai:m@http://h:1", &e), "http://h:1");
+        assert_eq!(url("ollama:m@http://h:2", &e), "http://h:2");
+    }
+
+    #[test]
     fn specs_parse() {
         assert_eq!(
             LlmSpec::parse("ollama:gemma3:1b@http://localhost:11434").unwrap(),
             LlmSpec::Remote { kind: ApiKind::Ollama, model: "gemma3:1b".into(), url: "http://localhost:11434".into() }
         );
         assert_eq!(
-            LlmSpec::parse("ollama:qwen3:1.7b").unwrap(),
+            LlmSpec::parse_env("ollama:qwen3:1.7b", &|_| None).unwrap(),
             LlmSpec::Remote { kind: ApiKind::Ollama, model: "qwen3:1.7b".into(), url: OLLAMA_DEFAULT_URL.into() }
         );
         assert_eq!(

@@ -1,7 +1,6 @@
 //! Ollama's native chat API (`/api/chat`, non-streaming).
 
 use super::http::{get, post_json};
-use super::schema::answer_schema;
 use super::{ChatRequest, ChatResponse, Constraint, Endpoint, LlmError, LlmParams};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
@@ -9,7 +8,6 @@ use std::time::{Duration, Instant};
 pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
     let mut b = json!({
         "model": ep.model,
-        "messages": req.messages(),
         "stream": false,
         "options": {
             "temperature": params.temperature,
@@ -18,9 +16,18 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
             "seed": params.seed,
         },
     });
+    match &req.completion {
+        // A completion layout: the text as it is, no chat template (`raw`).
+        Some(text) => {
+            b["prompt"] = json!(text);
+            b["raw"] = json!(true);
+            b["options"]["stop"] = json!(["\n"]);
+        }
+        None => b["messages"] = req.messages(),
+    }
     // Ollama takes a JSON schema in `format`; it has no grammar field.
     if params.constraint != Constraint::Off {
-        b["format"] = answer_schema(params.reasoning_max_chars);
+        b["format"] = req.schema(params);
     }
     b
 }
@@ -30,9 +37,12 @@ pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
     if let Some(err) = v["error"].as_str() {
         return Err(LlmError::Invalid(format!("Ollama error: {err}")));
     }
-    let content = v["message"]["content"].as_str().ok_or_else(|| LlmError::Invalid("no message.content".into()))?;
+    let content = v["message"]["content"]
+        .as_str()
+        .or_else(|| v["response"].as_str())
+        .ok_or_else(|| LlmError::Invalid("no message.content (or response)".into()))?;
     let tokens = |k: &str| v[k].as_u64().map(|n| n as u32);
-    Ok(ChatResponse { content: content.to_string(), prompt_tokens: tokens("prompt_eval_count"), completion_tokens: tokens("eval_count") })
+    Ok(ChatResponse { content: content.to_string(), prompt_tokens: tokens("prompt_eval_count"), completion_tokens: tokens("eval_count"), cached_tokens: None })
 }
 
 pub async fn chat(
@@ -42,7 +52,7 @@ pub async fn chat(
     req: &ChatRequest,
     deadline: Instant,
 ) -> Result<ChatResponse, LlmError> {
-    let url = format!("{}/api/chat", ep.url);
+    let url = format!("{}/api/{}", ep.url, if req.completion.is_some() { "generate" } else { "chat" });
     let bytes = post_json(client, &url, &body(ep, params, req), None, params, deadline).await?;
     parse_response(&bytes)
 }

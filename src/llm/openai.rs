@@ -2,7 +2,6 @@
 //! LM Studio and hosted services.
 
 use super::http::{get, post_json};
-use super::schema::{answer_grammar, answer_schema};
 use super::{ChatRequest, ChatResponse, Constraint, Endpoint, LlmError, LlmParams};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
@@ -10,22 +9,31 @@ use std::time::{Duration, Instant};
 pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
     let mut b = json!({
         "model": ep.model,
-        "messages": req.messages(),
         "temperature": params.temperature,
         "top_p": params.top_p,
         "max_tokens": params.max_tokens,
         "seed": params.seed,
         "stream": false,
     });
-    match params.constraint {
-        Constraint::JsonSchema => {
+    match &req.completion {
+        Some(text) => {
+            b["prompt"] = json!(text);
+            // A base model goes on to write the next scene: one answer is one line.
+            b["stop"] = json!(["\n"]);
+        }
+        None => b["messages"] = req.messages(),
+    }
+    match (params.constraint, &req.completion) {
+        // The completion endpoint takes no response_format; llama.cpp takes a grammar.
+        (Constraint::JsonSchema | Constraint::Grammar, Some(_)) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
+        (Constraint::JsonSchema, None) => {
             b["response_format"] = json!({
                 "type": "json_schema",
-                "json_schema": { "name": "decision", "strict": true, "schema": answer_schema(params.reasoning_max_chars) },
+                "json_schema": { "name": "decision", "strict": true, "schema": req.schema(params) },
             });
         }
-        Constraint::Grammar if ep.llama_cpp => b["grammar"] = json!(answer_grammar(params.reasoning_max_chars)),
-        Constraint::Grammar | Constraint::Off => {}
+        (Constraint::Grammar, None) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
+        _ => {}
     }
     if ep.llama_cpp {
         // Prompt caching makes llama.cpp's outputs differ between runs: off unless asked.
@@ -36,11 +44,18 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
 
 pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
     let v: Value = serde_json::from_slice(bytes).map_err(|e| LlmError::Invalid(format!("not JSON: {e}")))?;
-    let content = v["choices"][0]["message"]["content"]
+    let choice = &v["choices"][0];
+    let content = choice["message"]["content"]
         .as_str()
-        .ok_or_else(|| LlmError::Invalid("no choices[0].message.content".into()))?;
+        .or_else(|| choice["text"].as_str())
+        .ok_or_else(|| LlmError::Invalid("no choices[0].message.content (or .text)".into()))?;
     let tokens = |k: &str| v["usage"][k].as_u64().map(|n| n as u32);
-    Ok(ChatResponse { content: content.to_string(), prompt_tokens: tokens("prompt_tokens"), completion_tokens: tokens("completion_tokens") })
+    Ok(ChatResponse {
+        content: content.to_string(),
+        prompt_tokens: tokens("prompt_tokens"),
+        completion_tokens: tokens("completion_tokens"),
+        cached_tokens: v["usage"]["prompt_tokens_details"]["cached_tokens"].as_u64().map(|n| n as u32),
+    })
 }
 
 pub async fn chat(
@@ -51,7 +66,8 @@ pub async fn chat(
     req: &ChatRequest,
     deadline: Instant,
 ) -> Result<ChatResponse, LlmError> {
-    let url = format!("{}/v1/chat/completions", ep.url);
+    let path = if req.completion.is_some() { "completions" } else { "chat/completions" };
+    let url = format!("{}/v1/{path}", ep.url);
     let bytes = post_json(client, &url, &body(ep, params, req), api_key, params, deadline).await?;
     parse_response(&bytes)
 }
@@ -82,7 +98,7 @@ mod tests {
 
     #[test]
     fn body_has_reference_parameters_and_constraint() {
-        let req = ChatRequest { system: "sys".into(), user: "usr".into() };
+        let req = ChatRequest { system: "sys".into(), user: "usr".into(), ..ChatRequest::default() };
         let b = body(&ep(true), &LlmParams::default(), &req);
         assert_eq!(b["temperature"], 0.0);
         assert_eq!(b["top_p"], 0.9);

@@ -3,10 +3,19 @@
 //! max_tokens).
 
 use crate::action::Action;
+use crate::prompt::AnswerForm;
 use serde_json::{json, Value};
 
-pub fn answer_schema(reasoning_max_chars: u32) -> Value {
+pub fn answer_schema(form: AnswerForm, reasoning_max_chars: u32) -> Value {
     let names: Vec<&str> = Action::ALL.iter().map(|a| a.name()).collect();
+    if form == AnswerForm::Action {
+        return json!({
+            "type": "object",
+            "properties": { "action": { "type": "string", "enum": names } },
+            "required": ["action"],
+            "additionalProperties": false,
+        });
+    }
     json!({
         "type": "object",
         "properties": {
@@ -18,8 +27,17 @@ pub fn answer_schema(reasoning_max_chars: u32) -> Value {
     })
 }
 
-pub fn answer_grammar(reasoning_max_chars: u32) -> String {
+pub fn answer_grammar(form: AnswerForm, reasoning_max_chars: u32) -> String {
     let actions: Vec<String> = Action::ALL.iter().map(|a| format!("\"\\\"{}\\\"\"", a.name())).collect();
+    if form == AnswerForm::Action {
+        return format!(
+            r#"root ::= "{{" ws "\"action\"" ws ":" ws action ws "}}"
+action ::= {}
+ws ::= [ \t\n]{{0,2}}
+"#,
+            actions.join(" | ")
+        );
+    }
     format!(
         r#"root ::= "{{" ws "\"reasoning\"" ws ":" ws reasoning ws "," ws "\"action\"" ws ":" ws action ws "}}"
 reasoning ::= "\"" char{{1,{reasoning_max_chars}}} "\""
@@ -37,12 +55,17 @@ mod tests {
 
     #[test]
     fn schema_lists_every_action_and_forbids_extras() {
-        let s = answer_schema(150);
+        let s = answer_schema(AnswerForm::ReasoningAction, 150);
         assert_eq!(s["additionalProperties"], false);
         assert_eq!(s["properties"]["action"]["enum"].as_array().unwrap().len(), 5);
         assert_eq!(s["properties"]["reasoning"]["maxLength"], 150);
-        let g = answer_grammar(150);
+        let g = answer_grammar(AnswerForm::ReasoningAction, 150);
         assert!(g.contains(r#""\"turn_left\"""#), "{g}");
         assert!(g.contains("char{1,150}"));
+        let s = answer_schema(AnswerForm::Action, 150);
+        assert_eq!(s["required"], json!(["action"]));
+        assert!(s["properties"].get("reasoning").is_none());
+        let g = answer_grammar(AnswerForm::Action, 150);
+        assert!(g.contains(r#""\"decelerate\"""#) && !g.contains("reasoning"), "{g}");
     }
 }

@@ -12,7 +12,7 @@ use crate::metrics::Outcome;
 use crate::policy::Policy;
 use crate::prompt::PromptSet;
 use crate::scenario::Scenario;
-use crate::session::{Decision, MemoryRecorder, Record};
+use crate::session::{MemoryRecorder, Record};
 use crate::sim::Simulator;
 
 pub struct BuildSpec<'a> {
@@ -33,11 +33,6 @@ pub struct BuildReport {
     pub candidates: usize,
     pub duplicates: usize,
     pub seeds_used: usize,
-}
-
-/// A pedestrian is crossing and not yet behind the ego.
-fn interaction_under_way(d: &Decision) -> bool {
-    d.pedestrians.iter().any(|p| p.crossing && p.dx > -d.ego.length)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -73,7 +68,7 @@ pub fn build(
                 break;
             }
             let Record::Decision(d) = rec else { continue };
-            let (Some(features), true) = (d.features, interaction_under_way(d)) else { continue };
+            let (Some(features), true) = (d.features, crate::observe::interaction_under_way(&d.pedestrians, &d.ego)) else { continue };
             if d.fallback_cause.is_some() {
                 continue;
             }

@@ -37,7 +37,7 @@ impl Retrieved {
 
     pub fn example(&self) -> Example {
         let r = self.entry.current();
-        Example { scene: self.entry.scene.clone(), reasoning: r.reasoning.clone(), action: format!("{}", r.action) }
+        Example { scene: self.entry.scene.clone(), reasoning: r.reasoning.clone(), action: r.action, features: Some(self.entry.features) }
     }
 }
 

@@ -25,6 +25,7 @@ pub async fn propose(client: &LlmClient, req: ChatRequest) -> Proposal {
             failure: None,
             prompt_tokens: r.prompt_tokens,
             completion_tokens: r.completion_tokens,
+            cached_tokens: r.cached_tokens,
             cached: c.cached,
             latency_ms,
         },
@@ -48,7 +49,7 @@ impl Policy for LlmPolicy {
     }
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
-        let req = ChatRequest { system: input.prompt.system.clone(), user: input.prompt.user.clone() };
+        let req = ChatRequest::from(input.prompt);
         let (tx, rx) = tokio::sync::oneshot::channel();
         let client = self.client.clone();
         self.client.runtime().spawn(async move {

@@ -3,6 +3,7 @@
 
 pub mod dqn;
 pub mod expert;
+pub mod knn;
 pub mod llm;
 pub mod replay;
 
@@ -13,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub use expert::Expert;
+pub use knn::Knn;
 pub use llm::LlmPolicy;
 pub use replay::Replay;
 
@@ -30,6 +32,8 @@ pub struct DecisionInput<'a> {
     pub index: u32,
     pub obs: &'a Observation,
     pub prompt: &'a Prompt,
+    /// The retrieved neighbours as examples, nearest first.
+    pub examples: &'a [crate::prompt::Example],
     pub road: &'a Road,
     pub horizon: f64,
 }
@@ -48,6 +52,8 @@ pub struct Proposal {
     pub failure: Option<Failure>,
     pub prompt_tokens: Option<u32>,
     pub completion_tokens: Option<u32>,
+    /// Prompt tokens the server's prompt cache reused.
+    pub cached_tokens: Option<u32>,
     /// Answered from the response cache.
     pub cached: bool,
     /// Wall time of the call itself (a model request), ms.
@@ -83,7 +89,7 @@ impl Pending {
 
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
-    #[error("unknown policy `{0}`; known: expert, constant, constant:ACTION, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE")]
+    #[error("unknown policy `{0}`; known: expert, constant, constant:ACTION, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE")]
     Unknown(String),
     #[error("unknown action `{0}` in constant:ACTION; use one of idle, turn_left, turn_right, accelerate, decelerate (or 0-4)")]
     UnknownAction(String),
@@ -174,7 +180,8 @@ pub fn spec_file(spec: &str) -> Option<&str> {
     Constant::parse(spec).is_none().then(|| spec.split_once(':').map(|(_, f)| f)).flatten()
 }
 
-/// A policy from its spec: `expert`, `constant` or `constant:ACTION`, `llm` (with the
+/// A policy from its spec: `expert`, `constant` or `constant:ACTION`, `knn` (the
+/// neighbours' majority), `llm` (with the
 /// connected model), `replay:SESSION.jsonl`, `dqn:FILE`, `dueling:FILE`, `rpf:FILE`.
 pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
     if let Some(constant) = Constant::parse(spec) {
@@ -182,6 +189,7 @@ pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>
     }
     match spec {
         "expert" => Ok(Box::new(Expert::default())),
+        "knn" => Ok(Box::new(Knn)),
         "llm" => Ok(Box::new(LlmPolicy::new(llm.ok_or(PolicyError::NoLlm)?.clone()))),
         s if s.starts_with("replay:") => Ok(Box::new(Replay::load(Path::new(&s["replay:".len()..]))?)),
         s if s.contains(':') && crate::learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {

@@ -45,6 +45,7 @@ impl Replay {
                             failure: d.failure.clone(),
                             prompt_tokens: d.prompt_tokens,
                             completion_tokens: d.completion_tokens,
+                            cached_tokens: None,
                             cached: false,
                             latency_ms: None,
                         },

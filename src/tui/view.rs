@@ -127,7 +127,11 @@ fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
         return;
     };
     if s.neighbours.is_empty() {
-        let why = if s.obs.features.is_none() { "no pedestrian in view" } else { "no bank, or nothing retrievable" };
+        let why = match (s.obs.features.is_some(), s.obs.memory_features().is_some()) {
+            (false, _) => "no pedestrian in view",
+            (true, false) => "no pedestrian crossing ahead: nothing to retrieve",
+            (true, true) => "no bank, or nothing retrievable",
+        };
         f.render_widget(Paragraph::new(why).block(pane("Neighbours")), r);
         return;
     }

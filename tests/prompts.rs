@@ -1,0 +1,114 @@
+//! The shipped prompt layouts, rendered from one observation with the neighbours the
+//! shipped bank retrieves for it, and snapshot-tested as the model receives them (the
+//! request body) and as an operator reads them (`Prompt::full`).
+
+use crosswalk::llm::{openai, ApiKind, ChatRequest, Endpoint, LlmParams};
+use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
+use crosswalk::observe::snapshot;
+use crosswalk::prompt::{AnswerForm, Example, Prompt, PromptSet};
+use crosswalk::world::{Ego, Pedestrian};
+use std::path::Path;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn observation(ped: bool) -> crosswalk::observe::Observation {
+    let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
+    let peds = [Pedestrian { id: "ped0".into(), x: 80.0, y: -4.6, vx: 0.0, vy: 1.3, radius: 0.25, crossing: true }];
+    let mut obs = snapshot(&ego, if ped { &peds } else { &[] }, &[]);
+    obs.step = 55;
+    obs.time = 5.5;
+    obs
+}
+
+fn examples(obs: &crosswalk::observe::Observation) -> Vec<Example> {
+    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &MemoryConfig::default()).unwrap();
+    bank.retrieve(obs.features.as_ref().unwrap()).iter().map(|r| r.example()).collect()
+}
+
+fn render(layout: &str, ped: bool) -> Prompt {
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), layout).unwrap();
+    let obs = observation(ped);
+    let ex = if ped { examples(&obs) } else { vec![] };
+    prompts.render(&obs, (1, 3), "Drive east along the road past x = 190 m.", 0.5, &ex).unwrap()
+}
+
+fn body(p: &Prompt) -> String {
+    let ep = Endpoint { kind: ApiKind::OpenAi, url: "http://h".into(), model: "m".into(), llama_cpp: true };
+    serde_json::to_string_pretty(&openai::body(&ep, &LlmParams::default(), &ChatRequest::from(p))).unwrap()
+}
+
+#[test]
+fn chat_layout_sends_examples_as_turns_nearest_first_and_asks_for_the_action_only() {
+    let p = render("chat", true);
+    assert_eq!(p.turns.len(), 3, "one turn pair per neighbour");
+    assert_eq!(p.answer, AnswerForm::Action);
+    assert!(p.completion.is_none());
+    // The example scenes and the query read alike (both from features).
+    assert!(p.turns.iter().all(|t| t.user.starts_with("Pedestrian ") && t.assistant.starts_with("{\"action\":")), "{p:?}");
+    assert!(p.user.starts_with("Pedestrian 26 m ahead, 5 m right, toward my lane at 1.3 m/s, TTC 3.2 s. Speed 8 m/s."), "{}", p.user);
+    let b = body(&p);
+    insta::assert_snapshot!("chat_request", b);
+    insta::assert_snapshot!("chat_full", p.full());
+}
+
+#[test]
+fn chat_layout_without_neighbours_shows_its_default_examples() {
+    let p = render("chat", false);
+    assert_eq!(p.user, "No pedestrian crossing ahead. Speed 8 m/s.");
+    assert_eq!(p.turns.len(), 2);
+    assert!(p.turns.iter().all(|t| t.user.starts_with("No pedestrian crossing ahead") && t.assistant == r#"{"action":"accelerate"}"#), "{:?}", p.turns);
+}
+
+#[test]
+fn reasoning_layout_bounds_the_reasoning_to_a_short_clause() {
+    let p = render("chat-reasoning", true);
+    assert_eq!(p.answer, AnswerForm::ReasoningAction);
+    assert_eq!(p.reasoning_max_chars, Some(48));
+    for t in &p.turns {
+        let v: serde_json::Value = serde_json::from_str(&t.assistant).unwrap();
+        let r = v["reasoning"].as_str().unwrap();
+        assert!(!r.is_empty() && r.len() <= 48, "{r}");
+    }
+    let b: serde_json::Value = serde_json::from_str(&body(&p)).unwrap();
+    assert_eq!(b["response_format"]["json_schema"]["schema"]["properties"]["reasoning"]["maxLength"], 48);
+    insta::assert_snapshot!("chat_reasoning_full", p.full());
+}
+
+#[test]
+fn completion_layout_is_one_text_for_base_models() {
+    let p = render("completion", true);
+    let text = p.completion.clone().unwrap();
+    assert!(text.trim_end().ends_with("Answer:"), "{text}");
+    assert_eq!(text.matches("Scene: ").count(), 4, "three examples and the query: {text}");
+    let b: serde_json::Value = serde_json::from_str(&body(&p)).unwrap();
+    assert_eq!(b["prompt"], serde_json::json!(text));
+    assert!(b.get("messages").is_none() && b.get("response_format").is_none());
+    assert!(b["grammar"].as_str().unwrap().contains("action ::="), "llama.cpp gets the answer's grammar");
+    assert_eq!(b["stop"], serde_json::json!(["\n"]));
+    insta::assert_snapshot!("completion_text", text);
+}
+
+#[test]
+fn reference_layout_is_the_reference_prompt() {
+    let p = render("reference", true);
+    assert!(p.turns.is_empty() && p.completion.is_none());
+    assert_eq!(p.answer, AnswerForm::ReasoningAction);
+    assert!(p.user.starts_with("Past decisions in similar situations that turned out well:"), "{}", p.user);
+    assert!(p.user.contains("Ego at x = 52.0 m"));
+    // Sessions recorded before layouts read the same as a reference prompt today.
+    assert_eq!(serde_json::to_value(&p).unwrap().as_object().unwrap().keys().collect::<Vec<_>>(), ["system", "user"]);
+    insta::assert_snapshot!("reference_full", p.full());
+}
+
+#[test]
+fn a_missing_or_broken_layout_is_a_clear_error() {
+    let e = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "nonsense").err().unwrap().to_string();
+    assert!(e.contains("nonsense.toml") && e.contains("chat") && e.contains("reference"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("mine.toml"), "form = \"chat\"\nanswer = \"action\"\nsystem = \"s.j2\"\nscene = \"c.j2\"\n").unwrap();
+    let e = PromptSet::load_layout(dir.path(), "mine").err().unwrap().to_string();
+    assert!(e.contains("mine.toml") && e.contains("example_answer"), "{e}");
+    std::fs::write(dir.path().join("mine.toml"), "form = \"chat\"\nanswer = \"shout\"\nsystem = \"s.j2\"\nscene = \"c.j2\"\n").unwrap();
+    let e = PromptSet::load_layout(dir.path(), "mine").err().unwrap().to_string();
+    assert!(e.contains("mine.toml") && e.contains("shout"), "{e}");
+}
