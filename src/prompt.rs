@@ -61,6 +61,16 @@ impl AnswerForm {
 }
 
 /// How the parts of a prompt are put together.
+/// Where the nearest example goes among the examples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExampleOrder {
+    #[default]
+    NearestFirst,
+    /// The nearest last, next to the query (small models copy the latest example most).
+    NearestLast,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Form {
@@ -107,6 +117,9 @@ pub struct Layout {
     pub reasoning_max_chars: Option<u32>,
     #[serde(default)]
     pub scene_input: SceneInput,
+    /// `chat`/`completion`: the order of the retrieved examples.
+    #[serde(default)]
+    pub example_order: ExampleOrder,
     pub system: String,
     pub scene: String,
     /// The scene stored with memory entries and shown to operators: the whole
@@ -141,6 +154,7 @@ impl Layout {
             answer: AnswerForm::ReasoningAction,
             reasoning_max_chars: None,
             scene_input: SceneInput::Observation,
+            example_order: ExampleOrder::NearestFirst,
             system: "system.j2".into(),
             scene: "scene.j2".into(),
             entry_scene: default_entry_scene(),
@@ -494,6 +508,9 @@ impl PromptSet {
                 let mut turns = Vec::new();
                 for e in examples {
                     turns.push(Turn { user: self.example_scene(e, obs.speed_limit)?.trim().to_string(), assistant: self.answer_text(&e.reasoning, e.action)? });
+                }
+                if self.layout.example_order == ExampleOrder::NearestLast {
+                    turns.reverse();
                 }
                 if examples.is_empty() {
                     for d in &self.layout.default_examples {

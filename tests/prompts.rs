@@ -38,9 +38,16 @@ fn body(p: &Prompt) -> String {
 }
 
 #[test]
-fn chat_layout_sends_examples_as_turns_nearest_first_and_asks_for_the_action_only() {
+fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_only() {
     let p = render("chat", true);
     assert_eq!(p.turns.len(), 3, "one turn pair per neighbour");
+    // The nearest neighbour is the last example, next to the query.
+    let obs = observation(true);
+    let nearest = &examples(&obs)[0];
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+    let alone = prompts.render(&obs, (1, 3), "x", 0.5, std::slice::from_ref(nearest)).unwrap();
+    assert_eq!(p.turns.last(), alone.turns.first(), "{:?}", p.turns);
+    assert_ne!(p.turns.first(), alone.turns.first());
     assert_eq!(p.answer, AnswerForm::Action);
     assert!(p.completion.is_none());
     // The example scenes and the query read alike (both from features).
