@@ -223,36 +223,41 @@ fn cell_config(config: &Config, spec_llm_decisions: Option<u32>, cell: &Cell) ->
     cfg
 }
 
-/// Expected cost of one episode, seconds, on this 2-core machine: a model episode is about
-/// 50 decisions at ~1 s (the local SmolLM2 with the default layout, `crosswalk bench
-/// llm`); a rule or network episode on SUMO takes a few ms.
-pub const LLM_EPISODE_S: f64 = 50.0;
+/// Expected cost of one episode, seconds, on this 2-core machine with the local SmolLM2 and
+/// the default layout (about 0.7 s a decision, `crosswalk bench llm`): with memory a model
+/// drives the whole way (35–70 decisions: 28 s on single-crossing, 38 s on turn-back);
+/// without, it meets the pedestrian within ~10 decisions (6.5 s). A rule or network episode
+/// on SUMO takes a few ms.
+pub const LLM_MEMORY_EPISODE_S: f64 = 35.0;
+pub const LLM_EPISODE_S: f64 = 8.0;
 pub const RULE_EPISODE_S: f64 = 0.02;
 /// Training rates measured here (steps/s): DQN and dueling DQN, RPF.
 const TRAIN_STEPS_PER_S: [(Algo, f64); 3] = [(Algo::Dqn, 850.0), (Algo::Dueling, 850.0), (Algo::Rpf, 147.0)];
 
-fn episode_cost(cell: &Cell) -> f64 {
-    if cell.policy == "llm" {
-        LLM_EPISODE_S
-    } else {
-        RULE_EPISODE_S
-    }
+fn episode_cost(cell: &Cell, llm_decisions: Option<u32>) -> f64 {
+    let whole = match (cell.policy.as_str(), cell.memory) {
+        ("llm", Some(_)) => LLM_MEMORY_EPISODE_S,
+        ("llm", None) => LLM_EPISODE_S,
+        _ => return RULE_EPISODE_S,
+    };
+    // About 0.7 s a decision.
+    llm_decisions.map_or(whole, |d| whole.min(0.7 * d as f64))
 }
 
 /// What the shard's part of the grid is expected to cost before it starts, seconds, and
 /// the sentence that says how that figure was made.
 pub fn estimate(planned: &[Planned], spec: &ExperimentSpec, missing: &[PathBuf]) -> (f64, String) {
-    let (mut llm, mut other) = (0usize, 0usize);
+    let (mut llm, mut other, mut llm_s) = (0usize, 0usize, 0.0);
     for p in planned {
         let n = p.owned_by(spec.shard);
         if p.cell.policy == "llm" {
             llm += n;
+            llm_s += n as f64 * episode_cost(&p.cell, spec.llm_decisions);
         } else {
             other += n;
         }
     }
-    let llm_decisions = spec.llm_decisions.map_or(LLM_EPISODE_S, |d| (d as f64).min(LLM_EPISODE_S));
-    let episodes = (llm as f64 * llm_decisions + other as f64 * RULE_EPISODE_S) / spec.concurrency.max(1) as f64;
+    let episodes = (llm_s + other as f64 * RULE_EPISODE_S) / spec.concurrency.max(1) as f64;
     let training: f64 = BASELINES
         .iter()
         .filter(|(a, s)| missing.contains(&weights_path(&spec.weights, *a, s)))
@@ -260,8 +265,9 @@ pub fn estimate(planned: &[Planned], spec: &ExperimentSpec, missing: &[PathBuf])
         .sum();
     let total = episodes + training;
     let text = format!(
-        "expected wall time ≈ {}: {llm} model episodes × ~{llm_decisions:.0} decisions × ~1 s, {other} rule and network episodes{}; answers already in the response cache cost nothing",
+        "expected wall time ≈ {}: {llm} model episodes ({} at ~{LLM_MEMORY_EPISODE_S:.0} s with memory, ~{LLM_EPISODE_S:.0} s without, on the local model here), {other} rule and network episodes{}; answers already in the response cache cost nothing",
         human_secs(total),
+        human_secs(llm_s),
         if training > 0.0 { format!(", {} of baseline training", human_secs(training)) } else { String::new() }
     );
     (total, text)
@@ -286,18 +292,19 @@ pub struct GridProgress {
     done_cost: f64,
     pub total: usize,
     pub done: usize,
+    llm_decisions: Option<u32>,
 }
 
 impl GridProgress {
-    pub fn new(planned: &[Planned], shard: crate::shard::Shard) -> GridProgress {
-        let total_cost = planned.iter().map(|p| p.owned_by(shard) as f64 * episode_cost(&p.cell)).sum();
+    pub fn new(planned: &[Planned], shard: crate::shard::Shard, llm_decisions: Option<u32>) -> GridProgress {
+        let total_cost = planned.iter().map(|p| p.owned_by(shard) as f64 * episode_cost(&p.cell, llm_decisions)).sum();
         let total = planned.iter().map(|p| p.owned_by(shard)).sum();
-        GridProgress { started: std::time::Instant::now(), total_cost, done_cost: 0.0, total, done: 0 }
+        GridProgress { started: std::time::Instant::now(), total_cost, done_cost: 0.0, total, done: 0, llm_decisions }
     }
 
     fn finished(&mut self, cell: &Cell) {
         self.done += 1;
-        self.done_cost += episode_cost(cell);
+        self.done_cost += episode_cost(cell, self.llm_decisions);
     }
 
     /// Seconds left, once something has finished.

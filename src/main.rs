@@ -88,7 +88,8 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
-        /// decelerate), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+        /// decelerate), knn (the majority of the --memory neighbours), llm,
+        /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, default_value = "expert")]
         policy: String,
         #[command(flatten)]
@@ -114,7 +115,8 @@ enum Command {
         #[arg(long)]
         seed_range: Option<String>,
         /// Comma-separated policies: expert, constant, constant:ACTION (a blind driver that
-        /// always answers ACTION), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+        /// always answers ACTION), knn (the majority of the --memory neighbours), llm,
+        /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, value_delimiter = ',', default_value = "expert")]
         policy: Vec<String>,
         #[command(flatten)]
@@ -169,7 +171,8 @@ enum Command {
         #[arg(long)]
         seeds: Option<u64>,
         /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
-        /// decelerate), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+        /// decelerate), knn (the majority of the --memory neighbours), llm,
+        /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
         #[arg(long, default_value = "llm")]
         policy: String,
         #[command(flatten)]
@@ -990,7 +993,7 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     };
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
-    let mut grid_progress = ex::GridProgress::new(&planned, spec.shard);
+    let mut grid_progress = ex::GridProgress::new(&planned, spec.shard, spec.llm_decisions);
     results.extend(
         ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, &baselines, &launch, &baseline_policy, &mut grid_progress, &mut say)
             .map_err(|e| anyhow::anyhow!(e))?,
