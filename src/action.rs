@@ -15,13 +15,7 @@ pub enum Action {
 }
 
 impl Action {
-    pub const ALL: [Action; 5] = [
-        Action::Idle,
-        Action::TurnLeft,
-        Action::TurnRight,
-        Action::Accelerate,
-        Action::Decelerate,
-    ];
+    pub const ALL: [Action; 5] = [Action::Idle, Action::TurnLeft, Action::TurnRight, Action::Accelerate, Action::Decelerate];
 
     /// The action a decision falls back to when no usable answer exists.
     pub const FALLBACK: Action = Action::Decelerate;

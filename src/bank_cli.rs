@@ -115,7 +115,12 @@ pub fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
     match cmd {
         BankCommand::New { dir, id } => {
             let id = id.clone().unwrap_or_else(|| dir.file_name().map_or("bank".into(), |f| f.to_string_lossy().to_string()));
-            let prov = Provenance { how: "new".into(), crosswalk_version: env!("CARGO_PKG_VERSION").into(), created_unix_ms: crosswalk::session::unix_ms(), ..Provenance::default() };
+            let prov = Provenance {
+                how: "new".into(),
+                crosswalk_version: env!("CARGO_PKG_VERSION").into(),
+                created_unix_ms: crosswalk::session::unix_ms(),
+                ..Provenance::default()
+            };
             Bank::create(dir, &id, &prov, cfg)?;
             println!("created bank `{id}` in {}", dir.display());
         }
@@ -152,7 +157,14 @@ pub fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             if *json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
-                println!("bank {} ({}): {} entries, {} retrievable, {} removed", s["bank_id"], bank.display(), s["entries"], s["retrievable"], s["removed"]);
+                println!(
+                    "bank {} ({}): {} entries, {} retrievable, {} removed",
+                    s["bank_id"],
+                    bank.display(),
+                    s["entries"],
+                    s["retrievable"],
+                    s["removed"]
+                );
                 for key in ["by_label", "by_action", "by_scenario"] {
                     let parts: Vec<String> = s[key].as_object().into_iter().flatten().map(|(k, v)| format!("{k} {v}")).collect();
                     println!("  {}: {}", key.trim_start_matches("by_"), parts.join(", "));

@@ -221,7 +221,9 @@ pub fn config_description(config: &Config, llm_spec: Option<&str>) -> Result<ser
         if let Some(spec) = llm_spec {
             let model = match crate::llm::LlmSpec::parse(spec)? {
                 crate::llm::LlmSpec::Local { model } => json!({ "local": model }),
-                crate::llm::LlmSpec::Remote { kind, model, .. } | crate::llm::LlmSpec::Pool { kind, model, .. } => json!({ "kind": kind, "model": model }),
+                crate::llm::LlmSpec::Remote { kind, model, .. } | crate::llm::LlmSpec::Pool { kind, model, .. } => {
+                    json!({ "kind": kind, "model": model })
+                }
             };
             obj.insert("llm".into(), json!({ "model": model, "params": config.llm.params }));
         }
@@ -255,7 +257,10 @@ pub fn grid_description(
     g.insert("policies".into(), json!(policies));
     g.insert("seeds".into(), json!(spec.seeds));
     g.insert("memory".into(), json!(spec.memory.map(|m| m.info())));
-    g.insert("prompts".into(), json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?));
+    g.insert(
+        "prompts".into(),
+        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?),
+    );
     g.insert("sessions".into(), json!(spec.sessions_dir.is_some()));
     Ok(g)
 }

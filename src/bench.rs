@@ -234,11 +234,8 @@ pub fn llm_figures(
     cfg.episode.max_decisions = Some(decisions);
     let mut rates = Vec::new();
     // (label, pipelined, concurrency; 0 = one episode)
-    let mut runs: Vec<(String, bool, usize)> = if decisions == 0 {
-        vec![]
-    } else {
-        vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)]
-    };
+    let mut runs: Vec<(String, bool, usize)> =
+        if decisions == 0 { vec![] } else { vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)] };
     for &n in concurrencies.iter().filter(|_| decisions > 0) {
         runs.push((format!("batch of 4 episodes, concurrency {n}, pipelined"), true, n));
     }
@@ -256,7 +253,16 @@ pub fn llm_figures(
             let seeds: Vec<u64> = (1..=4).collect();
             let scenarios = [scenario.clone()];
             let policies = ["llm".to_string()];
-            let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: n, memory, shard: crate::shard::Shard::WHOLE, first_index: 0 };
+            let spec = BatchSpec {
+                scenarios: &scenarios,
+                policies: &policies,
+                seeds: &seeds,
+                sessions_dir: None,
+                concurrency: n,
+                memory,
+                shard: crate::shard::Shard::WHOLE,
+                first_index: 0,
+            };
             let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
             let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crate::policy::Policy>);
             let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {}).map_err(|e| e.to_string())?;
@@ -320,7 +326,13 @@ fn dir_bytes(p: &Path) -> u64 {
 
 /// kNN query time (k from the config) on a real bank and on `large` synthetic entries,
 /// durable insert latency, and write and open time of a `large`-entry sled bank.
-pub fn memory_figures(cfg: &crate::memory::MemoryConfig, small: &Path, large: usize, work: &Path, progress: &mut dyn FnMut(&str)) -> Result<MemoryFigures, String> {
+pub fn memory_figures(
+    cfg: &crate::memory::MemoryConfig,
+    small: &Path,
+    large: usize,
+    work: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<MemoryFigures, String> {
     use crate::memory::{jsonl, synthetic, Bank, Index};
     let queries: Vec<crate::observe::Features> = (0..20_000).map(|i| synthetic(i, 99, cfg).features).collect();
     let (_, entries) = jsonl::read(small).map_err(|e| e.to_string())?;

@@ -166,9 +166,8 @@ impl Config {
     }
 
     pub fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, message: &str| {
-            Err(ConfigError::Invalid { path: path.into(), field: field.into(), message: message.into() })
-        };
+        let bad =
+            |field: &str, message: &str| Err(ConfigError::Invalid { path: path.into(), field: field.into(), message: message.into() });
         let e = &self.episode;
         if !(e.step_length > 0.0 && e.step_length <= 1.0) {
             return bad("episode.step_length", "must be in (0, 1] seconds");

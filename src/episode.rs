@@ -5,15 +5,17 @@
 
 use crate::action::Action;
 use crate::config::Config;
+use crate::memory::Retriever;
 use crate::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
 use crate::observe::{ego_rect, observe, parked_rect, vehicle_rect, Observation, ObserveInput};
-use crate::parser::{parse, Parsed, ParseStatus};
+use crate::parser::{parse, ParseStatus, Parsed};
 use crate::planner::Planner;
 use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
 use crate::prompt::{Example, Prompt, PromptError, PromptSet};
 use crate::scenario::{PedestrianActor, Scenario, ScenarioInstance};
-use crate::memory::Retriever;
-use crate::session::{unix_ms, Neighbour, Decision, DecisionWall, Header, HeaderWall, Record, Recorder, Summary, SummaryWall, SCHEMA_VERSION};
+use crate::session::{
+    unix_ms, Decision, DecisionWall, Header, HeaderWall, Neighbour, Record, Recorder, Summary, SummaryWall, SCHEMA_VERSION,
+};
 use crate::sim::{EpisodeStart, SimError, Simulator};
 use crate::world::{Pedestrian, Road, Vehicle};
 use nalgebra::Vector2;
@@ -306,7 +308,14 @@ pub fn run_episode(
                 let neighbours = retrieved.iter().map(|r| r.neighbour()).collect();
                 let prompt = ep.prompt(ctx.prompts, &obs, &examples)?;
                 let t_request = Instant::now();
-                let pending = policy.request(&DecisionInput { index: requests, obs: &obs, prompt: &prompt, examples: &examples, road: &road, horizon: ep.horizon() })?;
+                let pending = policy.request(&DecisionInput {
+                    index: requests,
+                    obs: &obs,
+                    prompt: &prompt,
+                    examples: &examples,
+                    road: &road,
+                    horizon: ep.horizon(),
+                })?;
                 let request_ms = t_request.elapsed().as_secs_f64() * 1e3;
                 let now = Requested { request_ms, index: requests, obs, unseen: ep.unseen(), prompt, neighbours, pending };
                 requests += 1;
@@ -323,7 +332,8 @@ pub fn run_episode(
                     stats.prompt_tokens.extend(proposal.prompt_tokens);
                     stats.completion_tokens.extend(proposal.completion_tokens);
                     stats.cache_hits += proposal.cached as u32;
-                    let record = decision_record(&ep, (index, obs, unseen, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
+                    let record =
+                        decision_record(&ep, (index, obs, unseen, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
                     recorder.record(&Record::Decision(Box::new(record)))?;
                     ep.apply(&parsed, cause.as_deref());
                 }
@@ -458,7 +468,8 @@ mod tests {
         let mut rec = MemoryRecorder::default();
         let r = run_episode(&ctx, 3, &mut FreeSim::new(0.1), &mut Expert::default(), &mut rec).unwrap();
         assert!(r.metrics.success, "{:?}", r.outcome);
-        let decisions: Vec<&Decision> = rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
+        let decisions: Vec<&Decision> =
+            rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
         let hidden: Vec<&&Decision> = decisions.iter().filter(|d| !d.unseen.is_empty()).collect();
         let seen: Vec<&&Decision> = decisions.iter().filter(|d| !d.pedestrians.is_empty()).collect();
         assert!(!hidden.is_empty() && !seen.is_empty(), "hidden at {} and seen at {} decisions", hidden.len(), seen.len());

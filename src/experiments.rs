@@ -51,7 +51,14 @@ fn paper_llm(model: &str) -> (&'static str, [f64; 3]) {
 
 pub fn cells(models: &[String]) -> Vec<Cell> {
     let mut v = Vec::new();
-    let cell = |exp: &'static str, cond: &str, scenario: &'static str, policy: &str, model: Option<&str>, memory: Option<&'static str>, pm: &'static str, paper: Option<f64>| Cell {
+    let cell = |exp: &'static str,
+                cond: &str,
+                scenario: &'static str,
+                policy: &str,
+                model: Option<&str>,
+                memory: Option<&'static str>,
+                pm: &'static str,
+                paper: Option<f64>| Cell {
         experiment: exp,
         condition: cond.into(),
         scenario,
@@ -71,25 +78,97 @@ pub fn cells(models: &[String]) -> Vec<Cell> {
     for m in models {
         v.push(cell("1 unseen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, "gemma3:27b", Some(68.0)));
     }
-    v.push(cell("1 unseen single ped", "Dueling DQN (trained on vehicle traffic)", "single-crossing", "dueling@vehicle-traffic", None, None, "Dueling DQN", Some(17.7)));
-    v.push(cell("1 unseen single ped", "RPF (trained on vehicle traffic)", "single-crossing", "rpf@vehicle-traffic", None, None, "RPF", Some(42.8)));
+    v.push(cell(
+        "1 unseen single ped",
+        "Dueling DQN (trained on vehicle traffic)",
+        "single-crossing",
+        "dueling@vehicle-traffic",
+        None,
+        None,
+        "Dueling DQN",
+        Some(17.7),
+    ));
+    v.push(cell(
+        "1 unseen single ped",
+        "RPF (trained on vehicle traffic)",
+        "single-crossing",
+        "rpf@vehicle-traffic",
+        None,
+        None,
+        "RPF",
+        Some(42.8),
+    ));
     for m in models {
         let (pm, p) = paper_llm(m);
         v.push(cell("2 seen single ped", "LLM, no memory", "single-crossing", "llm", Some(m), None, pm, Some(p[0])));
-        v.push(cell("2 seen single ped", "LLM, memory (single-crossing bank)", "single-crossing", "llm", Some(m), Some("single-crossing"), pm, Some(p[1])));
+        v.push(cell(
+            "2 seen single ped",
+            "LLM, memory (single-crossing bank)",
+            "single-crossing",
+            "llm",
+            Some(m),
+            Some("single-crossing"),
+            pm,
+            Some(p[1]),
+        ));
     }
-    v.push(cell("2 seen single ped", "DQN (trained on single crossing)", "single-crossing", "dqn@single-crossing", None, None, "DQN (200k steps)", Some(82.0)));
+    v.push(cell(
+        "2 seen single ped",
+        "DQN (trained on single crossing)",
+        "single-crossing",
+        "dqn@single-crossing",
+        None,
+        None,
+        "DQN (200k steps)",
+        Some(82.0),
+    ));
     // Retrieval alone: what a model adds beyond its memory is its row minus this one.
-    v.push(cell("2 seen single ped", "kNN vote of the single-crossing bank (no model)", "single-crossing", "knn", None, Some("single-crossing"), "–", None));
+    v.push(cell(
+        "2 seen single ped",
+        "kNN vote of the single-crossing bank (no model)",
+        "single-crossing",
+        "knn",
+        None,
+        Some("single-crossing"),
+        "–",
+        None,
+    ));
     for m in models {
         let (pm, p) = paper_llm(m);
-        v.push(cell("3 three peds", "LLM, single-ped memory", "three-pedestrians", "llm", Some(m), Some("single-crossing"), pm, Some(p[2])));
+        v.push(cell(
+            "3 three peds",
+            "LLM, single-ped memory",
+            "three-pedestrians",
+            "llm",
+            Some(m),
+            Some("single-crossing"),
+            pm,
+            Some(p[2]),
+        ));
     }
-    v.push(cell("3 three peds", "DQN (trained on single crossing)", "three-pedestrians", "dqn@single-crossing", None, None, "DQN", Some(92.0)));
+    v.push(cell(
+        "3 three peds",
+        "DQN (trained on single crossing)",
+        "three-pedestrians",
+        "dqn@single-crossing",
+        None,
+        None,
+        "DQN",
+        Some(92.0),
+    ));
     v.push(cell("4 turn-back memory", "kNN vote of the turn-back bank (no model)", "turn-back", "knn", None, Some("turn-back"), "–", None));
     for m in models {
         for (scenario, paper) in [("turn-back", 94.0), ("hesitation", 82.0), ("bidirectional", 90.0)] {
-            v.push(cell("4 turn-back memory", "LLM, turn-back memory", scenario, "llm", Some(m), Some("turn-back"), "gemma3:1b", Some(paper)));
+            v.push(cell(
+                "4 turn-back memory",
+                "LLM, turn-back memory",
+                scenario,
+                "llm",
+                Some(m),
+                Some("turn-back"),
+                "gemma3:1b",
+                Some(paper),
+            ));
         }
     }
     v
@@ -149,7 +228,8 @@ pub fn weights_path(weights: &Path, algo: Algo, scenario: &str) -> PathBuf {
 }
 
 /// The baselines the table needs: (algorithm, training scenario).
-pub const BASELINES: [(Algo, &str); 3] = [(Algo::Dueling, "vehicle-traffic"), (Algo::Rpf, "vehicle-traffic"), (Algo::Dqn, "single-crossing")];
+pub const BASELINES: [(Algo, &str); 3] =
+    [(Algo::Dueling, "vehicle-traffic"), (Algo::Rpf, "vehicle-traffic"), (Algo::Dqn, "single-crossing")];
 
 /// Trained weights and the description beside them are both there.
 fn has_weights(path: &Path) -> bool {
@@ -378,7 +458,8 @@ pub fn run_cells(
 
 /// Put shard rows back into their cells (rows must cover the whole plan).
 pub fn regroup(planned: &[Planned], rows: Vec<EpisodeRow>) -> Result<Vec<CellResult>, String> {
-    let mut results: Vec<CellResult> = planned.iter().map(|p| CellResult { cell: p.cell.clone(), index: p.index, rows: Vec::new() }).collect();
+    let mut results: Vec<CellResult> =
+        planned.iter().map(|p| CellResult { cell: p.cell.clone(), index: p.index, rows: Vec::new() }).collect();
     for r in rows {
         let p = planned
             .iter()
@@ -389,7 +470,14 @@ pub fn regroup(planned: &[Planned], rows: Vec<EpisodeRow>) -> Result<Vec<CellRes
     for (p, res) in planned.iter().zip(&mut results) {
         res.rows.sort_by_key(|r| r.index);
         if res.rows.len() != p.seeds.len() {
-            return Err(format!("cell {} ({}, {}): {} of {} episodes", p.index, p.cell.condition, p.cell.scenario, res.rows.len(), p.seeds.len()));
+            return Err(format!(
+                "cell {} ({}, {}): {} of {} episodes",
+                p.index,
+                p.cell.condition,
+                p.cell.scenario,
+                res.rows.len(),
+                p.seeds.len()
+            ));
         }
     }
     Ok(results)
@@ -406,7 +494,13 @@ pub fn trajectory_order(planned: &[Planned], t: &mut [Trajectory]) {
 }
 
 /// table.md, table.csv, latency.md and the three plots.
-pub fn write_outputs(out: &Path, results: &[CellResult], trajectories: &[Trajectory], seeds: usize, llm_seeds: usize) -> Result<String, String> {
+pub fn write_outputs(
+    out: &Path,
+    results: &[CellResult],
+    trajectories: &[Trajectory],
+    seeds: usize,
+    llm_seeds: usize,
+) -> Result<String, String> {
     let md = write_tables(out, results, seeds, llm_seeds).map_err(|e| format!("cannot write tables into {}: {e}", out.display()))?;
     plot_metric(&out.join("min_distance.svg"), results, "Minimum pedestrian distance per episode", &|m| m.min_ped_distance)?;
     plot_metric(&out.join("min_lateral.svg"), results, "Minimum lateral clearance per episode", &|m| m.min_lateral)?;
@@ -428,7 +522,29 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
     let _ = writeln!(md, "| experiment | condition | scenario | ours: policy | ours % | 95% CI | safe % | 95% CI | near miss % | paper model | paper % | episodes | truncated | min ped dist m | min lateral m |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = csv::Writer::from_path(out.join("table.csv"))?;
-    csv.write_record(["experiment", "condition", "scenario", "policy", "model", "success", "ci_low", "ci_high", "safe_success", "safe_ci_low", "safe_ci_high", "near_miss", "near_miss_ci_low", "near_miss_ci_high", "paper_model", "paper", "episodes", "truncated", "errors", "min_ped_distance_mean", "min_lateral_mean"])?;
+    csv.write_record([
+        "experiment",
+        "condition",
+        "scenario",
+        "policy",
+        "model",
+        "success",
+        "ci_low",
+        "ci_high",
+        "safe_success",
+        "safe_ci_low",
+        "safe_ci_high",
+        "near_miss",
+        "near_miss_ci_low",
+        "near_miss_ci_high",
+        "paper_model",
+        "paper",
+        "episodes",
+        "truncated",
+        "errors",
+        "min_ped_distance_mean",
+        "min_lateral_mean",
+    ])?;
     for r in results {
         let c = &r.cell;
         let rows: Vec<&EpisodeRow> = r.rows.iter().collect();
@@ -489,7 +605,10 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
     std::fs::write(out.join("table.md"), &md)?;
     // Latency per decision, per policy: wall time, so apart from the table.
     let mut lat_md = String::new();
-    let _ = writeln!(lat_md, "## Latency per decision\n\n| policy | decisions | avg ms | max ms | min ms | std ms |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        lat_md,
+        "## Latency per decision\n\n| policy | decisions | avg ms | max ms | min ms | std ms |\n|---|---|---|---|---|---|"
+    );
     let mut by_policy: Vec<(String, Vec<f64>)> = Vec::new();
     for r in results {
         let who = match &r.cell.model {
@@ -519,7 +638,12 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
 }
 
 /// Strip plots of a per-episode metric per condition.
-pub fn plot_metric(path: &Path, results: &[CellResult], title: &str, f: &dyn Fn(&crate::metrics::EpisodeMetrics) -> Option<f64>) -> Result<(), String> {
+pub fn plot_metric(
+    path: &Path,
+    results: &[CellResult],
+    title: &str,
+    f: &dyn Fn(&crate::metrics::EpisodeMetrics) -> Option<f64>,
+) -> Result<(), String> {
     use plotters::prelude::*;
     let points: Vec<(usize, f64)> = results
         .iter()
@@ -544,7 +668,12 @@ pub fn plot_metric(path: &Path, results: &[CellResult], title: &str, f: &dyn Fn(
         .draw()
         .map_err(|e| e.to_string())?;
     chart
-        .draw_series(points.iter().enumerate().map(|(j, (i, v))| Circle::new((*i as f64 + ((j % 7) as f64 - 3.0) * 0.03, *v), 3, BLUE.mix(0.6).filled())))
+        .draw_series(
+            points
+                .iter()
+                .enumerate()
+                .map(|(j, (i, v))| Circle::new((*i as f64 + ((j % 7) as f64 - 3.0) * 0.03, *v), 3, BLUE.mix(0.6).filled())),
+        )
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())
 }
@@ -565,7 +694,8 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
     let colours = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     for (i, (label, records)) in runs.iter().enumerate() {
         let colour = colours[i % colours.len()];
-        let ego: Vec<(f64, f64)> = records.iter().filter_map(|r| if let Record::Decision(d) = r { Some((d.ego.x, d.ego.y)) } else { None }).collect();
+        let ego: Vec<(f64, f64)> =
+            records.iter().filter_map(|r| if let Record::Decision(d) = r { Some((d.ego.x, d.ego.y)) } else { None }).collect();
         chart
             .draw_series(LineSeries::new(ego, colour.stroke_width(2)))
             .map_err(|e| e.to_string())?
@@ -573,7 +703,9 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         let peds: Vec<(f64, f64)> = records
             .iter()
-            .filter_map(|r| if let Record::Decision(d) = r { Some(d.pedestrians.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()) } else { None })
+            .filter_map(
+                |r| if let Record::Decision(d) = r { Some(d.pedestrians.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()) } else { None },
+            )
             .flatten()
             .collect();
         chart.draw_series(peds.iter().map(|p| Circle::new(*p, 2, colour.mix(0.4).filled()))).map_err(|e| e.to_string())?;
@@ -601,7 +733,8 @@ pub fn trajectory_runs(
         let Ok(mut policy) = make_policy(&p.cell.policy) else { continue };
         let bank = p.cell.memory.and_then(|b| JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &config.memory).ok());
         let cfg = cell_config(config, spec.llm_decisions, &p.cell);
-        let ctx = crate::episode::RunContext { config: &cfg, prompts, scenario: &scenario, memory: bank.as_ref().map(|b| b as &dyn Retriever) };
+        let ctx =
+            crate::episode::RunContext { config: &cfg, prompts, scenario: &scenario, memory: bank.as_ref().map(|b| b as &dyn Retriever) };
         let mut rec = MemoryRecorder::default();
         if crate::episode::run_episode(&ctx, 1, sim, policy.as_mut(), &mut rec).is_ok() {
             let label = match &p.cell.model {
@@ -650,12 +783,21 @@ pub fn grid_description(
         let p = weights_path(&spec.weights, algo, scenario);
         for f in [p.clone(), p.with_extension("json")] {
             let bytes = std::fs::read(&f).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
-            weights.insert(f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(), json!(crate::shard::sha256_hex(&bytes)));
+            weights.insert(
+                f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+                json!(crate::shard::sha256_hex(&bytes)),
+            );
         }
     }
     g.insert("weights".into(), serde_json::Value::Object(weights));
-    g.insert("memory_store".into(), json!(crate::shard::hash_dir(banks_dir).map_err(|e| format!("cannot read {}: {e}", banks_dir.display()))?));
-    g.insert("prompts".into(), json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?));
+    g.insert(
+        "memory_store".into(),
+        json!(crate::shard::hash_dir(banks_dir).map_err(|e| format!("cannot read {}: {e}", banks_dir.display()))?),
+    );
+    g.insert(
+        "prompts".into(),
+        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?),
+    );
     Ok(g)
 }
 

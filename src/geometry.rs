@@ -45,13 +45,7 @@ pub fn rect_disc_contact(rect: &Rect, center: Vector2<f64>, radius: f64) -> bool
 /// Earliest time t ≥ 0 at which the disc, moving with velocity `disc_vel`, touches the
 /// rectangle moving with `rect_vel` (both constant, the rectangle does not rotate).
 /// `None` when they never touch.
-pub fn time_to_collision(
-    rect: &Rect,
-    rect_vel: Vector2<f64>,
-    center: Vector2<f64>,
-    disc_vel: Vector2<f64>,
-    radius: f64,
-) -> Option<f64> {
+pub fn time_to_collision(rect: &Rect, rect_vel: Vector2<f64>, center: Vector2<f64>, disc_vel: Vector2<f64>, radius: f64) -> Option<f64> {
     let p = rect.into_local(center);
     let v = Rotation2::new(-rect.heading) * (disc_vel - rect_vel);
     let h = rect.half();
@@ -213,12 +207,10 @@ mod tests {
         // the ego at 10 m/s reaches x = 20 in about 1.8 s; by then the pedestrian is at
         // y = 0.3 — inside the footprint width.
         let p = Vector2::new(20.0, -3.0);
-        let t = time_to_collision(&r, Vector2::new(10.0, 0.0), p, Vector2::new(0.0, 1.5), 0.25)
-            .expect("they meet");
+        let t = time_to_collision(&r, Vector2::new(10.0, 0.0), p, Vector2::new(0.0, 1.5), 0.25).expect("they meet");
         assert!(t > 1.0 && t < 2.0, "{t}");
         // The same pedestrian walking away never meets the car.
-        assert!(time_to_collision(&r, Vector2::new(10.0, 0.0), p, Vector2::new(0.0, -1.5), 0.25)
-            .is_none());
+        assert!(time_to_collision(&r, Vector2::new(10.0, 0.0), p, Vector2::new(0.0, -1.5), 0.25).is_none());
     }
 
     #[test]

@@ -5,7 +5,6 @@ mod bank_cli;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use crosswalk::batch::{run_batch, seeds, slug, BatchSpec};
-use crosswalk::shard::{Manifest, Shard, MANIFEST};
 use crosswalk::config::{Config, ConfigError};
 use crosswalk::episode::{run_episode, RunContext};
 use crosswalk::llm::{self, LlmSetupError};
@@ -16,6 +15,7 @@ use crosswalk::prompt::{PromptError, PromptSet};
 use crosswalk::report;
 use crosswalk::scenario::{Catalog, Scenario, ScenarioError};
 use crosswalk::session::{SessionError, SessionWriter};
+use crosswalk::shard::{Manifest, Shard, MANIFEST};
 use crosswalk::sim::{SimError, Simulator, SumoSim};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -318,14 +318,22 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<ConfigError>()
             || cause.is::<PromptError>()
             || cause.is::<SessionError>()
-            || matches!(cause.downcast_ref::<PolicyError>(), Some(PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::Replay { .. }))
+            || matches!(
+                cause.downcast_ref::<PolicyError>(),
+                Some(PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::Replay { .. })
+            )
             || matches!(cause.downcast_ref::<SimError>(), Some(SimError::PortInUse { .. }))
             || cause.is::<UsageError>()
             || cause.is::<crosswalk::tui::keymap::KeymapError>()
             || cause.is::<crosswalk::memory::JsonlError>()
             || matches!(
                 cause.downcast_ref::<crosswalk::memory::BankError>(),
-                Some(crosswalk::memory::BankError::Duplicate { .. } | crosswalk::memory::BankError::NoEntry { .. } | crosswalk::memory::BankError::NotABank { .. } | crosswalk::memory::BankError::Exists { .. })
+                Some(
+                    crosswalk::memory::BankError::Duplicate { .. }
+                        | crosswalk::memory::BankError::NoEntry { .. }
+                        | crosswalk::memory::BankError::NotABank { .. }
+                        | crosswalk::memory::BankError::Exists { .. }
+                )
             )
             || matches!(cause.downcast_ref::<LlmSetupError>(), Some(LlmSetupError::Spec(_)))
         {
@@ -361,7 +369,8 @@ impl Setup {
 
     /// The prompt layout the config names, or the default for the model.
     fn prompts(&self) -> Result<PromptSet> {
-        let layout = self.config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&self.config.llm.spec).into());
+        let layout =
+            self.config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&self.config.llm.spec).into());
         Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
     }
 
@@ -551,7 +560,9 @@ fn cmd_batch(
         eprintln!("shard {} of the grid: {total} of {grid_jobs} episodes, into {}", shard.label(), out.display());
     }
     // Shards that share a node (and are not bound to cores by the engine) spread over it.
-    let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), shard.index * concurrency + worker, concurrency > 1 || shard.count > 1);
+    let launch = |worker: usize| {
+        SumoSim::launch_worker(&setup.config, &setup.net_dir(), shard.index * concurrency + worker, concurrency > 1 || shard.count > 1)
+    };
     let make_policy = |spec: &str| policy::from_spec(spec, client.as_ref());
     let mut errors = 0;
     let mut progress = |row: &report::EpisodeRow| {
@@ -634,7 +645,15 @@ fn cmd_bank(command: &bank_cli::BankCommand, common: &Common) -> Result<()> {
         return Err(UsageError(format!("--teacher {teacher}: expected expert or llm")).into());
     }
     let prompts = setup.prompts()?;
-    let args = PolicyArgs { llm: None, no_cache: false, prompt_cache: false, pipeline: Some("off".into()), max_decisions: None, memory: None, prompt_layout: None };
+    let args = PolicyArgs {
+        llm: None,
+        no_cache: false,
+        prompt_cache: false,
+        pipeline: Some("off".into()),
+        max_decisions: None,
+        memory: None,
+        prompt_layout: None,
+    };
     let connection = setup.policies(std::slice::from_ref(teacher), &args)?;
     let mut policy = policy::from_spec(teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
@@ -644,9 +663,20 @@ fn cmd_bank(command: &bank_cli::BankCommand, common: &Common) -> Result<()> {
         scenario.name,
         out.display()
     );
-    let spec = crosswalk::memory::build::BuildSpec { bank_id: &id, scenario: &scenario, seeds: &seeds, target: *target, teacher, command: &command_line, per_episode: *per_episode };
+    let spec = crosswalk::memory::build::BuildSpec {
+        bank_id: &id,
+        scenario: &scenario,
+        seeds: &seeds,
+        target: *target,
+        teacher,
+        command: &command_line,
+        per_episode: *per_episode,
+    };
     let bar = indicatif::ProgressBar::new(*target as u64);
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} entries  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} entries  {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let (header, entries, rep) = crosswalk::memory::build::build(
         &spec,
         &setup.config,
@@ -735,13 +765,7 @@ fn cmd_curate(
     let app = Curation::live(road, rule, Some(bank_name), entries, target);
     let (tx, rx) = crosswalk::tui::channel();
     let (wtx, wrx) = std::sync::mpsc::channel();
-    let spec = runner::RunnerSpec {
-        config: setup.config.clone(),
-        prompts,
-        scenario,
-        seeds,
-        sessions_dir: sessions.to_path_buf(),
-    };
+    let spec = runner::RunnerSpec { config: setup.config.clone(), prompts, scenario, seeds, sessions_dir: sessions.to_path_buf() };
     let sumo_config = setup.config.clone();
     let net = setup.net_dir();
     let worker_bank = bank.clone();
@@ -824,9 +848,22 @@ fn cmd_audit(
                 _ => vec![],
             };
             let prompt = prompts
-                .render(&s.obs, road2.road_lane_range(), &config.episode.instruction, config.episode.decision_every as f64 * config.episode.step_length, &examples)
+                .render(
+                    &s.obs,
+                    road2.road_lane_range(),
+                    &config.episode.instruction,
+                    config.episode.decision_every as f64 * config.episode.step_length,
+                    &examples,
+                )
                 .map_err(|e| e.to_string())?;
-            let input = crosswalk::policy::DecisionInput { index: 0, obs: &s.obs, prompt: &prompt, examples: &examples, road: &road2, horizon: 0.5 };
+            let input = crosswalk::policy::DecisionInput {
+                index: 0,
+                obs: &s.obs,
+                prompt: &prompt,
+                examples: &examples,
+                road: &road2,
+                horizon: 0.5,
+            };
             let p = policy.request(&input).map_err(|e| e.to_string())?.wait();
             let parsed = crosswalk::parser::parse(&p.raw);
             Ok((p.raw, parsed.action))
@@ -869,7 +906,10 @@ fn cmd_train(algo: &str, scenario: &str, steps: u64, out: &Path, seed: u64, comm
     let (net, report) = agent::train(&spec, &mut env, &mut sim, &mut |t, r| {
         bar.set_position(t);
         let mean = if r.last_returns.is_empty() { 0.0 } else { r.last_returns.iter().sum::<f64>() / r.last_returns.len() as f64 };
-        bar.set_message(format!("episodes {} · return {:.2} (last 20) · collisions {} · finished {}", r.episodes, mean, r.collisions, r.finished));
+        bar.set_message(format!(
+            "episodes {} · return {:.2} (last 20) · collisions {} · finished {}",
+            r.episodes, mean, r.collisions, r.finished
+        ));
     })
     .map_err(|e| anyhow::anyhow!(e))?;
     bar.finish_and_clear();
@@ -989,16 +1029,33 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     }
     let mut results = Vec::new();
     let launch = |w: usize| {
-        SumoSim::launch_worker(&setup.config, &setup.net_dir(), spec.shard.index * spec.concurrency + w, spec.concurrency > 1 || spec.shard.count > 1)
+        SumoSim::launch_worker(
+            &setup.config,
+            &setup.net_dir(),
+            spec.shard.index * spec.concurrency + w,
+            spec.concurrency > 1 || spec.shard.count > 1,
+        )
     };
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     let mut grid_progress = ex::GridProgress::new(&planned, spec.shard, spec.llm_decisions);
     results.extend(
-        ex::run_cells(&spec, &setup.config, &prompts, &setup.catalog, &banks, &baselines, &launch, &baseline_policy, &mut grid_progress, &mut say)
-            .map_err(|e| anyhow::anyhow!(e))?,
+        ex::run_cells(
+            &spec,
+            &setup.config,
+            &prompts,
+            &setup.catalog,
+            &banks,
+            &baselines,
+            &launch,
+            &baseline_policy,
+            &mut grid_progress,
+            &mut say,
+        )
+        .map_err(|e| anyhow::anyhow!(e))?,
     );
-    let mut trajectories = ex::trajectory_runs(&spec, &baselines, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy);
+    let mut trajectories =
+        ex::trajectory_runs(&spec, &baselines, &setup.config, &prompts, &setup.catalog, &banks, &mut sim, &baseline_policy);
     let mut endpoints = Vec::new();
     // One model server per model spec, connected only when the shard runs its cells.
     for model in a.models {
@@ -1016,7 +1073,8 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
         let client = conn.client.clone();
         let make = |s: &str| policy::from_spec(s, Some(&client));
         results.extend(
-            ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, &mine, &launch, &make, &mut grid_progress, &mut say).map_err(|e| anyhow::anyhow!(e))?,
+            ex::run_cells(&spec, &cfg, &prompts, &setup.catalog, &banks, &mine, &launch, &make, &mut grid_progress, &mut say)
+                .map_err(|e| anyhow::anyhow!(e))?,
         );
         trajectories.extend(ex::trajectory_runs(&spec, &mine, &cfg, &prompts, &setup.catalog, &banks, &mut sim, &make));
         endpoints.extend(client.endpoint_counts());
@@ -1036,7 +1094,13 @@ fn cmd_experiments(a: &ExperimentArgs, common: &Common) -> Result<()> {
     manifest.wall["endpoints"] = serde_json::to_value(&endpoints)?;
     save_manifest(&manifest, out)?;
     if spec.shard.count > 1 {
-        println!("shard {} written to {} in {:.0} s; merge the shards with `crosswalk merge {} --out DIR`", spec.shard.label(), out.display(), started.elapsed().as_secs_f64(), a.out.display());
+        println!(
+            "shard {} written to {} in {:.0} s; merge the shards with `crosswalk merge {} --out DIR`",
+            spec.shard.label(),
+            out.display(),
+            started.elapsed().as_secs_f64(),
+            a.out.display()
+        );
     } else {
         println!("written to {} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
     }
@@ -1120,9 +1184,13 @@ fn cmd_bench_memory(large: usize, common: &Common) -> Result<()> {
     let small = setup.data.join("memory_store/turn-back.jsonl");
     let work = tempfile::Builder::new().prefix("crosswalk-bench-").tempdir()?;
     let cfg = &setup.config.memory;
-    let f = crosswalk::bench::memory_figures(cfg, &small, large, work.path(), &mut |m| eprintln!("bench memory: {m}")).map_err(|e| anyhow::anyhow!(e))?;
+    let f = crosswalk::bench::memory_figures(cfg, &small, large, work.path(), &mut |m| eprintln!("bench memory: {m}"))
+        .map_err(|e| anyhow::anyhow!(e))?;
     println!("kNN query, k = {}: {:.2} µs at {} entries ({})", cfg.k, f.small_query_us, f.small_entries, small.display());
-    println!("kNN query, k = {}: {:.2} µs at {} synthetic entries (index built in {:.2} s)", cfg.k, f.large_query_us, f.large_entries, f.large_index_build_s);
+    println!(
+        "kNN query, k = {}: {:.2} µs at {} synthetic entries (index built in {:.2} s)",
+        cfg.k, f.large_query_us, f.large_entries, f.large_index_build_s
+    );
     println!("durable insert (sled flush + fsync): p50 {:.0} µs, p95 {:.0} µs", f.insert_p50_us, f.insert_p95_us);
     println!(
         "bank of {} entries: written in {:.1} s, {:.2} GB on disk, opened (index rebuilt) in {:.2} s",
@@ -1166,12 +1234,34 @@ fn main() -> ExitCode {
         Command::Run { scenario, seed, policy, policy_args, gui, sessions, common } => {
             cmd_run(scenario, *seed, policy, policy_args, *gui, sessions, common)
         }
-        Command::Batch { scenario, seeds, seed_range, policy, policy_args, concurrency, out, no_sessions, shard, common } => {
-            cmd_batch(scenario, *seeds, seed_range.as_deref(), policy, policy_args, *concurrency, out, *no_sessions, shard.as_deref(), common)
-        }
+        Command::Batch { scenario, seeds, seed_range, policy, policy_args, concurrency, out, no_sessions, shard, common } => cmd_batch(
+            scenario,
+            *seeds,
+            seed_range.as_deref(),
+            policy,
+            policy_args,
+            *concurrency,
+            out,
+            *no_sessions,
+            shard.as_deref(),
+            common,
+        ),
         Command::Merge { dirs, out, check } => cmd_merge(dirs, out.as_deref(), *check),
         Command::Scenarios { common } => cmd_scenarios(common),
-        Command::Experiments { quick, models, seeds, llm_seeds, train_steps, llm_decisions, concurrency, out, weights, shard, train_only, common } => {
+        Command::Experiments {
+            quick,
+            models,
+            seeds,
+            llm_seeds,
+            train_steps,
+            llm_decisions,
+            concurrency,
+            out,
+            weights,
+            shard,
+            train_only,
+            common,
+        } => {
             let models = join_pools(models);
             let a = ExperimentArgs {
                 quick: *quick,
@@ -1217,7 +1307,8 @@ mod tests {
 
     #[test]
     fn pools_in_models_keep_their_urls() {
-        let parts: Vec<String> = ["openai:m@http://a:1", "http://b:2", "local", "ollama:g@http://c:3", "https://d:4"].map(String::from).into();
+        let parts: Vec<String> =
+            ["openai:m@http://a:1", "http://b:2", "local", "ollama:g@http://c:3", "https://d:4"].map(String::from).into();
         assert_eq!(join_pools(&parts), ["openai:m@http://a:1,http://b:2", "local", "ollama:g@http://c:3,https://d:4"]);
     }
 }

@@ -10,12 +10,17 @@ use std::collections::BTreeMap;
 pub enum Outcome {
     /// The ego's rear passed the finish line without a collision.
     Finished,
-    Collision { with: String, agent: String },
+    Collision {
+        with: String,
+        agent: String,
+    },
     Timeout,
     /// Stopped after the decision limit (--max-decisions): not a success.
     Truncated,
     /// The episode could not be run to its end (simulator lost, policy failed).
-    Error { message: String },
+    Error {
+        message: String,
+    },
 }
 
 impl Outcome {
@@ -137,7 +142,13 @@ impl MetricsAccumulator {
             if rear <= p.x && p.x <= front {
                 track.alongside_min = min_opt(track.alongside_min, clearance);
             }
-            let gap = if p.x < rear { rear - p.x } else if p.x > front { p.x - front } else { 0.0 };
+            let gap = if p.x < rear {
+                rear - p.x
+            } else if p.x > front {
+                p.x - front
+            } else {
+                0.0
+            };
             if gap < track.closest_gap {
                 track.closest_gap = gap;
                 track.at_closest = clearance;
@@ -152,11 +163,8 @@ impl MetricsAccumulator {
     }
 
     pub fn finish(&self, outcome: &Outcome) -> EpisodeMetrics {
-        let min_lateral = self
-            .lateral
-            .iter()
-            .filter_map(|t| t.alongside_min.or((!t.at_closest.is_nan()).then_some(t.at_closest)))
-            .reduce(f64::min);
+        let min_lateral =
+            self.lateral.iter().filter_map(|t| t.alongside_min.or((!t.at_closest.is_nan()).then_some(t.at_closest))).reduce(f64::min);
         let collided = matches!(outcome, Outcome::Collision { .. } | Outcome::Error { .. });
         let close = self.min_distance.is_some_and(|d| d < NEAR_MISS_DISTANCE) || self.min_ttc.is_some_and(|t| t < NEAR_MISS_TTC);
         EpisodeMetrics {

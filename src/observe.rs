@@ -184,7 +184,13 @@ pub fn in_sight(ego: &Ego, p: &Pedestrian, parked: &[Parked]) -> bool {
 
 /// An observation with the default speed limit and range, at step 0 (tests, samples).
 pub fn snapshot(ego: &Ego, pedestrians: &[Pedestrian], vehicles: &[Vehicle]) -> Observation {
-    let lane = if ego.y.abs() < 1.6 { 2 } else if ego.y > 0.0 { 3 } else { 1 };
+    let lane = if ego.y.abs() < 1.6 {
+        2
+    } else if ego.y > 0.0 {
+        3
+    } else {
+        1
+    };
     observe(&ObserveInput {
         step: 0,
         time: 0.0,
@@ -255,13 +261,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
     let features = critical.map(|i| {
         let p = &pedestrians[i];
         let toward = if p.dy.abs() < 1e-9 { 0.0 } else { -p.dy.signum() * p.vy };
-        Features {
-            dx: p.dx,
-            dy: p.dy,
-            v_ego: ego.speed,
-            v_ped: toward,
-            ttc: p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP),
-        }
+        Features { dx: p.dx, dy: p.dy, v_ego: ego.speed, v_ped: toward, ttc: p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP) }
     });
     Observation {
         step: input.step,

@@ -135,9 +135,23 @@ const NEGATIONS: &[&str] =
     &["not", "no", "never", "avoid", "avoiding", "without", "t", "cannot", "than", "instead", "nor", "unsafe", "dangerous"];
 
 const SLOW_INTENT: &[&str] = &[
-    "slow down", "slowing down", "brake", "braking", "decelerate", "decelerating", "yield", "yielding",
-    "give way", "reduce speed", "reduce my speed", "reduce the speed", "come to a stop", "stop the car",
-    "stop before", "let the pedestrian cross", "let them cross",
+    "slow down",
+    "slowing down",
+    "brake",
+    "braking",
+    "decelerate",
+    "decelerating",
+    "yield",
+    "yielding",
+    "give way",
+    "reduce speed",
+    "reduce my speed",
+    "reduce the speed",
+    "come to a stop",
+    "stop the car",
+    "stop before",
+    "let the pedestrian cross",
+    "let them cross",
 ];
 const FAST_INTENT: &[&str] =
     &["speed up", "accelerate", "accelerating", "increase speed", "increase my speed", "go faster", "pick up speed"];
@@ -185,11 +199,7 @@ fn mentions(ws: &[String], table: &[(&str, Action)]) -> Vec<(usize, Action)> {
             continue;
         }
         covered_until = i + len;
-        let negated = ws[i.saturating_sub(3)..i]
-            .iter()
-            .rev()
-            .take_while(|w| w.as_str() != BREAK)
-            .any(|w| NEGATIONS.contains(&w.as_str()));
+        let negated = ws[i.saturating_sub(3)..i].iter().rev().take_while(|w| w.as_str() != BREAK).any(|w| NEGATIONS.contains(&w.as_str()));
         if !negated {
             out.push((i, action));
         }

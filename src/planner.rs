@@ -33,15 +33,7 @@ impl Planner {
         let start_lane = cfg.start_lane.clamp(lane_range.0, lane_range.1);
         let y = road.lane(start_lane).map_or(0.0, |l| l.y_center);
         Planner {
-            ego: Ego {
-                x: cfg.start_x,
-                y,
-                heading: 0.0,
-                speed: start_speed,
-                accel: 0.0,
-                length: cfg.length,
-                width: cfg.width,
-            },
+            ego: Ego { x: cfg.start_x, y, heading: 0.0, speed: start_speed, accel: 0.0, length: cfg.length, width: cfg.width },
             targets: Targets { lane: start_lane, speed: start_speed },
             lane_y: road.road_lanes().map(|l| (l.index, l.y_center)).collect(),
             lane_range,

@@ -154,4 +154,3 @@ mod tests {
         assert!(port_in_use(p));
     }
 }
-

@@ -167,18 +167,32 @@ impl Layout {
     }
 
     fn templates(&self) -> Vec<&str> {
-        let mut v: Vec<&str> = [Some(&self.system), Some(&self.scene), Some(&self.entry_scene), self.fewshot.as_ref(), self.instruction.as_ref(), self.example_answer.as_ref(), self.completion.as_ref()]
-            .into_iter()
-            .flatten()
-            .map(String::as_str)
-            .collect();
+        let mut v: Vec<&str> = [
+            Some(&self.system),
+            Some(&self.scene),
+            Some(&self.entry_scene),
+            self.fewshot.as_ref(),
+            self.instruction.as_ref(),
+            self.example_answer.as_ref(),
+            self.completion.as_ref(),
+        ]
+        .into_iter()
+        .flatten()
+        .map(String::as_str)
+        .collect();
         v.sort();
         v.dedup();
         v
     }
 
     fn check(&self) -> Result<(), String> {
-        let need = |what: &Option<String>, key: &str| if what.is_none() { Err(format!("a `{:?}` layout needs `{key}`", self.form).to_lowercase()) } else { Ok(()) };
+        let need = |what: &Option<String>, key: &str| {
+            if what.is_none() {
+                Err(format!("a `{:?}` layout needs `{key}`", self.form).to_lowercase())
+            } else {
+                Ok(())
+            }
+        };
         match self.form {
             Form::Inline => {
                 need(&self.fewshot, "fewshot")?;
@@ -389,7 +403,8 @@ impl PromptSet {
     pub fn load_layout(dir: &Path, name: &str) -> Result<PromptSet, PromptError> {
         let file = dir.join(format!("{name}.toml"));
         let layout = match std::fs::read_to_string(&file) {
-            Ok(text) => toml::from_str::<Layout>(&text).map_err(|e| PromptError::Layout { path: file.display().to_string(), message: e.to_string() })?,
+            Ok(text) => toml::from_str::<Layout>(&text)
+                .map_err(|e| PromptError::Layout { path: file.display().to_string(), message: e.to_string() })?,
             Err(_) if name == "reference" => Layout::reference(),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 return Err(PromptError::Layout {
@@ -437,7 +452,9 @@ impl PromptSet {
     fn query_scene(&self, obs: &Observation, road_lanes: (i32, i32)) -> Result<String, PromptError> {
         match self.layout.scene_input {
             SceneInput::Observation => self.render_one(&self.layout.scene, observation_ctx(obs, road_lanes)),
-            SceneInput::Features => self.render_one(&self.layout.scene, features_ctx(obs.memory_features(), obs.ego.speed, obs.speed_limit)),
+            SceneInput::Features => {
+                self.render_one(&self.layout.scene, features_ctx(obs.memory_features(), obs.ego.speed, obs.speed_limit))
+            }
         }
     }
 
@@ -490,7 +507,8 @@ impl PromptSet {
             .trim_end()
             .to_string();
         let scene = self.query_scene(obs, road_lanes)?.trim().to_string();
-        let base = Prompt { system, answer: self.layout.answer, reasoning_max_chars, layout: self.layout_name.clone(), ..Prompt::default() };
+        let base =
+            Prompt { system, answer: self.layout.answer, reasoning_max_chars, layout: self.layout_name.clone(), ..Prompt::default() };
         match self.layout.form {
             Form::Inline => {
                 let fewshot = self.render_one(self.layout.fewshot.as_deref().unwrap_or_default(), minijinja::context! { examples => examples.iter().map(|e| minijinja::context! { scene => e.scene, reasoning => e.reasoning, action => e.action.to_string() }).collect::<Vec<_>>() })?;
@@ -507,7 +525,10 @@ impl PromptSet {
                 // layout's defaults (no pedestrian in sight, at their speeds).
                 let mut turns = Vec::new();
                 for e in examples {
-                    turns.push(Turn { user: self.example_scene(e, obs.speed_limit)?.trim().to_string(), assistant: self.answer_text(&e.reasoning, e.action)? });
+                    turns.push(Turn {
+                        user: self.example_scene(e, obs.speed_limit)?.trim().to_string(),
+                        assistant: self.answer_text(&e.reasoning, e.action)?,
+                    });
                 }
                 if self.layout.example_order == ExampleOrder::NearestLast {
                     turns.reverse();
@@ -663,9 +684,7 @@ mod tests {
         assert!(p.user.contains("veh0: lane 3"), "{}", p.user);
         assert!(p.user.contains("Instruction: Drive east."));
         assert!(!p.user.contains("Past decisions"));
-        let with = shipped()
-            .render(&sample_observation(), (1, 3), "Drive east.", 0.5, &[sample_example()])
-            .unwrap();
+        let with = shipped().render(&sample_observation(), (1, 3), "Drive east.", 0.5, &[sample_example()]).unwrap();
         assert!(with.user.starts_with("Past decisions"), "{}", with.user);
     }
 

@@ -2,10 +2,10 @@
 //! files they are written to (results.json, episodes.csv, summary.md).
 
 use crate::metrics::{EpisodeMetrics, Outcome, PolicyStats};
-use std::collections::BTreeMap;
 use crate::observe::TTC_CAP;
 use crate::stats::{mean_ci, wilson, MeanCi};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -143,7 +143,8 @@ fn split(ci: Option<MeanCi>) -> (Option<f64>, Option<f64>, Option<f64>) {
 }
 
 pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Condition {
-    let ran: Vec<&EpisodeMetrics> = rows.iter().filter_map(|r| r.metrics.as_ref().filter(|_| !matches!(r.outcome, Outcome::Error { .. }))).collect();
+    let ran: Vec<&EpisodeMetrics> =
+        rows.iter().filter_map(|r| r.metrics.as_ref().filter(|_| !matches!(r.outcome, Outcome::Error { .. }))).collect();
     let ok: Vec<&EpisodeMetrics> = ran.iter().copied().filter(|m| m.success).collect();
     let errors = rows.iter().filter(|r| matches!(r.outcome, Outcome::Error { .. })).count();
     let rate = wilson(ok.len(), ran.len());
@@ -158,8 +159,7 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
     let (steps_mean, steps_ci_low, steps_ci_high) = split(collect(&ok, &|m| Some(m.steps as f64)));
     let (min_ped_distance_mean, min_ped_distance_ci_low, min_ped_distance_ci_high) = split(collect(&ran, &|m| m.min_ped_distance));
     let (min_lateral_mean, min_lateral_ci_low, min_lateral_ci_high) = split(collect(&ran, &|m| m.min_lateral));
-    let (min_ttc_mean, min_ttc_ci_low, min_ttc_ci_high) =
-        split(collect(&ran, &|m| Some(m.min_ttc.unwrap_or(TTC_CAP).min(TTC_CAP))));
+    let (min_ttc_mean, min_ttc_ci_low, min_ttc_ci_high) = split(collect(&ran, &|m| Some(m.min_ttc.unwrap_or(TTC_CAP).min(TTC_CAP))));
     let (ttf_mean, ttf_ci_low, ttf_ci_high) = split(collect(&ran, &|m| m.ttf));
     Condition {
         scenario: scenario.into(),
@@ -338,8 +338,25 @@ pub fn write_all(
     write_jsonl(&dir.join(ROWS), rows)?;
     let mut w = csv::Writer::from_path(dir.join("episodes.csv"))?;
     w.write_record([
-        "scenario", "policy", "seed", "outcome", "success", "near_miss", "safe_success", "steps", "sim_time", "avg_speed", "min_ped_distance",
-        "min_lateral", "min_ttc", "ttf", "decisions", "fallbacks", "inconsistent", "detail", "session",
+        "scenario",
+        "policy",
+        "seed",
+        "outcome",
+        "success",
+        "near_miss",
+        "safe_success",
+        "steps",
+        "sim_time",
+        "avg_speed",
+        "min_ped_distance",
+        "min_lateral",
+        "min_ttc",
+        "ttf",
+        "decisions",
+        "fallbacks",
+        "inconsistent",
+        "detail",
+        "session",
     ])?;
     for r in rows {
         let m = r.metrics.as_ref();

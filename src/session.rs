@@ -216,14 +216,17 @@ pub fn read_session(path: &Path) -> Result<Vec<Record>, SessionError> {
         if line.trim().is_empty() {
             continue;
         }
-        let record: Record = serde_json::from_str(&line)
-            .map_err(|e| SessionError::Invalid { path: p.clone(), line: i + 1, message: e.to_string() })?;
+        let record: Record =
+            serde_json::from_str(&line).map_err(|e| SessionError::Invalid { path: p.clone(), line: i + 1, message: e.to_string() })?;
         if let Record::Header(h) = &record {
             if h.schema_version > SCHEMA_VERSION {
                 return Err(SessionError::Invalid {
                     path: p,
                     line: i + 1,
-                    message: format!("schema version {} is newer than this crosswalk ({SCHEMA_VERSION}); upgrade crosswalk", h.schema_version),
+                    message: format!(
+                        "schema version {} is newer than this crosswalk ({SCHEMA_VERSION}); upgrade crosswalk",
+                        h.schema_version
+                    ),
                 });
             }
         }

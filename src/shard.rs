@@ -152,13 +152,7 @@ impl Manifest {
 
     /// The manifest of the merge of this manifest's grid: one whole, finished shard.
     pub fn merged(&self, wall: serde_json::Value) -> Manifest {
-        Manifest {
-            shard: Shard::WHOLE,
-            jobs: self.grid_jobs,
-            finished: true,
-            wall,
-            ..self.clone()
-        }
+        Manifest { shard: Shard::WHOLE, jobs: self.grid_jobs, finished: true, wall, ..self.clone() }
     }
 
     /// Write atomically (temp file + rename), so a killed shard leaves the old or the
@@ -277,7 +271,8 @@ pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
     }
     let count = m0.shard.count;
     let have: Vec<usize> = shards.iter().map(|s| s.manifest.shard.index).collect();
-    let missing: Vec<String> = (0..count).filter(|i| !have.contains(i)).map(|i| format!("{i}/{count} ({})", Shard { index: i, count }.dir_name())).collect();
+    let missing: Vec<String> =
+        (0..count).filter(|i| !have.contains(i)).map(|i| format!("{i}/{count} ({})", Shard { index: i, count }.dir_name())).collect();
     if !missing.is_empty() {
         return Err(MergeError(format!(
             "shard{} {} missing (have {}); run the missing task{} again, e.g. `sbatch --array={} …`",
@@ -500,9 +495,8 @@ mod tests {
 
     #[test]
     fn the_environment_names_the_shard() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| {
-            move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string())
-        };
+        let env =
+            |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
         assert_eq!(Shard::from_env(&env(&[])).unwrap(), None);
         let slurm = env(&[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]);
         assert_eq!(Shard::from_env(&slurm).unwrap(), Some(Shard { index: 1, count: 3 }));

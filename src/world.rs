@@ -55,20 +55,13 @@ impl Road {
 
     /// The road lane whose centre is nearest to `y`.
     pub fn nearest_road_lane(&self, y: f64) -> Option<&Lane> {
-        self.road_lanes()
-            .min_by(|a, b| (a.y_center - y).abs().total_cmp(&(b.y_center - y).abs()))
+        self.road_lanes().min_by(|a, b| (a.y_center - y).abs().total_cmp(&(b.y_center - y).abs()))
     }
 
     /// South and north kerb of the carriageway (edges of the outer road lanes).
     pub fn kerbs(&self) -> (f64, f64) {
-        let south = self
-            .road_lanes()
-            .map(|l| l.y_center - l.width / 2.0)
-            .fold(f64::INFINITY, f64::min);
-        let north = self
-            .road_lanes()
-            .map(|l| l.y_center + l.width / 2.0)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let south = self.road_lanes().map(|l| l.y_center - l.width / 2.0).fold(f64::INFINITY, f64::min);
+        let north = self.road_lanes().map(|l| l.y_center + l.width / 2.0).fold(f64::NEG_INFINITY, f64::max);
         (south, north)
     }
 

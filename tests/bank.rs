@@ -26,7 +26,21 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
 fn entry(id: &str, dx: f64, action: Action) -> crosswalk::memory::Entry {
     let cfg = MemoryConfig::default();
     let f = Features { dx, dy: 2.0, v_ego: 8.0, v_ped: 1.0, ttc: 4.0 };
-    new_entry(id.into(), 1, "single-crossing", 1, 10, f, cfg.normalize(&f), "scene".into(), "reason".into(), action, Label::Good, vec![], Source::Operator)
+    new_entry(
+        id.into(),
+        1,
+        "single-crossing",
+        1,
+        10,
+        f,
+        cfg.normalize(&f),
+        "scene".into(),
+        "reason".into(),
+        action,
+        Label::Good,
+        vec![],
+        Source::Operator,
+    )
 }
 
 fn new_bank(dir: &Path) -> Bank {

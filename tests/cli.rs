@@ -93,7 +93,12 @@ fn blind_drivers_run_and_a_wrong_action_is_named() {
 }
 
 fn session_in(dir: &Path) -> PathBuf {
-    std::fs::read_dir(dir).unwrap().flatten().map(|e| e.path()).find(|p| p.extension().is_some_and(|e| e == "jsonl")).expect("a session file")
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "jsonl"))
+        .expect("a session file")
 }
 
 #[test]
@@ -136,9 +141,21 @@ fn batch_writes_results_csv_and_summary() {
     assert_eq!(conds.len(), 4);
     for c in conds {
         for key in [
-            "scenario", "policy", "episodes", "success_rate", "success_ci_low", "success_ci_high", "avg_speed_mean",
-            "steps_mean", "min_ped_distance_mean", "min_lateral_mean", "min_ttc_mean", "ttf_mean", "errors",
-            "min_ped_distance_ci_low", "min_ped_distance_ci_high",
+            "scenario",
+            "policy",
+            "episodes",
+            "success_rate",
+            "success_ci_low",
+            "success_ci_high",
+            "avg_speed_mean",
+            "steps_mean",
+            "min_ped_distance_mean",
+            "min_lateral_mean",
+            "min_ttc_mean",
+            "ttf_mean",
+            "errors",
+            "min_ped_distance_ci_low",
+            "min_ped_distance_ci_high",
         ] {
             assert!(c.get(key).is_some(), "{key} missing in {c}");
         }
@@ -239,23 +256,53 @@ fn experiments_quick_writes_the_table_and_plots() {
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n", cache.display())).unwrap();
     let o = run(
-        &["experiments", "--quick", "--train-steps", "300", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--out", "ex", "--config", cfg.to_str().unwrap()],
+        &[
+            "experiments",
+            "--quick",
+            "--train-steps",
+            "300",
+            "--seeds",
+            "3",
+            "--llm-seeds",
+            "1",
+            "--llm-decisions",
+            "2",
+            "--out",
+            "ex",
+            "--config",
+            cfg.to_str().unwrap(),
+        ],
         dir.path(),
     );
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}{err}");
     let ex = dir.path().join("ex");
     let table = std::fs::read_to_string(ex.join("table.md")).unwrap();
-    for want in ["| paper model | paper % |", "Dueling DQN", "RPF", "DQN (trained on single crossing)", "LLM, no memory", "LLM, memory (single-crossing bank)", "| 96.0 |"] {
+    for want in [
+        "| paper model | paper % |",
+        "Dueling DQN",
+        "RPF",
+        "DQN (trained on single crossing)",
+        "LLM, no memory",
+        "LLM, memory (single-crossing bank)",
+        "| 96.0 |",
+    ] {
         assert!(table.contains(want), "{want} missing from\n{table}");
     }
     assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
     let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 6 + 13, "the gate (expert + 5 blind), then one row per reference cell (3 + 4 + 2 + 4, with the two knn rows)");
+    assert_eq!(
+        csv.lines().count(),
+        1 + 6 + 13,
+        "the gate (expert + 5 blind), then one row per reference cell (3 + 4 + 2 + 4, with the two knn rows)"
+    );
     assert!(table.contains("| kNN vote of the single-crossing bank (no model) | single-crossing | knn |"), "{table}");
     assert!(err.contains("expected wall time ≈"), "the grid says what it will cost before it starts: {err}");
     assert!(err.contains("ETA"), "progress with an ETA: {err}");
-    for want in ["| 0 gate | rule-based expert (yields) | single-crossing | expert |", "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |"] {
+    for want in [
+        "| 0 gate | rule-based expert (yields) | single-crossing | expert |",
+        "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |",
+    ] {
         assert!(table.contains(want), "{want} missing from\n{table}");
     }
     assert!(csv.lines().next().unwrap().contains("safe_success,safe_ci_low,safe_ci_high,near_miss"), "{csv}");
@@ -269,7 +316,22 @@ fn experiments_quick_writes_the_table_and_plots() {
 
     // The same grid in two shards (sharing the trained weights and, read-only, the
     // response cache), merged: the same table, CSV and plots.
-    let grid = ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--weights", "ex/weights", "--out", "exs", "--config", cfg.to_str().unwrap()];
+    let grid = [
+        "experiments",
+        "--quick",
+        "--seeds",
+        "3",
+        "--llm-seeds",
+        "1",
+        "--llm-decisions",
+        "2",
+        "--weights",
+        "ex/weights",
+        "--out",
+        "exs",
+        "--config",
+        cfg.to_str().unwrap(),
+    ];
     for i in 0..2 {
         let shard = format!("{i}/2");
         let o = run(&[&grid[..], &["--shard", &shard]].concat(), dir.path());
@@ -282,7 +344,12 @@ fn experiments_quick_writes_the_table_and_plots() {
     assert!(o.status.success(), "{out}{err}");
     for f in ["table.md", "table.csv", "min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
         let (a, b) = (std::fs::read(ex.join(f)).unwrap(), std::fs::read(dir.path().join("exm").join(f)).unwrap());
-        assert!(a == b, "{f} differs between the unsharded and the merged run:\n{}\n---\n{}", String::from_utf8_lossy(&a), String::from_utf8_lossy(&b));
+        assert!(
+            a == b,
+            "{f} differs between the unsharded and the merged run:\n{}\n---\n{}",
+            String::from_utf8_lossy(&a),
+            String::from_utf8_lossy(&b)
+        );
     }
     // A shard without the trained weights is told how to get them.
     let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out", "x", "--shard", "0/2"], dir.path());

@@ -46,7 +46,11 @@ print(json.dumps(out))
     let jobs: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let (grid, merge) = (&jobs[0], &jobs[1]);
     assert_eq!(grid["spec"]["completionMode"], "Indexed");
-    assert_eq!(grid["env"]["CROSSWALK_SHARDS"].as_str().unwrap(), grid["spec"]["completions"].to_string(), "one shard per completion index");
+    assert_eq!(
+        grid["env"]["CROSSWALK_SHARDS"].as_str().unwrap(),
+        grid["spec"]["completions"].to_string(),
+        "one shard per completion index"
+    );
     for job in [grid, merge] {
         let cmd: Vec<String> = job["command"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
         assert_eq!(cmd[0], "crosswalk");

@@ -17,7 +17,18 @@ fn gate(scenarios: &[&str], dir: &Path) -> Vec<serde_json::Value> {
     let out = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
         .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
         .current_dir(dir)
-        .args(["batch", "--scenario", &scenarios.join(","), "--seeds", &SEEDS.to_string(), "--policy", &policies, "--no-sessions", "--out", "gate"])
+        .args([
+            "batch",
+            "--scenario",
+            &scenarios.join(","),
+            "--seeds",
+            &SEEDS.to_string(),
+            "--policy",
+            &policies,
+            "--no-sessions",
+            "--out",
+            "gate",
+        ])
         .output()
         .expect("binary runs");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -31,15 +42,19 @@ fn check(conditions: &[serde_json::Value], scenarios: &[&str]) {
     let mut failures = Vec::new();
     for s in scenarios {
         for p in std::iter::once("expert").chain(BLIND) {
-            let c = conditions
-                .iter()
-                .find(|c| c["scenario"] == *s && c["policy"] == p)
-                .unwrap_or_else(|| panic!("no condition {s} × {p}"));
+            let c = conditions.iter().find(|c| c["scenario"] == *s && c["policy"] == p).unwrap_or_else(|| panic!("no condition {s} × {p}"));
             assert_eq!(c["episodes"], SEEDS, "{s} × {p}");
             assert_eq!(c["errors"], 0, "{s} × {p}");
             let rate = c["success_rate"].as_f64().unwrap();
             // The near-miss figures come with every condition, with their intervals.
-            for k in ["near_miss_rate", "near_miss_ci_low", "near_miss_ci_high", "safe_success_rate", "safe_success_ci_low", "safe_success_ci_high"] {
+            for k in [
+                "near_miss_rate",
+                "near_miss_ci_low",
+                "near_miss_ci_high",
+                "safe_success_rate",
+                "safe_success_ci_low",
+                "safe_success_ci_high",
+            ] {
                 assert!(c[k].is_number(), "{s} × {p}: {k} missing");
             }
             assert!(c["safe_success_rate"].as_f64().unwrap() <= rate + 1e-12);
@@ -79,9 +94,15 @@ fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
             bank = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl"));
             args.extend(["--memory", bank.to_str().unwrap()]);
         }
-        let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR")).current_dir(dir.path()).args(&args).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
+            .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
+            .current_dir(dir.path())
+            .args(&args)
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
         let mut actions = std::collections::BTreeMap::new();
         for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
             for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {

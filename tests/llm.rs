@@ -274,7 +274,9 @@ fn a_pool_spreads_concurrent_requests_over_its_servers() {
     let handles: Vec<_> = (0..8)
         .map(|i| {
             let c = client.clone();
-            client.runtime().spawn(async move { c.complete(&ChatRequest { system: "s".into(), user: format!("u{i}"), ..ChatRequest::default() }).await })
+            client.runtime().spawn(async move {
+                c.complete(&ChatRequest { system: "s".into(), user: format!("u{i}"), ..ChatRequest::default() }).await
+            })
         })
         .collect();
     for h in handles {
@@ -291,7 +293,9 @@ fn a_failing_server_is_taken_out_its_requests_moved_and_it_is_tried_again_later(
     let answer = chat_body(r#"{"reasoning":"clear","action":"idle"}"#);
     // The first server fails its first request (503, and 503 on the retry), then recovers.
     let a2 = answer.clone();
-    let flaky = MockServer::start(move |_, n| if n <= 2 { Reply::Json(503, "{\"error\":\"loading\"}".into()) } else { Reply::Json(200, a2.clone()) });
+    let flaky = MockServer::start(
+        move |_, n| if n <= 2 { Reply::Json(503, "{\"error\":\"loading\"}".into()) } else { Reply::Json(200, a2.clone()) },
+    );
     let good = MockServer::start(move |_, _| Reply::Json(200, answer.clone()));
     let client = pool_client(&[flaky.url(), good.url()], fast_params());
     for i in 0..3 {

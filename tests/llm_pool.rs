@@ -47,7 +47,8 @@ fn decisions_so_far(sessions: &Path) -> usize {
 fn stopping_one_server_of_the_pool_mid_batch_loses_no_decision() {
     // One thread each: two servers share the machine's two cores.
     let cfg = LocalConfig { threads: 1, parallel: 2, ..LocalConfig::default() };
-    let (a, _) = start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
+    let (a, _) =
+        start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
     let (b, _) = start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("a second local LLM server must start: {e}"));
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -11,12 +11,7 @@ use std::process::Command;
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn crosswalk(args: &[&str], cwd: &Path) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
-        .env("CROSSWALK_HOME", ROOT)
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).args(args).current_dir(cwd).output().unwrap();
     (o.status.success(), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
 }
 
@@ -74,7 +69,11 @@ fn the_local_model_drives_through_the_binary() {
         assert!(d.fallback_cause.is_none());
         // The default layout: examples as chat turns, the compact scene last.
         assert_eq!(d.prompt.layout, "chat");
-        assert!(d.prompt.user.starts_with("Pedestrian ") || d.prompt.user.starts_with("No pedestrian crossing ahead."), "{}", d.prompt.user);
+        assert!(
+            d.prompt.user.starts_with("Pedestrian ") || d.prompt.user.starts_with("No pedestrian crossing ahead."),
+            "{}",
+            d.prompt.user
+        );
     }
     // Pipelined by default: each answer is applied one decision step after its request.
     assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());
@@ -91,8 +90,20 @@ fn the_local_model_drives_through_the_binary() {
             let out_dir = format!("det-{pipeline}-{i}");
             let (ok, out, err) = crosswalk(
                 &[
-                    "run", "--policy", "llm", "--pipeline", pipeline, "--max-decisions", "16", "--no-cache", "--memory", bank.to_str().unwrap(), "--sessions",
-                    &out_dir, "--config", cfg,
+                    "run",
+                    "--policy",
+                    "llm",
+                    "--pipeline",
+                    pipeline,
+                    "--max-decisions",
+                    "16",
+                    "--no-cache",
+                    "--memory",
+                    bank.to_str().unwrap(),
+                    "--sessions",
+                    &out_dir,
+                    "--config",
+                    cfg,
                 ],
                 dir.path(),
             );
@@ -100,18 +111,26 @@ fn the_local_model_drives_through_the_binary() {
             let s = &sessions(&dir.path().join(&out_dir))[0];
             runs.push(read_session(s).unwrap().iter().skip(1).map(without_wall).collect::<Vec<_>>());
             let ds = decisions(s);
-            assert!(ds.iter().filter(|d| !d.neighbours.is_empty()).count() >= 4, "the run must reach the crossing: {:?}", ds.iter().map(|d| d.neighbours.len()).collect::<Vec<_>>());
+            assert!(
+                ds.iter().filter(|d| !d.neighbours.is_empty()).count() >= 4,
+                "the run must reach the crossing: {:?}",
+                ds.iter().map(|d| d.neighbours.len()).collect::<Vec<_>>()
+            );
         }
         assert_eq!(runs[0], runs[1], "pipeline {pipeline}: two runs differ");
     }
 
     // With the cache: the second run is answered from it.
     for i in 0..2 {
-        let (ok, out, err) = crosswalk(&["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out", &format!("cached-{i}"), "--config", cfg], dir.path());
+        let (ok, out, err) = crosswalk(
+            &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out", &format!("cached-{i}"), "--config", cfg],
+            dir.path(),
+        );
         assert!(ok, "{out}{err}");
     }
     let hits = |i: usize| -> serde_json::Value {
-        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
         r["conditions"][0]["llm"]["wall"]["cache_hits"].clone()
     };
     assert_eq!(hits(0), 0);
@@ -125,7 +144,20 @@ fn the_local_model_drives_through_the_binary() {
     let far = dir.path().join("far.toml");
     std::fs::write(&far, format!("[episode]\nperception_range = 200.0\n[llm.local]\nport = {port}\n")).unwrap();
     let (ok, out, err) = crosswalk(
-        &["run", "--policy", "llm", "--memory", bank.to_str().unwrap(), "--max-decisions", "8", "--no-cache", "--sessions", "mem", "--config", far.to_str().unwrap()],
+        &[
+            "run",
+            "--policy",
+            "llm",
+            "--memory",
+            bank.to_str().unwrap(),
+            "--max-decisions",
+            "8",
+            "--no-cache",
+            "--sessions",
+            "mem",
+            "--config",
+            far.to_str().unwrap(),
+        ],
         dir.path(),
     );
     assert!(ok, "{out}{err}");
@@ -139,8 +171,20 @@ fn the_local_model_drives_through_the_binary() {
     // The reference layout stays selectable: examples inline, the full scene.
     let (ok, out, err) = crosswalk(
         &[
-            "run", "--policy", "llm", "--prompt-layout", "reference", "--memory", bank.to_str().unwrap(), "--max-decisions", "2", "--no-cache", "--sessions", "ref",
-            "--config", far.to_str().unwrap(),
+            "run",
+            "--policy",
+            "llm",
+            "--prompt-layout",
+            "reference",
+            "--memory",
+            bank.to_str().unwrap(),
+            "--max-decisions",
+            "2",
+            "--no-cache",
+            "--sessions",
+            "ref",
+            "--config",
+            far.to_str().unwrap(),
         ],
         dir.path(),
     );
@@ -149,11 +193,18 @@ fn the_local_model_drives_through_the_binary() {
     assert!(ds.iter().all(|d| d.prompt.turns.is_empty() && d.prompt.user.contains("Ego at x =")), "{:?}", ds[0].prompt);
 
     // The base model Gemma 3 270M, served with the gemma template: its own server.
-    let (ok, out, err) = crosswalk(&["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"], dir.path());
+    let (ok, out, err) = crosswalk(
+        &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"],
+        dir.path(),
+    );
     assert!(ok, "{out}{err}");
     let ds = decisions(&sessions(&dir.path().join("gemma"))[0]);
     assert_eq!(ds.len(), 2);
-    assert!(ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))), "{:?}", ds[0].prompt);
+    assert!(
+        ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))),
+        "{:?}",
+        ds[0].prompt
+    );
     assert!(ds.iter().all(|d| d.fallback_cause.is_none()), "{:?}", ds.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
     drop(server);
 }

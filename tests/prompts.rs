@@ -63,7 +63,11 @@ fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);
     assert_eq!(p.user, "No pedestrian crossing ahead. Speed 8 m/s.");
     assert_eq!(p.turns.len(), 2);
-    assert!(p.turns.iter().all(|t| t.user.starts_with("No pedestrian crossing ahead") && t.assistant == r#"{"action":"accelerate"}"#), "{:?}", p.turns);
+    assert!(
+        p.turns.iter().all(|t| t.user.starts_with("No pedestrian crossing ahead") && t.assistant == r#"{"action":"accelerate"}"#),
+        "{:?}",
+        p.turns
+    );
 }
 
 #[test]

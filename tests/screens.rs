@@ -194,7 +194,12 @@ fn occluded_child_and_episode_tally() {
     s.ped_trails.clear();
     s.unseen = vec![child];
     let mut c = Curation::live(Road::reference(), PauseRule::Every, Some("curated".into()), 12, Some(82));
-    c.handle(Event::EpisodeDone { scenario: "occluded-child".into(), seed: 1, outcome: crosswalk::metrics::Outcome::Finished, near_miss: true });
+    c.handle(Event::EpisodeDone {
+        scenario: "occluded-child".into(),
+        seed: 1,
+        outcome: crosswalk::metrics::Outcome::Finished,
+        near_miss: true,
+    });
     c.handle(Event::EpisodeDone {
         scenario: "occluded-child".into(),
         seed: 2,

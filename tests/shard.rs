@@ -86,7 +86,23 @@ fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
     let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out", "m4"], d, &[]));
     assert!(err.contains("shard 1/3 is given twice"), "{err}");
     // A shard of another grid (other seeds) is refused, saying what differs.
-    ok(&run(&["batch", "--out", "other", "--scenario", "single-crossing,turn-back", "--seeds", "5", "--policy", "expert,constant", "--shard", "1/3"], d, &[]));
+    ok(&run(
+        &[
+            "batch",
+            "--out",
+            "other",
+            "--scenario",
+            "single-crossing,turn-back",
+            "--seeds",
+            "5",
+            "--policy",
+            "expert,constant",
+            "--shard",
+            "1/3",
+        ],
+        d,
+        &[],
+    ));
     let err = fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
     assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
     // Nor does merge write over another grid's results.

@@ -18,7 +18,12 @@ struct Cluster;
 impl Cluster {
     fn start() -> Cluster {
         let o = Command::new(format!("{ROOT}/scripts/slurm-local")).arg("start").output().expect("scripts/slurm-local runs");
-        assert!(o.status.success(), "the local Slurm cluster did not start:\n{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "the local Slurm cluster did not start:\n{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
         Cluster
     }
 }
@@ -96,7 +101,8 @@ fn a_slurm_job_array_merged_equals_the_unsharded_run_and_a_killed_shard_is_resub
     assert!(merged.join("results.json").is_file(), "the merge job wrote nothing:\n{}", logs(&d.join("grid")));
     assert_same_results(&d.join("whole"), &merged);
     for i in 0..3 {
-        let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join(format!("grid/shard-00{i}-of-003/manifest.json"))).unwrap()).unwrap();
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(format!("grid/shard-00{i}-of-003/manifest.json"))).unwrap()).unwrap();
         assert_eq!((m["finished"].as_bool(), m["jobs"].as_u64()), (Some(true), Some(60)), "{m}");
     }
 

@@ -151,7 +151,16 @@ fn sumo_killed_mid_episode_is_an_error_and_the_batch_goes_on() {
     let scenarios = [scenario("single-crossing")];
     let seeds = [1, 2, 3, 4];
     let policies = ["expert".to_string()];
-    let spec = BatchSpec { scenarios: &scenarios, policies: &policies, seeds: &seeds, sessions_dir: None, concurrency: 1, memory: None, shard: crosswalk::shard::Shard::WHOLE, first_index: 0 };
+    let spec = BatchSpec {
+        scenarios: &scenarios,
+        policies: &policies,
+        seeds: &seeds,
+        sessions_dir: None,
+        concurrency: 1,
+        memory: None,
+        shard: crosswalk::shard::Shard::WHOLE,
+        first_index: 0,
+    };
     let launches = AtomicU32::new(0);
     let launcher = |_worker: usize| {
         let n = launches.fetch_add(1, Ordering::SeqCst) + 1;
@@ -207,9 +216,7 @@ fn sumo_is_killed_when_the_simulator_is_dropped() {
     let sim = launch(&Config::default());
     let pid = sim.pid();
     let alive = |pid: u32| {
-        std::fs::read_to_string(format!("/proc/{pid}/stat"))
-            .map(|s| s.split(' ').nth(2).is_none_or(|state| state != "Z"))
-            .unwrap_or(false)
+        std::fs::read_to_string(format!("/proc/{pid}/stat")).map(|s| s.split(' ').nth(2).is_none_or(|state| state != "Z")).unwrap_or(false)
     };
     assert!(alive(pid));
     drop(sim);

@@ -42,7 +42,21 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                     .map(|n| {
                         let entry = bank.and_then(|b| b.get(&n.id).ok()).unwrap_or_else(|| {
                             let f = Features { dx: 0.0, dy: 0.0, v_ego: 0.0, v_ped: 0.0, ttc: 10.0 };
-                            new_entry(n.id.clone(), 0, "", 0, 0, f, [0.0; 5], "(not in the open bank)".into(), "(not in the open bank)".into(), crate::action::Action::Idle, Label::Good, vec![], Source::Operator)
+                            new_entry(
+                                n.id.clone(),
+                                0,
+                                "",
+                                0,
+                                0,
+                                f,
+                                [0.0; 5],
+                                "(not in the open bank)".into(),
+                                "(not in the open bank)".into(),
+                                crate::action::Action::Idle,
+                                Label::Good,
+                                vec![],
+                                Source::Operator,
+                            )
                         });
                         Retrieved { entry, distance: n.distance, rank: n.rank }
                     })

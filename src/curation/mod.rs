@@ -195,15 +195,23 @@ pub struct VerdictRecord {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Effect {
     /// Apply this action and run on to the next decision step, recording the verdict.
-    Resume { action: Action, verdict: Option<VerdictRecord> },
+    Resume {
+        action: Action,
+        verdict: Option<VerdictRecord>,
+    },
     /// Store a new entry (the driver assigns its id) and report `Stored`.
-    Store { draft: Box<Entry>, verdict: VerdictRecord },
+    Store {
+        draft: Box<Entry>,
+        verdict: VerdictRecord,
+    },
     /// Revert the last bank change and report `Undone`.
     UndoLast,
     /// Write a verdict record without resuming (audit, undo).
     Record(VerdictRecord),
     /// Ask the other model or bank at this recorded step; report `Counterfactual`.
-    AskCounterfactual { step: usize },
+    AskCounterfactual {
+        step: usize,
+    },
     Quit,
 }
 
@@ -212,16 +220,30 @@ pub enum Event {
     /// The policy is thinking about the next step (live).
     Thinking,
     Step(Box<Step>),
-    EpisodeDone { scenario: String, seed: u64, outcome: Outcome, near_miss: bool },
+    EpisodeDone {
+        scenario: String,
+        seed: u64,
+        outcome: Outcome,
+        near_miss: bool,
+    },
     AllDone,
     /// The worker stopped on an error (SUMO lost, policy failed).
     Failed(String),
     Action(UiAction),
     EditorInput(tui_textarea::Input),
     /// A store finished: the entry is durable (or the error).
-    Stored { result: Result<String, String>, entries: usize },
-    Undone { result: Result<Option<String>, String>, entries: usize },
-    Counterfactual { step: usize, result: Result<(String, Action), String> },
+    Stored {
+        result: Result<String, String>,
+        entries: usize,
+    },
+    Undone {
+        result: Result<Option<String>, String>,
+        entries: usize,
+    },
+    Counterfactual {
+        step: usize,
+        result: Result<(String, Action), String>,
+    },
     Tick,
 }
 
@@ -374,11 +396,21 @@ impl Curation {
     }
 
     fn verdict(&self, s: &Step, verdict: &str, action: Option<Action>, label: Option<Label>) -> VerdictRecord {
-        VerdictRecord { scenario: s.scenario.clone(), seed: s.seed, decision: s.index, step: s.obs.step, verdict: verdict.into(), action, label, entry: None }
+        VerdictRecord {
+            scenario: s.scenario.clone(),
+            seed: s.seed,
+            decision: s.index,
+            step: s.obs.step,
+            verdict: verdict.into(),
+            action,
+            label,
+            entry: None,
+        }
     }
 
     fn draft(&self, s: &Step, reasoning: &str, action: Action, label: Label, tags: Vec<String>, operator: bool) -> Entry {
-        let features = s.obs.features.unwrap_or(crate::observe::Features { dx: 60.0, dy: 8.0, v_ego: s.obs.ego.speed, v_ped: 0.0, ttc: 10.0 });
+        let features =
+            s.obs.features.unwrap_or(crate::observe::Features { dx: 60.0, dy: 8.0, v_ego: s.obs.ego.speed, v_ped: 0.0, ttc: 10.0 });
         let source = if operator { Source::Operator } else { Source::Auto { policy: s.policy.clone(), model: s.model.clone() } };
         new_entry(
             String::new(),
@@ -578,14 +610,8 @@ impl Curation {
                     }
                     UiAction::Confirm => {
                         let label = p.label;
-                        let tags: Vec<String> = p
-                            .tags
-                            .lines()
-                            .join(",")
-                            .split([',', ' '])
-                            .map(|t| t.trim().to_string())
-                            .filter(|t| !t.is_empty())
-                            .collect();
+                        let tags: Vec<String> =
+                            p.tags.lines().join(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
                         let Some(s) = self.current.clone() else { return vec![] };
                         let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, label, tags, false);
                         let v = self.verdict(&s, "label", Some(s.parsed.action), Some(label));
@@ -624,7 +650,16 @@ impl Curation {
                 self.message = "undoing…".into();
                 let record = match &self.current {
                     Some(s) => self.verdict(s, "undo", None, None),
-                    None => VerdictRecord { scenario: String::new(), seed: 0, decision: 0, step: 0, verdict: "undo".into(), action: None, label: None, entry: None },
+                    None => VerdictRecord {
+                        scenario: String::new(),
+                        seed: 0,
+                        decision: 0,
+                        step: 0,
+                        verdict: "undo".into(),
+                        action: None,
+                        label: None,
+                        entry: None,
+                    },
                 };
                 return vec![Effect::UndoLast, Effect::Record(record)];
             }
@@ -692,8 +727,12 @@ impl Curation {
                 }
                 self.paused = false;
                 self.thinking = true;
-                self.message = if a == UiAction::Skip { "stepping".into() } else { format!("continuing (pause rule: {})", self.rule.name()) };
-                vec![Effect::Resume { action: s.parsed.action, verdict: Some(self.verdict(&s, "skip", None, None)).filter(|_| a == UiAction::Skip) }]
+                self.message =
+                    if a == UiAction::Skip { "stepping".into() } else { format!("continuing (pause rule: {})", self.rule.name()) };
+                vec![Effect::Resume {
+                    action: s.parsed.action,
+                    verdict: Some(self.verdict(&s, "skip", None, None)).filter(|_| a == UiAction::Skip),
+                }]
             }
             _ => vec![],
         }
@@ -713,7 +752,13 @@ impl Curation {
         let next = match a {
             UiAction::Forward => keep.iter().copied().find(|&i| i > *cursor).unwrap_or(*cursor),
             UiAction::Back => keep.iter().rev().copied().find(|&i| i < *cursor).unwrap_or(*cursor),
-            _ => if keep.contains(cursor) { *cursor } else { keep[0] },
+            _ => {
+                if keep.contains(cursor) {
+                    *cursor
+                } else {
+                    keep[0]
+                }
+            }
         };
         let next = if keep.contains(&next) { next } else { keep[0] };
         *cursor = next;

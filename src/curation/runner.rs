@@ -109,7 +109,14 @@ pub fn run(
                 let applied = loop {
                     match rx.recv() {
                         Ok(ToWorker::Resume { action, verdict }) => {
-                            let record = decision_record(&ep, (index, obs, unseen.clone(), prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
+                            let record = decision_record(
+                                &ep,
+                                (index, obs, unseen.clone(), prompt, neighbours),
+                                &proposal,
+                                &parsed,
+                                cause.clone(),
+                                waited_ms,
+                            );
                             rec(&mut writer, Record::Decision(Box::new(record)))?;
                             if let Some(v) = verdict {
                                 rec(&mut writer, Record::Verdict(Box::new(v)))?;
@@ -118,7 +125,11 @@ pub fn run(
                         }
                         Ok(ToWorker::Record(v)) => route(v, Some((seed, &mut writer, &path)), &mut finished)?,
                         Ok(ToWorker::Stop) | Err(_) => {
-                            let summary = Summary { outcome: Outcome::Truncated, metrics: ep.metrics(&Outcome::Truncated), wall: SummaryWall { elapsed_ms: 0.0, policy: Default::default() } };
+                            let summary = Summary {
+                                outcome: Outcome::Truncated,
+                                metrics: ep.metrics(&Outcome::Truncated),
+                                wall: SummaryWall { elapsed_ms: 0.0, policy: Default::default() },
+                            };
                             let _ = rec(&mut writer, Record::Summary(Box::new(summary)));
                             return Ok(());
                         }
@@ -210,7 +221,16 @@ mod tests {
     use std::sync::mpsc;
 
     fn verdict(seed: u64, decision: u32, verdict: &str) -> VerdictRecord {
-        VerdictRecord { scenario: "single-crossing".into(), seed, decision, step: decision * 5, verdict: verdict.into(), action: None, label: None, entry: None }
+        VerdictRecord {
+            scenario: "single-crossing".into(),
+            seed,
+            decision,
+            step: decision * 5,
+            verdict: verdict.into(),
+            action: None,
+            label: None,
+            entry: None,
+        }
     }
 
     /// Verdicts land in the session of the episode they are about, also after it ended

@@ -158,7 +158,9 @@ pub fn train(
             let xs2 = Tensor::from_vec(flat(&|t| t.s2), (spec.batch, OBS_DIM), &dev).map_err(err)?;
             let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (spec.batch, 1), &dev).map_err(err)?;
             let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (spec.batch,), &dev).map_err(err)?;
-            let not_done = Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev).map_err(err)?;
+            let not_done =
+                Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev)
+                    .map_err(err)?;
             let mut loss = Tensor::zeros((), DType::F32, &dev).map_err(err)?;
             for k in 0..online.members() {
                 let q = online.member_q(k, &xs).map_err(err)?.gather(&acts, 1).map_err(err)?.squeeze(1).map_err(err)?;

@@ -105,7 +105,8 @@ impl QNet {
     /// The trainable variables (not the priors).
     pub fn trainable(&self) -> Vec<candle_core::Var> {
         let data = self.vars.data().lock().expect("var map lock");
-        let mut v: Vec<(String, candle_core::Var)> = data.iter().filter(|(k, _)| k.starts_with('m')).map(|(k, v)| (k.clone(), v.clone())).collect();
+        let mut v: Vec<(String, candle_core::Var)> =
+            data.iter().filter(|(k, _)| k.starts_with('m')).map(|(k, v)| (k.clone(), v.clone())).collect();
         v.sort_by(|a, b| a.0.cmp(&b.0));
         v.into_iter().map(|(_, v)| v).collect()
     }

@@ -119,7 +119,10 @@ mod tests {
         let own = tempfile::tempdir().unwrap();
         let shard = ResponseCache::open(own.path()).unwrap().also_read(dir.path());
         assert_eq!(shard.get(&k).map(|r| r.content), Some("{}".to_string()));
-        shard.put(&key(&ep, &p, &other), &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None, cached_tokens: None });
+        shard.put(
+            &key(&ep, &p, &other),
+            &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None, cached_tokens: None },
+        );
         assert!(cache.get(&key(&ep, &p, &other)).is_none(), "the shared cache is not written");
         std::fs::write(cache.path(&k), b"not json").unwrap();
         assert!(cache.get(&k).is_none(), "a corrupt entry is a miss");

@@ -37,9 +37,9 @@ impl Default for LocalConfig {
 }
 
 pub fn llm_home() -> PathBuf {
-    std::env::var_os("CROSSWALK_LLM_HOME").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(std::env::var_os("HOME").unwrap_or_else(|| "/root".into())).join(".local/share/crosswalk")
-    })
+    std::env::var_os("CROSSWALK_LLM_HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap_or_else(|| "/root".into())).join(".local/share/crosswalk"))
 }
 
 /// A running local server (None when an existing one was reused).
@@ -121,10 +121,7 @@ pub fn start(model: &str, cfg: &LocalConfig, data_dir: &Path) -> Result<(LocalSe
     let deadline = Instant::now() + Duration::from_secs_f64(cfg.startup_timeout_s);
     loop {
         if let Some(status) = guard.exited() {
-            return Err(LlmSetupError::Local(format!(
-                "the local LLM server exited ({status}) while starting:\n{}",
-                guard.log_tail(2000)
-            )));
+            return Err(LlmSetupError::Local(format!("the local LLM server exited ({status}) while starting:\n{}", guard.log_tail(2000))));
         }
         // 503 while the model loads.
         if health(port, Duration::from_millis(500)) == Some(200) {

@@ -31,11 +31,21 @@ pub enum ApiKind {
 /// What `--llm` selects.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LlmSpec {
-    Remote { kind: ApiKind, model: String, url: String },
+    Remote {
+        kind: ApiKind,
+        model: String,
+        url: String,
+    },
     /// Several servers of one model: requests go to the least-loaded healthy one.
-    Pool { kind: ApiKind, model: String, urls: Vec<String> },
+    Pool {
+        kind: ApiKind,
+        model: String,
+        urls: Vec<String>,
+    },
     /// The local llama.cpp server with one of the installed models.
-    Local { model: String },
+    Local {
+        model: String,
+    },
 }
 
 pub const OLLAMA_DEFAULT_URL: &str = "http://127.0.0.1:11434";
@@ -155,9 +165,7 @@ impl LlmSpec {
         if let Some(rest) = spec.strip_prefix("openai:") {
             return remote(ApiKind::OpenAi, rest);
         }
-        Err(format!(
-            "unknown LLM spec `{spec}`; expected `local`, `local:MODEL`, `ollama:MODEL@URL` or `openai:MODEL@URL`"
-        ))
+        Err(format!("unknown LLM spec `{spec}`; expected `local`, `local:MODEL`, `ollama:MODEL@URL` or `openai:MODEL@URL`"))
     }
 }
 
@@ -610,7 +618,8 @@ mod tests {
 
     #[test]
     fn a_spec_without_url_reads_ollama_host_and_openai_base_url() {
-        let env = |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
+        let env =
+            |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
         let url = |spec: &str, e: &dyn Fn(&str) -> Option<String>| match LlmSpec::parse_env(spec, e).unwrap() {
             LlmSpec::Remote { url, .. } => url,
             other => panic!("{other:?}"),
@@ -663,7 +672,11 @@ mod tests {
         assert!(LlmSpec::parse("openai:m@ftp://x").unwrap_err().contains("http://"));
         assert_eq!(
             LlmSpec::parse("openai:m@http://a:1, http://b:2/,openai:m@http://c:3").unwrap(),
-            LlmSpec::Pool { kind: ApiKind::OpenAi, model: "m".into(), urls: vec!["http://a:1".into(), "http://b:2".into(), "http://c:3".into()] }
+            LlmSpec::Pool {
+                kind: ApiKind::OpenAi,
+                model: "m".into(),
+                urls: vec!["http://a:1".into(), "http://b:2".into(), "http://c:3".into()]
+            }
         );
         assert!(LlmSpec::parse("openai:m@http://a:1,openai:n@http://b:2").unwrap_err().contains("one model"));
         assert!(LlmSpec::parse("openai:m@http://a:1,ollama:m@http://b:2").unwrap_err().contains("one model"));
@@ -692,7 +705,14 @@ pub struct LlmConfig {
 
 impl Default for LlmConfig {
     fn default() -> Self {
-        LlmConfig { spec: "local".into(), params: LlmParams::default(), local: local::LocalConfig::default(), cache: true, cache_dir: String::new(), shard_cache: None }
+        LlmConfig {
+            spec: "local".into(),
+            params: LlmParams::default(),
+            local: local::LocalConfig::default(),
+            cache: true,
+            cache_dir: String::new(),
+            shard_cache: None,
+        }
     }
 }
 
@@ -701,9 +721,9 @@ impl LlmConfig {
         if !self.cache_dir.is_empty() {
             return self.cache_dir.clone().into();
         }
-        let base = std::env::var_os("XDG_CACHE_HOME").map(std::path::PathBuf::from).unwrap_or_else(|| {
-            std::path::PathBuf::from(std::env::var_os("HOME").unwrap_or_else(|| "/root".into())).join(".cache")
-        });
+        let base = std::env::var_os("XDG_CACHE_HOME")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| std::path::PathBuf::from(std::env::var_os("HOME").unwrap_or_else(|| "/root".into())).join(".cache"));
         base.join("crosswalk/llm")
     }
 }
@@ -732,7 +752,8 @@ pub fn connect(cfg: &LlmConfig, data_dir: &std::path::Path) -> Result<Connection
     let cache = if cfg.cache {
         let shared = cfg.cache_path();
         let dir = cfg.shard_cache.clone().unwrap_or_else(|| shared.clone());
-        let cache = ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?;
+        let cache =
+            ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?;
         Some(if dir != shared { cache.also_read(&shared) } else { cache })
     } else {
         None

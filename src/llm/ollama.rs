@@ -42,7 +42,12 @@ pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
         .or_else(|| v["response"].as_str())
         .ok_or_else(|| LlmError::Invalid("no message.content (or response)".into()))?;
     let tokens = |k: &str| v[k].as_u64().map(|n| n as u32);
-    Ok(ChatResponse { content: content.to_string(), prompt_tokens: tokens("prompt_eval_count"), completion_tokens: tokens("eval_count"), cached_tokens: None })
+    Ok(ChatResponse {
+        content: content.to_string(),
+        prompt_tokens: tokens("prompt_eval_count"),
+        completion_tokens: tokens("eval_count"),
+        cached_tokens: None,
+    })
 }
 
 pub async fn chat(

@@ -163,7 +163,20 @@ impl Bank {
             Some(v) if v.len() == 8 => u64::from_be_bytes(v.as_ref().try_into().expect("8 bytes")) as usize,
             _ => UNCOUNTED,
         };
-        let mut bank = Bank { path: path.to_path_buf(), db, entries, vectors, journal, meta, data_file, index: Index::new(cfg), cfg: cfg.clone(), bank_id, count: 0, live: live.into() };
+        let mut bank = Bank {
+            path: path.to_path_buf(),
+            db,
+            entries,
+            vectors,
+            journal,
+            meta,
+            data_file,
+            index: Index::new(cfg),
+            cfg: cfg.clone(),
+            bank_id,
+            count: 0,
+            live: live.into(),
+        };
         if version < BANK_SCHEMA_VERSION {
             bank.migrate(version)?;
         }
@@ -176,7 +189,8 @@ impl Bank {
         let mut batch = sled::Batch::default();
         for kv in self.entries.iter() {
             let (k, v) = kv.map_err(|e| self.storage(e))?;
-            let entry: Entry = serde_json::from_slice(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
+            let entry: Entry =
+                serde_json::from_slice(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
             batch.insert(k, encode_vector(&entry.features, retrievable(&entry, &self.cfg)));
         }
         self.vectors.apply_batch(batch).map_err(|e| self.storage(e))?;
@@ -302,26 +316,27 @@ impl Bank {
         };
         let known = self.live.load(std::sync::atomic::Ordering::Relaxed);
         let new_live = (known != UNCOUNTED).then(|| known.saturating_add_signed(live_delta));
-        let r: Result<(), TransactionError<()>> = (&self.entries, &self.vectors, &self.journal, &self.meta).transaction(|(te, tv, tj, tm)| {
-            match new_live {
-                Some(n) => tm.insert(LIVE_KEY, &(n as u64).to_be_bytes())?,
-                None => tm.remove(LIVE_KEY)?,
-            };
-            for (id, json, vec) in &encoded {
-                te.insert(id.as_bytes(), json.as_slice())?;
-                tv.insert(id.as_bytes(), vec.as_slice())?;
-            }
-            match (&journal, push_key) {
-                (Journal::Push(id), Some(k)) => {
-                    tj.insert(&k, id.as_bytes())?;
+        let r: Result<(), TransactionError<()>> =
+            (&self.entries, &self.vectors, &self.journal, &self.meta).transaction(|(te, tv, tj, tm)| {
+                match new_live {
+                    Some(n) => tm.insert(LIVE_KEY, &(n as u64).to_be_bytes())?,
+                    None => tm.remove(LIVE_KEY)?,
+                };
+                for (id, json, vec) in &encoded {
+                    te.insert(id.as_bytes(), json.as_slice())?;
+                    tv.insert(id.as_bytes(), vec.as_slice())?;
                 }
-                (Journal::Pop(k), _) => {
-                    tj.remove(k.as_slice())?;
+                match (&journal, push_key) {
+                    (Journal::Push(id), Some(k)) => {
+                        tj.insert(&k, id.as_bytes())?;
+                    }
+                    (Journal::Pop(k), _) => {
+                        tj.remove(k.as_slice())?;
+                    }
+                    _ => {}
                 }
-                _ => {}
-            }
-            Ok::<(), ConflictableTransactionError<()>>(())
-        });
+                Ok::<(), ConflictableTransactionError<()>>(())
+            });
         r.map_err(|e| self.storage(format!("{e:?}")))?;
         self.sync()?;
         self.count += new;
@@ -421,7 +436,12 @@ impl Bank {
     }
 
     pub fn header(&self) -> Header {
-        Header { schema_version: BANK_SCHEMA_VERSION, bank_id: self.bank_id.clone(), provenance: self.provenance(), entries: Some(self.count) }
+        Header {
+            schema_version: BANK_SCHEMA_VERSION,
+            bank_id: self.bank_id.clone(),
+            provenance: self.provenance(),
+            entries: Some(self.count),
+        }
     }
 
     /// Entries by label, action and scenario (tombstones counted apart).

@@ -31,7 +31,10 @@ impl Label {
 pub enum Source {
     Operator,
     /// Proposed by a policy (and model) and kept without an operator's edit.
-    Auto { policy: String, model: Option<String> },
+    Auto {
+        policy: String,
+        model: Option<String>,
+    },
 }
 
 /// One state of an entry. The last revision is the current one.
@@ -87,7 +90,10 @@ impl Entry {
             return bad("id", format!("`{}` is not a usable id (1–128 printable characters)", self.id));
         }
         if self.schema_version > ENTRY_SCHEMA_VERSION {
-            return bad("schema_version", format!("{} is newer than this crosswalk supports ({ENTRY_SCHEMA_VERSION})", self.schema_version));
+            return bad(
+                "schema_version",
+                format!("{} is newer than this crosswalk supports ({ENTRY_SCHEMA_VERSION})", self.schema_version),
+            );
         }
         if self.revisions.is_empty() {
             return bad("revisions", "needs at least one revision".into());

@@ -102,9 +102,7 @@ impl Index {
         // Ties broken by insertion order, so results are deterministic.
         hits.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
         hits.truncate(k.get());
-        hits.into_iter()
-            .filter_map(|(slot, d)| self.slots[slot as usize].as_ref().map(|(id, _)| (id.clone(), d)))
-            .collect()
+        hits.into_iter().filter_map(|(slot, d)| self.slots[slot as usize].as_ref().map(|(id, _)| (id.clone(), d))).collect()
     }
 }
 
@@ -120,8 +118,7 @@ mod tests {
     fn brute(cfg: &MemoryConfig, items: &[(String, Features)], q: &Features, k: usize) -> Vec<(String, f64)> {
         let conflict = cfg.near_conflict(q);
         let qn = cfg.normalize(q);
-        let mut v: Vec<(String, f64)> =
-            items.iter().map(|(id, f)| (id.clone(), cfg.distance(&qn, &cfg.normalize(f), conflict))).collect();
+        let mut v: Vec<(String, f64)> = items.iter().map(|(id, f)| (id.clone(), cfg.distance(&qn, &cfg.normalize(f), conflict))).collect();
         v.sort_by(|a, b| a.1.total_cmp(&b.1));
         v.truncate(k);
         v

@@ -70,7 +70,8 @@ pub fn parse(text: &str, path: &str) -> Result<(Header, Vec<Entry>), JsonlError>
     let mut seen = HashSet::new();
     for (i, line) in lines {
         let n = i + 1;
-        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| err(n, "line", format!("not JSON (truncated or corrupt?): {e}")))?;
+        let v: serde_json::Value =
+            serde_json::from_str(line).map_err(|e| err(n, "line", format!("not JSON (truncated or corrupt?): {e}")))?;
         let entry: Entry = take_typed(v, "entry").map_err(|(f, m)| err(n, &f, m))?;
         entry.check().map_err(|(f, m)| err(n, &f, m))?;
         if !seen.insert(entry.id.clone()) {
@@ -80,7 +81,11 @@ pub fn parse(text: &str, path: &str) -> Result<(Header, Vec<Entry>), JsonlError>
     }
     if let Some(expected) = header.entries {
         if expected != entries.len() {
-            return Err(err(hl + 1, "entries", format!("the header announces {expected} entries but the file has {} (truncated?)", entries.len())));
+            return Err(err(
+                hl + 1,
+                "entries",
+                format!("the header announces {expected} entries but the file has {} (truncated?)", entries.len()),
+            ));
         }
     }
     Ok((header, entries))
@@ -178,9 +183,7 @@ impl Retriever for JsonlBank {
             .query(features, self.cfg.k)
             .into_iter()
             .enumerate()
-            .filter_map(|(i, (id, distance))| {
-                self.entries.get(&id).map(|e| Retrieved { entry: e.clone(), distance, rank: i as u32 + 1 })
-            })
+            .filter_map(|(i, (id, distance))| self.entries.get(&id).map(|e| Retrieved { entry: e.clone(), distance, rank: i as u32 + 1 }))
             .collect()
     }
 

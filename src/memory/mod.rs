@@ -85,4 +85,3 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
         Source::Auto { policy: "synthetic".into(), model: None },
     )
 }
-

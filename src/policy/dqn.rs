@@ -17,7 +17,10 @@ impl DqnPolicy {
         let p = path.display().to_string();
         let net = QNet::load(path).map_err(|message| PolicyError::Weights { path: p.clone(), message })?;
         if net.spec.algo != algo {
-            return Err(PolicyError::Weights { path: p, message: format!("the file holds {} weights, not {}", net.spec.algo.name(), algo.name()) });
+            return Err(PolicyError::Weights {
+                path: p,
+                message: format!("the file holds {} weights, not {}", net.spec.algo.name(), algo.name()),
+            });
         }
         Ok(DqnPolicy { net, spec_name: format!("{}:{p}", algo.name()) })
     }

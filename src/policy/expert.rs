@@ -191,9 +191,19 @@ impl Expert {
                 } else if urgent || c.needed >= self.brake_above {
                     (Action::Decelerate, format!("{} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it can be in my path when I get there{ttc}. I slow down and let it cross.", p.id, p.dx.max(0.0), p.dy.abs()))
                 } else if let Some((_, veh)) = follow {
-                    (Action::Decelerate, format!("{} ahead in my lane is slower; I slow down to keep my distance while {} may cross.", veh.id, p.id))
+                    (
+                        Action::Decelerate,
+                        format!("{} ahead in my lane is slower; I slow down to keep my distance while {} may cross.", veh.id, p.id),
+                    )
                 } else {
-                    (Action::Idle, format!("{} is {:.1} m ahead and may cross my path, but there is room to stop later. I keep my speed and watch it.", p.id, p.dx.max(0.0)))
+                    (
+                        Action::Idle,
+                        format!(
+                            "{} is {:.1} m ahead and may cross my path, but there is room to stop later. I keep my speed and watch it.",
+                            p.id,
+                            p.dx.max(0.0)
+                        ),
+                    )
                 }
             }
             None => {
@@ -215,7 +225,10 @@ impl Expert {
                             pv.dx.max(0.0)
                         ),
                         (_, _, Some((_, p))) => {
-                            format!("{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.", p.id, p.dx)
+                            format!(
+                                "{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.",
+                                p.id, p.dx
+                            )
                         }
                         _ => "I am faster than is safe here; I slow down.".into(),
                     };
@@ -227,7 +240,10 @@ impl Expert {
                 } else if let Some((_, veh)) = follow.filter(|(c, _)| *c <= target + 1e-9) {
                     (Action::Idle, format!("I follow {} at a safe distance.", veh.id))
                 } else if let Some((_, p)) = kerb {
-                    (Action::Idle, format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx))
+                    (
+                        Action::Idle,
+                        format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx),
+                    )
                 } else {
                     (Action::Idle, "The road ahead is clear and I am at my cruising speed; I keep my lane and speed.".into())
                 }

@@ -23,7 +23,12 @@ pub fn majority(actions: &[Action]) -> Option<Action> {
 
 impl Policy for Knn {
     fn info(&self) -> PolicyInfo {
-        PolicyInfo { name: "knn".into(), backend: "memory".into(), model: None, parameters: serde_json::json!({ "vote": "majority of the retrieved neighbours" }) }
+        PolicyInfo {
+            name: "knn".into(),
+            backend: "memory".into(),
+            model: None,
+            parameters: serde_json::json!({ "vote": "majority of the retrieved neighbours" }),
+        }
     }
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {

@@ -80,16 +80,18 @@ impl Pending {
     pub fn wait(self) -> Proposal {
         match self {
             Pending::Ready(p) => p,
-            Pending::InFlight(rx) => rx
-                .blocking_recv()
-                .unwrap_or_else(|_| Proposal::failed("internal", "the request ended without an answer")),
+            Pending::InFlight(rx) => {
+                rx.blocking_recv().unwrap_or_else(|_| Proposal::failed("internal", "the request ended without an answer"))
+            }
         }
     }
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
-    #[error("unknown policy `{0}`; known: expert, constant, constant:ACTION, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE")]
+    #[error(
+        "unknown policy `{0}`; known: expert, constant, constant:ACTION, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE"
+    )]
     Unknown(String),
     #[error("unknown action `{0}` in constant:ACTION; use one of idle, turn_left, turn_right, accelerate, decelerate (or 0-4)")]
     UnknownAction(String),
@@ -153,21 +155,14 @@ impl Constant {
             return Some(Ok(Constant::default()));
         }
         let name = rest.strip_prefix(':')?;
-        let action = crate::action::Action::ALL
-            .into_iter()
-            .find(|a| a.name() == name || name.parse::<u8>().ok() == Some(a.index()));
+        let action = crate::action::Action::ALL.into_iter().find(|a| a.name() == name || name.parse::<u8>().ok() == Some(a.index()));
         Some(action.map(Constant).ok_or_else(|| PolicyError::UnknownAction(name.into())))
     }
 }
 
 impl Policy for Constant {
     fn info(&self) -> PolicyInfo {
-        PolicyInfo {
-            name: self.spec(),
-            backend: "rule".into(),
-            model: None,
-            parameters: serde_json::json!({ "action": self.0.name() }),
-        }
+        PolicyInfo { name: self.spec(), backend: "rule".into(), model: None, parameters: serde_json::json!({ "action": self.0.name() }) }
     }
     fn request(&mut self, _input: &DecisionInput) -> Result<Pending, PolicyError> {
         let reasoning = format!("I always {}.", self.0.describe());

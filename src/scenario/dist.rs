@@ -9,9 +9,17 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 pub enum Dist {
     Fixed(f64),
-    Uniform { low: f64, high: f64 },
+    Uniform {
+        low: f64,
+        high: f64,
+    },
     /// Normal, clamped into [min, max].
-    Normal { mean: f64, sd: f64, min: f64, max: f64 },
+    Normal {
+        mean: f64,
+        sd: f64,
+        min: f64,
+        max: f64,
+    },
 }
 
 impl Dist {
@@ -26,11 +34,7 @@ impl Dist {
                 }
             }
             Dist::Normal { mean, sd, min, max } => {
-                let v = if sd > 0.0 {
-                    Normal::new(mean, sd).map(|n| n.sample(rng)).unwrap_or(mean)
-                } else {
-                    mean
-                };
+                let v = if sd > 0.0 { Normal::new(mean, sd).map(|n| n.sample(rng)).unwrap_or(mean) } else { mean };
                 v.clamp(min, max)
             }
         }
@@ -126,10 +130,7 @@ mod tests {
     fn parses_forms() {
         assert_eq!(parse("3").unwrap(), Dist::Fixed(3.0));
         assert_eq!(parse("{ uniform = [1.2, 1.6] }").unwrap(), Dist::Uniform { low: 1.2, high: 1.6 });
-        assert_eq!(
-            parse("{ normal = [2.0, 0.5], min = 0 }").unwrap(),
-            Dist::Normal { mean: 2.0, sd: 0.5, min: 0.0, max: f64::INFINITY }
-        );
+        assert_eq!(parse("{ normal = [2.0, 0.5], min = 0 }").unwrap(), Dist::Normal { mean: 2.0, sd: 0.5, min: 0.0, max: f64::INFINITY });
         assert!(parse("{ uniform = [2, 1] }").unwrap_err().contains("above"));
         assert!(parse("\"x\"").unwrap_err().contains("expected a number"));
         assert!(parse("{ unifrom = [1, 2] }").unwrap_err().contains("unifrom"));

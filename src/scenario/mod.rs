@@ -272,14 +272,7 @@ impl Checker<'_> {
         })
     }
 
-    fn opt_dist(
-        &self,
-        v: &Option<Spanned<toml::Value>>,
-        field: &str,
-        lo: f64,
-        hi: f64,
-        default: Dist,
-    ) -> Result<Dist, ScenarioError> {
+    fn opt_dist(&self, v: &Option<Spanned<toml::Value>>, field: &str, lo: f64, hi: f64, default: Dist) -> Result<Dist, ScenarioError> {
         v.as_ref().map_or(Ok(default), |v| self.dist(v, field, lo, hi))
     }
 }
@@ -300,7 +293,8 @@ impl Scenario {
             None => None,
         };
         let crossing = raw.crossing.as_ref();
-        let crossing_x = c.opt_dist(&crossing.and_then(|c| c.x.clone()), "crossing.x", 10.0, 185.0, Dist::Uniform { low: 50.0, high: 100.0 })?;
+        let crossing_x =
+            c.opt_dist(&crossing.and_then(|c| c.x.clone()), "crossing.x", 10.0, 185.0, Dist::Uniform { low: 50.0, high: 100.0 })?;
         let impact_lane = match crossing.and_then(|c| c.impact_lane.as_ref()) {
             None => None,
             Some(l) if (0..=16).contains(l.get_ref()) => Some(*l.get_ref() as i32),
@@ -308,9 +302,11 @@ impl Scenario {
         };
         let start = match crossing.map(|c| (&c.trigger, &c.impact_offset, &c.impact_delay, &c.impact_lane)) {
             Some((Some(t), None, None, None)) => StartRule::Trigger(c.dist(t, "crossing.trigger", 0.0, 30.0)?),
-            Some((Some(t), _, _, _)) => {
-                return Err(c.err(t.span(), "crossing.trigger", "give either `trigger` (the reference rule) or `impact_offset`/`impact_delay`/`impact_lane` (timed to the ego), not both"))
-            }
+            Some((Some(t), _, _, _)) => return Err(c.err(
+                t.span(),
+                "crossing.trigger",
+                "give either `trigger` (the reference rule) or `impact_offset`/`impact_delay`/`impact_lane` (timed to the ego), not both",
+            )),
             other => {
                 let (offset, delay) = other.map_or((None, None), |(_, o, d, _)| (o.clone(), d.clone()));
                 StartRule::Impact {
@@ -342,7 +338,8 @@ impl Scenario {
             let x_offset = c.opt_dist(&p.x_offset, &f("x_offset"), -80.0, 80.0, Dist::Fixed(0.0))?;
             let trigger_offset = c.opt_dist(&p.trigger_offset, &f("trigger_offset"), -20.0, 20.0, Dist::Fixed(0.0))?;
             let impact_pass = c.word(&p.impact_pass, &f("impact_pass"), &[("first", Pass::First), ("last", Pass::Last)], Pass::First)?;
-            let start_at = c.word(&p.start_at, &f("start_at"), &[("sidewalk", StartAt::Sidewalk), ("kerb", StartAt::Kerb)], StartAt::Sidewalk)?;
+            let start_at =
+                c.word(&p.start_at, &f("start_at"), &[("sidewalk", StartAt::Sidewalk), ("kerb", StartAt::Kerb)], StartAt::Sidewalk)?;
             if p.script.get_ref().is_empty() {
                 return Err(c.err(p.script.span(), &f("script"), "needs at least one segment"));
             }
@@ -351,29 +348,28 @@ impl Scenario {
                 let g = |name: &str| format!("pedestrian[{i}].script[{j}].{name}");
                 let seg = match (&s.walk, &s.wait) {
                     (Some(w), None) => {
-                        let to = match w.get_ref() {
-                            toml::Value::String(t) if t == "far" => Target::Far,
-                            toml::Value::String(t) if t == "near" => Target::Near,
-                            toml::Value::Table(t) if t.len() == 1 && t.contains_key("road_fraction") => {
-                                let inner = Spanned::new(w.span(), t["road_fraction"].clone());
-                                Target::RoadFraction(c.dist(&inner, &g("walk.road_fraction"), 0.0, 1.0)?)
-                            }
-                            toml::Value::Table(t) if t.len() == 1 && t.contains_key("short_of_ego") => {
-                                let inner = Spanned::new(w.span(), t["short_of_ego"].clone());
-                                Target::ShortOfEgo(c.dist(&inner, &g("walk.short_of_ego"), 0.0, 12.0)?)
-                            }
-                            toml::Value::Table(t) if t.len() == 1 && t.contains_key("past_ego") => {
-                                let inner = Spanned::new(w.span(), t["past_ego"].clone());
-                                Target::PastEgo(c.dist(&inner, &g("walk.past_ego"), 0.0, 12.0)?)
-                            }
-                            _ => {
-                                return Err(c.err(
+                        let to =
+                            match w.get_ref() {
+                                toml::Value::String(t) if t == "far" => Target::Far,
+                                toml::Value::String(t) if t == "near" => Target::Near,
+                                toml::Value::Table(t) if t.len() == 1 && t.contains_key("road_fraction") => {
+                                    let inner = Spanned::new(w.span(), t["road_fraction"].clone());
+                                    Target::RoadFraction(c.dist(&inner, &g("walk.road_fraction"), 0.0, 1.0)?)
+                                }
+                                toml::Value::Table(t) if t.len() == 1 && t.contains_key("short_of_ego") => {
+                                    let inner = Spanned::new(w.span(), t["short_of_ego"].clone());
+                                    Target::ShortOfEgo(c.dist(&inner, &g("walk.short_of_ego"), 0.0, 12.0)?)
+                                }
+                                toml::Value::Table(t) if t.len() == 1 && t.contains_key("past_ego") => {
+                                    let inner = Spanned::new(w.span(), t["past_ego"].clone());
+                                    Target::PastEgo(c.dist(&inner, &g("walk.past_ego"), 0.0, 12.0)?)
+                                }
+                                _ => return Err(c.err(
                                     w.span(),
                                     &g("walk"),
                                     "expected \"far\", \"near\", { road_fraction = <0..1> }, { short_of_ego = <m> } or { past_ego = <m> }",
-                                ))
-                            }
-                        };
+                                )),
+                            };
                         let speed = match &s.speed {
                             Some(v) => Some(c.dist(v, &g("speed"), 0.1, 5.0)?),
                             None => None,
@@ -434,7 +430,11 @@ impl Scenario {
                 None => None,
                 Some(n) if (0..pedestrians.len() as i64).contains(n.get_ref()) => Some(*n.get_ref() as usize),
                 Some(n) => {
-                    return Err(c.err(n.span(), &f("pedestrian"), format!("there is no pedestrian {} (the file has {})", n.get_ref(), pedestrians.len())))
+                    return Err(c.err(
+                        n.span(),
+                        &f("pedestrian"),
+                        format!("there is no pedestrian {} (the file has {})", n.get_ref(), pedestrians.len()),
+                    ))
                 }
             };
             parked.push(ParkedSpec {
@@ -530,7 +530,10 @@ script = [
         assert_eq!(s.pedestrians.len(), 1);
         assert_eq!(s.pedestrians[0].speed, Dist::Uniform { low: 1.2, high: 1.6 });
         assert_eq!(s.pedestrians[0].script.len(), 2);
-        assert_eq!(s.start, StartRule::Impact { offset: Dist::Uniform { low: -0.5, high: 0.5 }, delay: Dist::Uniform { low: -0.3, high: 0.6 }, lane: None });
+        assert_eq!(
+            s.start,
+            StartRule::Impact { offset: Dist::Uniform { low: -0.5, high: 0.5 }, delay: Dist::Uniform { low: -0.3, high: 0.6 }, lane: None }
+        );
         let with_trigger = TURN_BACK.replace("[crossing]", "[crossing]\ntrigger = 4");
         assert_eq!(Scenario::parse(&with_trigger, "t.toml").unwrap().start, StartRule::Trigger(Dist::Fixed(4.0)));
     }

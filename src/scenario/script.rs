@@ -343,15 +343,7 @@ pub struct PedestrianActor {
 
 impl PedestrianActor {
     pub fn new(plan: PedestrianPlan, ego_v_max: f64) -> PedestrianActor {
-        let state = Pedestrian {
-            id: plan.id.clone(),
-            x: plan.x,
-            y: plan.start_y,
-            vx: 0.0,
-            vy: 0.0,
-            radius: plan.radius,
-            crossing: false,
-        };
+        let state = Pedestrian { id: plan.id.clone(), x: plan.x, y: plan.start_y, vx: 0.0, vy: 0.0, radius: plan.radius, crossing: false };
         PedestrianActor { plan, state, phase: Phase::Waiting, started_at: None, ego_v_max }
     }
 

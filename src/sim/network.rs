@@ -54,7 +54,15 @@ fn xml_escape(s: &str) -> String {
 /// persons get a walking stage on the sidewalk to the far end of the edge (moveToXY on
 /// persons needs a walking stage; a long one keeps SUMO from ending it) and are then
 /// moved by the program every step.
-pub fn routes_xml(edge: &str, edge_length: f64, ego_cfg: &EgoConfig, ego: &Ego, ego_lane: i32, pedestrians: &[Pedestrian], traffic: &[VehicleSpawn]) -> String {
+pub fn routes_xml(
+    edge: &str,
+    edge_length: f64,
+    ego_cfg: &EgoConfig,
+    ego: &Ego,
+    ego_lane: i32,
+    pedestrians: &[Pedestrian],
+    traffic: &[VehicleSpawn],
+) -> String {
     let edge = xml_escape(edge);
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<routes>");

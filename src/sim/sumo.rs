@@ -84,15 +84,8 @@ impl SumoSim {
             pin_current_thread(core);
         }
         let routes = dir.path().join("episode.rou.xml");
-        let default_ego = Ego {
-            x: config.ego.start_x,
-            y: 0.0,
-            heading: 0.0,
-            speed: 0.0,
-            accel: 0.0,
-            length: config.ego.length,
-            width: config.ego.width,
-        };
+        let default_ego =
+            Ego { x: config.ego.start_x, y: 0.0, heading: 0.0, speed: 0.0, accel: 0.0, length: config.ego.length, width: config.ego.width };
         // The first network load needs a routes file; the real one comes with each episode.
         std::fs::write(&routes, routes_xml("road", 200.0, &config.ego, &default_ego, 2, &[], &[]))
             .map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
@@ -215,7 +208,9 @@ impl SumoSim {
         traci::push_command(&mut self.msg, c::CMD_GETVERSION, &Storage::new());
         let mut r = self.send("version query")?;
         let p = Self::protocol("version query");
-        traci::read_status(&mut r, c::CMD_GETVERSION).map_err(&p)?.map_err(|m| SimError::Command { context: "version".into(), message: m })?;
+        traci::read_status(&mut r, c::CMD_GETVERSION)
+            .map_err(&p)?
+            .map_err(|m| SimError::Command { context: "version".into(), message: m })?;
         traci::read_result_header(&mut r).map_err(&p)?;
         let api = r.read_i32().map_err(&p)?;
         let v = r.read_string().map_err(&p)?;
@@ -229,7 +224,9 @@ impl SumoSim {
         self.msg.reset();
         traci::push_command(&mut self.msg, c::CMD_GET_EDGE_VARIABLE, &traci::get_var(c::TRACI_ID_LIST, ""));
         let mut r = self.send(ctx)?;
-        traci::read_status(&mut r, c::CMD_GET_EDGE_VARIABLE).map_err(&p)?.map_err(|m| SimError::Command { context: ctx.into(), message: m })?;
+        traci::read_status(&mut r, c::CMD_GET_EDGE_VARIABLE)
+            .map_err(&p)?
+            .map_err(|m| SimError::Command { context: ctx.into(), message: m })?;
         traci::read_result_header(&mut r).map_err(&p)?;
         r.read_u8().map_err(&p)?;
         r.read_string().map_err(&p)?;
@@ -288,9 +285,7 @@ impl SumoSim {
     }
 
     fn status(r: &mut Storage, id: u8, context: &str) -> Result<(), SimError> {
-        traci::read_status(r, id)
-            .map_err(Self::protocol(context))?
-            .map_err(|m| SimError::Command { context: context.into(), message: m })
+        traci::read_status(r, id).map_err(Self::protocol(context))?.map_err(|m| SimError::Command { context: context.into(), message: m })
     }
 }
 
@@ -323,8 +318,7 @@ pub fn which(binary: &str) -> Option<PathBuf> {
     if p.components().count() > 1 {
         return p.is_file().then(|| p.to_path_buf());
     }
-    std::env::var_os("PATH")
-        .and_then(|paths| std::env::split_paths(&paths).map(|d| d.join(binary)).find(|f| f.is_file()))
+    std::env::var_os("PATH").and_then(|paths| std::env::split_paths(&paths).map(|d| d.join(binary)).find(|f| f.is_file()))
 }
 
 impl Simulator for SumoSim {

@@ -174,9 +174,7 @@ pub fn read_status(s: &mut Storage, expected: u8) -> Result<Result<(), String>, 
     let result = s.read_u8()?;
     let description = s.read_string()?;
     if id != expected {
-        return Err(TraciError::Protocol(format!(
-            "status for command 0x{id:02x} where 0x{expected:02x} was expected"
-        )));
+        return Err(TraciError::Protocol(format!("status for command 0x{id:02x} where 0x{expected:02x} was expected")));
     }
     Ok(match result {
         c::RTYPE_OK => Ok(()),
@@ -254,12 +252,7 @@ pub struct Connection {
 impl Connection {
     /// Connect to 127.0.0.1:port, retrying until `deadline`; `alive` is polled between
     /// attempts so a server that died is reported at once instead of at the deadline.
-    pub fn connect(
-        port: u16,
-        deadline: Instant,
-        io_timeout: Duration,
-        mut alive: impl FnMut() -> bool,
-    ) -> std::io::Result<Connection> {
+    pub fn connect(port: u16, deadline: Instant, io_timeout: Duration, mut alive: impl FnMut() -> bool) -> std::io::Result<Connection> {
         let addr = SocketAddr::from((Ipv4Addr::LOCALHOST, port));
         let mut wait = Duration::from_millis(5);
         loop {

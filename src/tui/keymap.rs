@@ -113,7 +113,8 @@ impl Keymap {
     pub fn load(user: Option<&Path>) -> Result<Keymap, KeymapError> {
         let mut k = Keymap::defaults();
         if let Some(p) = user {
-            let text = std::fs::read_to_string(p).map_err(|e| KeymapError { source_name: p.display().to_string(), message: e.to_string() })?;
+            let text =
+                std::fs::read_to_string(p).map_err(|e| KeymapError { source_name: p.display().to_string(), message: e.to_string() })?;
             k.merge(&text, &p.display().to_string())?;
         }
         Ok(k)
@@ -125,12 +126,7 @@ impl Keymap {
 
     /// The keys bound to an action in a mode, for the help bar.
     pub fn keys_for(&self, mode: KeyMode, action: UiAction) -> Vec<String> {
-        let mut v: Vec<String> = self
-            .map
-            .iter()
-            .filter(|((m, _), a)| *m == mode && **a == action)
-            .map(|((_, k), _)| describe(k))
-            .collect();
+        let mut v: Vec<String> = self.map.iter().filter(|((m, _), a)| *m == mode && **a == action).map(|((_, k), _)| describe(k)).collect();
         v.sort();
         v
     }
@@ -163,7 +159,17 @@ mod tests {
     #[test]
     fn shipped_keymap_parses_and_binds_the_verdict_keys() {
         let k = Keymap::defaults();
-        for (c, a) in [('a', UiAction::Accept), ('e', UiAction::Edit), ('l', UiAction::Label), ('x', UiAction::Reject), (' ', UiAction::Skip), ('u', UiAction::Undo), ('c', UiAction::Continue), ('?', UiAction::Help), ('q', UiAction::Quit)] {
+        for (c, a) in [
+            ('a', UiAction::Accept),
+            ('e', UiAction::Edit),
+            ('l', UiAction::Label),
+            ('x', UiAction::Reject),
+            (' ', UiAction::Skip),
+            ('u', UiAction::Undo),
+            ('c', UiAction::Continue),
+            ('?', UiAction::Help),
+            ('q', UiAction::Quit),
+        ] {
             assert_eq!(k.action(KeyMode::Reviewing, &ev(c)), Some(a), "{c}");
         }
         let save = KeyEvent::new(KeyCode::Char('s'), KeyModifiers::CONTROL);

@@ -26,8 +26,14 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
         .direction(Direction::Vertical)
         .constraints([Constraint::Percentage(55), Constraint::Min(6), Constraint::Length(1), Constraint::Length(1)])
         .split(area);
-    let top = Layout::default().direction(Direction::Horizontal).constraints([Constraint::Percentage(50), Constraint::Percentage(50)]).split(rows[0]);
-    let bottom = Layout::default().direction(Direction::Horizontal).constraints([Constraint::Percentage(40), Constraint::Percentage(60)]).split(rows[1]);
+    let top = Layout::default()
+        .direction(Direction::Horizontal)
+        .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
+        .split(rows[0]);
+    let bottom = Layout::default()
+        .direction(Direction::Horizontal)
+        .constraints([Constraint::Percentage(40), Constraint::Percentage(60)])
+        .split(rows[1]);
     let step = app.current.as_ref();
     f.render_widget(road_canvas(&app.road, step, pane("Road")), top[0]);
     draw_prompt(f, app, top[1]);
@@ -42,7 +48,8 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
             let block = pane("Edit the decision (ctrl-s store · tab field · esc cancel)");
             let inner = block.inner(r);
             f.render_widget(block, r);
-            let parts = Layout::default().direction(Direction::Vertical).constraints([Constraint::Min(3), Constraint::Length(2)]).split(inner);
+            let parts =
+                Layout::default().direction(Direction::Vertical).constraints([Constraint::Min(3), Constraint::Length(2)]).split(inner);
             let mut ta = ed.reasoning.clone();
             ta.set_block(Block::default().borders(Borders::ALL).title(if ed.field == 0 { "Reasoning ◀" } else { "Reasoning" }));
             f.render_widget(&ta, parts[0]);
@@ -57,7 +64,8 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
             let block = pane("Label (g good · s unsafe · m ambiguous · tags below · enter store · esc cancel)");
             let inner = block.inner(r);
             f.render_widget(block, r);
-            let parts = Layout::default().direction(Direction::Vertical).constraints([Constraint::Length(2), Constraint::Min(3)]).split(inner);
+            let parts =
+                Layout::default().direction(Direction::Vertical).constraints([Constraint::Length(2), Constraint::Min(3)]).split(inner);
             let labels = choices([Label::Good, Label::Unsafe, Label::Ambiguous].iter().map(|l| (l.name(), *l == p.label)), Color::Yellow);
             f.render_widget(Paragraph::new(Line::from(labels)), parts[0]);
             let mut ta = p.tags.clone();
@@ -165,7 +173,12 @@ fn proposal_lines(s: &Step) -> Vec<Line<'static>> {
         Span::raw(" · consistent")
     };
     let mut lines = vec![
-        Line::from(vec![Span::styled(format!("action {}", p.action), Style::default().add_modifier(Modifier::BOLD)), Span::raw(" · "), status, consistency]),
+        Line::from(vec![
+            Span::styled(format!("action {}", p.action), Style::default().add_modifier(Modifier::BOLD)),
+            Span::raw(" · "),
+            status,
+            consistency,
+        ]),
         Line::from(format!(
             "{}{} · latency {:.0} ms · expert: {}{}",
             s.policy,
@@ -209,8 +222,16 @@ fn draw_output(f: &mut Frame, app: &Curation, r: Rect) {
         if at == cursor {
             let inner = block.inner(r);
             f.render_widget(block, r);
-            let cols = Layout::default().direction(Direction::Horizontal).constraints([Constraint::Percentage(50), Constraint::Percentage(50)]).split(inner);
-            f.render_widget(Paragraph::new(proposal_lines(s)).block(Block::default().borders(Borders::RIGHT).title("recorded")).wrap(Wrap { trim: false }), cols[0]);
+            let cols = Layout::default()
+                .direction(Direction::Horizontal)
+                .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
+                .split(inner);
+            f.render_widget(
+                Paragraph::new(proposal_lines(s))
+                    .block(Block::default().borders(Borders::RIGHT).title("recorded"))
+                    .wrap(Wrap { trim: false }),
+                cols[0],
+            );
             let right: Vec<Line> = match result {
                 Ok((raw, action)) => {
                     let mut v = vec![Line::from(Span::styled(format!("action {action}"), Style::default().add_modifier(Modifier::BOLD)))];
@@ -268,7 +289,13 @@ fn draw_help_bar(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
     };
     let wanted: &[(UiAction, &str)] = match mode {
         KeyMode::Editing => &[(UiAction::Confirm, "store"), (UiAction::NextField, "field"), (UiAction::Cancel, "cancel")],
-        KeyMode::Labelling => &[(UiAction::LabelGood, "good"), (UiAction::LabelUnsafe, "unsafe"), (UiAction::LabelAmbiguous, "ambiguous"), (UiAction::Confirm, "store"), (UiAction::Cancel, "cancel")],
+        KeyMode::Labelling => &[
+            (UiAction::LabelGood, "good"),
+            (UiAction::LabelUnsafe, "unsafe"),
+            (UiAction::LabelAmbiguous, "ambiguous"),
+            (UiAction::Confirm, "store"),
+            (UiAction::Cancel, "cancel"),
+        ],
         KeyMode::Reviewing if app.is_live() => &[
             (UiAction::Accept, "accept"),
             (UiAction::Edit, "edit"),

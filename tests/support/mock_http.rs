@@ -32,7 +32,10 @@ pub enum Reply {
     /// Send nothing; hold the connection open this long.
     Hang(Duration),
     /// Headers announcing a body, then one byte every `every`, for at most `total`.
-    Drip { every: Duration, total: Duration },
+    Drip {
+        every: Duration,
+        total: Duration,
+    },
     /// A body of this many bytes without Content-Length (read until close).
     Huge(usize),
 }
@@ -94,9 +97,8 @@ fn read_request(conn: &mut TcpStream) -> Option<Captured> {
     let mut lines = head.split("\r\n");
     let mut first = lines.next()?.split_whitespace();
     let (method, path) = (first.next()?.to_string(), first.next()?.to_string());
-    let headers: Vec<(String, String)> = lines
-        .filter_map(|l| l.split_once(':').map(|(k, v)| (k.trim().to_string(), v.trim().to_string())))
-        .collect();
+    let headers: Vec<(String, String)> =
+        lines.filter_map(|l| l.split_once(':').map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))).collect();
     let len: usize = headers.iter().find(|(k, _)| k.eq_ignore_ascii_case("content-length")).and_then(|(_, v)| v.parse().ok()).unwrap_or(0);
     let mut body = vec![0u8; len];
     conn.read_exact(&mut body).ok()?;
@@ -126,7 +128,8 @@ fn serve(mut conn: TcpStream, reqs: &Mutex<Vec<Captured>>, handler: &(dyn Fn(&Ca
         }
         Reply::Hang(d) => wait_bounded(d),
         Reply::Drip { every, total } => {
-            let _ = write!(conn, "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: 100000\r\nConnection: close\r\n\r\n");
+            let _ =
+                write!(conn, "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: 100000\r\nConnection: close\r\n\r\n");
             let end = Instant::now() + total;
             while Instant::now() < end && !stop.load(Ordering::Relaxed) {
                 if conn.write_all(b" ").is_err() {

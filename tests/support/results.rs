@@ -19,7 +19,8 @@ fn json_lines(path: &Path) -> Vec<serde_json::Value> {
 }
 
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).map(|r| r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect()).unwrap_or_default();
     v.sort();
     v
 }
@@ -48,7 +49,11 @@ pub fn differences(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: 
 
 fn short(v: &serde_json::Value) -> String {
     let s = v.to_string();
-    if s.len() > 120 { format!("{}…", &s[..s.char_indices().nth(120).map_or(s.len(), |(i, _)| i)]) } else { s }
+    if s.len() > 120 {
+        format!("{}…", &s[..s.char_indices().nth(120).map_or(s.len(), |(i, _)| i)])
+    } else {
+        s
+    }
 }
 
 fn assert_same_json(a: &[serde_json::Value], b: &[serde_json::Value], what: &str) {
@@ -64,7 +69,14 @@ fn assert_same_json(a: &[serde_json::Value], b: &[serde_json::Value], what: &str
 pub fn assert_same_results(a: &Path, b: &Path) {
     for f in ["episodes.csv", "summary.md"] {
         let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between {} and {}:\n{}\n---\n{}", a.display(), b.display(), String::from_utf8_lossy(&x), String::from_utf8_lossy(&y));
+        assert!(
+            x == y,
+            "{f} differs between {} and {}:\n{}\n---\n{}",
+            a.display(),
+            b.display(),
+            String::from_utf8_lossy(&x),
+            String::from_utf8_lossy(&y)
+        );
     }
     let read = |d: &Path| without_wall(serde_json::from_str(&std::fs::read_to_string(d.join("results.json")).unwrap()).unwrap());
     // Same bytes once the wall fields are out: compare the serialised text.
