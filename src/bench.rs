@@ -183,7 +183,6 @@ pub fn llm_figures(
 ) -> Result<LlmFigures, String> {
     use crate::batch::{run_batch, BatchSpec};
     use crate::episode::{run_episode, RunContext};
-    use crate::llm::ChatRequest;
     use crate::policy::LlmPolicy;
     use crate::session::NullRecorder;
 
@@ -198,12 +197,10 @@ pub fn llm_figures(
         while reqs.len() < calls {
             if ep.decision_due() {
                 let obs = ep.observe();
-                let examples: Vec<crate::prompt::Example> = match (memory, obs.memory_features()) {
-                    (Some(m), Some(f)) => m.retrieve(f).iter().map(|r| r.example()).collect(),
-                    _ => vec![],
-                };
+                let examples: Vec<crate::prompt::Example> =
+                    memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default().iter().map(|r| r.example()).collect();
                 let p = ep.prompt(prompts, &obs, &examples).map_err(|e| e.to_string())?;
-                reqs.push(ChatRequest::from(&p));
+                reqs.push(p);
                 let (action, reasoning) = expert.choose(&obs, &road);
                 ep.apply(&parse(&crate::policy::answer(&reasoning, action)), None);
             }
@@ -227,17 +224,20 @@ pub fn llm_figures(
         reused_tokens += reused;
         completion_tokens += resp.completion_tokens.unwrap_or(0) as f64;
     }
-    let n = reqs.len().max(1) as f64;
+    let per_call = |total: f64| total / reqs.len().max(1) as f64;
     lat.sort_by(f64::total_cmp);
     let pct = |p| crate::report::percentile(&lat, p).unwrap_or(f64::NAN);
     let mut cfg = config.clone();
     cfg.episode.max_decisions = Some(decisions);
     let mut rates = Vec::new();
     // (label, pipelined, concurrency; 0 = one episode)
-    let mut runs: Vec<(String, bool, usize)> =
-        if decisions == 0 { vec![] } else { vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)] };
-    for &n in concurrencies.iter().filter(|_| decisions > 0) {
+    let mut runs: Vec<(String, bool, usize)> = vec![("episode, sequential".into(), false, 0), ("episode, pipelined".into(), true, 0)];
+    for &n in concurrencies {
         runs.push((format!("batch of 4 episodes, concurrency {n}, pipelined"), true, n));
+    }
+    // `--decisions 0`: the latency and token figures only.
+    if decisions == 0 {
+        runs.clear();
     }
     for (label, pipeline, n) in runs {
         progress(&label);
@@ -274,9 +274,9 @@ pub fn llm_figures(
         latency_p50_s: pct(50.0),
         latency_p95_s: pct(95.0),
         calls: lat.len(),
-        new_tokens: new_tokens / n,
-        reused_tokens: reused_tokens / n,
-        completion_tokens: completion_tokens / n,
+        new_tokens: per_call(new_tokens),
+        reused_tokens: per_call(reused_tokens),
+        completion_tokens: per_call(completion_tokens),
         rates,
     })
 }

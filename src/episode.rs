@@ -300,10 +300,7 @@ pub fn run_episode(
                     return Ok(Outcome::Truncated);
                 }
                 let obs = ep.observe();
-                let retrieved = match (ctx.memory, obs.memory_features()) {
-                    (Some(m), Some(f)) => m.retrieve(f),
-                    _ => vec![],
-                };
+                let retrieved = ctx.memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default();
                 let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
                 let neighbours = retrieved.iter().map(|r| r.neighbour()).collect();
                 let prompt = ep.prompt(ctx.prompts, &obs, &examples)?;

@@ -311,8 +311,13 @@ fn cell_config(config: &Config, spec_llm_decisions: Option<u32>, cell: &Cell) ->
 pub const LLM_MEMORY_EPISODE_S: f64 = 35.0;
 pub const LLM_EPISODE_S: f64 = 8.0;
 pub const RULE_EPISODE_S: f64 = 0.02;
-/// Training rates measured here (steps/s): DQN and dueling DQN, RPF.
-const TRAIN_STEPS_PER_S: [(Algo, f64); 3] = [(Algo::Dqn, 850.0), (Algo::Dueling, 850.0), (Algo::Rpf, 147.0)];
+/// Training rate measured here, steps/s (RPF trains ten networks).
+fn train_steps_per_s(algo: Algo) -> f64 {
+    match algo {
+        Algo::Dqn | Algo::Dueling => 850.0,
+        Algo::Rpf => 147.0,
+    }
+}
 
 fn episode_cost(cell: &Cell, llm_decisions: Option<u32>) -> f64 {
     let whole = match (cell.policy.as_str(), cell.memory) {
@@ -341,7 +346,7 @@ pub fn estimate(planned: &[Planned], spec: &ExperimentSpec, missing: &[PathBuf])
     let training: f64 = BASELINES
         .iter()
         .filter(|(a, s)| missing.contains(&weights_path(&spec.weights, *a, s)))
-        .map(|(a, _)| spec.train_steps as f64 / TRAIN_STEPS_PER_S.iter().find(|(b, _)| b == a).map_or(850.0, |(_, r)| *r))
+        .map(|(a, _)| spec.train_steps as f64 / train_steps_per_s(*a))
         .sum();
     let total = episodes + training;
     let text = format!(

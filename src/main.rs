@@ -843,10 +843,8 @@ fn cmd_audit(
         let road2 = road.clone();
         Some(std::sync::Arc::new(move |s: &crosswalk::curation::Step| {
             let mut policy = policy::from_spec(&spec, client.as_ref()).map_err(|e| e.to_string())?;
-            let examples: Vec<crosswalk::prompt::Example> = match (&memory, s.obs.memory_features()) {
-                (Some(m), Some(f)) => m.retrieve(f).iter().map(|r| r.example()).collect(),
-                _ => vec![],
-            };
+            let examples: Vec<crosswalk::prompt::Example> =
+                memory.as_ref().map(|m| m.retrieve_at(&s.obs)).unwrap_or_default().iter().map(|r| r.example()).collect();
             let prompt = prompts
                 .render(
                     &s.obs,

@@ -6,7 +6,8 @@
 //!   few-shot examples, the scene and the instruction (`system.j2`, `scene.j2`,
 //!   `fewshot.j2`, `instruction.j2`).
 //! - `chat`: the system message, each example as a user turn (its scene) and an assistant
-//!   turn (its answer), nearest first, then the scene as the last user turn.
+//!   turn (its answer), in the layout's `example_order`, then the scene as the last user
+//!   turn.
 //! - `completion`: one text for base models without a chat template.
 //!
 //! Static text comes first and the scene last, so a server's prompt cache can reuse what
@@ -18,9 +19,6 @@ use crate::observe::{Features, Observation, TTC_CAP};
 use minijinja::{Environment, UndefinedBehavior};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// The templates of the reference layout (used when a folder has no `reference.toml`).
-pub const TEMPLATES: [&str; 4] = ["system.j2", "scene.j2", "instruction.j2", "fewshot.j2"];
 
 /// The layout the program uses unless told otherwise: `completion` for the local base
 /// model gemma3-270m (no chat template of its own), `chat` for every other model.
@@ -60,7 +58,6 @@ impl AnswerForm {
     }
 }
 
-/// How the parts of a prompt are put together.
 /// Where the nearest example goes among the examples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -71,6 +68,7 @@ pub enum ExampleOrder {
     NearestLast,
 }
 
+/// How the parts of a prompt are put together.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Form {
@@ -92,7 +90,7 @@ pub enum SceneInput {
     Features,
 }
 
-/// An example shown when nothing is retrieved (no pedestrian in sight, or no memory).
+/// An example shown when nothing is retrieved (no pedestrian crossing ahead, or no memory).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DefaultExample {
@@ -146,24 +144,11 @@ fn default_entry_scene() -> String {
 }
 
 impl Layout {
-    /// The reference layout: today's four templates, inline examples, reasoning+action.
+    /// The reference layout: today's four templates, inline examples, reasoning+action —
+    /// the shipped `prompts/reference.toml`, built in so that a folder of the four templates
+    /// without it still loads.
     pub fn reference() -> Layout {
-        Layout {
-            description: "The reference system's prompt: rules, inline examples with their reasoning, the full scene.".into(),
-            form: Form::Inline,
-            answer: AnswerForm::ReasoningAction,
-            reasoning_max_chars: None,
-            scene_input: SceneInput::Observation,
-            example_order: ExampleOrder::NearestFirst,
-            system: "system.j2".into(),
-            scene: "scene.j2".into(),
-            entry_scene: default_entry_scene(),
-            fewshot: Some("fewshot.j2".into()),
-            instruction: Some("instruction.j2".into()),
-            example_answer: None,
-            completion: None,
-            default_examples: vec![],
-        }
+        toml::from_str(include_str!("../prompts/reference.toml")).expect("prompts/reference.toml is a valid layout")
     }
 
     fn templates(&self) -> Vec<&str> {
@@ -322,14 +307,17 @@ struct ParkedCtx<'a> {
     gap: String,
 }
 
-fn f1(v: f64) -> String {
-    // Avoid "-0.0" in prompts.
-    let s = format!("{v:.1}");
-    if s == "-0.0" {
-        "0.0".into()
-    } else {
-        s
+/// `v` with `decimals` decimals, never "-0" or "-0.0" in a prompt.
+fn fixed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
     }
+}
+
+fn f1(v: f64) -> String {
+    fixed(v, 1)
 }
 
 #[derive(Serialize)]
@@ -346,14 +334,9 @@ struct FocusCtx {
     ttc: String,
 }
 
-/// Whole metres for distances (digits cost tokens), one decimal for speeds and TTC.
+/// Whole numbers where a decimal is not worth its tokens (a digit is a token).
 fn f0(v: f64) -> String {
-    let s = format!("{v:.0}");
-    if s == "-0" {
-        "0".into()
-    } else {
-        s
-    }
+    fixed(v, 0)
 }
 
 /// The feature-scene context: the critical pedestrian (if any), the ego's speed, the limit.
@@ -430,11 +413,6 @@ impl PromptSet {
         set.render(&sample_observation(), (1, 3), "check", 0.5, &[sample_example()])?;
         set.render(&sample_observation(), (1, 3), "check", 0.5, &[])?;
         Ok(set)
-    }
-
-    /// The templates' folder and layout, as recorded in results.
-    pub fn describe(&self) -> String {
-        format!("{} (layout {})", self.dir.display(), self.layout_name)
     }
 
     fn render_one(&self, name: &str, ctx: minijinja::Value) -> Result<String, PromptError> {
@@ -521,8 +499,8 @@ impl PromptSet {
                 Ok(Prompt { user: format!("{fewshot}{scene}\n{instruction}").trim().to_string(), layout, ..base })
             }
             Form::Chat | Form::Completion => {
-                // The retrieved examples, nearest first; or, when nothing was retrieved, the
-                // layout's defaults (no pedestrian in sight, at their speeds).
+                // The retrieved examples in the layout's order; or, when nothing was
+                // retrieved, the layout's defaults (no pedestrian crossing, at their speeds).
                 let mut turns = Vec::new();
                 for e in examples {
                     turns.push(Turn {
@@ -701,7 +679,7 @@ mod tests {
     #[test]
     fn broken_template_is_a_clear_error() {
         let dir = tempfile::tempdir().unwrap();
-        for name in TEMPLATES {
+        for name in Layout::reference().templates() {
             std::fs::copy(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/prompts")).join(name), dir.path().join(name)).unwrap();
         }
         std::fs::write(dir.path().join("scene.j2"), "Ego {{ ego.x }\n").unwrap();

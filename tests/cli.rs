@@ -255,25 +255,9 @@ fn experiments_quick_writes_the_table_and_plots() {
     let cache = dir.path().join("cache");
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n", cache.display())).unwrap();
-    let o = run(
-        &[
-            "experiments",
-            "--quick",
-            "--train-steps",
-            "300",
-            "--seeds",
-            "3",
-            "--llm-seeds",
-            "1",
-            "--llm-decisions",
-            "2",
-            "--out",
-            "ex",
-            "--config",
-            cfg.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
+    // One small grid, run whole here and in two shards below.
+    let grid = ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--config", cfg.to_str().unwrap()];
+    let o = run(&[&grid[..], &["--train-steps", "300", "--out", "ex"]].concat(), dir.path());
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}{err}");
     let ex = dir.path().join("ex");
@@ -316,25 +300,9 @@ fn experiments_quick_writes_the_table_and_plots() {
 
     // The same grid in two shards (sharing the trained weights and, read-only, the
     // response cache), merged: the same table, CSV and plots.
-    let grid = [
-        "experiments",
-        "--quick",
-        "--seeds",
-        "3",
-        "--llm-seeds",
-        "1",
-        "--llm-decisions",
-        "2",
-        "--weights",
-        "ex/weights",
-        "--out",
-        "exs",
-        "--config",
-        cfg.to_str().unwrap(),
-    ];
     for i in 0..2 {
         let shard = format!("{i}/2");
-        let o = run(&[&grid[..], &["--shard", &shard]].concat(), dir.path());
+        let o = run(&[&grid[..], &["--weights", "ex/weights", "--out", "exs", "--shard", &shard]].concat(), dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         assert!(out.contains(&format!("shard {shard} written to")), "{out}");

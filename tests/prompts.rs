@@ -2,7 +2,7 @@
 //! shipped bank retrieves for it, and snapshot-tested as the model receives them (the
 //! request body) and as an operator reads them (`Prompt::full`).
 
-use crosswalk::llm::{openai, ApiKind, ChatRequest, Endpoint, LlmParams};
+use crosswalk::llm::{openai, ApiKind, Endpoint, LlmParams};
 use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
 use crosswalk::observe::snapshot;
 use crosswalk::prompt::{AnswerForm, Example, Prompt, PromptSet};
@@ -34,7 +34,7 @@ fn render(layout: &str, ped: bool) -> Prompt {
 
 fn body(p: &Prompt) -> String {
     let ep = Endpoint { kind: ApiKind::OpenAi, url: "http://h".into(), model: "m".into(), llama_cpp: true };
-    serde_json::to_string_pretty(&openai::body(&ep, &LlmParams::default(), &ChatRequest::from(p))).unwrap()
+    serde_json::to_string_pretty(&openai::body(&ep, &LlmParams::default(), p)).unwrap()
 }
 
 #[test]

@@ -68,10 +68,7 @@ pub fn run(
                 to_ui(Event::Thinking);
                 let obs = ep.observe();
                 let unseen = ep.unseen();
-                let retrieved = match (&memory, obs.memory_features()) {
-                    (Some(m), Some(f)) => m.lock().map(|b| b.retrieve(f)).unwrap_or_default(),
-                    _ => vec![],
-                };
+                let retrieved = memory.as_ref().and_then(|m| m.lock().ok().map(|b| b.retrieve_at(&obs))).unwrap_or_default();
                 let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
                 let neighbours: Vec<Neighbour> = retrieved.iter().map(|r| r.neighbour()).collect();
                 let prompt = ep.prompt(&spec.prompts, &obs, &examples).map_err(|e| e.to_string())?;

@@ -224,36 +224,9 @@ impl Default for LlmParams {
     }
 }
 
-/// One request: a prompt as the layout assembled it.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct ChatRequest {
-    pub system: String,
-    pub user: String,
-    /// Few-shot examples as (user, assistant) turns before `user`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub turns: Vec<crate::prompt::Turn>,
-    /// A completion layout's text: sent to the completion endpoint instead of the chat.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub completion: Option<String>,
-    #[serde(default)]
-    pub answer: crate::prompt::AnswerForm,
-    /// The layout's bound on the reasoning (None: the client's `reasoning_max_chars`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reasoning_max_chars: Option<u32>,
-}
-
-impl From<&crate::prompt::Prompt> for ChatRequest {
-    fn from(p: &crate::prompt::Prompt) -> ChatRequest {
-        ChatRequest {
-            system: p.system.clone(),
-            user: p.user.clone(),
-            turns: p.turns.clone(),
-            completion: p.completion.clone(),
-            answer: p.answer,
-            reasoning_max_chars: p.reasoning_max_chars,
-        }
-    }
-}
+/// One request: the prompt as the layout assembled it (system, example turns, user or
+/// completion text, answer form). The API clients read it; the response cache keys on it.
+pub type ChatRequest = crate::prompt::Prompt;
 
 impl ChatRequest {
     /// The chat messages, as both APIs take them: system, the example turns, the user.

@@ -56,6 +56,12 @@ pub trait Retriever: Sync {
     /// The k nearest retrievable entries to `features`, nearest first.
     fn retrieve(&self, features: &Features) -> Vec<Retrieved>;
     fn info(&self) -> BankInfo;
+
+    /// The neighbours of a decision step: the k nearest while a pedestrian interaction is
+    /// under way, none otherwise (`Observation::memory_features`).
+    fn retrieve_at(&self, obs: &crate::observe::Observation) -> Vec<Retrieved> {
+        obs.memory_features().map(|f| self.retrieve(f)).unwrap_or_default()
+    }
 }
 
 /// A synthetic entry with features spread over the normalised ranges.

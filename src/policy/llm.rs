@@ -49,7 +49,7 @@ impl Policy for LlmPolicy {
     }
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
-        let req = ChatRequest::from(input.prompt);
+        let req = input.prompt.clone();
         let (tx, rx) = tokio::sync::oneshot::channel();
         let client = self.client.clone();
         self.client.runtime().spawn(async move {
