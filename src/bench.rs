@@ -2,6 +2,7 @@
 //! the non-LLM work of one decision (observe + features + prompt + parse + plan).
 
 use crate::config::Config;
+use crate::decide::DecisionStep;
 use crate::episode::Episode;
 use crate::observe::{observe, ObserveInput};
 use crate::parser::parse;
@@ -114,8 +115,8 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
         }
     }
     let ep = Episode::new(config, scenario, 1, &road);
-    let lanes = road.road_lane_range();
-    let horizon = ep.horizon();
+    let decide = DecisionStep::new(config, prompts, None, &road);
+    let horizon = decide.horizon();
     let mut planner = ep.planner.clone();
     let t = Instant::now();
     let mut n = 0u64;
@@ -133,7 +134,7 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
                 vehicles: &s.vehicles,
                 parked: &ep.instance.parked,
             });
-            let prompt = prompts.render(&obs, lanes, &config.episode.instruction, horizon, &[]).expect("renders");
+            let prompt = decide.render(&obs, &[]).expect("renders");
             let parsed = parse(&s.raw);
             planner.ego = s.ego;
             planner.apply(parsed.action, horizon);
@@ -180,7 +181,7 @@ pub fn llm_figures(
     decisions: u32,
     concurrencies: &[usize],
     progress: &mut dyn FnMut(&str),
-) -> Result<LlmFigures, String> {
+) -> crate::error::Result<LlmFigures> {
     use crate::batch::{run_batch, BatchSpec};
     use crate::episode::{run_episode, RunContext};
     use crate::policy::LlmPolicy;
@@ -193,16 +194,13 @@ pub fn llm_figures(
         let road = sim.road().clone();
         let mut ep = Episode::new(config, scenario, seed, &road);
         let _ = ep.start(&mut sim);
-        let expert = Expert::default();
+        let mut expert = Expert::default();
+        let decide = DecisionStep::new(config, prompts, memory, &road);
         while reqs.len() < calls {
             if ep.decision_due() {
-                let obs = ep.observe();
-                let examples: Vec<crate::prompt::Example> =
-                    memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default().iter().map(|r| r.example()).collect();
-                let p = ep.prompt(prompts, &obs, &examples).map_err(|e| e.to_string())?;
-                reqs.push(p);
-                let (action, reasoning) = expert.choose(&obs, &road);
-                ep.apply(&parse(&crate::policy::answer(&reasoning, action)), None);
+                let d = decide.ask(&mut expert, ep.decisions, ep.observe(), vec![])?.wait();
+                ep.apply(&d.parsed, None);
+                reqs.push(d.prompt);
             }
             if !matches!(ep.advance(&mut sim), Ok(None)) {
                 break;
@@ -218,7 +216,7 @@ pub fn llm_figures(
         progress(&format!("latency: call {}/{}", i + 1, reqs.len()));
         let c = client.runtime().block_on(client.complete(r));
         lat.push(c.latency.as_secs_f64());
-        let resp = c.result.map_err(|e| format!("call {}: {e}", i + 1))?;
+        let resp = crate::error::Context::with_context(c.result, || format!("call {}", i + 1))?;
         let reused = resp.cached_tokens.unwrap_or(0) as f64;
         new_tokens += resp.prompt_tokens.unwrap_or(0) as f64 - reused;
         reused_tokens += reused;
@@ -246,8 +244,8 @@ pub fn llm_figures(
         let t = Instant::now();
         let done: u64 = if n == 0 {
             let ctx = RunContext { config: &c, prompts, scenario, memory };
-            let mut sim = SumoSim::launch(&c, net_dir, false).map_err(|e| e.to_string())?;
-            let r = run_episode(&ctx, 1, &mut sim, &mut LlmPolicy::new(client.clone()), &mut NullRecorder).map_err(|e| e.to_string())?;
+            let mut sim = SumoSim::launch(&c, net_dir, false)?;
+            let r = run_episode(&ctx, 1, &mut sim, &mut LlmPolicy::new(client.clone()), &mut NullRecorder)?;
             r.metrics.decisions as u64
         } else {
             let seeds: Vec<u64> = (1..=4).collect();
@@ -265,7 +263,7 @@ pub fn llm_figures(
             };
             let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
             let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crate::policy::Policy>);
-            let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {}).map_err(|e| e.to_string())?;
+            let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {})?;
             rows.iter().filter_map(|r| r.metrics.as_ref()).map(|m| m.decisions as u64).sum()
         };
         rates.push((label, done, t.elapsed().as_secs_f64()));
@@ -332,10 +330,10 @@ pub fn memory_figures(
     large: usize,
     work: &Path,
     progress: &mut dyn FnMut(&str),
-) -> Result<MemoryFigures, String> {
+) -> crate::error::Result<MemoryFigures> {
     use crate::memory::{jsonl, synthetic, Bank, Index};
     let queries: Vec<crate::observe::Features> = (0..20_000).map(|i| synthetic(i, 99, cfg).features).collect();
-    let (_, entries) = jsonl::read(small).map_err(|e| e.to_string())?;
+    let (_, entries) = jsonl::read(small)?;
     let mut index = Index::new(cfg);
     for e in &entries {
         index.insert(&e.id, &e.features);
@@ -353,12 +351,12 @@ pub fn memory_figures(
     progress("timing durable inserts");
     let small_dir = work.join("insert-bank");
     let _ = std::fs::remove_dir_all(&small_dir);
-    let mut bank = Bank::create(&small_dir, "bench", &Default::default(), cfg).map_err(|e| e.to_string())?;
+    let mut bank = Bank::create(&small_dir, "bench", &Default::default(), cfg)?;
     let mut lat = Vec::new();
     for i in 0..300 {
         let e = synthetic(i, 7, cfg);
         let t = Instant::now();
-        bank.insert(&e).map_err(|e| e.to_string())?;
+        bank.insert(&e)?;
         lat.push(t.elapsed().as_secs_f64() * 1e6);
     }
     drop(bank);
@@ -368,22 +366,22 @@ pub fn memory_figures(
     let _ = std::fs::remove_dir_all(&big_dir);
     let t = Instant::now();
     {
-        let mut bank = Bank::create(&big_dir, "bench-large", &Default::default(), cfg).map_err(|e| e.to_string())?;
+        let mut bank = Bank::create(&big_dir, "bench-large", &Default::default(), cfg)?;
         let mut chunk = Vec::with_capacity(10_000);
         for i in 0..large as u64 {
             chunk.push(synthetic(i, 1, cfg));
             if chunk.len() == 10_000 {
-                bank.insert_unsynced_batch(&chunk).map_err(|e| e.to_string())?;
+                bank.insert_unsynced_batch(&chunk)?;
                 chunk.clear();
             }
         }
-        bank.insert_unsynced_batch(&chunk).map_err(|e| e.to_string())?;
-        bank.flush().map_err(|e| e.to_string())?;
+        bank.insert_unsynced_batch(&chunk)?;
+        bank.flush()?;
     }
     let large_bank_write_s = t.elapsed().as_secs_f64();
     progress("opening it");
     let t = Instant::now();
-    let mut bank = Bank::open(&big_dir, cfg).map_err(|e| e.to_string())?;
+    let mut bank = Bank::open(&big_dir, cfg)?;
     let large_bank_open_s = t.elapsed().as_secs_f64();
     let n = bank.len();
     // The curation screen's status count: one scan on first use, then kept by the writes.
@@ -391,16 +389,16 @@ pub fn memory_figures(
     let live = bank.live_len();
     let large_live_first_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    bank.insert(&synthetic(large as u64 + 1, 1, cfg)).map_err(|e| e.to_string())?;
+    bank.insert(&synthetic(large as u64 + 1, 1, cfg))?;
     if bank.live_len() != live + 1 {
-        return Err(format!("the live count went from {live} to {} after one store", bank.live_len()));
+        return Err(crate::error::Error::failure(format!("the live count went from {live} to {} after one store", bank.live_len())));
     }
     let large_store_and_count_us = t.elapsed().as_secs_f64() * 1e6;
     drop(bank);
-    let bank = Bank::open(&big_dir, cfg).map_err(|e| e.to_string())?;
+    let bank = Bank::open(&big_dir, cfg)?;
     let t = Instant::now();
     if bank.live_len() != live + 1 {
-        return Err(format!("the live count read back as {}, not {}", bank.live_len(), live + 1));
+        return Err(crate::error::Error::failure(format!("the live count read back as {}, not {}", bank.live_len(), live + 1)));
     }
     let large_live_reopened_us = t.elapsed().as_secs_f64() * 1e6;
     drop(bank);
@@ -408,7 +406,7 @@ pub fn memory_figures(
     let _ = std::fs::remove_dir_all(&big_dir);
     let _ = std::fs::remove_dir_all(&small_dir);
     if n != large {
-        return Err(format!("the large bank reopened with {n} entries, not {large}"));
+        return Err(crate::error::Error::failure(format!("the large bank reopened with {n} entries, not {large}")));
     }
     Ok(MemoryFigures {
         small_entries: entries.len(),

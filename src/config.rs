@@ -140,6 +140,13 @@ pub enum ConfigError {
     Invalid { path: String, field: String, message: String },
 }
 
+/// A config file the user gave.
+impl crate::error::Classify for ConfigError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
+}
+
 /// 1-based line and column of a byte offset.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
@@ -192,7 +199,7 @@ impl Config {
             return bad("ego.start_speed", "must be within [0, speed_limit]");
         }
         if let Err(m) = self.memory.validate() {
-            return Err(ConfigError::Invalid { path: path.into(), field: "memory".into(), message: m });
+            return Err(ConfigError::Invalid { path: path.into(), field: "memory".into(), message: m.0 });
         }
         if !(self.sumo.io_timeout > 0.0 && self.sumo.connect_timeout > 0.0) {
             return bad("sumo.io_timeout/connect_timeout", "must be positive");

@@ -5,17 +5,18 @@
 
 use crate::action::Action;
 use crate::config::Config;
+use crate::decide::{Answered, Asked, DecisionError, DecisionStep};
+use crate::error::{Classify, Kind};
 use crate::memory::Retriever;
 use crate::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
 use crate::observe::{ego_rect, observe, parked_rect, vehicle_rect, Observation, ObserveInput};
-use crate::parser::{parse, ParseStatus, Parsed};
+use crate::parser::{ParseStatus, Parsed};
 use crate::planner::Planner;
-use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
-use crate::prompt::{Example, Prompt, PromptError, PromptSet};
+use crate::policy::{Policy, PolicyError};
+use crate::prompt::{PromptError, PromptSet};
+use crate::record::unix_ms;
 use crate::scenario::{PedestrianActor, Scenario, ScenarioInstance};
-use crate::session::{
-    unix_ms, Decision, DecisionWall, Header, HeaderWall, Neighbour, Record, Recorder, Summary, SummaryWall, SCHEMA_VERSION,
-};
+use crate::session::{Header, HeaderWall, Record, Recorder, Summary, SummaryWall, SCHEMA_VERSION};
 use crate::sim::{EpisodeStart, SimError, Simulator};
 use crate::world::{Pedestrian, Road, Vehicle};
 use nalgebra::Vector2;
@@ -31,6 +32,26 @@ pub enum EpisodeError {
     Prompt(#[from] PromptError),
     #[error("cannot write the session: {0}")]
     Record(#[from] std::io::Error),
+}
+
+impl From<DecisionError> for EpisodeError {
+    fn from(e: DecisionError) -> EpisodeError {
+        match e {
+            DecisionError::Policy(e) => EpisodeError::Policy(e),
+            DecisionError::Prompt(e) => EpisodeError::Prompt(e),
+        }
+    }
+}
+
+impl Classify for EpisodeError {
+    fn kind(&self) -> Kind {
+        match self {
+            EpisodeError::Sim(e) => e.kind(),
+            EpisodeError::Policy(e) => e.kind(),
+            EpisodeError::Prompt(e) => e.kind(),
+            EpisodeError::Record(_) => Kind::Failure,
+        }
+    }
 }
 
 /// Farther than this from where we put it, SUMO did not place the ego as asked.
@@ -122,10 +143,6 @@ impl<'a> Episode<'a> {
     /// vehicle), as they truly are.
     pub fn unseen(&self) -> Vec<Pedestrian> {
         crate::observe::unseen(&self.observe_input(&self.pedestrians()))
-    }
-
-    pub fn prompt(&self, prompts: &PromptSet, obs: &Observation, examples: &[Example]) -> Result<Prompt, PromptError> {
-        prompts.render(obs, self.road.road_lane_range(), &self.config.episode.instruction, self.horizon(), examples)
     }
 
     /// Apply a decision: the planner holds the action over the horizon.
@@ -229,11 +246,6 @@ pub struct RunContext<'a> {
     pub memory: Option<&'a dyn Retriever>,
 }
 
-/// Why a decision fell back: the policy's own failure, or no action in its answer.
-pub fn fallback_cause(parsed: &Parsed, proposal: &Proposal) -> Option<String> {
-    (parsed.status == ParseStatus::Fallback).then(|| proposal.failure.as_ref().map_or("no_action".to_string(), |f| f.cause.clone()))
-}
-
 /// The session header of an episode about to start.
 pub fn header(ctx: &RunContext, ep: &Episode, policy: &dyn Policy, pipelined: bool, sim: &dyn Simulator) -> Header {
     let seed = ep.instance.seed;
@@ -254,18 +266,6 @@ pub fn header(ctx: &RunContext, ep: &Episode, policy: &dyn Policy, pipelined: bo
             simulator: sim.describe(),
         },
     }
-}
-
-/// A request whose answer has not been applied yet.
-struct Requested {
-    /// Time spent in the policy's request call (a synchronous policy decides there).
-    request_ms: f64,
-    index: u32,
-    obs: Observation,
-    unseen: Vec<Pedestrian>,
-    prompt: Prompt,
-    neighbours: Vec<Neighbour>,
-    pending: Pending,
 }
 
 /// Run one episode to its end, recording header, decisions and summary. A simulator or
@@ -292,47 +292,22 @@ pub fn run_episode(
         let pipelined = ctx.config.episode.pipeline.unwrap_or_else(|| policy.pipelined());
         recorder.record(&Record::Header(Box::new(header(ctx, &ep, policy, pipelined, sim))))?;
         ep.start(sim)?;
-        let mut in_flight: Option<Requested> = None;
+        let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
+        let mut in_flight: Option<Asked> = None;
         let mut requests = 0u32;
         loop {
             if ep.decision_due() {
                 if ctx.config.episode.max_decisions.is_some_and(|n| ep.decisions >= n) {
                     return Ok(Outcome::Truncated);
                 }
-                let obs = ep.observe();
-                let retrieved = ctx.memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default();
-                let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
-                let neighbours = retrieved.iter().map(|r| r.neighbour()).collect();
-                let prompt = ep.prompt(ctx.prompts, &obs, &examples)?;
-                let t_request = Instant::now();
-                let pending = policy.request(&DecisionInput {
-                    index: requests,
-                    obs: &obs,
-                    prompt: &prompt,
-                    examples: &examples,
-                    road: &road,
-                    horizon: ep.horizon(),
-                })?;
-                let request_ms = t_request.elapsed().as_secs_f64() * 1e3;
-                let now = Requested { request_ms, index: requests, obs, unseen: ep.unseen(), prompt, neighbours, pending };
+                let now = decide.ask(policy, requests, ep.observe(), ep.unseen())?;
                 requests += 1;
                 let due = if pipelined { in_flight.replace(now) } else { Some(now) };
-                if let Some(Requested { request_ms, index, obs, unseen, prompt, neighbours, pending }) = due {
-                    let t = Instant::now();
-                    let mut proposal = pending.wait();
-                    let waited_ms = t.elapsed().as_secs_f64() * 1e3;
-                    proposal.latency_ms = Some(proposal.latency_ms.unwrap_or(request_ms + waited_ms));
-                    let parsed = parse(&proposal.raw);
-                    let cause = fallback_cause(&parsed, &proposal);
-                    stats.latencies_ms.push(proposal.latency_ms.unwrap_or(waited_ms));
-                    stats.waited_ms.push(waited_ms);
-                    stats.prompt_tokens.extend(proposal.prompt_tokens);
-                    stats.completion_tokens.extend(proposal.completion_tokens);
-                    stats.cache_hits += proposal.cached as u32;
-                    let record =
-                        decision_record(&ep, (index, obs, unseen, prompt, neighbours), &proposal, &parsed, cause.clone(), waited_ms);
-                    recorder.record(&Record::Decision(Box::new(record)))?;
-                    ep.apply(&parsed, cause.as_deref());
+                if let Some(asked) = due {
+                    let d = asked.wait();
+                    stats.add(&d);
+                    recorder.record(&Record::Decision(Box::new(d.record(ep.step, ep.planner.targets))))?;
+                    ep.apply(&d.parsed, d.fallback_cause.as_deref());
                 }
             }
             if let Some(outcome) = ep.advance(sim)? {
@@ -358,46 +333,14 @@ pub fn run_episode(
     }
 }
 
-pub fn decision_record(
-    ep: &Episode,
-    (index, obs, unseen, prompt, neighbours): (u32, Observation, Vec<Pedestrian>, Prompt, Vec<Neighbour>),
-    proposal: &Proposal,
-    parsed: &Parsed,
-    fallback_cause: Option<String>,
-    waited_ms: f64,
-) -> Decision {
-    Decision {
-        index,
-        step: obs.step,
-        applied_step: ep.step,
-        time: obs.time,
-        ego: obs.ego,
-        ego_lane: obs.ego_lane,
-        targets: ep.planner.targets,
-        pedestrians: obs.pedestrians,
-        vehicles: obs.vehicles,
-        parked: obs.parked,
-        unseen,
-        features: obs.features,
-        neighbours,
-        prompt,
-        raw_output: proposal.raw.clone(),
-        failure: proposal.failure.clone(),
-        prompt_tokens: proposal.prompt_tokens,
-        completion_tokens: proposal.completion_tokens,
-        action: parsed.action,
-        parse_status: parsed.status,
-        parse_rule: parsed.rule,
-        reasoning: parsed.reasoning.clone(),
-        inconsistent: parsed.inconsistent,
-        fallback_cause,
-        wall: DecisionWall {
-            latency_ms: proposal.latency_ms.unwrap_or(waited_ms),
-            waited_ms,
-            cached: proposal.cached,
-            prompt_cached_tokens: proposal.cached_tokens,
-            unix_ms: unix_ms(),
-        },
+impl PolicyStats {
+    /// Count one answered decision.
+    fn add(&mut self, d: &Answered) {
+        self.latencies_ms.push(d.latency_ms());
+        self.waited_ms.push(d.waited_ms);
+        self.prompt_tokens.extend(d.proposal.prompt_tokens);
+        self.completion_tokens.extend(d.proposal.completion_tokens);
+        self.cache_hits += d.proposal.cached as u32;
     }
 }
 

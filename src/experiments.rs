@@ -5,13 +5,16 @@
 
 use crate::batch::{run_batch, BatchSpec, Launch, MakePolicy};
 use crate::config::Config;
-use crate::learn::{agent, env::LearnEnv, net::Algo};
+use crate::error::{BadInput, Context, Error};
+use crate::learn::net::Algo;
 use crate::memory::{JsonlBank, Retriever};
 use crate::prompt::PromptSet;
 use crate::report::{aggregate, EpisodeRow};
 use crate::scenario::Catalog;
 use crate::session::{MemoryRecorder, Record};
+use crate::shard::MergeError;
 use crate::sim::Simulator;
+use crate::train::{agent, env::LearnEnv};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -277,7 +280,7 @@ pub fn ensure_weights(
     catalog: &Catalog,
     sim: &mut dyn Simulator,
     progress: &mut dyn FnMut(&str),
-) -> Result<(), String> {
+) -> Result<(), Error> {
     for (algo, scenario) in BASELINES {
         let path = weights_path(&spec.weights, algo, scenario);
         if has_weights(&path) {
@@ -285,11 +288,12 @@ pub fn ensure_weights(
             continue;
         }
         progress(&format!("training {} on {scenario} ({} steps)", algo.name(), spec.train_steps));
-        let sc = catalog.resolve(scenario).map_err(|e| e.to_string())?;
+        let sc = catalog.resolve(scenario)?;
         let mut env = LearnEnv::new(config, &sc, sim.road().clone());
         let (net, _) = agent::train(&agent::TrainSpec::new(algo, spec.train_steps), &mut env, sim, &mut |_, _| {})?;
-        std::fs::create_dir_all(path.parent().unwrap_or(Path::new("."))).map_err(|e| e.to_string())?;
-        net.save(&path).map_err(|e| e.to_string())?;
+        std::fs::create_dir_all(path.parent().unwrap_or(Path::new(".")))
+            .with_context(|| format!("cannot create the folder of {}", path.display()))?;
+        net.save(&path).map_err(|e| Error::failure(format!("cannot save {}: {e}", path.display())))?;
     }
     Ok(())
 }
@@ -416,7 +420,7 @@ pub fn run_cells(
     make_policy: &MakePolicy,
     grid: &mut GridProgress,
     progress: &mut dyn FnMut(&str),
-) -> Result<Vec<CellResult>, String> {
+) -> Result<Vec<CellResult>, Error> {
     let mut out = Vec::new();
     for p in planned {
         let cell = &p.cell;
@@ -427,10 +431,10 @@ pub fn run_cells(
             continue;
         }
         let bank = match cell.memory {
-            Some(b) => Some(JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &cfg.memory).map_err(|e| e.to_string())?),
+            Some(b) => Some(JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &cfg.memory)?),
             None => None,
         };
-        let scenario = catalog.resolve(cell.scenario).map_err(|e| e.to_string())?;
+        let scenario = catalog.resolve(cell.scenario)?;
         progress(&format!("Exp {} · {} · {} ({owned} episodes)", cell.experiment, cell.condition, cell.scenario));
         let scenarios = [scenario];
         let policies = [cell.policy.clone()];
@@ -451,8 +455,7 @@ pub fn run_cells(
                 // Model episodes take a minute each: say each one.
                 progress(&format!("  seed {} {}: {}", row.seed, row.outcome.label(), grid.line()));
             }
-        })
-        .map_err(|e| e.to_string())?;
+        })?;
         if !model {
             progress(&format!("  {}", grid.line()));
         }
@@ -462,27 +465,27 @@ pub fn run_cells(
 }
 
 /// Put shard rows back into their cells (rows must cover the whole plan).
-pub fn regroup(planned: &[Planned], rows: Vec<EpisodeRow>) -> Result<Vec<CellResult>, String> {
+pub fn regroup(planned: &[Planned], rows: Vec<EpisodeRow>) -> Result<Vec<CellResult>, MergeError> {
     let mut results: Vec<CellResult> =
         planned.iter().map(|p| CellResult { cell: p.cell.clone(), index: p.index, rows: Vec::new() }).collect();
     for r in rows {
         let p = planned
             .iter()
             .find(|p| (p.first_index..p.first_index + p.seeds.len()).contains(&r.index))
-            .ok_or_else(|| format!("row {} ({} {} seed {}) is outside the plan", r.index, r.scenario, r.policy, r.seed))?;
+            .ok_or_else(|| MergeError(format!("row {} ({} {} seed {}) is outside the plan", r.index, r.scenario, r.policy, r.seed)))?;
         results[p.index].rows.push(r);
     }
     for (p, res) in planned.iter().zip(&mut results) {
         res.rows.sort_by_key(|r| r.index);
         if res.rows.len() != p.seeds.len() {
-            return Err(format!(
+            return Err(MergeError(format!(
                 "cell {} ({}, {}): {} of {} episodes",
                 p.index,
                 p.cell.condition,
                 p.cell.scenario,
                 res.rows.len(),
                 p.seeds.len()
-            ));
+            )));
         }
     }
     Ok(results)
@@ -505,8 +508,8 @@ pub fn write_outputs(
     trajectories: &[Trajectory],
     seeds: usize,
     llm_seeds: usize,
-) -> Result<String, String> {
-    let md = write_tables(out, results, seeds, llm_seeds).map_err(|e| format!("cannot write tables into {}: {e}", out.display()))?;
+) -> Result<String, Error> {
+    let md = write_tables(out, results, seeds, llm_seeds).with_context(|| format!("cannot write tables into {}", out.display()))?;
     plot_metric(&out.join("min_distance.svg"), results, "Minimum pedestrian distance per episode", &|m| m.min_ped_distance)?;
     plot_metric(&out.join("min_lateral.svg"), results, "Minimum lateral clearance per episode", &|m| m.min_lateral)?;
     let runs: Vec<(String, Vec<Record>)> = trajectories.iter().map(|t| (t.label.clone(), t.records.clone())).collect();
@@ -648,7 +651,7 @@ pub fn plot_metric(
     results: &[CellResult],
     title: &str,
     f: &dyn Fn(&crate::metrics::EpisodeMetrics) -> Option<f64>,
-) -> Result<(), String> {
+) -> Result<(), Error> {
     use plotters::prelude::*;
     let points: Vec<(usize, f64)> = results
         .iter()
@@ -657,21 +660,21 @@ pub fn plot_metric(
         .collect();
     let (lo, hi) = points.iter().fold((0.0f64, 1.0f64), |(a, b), (_, v)| (a.min(*v), b.max(*v)));
     let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.fill(&WHITE).map_err(Error::failure)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(50)
         .build_cartesian_2d(-0.5f64..(results.len() as f64 - 0.5).max(0.5), (lo - 0.5)..(hi + 0.5))
-        .map_err(|e| e.to_string())?;
+        .map_err(Error::failure)?;
     chart
         .configure_mesh()
         .x_desc("condition (row of table.md)")
         .y_desc("metres")
         .x_label_formatter(&|x| format!("{}", x.round() as i64 + 1))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(Error::failure)?;
     chart
         .draw_series(
             points
@@ -679,23 +682,23 @@ pub fn plot_metric(
                 .enumerate()
                 .map(|(j, (i, v))| Circle::new((*i as f64 + ((j % 7) as f64 - 3.0) * 0.03, *v), 3, BLUE.mix(0.6).filled())),
         )
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+        .map_err(Error::failure)?;
+    root.present().map_err(Error::failure)
 }
 
 /// Ego and pedestrian trajectories (decision steps) of one seed, per policy.
-pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<(), String> {
+pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<(), Error> {
     use plotters::prelude::*;
     let root = SVGBackend::new(path, (1000, 400)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    root.fill(&WHITE).map_err(Error::failure)?;
     let mut chart = ChartBuilder::on(&root)
         .caption("Trajectories (seed 1, single crossing)", ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
         .build_cartesian_2d(0f64..200f64, -7f64..7f64)
-        .map_err(|e| e.to_string())?;
-    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(|e| e.to_string())?;
+        .map_err(Error::failure)?;
+    chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(Error::failure)?;
     let colours = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
     for (i, (label, records)) in runs.iter().enumerate() {
         let colour = colours[i % colours.len()];
@@ -703,7 +706,7 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
             records.iter().filter_map(|r| if let Record::Decision(d) = r { Some((d.ego.x, d.ego.y)) } else { None }).collect();
         chart
             .draw_series(LineSeries::new(ego, colour.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .map_err(Error::failure)?
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         let peds: Vec<(f64, f64)> = records
@@ -713,10 +716,10 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
             )
             .flatten()
             .collect();
-        chart.draw_series(peds.iter().map(|p| Circle::new(*p, 2, colour.mix(0.4).filled()))).map_err(|e| e.to_string())?;
+        chart.draw_series(peds.iter().map(|p| Circle::new(*p, 2, colour.mix(0.4).filled()))).map_err(Error::failure)?;
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(Error::failure)?;
+    root.present().map_err(Error::failure)
 }
 
 /// One recorded episode (seed 1) per Exp 2 cell, for the trajectory plot; when sharded,
@@ -769,7 +772,7 @@ pub fn grid_description(
     config: &Config,
     prompts_dir: &Path,
     banks_dir: &Path,
-) -> Result<std::collections::BTreeMap<String, serde_json::Value>, String> {
+) -> Result<std::collections::BTreeMap<String, serde_json::Value>, BadInput> {
     use serde_json::json;
     let mut g = std::collections::BTreeMap::new();
     let mut model_ids = Vec::new();
@@ -787,7 +790,7 @@ pub fn grid_description(
     for (algo, scenario) in BASELINES {
         let p = weights_path(&spec.weights, algo, scenario);
         for f in [p.clone(), p.with_extension("json")] {
-            let bytes = std::fs::read(&f).map_err(|e| format!("cannot read {}: {e}", f.display()))?;
+            let bytes = std::fs::read(&f).map_err(|e| BadInput(format!("cannot read {}: {e}", f.display())))?;
             weights.insert(
                 f.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
                 json!(crate::shard::sha256_hex(&bytes)),
@@ -797,11 +800,11 @@ pub fn grid_description(
     g.insert("weights".into(), serde_json::Value::Object(weights));
     g.insert(
         "memory_store".into(),
-        json!(crate::shard::hash_dir(banks_dir).map_err(|e| format!("cannot read {}: {e}", banks_dir.display()))?),
+        json!(crate::shard::hash_dir(banks_dir).map_err(|e| BadInput(format!("cannot read {}: {e}", banks_dir.display())))?),
     );
     g.insert(
         "prompts".into(),
-        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?),
+        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| BadInput(format!("cannot read {}: {e}", prompts_dir.display())))?),
     );
     Ok(g)
 }
@@ -809,7 +812,6 @@ pub fn grid_description(
 /// Combine checked `experiments` shards into `out`: the same table, CSV and plots as
 /// one unsharded run. Returns table.md and latency.md.
 pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, crate::shard::MergeError> {
-    use crate::shard::MergeError;
     let first = &shards.first().ok_or_else(|| MergeError("no shards to merge".into()))?.manifest;
     let part = |k: &str| first.grid.get(k).cloned().unwrap_or_default();
     let bad = |k: &str| MergeError(format!("{}: the manifest's grid has no valid `{k}`", shards[0].dir.display()));
@@ -824,15 +826,15 @@ pub fn merge(shards: &[crate::shard::ShardDir], out: &Path) -> Result<String, cr
     let rows = crate::shard::collect_rows(shards)?;
     let mut trajectories = Vec::new();
     for s in shards {
-        trajectories.extend(crate::report::read_jsonl::<Trajectory>(&s.dir.join(TRAJECTORIES)).map_err(MergeError)?);
+        trajectories.extend(crate::report::read_jsonl::<Trajectory>(&s.dir.join(TRAJECTORIES)).map_err(|e| MergeError(e.0))?);
     }
     trajectory_order(&planned, &mut trajectories);
     crate::shard::prepare_out(out, &shards[0])?;
     let io = |e: std::io::Error| MergeError(format!("cannot write into {}: {e}", out.display()));
     write_shard_files(out, &rows, &trajectories).map_err(io)?;
-    let mut results = regroup(&planned, rows).map_err(MergeError)?;
+    let mut results = regroup(&planned, rows)?;
     table_order(&mut results);
-    let md = write_outputs(out, &results, &trajectories, seeds.len(), llm_seeds.len()).map_err(MergeError)?;
+    let md = write_outputs(out, &results, &trajectories, seeds.len(), llm_seeds.len()).map_err(|e| MergeError(e.to_string()))?;
     let mut cached = 0;
     for s in shards {
         cached += crate::shard::link_tree(&s.dir.join("cache"), &out.join("cache")).map_err(io)?;

@@ -1,34 +1,75 @@
 //! crosswalk: an LLM drives a car in SUMO past pedestrians.
 //!
-//! The pure core (world, geometry, observe, prompt, parser, action, planner, metrics,
-//! episode) takes data and returns data; the simulator, the policies' servers and files
-//! live at the edge behind small traits (`sim::Simulator`, `policy::Policy`,
-//! `session::Recorder`).
+//! The pure core (world, geometry, observe, prompt, parser, action, planner, metrics, the
+//! decision step and the episode) takes data and returns data; the simulator, the
+//! policies' servers and files live at the edge behind small traits (`sim::Simulator`,
+//! `policy::Policy`, `session::Recorder`, `memory::Retriever`).
+//!
+//! Layers, top to bottom. A module uses only modules on the lines below its own, never one
+//! on its own line or above (tests/layers.rs checks it):
+//!
+//! - experiments, bench — the reference table and the benchmarks
+//! - tui — the curation screen's terminal side
+//! - curation, batch, train — what runs episodes: curation, batches and bank builds, training
+//! - shard — a grid split over cluster jobs and merged back
+//! - report — results files, tables and intervals
+//! - episode — the closed loop: simulator, decision step, planner, metrics, session
+//! - decide — the decision step: retrieve, render, ask, parse, record
+//! - policy — rules, model servers, replays, trained networks
+//! - session — the audit trail of a run
+//! - sim — SUMO over TraCI, and the in-memory simulator
+//! - scenario, planner — scripted pedestrians and traffic; the kinematic planner
+//! - config — every parameter, from TOML
+//! - memory, llm, learn — the memory bank; model-server clients; the baselines' encoding and networks
+//! - prompt, metrics, parser — prompt layouts; episode metrics; answer text to action
+//! - observe — what the driver sees, and the memory features
+//! - record, geometry — the record types sessions, memory and curation share; footprints and TTC
+//! - action, world, stats, process, assets, error — the ground floor
 
-pub mod action;
-pub mod assets;
-pub mod batch;
 pub mod bench;
-pub mod config;
-pub mod curation;
-pub mod episode;
 pub mod experiments;
-pub mod geometry;
+
+pub mod tui;
+
+pub mod batch;
+pub mod curation;
+pub mod train;
+
+pub mod shard;
+
+pub mod report;
+
+pub mod episode;
+
+pub mod decide;
+
+pub mod policy;
+
+pub mod session;
+
+pub mod sim;
+
+pub mod planner;
+pub mod scenario;
+
+pub mod config;
+
 pub mod learn;
 pub mod llm;
 pub mod memory;
+
 pub mod metrics;
-pub mod observe;
 pub mod parser;
-pub mod planner;
-pub mod policy;
-pub mod process;
 pub mod prompt;
-pub mod report;
-pub mod scenario;
-pub mod session;
-pub mod shard;
-pub mod sim;
+
+pub mod observe;
+
+pub mod geometry;
+pub mod record;
+
+pub mod action;
+pub mod assets;
+pub mod error;
+pub mod process;
 pub mod stats;
-pub mod tui;
 pub mod world;

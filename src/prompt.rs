@@ -15,6 +15,7 @@
 //! `reasoning+action`) travels with the prompt to the answer constraint.
 
 use crate::action::Action;
+use crate::error::BadInput;
 use crate::observe::{Features, Observation, TTC_CAP};
 use minijinja::{Environment, UndefinedBehavior};
 use serde::{Deserialize, Serialize};
@@ -38,6 +39,13 @@ pub enum PromptError {
     Template { path: String, message: String },
     #[error("prompt layout {path}: {message}")]
     Layout { path: String, message: String },
+}
+
+/// Templates and layouts are files the user may edit.
+impl crate::error::Classify for PromptError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
 }
 
 /// What the model answers.
@@ -170,10 +178,10 @@ impl Layout {
         v
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), BadInput> {
         let need = |what: &Option<String>, key: &str| {
             if what.is_none() {
-                Err(format!("a `{:?}` layout needs `{key}`", self.form).to_lowercase())
+                Err(BadInput(format!("a `{:?}` layout needs `{key}`", self.form).to_lowercase()))
             } else {
                 Ok(())
             }
@@ -397,7 +405,7 @@ impl PromptSet {
             }
             Err(source) => return Err(PromptError::Read { path: file.display().to_string(), source }),
         };
-        layout.check().map_err(|message| PromptError::Layout { path: file.display().to_string(), message })?;
+        layout.check().map_err(|e| PromptError::Layout { path: file.display().to_string(), message: e.0 })?;
         let mut env = Environment::new();
         env.set_undefined_behavior(UndefinedBehavior::Strict);
         env.set_trim_blocks(false);

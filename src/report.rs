@@ -271,20 +271,26 @@ pub fn summary_markdown(conds: &[Condition]) -> String {
 /// the results (wall-time figures under `wall`).
 pub const ROWS: &str = "rows.jsonl";
 
+/// A rows file that cannot be read or parsed (named with its line and field).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ReadError(pub String);
+
 /// Read the rows a batch wrote.
-pub fn read_rows(dir: &Path) -> Result<Vec<EpisodeRow>, String> {
+pub fn read_rows(dir: &Path) -> Result<Vec<EpisodeRow>, ReadError> {
     read_jsonl(&dir.join(ROWS))
 }
 
 /// One JSON object a line; errors name the file, the line and the field.
-pub fn read_jsonl<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read_jsonl<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReadError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ReadError(format!("cannot read {}: {e}", path.display())))?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(n, l)| {
             let de = &mut serde_json::Deserializer::from_str(l);
-            serde_path_to_error::deserialize(de).map_err(|e| format!("{}:{}: {}: {}", path.display(), n + 1, e.path(), e.inner()))
+            serde_path_to_error::deserialize(de)
+                .map_err(|e| ReadError(format!("{}:{}: {}: {}", path.display(), n + 1, e.path(), e.inner())))
         })
         .collect()
 }
@@ -329,7 +335,7 @@ pub fn write_all(
         wall: {
             let mut w = serde_json::Map::new();
             w.insert("elapsed_s".into(), run.elapsed_s.into());
-            w.insert("finished_unix_ms".into(), crate::session::unix_ms().into());
+            w.insert("finished_unix_ms".into(), crate::record::unix_ms().into());
             w.extend(run.extra.clone());
             serde_json::Value::Object(w)
         },

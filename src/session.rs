@@ -8,13 +8,15 @@ use crate::metrics::{EpisodeMetrics, Outcome};
 use crate::observe::{Features, ParkedView, PedestrianView, VehicleView};
 use crate::parser::{ParseRule, ParseStatus};
 use crate::planner::Targets;
-use crate::policy::{Failure, PolicyInfo};
 use crate::prompt::Prompt;
+use crate::record::{Failure, PolicyInfo};
 use crate::scenario::ScenarioInstance;
 use crate::world::{Ego, Pedestrian, Road};
 use serde::{Deserialize, Serialize};
 use std::io::{BufRead, BufWriter, Write};
 use std::path::{Path, PathBuf};
+
+pub use crate::record::{unix_ms, Neighbour, VerdictRecord};
 
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -40,14 +42,6 @@ pub struct HeaderWall {
     pub run_id: String,
     pub started_unix_ms: u64,
     pub simulator: String,
-}
-
-/// One retrieved memory entry (filled by the memory bank).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Neighbour {
-    pub id: String,
-    pub distance: f64,
-    pub rank: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -138,12 +132,8 @@ pub enum Record {
     Header(Box<Header>),
     Decision(Box<Decision>),
     /// An operator's verdict on a decision step (curate, audit).
-    Verdict(Box<crate::curation::VerdictRecord>),
+    Verdict(Box<VerdictRecord>),
     Summary(Box<Summary>),
-}
-
-pub fn unix_ms() -> u64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as u64)
 }
 
 /// Where records go.
@@ -204,6 +194,13 @@ pub enum SessionError {
     Read { path: String, source: std::io::Error },
     #[error("{path}:{line}: {message}")]
     Invalid { path: String, line: usize, message: String },
+}
+
+/// A session file the user named.
+impl crate::error::Classify for SessionError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
 }
 
 /// Read every record of a session file; an error names the line.

@@ -8,6 +8,7 @@
 //! finished or not) beside its results; `merge` checks the manifests agree before it
 //! combines anything.
 
+use crate::error::BadInput;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -28,19 +29,19 @@ impl Shard {
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
 
     /// `I/N`, 0 ≤ I < N.
-    pub fn parse(s: &str) -> Result<Shard, String> {
-        let (i, n) = s.split_once('/').ok_or_else(|| format!("--shard `{s}`: expected I/N, e.g. 0/3"))?;
-        let index: usize = i.trim().parse().map_err(|_| format!("--shard `{s}`: `{i}` is not a shard index"))?;
-        let count: usize = n.trim().parse().map_err(|_| format!("--shard `{s}`: `{n}` is not a shard count"))?;
-        Shard::new(index, count).map_err(|e| format!("--shard `{s}`: {e}"))
+    pub fn parse(s: &str) -> Result<Shard, BadInput> {
+        let (i, n) = s.split_once('/').ok_or_else(|| BadInput(format!("--shard `{s}`: expected I/N, e.g. 0/3")))?;
+        let index: usize = i.trim().parse().map_err(|_| BadInput(format!("--shard `{s}`: `{i}` is not a shard index")))?;
+        let count: usize = n.trim().parse().map_err(|_| BadInput(format!("--shard `{s}`: `{n}` is not a shard count")))?;
+        Shard::new(index, count).map_err(|e| BadInput(format!("--shard `{s}`: {e}")))
     }
 
-    pub fn new(index: usize, count: usize) -> Result<Shard, String> {
+    pub fn new(index: usize, count: usize) -> Result<Shard, BadInput> {
         if count == 0 {
-            return Err("the shard count must be at least 1".into());
+            return Err(BadInput("the shard count must be at least 1".into()));
         }
         if index >= count {
-            return Err(format!("shard index {index} is not below the count {count} (indices are 0-based)"));
+            return Err(BadInput(format!("shard index {index} is not below the count {count} (indices are 0-based)")));
         }
         Ok(Shard { index, count })
     }
@@ -49,20 +50,24 @@ impl Shard {
     /// or Kubernetes' `JOB_COMPLETION_INDEX`, with the count from `CROSSWALK_SHARDS` (set
     /// it when resubmitting a single task: Slurm then reports a count of 1) or
     /// `SLURM_ARRAY_TASK_COUNT`. None when neither index is set.
-    pub fn from_env(get: &dyn Fn(&str) -> Option<String>) -> Result<Option<Shard>, String> {
+    pub fn from_env(get: &dyn Fn(&str) -> Option<String>) -> Result<Option<Shard>, BadInput> {
         let (var, index) = match (get("SLURM_ARRAY_TASK_ID"), get("JOB_COMPLETION_INDEX")) {
             (Some(i), _) => ("SLURM_ARRAY_TASK_ID", i),
             (None, Some(i)) => ("JOB_COMPLETION_INDEX", i),
             (None, None) => return Ok(None),
         };
-        let index: usize = index.trim().parse().map_err(|_| format!("${var} `{index}` is not a shard index"))?;
+        let index: usize = index.trim().parse().map_err(|_| BadInput(format!("${var} `{index}` is not a shard index")))?;
         let (cvar, count) = match (get("CROSSWALK_SHARDS"), get("SLURM_ARRAY_TASK_COUNT")) {
             (Some(c), _) => ("CROSSWALK_SHARDS", c),
             (None, Some(c)) if var == "SLURM_ARRAY_TASK_ID" => ("SLURM_ARRAY_TASK_COUNT", c),
-            _ => return Err(format!("${var} is {index} but the shard count is unknown: set $CROSSWALK_SHARDS or pass --shard I/N")),
+            _ => {
+                return Err(BadInput(format!(
+                    "${var} is {index} but the shard count is unknown: set $CROSSWALK_SHARDS or pass --shard I/N"
+                )))
+            }
         };
-        let count: usize = count.trim().parse().map_err(|_| format!("${cvar} `{count}` is not a shard count"))?;
-        Shard::new(index, count).map(Some).map_err(|e| format!("${var}={index}, ${cvar}={count}: {e}"))
+        let count: usize = count.trim().parse().map_err(|_| BadInput(format!("${cvar} `{count}` is not a shard count")))?;
+        Shard::new(index, count).map(Some).map_err(|e| BadInput(format!("${var}={index}, ${cvar}={count}: {e}")))
     }
 
     /// Does this shard run job `i` of the grid?
@@ -146,7 +151,7 @@ impl Manifest {
             jobs,
             simulator: String::new(),
             finished: false,
-            wall: serde_json::json!({ "started_unix_ms": crate::session::unix_ms() }),
+            wall: serde_json::json!({ "started_unix_ms": crate::record::unix_ms() }),
         }
     }
 
@@ -181,6 +186,14 @@ impl Manifest {
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct MergeError(pub String);
+
+/// Shards that cannot be merged (unfinished, missing, from another grid) exit 1, as a
+/// run that did not complete.
+impl crate::error::Classify for MergeError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::Failure
+    }
+}
 
 /// A shard folder found for merging.
 #[derive(Debug, Clone)]
@@ -339,7 +352,7 @@ pub fn collect_rows(shards: &[ShardDir]) -> Result<Vec<crate::report::EpisodeRow
     let Some(first) = shards.first().map(|s| &s.manifest) else { return Err(MergeError("no shards to merge".into())) };
     let mut rows = Vec::with_capacity(first.grid_jobs);
     for s in shards {
-        let mine = read_rows(&s.dir).map_err(MergeError)?;
+        let mine = read_rows(&s.dir).map_err(|e| MergeError(e.0))?;
         if mine.len() != s.manifest.jobs {
             return Err(MergeError(format!(
                 "{}: {} rows but shard {} has {} episodes; run task {} again",
@@ -487,10 +500,10 @@ mod tests {
             }
         }
         assert_eq!(Shard::parse("2/3").unwrap(), Shard { index: 2, count: 3 });
-        assert!(Shard::parse("3/3").unwrap_err().contains("0-based"));
-        assert!(Shard::parse("1").unwrap_err().contains("I/N"));
-        assert!(Shard::parse("a/3").unwrap_err().contains("`a`"));
-        assert!(Shard::parse("0/0").unwrap_err().contains("at least 1"));
+        assert!(Shard::parse("3/3").unwrap_err().0.contains("0-based"));
+        assert!(Shard::parse("1").unwrap_err().0.contains("I/N"));
+        assert!(Shard::parse("a/3").unwrap_err().0.contains("`a`"));
+        assert!(Shard::parse("0/0").unwrap_err().0.contains("at least 1"));
     }
 
     #[test]
@@ -504,10 +517,10 @@ mod tests {
         let resubmitted = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1"), ("CROSSWALK_SHARDS", "3")]);
         assert_eq!(Shard::from_env(&resubmitted).unwrap(), Some(Shard { index: 2, count: 3 }));
         let bad = env(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "1")]);
-        assert!(Shard::from_env(&bad).unwrap_err().contains("not below the count 1"));
+        assert!(Shard::from_env(&bad).unwrap_err().0.contains("not below the count 1"));
         let k8s = env(&[("JOB_COMPLETION_INDEX", "4"), ("CROSSWALK_SHARDS", "5")]);
         assert_eq!(Shard::from_env(&k8s).unwrap(), Some(Shard { index: 4, count: 5 }));
-        assert!(Shard::from_env(&env(&[("JOB_COMPLETION_INDEX", "4")])).unwrap_err().contains("CROSSWALK_SHARDS"));
+        assert!(Shard::from_env(&env(&[("JOB_COMPLETION_INDEX", "4")])).unwrap_err().0.contains("CROSSWALK_SHARDS"));
     }
 
     fn shard_dir(root: &Path, index: usize, count: usize, grid: &str, finished: bool) -> ShardDir {

@@ -321,7 +321,20 @@ fn sigkill_during_inserts_loses_no_acknowledged_entry() {
             .spawn()
             .unwrap();
         let stdout = child.stdout.take().unwrap();
-        let reader = std::thread::spawn(move || BufReader::new(stdout).lines().map_while(Result::ok).collect::<Vec<String>>());
+        let (first_tx, first_rx) = std::sync::mpsc::channel();
+        let reader = std::thread::spawn(move || {
+            let mut lines = Vec::new();
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if lines.is_empty() {
+                    let _ = first_tx.send(());
+                }
+                lines.push(line);
+            }
+            lines
+        });
+        // Kill while it inserts: once it has acknowledged its first entry (starting up
+        // takes longer than some waits on a loaded machine), after a random wait.
+        let _ = first_rx.recv_timeout(Duration::from_secs(30));
         std::thread::sleep(Duration::from_millis(wait_ms));
         // SAFETY: signalling our own child.
         unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };

@@ -3,14 +3,16 @@
 
 use crosswalk::config::Config;
 use crosswalk::episode::{run_episode, RunContext};
-use crosswalk::learn::agent::{act, train, TrainSpec};
-use crosswalk::learn::env::{encode, LearnEnv, OBS_DIM};
+use crosswalk::learn::encode::{encode, OBS_DIM};
+use crosswalk::learn::net::act;
 use crosswalk::learn::net::{Algo, QNet};
 use crosswalk::policy::{from_spec, PolicyError};
 use crosswalk::prompt::PromptSet;
 use crosswalk::scenario::Catalog;
 use crosswalk::session::MemoryRecorder;
 use crosswalk::sim::{Simulator, SumoSim};
+use crosswalk::train::agent::{train, TrainSpec};
+use crosswalk::train::env::LearnEnv;
 use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");

@@ -177,19 +177,7 @@ pub enum UiAction {
     LabelAmbiguous,
 }
 
-/// A verdict, as written to the session.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct VerdictRecord {
-    pub scenario: String,
-    pub seed: u64,
-    pub decision: u32,
-    pub step: u32,
-    /// accept, edit, label, reject, skip, undo
-    pub verdict: String,
-    pub action: Option<Action>,
-    pub label: Option<Label>,
-    pub entry: Option<String>,
-}
+pub use crate::record::VerdictRecord;
 
 /// What the driver is asked to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -215,6 +203,12 @@ pub enum Effect {
     Quit,
 }
 
+/// Something the screen asked for (a store, an undo, a counterfactual) that failed, as
+/// the error told it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct Failed(pub String);
+
 #[derive(Debug, Clone)]
 pub enum Event {
     /// The policy is thinking about the next step (live).
@@ -233,16 +227,16 @@ pub enum Event {
     EditorInput(tui_textarea::Input),
     /// A store finished: the entry is durable (or the error).
     Stored {
-        result: Result<String, String>,
+        result: Result<String, Failed>,
         entries: usize,
     },
     Undone {
-        result: Result<Option<String>, String>,
+        result: Result<Option<String>, Failed>,
         entries: usize,
     },
     Counterfactual {
         step: usize,
-        result: Result<(String, Action), String>,
+        result: Result<(String, Action), Failed>,
     },
     Tick,
 }
@@ -269,7 +263,7 @@ pub struct LabelPicker {
 }
 
 /// A counterfactual answer at a recorded step: (step, raw answer and action, or error).
-pub type CounterfactualAnswer = (usize, Result<(String, Action), String>);
+pub type CounterfactualAnswer = (usize, Result<(String, Action), Failed>);
 
 /// Live episodes or a recorded session.
 pub enum Feed {

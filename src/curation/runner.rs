@@ -5,19 +5,54 @@
 use super::{Event, Step, VerdictRecord};
 use crate::action::Action;
 use crate::config::Config;
-use crate::episode::{decision_record, fallback_cause, header, Episode, RunContext};
+use crate::decide::{DecisionError, DecisionStep};
+use crate::episode::{header, Episode, RunContext};
+use crate::error::{Classify, Kind};
 use crate::memory::{Bank, Retriever};
 use crate::metrics::Outcome;
-use crate::parser::parse;
-use crate::policy::{DecisionInput, Expert, Policy};
-use crate::prompt::{Example, PromptSet};
+use crate::policy::{Expert, Policy, PolicyError};
+use crate::prompt::{PromptError, PromptSet};
+use crate::record::unix_ms;
 use crate::scenario::Scenario;
-use crate::session::{unix_ms, Neighbour, Record, Recorder, SessionWriter, Summary, SummaryWall};
-use crate::sim::Simulator;
-use std::path::PathBuf;
+use crate::session::{Record, Recorder, SessionWriter, Summary, SummaryWall};
+use crate::sim::{SimError, Simulator};
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
+
+/// Why the curation worker stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    #[error("cannot write {path}: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Decision(#[from] DecisionError),
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    #[error(transparent)]
+    Prompt(#[from] PromptError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("seed {seed}: {message}")]
+    Episode { seed: u64, message: String },
+}
+
+impl Classify for RunnerError {
+    fn kind(&self) -> Kind {
+        match self {
+            RunnerError::Decision(e) => e.kind(),
+            RunnerError::Policy(e) => e.kind(),
+            RunnerError::Prompt(e) => e.kind(),
+            RunnerError::Sim(e) => e.kind(),
+            RunnerError::Write { .. } | RunnerError::Episode { .. } => Kind::Failure,
+        }
+    }
+}
+
+fn write_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunnerError + '_ {
+    move |source| RunnerError::Write { path: path.to_path_buf(), source }
+}
 
 pub enum ToWorker {
     Resume { action: Action, verdict: Option<VerdictRecord> },
@@ -44,10 +79,11 @@ pub fn run(
     memory: Option<Arc<Mutex<Bank>>>,
     rx: Receiver<ToWorker>,
     to_ui: &dyn Fn(Event),
-) -> Result<(), String> {
+) -> Result<(), RunnerError> {
     let road = sim.road().clone();
     let lanes = road.road_lane_range();
     let expert = Expert::default();
+    let decide = DecisionStep::new(&spec.config, &spec.prompts, memory.as_deref().map(|m| m as &dyn Retriever), &road);
     // Sessions of finished episodes stay open: a verdict may still come for one of their
     // steps (an undo after the episode ended).
     let mut finished: Vec<(u64, SessionWriter, PathBuf)> = Vec::new();
@@ -55,66 +91,45 @@ pub fn run(
         let ctx = RunContext { config: &spec.config, prompts: &spec.prompts, scenario: &spec.scenario, memory: None };
         let mut ep = Episode::new(&spec.config, &spec.scenario, seed, &road);
         let path = spec.sessions_dir.join(format!("curate__{}__seed{seed}__{}.jsonl", spec.scenario.name, unix_ms()));
-        let mut writer = SessionWriter::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        let rec = |w: &mut SessionWriter, r: Record| w.record(&r).map_err(|e| format!("cannot write {}: {e}", path.display()));
-        policy.begin_episode(&spec.scenario.name, seed).map_err(|e| e.to_string())?;
+        let mut writer = SessionWriter::create(&path).map_err(write_error(&path))?;
+        let rec = |w: &mut SessionWriter, r: Record| w.record(&r).map_err(write_error(&path));
+        policy.begin_episode(&spec.scenario.name, seed)?;
         rec(&mut writer, Record::Header(Box::new(header(&ctx, &ep, policy, false, sim))))?;
-        ep.start(sim).map_err(|e| e.to_string())?;
+        ep.start(sim)?;
         let started = Instant::now();
         let mut ego_trail: Vec<(f64, f64)> = Vec::new();
         let mut ped_trails: Vec<Vec<(f64, f64)>> = vec![Vec::new(); ep.actors.len()];
         let outcome = loop {
             if ep.decision_due() {
                 to_ui(Event::Thinking);
-                let obs = ep.observe();
-                let unseen = ep.unseen();
-                let retrieved = memory.as_ref().and_then(|m| m.lock().ok().map(|b| b.retrieve_at(&obs))).unwrap_or_default();
-                let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
-                let neighbours: Vec<Neighbour> = retrieved.iter().map(|r| r.neighbour()).collect();
-                let prompt = ep.prompt(&spec.prompts, &obs, &examples).map_err(|e| e.to_string())?;
-                let t = Instant::now();
                 let index = ep.decisions;
-                let proposal = policy
-                    .request(&DecisionInput { index, obs: &obs, prompt: &prompt, examples: &examples, road: &road, horizon: ep.horizon() })
-                    .map_err(|e| e.to_string())?
-                    .wait();
-                let waited_ms = t.elapsed().as_secs_f64() * 1e3;
-                let parsed = parse(&proposal.raw);
-                let cause = fallback_cause(&parsed, &proposal);
+                let d = decide.ask(policy, index, ep.observe(), ep.unseen())?.wait();
                 let info = policy.info();
                 let step = Step {
                     scenario: spec.scenario.name.clone(),
                     seed,
                     index,
-                    obs: obs.clone(),
-                    prompt: prompt.clone(),
-                    scene: spec.prompts.scene(&obs, lanes).map_err(|e| e.to_string())?.trim().to_string(),
-                    neighbours: retrieved,
-                    raw: proposal.raw.clone(),
-                    parsed: parsed.clone(),
-                    failure: proposal.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
-                    latency_ms: proposal.latency_ms.unwrap_or(waited_ms),
+                    obs: d.obs.clone(),
+                    prompt: d.prompt.clone(),
+                    scene: spec.prompts.scene(&d.obs, lanes)?.trim().to_string(),
+                    neighbours: d.retrieved.clone(),
+                    raw: d.proposal.raw.clone(),
+                    parsed: d.parsed.clone(),
+                    failure: d.proposal.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
+                    latency_ms: d.latency_ms(),
                     policy: info.name,
                     model: info.model,
-                    expert: expert.choose(&obs, &road).0,
+                    expert: expert.choose(&d.obs, &road).0,
                     ego_trail: ego_trail.clone(),
                     ped_trails: ped_trails.clone(),
-                    unseen: unseen.clone(),
+                    unseen: d.unseen.clone(),
                     outcome: None,
                 };
                 to_ui(Event::Step(Box::new(step)));
                 let applied = loop {
                     match rx.recv() {
                         Ok(ToWorker::Resume { action, verdict }) => {
-                            let record = decision_record(
-                                &ep,
-                                (index, obs, unseen.clone(), prompt, neighbours),
-                                &proposal,
-                                &parsed,
-                                cause.clone(),
-                                waited_ms,
-                            );
-                            rec(&mut writer, Record::Decision(Box::new(record)))?;
+                            rec(&mut writer, Record::Decision(Box::new(d.record(ep.step, ep.planner.targets))))?;
                             if let Some(v) = verdict {
                                 rec(&mut writer, Record::Verdict(Box::new(v)))?;
                             }
@@ -132,9 +147,9 @@ pub fn run(
                         }
                     }
                 };
-                let mut p = parsed;
+                let mut p = d.parsed;
                 p.action = applied;
-                ep.apply(&p, cause.as_deref());
+                ep.apply(&p, d.fallback_cause.as_deref());
             }
             match ep.advance(sim) {
                 Ok(Some(o)) => break o,
@@ -164,7 +179,7 @@ pub fn run(
         let failed = matches!(outcome, Outcome::Error { .. });
         to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: outcome.clone(), near_miss });
         if failed {
-            return Err(format!("seed {seed}: {}", outcome_message(&outcome)));
+            return Err(RunnerError::Episode { seed, message: outcome_message(&outcome) });
         }
     }
     to_ui(Event::AllDone);
@@ -185,7 +200,7 @@ fn route(
     v: VerdictRecord,
     current: Option<(u64, &mut SessionWriter, &PathBuf)>,
     finished: &mut [(u64, SessionWriter, PathBuf)],
-) -> Result<(), String> {
+) -> Result<(), RunnerError> {
     let (writer, path) = match current {
         Some((seed, w, p)) if seed == v.seed => (w, p),
         current => match finished.iter_mut().rev().find(|(s, _, _)| *s == v.seed) {
@@ -199,7 +214,7 @@ fn route(
             },
         },
     };
-    writer.record(&Record::Verdict(Box::new(v))).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    writer.record(&Record::Verdict(Box::new(v))).map_err(write_error(path))
 }
 
 fn outcome_message(o: &Outcome) -> String {

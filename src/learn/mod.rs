@@ -1,6 +1,6 @@
-//! Reinforcement-learning baselines (DQN, dueling DQN, RPF) trained over the same decision
-//! loop on real SUMO.
+//! What the reinforcement-learning baselines (DQN, dueling DQN, RPF) are at decision
+//! time: the observation encoding and the Q-networks. Training them over episodes is in
+//! `train`, above the episode loop; this module imports nothing above `observe`.
 
-pub mod agent;
-pub mod env;
+pub mod encode;
 pub mod net;

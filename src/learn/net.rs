@@ -2,9 +2,16 @@
 //! randomized-prior ensemble (RPF: each member a trainable MLP plus a fixed, randomly
 //! initialised prior MLP scaled by β).
 
+use super::encode::OBS_DIM;
+use crate::action::Action;
 use candle_core::{DType, Device, Result, Tensor, D};
 use candle_nn::{linear, Linear, Module, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
+
+/// Weights that cannot be read: a missing or malformed file the user named.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct LoadError(String);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -152,12 +159,20 @@ impl QNet {
         Ok(())
     }
 
-    pub fn load(path: &std::path::Path) -> std::result::Result<QNet, String> {
+    pub fn load(path: &std::path::Path) -> std::result::Result<QNet, LoadError> {
         let meta_path = path.with_extension("json");
-        let meta = std::fs::read_to_string(&meta_path).map_err(|e| format!("cannot read {}: {e}", meta_path.display()))?;
-        let spec: NetSpec = serde_json::from_str(&meta).map_err(|e| format!("{}: {e}", meta_path.display()))?;
-        let mut net = QNet::new(spec).map_err(|e| e.to_string())?;
-        net.vars.load(path).map_err(|e| format!("cannot load weights {}: {e}", path.display()))?;
+        let meta = std::fs::read_to_string(&meta_path).map_err(|e| LoadError(format!("cannot read {}: {e}", meta_path.display())))?;
+        let spec: NetSpec = serde_json::from_str(&meta).map_err(|e| LoadError(format!("{}: {e}", meta_path.display())))?;
+        let mut net = QNet::new(spec).map_err(|e| LoadError(e.to_string()))?;
+        net.vars.load(path).map_err(|e| LoadError(format!("cannot load weights {}: {e}", path.display())))?;
         Ok(net)
     }
+}
+
+/// The greedy action of a trained network (ensemble mean for RPF).
+pub fn act(net: &QNet, s: &[f32; OBS_DIM]) -> Result<(Action, Vec<f32>)> {
+    let x = Tensor::from_slice(s, (1, OBS_DIM), &Device::Cpu)?;
+    let q = net.q(&x).and_then(|q| q.squeeze(0)).and_then(|q| q.to_vec1::<f32>())?;
+    let best = q.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i);
+    Ok((Action::from_index(best as u8).unwrap_or(Action::Idle), q))
 }

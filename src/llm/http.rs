@@ -88,13 +88,13 @@ pub async fn post_json(
 }
 
 /// GET `url` within `timeout`, returning (status, body) for health checks.
-pub async fn get(client: &reqwest::Client, url: &str, bearer: Option<&str>, timeout: Duration) -> Result<(u16, String), String> {
+pub async fn get(client: &reqwest::Client, url: &str, bearer: Option<&str>, timeout: Duration) -> Result<(u16, String), LlmError> {
     let mut req = client.get(url).timeout(timeout);
     if let Some(key) = bearer {
         req = req.bearer_auth(key);
     }
-    let resp = req.send().await.map_err(|e| classify(url, &e).to_string())?;
+    let resp = req.send().await.map_err(|e| classify(url, &e))?;
     let status = resp.status().as_u16();
-    let text = resp.text().await.map_err(|e| classify(url, &e).to_string())?;
+    let text = resp.text().await.map_err(|e| classify(url, &e))?;
     Ok((status, text))
 }

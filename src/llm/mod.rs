@@ -13,6 +13,7 @@ pub mod ollama;
 pub mod openai;
 pub mod schema;
 
+use crate::error::{BadInput, Classify, Kind};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU32, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -93,12 +94,12 @@ impl LlmSpec {
     /// One spec, or a pool: comma-separated specs of one kind and model, where a part
     /// after the first may be a bare URL (`openai:m@http://a:8080,http://b:8080`). A spec
     /// without a URL takes `$OLLAMA_HOST` or `$OPENAI_BASE_URL`.
-    pub fn parse(spec: &str) -> Result<LlmSpec, String> {
+    pub fn parse(spec: &str) -> Result<LlmSpec, BadInput> {
         LlmSpec::parse_env(spec, &|k| std::env::var(k).ok())
     }
 
     /// `parse`, with the environment read through `env`.
-    pub fn parse_env(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, String> {
+    pub fn parse_env(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, BadInput> {
         let parts: Vec<&str> = spec.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
         if parts.len() <= 1 {
             return LlmSpec::parse_one(spec, env);
@@ -106,9 +107,9 @@ impl LlmSpec {
         let (kind, model, first) = match LlmSpec::parse_one(parts[0], env)? {
             LlmSpec::Remote { kind, model, url } => (kind, model, url),
             _ => {
-                return Err(format!(
+                return Err(BadInput(format!(
                     "`{spec}`: a pool lists servers of one model as ollama:MODEL@URL or openai:MODEL@URL (a `local` server is one server; start more with scripts/llm_server.py and list their URLs)"
-                ))
+                )))
             }
         };
         let mut urls = vec![first];
@@ -121,20 +122,20 @@ impl LlmSpec {
             match one {
                 LlmSpec::Remote { kind: k, model: m, url } if k == kind && m == model => {
                     if urls.contains(&url) {
-                        return Err(format!("`{spec}`: {url} is listed twice"));
+                        return Err(BadInput(format!("`{spec}`: {url} is listed twice")));
                     }
                     urls.push(url)
                 }
-                _ => return Err(format!("`{spec}`: `{p}` is not the same model as `{}`: a pool serves one model", parts[0])),
+                _ => return Err(BadInput(format!("`{spec}`: `{p}` is not the same model as `{}`: a pool serves one model", parts[0]))),
             }
         }
         Ok(LlmSpec::Pool { kind, model, urls })
     }
 
     /// `ollama:MODEL[@URL]`, `openai:MODEL[@URL]`, `local[:MODEL]`.
-    fn parse_one(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, String> {
+    fn parse_one(spec: &str, env: &dyn Fn(&str) -> Option<String>) -> Result<LlmSpec, BadInput> {
         let spec = spec.trim();
-        let remote = |kind: ApiKind, rest: &str| -> Result<LlmSpec, String> {
+        let remote = |kind: ApiKind, rest: &str| -> Result<LlmSpec, BadInput> {
             let (model, url) = match rest.rsplit_once('@') {
                 Some((m, u)) => (m, u.trim_end_matches('/').to_string()),
                 None => (
@@ -146,10 +147,10 @@ impl LlmSpec {
                 ),
             };
             if model.is_empty() {
-                return Err(format!("`{spec}`: the model name is missing"));
+                return Err(BadInput(format!("`{spec}`: the model name is missing")));
             }
             if !(url.starts_with("http://") || url.starts_with("https://")) {
-                return Err(format!("`{spec}`: the URL `{url}` must start with http:// or https://"));
+                return Err(BadInput(format!("`{spec}`: the URL `{url}` must start with http:// or https://")));
             }
             Ok(LlmSpec::Remote { kind, model: model.to_string(), url })
         };
@@ -165,7 +166,7 @@ impl LlmSpec {
         if let Some(rest) = spec.strip_prefix("openai:") {
             return remote(ApiKind::OpenAi, rest);
         }
-        Err(format!("unknown LLM spec `{spec}`; expected `local`, `local:MODEL`, `ollama:MODEL@URL` or `openai:MODEL@URL`"))
+        Err(BadInput(format!("unknown LLM spec `{spec}`; expected `local`, `local:MODEL`, `ollama:MODEL@URL` or `openai:MODEL@URL`")))
     }
 }
 
@@ -410,6 +411,11 @@ pub struct LlmClient {
     cache: Option<ResponseCache>,
 }
 
+/// A server that answers but not as it should (wrong kind, model not pulled, key refused).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct HealthError(pub String);
+
 #[derive(Debug, thiserror::Error)]
 pub enum LlmSetupError {
     #[error("{0}")]
@@ -420,6 +426,22 @@ pub enum LlmSetupError {
     Local(String),
     #[error("{0}")]
     Io(String),
+}
+
+impl Classify for LlmSetupError {
+    fn kind(&self) -> Kind {
+        match self {
+            LlmSetupError::Spec(_) => Kind::BadInput,
+            _ => Kind::Failure,
+        }
+    }
+}
+
+/// A model call that failed: the server's doing, not the user's input.
+impl Classify for LlmError {
+    fn kind(&self) -> Kind {
+        Kind::Failure
+    }
 }
 
 impl LlmClient {
@@ -468,7 +490,7 @@ impl LlmClient {
             };
             match self.runtime.block_on(fut) {
                 Ok(llama_cpp) => m.endpoint.llama_cpp |= llama_cpp,
-                Err(message) => {
+                Err(HealthError(message)) => {
                     failed.push(LlmSetupError::Unreachable { url: ep.url.clone(), message });
                     m.take_out();
                 }
@@ -640,9 +662,9 @@ mod tests {
         );
         assert_eq!(LlmSpec::parse("local").unwrap(), LlmSpec::Local { model: "smollm2".into() });
         assert_eq!(LlmSpec::parse("local:gemma3-270m").unwrap(), LlmSpec::Local { model: "gemma3-270m".into() });
-        assert!(LlmSpec::parse("claude").unwrap_err().contains("unknown LLM spec"));
-        assert!(LlmSpec::parse("openai:@http://x").unwrap_err().contains("model name"));
-        assert!(LlmSpec::parse("openai:m@ftp://x").unwrap_err().contains("http://"));
+        assert!(LlmSpec::parse("claude").unwrap_err().0.contains("unknown LLM spec"));
+        assert!(LlmSpec::parse("openai:@http://x").unwrap_err().0.contains("model name"));
+        assert!(LlmSpec::parse("openai:m@ftp://x").unwrap_err().0.contains("http://"));
         assert_eq!(
             LlmSpec::parse("openai:m@http://a:1, http://b:2/,openai:m@http://c:3").unwrap(),
             LlmSpec::Pool {
@@ -651,10 +673,10 @@ mod tests {
                 urls: vec!["http://a:1".into(), "http://b:2".into(), "http://c:3".into()]
             }
         );
-        assert!(LlmSpec::parse("openai:m@http://a:1,openai:n@http://b:2").unwrap_err().contains("one model"));
-        assert!(LlmSpec::parse("openai:m@http://a:1,ollama:m@http://b:2").unwrap_err().contains("one model"));
-        assert!(LlmSpec::parse("openai:m@http://a:1,http://a:1").unwrap_err().contains("twice"));
-        assert!(LlmSpec::parse("local,local").unwrap_err().contains("pool"));
+        assert!(LlmSpec::parse("openai:m@http://a:1,openai:n@http://b:2").unwrap_err().0.contains("one model"));
+        assert!(LlmSpec::parse("openai:m@http://a:1,ollama:m@http://b:2").unwrap_err().0.contains("one model"));
+        assert!(LlmSpec::parse("openai:m@http://a:1,http://a:1").unwrap_err().0.contains("twice"));
+        assert!(LlmSpec::parse("local,local").unwrap_err().0.contains("pool"));
     }
 }
 
@@ -711,7 +733,7 @@ pub struct Connection {
 /// Connect as the config says: start or reuse the local server, build the client, and
 /// check that the server answers — one clear error naming the URL otherwise.
 pub fn connect(cfg: &LlmConfig, data_dir: &std::path::Path) -> Result<Connection, LlmSetupError> {
-    let spec = LlmSpec::parse(&cfg.spec).map_err(LlmSetupError::Spec)?;
+    let spec = LlmSpec::parse(&cfg.spec).map_err(|e| LlmSetupError::Spec(e.0))?;
     let (endpoints, local) = match spec {
         LlmSpec::Remote { kind, model, url } => (vec![Endpoint { kind, url, model, llama_cpp: false }], None),
         LlmSpec::Pool { kind, model, urls } => {

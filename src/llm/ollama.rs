@@ -1,6 +1,7 @@
 //! Ollama's native chat API (`/api/chat`, non-streaming).
 
 use super::http::{get, post_json};
+use super::HealthError;
 use super::{ChatRequest, ChatResponse, Constraint, Endpoint, LlmError, LlmParams};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
@@ -63,19 +64,21 @@ pub async fn chat(
 }
 
 /// The server answers and has the model pulled.
-pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams) -> Result<(), String> {
+pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams) -> Result<(), HealthError> {
     let url = format!("{}/api/tags", ep.url);
-    let (status, text) = get(client, &url, None, Duration::from_secs_f64(params.connect_timeout_s.max(5.0))).await?;
+    let (status, text) = get(client, &url, None, Duration::from_secs_f64(params.connect_timeout_s.max(5.0)))
+        .await
+        .map_err(|e| HealthError(e.to_string()))?;
     if !(200..300).contains(&status) {
-        return Err(format!("{url} answered HTTP {status}"));
+        return Err(HealthError(format!("{url} answered HTTP {status}")));
     }
-    let v: Value = serde_json::from_str(&text).map_err(|e| format!("{url}: not an Ollama answer ({e})"))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| HealthError(format!("{url}: not an Ollama answer ({e})")))?;
     let models: Vec<&str> = v["models"].as_array().into_iter().flatten().filter_map(|m| m["name"].as_str()).collect();
     let wanted = &ep.model;
     let has = models.iter().any(|m| m == wanted || (!wanted.contains(':') && *m == format!("{wanted}:latest")));
     if has {
         Ok(())
     } else {
-        Err(format!("model `{wanted}` is not pulled there (it has: {}); run `ollama pull {wanted}`", models.join(", ")))
+        Err(HealthError(format!("model `{wanted}` is not pulled there (it has: {}); run `ollama pull {wanted}`", models.join(", "))))
     }
 }

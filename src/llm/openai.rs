@@ -2,6 +2,7 @@
 //! LM Studio and hosted services.
 
 use super::http::{get, post_json};
+use super::HealthError;
 use super::{ChatRequest, ChatResponse, Constraint, Endpoint, LlmError, LlmParams};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
@@ -74,16 +75,18 @@ pub async fn chat(
 
 /// Check the server answers; Ok(true) when it is a llama.cpp server (its model list says
 /// `"owned_by": "llamacpp"`), whose extensions (grammar, cache_prompt) then apply.
-pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams, api_key: Option<&str>) -> Result<bool, String> {
+pub async fn check(client: &reqwest::Client, ep: &Endpoint, params: &LlmParams, api_key: Option<&str>) -> Result<bool, HealthError> {
     let url = format!("{}/v1/models", ep.url);
-    let (status, text) = get(client, &url, api_key, Duration::from_secs_f64(params.connect_timeout_s.max(5.0))).await?;
+    let (status, text) = get(client, &url, api_key, Duration::from_secs_f64(params.connect_timeout_s.max(5.0)))
+        .await
+        .map_err(|e| HealthError(e.to_string()))?;
     match status {
         200..=299 => Ok(serde_json::from_str::<Value>(&text)
             .ok()
             .and_then(|v| v["data"].as_array().map(|d| d.iter().any(|m| m["owned_by"] == "llamacpp")))
             .unwrap_or(false)),
-        401 | 403 => Err(format!("{url} refused the API key (HTTP {status}); set ${}", params.api_key_env)),
-        _ => Err(format!("{url} answered HTTP {status}: {}", text.chars().take(200).collect::<String>())),
+        401 | 403 => Err(HealthError(format!("{url} refused the API key (HTTP {status}); set ${}", params.api_key_env))),
+        _ => Err(HealthError(format!("{url} answered HTTP {status}: {}", text.chars().take(200).collect::<String>()))),
     }
 }
 

@@ -40,6 +40,20 @@ pub enum BankError {
     Storage { path: String, message: String },
 }
 
+/// A bank or an entry the user named that is not there, or already is: bad input. A bank
+/// in use, too new, invalid or failing on disk: a failure.
+impl crate::error::Classify for BankError {
+    fn kind(&self) -> crate::error::Kind {
+        use crate::error::Kind;
+        match self {
+            BankError::Duplicate { .. } | BankError::NoEntry { .. } | BankError::NotABank { .. } | BankError::Exists { .. } => {
+                Kind::BadInput
+            }
+            BankError::InUse { .. } | BankError::TooNew { .. } | BankError::Invalid(_) | BankError::Storage { .. } => Kind::Failure,
+        }
+    }
+}
+
 pub struct Bank {
     pub path: PathBuf,
     db: sled::Db,
@@ -375,7 +389,7 @@ impl Bank {
         let mut r = e.current().clone();
         f(&mut r);
         r.rev = e.revisions.len() as u32 + 1;
-        r.unix_ms = crate::session::unix_ms();
+        r.unix_ms = crate::record::unix_ms();
         r.change = change.into();
         e.revisions.push(r);
         self.put(std::slice::from_ref(&e), Journal::Push(id.to_string()))?;
@@ -413,7 +427,7 @@ impl Bank {
         } else {
             let mut r = e.current().clone();
             r.rev = 2;
-            r.unix_ms = crate::session::unix_ms();
+            r.unix_ms = crate::record::unix_ms();
             r.change = "undo of insert".into();
             r.deleted = true;
             e.revisions.push(r);

@@ -7,23 +7,7 @@ use serde::{Deserialize, Serialize};
 
 pub const ENTRY_SCHEMA_VERSION: u32 = 1;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum Label {
-    Good,
-    Unsafe,
-    Ambiguous,
-}
-
-impl Label {
-    pub fn name(self) -> &'static str {
-        match self {
-            Label::Good => "good",
-            Label::Unsafe => "unsafe",
-            Label::Ambiguous => "ambiguous",
-        }
-    }
-}
+pub use crate::record::Label;
 
 /// Who proposed the decision.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -3,6 +3,7 @@
 //! when the query is near conflict.
 
 use super::entry::Label;
+use crate::error::BadInput;
 use crate::observe::Features;
 use serde::{Deserialize, Serialize};
 
@@ -42,17 +43,17 @@ impl Default for MemoryConfig {
 }
 
 impl MemoryConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), BadInput> {
         if self.k == 0 || self.k > 20 {
-            return Err("memory.k must be in 1..=20".into());
+            return Err(BadInput("memory.k must be in 1..=20".into()));
         }
         for (i, [lo, hi]) in self.ranges.iter().enumerate() {
             if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(format!("memory.ranges[{i}]: low {lo} must be below high {hi}"));
+                return Err(BadInput(format!("memory.ranges[{i}]: low {lo} must be below high {hi}")));
             }
         }
         if self.weights.iter().chain([&self.conflict_lateral_factor]).any(|w| !(*w > 0.0 && w.is_finite())) {
-            return Err("memory.weights and memory.conflict_lateral_factor must be positive".into());
+            return Err(BadInput("memory.weights and memory.conflict_lateral_factor must be positive".into()));
         }
         Ok(())
     }
@@ -128,6 +129,6 @@ mod tests {
         assert!(c.validate().is_err());
         let mut c = MemoryConfig::default();
         c.ranges[2] = [5.0, 5.0];
-        assert!(c.validate().unwrap_err().contains("ranges[2]"));
+        assert!(c.validate().unwrap_err().0.contains("ranges[2]"));
     }
 }

@@ -50,6 +50,13 @@ pub enum JsonlError {
     Invalid { path: String, line: usize, field: String, message: String },
 }
 
+/// A JSONL bank file the user named.
+impl crate::error::Classify for JsonlError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
+}
+
 /// Parse a whole JSONL bank; nothing is returned unless every line is valid.
 pub fn parse(text: &str, path: &str) -> Result<(Header, Vec<Entry>), JsonlError> {
     let err = |line: usize, field: &str, message: String| JsonlError::Invalid { path: path.into(), line, field: field.into(), message };

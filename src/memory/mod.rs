@@ -4,7 +4,6 @@
 //! kiddo k-d trees; `features` the normalisation and weighting of design §5.
 
 pub mod bank;
-pub mod build;
 pub mod entry;
 pub mod features;
 pub mod index;
@@ -31,8 +30,8 @@ pub struct Retrieved {
 
 impl Retrieved {
     /// The session record of this neighbour.
-    pub fn neighbour(&self) -> crate::session::Neighbour {
-        crate::session::Neighbour { id: self.entry.id.clone(), distance: self.distance, rank: self.rank }
+    pub fn neighbour(&self) -> crate::record::Neighbour {
+        crate::record::Neighbour { id: self.entry.id.clone(), distance: self.distance, rank: self.rank }
     }
 
     pub fn example(&self) -> Example {
@@ -61,6 +60,19 @@ pub trait Retriever: Sync {
     /// under way, none otherwise (`Observation::memory_features`).
     fn retrieve_at(&self, obs: &crate::observe::Observation) -> Vec<Retrieved> {
         obs.memory_features().map(|f| self.retrieve(f)).unwrap_or_default()
+    }
+}
+
+/// A bank shared with the curation screen: locked only while it retrieves.
+impl<R: Retriever + Send> Retriever for std::sync::Mutex<R> {
+    fn retrieve(&self, features: &Features) -> Vec<Retrieved> {
+        self.lock().map(|b| b.retrieve(features)).unwrap_or_default()
+    }
+    fn info(&self) -> BankInfo {
+        match self.lock() {
+            Ok(b) => b.info(),
+            Err(p) => p.into_inner().info(),
+        }
     }
 }
 

@@ -2,9 +2,8 @@
 
 use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
-use crate::learn::agent::act;
-use crate::learn::env::encode;
-use crate::learn::net::{Algo, QNet};
+use crate::learn::encode::encode;
+use crate::learn::net::{act, Algo, QNet};
 use std::path::Path;
 
 pub struct DqnPolicy {
@@ -15,7 +14,7 @@ pub struct DqnPolicy {
 impl DqnPolicy {
     pub fn load(algo: Algo, path: &Path) -> Result<DqnPolicy, PolicyError> {
         let p = path.display().to_string();
-        let net = QNet::load(path).map_err(|message| PolicyError::Weights { path: p.clone(), message })?;
+        let net = QNet::load(path).map_err(|e| PolicyError::Weights { path: p.clone(), message: e.to_string() })?;
         if net.spec.algo != algo {
             return Err(PolicyError::Weights {
                 path: p,
@@ -38,7 +37,7 @@ impl Policy for DqnPolicy {
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
         let s = encode(input.obs, input.road);
-        let (action, q) = act(&self.net, &s).map_err(|message| PolicyError::Weights { path: self.spec_name.clone(), message })?;
+        let (action, q) = act(&self.net, &s).map_err(|e| PolicyError::Weights { path: self.spec_name.clone(), message: e.to_string() })?;
         let qs: Vec<String> = Action::ALL.iter().zip(&q).map(|(a, v)| format!("{} {v:.2}", a.name())).collect();
         Ok(Pending::Ready(Proposal::text(answer(&format!("Q-values: {}.", qs.join(", ")), action))))
     }

@@ -10,23 +10,13 @@ pub mod replay;
 use crate::observe::Observation;
 use crate::prompt::Prompt;
 use crate::world::Road;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use crate::record::{Failure, PolicyInfo};
 pub use expert::Expert;
 pub use knn::Knn;
 pub use llm::LlmPolicy;
 pub use replay::Replay;
-
-/// What a policy is, for session records and reports.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PolicyInfo {
-    /// The spec it was made from ("expert", "replay:FILE", ...).
-    pub name: String,
-    pub backend: String,
-    pub model: Option<String>,
-    pub parameters: serde_json::Value,
-}
 
 pub struct DecisionInput<'a> {
     pub index: u32,
@@ -36,14 +26,6 @@ pub struct DecisionInput<'a> {
     pub examples: &'a [crate::prompt::Example],
     pub road: &'a Road,
     pub horizon: f64,
-}
-
-/// Why a policy produced no usable answer (the parser then falls back).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Failure {
-    /// timeout, connection, http_status, too_large, invalid_response, ...
-    pub cause: String,
-    pub message: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -101,6 +83,18 @@ pub enum PolicyError {
     Weights { path: String, message: String },
     #[error("replay {path}: {message}")]
     Replay { path: String, message: String },
+}
+
+/// An unknown spec or action, or a replay file that does not fit: bad input. No model
+/// server, or weights that cannot be used: a failure.
+impl crate::error::Classify for PolicyError {
+    fn kind(&self) -> crate::error::Kind {
+        use crate::error::Kind;
+        match self {
+            PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::Replay { .. } => Kind::BadInput,
+            PolicyError::NoLlm | PolicyError::Weights { .. } => Kind::Failure,
+        }
+    }
 }
 
 pub trait Policy {

@@ -1,5 +1,6 @@
 //! Seeded distributions for scenario parameters.
 
+use crate::error::BadInput;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
@@ -51,7 +52,7 @@ impl Dist {
 
     /// Parse a TOML value: a number, `{ uniform = [a, b] }` or
     /// `{ normal = [mean, sd], min = .., max = .. }`.
-    pub fn from_toml(v: &toml::Value) -> Result<Dist, String> {
+    pub fn from_toml(v: &toml::Value) -> Result<Dist, BadInput> {
         let num = |v: &toml::Value| match v {
             toml::Value::Float(f) => Some(*f),
             toml::Value::Integer(i) => Some(*i as f64),
@@ -61,57 +62,57 @@ impl Dist {
             return finite(f).map(Dist::Fixed);
         }
         let table = v.as_table().ok_or_else(|| {
-            format!("expected a number, {{ uniform = [low, high] }} or {{ normal = [mean, sd] }}, found {}", v.type_str())
+            BadInput(format!("expected a number, {{ uniform = [low, high] }} or {{ normal = [mean, sd] }}, found {}", v.type_str()))
         })?;
-        let pair = |key: &str| -> Result<(f64, f64), String> {
-            let arr = table[key].as_array().filter(|a| a.len() == 2).ok_or_else(|| format!("`{key}` takes two numbers"))?;
+        let pair = |key: &str| -> Result<(f64, f64), BadInput> {
+            let arr = table[key].as_array().filter(|a| a.len() == 2).ok_or_else(|| BadInput(format!("`{key}` takes two numbers")))?;
             match (num(&arr[0]), num(&arr[1])) {
                 (Some(a), Some(b)) => Ok((finite(a)?, finite(b)?)),
-                _ => Err(format!("`{key}` takes two numbers")),
+                _ => Err(BadInput(format!("`{key}` takes two numbers"))),
             }
         };
-        let bound = |key: &str, default: f64| -> Result<f64, String> {
+        let bound = |key: &str, default: f64| -> Result<f64, BadInput> {
             match table.get(key) {
                 None => Ok(default),
-                Some(v) => num(v).ok_or_else(|| format!("`{key}` must be a number")).and_then(finite),
+                Some(v) => num(v).ok_or_else(|| BadInput(format!("`{key}` must be a number"))).and_then(finite),
             }
         };
         for key in table.keys() {
             if !["uniform", "normal", "min", "max"].contains(&key.as_str()) {
-                return Err(format!("unknown key `{key}` (expected uniform, normal, min, max)"));
+                return Err(BadInput(format!("unknown key `{key}` (expected uniform, normal, min, max)")));
             }
         }
         if table.contains_key("uniform") {
             if table.contains_key("normal") {
-                return Err("give either `uniform` or `normal`, not both".into());
+                return Err(BadInput("give either `uniform` or `normal`, not both".into()));
             }
             let (low, high) = pair("uniform")?;
             if low > high {
-                return Err(format!("uniform low {low} is above high {high}"));
+                return Err(BadInput(format!("uniform low {low} is above high {high}")));
             }
             return Ok(Dist::Uniform { low, high });
         }
         if table.contains_key("normal") {
             let (mean, sd) = pair("normal")?;
             if sd < 0.0 {
-                return Err(format!("normal sd {sd} is negative"));
+                return Err(BadInput(format!("normal sd {sd} is negative")));
             }
             let min = bound("min", f64::NEG_INFINITY)?;
             let max = bound("max", f64::INFINITY)?;
             if min > max {
-                return Err(format!("min {min} is above max {max}"));
+                return Err(BadInput(format!("min {min} is above max {max}")));
             }
             return Ok(Dist::Normal { mean, sd, min, max });
         }
-        Err("expected `uniform = [low, high]` or `normal = [mean, sd]`".into())
+        Err(BadInput("expected `uniform = [low, high]` or `normal = [mean, sd]`".into()))
     }
 }
 
-fn finite(f: f64) -> Result<f64, String> {
+fn finite(f: f64) -> Result<f64, BadInput> {
     if f.is_finite() {
         Ok(f)
     } else {
-        Err(format!("{f} is not a finite number"))
+        Err(BadInput(format!("{f} is not a finite number")))
     }
 }
 
@@ -121,7 +122,7 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    fn parse(s: &str) -> Result<Dist, String> {
+    fn parse(s: &str) -> Result<Dist, BadInput> {
         let v: toml::Table = toml::from_str(&format!("v = {s}")).unwrap();
         Dist::from_toml(&v["v"])
     }
@@ -131,9 +132,9 @@ mod tests {
         assert_eq!(parse("3").unwrap(), Dist::Fixed(3.0));
         assert_eq!(parse("{ uniform = [1.2, 1.6] }").unwrap(), Dist::Uniform { low: 1.2, high: 1.6 });
         assert_eq!(parse("{ normal = [2.0, 0.5], min = 0 }").unwrap(), Dist::Normal { mean: 2.0, sd: 0.5, min: 0.0, max: f64::INFINITY });
-        assert!(parse("{ uniform = [2, 1] }").unwrap_err().contains("above"));
-        assert!(parse("\"x\"").unwrap_err().contains("expected a number"));
-        assert!(parse("{ unifrom = [1, 2] }").unwrap_err().contains("unifrom"));
+        assert!(parse("{ uniform = [2, 1] }").unwrap_err().0.contains("above"));
+        assert!(parse("\"x\"").unwrap_err().0.contains("expected a number"));
+        assert!(parse("{ unifrom = [1, 2] }").unwrap_err().0.contains("unifrom"));
     }
 
     #[test]

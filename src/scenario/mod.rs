@@ -162,6 +162,13 @@ pub enum ScenarioError {
     Invalid { path: String, line: usize, column: usize, field: String, message: String },
 }
 
+/// A scenario the user names or writes.
+impl crate::error::Classify for ScenarioError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
+}
+
 // ---- raw form: what the TOML says, with spans for error messages ----
 
 #[derive(Deserialize)]
@@ -250,7 +257,7 @@ impl Checker<'_> {
 
     /// A distribution whose every value lies in [lo, hi].
     fn dist(&self, v: &Spanned<toml::Value>, field: &str, lo: f64, hi: f64) -> Result<Dist, ScenarioError> {
-        let d = Dist::from_toml(v.get_ref()).map_err(|m| self.err(v.span(), field, m))?;
+        let d = Dist::from_toml(v.get_ref()).map_err(|m| self.err(v.span(), field, m.0))?;
         let (a, b) = d.bounds();
         if a < lo || b > hi {
             let range = |x: f64| if x.is_infinite() { "∞".to_string() } else { format!("{x}") };

@@ -30,6 +30,16 @@ pub enum SimError {
     Io(String),
 }
 
+/// A port the user asked for that is taken is their input; everything else is SUMO failing.
+impl crate::error::Classify for SimError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            SimError::PortInUse { .. } => crate::error::Kind::BadInput,
+            _ => crate::error::Kind::Failure,
+        }
+    }
+}
+
 /// What the simulator needs to set up an episode.
 pub struct EpisodeStart<'a> {
     pub seed: u64,

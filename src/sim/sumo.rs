@@ -210,7 +210,7 @@ impl SumoSim {
         let p = Self::protocol("version query");
         traci::read_status(&mut r, c::CMD_GETVERSION)
             .map_err(&p)?
-            .map_err(|m| SimError::Command { context: "version".into(), message: m })?;
+            .map_err(|m| SimError::Command { context: "version".into(), message: m.0 })?;
         traci::read_result_header(&mut r).map_err(&p)?;
         let api = r.read_i32().map_err(&p)?;
         let v = r.read_string().map_err(&p)?;
@@ -226,7 +226,7 @@ impl SumoSim {
         let mut r = self.send(ctx)?;
         traci::read_status(&mut r, c::CMD_GET_EDGE_VARIABLE)
             .map_err(&p)?
-            .map_err(|m| SimError::Command { context: ctx.into(), message: m })?;
+            .map_err(|m| SimError::Command { context: ctx.into(), message: m.0 })?;
         traci::read_result_header(&mut r).map_err(&p)?;
         r.read_u8().map_err(&p)?;
         r.read_string().map_err(&p)?;
@@ -285,7 +285,7 @@ impl SumoSim {
     }
 
     fn status(r: &mut Storage, id: u8, context: &str) -> Result<(), SimError> {
-        traci::read_status(r, id).map_err(Self::protocol(context))?.map_err(|m| SimError::Command { context: context.into(), message: m })
+        traci::read_status(r, id).map_err(Self::protocol(context))?.map_err(|m| SimError::Command { context: context.into(), message: m.0 })
     }
 }
 
@@ -403,7 +403,7 @@ impl Simulator for SumoSim {
         for p in pedestrians {
             traci::read_status(&mut r, c::CMD_SET_PERSON_VARIABLE)
                 .map_err(Self::protocol("step"))?
-                .map_err(|m| SimError::Command { context: format!("moveToXY of pedestrian {}", p.id), message: m })?;
+                .map_err(|m| SimError::Command { context: format!("moveToXY of pedestrian {}", p.id), message: m.0 })?;
         }
         Self::status(&mut r, c::CMD_SIMSTEP, "step")?;
         let subs = traci::read_subscriptions(&mut r).map_err(Self::protocol("step results"))?;

@@ -163,9 +163,14 @@ pub fn load_args(args: &[String]) -> Storage {
     s
 }
 
-/// Read one command's status from a response. Returns the error text when SUMO
-/// answered with an error status.
-pub fn read_status(s: &mut Storage, expected: u8) -> Result<Result<(), String>, TraciError> {
+/// An error status SUMO answered a command with (its description).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct CommandFailed(pub String);
+
+/// Read one command's status from a response: the outer error when the bytes are wrong,
+/// the inner one when SUMO answered with an error status.
+pub fn read_status(s: &mut Storage, expected: u8) -> Result<Result<(), CommandFailed>, TraciError> {
     let len = s.read_u8()?;
     if len == 0 {
         s.read_i32()?;
@@ -178,8 +183,8 @@ pub fn read_status(s: &mut Storage, expected: u8) -> Result<Result<(), String>, 
     }
     Ok(match result {
         c::RTYPE_OK => Ok(()),
-        c::RTYPE_NOTIMPLEMENTED => Err(format!("not implemented: {description}")),
-        _ => Err(description),
+        c::RTYPE_NOTIMPLEMENTED => Err(CommandFailed(format!("not implemented: {description}"))),
+        _ => Err(CommandFailed(description)),
     })
 }
 
@@ -335,7 +340,7 @@ mod tests {
         s.write_u8(c::TYPE_DOUBLE);
         s.write_f64(2.5);
         let mut r = Storage::from_bytes(s.as_bytes().to_vec());
-        assert_eq!(read_status(&mut r, 0x02).unwrap(), Err("bad".to_string()));
+        assert_eq!(read_status(&mut r, 0x02).unwrap(), Err(CommandFailed("bad".to_string())));
         assert_eq!(read_value(&mut r).unwrap(), Value::Double(2.5));
     }
 }

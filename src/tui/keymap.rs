@@ -34,6 +34,13 @@ pub struct KeymapError {
     pub message: String,
 }
 
+/// A keymap file the user gave.
+impl crate::error::Classify for KeymapError {
+    fn kind(&self) -> crate::error::Kind {
+        crate::error::Kind::BadInput
+    }
+}
+
 pub fn parse_key(s: &str) -> Option<Key> {
     let mut ctrl = false;
     let mut alt = false;

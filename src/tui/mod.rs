@@ -10,7 +10,8 @@ pub mod view;
 
 use crate::action::Action;
 use crate::curation::runner::ToWorker;
-use crate::curation::{Curation, Effect, Event, Feed, Mode, Step, VerdictRecord};
+use crate::curation::{Curation, Effect, Event, Failed, Feed, Mode, Step, VerdictRecord};
+use crate::decide::DecisionError;
 use crate::memory::Bank;
 use crate::session::{Record, Recorder, SessionWriter};
 use keymap::{KeyMode, Keymap};
@@ -28,7 +29,7 @@ pub enum UiMsg {
 }
 
 /// Re-asks a recorded step (another model or bank): (raw answer, parsed action).
-pub type Counterfactual = dyn Fn(&Step) -> Result<(String, Action), String> + Send + Sync;
+pub type Counterfactual = dyn Fn(&Step) -> Result<(String, Action), DecisionError> + Send + Sync;
 
 pub struct Driver {
     pub keymap: Keymap,
@@ -78,12 +79,12 @@ impl Driver {
                         };
                         let result = (|| {
                             let mut e = *draft;
-                            e.id = guard.next_id("op").map_err(|x| x.to_string())?;
-                            let now = crate::session::unix_ms();
+                            e.id = guard.next_id("op").map_err(|x| Failed(x.to_string()))?;
+                            let now = crate::record::unix_ms();
                             e.created_unix_ms = now;
                             e.revisions.iter_mut().for_each(|r| r.unix_ms = now);
-                            guard.insert(&e).map_err(|x| x.to_string())?;
-                            Ok::<String, String>(e.id)
+                            guard.insert(&e).map_err(|x| Failed(x.to_string()))?;
+                            Ok::<String, Failed>(e.id)
                         })();
                         let entries = guard.live_len();
                         drop(guard);
@@ -109,7 +110,7 @@ impl Driver {
                             Ok(g) => g,
                             Err(p) => p.into_inner(),
                         };
-                        let result = guard.undo_last().map(|e| e.map(|e| e.id)).map_err(|x| x.to_string());
+                        let result = guard.undo_last().map(|e| e.map(|e| e.id)).map_err(|x| Failed(x.to_string()));
                         let entries = guard.live_len();
                         let _ = tx.send(UiMsg::App(Event::Undone { result, entries }));
                     });
@@ -119,7 +120,7 @@ impl Driver {
                     let Some(s) = steps.get(step).cloned() else { continue };
                     let tx = tx.clone();
                     tokio::task::spawn_blocking(move || {
-                        let result = cf(&s);
+                        let result = cf(&s).map_err(|e| Failed(e.to_string()));
                         let _ = tx.send(UiMsg::App(Event::Counterfactual { step, result }));
                     });
                 }

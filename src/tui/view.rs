@@ -242,7 +242,7 @@ fn draw_output(f: &mut Frame, app: &Curation, r: Rect) {
                     v.extend(sanitize(raw).lines().map(|l| Line::from(l.to_string())));
                     v
                 }
-                Err(e) => vec![Line::from(Span::styled(sanitize(e), Style::default().fg(Color::Red)))],
+                Err(e) => vec![Line::from(Span::styled(sanitize(&e.0), Style::default().fg(Color::Red)))],
             };
             let title = format!("counterfactual: {}", other.clone().unwrap_or_default());
             f.render_widget(Paragraph::new(right).block(Block::default().title(title)).wrap(Wrap { trim: false }), cols[1]);

@@ -1,11 +1,30 @@
 //! Training: replay buffer, target network, epsilon schedule; DQN and dueling DQN, and
 //! RPF with bootstrap masks and one ensemble member sampled per episode (Thompson).
 
-use super::env::{LearnEnv, OBS_DIM};
-use super::net::{Algo, NetSpec, QNet};
+use super::env::LearnEnv;
 use crate::action::Action;
+use crate::learn::encode::OBS_DIM;
+use crate::learn::net::{Algo, NetSpec, QNet};
 use crate::metrics::Outcome;
-use crate::sim::Simulator;
+use crate::sim::{SimError, Simulator};
+
+/// Training stops: SUMO failed, or the tensor maths did.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("training: {0}")]
+    Net(#[from] candle_core::Error),
+}
+
+impl crate::error::Classify for TrainError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            TrainError::Sim(e) => e.kind(),
+            TrainError::Net(_) => crate::error::Kind::Failure,
+        }
+    }
+}
 use candle_core::{DType, Device, Tensor, D};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::{Rng, SeedableRng};
@@ -89,8 +108,7 @@ pub fn train(
     env: &mut LearnEnv,
     sim: &mut dyn Simulator,
     progress: &mut dyn FnMut(u64, &TrainReport),
-) -> Result<(QNet, TrainReport), String> {
-    let err = |e: candle_core::Error| e.to_string();
+) -> Result<(QNet, TrainReport), TrainError> {
     let net_spec = NetSpec {
         algo: spec.algo,
         obs_dim: OBS_DIM,
@@ -102,17 +120,17 @@ pub fn train(
         steps: spec.steps,
         crosswalk_version: env!("CARGO_PKG_VERSION").into(),
     };
-    let online = QNet::new(net_spec.clone()).map_err(err)?;
-    let target = QNet::new(net_spec).map_err(err)?;
-    target.copy_from(&online).map_err(err)?;
-    let mut opt = AdamW::new(online.trainable(), ParamsAdamW { lr: spec.lr, weight_decay: 0.0, ..Default::default() }).map_err(err)?;
+    let online = QNet::new(net_spec.clone())?;
+    let target = QNet::new(net_spec)?;
+    target.copy_from(&online)?;
+    let mut opt = AdamW::new(online.trainable(), ParamsAdamW { lr: spec.lr, weight_decay: 0.0, ..Default::default() })?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let mut buffer: Vec<Transition> = Vec::with_capacity(spec.buffer.min(1 << 20));
     let mut next_slot = 0;
     let mut report = TrainReport::default();
     let started = std::time::Instant::now();
     let mut episode_seed = spec.first_episode_seed;
-    let mut s = env.reset(sim, episode_seed).map_err(|e| e.to_string())?;
+    let mut s = env.reset(sim, episode_seed)?;
     let mut member = rng.random_range(0..spec.members);
     let mut ret = 0.0;
     for t in 0..spec.steps {
@@ -121,9 +139,9 @@ pub fn train(
         let a = if rng.random_bool(eps.clamp(0.0, 1.0)) {
             rng.random_range(0..5u32)
         } else {
-            greedy(&online, &s, (spec.algo == Algo::Rpf).then_some(member)).map_err(err)?
+            greedy(&online, &s, (spec.algo == Algo::Rpf).then_some(member))?
         };
-        let r = env.step(sim, Action::from_index(a as u8).unwrap_or(Action::Idle)).map_err(|e| e.to_string())?;
+        let r = env.step(sim, Action::from_index(a as u8).unwrap_or(Action::Idle))?;
         ret += r.reward as f64;
         let mask: u16 = if spec.members > 1 { rng.random::<u16>() | 1 } else { 1 };
         let tr = Transition { s, a, r: r.reward, s2: r.obs, done: r.done, mask };
@@ -147,43 +165,42 @@ pub fn train(
             }
             ret = 0.0;
             episode_seed += 1;
-            s = env.reset(sim, episode_seed).map_err(|e| e.to_string())?;
+            s = env.reset(sim, episode_seed)?;
             member = rng.random_range(0..spec.members);
         }
         if t >= spec.warmup && buffer.len() >= spec.batch {
             let idx: Vec<usize> = (0..spec.batch).map(|_| rng.random_range(0..buffer.len())).collect();
             let dev = Device::Cpu;
             let flat = |f: &dyn Fn(&Transition) -> [f32; OBS_DIM]| -> Vec<f32> { idx.iter().flat_map(|&i| f(&buffer[i])).collect() };
-            let xs = Tensor::from_vec(flat(&|t| t.s), (spec.batch, OBS_DIM), &dev).map_err(err)?;
-            let xs2 = Tensor::from_vec(flat(&|t| t.s2), (spec.batch, OBS_DIM), &dev).map_err(err)?;
-            let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (spec.batch, 1), &dev).map_err(err)?;
-            let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (spec.batch,), &dev).map_err(err)?;
+            let xs = Tensor::from_vec(flat(&|t| t.s), (spec.batch, OBS_DIM), &dev)?;
+            let xs2 = Tensor::from_vec(flat(&|t| t.s2), (spec.batch, OBS_DIM), &dev)?;
+            let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (spec.batch, 1), &dev)?;
+            let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
             let not_done =
-                Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev)
-                    .map_err(err)?;
-            let mut loss = Tensor::zeros((), DType::F32, &dev).map_err(err)?;
+                Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
+            let mut loss = Tensor::zeros((), DType::F32, &dev)?;
             for k in 0..online.members() {
-                let q = online.member_q(k, &xs).map_err(err)?.gather(&acts, 1).map_err(err)?.squeeze(1).map_err(err)?;
-                let q2 = target.member_q(k, &xs2).map_err(err)?.max(D::Minus1).map_err(err)?.detach();
-                let y = (&rews + (q2 * not_done.clone()).map_err(err)? * spec.gamma).map_err(err)?;
-                let d = (q - y).map_err(err)?;
+                let q = online.member_q(k, &xs)?.gather(&acts, 1)?.squeeze(1)?;
+                let q2 = target.member_q(k, &xs2)?.max(D::Minus1)?.detach();
+                let y = (&rews + (q2 * not_done.clone())? * spec.gamma)?;
+                let d = (q - y)?;
                 // Huber loss.
-                let ad = d.abs().map_err(err)?;
-                let quad = ad.clamp(0f32, 1f32).map_err(err)?;
-                let lin = (&ad - &quad).map_err(err)?;
-                let h = ((quad.sqr().map_err(err)? * 0.5).map_err(err)? + lin).map_err(err)?;
+                let ad = d.abs()?;
+                let quad = ad.clamp(0f32, 1f32)?;
+                let lin = (&ad - &quad)?;
+                let h = ((quad.sqr()? * 0.5)? + lin)?;
                 let h = if online.members() > 1 {
                     let m: Vec<f32> = idx.iter().map(|&i| ((buffer[i].mask >> (k % 16)) & 1) as f32).collect();
-                    (h * Tensor::from_vec(m, (spec.batch,), &dev).map_err(err)?).map_err(err)?
+                    (h * Tensor::from_vec(m, (spec.batch,), &dev)?)?
                 } else {
                     h
                 };
-                loss = (loss + h.mean_all().map_err(err)?).map_err(err)?;
+                loss = (loss + h.mean_all()?)?;
             }
-            opt.backward_step(&loss).map_err(err)?;
+            opt.backward_step(&loss)?;
         }
         if t % spec.target_every == 0 {
-            target.copy_from(&online).map_err(err)?;
+            target.copy_from(&online)?;
         }
         report.steps = t + 1;
         if t % 500 == 0 || t + 1 == spec.steps {
@@ -193,12 +210,4 @@ pub fn train(
     }
     report.seconds = started.elapsed().as_secs_f64();
     Ok((online, report))
-}
-
-/// The greedy action of a trained network (ensemble mean for RPF).
-pub fn act(net: &QNet, s: &[f32; OBS_DIM]) -> Result<(Action, Vec<f32>), String> {
-    let x = Tensor::from_slice(s, (1, OBS_DIM), &Device::Cpu).map_err(|e| e.to_string())?;
-    let q = net.q(&x).and_then(|q| q.squeeze(0)).and_then(|q| q.to_vec1::<f32>()).map_err(|e| e.to_string())?;
-    let best = q.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i);
-    Ok((Action::from_index(best as u8).unwrap_or(Action::Idle), q))
 }

@@ -1,10 +1,14 @@
 //! Headless batches: scenarios × policies × seeds. Each worker reuses one simulator
 //! between its episodes; an episode whose simulator dies is reported as an error and the
 //! worker goes on with a fresh simulator. With `concurrency` > 1, workers run episodes at
-//! once (each with its own SUMO) and results come back in grid order regardless.
+//! once (each with its own SUMO) and results come back in grid order regardless. Building a
+//! bank from a teacher's episodes (`build`) sits here too: it runs episodes like a batch.
+
+pub mod build;
 
 use crate::config::Config;
 use crate::episode::{run_episode, EpisodeError, RunContext};
+use crate::error::{BadInput, Classify, Kind};
 use crate::metrics::{Outcome, PolicyStats};
 use crate::policy::{Policy, PolicyError};
 use crate::prompt::PromptSet;
@@ -43,6 +47,16 @@ pub enum BatchError {
     Fatal(String),
 }
 
+impl Classify for BatchError {
+    fn kind(&self) -> Kind {
+        match self {
+            BatchError::Sim(e) => e.kind(),
+            BatchError::Policy(e) => e.kind(),
+            BatchError::Fatal(_) => Kind::Failure,
+        }
+    }
+}
+
 /// A file-name-safe form of a policy spec.
 pub fn slug(s: &str) -> String {
     let base = Path::new(s.trim_start_matches("replay:")).file_stem().and_then(|f| f.to_str()).unwrap_or(s);
@@ -51,17 +65,17 @@ pub fn slug(s: &str) -> String {
 }
 
 /// Parse `--seeds N` (1..=N) or `--seed-range A-B`.
-pub fn seeds(count: Option<u64>, range: Option<&str>) -> Result<Vec<u64>, String> {
+pub fn seeds(count: Option<u64>, range: Option<&str>) -> Result<Vec<u64>, BadInput> {
     match (count, range) {
-        (Some(_), Some(_)) => Err("give either --seeds or --seed-range, not both".into()),
-        (Some(0), None) => Err("--seeds must be at least 1".into()),
+        (Some(_), Some(_)) => Err(BadInput("give either --seeds or --seed-range, not both".into())),
+        (Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
         (Some(n), None) => Ok((1..=n).collect()),
         (None, Some(r)) => {
-            let (a, b) = r.split_once('-').ok_or_else(|| format!("--seed-range `{r}`: expected A-B, e.g. 1001-1100"))?;
-            let a: u64 = a.trim().parse().map_err(|_| format!("--seed-range `{r}`: `{a}` is not a seed"))?;
-            let b: u64 = b.trim().parse().map_err(|_| format!("--seed-range `{r}`: `{b}` is not a seed"))?;
+            let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("--seed-range `{r}`: expected A-B, e.g. 1001-1100")))?;
+            let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{a}` is not a seed")))?;
+            let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{b}` is not a seed")))?;
             if a > b {
-                return Err(format!("--seed-range `{r}`: {a} is above {b}"));
+                return Err(BadInput(format!("--seed-range `{r}`: {a} is above {b}")));
             }
             Ok((a..=b).collect())
         }
@@ -212,9 +226,9 @@ fn run_job(
 /// The config as far as results depend on it: without SUMO's binary and port, and with
 /// the LLM reduced to its model and sampling parameters (`llm_spec`: the model in use,
 /// if any; its servers' addresses may differ from shard to shard).
-pub fn config_description(config: &Config, llm_spec: Option<&str>) -> Result<serde_json::Value, String> {
+pub fn config_description(config: &Config, llm_spec: Option<&str>) -> Result<serde_json::Value, BadInput> {
     use serde_json::json;
-    let mut cfg = serde_json::to_value(config).map_err(|e| e.to_string())?;
+    let mut cfg = serde_json::to_value(config).map_err(|e| BadInput(e.to_string()))?;
     if let Some(obj) = cfg.as_object_mut() {
         obj.remove("sumo");
         obj.remove("llm");
@@ -239,17 +253,19 @@ pub fn grid_description(
     spec: &BatchSpec,
     config: &Config,
     prompts_dir: &Path,
-) -> Result<std::collections::BTreeMap<String, serde_json::Value>, String> {
+) -> Result<std::collections::BTreeMap<String, serde_json::Value>, BadInput> {
     use serde_json::json;
     let mut g = std::collections::BTreeMap::new();
     let uses_llm = spec.policies.iter().any(|p| p == "llm");
     g.insert("config".into(), config_description(config, uses_llm.then_some(config.llm.spec.as_str()))?);
-    g.insert("scenarios".into(), serde_json::to_value(spec.scenarios).map_err(|e| e.to_string())?);
+    g.insert("scenarios".into(), serde_json::to_value(spec.scenarios).map_err(|e| BadInput(e.to_string()))?);
     let mut policies = Vec::new();
     for p in spec.policies {
         let file = crate::policy::spec_file(p);
         let hash = match file {
-            Some(f) => Some(crate::shard::sha256_hex(&std::fs::read(f).map_err(|e| format!("policy `{p}`: cannot read {f}: {e}"))?)),
+            Some(f) => {
+                Some(crate::shard::sha256_hex(&std::fs::read(f).map_err(|e| BadInput(format!("policy `{p}`: cannot read {f}: {e}")))?))
+            }
             None => None,
         };
         policies.push(json!({ "spec": p, "file_sha256": hash }));
@@ -259,7 +275,7 @@ pub fn grid_description(
     g.insert("memory".into(), json!(spec.memory.map(|m| m.info())));
     g.insert(
         "prompts".into(),
-        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| format!("cannot read {}: {e}", prompts_dir.display()))?),
+        json!(crate::shard::hash_dir(prompts_dir).map_err(|e| BadInput(format!("cannot read {}: {e}", prompts_dir.display())))?),
     );
     g.insert("sessions".into(), json!(spec.sessions_dir.is_some()));
     Ok(g)

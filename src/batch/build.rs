@@ -3,14 +3,14 @@
 //! or a near miss in which a pedestrian interaction is under way, drops near-duplicate
 //! vectors, stops at the target.
 
-use super::entry::{new_entry, Entry, Label, Source};
-use super::features::MemoryConfig;
-use super::jsonl::{Header, Provenance, BANK_SCHEMA_VERSION};
 use crate::config::Config;
-use crate::episode::{run_episode, RunContext};
+use crate::episode::{run_episode, EpisodeError, RunContext};
+use crate::error::{Classify, Kind};
+use crate::memory::entry::{new_entry, Entry, Label, Source};
+use crate::memory::jsonl::{Header, Provenance, BANK_SCHEMA_VERSION};
 use crate::metrics::Outcome;
 use crate::policy::Policy;
-use crate::prompt::PromptSet;
+use crate::prompt::{PromptError, PromptSet};
 use crate::scenario::Scenario;
 use crate::session::{MemoryRecorder, Record};
 use crate::sim::Simulator;
@@ -24,6 +24,28 @@ pub struct BuildSpec<'a> {
     pub command: &'a str,
     /// At most this many entries from one episode, so the bank covers many situations.
     pub per_episode: usize,
+    /// The entries' creation time.
+    pub now_ms: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error("seed {seed}: {source}")]
+    Episode { seed: u64, source: EpisodeError },
+    #[error(transparent)]
+    Prompt(#[from] PromptError),
+    #[error("only {kept} entries from {seeds} seeds ({successful} successful episodes); give a wider --seed-range")]
+    TooFew { kept: usize, seeds: usize, successful: usize },
+}
+
+impl Classify for BuildError {
+    fn kind(&self) -> Kind {
+        match self {
+            BuildError::Episode { source, .. } => source.kind(),
+            BuildError::Prompt(e) => e.kind(),
+            BuildError::TooFew { .. } => Kind::BadInput,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -35,17 +57,15 @@ pub struct BuildReport {
     pub seeds_used: usize,
 }
 
-#[allow(clippy::too_many_arguments)]
 pub fn build(
     spec: &BuildSpec,
     config: &Config,
-    memory: &MemoryConfig,
     prompts: &PromptSet,
     sim: &mut dyn Simulator,
     teacher: &mut dyn Policy,
-    now_ms: u64,
     progress: &mut dyn FnMut(usize, usize),
-) -> Result<(Header, Vec<Entry>, BuildReport), String> {
+) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
+    let (memory, now_ms) = (&config.memory, spec.now_ms);
     let ctx = RunContext { config, prompts, scenario: spec.scenario, memory: None };
     let lanes = sim.road().road_lane_range();
     let mut kept: Vec<Entry> = Vec::new();
@@ -56,7 +76,7 @@ pub fn build(
         }
         report.seeds_used += 1;
         let mut rec = MemoryRecorder::default();
-        let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|e| format!("seed {seed}: {e}"))?;
+        let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
         report.episodes += 1;
         if r.outcome != Outcome::Finished || r.metrics.near_miss {
             continue;
@@ -79,7 +99,7 @@ pub fn build(
                 report.duplicates += 1;
                 continue;
             }
-            let scene = prompts.scene(&d.observation(config.ego.speed_limit), lanes).map_err(|e| e.to_string())?.trim().to_string();
+            let scene = prompts.scene(&d.observation(config.ego.speed_limit), lanes)?.trim().to_string();
             let id = format!("{}-{:04}", spec.bank_id, kept.len() + 1);
             from_this += 1;
             kept.push(new_entry(
@@ -104,12 +124,7 @@ pub fn build(
         progress(kept.len(), report.seeds_used);
     }
     if kept.len() < spec.target {
-        return Err(format!(
-            "only {} entries from {} seeds ({} successful episodes); give a wider --seed-range",
-            kept.len(),
-            report.seeds_used,
-            report.successful
-        ));
+        return Err(BuildError::TooFew { kept: kept.len(), seeds: report.seeds_used, successful: report.successful });
     }
     let first = spec.seeds.first().copied().unwrap_or(0);
     let last = spec.seeds.get(report.seeds_used.saturating_sub(1)).copied().unwrap_or(first);

@@ -1,14 +1,25 @@
 //! `crosswalk bank …`: create, import, export, inspect and build memory banks.
 
-use anyhow::{bail, Context, Result};
-use clap::Subcommand;
+use super::common::{progress_bar, Common, PolicyArgs, Setup};
+use clap::{Args, Subcommand};
+use crosswalk::batch::seeds;
+use crosswalk::error::{Context, Error, Result};
 use crosswalk::memory::jsonl::{self, Provenance};
 use crosswalk::memory::{Bank, MemoryConfig};
+use crosswalk::policy;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+#[derive(Args)]
+pub struct BankArgs {
+    #[command(subcommand)]
+    command: BankCommand,
+    #[command(flatten)]
+    common: Common,
+}
+
 #[derive(Subcommand)]
-pub enum BankCommand {
+enum BankCommand {
     /// Create an empty bank (a sled directory).
     New {
         dir: PathBuf,
@@ -107,18 +118,71 @@ pub enum BankCommand {
     },
 }
 
+pub fn exec(a: &BankArgs) -> Result<()> {
+    let mut setup = Setup::new(&a.common)?;
+    let BankCommand::Build { scenario, target, teacher, seed_range, out, id, bank, per_episode } = &a.command else {
+        return run(&a.command, &setup.config.memory);
+    };
+    let scenario = setup.catalog.resolve(scenario)?;
+    let seeds = seeds(None, Some(seed_range))?;
+    if !["expert", "llm"].contains(&teacher.as_str()) {
+        return Err(Error::bad_input(format!("--teacher {teacher}: expected expert or llm")));
+    }
+    let prompts = setup.prompts()?;
+    let args = PolicyArgs { pipeline: Some("off".into()), ..PolicyArgs::default() };
+    let connection = setup.policies(std::slice::from_ref(teacher), &args)?;
+    let mut policy = policy::from_spec(teacher, connection.as_ref().map(|c| &c.client))?;
+    let mut sim = setup.launch(false)?;
+    let id = id.clone().unwrap_or_else(|| scenario.name.clone());
+    let command_line = format!(
+        "crosswalk bank build --scenario {} --target {target} --teacher {teacher} --seed-range {seed_range} --per-episode {per_episode} --out {}",
+        scenario.name,
+        out.display()
+    );
+    let spec = crosswalk::batch::build::BuildSpec {
+        bank_id: &id,
+        scenario: &scenario,
+        seeds: &seeds,
+        target: *target,
+        teacher,
+        command: &command_line,
+        per_episode: *per_episode,
+        now_ms: crosswalk::record::unix_ms(),
+    };
+    let bar = progress_bar(*target as u64, "{pos}/{len} entries  {msg}");
+    let (header, entries, rep) = crosswalk::batch::build::build(&spec, &setup.config, &prompts, &mut sim, policy.as_mut(), &mut |n, s| {
+        bar.set_position(n as u64);
+        bar.set_message(format!("{s} seeds"));
+    })?;
+    bar.finish_and_clear();
+    jsonl::write(out, &header, &entries).with_context(|| format!("cannot write {}", out.display()))?;
+    println!(
+        "{} entries from {} seeds ({} successful episodes, {} candidate steps, {} near-duplicates dropped) -> {}",
+        entries.len(),
+        rep.seeds_used,
+        rep.successful,
+        rep.candidates,
+        rep.duplicates,
+        out.display()
+    );
+    if let Some(dir) = bank {
+        run(&BankCommand::Import { file: out.clone(), bank: dir.clone() }, &setup.config.memory)?;
+    }
+    Ok(())
+}
+
 fn open(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
     Ok(Bank::open(dir, cfg)?)
 }
 
-pub fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
+fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
     match cmd {
         BankCommand::New { dir, id } => {
             let id = id.clone().unwrap_or_else(|| dir.file_name().map_or("bank".into(), |f| f.to_string_lossy().to_string()));
             let prov = Provenance {
                 how: "new".into(),
                 crosswalk_version: env!("CARGO_PKG_VERSION").into(),
-                created_unix_ms: crosswalk::session::unix_ms(),
+                created_unix_ms: crosswalk::record::unix_ms(),
                 ..Provenance::default()
             };
             Bank::create(dir, &id, &prov, cfg)?;
@@ -205,7 +269,7 @@ pub fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             let e = open(bank, cfg)?.undo(id)?;
             println!("{id}: now revision {} ({}){}", e.current().rev, e.current().change, if e.is_deleted() { ", removed" } else { "" });
         }
-        BankCommand::Build { .. } => bail!("bank build is run by the caller"),
+        BankCommand::Build { .. } => return Err(Error::failure("bank build is run by `exec`")),
         BankCommand::Synth { bank, count, ack, bulk, seed } => {
             let mut b = if bank.join("conf").exists() {
                 open(bank, cfg)?

@@ -1,0 +1,157 @@
+//! `crosswalk bench`: SUMO steps/s and µs per decision (`sim`), the model server's
+//! latency, tokens and decisions/s (`llm`), the memory bank's query and insert figures
+//! (`memory`).
+
+use super::common::{Common, PolicyArgs, Setup};
+use clap::Args;
+use crosswalk::error::{Error, Result};
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// What to measure: sim (default), llm, or memory.
+    #[arg(default_value = "sim", value_parser = ["sim", "llm", "memory"])]
+    target: String,
+    /// memory: synthetic entries for the large figures.
+    #[arg(long, default_value_t = 1_000_000)]
+    large: usize,
+    #[command(flatten)]
+    policy_args: PolicyArgs,
+    /// llm: sequential calls timed for the latency and token figures (an expert episode's
+    /// decision steps with the neighbours --memory retrieves; default the 82-entry
+    /// memory_store/single-crossing.jsonl).
+    #[arg(long, default_value_t = 40)]
+    calls: usize,
+    /// llm: decisions per episode.
+    #[arg(long, default_value_t = 8)]
+    decisions: u32,
+    /// llm: batch concurrencies to time.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4")]
+    concurrency: Vec<usize>,
+    /// Steps to time on SUMO per placement.
+    #[arg(long, default_value_t = 30000)]
+    steps: u64,
+    /// Rounds over the recorded decision samples.
+    #[arg(long, default_value_t = 50)]
+    rounds: u32,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn exec(a: &BenchArgs) -> Result<()> {
+    match a.target.as_str() {
+        "llm" => llm(a),
+        "memory" => memory(a),
+        _ => sim(a),
+    }
+}
+
+fn llm(a: &BenchArgs) -> Result<()> {
+    let (calls, decisions, concurrency) = (a.calls, a.decisions, &a.concurrency);
+    let mut setup = Setup::new(&a.common)?;
+    let mut args = a.policy_args.clone();
+    args.no_cache = true;
+    setup.options(&args);
+    let prompts = setup.prompts()?;
+    let memory_path = args.memory.clone().unwrap_or_else(|| setup.data.join("memory_store/single-crossing.jsonl"));
+    let memory = setup.memory(&Some(memory_path.clone()))?;
+    let connection = setup.policies(&["llm".to_string()], &args)?.ok_or_else(|| Error::failure("no model server"))?;
+    let scenario = setup.catalog.resolve("single-crossing")?;
+    let client = &connection.client;
+    let entries = memory.as_ref().map_or(0, |m| m.info().entries);
+    println!(
+        "model server: {} ({}), response cache off; prompt layout {}; memory {} ({entries} entries)",
+        client.endpoint.url,
+        setup.config.llm.spec,
+        prompts.layout_name,
+        memory_path.display()
+    );
+    let figures = |client: &std::sync::Arc<crosswalk::llm::LlmClient>, concurrency: &[usize], label: &str| {
+        crosswalk::bench::llm_figures(
+            &setup.config,
+            &setup.net_dir(),
+            &prompts,
+            &scenario,
+            memory.as_deref(),
+            client,
+            calls,
+            decisions,
+            concurrency,
+            &mut |m| eprintln!("bench llm{label}: {m}"),
+        )
+    };
+    let say = |f: &crosswalk::bench::LlmFigures, cache: &str| {
+        println!(
+            "decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache {cache}); prompt tokens per decision: {:.0} new, {:.0} reused; {:.1} completion tokens",
+            f.latency_p50_s, f.latency_p95_s, f.calls, f.new_tokens, f.reused_tokens, f.completion_tokens
+        );
+    };
+    let f = figures(client, concurrency, "")?;
+    say(&f, if client.params.prompt_cache { "on" } else { "off" });
+    let base = f.rates.first().map(|(_, d, s)| *d as f64 / s).unwrap_or(f64::NAN);
+    let print = |f: &crosswalk::bench::LlmFigures, suffix: &str| {
+        for (label, d, s) in &f.rates {
+            let rate = *d as f64 / s;
+            println!("{label}{suffix}: {rate:.3} decisions/s ({d} decisions in {s:.1} s, {:.2}x the sequential loop)", rate / base);
+        }
+    };
+    print(&f, "");
+    if !client.params.prompt_cache && client.endpoint.llama_cpp {
+        // The same server, with llama.cpp reusing the prompt prefix it still holds.
+        let params = crosswalk::llm::LlmParams { prompt_cache: true, ..client.params.clone() };
+        let cached = std::sync::Arc::new(crosswalk::llm::LlmClient::new(client.endpoint.clone(), params, None)?);
+        let g = figures(&cached, &[2], " (prompt cache)")?;
+        say(&g, "on");
+        print(&g, ", prompt cache on");
+    }
+    Ok(())
+}
+
+fn memory(a: &BenchArgs) -> Result<()> {
+    let large = a.large;
+    let setup = Setup::new(&a.common)?;
+    let small = setup.data.join("memory_store/turn-back.jsonl");
+    let work = tempfile::Builder::new().prefix("crosswalk-bench-").tempdir()?;
+    let cfg = &setup.config.memory;
+    let f = crosswalk::bench::memory_figures(cfg, &small, large, work.path(), &mut |m| eprintln!("bench memory: {m}"))?;
+    println!("kNN query, k = {}: {:.2} µs at {} entries ({})", cfg.k, f.small_query_us, f.small_entries, small.display());
+    println!(
+        "kNN query, k = {}: {:.2} µs at {} synthetic entries (index built in {:.2} s)",
+        cfg.k, f.large_query_us, f.large_entries, f.large_index_build_s
+    );
+    println!("durable insert (sled flush + fsync): p50 {:.0} µs, p95 {:.0} µs", f.insert_p50_us, f.insert_p95_us);
+    println!(
+        "bank of {} entries: written in {:.1} s, {:.2} GB on disk, opened (index rebuilt) in {:.2} s",
+        f.large_entries,
+        f.large_bank_write_s,
+        f.large_bank_bytes as f64 / 1e9,
+        f.large_bank_open_s
+    );
+    println!(
+        "live count of that bank: {:.2} s the first time (a scan), then {:.0} µs for a durable store and the count after it, {:.1} µs after reopening",
+        f.large_live_first_s, f.large_store_and_count_us, f.large_live_reopened_us
+    );
+    Ok(())
+}
+
+fn sim(a: &BenchArgs) -> Result<()> {
+    let (steps, rounds) = (a.steps, a.rounds);
+    let setup = Setup::new(&a.common)?;
+    let three = setup.catalog.resolve("three-pedestrians")?;
+    let prompts = setup.prompts()?;
+    let d = crosswalk::bench::decision_work(&setup.config, &prompts, &three, rounds);
+    println!(
+        "decision (observe + features + prompt + parse + plan): {:.1} µs per decision over {} decisions",
+        d.micros_per_decision, d.decisions
+    );
+    for pin in [false, true] {
+        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &three, steps, pin)?;
+        println!(
+            "sumo: {:.0} steps/s (ego + 3 pedestrians, one round trip per step, state read every step; {} steps over {} episodes; {})",
+            f.per_second(),
+            f.steps,
+            f.episodes,
+            f.placement
+        );
+    }
+    Ok(())
+}

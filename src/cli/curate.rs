@@ -1,0 +1,100 @@
+//! `crosswalk curate`: the curation screen over live episodes on SUMO.
+
+use super::common::{open_or_create_bank, Common, PolicyArgs, Setup};
+use clap::Args;
+use crosswalk::curation::{runner, Curation, Event, PauseRule};
+use crosswalk::error::{Error, Result};
+use crosswalk::policy;
+use crosswalk::sim::SumoSim;
+use crosswalk::tui::keymap::Keymap;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+#[derive(Args)]
+pub struct CurateArgs {
+    #[arg(long, default_value = "single-crossing")]
+    scenario: String,
+    /// One seed…
+    #[arg(long)]
+    seed: Option<u64>,
+    /// …or seeds 1..=K (default: seed 1).
+    #[arg(long)]
+    seeds: Option<u64>,
+    /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
+    /// decelerate), knn (the majority of the --memory neighbours), llm,
+    /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+    #[arg(long, default_value = "llm")]
+    policy: String,
+    #[command(flatten)]
+    policy_args: PolicyArgs,
+    /// The bank to store into (created if missing).
+    #[arg(long, default_value = "banks/curated")]
+    bank: PathBuf,
+    /// Entries wanted, shown against the bank size.
+    #[arg(long)]
+    target: Option<usize>,
+    /// When to pause: every, interaction, doubtful (switch with p).
+    #[arg(long, default_value = "interaction")]
+    pause: String,
+    /// A keymap TOML merged over the defaults (config/keymap.toml).
+    #[arg(long)]
+    keymap: Option<PathBuf>,
+    #[arg(long, default_value = "sessions")]
+    sessions: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn exec(a: &CurateArgs) -> Result<()> {
+    let mut setup = Setup::new(&a.common)?;
+    let rule = PauseRule::parse(&a.pause)
+        .ok_or_else(|| Error::bad_input(format!("--pause {}: expected every, interaction or doubtful", a.pause)))?;
+    let scenario = setup.catalog.resolve(&a.scenario)?;
+    let seeds: Vec<u64> = match (a.seed, a.seeds) {
+        (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),
+        (Some(s), None) => vec![s],
+        (None, Some(k)) => (1..=k.max(1)).collect(),
+        (None, None) => vec![1],
+    };
+    let keymap = Keymap::load(a.keymap.as_deref())?;
+    let args = PolicyArgs { pipeline: Some("off".into()), ..a.policy_args.clone() };
+    setup.options(&args);
+    let prompts = setup.prompts()?;
+    let connection = setup.policies(std::slice::from_ref(&a.policy), &args)?;
+    let client = connection.as_ref().map(|c| c.client.clone());
+    let bank = open_or_create_bank(&a.bank, &setup.config.memory)?;
+    let bank_name = bank.bank_id.clone();
+    let entries = bank.live_len();
+    let bank = Arc::new(Mutex::new(bank));
+    // The road for the first frame; the worker reads the real one from SUMO.
+    let road = crosswalk::world::Road::reference();
+    let app = Curation::live(road, rule, Some(bank_name), entries, a.target);
+    let (tx, rx) = crosswalk::tui::channel();
+    let (wtx, wrx) = std::sync::mpsc::channel();
+    let spec = runner::RunnerSpec { config: setup.config.clone(), prompts, scenario, seeds, sessions_dir: a.sessions.clone() };
+    let sumo_config = setup.config.clone();
+    let net = setup.net_dir();
+    let worker_bank = bank.clone();
+    let worker_tx = tx.clone();
+    let policy_spec = a.policy.clone();
+    let worker = std::thread::spawn(move || {
+        let send = |ev| {
+            let _ = worker_tx.send(crosswalk::tui::UiMsg::App(ev));
+        };
+        let result = (|| -> Result<()> {
+            let mut policy = policy::from_spec(&policy_spec, client.as_ref())?;
+            let mut sim = SumoSim::launch(&sumo_config, &net, false)?;
+            Ok(runner::run(spec, &mut sim, policy.as_mut(), Some(worker_bank), wrx, &send)?)
+        })();
+        if let Err(e) = result {
+            send(Event::Failed(e.to_string()));
+        }
+    });
+    let driver = crosswalk::tui::Driver { keymap, worker: Some(wtx), bank: Some(bank.clone()), counterfactual: None, audit_log: None };
+    driver.run_blocking(app, tx, rx)?;
+    let _ = worker.join();
+    let b = bank.lock().map_err(|_| Error::failure("bank lock poisoned"))?;
+    println!("bank {}: {} entries ({})", b.bank_id, b.live_len(), b.path.display());
+    drop(connection);
+    Ok(())
+}

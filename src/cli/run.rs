@@ -1,0 +1,96 @@
+//! `crosswalk run`: one episode on SUMO, a summary and its session file.
+
+use super::common::{Common, PolicyArgs, Setup};
+use clap::Args;
+use crosswalk::batch::slug;
+use crosswalk::episode::{run_episode, RunContext};
+use crosswalk::error::{Context, Result};
+use crosswalk::metrics::{EpisodeMetrics, Outcome};
+use crosswalk::policy;
+use crosswalk::report;
+use crosswalk::session::SessionWriter;
+use crosswalk::sim::Simulator;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Scenario name from the catalogue, or a path to a TOML file.
+    #[arg(long, default_value = "single-crossing")]
+    scenario: String,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
+    /// decelerate), knn (the majority of the --memory neighbours), llm,
+    /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+    #[arg(long, default_value = "expert")]
+    policy: String,
+    #[command(flatten)]
+    policy_args: PolicyArgs,
+    /// Watch in sumo-gui.
+    #[arg(long)]
+    gui: bool,
+    /// Folder for the session file.
+    #[arg(long, default_value = "sessions")]
+    sessions: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn exec(a: &RunArgs) -> Result<()> {
+    let mut setup = Setup::new(&a.common)?;
+    let scenario = setup.catalog.resolve(&a.scenario)?;
+    setup.options(&a.policy_args);
+    let prompts = setup.prompts()?;
+    let connection = setup.policies(std::slice::from_ref(&a.policy), &a.policy_args)?;
+    let mut policy = policy::from_spec(&a.policy, connection.as_ref().map(|c| &c.client))?;
+    let mut sim = setup.launch(a.gui)?;
+    let seed = a.seed;
+    let path = a.sessions.join(format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk::record::unix_ms()));
+    let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
+    let memory = setup.memory(&a.policy_args.memory)?;
+    let ctx = RunContext { config: &setup.config, prompts: &prompts, scenario: &scenario, memory: memory.as_deref() };
+    println!("scenario: {} (seed {seed}), policy: {}, {}", scenario.name, a.policy, sim.describe());
+    let result = run_episode(&ctx, seed, &mut sim, policy.as_mut(), &mut writer);
+    println!("session: {}", path.display());
+    let r = result?;
+    print_metrics(&r.outcome, &r.metrics);
+    let mut lat = r.policy.latencies_ms.clone();
+    lat.sort_by(f64::total_cmp);
+    if let (Some(p50), Some(max)) = (report::percentile(&lat, 50.0), lat.last()) {
+        if *max > 1.0 {
+            let waited: f64 = r.policy.waited_ms.iter().sum();
+            let called: f64 = r.policy.latencies_ms.iter().sum();
+            println!(
+                "policy latency: p50 {:.2} s, max {:.2} s; waited {:.1} s of {:.1} s of calls ({} cache hits)",
+                p50 / 1e3,
+                max / 1e3,
+                waited / 1e3,
+                called / 1e3,
+                r.policy.cache_hits
+            );
+        }
+    }
+    drop(connection);
+    Ok(())
+}
+
+fn print_metrics(outcome: &Outcome, m: &EpisodeMetrics) {
+    let f = |v: Option<f64>, unit: &str| v.map_or("–".to_string(), |v| format!("{v:.2} {unit}"));
+    let detail = match outcome {
+        Outcome::Collision { with, agent } => format!(" with {agent} {with}"),
+        Outcome::Error { message } => format!(": {message}"),
+        _ => String::new(),
+    };
+    println!("outcome: {}{detail}", outcome.label());
+    println!("steps: {} ({:.1} s simulated)", m.steps, m.sim_time);
+    println!("average speed: {:.2} m/s", m.avg_speed);
+    println!("min pedestrian distance: {}", f(m.min_ped_distance, "m"));
+    println!("min lateral clearance: {}", f(m.min_lateral, "m"));
+    println!("min TTC: {}", m.min_ttc.map_or("∞ (never on a collision course)".into(), |t| format!("{t:.2} s")));
+    println!("TTF: {}", f(m.ttf, "s"));
+    println!("decisions: {} (fallbacks {}, ambiguous {}, inconsistent {})", m.decisions, m.fallbacks, m.ambiguous, m.inconsistent);
+    if !m.fallback_causes.is_empty() {
+        let causes: Vec<String> = m.fallback_causes.iter().map(|(c, n)| format!("{c} {n}")).collect();
+        println!("fallback causes: {}", causes.join(", "));
+    }
+}

@@ -1,0 +1,68 @@
+//! `crosswalk train`: a reinforcement-learning baseline trained on real SUMO.
+
+use super::common::{progress_bar, Common, Setup};
+use clap::Args;
+use crosswalk::error::{Context, Error, Result};
+use crosswalk::learn::net::Algo;
+use crosswalk::sim::Simulator;
+use crosswalk::train::{agent, env::LearnEnv};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// dqn, dueling or rpf
+    #[arg(long)]
+    algo: String,
+    #[arg(long, default_value = "single-crossing")]
+    scenario: String,
+    #[arg(long, default_value_t = 200_000)]
+    steps: u64,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    common: Common,
+}
+
+pub fn exec(a: &TrainArgs) -> Result<()> {
+    let setup = Setup::new(&a.common)?;
+    let algo = Algo::parse(&a.algo).ok_or_else(|| Error::bad_input(format!("--algo {}: expected dqn, dueling or rpf", a.algo)))?;
+    if a.steps == 0 {
+        return Err(Error::bad_input("--steps must be at least 1"));
+    }
+    let scenario = setup.catalog.resolve(&a.scenario)?;
+    let mut sim = setup.launch(false)?;
+    let road = sim.road().clone();
+    let mut env = LearnEnv::new(&setup.config, &scenario, road);
+    let mut spec = agent::TrainSpec::new(algo, a.steps);
+    spec.seed = a.seed;
+    let bar = progress_bar(a.steps, "{pos}/{len} steps  {per_sec}  ETA {eta}  {msg}");
+    let (net, report) = agent::train(&spec, &mut env, &mut sim, &mut |t, r| {
+        bar.set_position(t);
+        let mean = if r.last_returns.is_empty() { 0.0 } else { r.last_returns.iter().sum::<f64>() / r.last_returns.len() as f64 };
+        bar.set_message(format!(
+            "episodes {} · return {:.2} (last 20) · collisions {} · finished {}",
+            r.episodes, mean, r.collisions, r.finished
+        ));
+    })?;
+    bar.finish_and_clear();
+    let out = &a.out;
+    if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    net.save(out).map_err(|e| Error::failure(format!("cannot save {}: {e}", out.display())))?;
+    println!(
+        "{} trained {} steps in {:.1} s ({:.0} steps/s; {}): {} episodes, {} collisions, {} finished; weights {}",
+        algo.name(),
+        report.steps,
+        report.seconds,
+        report.steps as f64 / report.seconds,
+        sim.describe(),
+        report.episodes,
+        report.collisions,
+        report.finished,
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,188 @@
+//! The decision step, written once: retrieve the neighbours of an observation, render the
+//! prompt, ask the policy, parse its answer, and make the session record. Episodes (run,
+//! batch, bank build), the curation worker, the audit counterfactual and the benchmarks
+//! all decide through it; none renders a prompt itself.
+//!
+//! Asking and waiting are two calls ([`DecisionStep::ask`], [`Asked::wait`]) so that a
+//! pipelined episode can keep one request in flight while the previous action executes.
+
+use crate::config::Config;
+use crate::memory::{Retrieved, Retriever};
+use crate::observe::Observation;
+use crate::parser::{parse, ParseStatus, Parsed};
+use crate::planner::Targets;
+use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
+use crate::prompt::{Example, Prompt, PromptError, PromptSet};
+use crate::record::unix_ms;
+use crate::session::{Decision, DecisionWall};
+use crate::world::{Pedestrian, Road};
+use std::time::Instant;
+
+#[derive(Debug, thiserror::Error)]
+pub enum DecisionError {
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    #[error(transparent)]
+    Prompt(#[from] PromptError),
+}
+
+impl crate::error::Classify for DecisionError {
+    fn kind(&self) -> crate::error::Kind {
+        match self {
+            DecisionError::Policy(e) => e.kind(),
+            DecisionError::Prompt(e) => e.kind(),
+        }
+    }
+}
+
+/// What every decision of a run shares: the prompts, the memory, the road and the horizon.
+pub struct DecisionStep<'a> {
+    prompts: &'a PromptSet,
+    memory: Option<&'a dyn Retriever>,
+    road: &'a Road,
+    instruction: &'a str,
+    horizon: f64,
+}
+
+impl<'a> DecisionStep<'a> {
+    pub fn new(config: &'a Config, prompts: &'a PromptSet, memory: Option<&'a dyn Retriever>, road: &'a Road) -> DecisionStep<'a> {
+        DecisionStep {
+            prompts,
+            memory,
+            road,
+            instruction: &config.episode.instruction,
+            horizon: config.episode.decision_every as f64 * config.episode.step_length,
+        }
+    }
+
+    /// How long a decision's action is held, s.
+    pub fn horizon(&self) -> f64 {
+        self.horizon
+    }
+
+    /// The prompt of an observation with these examples.
+    pub fn render(&self, obs: &Observation, examples: &[Example]) -> Result<Prompt, PromptError> {
+        self.prompts.render(obs, self.road.road_lane_range(), self.instruction, self.horizon, examples)
+    }
+
+    /// Retrieve (only while a pedestrian interaction is under way), render and send the
+    /// request; the answer may come later.
+    pub fn ask(&self, policy: &mut dyn Policy, index: u32, obs: Observation, unseen: Vec<Pedestrian>) -> Result<Asked, DecisionError> {
+        let retrieved = self.memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default();
+        let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
+        let prompt = self.render(&obs, &examples)?;
+        let t = Instant::now();
+        let pending = policy.request(&DecisionInput {
+            index,
+            obs: &obs,
+            prompt: &prompt,
+            examples: &examples,
+            road: self.road,
+            horizon: self.horizon,
+        })?;
+        let request_ms = t.elapsed().as_secs_f64() * 1e3;
+        Ok(Asked { index, obs, unseen, retrieved, prompt, request_ms, pending })
+    }
+}
+
+/// A decision asked, its answer pending.
+pub struct Asked {
+    pub index: u32,
+    pub obs: Observation,
+    /// Pedestrians in range the driver could not see (recorded, never prompted).
+    pub unseen: Vec<Pedestrian>,
+    /// The neighbours the prompt's examples came from, nearest first.
+    pub retrieved: Vec<Retrieved>,
+    pub prompt: Prompt,
+    /// Time spent in the policy's request call (a synchronous policy decides there).
+    request_ms: f64,
+    pending: Pending,
+}
+
+impl Asked {
+    /// Block until the answer is there, and parse it.
+    pub fn wait(self) -> Answered {
+        let t = Instant::now();
+        let mut proposal = self.pending.wait();
+        let waited_ms = t.elapsed().as_secs_f64() * 1e3;
+        proposal.latency_ms = Some(proposal.latency_ms.unwrap_or(self.request_ms + waited_ms));
+        let parsed = parse(&proposal.raw);
+        let fallback_cause = fallback_cause(&parsed, &proposal);
+        Answered {
+            index: self.index,
+            obs: self.obs,
+            unseen: self.unseen,
+            retrieved: self.retrieved,
+            prompt: self.prompt,
+            proposal,
+            parsed,
+            fallback_cause,
+            waited_ms,
+        }
+    }
+}
+
+/// A decision answered and parsed.
+pub struct Answered {
+    pub index: u32,
+    pub obs: Observation,
+    pub unseen: Vec<Pedestrian>,
+    pub retrieved: Vec<Retrieved>,
+    pub prompt: Prompt,
+    pub proposal: Proposal,
+    pub parsed: Parsed,
+    /// Why the decision fell back, when it did.
+    pub fallback_cause: Option<String>,
+    /// Time spent waiting for the answer, ms.
+    pub waited_ms: f64,
+}
+
+impl Answered {
+    /// Wall time of the call, ms.
+    pub fn latency_ms(&self) -> f64 {
+        self.proposal.latency_ms.unwrap_or(self.waited_ms)
+    }
+
+    /// The session record, applied at `applied_step` with the planner's targets then.
+    pub fn record(&self, applied_step: u32, targets: Targets) -> Decision {
+        let (obs, proposal, parsed) = (&self.obs, &self.proposal, &self.parsed);
+        Decision {
+            index: self.index,
+            step: obs.step,
+            applied_step,
+            time: obs.time,
+            ego: obs.ego,
+            ego_lane: obs.ego_lane,
+            targets,
+            pedestrians: obs.pedestrians.clone(),
+            vehicles: obs.vehicles.clone(),
+            parked: obs.parked.clone(),
+            unseen: self.unseen.clone(),
+            features: obs.features,
+            neighbours: self.retrieved.iter().map(|r| r.neighbour()).collect(),
+            prompt: self.prompt.clone(),
+            raw_output: proposal.raw.clone(),
+            failure: proposal.failure.clone(),
+            prompt_tokens: proposal.prompt_tokens,
+            completion_tokens: proposal.completion_tokens,
+            action: parsed.action,
+            parse_status: parsed.status,
+            parse_rule: parsed.rule,
+            reasoning: parsed.reasoning.clone(),
+            inconsistent: parsed.inconsistent,
+            fallback_cause: self.fallback_cause.clone(),
+            wall: DecisionWall {
+                latency_ms: self.latency_ms(),
+                waited_ms: self.waited_ms,
+                cached: proposal.cached,
+                prompt_cached_tokens: proposal.cached_tokens,
+                unix_ms: unix_ms(),
+            },
+        }
+    }
+}
+
+/// Why a decision fell back: the policy's own failure, or no action in its answer.
+pub fn fallback_cause(parsed: &Parsed, proposal: &Proposal) -> Option<String> {
+    (parsed.status == ParseStatus::Fallback).then(|| proposal.failure.as_ref().map_or("no_action".to_string(), |f| f.cause.clone()))
+}
