@@ -11,7 +11,7 @@
 //! - experiments, bench — the reference table and the benchmarks
 //! - tui — the curation screen's terminal side
 //! - curation, batch, train — what runs episodes: curation, batches and bank builds, training
-//! - shard — a grid split over cluster jobs and merged back
+//! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look
 //! - report — results files, tables and intervals
 //! - episode — the closed loop: simulator, decision step, planner, metrics, session
 //! - decide — the decision step: retrieve, render, ask, parse, record
@@ -35,6 +35,7 @@ pub mod batch;
 pub mod curation;
 pub mod train;
 
+pub mod review;
 pub mod shard;
 
 pub mod report;

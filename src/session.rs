@@ -13,7 +13,7 @@ use crate::record::{Failure, PolicyInfo};
 use crate::scenario::ScenarioInstance;
 use crate::world::{Ego, Pedestrian, Road};
 use serde::{Deserialize, Serialize};
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub use crate::record::{unix_ms, Neighbour, VerdictRecord};
@@ -205,16 +205,41 @@ impl crate::error::Classify for SessionError {
 
 /// Read every record of a session file; an error names the line.
 pub fn read_session(path: &Path) -> Result<Vec<Record>, SessionError> {
+    let read = read_session_until_torn(path)?;
+    match read.torn_line {
+        Some(line) => Err(SessionError::Invalid { path: path.display().to_string(), line, message: read.torn_message }),
+        None => Ok(read.records),
+    }
+}
+
+/// What `read_session_until_torn` read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionRead {
+    /// Every whole record.
+    pub records: Vec<Record>,
+    /// The line of a torn last record (a crash cut it mid-write), if the file ends in one.
+    pub torn_line: Option<usize>,
+    torn_message: String,
+}
+
+/// Read a session that may end in a torn line: a last line cut off mid-record is the
+/// end of the session (every record before it is whole); anything else invalid is an
+/// error naming the line.
+pub fn read_session_until_torn(path: &Path) -> Result<SessionRead, SessionError> {
     let p = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|source| SessionError::Read { path: p.clone(), source })?;
-    let mut out = Vec::new();
-    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.map_err(|source| SessionError::Read { path: p.clone(), source })?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let record: Record =
-            serde_json::from_str(&line).map_err(|e| SessionError::Invalid { path: p.clone(), line: i + 1, message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|source| SessionError::Read { path: p.clone(), source })?;
+    let lines: Vec<(usize, &str)> = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).collect();
+    let mut out = SessionRead { records: Vec::with_capacity(lines.len()), torn_line: None, torn_message: String::new() };
+    for (k, &(i, line)) in lines.iter().enumerate() {
+        let record: Record = match serde_json::from_str(line) {
+            Ok(r) => r,
+            Err(e) if k + 1 == lines.len() && (e.is_eof() || !text.ends_with('\n')) => {
+                out.torn_line = Some(i + 1);
+                out.torn_message = e.to_string();
+                break;
+            }
+            Err(e) => return Err(SessionError::Invalid { path: p, line: i + 1, message: e.to_string() }),
+        };
         if let Record::Header(h) = &record {
             if h.schema_version > SCHEMA_VERSION {
                 return Err(SessionError::Invalid {
@@ -227,7 +252,7 @@ pub fn read_session(path: &Path) -> Result<Vec<Record>, SessionError> {
                 });
             }
         }
-        out.push(record);
+        out.records.push(record);
     }
     Ok(out)
 }
@@ -239,4 +264,46 @@ pub fn without_wall(record: &Record) -> serde_json::Value {
         obj.remove("wall");
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A real session (an expert episode in memory), as the lines of its file.
+    fn session_lines() -> Vec<String> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let config = Config::default();
+        let prompts = crate::prompt::PromptSet::load(&root.join("prompts")).unwrap();
+        let scenario = crate::scenario::Scenario::load(&root.join("scenarios/single-crossing.toml")).unwrap();
+        let ctx = crate::episode::RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+        let mut rec = MemoryRecorder::default();
+        crate::episode::run_episode(&ctx, 1, &mut crate::sim::FreeSim::new(0.1), &mut crate::policy::Expert::default(), &mut rec).unwrap();
+        rec.records.iter().map(|r| serde_json::to_string(r).unwrap()).collect()
+    }
+
+    #[test]
+    fn a_torn_last_line_ends_the_session_and_a_torn_middle_is_an_error() {
+        let lines = session_lines();
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("s.jsonl");
+        // A crash mid-write: the last record cut in half, no newline after it.
+        let last = &lines[lines.len() - 1];
+        let text = format!("{}\n{}", lines[..lines.len() - 1].join("\n"), &last[..last.len() / 2]);
+        std::fs::write(&path, &text).unwrap();
+        let read = read_session_until_torn(&path).unwrap();
+        assert_eq!(read.records.len(), lines.len() - 1, "every whole record");
+        assert_eq!(read.torn_line, Some(lines.len()));
+        let strict = read_session(&path).unwrap_err().to_string();
+        assert!(strict.contains(&format!(":{}:", lines.len())) && strict.contains("EOF"), "{strict}");
+        // Whole: nothing torn.
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        assert_eq!(read_session_until_torn(&path).unwrap().torn_line, None);
+        // A broken record before the end is not a tear: an error naming its line.
+        let mut broken = lines.clone();
+        broken[2] = broken[2][..10].to_string();
+        std::fs::write(&path, broken.join("\n") + "\n").unwrap();
+        let e = read_session_until_torn(&path).unwrap_err().to_string();
+        assert!(e.contains(":3:"), "{e}");
+    }
 }

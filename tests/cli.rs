@@ -191,13 +191,24 @@ fn sumo_dies_with_the_program() {
             .filter_map(|t| std::fs::read_to_string(t.path().join("children")).ok())
             .collect::<Vec<_>>()
             .join(" ");
-        if let Some(c) = children.split_whitespace().next() {
-            sumo = c.parse::<u32>().ok();
+        // A child caught between fork and exec still shows our own command line: wait for SUMO's.
+        let started = children.split_whitespace().filter_map(|c| c.parse::<u32>().ok()).find(|c| {
+            std::fs::read_to_string(format!("/proc/{c}/cmdline"))
+                .unwrap_or_default()
+                .split('\0')
+                .next()
+                .is_some_and(|a| a.ends_with("sumo"))
+        });
+        if started.is_some() {
+            sumo = started;
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(25));
     }
-    let sumo = sumo.expect("crosswalk started SUMO");
+    let Some(sumo) = sumo else {
+        let _ = child.kill();
+        panic!("crosswalk started no SUMO");
+    };
     let cmdline = std::fs::read_to_string(format!("/proc/{sumo}/cmdline")).unwrap_or_default();
     assert!(cmdline.contains("sumo"), "{cmdline}");
     // SAFETY: signalling the child we spawned.

@@ -47,6 +47,7 @@ fn step_in(layout: &str, raw: &str) -> Step {
         policy: "llm".into(),
         model: Some("smollm2".into()),
         expert: Action::Decelerate,
+        expert_reasoning: "The pedestrian is close ahead; I slow down.".into(),
         ego_trail: (0..10).map(|i| (42.0 + i as f64, 0.0)).collect(),
         ped_trails: vec![(0..10).map(|i| (70.0, 5.0 - 0.15 * i as f64)).collect()],
         unseen: vec![],
@@ -95,8 +96,29 @@ fn reviewing_a_chat_layout_step() {
     let mut c = Curation::live(Road::reference(), PauseRule::Interaction, Some("curated".into()), 12, Some(82));
     c.handle(Event::Step(Box::new(step_in("chat", r#"{"action":"decelerate"}"#))));
     let screen = render(&c, 120, 36);
-    assert!(screen.contains("[user] Pedestrian") && screen.contains("[assistant] {\"action\":\"decelerate\"}"), "{screen}");
+    // What changes per step first: the scene, then the examples as the prompt gave them.
+    assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
+    assert!(screen.contains("• Pedestrian") && screen.contains("→ {\"action\":\"decelerate\"}"), "{screen}");
+    assert!(!screen.contains("[user] Pedestrian"), "the prompt as sent is folded: {screen}");
     snap!("reviewing_chat_layout", screen);
+    // s shows it, below the scene and the examples (scrolled to).
+    c.handle(Event::Action(UiAction::ToggleRules));
+    for _ in 0..6 {
+        c.handle(Event::Action(UiAction::ScrollDown));
+    }
+    let shown = render(&c, 120, 36);
+    assert!(shown.contains("s folds the rules") && shown.contains("[user] Pedestrian"), "{shown}");
+    assert!(shown.contains("[assistant] {\"action\":\"decelerate\"}"), "{shown}");
+}
+
+#[test]
+fn the_editor_wraps_a_long_reasoning() {
+    let long = "ped0 steps off the kerb on the left while a second pedestrian waits on the right; the gap closes fast, so I brake now and keep my lane until both are clear of it";
+    let mut c = live_paused(&format!(r#"{{"reasoning":"{long}","action":"decelerate"}}"#));
+    c.handle(Event::Action(UiAction::Edit));
+    let screen = render(&c, 120, 36);
+    assert!(screen.contains("until both are clear of it"), "the end of the reasoning is on screen, wrapped: {screen}");
+    snap!("editing_long_reasoning", screen);
 }
 
 #[test]

@@ -2,53 +2,15 @@
 //! `a` presses store three entries, SIGKILL loses none of them, and `u` after a restart
 //! reverts the last one.
 
+mod support;
+
 use crosswalk::memory::{Bank, MemoryConfig};
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
+use support::tmux::{curate_command, Tmux};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-struct Tmux {
-    socket: String,
-}
-
-impl Tmux {
-    fn cmd(&self, args: &[&str]) -> String {
-        let o = Command::new("tmux").arg("-L").arg(&self.socket).args(args).output().expect("tmux runs (scripts/setup installs it)");
-        String::from_utf8_lossy(&o.stdout).to_string()
-    }
-    fn start(&self, name: &str, command: &str) {
-        self.cmd(&["new-session", "-d", "-s", name, "-x", "120", "-y", "36", command]);
-    }
-    fn screen(&self, name: &str) -> String {
-        self.cmd(&["capture-pane", "-p", "-t", name])
-    }
-    fn keys(&self, name: &str, k: &str) {
-        self.cmd(&["send-keys", "-t", name, k]);
-    }
-    fn pid(&self, name: &str) -> i32 {
-        self.cmd(&["list-panes", "-t", name, "-F", "#{pane_pid}"]).trim().parse().expect("pane pid")
-    }
-    /// Wait (bounded) until the screen satisfies `ok`.
-    fn wait(&self, name: &str, what: &str, ok: impl Fn(&str) -> bool) -> String {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            let s = self.screen(name);
-            if ok(&s) {
-                return s;
-            }
-            assert!(Instant::now() < deadline, "timed out waiting for {what}; screen:\n{s}");
-            std::thread::sleep(Duration::from_millis(100));
-        }
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        let _ = Command::new("tmux").arg("-L").arg(&self.socket).arg("kill-server").output();
-    }
-}
 
 fn live_entries(dir: &Path) -> usize {
     Bank::open(dir, &MemoryConfig::default()).unwrap().live_len()
@@ -58,15 +20,8 @@ fn live_entries(dir: &Path) -> usize {
 fn curate_in_a_terminal_stores_durably_and_undoes_after_restart() {
     let tmp = tempfile::tempdir().unwrap();
     let bank = tmp.path().join("bank");
-    let tmux = Tmux { socket: format!("crosswalk-test-{}", std::process::id()) };
-    let command = format!(
-        "cd {} && exec env CROSSWALK_HOME={ROOT} {} curate --scenario single-crossing --seed 1 --policy expert --bank {} --pause interaction --target 82 --sessions {} 2>{}",
-        tmp.path().display(),
-        env!("CARGO_BIN_EXE_crosswalk"),
-        bank.display(),
-        tmp.path().join("sessions").display(),
-        tmp.path().join("stderr").display()
-    );
+    let tmux = Tmux::new("test");
+    let command = curate_command(tmp.path(), "--scenario single-crossing --seed 1 --policy expert --pause interaction --target 82");
     tmux.start("c1", &command);
     let s = tmux.wait("c1", "the four panes and a pause", |s| {
         ["Road", "Prompt", "Neighbours", "Output"].iter().all(|p| s.contains(p)) && s.contains("PAUSED")
@@ -103,4 +58,59 @@ fn curate_in_a_terminal_stores_durably_and_undoes_after_restart() {
         .collect();
     assert_eq!(sessions.matches("\"verdict\":\"accept\"").count(), 3, "three accept verdicts recorded");
     assert!(sessions.contains("\"verdict\":\"undo\""));
+}
+
+/// `audit --results`: the batch's failures as a queue, opened at the worst one's critical
+/// step; `t` stores the expert's action into the bank and counts the episode reviewed;
+/// the progress survives a restart. A session with a torn last line opens, saying so.
+#[test]
+fn audit_of_a_batchs_results_queues_its_failures_and_remembers_the_progress() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    };
+    let bank_file = format!("{ROOT}/memory_store/single-crossing.jsonl");
+    run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank_file, "--out", "res"]);
+    let rows: Vec<serde_json::Value> =
+        std::fs::read_to_string(dir.join("res/rows.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let failing = rows.iter().filter(|r| r["outcome"]["kind"] != "finished" || r["metrics"]["near_miss"] == true).count();
+    assert!(failing >= 2, "the single-crossing bank fails turn-back: {failing} of 4");
+    let tmux = Tmux::new("audit");
+    let command = format!(
+        "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit --results res --bank bank --sessions s 2>stderr",
+        dir.display(),
+        env!("CARGO_BIN_EXE_crosswalk")
+    );
+    tmux.start_sized("a1", &command, 240, 42);
+    let s = tmux.wait("a1", "the queue", |s| s.contains(&format!("0 of {failing} reviewed")));
+    assert!(s.contains("at its critical step") && s.contains("episode 1 of"), "{s}");
+    tmux.keys("a1", "t");
+    tmux.wait("a1", "the expert's entry stored", |s| s.contains("bank bank 1 entries") && s.contains(&format!("1 of {failing} reviewed")));
+    tmux.keys("a1", "]");
+    tmux.wait("a1", "the next episode", |s| s.contains("episode 2 of"));
+    tmux.keys("a1", "q");
+    tmux.gone("a1");
+    tmux.start_sized("a2", &command, 240, 42);
+    tmux.wait("a2", "the progress after a restart", |s| s.contains(&format!("1 of {failing} reviewed")) && s.contains("episode 2 of"));
+    tmux.keys("a2", "q");
+    tmux.gone("a2");
+    let entries = Bank::open(&dir.join("bank"), &MemoryConfig::default()).unwrap();
+    assert_eq!(entries.live_len(), 1);
+    assert_eq!(entries.entries().unwrap()[0].current().label.name(), "good");
+
+    // A crash left a session's last line torn: the whole records open, and the screen says so.
+    let session = dir.join("res/sessions").read_dir().unwrap().flatten().next().unwrap().path();
+    let text = std::fs::read_to_string(&session).unwrap();
+    let cut = text.trim_end().len() - 40;
+    std::fs::write(dir.join("torn.jsonl"), &text[..cut]).unwrap();
+    let command = format!(
+        "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit torn.jsonl --sessions s 2>stderr",
+        dir.display(),
+        env!("CARGO_BIN_EXE_crosswalk")
+    );
+    tmux.start_sized("a3", &command, 240, 42);
+    tmux.wait("a3", "the torn line named", |s| s.contains("is torn"));
+    tmux.keys("a3", "q");
 }

@@ -7,6 +7,8 @@ use crosswalk::error::{Context, Error, Result};
 use crosswalk::memory::jsonl::{self, Provenance};
 use crosswalk::memory::{Bank, MemoryConfig};
 use crosswalk::policy;
+use crosswalk::review::{self, EntryUse};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -20,9 +22,12 @@ pub struct BankArgs {
 
 #[derive(Subcommand)]
 enum BankCommand {
-    /// Create an empty bank (a sled directory).
+    /// Create an empty bank (a sled directory): `bank new DIR` or `bank new --bank DIR`.
     New {
-        dir: PathBuf,
+        #[arg(required_unless_present = "bank", conflicts_with = "bank")]
+        dir: Option<PathBuf>,
+        #[arg(long)]
+        bank: Option<PathBuf>,
         /// Bank id (default: the directory name).
         #[arg(long)]
         id: Option<String>,
@@ -41,12 +46,17 @@ enum BankCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Entries by label, action and scenario.
+    /// Entries by label, action and scenario; with --results, how often each entry was
+    /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
+    /// retrieved mostly in failures.
     Stats {
         #[arg(long)]
         bank: PathBuf,
         #[arg(long)]
         json: bool,
+        /// A batch's results folder (its sessions' recorded neighbours).
+        #[arg(long, value_name = "DIR")]
+        results: Option<PathBuf>,
     },
     /// One line per entry.
     List {
@@ -55,6 +65,13 @@ enum BankCommand {
         /// Include removed entries.
         #[arg(long)]
         all: bool,
+        /// Order: id (default), or failures (most failed or near-miss episodes retrieved
+        /// in first; needs --results).
+        #[arg(long, default_value = "id", value_parser = ["id", "failures"])]
+        sort: String,
+        /// A batch's results folder, for --sort failures.
+        #[arg(long, value_name = "DIR")]
+        results: Option<PathBuf>,
     },
     /// One entry in full, with its revisions.
     Show {
@@ -171,13 +188,35 @@ pub fn exec(a: &BankArgs) -> Result<()> {
     Ok(())
 }
 
+/// The retrieval accounting, most failed episodes first.
+fn print_retrieval(uses: &[EntryUse], dir: &Path) {
+    let flagged = uses.iter().filter(|u| u.flagged).count();
+    println!(
+        "  retrieval in {}: {} entries retrieved; {flagged} flagged (retrieved in two or more failed or near-miss episodes, and in more of those than good ones)",
+        dir.display(),
+        uses.len()
+    );
+    println!("    {:<22} {:>9} {:>8} {:>15}", "entry", "retrieved", "episodes", "failed/near miss");
+    for u in uses {
+        println!(
+            "    {:<22} {:>9} {:>8} {:>15}{}",
+            u.id,
+            u.retrieved,
+            u.episodes,
+            u.failed_episodes,
+            if u.flagged { "  ! mostly in failures" } else { "" }
+        );
+    }
+}
+
 fn open(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
     Ok(Bank::open(dir, cfg)?)
 }
 
 fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
     match cmd {
-        BankCommand::New { dir, id } => {
+        BankCommand::New { dir, bank, id } => {
+            let dir = dir.as_ref().or(bank.as_ref()).ok_or_else(|| Error::bad_input("give the bank's folder: bank new DIR"))?;
             let id = id.clone().unwrap_or_else(|| dir.file_name().map_or("bank".into(), |f| f.to_string_lossy().to_string()));
             let prov = Provenance {
                 how: "new".into(),
@@ -216,9 +255,14 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
                 }
             }
         }
-        BankCommand::Stats { bank, json } => {
+        BankCommand::Stats { bank, json, results } => {
             let s = open(bank, cfg)?.stats()?;
+            let uses = results.as_deref().map(review::retrieval).transpose()?;
             if *json {
+                let mut s = s;
+                if let (Some(uses), Some(dir)) = (&uses, results) {
+                    s["retrieval"] = serde_json::json!({ "results": dir.display().to_string(), "entries": uses });
+                }
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
                 println!(
@@ -234,18 +278,43 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
                     println!("  {}: {}", key.trim_start_matches("by_"), parts.join(", "));
                 }
                 println!("  content hash: {}", s["content_hash"].as_str().unwrap_or(""));
+                if let (Some(uses), Some(dir)) = (&uses, results) {
+                    print_retrieval(uses, dir);
+                }
             }
         }
-        BankCommand::List { bank, all } => {
-            for e in open(bank, cfg)?.entries()? {
+        BankCommand::List { bank, all, sort, results } => {
+            let b = open(bank, cfg)?;
+            let mut entries = b.entries()?;
+            let uses: BTreeMap<String, EntryUse> = match (sort.as_str(), results) {
+                ("failures", None) => return Err(Error::bad_input("--sort failures needs --results DIR (a batch's results folder)")),
+                (_, Some(dir)) => review::retrieval(dir)?.into_iter().map(|u| (u.id.clone(), u)).collect(),
+                (_, None) => BTreeMap::new(),
+            };
+            if sort == "failures" {
+                let key = |id: &str| uses.get(id).map_or((0, 0), |u| (u.failed_episodes, u.retrieved));
+                entries.sort_by(|a, b| key(&b.id).cmp(&key(&a.id)).then(a.id.cmp(&b.id)));
+            }
+            for e in entries {
                 if e.is_deleted() && !all {
                     continue;
                 }
                 let r = e.current();
                 let first = r.reasoning.lines().next().unwrap_or("");
                 let first: String = first.chars().filter(|c| !c.is_control()).take(70).collect();
+                let usage = match uses.get(&e.id) {
+                    Some(u) => format!(
+                        "{:>4}× {:>3}/{:<3} failed{} ",
+                        u.retrieved,
+                        u.failed_episodes,
+                        u.episodes,
+                        if u.flagged { " !" } else { "  " }
+                    ),
+                    None if results.is_some() => format!("{:>4}× {:>3}/{:<3} failed   ", 0, 0, 0),
+                    None => String::new(),
+                };
                 println!(
-                    "{:<22} {:<10} {:<9} {:<17} seed {:<5} step {:<4} {}{}",
+                    "{:<22} {usage}{:<10} {:<9} {:<17} seed {:<5} step {:<4} {}{}",
                     e.id,
                     r.action.name(),
                     r.label.name(),

@@ -17,7 +17,7 @@ pub struct CurateArgs {
     /// One seed…
     #[arg(long)]
     seed: Option<u64>,
-    /// …or seeds 1..=K (default: seed 1).
+    /// …or seeds 1..=K (default: seed 1; with --target, seeds 1, 2, … until you quit).
     #[arg(long)]
     seeds: Option<u64>,
     /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
@@ -54,6 +54,7 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),
         (Some(s), None) => vec![s],
         (None, Some(k)) => (1..=k.max(1)).collect(),
+        (None, None) if a.target.is_some() => (1..=10_000).collect(),
         (None, None) => vec![1],
     };
     let keymap = Keymap::load(a.keymap.as_deref())?;
@@ -90,7 +91,14 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
             send(Event::Failed(e.to_string()));
         }
     });
-    let driver = crosswalk::tui::Driver { keymap, worker: Some(wtx), bank: Some(bank.clone()), counterfactual: None, audit_log: None };
+    let driver = crosswalk::tui::Driver {
+        keymap,
+        worker: Some(wtx),
+        bank: Some(bank.clone()),
+        counterfactual: None,
+        audit_log: None,
+        reviewed: None,
+    };
     driver.run_blocking(app, tx, rx)?;
     let _ = worker.join();
     let b = bank.lock().map_err(|_| Error::failure("bank lock poisoned"))?;

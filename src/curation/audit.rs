@@ -63,11 +63,13 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                     .collect();
                 let scene = prompts.scene(&obs, road.road_lane_range()).map(|s| s.trim().to_string()).unwrap_or_default();
                 ego_trail.push((d.ego.x, d.ego.y));
+                let (expert_action, expert_reasoning) = expert.choose(&obs, &road);
                 out.push(Step {
                     scenario: scenario.clone(),
                     seed,
                     index: d.index,
-                    expert: expert.choose(&obs, &road).0,
+                    expert: expert_action,
+                    expert_reasoning,
                     obs,
                     prompt: d.prompt.clone(),
                     scene,
@@ -98,4 +100,37 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
         }
     }
     (road, out)
+}
+
+/// The steps of a batch's audit queue (`audit --results DIR`): every queued episode's
+/// decision steps, one after the other, and where each episode's are, opens and stands.
+pub fn queue_steps(
+    dir: &std::path::Path,
+    queued: &[crate::review::Queued],
+    reviewed: &crate::review::Reviewed,
+    prompts: &PromptSet,
+    bank: Option<&Bank>,
+) -> Result<(Road, Vec<Step>, super::Queue), crate::review::ReviewError> {
+    let mut road = Road::reference();
+    let mut all = Vec::new();
+    let mut queue = super::Queue::default();
+    for q in queued {
+        let records = crate::review::session_records(dir, q)?;
+        let (r, steps) = self::steps(&records, prompts, bank);
+        if steps.is_empty() {
+            continue;
+        }
+        road = r;
+        let critical = crate::review::critical_decision(&records).unwrap_or(0).min(steps.len() - 1);
+        queue.items.push(super::QueueItem {
+            session: q.session.clone(),
+            why: q.why(),
+            first: all.len(),
+            len: steps.len(),
+            critical: all.len() + critical,
+            reviewed: reviewed.contains(&q.session),
+        });
+        all.extend(steps);
+    }
+    Ok((road, all, queue))
 }

@@ -35,8 +35,9 @@ pub struct Step {
     pub latency_ms: f64,
     pub policy: String,
     pub model: Option<String>,
-    /// What the rule-based expert would do here.
+    /// What the rule-based expert would do here, and why.
     pub expert: Action,
+    pub expert_reasoning: String,
     /// Recent positions: the ego's, then each pedestrian's.
     pub ego_trail: Vec<(f64, f64)>,
     pub ped_trails: Vec<Vec<(f64, f64)>>,
@@ -167,6 +168,12 @@ pub enum UiAction {
     Back,
     Filter,
     Counterfactual,
+    /// Store the expert's action (and its reasoning) instead of the policy's.
+    TakeExpert,
+    /// Show or fold the prompt's static rules.
+    ToggleRules,
+    /// Audit queue: this episode is done, open the next one at its critical step.
+    NextEpisode,
     Confirm,
     Cancel,
     NextField,
@@ -191,6 +198,10 @@ pub enum Effect {
     Store {
         draft: Box<Entry>,
         verdict: VerdictRecord,
+    },
+    /// An audit-queue episode was reviewed: remember it (the queue survives a restart).
+    Reviewed {
+        session: String,
     },
     /// Revert the last bank change and report `Undone`.
     UndoLast,
@@ -223,6 +234,8 @@ pub enum Event {
     AllDone,
     /// The worker stopped on an error (SUMO lost, policy failed).
     Failed(String),
+    /// Something to tell the operator on the status line.
+    Notice(String),
     Action(UiAction),
     EditorInput(tui_textarea::Input),
     /// A store finished: the entry is durable (or the error).
@@ -268,7 +281,53 @@ pub type CounterfactualAnswer = (usize, Result<(String, Action), Failed>);
 /// Live episodes or a recorded session.
 pub enum Feed {
     Live,
-    Recorded { steps: Vec<Step>, cursor: usize, filter: Filter, counterfactual: Option<CounterfactualAnswer>, other: Option<String> },
+    Recorded {
+        steps: Vec<Step>,
+        cursor: usize,
+        filter: Filter,
+        counterfactual: Option<CounterfactualAnswer>,
+        other: Option<String>,
+        /// The episodes of a batch that need a look (`audit --results`), worst first.
+        queue: Option<Queue>,
+    },
+}
+
+/// One episode of the audit queue: its steps in the feed, where to open it, and whether
+/// the operator has reviewed it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QueueItem {
+    /// The session file, relative to the results folder (`sessions/…jsonl`).
+    pub session: String,
+    /// Why it is in the queue ("collision with pedestrian ped0", "near miss", …).
+    pub why: String,
+    /// Its steps: `first..first + len` in the feed.
+    pub first: usize,
+    pub len: usize,
+    /// The step to open it at (the collision's last decision, or the minimum TTC).
+    pub critical: usize,
+    pub reviewed: bool,
+}
+
+/// The audit queue: episodes in order, worst first.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Queue {
+    pub items: Vec<QueueItem>,
+}
+
+impl Queue {
+    pub fn reviewed(&self) -> usize {
+        self.items.iter().filter(|i| i.reviewed).count()
+    }
+
+    /// The item whose steps hold feed index `at`.
+    pub fn item_at(&self, at: usize) -> Option<usize> {
+        self.items.iter().position(|i| (i.first..i.first + i.len).contains(&at))
+    }
+
+    /// "7 of 23 reviewed".
+    pub fn progress(&self) -> String {
+        format!("{} of {} reviewed", self.reviewed(), self.items.len())
+    }
 }
 
 pub struct Curation {
@@ -292,6 +351,8 @@ pub struct Curation {
     pub history: VecDeque<String>,
     pub message: String,
     pub prompt_scroll: u16,
+    /// The prompt pane shows the static rules too (folded by default).
+    pub show_rules: bool,
     pub neighbour: usize,
     pub tick: u64,
     pub episode_line: String,
@@ -351,6 +412,7 @@ impl Curation {
             history: VecDeque::new(),
             message: "starting…".into(),
             prompt_scroll: 0,
+            show_rules: false,
             neighbour: 0,
             tick: 0,
             episode_line: String::new(),
@@ -367,8 +429,79 @@ impl Curation {
         c.paused = first.is_some();
         c.current = first;
         c.message = format!("{} recorded decision steps", steps.len());
-        c.feed = Feed::Recorded { steps, cursor: 0, filter: Filter::All, counterfactual: None, other };
+        c.feed = Feed::Recorded { steps, cursor: 0, filter: Filter::All, counterfactual: None, other, queue: None };
         c
+    }
+
+    /// The audit queue of a batch: `steps` holds the queued episodes' steps, `queue` says
+    /// which are whose. Opens at the first unreviewed episode's critical step.
+    pub fn queued(
+        road: Road,
+        steps: Vec<Step>,
+        queue: Queue,
+        bank_name: Option<String>,
+        entries: usize,
+        other: Option<String>,
+    ) -> Curation {
+        let mut c = Curation::recorded(road, steps, bank_name, entries, other);
+        if let Feed::Recorded { queue: q, .. } = &mut c.feed {
+            *q = Some(queue);
+        }
+        match c.open_next_unreviewed(None) {
+            true => {}
+            false => c.message = format!("{} — nothing left to review", c.queue().map(Queue::progress).unwrap_or_default()),
+        }
+        c
+    }
+
+    pub fn queue(&self) -> Option<&Queue> {
+        match &self.feed {
+            Feed::Recorded { queue, .. } => queue.as_ref(),
+            Feed::Live => None,
+        }
+    }
+
+    /// Open the first unreviewed queue item after `after` (from the start when None, and
+    /// wrapping round) at its critical step. False when every item is reviewed.
+    fn open_next_unreviewed(&mut self, after: Option<usize>) -> bool {
+        let Feed::Recorded { steps, cursor, queue: Some(q), .. } = &mut self.feed else { return false };
+        let n = q.items.len();
+        let start = after.map_or(0, |a| a + 1);
+        let Some(i) = (0..n).map(|k| (start + k) % n.max(1)).find(|&i| !q.items[i].reviewed) else { return false };
+        let item = &q.items[i];
+        *cursor = item.critical;
+        self.current = steps.get(item.critical).cloned();
+        self.message = format!("episode {} of {}: {} — at its critical step", i + 1, n, item.why);
+        self.prompt_scroll = 0;
+        self.neighbour = 0;
+        true
+    }
+
+    /// Mark the queue item under the cursor reviewed; the effect persists it.
+    fn mark_reviewed(&mut self) -> Vec<Effect> {
+        let Feed::Recorded { cursor, queue: Some(q), .. } = &mut self.feed else { return vec![] };
+        let Some(i) = q.item_at(*cursor) else { return vec![] };
+        if q.items[i].reviewed {
+            return vec![];
+        }
+        q.items[i].reviewed = true;
+        vec![Effect::Reviewed { session: q.items[i].session.clone() }]
+    }
+
+    /// `]`: this episode is done; open the next unreviewed one.
+    fn next_episode(&mut self) -> Vec<Effect> {
+        let at = match &self.feed {
+            Feed::Recorded { cursor, queue: Some(q), .. } => q.item_at(*cursor),
+            _ => {
+                self.message = "no queue: start audit with --results DIR".into();
+                return vec![];
+            }
+        };
+        let fx = self.mark_reviewed();
+        if !self.open_next_unreviewed(at) {
+            self.message = format!("{} — the queue is done (q quits)", self.queue().map(Queue::progress).unwrap_or_default());
+        }
+        fx
     }
 
     pub fn is_live(&self) -> bool {
@@ -448,6 +581,7 @@ impl Curation {
                 if !stores {
                     fx.push(Effect::Record(verdict));
                 }
+                fx.extend(self.mark_reviewed());
             }
         }
         self.mode = Mode::Reviewing;
@@ -533,6 +667,10 @@ impl Curation {
                     Ok(None) => "nothing to undo".into(),
                     Err(e) => format!("undo failed: {e}"),
                 };
+                vec![]
+            }
+            Event::Notice(m) => {
+                self.message = m;
                 vec![]
             }
             Event::Counterfactual { step, result } => {
@@ -668,7 +806,18 @@ impl Curation {
                     return vec![Effect::AskCounterfactual { step: *cursor }];
                 }
             }
-            UiAction::Accept | UiAction::Edit | UiAction::Label | UiAction::Reject | UiAction::Skip | UiAction::Continue => {
+            UiAction::ToggleRules => {
+                self.show_rules = !self.show_rules;
+                self.prompt_scroll = 0;
+            }
+            UiAction::NextEpisode => return self.next_episode(),
+            UiAction::Accept
+            | UiAction::TakeExpert
+            | UiAction::Edit
+            | UiAction::Label
+            | UiAction::Reject
+            | UiAction::Skip
+            | UiAction::Continue => {
                 return self.verdict_key(a);
             }
             _ => {}
@@ -681,13 +830,19 @@ impl Curation {
         if self.is_live() && !self.paused {
             return vec![];
         }
-        let stores = matches!(a, UiAction::Accept | UiAction::Edit | UiAction::Label);
+        let stores = matches!(a, UiAction::Accept | UiAction::TakeExpert | UiAction::Edit | UiAction::Label);
         if stores && !self.has_bank() {
             self.message = "no bank: pass --bank DIR to store entries".into();
             return vec![];
         }
         if stores && s.obs.memory_features().is_none() {
             let why = if s.obs.features.is_none() { "no pedestrian in view" } else { "no pedestrian crossing ahead" };
+            if matches!(a, UiAction::Accept | UiAction::TakeExpert) {
+                // Nothing to store: go on as `step` would, and say why.
+                let fx = self.verdict_key(UiAction::Skip);
+                self.message = format!("{why}: nothing to remember at this step — stepped on");
+                return fx;
+            }
             self.message = format!("{why}: nothing to remember at this step");
             return vec![];
         }
@@ -697,14 +852,22 @@ impl Curation {
                 let v = self.verdict(&s, "accept", Some(s.parsed.action), Some(Label::Good));
                 self.conclude(Some(draft), v, s.parsed.action)
             }
+            UiAction::TakeExpert => {
+                let draft = self.draft(&s, &s.expert_reasoning, s.expert, Label::Good, vec![], true);
+                let v = self.verdict(&s, "expert", Some(s.expert), Some(Label::Good));
+                self.conclude(Some(draft), v, s.expert)
+            }
             UiAction::Edit => {
                 let mut reasoning = TextArea::new(s.parsed.reasoning.lines().map(String::from).collect());
                 reasoning.set_placeholder_text("why this action");
+                reasoning.set_wrap_mode(tui_textarea::WrapMode::Word);
                 self.mode = Mode::Editing(Box::new(Editor { reasoning, action: s.parsed.action, field: 0 }));
                 vec![]
             }
             UiAction::Label => {
-                self.mode = Mode::Labelling(LabelPicker { label: Label::Good, tags: TextArea::default() });
+                let mut tags = TextArea::default();
+                tags.set_wrap_mode(tui_textarea::WrapMode::Word);
+                self.mode = Mode::Labelling(LabelPicker { label: Label::Good, tags });
                 vec![]
             }
             UiAction::Reject => {
@@ -734,13 +897,16 @@ impl Curation {
 
     fn navigate(&mut self, a: UiAction) {
         let threshold = self.ttc_threshold;
-        let Feed::Recorded { steps, cursor, filter, .. } = &mut self.feed else { return };
+        let Feed::Recorded { steps, cursor, filter, queue, .. } = &mut self.feed else { return };
         if a == UiAction::Filter {
             *filter = filter.next();
         }
-        let keep: Vec<usize> = (0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold)).collect();
+        // In a queue, the steps of the episode under review (] moves on to the next one).
+        let episode = queue.as_ref().and_then(|q| q.item_at(*cursor).map(|i| q.items[i].first..q.items[i].first + q.items[i].len));
+        let keep: Vec<usize> = episode.clone().unwrap_or(0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold)).collect();
+        let scope = if episode.is_some() { " in this episode" } else { "" };
         if keep.is_empty() {
-            self.message = format!("filter {}: no steps", filter.name());
+            self.message = format!("filter {}: no steps{scope}", filter.name());
             return;
         }
         let next = match a {
@@ -757,7 +923,7 @@ impl Curation {
         let next = if keep.contains(&next) { next } else { keep[0] };
         *cursor = next;
         let pos = keep.iter().position(|&i| i == next).unwrap_or(0);
-        self.message = format!("step {} of {} ({}: {})", pos + 1, keep.len(), filter.name(), keep.len());
+        self.message = format!("step {} of {}{scope} ({}: {})", pos + 1, keep.len(), filter.name(), keep.len());
         self.current = Some(steps[next].clone());
         self.prompt_scroll = 0;
         self.neighbour = 0;

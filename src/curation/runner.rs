@@ -105,6 +105,7 @@ pub fn run(
                 let index = ep.decisions;
                 let d = decide.ask(policy, index, ep.observe(), ep.unseen())?.wait();
                 let info = policy.info();
+                let (expert_action, expert_reasoning) = expert.choose(&d.obs, &road);
                 let step = Step {
                     scenario: spec.scenario.name.clone(),
                     seed,
@@ -119,7 +120,8 @@ pub fn run(
                     latency_ms: d.latency_ms(),
                     policy: info.name,
                     model: info.model,
-                    expert: expert.choose(&d.obs, &road).0,
+                    expert: expert_action,
+                    expert_reasoning,
                     ego_trail: ego_trail.clone(),
                     ped_trails: ped_trails.clone(),
                     unseen: d.unseen.clone(),

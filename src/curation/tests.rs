@@ -27,6 +27,7 @@ fn step(index: u32, crossing: bool, raw: &str) -> Step {
         policy: "llm".into(),
         model: Some("m".into()),
         expert: Action::Decelerate,
+        expert_reasoning: "The pedestrian is close ahead; I slow down.".into(),
         ego_trail: vec![],
         ped_trails: vec![],
         unseen: vec![],
@@ -153,7 +154,10 @@ fn nothing_is_stored_without_a_bank_or_without_features() {
     let mut s = step(1, true, DECEL);
     s.obs.features = None;
     c.handle(Event::Step(Box::new(s)));
-    assert!(c.handle(Event::Action(UiAction::Accept)).is_empty());
+    // No pedestrian in view: nothing is stored, and `a` moves on as space would.
+    let fx = c.handle(Event::Action(UiAction::Accept));
+    assert!(matches!(&fx[..], [Effect::Resume { verdict: Some(v), .. }] if v.verdict == "skip"), "{fx:?}");
+    assert!(c.message.contains("no pedestrian in view: nothing to remember at this step — stepped on"), "{}", c.message);
     assert!(c.handle(Event::Action(UiAction::Quit)) == vec![Effect::Quit]);
 }
 
@@ -211,6 +215,97 @@ fn a_step_after_the_crossing_has_nothing_to_remember() {
     // nothing is stored there either.
     let mut c = live(PauseRule::Every);
     c.handle(Event::Step(Box::new(step(1, false, ACCEL))));
-    assert!(c.handle(Event::Action(UiAction::Accept)).is_empty());
-    assert!(c.message.contains("no pedestrian crossing ahead: nothing to remember"), "{}", c.message);
+    // `a` moves on like space (and pauses at the very next step), saying why.
+    let fx = c.handle(Event::Action(UiAction::Accept));
+    assert_eq!(fx.len(), 1);
+    assert!(matches!(&fx[0], Effect::Resume { action: Action::Accelerate, verdict: Some(v) } if v.verdict == "skip"), "{fx:?}");
+    assert!(c.message.contains("no pedestrian crossing ahead: nothing to remember at this step — stepped on"), "{}", c.message);
+    assert!(!c.paused && c.thinking);
+    assert!(c.handle(Event::Step(Box::new(step(2, false, ACCEL)))).is_empty(), "space pauses at the next step whatever the rule");
+    // `e` and `l` say why and stay.
+    assert!(c.handle(Event::Action(UiAction::Edit)).is_empty());
+    assert!(matches!(c.mode, Mode::Reviewing) && c.paused);
+    // In an audit, `a` there moves to the next step.
+    let mut r = Curation::recorded(Road::reference(), vec![step(0, false, ACCEL), step(1, true, DECEL)], Some("bank".into()), 0, None);
+    assert!(r.handle(Event::Action(UiAction::Accept)).is_empty());
+    assert_eq!(r.current.as_ref().map(|s| s.index), Some(1));
+    assert!(r.message.contains("stepped on"), "{}", r.message);
+}
+
+#[test]
+fn take_expert_stores_the_experts_action_and_reasoning_and_drives_on_with_it() {
+    let mut c = live(PauseRule::Every);
+    c.handle(Event::Step(Box::new(step(1, true, ACCEL))));
+    let fx = c.handle(Event::Action(UiAction::TakeExpert));
+    let Effect::Store { draft, verdict } = &fx[0] else { panic!("{fx:?}") };
+    assert_eq!(
+        (draft.current().action, draft.current().reasoning.as_str()),
+        (Action::Decelerate, "The pedestrian is close ahead; I slow down.")
+    );
+    assert_eq!(draft.source, crate::memory::Source::Operator);
+    assert_eq!((verdict.verdict.as_str(), verdict.action), ("expert", Some(Action::Decelerate)));
+    assert_eq!(fx[1], Effect::Resume { action: Action::Decelerate, verdict: None }, "the episode goes on with the expert's action");
+}
+
+#[test]
+fn toggle_rules_shows_and_folds_the_static_prompt() {
+    let mut c = live(PauseRule::Every);
+    assert!(!c.show_rules, "folded by default");
+    c.handle(Event::Action(UiAction::ToggleRules));
+    assert!(c.show_rules);
+    c.handle(Event::Action(UiAction::ToggleRules));
+    assert!(!c.show_rules);
+}
+
+fn queue_of(items: &[(usize, usize, usize, bool)]) -> Queue {
+    Queue {
+        items: items
+            .iter()
+            .enumerate()
+            .map(|(i, &(first, len, critical, reviewed))| QueueItem {
+                session: format!("sessions/e{i}.jsonl"),
+                why: format!("episode {i}"),
+                first,
+                len,
+                critical,
+                reviewed,
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn the_audit_queue_opens_each_episode_at_its_critical_step_and_counts_what_is_reviewed() {
+    // Three episodes of three steps; the first was reviewed before a restart.
+    let steps: Vec<Step> = (0..9).map(|i| step(i, true, if i % 3 == 1 { ACCEL } else { DECEL })).collect();
+    let q = queue_of(&[(0, 3, 2, true), (3, 3, 5, false), (6, 3, 7, false)]);
+    let mut c = Curation::queued(Road::reference(), steps, q, Some("bank".into()), 0, None);
+    assert_eq!(c.current.as_ref().map(|s| s.index), Some(5), "the first unreviewed episode, at its critical step");
+    assert_eq!(c.queue().unwrap().progress(), "1 of 3 reviewed");
+    // Steps stay within the episode under review.
+    c.handle(Event::Action(UiAction::Forward));
+    assert_eq!(c.current.as_ref().map(|s| s.index), Some(5), "5 is this episode's last step");
+    c.handle(Event::Action(UiAction::Back));
+    c.handle(Event::Action(UiAction::Back));
+    c.handle(Event::Action(UiAction::Back));
+    assert_eq!(c.current.as_ref().map(|s| s.index), Some(3), "3 is its first");
+    assert!(c.message.contains("in this episode"), "{}", c.message);
+    // A verdict marks the episode reviewed (once), to be persisted by the driver.
+    let fx = c.handle(Event::Action(UiAction::TakeExpert));
+    assert!(matches!(fx[0], Effect::Store { .. }));
+    assert_eq!(fx[1], Effect::Reviewed { session: "sessions/e1.jsonl".into() });
+    assert_eq!(c.queue().unwrap().progress(), "2 of 3 reviewed");
+    let fx = c.handle(Event::Action(UiAction::Reject));
+    assert_eq!(fx.len(), 1, "reviewed already: {fx:?}");
+    // ] opens the next unreviewed episode at its critical step.
+    assert!(c.handle(Event::Action(UiAction::NextEpisode)).is_empty());
+    assert_eq!(c.current.as_ref().map(|s| s.index), Some(7));
+    assert!(c.message.contains("episode 3 of 3"), "{}", c.message);
+    let fx = c.handle(Event::Action(UiAction::NextEpisode));
+    assert_eq!(fx, vec![Effect::Reviewed { session: "sessions/e2.jsonl".into() }]);
+    assert!(c.message.contains("3 of 3 reviewed — the queue is done"), "{}", c.message);
+    // Without a queue, ] says what it is for.
+    let mut r = Curation::recorded(Road::reference(), vec![step(0, true, DECEL)], None, 0, None);
+    assert!(r.handle(Event::Action(UiAction::NextEpisode)).is_empty());
+    assert!(r.message.contains("--results"));
 }

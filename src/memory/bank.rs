@@ -302,6 +302,17 @@ impl Bank {
         Ok(id)
     }
 
+    /// Store a curated draft as a new entry: a fresh `op-` id, stamped now, durable when
+    /// this returns. Returns its id.
+    pub fn store_draft(&mut self, mut draft: super::entry::Entry) -> Result<String, BankError> {
+        draft.id = self.next_id("op")?;
+        let now = crate::record::unix_ms();
+        draft.created_unix_ms = now;
+        draft.revisions.iter_mut().for_each(|r| r.unix_ms = now);
+        self.insert(&draft)?;
+        Ok(draft.id)
+    }
+
     /// Write entries (new or changed) in one atomic, durable step, with the journal change.
     fn put(&mut self, list: &[Entry], journal: Journal) -> Result<(), BankError> {
         let encoded: Vec<(String, Vec<u8>, Vec<u8>)> = list

@@ -38,6 +38,8 @@ pub struct Driver {
     pub counterfactual: Option<Arc<Counterfactual>>,
     /// Where audit verdicts go.
     pub audit_log: Option<SessionWriter>,
+    /// The audit queue's reviewed episodes (`audit --results`).
+    pub reviewed: Option<crate::review::Reviewed>,
 }
 
 struct TerminalGuard;
@@ -77,15 +79,7 @@ impl Driver {
                             Ok(g) => g,
                             Err(p) => p.into_inner(),
                         };
-                        let result = (|| {
-                            let mut e = *draft;
-                            e.id = guard.next_id("op").map_err(|x| Failed(x.to_string()))?;
-                            let now = crate::record::unix_ms();
-                            e.created_unix_ms = now;
-                            e.revisions.iter_mut().for_each(|r| r.unix_ms = now);
-                            guard.insert(&e).map_err(|x| Failed(x.to_string()))?;
-                            Ok::<String, Failed>(e.id)
-                        })();
+                        let result = guard.store_draft(*draft).map_err(|x| Failed(x.to_string()));
                         let entries = guard.live_len();
                         drop(guard);
                         if let Ok(id) = &result {
@@ -101,6 +95,13 @@ impl Driver {
                         }
                         let _ = tx.send(UiMsg::App(Event::Stored { result, entries }));
                     });
+                }
+                Effect::Reviewed { session } => {
+                    if let Some(r) = &mut self.reviewed {
+                        if let Err(e) = r.mark(&session) {
+                            let _ = tx.send(UiMsg::App(Event::Notice(format!("the queue's progress was not saved: {e}"))));
+                        }
+                    }
                 }
                 Effect::UndoLast => {
                     let Some(bank) = self.bank.clone() else { continue };

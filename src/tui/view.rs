@@ -124,9 +124,57 @@ fn centered(area: Rect, pct_x: u16, pct_y: u16) -> Rect {
     Rect { x: area.x + (area.width - w) / 2, y: area.y + (area.height - h) / 2, width: w, height: h }
 }
 
+/// The prompt, what changes first: this step's scene, then the examples the bank gave
+/// it, then (folded behind `s`) the whole prompt as sent with its static rules.
 fn draw_prompt(f: &mut Frame, app: &Curation, r: Rect) {
-    let text = app.current.as_ref().map_or_else(|| "waiting for the first decision step…".to_string(), |s| sanitize(&s.prompt.full()));
-    f.render_widget(Paragraph::new(text).block(pane("Prompt")).wrap(Wrap { trim: false }).scroll((app.prompt_scroll, 0)), r);
+    let Some(s) = &app.current else {
+        f.render_widget(Paragraph::new("waiting for the first decision step…").block(pane("Prompt")), r);
+        return;
+    };
+    let head = |t: String| Line::from(Span::styled(t, Style::default().fg(Color::Cyan).add_modifier(Modifier::BOLD)));
+    let mut lines = vec![head("This step".into())];
+    lines.extend(sanitize(s.scene.trim_end()).lines().map(|l| Line::from(l.to_string())));
+    lines.push(Line::from(""));
+    let turns = &s.prompt.turns;
+    if !turns.is_empty() {
+        lines.push(head(format!("Examples in the prompt ({})", turns.len())));
+        for t in turns {
+            let scene: String = sanitize(&t.user).split_whitespace().collect::<Vec<_>>().join(" ");
+            lines.push(Line::from(format!("• {scene} → {}", sanitize(&t.assistant))));
+        }
+    } else if !s.neighbours.is_empty() {
+        lines.push(head(format!("Examples in the prompt ({})", s.neighbours.len())));
+        for n in &s.neighbours {
+            let f = &n.entry.features;
+            lines.push(Line::from(format!(
+                "• pedestrian {:.0} m ahead, {:.1} m aside, {:.1} m/s; ego {:.1} m/s; TTC {:.1} s → {} (d {:.3})",
+                f.dx,
+                f.dy,
+                f.v_ped,
+                f.v_ego,
+                f.ttc,
+                n.entry.current().action.name(),
+                n.distance
+            )));
+        }
+    } else {
+        lines.push(head("Examples in the prompt".into()));
+        lines.push(Line::from(Span::styled("none retrieved (the layout's default examples)", Style::default().fg(Color::Gray))));
+    }
+    lines.push(Line::from(""));
+    let full = sanitize(&s.prompt.full());
+    if app.show_rules {
+        lines.push(head("The prompt as sent (s folds it)".into()));
+        lines.extend(full.lines().map(|l| Line::from(l.to_string())));
+    } else {
+        let n = full.lines().count();
+        lines.push(Line::from(Span::styled(
+            format!("▸ the prompt as sent, with its static rules: {n} lines — s shows them"),
+            Style::default().fg(Color::Gray),
+        )));
+    }
+    let title = if app.show_rules { "Prompt · as sent (s folds the rules)" } else { "Prompt · this step first (s shows the rules)" };
+    f.render_widget(Paragraph::new(lines).block(pane(title)).wrap(Wrap { trim: false }).scroll((app.prompt_scroll, 0)), r);
 }
 
 fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
@@ -263,6 +311,7 @@ fn draw_status(f: &mut Frame, app: &Curation, r: Rect) {
         (_, _, true) => "done".to_string(),
         (Feed::Live, true, _) => "PAUSED".to_string(),
         (Feed::Live, false, _) => "running".to_string(),
+        (Feed::Recorded { filter, queue: Some(q), .. }, _, _) => format!("audit · {} · filter {}", q.progress(), filter.name()),
         (Feed::Recorded { filter, .. }, _, _) => format!("audit · filter {}", filter.name()),
     };
     let episode = app.current.as_ref().map_or(app.episode_line.clone(), |s| format!("{} seed {}", s.scenario, s.seed));
@@ -272,14 +321,30 @@ fn draw_status(f: &mut Frame, app: &Curation, r: Rect) {
         t if t.is_empty() => t,
         t => format!(" · episodes {t}"),
     };
+    let pause = if app.is_live() { format!(" · pause: {}", app.rule.name()) } else { String::new() };
     let text = format!(
-        " {state} · {episode} · step {step} · t {time:.1} s · {bank}{storing}{tally} · pause: {} · last: {} · {}",
-        app.rule.name(),
+        " {state} · {episode} · step {step} · t {time:.1} s · {bank}{storing}{tally}{pause} · last: {} · {}",
         if last.is_empty() { "–".to_string() } else { last.join(", ") },
         sanitize(&app.message)
     );
     f.render_widget(Paragraph::new(text).style(Style::default().fg(Color::Black).bg(Color::Gray)), r);
 }
+
+const AUDIT_KEYS: [(UiAction, &str); 13] = [
+    (UiAction::NextEpisode, "next episode"),
+    (UiAction::Forward, "next"),
+    (UiAction::Back, "prev"),
+    (UiAction::Filter, "filter"),
+    (UiAction::Accept, "accept"),
+    (UiAction::TakeExpert, "expert's"),
+    (UiAction::Edit, "edit"),
+    (UiAction::Label, "label"),
+    (UiAction::Reject, "reject"),
+    (UiAction::Counterfactual, "re-ask"),
+    (UiAction::Undo, "undo"),
+    (UiAction::Help, "help"),
+    (UiAction::Quit, "quit"),
+];
 
 fn draw_help_bar(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
     let mode = match app.mode {
@@ -298,6 +363,7 @@ fn draw_help_bar(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
         ],
         KeyMode::Reviewing if app.is_live() => &[
             (UiAction::Accept, "accept"),
+            (UiAction::TakeExpert, "expert's"),
             (UiAction::Edit, "edit"),
             (UiAction::Label, "label"),
             (UiAction::Reject, "reject"),
@@ -308,22 +374,13 @@ fn draw_help_bar(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
             (UiAction::Help, "help"),
             (UiAction::Quit, "quit"),
         ],
-        KeyMode::Reviewing => &[
-            (UiAction::Forward, "next"),
-            (UiAction::Back, "prev"),
-            (UiAction::Filter, "filter"),
-            (UiAction::Accept, "accept"),
-            (UiAction::Edit, "edit"),
-            (UiAction::Label, "label"),
-            (UiAction::Reject, "reject"),
-            (UiAction::Counterfactual, "re-ask"),
-            (UiAction::Undo, "undo"),
-            (UiAction::Help, "help"),
-            (UiAction::Quit, "quit"),
-        ],
+        // An audit; a queue adds `]` in front, a counterfactual needs another model or bank.
+        KeyMode::Reviewing => &AUDIT_KEYS[if app.queue().is_some() { 0 } else { 1 }..],
     };
+    let counterfactual = matches!(&app.feed, Feed::Recorded { other: Some(_), .. });
     let spans: Vec<Span> = wanted
         .iter()
+        .filter(|(a, _)| *a != UiAction::Counterfactual || counterfactual)
         .filter_map(|(a, label)| {
             let k = keys.keys_for(mode, *a);
             k.first().map(|k| Span::raw(format!(" {k} {label} ")))
@@ -335,8 +392,9 @@ fn draw_help_bar(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
 fn help_text(keys: &Keymap, app: &Curation) -> String {
     let k = |a| keys.keys_for(KeyMode::Reviewing, a).join("/");
     let mut s = format!(
-        "Reviewing a decision step\n  {} accept: store the step as an entry (label good)\n  {} edit: change reasoning and action, then store\n  {} label: good / unsafe / ambiguous and tags, then store\n  {} reject: record the verdict, store nothing\n  {} step: no verdict, stop again at the next decision\n  {} continue: no verdict, run on to the next pause\n  {} undo the last verdict (reverts the bank, also after a restart)\n  {} pause rule: every step → interaction → doubtful\n  {} / {} scroll the prompt · {} next neighbour · {} read it whole\n  {} help · {} quit\n\nEvery verdict is written to the session; an entry counts as stored only once it is on disk.\n",
+        "Reviewing a decision step\n  {} accept: store the step as an entry (label good)\n  {} expert's: store the expert's action and reasoning instead (and drive on with it)\n  {} edit: change reasoning and action, then store\n  {} label: good / unsafe / ambiguous and tags, then store\n  {} reject: record the verdict, store nothing\n  {} step: no verdict, stop again at the next decision\n  {} continue: no verdict, run on to the next pause\n  {} undo the last verdict (reverts the bank, also after a restart)\n  {} pause rule: every step → interaction → doubtful\n  {} / {} scroll the prompt · {} show or fold its static rules · {} next neighbour · {} read it whole\n  {} help · {} quit\n\nEvery verdict is written to the session; an entry counts as stored only once it is on disk.\n",
         k(UiAction::Accept),
+        k(UiAction::TakeExpert),
         k(UiAction::Edit),
         k(UiAction::Label),
         k(UiAction::Reject),
@@ -346,6 +404,7 @@ fn help_text(keys: &Keymap, app: &Curation) -> String {
         k(UiAction::PauseRule),
         k(UiAction::ScrollUp),
         k(UiAction::ScrollDown),
+        k(UiAction::ToggleRules),
         k(UiAction::NextNeighbour),
         k(UiAction::OpenNeighbour),
         k(UiAction::Help),
@@ -353,11 +412,12 @@ fn help_text(keys: &Keymap, app: &Curation) -> String {
     );
     if !app.is_live() {
         s.push_str(&format!(
-            "\nAudit\n  {} / {} next / previous step · {} filter: all, fallbacks, inconsistent, low TTC, collisions, disagreements\n  {} re-ask this step with the other model or bank, shown side by side\n",
+            "\nAudit\n  {} / {} next / previous step · {} filter: all, fallbacks, inconsistent, low TTC, collisions, disagreements\n  {} re-ask this step with the other model or bank, shown side by side\n  {} (audit --results) this episode is reviewed: open the next one at its critical step\n",
             k(UiAction::Forward),
             k(UiAction::Back),
             k(UiAction::Filter),
-            k(UiAction::Counterfactual)
+            k(UiAction::Counterfactual),
+            k(UiAction::NextEpisode)
         ));
     }
     s

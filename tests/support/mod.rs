@@ -1,2 +1,3 @@
 pub mod mock_http;
 pub mod results;
+pub mod tmux;

@@ -1,0 +1,157 @@
+//! A measured curation round, end to end on real SUMO: a batch with a bank, `audit
+//! --results` over its failures with a scripted operator who takes the expert's action
+//! where the policy disagreed, the entries stored into the bank (sled), and the same
+//! batch again. The failures must fall, on the reviewed seeds and on seeds the operator
+//! never saw. The counts, actions and keystrokes are printed (`--nocapture`) for the record.
+
+use crosswalk::curation::{audit, Curation, Effect, Event, Feed, UiAction};
+use crosswalk::memory::{Bank, MemoryConfig};
+use crosswalk::prompt::PromptSet;
+use crosswalk::review::{self, Reviewed};
+use std::path::Path;
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const SCENARIO: &str = "turn-back";
+const SEEDS: &str = "20";
+
+fn crosswalk(dir: &Path, args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "crosswalk {args:?}\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    stdout
+}
+
+fn batch(dir: &Path, out: &str) -> Vec<review::Queued> {
+    batch_on(dir, out, &["--seeds", SEEDS])
+}
+
+fn batch_on(dir: &Path, out: &str, seeds: &[&str]) -> Vec<review::Queued> {
+    let mut args = vec!["batch", "--scenario", SCENARIO, "--policy", "knn", "--memory", "bank", "--out", out];
+    args.extend(seeds);
+    crosswalk(dir, &args);
+    review::queue(&review::rows(&dir.join(out)).unwrap())
+}
+
+/// Seeds the operator never saw.
+const HELD_OUT: [&str; 2] = ["--seed-range", "21-40"];
+
+/// Perform the screen's effects as the TUI driver does: stores go to the bank (durable
+/// before `Stored` comes back), reviewed episodes to the queue file.
+fn perform(app: &mut Curation, fx: Vec<Effect>, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize) {
+    for e in fx {
+        match e {
+            Effect::Store { draft, .. } => {
+                let result = bank.store_draft(*draft).map_err(|e| crosswalk::curation::Failed(e.to_string()));
+                *stored += result.is_ok() as usize;
+                let more = app.handle(Event::Stored { result, entries: bank.live_len() });
+                perform(app, more, bank, reviewed, stored);
+            }
+            Effect::Reviewed { session } => reviewed.mark(&session).unwrap(),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn a_curation_round_from_a_batchs_failures_lowers_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    // The starting bank: the shipped single-crossing bank, which knows nothing of
+    // pedestrians who turn back.
+    crosswalk(dir, &["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", "bank"]);
+    let before = batch(dir, "round1");
+    let held_out_before = batch_on(dir, "held1", &HELD_OUT);
+    assert!(!before.is_empty(), "the starting bank fails somewhere, or there is nothing to curate");
+
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+    let mut bank = Bank::open(&dir.join("bank"), &MemoryConfig::default()).unwrap();
+    let results = dir.join("round1");
+    let mut reviewed = Reviewed::load(&results).unwrap();
+    let (road, steps, queue) = audit::queue_steps(&results, &before, &reviewed, &prompts, Some(&bank)).unwrap();
+    let episodes = queue.items.len();
+    let mut app = Curation::queued(road, steps, queue, Some(bank.bank_id.clone()), bank.live_len(), None);
+    let mut stored = 0usize;
+    let mut keys: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+    let mut press = |app: &mut Curation, a: UiAction, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize| {
+        *keys.entry(format!("{a:?}")).or_default() += 1;
+        let fx = app.handle(Event::Action(a));
+        perform(app, fx, bank, reviewed, stored);
+    };
+    // The operator shows only the steps where the policy and the expert disagree (the
+    // filter, once), and in each queued episode, from its critical step back to its
+    // first such step, takes the expert's action on every one with a crossing pedestrian;
+    // then the next episode (]).
+    for _ in 0..5 {
+        press(&mut app, UiAction::Filter, &mut bank, &mut reviewed, &mut stored);
+    }
+    let cursor = |app: &Curation| match &app.feed {
+        Feed::Recorded { cursor, steps, .. } => (*cursor, steps[*cursor].clone()),
+        Feed::Live => unreachable!(),
+    };
+    for _ in 0..episodes {
+        loop {
+            let (at, s) = cursor(&app);
+            if s.disagrees() && s.obs.memory_features().is_some() {
+                press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
+            }
+            press(&mut app, UiAction::Back, &mut bank, &mut reviewed, &mut stored);
+            if cursor(&app).0 == at {
+                break;
+            }
+        }
+        press(&mut app, UiAction::NextEpisode, &mut bank, &mut reviewed, &mut stored);
+    }
+    let q = app.queue().unwrap();
+    assert_eq!(q.reviewed(), episodes, "{}", q.progress());
+    assert!(stored > 0, "the operator stored nothing");
+    // The queue's progress survives a restart.
+    assert_eq!(Reviewed::load(&results).unwrap().reviewed.len(), episodes);
+    let entries = bank.live_len();
+    drop(bank);
+
+    let after = batch(dir, "round2");
+    let held_out_after = batch_on(dir, "held2", &HELD_OUT);
+    let by_reason = |q: &[review::Queued]| {
+        let mut m = std::collections::BTreeMap::new();
+        for e in q {
+            *m.entry(e.reason.name()).or_insert(0) += 1;
+        }
+        m
+    };
+    // What the policy did, not only its score: its actions over each round's episodes.
+    let actions = |out: &str| {
+        let mut m = std::collections::BTreeMap::<String, usize>::new();
+        for f in std::fs::read_dir(dir.join(out).join("sessions")).unwrap().flatten() {
+            for r in crosswalk::session::read_session(&f.path()).unwrap() {
+                if let crosswalk::session::Record::Decision(d) = r {
+                    *m.entry(d.action.name().to_string()).or_default() += 1;
+                }
+            }
+        }
+        m
+    };
+    println!("actions before: {:?}; after: {:?}", actions("round1"), actions("round2"));
+    println!(
+        "held-out seeds 21-40 (never reviewed): {} to review before ({:?}), {} after ({:?})",
+        held_out_before.len(),
+        by_reason(&held_out_before),
+        held_out_after.len(),
+        by_reason(&held_out_after)
+    );
+    println!(
+        "curation round on {SCENARIO}, knn, seeds 1-{SEEDS}: {} episodes to review before ({:?}), {} after ({:?}); {stored} entries stored ({entries} in the bank) with {} keystrokes {keys:?}",
+        before.len(),
+        by_reason(&before),
+        after.len(),
+        by_reason(&after),
+        keys.values().sum::<usize>()
+    );
+    assert!(after.len() < before.len(), "failures {} before the round, {} after", before.len(), after.len());
+    assert!(
+        held_out_after.len() < held_out_before.len(),
+        "on seeds the operator never saw: {} before, {} after",
+        held_out_before.len(),
+        held_out_after.len()
+    );
+}
