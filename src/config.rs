@@ -40,6 +40,13 @@ pub struct EpisodeConfig {
     pub prompt_layout: Option<String>,
 }
 
+impl EpisodeConfig {
+    /// How long each decision's action is held: `decision_every` steps, s.
+    pub fn horizon(&self) -> f64 {
+        self.decision_every as f64 * self.step_length
+    }
+}
+
 impl Default for EpisodeConfig {
     fn default() -> Self {
         EpisodeConfig {

@@ -46,13 +46,7 @@ pub struct DecisionStep<'a> {
 
 impl<'a> DecisionStep<'a> {
     pub fn new(config: &'a Config, prompts: &'a PromptSet, memory: Option<&'a dyn Retriever>, road: &'a Road) -> DecisionStep<'a> {
-        DecisionStep {
-            prompts,
-            memory,
-            road,
-            instruction: &config.episode.instruction,
-            horizon: config.episode.decision_every as f64 * config.episode.step_length,
-        }
+        DecisionStep { prompts, memory, road, instruction: &config.episode.instruction, horizon: config.episode.horizon() }
     }
 
     /// How long a decision's action is held, s.

@@ -114,7 +114,7 @@ impl<'a> Episode<'a> {
     }
 
     pub fn horizon(&self) -> f64 {
-        self.config.episode.decision_every as f64 * self.config.episode.step_length
+        self.config.episode.horizon()
     }
 
     pub fn decision_due(&self) -> bool {

@@ -175,9 +175,9 @@ impl Reviewed {
     }
 }
 
-/// A queued episode's records (a torn last line is read as the end).
-pub fn session_records(dir: &Path, q: &Queued) -> Result<Vec<Record>, ReviewError> {
-    Ok(read_session_until_torn(&dir.join(&q.session))?.records)
+/// The records of a session of the results in `dir` (a torn last line is read as the end).
+pub fn session_records(dir: &Path, session: &str) -> Result<Vec<Record>, ReviewError> {
+    Ok(read_session_until_torn(&dir.join(session))?.records)
 }
 
 /// How one bank entry was retrieved over a batch.
@@ -204,7 +204,7 @@ pub fn retrieval(dir: &Path) -> Result<Vec<EntryUse>, ReviewError> {
     let mut uses: BTreeMap<String, EntryUse> = BTreeMap::new();
     for row in &rows {
         let Some(session) = &row.session else { continue };
-        let records = read_session_until_torn(&dir.join(session))?.records;
+        let records = session_records(dir, session)?;
         let mut in_episode: BTreeSet<&str> = BTreeSet::new();
         for r in &records {
             let Record::Decision(d) = r else { continue };

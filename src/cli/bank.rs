@@ -295,6 +295,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
                 let key = |id: &str| uses.get(id).map_or((0, 0), |u| (u.failed_episodes, u.retrieved));
                 entries.sort_by(|a, b| key(&b.id).cmp(&key(&a.id)).then(a.id.cmp(&b.id)));
             }
+            let never = EntryUse::default();
             for e in entries {
                 if e.is_deleted() && !all {
                     continue;
@@ -302,7 +303,8 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
                 let r = e.current();
                 let first = r.reasoning.lines().next().unwrap_or("");
                 let first: String = first.chars().filter(|c| !c.is_control()).take(70).collect();
-                let usage = match uses.get(&e.id) {
+                // With --results, every entry has the columns (never retrieved: zeros).
+                let usage = match uses.get(&e.id).or(results.as_ref().map(|_| &never)) {
                     Some(u) => format!(
                         "{:>4}× {:>3}/{:<3} failed{} ",
                         u.retrieved,
@@ -310,7 +312,6 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
                         u.episodes,
                         if u.flagged { " !" } else { "  " }
                     ),
-                    None if results.is_some() => format!("{:>4}× {:>3}/{:<3} failed   ", 0, 0, 0),
                     None => String::new(),
                 };
                 println!(

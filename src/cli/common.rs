@@ -87,8 +87,12 @@ impl Setup {
 
     /// The prompt layout the config names, or the default for the model.
     pub fn prompts(&self) -> Result<PromptSet> {
-        let layout =
-            self.config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&self.config.llm.spec).into());
+        self.prompts_for(&self.config)
+    }
+
+    /// The prompt layout `config` names, or the default for its model.
+    pub fn prompts_for(&self, config: &Config) -> Result<PromptSet> {
+        let layout = config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&config.llm.spec).into());
         Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
     }
 

@@ -7,7 +7,6 @@ use crosswalk::error::{Context, Error, Result};
 use crosswalk::experiments as ex;
 use crosswalk::llm;
 use crosswalk::policy;
-use crosswalk::prompt::PromptSet;
 use crosswalk::report;
 use crosswalk::shard::{Manifest, Shard};
 use crosswalk::sim::{Simulator, SumoSim};
@@ -72,9 +71,8 @@ fn join_pools(parts: &[String]) -> Vec<String> {
     out
 }
 
-pub fn exec(args: &ExperimentsArgs) -> Result<()> {
-    let models = join_pools(&args.models);
-    let a = args;
+pub fn exec(a: &ExperimentsArgs) -> Result<()> {
+    let models = join_pools(&a.models);
     for m in &models {
         llm::LlmSpec::parse(m).context("--models")?;
     }
@@ -157,9 +155,8 @@ pub fn exec(args: &ExperimentsArgs) -> Result<()> {
         let mut cfg = setup.config.clone();
         cfg.llm.spec = model.clone();
         // Each model its layout: the config's, or the default for that model.
-        let layout = cfg.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(model).into());
-        let prompts = PromptSet::load_layout(&setup.data.join("prompts"), &layout)?;
-        say(&format!("connecting to {model} (prompt layout {layout})"));
+        let prompts = setup.prompts_for(&cfg)?;
+        say(&format!("connecting to {model} (prompt layout {})", prompts.layout_name));
         let conn = llm::connect(&cfg.llm, &setup.data)?;
         let client = conn.client.clone();
         let make = |s: &str| policy::from_spec(s, Some(&client));

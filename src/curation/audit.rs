@@ -115,7 +115,7 @@ pub fn queue_steps(
     let mut all = Vec::new();
     let mut queue = super::Queue::default();
     for q in queued {
-        let records = crate::review::session_records(dir, q)?;
+        let records = crate::review::session_records(dir, &q.session)?;
         let (r, steps) = self::steps(&records, prompts, bank);
         if steps.is_empty() {
             continue;

@@ -308,6 +308,13 @@ pub struct QueueItem {
     pub reviewed: bool,
 }
 
+impl QueueItem {
+    /// Its steps' indices in the feed.
+    pub fn steps(&self) -> std::ops::Range<usize> {
+        self.first..self.first + self.len
+    }
+}
+
 /// The audit queue: episodes in order, worst first.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Queue {
@@ -321,7 +328,7 @@ impl Queue {
 
     /// The item whose steps hold feed index `at`.
     pub fn item_at(&self, at: usize) -> Option<usize> {
-        self.items.iter().position(|i| (i.first..i.first + i.len).contains(&at))
+        self.items.iter().position(|i| i.steps().contains(&at))
     }
 
     /// "7 of 23 reviewed".
@@ -447,9 +454,8 @@ impl Curation {
         if let Feed::Recorded { queue: q, .. } = &mut c.feed {
             *q = Some(queue);
         }
-        match c.open_next_unreviewed(None) {
-            true => {}
-            false => c.message = format!("{} — nothing left to review", c.queue().map(Queue::progress).unwrap_or_default()),
+        if !c.open_next_unreviewed(None) {
+            c.message = format!("{} — nothing left to review", c.queue().map(Queue::progress).unwrap_or_default());
         }
         c
     }
@@ -467,7 +473,7 @@ impl Curation {
         let Feed::Recorded { steps, cursor, queue: Some(q), .. } = &mut self.feed else { return false };
         let n = q.items.len();
         let start = after.map_or(0, |a| a + 1);
-        let Some(i) = (0..n).map(|k| (start + k) % n.max(1)).find(|&i| !q.items[i].reviewed) else { return false };
+        let Some(i) = (0..n).map(|k| (start + k) % n).find(|&i| !q.items[i].reviewed) else { return false };
         let item = &q.items[i];
         *cursor = item.critical;
         self.current = steps.get(item.critical).cloned();
@@ -902,7 +908,7 @@ impl Curation {
             *filter = filter.next();
         }
         // In a queue, the steps of the episode under review (] moves on to the next one).
-        let episode = queue.as_ref().and_then(|q| q.item_at(*cursor).map(|i| q.items[i].first..q.items[i].first + q.items[i].len));
+        let episode = queue.as_ref().and_then(|q| q.item_at(*cursor).map(|i| q.items[i].steps()));
         let keep: Vec<usize> = episode.clone().unwrap_or(0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold)).collect();
         let scope = if episode.is_some() { " in this episode" } else { "" };
         if keep.is_empty() {
