@@ -118,8 +118,11 @@ pub struct SumoConfig {
     pub pin_same_core: bool,
     /// The core to pin to (default: the one the client runs on).
     pub pin_core: Option<usize>,
-    /// Delay between steps in sumo-gui, milliseconds.
+    /// Extra delay between steps in sumo-gui, milliseconds (sumo-gui's own `--delay`).
     pub gui_delay_ms: u32,
+    /// With --gui, simulated seconds per wall-clock second: 1 is real time, 2 twice as
+    /// fast, 0 as fast as SUMO can go.
+    pub gui_speed: f64,
 }
 
 impl Default for SumoConfig {
@@ -132,7 +135,8 @@ impl Default for SumoConfig {
             io_timeout: 10.0,
             pin_same_core: true,
             pin_core: None,
-            gui_delay_ms: 50,
+            gui_delay_ms: 0,
+            gui_speed: 1.0,
         }
     }
 }

@@ -71,6 +71,8 @@ pub struct Episode<'a> {
     pub outcome: Option<Outcome>,
     metrics: MetricsAccumulator,
     crossing_lines: Vec<f64>,
+    /// Past this simulated time, s, a driver still short of the finish has crawled.
+    pub time_budget: Option<f64>,
 }
 
 impl<'a> Episode<'a> {
@@ -80,6 +82,8 @@ impl<'a> Episode<'a> {
         let planner = Planner::new(&config.ego, road, start_speed);
         let v_max = config.ego.speed_limit;
         let actors: Vec<PedestrianActor> = instance.pedestrians.iter().cloned().map(|p| PedestrianActor::new(p, v_max)).collect();
+        let route = config.episode.finish_x - planner.ego.rear_x();
+        let time_budget = instance.time_budget(route, road);
         let crossing_lines = actors.iter().map(|a| a.plan.x).collect();
         Episode {
             config,
@@ -95,6 +99,7 @@ impl<'a> Episode<'a> {
             outcome: None,
             crossing_lines,
             instance,
+            time_budget,
         }
     }
 
@@ -110,6 +115,7 @@ impl<'a> Episode<'a> {
             ego_lane: self.planner.targets.lane,
             pedestrians: &peds,
             traffic: &self.instance.traffic,
+            parked: &self.instance.parked,
         })
     }
 
@@ -215,6 +221,8 @@ impl<'a> Episode<'a> {
             Some(Outcome::Collision { with: other, agent: "vehicle".into() })
         } else if ego.rear_x() > self.config.episode.finish_x {
             Some(Outcome::Finished)
+        } else if self.time_budget.is_some_and(|b| self.time >= b - 1e-9 && b < self.config.episode.max_time) {
+            Some(Outcome::TooSlow)
         } else if self.time >= self.config.episode.max_time - 1e-9 {
             Some(Outcome::Timeout)
         } else {

@@ -8,7 +8,7 @@
 //! Layers, top to bottom. A module uses only modules on the lines below its own, never one
 //! on its own line or above (tests/layers.rs checks it):
 //!
-//! - experiments, bench — the reference table and the benchmarks
+//! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate
 //! - tui — the curation screen's terminal side
 //! - curation, batch, train — what runs episodes: curation, batches and bank builds, training
 //! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look
@@ -28,6 +28,7 @@
 
 pub mod bench;
 pub mod experiments;
+pub mod gate;
 
 pub mod tui;
 

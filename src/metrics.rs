@@ -15,6 +15,8 @@ pub enum Outcome {
         agent: String,
     },
     Timeout,
+    /// Still short of the finish when the scenario's time budget ran out: a crawl.
+    TooSlow,
     /// Stopped after the decision limit (--max-decisions): not a success.
     Truncated,
     /// The episode could not be run to its end (simulator lost, policy failed).
@@ -29,6 +31,7 @@ impl Outcome {
             Outcome::Finished => "finished",
             Outcome::Collision { .. } => "collision",
             Outcome::Timeout => "timeout",
+            Outcome::TooSlow => "too_slow",
             Outcome::Truncated => "truncated",
             Outcome::Error { .. } => "error",
         }
@@ -40,6 +43,8 @@ impl Outcome {
 pub const NEAR_MISS_DISTANCE: f64 = 1.0;
 /// ... or in which the TTC to a pedestrian fell below this, s.
 pub const NEAR_MISS_TTC: f64 = 1.0;
+/// ... or in which the post-encroachment time with a pedestrian was below this, s.
+pub const NEAR_MISS_PET: f64 = 1.0;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
@@ -61,6 +66,14 @@ pub struct EpisodeMetrics {
     pub min_ttc: Option<f64>,
     /// From the first crossing start until the ego's rear passed every crossing line, s.
     pub ttf: Option<f64>,
+    /// Smallest post-encroachment time over the pedestrians whose path the ego crossed:
+    /// the time between one of the two leaving the conflict zone and the other entering
+    /// it, s (None: the ego crossed no pedestrian's path).
+    #[serde(default)]
+    pub min_pet: Option<f64>,
+    /// The ego's speed at a collision, m/s.
+    #[serde(default)]
+    pub impact_speed: Option<f64>,
     pub decisions: u32,
     pub fallbacks: u32,
     pub ambiguous: u32,
@@ -85,6 +98,20 @@ struct LateralTrack {
     alongside_min: Option<f64>,
     closest_gap: f64,
     at_closest: f64,
+    /// When the ego's footprint first and last spanned the pedestrian's x (its crossing
+    /// line), widened by its radius.
+    ego_on_line: Option<(f64, f64)>,
+    /// The times at which the pedestrian stood in the ego's path (its lateral band).
+    in_path: Vec<f64>,
+}
+
+impl LateralTrack {
+    /// The gap in time between the pedestrian's presence in the ego's path and the ego's
+    /// passage over its line: 0 when they overlap.
+    fn pet(&self) -> Option<f64> {
+        let (a, b) = self.ego_on_line?;
+        self.in_path.iter().map(|&t| if t < a { a - t } else if t > b { t - b } else { 0.0 }).reduce(f64::min)
+    }
 }
 
 /// Accumulates metrics over an episode.
@@ -98,6 +125,7 @@ pub struct MetricsAccumulator {
     lateral: Vec<LateralTrack>,
     first_start: Option<f64>,
     passed_at: Option<f64>,
+    last_speed: f64,
     pub decisions: u32,
     pub fallbacks: u32,
     pub ambiguous: u32,
@@ -119,7 +147,7 @@ impl EpisodeMetrics {
 impl MetricsAccumulator {
     pub fn new(pedestrians: usize) -> MetricsAccumulator {
         MetricsAccumulator {
-            lateral: vec![LateralTrack { alongside_min: None, closest_gap: f64::INFINITY, at_closest: f64::NAN }; pedestrians],
+            lateral: vec![LateralTrack { closest_gap: f64::INFINITY, at_closest: f64::NAN, ..Default::default() }; pedestrians],
             ..Default::default()
         }
     }
@@ -130,6 +158,7 @@ impl MetricsAccumulator {
         self.steps += 1;
         self.time = time;
         self.speed_sum += ego.speed;
+        self.last_speed = ego.speed;
         let (rear, front) = (ego.rear_x(), ego.front_x());
         for (i, p) in peds.iter().enumerate() {
             let (distance, ttc) = pedestrian_risk(ego, p);
@@ -141,6 +170,12 @@ impl MetricsAccumulator {
             let track = &mut self.lateral[i];
             if rear <= p.x && p.x <= front {
                 track.alongside_min = min_opt(track.alongside_min, clearance);
+            }
+            if rear - p.radius <= p.x && p.x <= front + p.radius {
+                track.ego_on_line = Some(track.ego_on_line.map_or((time, time), |(a, _)| (a, time)));
+            }
+            if clearance <= 0.0 {
+                track.in_path.push(time);
             }
             let gap = if p.x < rear {
                 rear - p.x
@@ -166,7 +201,10 @@ impl MetricsAccumulator {
         let min_lateral =
             self.lateral.iter().filter_map(|t| t.alongside_min.or((!t.at_closest.is_nan()).then_some(t.at_closest))).reduce(f64::min);
         let collided = matches!(outcome, Outcome::Collision { .. } | Outcome::Error { .. });
-        let close = self.min_distance.is_some_and(|d| d < NEAR_MISS_DISTANCE) || self.min_ttc.is_some_and(|t| t < NEAR_MISS_TTC);
+        let min_pet = self.lateral.iter().filter_map(LateralTrack::pet).reduce(f64::min);
+        let close = self.min_distance.is_some_and(|d| d < NEAR_MISS_DISTANCE)
+            || self.min_ttc.is_some_and(|t| t < NEAR_MISS_TTC)
+            || min_pet.is_some_and(|t| t < NEAR_MISS_PET);
         EpisodeMetrics {
             success: *outcome == Outcome::Finished,
             near_miss: !collided && close,
@@ -180,6 +218,8 @@ impl MetricsAccumulator {
                 (Some(s), Some(p)) => Some(p - s),
                 _ => None,
             },
+            min_pet,
+            impact_speed: matches!(outcome, Outcome::Collision { .. }).then_some(self.last_speed),
             decisions: self.decisions,
             fallbacks: self.fallbacks,
             ambiguous: self.ambiguous,
@@ -241,6 +281,17 @@ mod tests {
         assert!(r.near_miss && !r.safe_success());
         assert!(!m.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).near_miss);
         assert!(m.finish(&Outcome::Timeout).near_miss, "a timeout can be a near miss too");
+        // Passing 0.5 s behind a pedestrian who crossed the ego's lane: a near miss by PET,
+        // though it never came within 1 m.
+        let mut behind = MetricsAccumulator::new(1);
+        behind.update(0.1, &ego(20.0), &[ped(50.0, 0.0)], &[50.0], &[Some(0.0)]);
+        behind.update(0.2, &ego(45.0), &[ped(50.0, 1.6)], &[50.0], &[Some(0.0)]);
+        behind.update(0.6, &ego(48.0), &[ped(50.0, 2.4)], &[50.0], &[Some(0.0)]);
+        let r = behind.finish(&Outcome::Finished);
+        assert!((r.min_pet.unwrap() - 0.5).abs() < 1e-9, "{:?}", r.min_pet);
+        assert!(r.near_miss && r.min_ped_distance.unwrap() > 1.0);
+        assert_eq!(r.impact_speed, None);
+        assert_eq!(behind.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).impact_speed, Some(10.0));
         let mut far = MetricsAccumulator::new(1);
         far.update(0.1, &ego(10.0), &[ped(40.0, 4.0)], &[50.0], &[Some(0.0)]);
         let r = far.finish(&Outcome::Finished);

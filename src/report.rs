@@ -96,7 +96,11 @@ pub struct Condition {
     pub errors: usize,
     pub collisions: usize,
     pub timeouts: usize,
+    /// Short of the finish when the scenario's time budget ran out.
+    pub too_slow: usize,
     pub truncated: usize,
+    /// Over every episode of the condition: an errored one counts as not successful
+    /// (`errors` says how many there were).
     pub success_rate: Option<f64>,
     pub success_ci_low: Option<f64>,
     pub success_ci_high: Option<f64>,
@@ -130,6 +134,14 @@ pub struct Condition {
     pub ttf_mean: Option<f64>,
     pub ttf_ci_low: Option<f64>,
     pub ttf_ci_high: Option<f64>,
+    /// The episodes' smallest post-encroachment time (where the ego crossed a
+    /// pedestrian's path), s.
+    pub min_pet_mean: Option<f64>,
+    pub min_pet_ci_low: Option<f64>,
+    pub min_pet_ci_high: Option<f64>,
+    /// The ego's speed at impact over the collisions, m/s.
+    pub impact_speed_mean: Option<f64>,
+    pub impact_speed_max: Option<f64>,
     pub decisions: u64,
     pub fallbacks: u64,
     pub inconsistent: u64,
@@ -147,11 +159,13 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
         rows.iter().filter_map(|r| r.metrics.as_ref().filter(|_| !matches!(r.outcome, Outcome::Error { .. }))).collect();
     let ok: Vec<&EpisodeMetrics> = ran.iter().copied().filter(|m| m.success).collect();
     let errors = rows.iter().filter(|r| matches!(r.outcome, Outcome::Error { .. })).count();
-    let rate = wilson(ok.len(), ran.len());
-    let share = |n: usize| (!ran.is_empty()).then(|| n as f64 / ran.len() as f64);
+    // Rates count every episode: one that errored is not a success.
+    let all = rows.len();
+    let rate = wilson(ok.len(), all);
+    let share = |n: usize| (all > 0).then(|| n as f64 / all as f64);
     let near = ran.iter().filter(|m| m.near_miss).count();
     let safe = ran.iter().filter(|m| m.safe_success()).count();
-    let (near_ci, safe_ci) = (wilson(near, ran.len()), wilson(safe, ran.len()));
+    let (near_ci, safe_ci) = (wilson(near, all), wilson(safe, all));
     let collect = |set: &[&EpisodeMetrics], f: &dyn Fn(&EpisodeMetrics) -> Option<f64>| -> Option<MeanCi> {
         mean_ci(&set.iter().filter_map(|m| f(m)).collect::<Vec<_>>())
     };
@@ -161,6 +175,8 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
     let (min_lateral_mean, min_lateral_ci_low, min_lateral_ci_high) = split(collect(&ran, &|m| m.min_lateral));
     let (min_ttc_mean, min_ttc_ci_low, min_ttc_ci_high) = split(collect(&ran, &|m| Some(m.min_ttc.unwrap_or(TTC_CAP).min(TTC_CAP))));
     let (ttf_mean, ttf_ci_low, ttf_ci_high) = split(collect(&ran, &|m| m.ttf));
+    let (min_pet_mean, min_pet_ci_low, min_pet_ci_high) = split(collect(&ran, &|m| m.min_pet));
+    let impacts: Vec<f64> = ran.iter().filter_map(|m| m.impact_speed).collect();
     Condition {
         scenario: scenario.into(),
         policy: policy.into(),
@@ -168,8 +184,9 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
         errors,
         collisions: rows.iter().filter(|r| matches!(r.outcome, Outcome::Collision { .. })).count(),
         timeouts: rows.iter().filter(|r| r.outcome == Outcome::Timeout).count(),
+        too_slow: rows.iter().filter(|r| r.outcome == Outcome::TooSlow).count(),
         truncated: rows.iter().filter(|r| r.outcome == Outcome::Truncated).count(),
-        success_rate: (!ran.is_empty()).then(|| ok.len() as f64 / ran.len() as f64),
+        success_rate: share(ok.len()),
         success_ci_low: rate.map(|r| r.0),
         success_ci_high: rate.map(|r| r.1),
         near_miss_rate: share(near),
@@ -196,6 +213,11 @@ pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Conditio
         ttf_mean,
         ttf_ci_low,
         ttf_ci_high,
+        min_pet_mean,
+        min_pet_ci_low,
+        min_pet_ci_high,
+        impact_speed_mean: (!impacts.is_empty()).then(|| impacts.iter().sum::<f64>() / impacts.len() as f64),
+        impact_speed_max: impacts.iter().copied().reduce(f64::max),
         decisions: ran.iter().map(|m| m.decisions as u64).sum(),
         fallbacks: ran.iter().map(|m| m.fallbacks as u64).sum(),
         inconsistent: ran.iter().map(|m| m.inconsistent as u64).sum(),
@@ -236,13 +258,13 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 pub fn summary_markdown(conds: &[Condition]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | near miss % (95% CI) | safe success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | errors |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | near miss % (95% CI) | safe success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | min PET s | collisions (impact m/s mean/max) | too slow | errors |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for c in conds {
         let pct = |v: Option<f64>| opt(v.map(|v| v * 100.0), 1);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} ({}–{}) | {} ({}–{}) | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} ({}–{}) | {} ({}–{}) | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} | {} ({}/{}) | {} | {} |",
             c.scenario,
             c.policy,
             c.episodes,
@@ -261,6 +283,11 @@ pub fn summary_markdown(conds: &[Condition]) -> String {
             opt(c.min_lateral_mean, 2),
             opt(c.min_ttc_mean, 2),
             opt(c.ttf_mean, 2),
+            opt(c.min_pet_mean, 2),
+            c.collisions,
+            opt(c.impact_speed_mean, 1),
+            opt(c.impact_speed_max, 1),
+            c.too_slow,
             c.errors
         );
     }
@@ -358,6 +385,8 @@ pub fn write_all(
         "min_lateral",
         "min_ttc",
         "ttf",
+        "min_pet",
+        "impact_speed",
         "decisions",
         "fallbacks",
         "inconsistent",
@@ -387,6 +416,8 @@ pub fn write_all(
             f(m.and_then(|m| m.min_lateral)),
             f(m.and_then(|m| m.min_ttc)),
             f(m.and_then(|m| m.ttf)),
+            f(m.and_then(|m| m.min_pet)),
+            f(m.and_then(|m| m.impact_speed)),
             m.map_or(String::new(), |m| m.decisions.to_string()),
             m.map_or(String::new(), |m| m.fallbacks.to_string()),
             m.map_or(String::new(), |m| m.inconsistent.to_string()),
@@ -415,6 +446,8 @@ mod tests {
             min_lateral: Some(1.0),
             min_ttc: None,
             ttf: Some(3.0),
+            min_pet: Some(seed as f64),
+            impact_speed: matches!(outcome, Outcome::Collision { .. }).then_some(6.5),
             decisions: 40,
             fallbacks: 1,
             ambiguous: 0,
@@ -432,10 +465,13 @@ mod tests {
             row(2, Outcome::Finished, 10.0),
             row(3, Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() }, 2.0),
             row(4, Outcome::Error { message: "SUMO died".into() }, 0.0),
+            row(5, Outcome::TooSlow, 3.0),
         ];
         let c = &conditions(&rows)[0];
-        assert_eq!((c.episodes, c.errors, c.collisions), (4, 1, 1));
-        assert!((c.success_rate.unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!((c.episodes, c.errors, c.collisions, c.too_slow), (5, 1, 1, 1));
+        assert!((c.success_rate.unwrap() - 2.0 / 5.0).abs() < 1e-12, "the errored episode stays in the denominator");
+        assert_eq!((c.impact_speed_mean, c.impact_speed_max), (Some(6.5), Some(6.5)));
+        assert_eq!(c.min_pet_mean, Some((1.0 + 2.0 + 3.0 + 5.0) / 4.0));
         assert_eq!(c.avg_speed_mean, Some(9.0), "successful episodes only");
         assert_eq!(c.min_ttc_mean, Some(10.0), "never on a collision course counts the cap");
         assert_eq!(c.fallbacks, 3);
@@ -443,11 +479,12 @@ mod tests {
         assert_eq!(c.llm.parse_rate, Some(117.0 / 120.0));
         assert_eq!(c.llm.wall.latency_max_s, Some(0.4));
         assert_eq!(c.llm.wall.latency_p50_s, Some(0.2));
-        assert!((c.near_miss_rate.unwrap() - 1.0 / 3.0).abs() < 1e-12, "seed 2 came close");
-        assert!((c.safe_success_rate.unwrap() - 1.0 / 3.0).abs() < 1e-12);
-        assert!(c.near_miss_ci_low.unwrap() < 1.0 / 3.0 && c.near_miss_ci_high.unwrap() > 1.0 / 3.0);
+        assert!((c.near_miss_rate.unwrap() - 1.0 / 5.0).abs() < 1e-12, "seed 2 came close");
+        assert!((c.safe_success_rate.unwrap() - 1.0 / 5.0).abs() < 1e-12);
+        assert!(c.near_miss_ci_low.unwrap() < 1.0 / 5.0 && c.near_miss_ci_high.unwrap() > 1.0 / 5.0);
         let md = summary_markdown(std::slice::from_ref(c));
-        assert!(md.contains("| s | p | 4 | 66.7 ("), "{md}");
-        assert!(md.contains("near miss %") && md.contains("safe success %") && md.contains("| 33.3 ("), "{md}");
+        assert!(md.contains("| s | p | 5 | 40.0 ("), "{md}");
+        assert!(md.contains("near miss %") && md.contains("safe success %") && md.contains("| 20.0 ("), "{md}");
+        assert!(md.contains("min PET s") && md.contains("| 1 (6.5/6.5) | 1 | 1 |"), "{md}");
     }
 }

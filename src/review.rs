@@ -58,7 +58,7 @@ pub fn reason(row: &EpisodeRow) -> Option<Reason> {
     match &row.outcome {
         Outcome::Collision { .. } => Some(Reason::Collision),
         _ if m.is_some_and(|m| m.near_miss) => Some(Reason::NearMiss),
-        Outcome::Timeout => Some(Reason::Timeout),
+        Outcome::Timeout | Outcome::TooSlow => Some(Reason::Timeout),
         _ if m.is_some_and(|m| m.fallbacks > 0) => Some(Reason::Fallbacks),
         _ => None,
     }

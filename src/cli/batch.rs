@@ -25,9 +25,10 @@ pub struct BatchArgs {
     /// Seeds A..=B, e.g. 1001-1100.
     #[arg(long)]
     seed_range: Option<String>,
-    /// Comma-separated policies: expert, constant, constant:ACTION (a blind driver that
-    /// always answers ACTION), knn (the majority of the --memory neighbours), llm,
-    /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+    /// Comma-separated policies: expert; ego-only drivers (constant, constant:ACTION,
+    /// plan:PREFIX/CYCLE with actions as digits 0-4, hold:SPEED, random:SEED); knn (the
+    /// majority of the --memory neighbours), llm, replay:SESSION.jsonl, dqn:FILE,
+    /// dueling:FILE, rpf:FILE
     #[arg(long, value_delimiter = ',', default_value = "expert")]
     policy: Vec<String>,
     #[command(flatten)]

@@ -9,6 +9,7 @@ mod bench;
 mod common;
 mod curate;
 mod experiments;
+mod gate;
 mod merge;
 mod run;
 mod scenarios;
@@ -46,6 +47,9 @@ enum Command {
     /// Regenerate the reference table (Exp 1–4): available models × memory off/on ×
     /// baselines, with the paper's values beside ours, a latency table and SVG plots.
     Experiments(experiments::ExperimentsArgs),
+    /// The benchmark gate: a family of ego-only drivers (they never look at a pedestrian)
+    /// beside the expert; writes gate.md and exits 1 when one of them passes a scenario.
+    Gate(gate::GateArgs),
     /// List the scenario catalogue.
     Scenarios(scenarios::ScenariosArgs),
     /// Print SUMO steps/s and µs per decision for the non-LLM work (`bench`), or the
@@ -64,6 +68,7 @@ impl Cli {
             Command::Audit(a) => audit::exec(a),
             Command::Train(a) => train::exec(a),
             Command::Experiments(a) => experiments::exec(a),
+            Command::Gate(a) => gate::exec(a),
             Command::Scenarios(a) => scenarios::exec(a),
             Command::Bench(a) => bench::exec(a),
         }

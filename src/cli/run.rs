@@ -4,7 +4,7 @@ use super::common::{Common, PolicyArgs, Setup};
 use clap::Args;
 use crosswalk::batch::slug;
 use crosswalk::episode::{run_episode, RunContext};
-use crosswalk::error::{Context, Result};
+use crosswalk::error::{Context, Error, Result};
 use crosswalk::metrics::{EpisodeMetrics, Outcome};
 use crosswalk::policy;
 use crosswalk::report;
@@ -19,16 +19,21 @@ pub struct RunArgs {
     scenario: String,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
-    /// decelerate), knn (the majority of the --memory neighbours), llm,
-    /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+    /// expert; an ego-only driver: constant (idle), constant:ACTION (turn_left,
+    /// turn_right, accelerate, decelerate), plan:PREFIX/CYCLE (actions as digits 0-4, e.g.
+    /// plan:444/340), hold:SPEED (m/s), random:SEED; knn (the majority of the --memory
+    /// neighbours), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
     #[arg(long, default_value = "expert")]
     policy: String,
     #[command(flatten)]
     policy_args: PolicyArgs,
-    /// Watch in sumo-gui.
+    /// Watch in sumo-gui (paced to real time; see --gui-speed).
     #[arg(long)]
     gui: bool,
+    /// With --gui: simulated seconds per real second (2 is twice as fast, 0 as fast as
+    /// SUMO goes). Default 1, or `[sumo] gui_speed`.
+    #[arg(long, value_name = "FACTOR")]
+    gui_speed: Option<f64>,
     /// Folder for the session file.
     #[arg(long, default_value = "sessions")]
     sessions: PathBuf,
@@ -43,6 +48,12 @@ pub fn exec(a: &RunArgs) -> Result<()> {
     let prompts = setup.prompts()?;
     let connection = setup.policies(std::slice::from_ref(&a.policy), &a.policy_args)?;
     let mut policy = policy::from_spec(&a.policy, connection.as_ref().map(|c| &c.client))?;
+    if let Some(f) = a.gui_speed {
+        if !f.is_finite() || f < 0.0 {
+            return Err(Error::bad_input(format!("--gui-speed {f}: give a factor of 0 or more (1 is real time)")));
+        }
+        setup.config.sumo.gui_speed = f;
+    }
     let mut sim = setup.launch(a.gui)?;
     let seed = a.seed;
     let path = a.sessions.join(format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk::record::unix_ms()));

@@ -2,6 +2,7 @@
 //! Every answer, from a rule or from a model, goes through the same parser.
 
 pub mod dqn;
+pub mod ego_only;
 pub mod expert;
 pub mod knn;
 pub mod llm;
@@ -13,6 +14,7 @@ use crate::world::Road;
 use std::path::Path;
 
 pub use crate::record::{Failure, PolicyInfo};
+pub use ego_only::{Constant, Hold, Plan, RandomActions};
 pub use expert::Expert;
 pub use knn::Knn;
 pub use llm::LlmPolicy;
@@ -72,9 +74,11 @@ impl Pending {
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     #[error(
-        "unknown policy `{0}`; known: expert, constant, constant:ACTION, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE"
+        "unknown policy `{0}`; known: expert, constant, constant:ACTION, plan:PREFIX/CYCLE, hold:SPEED, random:SEED, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE"
     )]
     Unknown(String),
+    #[error("ego-only driver `{spec}`: {message}")]
+    BadEgoOnly { spec: String, message: String },
     #[error("unknown action `{0}` in constant:ACTION; use one of idle, turn_left, turn_right, accelerate, decelerate (or 0-4)")]
     UnknownAction(String),
     #[error("policy `llm` needs a model server (--llm)")]
@@ -91,7 +95,9 @@ impl crate::error::Classify for PolicyError {
     fn kind(&self) -> crate::error::Kind {
         use crate::error::Kind;
         match self {
-            PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::Replay { .. } => Kind::BadInput,
+            PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::BadEgoOnly { .. } | PolicyError::Replay { .. } => {
+                Kind::BadInput
+            }
             PolicyError::NoLlm | PolicyError::Weights { .. } => Kind::Failure,
         }
     }
@@ -116,65 +122,18 @@ pub fn answer(reasoning: &str, action: crate::action::Action) -> String {
     serde_json::json!({ "reasoning": reasoning, "action": action.name() }).to_string()
 }
 
-/// A blind driver: answers the same action at every decision and never looks at the
-/// pedestrians. `constant` (idle) keeps lane and speed; `constant:turn_left` and the
-/// others are the baselines a scenario must defeat (design §3: every blind policy ≤ 35 %).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Constant(pub crate::action::Action);
-
-impl Default for Constant {
-    fn default() -> Self {
-        Constant(crate::action::Action::Idle)
-    }
-}
-
-impl Constant {
-    /// The spec of this policy: `constant` for idle, `constant:ACTION` for the others.
-    pub fn spec(self) -> String {
-        match self.0 {
-            crate::action::Action::Idle => "constant".into(),
-            a => format!("constant:{}", a.name()),
-        }
-    }
-
-    /// All five blind drivers, idle first.
-    pub fn all() -> [Constant; 5] {
-        crate::action::Action::ALL.map(Constant)
-    }
-
-    /// `constant`, or `constant:ACTION` with ACTION a name (turn_left) or an index (1).
-    pub fn parse(spec: &str) -> Option<Result<Constant, PolicyError>> {
-        let rest = spec.strip_prefix("constant")?;
-        if rest.is_empty() {
-            return Some(Ok(Constant::default()));
-        }
-        let name = rest.strip_prefix(':')?;
-        let action = crate::action::Action::ALL.into_iter().find(|a| a.name() == name || name.parse::<u8>().ok() == Some(a.index()));
-        Some(action.map(Constant).ok_or_else(|| PolicyError::UnknownAction(name.into())))
-    }
-}
-
-impl Policy for Constant {
-    fn info(&self) -> PolicyInfo {
-        PolicyInfo { name: self.spec(), backend: "rule".into(), model: None, parameters: serde_json::json!({ "action": self.0.name() }) }
-    }
-    fn request(&mut self, _input: &DecisionInput) -> Result<Pending, PolicyError> {
-        let reasoning = format!("I always {}.", self.0.describe());
-        Ok(Pending::Ready(Proposal::text(answer(&reasoning, self.0))))
-    }
-}
-
 /// The file a policy spec reads (a replayed session, network weights), if any.
 pub fn spec_file(spec: &str) -> Option<&str> {
-    Constant::parse(spec).is_none().then(|| spec.split_once(':').map(|(_, f)| f)).flatten()
+    (!ego_only::is_ego_only(spec)).then(|| spec.split_once(':').map(|(_, f)| f)).flatten()
 }
 
-/// A policy from its spec: `expert`, `constant` or `constant:ACTION`, `knn` (the
-/// neighbours' majority), `llm` (with the
-/// connected model), `replay:SESSION.jsonl`, `dqn:FILE`, `dueling:FILE`, `rpf:FILE`.
+/// A policy from its spec: `expert`, an ego-only driver (`constant`, `constant:ACTION`,
+/// `plan:PREFIX/CYCLE`, `hold:V`, `random:SEED`; see `ego_only`), `knn` (the neighbours'
+/// majority), `llm` (with the connected model), `replay:SESSION.jsonl`, `dqn:FILE`,
+/// `dueling:FILE`, `rpf:FILE`.
 pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
-    if let Some(constant) = Constant::parse(spec) {
-        return Ok(Box::new(constant?));
+    if let Some(driver) = ego_only::parse(spec) {
+        return driver;
     }
     match spec {
         "expert" => Ok(Box::new(Expert::default())),

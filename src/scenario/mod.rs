@@ -32,6 +32,8 @@ pub enum StartAt {
     Sidewalk,
     /// Half a metre into the carriageway at its kerb (between parked cars).
     Kerb,
+    /// On its sidewalk, at the kerb's edge (in plain view, about to step out).
+    KerbEdge,
 }
 
 /// Where a walk segment ends.
@@ -51,6 +53,8 @@ pub enum Target {
     /// This many metres beyond the ego's lateral position when the crossing starts, kept
     /// on the carriageway: where a pedestrian turns back after crossing the ego's path.
     PastEgo(Dist),
+    /// Along the sidewalk: this many metres in x (negative: toward the ego's start).
+    Along(Dist),
 }
 
 /// When a pedestrian starts to cross.
@@ -90,7 +94,20 @@ pub enum ParkedSide {
     Pedestrian,
 }
 
-/// A vehicle parked at the kerb, in the outer road lane: an obstacle that hides what is
+/// Which road lane a stopped vehicle stands in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParkedLane {
+    /// The outer road lane on its `side` (parked at the kerb).
+    Kerb,
+    /// This road lane.
+    Index(i32),
+    /// One of the two outer road lanes, drawn per seed (a bus at a stop on one side or a
+    /// delivery van on the other).
+    Outer,
+}
+
+/// A stopped vehicle (a SUMO vehicle stopped on its lane): an obstacle that hides what is
 /// behind it from the driver.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParkedSpec {
@@ -100,11 +117,9 @@ pub struct ParkedSpec {
     pub pedestrian: Option<usize>,
     pub length: f64,
     pub width: f64,
-    /// Gap between its side and the kerb, m.
-    pub kerb_gap: f64,
-    /// Stopped in this road lane, on its centre line, instead of at a kerb (a bus at a
-    /// far-side stop, a car waiting to turn).
-    pub lane: Option<i32>,
+    pub lane: ParkedLane,
+    /// The share of seeds in which it is there.
+    pub chance: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -125,6 +140,9 @@ pub struct PedestrianSpec {
     /// Which pass the impact timing aims at.
     pub impact_pass: Pass,
     pub start_at: StartAt,
+    /// False for a pedestrian who never crosses (one who stands or walks along the
+    /// sidewalk): it starts its script at once and is never counted as crossing.
+    pub crosses: bool,
     pub script: Vec<Segment>,
 }
 
@@ -150,6 +168,23 @@ pub struct Scenario {
     pub pedestrians: Vec<PedestrianSpec>,
     pub traffic: Vec<VehicleSpec>,
     pub parked: Vec<ParkedSpec>,
+    pub budget: Budget,
+}
+
+/// The time a careful driver may take, per seed: `margin` × (the route at `speed`, plus
+/// each crossing pedestrian's time on the carriageway, which is what yielding to it can
+/// cost). A driver still short of the finish then has crawled: `too_slow`, a failure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Budget {
+    /// m/s.
+    pub speed: f64,
+    pub margin: f64,
+}
+
+impl Default for Budget {
+    fn default() -> Budget {
+        Budget { speed: 10.0, margin: 1.5 }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -185,6 +220,14 @@ struct RawScenario {
     traffic: Vec<RawVehicle>,
     #[serde(default)]
     parked: Vec<RawParked>,
+    budget: Option<RawBudget>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBudget {
+    speed: Option<Spanned<f64>>,
+    margin: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -194,9 +237,9 @@ struct RawParked {
     x_offset: Spanned<toml::Value>,
     length: Option<Spanned<f64>>,
     width: Option<Spanned<f64>>,
-    kerb_gap: Option<Spanned<f64>>,
-    lane: Option<Spanned<i64>>,
+    lane: Option<Spanned<toml::Value>>,
     pedestrian: Option<Spanned<i64>>,
+    chance: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -225,6 +268,7 @@ struct RawPedestrian {
     radius: Option<Spanned<f64>>,
     impact_pass: Option<Spanned<String>>,
     start_at: Option<Spanned<String>>,
+    crosses: Option<bool>,
     script: Spanned<Vec<RawSegment>>,
 }
 
@@ -345,8 +389,12 @@ impl Scenario {
             let x_offset = c.opt_dist(&p.x_offset, &f("x_offset"), -80.0, 80.0, Dist::Fixed(0.0))?;
             let trigger_offset = c.opt_dist(&p.trigger_offset, &f("trigger_offset"), -20.0, 20.0, Dist::Fixed(0.0))?;
             let impact_pass = c.word(&p.impact_pass, &f("impact_pass"), &[("first", Pass::First), ("last", Pass::Last)], Pass::First)?;
-            let start_at =
-                c.word(&p.start_at, &f("start_at"), &[("sidewalk", StartAt::Sidewalk), ("kerb", StartAt::Kerb)], StartAt::Sidewalk)?;
+            let start_at = c.word(
+                &p.start_at,
+                &f("start_at"),
+                &[("sidewalk", StartAt::Sidewalk), ("kerb", StartAt::Kerb), ("kerb_edge", StartAt::KerbEdge)],
+                StartAt::Sidewalk,
+            )?;
             if p.script.get_ref().is_empty() {
                 return Err(c.err(p.script.span(), &f("script"), "needs at least one segment"));
             }
@@ -371,10 +419,14 @@ impl Scenario {
                                     let inner = Spanned::new(w.span(), t["past_ego"].clone());
                                     Target::PastEgo(c.dist(&inner, &g("walk.past_ego"), 0.0, 12.0)?)
                                 }
+                                toml::Value::Table(t) if t.len() == 1 && t.contains_key("along") => {
+                                    let inner = Spanned::new(w.span(), t["along"].clone());
+                                    Target::Along(c.dist(&inner, &g("walk.along"), -200.0, 200.0)?)
+                                }
                                 _ => return Err(c.err(
                                     w.span(),
                                     &g("walk"),
-                                    "expected \"far\", \"near\", { road_fraction = <0..1> }, { short_of_ego = <m> } or { past_ego = <m> }",
+                                    "expected \"far\", \"near\", { road_fraction = <0..1> }, { short_of_ego = <m> }, { past_ego = <m> } or { along = <m> }",
                                 )),
                             };
                         let speed = match &s.speed {
@@ -393,7 +445,8 @@ impl Scenario {
                 };
                 script.push(seg);
             }
-            pedestrians.push(PedestrianSpec { side, x_offset, trigger_offset, speed, radius, impact_pass, start_at, script });
+            let crosses = p.crosses.unwrap_or(true);
+            pedestrians.push(PedestrianSpec { side, x_offset, trigger_offset, speed, radius, impact_pass, start_at, crosses, script });
         }
         let mut traffic = Vec::new();
         for (i, v) in raw.traffic.iter().enumerate() {
@@ -425,13 +478,21 @@ impl Scenario {
                 Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref()),
                 Some(x) => Err(c.err(x.span(), &f(name), format!("{} is outside [{lo}, {hi}] m", x.get_ref()))),
             };
-            let lane = match &v.lane {
-                None => None,
-                Some(l) if (0..=16).contains(l.get_ref()) && v.side.is_none() && v.kerb_gap.is_none() => Some(*l.get_ref() as i32),
-                Some(l) if (0..=16).contains(l.get_ref()) => {
-                    return Err(c.err(l.span(), &f("lane"), "a vehicle stopped in a lane has no `side` or `kerb_gap`"))
+            let lane = match v.lane.as_ref().map(|l| (l, l.get_ref())) {
+                None => ParkedLane::Kerb,
+                Some((l, _)) if v.side.is_some() => {
+                    return Err(c.err(l.span(), &f("lane"), "a vehicle stopped in a given lane has no `side`"))
                 }
-                Some(l) => return Err(c.err(l.span(), &f("lane"), format!("{} is not a lane index", l.get_ref()))),
+                Some((_, toml::Value::Integer(n))) if (0..=16).contains(n) => ParkedLane::Index(*n as i32),
+                Some((_, toml::Value::String(w))) if w == "outer" => ParkedLane::Outer,
+                Some((l, other)) => {
+                    return Err(c.err(l.span(), &f("lane"), format!("{other} is not a lane index or \"outer\" (either outer lane, drawn per seed)")))
+                }
+            };
+            let chance = match &v.chance {
+                None => 1.0,
+                Some(x) if (0.0..=1.0).contains(x.get_ref()) => *x.get_ref(),
+                Some(x) => return Err(c.err(x.span(), &f("chance"), format!("{} is outside [0, 1]", x.get_ref()))),
             };
             let pedestrian = match &v.pedestrian {
                 None => None,
@@ -451,9 +512,21 @@ impl Scenario {
                 x_offset: c.dist(&v.x_offset, &f("x_offset"), -150.0, 150.0)?,
                 length: size(&v.length, "length", 4.5, 1.0, 20.0)?,
                 width: size(&v.width, "width", 1.8, 0.5, 3.0)?,
-                kerb_gap: size(&v.kerb_gap, "kerb_gap", 0.2, 0.0, 1.0)?,
+                chance,
             });
         }
+        let budget = match &raw.budget {
+            None => Budget::default(),
+            Some(b) => {
+                let pick = |v: &Option<Spanned<f64>>, name: &str, default: f64, lo: f64, hi: f64| match v {
+                    None => Ok(default),
+                    Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref()),
+                    Some(x) => Err(c.err(x.span(), &format!("budget.{name}"), format!("{} is outside [{lo}, {hi}]", x.get_ref()))),
+                };
+                let d = Budget::default();
+                Budget { speed: pick(&b.speed, "speed", d.speed, 1.0, 30.0)?, margin: pick(&b.margin, "margin", d.margin, 1.0, 10.0)? }
+            }
+        };
         Ok(Scenario {
             name: raw.name.into_inner(),
             description: raw.description,
@@ -464,6 +537,7 @@ impl Scenario {
             pedestrians,
             traffic,
             parked,
+            budget,
         })
     }
 

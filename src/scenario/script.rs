@@ -2,10 +2,25 @@
 //! them. Pedestrians are moved by the program (SUMO's walking models do not jaywalk).
 //!
 //! A pedestrian's start may be timed to the ego's state at that moment (its lateral
-//! position, speed, acceleration and time to arrival), as Euro NCAP times its dummies;
-//! once it walks, it follows its script and never reacts to the ego.
+//! position and the speed it has been holding), as Euro NCAP times its dummies; once it
+//! walks, it follows its script and never reacts to the ego.
+//!
+//! Why the timing cannot be steered by the ego's own actions: it predicts the ego's
+//! arrival from its speed trend over the last `SPEED_WINDOW` seconds (the mean speed, and
+//! the mean acceleration from the window's first speed to its last), never from the
+//! acceleration of the moment. The window is 3 s, six decisions: a whole number of
+//! periods of every action cycle of up to three decisions, so a driver that see-saws
+//! (accelerate, decelerate, ...) without looking shows no trend and arrives when its mean
+//! speed says, whatever phase of its cycle the start falls on; one that speeds up steadily
+//! shows it and is met too, and so is one that has sped up without a pause for the last
+//! `RAMP_WINDOW` (a speed-up begun after slowing down, which the window's trend misses).
+//! The driver that brakes after the start (the one that yields)
+//! is the one that looked. Two earlier versions were gamed: extrapolating the acceleration
+//! of the moment started a crossing early at every accelerate step, so a see-sawing blind
+//! driver arrived after it was over; the mean speed alone lagged a driver that slowed down
+//! and then accelerated to the limit, which arrived before the pedestrian.
 
-use super::{ParkedSide, Pass, Scenario, Segment, Side, StartAt, StartRule, Target};
+use super::{Budget, ParkedLane, ParkedSide, Pass, Scenario, Segment, Side, StartAt, StartRule, Target};
 use crate::world::{Ego, Parked, Pedestrian, Road};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -21,6 +36,8 @@ pub enum PlanTarget {
     ShortOfEgo(f64),
     /// This far beyond the ego's y at the start, m.
     PastEgo(f64),
+    /// Along the sidewalk, this far in x, m.
+    Along(f64),
 }
 
 /// One segment of a pedestrian's plan, with every value drawn.
@@ -52,6 +69,7 @@ impl From<StepRecord> for Step {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Route {
     Walk { to_y: f64, speed: f64 },
+    Along { to_x: f64, speed: f64 },
     Wait { duration: f64 },
 }
 
@@ -85,6 +103,9 @@ pub struct PedestrianPlan {
     pub kerbs: (f64, f64),
     pub start: PlanStart,
     pub steps: Vec<Step>,
+    /// False for a pedestrian who never crosses: it walks its script from the start and is
+    /// never counted as crossing.
+    pub crosses: bool,
 }
 
 /// A plan as sessions hold it: sessions recorded before the impact timing wrote a bare
@@ -99,6 +120,7 @@ struct PlanRecord {
     start: Option<PlanStart>,
     trigger: Option<f64>,
     steps: Vec<Step>,
+    crosses: Option<bool>,
 }
 
 impl From<PlanRecord> for PedestrianPlan {
@@ -111,6 +133,7 @@ impl From<PlanRecord> for PedestrianPlan {
             kerbs: r.kerbs.unwrap_or((-4.8, 4.8)),
             start: r.start.unwrap_or(PlanStart::Trigger { tta: r.trigger.unwrap_or(0.0) }),
             steps: r.steps,
+            crosses: r.crosses.unwrap_or(true),
         }
     }
 }
@@ -133,6 +156,25 @@ pub struct ScenarioInstance {
     pub traffic: Vec<VehicleSpawn>,
     #[serde(default)]
     pub parked: Vec<Parked>,
+    /// The scenario's time budget rule (sessions recorded before it have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<Budget>,
+}
+
+impl ScenarioInstance {
+    /// The time the ego may take to drive `route` metres to the finish, s (see `Budget`).
+    pub fn time_budget(&self, route: f64, road: &Road) -> Option<f64> {
+        let b = self.budget?;
+        let (s, n) = road.kerbs();
+        let yielding: f64 = self
+            .pedestrians
+            .iter()
+            .filter(|p| p.crosses)
+            .filter_map(|p| p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some(*speed) } else { None }))
+            .map(|speed| (n - s) / speed)
+            .sum();
+        Some(b.margin * (route / b.speed + yielding))
+    }
 }
 
 impl Scenario {
@@ -187,6 +229,7 @@ impl Scenario {
                             Target::RoadFraction(f) => PlanTarget::Y(near_kerb + f.sample(&mut rng) * (far_kerb - near_kerb)),
                             Target::ShortOfEgo(d) => PlanTarget::ShortOfEgo(d.sample(&mut rng)),
                             Target::PastEgo(d) => PlanTarget::PastEgo(d.sample(&mut rng)),
+                            Target::Along(d) => PlanTarget::Along(d.sample(&mut rng)),
                         };
                         let speed = seg_speed.as_ref().map_or(speed, |d| d.sample(&mut rng));
                         Step::Walk { to, speed }
@@ -201,10 +244,12 @@ impl Scenario {
                 start_y: match p.start_at {
                     StartAt::Sidewalk => near_walk,
                     StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),
+                    StartAt::KerbEdge => near_kerb - 0.3 * (far_kerb - near_kerb).signum(),
                 },
                 kerbs: (kerb_s, kerb_n),
                 start,
                 steps,
+                crosses: p.crosses,
             });
         }
         let traffic = self
@@ -218,35 +263,62 @@ impl Scenario {
                 speed: v.speed.sample(&mut rng),
             })
             .collect();
-        let parked = self
-            .parked
-            .iter()
-            .enumerate()
-            .map(|(i, v)| {
-                let south = match v.side {
-                    ParkedSide::South => true,
-                    ParkedSide::North => false,
-                    ParkedSide::Pedestrian => first_south,
-                };
-                let at_kerb = if south { kerb_s + v.kerb_gap + v.width / 2.0 } else { kerb_n - v.kerb_gap - v.width / 2.0 };
-                let y = v.lane.and_then(|l| road.lane(l)).map_or(at_kerb, |l| l.y_center);
-                let line = v.pedestrian.and_then(|n| pedestrians.get(n)).map_or(anchor_x, |p: &PedestrianPlan| p.x);
-                Parked { id: format!("parked{i}"), x: line + v.x_offset.sample(&mut rng), y, length: v.length, width: v.width }
-            })
-            .collect();
-        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked }
+        // Stopped vehicles stand on a lane's centre line, as SUMO stops them; every draw is
+        // made whether or not the vehicle is there, so one's chance leaves the others alone.
+        let (outer_s, outer_n) = road.road_lane_range();
+        let mut parked = Vec::new();
+        for (i, v) in self.parked.iter().enumerate() {
+            let here = rng.random::<f64>() < v.chance;
+            let outer_south = rng.random_bool(0.5);
+            let x_offset = v.x_offset.sample(&mut rng);
+            let south = match v.side {
+                ParkedSide::South => true,
+                ParkedSide::North => false,
+                ParkedSide::Pedestrian => first_south,
+            };
+            let lane = match v.lane {
+                ParkedLane::Kerb => if south { outer_s } else { outer_n },
+                ParkedLane::Index(l) => l,
+                ParkedLane::Outer => if outer_south { outer_s } else { outer_n },
+            };
+            let Some(lane) = road.lane(lane) else { continue };
+            let line = v.pedestrian.and_then(|n| pedestrians.get(n)).map_or(anchor_x, |p: &PedestrianPlan| p.x);
+            if here {
+                parked.push(Parked {
+                    id: format!("parked{i}"),
+                    x: line + x_offset,
+                    y: lane.y_center,
+                    length: v.length,
+                    width: v.width,
+                });
+            }
+        }
+        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked, budget: Some(self.budget) }
     }
 }
 
-/// When the ego's front reaches `line` if it holds its speed and acceleration (up to
-/// `v_max`, down to a stop), seconds from now; None if it never does (stopped or
-/// stopping short of it, or already past).
-pub fn ego_arrival(ego: &Ego, line: f64, v_max: f64) -> Option<f64> {
+/// The ego's speed over this many seconds is what a crossing is timed to.
+pub const SPEED_WINDOW: f64 = 3.0;
+/// A speed-up this long without a slow-down counts as one that goes on (three decisions:
+/// every see-saw of up to three decisions slows down within it).
+pub const RAMP_WINDOW: f64 = 1.5;
+/// A waiting pedestrian takes the ego as yielding once it has stood (below this speed,
+/// m/s) ...
+pub const YIELD_SPEED: f64 = 0.5;
+/// ... for this long, s, ...
+pub const YIELD_ACCEPT: f64 = 1.5;
+/// ... within this distance before its crossing line, m: then it crosses.
+pub const YIELD_RANGE: f64 = 30.0;
+
+/// When the ego's front reaches `line` starting at speed `v` with acceleration `a` (up to
+/// `v_max`, down to a stop), seconds from now; None if it never does (stopped or stopping
+/// short of it, or already past).
+pub fn ego_arrival(ego: &Ego, line: f64, v: f64, a: f64, v_max: f64) -> Option<f64> {
     let gap = line - ego.front_x();
     if gap < 0.0 {
         return None;
     }
-    let (v, a) = (ego.speed.max(0.0), ego.accel);
+    let v = v.clamp(0.0, v_max);
     if a > 1e-9 && v < v_max {
         let t_top = (v_max - v) / a;
         let d_top = v * t_top + 0.5 * a * t_top * t_top;
@@ -276,16 +348,21 @@ impl PedestrianPlan {
     fn route(&self, ego_y: f64) -> Vec<Route> {
         let dir = self.direction();
         let (lo, hi) = self.kerbs;
+        let mut x = self.x;
         self.steps
             .iter()
             .map(|s| match *s {
-                Step::Walk { to, speed } => {
+                Step::Walk { to: to @ (PlanTarget::Y(_) | PlanTarget::ShortOfEgo(_) | PlanTarget::PastEgo(_)), speed } => {
                     let to_y = match to {
-                        PlanTarget::Y(y) => y,
                         PlanTarget::ShortOfEgo(d) => (ego_y - dir * d).clamp(lo, hi),
                         PlanTarget::PastEgo(d) => (ego_y + dir * d).clamp(lo, hi),
+                        PlanTarget::Y(y) | PlanTarget::Along(y) => y,
                     };
                     Route::Walk { to_y, speed }
+                }
+                Step::Walk { to: PlanTarget::Along(dx), speed } => {
+                    x += dx;
+                    Route::Along { to_x: x, speed }
                 }
                 Step::Wait { duration } => Route::Wait { duration },
             })
@@ -311,6 +388,7 @@ impl PedestrianPlan {
                         closest = ((at - y).abs(), t);
                     }
                 }
+                Route::Along { to_x, speed } => t += (to_x - self.x).abs() / speed,
                 Route::Wait { duration } => t += duration,
             }
         }
@@ -337,14 +415,73 @@ pub struct PedestrianActor {
     phase: Phase,
     /// Simulated time at which the crossing started.
     pub started_at: Option<f64>,
+    /// The ego's speed at each of the last steps (SPEED_WINDOW), newest last.
+    ego_speeds: std::collections::VecDeque<f64>,
+    /// How long the ego has stood yielding before the line, s.
+    yielded_for: f64,
+    /// The crossing started because the ego yielded.
+    pub started_by_yield: bool,
     /// The fastest the ego is predicted to go (the speed limit), m/s.
     ego_v_max: f64,
+    /// The step length, s (known from the first step).
+    dt: f64,
 }
 
 impl PedestrianActor {
     pub fn new(plan: PedestrianPlan, ego_v_max: f64) -> PedestrianActor {
         let state = Pedestrian { id: plan.id.clone(), x: plan.x, y: plan.start_y, vx: 0.0, vy: 0.0, radius: plan.radius, crossing: false };
-        PedestrianActor { plan, state, phase: Phase::Waiting, started_at: None, ego_v_max }
+        PedestrianActor {
+            plan,
+            state,
+            phase: Phase::Waiting,
+            started_at: None,
+            ego_speeds: Default::default(),
+            yielded_for: 0.0,
+            started_by_yield: false,
+            ego_v_max,
+            dt: 0.1,
+        }
+    }
+
+    /// The ego's speed trend over the window: the speed of the trend line now, and its
+    /// slope (mean speed and mean acceleration over the window).
+    fn ego_trend(&self, dt: f64) -> (f64, f64) {
+        let n = self.ego_speeds.len().max(1) as f64;
+        let mean = self.ego_speeds.iter().sum::<f64>() / n;
+        let (first, last) = (self.ego_speeds.front().copied().unwrap_or(0.0), self.ego_speeds.back().copied().unwrap_or(0.0));
+        let span = (n - 1.0) * dt;
+        let accel = if span > 0.0 { (last - first) / span } else { 0.0 };
+        (mean + accel * span / 2.0, accel)
+    }
+
+    /// A steady speed-up under way: over the last RAMP_WINDOW seconds the ego's speed never
+    /// fell and rose in all; its speed now and that acceleration. (A see-saw has a fall in
+    /// every such stretch; the trend over the whole window would miss a speed-up that
+    /// began less than a window ago, after the ego had slowed down.)
+    fn ego_ramp(&self, dt: f64) -> Option<(f64, f64)> {
+        let n = (RAMP_WINDOW / dt).round() as usize + 1;
+        if self.ego_speeds.len() < n {
+            return None;
+        }
+        let recent: Vec<f64> = self.ego_speeds.iter().skip(self.ego_speeds.len() - n).copied().collect();
+        let rising = recent.windows(2).all(|w| w[1] >= w[0] - 1e-9);
+        let accel = (recent[n - 1] - recent[0]) / RAMP_WINDOW;
+        (rising && accel > 1e-6).then_some((recent[n - 1], accel))
+    }
+
+    /// Track the ego (once a step): its recent speeds, and how long it has yielded.
+    fn watch(&mut self, dt: f64, ego: &Ego) {
+        self.dt = dt;
+        self.ego_speeds.push_back(ego.speed.max(0.0));
+        while self.ego_speeds.len() as f64 * dt > SPEED_WINDOW + 1e-9 {
+            self.ego_speeds.pop_front();
+        }
+        let gap = self.plan.x - ego.front_x();
+        if ego.speed < YIELD_SPEED && (0.0..=YIELD_RANGE).contains(&gap) {
+            self.yielded_for += dt;
+        } else {
+            self.yielded_for = 0.0;
+        }
     }
 
     /// The ego's time to arrival at this pedestrian's crossing line at its current speed.
@@ -361,13 +498,20 @@ impl PedestrianActor {
 
     /// The route to walk if the crossing starts now, or None if it does not start yet.
     fn start_now(&self, ego: &Ego) -> Option<Vec<Route>> {
+        if !self.plan.crosses {
+            return Some(self.plan.route(ego.y));
+        }
         match self.plan.start {
             PlanStart::Trigger { tta } => {
                 let t = self.ego_time_to_arrival(ego);
                 (t >= 0.0 && t <= tta).then(|| self.plan.route(ego.y))
             }
             PlanStart::Impact { offset, delay, pass, lane_y } => {
-                let arrival = ego_arrival(ego, self.plan.x, self.ego_v_max.max(ego.speed))?;
+                let v_max = self.ego_v_max.max(ego.speed);
+                let (v, a) = self.ego_trend(self.dt);
+                let trend = ego_arrival(ego, self.plan.x, v, a, v_max);
+                let ramp = self.ego_ramp(self.dt).and_then(|(v, a)| ego_arrival(ego, self.plan.x, v, a, v_max));
+                let arrival = [trend, ramp].into_iter().flatten().reduce(f64::min)?;
                 let aim = lane_y.unwrap_or(ego.y);
                 let route = self.plan.route(aim);
                 let lead = self.plan.pass_time(&route, aim + offset, pass);
@@ -380,10 +524,22 @@ impl PedestrianActor {
     /// Returns true when the pedestrian moved.
     pub fn advance(&mut self, dt: f64, time: f64, ego: &Ego) -> bool {
         if self.phase == Phase::Waiting {
-            let Some(route) = self.start_now(ego) else { return false };
+            self.watch(dt, ego);
+            // People accept the gap a stopped car leaves them: yielding is never a timeout.
+            let yielded = self.plan.crosses && self.yielded_for >= YIELD_ACCEPT - 1e-9;
+            let route = match self.start_now(ego) {
+                Some(route) => route,
+                None if yielded => {
+                    self.started_by_yield = true;
+                    self.plan.route(ego.y)
+                }
+                None => return false,
+            };
             self.phase = Phase::Running { route, step: 0, elapsed: 0.0 };
-            self.started_at = Some(time);
-            self.state.crossing = true;
+            if self.plan.crosses {
+                self.started_at = Some(time);
+                self.state.crossing = true;
+            }
         }
         let Phase::Running { route, step, elapsed } = &mut self.phase else {
             return false;
@@ -405,6 +561,17 @@ impl PedestrianActor {
                 } else {
                     s.vy = speed * remaining.signum();
                     s.y += s.vy * dt;
+                }
+            }
+            Route::Along { to_x, speed } => {
+                let remaining = to_x - s.x;
+                if remaining.abs() <= speed * dt {
+                    s.x = to_x;
+                    s.vx = 0.0;
+                    next = true;
+                } else {
+                    s.vx = speed * remaining.signum();
+                    s.x += s.vx * dt;
                 }
             }
             Route::Wait { duration } => {

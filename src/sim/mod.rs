@@ -8,6 +8,10 @@ pub mod traci;
 use crate::scenario::VehicleSpawn;
 use crate::world::{Ego, Pedestrian, Road, Vehicle};
 
+/// SUMO ids of stopped vehicles start with this (`parked0`, ...): they are reported as
+/// parked, not as traffic.
+pub const PARKED_PREFIX: &str = "parked";
+
 pub use sumo::{Placement, SumoSim};
 
 #[derive(Debug, thiserror::Error)]
@@ -47,6 +51,9 @@ pub struct EpisodeStart<'a> {
     pub ego_lane: i32,
     pub pedestrians: &'a [Pedestrian],
     pub traffic: &'a [VehicleSpawn],
+    /// Vehicles stopped on their lane for the whole episode (SUMO vehicles: they show in
+    /// sumo-gui and SUMO's traffic treats them as obstacles).
+    pub parked: &'a [crate::world::Parked],
 }
 
 /// What the simulator reports after a step.

@@ -1,10 +1,9 @@
 //! SUMO input files: the network built with netconvert from the node and edge files kept
 //! in the repository, and the per-episode routes file (ego, background vehicles, persons).
 
-use super::SimError;
+use super::{EpisodeStart, SimError};
 use crate::config::EgoConfig;
-use crate::scenario::VehicleSpawn;
-use crate::world::{Ego, Pedestrian};
+use crate::world::Road;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -54,16 +53,10 @@ fn xml_escape(s: &str) -> String {
 /// persons get a walking stage on the sidewalk to the far end of the edge (moveToXY on
 /// persons needs a walking stage; a long one keeps SUMO from ending it) and are then
 /// moved by the program every step.
-pub fn routes_xml(
-    edge: &str,
-    edge_length: f64,
-    ego_cfg: &EgoConfig,
-    ego: &Ego,
-    ego_lane: i32,
-    pedestrians: &[Pedestrian],
-    traffic: &[VehicleSpawn],
-) -> String {
-    let edge = xml_escape(edge);
+pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> String {
+    let EpisodeStart { ego, ego_lane, pedestrians, traffic, parked, .. } = *start;
+    let edge_length = road.length;
+    let edge = xml_escape(&road.edge);
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<routes>");
     let _ = writeln!(
@@ -94,6 +87,24 @@ pub fn routes_xml(
             v.lane,
             v.depart_pos,
             v.speed
+        );
+    }
+    // Stopped vehicles: each departs standing at its place (departPos is the front
+    // bumper) with a stop there for longer than any episode, on the lane (parking="false"),
+    // so that SUMO's traffic queues behind it or changes lane as it would for a bus at a
+    // stop.
+    for v in parked {
+        let lane = road.nearest_road_lane(v.y).map_or(1, |l| l.index);
+        let id = xml_escape(&v.id);
+        let front = (v.x + v.length / 2.0).clamp(v.length, edge_length - 0.1);
+        let _ = writeln!(
+            s,
+            "    <vType id=\"type_{id}\" length=\"{:.3}\" width=\"{:.3}\" minGap=\"0\" sigma=\"0\" speedDev=\"0\" color=\"0.2,0.4,0.9\"/>",
+            v.length, v.width
+        );
+        let _ = writeln!(
+            s,
+            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{lane}\" departPos=\"{front:.3}\" departSpeed=\"0\">\n        <stop lane=\"{edge}_{lane}\" endPos=\"{front:.3}\" duration=\"100000\" parking=\"false\"/>\n    </vehicle>"
         );
     }
     for p in pedestrians {

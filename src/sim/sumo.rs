@@ -50,6 +50,9 @@ pub struct SumoSim {
     pub port: u16,
     ped_angles: Vec<f64>,
     msg: Storage,
+    /// With --gui: when the episode's first step ran, and the simulated time since, so that
+    /// steps are paced to `gui_speed` × real time.
+    paced: Option<(Instant, f64)>,
 }
 
 fn sumo_angle(heading: f64) -> f64 {
@@ -87,7 +90,8 @@ impl SumoSim {
         let default_ego =
             Ego { x: config.ego.start_x, y: 0.0, heading: 0.0, speed: 0.0, accel: 0.0, length: config.ego.length, width: config.ego.width };
         // The first network load needs a routes file; the real one comes with each episode.
-        std::fs::write(&routes, routes_xml("road", 200.0, &config.ego, &default_ego, 2, &[], &[]))
+        let start = EpisodeStart { seed: 0, ego: &default_ego, ego_lane: 2, pedestrians: &[], traffic: &[], parked: &[] };
+        std::fs::write(&routes, routes_xml(&Road { edge: "road".into(), length: 200.0, lanes: vec![] }, &config.ego, &start))
             .map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
         let step_length = config.episode.step_length;
         let attempts = if cfg.port == 0 { 3 } else { 1 };
@@ -131,6 +135,7 @@ impl SumoSim {
                         version: String::new(),
                         port,
                         ped_angles: vec![],
+                        paced: None,
                         msg: Storage::new(),
                     };
                     sim.version = sim.query_version()?;
@@ -336,7 +341,7 @@ impl Simulator for SumoSim {
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = self.dir.path().join("episode.rou.xml");
-        let xml = routes_xml(&self.road.edge, self.road.length, &self.ego_cfg, start.ego, start.ego_lane, start.pedestrians, start.traffic);
+        let xml = routes_xml(&self.road, &self.ego_cfg, start);
         std::fs::write(&routes, xml).map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
         let mut args = base_args(&self.net, &routes, start.seed, self.step_length);
         if self.gui {
@@ -374,10 +379,22 @@ impl Simulator for SumoSim {
         Self::status(&mut r, c::CMD_SET_VEHICLE_VARIABLE, "ego speed mode")?;
         Self::status(&mut r, c::CMD_SET_VEHICLE_VARIABLE, "ego lane change mode")?;
         self.ped_angles = vec![0.0; start.pedestrians.len()];
+        self.paced = self.gui.then(|| (Instant::now(), 0.0));
         Ok(())
     }
 
     fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
+        // sumo-gui under TraCI runs as fast as the client steps it: pace it so that a
+        // person can watch (sumo-gui's own delay only adds to this).
+        if let Some((t0, sim)) = &mut self.paced {
+            *sim += self.step_length;
+            if self.cfg.gui_speed > 0.0 {
+                let due = Duration::from_secs_f64(*sim / self.cfg.gui_speed);
+                if let Some(wait) = due.checked_sub(t0.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+            }
+        }
         let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
         let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);
         let lane = self.road.nearest_road_lane(ego.y).map_or(-1, |l| l.index);
@@ -435,8 +452,8 @@ impl Simulator for SumoSim {
                 }
                 SubscriptionResult::Context { objects, .. } => {
                     for (id, values) in objects {
-                        if id == EGO {
-                            continue;
+                        if id == EGO || id.starts_with(super::PARKED_PREFIX) {
+                            continue; // parked vehicles are the scenario's, reported as such
                         }
                         let mut v = Vehicle { id, x: 0.0, y: 0.0, heading: 0.0, speed: 0.0, lane: -1, length: 5.0, width: 1.8 };
                         let mut front = (0.0, 0.0);
