@@ -433,6 +433,27 @@ mod tests {
         assert!(first_seen.pedestrians[0].y.abs() < 3.0, "{:?}", first_seen.pedestrians[0]);
     }
 
+    /// Yielding is never a timeout: a pedestrian waiting at the kerb crosses once the ego
+    /// has stood before its line, and the ego can go once it has crossed.
+    #[test]
+    fn a_waiting_pedestrian_crosses_after_the_ego_yields() {
+        let (config, prompts, _) = setup();
+        let text = "name = \"yield\"\n[crossing]\nx = 45\n[[pedestrian]]\nside = \"south\"\nspeed = 1.4\nscript = [{ walk = \"far\" }]\n";
+        let scenario = Scenario::parse(text, "yield.toml").unwrap();
+        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+        // Brake to a stop about 27 m before the line, stand 9 s, then drive on.
+        let mut policy = crate::policy::from_spec("plan:444444000000000000000000/3", None).unwrap();
+        let mut rec = MemoryRecorder::default();
+        let r = run_episode(&ctx, 1, &mut FreeSim::new(0.1), policy.as_mut(), &mut rec).unwrap();
+        assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.metrics);
+        let decisions: Vec<&Decision> =
+            rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
+        let first = decisions.iter().position(|d| d.pedestrians.first().is_some_and(|p| p.crossing)).expect("it crossed");
+        assert!(decisions[first - 1].ego.speed < 0.5 && decisions[first].ego.speed < 0.5, "it crossed while the ego stood");
+        assert!(decisions[first].time >= 3.0 + crate::scenario::script::YIELD_ACCEPT, "after the ego had stood a while");
+        assert!(r.metrics.min_pet.is_some_and(|t| t > 1.0), "the ego crossed its path well after it: {:?}", r.metrics.min_pet);
+    }
+
     #[test]
     fn hitting_a_parked_car_is_a_collision() {
         let (config, prompts, _) = setup();

@@ -474,11 +474,11 @@ mod tests {
         assert_eq!(c.min_pet_mean, Some((1.0 + 2.0 + 3.0 + 5.0) / 4.0));
         assert_eq!(c.avg_speed_mean, Some(9.0), "successful episodes only");
         assert_eq!(c.min_ttc_mean, Some(10.0), "never on a collision course counts the cap");
-        assert_eq!(c.fallbacks, 3);
-        assert_eq!(c.llm.fallback_causes["timeout"], 3);
-        assert_eq!(c.llm.parse_rate, Some(117.0 / 120.0));
-        assert_eq!(c.llm.wall.latency_max_s, Some(0.4));
-        assert_eq!(c.llm.wall.latency_p50_s, Some(0.2));
+        assert_eq!(c.fallbacks, 4);
+        assert_eq!(c.llm.fallback_causes["timeout"], 4);
+        assert_eq!(c.llm.parse_rate, Some(156.0 / 160.0));
+        assert_eq!(c.llm.wall.latency_max_s, Some(0.5));
+        assert_eq!(c.llm.wall.latency_p50_s, Some(0.3));
         assert!((c.near_miss_rate.unwrap() - 1.0 / 5.0).abs() < 1e-12, "seed 2 came close");
         assert!((c.safe_success_rate.unwrap() - 1.0 / 5.0).abs() < 1e-12);
         assert!(c.near_miss_ci_low.unwrap() < 1.0 / 5.0 && c.near_miss_ci_high.unwrap() > 1.0 / 5.0);

@@ -231,3 +231,61 @@ fn a_broken_net_folder_is_reported() {
         Ok(_) => panic!("launched without a network"),
     }
 }
+
+/// Stopped vehicles are SUMO's own: they are in SUMO's vehicle list where the scenario put
+/// them, standing; SUMO's traffic queues behind one instead of driving through it; and
+/// running into one is a collision named after it.
+#[test]
+fn stopped_vehicles_are_sumo_vehicles_that_traffic_stops_for() {
+    let text = r#"
+name = "stopped"
+[[parked]]
+lane = 2
+x_offset = 0
+length = 12.0
+width = 2.5
+[[parked]]
+lane = 1
+x_offset = 20
+[[traffic]]
+lane = 1
+depart_pos = 40
+speed = 8
+[crossing]
+x = 80
+"#;
+    let scenario = Scenario::parse(text, "stopped.toml").unwrap();
+    let config = Config::default();
+    let mut sim = launch(&config);
+    let prompts = prompts();
+    let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+    let road = sim.road().clone();
+    let instance = scenario.instantiate(1, &road);
+    assert_eq!(instance.parked.len(), 2);
+    let mut ep = crosswalk::episode::Episode::new(&config, &scenario, 1, &road);
+    ep.start(&mut sim).unwrap();
+    // The ego stops well short of them; SUMO runs on for 20 s.
+    for _ in 0..200 {
+        ep.planner.apply(crosswalk::action::Action::Decelerate, 0.5);
+        ep.advance(&mut sim).unwrap();
+    }
+    let vehicles = sim.sumo_vehicles().unwrap();
+    let ids: Vec<&str> = vehicles.iter().map(|v| v.0.as_str()).collect();
+    assert!(ids.contains(&"parked0") && ids.contains(&"parked1") && ids.contains(&"veh0"), "{ids:?}");
+    for p in &instance.parked {
+        let (_, (x, y), speed) = vehicles.iter().find(|v| v.0 == p.id).unwrap();
+        assert!((x - p.x).abs() < 0.05 && (y - p.y).abs() < 0.05, "{}: SUMO has it at ({x}, {y}), the scenario at ({}, {})", p.id, p.x, p.y);
+        assert_eq!(*speed, 0.0, "{} stands", p.id);
+    }
+    // The car in lane 1 departed at 40 m at 8 m/s; after 20 s it would be at 200 m, but
+    // parked1 stands in its lane at 100 m: it waits behind it.
+    let (_, (x, y), _) = vehicles.iter().find(|v| v.0 == "veh0").unwrap();
+    let p1 = &instance.parked[1];
+    assert!(*x < p1.x - p1.length / 2.0 && (*y - p1.y).abs() < 0.5, "veh0 at ({x}, {y}) did not stop behind parked1 at {}", p1.x);
+    // They are not reported as traffic (they are the scenario's parked vehicles).
+    assert!(ep.vehicles.iter().all(|v| !v.id.starts_with("parked")), "{:?}", ep.vehicles);
+    // Driving on in lane 2 meets parked0.
+    let r = run_episode(&ctx, 1, &mut sim, &mut Constant::default(), &mut MemoryRecorder::default()).unwrap();
+    assert_eq!(r.outcome, Outcome::Collision { with: "parked0".into(), agent: "parked vehicle".into() });
+    assert!(r.metrics.impact_speed.is_some_and(|v| v > 7.0), "{:?}", r.metrics.impact_speed);
+}

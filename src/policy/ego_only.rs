@@ -316,7 +316,7 @@ mod tests {
 
     #[test]
     fn bad_specs_say_what_is_wrong() {
-        for (spec, needle) in [("plan:45/", "at least one"), ("plan:7", "`7` is not an action"), ("hold:fast", "not a speed"), ("random:x", "not a seed")] {
+        for (spec, needle) in [("plan:44/", "at least one"), ("plan:7", "`7` is not an action"), ("hold:fast", "not a speed"), ("random:x", "not a seed")] {
             let e = parse(spec).unwrap().err().unwrap().to_string();
             assert!(e.contains(spec) && e.contains(needle), "{spec}: {e}");
         }

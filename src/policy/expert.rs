@@ -22,11 +22,13 @@ pub struct Expert {
     pub ttc_brake: f64,
     /// Brake when stopping before a conflict needs more than this deceleration, m/s².
     pub brake_above: f64,
-    /// Near a pedestrian standing at the kerb ahead, keep a speed from which this
-    /// deceleration stops before its crossing line, should it step out, m/s².
+    /// Within `kerb_hold` of a pedestrian standing at the kerb ahead, hold this speed, m/s:
+    /// slow enough to stop should it step out, and steady, so that it can judge the car.
+    pub kerb_speed: f64,
+    /// ... m (the line's distance from the front bumper, less the stop gap).
+    pub kerb_hold: f64,
+    /// Slow down toward `kerb_speed` with this deceleration, m/s².
     pub kerb_decel: f64,
-    /// ... but never crawl below this speed for it, m/s.
-    pub kerb_floor_speed: f64,
     /// Beside parked vehicles that hide the kerb, drive no faster than this, m/s: a child
     /// stepping out from behind one must find the car able to stop.
     pub occluded_speed: f64,
@@ -55,8 +57,9 @@ impl Default for Expert {
             max_ped_speed: 1.6,
             ttc_brake: 3.0,
             brake_above: 1.0,
+            kerb_speed: 6.0,
+            kerb_hold: 30.0,
             kerb_decel: 1.5,
-            kerb_floor_speed: 5.0,
             occluded_speed: 4.0,
             occluded_decel: 1.5,
             occluder_reach: 3.0,
@@ -137,7 +140,7 @@ impl Expert {
             .filter(|p| !p.crossing && p.vy.abs() < 0.05 && p.dx > 0.0 && p.dx < 50.0)
             .map(|p| {
                 let room = (p.dx - 0.25 - self.stop_gap).max(0.0);
-                ((2.0 * self.kerb_decel * room).sqrt().max(self.kerb_floor_speed), p)
+                ((self.kerb_speed.powi(2) + 2.0 * self.kerb_decel * (room - self.kerb_hold).max(0.0)).sqrt(), p)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
@@ -294,8 +297,11 @@ mod tests {
     fn slows_near_a_pedestrian_at_the_kerb() {
         // 10 m ahead of the bumper at 11 m/s: too fast to stop if it steps out.
         assert_eq!(decide(11.0, ped(22.25 + 10.0, -5.8, 0.0, false)), Action::Decelerate);
-        // At the floor speed it does not crawl further.
-        assert_eq!(decide(5.0, ped(22.25 + 3.0, -5.8, 0.0, false)), Action::Idle);
+        // Within 30 m it holds the kerb speed, steady, and does not crawl further.
+        assert_eq!(decide(6.0, ped(22.25 + 3.0, -5.8, 0.0, false)), Action::Idle);
+        assert_eq!(decide(6.0, ped(22.25 + 25.0, -5.8, 0.0, false)), Action::Idle);
+        // Further out it may go faster, down to the kerb speed at 1.5 m/s².
+        assert_eq!(decide(6.0, ped(22.25 + 60.0, -5.8, 0.0, false)), Action::Accelerate);
     }
 
     #[test]

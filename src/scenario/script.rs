@@ -13,7 +13,9 @@
 //! (accelerate, decelerate, ...) without looking shows no trend and arrives when its mean
 //! speed says, whatever phase of its cycle the start falls on; one that speeds up steadily
 //! shows it and is met too, and so is one that has sped up without a pause for the last
-//! `RAMP_WINDOW` (a speed-up begun after slowing down, which the window's trend misses).
+//! `RAMP_WINDOW` (a speed-up begun after slowing down, which the window's trend misses) or
+//! held its speed for that long (after slowing down). The crossing starts as soon as any of
+//! the three says the ego would arrive on time.
 //! The driver that brakes after the start (the one that yields)
 //! is the one that looked. Two earlier versions were gamed: extrapolating the acceleration
 //! of the moment started a crossing early at every accelerate step, so a see-sawing blind
@@ -299,9 +301,12 @@ impl Scenario {
 
 /// The ego's speed over this many seconds is what a crossing is timed to.
 pub const SPEED_WINDOW: f64 = 3.0;
-/// A speed-up this long without a slow-down counts as one that goes on (three decisions:
-/// every see-saw of up to three decisions slows down within it).
+/// A speed-up this long without a slow-down counts as one that goes on, and a speed held
+/// this long as one that is held (three decisions: every see-saw of up to three decisions
+/// changes speed both ways within it).
 pub const RAMP_WINDOW: f64 = 1.5;
+/// Speeds within this band of each other count as held, m/s.
+pub const STEADY_BAND: f64 = 0.2;
 /// A waiting pedestrian takes the ego as yielding once it has stood (below this speed,
 /// m/s) ...
 pub const YIELD_SPEED: f64 = 0.5;
@@ -469,6 +474,19 @@ impl PedestrianActor {
         (rising && accel > 1e-6).then_some((recent[n - 1], accel))
     }
 
+    /// A steady speed: over the last RAMP_WINDOW seconds the ego's speed stayed within
+    /// STEADY_BAND; that speed. (The window's trend lags a driver that slowed down and
+    /// now holds a lower speed.)
+    fn ego_steady(&self, dt: f64) -> Option<f64> {
+        let n = (RAMP_WINDOW / dt).round() as usize + 1;
+        if self.ego_speeds.len() < n {
+            return None;
+        }
+        let recent = self.ego_speeds.iter().skip(self.ego_speeds.len() - n);
+        let (lo, hi) = recent.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        (hi - lo <= STEADY_BAND).then_some(0.5 * (lo + hi))
+    }
+
     /// Track the ego (once a step): its recent speeds, and how long it has yielded.
     fn watch(&mut self, dt: f64, ego: &Ego) {
         self.dt = dt;
@@ -511,7 +529,8 @@ impl PedestrianActor {
                 let (v, a) = self.ego_trend(self.dt);
                 let trend = ego_arrival(ego, self.plan.x, v, a, v_max);
                 let ramp = self.ego_ramp(self.dt).and_then(|(v, a)| ego_arrival(ego, self.plan.x, v, a, v_max));
-                let arrival = [trend, ramp].into_iter().flatten().reduce(f64::min)?;
+                let steady = self.ego_steady(self.dt).and_then(|v| ego_arrival(ego, self.plan.x, v, 0.0, v_max));
+                let arrival = [trend, ramp, steady].into_iter().flatten().reduce(f64::min)?;
                 let aim = lane_y.unwrap_or(ego.y);
                 let route = self.plan.route(aim);
                 let lead = self.plan.pass_time(&route, aim + offset, pass);
@@ -691,28 +710,102 @@ mod tests {
     }
 
     #[test]
-    fn a_stopped_ego_never_starts_an_impact_timed_crossing() {
+    fn a_stopped_or_stopping_ego_never_starts_an_impact_timed_crossing() {
         let s = scenario(MEET, "[{ walk = \"far\" }]");
         let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
         let mut a = PedestrianActor::new(plan.clone(), 13.89);
         for i in 0..100 {
-            assert!(!a.advance(0.1, i as f64 * 0.1, &ego_at(plan.x - 10.0, 0.0, 0.0)));
+            assert!(!a.advance(0.1, i as f64 * 0.1, &ego_at(plan.x - 100.0, 0.0, 0.0)));
         }
-        // Braking to a stop before the line: still no start.
-        let braking = Ego { accel: -3.0, ..ego_at(plan.x - 20.0, 0.0, 6.0) };
-        assert!(!a.advance(0.1, 10.0, &braking));
+        // At 6 m/s the crossing would start 23 m before the line (a 3.9 s lead). Braking
+        // at 3 m/s² from 30 m before it to a stop 24 m short: no start while it brakes
+        // (once it stands, the pedestrian takes it as yielding).
+        let mut b = PedestrianActor::new(plan.clone(), 13.89);
+        let mut ego = ego_at(plan.x - 2.25 - 60.0, 0.0, 6.0);
+        while ego.speed > 0.5 {
+            assert!(!b.advance(0.1, 0.0, &ego), "started with the ego {} m before the line at {} m/s", plan.x - ego.front_x(), ego.speed);
+            ego.x += ego.speed * 0.1;
+            if plan.x - ego.front_x() < 30.0 {
+                ego.speed -= 0.3;
+            }
+        }
+    }
+
+    #[test]
+    fn a_waiting_pedestrian_crosses_once_the_ego_has_yielded() {
+        let s = scenario(MEET, "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        let mut a = PedestrianActor::new(plan.clone(), 13.89);
+        // Stopped 15 m before the line: the pedestrian waits YIELD_ACCEPT, then goes.
+        let stopped = ego_at(plan.x - 2.25 - 15.0, 0.0, 0.0);
+        let mut t = 0.0;
+        while a.started_at.is_none() && t < 10.0 {
+            a.advance(0.1, t, &stopped);
+            t += 0.1;
+        }
+        assert!((t - YIELD_ACCEPT).abs() < 0.15, "started after {t} s");
+        assert!(a.started_by_yield && a.state.crossing);
+        // Stopped far from it (beyond YIELD_RANGE), it does not take that as yielding.
+        let mut far = PedestrianActor::new(plan.clone(), 13.89);
+        for i in 0..100 {
+            far.advance(0.1, i as f64 * 0.1, &ego_at(plan.x - 2.25 - YIELD_RANGE - 5.0, 0.0, 0.0));
+        }
+        assert!(far.started_at.is_none());
+        // Creeping at 1 m/s is not standing: the impact timing decides, not the yield.
+        let mut creep = PedestrianActor::new(plan, 13.89);
+        for i in 0..5 {
+            creep.advance(0.1, i as f64 * 0.1, &ego_at(creep.plan.x - 2.25 - 25.0, 0.0, 1.0));
+        }
+        assert!(creep.started_at.is_none());
+    }
+
+    #[test]
+    fn a_see_saw_does_not_move_the_start_and_a_speed_up_after_braking_is_met() {
+        let s = scenario(MEET, "[{ walk = \"far\" }]");
+        let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
+        // Where the ego's front is when the crossing starts, for a speed profile by step.
+        let start_gap = |speed: &dyn Fn(usize) -> f64| {
+            let mut a = PedestrianActor::new(plan.clone(), 13.89);
+            let mut ego = ego_at(5.0, 0.0, speed(0));
+            for i in 0..2000 {
+                ego.speed = speed(i);
+                if a.advance(0.1, i as f64 * 0.1, &ego) {
+                    return plan.x - ego.front_x();
+                }
+                ego.x += ego.speed * 0.1;
+            }
+            panic!("never started");
+        };
+        let steady = start_gap(&|_| 8.0);
+        // Accelerate, decelerate (1.5 m/s each over 0.5 s) around a mean of 8 m/s: the
+        // start moves by less than a metre from where a steady 8 m/s puts it.
+        let saw = |i: usize| {
+            let p = (i % 10) as f64 / 10.0;
+            8.0 + if p < 0.5 { 3.0 * (p - 0.25) } else { 3.0 * (0.75 - p) }
+        };
+        assert!((start_gap(&saw) - steady).abs() < 1.0, "{} vs {steady}", start_gap(&saw));
+        // Braking to 3.5 m/s, then speeding up to the limit: the start comes no later than
+        // a steady drive at the limit would put it, give or take the trend's lag.
+        let v_shape = |i: usize| {
+            let t = i as f64 * 0.1;
+            if t < 1.5 {
+                8.0 - 3.0 * t
+            } else {
+                (3.5 + 3.0 * (t - 1.5)).min(13.89)
+            }
+        };
+        let limit = start_gap(&|_| 13.89);
+        assert!(start_gap(&v_shape) > 0.7 * limit, "{} vs {limit}", start_gap(&v_shape));
     }
 
     #[test]
     fn arrival_holds_acceleration_up_to_the_limit() {
         let e = ego_at(0.0, 0.0, 8.0);
-        assert!((ego_arrival(&e, 2.25 + 80.0, 13.89).unwrap() - 10.0).abs() < 1e-9);
-        let acc = Ego { accel: 3.0, ..e };
+        assert!((ego_arrival(&e, 2.25 + 80.0, 8.0, 0.0, 13.89).unwrap() - 10.0).abs() < 1e-9);
         // 8 → 10 m/s in 2/3 s over 6 m, then 10 m/s.
-        assert!((ego_arrival(&acc, 2.25 + 6.0 + 10.0, 10.0).unwrap() - (2.0 / 3.0 + 1.0)).abs() < 1e-9);
-        let brake = Ego { accel: -2.0, ..e };
-        assert!(ego_arrival(&brake, 2.25 + 17.0, 13.89).is_none(), "stops after 16 m");
-        assert!(ego_arrival(&e, 1.0, 13.89).is_none(), "already past");
+        assert!((ego_arrival(&e, 2.25 + 6.0 + 10.0, 8.0, 3.0, 10.0).unwrap() - (2.0 / 3.0 + 1.0)).abs() < 1e-9);
+        assert!(ego_arrival(&e, 2.25 + 17.0, 8.0, -2.0, 13.89).is_none(), "stops after 16 m");
+        assert!(ego_arrival(&e, 1.0, 8.0, 0.0, 13.89).is_none(), "already past");
     }
 
     #[test]
@@ -766,19 +859,57 @@ mod tests {
     }
 
     #[test]
-    fn parked_vehicles_stand_at_the_first_pedestrians_kerb() {
+    fn parked_vehicles_stand_in_the_outer_lane_at_the_first_pedestrians_kerb() {
         let text = "name = \"t\"\n[crossing]\nx = 80\n[[pedestrian]]\nside = \"north\"\nscript = [{ walk = \"far\" }]\n[[parked]]\nx_offset = -3\n";
         let inst = Scenario::parse(text, "t.toml").unwrap().instantiate(1, &Road::reference());
         let p = &inst.parked[0];
-        assert_eq!((p.x, p.length, p.width), (77.0, 4.5, 1.8));
-        assert!((p.y - (4.8 - 0.2 - 0.9)).abs() < 1e-9, "{}", p.y);
+        assert_eq!((p.x, p.y, p.length, p.width), (77.0, 3.2, 4.5, 1.8), "on the north outer lane's centre line");
         let bus = text.replace("x_offset = -3", "x_offset = 9\nlane = 1\nlength = 12.0");
         let inst = Scenario::parse(&bus, "t.toml").unwrap().instantiate(1, &Road::reference());
         assert_eq!((inst.parked[0].x, inst.parked[0].y, inst.parked[0].length), (89.0, -3.2, 12.0));
         let e = Scenario::parse(&bus.replace("lane = 1", "lane = 1\npedestrian = 1"), "t.toml").unwrap_err().to_string();
         assert!(e.contains("parked[0].pedestrian") && e.contains("has 1"), "{e}");
-        let both = bus.replace("lane = 1", "lane = 1\nkerb_gap = 0.3");
+        let both = bus.replace("lane = 1", "lane = 1\nside = \"south\"");
         let e = Scenario::parse(&both, "t.toml").unwrap_err().to_string();
-        assert!(e.contains("parked[0].lane") && e.contains("no `side` or `kerb_gap`"), "{e}");
+        assert!(e.contains("parked[0].lane") && e.contains("no `side`"), "{e}");
+        let e = Scenario::parse(&bus.replace("lane = 1", "lane = \"inner\""), "t.toml").unwrap_err().to_string();
+        assert!(e.contains("parked[0].lane") && e.contains("\"outer\""), "{e}");
+    }
+
+    #[test]
+    fn an_outer_lane_is_drawn_per_seed_and_chance_leaves_the_others_alone() {
+        let text = "name = \"t\"\n[crossing]\nx = 80\n[[parked]]\nlane = \"outer\"\nx_offset = 9\nchance = 0.5\n[[parked]]\nlane = 2\nx_offset = 40\n";
+        let s = Scenario::parse(text, "t.toml").unwrap();
+        let road = Road::reference();
+        let (mut south, mut north, mut absent) = (0, 0, 0);
+        for seed in 1..=200 {
+            let inst = s.instantiate(seed, &road);
+            match inst.parked.iter().find(|p| p.id == "parked0").map(|p| p.y) {
+                Some(y) if y < 0.0 => south += 1,
+                Some(_) => north += 1,
+                None => absent += 1,
+            }
+            let second = inst.parked.iter().find(|p| p.id == "parked1").unwrap();
+            assert_eq!((second.x, second.y), (120.0, 0.0));
+        }
+        assert!(south > 30 && north > 30 && absent > 70, "south {south}, north {north}, absent {absent}");
+    }
+
+    #[test]
+    fn distractors_walk_along_the_sidewalk_and_never_count_as_crossing() {
+        let text = "name = \"t\"\n[crossing]\nx = 80\n[[pedestrian]]\nside = \"south\"\ncrosses = false\nspeed = 1.0\nscript = [{ walk = { along = -10 } }, { wait = 5 }]\n";
+        let inst = Scenario::parse(text, "t.toml").unwrap().instantiate(1, &Road::reference());
+        let mut a = PedestrianActor::new(inst.pedestrians[0].clone(), 13.89);
+        let far = ego_at(5.0, 0.0, 8.0);
+        for i in 0..50 {
+            a.advance(0.1, i as f64 * 0.1, &far);
+            assert!(!a.state.crossing && a.state.y == -5.8);
+        }
+        assert!((a.state.x - 75.0).abs() < 1e-9 && a.state.vx < 0.0, "{:?}", a.state);
+        for i in 50..200 {
+            a.advance(0.1, i as f64 * 0.1, &far);
+        }
+        assert!((a.state.x - 70.0).abs() < 1e-9 && a.state.vx == 0.0 && a.started_at.is_none());
+        assert_eq!(inst.time_budget(187.0, &Road::reference()), Some(1.5 * 18.7), "nobody crosses: the route alone");
     }
 }

@@ -289,6 +289,50 @@ impl SumoSim {
         Ok(road)
     }
 
+    /// Every vehicle SUMO itself holds now, with its footprint centre and speed, asked
+    /// through TraCI's own getters (not the step's subscriptions): what sumo-gui draws and
+    /// SUMO's traffic reacts to.
+    pub fn sumo_vehicles(&mut self) -> Result<Vec<(String, (f64, f64), f64)>, SimError> {
+        let ctx = "vehicle list query";
+        let p = Self::protocol(ctx);
+        self.msg.reset();
+        traci::push_command(&mut self.msg, c::CMD_GET_VEHICLE_VARIABLE, &traci::get_var(c::TRACI_ID_LIST, ""));
+        let mut r = self.send(ctx)?;
+        Self::status(&mut r, c::CMD_GET_VEHICLE_VARIABLE, ctx)?;
+        traci::read_result_header(&mut r).map_err(&p)?;
+        r.read_u8().map_err(&p)?;
+        r.read_string().map_err(&p)?;
+        let Value::StringList(ids) = traci::read_value(&mut r).map_err(&p)? else {
+            return Err(SimError::Protocol { context: ctx.into(), message: "the vehicle list is not a string list".into() });
+        };
+        let vars = [c::VAR_POSITION, c::VAR_ANGLE, c::VAR_LENGTH, c::VAR_SPEED];
+        for id in &ids {
+            for v in vars {
+                traci::push_command(&mut self.msg, c::CMD_GET_VEHICLE_VARIABLE, &traci::get_var(v, id));
+            }
+        }
+        let mut r = self.send(ctx)?;
+        let mut out = Vec::new();
+        for id in ids {
+            let mut values = Vec::new();
+            for _ in vars {
+                Self::status(&mut r, c::CMD_GET_VEHICLE_VARIABLE, ctx)?;
+                traci::read_result_header(&mut r).map_err(&p)?;
+                r.read_u8().map_err(&p)?;
+                r.read_string().map_err(&p)?;
+                values.push(traci::read_value(&mut r).map_err(&p)?);
+            }
+            let (Value::Pos(x, y), Value::Double(angle), Value::Double(length), Value::Double(speed)) =
+                (&values[0], &values[1], &values[2], &values[3])
+            else {
+                return Err(SimError::Protocol { context: ctx.into(), message: format!("unexpected vehicle values {values:?}") });
+            };
+            let h = heading_from_sumo(*angle);
+            out.push((id, (x - h.cos() * length / 2.0, y - h.sin() * length / 2.0), *speed));
+        }
+        Ok(out)
+    }
+
     fn status(r: &mut Storage, id: u8, context: &str) -> Result<(), SimError> {
         traci::read_status(r, id).map_err(Self::protocol(context))?.map_err(|m| SimError::Command { context: context.into(), message: m.0 })
     }
