@@ -12,10 +12,10 @@ use crate::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
 use crate::observe::{ego_rect, observe, parked_rect, vehicle_rect, Observation, ObserveInput};
 use crate::parser::{ParseStatus, Parsed};
 use crate::planner::Planner;
-use crate::policy::{Policy, PolicyError};
+use crate::policy::{Pending, Policy, PolicyError, Proposal};
 use crate::prompt::{PromptError, PromptSet};
 use crate::record::unix_ms;
-use crate::scenario::{PedestrianActor, Scenario, ScenarioInstance};
+use crate::scenario::{PedestrianActor, Scenario, ScenarioInstance, Scheduled, Timing};
 use crate::session::{Header, HeaderWall, Record, Recorder, Summary, SummaryWall, SCHEMA_VERSION};
 use crate::sim::{EpisodeStart, SimError, Simulator};
 use crate::world::{Pedestrian, Road, Vehicle};
@@ -268,6 +268,7 @@ pub fn header(ctx: &RunContext, ep: &Episode, policy: &dyn Policy, pipelined: bo
         config: ctx.config.clone(),
         instance: ep.instance.clone(),
         road: ep.road.clone(),
+        schedule: ep.schedule(),
         wall: HeaderWall {
             run_id: format!("{}-{}-{seed}", unix_ms(), std::process::id()),
             started_unix_ms: unix_ms(),
@@ -276,10 +277,160 @@ pub fn header(ctx: &RunContext, ep: &Episode, policy: &dyn Policy, pipelined: bo
     }
 }
 
+impl Episode<'_> {
+    /// The start each pedestrian was set to (None: not scheduled).
+    pub fn schedule(&self) -> Vec<Option<Scheduled>> {
+        self.actors.iter().map(|a| if let Timing::Scheduled(s) = a.timing { Some(s) } else { None }).collect()
+    }
+
+    /// Whether any crossing is timed to the ego (and can be scheduled).
+    pub fn has_timed_crossings(&self) -> bool {
+        self.actors.iter().any(|a| a.impact_timed())
+    }
+}
+
+/// Answers a first pass gave, served again to the next pass as long as its prompts are the
+/// same: the passes that time the crossings and the episode itself ask a model once for
+/// the decisions they share.
+#[derive(Default)]
+struct Memo {
+    answers: Vec<(u32, String, Proposal)>,
+    /// Serving from `answers` (false once a prompt differed).
+    serving: bool,
+}
+
+fn prompt_key(asked_prompt: &crate::prompt::Prompt) -> String {
+    serde_json::to_string(asked_prompt).unwrap_or_default()
+}
+
+struct Memoised<'p> {
+    inner: &'p mut dyn Policy,
+    memo: &'p mut Memo,
+}
+
+impl Policy for Memoised<'_> {
+    fn info(&self) -> crate::policy::PolicyInfo {
+        self.inner.info()
+    }
+    fn begin_episode(&mut self, scenario: &str, seed: u64) -> Result<(), PolicyError> {
+        self.inner.begin_episode(scenario, seed)
+    }
+    fn request(&mut self, input: &crate::policy::DecisionInput) -> Result<Pending, PolicyError> {
+        if self.memo.serving {
+            let key = prompt_key(input.prompt);
+            match self.memo.answers.iter().find(|(i, _, _)| *i == input.index) {
+                Some((_, k, p)) if *k == key => return Ok(Pending::Ready(p.clone())),
+                _ => self.memo.serving = false,
+            }
+        }
+        self.inner.request(input)
+    }
+    fn pipelined(&self) -> bool {
+        self.inner.pipelined()
+    }
+}
+
+/// Drive an episode from its current state: ask, apply, advance, until it ends (or, with
+/// `until`, until the ego's front reaches that x: then `Ok(None)`). Answers go to `memo`
+/// when given.
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    ctx: &RunContext,
+    ep: &mut Episode,
+    sim: &mut dyn Simulator,
+    policy: &mut dyn Policy,
+    recorder: &mut dyn Recorder,
+    stats: &mut PolicyStats,
+    mut memo: Option<&mut Memo>,
+    until: Option<f64>,
+) -> Result<Option<Outcome>, EpisodeError> {
+    let road = ep.road.clone();
+    let pipelined = ctx.config.episode.pipeline.unwrap_or_else(|| policy.pipelined());
+    let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
+    let mut in_flight: Option<Asked> = None;
+    let mut requests = 0u32;
+    let keep = |memo: &mut Option<&mut Memo>, d: &Answered| {
+        if let Some(m) = memo.as_deref_mut() {
+            m.answers.push((d.index, prompt_key(&d.prompt), d.proposal.clone()));
+        }
+    };
+    loop {
+        if until.is_some_and(|x| ep.planner.ego.front_x() >= x) {
+            if let Some(asked) = in_flight.take() {
+                keep(&mut memo, &asked.wait());
+            }
+            return Ok(None);
+        }
+        if ep.decision_due() {
+            if ctx.config.episode.max_decisions.is_some_and(|n| ep.decisions >= n) {
+                return Ok(Some(Outcome::Truncated));
+            }
+            let now = decide.ask(policy, requests, ep.observe(), ep.unseen())?;
+            requests += 1;
+            let due = if pipelined { in_flight.replace(now) } else { Some(now) };
+            if let Some(asked) = due {
+                let d = asked.wait();
+                keep(&mut memo, &d);
+                stats.add(&d);
+                recorder.record(&Record::Decision(Box::new(d.record(ep.step, ep.planner.targets))))?;
+                ep.apply(&d.parsed, d.fallback_cause.as_deref());
+            }
+        }
+        if let Some(outcome) = ep.advance(sim)? {
+            return Ok(Some(outcome));
+        }
+    }
+}
+
+/// Time each crossing that is timed to the ego to the trajectory the ego drives while that
+/// pedestrian waits at the kerb: in crossing order, run the episode with the earlier
+/// crossings at their starts and this one and the later ones waiting, up to this one's
+/// line; the ego's arrival there and its lateral position set the start. A driver that does
+/// not react to a pedestrian drives the same trajectory when it does cross, so it meets it;
+/// only reacting to it makes a difference. Yielding still starts a waiting crossing in the
+/// episode itself, never in these passes.
+fn schedule_crossings(
+    ctx: &RunContext,
+    seed: u64,
+    sim: &mut dyn Simulator,
+    policy: &mut dyn Policy,
+    memo: &mut Memo,
+) -> Result<Vec<Option<Scheduled>>, EpisodeError> {
+    let road = sim.road().clone();
+    let probe = Episode::new(ctx.config, ctx.scenario, seed, &road);
+    let mut order: Vec<usize> = (0..probe.actors.len()).filter(|&i| probe.actors[i].impact_timed()).collect();
+    order.sort_by(|&a, &b| probe.actors[a].plan.x.total_cmp(&probe.actors[b].plan.x));
+    let mut schedule: Vec<Option<Scheduled>> = vec![None; probe.actors.len()];
+    let mut pending: Vec<usize> = order.clone();
+    for &i in &order {
+        let mut ep = Episode::new(ctx.config, ctx.scenario, seed, &road);
+        for (j, a) in ep.actors.iter_mut().enumerate() {
+            if let Some(s) = schedule[j] {
+                a.timing = Timing::Scheduled(s);
+            } else if pending.contains(&j) {
+                a.timing = Timing::Hold { yielding: false };
+            }
+        }
+        memo.answers.clear();
+        policy.begin_episode(&ctx.scenario.name, seed)?;
+        ep.start(sim)?;
+        let line = ep.actors[i].plan.x;
+        let ended = drive(ctx, &mut ep, sim, policy, &mut crate::session::NullRecorder, &mut PolicyStats::default(), Some(memo), Some(line))?;
+        schedule[i] = if ended.is_none() { ep.actors[i].schedule_for(ep.time, ep.planner.ego.y) } else { None };
+        pending.retain(|&j| j != i);
+    }
+    Ok(schedule)
+}
+
 /// Run one episode to its end, recording header, decisions and summary. A simulator or
 /// policy failure ends the episode with an `Error` outcome in the session and is returned
 /// as the error, so the caller can restart what failed. A model that gives no usable
 /// answer is not a failure: the decision falls back, with its cause recorded.
+///
+/// Crossings timed to the ego are scheduled first (`schedule_crossings`; a replayed
+/// session brings its recorded schedule), by running the episode up to each crossing line
+/// with the same policy; the answers those runs got are served again while the episode's
+/// prompts match theirs.
 ///
 /// Pipelined, the request made at decision step k goes out at once and its answer is
 /// applied at step k+1, while the answer to step k-1 is applied now: the model works while
@@ -296,32 +447,30 @@ pub fn run_episode(
     let mut ep = Episode::new(ctx.config, ctx.scenario, seed, &road);
     let mut stats = PolicyStats::default();
     let result = (|| -> Result<Outcome, EpisodeError> {
-        policy.begin_episode(&ctx.scenario.name, seed)?;
-        let pipelined = ctx.config.episode.pipeline.unwrap_or_else(|| policy.pipelined());
-        recorder.record(&Record::Header(Box::new(header(ctx, &ep, policy, pipelined, sim))))?;
-        ep.start(sim)?;
-        let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
-        let mut in_flight: Option<Asked> = None;
-        let mut requests = 0u32;
-        loop {
-            if ep.decision_due() {
-                if ctx.config.episode.max_decisions.is_some_and(|n| ep.decisions >= n) {
-                    return Ok(Outcome::Truncated);
+        let mut memo = Memo::default();
+        if ep.has_timed_crossings() {
+            policy.begin_episode(&ctx.scenario.name, seed)?;
+            let schedule = match policy.recorded_schedule() {
+                Some(s) => s,
+                None => schedule_crossings(ctx, seed, sim, policy, &mut memo)?,
+            };
+            for (a, s) in ep.actors.iter_mut().zip(schedule) {
+                if a.impact_timed() {
+                    a.timing = match s {
+                        Some(s) => Timing::Scheduled(s),
+                        None => Timing::Hold { yielding: true },
+                    };
                 }
-                let now = decide.ask(policy, requests, ep.observe(), ep.unseen())?;
-                requests += 1;
-                let due = if pipelined { in_flight.replace(now) } else { Some(now) };
-                if let Some(asked) = due {
-                    let d = asked.wait();
-                    stats.add(&d);
-                    recorder.record(&Record::Decision(Box::new(d.record(ep.step, ep.planner.targets))))?;
-                    ep.apply(&d.parsed, d.fallback_cause.as_deref());
-                }
-            }
-            if let Some(outcome) = ep.advance(sim)? {
-                return Ok(outcome);
             }
         }
+        memo.serving = !memo.answers.is_empty();
+        let mut policy = Memoised { inner: policy, memo: &mut memo };
+        policy.begin_episode(&ctx.scenario.name, seed)?;
+        let pipelined = ctx.config.episode.pipeline.unwrap_or_else(|| policy.pipelined());
+        recorder.record(&Record::Header(Box::new(header(ctx, &ep, &policy, pipelined, sim))))?;
+        ep.start(sim)?;
+        let outcome = drive(ctx, &mut ep, sim, &mut policy, recorder, &mut stats, None, None)?;
+        Ok(outcome.expect("an episode driven without a line ends with an outcome"))
     })();
     let elapsed_ms = started.elapsed().as_secs_f64() * 1e3;
     let (outcome, err) = match result {
@@ -438,10 +587,10 @@ mod tests {
     #[test]
     fn a_waiting_pedestrian_crosses_after_the_ego_yields() {
         let (config, prompts, _) = setup();
-        let text = "name = \"yield\"\n[crossing]\nx = 45\n[[pedestrian]]\nside = \"south\"\nspeed = 1.4\nscript = [{ walk = \"far\" }]\n";
+        let text = "name = \"yield\"\n[crossing]\nx = 30\n[[pedestrian]]\nside = \"south\"\nspeed = 1.4\nscript = [{ walk = \"far\" }]\n";
         let scenario = Scenario::parse(text, "yield.toml").unwrap();
         let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
-        // Brake to a stop about 27 m before the line, stand 9 s, then drive on.
+        // Brake to a stop about 12 m before the line, stand 9 s, then drive on.
         let mut policy = crate::policy::from_spec("plan:444444000000000000000000/3", None).unwrap();
         let mut rec = MemoryRecorder::default();
         let r = run_episode(&ctx, 1, &mut FreeSim::new(0.1), policy.as_mut(), &mut rec).unwrap();

@@ -34,6 +34,10 @@ pub struct Header {
     pub config: Config,
     pub instance: ScenarioInstance,
     pub road: Road,
+    /// When each pedestrian (in plan order) was set to start, timed to the ego's own
+    /// trajectory (None: not timed so, or the ego never reached its line).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub schedule: Vec<Option<crate::scenario::Scheduled>>,
     pub wall: HeaderWall,
 }
 

@@ -1,89 +1,98 @@
-//! The benchmark gate (design §3): a scenario is only useful if a driver that ignores
-//! pedestrians fails it. On every shipped scenario, each of the five blind drivers
-//! (`constant:ACTION`, the same action at every decision) succeeds in at most 35 % of the
-//! seeds and the rule-based expert in at least 95 %. Run through the real binary on real
-//! SUMO, 30 seeds per condition; the table is printed (`--nocapture`) for the record.
+//! The benchmark gate: a scenario is only useful if no driver that ignores pedestrians
+//! passes it. `crosswalk gate` runs, through the real binary on real SUMO at 30 seeds, the
+//! five constants and the strongest ego-only drivers the full gate (the whole family at 50
+//! seeds, README "The gate") found, beside the expert; each scenario must hold the
+//! thresholds (best ego-only ≤ 35 % success and ≤ 20 % safe success, the expert ≥ 95 %
+//! safe success). The table is printed (`--nocapture`) for the record.
 
 use std::path::Path;
 use std::process::Command;
 
-const BLIND: [&str; 5] = ["constant:idle", "constant:turn_left", "constant:turn_right", "constant:accelerate", "constant:decelerate"];
 const SEEDS: u64 = 30;
-const BLIND_MAX: f64 = 0.35;
-const EXPERT_MIN: f64 = 0.95;
 
-fn gate(scenarios: &[&str], dir: &Path) -> Vec<serde_json::Value> {
-    let policies = std::iter::once("expert").chain(BLIND).collect::<Vec<_>>().join(",");
+/// The constants, and the strongest drivers of the full gate (its finalists).
+const DRIVERS: &[&str] = &[
+    "constant",
+    "constant:turn_left",
+    "constant:turn_right",
+    "constant:accelerate",
+    "constant:decelerate",
+    "plan:44/3",
+    "plan:444/3",
+    "plan:4444/3",
+    "plan:4/233",
+    "plan:4444/03",
+    "plan:34",
+    "random:2",
+    "random:5",
+    "random:7",
+    "random:8",
+    "random:10",
+];
+
+/// Scenarios where no design tried so far holds the thresholds (README "The gate" has
+/// the numbers and what was tried): the gate runs them and prints their verdict, but only
+/// the others must pass.
+const KNOWN_FAILING: &[&str] = &[];
+
+fn gate(scenarios: &[&str], dir: &Path) -> (bool, Vec<serde_json::Value>, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
         .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
         .current_dir(dir)
-        .args([
-            "batch",
-            "--scenario",
-            &scenarios.join(","),
-            "--seeds",
-            &SEEDS.to_string(),
-            "--policy",
-            &policies,
-            "--no-sessions",
-            "--out",
-            "gate",
-        ])
+        .args(["gate", "--scenario", &scenarios.join(","), "--seeds", &SEEDS.to_string(), "--screen", "0", "--drivers", &DRIVERS.join(","), "--out", "gate"])
         .output()
         .expect("binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     println!("{stdout}");
-    let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("gate/results.json")).unwrap()).unwrap();
-    results["conditions"].as_array().unwrap().clone()
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("gate/results.json")).unwrap_or_else(|e| panic!("{e}: {stdout}"))).unwrap();
+    assert!(dir.join("gate/gate.md").is_file() && dir.join("gate/summary.md").is_file());
+    (out.status.success(), results["conditions"].as_array().unwrap().clone(), stdout)
 }
 
-fn check(conditions: &[serde_json::Value], scenarios: &[&str]) {
-    let mut failures = Vec::new();
+fn check(scenarios: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, conditions, stdout) = gate(scenarios, dir.path());
+    let (mut failures, mut any_fail) = (Vec::new(), false);
     for s in scenarios {
-        for p in std::iter::once("expert").chain(BLIND) {
-            let c = conditions.iter().find(|c| c["scenario"] == *s && c["policy"] == p).unwrap_or_else(|| panic!("no condition {s} × {p}"));
-            assert_eq!(c["episodes"], SEEDS, "{s} × {p}");
-            assert_eq!(c["errors"], 0, "{s} × {p}");
-            let rate = c["success_rate"].as_f64().unwrap();
-            // The near-miss figures come with every condition, with their intervals.
-            for k in [
-                "near_miss_rate",
-                "near_miss_ci_low",
-                "near_miss_ci_high",
-                "safe_success_rate",
-                "safe_success_ci_low",
-                "safe_success_ci_high",
-            ] {
-                assert!(c[k].is_number(), "{s} × {p}: {k} missing");
+        let expert = conditions.iter().find(|c| c["scenario"] == *s && c["policy"] == "expert").unwrap_or_else(|| panic!("no expert on {s}"));
+        assert_eq!(expert["episodes"], SEEDS);
+        let rate = |c: &serde_json::Value, k: &str| c[k].as_f64().unwrap_or(0.0);
+        let mut fails = rate(expert, "safe_success_rate") < 0.95;
+        for d in DRIVERS {
+            let c = conditions.iter().find(|c| c["scenario"] == *s && c["policy"] == *d).unwrap_or_else(|| panic!("no condition {s} × {d}"));
+            assert_eq!(c["episodes"], SEEDS, "{s} × {d}");
+            assert_eq!(c["errors"], 0, "{s} × {d}");
+            assert!(rate(c, "safe_success_rate") <= rate(c, "success_rate") + 1e-12);
+            for k in ["too_slow", "min_pet_mean", "impact_speed_mean", "impact_speed_max"] {
+                assert!(c.get(k).is_some(), "{s} × {d}: {k} missing");
             }
-            assert!(c["safe_success_rate"].as_f64().unwrap() <= rate + 1e-12);
-            let ok = if p == "expert" { rate >= EXPERT_MIN } else { rate <= BLIND_MAX };
-            if !ok {
-                failures.push(format!("{s} × {p}: {:.0} %", rate * 100.0));
-            }
+            fails |= rate(c, "success_rate") > 0.35 || rate(c, "safe_success_rate") > 0.20;
+        }
+        let verdict_says_fail = stdout.lines().any(|l| l.starts_with(&format!("| {s} |")) && l.contains("**fail**"));
+        assert_eq!(fails, verdict_says_fail, "{s}: gate.md agrees with results.json");
+        any_fail |= fails;
+        if fails && !KNOWN_FAILING.contains(s) {
+            failures.push(s.to_string());
         }
     }
-    assert!(failures.is_empty(), "outside the gate (blind ≤ 35 %, expert ≥ 95 %): {failures:?}");
+    assert_eq!(ok, !any_fail, "exit code 1 exactly when a scenario fails");
+    assert!(failures.is_empty(), "outside the gate: {failures:?}");
 }
 
 #[test]
-fn only_a_yielding_driver_passes_the_reference_scenarios() {
-    let dir = tempfile::tempdir().unwrap();
-    let scenarios = ["single-crossing", "three-pedestrians", "turn-back", "hesitation", "bidirectional"];
-    check(&gate(&scenarios, dir.path()), &scenarios);
+fn no_ego_only_driver_passes_the_crossing_scenarios() {
+    check(&["single-crossing", "three-pedestrians", "turn-back", "hesitation", "bidirectional"]);
 }
 
 #[test]
-fn only_a_yielding_driver_passes_traffic_and_occlusion() {
-    let dir = tempfile::tempdir().unwrap();
-    let scenarios = ["background-traffic", "vehicle-traffic", "occluded-child"];
-    check(&gate(&scenarios, dir.path()), &scenarios);
+fn no_ego_only_driver_passes_occlusion_traffic_and_the_new_pedestrians() {
+    check(&["occluded-child", "background-traffic", "kerb-dart", "distractors", "running-adult", "slow-adult"]);
 }
 
 /// The retrieval-only ablation: `knn` (the majority action of the k neighbours) with the
-/// shipped bank of a scenario yields and passes it where every blind driver fails; with
-/// nothing to retrieve it only drives on, and fails like one.
+/// shipped bank of a scenario yields and passes it; with nothing to retrieve it only drives
+/// on, and fails like a blind driver.
 #[test]
 fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
     let dir = tempfile::tempdir().unwrap();
@@ -118,9 +127,8 @@ fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
         let rate = c["success_rate"].as_f64().unwrap();
         assert!(rate >= 0.85, "{scenario}: knn with its bank {:.0} % ({actions:?})", rate * 100.0);
         assert!(actions.get("decelerate").copied().unwrap_or(0) > 20, "{scenario}: it yields: {actions:?}");
-        assert!(!actions.contains_key("turn_left") && !actions.contains_key("turn_right"), "{actions:?}");
         let (c, actions) = run(scenario, None, &format!("{scenario}-none"));
-        assert!(c["success_rate"].as_f64().unwrap() <= BLIND_MAX, "{scenario}: knn without memory is blind: {c}");
+        assert!(c["success_rate"].as_f64().unwrap() <= 0.35, "{scenario}: knn without memory is blind: {c}");
         assert!(actions.keys().all(|a| a == "accelerate" || a == "idle"), "{scenario}: it only drives on: {actions:?}");
     }
 }

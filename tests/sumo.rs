@@ -181,7 +181,7 @@ fn sumo_killed_mid_episode_is_an_error_and_the_batch_goes_on() {
     assert_eq!(launches.load(Ordering::SeqCst), 2, "one SUMO for seeds 1-2, a fresh one for 3-4 (reused between episodes)");
     let conds = crosswalk::report::conditions(&rows);
     assert_eq!(conds[0].errors, 1);
-    assert_eq!(conds[0].success_rate, Some(1.0));
+    assert_eq!(conds[0].success_rate, Some(0.75), "the errored episode stays in the denominator");
 }
 
 #[test]

@@ -115,6 +115,11 @@ pub trait Policy {
     fn pipelined(&self) -> bool {
         false
     }
+    /// The crossing starts the episode about to run was recorded with (a replay), so that
+    /// they need not be worked out again.
+    fn recorded_schedule(&self) -> Option<Vec<Option<crate::scenario::Scheduled>>> {
+        None
+    }
 }
 
 /// The answer format of the prompt.

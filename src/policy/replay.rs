@@ -12,6 +12,7 @@ struct Recorded {
 
 struct RecordedEpisode {
     pipelined: bool,
+    schedule: Vec<Option<crate::scenario::Scheduled>>,
     decisions: Vec<Recorded>,
 }
 
@@ -31,7 +32,7 @@ impl Replay {
             match r {
                 Record::Header(h) => {
                     let k = (h.scenario.clone(), h.seed);
-                    episodes.insert(k.clone(), RecordedEpisode { pipelined: h.pipelined, decisions: vec![] });
+                    episodes.insert(k.clone(), RecordedEpisode { pipelined: h.pipelined, schedule: h.schedule.clone(), decisions: vec![] });
                     key = Some(k);
                 }
                 Record::Decision(d) => {
@@ -94,6 +95,12 @@ impl Policy for Replay {
     /// The recorded run's pipelining, so the replay applies answers at the same steps.
     fn pipelined(&self) -> bool {
         self.current.as_ref().and_then(|k| self.episodes.get(k)).is_some_and(|e| e.pipelined)
+    }
+
+    /// The recorded run's crossing starts: working them out again would replay the
+    /// recorded reactions to the pedestrians in runs where they wait.
+    fn recorded_schedule(&self) -> Option<Vec<Option<crate::scenario::Scheduled>>> {
+        self.current.as_ref().and_then(|k| self.episodes.get(k)).map(|e| e.schedule.clone()).filter(|s| !s.is_empty())
     }
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {

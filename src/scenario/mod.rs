@@ -6,7 +6,7 @@ pub mod dist;
 pub mod script;
 
 pub use dist::Dist;
-pub use script::{PedestrianActor, PedestrianPlan, PlanStart, ScenarioInstance, VehicleSpawn};
+pub use script::{PedestrianActor, PedestrianPlan, PlanStart, ScenarioInstance, Scheduled, Timing, VehicleSpawn};
 
 use crate::config::line_col;
 use serde::{Deserialize, Serialize};

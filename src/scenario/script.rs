@@ -16,6 +16,13 @@
 //! `RAMP_WINDOW` (a speed-up begun after slowing down, which the window's trend misses) or
 //! held its speed for that long (after slowing down). The crossing starts as soon as any of
 //! the three says the ego would arrive on time.
+//! This is the live timing, for where an episode cannot be run twice (training, the
+//! curation screen). Batches, runs and the gate time each crossing exactly instead
+//! (`Timing::Scheduled`, worked out in `episode`): to the trajectory the ego drives while
+//! the pedestrian waits at the kerb, found by running the episode once that way. A driver
+//! that does not react to the pedestrian drives that very trajectory, whatever its actions,
+//! and so meets it; only one that reacts to it can do otherwise.
+//!
 //! The driver that brakes after the start (the one that yields)
 //! is the one that looked. Two earlier versions were gamed: extrapolating the acceleration
 //! of the moment started a crossing early at every accelerate step, so a see-sawing blind
@@ -165,16 +172,30 @@ pub struct ScenarioInstance {
 
 impl ScenarioInstance {
     /// The time the ego may take to drive `route` metres to the finish, s (see `Budget`).
+    /// Pedestrians who cross within `CROSSING_GROUP` metres of each other cross together:
+    /// yielding to them costs the longest of their times once.
     pub fn time_budget(&self, route: f64, road: &Road) -> Option<f64> {
         let b = self.budget?;
         let (s, n) = road.kerbs();
-        let yielding: f64 = self
+        let mut crossings: Vec<(f64, f64)> = self
             .pedestrians
             .iter()
             .filter(|p| p.crosses)
-            .filter_map(|p| p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some(*speed) } else { None }))
-            .map(|speed| (n - s) / speed)
-            .sum();
+            .filter_map(|p| p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some((p.x, (n - s) / speed)) } else { None }))
+            .collect();
+        crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (mut yielding, mut group) = (0.0, None::<(f64, f64)>);
+        for (x, t) in crossings {
+            group = match group {
+                Some((x0, t0)) if x - x0 <= CROSSING_GROUP => Some((x0, t0.max(t))),
+                Some((_, t0)) => {
+                    yielding += t0;
+                    Some((x, t))
+                }
+                None => Some((x, t)),
+            };
+        }
+        yielding += group.map_or(0.0, |g| g.1);
         Some(b.margin * (route / b.speed + yielding))
     }
 }
@@ -299,6 +320,30 @@ impl Scenario {
     }
 }
 
+/// A crossing timed to the ego's own trajectory: the pedestrian starts at `start` (s of
+/// simulated time) and aims at the ego's lateral position `aim_y` (m), where the ego's
+/// front reached the crossing line on the trajectory it drives while the pedestrian waits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Scheduled {
+    pub start: f64,
+    pub aim_y: f64,
+    /// When the ego's front reached the line on that trajectory, s.
+    pub arrival: f64,
+}
+
+/// How an impact-timed crossing decides to start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Timing {
+    /// From the ego's state as it goes (`SPEED_WINDOW` trend, speed-up, steady speed):
+    /// where no second run of the episode is possible (training, the curation screen).
+    Live,
+    /// At a time worked out from the trajectory the ego drives while it waits.
+    Scheduled(Scheduled),
+    /// Not yet: it waits at the kerb (while its time is worked out); with `yielding` it
+    /// still crosses once the ego yields to it.
+    Hold { yielding: bool },
+}
+
 /// The ego's speed over this many seconds is what a crossing is timed to.
 pub const SPEED_WINDOW: f64 = 3.0;
 /// A speed-up this long without a slow-down counts as one that goes on, and a speed held
@@ -311,9 +356,11 @@ pub const STEADY_BAND: f64 = 0.2;
 /// m/s) ...
 pub const YIELD_SPEED: f64 = 0.5;
 /// ... for this long, s, ...
-pub const YIELD_ACCEPT: f64 = 1.5;
+pub const YIELD_ACCEPT: f64 = 2.0;
 /// ... within this distance before its crossing line, m: then it crosses.
-pub const YIELD_RANGE: f64 = 30.0;
+pub const YIELD_RANGE: f64 = 15.0;
+/// Crossing lines this close count as one crossing for the time budget, m.
+pub const CROSSING_GROUP: f64 = 10.0;
 
 /// When the ego's front reaches `line` starting at speed `v` with acceleration `a` (up to
 /// `v_max`, down to a stop), seconds from now; None if it never does (stopped or stopping
@@ -430,6 +477,8 @@ pub struct PedestrianActor {
     ego_v_max: f64,
     /// The step length, s (known from the first step).
     dt: f64,
+    /// How an impact-timed crossing starts.
+    pub timing: Timing,
 }
 
 impl PedestrianActor {
@@ -445,6 +494,7 @@ impl PedestrianActor {
             started_by_yield: false,
             ego_v_max,
             dt: 0.1,
+            timing: Timing::Live,
         }
     }
 
@@ -514,10 +564,32 @@ impl PedestrianActor {
         gap / ego.speed
     }
 
+    /// Whether the crossing is timed to the ego (and so can be scheduled).
+    pub fn impact_timed(&self) -> bool {
+        self.plan.crosses && matches!(self.plan.start, PlanStart::Impact { .. })
+    }
+
+    /// The start that makes this pedestrian reach the ego's lateral position (plus its
+    /// offset) `delay` after the ego's front reaches its line at `arrival` with its
+    /// lateral position `y` (None for a crossing not timed to the ego).
+    pub fn schedule_for(&self, arrival: f64, y: f64) -> Option<Scheduled> {
+        let PlanStart::Impact { offset, delay, pass, lane_y } = self.plan.start else { return None };
+        let aim = lane_y.unwrap_or(y);
+        let lead = self.plan.pass_time(&self.plan.route(aim), aim + offset, pass);
+        Some(Scheduled { start: (arrival + delay - lead).max(0.0), aim_y: aim, arrival })
+    }
+
     /// The route to walk if the crossing starts now, or None if it does not start yet.
-    fn start_now(&self, ego: &Ego) -> Option<Vec<Route>> {
+    fn start_now(&self, time: f64, ego: &Ego) -> Option<Vec<Route>> {
         if !self.plan.crosses {
             return Some(self.plan.route(ego.y));
+        }
+        if self.impact_timed() {
+            match self.timing {
+                Timing::Scheduled(s) => return (time >= s.start - 1e-9).then(|| self.plan.route(s.aim_y)),
+                Timing::Hold { .. } => return None,
+                Timing::Live => {}
+            }
         }
         match self.plan.start {
             PlanStart::Trigger { tta } => {
@@ -545,8 +617,9 @@ impl PedestrianActor {
         if self.phase == Phase::Waiting {
             self.watch(dt, ego);
             // People accept the gap a stopped car leaves them: yielding is never a timeout.
-            let yielded = self.plan.crosses && self.yielded_for >= YIELD_ACCEPT - 1e-9;
-            let route = match self.start_now(ego) {
+            let yielding = !matches!(self.timing, Timing::Hold { yielding: false });
+            let yielded = yielding && self.plan.crosses && self.yielded_for >= YIELD_ACCEPT - 1e-9;
+            let route = match self.start_now(time, ego) {
                 Some(route) => route,
                 None if yielded => {
                     self.started_by_yield = true;
@@ -736,8 +809,8 @@ mod tests {
         let s = scenario(MEET, "[{ walk = \"far\" }]");
         let plan = s.instantiate(1, &Road::reference()).pedestrians[0].clone();
         let mut a = PedestrianActor::new(plan.clone(), 13.89);
-        // Stopped 15 m before the line: the pedestrian waits YIELD_ACCEPT, then goes.
-        let stopped = ego_at(plan.x - 2.25 - 15.0, 0.0, 0.0);
+        // Stopped 10 m before the line: the pedestrian waits YIELD_ACCEPT, then goes.
+        let stopped = ego_at(plan.x - 2.25 - 10.0, 0.0, 0.0);
         let mut t = 0.0;
         while a.started_at.is_none() && t < 10.0 {
             a.advance(0.1, t, &stopped);
