@@ -289,9 +289,9 @@ impl Episode<'_> {
     }
 }
 
-/// Answers a first pass gave, served again to the next pass as long as its prompts are the
-/// same: the passes that time the crossings and the episode itself ask a model once for
-/// the decisions they share.
+/// Answers a first pass gave, served again to the next pass as long as its prompts and
+/// observations are the same: the passes that time the crossings and the episode itself
+/// ask a model once for the decisions they share.
 #[derive(Default)]
 struct Memo {
     answers: Vec<(u32, String, Proposal)>,
@@ -299,8 +299,10 @@ struct Memo {
     serving: bool,
 }
 
-fn prompt_key(asked_prompt: &crate::prompt::Prompt) -> String {
-    serde_json::to_string(asked_prompt).unwrap_or_default()
+/// What a policy answers from: the prompt and the observation (a rule reads the latter;
+/// a chat layout's prompt need not name every pedestrian).
+fn decision_key(prompt: &crate::prompt::Prompt, obs: &Observation) -> String {
+    serde_json::to_string(&(prompt, obs)).unwrap_or_default()
 }
 
 struct Memoised<'p> {
@@ -317,7 +319,7 @@ impl Policy for Memoised<'_> {
     }
     fn request(&mut self, input: &crate::policy::DecisionInput) -> Result<Pending, PolicyError> {
         if self.memo.serving {
-            let key = prompt_key(input.prompt);
+            let key = decision_key(input.prompt, input.obs);
             match self.memo.answers.iter().find(|(i, _, _)| *i == input.index) {
                 Some((_, k, p)) if *k == key => return Ok(Pending::Ready(p.clone())),
                 _ => self.memo.serving = false,
@@ -351,7 +353,7 @@ fn drive(
     let mut requests = 0u32;
     let keep = |memo: &mut Option<&mut Memo>, d: &Answered| {
         if let Some(m) = memo.as_deref_mut() {
-            m.answers.push((d.index, prompt_key(&d.prompt), d.proposal.clone()));
+            m.answers.push((d.index, decision_key(&d.prompt, &d.obs), d.proposal.clone()));
         }
     };
     loop {

@@ -60,7 +60,7 @@ impl Default for Expert {
             kerb_speed: 6.0,
             kerb_hold: 30.0,
             kerb_decel: 1.5,
-            occluded_speed: 4.0,
+            occluded_speed: 3.5,
             occluded_decel: 1.5,
             occluder_reach: 3.0,
             follow_gap: 3.0,
