@@ -417,7 +417,8 @@ fn schedule_crossings(
         policy.begin_episode(&ctx.scenario.name, seed)?;
         ep.start(sim)?;
         let line = ep.actors[i].plan.x;
-        let ended = drive(ctx, &mut ep, sim, policy, &mut crate::session::NullRecorder, &mut PolicyStats::default(), Some(memo), Some(line))?;
+        let ended =
+            drive(ctx, &mut ep, sim, policy, &mut crate::session::NullRecorder, &mut PolicyStats::default(), Some(memo), Some(line))?;
         schedule[i] = if ended.is_none() { ep.actors[i].schedule_for(ep.time, ep.planner.ego.y) } else { None };
         pending.retain(|&j| j != i);
     }

@@ -110,7 +110,18 @@ impl LateralTrack {
     /// passage over its line: 0 when they overlap.
     fn pet(&self) -> Option<f64> {
         let (a, b) = self.ego_on_line?;
-        self.in_path.iter().map(|&t| if t < a { a - t } else if t > b { t - b } else { 0.0 }).reduce(f64::min)
+        self.in_path
+            .iter()
+            .map(|&t| {
+                if t < a {
+                    a - t
+                } else if t > b {
+                    t - b
+                } else {
+                    0.0
+                }
+            })
+            .reduce(f64::min)
     }
 }
 

@@ -92,6 +92,35 @@ fn blind_drivers_run_and_a_wrong_action_is_named() {
     assert!(err.contains("unknown action `fly`") && err.contains("turn_left"), "{err}");
 }
 
+/// Ego-only drivers run through `batch` beside each other, and the session records their
+/// plan; a malformed spec and a gate driver that is not ego-only are bad input.
+#[test]
+fn ego_only_drivers_run_and_bad_specs_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out", "res"], dir.path());
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}{err}");
+    assert!(out.contains("| single-crossing | plan:444/340 | 2 |") && out.contains("| hold:6 |") && out.contains("| random:3 |"), "{out}");
+    let session = std::fs::read_to_string(dir.path().join("res/sessions/single-crossing__plan_444_340__seed1.jsonl")).unwrap();
+    let actions: Vec<String> = session
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|r| r["type"] == "decision")
+        .map(|d| d["action"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(&actions[..6], ["decelerate", "decelerate", "decelerate", "accelerate", "decelerate", "idle"], "the plan, by decision");
+    for (spec, needle) in [("plan:449", "`9` is not an action"), ("hold:-1", "not a speed"), ("random:x", "not a seed")] {
+        let o = run(&["run", "--policy", spec], dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{spec}: {err}");
+        assert!(err.contains(spec) && err.contains(needle), "{err}");
+    }
+    let o = run(&["gate", "--drivers", "expert", "--seeds", "2"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`expert` is not an ego-only driver"), "{err}");
+}
+
 fn session_in(dir: &Path) -> PathBuf {
     std::fs::read_dir(dir)
         .unwrap()

@@ -274,7 +274,13 @@ x = 80
     assert!(ids.contains(&"parked0") && ids.contains(&"parked1") && ids.contains(&"veh0"), "{ids:?}");
     for p in &instance.parked {
         let (_, (x, y), speed) = vehicles.iter().find(|v| v.0 == p.id).unwrap();
-        assert!((x - p.x).abs() < 0.05 && (y - p.y).abs() < 0.05, "{}: SUMO has it at ({x}, {y}), the scenario at ({}, {})", p.id, p.x, p.y);
+        assert!(
+            (x - p.x).abs() < 0.05 && (y - p.y).abs() < 0.05,
+            "{}: SUMO has it at ({x}, {y}), the scenario at ({}, {})",
+            p.id,
+            p.x,
+            p.y
+        );
         assert_eq!(*speed, 0.0, "{} stands", p.id);
     }
     // The car in lane 1 departed at 40 m at 8 m/s; after 20 s it would be at 200 m, but

@@ -80,7 +80,14 @@ pub fn exec(a: &GateArgs) -> Result<()> {
     }
     let screen = (a.screen > 0 && a.screen < seeds.len()).then(|| &seeds[..a.screen]);
     let prompts = setup.prompts()?;
-    let spec = GateSpec { scenarios: &scenarios, drivers: &drivers, seeds: &seeds, screen_seeds: screen, finalists: a.finalists, concurrency: a.concurrency };
+    let spec = GateSpec {
+        scenarios: &scenarios,
+        drivers: &drivers,
+        seeds: &seeds,
+        screen_seeds: screen,
+        finalists: a.finalists,
+        concurrency: a.concurrency,
+    };
     eprintln!(
         "gate: {} ego-only drivers and the expert on {} scenario(s), {} seeds{}",
         drivers.len(),

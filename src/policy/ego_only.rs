@@ -79,7 +79,9 @@ fn digits(s: &str, spec: &str) -> Result<Vec<Action>, PolicyError> {
         .map(|c| {
             c.to_digit(10).and_then(|d| Action::from_index(d as u8)).ok_or_else(|| PolicyError::BadEgoOnly {
                 spec: spec.into(),
-                message: format!("`{c}` is not an action; use the digits 0-4 (0 idle, 1 turn left, 2 turn right, 3 accelerate, 4 decelerate)"),
+                message: format!(
+                    "`{c}` is not an action; use the digits 0-4 (0 idle, 1 turn left, 2 turn right, 3 accelerate, 4 decelerate)"
+                ),
             })
         })
         .collect()
@@ -106,7 +108,10 @@ impl Plan {
         Some((|| {
             let plan = Plan { prefix: digits(prefix, spec)?, cycle: digits(cycle, spec)? };
             if plan.cycle.is_empty() {
-                return Err(PolicyError::BadEgoOnly { spec: spec.into(), message: "the cycle (after `/`) needs at least one action".into() });
+                return Err(PolicyError::BadEgoOnly {
+                    spec: spec.into(),
+                    message: "the cycle (after `/`) needs at least one action".into(),
+                });
             }
             Ok(plan)
         })())
@@ -316,7 +321,9 @@ mod tests {
 
     #[test]
     fn bad_specs_say_what_is_wrong() {
-        for (spec, needle) in [("plan:44/", "at least one"), ("plan:7", "`7` is not an action"), ("hold:fast", "not a speed"), ("random:x", "not a seed")] {
+        for (spec, needle) in
+            [("plan:44/", "at least one"), ("plan:7", "`7` is not an action"), ("hold:fast", "not a speed"), ("random:x", "not a seed")]
+        {
             let e = parse(spec).unwrap().err().unwrap().to_string();
             assert!(e.contains(spec) && e.contains(needle), "{spec}: {e}");
         }

@@ -486,7 +486,11 @@ impl Scenario {
                 Some((_, toml::Value::Integer(n))) if (0..=16).contains(n) => ParkedLane::Index(*n as i32),
                 Some((_, toml::Value::String(w))) if w == "outer" => ParkedLane::Outer,
                 Some((l, other)) => {
-                    return Err(c.err(l.span(), &f("lane"), format!("{other} is not a lane index or \"outer\" (either outer lane, drawn per seed)")))
+                    return Err(c.err(
+                        l.span(),
+                        &f("lane"),
+                        format!("{other} is not a lane index or \"outer\" (either outer lane, drawn per seed)"),
+                    ))
                 }
             };
             let chance = match &v.chance {

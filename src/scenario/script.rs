@@ -181,7 +181,9 @@ impl ScenarioInstance {
             .pedestrians
             .iter()
             .filter(|p| p.crosses)
-            .filter_map(|p| p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some((p.x, (n - s) / speed)) } else { None }))
+            .filter_map(|p| {
+                p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some((p.x, (n - s) / speed)) } else { None })
+            })
             .collect();
         crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (mut yielding, mut group) = (0.0, None::<(f64, f64)>);
@@ -300,20 +302,26 @@ impl Scenario {
                 ParkedSide::Pedestrian => first_south,
             };
             let lane = match v.lane {
-                ParkedLane::Kerb => if south { outer_s } else { outer_n },
+                ParkedLane::Kerb => {
+                    if south {
+                        outer_s
+                    } else {
+                        outer_n
+                    }
+                }
                 ParkedLane::Index(l) => l,
-                ParkedLane::Outer => if outer_south { outer_s } else { outer_n },
+                ParkedLane::Outer => {
+                    if outer_south {
+                        outer_s
+                    } else {
+                        outer_n
+                    }
+                }
             };
             let Some(lane) = road.lane(lane) else { continue };
             let line = v.pedestrian.and_then(|n| pedestrians.get(n)).map_or(anchor_x, |p: &PedestrianPlan| p.x);
             if here {
-                parked.push(Parked {
-                    id: format!("parked{i}"),
-                    x: line + x_offset,
-                    y: lane.y_center,
-                    length: v.length,
-                    width: v.width,
-                });
+                parked.push(Parked { id: format!("parked{i}"), x: line + x_offset, y: lane.y_center, length: v.length, width: v.width });
             }
         }
         ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked, budget: Some(self.budget) }
