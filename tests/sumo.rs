@@ -270,10 +270,11 @@ x = 80
         ep.advance(&mut sim).unwrap();
     }
     let vehicles = sim.sumo_vehicles().unwrap();
-    let ids: Vec<&str> = vehicles.iter().map(|v| v.0.as_str()).collect();
+    let ids: Vec<&str> = vehicles.iter().map(|v| v.id.as_str()).collect();
     assert!(ids.contains(&"parked0") && ids.contains(&"parked1") && ids.contains(&"veh0"), "{ids:?}");
     for p in &instance.parked {
-        let (_, (x, y), speed) = vehicles.iter().find(|v| v.0 == p.id).unwrap();
+        let v = vehicles.iter().find(|v| v.id == p.id).unwrap();
+        let (x, y) = (v.x, v.y);
         assert!(
             (x - p.x).abs() < 0.05 && (y - p.y).abs() < 0.05,
             "{}: SUMO has it at ({x}, {y}), the scenario at ({}, {})",
@@ -281,13 +282,19 @@ x = 80
             p.x,
             p.y
         );
-        assert_eq!(*speed, 0.0, "{} stands", p.id);
+        assert_eq!(v.speed, 0.0, "{} stands", p.id);
     }
     // The car in lane 1 departed at 40 m at 8 m/s; after 20 s it would be at 200 m, but
     // parked1 stands in its lane at 100 m: it waits behind it.
-    let (_, (x, y), _) = vehicles.iter().find(|v| v.0 == "veh0").unwrap();
+    let veh0 = vehicles.iter().find(|v| v.id == "veh0").unwrap();
     let p1 = &instance.parked[1];
-    assert!(*x < p1.x - p1.length / 2.0 && (*y - p1.y).abs() < 0.5, "veh0 at ({x}, {y}) did not stop behind parked1 at {}", p1.x);
+    assert!(
+        veh0.x < p1.x - p1.length / 2.0 && (veh0.y - p1.y).abs() < 0.5,
+        "veh0 at ({}, {}) did not stop behind parked1 at {}",
+        veh0.x,
+        veh0.y,
+        p1.x
+    );
     // They are not reported as traffic (they are the scenario's parked vehicles).
     assert!(ep.vehicles.iter().all(|v| !v.id.starts_with("parked")), "{:?}", ep.vehicles);
     // Driving on in lane 2 meets parked0.

@@ -12,7 +12,7 @@ use crate::world::{Ego, Pedestrian, Road, Vehicle};
 /// parked, not as traffic.
 pub const PARKED_PREFIX: &str = "parked";
 
-pub use sumo::{Placement, SumoSim};
+pub use sumo::{Placement, SumoSim, SumoVehicle};
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {

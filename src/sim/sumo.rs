@@ -55,6 +55,15 @@ pub struct SumoSim {
     paced: Option<(Instant, f64)>,
 }
 
+/// A vehicle as SUMO's own getters report it: footprint centre, m, and speed, m/s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SumoVehicle {
+    pub id: String,
+    pub x: f64,
+    pub y: f64,
+    pub speed: f64,
+}
+
 fn sumo_angle(heading: f64) -> f64 {
     // SUMO: degrees, 0 = north, clockwise; ours: radians, 0 = east, counter-clockwise.
     (90.0 - heading.to_degrees()).rem_euclid(360.0)
@@ -292,7 +301,7 @@ impl SumoSim {
     /// Every vehicle SUMO itself holds now, with its footprint centre and speed, asked
     /// through TraCI's own getters (not the step's subscriptions): what sumo-gui draws and
     /// SUMO's traffic reacts to.
-    pub fn sumo_vehicles(&mut self) -> Result<Vec<(String, (f64, f64), f64)>, SimError> {
+    pub fn sumo_vehicles(&mut self) -> Result<Vec<SumoVehicle>, SimError> {
         let ctx = "vehicle list query";
         let p = Self::protocol(ctx);
         self.msg.reset();
@@ -328,7 +337,7 @@ impl SumoSim {
                 return Err(SimError::Protocol { context: ctx.into(), message: format!("unexpected vehicle values {values:?}") });
             };
             let h = heading_from_sumo(*angle);
-            out.push((id, (x - h.cos() * length / 2.0, y - h.sin() * length / 2.0), *speed));
+            out.push(SumoVehicle { id, x: x - h.cos() * length / 2.0, y: y - h.sin() * length / 2.0, speed: *speed });
         }
         Ok(out)
     }
