@@ -133,6 +133,13 @@ impl Expert {
             .max_by(|a, b| a.needed.total_cmp(&b.needed))
     }
 
+    /// A crossing pedestrian ahead walks toward the ego's path: not the moment to speed up
+    /// (the prediction that it will pass first assumes the ego gets faster, and the
+    /// pedestrian may be timed to exactly that).
+    fn approaching(&self, obs: &Observation) -> bool {
+        obs.pedestrians.iter().any(|p| p.crossing && p.dx > -0.25 && p.dx < 30.0 && p.dy * p.vy < 0.0)
+    }
+
     /// The speed to keep for pedestrians standing on a sidewalk ahead, with the nearest one.
     fn kerb_cap<'a>(&self, obs: &'a Observation) -> Option<(f64, &'a PedestrianView)> {
         obs.pedestrians
@@ -236,7 +243,11 @@ impl Expert {
                         _ => "I am faster than is safe here; I slow down.".into(),
                     };
                     (Action::Decelerate, why)
-                } else if v < target - 0.2 && v + self.speed_step <= target + 0.5 && follow.is_none_or(|(c, _)| v < c - 0.5) {
+                } else if v < target - 0.2
+                    && v + self.speed_step <= target + 0.5
+                    && follow.is_none_or(|(c, _)| v < c - 0.5)
+                    && !self.approaching(obs)
+                {
                     (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
                 } else if let Some((_, pv)) = occluder.filter(|(c, _)| *c <= target + 1e-9) {
                     (Action::Idle, format!("{} is parked ahead and hides the kerb; I hold this low speed past it.", pv.id))

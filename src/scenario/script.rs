@@ -172,32 +172,18 @@ pub struct ScenarioInstance {
 
 impl ScenarioInstance {
     /// The time the ego may take to drive `route` metres to the finish, s (see `Budget`).
-    /// Pedestrians who cross within `CROSSING_GROUP` metres of each other cross together:
-    /// yielding to them costs the longest of their times once.
+    /// Each crossing counts on its own: a crossing is timed to the ego's trajectory after
+    /// it has yielded to the crossings before it, so they come one after the other.
     pub fn time_budget(&self, route: f64, road: &Road) -> Option<f64> {
         let b = self.budget?;
         let (s, n) = road.kerbs();
-        let mut crossings: Vec<(f64, f64)> = self
+        let yielding: f64 = self
             .pedestrians
             .iter()
             .filter(|p| p.crosses)
-            .filter_map(|p| {
-                p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some((p.x, (n - s) / speed)) } else { None })
-            })
-            .collect();
-        crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (mut yielding, mut group) = (0.0, None::<(f64, f64)>);
-        for (x, t) in crossings {
-            group = match group {
-                Some((x0, t0)) if x - x0 <= CROSSING_GROUP => Some((x0, t0.max(t))),
-                Some((_, t0)) => {
-                    yielding += t0;
-                    Some((x, t))
-                }
-                None => Some((x, t)),
-            };
-        }
-        yielding += group.map_or(0.0, |g| g.1);
+            .filter_map(|p| p.steps.iter().find_map(|st| if let Step::Walk { speed, .. } = st { Some(*speed) } else { None }))
+            .map(|speed| (n - s) / speed)
+            .sum();
         Some(b.margin * (route / b.speed + yielding))
     }
 }
@@ -367,8 +353,6 @@ pub const YIELD_SPEED: f64 = 0.5;
 pub const YIELD_ACCEPT: f64 = 2.0;
 /// ... within this distance before its crossing line, m: then it crosses.
 pub const YIELD_RANGE: f64 = 15.0;
-/// Crossing lines this close count as one crossing for the time budget, m.
-pub const CROSSING_GROUP: f64 = 10.0;
 
 /// When the ego's front reaches `line` starting at speed `v` with acceleration `a` (up to
 /// `v_max`, down to a stop), seconds from now; None if it never does (stopped or stopping
