@@ -333,8 +333,10 @@ impl Policy for Memoised<'_> {
 }
 
 /// Drive an episode from its current state: ask, apply, advance, until it ends (or, with
-/// `until`, until the ego's front reaches that x: then `Ok(None)`). Answers go to `memo`
-/// when given.
+/// `until`, until the ego's front reaches that x: then `Ok(None)`; past the decision limit,
+/// which ends an episode as truncated, the ego then holds its last action without asking
+/// the policy, since a crossing's start may come before the limit even when the ego reaches
+/// its line after it). Answers go to `memo` when given.
 #[allow(clippy::too_many_arguments)]
 fn drive(
     ctx: &RunContext,
@@ -363,10 +365,11 @@ fn drive(
             }
             return Ok(None);
         }
-        if ep.decision_due() {
-            if ctx.config.episode.max_decisions.is_some_and(|n| ep.decisions >= n) {
-                return Ok(Some(Outcome::Truncated));
-            }
+        let limited = ctx.config.episode.max_decisions.is_some_and(|n| ep.decisions >= n);
+        if ep.decision_due() && limited && until.is_none() {
+            return Ok(Some(Outcome::Truncated));
+        }
+        if ep.decision_due() && !limited {
             let now = decide.ask(policy, requests, ep.observe(), ep.unseen())?;
             requests += 1;
             let due = if pipelined { in_flight.replace(now) } else { Some(now) };

@@ -230,8 +230,11 @@ fn retrieved_examples_reach_the_model_and_the_session() {
     let decisions: Vec<_> = rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d) } else { None }).collect();
     let with = decisions.iter().filter(|d| !d.neighbours.is_empty()).count();
     assert!(with >= 4 && with < decisions.len(), "examples only once a pedestrian is in view: {with} of {}", decisions.len());
-    for (d, req) in decisions.iter().zip(server.captured()) {
-        let user = req.json()["messages"][1]["content"].as_str().unwrap().to_string();
+    // The requests include those of the run that timed the crossing (its answers are served
+    // again while the prompts match): each decision's prompt is among them.
+    let sent: Vec<String> = server.captured().iter().map(|r| r.json()["messages"][1]["content"].as_str().unwrap().to_string()).collect();
+    for d in &decisions {
+        let user = sent.iter().find(|u| **u == d.prompt.user).unwrap_or_else(|| panic!("decision {} was never sent", d.index)).clone();
         if d.neighbours.is_empty() {
             assert!(!user.contains("Past decisions"));
             continue;
