@@ -162,10 +162,12 @@ fn sumo_killed_mid_episode_is_an_error_and_the_batch_goes_on() {
         first_index: 0,
     };
     let launches = AtomicU32::new(0);
+    // Each episode loads SUMO twice: once for the run that times its crossing, once for
+    // itself; the fourth load is seed 2's episode.
     let launcher = |_worker: usize| {
         let n = launches.fetch_add(1, Ordering::SeqCst) + 1;
         let inner = SumoSim::launch(&config, &root().join("net"), false)?;
-        Ok(Box::new(KillDuring { inner, episode: 0, kill_episode: if n == 1 { 2 } else { 0 }, step: 0, kill_step: 50 })
+        Ok(Box::new(KillDuring { inner, episode: 0, kill_episode: if n == 1 { 4 } else { 0 }, step: 0, kill_step: 50 })
             as Box<dyn Simulator>)
     };
     let make_policy = |spec: &str| crosswalk::policy::from_spec(spec, None);
