@@ -294,15 +294,12 @@ impl Episode<'_> {
 /// ask a model once for the decisions they share.
 #[derive(Default)]
 struct Memo {
-    answers: Vec<(u32, String, Proposal)>,
-    /// Serving from `answers` (false once a prompt differed).
+    /// By request index: what the policy answered from — the prompt and the observation
+    /// (a rule reads the latter; a chat layout's prompt need not name every pedestrian) —
+    /// and its answer.
+    answers: Vec<(crate::prompt::Prompt, Observation, Proposal)>,
+    /// Serving from `answers` (false once a prompt or an observation differed).
     serving: bool,
-}
-
-/// What a policy answers from: the prompt and the observation (a rule reads the latter;
-/// a chat layout's prompt need not name every pedestrian).
-fn decision_key(prompt: &crate::prompt::Prompt, obs: &Observation) -> String {
-    serde_json::to_string(&(prompt, obs)).unwrap_or_default()
 }
 
 struct Memoised<'p> {
@@ -319,9 +316,8 @@ impl Policy for Memoised<'_> {
     }
     fn request(&mut self, input: &crate::policy::DecisionInput) -> Result<Pending, PolicyError> {
         if self.memo.serving {
-            let key = decision_key(input.prompt, input.obs);
-            match self.memo.answers.iter().find(|(i, _, _)| *i == input.index) {
-                Some((_, k, p)) if *k == key => return Ok(Pending::Ready(p.clone())),
+            match self.memo.answers.get(input.index as usize) {
+                Some((prompt, obs, p)) if prompt == input.prompt && obs == input.obs => return Ok(Pending::Ready(p.clone())),
                 _ => self.memo.serving = false,
             }
         }
@@ -353,9 +349,11 @@ fn drive(
     let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
     let mut in_flight: Option<Asked> = None;
     let mut requests = 0u32;
+    // Answers come back in request order, so a memo's position is the request index.
     let keep = |memo: &mut Option<&mut Memo>, d: &Answered| {
         if let Some(m) = memo.as_deref_mut() {
-            m.answers.push((d.index, decision_key(&d.prompt, &d.obs), d.proposal.clone()));
+            debug_assert_eq!(m.answers.len(), d.index as usize);
+            m.answers.push((d.prompt.clone(), d.obs.clone(), d.proposal.clone()));
         }
     };
     loop {
@@ -397,15 +395,15 @@ fn drive(
 fn schedule_crossings(
     ctx: &RunContext,
     seed: u64,
+    actors: &[PedestrianActor],
     sim: &mut dyn Simulator,
     policy: &mut dyn Policy,
     memo: &mut Memo,
 ) -> Result<Vec<Option<Scheduled>>, EpisodeError> {
     let road = sim.road().clone();
-    let probe = Episode::new(ctx.config, ctx.scenario, seed, &road);
-    let mut order: Vec<usize> = (0..probe.actors.len()).filter(|&i| probe.actors[i].impact_timed()).collect();
-    order.sort_by(|&a, &b| probe.actors[a].plan.x.total_cmp(&probe.actors[b].plan.x));
-    let mut schedule: Vec<Option<Scheduled>> = vec![None; probe.actors.len()];
+    let mut order: Vec<usize> = (0..actors.len()).filter(|&i| actors[i].impact_timed()).collect();
+    order.sort_by(|&a, &b| actors[a].plan.x.total_cmp(&actors[b].plan.x));
+    let mut schedule: Vec<Option<Scheduled>> = vec![None; actors.len()];
     let mut pending: Vec<usize> = order.clone();
     for &i in &order {
         let mut ep = Episode::new(ctx.config, ctx.scenario, seed, &road);
@@ -458,7 +456,7 @@ pub fn run_episode(
             policy.begin_episode(&ctx.scenario.name, seed)?;
             let schedule = match policy.recorded_schedule() {
                 Some(s) => s,
-                None => schedule_crossings(ctx, seed, sim, policy, &mut memo)?,
+                None => schedule_crossings(ctx, seed, &ep.actors, sim, policy, &mut memo)?,
             };
             for (a, s) in ep.actors.iter_mut().zip(schedule) {
                 if a.impact_timed() {
