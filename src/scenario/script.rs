@@ -396,14 +396,9 @@ impl PedestrianPlan {
         self.steps
             .iter()
             .map(|s| match *s {
-                Step::Walk { to: to @ (PlanTarget::Y(_) | PlanTarget::ShortOfEgo(_) | PlanTarget::PastEgo(_)), speed } => {
-                    let to_y = match to {
-                        PlanTarget::ShortOfEgo(d) => (ego_y - dir * d).clamp(lo, hi),
-                        PlanTarget::PastEgo(d) => (ego_y + dir * d).clamp(lo, hi),
-                        PlanTarget::Y(y) | PlanTarget::Along(y) => y,
-                    };
-                    Route::Walk { to_y, speed }
-                }
+                Step::Walk { to: PlanTarget::Y(to_y), speed } => Route::Walk { to_y, speed },
+                Step::Walk { to: PlanTarget::ShortOfEgo(d), speed } => Route::Walk { to_y: (ego_y - dir * d).clamp(lo, hi), speed },
+                Step::Walk { to: PlanTarget::PastEgo(d), speed } => Route::Walk { to_y: (ego_y + dir * d).clamp(lo, hi), speed },
                 Step::Walk { to: PlanTarget::Along(dx), speed } => {
                     x += dx;
                     Route::Along { to_x: x, speed }
