@@ -411,7 +411,7 @@ impl PedestrianPlan {
     /// Seconds after its start at which the route passes `y` (the first or the last pass);
     /// a route that never gets there counts its closest approach.
     fn pass_time(&self, route: &[Route], y: f64, pass: Pass) -> f64 {
-        let (mut t, mut at) = (0.0, self.start_y);
+        let (mut t, mut at, mut x) = (0.0, self.start_y, self.x);
         let mut passes = Vec::new();
         let mut closest = ((at - y).abs(), 0.0);
         for r in route {
@@ -427,7 +427,10 @@ impl PedestrianPlan {
                         closest = ((at - y).abs(), t);
                     }
                 }
-                Route::Along { to_x, speed } => t += (to_x - self.x).abs() / speed,
+                Route::Along { to_x, speed } => {
+                    t += (to_x - x).abs() / speed;
+                    x = to_x;
+                }
                 Route::Wait { duration } => t += duration,
             }
         }
