@@ -575,13 +575,23 @@ mod tests {
         let seen: Vec<&&Decision> = decisions.iter().filter(|d| !d.pedestrians.is_empty()).collect();
         assert!(!hidden.is_empty() && !seen.is_empty(), "hidden at {} and seen at {} decisions", hidden.len(), seen.len());
         for d in &hidden {
-            assert!(d.pedestrians.is_empty() && d.features.is_none(), "step {}: a hidden child leaks into the observation", d.step);
+            let key = d.features.expect("the parked cars are in the memory key");
+            assert!(
+                d.pedestrians.is_empty() && key.phase.is_none() && key.others == 0,
+                "step {}: a hidden child leaks into the observation",
+                d.step
+            );
+            assert!(key.occluder.is_some(), "step {}: {key:?}", d.step);
             assert!(!d.prompt.user.contains("ped0"), "step {}: {}", d.step, d.prompt.user);
             assert!(d.prompt.user.contains("it blocks the view behind it"), "the prompt names the parked cars: {}", d.prompt.user);
         }
         let first_seen = seen[0];
         assert!(first_seen.step > hidden[0].step, "hidden first, then seen");
-        assert!(first_seen.prompt.user.contains("ped0:") && first_seen.features.is_some(), "{}", first_seen.prompt.user);
+        assert!(
+            first_seen.prompt.user.contains("ped0:") && first_seen.features.is_some_and(|f| f.phase.is_some()),
+            "{}",
+            first_seen.prompt.user
+        );
         // Seen once it has stepped past the parked cars' road-side edge.
         assert!(first_seen.pedestrians[0].y.abs() < 3.0, "{:?}", first_seen.pedestrians[0]);
     }

@@ -248,7 +248,7 @@ mod tests {
         Ego { x, y: 0.0, heading: 0.0, speed: 10.0, accel: 0.0, length: 4.5, width: 1.8 }
     }
     fn ped(x: f64, y: f64) -> Pedestrian {
-        Pedestrian { id: "p".into(), x, y, vx: 0.0, vy: 0.0, radius: 0.25, crossing: true }
+        Pedestrian { id: "p".into(), x, y, vx: 0.0, vy: 0.0, radius: 0.25, crossing: true, from_y: None }
     }
 
     #[test]

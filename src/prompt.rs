@@ -16,7 +16,7 @@
 
 use crate::action::Action;
 use crate::error::BadInput;
-use crate::observe::{Features, Observation, TTC_CAP};
+use crate::observe::{key, Features, Lead, Observation, ParkedView, Phase, TTC_CAP};
 use minijinja::{Environment, UndefinedBehavior};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -93,8 +93,9 @@ pub enum SceneInput {
     /// the scene text stored with its entry.
     #[default]
     Observation,
-    /// The memory's feature vector (the critical pedestrian while an interaction is under
-    /// way, the ego's speed) and the speed limit, so an example and the query read alike.
+    /// The compact scene: one short line per object a driver acts on (each pedestrian
+    /// ahead, rows of parked cars, the vehicle ahead in the lane) and the speed. An example
+    /// is written the same way from its entry's key, so an example and the query read alike.
     Features,
 }
 
@@ -328,18 +329,43 @@ fn f1(v: f64) -> String {
     fixed(v, 1)
 }
 
+/// One pedestrian line of the compact scene.
 #[derive(Serialize)]
-struct FocusCtx {
+struct PedLine {
     dx: String,
     ahead: bool,
     dy: String,
     side: &'static str,
+    /// `observe::Phase` name: along, waiting, crossing, stopped, back, leaving.
+    phase: &'static str,
+    /// What it does, in words ("crossing toward my path at 1.2 m/s").
+    doing: String,
     /// Lateral speed, m/s.
     v: String,
-    /// "toward", "away from" or "still".
-    motion: &'static str,
     /// TTC in s, or empty when the paths do not meet.
     ttc: String,
+}
+
+/// Parked or stopped vehicles in a row on one side.
+#[derive(Serialize)]
+struct RowLine {
+    count: usize,
+    /// "left", "right", or empty when not known (an example's key holds no side).
+    side: &'static str,
+    /// The row's rear end ahead of the ego's front, m (when not alongside).
+    from: String,
+    alongside: bool,
+    /// Its front end ahead of the ego's front, m, or empty when not known.
+    to: String,
+    /// Between its side and the ego's, m.
+    gap: String,
+}
+
+#[derive(Serialize)]
+struct LeadLine {
+    gap: String,
+    /// "3 m/s slower", "as fast", "2 m/s faster".
+    relative: String,
 }
 
 /// Whole numbers where a decimal is not worth its tokens (a digit is a token).
@@ -347,25 +373,111 @@ fn f0(v: f64) -> String {
     fixed(v, 0)
 }
 
-/// The feature-scene context: the critical pedestrian (if any), the ego's speed, the limit.
-fn features_ctx(features: Option<&Features>, speed: f64, limit: f64) -> minijinja::Value {
-    let ped = features.map(|f| FocusCtx {
-        dx: f0(f.dx.abs()),
-        ahead: f.dx >= 0.0,
-        dy: f0(f.dy.abs()),
-        side: if f.dy >= 0.0 { "left" } else { "right" },
-        v: f1(f.v_ped.abs()),
-        motion: if f.v_ped > 0.05 {
-            "toward"
-        } else if f.v_ped < -0.05 {
-            "away from"
-        } else {
-            "still"
-        },
-        ttc: if f.ttc < TTC_CAP { f1(f.ttc) } else { String::new() },
+fn ped_line(dx: f64, dy: f64, toward: f64, ttc: f64, phase: Phase) -> PedLine {
+    let v = f1(toward.abs());
+    let doing = match phase {
+        Phase::Along => "walking along the sidewalk".to_string(),
+        Phase::Waiting => "waiting at the kerb".to_string(),
+        Phase::Crossing => format!("crossing toward my path at {v} m/s"),
+        Phase::Stopped => "standing in the road".to_string(),
+        Phase::Back => format!("walking back to the kerb at {v} m/s"),
+        Phase::Leaving => format!("walking away from my path at {v} m/s"),
+    };
+    PedLine {
+        dx: f0(dx.abs()),
+        ahead: dx >= 0.0,
+        dy: f0(dy.abs()),
+        side: if dy >= 0.0 { "left" } else { "right" },
+        phase: phase.name(),
+        doing,
+        v,
+        ttc: if ttc < TTC_CAP { f1(ttc) } else { String::new() },
+    }
+}
+
+fn lead_line(l: &Lead) -> LeadLine {
+    let d = f0(l.closing.abs());
+    let relative = if d == "0" {
+        "as fast".to_string()
+    } else if l.closing > 0.0 {
+        format!("{d} m/s slower")
+    } else {
+        format!("{d} m/s faster")
+    };
+    LeadLine { gap: f0(l.gap.max(0.0)), relative }
+}
+
+/// The compact scene's context.
+fn compact_ctx(peds: Vec<PedLine>, more: u32, parked: Vec<RowLine>, lead: Option<LeadLine>, speed: f64, limit: f64) -> minijinja::Value {
+    let clear = peds.is_empty() && parked.is_empty() && lead.is_none() && more == 0;
+    minijinja::context! { peds => peds, more => more, parked => parked, lead => lead, clear => clear, speed => f0(speed), limit => f1(limit) }
+}
+
+/// The compact scene of a memory key (an example's, or a default example's speed alone).
+fn key_ctx(features: Option<&Features>, speed: f64, limit: f64) -> minijinja::Value {
+    let Some(f) = features else { return compact_ctx(vec![], 0, vec![], None, speed, limit) };
+    let first = f.phase.map(|ph| ped_line(f.dx, f.dy, f.v_ped, f.ttc, ph));
+    let second = f.second.map(|p| ped_line(p.dx, p.dy, p.v_ped, TTC_CAP, p.phase));
+    let peds = first.into_iter().chain(second).collect();
+    let parked = f
+        .occluder
+        .map(|o| RowLine { count: 1, side: "", from: f0(o.ahead.max(0.0)), alongside: o.ahead < 0.0, to: String::new(), gap: f0(o.gap) })
+        .into_iter()
+        .collect();
+    compact_ctx(peds, f.others, parked, f.lead.as_ref().map(lead_line), f.v_ego, limit)
+}
+
+/// Consecutive vehicles of a row on one side stand less than this apart, m.
+const ROW_GAP: f64 = 10.0;
+
+/// The compact scene of an observation: every pedestrian ahead (the critical one first),
+/// the rows of sight-blocking vehicles not yet passed, the lead vehicle in the lane.
+pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
+    let ego = &obs.ego;
+    let mut order: Vec<usize> = (0..obs.pedestrians.len()).filter(|&i| key::ahead(&obs.pedestrians[i], ego)).collect();
+    order.sort_by(|&a, &b| {
+        (Some(b) == obs.critical).cmp(&(Some(a) == obs.critical)).then(obs.pedestrians[a].dx.total_cmp(&obs.pedestrians[b].dx))
     });
-    let speed = features.map_or(speed, |f| f.v_ego);
-    minijinja::context! { ped => ped, speed => f0(speed), limit => f1(limit) }
+    let peds = order
+        .into_iter()
+        .map(|i| {
+            let p = &obs.pedestrians[i];
+            ped_line(p.dx, p.dy, key::toward_path(p), p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP), Phase::of(p, ego))
+        })
+        .collect();
+    let mut parked = Vec::new();
+    for left in [false, true] {
+        let mut side: Vec<&ParkedView> = obs
+            .parked
+            .iter()
+            .filter(|v| (v.dy >= 0.0) == left && v.dx < key::OCCLUDER_AHEAD && v.dx + v.length > -ego.length)
+            .filter(|v| v.dy.abs() - (v.width + ego.width) / 2.0 < key::OCCLUDER_GAP)
+            .collect();
+        side.sort_by(|a, b| a.dx.total_cmp(&b.dx));
+        let mut rows: Vec<Vec<&ParkedView>> = Vec::new();
+        for v in side {
+            match rows.last_mut() {
+                Some(row) if v.dx - row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max) < ROW_GAP => row.push(v),
+                _ => rows.push(vec![v]),
+            }
+        }
+        for row in rows {
+            let from = row[0].dx;
+            let to = row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max);
+            let gap = row.iter().map(|r| (r.dy.abs() - (r.width + ego.width) / 2.0).max(0.0)).fold(f64::MAX, f64::min);
+            parked.push(RowLine {
+                count: row.len(),
+                side: if left { "left" } else { "right" },
+                from: f0(from.max(0.0)),
+                alongside: from < 0.0,
+                to: f0(to),
+                gap: f0(gap),
+            });
+        }
+    }
+    parked.sort_by(|a, b| a.from.parse::<f64>().unwrap_or(0.0).total_cmp(&b.from.parse::<f64>().unwrap_or(0.0)));
+    let lead = key::lead(ego, &obs.vehicles).map(|(_, l)| lead_line(&l));
+    compact_ctx(peds, 0, parked, lead, ego.speed, obs.speed_limit)
 }
 
 impl PromptSet {
@@ -438,16 +550,14 @@ impl PromptSet {
     fn query_scene(&self, obs: &Observation, road_lanes: (i32, i32)) -> Result<String, PromptError> {
         match self.layout.scene_input {
             SceneInput::Observation => self.render_one(&self.layout.scene, observation_ctx(obs, road_lanes)),
-            SceneInput::Features => {
-                self.render_one(&self.layout.scene, features_ctx(obs.memory_features(), obs.ego.speed, obs.speed_limit))
-            }
+            SceneInput::Features => self.render_one(&self.layout.scene, scene_objects_ctx(obs)),
         }
     }
 
     /// An example's scene as this layout writes it.
     fn example_scene(&self, e: &Example, limit: f64) -> Result<String, PromptError> {
         match (self.layout.scene_input, &e.features) {
-            (SceneInput::Features, Some(f)) => self.render_one(&self.layout.scene, features_ctx(Some(f), f.v_ego, limit)),
+            (SceneInput::Features, Some(f)) => self.render_one(&self.layout.scene, key_ctx(Some(f), f.v_ego, limit)),
             _ => Ok(e.scene.clone()),
         }
     }
@@ -521,7 +631,7 @@ impl PromptSet {
                 }
                 if examples.is_empty() {
                     for d in &self.layout.default_examples {
-                        let user = self.render_one(&self.layout.scene, features_ctx(None, d.speed, obs.speed_limit))?.trim().to_string();
+                        let user = self.render_one(&self.layout.scene, key_ctx(None, d.speed, obs.speed_limit))?.trim().to_string();
                         turns.push(Turn { user, assistant: self.answer_text(&d.reasoning, d.action)? });
                     }
                 }
@@ -638,14 +748,20 @@ fn sample_example() -> Example {
         scene: "sample".into(),
         reasoning: "sample".into(),
         action: Action::Idle,
-        features: Some(Features { dx: 20.0, dy: -4.0, v_ego: 8.0, v_ped: 1.2, ttc: 3.0 }),
+        features: Some(Features {
+            occluder: Some(crate::observe::Occluder { ahead: 12.0, gap: 0.5 }),
+            lead: Some(Lead { gap: 18.0, closing: 3.0 }),
+            second: Some(crate::observe::key::Second { dx: 30.0, dy: 5.0, v_ped: 0.0, phase: Phase::Waiting }),
+            others: 1,
+            ..Features::pedestrian(20.0, -4.0, 8.0, 1.2, 3.0)
+        }),
     }
 }
 
 fn sample_observation() -> Observation {
     use crate::world::{Ego, Pedestrian, Vehicle};
     let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
-    let peds = [Pedestrian { id: "ped0".into(), x: 50.0, y: -4.0, vx: 0.0, vy: 1.4, radius: 0.25, crossing: true }];
+    let peds = [Pedestrian { id: "ped0".into(), x: 50.0, y: -4.0, vx: 0.0, vy: 1.4, radius: 0.25, crossing: true, from_y: None }];
     let vehs = [Vehicle { id: "veh0".into(), x: 30.0, y: 3.2, heading: 0.0, speed: 8.0, lane: 3, length: 5.0, width: 1.8 }];
     crate::observe::snapshot(&ego, &peds, &vehs)
 }

@@ -88,7 +88,11 @@ pub struct Decision {
 
 impl Decision {
     /// The observation the decision was made from.
+    /// The observation this decision saw, its critical pedestrian and memory key worked out
+    /// again from what it recorded (so sessions recorded before the scene key have one).
     pub fn observation(&self, speed_limit: f64) -> crate::observe::Observation {
+        let critical = crate::observe::critical(&self.pedestrians, &self.ego);
+        let features = crate::observe::key::scene_key(&self.ego, &self.pedestrians, critical, &self.vehicles, &self.parked);
         crate::observe::Observation {
             step: self.step,
             time: self.time,
@@ -98,8 +102,8 @@ impl Decision {
             pedestrians: self.pedestrians.clone(),
             vehicles: self.vehicles.clone(),
             parked: self.parked.clone(),
-            critical: None,
-            features: self.features,
+            critical,
+            features,
         }
     }
 }

@@ -111,6 +111,9 @@ pub struct Pedestrian {
     pub radius: f64,
     /// True while the pedestrian has left the sidewalk or is walking a crossing script.
     pub crossing: bool,
+    /// Where it stood before it started to cross.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_y: Option<f64>,
 }
 
 /// A vehicle parked at the kerb: a static obstacle the program keeps (SUMO does not hold

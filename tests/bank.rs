@@ -25,7 +25,7 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
 
 fn entry(id: &str, dx: f64, action: Action) -> crosswalk::memory::Entry {
     let cfg = MemoryConfig::default();
-    let f = Features { dx, dy: 2.0, v_ego: 8.0, v_ped: 1.0, ttc: 4.0 };
+    let f = Features::pedestrian(dx, 2.0, 8.0, 1.0, 4.0);
     new_entry(
         id.into(),
         1,
@@ -126,7 +126,7 @@ fn retrieval_returns_k_nearest_with_distances() {
     for i in 0..20 {
         b.insert(&entry(&format!("e{i:02}"), i as f64 * 3.0, Action::Decelerate)).unwrap();
     }
-    let q = Features { dx: 30.5, dy: 2.0, v_ego: 8.0, v_ped: 1.0, ttc: 4.0 };
+    let q = Features::pedestrian(30.5, 2.0, 8.0, 1.0, 4.0);
     let got = b.retrieve(&q);
     assert_eq!(got.iter().map(|r| r.entry.id.as_str()).collect::<Vec<_>>(), ["e10", "e11", "e09"]);
     assert_eq!(got.iter().map(|r| r.rank).collect::<Vec<_>>(), [1, 2, 3]);
@@ -279,7 +279,7 @@ fn bad_jsonl_fails_with_line_and_field_and_changes_nothing() {
     let cut = &good[..good.len() / 2];
     cases.push((write("truncated.jsonl", cut.to_string()), ":", "truncated"));
     // Wrong schema: a newer header, and an entry field of the wrong type.
-    cases.push((write("newer.jsonl", good.replacen("\"schema_version\":1", "\"schema_version\":7", 1)), ":1:", "schema_version"));
+    cases.push((write("newer.jsonl", good.replacen("\"schema_version\":2", "\"schema_version\":7", 1)), ":1:", "schema_version"));
     let mut v = lines.clone();
     let bad_ttc = v[6].replacen("\"ttc\":", "\"ttc\":\"soon\",\"x\":", 1);
     v[6] = &bad_ttc;
@@ -407,4 +407,52 @@ fn bank_commands_take_bank_and_account_for_a_batchs_retrievals() {
     let (code, _, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("--results"), "{err}");
+}
+
+/// A schema-1 bank file (the paper's five numbers, from before the scene key) still
+/// imports and retrieves; its entries read as a crossing pedestrian with nothing else
+/// present, and export writes schema 2.
+#[test]
+fn a_schema_one_bank_imports_retrieves_and_exports_as_schema_two() {
+    let old = Path::new(ROOT).join("tests/fixtures/schema1-bank.jsonl");
+    let (h, entries) = jsonl::read(&old).unwrap();
+    assert_eq!((h.schema_version, entries.len()), (1, 5));
+    for e in &entries {
+        assert_eq!(e.schema_version, crosswalk::memory::entry::ENTRY_SCHEMA_VERSION);
+        assert_eq!(e.features.phase, Some(crosswalk::observe::Phase::Crossing));
+        assert!(e.features.occluder.is_none() && e.features.lead.is_none() && e.features.second.is_none());
+    }
+    // Retrieval under the scene key finds them.
+    let mem = JsonlBank::load(&old, &MemoryConfig::default()).unwrap();
+    let q = entries[2].features;
+    assert_eq!(mem.retrieve(&q)[0].entry.id, entries[2].id);
+    // Imported into a sled bank, exported again: schema 2, same entries.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("bank");
+    let (code, out, err) = run(&["bank", "import", old.to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    let out_file = tmp.path().join("export.jsonl");
+    let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "--out", out_file.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let text = std::fs::read_to_string(&out_file).unwrap();
+    let header: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(header["schema_version"], 2);
+    assert!(text.lines().skip(1).all(|l| l.contains("\"phase\":\"crossing\"") && l.contains("\"schema_version\":2")), "{text}");
+    let (_, again) = jsonl::read(&out_file).unwrap();
+    assert_eq!(again, entries);
+}
+
+/// The catalogue-wide bank loads with its stated size and holds every scenario.
+#[test]
+fn the_scenes_bank_covers_the_catalogue() {
+    let (h, entries) = jsonl::read(&shipped("scenes")).unwrap();
+    assert_eq!((h.schema_version, entries.len(), h.entries), (2, 5128, Some(5128)));
+    let names: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
+    let catalogue: Vec<String> = crosswalk::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
+    assert_eq!(names.len(), catalogue.len());
+    assert!(catalogue.iter().all(|n| names.contains(n.as_str())), "{names:?}");
+    // Steps with no pedestrian in view are in it too (a parked row, a lead vehicle).
+    assert!(entries.iter().any(|e| e.features.phase.is_none() && e.features.occluder.is_some()));
+    assert!(entries.iter().any(|e| e.features.lead.is_some()));
+    assert_eq!(JsonlBank::load(&shipped("scenes"), &MemoryConfig::default()).unwrap().info().retrievable, 5128);
 }

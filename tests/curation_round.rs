@@ -12,7 +12,6 @@ use std::path::Path;
 use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const SCENARIO: &str = "turn-back";
 const SEEDS: &str = "20";
 
 fn crosswalk(dir: &Path, args: &[&str]) -> String {
@@ -22,19 +21,19 @@ fn crosswalk(dir: &Path, args: &[&str]) -> String {
     stdout
 }
 
-fn batch(dir: &Path, out: &str) -> Vec<review::Queued> {
-    batch_on(dir, out, &["--seeds", SEEDS])
+fn batch(dir: &Path, scenario: &str, out: &str) -> Vec<review::Queued> {
+    batch_on(dir, scenario, out, &["--seeds", SEEDS])
 }
 
-fn batch_on(dir: &Path, out: &str, seeds: &[&str]) -> Vec<review::Queued> {
-    let mut args = vec!["batch", "--scenario", SCENARIO, "--policy", "knn", "--memory", "bank", "--out", out];
+fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review::Queued> {
+    let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out", out];
     args.extend(seeds);
     crosswalk(dir, &args);
     review::queue(&review::rows(&dir.join(out)).unwrap())
 }
 
 /// Seeds the operator never saw.
-const HELD_OUT: [&str; 2] = ["--seed-range", "21-40"];
+const HELD_OUT: [&str; 2] = ["--seed-range", "21-60"];
 
 /// Perform the screen's effects as the TUI driver does: stores go to the bank (durable
 /// before `Stored` comes back), reviewed episodes to the queue file.
@@ -53,15 +52,39 @@ fn perform(app: &mut Curation, fx: Vec<Effect>, bank: &mut Bank, reviewed: &mut 
     }
 }
 
+/// What a round changed: the episodes to review (failures and near misses) on the
+/// reviewed seeds and on held-out ones, before and after.
+struct Round {
+    before: Vec<review::Queued>,
+    after: Vec<review::Queued>,
+    held_out_before: Vec<review::Queued>,
+    held_out_after: Vec<review::Queued>,
+}
+
 #[test]
 fn a_curation_round_from_a_batchs_failures_lowers_them() {
+    let r = round("turn-back");
+    assert!(r.after.len() < r.before.len(), "failures {} before the round, {} after", r.before.len(), r.after.len());
+    assert!(
+        r.held_out_after.len() < r.held_out_before.len(),
+        "on seeds the operator never saw: {} before, {} after",
+        r.held_out_before.len(),
+        r.held_out_after.len()
+    );
+}
+
+fn round(scenario: &str) -> Round {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    // The starting bank: the shipped single-crossing bank, which knows nothing of
-    // pedestrians who turn back.
-    crosswalk(dir, &["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", "bank"]);
-    let before = batch(dir, "round1");
-    let held_out_before = batch_on(dir, "held1", &HELD_OUT);
+    // The starting bank: 82 of the expert's own steps on single-crossing (no corrections,
+    // no pedestrian who turns back).
+    crosswalk(
+        dir,
+        &["bank", "build", "--scenario", "single-crossing", "--target", "82", "--seed-range", "1001-1400", "--out", "start.jsonl"],
+    );
+    crosswalk(dir, &["bank", "import", "start.jsonl", "--bank", "bank"]);
+    let before = batch(dir, scenario, "round1");
+    let held_out_before = batch_on(dir, scenario, "held1", &HELD_OUT);
     assert!(!before.is_empty(), "the starting bank fails somewhere, or there is nothing to curate");
 
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
@@ -80,7 +103,7 @@ fn a_curation_round_from_a_batchs_failures_lowers_them() {
     };
     // The operator shows only the steps where the policy and the expert disagree (the
     // filter, once), and in each queued episode, from its critical step back to its
-    // first such step, takes the expert's action on every one with a crossing pedestrian;
+    // first such step, takes the expert's action on every one with something to remember;
     // then the next episode (]).
     for _ in 0..5 {
         press(&mut app, UiAction::Filter, &mut bank, &mut reviewed, &mut stored);
@@ -92,7 +115,7 @@ fn a_curation_round_from_a_batchs_failures_lowers_them() {
     for _ in 0..episodes {
         loop {
             let (at, s) = cursor(&app);
-            if s.disagrees() && s.obs.memory_features().is_some() {
+            if s.disagrees() && s.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
                 press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
             }
             press(&mut app, UiAction::Back, &mut bank, &mut reviewed, &mut stored);
@@ -110,8 +133,8 @@ fn a_curation_round_from_a_batchs_failures_lowers_them() {
     let entries = bank.live_len();
     drop(bank);
 
-    let after = batch(dir, "round2");
-    let held_out_after = batch_on(dir, "held2", &HELD_OUT);
+    let after = batch(dir, scenario, "round2");
+    let held_out_after = batch_on(dir, scenario, "held2", &HELD_OUT);
     let by_reason = |q: &[review::Queued]| {
         let mut m = std::collections::BTreeMap::new();
         for e in q {
@@ -133,25 +156,19 @@ fn a_curation_round_from_a_batchs_failures_lowers_them() {
     };
     println!("actions before: {:?}; after: {:?}", actions("round1"), actions("round2"));
     println!(
-        "held-out seeds 21-40 (never reviewed): {} to review before ({:?}), {} after ({:?})",
+        "held-out seeds 21-60 (never reviewed): {} to review before ({:?}), {} after ({:?})",
         held_out_before.len(),
         by_reason(&held_out_before),
         held_out_after.len(),
         by_reason(&held_out_after)
     );
     println!(
-        "curation round on {SCENARIO}, knn, seeds 1-{SEEDS}: {} episodes to review before ({:?}), {} after ({:?}); {stored} entries stored ({entries} in the bank) with {} keystrokes {keys:?}",
+        "curation round on {scenario}, knn, seeds 1-{SEEDS}: {} episodes to review before ({:?}), {} after ({:?}); {stored} entries stored ({entries} in the bank) with {} keystrokes {keys:?}",
         before.len(),
         by_reason(&before),
         after.len(),
         by_reason(&after),
         keys.values().sum::<usize>()
     );
-    assert!(after.len() < before.len(), "failures {} before the round, {} after", before.len(), after.len());
-    assert!(
-        held_out_after.len() < held_out_before.len(),
-        "on seeds the operator never saw: {} before, {} after",
-        held_out_before.len(),
-        held_out_after.len()
-    );
+    Round { before, after, held_out_before, held_out_after }
 }

@@ -134,11 +134,18 @@ fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
         }
         (results["conditions"][0].clone(), actions)
     };
-    // Measured on seeds 1-20 with the banks rebuilt for the exactly timed crossings:
-    // single-crossing 85 % (safe 40 %), turn-back 45 % (safe 5 %); without memory 0 %. The
-    // five-number key of one pedestrian cannot tell a turn-back in time (README "Memory").
-    for (scenario, bank, at_least) in [("single-crossing", "single-crossing", 0.7), ("turn-back", "turn-back", 0.3)] {
-        let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-mem"));
+    // Measured with the scene key (seeds 1-30): single-crossing 100 % over its 82-entry
+    // bank, turn-back 40 % over its 114 entries; the catalogue-wide scenes bank ≥ 96 %
+    // safe on every scenario (held-out seeds 1001-1050, README "The memory effect").
+    // Without memory 0 %.
+    for (scenario, bank, at_least) in [
+        ("single-crossing", "single-crossing", 0.8),
+        ("turn-back", "turn-back", 0.3),
+        ("occluded-child", "scenes", 0.9),
+        ("vehicle-traffic", "scenes", 0.9),
+        ("kerb-dart", "scenes", 0.9),
+    ] {
+        let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-{bank}"));
         let with = c["success_rate"].as_f64().unwrap();
         assert!(with >= at_least, "{scenario}: knn with its bank {:.0} % ({actions:?})", with * 100.0);
         assert!(actions.get("decelerate").copied().unwrap_or(0) > 20, "{scenario}: it yields: {actions:?}");

@@ -58,7 +58,7 @@ fn observation_vector_has_the_documented_layout() {
     use crosswalk::observe::snapshot;
     use crosswalk::world::{Ego, Pedestrian, Road, Vehicle};
     let ego = Ego { x: 10.0, y: 0.0, heading: 0.0, speed: 7.5, accel: 0.0, length: 4.5, width: 1.8 };
-    let peds = [Pedestrian { id: "p".into(), x: 40.0, y: -4.0, vx: 0.0, vy: 1.0, radius: 0.25, crossing: true }];
+    let peds = [Pedestrian { id: "p".into(), x: 40.0, y: -4.0, vx: 0.0, vy: 1.0, radius: 0.25, crossing: true, from_y: None }];
     let veh = [Vehicle { id: "v".into(), x: 30.0, y: 3.2, heading: 0.0, speed: 8.0, lane: 3, length: 5.0, width: 1.8 }];
     let v = encode(&snapshot(&ego, &peds, &veh), &Road::reference());
     assert_eq!(v.len(), OBS_DIM);

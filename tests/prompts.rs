@@ -13,7 +13,7 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn observation(ped: bool) -> crosswalk::observe::Observation {
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
-    let peds = [Pedestrian { id: "ped0".into(), x: 80.0, y: -4.6, vx: 0.0, vy: 1.3, radius: 0.25, crossing: true }];
+    let peds = [Pedestrian { id: "ped0".into(), x: 80.0, y: -4.6, vx: 0.0, vy: 1.3, radius: 0.25, crossing: true, from_y: None }];
     let mut obs = snapshot(&ego, if ped { &peds } else { &[] }, &[]);
     obs.step = 55;
     obs.time = 5.5;
@@ -52,7 +52,7 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_only
     assert!(p.completion.is_none());
     // The example scenes and the query read alike (both from features).
     assert!(p.turns.iter().all(|t| t.user.starts_with("Pedestrian ") && t.assistant.starts_with("{\"action\":")), "{p:?}");
-    assert!(p.user.starts_with("Pedestrian 26 m ahead, 5 m right, toward my lane at 1.3 m/s, TTC 3.2 s. Speed 8 m/s."), "{}", p.user);
+    assert_eq!(p.user, "Pedestrian 26 m ahead, 5 m right, crossing toward my path at 1.3 m/s, TTC 3.2 s.\nSpeed 8 m/s.");
     let b = body(&p);
     insta::assert_snapshot!("chat_request", b);
     insta::assert_snapshot!("chat_full", p.full());
@@ -61,13 +61,9 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_only
 #[test]
 fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);
-    assert_eq!(p.user, "No pedestrian crossing ahead. Speed 8 m/s.");
+    assert_eq!(p.user, "Road clear ahead. Speed 8 m/s.");
     assert_eq!(p.turns.len(), 2);
-    assert!(
-        p.turns.iter().all(|t| t.user.starts_with("No pedestrian crossing ahead") && t.assistant == r#"{"action":"accelerate"}"#),
-        "{:?}",
-        p.turns
-    );
+    assert!(p.turns.iter().all(|t| t.user.starts_with("Road clear ahead") && t.assistant == r#"{"action":"accelerate"}"#), "{:?}", p.turns);
 }
 
 #[test]
@@ -122,4 +118,68 @@ fn a_missing_or_broken_layout_is_a_clear_error() {
     std::fs::write(dir.path().join("mine.toml"), "form = \"chat\"\nanswer = \"shout\"\nsystem = \"s.j2\"\nscene = \"c.j2\"\n").unwrap();
     let e = PromptSet::load_layout(dir.path(), "mine").err().unwrap().to_string();
     assert!(e.contains("mine.toml") && e.contains("shout"), "{e}");
+}
+
+/// Expert parity: at every decision of an expert episode of each scenario (real SUMO),
+/// each object an expert rule acts on is in the default layout's prompt.
+#[test]
+fn the_default_prompt_shows_every_object_the_expert_acts_on() {
+    use crosswalk::config::Config;
+    use crosswalk::episode::{run_episode, RunContext};
+    use crosswalk::policy::Expert;
+    use crosswalk::scenario::Catalog;
+    use crosswalk::session::{MemoryRecorder, Record};
+    let config = Config::default();
+    let mut sim = crosswalk::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
+    let road = crosswalk::sim::Simulator::road(&sim).clone();
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+    let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
+    let expert = Expert::default();
+    let mut checked = [0usize; 3];
+    for name in catalog.names() {
+        let scenario = catalog.resolve(&name).unwrap();
+        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+        for seed in [1, 2] {
+            let mut rec = MemoryRecorder::default();
+            run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut rec).unwrap();
+            for r in &rec.records {
+                let Record::Decision(d) = r else { continue };
+                let obs = d.observation(config.ego.speed_limit);
+                let prompt = prompts.render(&obs, road.road_lane_range(), "Drive east.", 0.5, &[]).unwrap().user;
+                let used = expert.used(&obs, &road);
+                let at = format!("{name} seed {seed} step {}:\n{prompt}", obs.step);
+                for &i in &used.pedestrians {
+                    let p = &obs.pedestrians[i];
+                    let line = format!(
+                        "Pedestrian {:.0} m {}, {:.0} m {}",
+                        p.dx.abs(),
+                        if p.dx >= 0.0 { "ahead" } else { "behind" },
+                        p.dy.abs(),
+                        if p.dy >= 0.0 { "left" } else { "right" }
+                    );
+                    assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", p.id);
+                    checked[0] += 1;
+                }
+                for &i in &used.parked {
+                    let v = &obs.parked[i];
+                    let side = format!("parked on my {}", if v.dy >= 0.0 { "left" } else { "right" });
+                    let covers = prompt.lines().filter(|l| l.contains(&side)).any(|l| {
+                        let num = |after: &str| l.split(after).nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse::<f64>().ok());
+                        let from = if l.contains("beside me") { Some(0.0) } else { num(" from ") };
+                        let to = num(" to ");
+                        from.is_some_and(|a| a <= v.dx.max(0.0) + 0.5) && to.is_some_and(|b| b >= v.dx + v.length - 0.5)
+                    });
+                    assert!(covers, "{} ({side}, {:.1}–{:.1} m ahead) is in no parked line at {at}", v.id, v.dx, v.dx + v.length);
+                    checked[1] += 1;
+                }
+                for &i in &used.vehicles {
+                    let v = &obs.vehicles[i];
+                    let line = format!("Car ahead in my lane, {:.0} m", v.dx - (obs.ego.length + v.length) / 2.0);
+                    assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
+                    checked[2] += 1;
+                }
+            }
+        }
+    }
+    assert!(checked.iter().all(|&n| n > 20), "pedestrians, parked vehicles and vehicles checked: {checked:?}");
 }

@@ -23,7 +23,7 @@ fn step(raw: &str) -> Step {
 /// A paused step whose prompt was rendered by prompt layout `layout`.
 fn step_in(layout: &str, raw: &str) -> Step {
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: -3.0, length: 4.5, width: 1.8 };
-    let ped = Pedestrian { id: "ped0".into(), x: 70.0, y: 2.4, vx: 0.0, vy: -1.4, radius: 0.25, crossing: true };
+    let ped = Pedestrian { id: "ped0".into(), x: 70.0, y: 2.4, vx: 0.0, vy: -1.4, radius: 0.25, crossing: true, from_y: None };
     let mut obs = snapshot(&ego, &[ped], &[]);
     obs.step = 55;
     obs.time = 5.5;
@@ -98,7 +98,9 @@ fn reviewing_a_chat_layout_step() {
     let screen = render(&c, 120, 36);
     // What changes per step first: the scene, then the examples as the prompt gave them.
     assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
-    assert!(screen.contains("• Pedestrian") && screen.contains("→ {\"action\":\"decelerate\"}"), "{screen}");
+    assert!(screen.contains("• Pedestrian"), "{screen}");
+    let tall = render(&c, 120, 60);
+    assert!(tall.contains("→ {\"action\":\"decelerate\"}"), "{tall}");
     assert!(!screen.contains("[user] Pedestrian"), "the prompt as sent is folded: {screen}");
     snap!("reviewing_chat_layout", screen);
     // s shows it, below the scene and the examples (scrolled to).
@@ -196,7 +198,7 @@ fn occluded_child_and_episode_tally() {
         .enumerate()
         .map(|(i, &x)| crosswalk::world::Parked { id: format!("parked{i}"), x, y: -3.7, length: 4.5, width: 1.8 })
         .collect();
-    let child = Pedestrian { id: "ped0".into(), x: 71.0, y: -4.3, vx: 0.0, vy: 0.0, radius: 0.15, crossing: false };
+    let child = Pedestrian { id: "ped0".into(), x: 71.0, y: -4.3, vx: 0.0, vy: 0.0, radius: 0.15, crossing: false, from_y: None };
     let obs = crosswalk::observe::observe(&crosswalk::observe::ObserveInput {
         step: 40,
         time: 4.0,

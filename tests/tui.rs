@@ -71,12 +71,12 @@ fn audit_of_a_batchs_results_queues_its_failures_and_remembers_the_progress() {
         let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
         assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
     };
-    let bank_file = format!("{ROOT}/memory_store/single-crossing.jsonl");
-    run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank_file, "--out", "res"]);
+    // knn with nothing to retrieve drives on: every episode fails.
+    run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--out", "res"]);
     let rows: Vec<serde_json::Value> =
         std::fs::read_to_string(dir.join("res/rows.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
     let failing = rows.iter().filter(|r| r["outcome"]["kind"] != "finished" || r["metrics"]["near_miss"] == true).count();
-    assert!(failing >= 2, "the single-crossing bank fails turn-back: {failing} of 4");
+    assert!(failing >= 2, "knn without memory fails turn-back: {failing} of 4");
     let tmux = Tmux::new("audit");
     let command = format!(
         "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit --results res --bank bank --sessions s 2>stderr",

@@ -1,7 +1,8 @@
 //! `bank build`: a bank made reproducibly from a teacher's own successful decisions on the
 //! real simulator. Keeps the decision steps of episodes that finished without a collision
-//! or a near miss in which a pedestrian interaction is under way, drops near-duplicate
-//! vectors, stops at the target.
+//! or a near miss that have something to remember under the memory key (the scene key:
+//! a pedestrian, a sight-blocking vehicle or a lead ahead; the paper key: a pedestrian
+//! crossing ahead), drops near-duplicate vectors, stops at the target.
 
 use crate::config::Config;
 use crate::episode::{run_episode, EpisodeError, RunContext};
@@ -17,13 +18,21 @@ use crate::sim::Simulator;
 
 pub struct BuildSpec<'a> {
     pub bank_id: &'a str,
-    pub scenario: &'a Scenario,
+    /// Each scenario gives `target` entries, from the same seeds.
+    pub scenarios: &'a [Scenario],
     pub seeds: &'a [u64],
     pub target: usize,
     pub teacher: &'a str,
     pub command: &'a str,
     /// At most this many entries from one episode, so the bank covers many situations.
     pub per_episode: usize,
+    /// After the teacher's own episodes: seeds of each scenario driven by the student
+    /// (`knn` over the bank so far), where each step at which the expert would act
+    /// otherwise is stored with the expert's decision. The student meets the situations
+    /// its own mistakes lead to, which the expert's episodes never show (DAgger).
+    pub student_seeds: &'a [u64],
+    /// At most this many entries from the student's episodes, per scenario (None: no limit).
+    pub corrections: Option<usize>,
     /// The entries' creation time.
     pub now_ms: u64,
 }
@@ -34,8 +43,10 @@ pub enum BuildError {
     Episode { seed: u64, source: EpisodeError },
     #[error(transparent)]
     Prompt(#[from] PromptError),
-    #[error("only {kept} entries from {seeds} seeds ({successful} successful episodes); give a wider --seed-range")]
-    TooFew { kept: usize, seeds: usize, successful: usize },
+    #[error("{scenario}: the student's episodes gave only {added} of {want} corrections; give more --student-seeds")]
+    TooFewCorrections { scenario: String, added: usize, want: usize },
+    #[error("{scenario}: only {kept} entries from {seeds} seeds ({successful} successful episodes); give a wider --seed-range")]
+    TooFew { scenario: String, kept: usize, seeds: usize, successful: usize },
 }
 
 impl Classify for BuildError {
@@ -43,7 +54,7 @@ impl Classify for BuildError {
         match self {
             BuildError::Episode { source, .. } => source.kind(),
             BuildError::Prompt(e) => e.kind(),
-            BuildError::TooFew { .. } => Kind::BadInput,
+            BuildError::TooFew { .. } | BuildError::TooFewCorrections { .. } => Kind::BadInput,
         }
     }
 }
@@ -55,6 +66,10 @@ pub struct BuildReport {
     pub candidates: usize,
     pub duplicates: usize,
     pub seeds_used: usize,
+    /// Entries kept from each scenario.
+    pub per_scenario: Vec<(String, usize)>,
+    /// Entries added from the student's episodes.
+    pub corrections: usize,
 }
 
 pub fn build(
@@ -65,66 +80,30 @@ pub fn build(
     teacher: &mut dyn Policy,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
-    let (memory, now_ms) = (&config.memory, spec.now_ms);
-    let ctx = RunContext { config, prompts, scenario: spec.scenario, memory: None };
-    let lanes = sim.road().road_lane_range();
     let mut kept: Vec<Entry> = Vec::new();
-    let mut report = BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0 };
-    for &seed in spec.seeds {
-        if kept.len() >= spec.target {
-            break;
+    let mut report =
+        BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0, per_scenario: vec![], corrections: 0 };
+    for scenario in spec.scenarios {
+        let from = kept.len();
+        let r = build_one(spec, scenario, config, prompts, sim, teacher, &mut kept, &mut report, progress)?;
+        report.per_scenario.push((scenario.name.clone(), kept.len() - from));
+        // One scenario must give the target; of several, each gives what it has up to the
+        // target (a scenario with few distinct situations, such as following one vehicle,
+        // has few steps to tell apart), but none may give nothing.
+        let short = if spec.scenarios.len() == 1 { kept.len() - from < spec.target } else { kept.len() == from };
+        if short {
+            return Err(BuildError::TooFew { scenario: scenario.name.clone(), kept: kept.len() - from, seeds: r.0, successful: r.1 });
         }
-        report.seeds_used += 1;
-        let mut rec = MemoryRecorder::default();
-        let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
-        report.episodes += 1;
-        if r.outcome != Outcome::Finished || r.metrics.near_miss {
-            continue;
-        }
-        report.successful += 1;
-        let mut from_this = 0;
-        for rec in &rec.records {
-            if from_this >= spec.per_episode {
-                break;
-            }
-            let Record::Decision(d) = rec else { continue };
-            let (Some(features), true) = (d.features, crate::observe::interaction_under_way(&d.pedestrians, &d.ego)) else { continue };
-            if d.fallback_cause.is_some() {
-                continue;
-            }
-            report.candidates += 1;
-            let n = memory.normalize(&features);
-            let conflict = memory.near_conflict(&features);
-            if kept.iter().any(|e| memory.distance(&n, &memory.normalize(&e.features), conflict) < memory.dedup_distance) {
-                report.duplicates += 1;
-                continue;
-            }
-            let scene = prompts.scene(&d.observation(config.ego.speed_limit), lanes)?.trim().to_string();
-            let id = format!("{}-{:04}", spec.bank_id, kept.len() + 1);
-            from_this += 1;
-            kept.push(new_entry(
-                id,
-                now_ms,
-                &spec.scenario.name,
-                seed,
-                d.step,
-                features,
-                n,
-                scene,
-                d.reasoning.clone(),
-                d.action,
-                Label::Good,
-                vec![],
-                Source::Auto { policy: spec.teacher.to_string(), model: teacher.info().model },
-            ));
-            if kept.len() >= spec.target {
-                break;
-            }
-        }
-        progress(kept.len(), report.seeds_used);
     }
-    if kept.len() < spec.target {
-        return Err(BuildError::TooFew { kept: kept.len(), seeds: report.seeds_used, successful: report.successful });
+    for scenario in spec.scenarios.iter().filter(|_| !spec.student_seeds.is_empty()) {
+        let added = correct(spec, scenario, config, prompts, sim, &mut kept, &mut report, progress)?;
+        if let Some(want) = spec.corrections.filter(|&w| spec.scenarios.len() == 1 && added < w) {
+            return Err(BuildError::TooFewCorrections { scenario: scenario.name.clone(), added, want });
+        }
+        if let Some(row) = report.per_scenario.iter_mut().find(|(n, _)| *n == scenario.name) {
+            row.1 += added;
+        }
+        report.corrections += added;
     }
     let first = spec.seeds.first().copied().unwrap_or(0);
     let last = spec.seeds.get(report.seeds_used.saturating_sub(1)).copied().unwrap_or(first);
@@ -135,13 +114,187 @@ pub fn build(
             how: "build".into(),
             command: spec.command.to_string(),
             teacher: Some(spec.teacher.to_string()),
-            scenario: Some(spec.scenario.name.clone()),
-            scenario_sha256: std::fs::read(&spec.scenario.source).ok().map(|b| crate::shard::sha256_hex(&b)),
+            scenario: Some(spec.scenarios.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(",")),
+            scenario_sha256: spec
+                .scenarios
+                .iter()
+                .map(|s| std::fs::read(&s.source).ok().map(|b| crate::shard::sha256_hex(&b)))
+                .collect::<Option<Vec<_>>>()
+                .map(|v| v.join(",")),
             seeds: Some(format!("{first}-{last}")),
             crosswalk_version: env!("CARGO_PKG_VERSION").into(),
-            created_unix_ms: now_ms,
+            created_unix_ms: spec.now_ms,
         },
         entries: Some(kept.len()),
     };
     Ok((header, kept, report))
+}
+
+/// Collect `spec.target` entries of one scenario into `kept`; returns the seeds it ran and
+/// its successful episodes.
+#[allow(clippy::too_many_arguments)]
+fn build_one(
+    spec: &BuildSpec,
+    scenario: &Scenario,
+    config: &Config,
+    prompts: &PromptSet,
+    sim: &mut dyn Simulator,
+    teacher: &mut dyn Policy,
+    kept: &mut Vec<Entry>,
+    report: &mut BuildReport,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(usize, usize), BuildError> {
+    let memory = &config.memory;
+    let ctx = RunContext { config, prompts, scenario, memory: None };
+    let lanes = sim.road().road_lane_range();
+    let keeper = Keeper { spec, memory: &config.memory, prompts, lanes, scenario: &scenario.name };
+    let (start, mut seeds_used, mut successful) = (kept.len(), 0, 0);
+    for &seed in spec.seeds {
+        if kept.len() - start >= spec.target {
+            break;
+        }
+        seeds_used += 1;
+        report.seeds_used = report.seeds_used.max(seeds_used);
+        let mut rec = MemoryRecorder::default();
+        let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
+        report.episodes += 1;
+        if r.outcome != Outcome::Finished || r.metrics.near_miss {
+            continue;
+        }
+        report.successful += 1;
+        successful += 1;
+        let mut from_this = 0;
+        for rec in &rec.records {
+            if from_this >= spec.per_episode {
+                break;
+            }
+            let Record::Decision(d) = rec else { continue };
+            let obs = d.observation(config.ego.speed_limit);
+            let Some(&features) = memory.query(&obs) else { continue };
+            if d.fallback_cause.is_some() {
+                continue;
+            }
+            let source = Source::Auto { policy: spec.teacher.to_string(), model: teacher.info().model };
+            if !keeper.offer(kept, report, (seed, d.step), &obs, &features, (d.reasoning.clone(), d.action), source)? {
+                continue;
+            }
+            from_this += 1;
+            if kept.len() - start >= spec.target {
+                break;
+            }
+        }
+        progress(kept.len(), seeds_used);
+    }
+    Ok((seeds_used, successful))
+}
+
+/// What a candidate step becomes an entry with.
+struct Keeper<'a> {
+    spec: &'a BuildSpec<'a>,
+    memory: &'a crate::memory::MemoryConfig,
+    prompts: &'a PromptSet,
+    lanes: (i32, i32),
+    scenario: &'a str,
+}
+
+impl Keeper<'_> {
+    /// Keep a candidate step unless a kept entry lies within the dedup distance; true
+    /// when kept.
+    #[allow(clippy::too_many_arguments)]
+    fn offer(
+        &self,
+        kept: &mut Vec<Entry>,
+        report: &mut BuildReport,
+        (seed, step): (u64, u32),
+        obs: &crate::observe::Observation,
+        features: &crate::observe::Features,
+        (reasoning, action): (String, crate::action::Action),
+        source: Source,
+    ) -> Result<bool, BuildError> {
+        let memory = self.memory;
+        report.candidates += 1;
+        let n = memory.normalize(features);
+        let conflict = memory.near_conflict(features);
+        if kept.iter().any(|e| memory.distance(&n, &memory.normalize(&e.features), conflict) < memory.dedup_distance) {
+            report.duplicates += 1;
+            return Ok(false);
+        }
+        let scene = self.prompts.scene(obs, self.lanes)?.trim().to_string();
+        let id = format!("{}-{:04}", self.spec.bank_id, kept.len() + 1);
+        kept.push(new_entry(
+            id,
+            self.spec.now_ms,
+            self.scenario,
+            seed,
+            step,
+            *features,
+            n,
+            scene,
+            reasoning,
+            action,
+            Label::Good,
+            vec![],
+            source,
+        ));
+        Ok(true)
+    }
+}
+
+/// The student rounds of one scenario: `knn` over the bank so far drives each student
+/// seed; the steps where the expert disagrees join the bank with the expert's decision.
+/// Returns the entries added.
+#[allow(clippy::too_many_arguments)]
+fn correct(
+    spec: &BuildSpec,
+    scenario: &Scenario,
+    config: &Config,
+    prompts: &PromptSet,
+    sim: &mut dyn Simulator,
+    kept: &mut Vec<Entry>,
+    report: &mut BuildReport,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<usize, BuildError> {
+    let memory = &config.memory;
+    let expert = crate::policy::Expert::default();
+    let lanes = sim.road().road_lane_range();
+    let keeper = Keeper { spec, memory: &config.memory, prompts, lanes, scenario: &scenario.name };
+    let start = kept.len();
+    let limit = spec.corrections.unwrap_or(usize::MAX);
+    for (i, &seed) in spec.student_seeds.iter().enumerate() {
+        if kept.len() - start >= limit {
+            break;
+        }
+        let header = Header {
+            schema_version: BANK_SCHEMA_VERSION,
+            bank_id: spec.bank_id.to_string(),
+            provenance: Provenance::default(),
+            entries: None,
+        };
+        let bank = crate::memory::JsonlBank::from_entries(header, kept.clone(), "the bank being built", memory);
+        let ctx = RunContext { config, prompts, scenario, memory: Some(&bank) };
+        let mut rec = MemoryRecorder::default();
+        run_episode(&ctx, seed, sim, &mut crate::policy::Knn, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
+        report.episodes += 1;
+        let road = sim.road().clone();
+        let mut from_this = 0;
+        for rec in &rec.records {
+            let Record::Decision(d) = rec else { continue };
+            if from_this >= spec.per_episode || kept.len() - start >= limit {
+                break;
+            }
+            let obs = d.observation(config.ego.speed_limit);
+            let Some(&features) = memory.query(&obs) else { continue };
+            let (action, reasoning) = expert.choose(&obs, &road);
+            if action == d.action {
+                continue;
+            }
+            let source = Source::Auto { policy: format!("{} (correcting knn)", spec.teacher), model: None };
+            if !keeper.offer(kept, report, (seed, d.step), &obs, &features, (reasoning, action), source)? {
+                continue;
+            }
+            from_this += 1;
+        }
+        progress(kept.len(), i + 1);
+    }
+    Ok(kept.len() - start)
 }

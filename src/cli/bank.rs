@@ -93,9 +93,12 @@ enum BankCommand {
     },
     /// Build a bank from a teacher's successful decisions on real SUMO.
     Build {
+        /// Comma-separated scenario names or TOML paths, or `all` (every scenario of the
+        /// catalogue); each gives --target entries.
         #[arg(long)]
         scenario: String,
-        /// Entries to collect.
+        /// Entries to collect (with several scenarios: at most this many from each; a
+        /// scenario with fewer distinct steps gives what it has).
         #[arg(long)]
         target: usize,
         /// expert or llm
@@ -107,7 +110,7 @@ enum BankCommand {
         /// The JSONL file to write.
         #[arg(long)]
         out: PathBuf,
-        /// Bank id (default: the scenario name).
+        /// Bank id (default: the scenario name; `scenes` for several).
         #[arg(long)]
         id: Option<String>,
         /// Also import the result into this bank directory.
@@ -116,6 +119,16 @@ enum BankCommand {
         /// At most this many entries from one episode.
         #[arg(long, default_value_t = 8)]
         per_episode: usize,
+        /// Then drive these seeds of each scenario with `knn` over the bank so far, and
+        /// store the expert's decision at each step where it would act otherwise (e.g.
+        /// 5001-5100; expert teacher only). The bank then also covers the situations the
+        /// student's own mistakes lead to.
+        #[arg(long)]
+        student_seeds: Option<String>,
+        /// At most this many entries from the student's episodes per scenario (with one
+        /// scenario: exactly this many, or an error). Default: no limit.
+        #[arg(long, requires = "student_seeds")]
+        corrections: Option<usize>,
     },
     /// Insert synthetic entries (benchmarks, durability tests); with --ack, print each id
     /// once it is durable.
@@ -137,36 +150,52 @@ enum BankCommand {
 
 pub fn exec(a: &BankArgs) -> Result<()> {
     let mut setup = Setup::new(&a.common)?;
-    let BankCommand::Build { scenario, target, teacher, seed_range, out, id, bank, per_episode } = &a.command else {
+    let BankCommand::Build { scenario, target, teacher, seed_range, out, id, bank, per_episode, student_seeds, corrections } = &a.command
+    else {
         return run(&a.command, &setup.config.memory);
     };
-    let scenario = setup.catalog.resolve(scenario)?;
+    let names: Vec<String> =
+        if scenario == "all" { setup.catalog.names() } else { scenario.split(',').map(|s| s.trim().to_string()).collect() };
+    let scenarios: Vec<crosswalk::scenario::Scenario> = names.iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
+    if scenarios.is_empty() {
+        return Err(Error::bad_input(format!("--scenario {scenario}: no scenario named")));
+    }
     let seeds = seeds(None, Some(seed_range))?;
     if !["expert", "llm"].contains(&teacher.as_str()) {
         return Err(Error::bad_input(format!("--teacher {teacher}: expected expert or llm")));
     }
+    let student: Vec<u64> = match student_seeds {
+        Some(_) if teacher != "expert" => {
+            return Err(Error::bad_input(format!("--student-seeds: the student is corrected by the expert; not with --teacher {teacher}")))
+        }
+        Some(r) => crosswalk::batch::seeds(None, Some(r))?,
+        None => vec![],
+    };
     let prompts = setup.prompts()?;
     let args = PolicyArgs { pipeline: Some("off".into()), ..PolicyArgs::default() };
     let connection = setup.policies(std::slice::from_ref(teacher), &args)?;
     let mut policy = policy::from_spec(teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
-    let id = id.clone().unwrap_or_else(|| scenario.name.clone());
+    let id = id.clone().unwrap_or_else(|| if scenarios.len() == 1 { scenarios[0].name.clone() } else { "scenes".into() });
+    let student_arg = student_seeds.as_ref().map(|r| format!(" --student-seeds {r}")).unwrap_or_default()
+        + &corrections.map(|c| format!(" --corrections {c}")).unwrap_or_default();
     let command_line = format!(
-        "crosswalk bank build --scenario {} --target {target} --teacher {teacher} --seed-range {seed_range} --per-episode {per_episode} --out {}",
-        scenario.name,
+        "crosswalk bank build --scenario {scenario} --target {target} --teacher {teacher} --seed-range {seed_range} --per-episode {per_episode}{student_arg} --out {}",
         out.display()
     );
     let spec = crosswalk::batch::build::BuildSpec {
         bank_id: &id,
-        scenario: &scenario,
+        scenarios: &scenarios,
         seeds: &seeds,
         target: *target,
         teacher,
         command: &command_line,
         per_episode: *per_episode,
+        student_seeds: &student,
+        corrections: *corrections,
         now_ms: crosswalk::record::unix_ms(),
     };
-    let bar = progress_bar(*target as u64, "{pos}/{len} entries  {msg}");
+    let bar = progress_bar((*target * scenarios.len()) as u64, "{pos}/{len} entries  {msg}");
     let (header, entries, rep) = crosswalk::batch::build::build(&spec, &setup.config, &prompts, &mut sim, policy.as_mut(), &mut |n, s| {
         bar.set_position(n as u64);
         bar.set_message(format!("{s} seeds"));
@@ -182,6 +211,13 @@ pub fn exec(a: &BankArgs) -> Result<()> {
         rep.duplicates,
         out.display()
     );
+    if rep.corrections > 0 {
+        println!("  {} of them from the student's episodes, where the expert would have acted otherwise", rep.corrections);
+    }
+    if rep.per_scenario.len() > 1 {
+        let parts: Vec<String> = rep.per_scenario.iter().map(|(n, k)| format!("{n} {k}")).collect();
+        println!("  per scenario: {}", parts.join(", "));
+    }
     if let Some(dir) = bank {
         run(&BankCommand::Import { file: out.clone(), bank: dir.clone() }, &setup.config.memory)?;
     }

@@ -41,7 +41,7 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                     .iter()
                     .map(|n| {
                         let entry = bank.and_then(|b| b.get(&n.id).ok()).unwrap_or_else(|| {
-                            let f = Features { dx: 0.0, dy: 0.0, v_ego: 0.0, v_ped: 0.0, ttc: 10.0 };
+                            let f = Features::nothing(0.0);
                             new_entry(
                                 n.id.clone(),
                                 0,
@@ -49,7 +49,7 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                                 0,
                                 0,
                                 f,
-                                [0.0; 5],
+                                vec![0.0; 5],
                                 "(not in the open bank)".into(),
                                 "(not in the open bank)".into(),
                                 crate::action::Action::Idle,

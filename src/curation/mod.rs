@@ -48,11 +48,13 @@ pub struct Step {
 }
 
 impl Step {
+    /// The critical pedestrian's TTC, when there is one ahead.
     pub fn ttc(&self) -> Option<f64> {
-        self.obs.features.map(|f| f.ttc)
+        self.obs.features.filter(|f| f.phase.is_some()).map(|f| f.ttc)
     }
-    pub fn interaction(&self) -> bool {
-        self.obs.interaction()
+    /// Something to remember under `key` (the memory's retrieval rule).
+    pub fn interaction(&self, key: crate::observe::Key) -> bool {
+        self.obs.memory_features(key).is_some()
     }
     pub fn disagrees(&self) -> bool {
         self.parsed.action != self.expert
@@ -70,7 +72,9 @@ impl Step {
 pub enum PauseRule {
     /// Every decision step.
     Every,
-    /// Only while a pedestrian is crossing ahead.
+    /// Only at steps with something to remember: memory's retrieval rule (the scene key:
+    /// a pedestrian, a sight-blocking vehicle or a lead vehicle ahead; the paper key: a
+    /// pedestrian crossing ahead).
     Interaction,
     /// Only when the proposal is doubtful: parse fallback, inconsistent, the expert
     /// disagrees, or TTC below the threshold.
@@ -518,7 +522,7 @@ impl Curation {
         self.step_once
             || match self.rule {
                 PauseRule::Every => true,
-                PauseRule::Interaction => s.interaction(),
+                PauseRule::Interaction => s.interaction(self.memory.key),
                 PauseRule::Doubtful => s.doubtful(self.ttc_threshold),
             }
     }
@@ -542,8 +546,7 @@ impl Curation {
     }
 
     fn draft(&self, s: &Step, reasoning: &str, action: Action, label: Label, tags: Vec<String>, operator: bool) -> Entry {
-        let features =
-            s.obs.features.unwrap_or(crate::observe::Features { dx: 60.0, dy: 8.0, v_ego: s.obs.ego.speed, v_ped: 0.0, ttc: 10.0 });
+        let features = s.obs.features.unwrap_or(crate::observe::Features::nothing(s.obs.ego.speed));
         let source = if operator { Source::Operator } else { Source::Auto { policy: s.policy.clone(), model: s.model.clone() } };
         new_entry(
             String::new(),
@@ -841,8 +844,7 @@ impl Curation {
             self.message = "no bank: pass --bank DIR to store entries".into();
             return vec![];
         }
-        if stores && s.obs.memory_features().is_none() {
-            let why = if s.obs.features.is_none() { "no pedestrian in view" } else { "no pedestrian crossing ahead" };
+        if let Some(why) = s.obs.nothing_to_remember(self.memory.key).filter(|_| stores) {
             if matches!(a, UiAction::Accept | UiAction::TakeExpert) {
                 // Nothing to store: go on as `step` would, and say why.
                 let fx = self.verdict_key(UiAction::Skip);

@@ -8,7 +8,13 @@ use crate::world::{Ego, Pedestrian};
 
 fn step(index: u32, crossing: bool, raw: &str) -> Step {
     let ego = Ego { x: 40.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
-    let ped = Pedestrian { id: "ped0".into(), x: 60.0, y: -3.0, vx: 0.0, vy: if crossing { 1.4 } else { 0.0 }, radius: 0.25, crossing };
+    // Not crossing: the pedestrian has crossed and stands on the far sidewalk behind the
+    // ego, so nothing in the memory key is present.
+    let ped = if crossing {
+        Pedestrian { id: "ped0".into(), x: 60.0, y: -3.0, vx: 0.0, vy: 1.4, radius: 0.25, crossing, from_y: Some(-5.8) }
+    } else {
+        Pedestrian { id: "ped0".into(), x: 30.0, y: 5.8, vx: 0.0, vy: 0.0, radius: 0.25, crossing, from_y: Some(-5.8) }
+    };
     let mut obs = snapshot(&ego, &[ped], &[]);
     obs.step = index * 5;
     let parsed = parse(raw);
@@ -55,7 +61,7 @@ fn pauses_by_rule_and_resumes_otherwise() {
     // Doubtful: the expert agrees with decelerate at TTC > 3 → not doubtful.
     let mut d = live(PauseRule::Doubtful);
     let mut s = step(2, true, DECEL);
-    s.obs.features = Some(Features { dx: 20.0, dy: 3.0, v_ego: 8.0, v_ped: 1.0, ttc: 5.0 });
+    s.obs.features = Some(Features::pedestrian(20.0, 3.0, 8.0, 1.0, 5.0));
     assert!(!d.handle(Event::Step(Box::new(s))).is_empty());
     // ... but a disagreement is.
     assert!(d.handle(Event::Step(Box::new(step(3, true, ACCEL)))).is_empty());
@@ -154,10 +160,14 @@ fn nothing_is_stored_without_a_bank_or_without_features() {
     let mut s = step(1, true, DECEL);
     s.obs.features = None;
     c.handle(Event::Step(Box::new(s)));
-    // No pedestrian in view: nothing is stored, and `a` moves on as space would.
+    // Nothing in the key: nothing is stored, and `a` moves on as space would.
     let fx = c.handle(Event::Action(UiAction::Accept));
     assert!(matches!(&fx[..], [Effect::Resume { verdict: Some(v), .. }] if v.verdict == "skip"), "{fx:?}");
-    assert!(c.message.contains("no pedestrian in view: nothing to remember at this step — stepped on"), "{}", c.message);
+    assert!(
+        c.message.contains("no pedestrian, parked car or vehicle ahead: nothing to remember at this step — stepped on"),
+        "{}",
+        c.message
+    );
     assert!(c.handle(Event::Action(UiAction::Quit)) == vec![Effect::Quit]);
 }
 
@@ -211,15 +221,19 @@ fn an_action_only_answer_is_stored_with_a_reasoning_that_says_what_it_does() {
 
 #[test]
 fn a_step_after_the_crossing_has_nothing_to_remember() {
-    // The pedestrian is in view but not crossing: memory retrieves nothing there, so
-    // nothing is stored there either.
+    // The pedestrian has crossed and stands behind the ego: memory retrieves nothing
+    // there, so nothing is stored there either.
     let mut c = live(PauseRule::Every);
     c.handle(Event::Step(Box::new(step(1, false, ACCEL))));
     // `a` moves on like space (and pauses at the very next step), saying why.
     let fx = c.handle(Event::Action(UiAction::Accept));
     assert_eq!(fx.len(), 1);
     assert!(matches!(&fx[0], Effect::Resume { action: Action::Accelerate, verdict: Some(v) } if v.verdict == "skip"), "{fx:?}");
-    assert!(c.message.contains("no pedestrian crossing ahead: nothing to remember at this step — stepped on"), "{}", c.message);
+    assert!(
+        c.message.contains("no pedestrian, parked car or vehicle ahead: nothing to remember at this step — stepped on"),
+        "{}",
+        c.message
+    );
     assert!(!c.paused && c.thinking);
     assert!(c.handle(Event::Step(Box::new(step(2, false, ACCEL)))).is_empty(), "space pauses at the next step whatever the rule");
     // `e` and `l` say why and stay.
@@ -308,4 +322,43 @@ fn the_audit_queue_opens_each_episode_at_its_critical_step_and_counts_what_is_re
     let mut r = Curation::recorded(Road::reference(), vec![step(0, true, DECEL)], None, 0, None);
     assert!(r.handle(Event::Action(UiAction::NextEpisode)).is_empty());
     assert!(r.message.contains("--results"));
+}
+
+#[test]
+fn a_step_beside_parked_cars_with_no_pedestrian_in_sight_can_be_stored() {
+    // The occluded-child lesson: slow beside the parked row before anyone is in view.
+    let ego = Ego { x: 40.0, y: 0.0, heading: 0.0, speed: 9.0, accel: 0.0, length: 4.5, width: 1.8 };
+    let parked = [crate::world::Parked { id: "parked0".into(), x: 60.0, y: -3.7, length: 4.5, width: 1.8 }];
+    let obs = crate::observe::observe(&crate::observe::ObserveInput {
+        step: 20,
+        time: 2.0,
+        ego: &ego,
+        ego_lane: 2,
+        speed_limit: 13.89,
+        perception_range: 60.0,
+        pedestrians: &[],
+        vehicles: &[],
+        parked: &parked,
+    });
+    let mut s = step(4, true, ACCEL);
+    s.obs = obs;
+    assert!(s.obs.pedestrians.is_empty());
+    let mut c = live(PauseRule::Interaction);
+    assert!(c.handle(Event::Step(Box::new(s))).is_empty(), "the interaction rule pauses beside parked cars");
+    let fx = c.handle(Event::Action(UiAction::TakeExpert));
+    let Effect::Store { draft, .. } = &fx[0] else { panic!("{fx:?}") };
+    assert_eq!(draft.current().action, Action::Decelerate);
+    let occ = draft.features.occluder.expect("the parked car is in the key");
+    assert!((occ.ahead - (60.0 - 2.25 - 42.25)).abs() < 1e-9, "{occ:?}");
+    assert_eq!(draft.features.phase, None);
+    // Under the paper's key the same step has nothing to remember.
+    let mut p = live(PauseRule::Every);
+    p.memory = crate::memory::MemoryConfig::paper();
+    let mut s = step(4, true, ACCEL);
+    s.obs.pedestrians.clear();
+    s.obs.critical = None;
+    s.obs.features = crate::observe::key::scene_key(&s.obs.ego, &[], None, &[], &[]);
+    p.handle(Event::Step(Box::new(s)));
+    p.handle(Event::Action(UiAction::TakeExpert));
+    assert!(p.message.contains("no pedestrian in view"), "{}", p.message);
 }

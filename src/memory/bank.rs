@@ -4,8 +4,9 @@
 //! their revision history: an edit or label adds a revision, a removal adds a tombstone,
 //! and undo steps back through them.
 //!
-//! Trees: `entries` (id → entry JSON), `vectors` (id → raw features + retrievable flag,
-//! so opening a large bank reads 41 bytes per entry, not whole entries), `journal` (the
+//! Trees: `entries` (id → entry JSON), `vectors` (id → the key's raw numbers + a
+//! retrievable flag, so opening a large bank reads 121 bytes per entry (41 in a schema-1
+//! bank), not whole entries), `journal` (the
 //! operator's changes in order, so `undo_last` works across restarts), `meta`.
 
 use super::entry::{Entry, Label, Revision};
@@ -77,20 +78,23 @@ const UNCOUNTED: usize = usize::MAX;
 const LIVE_KEY: &str = "live_count";
 
 fn encode_vector(f: &Features, retrievable: bool) -> Vec<u8> {
-    let mut b = Vec::with_capacity(41);
-    for v in f.as_array() {
+    let stored = f.to_stored();
+    let mut b = Vec::with_capacity(stored.len() * 8 + 1);
+    for v in stored {
         b.extend_from_slice(&v.to_be_bytes());
     }
     b.push(retrievable as u8);
     b
 }
 
+/// A vector record: 5 numbers (schema 1) or 11, then the flag.
 fn decode_vector(b: &[u8]) -> Option<(Features, bool)> {
-    if b.len() != 41 {
+    if b.is_empty() || !(b.len() - 1).is_multiple_of(8) {
         return None;
     }
-    let v = |i: usize| f64::from_be_bytes(b[i * 8..i * 8 + 8].try_into().expect("8 bytes"));
-    Some((Features { dx: v(0), dy: v(1), v_ego: v(2), v_ped: v(3), ttc: v(4) }, b[40] == 1))
+    let n = (b.len() - 1) / 8;
+    let v: Vec<f64> = (0..n).map(|i| f64::from_be_bytes(b[i * 8..i * 8 + 8].try_into().expect("8 bytes"))).collect();
+    Some((Features::from_stored(&v)?, b[n * 8] == 1))
 }
 
 /// What a write does to the journal of operator changes.
@@ -198,13 +202,13 @@ impl Bank {
         Ok(bank)
     }
 
-    /// Version 0 banks had no `vectors` tree: rebuild it from the entries.
+    /// Version 0 banks had no `vectors` tree, version 1 ones hold five numbers: rebuild it
+    /// from the entries (read in the current schema).
     fn migrate(&mut self, from: u32) -> Result<(), BankError> {
         let mut batch = sled::Batch::default();
         for kv in self.entries.iter() {
             let (k, v) = kv.map_err(|e| self.storage(e))?;
-            let entry: Entry =
-                serde_json::from_slice(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
+            let entry = Entry::from_json(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
             batch.insert(k, encode_vector(&entry.features, retrievable(&entry, &self.cfg)));
         }
         self.vectors.apply_batch(batch).map_err(|e| self.storage(e))?;
@@ -271,7 +275,7 @@ impl Bank {
 
     pub fn get(&self, id: &str) -> Result<Entry, BankError> {
         let v = self.entries.get(id).map_err(|e| self.storage(e))?.ok_or_else(|| BankError::NoEntry { id: id.into() })?;
-        serde_json::from_slice(&v).map_err(|e| self.storage(format!("entry {id}: {e}")))
+        Entry::from_json(&v).map_err(|e| self.storage(format!("entry {id}: {e}")))
     }
 
     pub fn contains(&self, id: &str) -> bool {
@@ -285,7 +289,7 @@ impl Bank {
             .values()
             .map(|v| {
                 let v = v.map_err(|e| self.storage(e))?;
-                serde_json::from_slice(&v).map_err(|e| self.storage(e))
+                Entry::from_json(&v).map_err(|e| self.storage(e))
             })
             .collect()
     }
@@ -327,7 +331,7 @@ impl Bank {
         let (mut new, mut live_delta) = (0, 0isize);
         for e in list {
             let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(x))? {
-                Some(v) => serde_json::from_slice::<Entry>(&v).map(|old| !old.is_deleted()).unwrap_or(true),
+                Some(v) => Entry::from_json(&v).map(|old| !old.is_deleted()).unwrap_or(true),
                 None => {
                     new += 1;
                     false
@@ -540,5 +544,9 @@ impl Retriever for Bank {
             content_hash: hash,
             source: self.path.display().to_string(),
         }
+    }
+
+    fn key(&self) -> crate::observe::Key {
+        self.cfg.key
     }
 }

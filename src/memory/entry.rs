@@ -5,7 +5,10 @@ use crate::action::Action;
 use crate::observe::Features;
 use serde::{Deserialize, Serialize};
 
-pub const ENTRY_SCHEMA_VERSION: u32 = 1;
+/// 2: the scene key (`observe::key`). Version-1 entries hold the paper's five numbers of a
+/// crossing pedestrian (the only steps stored then): read, they are a crossing pedestrian's
+/// key with nothing else present.
+pub const ENTRY_SCHEMA_VERSION: u32 = 2;
 
 pub use crate::record::Label;
 
@@ -49,9 +52,9 @@ pub struct Entry {
     pub seed: u64,
     pub step: u32,
     pub features: Features,
-    /// Normalised with the ranges in force when the entry was made (the index recomputes
-    /// from `features` with the current ranges).
-    pub normalized: [f64; 5],
+    /// Normalised with the key and ranges in force when the entry was made (the index
+    /// recomputes from `features` with the current ones).
+    pub normalized: Vec<f64>,
     /// The scene as the prompt described it.
     pub scene: String,
     pub source: Source,
@@ -59,6 +62,21 @@ pub struct Entry {
 }
 
 impl Entry {
+    /// An entry from its JSON, an older schema brought up to this one.
+    pub fn from_json(bytes: &[u8]) -> Result<Entry, serde_json::Error> {
+        serde_json::from_slice::<Entry>(bytes).map(Entry::upgraded)
+    }
+
+    /// This entry in the current schema: a version-1 entry was stored while its pedestrian
+    /// crossed, so its phase is `crossing` (its other objects are absent).
+    pub fn upgraded(mut self) -> Entry {
+        if self.schema_version < 2 {
+            self.features.phase = self.features.phase.or(Some(crate::observe::Phase::Crossing));
+            self.schema_version = ENTRY_SCHEMA_VERSION;
+        }
+        self
+    }
+
     pub fn current(&self) -> &Revision {
         self.revisions.last().expect("an entry has at least one revision")
     }
@@ -87,9 +105,11 @@ impl Entry {
                 return bad(&format!("revisions[{i}].rev"), format!("is {}, expected {}", r.rev, i + 1));
             }
         }
-        let f = self.features.as_array();
-        if f.iter().any(|v| !v.is_finite()) {
+        if !self.features.is_finite() {
             return bad("features", "must be finite numbers".into());
+        }
+        if ![5, crate::observe::key::FEATURE_NAMES.len()].contains(&self.normalized.len()) {
+            return bad("normalized", format!("has {} values; a key has 5 (paper) or 15 (scene)", self.normalized.len()));
         }
         if self.normalized.iter().any(|v| !(0.0..=1.0).contains(v)) {
             return bad("normalized", "values must lie in [0, 1]".into());
@@ -110,7 +130,7 @@ pub fn new_entry(
     seed: u64,
     step: u32,
     features: Features,
-    normalized: [f64; 5],
+    normalized: Vec<f64>,
     scene: String,
     reasoning: String,
     action: Action,

@@ -1,20 +1,111 @@
-//! Normalisation and weighting of the feature vector [dx, dy, v_ego, v_ped, TTC]
-//! (design §5): fixed ranges to [0, 1], per-feature weights, and the lateral weight raised
-//! when the query is near conflict.
+//! Normalisation and weighting of the memory key (`observe::key`): each number mapped to
+//! [0, 1] by its range, scaled by its weight, and the lateral weight raised when the query
+//! is near conflict. Every feature's range and weight is here, in `[memory.features]`.
 
 use super::entry::Label;
 use crate::error::BadInput;
-use crate::observe::Features;
+use crate::observe::key::{FEATURE_NAMES, LEAD_GAP, OCCLUDER_AHEAD, OCCLUDER_GAP};
+use crate::observe::{Features, Key, Observation};
 use serde::{Deserialize, Serialize};
+
+/// One feature's range (mapped to [0, 1], values outside clamped) and weight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FeatureSpec {
+    pub range: [f64; 2],
+    pub weight: f64,
+}
+
+const fn spec(lo: f64, hi: f64, weight: f64) -> FeatureSpec {
+    FeatureSpec { range: [lo, hi], weight }
+}
+
+/// The range and weight of every feature of the scene key (the paper key uses the first
+/// five). A table given in the config replaces that feature's defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FeatureTable {
+    /// The critical pedestrian's gap ahead of the ego's front, m.
+    pub dx: FeatureSpec,
+    /// Its lateral offset, m (positive: left).
+    pub dy: FeatureSpec,
+    pub v_ego: FeatureSpec,
+    /// Its lateral speed toward the ego's path, m/s.
+    pub v_ped: FeatureSpec,
+    pub ttc: FeatureSpec,
+    /// 0 none, 1 along, 2 waiting, 3 crossing, 4 stopped, 5 back, 6 leaving.
+    pub phase: FeatureSpec,
+    /// The nearest sight-blocking vehicle's rear end ahead of the ego's front, m.
+    pub occluder_ahead: FeatureSpec,
+    /// The gap between its side and the ego's, m.
+    pub occluder_gap: FeatureSpec,
+    /// Bumper-to-bumper gap to the lead vehicle, m.
+    pub lead_gap: FeatureSpec,
+    /// The ego's speed minus the lead's, m/s.
+    pub lead_closing: FeatureSpec,
+    /// The second pedestrian's dx, dy, lateral speed toward the ego's path and phase.
+    pub dx2: FeatureSpec,
+    pub dy2: FeatureSpec,
+    pub v_ped2: FeatureSpec,
+    pub phase2: FeatureSpec,
+    /// Other pedestrians in view ahead.
+    pub others: FeatureSpec,
+}
+
+impl Default for FeatureTable {
+    fn default() -> Self {
+        FeatureTable {
+            dx: spec(-10.0, 60.0, 1.0),
+            dy: spec(-8.0, 8.0, 1.5),
+            v_ego: spec(0.0, 15.0, 0.8),
+            v_ped: spec(-2.0, 2.0, 0.8),
+            ttc: spec(0.0, 10.0, 1.2),
+            phase: spec(0.0, 6.0, 1.2),
+            occluder_ahead: spec(-10.0, OCCLUDER_AHEAD, 1.0),
+            occluder_gap: spec(0.0, OCCLUDER_GAP, 0.6),
+            lead_gap: spec(0.0, LEAD_GAP, 1.0),
+            lead_closing: spec(-5.0, 10.0, 0.8),
+            dx2: spec(-10.0, 60.0, 0.8),
+            dy2: spec(-8.0, 8.0, 1.0),
+            v_ped2: spec(-2.0, 2.0, 0.6),
+            phase2: spec(0.0, 6.0, 0.8),
+            others: spec(0.0, 3.0, 0.4),
+        }
+    }
+}
+
+impl FeatureTable {
+    /// In vector order (`observe::key::FEATURE_NAMES`).
+    pub fn all(&self) -> [&FeatureSpec; 15] {
+        [
+            &self.dx,
+            &self.dy,
+            &self.v_ego,
+            &self.v_ped,
+            &self.ttc,
+            &self.phase,
+            &self.occluder_ahead,
+            &self.occluder_gap,
+            &self.lead_gap,
+            &self.lead_closing,
+            &self.dx2,
+            &self.dy2,
+            &self.v_ped2,
+            &self.phase2,
+            &self.others,
+        ]
+    }
+}
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MemoryConfig {
+    /// `scene` (default): everything a driver acts on, retrieved whenever any of it is
+    /// present; `paper`: the reference's five numbers, retrieved while a pedestrian crosses.
+    pub key: Key,
     /// Neighbours per query.
     pub k: usize,
-    /// [low, high] of dx, dy, v_ego, v_ped, TTC.
-    pub ranges: [[f64; 2]; 5],
-    pub weights: [f64; 5],
+    pub features: FeatureTable,
     /// The lateral (dy) weight is multiplied by this when the query is near conflict...
     pub conflict_lateral_factor: f64,
     /// ... that is, TTC below this (s) ...
@@ -30,9 +121,9 @@ pub struct MemoryConfig {
 impl Default for MemoryConfig {
     fn default() -> Self {
         MemoryConfig {
+            key: Key::Scene,
             k: 3,
-            ranges: [[-10.0, 60.0], [-8.0, 8.0], [0.0, 15.0], [-2.0, 2.0], [0.0, 10.0]],
-            weights: [1.0, 1.5, 0.8, 0.8, 1.2],
+            features: FeatureTable::default(),
             conflict_lateral_factor: 2.0,
             conflict_ttc: 3.0,
             conflict_dy: 2.0,
@@ -43,49 +134,71 @@ impl Default for MemoryConfig {
 }
 
 impl MemoryConfig {
+    /// The reference's configuration: the paper key, default ranges and weights.
+    pub fn paper() -> MemoryConfig {
+        MemoryConfig { key: Key::Paper, ..MemoryConfig::default() }
+    }
+
     pub fn validate(&self) -> Result<(), BadInput> {
         if self.k == 0 || self.k > 20 {
             return Err(BadInput("memory.k must be in 1..=20".into()));
         }
-        for (i, [lo, hi]) in self.ranges.iter().enumerate() {
+        for (name, s) in FEATURE_NAMES.iter().zip(self.features.all()) {
+            let [lo, hi] = s.range;
             if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(BadInput(format!("memory.ranges[{i}]: low {lo} must be below high {hi}")));
+                return Err(BadInput(format!("memory.features.{name}.range: low {lo} must be below high {hi}")));
+            }
+            if !(s.weight > 0.0 && s.weight.is_finite()) {
+                return Err(BadInput(format!("memory.features.{name}.weight must be positive, not {}", s.weight)));
             }
         }
-        if self.weights.iter().chain([&self.conflict_lateral_factor]).any(|w| !(*w > 0.0 && w.is_finite())) {
-            return Err(BadInput("memory.weights and memory.conflict_lateral_factor must be positive".into()));
+        if !(self.conflict_lateral_factor > 0.0 && self.conflict_lateral_factor.is_finite()) {
+            return Err(BadInput("memory.conflict_lateral_factor must be positive".into()));
         }
         Ok(())
     }
 
-    /// Features mapped to [0, 1] by the fixed ranges (clamped).
-    pub fn normalize(&self, f: &Features) -> [f64; 5] {
-        let raw = f.as_array();
-        let mut out = [0.0; 5];
-        for i in 0..5 {
-            let [lo, hi] = self.ranges[i];
-            out[i] = ((raw[i] - lo) / (hi - lo)).clamp(0.0, 1.0);
-        }
-        out
+    /// Number of dimensions of the key in force.
+    pub fn dims(&self) -> usize {
+        self.key.dims()
+    }
+
+    /// The key this config retrieves with at a step (None: nothing to remember).
+    pub fn query<'a>(&self, obs: &'a Observation) -> Option<&'a Features> {
+        obs.memory_features(self.key)
+    }
+
+    /// Features mapped to [0, 1] by the fixed ranges (clamped), in the key's dimension.
+    pub fn normalize(&self, f: &Features) -> Vec<f64> {
+        let specs = self.features.all();
+        f.vector(self.key)
+            .into_iter()
+            .zip(specs)
+            .map(|(v, s)| {
+                let [lo, hi] = s.range;
+                ((v - lo) / (hi - lo)).clamp(0.0, 1.0)
+            })
+            .collect()
     }
 
     pub fn near_conflict(&self, f: &Features) -> bool {
-        f.ttc < self.conflict_ttc || f.dy.abs() < self.conflict_dy
+        f.phase.is_some() && (f.ttc < self.conflict_ttc || f.dy.abs() < self.conflict_dy)
     }
 
     /// A normalised vector scaled by the weights (lateral raised when `conflict`), so that
     /// Euclidean distance between scaled vectors is the weighted distance.
-    pub fn scale(&self, normalized: &[f64; 5], conflict: bool) -> [f64; 5] {
-        let mut out = [0.0; 5];
-        for i in 0..5 {
-            let w = if i == 1 && conflict { self.weights[i] * self.conflict_lateral_factor } else { self.weights[i] };
-            out[i] = normalized[i] * w;
-        }
-        out
+    pub fn scale(&self, normalized: &[f64], conflict: bool) -> Vec<f64> {
+        let specs = self.features.all();
+        normalized
+            .iter()
+            .zip(specs)
+            .enumerate()
+            .map(|(i, (v, s))| v * if i == 1 && conflict { s.weight * self.conflict_lateral_factor } else { s.weight })
+            .collect()
     }
 
     /// Weighted distance between two normalised vectors, with the query's conflict rule.
-    pub fn distance(&self, query: &[f64; 5], other: &[f64; 5], conflict: bool) -> f64 {
+    pub fn distance(&self, query: &[f64], other: &[f64], conflict: bool) -> f64 {
         let (a, b) = (self.scale(query, conflict), self.scale(other, conflict));
         a.iter().zip(&b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
     }
@@ -96,7 +209,7 @@ mod tests {
     use super::*;
 
     fn f(dx: f64, dy: f64, ttc: f64) -> Features {
-        Features { dx, dy, v_ego: 7.5, v_ped: 0.0, ttc }
+        Features::pedestrian(dx, dy, 7.5, 0.0, ttc)
     }
 
     #[test]
@@ -128,7 +241,10 @@ mod tests {
         let c = MemoryConfig { k: 0, ..MemoryConfig::default() };
         assert!(c.validate().is_err());
         let mut c = MemoryConfig::default();
-        c.ranges[2] = [5.0, 5.0];
-        assert!(c.validate().unwrap_err().0.contains("ranges[2]"));
+        c.features.v_ego.range = [5.0, 5.0];
+        assert!(c.validate().unwrap_err().0.contains("features.v_ego.range"));
+        let mut c = MemoryConfig::default();
+        c.features.lead_gap.weight = 0.0;
+        assert!(c.validate().unwrap_err().0.contains("features.lead_gap.weight"));
     }
 }

@@ -1,19 +1,88 @@
-//! The kNN index: two kiddo k-d trees over the normalised vectors, one scaled by the base
+//! The kNN index: kiddo k-d trees over the normalised vectors, one scaled by the base
 //! weights and one with the lateral weight raised, so a query uses the tree its own
-//! conflict rule selects and gets exact weighted distances.
+//! conflict rule selects and gets exact weighted distances. The trees' fixed dimension
+//! follows the key (5 for the paper's, 15 for the scene key).
 
 use super::features::MemoryConfig;
-use crate::observe::Features;
+use crate::observe::{Features, Key};
 use kiddo::{MutableKdTree, SquaredEuclidean};
 use std::collections::HashMap;
 use std::num::NonZero;
 
+/// The two trees of one dimension.
+struct Trees<const K: usize> {
+    base: MutableKdTree<f64, K>,
+    conflict: MutableKdTree<f64, K>,
+}
+
+fn point<const K: usize>(v: &[f64]) -> [f64; K] {
+    let mut p = [0.0; K];
+    p.copy_from_slice(&v[..K]);
+    p
+}
+
+impl<const K: usize> Trees<K> {
+    fn new() -> Self {
+        Trees { base: MutableKdTree::default(), conflict: MutableKdTree::default() }
+    }
+
+    fn tree(&self, conflict: bool) -> &MutableKdTree<f64, K> {
+        if conflict {
+            &self.conflict
+        } else {
+            &self.base
+        }
+    }
+
+    /// Add to both trees, or to neither (false: a tree refused it).
+    fn add(&mut self, base: &[f64], conflict: &[f64], slot: u32) -> bool {
+        let a = self.base.add(&point(base), slot);
+        let b = self.conflict.add(&point(conflict), slot);
+        if a.is_err() || b.is_err() {
+            if a.is_ok() {
+                self.base.remove(&point(base), slot);
+            }
+            if b.is_ok() {
+                self.conflict.remove(&point(conflict), slot);
+            }
+            return false;
+        }
+        true
+    }
+
+    fn remove(&mut self, base: &[f64], conflict: &[f64], slot: u32) {
+        self.base.remove(&point(base), slot);
+        self.conflict.remove(&point(conflict), slot);
+    }
+
+    fn nearest(&self, q: &[f64], conflict: bool, k: NonZero<usize>) -> Vec<(u32, f64)> {
+        let tree = self.tree(conflict);
+        if tree.size() == 0 {
+            return vec![];
+        }
+        tree.query(&point(q)).nearest_n::<SquaredEuclidean<f64>>(k).execute().into_iter().map(|r| (r.item, r.distance.sqrt())).collect()
+    }
+}
+
+enum Forest {
+    Paper(Trees<5>),
+    Scene(Trees<15>),
+}
+
+impl Forest {
+    fn new(key: Key) -> Forest {
+        match key {
+            Key::Paper => Forest::Paper(Trees::new()),
+            Key::Scene => Forest::Scene(Trees::new()),
+        }
+    }
+}
+
 pub struct Index {
     cfg: MemoryConfig,
-    base: MutableKdTree<f64, 5>,
-    conflict: MutableKdTree<f64, 5>,
+    trees: Forest,
     /// slot → (id, normalised vector); None when removed.
-    slots: Vec<Option<(String, [f64; 5])>>,
+    slots: Vec<Option<(String, Vec<f64>)>>,
     by_id: HashMap<String, u32>,
     /// Points a tree refused (too many identical points for one leaf): scanned linearly.
     overflow: Vec<u32>,
@@ -21,14 +90,7 @@ pub struct Index {
 
 impl Index {
     pub fn new(cfg: &MemoryConfig) -> Index {
-        Index {
-            cfg: cfg.clone(),
-            base: MutableKdTree::default(),
-            conflict: MutableKdTree::default(),
-            slots: Vec::new(),
-            by_id: HashMap::new(),
-            overflow: Vec::new(),
-        }
+        Index { cfg: cfg.clone(), trees: Forest::new(cfg.key), slots: Vec::new(), by_id: HashMap::new(), overflow: Vec::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -48,19 +110,16 @@ impl Index {
         self.remove(id);
         let n = self.cfg.normalize(features);
         let slot = self.slots.len() as u32;
-        self.slots.push(Some((id.to_string(), n)));
-        self.by_id.insert(id.to_string(), slot);
-        let a = self.base.add(&self.cfg.scale(&n, false), slot);
-        let b = self.conflict.add(&self.cfg.scale(&n, true), slot);
-        if a.is_err() || b.is_err() {
-            if a.is_ok() {
-                self.base.remove(&self.cfg.scale(&n, false), slot);
-            }
-            if b.is_ok() {
-                self.conflict.remove(&self.cfg.scale(&n, true), slot);
-            }
+        let (base, conflict) = (self.cfg.scale(&n, false), self.cfg.scale(&n, true));
+        let added = match &mut self.trees {
+            Forest::Paper(t) => t.add(&base, &conflict, slot),
+            Forest::Scene(t) => t.add(&base, &conflict, slot),
+        };
+        if !added {
             self.overflow.push(slot);
         }
+        self.slots.push(Some((id.to_string(), n)));
+        self.by_id.insert(id.to_string(), slot);
     }
 
     pub fn remove(&mut self, id: &str) {
@@ -69,8 +128,11 @@ impl Index {
             if let Some(i) = self.overflow.iter().position(|s| *s == slot) {
                 self.overflow.swap_remove(i);
             } else {
-                self.base.remove(&self.cfg.scale(&n, false), slot);
-                self.conflict.remove(&self.cfg.scale(&n, true), slot);
+                let (base, conflict) = (self.cfg.scale(&n, false), self.cfg.scale(&n, true));
+                match &mut self.trees {
+                    Forest::Paper(t) => t.remove(&base, &conflict, slot),
+                    Forest::Scene(t) => t.remove(&base, &conflict, slot),
+                }
             }
         }
     }
@@ -82,17 +144,11 @@ impl Index {
         }
         let conflict = self.cfg.near_conflict(features);
         let q = self.cfg.normalize(features);
-        let tree = if conflict { &self.conflict } else { &self.base };
+        let scaled = self.cfg.scale(&q, conflict);
         let k = NonZero::new(k).expect("k > 0");
-        let mut hits: Vec<(u32, f64)> = if tree.size() > 0 {
-            tree.query(&self.cfg.scale(&q, conflict))
-                .nearest_n::<SquaredEuclidean<f64>>(k)
-                .execute()
-                .into_iter()
-                .map(|r| (r.item, r.distance.sqrt()))
-                .collect()
-        } else {
-            vec![]
+        let mut hits = match &self.trees {
+            Forest::Paper(t) => t.nearest(&scaled, conflict, k),
+            Forest::Scene(t) => t.nearest(&scaled, conflict, k),
         };
         for &slot in &self.overflow {
             if let Some((_, n)) = &self.slots[slot as usize] {
@@ -111,7 +167,7 @@ mod tests {
     use super::*;
 
     fn f(dx: f64, dy: f64, v: f64, vp: f64, ttc: f64) -> Features {
-        Features { dx, dy, v_ego: v, v_ped: vp, ttc }
+        Features::pedestrian(dx, dy, v, vp, ttc)
     }
 
     /// Brute force over the same vectors.
@@ -126,7 +182,32 @@ mod tests {
 
     #[test]
     fn matches_brute_force_with_and_without_conflict() {
-        let cfg = MemoryConfig::default();
+        for cfg in [MemoryConfig::default(), MemoryConfig::paper()] {
+            brute_force_agrees(&cfg);
+        }
+    }
+
+    #[test]
+    fn the_scene_key_tells_apart_what_the_paper_key_cannot() {
+        // The same pedestrian numbers, once waiting at the kerb and once crossing; once
+        // with a parked car ahead.
+        let crossing = f(25.0, -5.0, 8.0, 0.0, 10.0);
+        let waiting = Features { phase: Some(crate::observe::Phase::Waiting), ..crossing };
+        let occluded = Features { occluder: Some(crate::observe::Occluder { ahead: 5.0, gap: 0.5 }), ..crossing };
+        for (cfg, apart) in [(MemoryConfig::default(), true), (MemoryConfig::paper(), false)] {
+            let mut idx = Index::new(&cfg);
+            idx.insert("crossing", &crossing);
+            idx.insert("waiting", &waiting);
+            idx.insert("occluded", &occluded);
+            let d = |q: &Features| idx.query(q, 3).into_iter().map(|(_, d)| d).collect::<Vec<_>>();
+            assert_eq!(d(&waiting)[0], 0.0);
+            assert_eq!(d(&waiting)[1] > 0.1, apart, "{:?} under {:?}", d(&waiting), cfg.key);
+            assert_eq!(d(&occluded)[1] > 0.1, apart, "{:?} under {:?}", d(&occluded), cfg.key);
+        }
+    }
+
+    fn brute_force_agrees(cfg: &MemoryConfig) {
+        let cfg = cfg.clone();
         let mut idx = Index::new(&cfg);
         let mut items = Vec::new();
         let mut x = 7u64;

@@ -13,7 +13,8 @@ use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::Path;
 
-pub const BANK_SCHEMA_VERSION: u32 = 1;
+/// 2: entries carry the scene key (`memory::entry`); version-1 files and banks still open.
+pub const BANK_SCHEMA_VERSION: u32 = 2;
 
 /// How a bank came to be.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -79,7 +80,7 @@ pub fn parse(text: &str, path: &str) -> Result<(Header, Vec<Entry>), JsonlError>
         let n = i + 1;
         let v: serde_json::Value =
             serde_json::from_str(line).map_err(|e| err(n, "line", format!("not JSON (truncated or corrupt?): {e}")))?;
-        let entry: Entry = take_typed(v, "entry").map_err(|(f, m)| err(n, &f, m))?;
+        let entry = take_typed::<Entry>(v, "entry").map_err(|(f, m)| err(n, &f, m))?.upgraded();
         entry.check().map_err(|(f, m)| err(n, &f, m))?;
         if !seen.insert(entry.id.clone()) {
             return Err(err(n, "id", format!("duplicate id `{}`", entry.id)));
@@ -166,13 +167,18 @@ pub struct JsonlBank {
 impl JsonlBank {
     pub fn load(path: &Path, cfg: &MemoryConfig) -> Result<JsonlBank, JsonlError> {
         let (header, list) = read(path)?;
+        Ok(JsonlBank::from_entries(header, list, &path.display().to_string(), cfg))
+    }
+
+    /// A bank held in memory from entries already read (or being built).
+    pub fn from_entries(header: Header, list: Vec<Entry>, source: &str, cfg: &MemoryConfig) -> JsonlBank {
         let mut index = Index::new(cfg);
         for e in list.iter().filter(|e| retrievable(e, cfg)) {
             index.insert(&e.id, &e.features);
         }
         let hash = content_hash(list.iter().filter(|e| retrievable(e, cfg)));
         let entries = list.into_iter().map(|e| (e.id.clone(), e)).collect();
-        Ok(JsonlBank { header, path: path.display().to_string(), entries, index, cfg: cfg.clone(), hash })
+        JsonlBank { header, path: source.to_string(), entries, index, cfg: cfg.clone(), hash }
     }
 
     pub fn len(&self) -> usize {
@@ -202,5 +208,9 @@ impl Retriever for JsonlBank {
             content_hash: self.hash.clone(),
             source: self.path.clone(),
         }
+    }
+
+    fn key(&self) -> crate::observe::Key {
+        self.cfg.key
     }
 }

@@ -1,7 +1,8 @@
 //! Memory: past good decisions as weighted, normalised feature vectors, retrieved by kNN
 //! and rendered as few-shot examples. `bank` is the durable sled store the curation screen
 //! writes into; `jsonl` the exchange format (and a read-only in-memory bank); `index` the
-//! kiddo k-d trees; `features` the normalisation and weighting of design §5.
+//! kiddo k-d trees; `features` the normalisation and weighting of the key
+//! (`observe::key`).
 
 pub mod bank;
 pub mod entry;
@@ -16,7 +17,7 @@ pub use index::Index;
 pub use jsonl::{JsonlBank, JsonlError};
 
 use crate::action::Action;
-use crate::observe::Features;
+use crate::observe::{Features, Key};
 use crate::prompt::Example;
 use serde::{Deserialize, Serialize};
 
@@ -55,11 +56,13 @@ pub trait Retriever: Sync {
     /// The k nearest retrievable entries to `features`, nearest first.
     fn retrieve(&self, features: &Features) -> Vec<Retrieved>;
     fn info(&self) -> BankInfo;
+    /// The key it retrieves with.
+    fn key(&self) -> Key;
 
-    /// The neighbours of a decision step: the k nearest while a pedestrian interaction is
-    /// under way, none otherwise (`Observation::memory_features`).
+    /// The neighbours of a decision step: the k nearest when the step has something to
+    /// remember under the key, none otherwise (`Observation::memory_features`).
     fn retrieve_at(&self, obs: &crate::observe::Observation) -> Vec<Retrieved> {
-        obs.memory_features().map(|f| self.retrieve(f)).unwrap_or_default()
+        obs.memory_features(self.key()).map(|f| self.retrieve(f)).unwrap_or_default()
     }
 }
 
@@ -74,6 +77,12 @@ impl<R: Retriever + Send> Retriever for std::sync::Mutex<R> {
             Err(p) => p.into_inner().info(),
         }
     }
+    fn key(&self) -> Key {
+        match self.lock() {
+            Ok(b) => b.key(),
+            Err(p) => p.into_inner().key(),
+        }
+    }
 }
 
 /// A synthetic entry with features spread over the normalised ranges.
@@ -85,7 +94,15 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
         x ^= x << 17;
         (x >> 11) as f64 / (1u64 << 53) as f64
     };
-    let f = Features { dx: rnd() * 70.0 - 10.0, dy: rnd() * 16.0 - 8.0, v_ego: rnd() * 15.0, v_ped: rnd() * 4.0 - 2.0, ttc: rnd() * 10.0 };
+    let mut f = Features::pedestrian(rnd() * 70.0 - 10.0, rnd() * 16.0 - 8.0, rnd() * 15.0, rnd() * 4.0 - 2.0, rnd() * 10.0);
+    f.phase = crate::observe::Phase::from_code((rnd() * 7.0).floor());
+    if rnd() < 0.5 {
+        f.occluder = Some(crate::observe::Occluder { ahead: rnd() * 50.0 - 10.0, gap: rnd() * 4.0 });
+    }
+    if rnd() < 0.5 {
+        f.lead = Some(crate::observe::Lead { gap: rnd() * 60.0, closing: rnd() * 15.0 - 5.0 });
+    }
+    f.others = (rnd() * 4.0) as u32;
     let action = Action::ALL[(rnd() * 5.0) as usize % 5];
     entry::new_entry(
         format!("syn-{seed}-{i:08}"),

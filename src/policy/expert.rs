@@ -71,10 +71,24 @@ impl Default for Expert {
     }
 }
 
+/// What `Expert::used` reports: indices into an observation's pedestrians, parked vehicles
+/// and vehicles.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Used {
+    pub pedestrians: Vec<usize>,
+    pub parked: Vec<usize>,
+    pub vehicles: Vec<usize>,
+}
+
 struct Conflict<'a> {
     ped: &'a PedestrianView,
     /// Deceleration needed to stop `stop_gap` before the pedestrian.
     needed: f64,
+}
+
+/// The crossing pedestrians ahead walking toward the ego's path (indices).
+fn approaching(obs: &Observation) -> impl Iterator<Item = usize> + '_ {
+    obs.pedestrians.iter().enumerate().filter(|(_, p)| p.crossing && p.dx > -0.25 && p.dx < 30.0 && p.dy * p.vy < 0.0).map(|(i, _)| i)
 }
 
 impl Expert {
@@ -137,7 +151,7 @@ impl Expert {
     /// (the prediction that it will pass first assumes the ego gets faster, and the
     /// pedestrian may be timed to exactly that).
     fn approaching(&self, obs: &Observation) -> bool {
-        obs.pedestrians.iter().any(|p| p.crossing && p.dx > -0.25 && p.dx < 30.0 && p.dy * p.vy < 0.0)
+        approaching(obs).next().is_some()
     }
 
     /// The speed to keep for pedestrians standing on a sidewalk ahead, with the nearest one.
@@ -178,6 +192,22 @@ impl Expert {
                 ((v.speed * v.speed + 2.0 * self.follow_decel * room).max(0.0).sqrt(), v)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// The objects the rules act on at this step (indices into the observation's lists):
+    /// the pedestrian of the conflict it yields to, the crossing pedestrians walking into
+    /// its path, the pedestrian at the kerb, the parked vehicle and the vehicle ahead that
+    /// set its speed. The prompt must show each of them (tests/prompts.rs).
+    pub fn used(&self, obs: &Observation, road: &Road) -> Used {
+        let index_of = |p: &PedestrianView| obs.pedestrians.iter().position(|q| std::ptr::eq(q, p));
+        let mut pedestrians: Vec<usize> = self.assess(obs, road.kerbs()).and_then(|c| index_of(c.ped)).into_iter().collect();
+        pedestrians.extend(approaching(obs));
+        pedestrians.extend(self.kerb_cap(obs).and_then(|(_, p)| index_of(p)));
+        pedestrians.sort_unstable();
+        pedestrians.dedup();
+        let parked = self.occluder_cap(obs).and_then(|(_, v)| obs.parked.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
+        let vehicles = self.follow_cap(obs).and_then(|(_, v)| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
+        Used { pedestrians, parked, vehicles }
     }
 
     pub fn choose(&self, obs: &Observation, road: &Road) -> (Action, String) {
@@ -294,7 +324,7 @@ mod tests {
     }
 
     fn ped(x: f64, y: f64, vy: f64, crossing: bool) -> Pedestrian {
-        Pedestrian { id: "ped0".into(), x, y, vx: 0.0, vy, radius: 0.25, crossing }
+        Pedestrian { id: "ped0".into(), x, y, vx: 0.0, vy, radius: 0.25, crossing, from_y: None }
     }
 
     #[test]

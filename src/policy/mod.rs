@@ -15,7 +15,7 @@ use std::path::Path;
 
 pub use crate::record::{Failure, PolicyInfo};
 pub use ego_only::{Constant, Hold, Plan, RandomActions};
-pub use expert::Expert;
+pub use expert::{Expert, Used};
 pub use knn::Knn;
 pub use llm::LlmPolicy;
 pub use replay::Replay;

@@ -487,7 +487,16 @@ pub struct PedestrianActor {
 
 impl PedestrianActor {
     pub fn new(plan: PedestrianPlan, ego_v_max: f64) -> PedestrianActor {
-        let state = Pedestrian { id: plan.id.clone(), x: plan.x, y: plan.start_y, vx: 0.0, vy: 0.0, radius: plan.radius, crossing: false };
+        let state = Pedestrian {
+            id: plan.id.clone(),
+            x: plan.x,
+            y: plan.start_y,
+            vx: 0.0,
+            vy: 0.0,
+            radius: plan.radius,
+            crossing: false,
+            from_y: Some(plan.start_y),
+        };
         PedestrianActor {
             plan,
             state,

@@ -139,23 +139,15 @@ fn draw_prompt(f: &mut Frame, app: &Curation, r: Rect) {
     if !turns.is_empty() {
         lines.push(head(format!("Examples in the prompt ({})", turns.len())));
         for t in turns {
-            let scene: String = sanitize(&t.user).split_whitespace().collect::<Vec<_>>().join(" ");
+            let scene: String = sanitize(&t.user).lines().map(str::trim).filter(|l| !l.is_empty()).collect::<Vec<_>>().join(" · ");
             lines.push(Line::from(format!("• {scene} → {}", sanitize(&t.assistant))));
         }
     } else if !s.neighbours.is_empty() {
         lines.push(head(format!("Examples in the prompt ({})", s.neighbours.len())));
         for n in &s.neighbours {
             let f = &n.entry.features;
-            lines.push(Line::from(format!(
-                "• pedestrian {:.0} m ahead, {:.1} m aside, {:.1} m/s; ego {:.1} m/s; TTC {:.1} s → {} (d {:.3})",
-                f.dx,
-                f.dy,
-                f.v_ped,
-                f.v_ego,
-                f.ttc,
-                n.entry.current().action.name(),
-                n.distance
-            )));
+            let ttc = if f.phase.is_some() { format!("; TTC {:.1} s", f.ttc) } else { String::new() };
+            lines.push(Line::from(format!("• {}{ttc} → {} (d {:.3})", f.brief(), n.entry.current().action.name(), n.distance)));
         }
     } else {
         lines.push(head("Examples in the prompt".into()));
@@ -183,10 +175,9 @@ fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
         return;
     };
     if s.neighbours.is_empty() {
-        let why = match (s.obs.features.is_some(), s.obs.memory_features().is_some()) {
-            (false, _) => "no pedestrian in view",
-            (true, false) => "no pedestrian crossing ahead: nothing to retrieve",
-            (true, true) => "no bank, or nothing retrievable",
+        let why = match s.obs.nothing_to_remember(app.memory.key) {
+            Some(why) => format!("{why}: nothing to retrieve"),
+            None => "no bank, or nothing retrievable".into(),
         };
         f.render_widget(Paragraph::new(why).block(pane("Neighbours")), r);
         return;
@@ -199,6 +190,7 @@ fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
             let first: String = sanitize(cur.reasoning.lines().next().unwrap_or("")).chars().take(60).collect();
             ListItem::new(Text::from(vec![
                 Line::from(format!("{} d={:.3} {} [{}]", n.entry.id, n.distance, cur.action.name(), cur.label.name())),
+                Line::from(Span::styled(format!("  {}", n.entry.features.brief()), Style::default().fg(Color::Cyan))),
                 Line::from(Span::styled(format!("  {first}"), Style::default().fg(Color::Gray))),
             ]))
         })

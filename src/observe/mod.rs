@@ -1,6 +1,6 @@
 //! What the policy sees at a decision step: the ego, nearby agents with their footprint
-//! distance and TTC, parked vehicles, and the feature vector [dx, dy, v_ego, v_ped, TTC]
-//! relative to the most critical pedestrian. Only pedestrians in the driver's line of
+//! distance and TTC, parked vehicles, and the memory key (`key`: the critical pedestrian
+//! and its phase, the nearest sight-blocking vehicle, the lead vehicle). Only pedestrians in the driver's line of
 //! sight are seen: one hidden behind a parked vehicle appears nowhere in the observation
 //! (so neither in the prompt nor in memory features).
 
@@ -8,6 +8,9 @@ use crate::geometry::{rect_disc_distance, segment_hits_rect, time_to_collision, 
 use crate::world::{Ego, Parked, Pedestrian, Vehicle};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
+
+pub mod key;
+pub use key::{Features, Key, Lead, Occluder, Phase};
 
 /// TTC values are capped here in features and prompts, seconds.
 pub const TTC_CAP: f64 = 10.0;
@@ -28,6 +31,9 @@ pub struct PedestrianView {
     /// Constant-velocity time until the footprints touch; None if never.
     pub ttc: Option<f64>,
     pub crossing: bool,
+    /// Where it stood before it started to cross (a driver sees which kerb it came from).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_y: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,24 +67,6 @@ pub struct ParkedView {
     pub dy: f64,
 }
 
-/// The feature vector of design §5, relative to the most critical pedestrian.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Features {
-    pub dx: f64,
-    pub dy: f64,
-    pub v_ego: f64,
-    /// Lateral pedestrian speed, positive when moving toward the ego's lane.
-    pub v_ped: f64,
-    /// TTC capped at TTC_CAP.
-    pub ttc: f64,
-}
-
-impl Features {
-    pub fn as_array(&self) -> [f64; 5] {
-        [self.dx, self.dy, self.v_ego, self.v_ped, self.ttc]
-    }
-}
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Observation {
     pub step: u32,
@@ -94,6 +82,7 @@ pub struct Observation {
     pub parked: Vec<ParkedView>,
     /// Index into `pedestrians` of the most critical one.
     pub critical: Option<usize>,
+    /// The memory key, when anything in it is present (`key::scene_key`).
     pub features: Option<Features>,
 }
 
@@ -108,12 +97,29 @@ impl Observation {
         interaction_under_way(&self.pedestrians, &self.ego)
     }
 
-    /// The features memory works with: those of the critical pedestrian while an
-    /// interaction is under way. Banks hold such steps only (`bank build`, and curation
-    /// stores nothing else), so a step without one retrieves nothing: the prompt then
-    /// shows its layout's default examples, and `knn` drives on.
-    pub fn memory_features(&self) -> Option<&Features> {
-        self.features.as_ref().filter(|_| self.interaction())
+    /// The key memory retrieves with and stores under at this step, or None when there is
+    /// nothing to remember: the scene key whenever anything in it is present; the paper's
+    /// key only while a pedestrian crosses ahead (the reference's rule). Banks hold such
+    /// steps only (`bank build`, and curation stores nothing else); a step without one
+    /// retrieves nothing: the prompt then shows its layout's default examples, and `knn`
+    /// drives on.
+    pub fn memory_features(&self, key: Key) -> Option<&Features> {
+        match key {
+            Key::Scene => self.features.as_ref(),
+            Key::Paper => self.features.as_ref().filter(|f| f.phase.is_some() && self.interaction()),
+        }
+    }
+
+    /// Why a step has nothing to remember under `key` (None: it has something).
+    pub fn nothing_to_remember(&self, key: Key) -> Option<&'static str> {
+        if self.memory_features(key).is_some() {
+            return None;
+        }
+        Some(match key {
+            Key::Scene => "no pedestrian, parked car or vehicle ahead",
+            Key::Paper if self.pedestrians.is_empty() => "no pedestrian in view",
+            Key::Paper => "no pedestrian crossing ahead",
+        })
     }
 }
 
@@ -204,6 +210,19 @@ pub fn snapshot(ego: &Ego, pedestrians: &[Pedestrian], vehicles: &[Vehicle]) -> 
     })
 }
 
+/// The most critical pedestrian: lowest TTC; among pedestrians that never meet the ego, the
+/// one whose crossing line is nearest ahead (behind-the-ego pedestrians count last).
+pub fn critical(pedestrians: &[PedestrianView], ego: &Ego) -> Option<usize> {
+    let key = |p: &PedestrianView| {
+        let behind = p.dx < -ego.length;
+        (p.ttc.unwrap_or(f64::INFINITY), behind, if p.dx >= -ego.length { p.dx.abs() } else { -p.dx })
+    };
+    (0..pedestrians.len()).min_by(|&a, &b| {
+        let (ka, kb) = (key(&pedestrians[a]), key(&pedestrians[b]));
+        ka.0.total_cmp(&kb.0).then(ka.1.cmp(&kb.1)).then(ka.2.total_cmp(&kb.2))
+    })
+}
+
 pub fn observe(input: &ObserveInput) -> Observation {
     let ego = input.ego;
     let front = ego.front_x();
@@ -225,16 +244,17 @@ pub fn observe(input: &ObserveInput) -> Observation {
                 distance,
                 ttc,
                 crossing: p.crossing,
+                from_y: p.from_y,
             }
         })
         .collect();
-    let vehicles = input
+    let vehicles: Vec<VehicleView> = input
         .vehicles
         .iter()
         .filter(|v| in_range(ego, v.x, v.y, range))
         .map(|v| VehicleView { id: v.id.clone(), x: v.x, y: v.y, speed: v.speed, lane: v.lane, dx: v.x - ego.x, length: v.length })
         .collect();
-    let parked = input
+    let parked: Vec<ParkedView> = input
         .parked
         .iter()
         .filter(|v| v.x + v.length / 2.0 > ego.rear_x() && in_range(ego, v.x, v.y, range))
@@ -248,21 +268,8 @@ pub fn observe(input: &ObserveInput) -> Observation {
             dy: v.y - ego.y,
         })
         .collect();
-    // Most critical: lowest TTC; among pedestrians that never meet the ego, the one whose
-    // crossing line is nearest ahead (behind-the-ego pedestrians count last).
-    let key = |p: &PedestrianView| {
-        let behind = p.dx < -ego.length;
-        (p.ttc.unwrap_or(f64::INFINITY), behind, if p.dx >= -ego.length { p.dx.abs() } else { -p.dx })
-    };
-    let critical = (0..pedestrians.len()).min_by(|&a, &b| {
-        let (ka, kb) = (key(&pedestrians[a]), key(&pedestrians[b]));
-        ka.0.total_cmp(&kb.0).then(ka.1.cmp(&kb.1)).then(ka.2.total_cmp(&kb.2))
-    });
-    let features = critical.map(|i| {
-        let p = &pedestrians[i];
-        let toward = if p.dy.abs() < 1e-9 { 0.0 } else { -p.dy.signum() * p.vy };
-        Features { dx: p.dx, dy: p.dy, v_ego: ego.speed, v_ped: toward, ttc: p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP) }
-    });
+    let critical = critical(&pedestrians, ego);
+    let features = key::scene_key(ego, &pedestrians, critical, &vehicles, &parked);
     Observation {
         step: input.step,
         time: input.time,
@@ -286,7 +293,7 @@ mod tests {
     }
 
     fn ped(id: &str, x: f64, y: f64, vy: f64) -> Pedestrian {
-        Pedestrian { id: id.into(), x, y, vx: 0.0, vy, radius: 0.25, crossing: vy != 0.0 }
+        Pedestrian { id: id.into(), x, y, vx: 0.0, vy, radius: 0.25, crossing: vy != 0.0, from_y: None }
     }
 
     fn obs(peds: &[Pedestrian]) -> Observation {
@@ -337,15 +344,15 @@ mod tests {
                 parked: &parked,
             });
             assert_eq!(o.parked.len(), 1);
-            (o.pedestrians.len(), o.features)
+            assert!(o.features.is_some_and(|f| f.occluder.is_some()), "the parked car is in the key");
+            (o.pedestrians.len(), o.features.filter(|f| f.phase.is_some()))
         };
         let see = |ped_y: f64| see_at(40.0, ped_y);
         // From 30 m the car hides the sidewalk a few metres past its end, not right at it.
         assert_eq!(see_at(45.0, -5.8).0, 0);
         assert_eq!(see_at(40.0, -5.8).0, 1);
-        // In the gap between parked cars, at the kerb: hidden, so no features either.
+        // In the gap between parked cars, at the kerb: hidden, so not in the key either.
         assert_eq!(see(-4.0), (0, None));
-        // Past the car's road-side edge: seen.
         // Past the car's road-side edge: seen.
         let (n, f) = see(-2.5);
         assert_eq!(n, 1);

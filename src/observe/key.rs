@@ -1,0 +1,477 @@
+//! The memory key: what a driver acts on at a decision step, as numbers.
+//!
+//! - the critical pedestrian ahead: dx, dy, the lateral speed toward the ego's path, TTC,
+//!   and its phase (walking along the sidewalk, waiting at the kerb, crossing toward the
+//!   ego's path, stopped in the road, walking back to the kerb it came from, leaving the
+//!   ego's path on the far side);
+//! - the nearest sight-blocking (parked or stopped) vehicle not yet passed: its distance
+//!   ahead (negative while alongside) and the lateral gap between its side and the ego's;
+//! - the lead vehicle in the ego's lane: the gap and the closing speed;
+//! - the next most critical pedestrian ahead (dx, dy, lateral speed, phase), and how many
+//!   more are in view ahead.
+//!
+//! An absent object has defined values (`ABSENT_*`): as far away as the ranges reach, no
+//! closing speed. The paper's key is the first five numbers (`Key::Paper`).
+
+use super::{ParkedView, PedestrianView, VehicleView, TTC_CAP};
+use crate::world::Ego;
+use serde::{Deserialize, Serialize};
+
+/// What a pedestrian is doing, as a driver who has watched it for a moment can tell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// On the sidewalk, walking along it.
+    Along,
+    /// Standing on the sidewalk (at the kerb).
+    Waiting,
+    /// On its way across, walking toward the ego's path (or in it).
+    Crossing,
+    /// Standing in the road.
+    Stopped,
+    /// Walking back to the kerb it came from.
+    Back,
+    /// Past the ego's path, walking away from it on the far side.
+    Leaving,
+}
+
+impl Phase {
+    pub const ALL: [Phase; 6] = [Phase::Along, Phase::Waiting, Phase::Crossing, Phase::Stopped, Phase::Back, Phase::Leaving];
+
+    /// The number the key holds (0 is no pedestrian).
+    pub fn code(self) -> f64 {
+        match self {
+            Phase::Along => 1.0,
+            Phase::Waiting => 2.0,
+            Phase::Crossing => 3.0,
+            Phase::Stopped => 4.0,
+            Phase::Back => 5.0,
+            Phase::Leaving => 6.0,
+        }
+    }
+
+    pub fn from_code(c: f64) -> Option<Phase> {
+        Phase::ALL.into_iter().find(|p| (p.code() - c).abs() < 0.5)
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Along => "along",
+            Phase::Waiting => "waiting",
+            Phase::Crossing => "crossing",
+            Phase::Stopped => "stopped",
+            Phase::Back => "back",
+            Phase::Leaving => "leaving",
+        }
+    }
+
+    /// The phase of a pedestrian seen from the ego.
+    pub fn of(p: &PedestrianView, ego: &Ego) -> Phase {
+        let moving = p.vx.hypot(p.vy) >= 0.05;
+        if !p.crossing {
+            return if moving { Phase::Along } else { Phase::Waiting };
+        }
+        if !moving {
+            return Phase::Stopped;
+        }
+        let toward = toward_path(p);
+        if toward > 0.05 || p.dy.abs() < ego.width / 2.0 {
+            return Phase::Crossing;
+        }
+        // Moving away from the ego's path: back to its own kerb, or on past it.
+        match p.from_y {
+            Some(from) if (from - ego.y).signum() == p.dy.signum() => Phase::Back,
+            _ => Phase::Leaving,
+        }
+    }
+}
+
+/// A pedestrian's lateral speed toward the ego's path (negative: away from it).
+pub fn toward_path(p: &PedestrianView) -> f64 {
+    if p.dy.abs() < 1e-9 {
+        0.0
+    } else {
+        -p.dy.signum() * p.vy
+    }
+}
+
+/// The nearest sight-blocking vehicle not yet passed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Occluder {
+    /// From the ego's front to its rear end, m (negative while alongside).
+    pub ahead: f64,
+    /// Between its side and the ego's side, m.
+    pub gap: f64,
+}
+
+/// The vehicle ahead in the ego's lane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Lead {
+    /// Bumper to bumper, m.
+    pub gap: f64,
+    /// The ego's speed minus its speed, m/s (positive: closing in).
+    pub closing: f64,
+}
+
+/// The second most critical pedestrian ahead.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Second {
+    pub dx: f64,
+    pub dy: f64,
+    /// Lateral speed toward the ego's path, m/s.
+    pub v_ped: f64,
+    pub phase: Phase,
+}
+
+/// Values of an absent pedestrian: beyond the range ahead, beyond the lateral range, still.
+pub const ABSENT_DX: f64 = 60.0;
+pub const ABSENT_DY: f64 = 8.0;
+/// A sight-blocking vehicle counts up to this far ahead, m, and up to this lateral gap.
+pub const OCCLUDER_AHEAD: f64 = 40.0;
+pub const OCCLUDER_GAP: f64 = 4.0;
+/// A lead vehicle counts up to this gap, m.
+pub const LEAD_GAP: f64 = 60.0;
+/// Vehicles whose centre is this close to the ego's lateral position are in its lane, m.
+pub const SAME_LANE: f64 = 2.0;
+
+/// The memory key of a decision step. The paper's five numbers come first; with no
+/// pedestrian ahead (`phase` None) they hold the absent values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Features {
+    pub dx: f64,
+    pub dy: f64,
+    pub v_ego: f64,
+    /// Lateral pedestrian speed, positive when moving toward the ego's path.
+    pub v_ped: f64,
+    /// TTC capped at TTC_CAP.
+    pub ttc: f64,
+    /// The critical pedestrian's phase; None: no pedestrian ahead. (Schema-1 entries were
+    /// all stored while a pedestrian crossed; they are read as `crossing`.)
+    #[serde(default)]
+    pub phase: Option<Phase>,
+    #[serde(default)]
+    pub occluder: Option<Occluder>,
+    #[serde(default)]
+    pub lead: Option<Lead>,
+    #[serde(default)]
+    pub second: Option<Second>,
+    /// Pedestrians in view ahead beyond these two.
+    #[serde(default)]
+    pub others: u32,
+}
+
+/// Which numbers memory keys on (`[memory] key`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Key {
+    /// The reference's five numbers of one crossing pedestrian, retrieved only while it
+    /// crosses.
+    Paper,
+    /// Everything a driver acts on (this module), retrieved whenever any of it is present.
+    #[default]
+    Scene,
+}
+
+/// The names of the scene key's numbers, in vector order (the paper key is the first five).
+pub const FEATURE_NAMES: [&str; 15] = [
+    "dx",
+    "dy",
+    "v_ego",
+    "v_ped",
+    "ttc",
+    "phase",
+    "occluder_ahead",
+    "occluder_gap",
+    "lead_gap",
+    "lead_closing",
+    "dx2",
+    "dy2",
+    "v_ped2",
+    "phase2",
+    "others",
+];
+
+impl Key {
+    pub fn dims(self) -> usize {
+        match self {
+            Key::Paper => 5,
+            Key::Scene => FEATURE_NAMES.len(),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Key::Paper => "paper",
+            Key::Scene => "scene",
+        }
+    }
+}
+
+impl Features {
+    /// A crossing pedestrian's key with nothing else present (the paper's five numbers).
+    pub fn pedestrian(dx: f64, dy: f64, v_ego: f64, v_ped: f64, ttc: f64) -> Features {
+        Features { dx, dy, v_ego, v_ped, ttc, phase: Some(Phase::Crossing), occluder: None, lead: None, second: None, others: 0 }
+    }
+
+    /// Nothing in view but the road: the ego's speed only.
+    pub fn nothing(v_ego: f64) -> Features {
+        Features {
+            dx: ABSENT_DX,
+            dy: ABSENT_DY,
+            v_ego,
+            v_ped: 0.0,
+            ttc: TTC_CAP,
+            phase: None,
+            occluder: None,
+            lead: None,
+            second: None,
+            others: 0,
+        }
+    }
+
+    /// Anything in the key present: a pedestrian ahead, a sight-blocking vehicle, a lead.
+    pub fn present(&self) -> bool {
+        self.phase.is_some() || self.occluder.is_some() || self.lead.is_some()
+    }
+
+    /// The paper's five numbers.
+    pub fn as_array(&self) -> [f64; 5] {
+        [self.dx, self.dy, self.v_ego, self.v_ped, self.ttc]
+    }
+
+    /// The raw vector of `key`, absent objects at their defined values.
+    pub fn vector(&self, key: Key) -> Vec<f64> {
+        let mut v = self.as_array().to_vec();
+        if key == Key::Scene {
+            let occ = self.occluder.unwrap_or(Occluder { ahead: OCCLUDER_AHEAD, gap: OCCLUDER_GAP });
+            let lead = self.lead.unwrap_or(Lead { gap: LEAD_GAP, closing: 0.0 });
+            v.extend([self.phase.map_or(0.0, Phase::code), occ.ahead, occ.gap, lead.gap, lead.closing]);
+            match self.second {
+                Some(p) => v.extend([p.dx, p.dy, p.v_ped, p.phase.code()]),
+                None => v.extend([ABSENT_DX, ABSENT_DY, 0.0, 0.0]),
+            }
+            v.push(self.others as f64);
+        }
+        v
+    }
+
+    /// Read back a stored vector: five numbers (a schema-1 entry: a crossing pedestrian) or
+    /// the scene key's fifteen, where NaN marks an absent occluder, lead or second
+    /// pedestrian.
+    pub fn from_stored(v: &[f64]) -> Option<Features> {
+        match v.len() {
+            5 => Some(Features::pedestrian(v[0], v[1], v[2], v[3], v[4])),
+            15 => Some(Features {
+                dx: v[0],
+                dy: v[1],
+                v_ego: v[2],
+                v_ped: v[3],
+                ttc: v[4],
+                phase: Phase::from_code(v[5]),
+                occluder: (!v[6].is_nan()).then_some(Occluder { ahead: v[6], gap: v[7] }),
+                lead: (!v[8].is_nan()).then_some(Lead { gap: v[8], closing: v[9] }),
+                second: Phase::from_code(v[13]).filter(|_| !v[10].is_nan()).map(|phase| Second {
+                    dx: v[10],
+                    dy: v[11],
+                    v_ped: v[12],
+                    phase,
+                }),
+                others: v[14].max(0.0) as u32,
+            }),
+            _ => None,
+        }
+    }
+
+    /// The vector `from_stored` reads (absent objects as NaN).
+    pub fn to_stored(&self) -> Vec<f64> {
+        let mut v = self.as_array().to_vec();
+        v.push(self.phase.map_or(0.0, Phase::code));
+        match self.occluder {
+            Some(o) => v.extend([o.ahead, o.gap]),
+            None => v.extend([f64::NAN, f64::NAN]),
+        }
+        match self.lead {
+            Some(l) => v.extend([l.gap, l.closing]),
+            None => v.extend([f64::NAN, f64::NAN]),
+        }
+        match self.second {
+            Some(p) => v.extend([p.dx, p.dy, p.v_ped, p.phase.code()]),
+            None => v.extend([f64::NAN; 4]),
+        }
+        v.push(self.others as f64);
+        v
+    }
+
+    /// A short summary for narrow panes: "ped 20 m 4 m R crossing · parked 12 m · lead 18 m +3 m/s · +1 ped".
+    pub fn brief(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(ph) = self.phase {
+            let side = if self.dy >= 0.0 { "L" } else { "R" };
+            parts.push(format!("ped {:.0} m {:.0} m {side} {}", self.dx, self.dy.abs(), ph.name()));
+        }
+        if let Some(o) = self.occluder {
+            parts.push(if o.ahead < 0.0 { "parked beside".to_string() } else { format!("parked {:.0} m", o.ahead) });
+        }
+        if let Some(l) = self.lead {
+            parts.push(format!("lead {:.0} m {:+.0} m/s", l.gap, l.closing));
+        }
+        if let Some(p) = self.second {
+            parts.push(format!("2nd ped {:.0} m {}", p.dx, p.phase.name()));
+        }
+        if self.others > 0 {
+            parts.push(format!("+{} ped", self.others));
+        }
+        if parts.is_empty() {
+            parts.push("nothing ahead".into());
+        }
+        parts.push(format!("v {:.0}", self.v_ego));
+        parts.join(" · ")
+    }
+
+    /// Every number finite (absent objects are None, not NaN).
+    pub fn is_finite(&self) -> bool {
+        self.vector(Key::Scene).iter().all(|v| v.is_finite())
+    }
+}
+
+/// Whether a pedestrian is still ahead of the ego's rear.
+pub fn ahead(p: &PedestrianView, ego: &Ego) -> bool {
+    p.dx > -ego.length - 0.25
+}
+
+/// The sight-blocking vehicle the key holds: the nearest not yet passed, within reach.
+pub fn occluder(ego: &Ego, parked: &[ParkedView]) -> Option<Occluder> {
+    parked
+        .iter()
+        .filter(|v| v.dx < OCCLUDER_AHEAD && v.dx + v.length > -ego.length)
+        .map(|v| Occluder { ahead: v.dx, gap: (v.dy.abs() - (v.width + ego.width) / 2.0).max(0.0) })
+        .filter(|o| o.gap < OCCLUDER_GAP)
+        .min_by(|a, b| a.ahead.total_cmp(&b.ahead))
+}
+
+/// The vehicle ahead in the ego's lane, with its index in `vehicles`.
+pub fn lead(ego: &Ego, vehicles: &[VehicleView]) -> Option<(usize, Lead)> {
+    vehicles
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.dx > 0.0 && (v.y - ego.y).abs() < SAME_LANE)
+        .map(|(i, v)| (i, Lead { gap: v.dx - (ego.length + v.length) / 2.0, closing: ego.speed - v.speed }))
+        .filter(|(_, l)| l.gap < LEAD_GAP)
+        .min_by(|a, b| a.1.gap.total_cmp(&b.1.gap))
+}
+
+/// The key of a step; None when nothing in it is present.
+pub fn scene_key(
+    ego: &Ego,
+    pedestrians: &[PedestrianView],
+    critical: Option<usize>,
+    vehicles: &[VehicleView],
+    parked: &[ParkedView],
+) -> Option<Features> {
+    let mut f = Features::nothing(ego.speed);
+    let ahead_count = pedestrians.iter().filter(|p| ahead(p, ego)).count() as u32;
+    if let Some(c) = critical.filter(|&i| ahead(&pedestrians[i], ego)) {
+        let p = &pedestrians[c];
+        f.dx = p.dx;
+        f.dy = p.dy;
+        f.v_ped = toward_path(p);
+        f.ttc = p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP);
+        f.phase = Some(Phase::of(p, ego));
+        let rest: Vec<PedestrianView> =
+            pedestrians.iter().enumerate().filter(|&(i, q)| i != c && ahead(q, ego)).map(|(_, q)| q.clone()).collect();
+        f.second = super::critical(&rest, ego).map(|i| {
+            let q = &rest[i];
+            Second { dx: q.dx, dy: q.dy, v_ped: toward_path(q), phase: Phase::of(q, ego) }
+        });
+        f.others = ahead_count.saturating_sub(1 + f.second.is_some() as u32);
+    } else {
+        f.others = ahead_count;
+    }
+    f.occluder = occluder(ego, parked);
+    f.lead = lead(ego, vehicles).map(|(_, l)| l);
+    f.present().then_some(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observe::{observe, ObserveInput};
+    use crate::world::{Parked, Pedestrian, Vehicle};
+
+    fn ego(speed: f64) -> Ego {
+        Ego { x: 20.0, y: 0.0, heading: 0.0, speed, accel: 0.0, length: 4.5, width: 1.8 }
+    }
+
+    fn ped(id: &str, x: f64, y: f64, vy: f64, crossing: bool, from_y: f64) -> Pedestrian {
+        Pedestrian { id: id.into(), x, y, vx: 0.0, vy, radius: 0.25, crossing, from_y: Some(from_y) }
+    }
+
+    fn key(e: &Ego, peds: &[Pedestrian], vehicles: &[Vehicle], parked: &[Parked]) -> Option<Features> {
+        observe(&ObserveInput {
+            step: 0,
+            time: 0.0,
+            ego: e,
+            ego_lane: 2,
+            speed_limit: 13.89,
+            perception_range: 60.0,
+            pedestrians: peds,
+            vehicles,
+            parked,
+        })
+        .features
+    }
+
+    #[test]
+    fn phases_as_a_driver_tells_them() {
+        let e = ego(8.0);
+        let phase = |p: Pedestrian| key(&e, &[p], &[], &[]).and_then(|f| f.phase);
+        assert_eq!(phase(ped("p", 50.0, -5.8, 0.0, false, -5.8)), Some(Phase::Waiting));
+        assert_eq!(phase(Pedestrian { vx: 1.2, ..ped("p", 50.0, -5.8, 0.0, false, -5.8) }), Some(Phase::Along));
+        assert_eq!(phase(ped("p", 50.0, -3.0, 1.4, true, -5.8)), Some(Phase::Crossing));
+        assert_eq!(phase(ped("p", 50.0, -3.0, 0.0, true, -5.8)), Some(Phase::Stopped));
+        // Turned back: walking away from the path toward the kerb it came from.
+        assert_eq!(phase(ped("p", 50.0, -3.0, -1.4, true, -5.8)), Some(Phase::Back));
+        // Past the path on the far side, walking on.
+        assert_eq!(phase(ped("p", 50.0, 3.0, 1.4, true, -5.8)), Some(Phase::Leaving));
+        // Behind the ego: not in the key.
+        assert_eq!(key(&e, &[ped("p", 5.0, 5.8, 0.0, false, -5.8)], &[], &[]), None);
+    }
+
+    #[test]
+    fn occluder_lead_and_a_second_pedestrian() {
+        let e = ego(9.0);
+        let parked = [Parked { id: "parked0".into(), x: 40.0, y: -3.7, length: 4.5, width: 1.8 }];
+        let lead = [Vehicle { id: "veh0".into(), x: 45.0, y: 0.1, heading: 0.0, speed: 5.0, lane: 2, length: 5.0, width: 1.8 }];
+        let beside = [Vehicle { id: "veh1".into(), x: 30.0, y: 3.2, heading: 0.0, speed: 9.0, lane: 3, length: 5.0, width: 1.8 }];
+        let f = key(&e, &[], &lead, &parked).unwrap();
+        assert_eq!(f.phase, None);
+        let o = f.occluder.unwrap();
+        assert!((o.ahead - (37.75 - 22.25)).abs() < 1e-9 && (o.gap - 1.9).abs() < 1e-9, "{o:?}");
+        let l = f.lead.unwrap();
+        assert!((l.gap - (25.0 - 4.75)).abs() < 1e-9 && (l.closing - 4.0).abs() < 1e-9, "{l:?}");
+        // A vehicle in the next lane is no lead; nothing else present: no key.
+        assert_eq!(key(&e, &[], &beside, &[]), None);
+        let peds = [ped("a", 50.0, -3.0, 1.4, true, -5.8), ped("b", 60.0, 5.8, 0.0, false, 5.8), ped("c", 70.0, 5.8, 0.0, false, 5.8)];
+        let f = key(&e, &peds, &[], &[]).unwrap();
+        assert_eq!(f.phase, Some(Phase::Crossing));
+        let s = f.second.unwrap();
+        assert_eq!((s.phase, s.dx), (Phase::Waiting, 60.0 - 22.25));
+        assert_eq!(f.others, 1);
+    }
+
+    #[test]
+    fn stored_vectors_round_trip_and_schema_one_reads_as_a_crossing() {
+        let e = ego(9.0);
+        let parked = [Parked { id: "parked0".into(), x: 40.0, y: -3.7, length: 4.5, width: 1.8 }];
+        let peds = [ped("a", 50.0, -3.0, 1.4, true, -5.8), ped("b", 60.0, 5.8, 0.0, false, 5.8)];
+        for f in [key(&e, &peds, &[], &parked).unwrap(), key(&e, &[], &[], &parked).unwrap(), Features::nothing(3.0)] {
+            assert_eq!(Features::from_stored(&f.to_stored()), Some(f));
+            assert_eq!(f.vector(Key::Scene).len(), FEATURE_NAMES.len());
+            assert!(f.vector(Key::Scene).iter().all(|v| v.is_finite()));
+        }
+        let old = Features::from_stored(&[20.0, -3.0, 8.0, 1.2, 3.0]).unwrap();
+        assert_eq!(old, Features::pedestrian(20.0, -3.0, 8.0, 1.2, 3.0));
+        assert_eq!(old.vector(Key::Paper), vec![20.0, -3.0, 8.0, 1.2, 3.0]);
+        assert_eq!(Features::from_stored(&[1.0; 7]), None);
+    }
+}
