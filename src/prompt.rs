@@ -445,37 +445,37 @@ pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
             ped_line(p.dx, p.dy, key::toward_path(p), p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP), Phase::of(p, ego))
         })
         .collect();
-    let mut parked = Vec::new();
+    let mut rows: Vec<(bool, Vec<&ParkedView>)> = Vec::new();
     for left in [false, true] {
-        let mut side: Vec<&ParkedView> = obs
-            .parked
-            .iter()
-            .filter(|v| (v.dy >= 0.0) == left && v.dx < key::OCCLUDER_AHEAD && v.dx + v.length > -ego.length)
-            .filter(|v| v.dy.abs() - (v.width + ego.width) / 2.0 < key::OCCLUDER_GAP)
-            .collect();
+        let mut side: Vec<&ParkedView> = obs.parked.iter().filter(|v| (v.dy >= 0.0) == left && key::blocks_sight(ego, v)).collect();
         side.sort_by(|a, b| a.dx.total_cmp(&b.dx));
-        let mut rows: Vec<Vec<&ParkedView>> = Vec::new();
         for v in side {
             match rows.last_mut() {
-                Some(row) if v.dx - row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max) < ROW_GAP => row.push(v),
-                _ => rows.push(vec![v]),
+                Some((l, row)) if *l == left && v.dx - row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max) < ROW_GAP => {
+                    row.push(v)
+                }
+                _ => rows.push((left, vec![v])),
             }
         }
-        for row in rows {
+    }
+    // Nearest row first (a stable sort: of two rows as near, the right one first).
+    rows.sort_by(|a, b| a.1[0].dx.max(0.0).total_cmp(&b.1[0].dx.max(0.0)));
+    let parked = rows
+        .into_iter()
+        .map(|(left, row)| {
             let from = row[0].dx;
             let to = row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max);
-            let gap = row.iter().map(|r| (r.dy.abs() - (r.width + ego.width) / 2.0).max(0.0)).fold(f64::MAX, f64::min);
-            parked.push(RowLine {
+            let gap = row.iter().map(|r| key::side_gap(ego, r)).fold(f64::MAX, f64::min);
+            RowLine {
                 count: row.len(),
                 side: if left { "left" } else { "right" },
                 from: f0(from.max(0.0)),
                 alongside: from < 0.0,
                 to: f0(to),
                 gap: f0(gap),
-            });
-        }
-    }
-    parked.sort_by(|a, b| a.from.parse::<f64>().unwrap_or(0.0).total_cmp(&b.from.parse::<f64>().unwrap_or(0.0)));
+            }
+        })
+        .collect();
     let lead = key::lead(ego, &obs.vehicles).map(|(_, l)| lead_line(&l));
     compact_ctx(peds, 0, parked, lead, ego.speed, obs.speed_limit)
 }

@@ -339,13 +339,23 @@ pub fn ahead(p: &PedestrianView, ego: &Ego) -> bool {
     p.dx > -ego.length - 0.25
 }
 
+/// The gap between a parked vehicle's side and the ego's, m.
+pub fn side_gap(ego: &Ego, v: &ParkedView) -> f64 {
+    (v.dy.abs() - (v.width + ego.width) / 2.0).max(0.0)
+}
+
+/// A parked vehicle not yet passed, close enough ahead and to the ego's path to hide the
+/// road behind it (the key's occluder, and the compact scene's parked rows).
+pub fn blocks_sight(ego: &Ego, v: &ParkedView) -> bool {
+    v.dx < OCCLUDER_AHEAD && v.dx + v.length > -ego.length && side_gap(ego, v) < OCCLUDER_GAP
+}
+
 /// The sight-blocking vehicle the key holds: the nearest not yet passed, within reach.
 pub fn occluder(ego: &Ego, parked: &[ParkedView]) -> Option<Occluder> {
     parked
         .iter()
-        .filter(|v| v.dx < OCCLUDER_AHEAD && v.dx + v.length > -ego.length)
-        .map(|v| Occluder { ahead: v.dx, gap: (v.dy.abs() - (v.width + ego.width) / 2.0).max(0.0) })
-        .filter(|o| o.gap < OCCLUDER_GAP)
+        .filter(|v| blocks_sight(ego, v))
+        .map(|v| Occluder { ahead: v.dx, gap: side_gap(ego, v) })
         .min_by(|a, b| a.ahead.total_cmp(&b.ahead))
 }
 
