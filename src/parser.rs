@@ -31,6 +31,8 @@ pub enum ParseStatus {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ParseRule {
+    /// The whole answer is one action's name (the `word` answer form).
+    Word,
     Json,
     Marker,
     Mention,
@@ -287,6 +289,10 @@ pub fn parse(text: &str) -> Parsed {
 }
 
 fn parse_action(text: &str) -> (Option<(Action, bool)>, ParseRule, String) {
+    // 0. The action's name alone.
+    if let Some(a) = Action::ALL.iter().find(|a| a.name() == text.trim()) {
+        return (Some((*a, false)), ParseRule::Word, String::new());
+    }
     // 1. JSON with an action field.
     let objects = json_objects(text);
     for obj in objects.iter().rev() {
@@ -412,6 +418,10 @@ mod tests {
     fn reasoning_is_extracted() {
         assert_eq!(parse(r#"{"reasoning": "Clear.", "action": "idle"}"#).reasoning, "Clear.");
         assert_eq!(parse(r#"{"action":"decelerate"}"#).reasoning, "", "an action-only answer has none");
+        let p = parse(" decelerate\n");
+        assert_eq!((p.action, p.rule, p.status, p.reasoning.as_str()), (Action::Decelerate, ParseRule::Word, ParseStatus::Ok, ""));
+        assert_eq!(parse("turn_left").action, Action::TurnLeft);
+        assert_eq!(parse("accelerate now").rule, ParseRule::Mention, "a word answer is the name alone");
         assert_eq!(parse("Reasoning: ped ahead.\nAction: 4").reasoning, "ped ahead.");
         assert_eq!(parse("Action: 4").rule, ParseRule::Marker);
         assert_eq!(parse("slow down").rule, ParseRule::Mention);

@@ -54,6 +54,10 @@ pub enum AnswerForm {
     /// `{"action": "..."}`
     #[serde(rename = "action")]
     Action,
+    /// The action's name alone, e.g. `decelerate` (SmolLM2-135M copies its examples'
+    /// actions most faithfully this way; a grammar on llama.cpp, nothing elsewhere).
+    #[serde(rename = "word")]
+    Word,
     /// `{"reasoning": "...", "action": "..."}`
     #[default]
     #[serde(rename = "reasoning+action")]

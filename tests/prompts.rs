@@ -38,7 +38,7 @@ fn body(p: &Prompt) -> String {
 }
 
 #[test]
-fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_only() {
+fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name_alone() {
     let p = render("chat", true);
     assert_eq!(p.turns.len(), 3, "one turn pair per neighbour");
     // The nearest neighbour is the last example, next to the query.
@@ -48,10 +48,12 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_only
     let alone = prompts.render(&obs, (1, 3), "x", 0.5, std::slice::from_ref(nearest)).unwrap();
     assert_eq!(p.turns.last(), alone.turns.first(), "{:?}", p.turns);
     assert_ne!(p.turns.first(), alone.turns.first());
-    assert_eq!(p.answer, AnswerForm::Action);
+    assert_eq!(p.answer, AnswerForm::Word);
     assert!(p.completion.is_none());
-    // The example scenes and the query read alike (both from features).
-    assert!(p.turns.iter().all(|t| t.user.starts_with("Pedestrian ") && t.assistant.starts_with("{\"action\":")), "{p:?}");
+    // The example scenes and the query read alike (both from features); an example's answer
+    // is its action's name, as the model is asked to answer.
+    let names: Vec<&str> = crosswalk::action::Action::ALL.iter().map(|a| a.name()).collect();
+    assert!(p.turns.iter().all(|t| t.user.starts_with("Pedestrian ") && names.contains(&t.assistant.as_str())), "{p:?}");
     assert_eq!(p.user, "Pedestrian 26 m ahead, 5 m right, crossing toward my path at 1.3 m/s, TTC 3.2 s.\nSpeed 8 m/s.");
     let b = body(&p);
     insta::assert_snapshot!("chat_request", b);
@@ -63,7 +65,7 @@ fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);
     assert_eq!(p.user, "Road clear ahead. Speed 8 m/s.");
     assert_eq!(p.turns.len(), 2);
-    assert!(p.turns.iter().all(|t| t.user.starts_with("Road clear ahead") && t.assistant == r#"{"action":"accelerate"}"#), "{:?}", p.turns);
+    assert!(p.turns.iter().all(|t| t.user.starts_with("Road clear ahead") && t.assistant == "accelerate"), "{:?}", p.turns);
 }
 
 #[test]

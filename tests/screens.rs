@@ -94,13 +94,13 @@ fn reviewing() {
 #[test]
 fn reviewing_a_chat_layout_step() {
     let mut c = Curation::live(Road::reference(), PauseRule::Interaction, Some("curated".into()), 12, Some(82));
-    c.handle(Event::Step(Box::new(step_in("chat", r#"{"action":"decelerate"}"#))));
+    c.handle(Event::Step(Box::new(step_in("chat", "decelerate"))));
     let screen = render(&c, 120, 36);
     // What changes per step first: the scene, then the examples as the prompt gave them.
     assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
     assert!(screen.contains("• Pedestrian"), "{screen}");
     let tall = render(&c, 120, 60);
-    assert!(tall.contains("→ {\"action\":\"decelerate\"}"), "{tall}");
+    assert!(tall.contains("→ decelerate"), "{tall}");
     assert!(!screen.contains("[user] Pedestrian"), "the prompt as sent is folded: {screen}");
     snap!("reviewing_chat_layout", screen);
     // s shows it, below the scene and the examples (scrolled to).
@@ -110,7 +110,7 @@ fn reviewing_a_chat_layout_step() {
     }
     let shown = render(&c, 120, 36);
     assert!(shown.contains("s folds the rules") && shown.contains("[user] Pedestrian"), "{shown}");
-    assert!(shown.contains("[assistant] {\"action\":\"decelerate\"}"), "{shown}");
+    assert!(shown.contains("[assistant] decelerate"), "{shown}");
 }
 
 #[test]

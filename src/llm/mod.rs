@@ -246,9 +246,9 @@ impl ChatRequest {
         self.reasoning_max_chars.unwrap_or(params.reasoning_max_chars)
     }
 
-    /// The JSON schema of the answer.
-    pub fn schema(&self, params: &LlmParams) -> serde_json::Value {
-        schema::answer_schema(self.answer, self.reasoning_max(params))
+    /// The JSON schema of the answer; None for the `word` form, which is not JSON.
+    pub fn schema(&self, params: &LlmParams) -> Option<serde_json::Value> {
+        (self.answer != crate::prompt::AnswerForm::Word).then(|| schema::answer_schema(self.answer, self.reasoning_max(params)))
     }
 
     /// The GBNF grammar of the answer.

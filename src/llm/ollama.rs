@@ -26,9 +26,10 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
         }
         None => b["messages"] = req.messages(),
     }
-    // Ollama takes a JSON schema in `format`; it has no grammar field.
-    if params.constraint != Constraint::Off {
-        b["format"] = req.schema(params);
+    // Ollama takes a JSON schema in `format`; it has no grammar field (a `word` answer goes
+    // unconstrained, and the parser reads it).
+    if let Some(schema) = req.schema(params).filter(|_| params.constraint != Constraint::Off) {
+        b["format"] = schema;
     }
     b
 }

@@ -24,16 +24,19 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
         }
         None => b["messages"] = req.messages(),
     }
-    match (params.constraint, &req.completion) {
-        // The completion endpoint takes no response_format; llama.cpp takes a grammar.
-        (Constraint::JsonSchema | Constraint::Grammar, Some(_)) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
-        (Constraint::JsonSchema, None) => {
+    match (params.constraint, &req.completion, req.schema(params)) {
+        // The completion endpoint takes no response_format, and a `word` answer is not JSON:
+        // llama.cpp takes a grammar; elsewhere the parser reads what comes.
+        (Constraint::JsonSchema | Constraint::Grammar, Some(_), _) | (Constraint::JsonSchema, None, None) if ep.llama_cpp => {
+            b["grammar"] = json!(req.grammar(params))
+        }
+        (Constraint::JsonSchema, None, Some(schema)) => {
             b["response_format"] = json!({
                 "type": "json_schema",
-                "json_schema": { "name": "decision", "strict": true, "schema": req.schema(params) },
+                "json_schema": { "name": "decision", "strict": true, "schema": schema },
             });
         }
-        (Constraint::Grammar, None) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
+        (Constraint::Grammar, None, _) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
         _ => {}
     }
     if ep.llama_cpp {
@@ -116,6 +119,17 @@ mod tests {
         assert!(b["grammar"].as_str().unwrap().contains("root ::="));
         let b = body(&ep(true), &LlmParams { constraint: Constraint::Off, ..LlmParams::default() }, &req);
         assert!(b.get("response_format").is_none() && b.get("grammar").is_none());
+    }
+
+    #[test]
+    fn a_word_answer_gets_a_grammar_on_llama_cpp_and_no_json_schema_anywhere() {
+        let req = ChatRequest { answer: crate::prompt::AnswerForm::Word, user: "usr".into(), ..ChatRequest::default() };
+        let b = body(&ep(true), &LlmParams::default(), &req);
+        assert!(b.get("response_format").is_none(), "{b}");
+        let g = b["grammar"].as_str().unwrap();
+        assert!(g.starts_with("root ::= \"idle\" | ") && g.contains("\"decelerate\"") && !g.contains("action"), "{g}");
+        let b = body(&ep(false), &LlmParams::default(), &req);
+        assert!(b.get("response_format").is_none() && b.get("grammar").is_none(), "{b}");
     }
 
     #[test]

@@ -28,6 +28,10 @@ pub fn answer_schema(form: AnswerForm, reasoning_max_chars: u32) -> Value {
 }
 
 pub fn answer_grammar(form: AnswerForm, reasoning_max_chars: u32) -> String {
+    if form == AnswerForm::Word {
+        let names: Vec<String> = Action::ALL.iter().map(|a| format!("\"{}\"", a.name())).collect();
+        return format!("root ::= {}\n", names.join(" | "));
+    }
     let actions: Vec<String> = Action::ALL.iter().map(|a| format!("\"\\\"{}\\\"\"", a.name())).collect();
     if form == AnswerForm::Action {
         return format!(
