@@ -32,9 +32,6 @@ fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review
     review::queue(&review::rows(&dir.join(out)).unwrap())
 }
 
-/// Seeds the operator never saw.
-const HELD_OUT: [&str; 2] = ["--seed-range", "21-60"];
-
 /// Perform the screen's effects as the TUI driver does: stores go to the bank (durable
 /// before `Stored` comes back), reviewed episodes to the queue file.
 fn perform(app: &mut Curation, fx: Vec<Effect>, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize) {
@@ -63,7 +60,7 @@ struct Round {
 
 #[test]
 fn a_curation_round_from_a_batchs_failures_lowers_them() {
-    let r = round("turn-back");
+    let r = round("turn-back", 1, "21-60", &[UiAction::Back]);
     assert!(r.after.len() < r.before.len(), "failures {} before the round, {} after", r.before.len(), r.after.len());
     assert!(
         r.held_out_after.len() < r.held_out_before.len(),
@@ -73,38 +70,43 @@ fn a_curation_round_from_a_batchs_failures_lowers_them() {
     );
 }
 
-fn round(scenario: &str) -> Round {
-    let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path();
-    // The starting bank: 82 of the expert's own steps on single-crossing (no corrections,
-    // no pedestrian who turns back).
-    crosswalk(
-        dir,
-        &["bank", "build", "--scenario", "single-crossing", "--target", "82", "--seed-range", "1001-1400", "--out", "start.jsonl"],
-    );
-    crosswalk(dir, &["bank", "import", "start.jsonl", "--bank", "bank"]);
-    let before = batch(dir, scenario, "round1");
-    let held_out_before = batch_on(dir, scenario, "held1", &HELD_OUT);
-    assert!(!before.is_empty(), "the starting bank fails somewhere, or there is nothing to curate");
+/// Occluded-child from the single-crossing bank, which has never seen a parked car: the
+/// operator audits seeds 1-20 until they pass (a round stores the expert's slowing beside
+/// the parked row; the next, where the driver then stands still, its moving off again), and
+/// the failures on seeds 21-40, never reviewed, fall to at most 2 of 20.
+#[test]
+fn curating_occluded_child_from_the_single_crossing_bank_teaches_the_parked_row() {
+    let r = round("occluded-child", 3, "21-40", &[UiAction::Back, UiAction::Forward]);
+    let failed = |q: &[review::Queued]| q.iter().filter(|e| e.reason != review::Reason::NearMiss).count();
+    assert!(failed(&r.before) > 2, "the starting bank should fail on occluded-child: {}", failed(&r.before));
+    assert!(failed(&r.held_out_after) <= 2, "held-out failures after curation: {} of 20", failed(&r.held_out_after));
+}
 
+/// An operator's pass over a batch's queue: only the steps where the policy and the expert
+/// disagree are shown (the filter), and in each queued episode, from its critical step
+/// along `walk` (back to its first such step; then, for a whole episode, forward to its
+/// last), the expert's action is taken on every one with something to remember; then the
+/// next episode (]). Returns the entries stored.
+fn audit_pass(
+    dir: &Path,
+    out: &str,
+    queued: &[review::Queued],
+    walk: &[UiAction],
+    keys: &mut std::collections::BTreeMap<String, usize>,
+) -> usize {
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
     let mut bank = Bank::open(&dir.join("bank"), &MemoryConfig::default()).unwrap();
-    let results = dir.join("round1");
+    let results = dir.join(out);
     let mut reviewed = Reviewed::load(&results).unwrap();
-    let (road, steps, queue) = audit::queue_steps(&results, &before, &reviewed, &prompts, Some(&bank)).unwrap();
+    let (road, steps, queue) = audit::queue_steps(&results, queued, &reviewed, &prompts, Some(&bank)).unwrap();
     let episodes = queue.items.len();
     let mut app = Curation::queued(road, steps, queue, Some(bank.bank_id.clone()), bank.live_len(), None);
     let mut stored = 0usize;
-    let mut keys: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let mut press = |app: &mut Curation, a: UiAction, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize| {
         *keys.entry(format!("{a:?}")).or_default() += 1;
         let fx = app.handle(Event::Action(a));
         perform(app, fx, bank, reviewed, stored);
     };
-    // The operator shows only the steps where the policy and the expert disagree (the
-    // filter, once), and in each queued episode, from its critical step back to its
-    // first such step, takes the expert's action on every one with something to remember;
-    // then the next episode (]).
     for _ in 0..5 {
         press(&mut app, UiAction::Filter, &mut bank, &mut reviewed, &mut stored);
     }
@@ -113,28 +115,64 @@ fn round(scenario: &str) -> Round {
         Feed::Live => unreachable!(),
     };
     for _ in 0..episodes {
-        loop {
-            let (at, s) = cursor(&app);
-            if s.disagrees() && s.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
-                press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
-            }
-            press(&mut app, UiAction::Back, &mut bank, &mut reviewed, &mut stored);
-            if cursor(&app).0 == at {
-                break;
+        let mut seen = std::collections::BTreeSet::new();
+        for dir in walk {
+            loop {
+                let (at, s) = cursor(&app);
+                if seen.insert(at) && s.disagrees() && s.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
+                    press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
+                }
+                press(&mut app, *dir, &mut bank, &mut reviewed, &mut stored);
+                if cursor(&app).0 == at {
+                    break;
+                }
             }
         }
         press(&mut app, UiAction::NextEpisode, &mut bank, &mut reviewed, &mut stored);
     }
     let q = app.queue().unwrap();
     assert_eq!(q.reviewed(), episodes, "{}", q.progress());
-    assert!(stored > 0, "the operator stored nothing");
     // The queue's progress survives a restart.
     assert_eq!(Reviewed::load(&results).unwrap().reviewed.len(), episodes);
-    let entries = bank.live_len();
-    drop(bank);
+    stored
+}
 
-    let after = batch(dir, scenario, "round2");
-    let held_out_after = batch_on(dir, scenario, "held2", &HELD_OUT);
+/// Up to `rounds` audit passes over the reviewed seeds (each over the batch the previous
+/// one left), stopping when a pass stores nothing or nothing is left to review.
+fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Round {
+    // Seeds the operator never saw.
+    let held = ["--seed-range", held_out];
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    // The starting bank: 82 of the expert's own steps on single-crossing (no corrections,
+    // no pedestrian who turns back, no parked car).
+    crosswalk(
+        dir,
+        &["bank", "build", "--scenario", "single-crossing", "--target", "82", "--seed-range", "1001-1400", "--out", "start.jsonl"],
+    );
+    crosswalk(dir, &["bank", "import", "start.jsonl", "--bank", "bank"]);
+    let before = batch(dir, scenario, "round1");
+    let held_out_before = batch_on(dir, scenario, "held1", &held);
+    assert!(!before.is_empty(), "the starting bank fails somewhere, or there is nothing to curate");
+
+    let mut keys = std::collections::BTreeMap::<String, usize>::new();
+    let (mut stored, mut queued, mut passes) = (0usize, before.clone(), 0usize);
+    let mut out = "round1".to_string();
+    while passes < rounds && !queued.is_empty() {
+        let n = audit_pass(dir, &out, &queued, walk, &mut keys);
+        stored += n;
+        passes += 1;
+        out = format!("round{}", passes + 1);
+        queued = batch(dir, scenario, &out);
+        println!("pass {passes} on {scenario}: {n} entries stored; then {} episodes to review", queued.len());
+        if n == 0 {
+            break;
+        }
+    }
+    assert!(stored > 0, "the operator stored nothing");
+    let after = queued;
+    let entries = Bank::open(&dir.join("bank"), &MemoryConfig::default()).unwrap().live_len();
+    let held_out_after = batch_on(dir, scenario, "held2", &held);
     let by_reason = |q: &[review::Queued]| {
         let mut m = std::collections::BTreeMap::new();
         for e in q {
@@ -154,16 +192,16 @@ fn round(scenario: &str) -> Round {
         }
         m
     };
-    println!("actions before: {:?}; after: {:?}", actions("round1"), actions("round2"));
+    println!("actions before: {:?}; after: {:?}", actions("round1"), actions(&out));
     println!(
-        "held-out seeds 21-60 (never reviewed): {} to review before ({:?}), {} after ({:?})",
+        "held-out seeds {held_out} (never reviewed): {} to review before ({:?}), {} after ({:?})",
         held_out_before.len(),
         by_reason(&held_out_before),
         held_out_after.len(),
         by_reason(&held_out_after)
     );
     println!(
-        "curation round on {scenario}, knn, seeds 1-{SEEDS}: {} episodes to review before ({:?}), {} after ({:?}); {stored} entries stored ({entries} in the bank) with {} keystrokes {keys:?}",
+        "curation on {scenario}, knn, seeds 1-{SEEDS}, {passes} audit passes: {} episodes to review before ({:?}), {} after ({:?}); {stored} entries stored ({entries} in the bank) with {} keystrokes {keys:?}",
         before.len(),
         by_reason(&before),
         after.len(),
