@@ -64,8 +64,9 @@ fn the_local_model_drives_through_the_binary() {
     let ds = decisions(session);
     assert_eq!(ds.len(), 4);
     for d in &ds {
-        let answer: serde_json::Value = serde_json::from_str(&d.raw_output).unwrap_or_else(|e| panic!("{e}: {:?}", d.raw_output));
-        assert_eq!(answer["action"].as_str(), Some(d.action.name()));
+        // The default layout's answer is the action's name alone, held to it by a grammar.
+        assert_eq!(d.raw_output, d.action.name(), "{:?}", d.raw_output);
+        assert_eq!(d.parse_rule, crosswalk::parser::ParseRule::Word);
         assert!(d.fallback_cause.is_none());
         // The default layout: examples as chat turns, the compact scene last.
         assert_eq!(d.prompt.layout, "chat");
