@@ -11,7 +11,7 @@
 //! - `completion`: one text for base models without a chat template.
 //!
 //! Static text comes first and the scene last, so a server's prompt cache can reuse what
-//! repeats between consecutive decisions. The answer form (`action` or
+//! repeats between consecutive decisions. The answer form (`word`, `action` or
 //! `reasoning+action`) travels with the prompt to the answer constraint.
 
 use crate::action::Action;
