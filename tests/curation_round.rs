@@ -116,13 +116,13 @@ fn audit_pass(
     };
     for _ in 0..episodes {
         let mut seen = std::collections::BTreeSet::new();
-        for dir in walk {
+        for direction in walk {
             loop {
                 let (at, s) = cursor(&app);
                 if seen.insert(at) && s.disagrees() && s.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
                     press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
                 }
-                press(&mut app, *dir, &mut bank, &mut reviewed, &mut stored);
+                press(&mut app, *direction, &mut bank, &mut reviewed, &mut stored);
                 if cursor(&app).0 == at {
                     break;
                 }

@@ -248,7 +248,7 @@ impl ChatRequest {
 
     /// The JSON schema of the answer; None for the `word` form, which is not JSON.
     pub fn schema(&self, params: &LlmParams) -> Option<serde_json::Value> {
-        (self.answer != crate::prompt::AnswerForm::Word).then(|| schema::answer_schema(self.answer, self.reasoning_max(params)))
+        schema::answer_schema(self.answer, self.reasoning_max(params))
     }
 
     /// The GBNF grammar of the answer.

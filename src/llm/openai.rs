@@ -24,19 +24,18 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
         }
         None => b["messages"] = req.messages(),
     }
-    match (params.constraint, &req.completion, req.schema(params)) {
-        // The completion endpoint takes no response_format, and a `word` answer is not JSON:
-        // llama.cpp takes a grammar; elsewhere the parser reads what comes.
-        (Constraint::JsonSchema | Constraint::Grammar, Some(_), _) | (Constraint::JsonSchema, None, None) if ep.llama_cpp => {
-            b["grammar"] = json!(req.grammar(params))
-        }
-        (Constraint::JsonSchema, None, Some(schema)) => {
+    match (params.constraint, req.schema(params)) {
+        (Constraint::Off, _) => {}
+        (Constraint::JsonSchema, Some(schema)) if req.completion.is_none() => {
             b["response_format"] = json!({
                 "type": "json_schema",
                 "json_schema": { "name": "decision", "strict": true, "schema": schema },
             });
         }
-        (Constraint::Grammar, None, _) if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
+        // A grammar asked for, or a JSON schema where none can go (the completion endpoint
+        // takes no response_format; a `word` answer is not JSON): llama.cpp takes a grammar;
+        // elsewhere the parser reads what comes.
+        _ if ep.llama_cpp => b["grammar"] = json!(req.grammar(params)),
         _ => {}
     }
     if ep.llama_cpp {
