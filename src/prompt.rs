@@ -342,7 +342,7 @@ struct PedLine {
     side: &'static str,
     /// `observe::Phase` name: along, waiting, crossing, stopped, back, leaving.
     phase: &'static str,
-    /// What it does, in words ("crossing toward my path at 1.2 m/s").
+    /// What it does, in words ("crossing at 1.2 m/s").
     doing: String,
     /// Lateral speed, m/s.
     v: String,
@@ -381,11 +381,11 @@ fn ped_line(dx: f64, dy: f64, toward: f64, ttc: f64, phase: Phase) -> PedLine {
     let v = f1(toward.abs());
     let doing = match phase {
         Phase::Along => "walking along the sidewalk".to_string(),
-        Phase::Waiting => "waiting at the kerb".to_string(),
-        Phase::Crossing => format!("crossing toward my path at {v} m/s"),
+        Phase::Waiting => "waiting to cross".to_string(),
+        Phase::Crossing => format!("crossing at {v} m/s"),
         Phase::Stopped => "standing in the road".to_string(),
-        Phase::Back => format!("walking back to the kerb at {v} m/s"),
-        Phase::Leaving => format!("walking away from my path at {v} m/s"),
+        Phase::Back => format!("walking back at {v} m/s"),
+        Phase::Leaving => format!("leaving my path at {v} m/s"),
     };
     PedLine {
         dx: f0(dx.abs()),

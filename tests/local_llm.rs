@@ -70,7 +70,11 @@ fn the_local_model_drives_through_the_binary() {
         assert!(d.fallback_cause.is_none());
         // The default layout: examples as chat turns, the compact scene last.
         assert_eq!(d.prompt.layout, "chat");
-        assert!(["Pedestrian ", "Car", "Road clear ahead."].iter().any(|p| d.prompt.user.starts_with(p)), "{}", d.prompt.user);
+        assert!(
+            d.prompt.user.starts_with("Speed ") && [" Pedestrian ", " Car", " Road clear ahead."].iter().any(|p| d.prompt.user.contains(p)),
+            "{}",
+            d.prompt.user
+        );
     }
     // Pipelined by default: each answer is applied one decision step after its request.
     assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());

@@ -53,8 +53,11 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
     // The example scenes and the query read alike (both from features); an example's answer
     // is its action's name, as the model is asked to answer.
     let names: Vec<&str> = crosswalk::action::Action::ALL.iter().map(|a| a.name()).collect();
-    assert!(p.turns.iter().all(|t| t.user.starts_with("Pedestrian ") && names.contains(&t.assistant.as_str())), "{p:?}");
-    assert_eq!(p.user, "Pedestrian 26 m ahead, 5 m right, crossing toward my path at 1.3 m/s, TTC 3.2 s.\nSpeed 8 m/s.");
+    assert!(
+        p.turns.iter().all(|t| t.user.starts_with("Speed ") && t.user.contains(" Pedestrian ") && names.contains(&t.assistant.as_str())),
+        "{p:?}"
+    );
+    assert_eq!(p.user, "Speed 8. Pedestrian 26 m ahead, 5 m right, crossing at 1.3 m/s, TTC 3.2 s.");
     let b = body(&p);
     insta::assert_snapshot!("chat_request", b);
     insta::assert_snapshot!("chat_full", p.full());
@@ -63,9 +66,9 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
 #[test]
 fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);
-    assert_eq!(p.user, "Road clear ahead. Speed 8 m/s.");
+    assert_eq!(p.user, "Speed 8. Road clear ahead.");
     assert_eq!(p.turns.len(), 2);
-    assert!(p.turns.iter().all(|t| t.user.starts_with("Road clear ahead") && t.assistant == "accelerate"), "{:?}", p.turns);
+    assert!(p.turns.iter().all(|t| t.user.ends_with("Road clear ahead.") && t.assistant == "accelerate"), "{:?}", p.turns);
 }
 
 #[test]
@@ -165,7 +168,7 @@ fn the_default_prompt_shows_every_object_the_expert_acts_on() {
                 for &i in &used.parked {
                     let v = &obs.parked[i];
                     let side = format!("parked on my {}", if v.dy >= 0.0 { "left" } else { "right" });
-                    let covers = prompt.lines().filter(|l| l.contains(&side)).any(|l| {
+                    let covers = prompt.split(". ").filter(|l| l.contains(&side)).any(|l| {
                         let num = |after: &str| l.split(after).nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse::<f64>().ok());
                         let from = if l.contains("beside me") { Some(0.0) } else { num(" from ") };
                         let to = num(" to ");

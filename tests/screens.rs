@@ -98,10 +98,10 @@ fn reviewing_a_chat_layout_step() {
     let screen = render(&c, 120, 36);
     // What changes per step first: the scene, then the examples as the prompt gave them.
     assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
-    assert!(screen.contains("• Pedestrian"), "{screen}");
+    assert!(screen.contains("• Speed 5. Pedestrian"), "{screen}");
     let tall = render(&c, 120, 60);
     assert!(tall.contains("→ decelerate"), "{tall}");
-    assert!(!screen.contains("[user] Pedestrian"), "the prompt as sent is folded: {screen}");
+    assert!(!screen.contains("[user] Speed"), "the prompt as sent is folded: {screen}");
     snap!("reviewing_chat_layout", screen);
     // s shows it, below the scene and the examples (scrolled to).
     c.handle(Event::Action(UiAction::ToggleRules));
@@ -109,7 +109,7 @@ fn reviewing_a_chat_layout_step() {
         c.handle(Event::Action(UiAction::ScrollDown));
     }
     let shown = render(&c, 120, 36);
-    assert!(shown.contains("s folds the rules") && shown.contains("[user] Pedestrian"), "{shown}");
+    assert!(shown.contains("s folds the rules") && shown.contains("[user] Speed"), "{shown}");
     assert!(shown.contains("[assistant] decelerate"), "{shown}");
 }
 
