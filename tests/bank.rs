@@ -213,38 +213,6 @@ fn shipped_banks_import_with_their_sizes() {
     }
 }
 
-#[test]
-fn a_rebuild_reproduces_the_shipped_banks() {
-    let tmp = tempfile::tempdir().unwrap();
-    for name in ["single-crossing", "turn-back"] {
-        let (header, entries) = jsonl::read(&shipped(name)).unwrap();
-        let cmd = header.provenance.command.clone();
-        let args: Vec<String> = cmd.split_whitespace().skip(1).map(String::from).collect();
-        let out = tmp.path().join(format!("{name}.jsonl"));
-        let mut args: Vec<String> = args.iter().take_while(|a| *a != "--out").cloned().collect();
-        args.extend(["--out".to_string(), out.display().to_string()]);
-        let o = bin().args(&args).output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let (h2, rebuilt) = jsonl::read(&out).unwrap();
-        let before_out = |c: &str| c.split(" --out ").next().unwrap_or("").to_string();
-        assert_eq!(before_out(&h2.provenance.command), before_out(&cmd));
-        assert_eq!(h2.provenance.seeds, header.provenance.seeds);
-        let strip = |v: &[crosswalk::memory::Entry]| {
-            v.iter()
-                .map(|e| {
-                    let mut e = e.clone();
-                    e.created_unix_ms = 0;
-                    e.revisions.iter_mut().for_each(|r| r.unix_ms = 0);
-                    e
-                })
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(strip(&entries), strip(&rebuilt), "{name}: rebuilt bank differs from the shipped file");
-        // Built from seeds outside the evaluation seeds 1-50.
-        assert!(entries.iter().all(|e| e.seed > 50));
-    }
-}
-
 fn stats_of(dir: &Path) -> serde_json::Value {
     let (_, out, err) = run(&["bank", "stats", "--json", "--bank", dir.to_str().unwrap()]);
     serde_json::from_str(&out).unwrap_or_else(|_| panic!("{err}"))
@@ -353,62 +321,6 @@ fn sigkill_during_inserts_loses_no_acknowledged_entry() {
     assert!(b.len() >= acked.len());
 }
 
-/// Every bank subcommand takes `--bank DIR` (`new` its positional form too); `stats
-/// --results` and `list --sort failures` count retrievals from a real batch's sessions.
-#[test]
-fn bank_commands_take_bank_and_account_for_a_batchs_retrievals() {
-    let tmp = tempfile::tempdir().unwrap();
-    let d = |p: &str| tmp.path().join(p).display().to_string();
-    let (code, out, err) = run(&["bank", "new", "--bank", &d("flag")]);
-    assert_eq!(code, Some(0), "{err}");
-    assert!(out.contains("created bank `flag`"), "{out}");
-    assert_eq!(run(&["bank", "new", &d("positional")]).0, Some(0));
-    let (code, _, err) = run(&["bank", "new"]);
-    assert_eq!(code, Some(2), "{err}");
-    let (code, _, err) = run(&["bank", "new", &d("x"), "--bank", &d("y")]);
-    assert_eq!(code, Some(2), "one or the other: {err}");
-
-    // A batch whose episodes retrieve from the bank: knn on turn-back with the
-    // single-crossing bank (most of them fail).
-    let bank = d("sc");
-    assert_eq!(run(&["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", &bank]).0, Some(0));
-    let o = bin()
-        .current_dir(tmp.path())
-        .args(["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank, "--out", "res"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (code, out, err) = run(&["bank", "stats", "--bank", &bank, "--results", &d("res"), "--json"]);
-    assert_eq!(code, Some(0), "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let uses = v["retrieval"]["entries"].as_array().unwrap();
-    assert!(!uses.is_empty(), "{out}");
-    // The counts are the sessions' recorded neighbours.
-    let mut recorded = std::collections::BTreeMap::<String, u64>::new();
-    for f in std::fs::read_dir(tmp.path().join("res/sessions")).unwrap().flatten() {
-        for line in std::fs::read_to_string(f.path()).unwrap().lines() {
-            let r: serde_json::Value = serde_json::from_str(line).unwrap();
-            for n in r["neighbours"].as_array().into_iter().flatten() {
-                *recorded.entry(n["id"].as_str().unwrap().to_string()).or_default() += 1;
-            }
-        }
-    }
-    for u in uses {
-        assert_eq!(u["retrieved"].as_u64(), recorded.get(u["id"].as_str().unwrap()).copied(), "{u}");
-    }
-    let worst = uses[0]["id"].as_str().unwrap();
-    let (code, out, _) = run(&["bank", "stats", "--bank", &bank, "--results", &d("res")]);
-    assert_eq!(code, Some(0));
-    assert!(out.contains("retrieval in") && out.contains(worst), "{out}");
-    // list --sort failures: the most-failed entry first; without --results it says what it needs.
-    let (code, out, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures", "--results", &d("res")]);
-    assert_eq!(code, Some(0), "{err}");
-    assert!(out.lines().next().unwrap().starts_with(worst), "{out}");
-    let (code, _, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures"]);
-    assert_eq!(code, Some(2));
-    assert!(err.contains("--results"), "{err}");
-}
-
 /// A schema-1 bank file (the paper's five numbers, from before the scene key) still
 /// imports and retrieves; its entries read as a crossing pedestrian with nothing else
 /// present, and export writes schema 2.
@@ -455,4 +367,100 @@ fn the_scenes_bank_covers_the_catalogue() {
     assert!(entries.iter().any(|e| e.features.phase.is_none() && e.features.occluder.is_some()));
     assert!(entries.iter().any(|e| e.features.lead.is_some()));
     assert_eq!(JsonlBank::load(&shipped("scenes"), &MemoryConfig::default()).unwrap().info().retrievable, 5128);
+}
+
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_rebuild_reproduces_the_shipped_banks() {
+        let tmp = tempfile::tempdir().unwrap();
+        for name in ["single-crossing", "turn-back"] {
+            let (header, entries) = jsonl::read(&shipped(name)).unwrap();
+            let cmd = header.provenance.command.clone();
+            let args: Vec<String> = cmd.split_whitespace().skip(1).map(String::from).collect();
+            let out = tmp.path().join(format!("{name}.jsonl"));
+            let mut args: Vec<String> = args.iter().take_while(|a| *a != "--out").cloned().collect();
+            args.extend(["--out".to_string(), out.display().to_string()]);
+            let o = bin().args(&args).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let (h2, rebuilt) = jsonl::read(&out).unwrap();
+            let before_out = |c: &str| c.split(" --out ").next().unwrap_or("").to_string();
+            assert_eq!(before_out(&h2.provenance.command), before_out(&cmd));
+            assert_eq!(h2.provenance.seeds, header.provenance.seeds);
+            let strip = |v: &[crosswalk::memory::Entry]| {
+                v.iter()
+                    .map(|e| {
+                        let mut e = e.clone();
+                        e.created_unix_ms = 0;
+                        e.revisions.iter_mut().for_each(|r| r.unix_ms = 0);
+                        e
+                    })
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(strip(&entries), strip(&rebuilt), "{name}: rebuilt bank differs from the shipped file");
+            // Built from seeds outside the evaluation seeds 1-50.
+            assert!(entries.iter().all(|e| e.seed > 50));
+        }
+    }
+
+    /// Every bank subcommand takes `--bank DIR` (`new` its positional form too); `stats
+    /// --results` and `list --sort failures` count retrievals from a real batch's sessions.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn bank_commands_take_bank_and_account_for_a_batchs_retrievals() {
+        let tmp = tempfile::tempdir().unwrap();
+        let d = |p: &str| tmp.path().join(p).display().to_string();
+        let (code, out, err) = run(&["bank", "new", "--bank", &d("flag")]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(out.contains("created bank `flag`"), "{out}");
+        assert_eq!(run(&["bank", "new", &d("positional")]).0, Some(0));
+        let (code, _, err) = run(&["bank", "new"]);
+        assert_eq!(code, Some(2), "{err}");
+        let (code, _, err) = run(&["bank", "new", &d("x"), "--bank", &d("y")]);
+        assert_eq!(code, Some(2), "one or the other: {err}");
+
+        // A batch whose episodes retrieve from the bank: knn on turn-back with the
+        // single-crossing bank (most of them fail).
+        let bank = d("sc");
+        assert_eq!(run(&["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", &bank]).0, Some(0));
+        let o = bin()
+            .current_dir(tmp.path())
+            .args(["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank, "--out", "res"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (code, out, err) = run(&["bank", "stats", "--bank", &bank, "--results", &d("res"), "--json"]);
+        assert_eq!(code, Some(0), "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let uses = v["retrieval"]["entries"].as_array().unwrap();
+        assert!(!uses.is_empty(), "{out}");
+        // The counts are the sessions' recorded neighbours.
+        let mut recorded = std::collections::BTreeMap::<String, u64>::new();
+        for f in std::fs::read_dir(tmp.path().join("res/sessions")).unwrap().flatten() {
+            for line in std::fs::read_to_string(f.path()).unwrap().lines() {
+                let r: serde_json::Value = serde_json::from_str(line).unwrap();
+                for n in r["neighbours"].as_array().into_iter().flatten() {
+                    *recorded.entry(n["id"].as_str().unwrap().to_string()).or_default() += 1;
+                }
+            }
+        }
+        for u in uses {
+            assert_eq!(u["retrieved"].as_u64(), recorded.get(u["id"].as_str().unwrap()).copied(), "{u}");
+        }
+        let worst = uses[0]["id"].as_str().unwrap();
+        let (code, out, _) = run(&["bank", "stats", "--bank", &bank, "--results", &d("res")]);
+        assert_eq!(code, Some(0));
+        assert!(out.contains("retrieval in") && out.contains(worst), "{out}");
+        // list --sort failures: the most-failed entry first; without --results it says what it needs.
+        let (code, out, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures", "--results", &d("res")]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(out.lines().next().unwrap().starts_with(worst), "{out}");
+        let (code, _, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures"]);
+        assert_eq!(code, Some(2));
+        assert!(err.contains("--results"), "{err}");
+    }
 }

@@ -74,53 +74,6 @@ fn missing_sumo_is_reported_with_the_install_command() {
     assert!(err.contains("sumo-that-is-not-installed") && err.contains("apt-get install -y sumo"), "{err}");
 }
 
-#[test]
-fn blind_drivers_run_and_a_wrong_action_is_named() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--sessions", "s"], dir.path());
-    let (out, err) = text(&o);
-    assert_eq!(o.status.code(), Some(0), "{out}{err}");
-    assert!(out.contains("outcome: collision"), "a blind driver meets the pedestrian: {out}");
-    let session = std::fs::read_to_string(session_in(&dir.path().join("s"))).unwrap();
-    let decisions: Vec<serde_json::Value> =
-        session.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()).filter(|r| r["type"] == "decision").collect();
-    assert!(!decisions.is_empty() && decisions.iter().all(|d| d["action"] == "turn_left"), "every decision turns left");
-    assert_eq!(session.lines().next().map(|h| h.contains(r#""name":"constant:turn_left""#)), Some(true));
-    let o = run(&["run", "--policy", "constant:fly"], dir.path());
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("unknown action `fly`") && err.contains("turn_left"), "{err}");
-}
-
-/// Ego-only drivers run through `batch` beside each other, and the session records their
-/// plan; a malformed spec and a gate driver that is not ego-only are bad input.
-#[test]
-fn ego_only_drivers_run_and_bad_specs_are_named() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out", "res"], dir.path());
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    assert!(out.contains("| single-crossing | plan:444/340 | 2 |") && out.contains("| hold:6 |") && out.contains("| random:3 |"), "{out}");
-    let session = std::fs::read_to_string(dir.path().join("res/sessions/single-crossing__plan_444_340__seed1.jsonl")).unwrap();
-    let actions: Vec<String> = session
-        .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .filter(|r| r["type"] == "decision")
-        .map(|d| d["action"].as_str().unwrap().to_string())
-        .collect();
-    assert_eq!(&actions[..6], ["decelerate", "decelerate", "decelerate", "accelerate", "decelerate", "idle"], "the plan, by decision");
-    for (spec, needle) in [("plan:449", "`9` is not an action"), ("hold:-1", "not a speed"), ("random:x", "not a seed")] {
-        let o = run(&["run", "--policy", spec], dir.path());
-        let (_, err) = text(&o);
-        assert_eq!(o.status.code(), Some(2), "{spec}: {err}");
-        assert!(err.contains(spec) && err.contains(needle), "{err}");
-    }
-    let o = run(&["gate", "--drivers", "expert", "--seeds", "2"], dir.path());
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("`expert` is not an ego-only driver"), "{err}");
-}
-
 fn session_in(dir: &Path) -> PathBuf {
     std::fs::read_dir(dir)
         .unwrap()
@@ -128,131 +81,6 @@ fn session_in(dir: &Path) -> PathBuf {
         .map(|e| e.path())
         .find(|p| p.extension().is_some_and(|e| e == "jsonl"))
         .expect("a session file")
-}
-
-#[test]
-fn run_writes_a_session_that_replays() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--sessions", "s1"], dir.path());
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    assert!(out.contains("outcome: finished"), "{out}");
-    assert!(out.contains("min lateral clearance:"), "{out}");
-    let session = session_in(&dir.path().join("s1"));
-    let lines = std::fs::read_to_string(&session).unwrap();
-    assert!(lines.lines().next().unwrap().contains("\"type\":\"header\""));
-    assert!(lines.lines().last().unwrap().contains("\"type\":\"summary\""));
-    let replay = format!("replay:{}", session.display());
-    let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--policy", &replay, "--sessions", "s2"], dir.path());
-    let (out2, err2) = text(&o);
-    assert!(o.status.success(), "{out2}{err2}");
-    // The same outcome and metrics: everything after the policy line.
-    let tail = |s: &str| s.lines().filter(|l| !l.starts_with("scenario:") && !l.starts_with("session:")).collect::<Vec<_>>().join("\n");
-    assert_eq!(tail(&out), tail(&out2));
-    // Replaying another seed is refused with what the session holds.
-    let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());
-    assert!(!o.status.success());
-    assert!(text(&o).1.contains("turn-back seed 4"), "{}", text(&o).1);
-}
-
-#[test]
-fn batch_writes_results_csv_and_summary() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(
-        &["batch", "--scenario", "single-crossing,bidirectional", "--seeds", "3", "--policy", "expert,constant", "--out", "res"],
-        dir.path(),
-    );
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    let res = dir.path().join("res");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(res.join("results.json")).unwrap()).unwrap();
-    let conds = json["conditions"].as_array().unwrap();
-    assert_eq!(conds.len(), 4);
-    for c in conds {
-        for key in [
-            "scenario",
-            "policy",
-            "episodes",
-            "success_rate",
-            "success_ci_low",
-            "success_ci_high",
-            "avg_speed_mean",
-            "steps_mean",
-            "min_ped_distance_mean",
-            "min_lateral_mean",
-            "min_ttc_mean",
-            "ttf_mean",
-            "errors",
-            "min_ped_distance_ci_low",
-            "min_ped_distance_ci_high",
-        ] {
-            assert!(c.get(key).is_some(), "{key} missing in {c}");
-        }
-        assert_eq!(c["episodes"], 3);
-    }
-    let expert = conds.iter().find(|c| c["scenario"] == "single-crossing" && c["policy"] == "expert").unwrap();
-    assert_eq!(expert["success_rate"], 1.0);
-    let csv = std::fs::read_to_string(res.join("episodes.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 12);
-    assert!(std::fs::read_to_string(res.join("summary.md")).unwrap().contains("| single-crossing | expert | 3 |"));
-    assert_eq!(std::fs::read_dir(res.join("sessions")).unwrap().count(), 12);
-}
-
-#[test]
-fn sumo_dies_with_the_program() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut child = bin()
-        .args(["batch", "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out", "res"])
-        .current_dir(dir.path())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let pid = child.id();
-    // Wait for the SUMO child to appear.
-    let mut sumo = None;
-    for _ in 0..200 {
-        // SUMO is started by a batch worker thread: look at every thread's children.
-        let children: String = std::fs::read_dir(format!("/proc/{pid}/task"))
-            .into_iter()
-            .flatten()
-            .flatten()
-            .filter_map(|t| std::fs::read_to_string(t.path().join("children")).ok())
-            .collect::<Vec<_>>()
-            .join(" ");
-        // A child caught between fork and exec still shows our own command line: wait for SUMO's.
-        let started = children.split_whitespace().filter_map(|c| c.parse::<u32>().ok()).find(|c| {
-            std::fs::read_to_string(format!("/proc/{c}/cmdline"))
-                .unwrap_or_default()
-                .split('\0')
-                .next()
-                .is_some_and(|a| a.ends_with("sumo"))
-        });
-        if started.is_some() {
-            sumo = started;
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(25));
-    }
-    let Some(sumo) = sumo else {
-        let _ = child.kill();
-        panic!("crosswalk started no SUMO");
-    };
-    let cmdline = std::fs::read_to_string(format!("/proc/{sumo}/cmdline")).unwrap_or_default();
-    assert!(cmdline.contains("sumo"), "{cmdline}");
-    // SAFETY: signalling the child we spawned.
-    unsafe { libc::kill(pid as i32, libc::SIGTERM) };
-    child.wait().unwrap();
-    let mut gone = false;
-    for _ in 0..100 {
-        let stat = std::fs::read_to_string(format!("/proc/{sumo}/stat")).unwrap_or_default();
-        if stat.is_empty() || stat.split(' ').nth(2) == Some("Z") {
-            gone = true;
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    assert!(gone, "SUMO {sumo} outlived crosswalk");
 }
 
 #[test]
@@ -270,98 +98,294 @@ fn an_unreachable_model_server_stops_the_run_before_any_episode() {
     assert!(text(&o).1.contains("unknown LLM spec"));
 }
 
-#[test]
-fn batch_with_memory_records_the_bank_and_neighbours() {
-    let dir = tempfile::tempdir().unwrap();
-    let bank = concat!(env!("CARGO_MANIFEST_DIR"), "/memory_store/turn-back.jsonl");
-    let o = run(&["batch", "--scenario", "turn-back", "--seeds", "2", "--policy", "expert", "--memory", bank, "--out", "res"], dir.path());
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
-    let b = &json["conditions"][0]["bank"];
-    assert_eq!(b["id"], "turn-back");
-    assert_eq!(b["entries"], 114);
-    assert_eq!(b["content_hash"].as_str().unwrap().len(), 16);
-    let session = session_in(&dir.path().join("res/sessions"));
-    let text = std::fs::read_to_string(session).unwrap();
-    assert!(text.contains("\"neighbours\":[{\"id\":\"turn-back-"), "sessions record neighbour ids");
-    let o = run(&["run", "--memory", "no/such/bank"], dir.path());
-    assert_eq!(o.status.code(), Some(2));
-}
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
 
-#[test]
-fn experiments_quick_writes_the_table_and_plots() {
-    let dir = tempfile::tempdir().unwrap();
-    let cache = dir.path().join("cache");
-    let cfg = dir.path().join("c.toml");
-    std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n", cache.display())).unwrap();
-    // One small grid, run whole here and in two shards below.
-    let grid = ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--config", cfg.to_str().unwrap()];
-    let o = run(&[&grid[..], &["--train-steps", "300", "--out", "ex"]].concat(), dir.path());
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    let ex = dir.path().join("ex");
-    let table = std::fs::read_to_string(ex.join("table.md")).unwrap();
-    for want in [
-        "| paper model | paper % |",
-        "Dueling DQN",
-        "RPF",
-        "DQN (trained on single crossing)",
-        "LLM, no memory",
-        "LLM, memory (single-crossing bank)",
-        "| 96.0 |",
-    ] {
-        assert!(table.contains(want), "{want} missing from\n{table}");
-    }
-    assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
-    let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
-    assert_eq!(
-        csv.lines().count(),
-        1 + 6 + 13,
-        "the gate (expert + 5 blind), then one row per reference cell (3 + 4 + 2 + 4, with the two knn rows)"
-    );
-    assert!(table.contains("| kNN vote of the single-crossing bank (no model) | single-crossing | knn |"), "{table}");
-    assert!(err.contains("expected wall time ≈"), "the grid says what it will cost before it starts: {err}");
-    assert!(err.contains("ETA"), "progress with an ETA: {err}");
-    for want in [
-        "| 0 gate | rule-based expert (yields) | single-crossing | expert |",
-        "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |",
-    ] {
-        assert!(table.contains(want), "{want} missing from\n{table}");
-    }
-    assert!(csv.lines().next().unwrap().contains("safe_success,safe_ci_low,safe_ci_high,near_miss"), "{csv}");
-    for svg in ["min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
-        let s = std::fs::read_to_string(ex.join(svg)).unwrap();
-        assert!(s.starts_with("<svg") && s.contains("</svg>"), "{svg}");
-    }
-    for w in ["dqn-single-crossing", "dueling-vehicle-traffic", "rpf-vehicle-traffic"] {
-        assert!(ex.join("weights").join(format!("{w}.safetensors")).is_file(), "{w}");
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn blind_drivers_run_and_a_wrong_action_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--sessions", "s"], dir.path());
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{out}{err}");
+        assert!(out.contains("outcome: collision"), "a blind driver meets the pedestrian: {out}");
+        let session = std::fs::read_to_string(session_in(&dir.path().join("s"))).unwrap();
+        let decisions: Vec<serde_json::Value> =
+            session.lines().map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()).filter(|r| r["type"] == "decision").collect();
+        assert!(!decisions.is_empty() && decisions.iter().all(|d| d["action"] == "turn_left"), "every decision turns left");
+        assert_eq!(session.lines().next().map(|h| h.contains(r#""name":"constant:turn_left""#)), Some(true));
+        let o = run(&["run", "--policy", "constant:fly"], dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("unknown action `fly`") && err.contains("turn_left"), "{err}");
     }
 
-    // The same grid in two shards (sharing the trained weights and, read-only, the
-    // response cache), merged: the same table, CSV and plots.
-    for i in 0..2 {
-        let shard = format!("{i}/2");
-        let o = run(&[&grid[..], &["--weights", "ex/weights", "--out", "exs", "--shard", &shard]].concat(), dir.path());
+    /// Ego-only drivers run through `batch` beside each other, and the session records their
+    /// plan; a malformed spec and a gate driver that is not ego-only are bad input.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn ego_only_drivers_run_and_bad_specs_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out", "res"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
-        assert!(out.contains(&format!("shard {shard} written to")), "{out}");
-    }
-    let o = run(&["merge", "exs", "--out", "exm"], dir.path());
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    for f in ["table.md", "table.csv", "min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
-        let (a, b) = (std::fs::read(ex.join(f)).unwrap(), std::fs::read(dir.path().join("exm").join(f)).unwrap());
         assert!(
-            a == b,
-            "{f} differs between the unsharded and the merged run:\n{}\n---\n{}",
-            String::from_utf8_lossy(&a),
-            String::from_utf8_lossy(&b)
+            out.contains("| single-crossing | plan:444/340 | 2 |") && out.contains("| hold:6 |") && out.contains("| random:3 |"),
+            "{out}"
         );
+        let session = std::fs::read_to_string(dir.path().join("res/sessions/single-crossing__plan_444_340__seed1.jsonl")).unwrap();
+        let actions: Vec<String> = session
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .filter(|r| r["type"] == "decision")
+            .map(|d| d["action"].as_str().unwrap().to_string())
+            .collect();
+        assert_eq!(&actions[..6], ["decelerate", "decelerate", "decelerate", "accelerate", "decelerate", "idle"], "the plan, by decision");
+        for (spec, needle) in [("plan:449", "`9` is not an action"), ("hold:-1", "not a speed"), ("random:x", "not a seed")] {
+            let o = run(&["run", "--policy", spec], dir.path());
+            let (_, err) = text(&o);
+            assert_eq!(o.status.code(), Some(2), "{spec}: {err}");
+            assert!(err.contains(spec) && err.contains(needle), "{err}");
+        }
+        let o = run(&["gate", "--drivers", "expert", "--seeds", "2"], dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("`expert` is not an ego-only driver"), "{err}");
     }
-    // A shard without the trained weights is told how to get them.
-    let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out", "x", "--shard", "0/2"], dir.path());
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--train-only --weights nowhere"), "{err}");
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn run_writes_a_session_that_replays() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--sessions", "s1"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        assert!(out.contains("outcome: finished"), "{out}");
+        assert!(out.contains("min lateral clearance:"), "{out}");
+        let session = session_in(&dir.path().join("s1"));
+        let lines = std::fs::read_to_string(&session).unwrap();
+        assert!(lines.lines().next().unwrap().contains("\"type\":\"header\""));
+        assert!(lines.lines().last().unwrap().contains("\"type\":\"summary\""));
+        let replay = format!("replay:{}", session.display());
+        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--policy", &replay, "--sessions", "s2"], dir.path());
+        let (out2, err2) = text(&o);
+        assert!(o.status.success(), "{out2}{err2}");
+        // The same outcome and metrics: everything after the policy line.
+        let tail = |s: &str| s.lines().filter(|l| !l.starts_with("scenario:") && !l.starts_with("session:")).collect::<Vec<_>>().join("\n");
+        assert_eq!(tail(&out), tail(&out2));
+        // Replaying another seed is refused with what the session holds.
+        let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());
+        assert!(!o.status.success());
+        assert!(text(&o).1.contains("turn-back seed 4"), "{}", text(&o).1);
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn batch_writes_results_csv_and_summary() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(
+            &["batch", "--scenario", "single-crossing,bidirectional", "--seeds", "3", "--policy", "expert,constant", "--out", "res"],
+            dir.path(),
+        );
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        let res = dir.path().join("res");
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(res.join("results.json")).unwrap()).unwrap();
+        let conds = json["conditions"].as_array().unwrap();
+        assert_eq!(conds.len(), 4);
+        for c in conds {
+            for key in [
+                "scenario",
+                "policy",
+                "episodes",
+                "success_rate",
+                "success_ci_low",
+                "success_ci_high",
+                "avg_speed_mean",
+                "steps_mean",
+                "min_ped_distance_mean",
+                "min_lateral_mean",
+                "min_ttc_mean",
+                "ttf_mean",
+                "errors",
+                "min_ped_distance_ci_low",
+                "min_ped_distance_ci_high",
+            ] {
+                assert!(c.get(key).is_some(), "{key} missing in {c}");
+            }
+            assert_eq!(c["episodes"], 3);
+        }
+        let expert = conds.iter().find(|c| c["scenario"] == "single-crossing" && c["policy"] == "expert").unwrap();
+        assert_eq!(expert["success_rate"], 1.0);
+        let csv = std::fs::read_to_string(res.join("episodes.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 12);
+        assert!(std::fs::read_to_string(res.join("summary.md")).unwrap().contains("| single-crossing | expert | 3 |"));
+        assert_eq!(std::fs::read_dir(res.join("sessions")).unwrap().count(), 12);
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn sumo_dies_with_the_program() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut child = bin()
+            .args(["batch", "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out", "res"])
+            .current_dir(dir.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let pid = child.id();
+        // Wait for the SUMO child to appear.
+        let mut sumo = None;
+        for _ in 0..200 {
+            // SUMO is started by a batch worker thread: look at every thread's children.
+            let children: String = std::fs::read_dir(format!("/proc/{pid}/task"))
+                .into_iter()
+                .flatten()
+                .flatten()
+                .filter_map(|t| std::fs::read_to_string(t.path().join("children")).ok())
+                .collect::<Vec<_>>()
+                .join(" ");
+            // A child caught between fork and exec still shows our own command line: wait for SUMO's.
+            let started = children.split_whitespace().filter_map(|c| c.parse::<u32>().ok()).find(|c| {
+                std::fs::read_to_string(format!("/proc/{c}/cmdline"))
+                    .unwrap_or_default()
+                    .split('\0')
+                    .next()
+                    .is_some_and(|a| a.ends_with("sumo"))
+            });
+            if started.is_some() {
+                sumo = started;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(25));
+        }
+        let Some(sumo) = sumo else {
+            let _ = child.kill();
+            panic!("crosswalk started no SUMO");
+        };
+        let cmdline = std::fs::read_to_string(format!("/proc/{sumo}/cmdline")).unwrap_or_default();
+        assert!(cmdline.contains("sumo"), "{cmdline}");
+        // SAFETY: signalling the child we spawned.
+        unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+        child.wait().unwrap();
+        let mut gone = false;
+        for _ in 0..100 {
+            let stat = std::fs::read_to_string(format!("/proc/{sumo}/stat")).unwrap_or_default();
+            if stat.is_empty() || stat.split(' ').nth(2) == Some("Z") {
+                gone = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(gone, "SUMO {sumo} outlived crosswalk");
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn batch_with_memory_records_the_bank_and_neighbours() {
+        let dir = tempfile::tempdir().unwrap();
+        let bank = concat!(env!("CARGO_MANIFEST_DIR"), "/memory_store/turn-back.jsonl");
+        let o =
+            run(&["batch", "--scenario", "turn-back", "--seeds", "2", "--policy", "expert", "--memory", bank, "--out", "res"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
+        let b = &json["conditions"][0]["bank"];
+        assert_eq!(b["id"], "turn-back");
+        assert_eq!(b["entries"], 114);
+        assert_eq!(b["content_hash"].as_str().unwrap().len(), 16);
+        let session = session_in(&dir.path().join("res/sessions"));
+        let text = std::fs::read_to_string(session).unwrap();
+        assert!(text.contains("\"neighbours\":[{\"id\":\"turn-back-"), "sessions record neighbour ids");
+        let o = run(&["run", "--memory", "no/such/bank"], dir.path());
+        assert_eq!(o.status.code(), Some(2));
+    }
+}
+
+/// Needs SUMO and the local model server; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_model::` or `scripts/test`.
+mod needs_model {
+    use super::*;
+
+    #[test]
+    #[ignore = "needs SUMO and the local model server; scripts/test runs it"]
+    fn experiments_quick_writes_the_table_and_plots() {
+        let dir = tempfile::tempdir().unwrap();
+        let cache = dir.path().join("cache");
+        let cfg = dir.path().join("c.toml");
+        std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n", cache.display())).unwrap();
+        // One small grid, run whole here and in two shards below.
+        let grid =
+            ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--config", cfg.to_str().unwrap()];
+        let o = run(&[&grid[..], &["--train-steps", "300", "--out", "ex"]].concat(), dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        let ex = dir.path().join("ex");
+        let table = std::fs::read_to_string(ex.join("table.md")).unwrap();
+        for want in [
+            "| paper model | paper % |",
+            "Dueling DQN",
+            "RPF",
+            "DQN (trained on single crossing)",
+            "LLM, no memory",
+            "LLM, memory (single-crossing bank)",
+            "| 96.0 |",
+        ] {
+            assert!(table.contains(want), "{want} missing from\n{table}");
+        }
+        assert!(std::fs::read_to_string(ex.join("latency.md")).unwrap().contains("Latency per decision"));
+        let csv = std::fs::read_to_string(ex.join("table.csv")).unwrap();
+        assert_eq!(
+            csv.lines().count(),
+            1 + 6 + 13,
+            "the gate (expert + 5 blind), then one row per reference cell (3 + 4 + 2 + 4, with the two knn rows)"
+        );
+        assert!(table.contains("| kNN vote of the single-crossing bank (no model) | single-crossing | knn |"), "{table}");
+        assert!(err.contains("expected wall time ≈"), "the grid says what it will cost before it starts: {err}");
+        assert!(err.contains("ETA"), "progress with an ETA: {err}");
+        for want in [
+            "| 0 gate | rule-based expert (yields) | single-crossing | expert |",
+            "| 0 gate | blind: always turn_left | single-crossing | constant:turn_left |",
+        ] {
+            assert!(table.contains(want), "{want} missing from\n{table}");
+        }
+        assert!(csv.lines().next().unwrap().contains("safe_success,safe_ci_low,safe_ci_high,near_miss"), "{csv}");
+        for svg in ["min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
+            let s = std::fs::read_to_string(ex.join(svg)).unwrap();
+            assert!(s.starts_with("<svg") && s.contains("</svg>"), "{svg}");
+        }
+        for w in ["dqn-single-crossing", "dueling-vehicle-traffic", "rpf-vehicle-traffic"] {
+            assert!(ex.join("weights").join(format!("{w}.safetensors")).is_file(), "{w}");
+        }
+
+        // The same grid in two shards (sharing the trained weights and, read-only, the
+        // response cache), merged: the same table, CSV and plots.
+        for i in 0..2 {
+            let shard = format!("{i}/2");
+            let o = run(&[&grid[..], &["--weights", "ex/weights", "--out", "exs", "--shard", &shard]].concat(), dir.path());
+            let (out, err) = text(&o);
+            assert!(o.status.success(), "{out}{err}");
+            assert!(out.contains(&format!("shard {shard} written to")), "{out}");
+        }
+        let o = run(&["merge", "exs", "--out", "exm"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        for f in ["table.md", "table.csv", "min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
+            let (a, b) = (std::fs::read(ex.join(f)).unwrap(), std::fs::read(dir.path().join("exm").join(f)).unwrap());
+            assert!(
+                a == b,
+                "{f} differs between the unsharded and the merged run:\n{}\n---\n{}",
+                String::from_utf8_lossy(&a),
+                String::from_utf8_lossy(&b)
+            );
+        }
+        // A shard without the trained weights is told how to get them.
+        let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out", "x", "--shard", "0/2"], dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("--train-only --weights nowhere"), "{err}");
+    }
 }

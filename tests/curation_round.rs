@@ -58,30 +58,6 @@ struct Round {
     held_out_after: Vec<review::Queued>,
 }
 
-#[test]
-fn a_curation_round_from_a_batchs_failures_lowers_them() {
-    let r = round("turn-back", 1, "21-60", &[UiAction::Back]);
-    assert!(r.after.len() < r.before.len(), "failures {} before the round, {} after", r.before.len(), r.after.len());
-    assert!(
-        r.held_out_after.len() < r.held_out_before.len(),
-        "on seeds the operator never saw: {} before, {} after",
-        r.held_out_before.len(),
-        r.held_out_after.len()
-    );
-}
-
-/// Occluded-child from the single-crossing bank, which has never seen a parked car: the
-/// operator audits seeds 1-20 until they pass (a round stores the expert's slowing beside
-/// the parked row; the next, where the driver then stands still, its moving off again), and
-/// the failures on seeds 21-40, never reviewed, fall to at most 2 of 20.
-#[test]
-fn curating_occluded_child_from_the_single_crossing_bank_teaches_the_parked_row() {
-    let r = round("occluded-child", 3, "21-40", &[UiAction::Back, UiAction::Forward]);
-    let failed = |q: &[review::Queued]| q.iter().filter(|e| e.reason != review::Reason::NearMiss).count();
-    assert!(failed(&r.before) > 2, "the starting bank should fail on occluded-child: {}", failed(&r.before));
-    assert!(failed(&r.held_out_after) <= 2, "held-out failures after curation: {} of 20", failed(&r.held_out_after));
-}
-
 /// An operator's pass over a batch's queue: only the steps where the policy and the expert
 /// disagree are shown (the filter), and in each queued episode, from its critical step
 /// along `walk` (back to its first such step; then, for a whole episode, forward to its
@@ -209,4 +185,36 @@ fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Ro
         keys.values().sum::<usize>()
     );
     Round { before, after, held_out_before, held_out_after }
+}
+
+/// A measurement (minutes, needs SUMO); scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored measure::` or `scripts/test`.
+mod measure {
+    use super::*;
+
+    #[test]
+    #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
+    fn a_curation_round_from_a_batchs_failures_lowers_them() {
+        let r = round("turn-back", 1, "21-60", &[UiAction::Back]);
+        assert!(r.after.len() < r.before.len(), "failures {} before the round, {} after", r.before.len(), r.after.len());
+        assert!(
+            r.held_out_after.len() < r.held_out_before.len(),
+            "on seeds the operator never saw: {} before, {} after",
+            r.held_out_before.len(),
+            r.held_out_after.len()
+        );
+    }
+
+    /// Occluded-child from the single-crossing bank, which has never seen a parked car: the
+    /// operator audits seeds 1-20 until they pass (a round stores the expert's slowing beside
+    /// the parked row; the next, where the driver then stands still, its moving off again), and
+    /// the failures on seeds 21-40, never reviewed, fall to at most 2 of 20.
+    #[test]
+    #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
+    fn curating_occluded_child_from_the_single_crossing_bank_teaches_the_parked_row() {
+        let r = round("occluded-child", 3, "21-40", &[UiAction::Back, UiAction::Forward]);
+        let failed = |q: &[review::Queued]| q.iter().filter(|e| e.reason != review::Reason::NearMiss).count();
+        assert!(failed(&r.before) > 2, "the starting bank should fail on occluded-child: {}", failed(&r.before));
+        assert!(failed(&r.held_out_after) <= 2, "held-out failures after curation: {} of 20", failed(&r.held_out_after));
+    }
 }

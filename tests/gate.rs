@@ -92,66 +92,81 @@ fn check(scenarios: &[&str]) {
     assert!(failures.is_empty(), "outside the gate: {failures:?}");
 }
 
-#[test]
-fn no_ego_only_driver_passes_the_crossing_scenarios() {
-    check(&["single-crossing", "three-pedestrians", "turn-back", "hesitation", "bidirectional"]);
+/// A measurement (minutes, needs SUMO); scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored measure::` or `scripts/test`.
+mod measure {
+    use super::*;
+
+    #[test]
+    #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
+    fn no_ego_only_driver_passes_the_crossing_scenarios() {
+        check(&["single-crossing", "three-pedestrians", "turn-back", "hesitation", "bidirectional"]);
+    }
+
+    #[test]
+    #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
+    fn no_ego_only_driver_passes_occlusion_traffic_and_the_new_pedestrians() {
+        check(&["occluded-child", "background-traffic", "kerb-dart", "distractors", "running-adult", "slow-adult"]);
+    }
 }
 
-#[test]
-fn no_ego_only_driver_passes_occlusion_traffic_and_the_new_pedestrians() {
-    check(&["occluded-child", "background-traffic", "kerb-dart", "distractors", "running-adult", "slow-adult"]);
-}
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
 
-/// The retrieval-only ablation: `knn` (the majority action of the k neighbours) with the
-/// shipped bank of a scenario yields and does far better than with nothing to retrieve,
-/// where it only drives on and fails like a blind driver.
-#[test]
-fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
-        let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out", out];
-        let bank;
-        if let Some(m) = memory {
-            bank = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl"));
-            args.extend(["--memory", bank.to_str().unwrap()]);
-        }
-        let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
-            .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
-            .current_dir(dir.path())
-            .args(&args)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let results: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
-        let mut actions = std::collections::BTreeMap::new();
-        for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
-            for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {
-                if let crosswalk::session::Record::Decision(d) = r {
-                    *actions.entry(d.action.name().to_string()).or_insert(0) += 1;
+    /// The retrieval-only ablation: `knn` (the majority action of the k neighbours) with the
+    /// shipped bank of a scenario yields and does far better than with nothing to retrieve,
+    /// where it only drives on and fails like a blind driver.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
+            let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out", out];
+            let bank;
+            if let Some(m) = memory {
+                bank = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl"));
+                args.extend(["--memory", bank.to_str().unwrap()]);
+            }
+            let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
+                .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
+                .current_dir(dir.path())
+                .args(&args)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let results: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
+            let mut actions = std::collections::BTreeMap::new();
+            for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
+                for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {
+                    if let crosswalk::session::Record::Decision(d) = r {
+                        *actions.entry(d.action.name().to_string()).or_insert(0) += 1;
+                    }
                 }
             }
+            (results["conditions"][0].clone(), actions)
+        };
+        // Measured with the scene key (seeds 1-30): single-crossing 100 % over its 82-entry
+        // bank, turn-back 40 % over its 114 entries; the catalogue-wide scenes bank ≥ 96 %
+        // safe on every scenario (held-out seeds 1001-1050, README "The memory effect").
+        // Without memory 0 %.
+        for (scenario, bank, at_least) in [
+            ("single-crossing", "single-crossing", 0.8),
+            ("turn-back", "turn-back", 0.3),
+            ("occluded-child", "scenes", 0.9),
+            ("vehicle-traffic", "scenes", 0.9),
+            ("kerb-dart", "scenes", 0.9),
+        ] {
+            let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-{bank}"));
+            let with = c["success_rate"].as_f64().unwrap();
+            assert!(with >= at_least, "{scenario}: knn with its bank {:.0} % ({actions:?})", with * 100.0);
+            assert!(actions.get("decelerate").copied().unwrap_or(0) > 20, "{scenario}: it yields: {actions:?}");
+            let (c, actions) = run(scenario, None, &format!("{scenario}-none"));
+            let without = c["success_rate"].as_f64().unwrap();
+            assert!(without <= 0.35 && with >= without + 0.25, "{scenario}: knn without memory is blind: {c}");
+            assert!(actions.keys().all(|a| a == "accelerate" || a == "idle"), "{scenario}: it only drives on: {actions:?}");
         }
-        (results["conditions"][0].clone(), actions)
-    };
-    // Measured with the scene key (seeds 1-30): single-crossing 100 % over its 82-entry
-    // bank, turn-back 40 % over its 114 entries; the catalogue-wide scenes bank ≥ 96 %
-    // safe on every scenario (held-out seeds 1001-1050, README "The memory effect").
-    // Without memory 0 %.
-    for (scenario, bank, at_least) in [
-        ("single-crossing", "single-crossing", 0.8),
-        ("turn-back", "turn-back", 0.3),
-        ("occluded-child", "scenes", 0.9),
-        ("vehicle-traffic", "scenes", 0.9),
-        ("kerb-dart", "scenes", 0.9),
-    ] {
-        let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-{bank}"));
-        let with = c["success_rate"].as_f64().unwrap();
-        assert!(with >= at_least, "{scenario}: knn with its bank {:.0} % ({actions:?})", with * 100.0);
-        assert!(actions.get("decelerate").copied().unwrap_or(0) > 20, "{scenario}: it yields: {actions:?}");
-        let (c, actions) = run(scenario, None, &format!("{scenario}-none"));
-        let without = c["success_rate"].as_f64().unwrap();
-        assert!(without <= 0.35 && with >= without + 0.25, "{scenario}: knn without memory is blind: {c}");
-        assert!(actions.keys().all(|a| a == "accelerate" || a == "idle"), "{scenario}: it only drives on: {actions:?}");
     }
 }

@@ -18,42 +18,6 @@ use std::path::Path;
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 #[test]
-fn train_save_load_and_drive_each_baseline() {
-    let config = Config::default();
-    let scenario = Catalog::new(Path::new(ROOT).join("scenarios")).resolve("single-crossing").unwrap();
-    let mut sim = SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).unwrap();
-    let road = sim.road().clone();
-    let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    for algo in [Algo::Dqn, Algo::Dueling, Algo::Rpf] {
-        let mut env = LearnEnv::new(&config, &scenario, road.clone());
-        let spec = TrainSpec { warmup: 64, ..TrainSpec::new(algo, 300) };
-        let mut calls = 0;
-        let (net, report) = train(&spec, &mut env, &mut sim, &mut |_, _| calls += 1).unwrap();
-        assert_eq!(report.steps, 300);
-        assert!(report.episodes >= 1 && calls >= 1);
-        let path = dir.path().join(format!("{}.safetensors", algo.name()));
-        net.save(&path).unwrap();
-        let loaded = QNet::load(&path).unwrap();
-        let mut env = LearnEnv::new(&config, &scenario, road.clone());
-        let s = env.reset(&mut sim, 3).unwrap();
-        assert_eq!(act(&net, &s).unwrap(), act(&loaded, &s).unwrap(), "{}: weights (and priors) round-trip", algo.name());
-        // As a policy in the ordinary decision loop.
-        let mut policy = from_spec(&format!("{}:{}", algo.name(), path.display()), None).unwrap();
-        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
-        let r = run_episode(&ctx, 1, &mut sim, policy.as_mut(), &mut MemoryRecorder::default()).unwrap();
-        assert!(r.metrics.decisions > 0 && r.metrics.fallbacks == 0, "{:?}", r.metrics);
-    }
-    // A file of another kind, or none, is a clear error.
-    match from_spec(&format!("dueling:{}", dir.path().join("dqn.safetensors").display()), None) {
-        Err(PolicyError::Weights { message, .. }) => assert!(message.contains("dqn weights"), "{message}"),
-        Err(e) => panic!("{e}"),
-        Ok(_) => panic!("loaded the wrong kind of weights"),
-    }
-    assert!(matches!(from_spec("rpf:/no/such/file.safetensors", None), Err(PolicyError::Weights { .. })));
-}
-
-#[test]
 fn observation_vector_has_the_documented_layout() {
     use crosswalk::observe::snapshot;
     use crosswalk::world::{Ego, Pedestrian, Road, Vehicle};
@@ -68,4 +32,47 @@ fn observation_vector_has_the_documented_layout() {
     assert_eq!(v[10], 0.0, "no second pedestrian");
     assert!((v[20] - 20.0 / 60.0).abs() < 1e-6, "lane 3 gap ahead");
     assert_eq!(v[16], 1.0, "lane 1 empty");
+}
+
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn train_save_load_and_drive_each_baseline() {
+        let config = Config::default();
+        let scenario = Catalog::new(Path::new(ROOT).join("scenarios")).resolve("single-crossing").unwrap();
+        let mut sim = SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).unwrap();
+        let road = sim.road().clone();
+        let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        for algo in [Algo::Dqn, Algo::Dueling, Algo::Rpf] {
+            let mut env = LearnEnv::new(&config, &scenario, road.clone());
+            let spec = TrainSpec { warmup: 64, ..TrainSpec::new(algo, 300) };
+            let mut calls = 0;
+            let (net, report) = train(&spec, &mut env, &mut sim, &mut |_, _| calls += 1).unwrap();
+            assert_eq!(report.steps, 300);
+            assert!(report.episodes >= 1 && calls >= 1);
+            let path = dir.path().join(format!("{}.safetensors", algo.name()));
+            net.save(&path).unwrap();
+            let loaded = QNet::load(&path).unwrap();
+            let mut env = LearnEnv::new(&config, &scenario, road.clone());
+            let s = env.reset(&mut sim, 3).unwrap();
+            assert_eq!(act(&net, &s).unwrap(), act(&loaded, &s).unwrap(), "{}: weights (and priors) round-trip", algo.name());
+            // As a policy in the ordinary decision loop.
+            let mut policy = from_spec(&format!("{}:{}", algo.name(), path.display()), None).unwrap();
+            let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+            let r = run_episode(&ctx, 1, &mut sim, policy.as_mut(), &mut MemoryRecorder::default()).unwrap();
+            assert!(r.metrics.decisions > 0 && r.metrics.fallbacks == 0, "{:?}", r.metrics);
+        }
+        // A file of another kind, or none, is a clear error.
+        match from_spec(&format!("dueling:{}", dir.path().join("dqn.safetensors").display()), None) {
+            Err(PolicyError::Weights { message, .. }) => assert!(message.contains("dqn weights"), "{message}"),
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("loaded the wrong kind of weights"),
+        }
+        assert!(matches!(from_spec("rpf:/no/such/file.safetensors", None), Err(PolicyError::Weights { .. })));
+    }
 }

@@ -43,52 +43,59 @@ fn decisions_so_far(sessions: &Path) -> usize {
         .sum()
 }
 
-#[test]
-fn stopping_one_server_of_the_pool_mid_batch_loses_no_decision() {
-    // One thread each: two servers share the machine's two cores.
-    let cfg = LocalConfig { threads: 1, parallel: 2, ..LocalConfig::default() };
-    let (a, _) =
-        start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
-    let (b, _) = start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("a second local LLM server must start: {e}"));
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
+/// Needs SUMO and the local model server; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_model::` or `scripts/test`.
+mod needs_model {
+    use super::*;
 
-    // The reference: one healthy server.
-    let single = format!("openai:smollm2@{}", a.url);
-    finish(batch(d, &single, "single"));
-    let one = results(&d.join("single"));
+    #[test]
+    #[ignore = "needs SUMO and the local model server; scripts/test runs it"]
+    fn stopping_one_server_of_the_pool_mid_batch_loses_no_decision() {
+        // One thread each: two servers share the machine's two cores.
+        let cfg = LocalConfig { threads: 1, parallel: 2, ..LocalConfig::default() };
+        let (a, _) =
+            start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
+        let (b, _) = start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("a second local LLM server must start: {e}"));
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
 
-    // The pool; server b is stopped once a few decisions are done.
-    let pool = format!("openai:smollm2@{},{}", a.url, b.url);
-    let child = batch(d, &pool, "pool");
-    let started = Instant::now();
-    while decisions_so_far(&d.join("pool/sessions")) < 3 {
-        assert!(started.elapsed() < Duration::from_secs(300), "the pooled batch made no progress");
-        std::thread::sleep(Duration::from_millis(100));
+        // The reference: one healthy server.
+        let single = format!("openai:smollm2@{}", a.url);
+        finish(batch(d, &single, "single"));
+        let one = results(&d.join("single"));
+
+        // The pool; server b is stopped once a few decisions are done.
+        let pool = format!("openai:smollm2@{},{}", a.url, b.url);
+        let child = batch(d, &pool, "pool");
+        let started = Instant::now();
+        while decisions_so_far(&d.join("pool/sessions")) < 3 {
+            assert!(started.elapsed() < Duration::from_secs(300), "the pooled batch made no progress");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let b_url = b.url.clone();
+        drop(b);
+        let text = finish(child);
+        let two = results(&d.join("pool"));
+
+        let c1 = &one["conditions"][0];
+        let c2 = &two["conditions"][0];
+        assert_eq!(c2["episodes"], 2, "{text}");
+        assert_eq!(c2["decisions"], c1["decisions"], "every decision was made: {text}");
+        assert_eq!(c2["decisions"], 8);
+        assert_eq!(c2["fallbacks"], c1["fallbacks"], "no more fallbacks than with one healthy server: {text}");
+        assert_eq!(c2["truncated"], 2);
+        // Per-endpoint counts: both served before the stop, every answer was served (with
+        // pipelining, a request in flight when an episode is cut short is served and unused),
+        // and every request that failed on the stopped server was moved to the other.
+        let eps = two["wall"]["endpoints"].as_array().unwrap_or_else(|| panic!("no endpoint counts: {two}"));
+        assert_eq!(eps.len(), 2);
+        let n = |e: &serde_json::Value, k: &str| e[k].as_u64().unwrap();
+        let served: u64 = eps.iter().map(|e| n(e, "served")).sum();
+        assert!(served >= 8, "{eps:?}");
+        let eb = eps.iter().find(|e| e["url"] == b_url.as_str()).unwrap();
+        assert!(n(eb, "served") >= 1, "the second server took part before it stopped: {eps:?}");
+        assert!(n(eb, "failures") >= 1, "requests reached the stopped server and failed there: {eps:?}");
+        assert_eq!(n(eb, "moved"), n(eb, "failures"), "{eps:?}");
+        eprintln!("endpoint counts: {eps:?}");
     }
-    let b_url = b.url.clone();
-    drop(b);
-    let text = finish(child);
-    let two = results(&d.join("pool"));
-
-    let c1 = &one["conditions"][0];
-    let c2 = &two["conditions"][0];
-    assert_eq!(c2["episodes"], 2, "{text}");
-    assert_eq!(c2["decisions"], c1["decisions"], "every decision was made: {text}");
-    assert_eq!(c2["decisions"], 8);
-    assert_eq!(c2["fallbacks"], c1["fallbacks"], "no more fallbacks than with one healthy server: {text}");
-    assert_eq!(c2["truncated"], 2);
-    // Per-endpoint counts: both served before the stop, every answer was served (with
-    // pipelining, a request in flight when an episode is cut short is served and unused),
-    // and every request that failed on the stopped server was moved to the other.
-    let eps = two["wall"]["endpoints"].as_array().unwrap_or_else(|| panic!("no endpoint counts: {two}"));
-    assert_eq!(eps.len(), 2);
-    let n = |e: &serde_json::Value, k: &str| e[k].as_u64().unwrap();
-    let served: u64 = eps.iter().map(|e| n(e, "served")).sum();
-    assert!(served >= 8, "{eps:?}");
-    let eb = eps.iter().find(|e| e["url"] == b_url.as_str()).unwrap();
-    assert!(n(eb, "served") >= 1, "the second server took part before it stopped: {eps:?}");
-    assert!(n(eb, "failures") >= 1, "requests reached the stopped server and failed there: {eps:?}");
-    assert_eq!(n(eb, "moved"), n(eb, "failures"), "{eps:?}");
-    eprintln!("endpoint counts: {eps:?}");
 }

@@ -32,180 +32,189 @@ fn decisions(path: &Path) -> Vec<crosswalk::session::Decision> {
         .collect()
 }
 
-#[test]
-fn the_local_model_drives_through_the_binary() {
-    let (server, _ep) = start("smollm2", &LocalConfig::default(), Path::new(ROOT))
-        .unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
-    let port: u16 = server.url.rsplit(':').next().unwrap().parse().unwrap();
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("crosswalk.toml");
-    let cache = dir.path().join("cache");
-    std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n[llm.local]\nport = {port}\n", cache.display())).unwrap();
-    let cfg = cfg.to_str().unwrap();
+/// Needs SUMO and the local model server; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_model::` or `scripts/test`.
+mod needs_model {
+    use super::*;
 
-    // A short batch with real model answers, parsed.
-    let (ok, out, err) = crosswalk(
-        &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "4", "--no-cache", "--out", "res", "--config", cfg],
-        dir.path(),
-    );
-    assert!(ok, "{out}{err}");
-    let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
-    let c = &results["conditions"][0];
-    assert_eq!(c["policy"], "llm");
-    assert_eq!(c["truncated"], 1);
-    assert_eq!(c["decisions"], 4);
-    let llm = &c["llm"];
-    assert_eq!(llm["parse_rate"], 1.0, "constrained answers always parse: {llm}");
-    assert_eq!(llm["fallback_rate"], 0.0);
-    assert!(llm["wall"]["latency_p50_s"].as_f64().unwrap() > 0.0);
-    assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 100.0, "{llm}");
-    assert!(llm["completion_tokens_mean"].as_f64().unwrap() > 1.0);
-    let session = &sessions(&dir.path().join("res/sessions"))[0];
-    let ds = decisions(session);
-    assert_eq!(ds.len(), 4);
-    for d in &ds {
-        // The default layout's answer is the action's name alone, held to it by a grammar.
-        assert_eq!(d.raw_output, d.action.name(), "{:?}", d.raw_output);
-        assert_eq!(d.parse_rule, crosswalk::parser::ParseRule::Word);
-        assert!(d.fallback_cause.is_none());
-        // The default layout: examples as chat turns, the compact scene last.
-        assert_eq!(d.prompt.layout, "chat");
-        assert!(
-            d.prompt.user.starts_with("Speed ") && [" Pedestrian ", " Car", " Road clear ahead."].iter().any(|p| d.prompt.user.contains(p)),
-            "{}",
-            d.prompt.user
-        );
-    }
-    // Pipelined by default: each answer is applied one decision step after its request.
-    assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());
+    #[test]
+    #[ignore = "needs SUMO and the local model server; scripts/test runs it"]
+    fn the_local_model_drives_through_the_binary() {
+        let (server, _ep) = start("smollm2", &LocalConfig::default(), Path::new(ROOT))
+            .unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
+        let port: u16 = server.url.rsplit(':').next().unwrap().parse().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = dir.path().join("crosswalk.toml");
+        let cache = dir.path().join("cache");
+        std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n[llm.local]\nport = {port}\n", cache.display())).unwrap();
+        let cfg = cfg.to_str().unwrap();
 
-    // The README's claim: same seed, same model, response cache off, prompt cache off (the
-    // default), one request at a time: identical decision records apart from `wall` — with
-    // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
-    // (Pipelined, two requests share llama.cpp's batch and their arrival timing changes
-    // the numerics, so pipelined runs are not reproducible; observed once in ~6 runs.)
-    let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
-    for pipeline in ["off"] {
-        let mut runs = Vec::new();
-        for i in 0..2 {
-            let out_dir = format!("det-{pipeline}-{i}");
-            let (ok, out, err) = crosswalk(
-                &[
-                    "run",
-                    "--policy",
-                    "llm",
-                    "--pipeline",
-                    pipeline,
-                    "--max-decisions",
-                    "16",
-                    "--no-cache",
-                    "--memory",
-                    bank.to_str().unwrap(),
-                    "--sessions",
-                    &out_dir,
-                    "--config",
-                    cfg,
-                ],
-                dir.path(),
-            );
-            assert!(ok, "{out}{err}");
-            let s = &sessions(&dir.path().join(&out_dir))[0];
-            runs.push(read_session(s).unwrap().iter().skip(1).map(without_wall).collect::<Vec<_>>());
-            let ds = decisions(s);
-            assert!(
-                ds.iter().filter(|d| !d.neighbours.is_empty()).count() >= 4,
-                "the run must reach the crossing: {:?}",
-                ds.iter().map(|d| d.neighbours.len()).collect::<Vec<_>>()
-            );
-        }
-        assert_eq!(runs[0], runs[1], "pipeline {pipeline}: two runs differ");
-    }
-
-    // With the cache: the second run is answered from it.
-    for i in 0..2 {
+        // A short batch with real model answers, parsed.
         let (ok, out, err) = crosswalk(
-            &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out", &format!("cached-{i}"), "--config", cfg],
+            &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "4", "--no-cache", "--out", "res", "--config", cfg],
             dir.path(),
         );
         assert!(ok, "{out}{err}");
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
+        let c = &results["conditions"][0];
+        assert_eq!(c["policy"], "llm");
+        assert_eq!(c["truncated"], 1);
+        assert_eq!(c["decisions"], 4);
+        let llm = &c["llm"];
+        assert_eq!(llm["parse_rate"], 1.0, "constrained answers always parse: {llm}");
+        assert_eq!(llm["fallback_rate"], 0.0);
+        assert!(llm["wall"]["latency_p50_s"].as_f64().unwrap() > 0.0);
+        assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 100.0, "{llm}");
+        assert!(llm["completion_tokens_mean"].as_f64().unwrap() > 1.0);
+        let session = &sessions(&dir.path().join("res/sessions"))[0];
+        let ds = decisions(session);
+        assert_eq!(ds.len(), 4);
+        for d in &ds {
+            // The default layout's answer is the action's name alone, held to it by a grammar.
+            assert_eq!(d.raw_output, d.action.name(), "{:?}", d.raw_output);
+            assert_eq!(d.parse_rule, crosswalk::parser::ParseRule::Word);
+            assert!(d.fallback_cause.is_none());
+            // The default layout: examples as chat turns, the compact scene last.
+            assert_eq!(d.prompt.layout, "chat");
+            assert!(
+                d.prompt.user.starts_with("Speed ")
+                    && [" Pedestrian ", " Car", " Road clear ahead."].iter().any(|p| d.prompt.user.contains(p)),
+                "{}",
+                d.prompt.user
+            );
+        }
+        // Pipelined by default: each answer is applied one decision step after its request.
+        assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());
+
+        // The README's claim: same seed, same model, response cache off, prompt cache off (the
+        // default), one request at a time: identical decision records apart from `wall` — with
+        // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
+        // (Pipelined, two requests share llama.cpp's batch and their arrival timing changes
+        // the numerics, so pipelined runs are not reproducible; observed once in ~6 runs.)
+        let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
+        for pipeline in ["off"] {
+            let mut runs = Vec::new();
+            for i in 0..2 {
+                let out_dir = format!("det-{pipeline}-{i}");
+                let (ok, out, err) = crosswalk(
+                    &[
+                        "run",
+                        "--policy",
+                        "llm",
+                        "--pipeline",
+                        pipeline,
+                        "--max-decisions",
+                        "16",
+                        "--no-cache",
+                        "--memory",
+                        bank.to_str().unwrap(),
+                        "--sessions",
+                        &out_dir,
+                        "--config",
+                        cfg,
+                    ],
+                    dir.path(),
+                );
+                assert!(ok, "{out}{err}");
+                let s = &sessions(&dir.path().join(&out_dir))[0];
+                runs.push(read_session(s).unwrap().iter().skip(1).map(without_wall).collect::<Vec<_>>());
+                let ds = decisions(s);
+                assert!(
+                    ds.iter().filter(|d| !d.neighbours.is_empty()).count() >= 4,
+                    "the run must reach the crossing: {:?}",
+                    ds.iter().map(|d| d.neighbours.len()).collect::<Vec<_>>()
+                );
+            }
+            assert_eq!(runs[0], runs[1], "pipeline {pipeline}: two runs differ");
+        }
+
+        // With the cache: the second run is answered from it.
+        for i in 0..2 {
+            let (ok, out, err) = crosswalk(
+                &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out", &format!("cached-{i}"), "--config", cfg],
+                dir.path(),
+            );
+            assert!(ok, "{out}{err}");
+        }
+        let hits = |i: usize| -> serde_json::Value {
+            let r: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
+            r["conditions"][0]["llm"]["wall"]["cache_hits"].clone()
+        };
+        assert_eq!(hits(0), 0);
+        assert_eq!(hits(1), 3);
+        let a = decisions(&sessions(&dir.path().join("cached-0/sessions"))[0]);
+        let b = decisions(&sessions(&dir.path().join("cached-1/sessions"))[0]);
+        assert_eq!(a.iter().map(|d| &d.raw_output).collect::<Vec<_>>(), b.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
+
+        // With memory: the prompt carries the retrieved examples and the session their ids.
+        // (A long perception range puts the pedestrian in view from the first decision.)
+        let far = dir.path().join("far.toml");
+        std::fs::write(&far, format!("[episode]\nperception_range = 200.0\n[llm.local]\nport = {port}\n")).unwrap();
+        let (ok, out, err) = crosswalk(
+            &[
+                "run",
+                "--policy",
+                "llm",
+                "--memory",
+                bank.to_str().unwrap(),
+                "--max-decisions",
+                "8",
+                "--no-cache",
+                "--sessions",
+                "mem",
+                "--config",
+                far.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert!(ok, "{out}{err}");
+        let ds = decisions(&sessions(&dir.path().join("mem"))[0]);
+        assert!(ds.iter().any(|d| !d.neighbours.is_empty()), "the crossing starts within 8 decisions");
+        assert!(
+            ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| d.neighbours.len() == 3 && d.prompt.turns.len() == 3),
+            "{:?}",
+            ds.iter().map(|d| &d.neighbours).collect::<Vec<_>>()
+        );
+        // The reference layout stays selectable: examples inline, the full scene.
+        let (ok, out, err) = crosswalk(
+            &[
+                "run",
+                "--policy",
+                "llm",
+                "--prompt-layout",
+                "reference",
+                "--memory",
+                bank.to_str().unwrap(),
+                "--max-decisions",
+                "2",
+                "--no-cache",
+                "--sessions",
+                "ref",
+                "--config",
+                far.to_str().unwrap(),
+            ],
+            dir.path(),
+        );
+        assert!(ok, "{out}{err}");
+        let ds = decisions(&sessions(&dir.path().join("ref"))[0]);
+        assert!(ds.iter().all(|d| d.prompt.turns.is_empty() && d.prompt.user.contains("Ego at x =")), "{:?}", ds[0].prompt);
+
+        // The base model Gemma 3 270M, served with the gemma template: its own server.
+        let (ok, out, err) = crosswalk(
+            &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"],
+            dir.path(),
+        );
+        assert!(ok, "{out}{err}");
+        let ds = decisions(&sessions(&dir.path().join("gemma"))[0]);
+        assert_eq!(ds.len(), 2);
+        assert!(
+            ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))),
+            "{:?}",
+            ds[0].prompt
+        );
+        assert!(ds.iter().all(|d| d.fallback_cause.is_none()), "{:?}", ds.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
+        drop(server);
     }
-    let hits = |i: usize| -> serde_json::Value {
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
-        r["conditions"][0]["llm"]["wall"]["cache_hits"].clone()
-    };
-    assert_eq!(hits(0), 0);
-    assert_eq!(hits(1), 3);
-    let a = decisions(&sessions(&dir.path().join("cached-0/sessions"))[0]);
-    let b = decisions(&sessions(&dir.path().join("cached-1/sessions"))[0]);
-    assert_eq!(a.iter().map(|d| &d.raw_output).collect::<Vec<_>>(), b.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
-
-    // With memory: the prompt carries the retrieved examples and the session their ids.
-    // (A long perception range puts the pedestrian in view from the first decision.)
-    let far = dir.path().join("far.toml");
-    std::fs::write(&far, format!("[episode]\nperception_range = 200.0\n[llm.local]\nport = {port}\n")).unwrap();
-    let (ok, out, err) = crosswalk(
-        &[
-            "run",
-            "--policy",
-            "llm",
-            "--memory",
-            bank.to_str().unwrap(),
-            "--max-decisions",
-            "8",
-            "--no-cache",
-            "--sessions",
-            "mem",
-            "--config",
-            far.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(ok, "{out}{err}");
-    let ds = decisions(&sessions(&dir.path().join("mem"))[0]);
-    assert!(ds.iter().any(|d| !d.neighbours.is_empty()), "the crossing starts within 8 decisions");
-    assert!(
-        ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| d.neighbours.len() == 3 && d.prompt.turns.len() == 3),
-        "{:?}",
-        ds.iter().map(|d| &d.neighbours).collect::<Vec<_>>()
-    );
-    // The reference layout stays selectable: examples inline, the full scene.
-    let (ok, out, err) = crosswalk(
-        &[
-            "run",
-            "--policy",
-            "llm",
-            "--prompt-layout",
-            "reference",
-            "--memory",
-            bank.to_str().unwrap(),
-            "--max-decisions",
-            "2",
-            "--no-cache",
-            "--sessions",
-            "ref",
-            "--config",
-            far.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(ok, "{out}{err}");
-    let ds = decisions(&sessions(&dir.path().join("ref"))[0]);
-    assert!(ds.iter().all(|d| d.prompt.turns.is_empty() && d.prompt.user.contains("Ego at x =")), "{:?}", ds[0].prompt);
-
-    // The base model Gemma 3 270M, served with the gemma template: its own server.
-    let (ok, out, err) = crosswalk(
-        &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"],
-        dir.path(),
-    );
-    assert!(ok, "{out}{err}");
-    let ds = decisions(&sessions(&dir.path().join("gemma"))[0]);
-    assert_eq!(ds.len(), 2);
-    assert!(
-        ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))),
-        "{:?}",
-        ds[0].prompt
-    );
-    assert!(ds.iter().all(|d| d.fallback_cause.is_none()), "{:?}", ds.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
-    drop(server);
 }

@@ -125,66 +125,74 @@ fn a_missing_or_broken_layout_is_a_clear_error() {
     assert!(e.contains("mine.toml") && e.contains("shout"), "{e}");
 }
 
-/// Expert parity: at every decision of an expert episode of each scenario (real SUMO),
-/// each object an expert rule acts on is in the default layout's prompt.
-#[test]
-fn the_default_prompt_shows_every_object_the_expert_acts_on() {
-    use crosswalk::config::Config;
-    use crosswalk::episode::{run_episode, RunContext};
-    use crosswalk::policy::Expert;
-    use crosswalk::scenario::Catalog;
-    use crosswalk::session::{MemoryRecorder, Record};
-    let config = Config::default();
-    let mut sim = crosswalk::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
-    let road = crosswalk::sim::Simulator::road(&sim).clone();
-    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
-    let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
-    let expert = Expert::default();
-    let mut checked = [0usize; 3];
-    for name in catalog.names() {
-        let scenario = catalog.resolve(&name).unwrap();
-        let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
-        for seed in [1, 2] {
-            let mut rec = MemoryRecorder::default();
-            run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut rec).unwrap();
-            for r in &rec.records {
-                let Record::Decision(d) = r else { continue };
-                let obs = d.observation(config.ego.speed_limit);
-                let prompt = prompts.render(&obs, road.road_lane_range(), "Drive east.", 0.5, &[]).unwrap().user;
-                let used = expert.used(&obs, &road);
-                let at = format!("{name} seed {seed} step {}:\n{prompt}", obs.step);
-                for &i in &used.pedestrians {
-                    let p = &obs.pedestrians[i];
-                    let line = format!(
-                        "Pedestrian {:.0} m {}, {:.0} m {}",
-                        p.dx.abs(),
-                        if p.dx >= 0.0 { "ahead" } else { "behind" },
-                        p.dy.abs(),
-                        if p.dy >= 0.0 { "left" } else { "right" }
-                    );
-                    assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", p.id);
-                    checked[0] += 1;
-                }
-                for &i in &used.parked {
-                    let v = &obs.parked[i];
-                    let side = format!("parked on my {}", if v.dy >= 0.0 { "left" } else { "right" });
-                    let covers = prompt.split(". ").filter(|l| l.contains(&side)).any(|l| {
-                        let num = |after: &str| l.split(after).nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse::<f64>().ok());
-                        let from = if l.contains("beside me") { Some(0.0) } else { num(" from ") };
-                        let to = num(" to ");
-                        from.is_some_and(|a| a <= v.dx.max(0.0) + 0.5) && to.is_some_and(|b| b >= v.dx + v.length - 0.5)
-                    });
-                    assert!(covers, "{} ({side}, {:.1}–{:.1} m ahead) is in no parked line at {at}", v.id, v.dx, v.dx + v.length);
-                    checked[1] += 1;
-                }
-                for &i in &used.vehicles {
-                    let v = &obs.vehicles[i];
-                    let line = format!("Car ahead in my lane, {:.0} m", v.dx - (obs.ego.length + v.length) / 2.0);
-                    assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
-                    checked[2] += 1;
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
+
+    /// Expert parity: at every decision of an expert episode of each scenario (real SUMO),
+    /// each object an expert rule acts on is in the default layout's prompt.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn the_default_prompt_shows_every_object_the_expert_acts_on() {
+        use crosswalk::config::Config;
+        use crosswalk::episode::{run_episode, RunContext};
+        use crosswalk::policy::Expert;
+        use crosswalk::scenario::Catalog;
+        use crosswalk::session::{MemoryRecorder, Record};
+        let config = Config::default();
+        let mut sim = crosswalk::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
+        let road = crosswalk::sim::Simulator::road(&sim).clone();
+        let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+        let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
+        let expert = Expert::default();
+        let mut checked = [0usize; 3];
+        for name in catalog.names() {
+            let scenario = catalog.resolve(&name).unwrap();
+            let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+            for seed in [1, 2] {
+                let mut rec = MemoryRecorder::default();
+                run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut rec).unwrap();
+                for r in &rec.records {
+                    let Record::Decision(d) = r else { continue };
+                    let obs = d.observation(config.ego.speed_limit);
+                    let prompt = prompts.render(&obs, road.road_lane_range(), "Drive east.", 0.5, &[]).unwrap().user;
+                    let used = expert.used(&obs, &road);
+                    let at = format!("{name} seed {seed} step {}:\n{prompt}", obs.step);
+                    for &i in &used.pedestrians {
+                        let p = &obs.pedestrians[i];
+                        let line = format!(
+                            "Pedestrian {:.0} m {}, {:.0} m {}",
+                            p.dx.abs(),
+                            if p.dx >= 0.0 { "ahead" } else { "behind" },
+                            p.dy.abs(),
+                            if p.dy >= 0.0 { "left" } else { "right" }
+                        );
+                        assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", p.id);
+                        checked[0] += 1;
+                    }
+                    for &i in &used.parked {
+                        let v = &obs.parked[i];
+                        let side = format!("parked on my {}", if v.dy >= 0.0 { "left" } else { "right" });
+                        let covers = prompt.split(". ").filter(|l| l.contains(&side)).any(|l| {
+                            let num =
+                                |after: &str| l.split(after).nth(1).and_then(|r| r.split(' ').next()).and_then(|n| n.parse::<f64>().ok());
+                            let from = if l.contains("beside me") { Some(0.0) } else { num(" from ") };
+                            let to = num(" to ");
+                            from.is_some_and(|a| a <= v.dx.max(0.0) + 0.5) && to.is_some_and(|b| b >= v.dx + v.length - 0.5)
+                        });
+                        assert!(covers, "{} ({side}, {:.1}–{:.1} m ahead) is in no parked line at {at}", v.id, v.dx, v.dx + v.length);
+                        checked[1] += 1;
+                    }
+                    for &i in &used.vehicles {
+                        let v = &obs.vehicles[i];
+                        let line = format!("Car ahead in my lane, {:.0} m", v.dx - (obs.ego.length + v.length) / 2.0);
+                        assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
+                        checked[2] += 1;
+                    }
                 }
             }
         }
+        assert!(checked.iter().all(|&n| n > 20), "pedestrians, parked vehicles and vehicles checked: {checked:?}");
     }
-    assert!(checked.iter().all(|&n| n > 20), "pedestrians, parked vehicles and vehicles checked: {checked:?}");
 }

@@ -41,105 +41,6 @@ fn args(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
 
-#[test]
-fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    ok(&run(&args(&batch("whole", &[])), d, &[]));
-    // Shard 0 from --shard, 1 from Slurm's variables, 2 from Kubernetes' index.
-    let out = ok(&run(&args(&batch("grid", &["--shard", "0/3"])), d, &[]));
-    assert!(out.contains("shard 0/3 of the grid: 6 of 16 episodes"), "{out}");
-    ok(&run(&args(&batch("grid", &[])), d, &[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]));
-    ok(&run(&args(&batch("grid", &[])), d, &[("JOB_COMPLETION_INDEX", "2"), ("CROSSWALK_SHARDS", "3")]));
-    for i in 0..3 {
-        assert!(d.join(format!("grid/shard-00{i}-of-003/manifest.json")).is_file());
-    }
-    let out = ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
-    assert!(out.contains("merged 3 shards (16 episodes, 16 session files"), "{out}");
-    assert_same_results(&d.join("whole"), &d.join("merged"));
-    // The shard folders may also be named one by one, in any order.
-    ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out", "merged2"], d, &[]));
-    assert_same_results(&d.join("whole"), &d.join("merged2"));
-
-    // Merging again into the same folder is fine; into another grid's results it is not.
-    ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
-    assert_same_results(&d.join("whole"), &d.join("merged"));
-    std::fs::create_dir_all(d.join("busy")).unwrap();
-    std::fs::write(d.join("busy/notes.txt"), "mine").unwrap();
-    let err = fails(&run(&["merge", "grid", "--out", "busy"], d, &[]));
-    assert!(err.contains("busy is not empty"), "{err}");
-    assert_eq!(std::fs::read_to_string(d.join("busy/notes.txt")).unwrap(), "mine");
-
-    // A missing shard is named.
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
-    assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
-    assert!(!d.join("m3").exists(), "nothing is written");
-    // --check reports the shards and writes nothing.
-    let out = ok(&run(&["merge", "--check", "grid"], d, &[]));
-    assert!(out.contains("shard     1/3  batch         5 episodes  finished") && out.contains("ready to merge"), "{out}");
-    let o = run(&["merge", "--check", "grid/shard-000-of-003"], d, &[]);
-    let (out, err) = (String::from_utf8_lossy(&o.stdout).into_owned(), fails(&o));
-    assert!(out.contains("shard     0/3") && err.contains("shards 1/3 (shard-001-of-003), 2/3 (shard-002-of-003) missing"), "{out}{err}");
-    // A duplicated one too.
-    std::fs::create_dir_all(d.join("copy")).unwrap();
-    support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
-    let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out", "m4"], d, &[]));
-    assert!(err.contains("shard 1/3 is given twice"), "{err}");
-    // A shard of another grid (other seeds) is refused, saying what differs.
-    ok(&run(
-        &[
-            "batch",
-            "--out",
-            "other",
-            "--scenario",
-            "single-crossing,turn-back",
-            "--seeds",
-            "5",
-            "--policy",
-            "expert,constant",
-            "--shard",
-            "1/3",
-        ],
-        d,
-        &[],
-    ));
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
-    assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
-    // Nor does merge write over another grid's results.
-    let err = fails(&run(&["merge", "grid", "--out", "other/shard-001-of-003"], d, &[]));
-    assert!(err.contains("holds the results of another grid"), "{err}");
-    // A shard from another build is refused.
-    let m = d.join("copy/shard-001-of-003/manifest.json");
-    let text = std::fs::read_to_string(&m).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let build = v["crosswalk_build"].as_str().unwrap().to_string();
-    std::fs::write(&m, text.replace(&build, "0.0.9+0123456789ab")).unwrap();
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m6"], d, &[]));
-    assert!(err.contains("0.0.9+0123456789ab") && err.contains("one build"), "{err}");
-    // A shard killed before it finished: its manifest says so.
-    std::fs::write(&m, text.replace("\"finished\": true", "\"finished\": false")).unwrap();
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m7"], d, &[]));
-    assert!(err.contains("shard 1/3") && err.contains("did not finish") && err.contains("task 1 again"), "{err}");
-    // A truncated rows file is caught even when the manifest claims success.
-    std::fs::write(&m, &text).unwrap();
-    let rows = d.join("copy/shard-001-of-003/rows.jsonl");
-    let kept: Vec<String> = std::fs::read_to_string(&rows).unwrap().lines().take(2).map(String::from).collect();
-    std::fs::write(&rows, kept.join("\n") + "\n").unwrap();
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m8"], d, &[]));
-    assert!(err.contains("2 rows but shard 1/3 has 5 episodes"), "{err}");
-    // So is a lost session file.
-    support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy2/shard-001-of-003"));
-    let lost = std::fs::read_dir(d.join("copy2/shard-001-of-003/sessions")).unwrap().next().unwrap().unwrap();
-    std::fs::remove_file(lost.path()).unwrap();
-    let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out", "m9"], d, &[]));
-    assert!(err.contains("is missing") && err.contains(&lost.file_name().to_string_lossy().into_owned()), "{err}");
-    // Bad shard settings are usage errors.
-    let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));
-    assert!(err.contains("0-based"), "{err}");
-    let err = fails(&run(&args(&batch("x", &[])), d, &[("JOB_COMPLETION_INDEX", "1")]));
-    assert!(err.contains("CROSSWALK_SHARDS"), "{err}");
-}
-
 fn support_copy(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
@@ -149,5 +50,116 @@ fn support_copy(from: &Path, to: &Path) {
         } else {
             std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
         }
+    }
+}
+
+/// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
+mod needs_sumo {
+    use super::*;
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        ok(&run(&args(&batch("whole", &[])), d, &[]));
+        // Shard 0 from --shard, 1 from Slurm's variables, 2 from Kubernetes' index.
+        let out = ok(&run(&args(&batch("grid", &["--shard", "0/3"])), d, &[]));
+        assert!(out.contains("shard 0/3 of the grid: 6 of 16 episodes"), "{out}");
+        ok(&run(&args(&batch("grid", &[])), d, &[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "3")]));
+        ok(&run(&args(&batch("grid", &[])), d, &[("JOB_COMPLETION_INDEX", "2"), ("CROSSWALK_SHARDS", "3")]));
+        for i in 0..3 {
+            assert!(d.join(format!("grid/shard-00{i}-of-003/manifest.json")).is_file());
+        }
+        let out = ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+        assert!(out.contains("merged 3 shards (16 episodes, 16 session files"), "{out}");
+        assert_same_results(&d.join("whole"), &d.join("merged"));
+        // The shard folders may also be named one by one, in any order.
+        ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out", "merged2"], d, &[]));
+        assert_same_results(&d.join("whole"), &d.join("merged2"));
+
+        // Merging again into the same folder is fine; into another grid's results it is not.
+        ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+        assert_same_results(&d.join("whole"), &d.join("merged"));
+        std::fs::create_dir_all(d.join("busy")).unwrap();
+        std::fs::write(d.join("busy/notes.txt"), "mine").unwrap();
+        let err = fails(&run(&["merge", "grid", "--out", "busy"], d, &[]));
+        assert!(err.contains("busy is not empty"), "{err}");
+        assert_eq!(std::fs::read_to_string(d.join("busy/notes.txt")).unwrap(), "mine");
+
+        // A missing shard is named.
+        let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
+        assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
+        assert!(!d.join("m3").exists(), "nothing is written");
+        // --check reports the shards and writes nothing.
+        let out = ok(&run(&["merge", "--check", "grid"], d, &[]));
+        assert!(out.contains("shard     1/3  batch         5 episodes  finished") && out.contains("ready to merge"), "{out}");
+        let o = run(&["merge", "--check", "grid/shard-000-of-003"], d, &[]);
+        let (out, err) = (String::from_utf8_lossy(&o.stdout).into_owned(), fails(&o));
+        assert!(
+            out.contains("shard     0/3") && err.contains("shards 1/3 (shard-001-of-003), 2/3 (shard-002-of-003) missing"),
+            "{out}{err}"
+        );
+        // A duplicated one too.
+        std::fs::create_dir_all(d.join("copy")).unwrap();
+        support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
+        let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out", "m4"], d, &[]));
+        assert!(err.contains("shard 1/3 is given twice"), "{err}");
+        // A shard of another grid (other seeds) is refused, saying what differs.
+        ok(&run(
+            &[
+                "batch",
+                "--out",
+                "other",
+                "--scenario",
+                "single-crossing,turn-back",
+                "--seeds",
+                "5",
+                "--policy",
+                "expert,constant",
+                "--shard",
+                "1/3",
+            ],
+            d,
+            &[],
+        ));
+        let err =
+            fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
+        assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
+        // Nor does merge write over another grid's results.
+        let err = fails(&run(&["merge", "grid", "--out", "other/shard-001-of-003"], d, &[]));
+        assert!(err.contains("holds the results of another grid"), "{err}");
+        // A shard from another build is refused.
+        let m = d.join("copy/shard-001-of-003/manifest.json");
+        let text = std::fs::read_to_string(&m).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let build = v["crosswalk_build"].as_str().unwrap().to_string();
+        std::fs::write(&m, text.replace(&build, "0.0.9+0123456789ab")).unwrap();
+        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m6"], d, &[]));
+        assert!(err.contains("0.0.9+0123456789ab") && err.contains("one build"), "{err}");
+        // A shard killed before it finished: its manifest says so.
+        std::fs::write(&m, text.replace("\"finished\": true", "\"finished\": false")).unwrap();
+        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m7"], d, &[]));
+        assert!(err.contains("shard 1/3") && err.contains("did not finish") && err.contains("task 1 again"), "{err}");
+        // A truncated rows file is caught even when the manifest claims success.
+        std::fs::write(&m, &text).unwrap();
+        let rows = d.join("copy/shard-001-of-003/rows.jsonl");
+        let kept: Vec<String> = std::fs::read_to_string(&rows).unwrap().lines().take(2).map(String::from).collect();
+        std::fs::write(&rows, kept.join("\n") + "\n").unwrap();
+        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m8"], d, &[]));
+        assert!(err.contains("2 rows but shard 1/3 has 5 episodes"), "{err}");
+        // So is a lost session file.
+        support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy2/shard-001-of-003"));
+        let lost = std::fs::read_dir(d.join("copy2/shard-001-of-003/sessions")).unwrap().next().unwrap().unwrap();
+        std::fs::remove_file(lost.path()).unwrap();
+        let err =
+            fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out", "m9"], d, &[]));
+        assert!(err.contains("is missing") && err.contains(&lost.file_name().to_string_lossy().into_owned()), "{err}");
+        // Bad shard settings are usage errors.
+        let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));
+        assert!(err.contains("0-based"), "{err}");
+        let err = fails(&run(&args(&batch("x", &[])), d, &[("JOB_COMPLETION_INDEX", "1")]));
+        assert!(err.contains("CROSSWALK_SHARDS"), "{err}");
     }
 }

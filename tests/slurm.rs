@@ -86,51 +86,58 @@ fn merge(dir: &Path, args: &[&str]) -> (bool, String) {
     (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
 }
 
-#[test]
-fn a_slurm_job_array_merged_equals_the_unsharded_run_and_a_killed_shard_is_resubmitted_alone() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let _cluster = Cluster::start();
-    sh(env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(d).args(["batch", "--out", "whole"]).args(GRID));
+/// Needs SUMO and a local Slurm cluster; scripts/test runs it: ignored by a plain `cargo test`, run with
+/// `cargo test -- --ignored needs_slurm::` or `scripts/test`.
+mod needs_slurm {
+    use super::*;
 
-    // The array and its dependent merge, as the recipe queues them.
-    let (array, merge_job) = submit(d, "grid", None);
-    wait(&array, &d.join("grid"));
-    wait(&merge_job, &d.join("grid"));
-    let merged = d.join("grid/merged");
-    assert!(merged.join("results.json").is_file(), "the merge job wrote nothing:\n{}", logs(&d.join("grid")));
-    assert_same_results(&d.join("whole"), &merged);
-    for i in 0..3 {
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join(format!("grid/shard-00{i}-of-003/manifest.json"))).unwrap()).unwrap();
-        assert_eq!((m["finished"].as_bool(), m["jobs"].as_u64()), (Some(true), Some(60)), "{m}");
+    #[test]
+    #[ignore = "needs SUMO and a local Slurm cluster; scripts/test runs it"]
+    fn a_slurm_job_array_merged_equals_the_unsharded_run_and_a_killed_shard_is_resubmitted_alone() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let _cluster = Cluster::start();
+        sh(env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(d).args(["batch", "--out", "whole"]).args(GRID));
+
+        // The array and its dependent merge, as the recipe queues them.
+        let (array, merge_job) = submit(d, "grid", None);
+        wait(&array, &d.join("grid"));
+        wait(&merge_job, &d.join("grid"));
+        let merged = d.join("grid/merged");
+        assert!(merged.join("results.json").is_file(), "the merge job wrote nothing:\n{}", logs(&d.join("grid")));
+        assert_same_results(&d.join("whole"), &merged);
+        for i in 0..3 {
+            let m: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(d.join(format!("grid/shard-00{i}-of-003/manifest.json"))).unwrap()).unwrap();
+            assert_eq!((m["finished"].as_bool(), m["jobs"].as_u64()), (Some(true), Some(60)), "{m}");
+        }
+
+        // Again, and kill task 1 while it runs.
+        let (array, merge_job) = submit(d, "again", None);
+        let task1 = format!("{array}_1");
+        let manifest1: PathBuf = d.join("again/shard-001-of-003/manifest.json");
+        let started = Instant::now();
+        while !manifest1.is_file() {
+            assert!(started.elapsed() < Duration::from_secs(120), "task 1 never started:\n{}", logs(&d.join("again")));
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        sh(Command::new("scancel").arg(&task1));
+        wait(&array, &d.join("again"));
+        // The merge job depended on every task succeeding: it never runs.
+        wait(&merge_job, &d.join("again"));
+        assert!(!d.join("again/merged/results.json").exists(), "the merge ran although task 1 was cancelled");
+        let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
+        assert!(!ok && out.contains("shard 1/3") && out.contains("did not finish"), "{out}");
+        // With its folder gone, the shard is named as missing.
+        std::fs::rename(d.join("again/shard-001-of-003"), d.join("killed-shard-1")).unwrap();
+        let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
+        assert!(!ok && out.contains("shard 1/3 (shard-001-of-003) missing"), "{out}");
+
+        // Resubmit only task 1; its merge job runs when it succeeds.
+        let (array, merge_job) = submit(d, "again", Some("1"));
+        wait(&array, &d.join("again"));
+        wait(&merge_job, &d.join("again"));
+        assert!(d.join("again/merged/results.json").is_file(), "no merge after the resubmission:\n{}", logs(&d.join("again")));
+        assert_same_results(&d.join("whole"), &d.join("again/merged"));
     }
-
-    // Again, and kill task 1 while it runs.
-    let (array, merge_job) = submit(d, "again", None);
-    let task1 = format!("{array}_1");
-    let manifest1: PathBuf = d.join("again/shard-001-of-003/manifest.json");
-    let started = Instant::now();
-    while !manifest1.is_file() {
-        assert!(started.elapsed() < Duration::from_secs(120), "task 1 never started:\n{}", logs(&d.join("again")));
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    sh(Command::new("scancel").arg(&task1));
-    wait(&array, &d.join("again"));
-    // The merge job depended on every task succeeding: it never runs.
-    wait(&merge_job, &d.join("again"));
-    assert!(!d.join("again/merged/results.json").exists(), "the merge ran although task 1 was cancelled");
-    let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
-    assert!(!ok && out.contains("shard 1/3") && out.contains("did not finish"), "{out}");
-    // With its folder gone, the shard is named as missing.
-    std::fs::rename(d.join("again/shard-001-of-003"), d.join("killed-shard-1")).unwrap();
-    let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
-    assert!(!ok && out.contains("shard 1/3 (shard-001-of-003) missing"), "{out}");
-
-    // Resubmit only task 1; its merge job runs when it succeeds.
-    let (array, merge_job) = submit(d, "again", Some("1"));
-    wait(&array, &d.join("again"));
-    wait(&merge_job, &d.join("again"));
-    assert!(d.join("again/merged/results.json").is_file(), "no merge after the resubmission:\n{}", logs(&d.join("again")));
-    assert_same_results(&d.join("whole"), &d.join("again/merged"));
 }
