@@ -1,5 +1,7 @@
 //! The crate keeps to the layers `src/lib.rs` names: every `crate::MODULE` a module's code
-//! (outside its unit tests) uses is on a line below its own. No import cycles follow.
+//! (outside its `#[cfg(test)]` items and `tests.rs` files) uses is on a line below its own,
+//! so no import cycle follows; and only `src/tui/` names a UI crate (ratatui, crossterm,
+//! tui_textarea).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -74,28 +76,80 @@ fn uses(code: &str) -> BTreeSet<String> {
     out
 }
 
-/// The code of a file without its `#[cfg(test)] mod tests { … }` (tests may reach anywhere).
-fn without_tests(code: &str) -> &str {
-    code.find("#[cfg(test)]\nmod tests").map_or(code, |i| &code[..i])
+/// The end (exclusive byte index) of the brace block opening at or after `from`, skipping
+/// string and character literals; the code's end when unbalanced.
+fn block_end(code: &str, from: usize) -> usize {
+    let b = code.as_bytes();
+    let (mut i, mut depth, mut opened) = (from, 0usize, false);
+    while i < b.len() {
+        match b[i] {
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += if b[i] == b'\\' { 2 } else { 1 };
+                }
+            }
+            b'\'' if i + 2 < b.len() && (b[i + 2] == b'\'' || b[i + 1] == b'\\') => {
+                i += if b[i + 1] == b'\\' { 3 } else { 2 };
+            }
+            b'{' => {
+                depth += 1;
+                opened = true;
+            }
+            b'}' => {
+                depth = depth.saturating_sub(1);
+                if opened && depth == 0 {
+                    return i + 1;
+                }
+            }
+            b';' if !opened => return i + 1,
+            _ => {}
+        }
+        i += 1;
+    }
+    b.len()
 }
 
-#[test]
-fn every_module_uses_only_modules_on_lower_layers() {
-    let lib = std::fs::read_to_string(Path::new(SRC).join("lib.rs")).unwrap();
-    let layers = layers(&lib);
-    let level: BTreeMap<String, usize> = layers.iter().enumerate().flat_map(|(i, l)| l.iter().map(move |m| (m.clone(), i))).collect();
-    let declared = declared(&lib);
-    let listed: BTreeSet<String> = level.keys().cloned().collect();
-    assert_eq!(declared, listed, "lib.rs: the layer lines and the `pub mod` lines name different modules");
-    let mut files = Vec::new();
-    rust_files(Path::new(SRC), &mut files);
+/// The code of a file without its `#[cfg(test)]` items (`mod tests { … }`, `mod tests;`, a
+/// test-only helper): tests may reach anywhere. Code after a test module is kept.
+fn without_tests(code: &str) -> String {
+    let mut out = String::new();
+    let mut rest = code;
+    while let Some(i) = rest.find("#[cfg(test)]") {
+        out.push_str(&rest[..i]);
+        let after = i + "#[cfg(test)]".len();
+        rest = &rest[block_end(rest, after).min(rest.len())..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The UI crates: only `src/tui/` may name them.
+const UI_CRATES: [&str; 3] = ["ratatui", "crossterm", "tui_textarea"];
+
+/// What breaks the layering in these files (paths relative to `src/`, with their code).
+fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>) -> Vec<String> {
     let mut wrong = Vec::new();
-    for f in &files {
-        let rel = f.strip_prefix(SRC).unwrap();
+    for (rel, code) in files {
+        if rel.file_name().is_some_and(|n| n == "tests.rs") {
+            continue; // a unit-test module in a file of its own
+        }
+        let code = without_tests(code);
         let top = rel.iter().next().unwrap().to_string_lossy().trim_end_matches(".rs").to_string();
+        if top != "tui" {
+            for c in UI_CRATES {
+                let named = code.match_indices(c).any(|(i, _)| {
+                    let before = code[..i].chars().next_back();
+                    let after = &code[i + c.len()..];
+                    !before.is_some_and(|b| b.is_ascii_alphanumeric() || b == '_') && (after.starts_with("::") || after.starts_with(';'))
+                });
+                if named {
+                    wrong.push(format!("{}: uses the UI crate {c}, which only tui/ may", rel.display()));
+                }
+            }
+        }
         let Some(&own) = level.get(&top) else { continue };
-        let code = std::fs::read_to_string(f).unwrap();
-        for m in uses(without_tests(&code)) {
+        for m in uses(&code) {
             match level.get(&m) {
                 Some(&l) if l > own => {}
                 Some(_) => wrong.push(format!("{}: uses crate::{m} (layer {}), on or above its own ({})", rel.display(), level[&m], own)),
@@ -104,7 +158,58 @@ fn every_module_uses_only_modules_on_lower_layers() {
             }
         }
     }
+    wrong
+}
+
+fn levels(lib: &str) -> BTreeMap<String, usize> {
+    layers(lib).iter().enumerate().flat_map(|(i, l)| l.iter().map(move |m| (m.clone(), i))).collect()
+}
+
+#[test]
+fn every_module_uses_only_modules_on_lower_layers() {
+    let lib = std::fs::read_to_string(Path::new(SRC).join("lib.rs")).unwrap();
+    let level = levels(&lib);
+    let declared = declared(&lib);
+    let listed: BTreeSet<String> = level.keys().cloned().collect();
+    assert_eq!(declared, listed, "lib.rs: the layer lines and the `pub mod` lines name different modules");
+    let mut paths = Vec::new();
+    rust_files(Path::new(SRC), &mut paths);
+    let files: Vec<(PathBuf, String)> =
+        paths.iter().map(|f| (f.strip_prefix(SRC).unwrap().to_path_buf(), std::fs::read_to_string(f).unwrap())).collect();
+    let wrong = violations(&files, &level);
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn injected_violations_of_each_kind_are_caught() {
+    let level = levels("//! - tui — top\n//! - curation — middle\n//! - world — ground\n");
+    let file = |p: &str, code: &str| (PathBuf::from(p), code.to_string());
+    let clean = [
+        file("curation/mod.rs", "use crate::world::Road;\n#[cfg(test)]\nmod tests;\nfn f() { let s = \"}\"; }\n"),
+        file("curation/tests.rs", "use crate::tui::X;\nuse ratatui::Frame;\n"),
+        file(
+            "curation/a.rs",
+            "fn f() {}\n#[cfg(test)]\nmod tests {\n    use crate::tui::X;\n    use ratatui::Frame;\n    fn g() { let c = '{'; }\n}\n",
+        ),
+        file("tui/view.rs", "use crate::curation::Curation;\nuse ratatui::Frame;\n"),
+        file("world.rs", "// a comment on the ratatuis of old\nfn crossterms() {}\n"),
+    ];
+    assert_eq!(violations(&clean, &level), Vec::<String>::new());
+    for (f, want) in [
+        // Production code after a test module is still read.
+        (
+            file("curation/b.rs", "#[cfg(test)]\nmod tests {\n    fn t() {}\n}\nuse crate::tui::X;\n"),
+            "curation/b.rs: uses crate::tui (layer 0)",
+        ),
+        (file("world.rs", "use crate::curation::Step;\n"), "world.rs: uses crate::curation (layer 1)"),
+        (file("curation/c.rs", "pub fn f(i: tui_textarea::Input) {}\n"), "curation/c.rs: uses the UI crate tui_textarea"),
+        (file("world.rs", "use crossterm::event::KeyEvent;\n"), "world.rs: uses the UI crate crossterm"),
+        (file("curation/d.rs", "use ratatui;\n"), "curation/d.rs: uses the UI crate ratatui"),
+        (file("curation/e.rs", "use crate::nowhere::X;\n"), "curation/e.rs: uses crate::nowhere, which is on no layer"),
+    ] {
+        let wrong = violations(&[f], &level);
+        assert!(wrong.len() == 1 && wrong[0].starts_with(want), "{want}: {wrong:?}");
+    }
 }
 
 #[test]

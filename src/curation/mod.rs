@@ -5,6 +5,7 @@
 
 pub mod audit;
 pub mod runner;
+pub mod text;
 
 use crate::action::Action;
 use crate::memory::entry::{new_entry, Entry, Label, Source};
@@ -16,7 +17,6 @@ use crate::prompt::Prompt;
 use crate::world::Road;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use tui_textarea::TextArea;
 
 /// A decision step ready for review.
 #[derive(Debug, Clone)]
@@ -241,7 +241,8 @@ pub enum Event {
     /// Something to tell the operator on the status line.
     Notice(String),
     Action(UiAction),
-    EditorInput(tui_textarea::Input),
+    /// A key the keymap did not bind, while a text is being edited.
+    EditorInput(text::Edit),
     /// A store finished: the entry is durable (or the error).
     Stored {
         result: Result<String, Failed>,
@@ -268,7 +269,7 @@ pub enum Mode {
 }
 
 pub struct Editor {
-    pub reasoning: TextArea<'static>,
+    pub reasoning: text::TextField,
     pub action: Action,
     /// 0 reasoning, 1 action.
     pub field: u8,
@@ -276,7 +277,7 @@ pub struct Editor {
 
 pub struct LabelPicker {
     pub label: Label,
-    pub tags: TextArea<'static>,
+    pub tags: text::TextField,
 }
 
 /// A counterfactual answer at a recorded step: (step, raw answer and action, or error).
@@ -692,10 +693,10 @@ impl Curation {
             Event::EditorInput(input) => {
                 match &mut self.mode {
                     Mode::Editing(ed) if ed.field == 0 => {
-                        ed.reasoning.input(input);
+                        ed.reasoning.apply(input);
                     }
                     Mode::Labelling(p) => {
-                        p.tags.input(input);
+                        p.tags.apply(input);
                     }
                     _ => {}
                 }
@@ -721,7 +722,7 @@ impl Curation {
                     UiAction::ActionNext => ed.action = Action::from_index((ed.action.index() + 1) % 5).unwrap_or(ed.action),
                     UiAction::ActionPrev => ed.action = Action::from_index((ed.action.index() + 4) % 5).unwrap_or(ed.action),
                     UiAction::Confirm => {
-                        let reasoning = ed.reasoning.lines().join("\n").trim().to_string();
+                        let reasoning = ed.reasoning.text("\n").trim().to_string();
                         let action = ed.action;
                         let Some(s) = self.current.clone() else { return vec![] };
                         if reasoning.is_empty() {
@@ -752,7 +753,7 @@ impl Curation {
                     UiAction::Confirm => {
                         let label = p.label;
                         let tags: Vec<String> =
-                            p.tags.lines().join(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
+                            p.tags.text(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
                         let Some(s) = self.current.clone() else { return vec![] };
                         let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, label, tags, false);
                         let v = self.verdict(&s, "label", Some(s.parsed.action), Some(label));
@@ -866,16 +867,12 @@ impl Curation {
                 self.conclude(Some(draft), v, s.expert)
             }
             UiAction::Edit => {
-                let mut reasoning = TextArea::new(s.parsed.reasoning.lines().map(String::from).collect());
-                reasoning.set_placeholder_text("why this action");
-                reasoning.set_wrap_mode(tui_textarea::WrapMode::Word);
+                let reasoning = text::TextField::new(&s.parsed.reasoning, "why this action");
                 self.mode = Mode::Editing(Box::new(Editor { reasoning, action: s.parsed.action, field: 0 }));
                 vec![]
             }
             UiAction::Label => {
-                let mut tags = TextArea::default();
-                tags.set_wrap_mode(tui_textarea::WrapMode::Word);
-                self.mode = Mode::Labelling(LabelPicker { label: Label::Good, tags });
+                self.mode = Mode::Labelling(LabelPicker { label: Label::Good, tags: text::TextField::default() });
                 vec![]
             }
             UiAction::Reject => {

@@ -97,10 +97,10 @@ fn edit_applies_and_stores_the_operators_decision() {
     assert!(matches!(c.mode, Mode::Editing(_)));
     // Clear the reasoning and type a new one.
     if let Mode::Editing(ed) = &mut c.mode {
-        ed.reasoning = TextArea::default();
+        ed.reasoning = super::text::TextField::default();
     }
     for ch in "yield".chars() {
-        c.handle(Event::EditorInput(tui_textarea::Input { key: tui_textarea::Key::Char(ch), ctrl: false, alt: false, shift: false }));
+        c.handle(Event::EditorInput(super::text::Edit::Char(ch)));
     }
     c.handle(Event::Action(UiAction::ActionNext)); // accelerate → decelerate
     let fx = c.handle(Event::Action(UiAction::Confirm));
@@ -120,7 +120,7 @@ fn label_reject_skip_continue_and_undo() {
     c.handle(Event::Action(UiAction::Label));
     c.handle(Event::Action(UiAction::LabelUnsafe));
     for ch in "near-miss".chars() {
-        c.handle(Event::EditorInput(tui_textarea::Input { key: tui_textarea::Key::Char(ch), ctrl: false, alt: false, shift: false }));
+        c.handle(Event::EditorInput(super::text::Edit::Char(ch)));
     }
     let fx = c.handle(Event::Action(UiAction::Confirm));
     let Effect::Store { draft, .. } = &fx[0] else { panic!("{fx:?}") };

@@ -176,7 +176,7 @@ impl Driver {
                         };
                         match self.keymap.action(mode, &k) {
                             Some(a) => app.handle(Event::Action(a)),
-                            None if mode != KeyMode::Reviewing => app.handle(Event::EditorInput(tui_textarea::Input::from(k))),
+                            None if mode != KeyMode::Reviewing => edit_of(&k).map_or_else(Vec::new, |e| app.handle(Event::EditorInput(e))),
                             None => vec![],
                         }
                     }
@@ -215,4 +215,26 @@ impl Driver {
 /// A channel pair for the UI task.
 pub fn channel() -> (UnboundedSender<UiMsg>, UnboundedReceiver<UiMsg>) {
     unbounded_channel()
+}
+
+/// The edit a key makes in a text field (None: a key that edits nothing).
+fn edit_of(k: &crossterm::event::KeyEvent) -> Option<crate::curation::text::Edit> {
+    use crate::curation::text::Edit;
+    use crossterm::event::{KeyCode, KeyModifiers};
+    if k.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT) {
+        return None;
+    }
+    Some(match k.code {
+        KeyCode::Char(c) => Edit::Char(c),
+        KeyCode::Enter => Edit::Newline,
+        KeyCode::Backspace => Edit::Backspace,
+        KeyCode::Delete => Edit::Delete,
+        KeyCode::Left => Edit::Left,
+        KeyCode::Right => Edit::Right,
+        KeyCode::Up => Edit::Up,
+        KeyCode::Down => Edit::Down,
+        KeyCode::Home => Edit::Home,
+        KeyCode::End => Edit::End,
+        _ => return None,
+    })
 }

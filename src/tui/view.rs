@@ -50,7 +50,7 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
             f.render_widget(block, r);
             let parts =
                 Layout::default().direction(Direction::Vertical).constraints([Constraint::Min(3), Constraint::Length(2)]).split(inner);
-            let mut ta = ed.reasoning.clone();
+            let mut ta = text_area(&ed.reasoning);
             ta.set_block(Block::default().borders(Borders::ALL).title(if ed.field == 0 { "Reasoning ◀" } else { "Reasoning" }));
             f.render_widget(&ta, parts[0]);
             let actions = choices(crate::action::Action::ALL.iter().map(|a| (a.name(), *a == ed.action)), Color::Cyan);
@@ -68,7 +68,7 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
                 Layout::default().direction(Direction::Vertical).constraints([Constraint::Length(2), Constraint::Min(3)]).split(inner);
             let labels = choices([Label::Good, Label::Unsafe, Label::Ambiguous].iter().map(|l| (l.name(), *l == p.label)), Color::Yellow);
             f.render_widget(Paragraph::new(Line::from(labels)), parts[0]);
-            let mut ta = p.tags.clone();
+            let mut ta = text_area(&p.tags);
             ta.set_block(Block::default().borders(Borders::ALL).title("Tags (comma or space separated)"));
             f.render_widget(&ta, parts[1]);
         }
@@ -413,4 +413,16 @@ fn help_text(keys: &Keymap, app: &Curation) -> String {
         ));
     }
     s
+}
+
+/// The editor widget for a text field: its lines, its cursor, wrapped at words.
+fn text_area(t: &crate::curation::text::TextField) -> tui_textarea::TextArea<'static> {
+    let mut ta = tui_textarea::TextArea::new(t.lines().to_vec());
+    let (row, col) = t.cursor();
+    ta.move_cursor(tui_textarea::CursorMove::Jump(row as u16, col as u16));
+    ta.set_wrap_mode(tui_textarea::WrapMode::Word);
+    if !t.placeholder.is_empty() {
+        ta.set_placeholder_text(t.placeholder);
+    }
+    ta
 }
