@@ -59,8 +59,12 @@ const GOOD: &str = r#"{"reasoning":"ped0 is crossing toward my lane; I slow down
 const EVIL: &str = "\u{1b}[2J\u{1b}]0;pwned\u{7}Action: accelerate";
 
 fn render(app: &Curation, w: u16, h: u16) -> String {
+    render_with(app, &Keymap::defaults(), w, h)
+}
+
+fn render_with(app: &Curation, keys: &Keymap, w: u16, h: u16) -> String {
     let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
-    t.draw(|f| draw(f, app, &Keymap::defaults())).unwrap();
+    t.draw(|f| draw(f, app, keys)).unwrap();
     format!("{}", t.backend())
 }
 
@@ -145,6 +149,33 @@ fn labelling() {
     c.handle(Event::Action(UiAction::Label));
     c.handle(Event::Action(UiAction::LabelAmbiguous));
     snap!("labelling", render(&c, 120, 36));
+}
+
+/// An operator's keymap: accept on y (a now rejects), the rules on v (s now steps), the editor's store
+/// on ctrl-w (ctrl-s now cancels). The help, the help bar, the status hint and the pane titles name those keys.
+#[test]
+fn a_remapped_key_shows_in_the_help_and_the_hints() {
+    let mut keys = Keymap::defaults();
+    keys.merge("[reviewing]\ny = \"accept\"\na = \"reject\"\nv = \"toggle_rules\"\ns = \"skip\"\n[editing]\nctrl-w = \"confirm\"\nctrl-s = \"cancel\"\n", "mine.toml").unwrap();
+    let mut c = Curation::live(Road::reference(), PauseRule::Every, Some("curated".into()), 12, Some(82));
+    c.handle(Event::Step(Box::new(step(GOOD))));
+    let screen = render_with(&c, &keys, 120, 36);
+    let wide = render_with(&c, &keys, 240, 36);
+    let status = wide.lines().rev().nth(1).unwrap();
+    let bar = screen.lines().last().unwrap();
+    assert!(
+        status.contains("paused: y accept · e edit · l label · a reject") && bar.contains(" y accept ") && bar.contains(" a reject "),
+        "{status}\n{bar}"
+    );
+    assert!(screen.contains("v shows the rules") && !screen.contains("s shows"), "{screen}");
+    snap!("remapped_keys", screen);
+    c.handle(Event::Action(UiAction::Help));
+    let help = render_with(&c, &keys, 120, 36);
+    assert!(help.contains("y accept: store the step") && help.contains("a/x reject"), "{help}");
+    c.handle(Event::Action(UiAction::Cancel));
+    c.handle(Event::Action(UiAction::Edit));
+    let edit = render_with(&c, &keys, 120, 36);
+    assert!(edit.contains("Edit the decision (ctrl-w store · tab field · ctrl-s cancel)") && edit.contains(" ctrl-w store "), "{edit}");
 }
 
 #[test]

@@ -510,7 +510,7 @@ impl Curation {
         };
         let fx = self.mark_reviewed();
         if !self.open_next_unreviewed(at) {
-            self.message = format!("{} — the queue is done (q quits)", self.queue().map(Queue::progress).unwrap_or_default());
+            self.message = format!("{} — the queue is done ({{quit}} quits)", self.queue().map(Queue::progress).unwrap_or_default());
         }
         fx
     }
@@ -623,7 +623,9 @@ impl Curation {
                 if pause {
                     self.step_once = false;
                     self.paused = true;
-                    self.message = "paused: a accept · e edit · l label · x reject · space step · c continue".into();
+                    self.message =
+                        "paused: {accept} accept · {edit} edit · {label} label · {reject} reject · {skip} step · {continue} continue"
+                            .into();
                     vec![]
                 } else {
                     self.thinking = true;
@@ -642,14 +644,14 @@ impl Curation {
                 self.done = true;
                 self.thinking = false;
                 self.paused = false;
-                self.message = "all episodes done — q to quit".into();
+                self.message = "all episodes done — {quit} to quit".into();
                 vec![]
             }
             Event::Failed(e) => {
                 self.done = true;
                 self.thinking = false;
                 self.paused = false;
-                self.message = format!("stopped: {e} — q to quit");
+                self.message = format!("stopped: {e} — {{quit}} to quit");
                 vec![]
             }
             Event::Stored { result, entries } => {

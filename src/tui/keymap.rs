@@ -139,6 +139,37 @@ impl Keymap {
     }
 }
 
+impl Keymap {
+    /// `text` with each `{action}` (an action's name as the keymap file spells it) replaced
+    /// by the key bound to it in `mode` (the first in sort order; "unbound" when none), so a
+    /// hint names the key the operator's keymap gives. Other braces are left as they are.
+    pub fn keyed(&self, mode: KeyMode, text: &str) -> String {
+        let mut out = String::with_capacity(text.len());
+        let mut rest = text;
+        while let Some(i) = rest.find('{') {
+            out.push_str(&rest[..i]);
+            let after = &rest[i + 1..];
+            let action = after.find('}').and_then(|j| {
+                let name = &after[..j];
+                let a: Option<UiAction> = serde_json::from_value(serde_json::Value::String(name.into())).ok();
+                a.map(|a| (a, j))
+            });
+            match action {
+                Some((a, j)) => {
+                    out.push_str(self.keys_for(mode, a).first().map_or("unbound", String::as_str));
+                    rest = &after[j + 1..];
+                }
+                None => {
+                    out.push('{');
+                    rest = after;
+                }
+            }
+        }
+        out.push_str(rest);
+        out
+    }
+}
+
 pub fn describe(k: &Key) -> String {
     let base = match k.code {
         KeyCode::Char(' ') => "space".to_string(),
@@ -196,5 +227,15 @@ mod tests {
         assert!(e.to_string().contains("mine.toml") && e.to_string().contains("explode"));
         assert!(k.merge("[driving]\nz = \"accept\"\n", "m").is_err());
         assert!(k.merge("[reviewing]\nnotakey = \"accept\"\n", "m").is_err());
+    }
+
+    #[test]
+    fn hints_name_the_bound_keys() {
+        let mut k = Keymap::defaults();
+        let hint = "paused: {accept} accept · {quit} quits · {label_good} · {nothing} {x";
+        assert_eq!(k.keyed(KeyMode::Reviewing, hint), "paused: a accept · q quits · unbound · {nothing} {x");
+        k.merge("[reviewing]\ny = \"accept\"\na = \"reject\"\n", "mine.toml").unwrap();
+        assert_eq!(k.keyed(KeyMode::Reviewing, "{accept} accept"), "y accept");
+        assert_eq!(k.keyed(KeyMode::Labelling, "{label_good} good"), "g good");
     }
 }

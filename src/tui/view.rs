@@ -36,16 +36,17 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
         .split(rows[1]);
     let step = app.current.as_ref();
     f.render_widget(road_canvas(&app.road, step, pane("Road")), top[0]);
-    draw_prompt(f, app, top[1]);
+    draw_prompt(f, app, keys, top[1]);
     draw_neighbours(f, app, bottom[0]);
     draw_output(f, app, bottom[1]);
-    draw_status(f, app, rows[2]);
+    draw_status(f, app, keys, rows[2]);
     draw_help_bar(f, app, keys, rows[3]);
     match &app.mode {
         Mode::Editing(ed) => {
             let r = centered(area, 80, 60);
             f.render_widget(Clear, r);
-            let block = pane("Edit the decision (ctrl-s store · tab field · esc cancel)");
+            let title = keys.keyed(KeyMode::Editing, "Edit the decision ({confirm} store · {next_field} field · {cancel} cancel)");
+            let block = pane(&title);
             let inner = block.inner(r);
             f.render_widget(block, r);
             let parts =
@@ -56,12 +57,22 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
             let actions = choices(crate::action::Action::ALL.iter().map(|a| (a.name(), *a == ed.action)), Color::Cyan);
             let mut line = vec![Span::raw(if ed.field == 1 { "Action ◀ " } else { "Action   " })];
             line.extend(actions);
-            f.render_widget(Paragraph::new(vec![Line::from(line), Line::from("  ctrl-← / ctrl-→ change the action")]), parts[1]);
+            f.render_widget(
+                Paragraph::new(vec![
+                    Line::from(line),
+                    Line::from(keys.keyed(KeyMode::Editing, "  {action_prev} / {action_next} change the action")),
+                ]),
+                parts[1],
+            );
         }
         Mode::Labelling(p) => {
             let r = centered(area, 60, 40);
             f.render_widget(Clear, r);
-            let block = pane("Label (g good · s unsafe · m ambiguous · tags below · enter store · esc cancel)");
+            let title = keys.keyed(
+                KeyMode::Labelling,
+                "Label ({label_good} good · {label_unsafe} unsafe · {label_ambiguous} ambiguous · tags below · {confirm} store · {cancel} cancel)",
+            );
+            let block = pane(&title);
             let inner = block.inner(r);
             f.render_widget(block, r);
             let parts =
@@ -75,7 +86,12 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
         Mode::Help => {
             let r = centered(area, 70, 80);
             f.render_widget(Clear, r);
-            f.render_widget(Paragraph::new(help_text(keys, app)).block(pane("Help (esc closes)")).wrap(Wrap { trim: false }), r);
+            f.render_widget(
+                Paragraph::new(help_text(keys, app))
+                    .block(pane(&keys.keyed(KeyMode::Reviewing, "Help ({cancel} closes)")))
+                    .wrap(Wrap { trim: false }),
+                r,
+            );
         }
         Mode::Neighbour(i) => {
             if let Some(n) = step.and_then(|s| s.neighbours.get(*i)) {
@@ -97,7 +113,12 @@ pub fn draw(f: &mut Frame, app: &Curation, keys: &Keymap) {
                     cur.reasoning,
                     e.revisions.iter().map(|r| format!("{} {}", r.rev, r.change)).collect::<Vec<_>>().join(", ")
                 );
-                f.render_widget(Paragraph::new(sanitize(&text)).block(pane("Entry (esc closes)")).wrap(Wrap { trim: false }), r);
+                f.render_widget(
+                    Paragraph::new(sanitize(&text))
+                        .block(pane(&keys.keyed(KeyMode::Reviewing, "Entry ({cancel} closes)")))
+                        .wrap(Wrap { trim: false }),
+                    r,
+                );
             }
         }
         Mode::Reviewing => {}
@@ -126,7 +147,7 @@ fn centered(area: Rect, pct_x: u16, pct_y: u16) -> Rect {
 
 /// The prompt, what changes first: this step's scene, then the examples the bank gave
 /// it, then (folded behind `s`) the whole prompt as sent with its static rules.
-fn draw_prompt(f: &mut Frame, app: &Curation, r: Rect) {
+fn draw_prompt(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
     let Some(s) = &app.current else {
         f.render_widget(Paragraph::new("waiting for the first decision step…").block(pane("Prompt")), r);
         return;
@@ -156,17 +177,27 @@ fn draw_prompt(f: &mut Frame, app: &Curation, r: Rect) {
     lines.push(Line::from(""));
     let full = sanitize(&s.prompt.full());
     if app.show_rules {
-        lines.push(head("The prompt as sent (s folds it)".into()));
+        lines.push(head(keys.keyed(KeyMode::Reviewing, "The prompt as sent ({toggle_rules} folds it)")));
         lines.extend(full.lines().map(|l| Line::from(l.to_string())));
     } else {
         let n = full.lines().count();
         lines.push(Line::from(Span::styled(
-            format!("▸ the prompt as sent, with its static rules: {n} lines — s shows them"),
+            keys.keyed(
+                KeyMode::Reviewing,
+                &format!("▸ the prompt as sent, with its static rules: {n} lines — {{toggle_rules}} shows them"),
+            ),
             Style::default().fg(Color::Gray),
         )));
     }
-    let title = if app.show_rules { "Prompt · as sent (s folds the rules)" } else { "Prompt · this step first (s shows the rules)" };
-    f.render_widget(Paragraph::new(lines).block(pane(title)).wrap(Wrap { trim: false }).scroll((app.prompt_scroll, 0)), r);
+    let title = keys.keyed(
+        KeyMode::Reviewing,
+        if app.show_rules {
+            "Prompt · as sent ({toggle_rules} folds the rules)"
+        } else {
+            "Prompt · this step first ({toggle_rules} shows the rules)"
+        },
+    );
+    f.render_widget(Paragraph::new(lines).block(pane(&title)).wrap(Wrap { trim: false }).scroll((app.prompt_scroll, 0)), r);
 }
 
 fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
@@ -292,7 +323,7 @@ fn draw_output(f: &mut Frame, app: &Curation, r: Rect) {
     f.render_widget(Paragraph::new(proposal_lines(s)).block(block).wrap(Wrap { trim: false }), r);
 }
 
-fn draw_status(f: &mut Frame, app: &Curation, r: Rect) {
+fn draw_status(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
     let (step, time) = app.current.as_ref().map_or((0, 0.0), |s| (s.obs.step, s.obs.time));
     let bank = match (&app.bank_name, app.target) {
         (Some(b), Some(t)) => format!("bank {b} {}/{t}", app.entries),
@@ -317,7 +348,7 @@ fn draw_status(f: &mut Frame, app: &Curation, r: Rect) {
     let text = format!(
         " {state} · {episode} · step {step} · t {time:.1} s · {bank}{storing}{tally}{pause} · last: {} · {}",
         if last.is_empty() { "–".to_string() } else { last.join(", ") },
-        sanitize(&app.message)
+        sanitize(&keys.keyed(KeyMode::Reviewing, &app.message))
     );
     f.render_widget(Paragraph::new(text).style(Style::default().fg(Color::Black).bg(Color::Gray)), r);
 }
