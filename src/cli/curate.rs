@@ -82,13 +82,25 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         let send = |ev| {
             let _ = worker_tx.send(crosswalk::tui::UiMsg::App(ev));
         };
-        let result = (|| -> Result<()> {
+        // A panic is a bug: it stops the worker (and its SUMO) with a message, never silently;
+        // every entry stored before it is already on disk.
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> Result<()> {
             let mut policy = policy::from_spec(&policy_spec, client.as_ref())?;
             let mut sim = SumoSim::launch(&sumo_config, &net, false)?;
             Ok(runner::run(spec, &mut sim, policy.as_mut(), Some(worker_bank), wrx, &send)?)
-        })();
-        if let Err(e) = result {
-            send(Event::Failed(e.to_string()));
+        }));
+        match result {
+            Ok(Ok(())) => None,
+            Ok(Err(e)) => {
+                send(Event::Failed(e.to_string()));
+                None
+            }
+            Err(panic) => {
+                let what = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
+                let message = format!("the curation worker stopped on a bug: {}", what.unwrap_or_else(|| "a panic".into()));
+                send(Event::Failed(message.clone()));
+                Some(message)
+            }
         }
     });
     let driver = crosswalk::tui::Driver {
@@ -100,9 +112,14 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         reviewed: None,
     };
     driver.run_blocking(app, tx, rx)?;
-    let _ = worker.join();
-    let b = bank.lock().map_err(|_| Error::failure("bank lock poisoned"))?;
+    let bug = worker.join().unwrap_or_else(|_| Some("the curation worker stopped on a bug".into()));
+    // The bank's entries are on disk whatever the worker did; a lock a panic poisoned still
+    // reads.
+    let b = bank.lock().unwrap_or_else(|p| p.into_inner());
     println!("bank {}: {} entries ({})", b.bank_id, b.live_len(), b.path.display());
     drop(connection);
-    Ok(())
+    match bug {
+        Some(message) => Err(Error::failure(message)),
+        None => Ok(()),
+    }
 }

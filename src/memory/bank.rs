@@ -104,6 +104,21 @@ enum Journal {
     Pop(Vec<u8>),
 }
 
+/// A sled error in words: its I/O errors read as the OS says them ("No space left on device
+/// (os error 28)"), not as sled's debug form of them.
+fn sled_words(e: sled::Error) -> String {
+    match e {
+        sled::Error::Io(io) => {
+            let text = io.to_string();
+            // sled rewraps some OS errors with their debug text ("Os { code: 28, kind: …").
+            let code = text.split("Os { code: ").nth(1).and_then(|r| r.split(',').next()).and_then(|c| c.trim().parse().ok());
+            code.map_or(text, |c| std::io::Error::from_raw_os_error(c).to_string())
+        }
+        sled::Error::Corruption { .. } => "its files are damaged (sled read corrupted data)".to_string(),
+        e => e.to_string(),
+    }
+}
+
 impl Bank {
     fn storage(&self, e: impl std::fmt::Display) -> BankError {
         BankError::Storage { path: self.path.display().to_string(), message: e.to_string() }
@@ -117,7 +132,7 @@ impl Bank {
             match sled::Config::new().path(path).open() {
                 Ok(db) => return Ok(db),
                 Err(e) => {
-                    let m = e.to_string();
+                    let m = sled_words(e);
                     let locked = m.contains("lock") || m.contains("WouldBlock") || m.contains("Resource temporarily unavailable");
                     if !locked {
                         return Err(BankError::Storage { path: path.display().to_string(), message: m });
@@ -137,13 +152,13 @@ impl Bank {
             return Err(BankError::Exists { path: path.display().to_string() });
         }
         let db = Self::open_db(path)?;
-        let meta = db.open_tree("meta").map_err(|e| BankError::Storage { path: path.display().to_string(), message: e.to_string() })?;
+        let meta = db.open_tree("meta").map_err(|e| BankError::Storage { path: path.display().to_string(), message: sled_words(e) })?;
         let put = |k: &str, v: Vec<u8>| meta.insert(k, v).map(|_| ());
         put("schema_version", BANK_SCHEMA_VERSION.to_be_bytes().to_vec())
             .and_then(|_| put("bank_id", bank_id.as_bytes().to_vec()))
             .and_then(|_| put("provenance", serde_json::to_vec(provenance).unwrap_or_default()))
             .and_then(|_| put(LIVE_KEY, 0u64.to_be_bytes().to_vec()))
-            .map_err(|e| BankError::Storage { path: path.display().to_string(), message: e.to_string() })?;
+            .map_err(|e| BankError::Storage { path: path.display().to_string(), message: sled_words(e) })?;
         drop(meta);
         // Keep this handle: a dropped sled Db releases its lock only once its background
         // flusher has stopped, so reopening at once can find the bank "in use".
@@ -162,7 +177,7 @@ impl Bank {
 
     fn from_db(db: sled::Db, path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
         let p = path.display().to_string();
-        let st = |e: sled::Error| BankError::Storage { path: p.clone(), message: e.to_string() };
+        let st = |e: sled::Error| BankError::Storage { path: p.clone(), message: sled_words(e) };
         let meta = db.open_tree("meta").map_err(st)?;
         let version = match meta.get("schema_version").map_err(st)? {
             Some(v) if v.len() == 4 => u32::from_be_bytes(v.as_ref().try_into().expect("4 bytes")),
@@ -207,13 +222,13 @@ impl Bank {
     fn migrate(&mut self, from: u32) -> Result<(), BankError> {
         let mut batch = sled::Batch::default();
         for kv in self.entries.iter() {
-            let (k, v) = kv.map_err(|e| self.storage(e))?;
+            let (k, v) = kv.map_err(|e| self.storage(sled_words(e)))?;
             let entry = Entry::from_json(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
             batch.insert(k, encode_vector(&entry.features, retrievable(&entry, &self.cfg)));
         }
-        self.vectors.apply_batch(batch).map_err(|e| self.storage(e))?;
-        self.meta.insert("schema_version", &BANK_SCHEMA_VERSION.to_be_bytes()).map_err(|e| self.storage(e))?;
-        self.meta.insert("migrated_from", &from.to_be_bytes()).map_err(|e| self.storage(e))?;
+        self.vectors.apply_batch(batch).map_err(|e| self.storage(sled_words(e)))?;
+        self.meta.insert("schema_version", &BANK_SCHEMA_VERSION.to_be_bytes()).map_err(|e| self.storage(sled_words(e)))?;
+        self.meta.insert("migrated_from", &from.to_be_bytes()).map_err(|e| self.storage(sled_words(e)))?;
         self.sync()
     }
 
@@ -221,7 +236,7 @@ impl Bank {
         let mut index = Index::new(&self.cfg);
         let mut count = 0;
         for kv in self.vectors.iter() {
-            let (k, v) = kv.map_err(|e| self.storage(e))?;
+            let (k, v) = kv.map_err(|e| self.storage(sled_words(e)))?;
             let (features, ok) = decode_vector(&v).ok_or_else(|| self.storage("corrupt vector record"))?;
             count += 1;
             if ok {
@@ -235,7 +250,7 @@ impl Bank {
 
     /// Make everything written so far durable.
     fn sync(&self) -> Result<(), BankError> {
-        self.db.flush().map_err(|e| self.storage(e))?;
+        self.db.flush().map_err(|e| self.storage(sled_words(e)))?;
         if let Some(f) = &self.data_file {
             f.sync_all().map_err(|e| self.storage(e))?;
         }
@@ -274,7 +289,7 @@ impl Bank {
     }
 
     pub fn get(&self, id: &str) -> Result<Entry, BankError> {
-        let v = self.entries.get(id).map_err(|e| self.storage(e))?.ok_or_else(|| BankError::NoEntry { id: id.into() })?;
+        let v = self.entries.get(id).map_err(|e| self.storage(sled_words(e)))?.ok_or_else(|| BankError::NoEntry { id: id.into() })?;
         Entry::from_json(&v).map_err(|e| self.storage(format!("entry {id}: {e}")))
     }
 
@@ -288,7 +303,7 @@ impl Bank {
             .iter()
             .values()
             .map(|v| {
-                let v = v.map_err(|e| self.storage(e))?;
+                let v = v.map_err(|e| self.storage(sled_words(e)))?;
                 Entry::from_json(&v).map_err(|e| self.storage(e))
             })
             .collect()
@@ -296,7 +311,7 @@ impl Bank {
 
     /// A fresh id with this prefix.
     pub fn next_id(&self, prefix: &str) -> Result<String, BankError> {
-        let n = self.db.generate_id().map_err(|e| self.storage(e))?;
+        let n = self.db.generate_id().map_err(|e| self.storage(sled_words(e)))?;
         let mut id = format!("{prefix}-{n:06}");
         let mut bump = n;
         while self.contains(&id) {
@@ -330,7 +345,7 @@ impl Bank {
         // removal or an undo.
         let (mut new, mut live_delta) = (0, 0isize);
         for e in list {
-            let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(x))? {
+            let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(sled_words(x)))? {
                 Some(v) => Entry::from_json(&v).map(|old| !old.is_deleted()).unwrap_or(true),
                 None => {
                     new += 1;
@@ -340,7 +355,7 @@ impl Bank {
             live_delta += (!e.is_deleted()) as isize - was_live as isize;
         }
         let push_key = match &journal {
-            Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(e))?.to_be_bytes()),
+            Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(sled_words(e)))?.to_be_bytes()),
             _ => None,
         };
         let known = self.live.load(std::sync::atomic::Ordering::Relaxed);
@@ -366,7 +381,12 @@ impl Bank {
                 }
                 Ok::<(), ConflictableTransactionError<()>>(())
             });
-        r.map_err(|e| self.storage(format!("{e:?}")))?;
+        r.map_err(|e| {
+            self.storage(match e {
+                sled::transaction::TransactionError::Storage(e) => sled_words(e),
+                sled::transaction::TransactionError::Abort(()) => "the write was aborted".to_string(),
+            })
+        })?;
         self.sync()?;
         self.count += new;
         self.live.store(new_live.unwrap_or(UNCOUNTED), std::sync::atomic::Ordering::Relaxed);
@@ -548,5 +568,21 @@ impl Retriever for Bank {
 
     fn key(&self) -> crate::observe::Key {
         self.cfg.key
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sled_words;
+
+    #[test]
+    fn storage_errors_read_in_words() {
+        let full = std::io::Error::from_raw_os_error(28);
+        assert_eq!(sled_words(sled::Error::Io(full)), "No space left on device (os error 28)");
+        // sled rewraps some OS errors with their debug text.
+        let rewrapped = std::io::Error::other("Os { code: 28, kind: StorageFull, message: \"No space left on device\" }");
+        assert_eq!(sled_words(sled::Error::Io(rewrapped)), "No space left on device (os error 28)");
+        let plain = std::io::Error::other("the disk went away");
+        assert_eq!(sled_words(sled::Error::Io(plain)), "the disk went away");
     }
 }

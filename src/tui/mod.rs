@@ -51,11 +51,15 @@ impl Drop for TerminalGuard {
 }
 
 impl Driver {
-    fn record(&mut self, v: VerdictRecord) {
+    /// Send a verdict to the worker's session, or write it to the audit log. A write that
+    /// fails comes back as a notice for the status line.
+    fn record(&mut self, v: VerdictRecord, tx: &UnboundedSender<UiMsg>) {
         if let Some(w) = &self.worker {
             let _ = w.send(ToWorker::Record(v));
         } else if let Some(log) = &mut self.audit_log {
-            let _ = log.record(&Record::Verdict(Box::new(v)));
+            if let Err(e) = log.record(&Record::Verdict(Box::new(v))) {
+                let _ = tx.send(UiMsg::App(Event::Notice(format!("the verdict was NOT written to {}: {e}", log.path.display()))));
+            }
         }
     }
 
@@ -69,7 +73,7 @@ impl Driver {
                         let _ = w.send(ToWorker::Resume { action, verdict });
                     }
                 }
-                Effect::Record(v) => self.record(v),
+                Effect::Record(v) => self.record(v, tx),
                 Effect::Store { draft, verdict } => {
                     let Some(bank) = self.bank.clone() else { continue };
                     let tx = tx.clone();
@@ -165,7 +169,7 @@ impl Driver {
                 msg = rx.recv() => match msg {
                     None => break,
                     Some(UiMsg::Resize) => { dirty = true; vec![] }
-                    Some(UiMsg::Verdict(v)) => { self.record(v); vec![] }
+                    Some(UiMsg::Verdict(v)) => { self.record(v, &tx); vec![] }
                     Some(UiMsg::App(ev)) => { dirty = true; app.handle(ev) }
                     Some(UiMsg::Key(k)) => {
                         dirty = true;
