@@ -369,6 +369,88 @@ fn the_scenes_bank_covers_the_catalogue() {
     assert_eq!(JsonlBank::load(&shipped("scenes"), &MemoryConfig::default()).unwrap().info().retrievable, 5128);
 }
 
+/// `dir` made unwritable for this process until dropped: a read-only bind mount over it when
+/// running as root (root writes through permission bits), its permission bits otherwise.
+struct Unwritable {
+    dir: PathBuf,
+    mounted: bool,
+}
+
+impl Unwritable {
+    fn new(dir: &Path) -> Unwritable {
+        let root = Command::new("id").arg("-u").output().map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0").unwrap_or(false);
+        let d = dir.display().to_string();
+        let mounted = root && {
+            let ok = |args: &[&str]| Command::new("mount").args(args).status().is_ok_and(|s| s.success());
+            ok(&["--bind", &d, &d]) && ok(&["-o", "remount,ro,bind", &d])
+        };
+        if !mounted {
+            set_mode(dir, 0o555, 0o444);
+        }
+        let guard = Unwritable { dir: dir.to_path_buf(), mounted };
+        let probe = std::fs::write(dir.join("probe"), b"x");
+        assert!(probe.is_err(), "could not make {d} read-only for this test (as root it needs the right to mount)");
+        guard
+    }
+}
+
+fn set_mode(dir: &Path, dirs: u32, files: u32) {
+    use std::os::unix::fs::PermissionsExt;
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        if e.file_type().unwrap().is_dir() {
+            set_mode(&e.path(), dirs, files);
+        } else {
+            std::fs::set_permissions(e.path(), std::fs::Permissions::from_mode(files)).unwrap();
+        }
+    }
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(dirs)).unwrap();
+}
+
+impl Drop for Unwritable {
+    fn drop(&mut self) {
+        if self.mounted {
+            let _ = Command::new("umount").arg(&self.dir).status();
+        } else {
+            set_mode(&self.dir, 0o755, 0o644);
+        }
+    }
+}
+
+/// The shipped single-crossing bank imported into `tmp/b`, then made read-only.
+fn read_only_bank(tmp: &Path) -> (PathBuf, Unwritable) {
+    let bank = tmp.join("b");
+    let (code, _, err) = run(&["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", bank.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let guard = Unwritable::new(&bank);
+    (bank, guard)
+}
+
+#[test]
+fn a_read_only_bank_is_listed_exported_and_counted_and_refuses_writes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (bank, guard) = read_only_bank(tmp.path());
+    let b = bank.to_str().unwrap();
+    let (code, out, err) = run(&["bank", "list", "--bank", b]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.lines().filter(|l| l.contains("single-crossing-")).count(), 82, "{out}");
+    let (code, out, err) = run(&["bank", "stats", "--bank", b, "--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["entries"], 82, "{out}");
+    let exported = tmp.path().join("out.jsonl");
+    let (code, _, err) = run(&["bank", "export", "--bank", b, "--out", exported.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let again = JsonlBank::load(&exported, &MemoryConfig::default()).unwrap();
+    assert_eq!(again.len(), 82);
+    // A write names the bank and why, and changes nothing.
+    let (code, _, err) = run(&["bank", "rm", "single-crossing-0001", "--bank", b]);
+    assert_ne!(code, Some(0));
+    assert!(err.contains(b) && (err.contains("Read-only file system") || err.contains("Permission denied")), "{err}");
+    drop(guard);
+    let (_, out, _) = run(&["bank", "stats", "--bank", b, "--json"]);
+    assert_eq!(serde_json::from_str::<serde_json::Value>(&out).unwrap()["entries"], 82, "{out}");
+}
+
 /// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
 /// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
 mod needs_sumo {
@@ -462,5 +544,37 @@ mod needs_sumo {
         let (code, _, err) = run(&["bank", "list", "--bank", &bank, "--sort", "failures"]);
         assert_eq!(code, Some(2));
         assert!(err.contains("--results"), "{err}");
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_batch_retrieves_from_a_read_only_bank() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (bank, _guard) = read_only_bank(tmp.path());
+        let o = bin()
+            .current_dir(tmp.path())
+            .args([
+                "batch",
+                "--scenario",
+                "single-crossing",
+                "--seeds",
+                "2",
+                "--policy",
+                "knn",
+                "--memory",
+                bank.to_str().unwrap(),
+                "--out",
+                "res",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let sessions: Vec<_> = std::fs::read_dir(tmp.path().join("res/sessions")).unwrap().flatten().collect();
+        let neighbours = sessions
+            .iter()
+            .flat_map(|f| std::fs::read_to_string(f.path()).unwrap().lines().map(String::from).collect::<Vec<_>>())
+            .filter(|l| l.contains("\"neighbours\":[{"))
+            .count();
+        assert!(neighbours > 5, "the episodes retrieved from the read-only bank: {neighbours} decisions with neighbours");
     }
 }

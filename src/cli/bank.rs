@@ -249,6 +249,11 @@ fn open(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
     Ok(Bank::open(dir, cfg)?)
 }
 
+/// For the commands that only read: a bank on a read-only mount or a full disk still opens.
+fn open_read(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
+    Ok(Bank::open_read(dir, cfg)?)
+}
+
 fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
     match cmd {
         BankCommand::New { dir, bank, id } => {
@@ -275,7 +280,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             println!("imported {} entries from {} into {} (now {})", entries.len(), file.display(), bank.display(), b.len());
         }
         BankCommand::Export { bank, out } => {
-            let b = open(bank, cfg)?;
+            let b = open_read(bank, cfg)?;
             let mut header = b.header();
             header.provenance.how = format!("export of {} ({})", bank.display(), header.provenance.how);
             let entries = b.entries()?;
@@ -292,7 +297,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             }
         }
         BankCommand::Stats { bank, json, results } => {
-            let s = open(bank, cfg)?.stats()?;
+            let s = open_read(bank, cfg)?.stats()?;
             let uses = results.as_deref().map(review::retrieval).transpose()?;
             if *json {
                 let mut s = s;
@@ -320,7 +325,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             }
         }
         BankCommand::List { bank, all, sort, results } => {
-            let b = open(bank, cfg)?;
+            let b = open_read(bank, cfg)?;
             let mut entries = b.entries()?;
             let uses: BTreeMap<String, EntryUse> = match (sort.as_str(), results) {
                 ("failures", None) => return Err(Error::bad_input("--sort failures needs --results DIR (a batch's results folder)")),
@@ -364,7 +369,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             }
         }
         BankCommand::Show { id, bank } => {
-            let e = open(bank, cfg)?.get(id)?;
+            let e = open_read(bank, cfg)?.get(id)?;
             println!("{}", serde_json::to_string_pretty(&e)?);
         }
         BankCommand::Rm { id, bank } => {

@@ -111,7 +111,7 @@ impl Setup {
         if p.is_file() {
             Ok(Some(Box::new(JsonlBank::load(p, cfg)?)))
         } else if p.is_dir() {
-            Ok(Some(Box::new(Bank::open(p, cfg)?)))
+            Ok(Some(Box::new(Bank::open_read(p, cfg)?)))
         } else {
             Err(Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", p.display())))
         }

@@ -39,6 +39,8 @@ pub enum BankError {
     Invalid(String),
     #[error("bank {path}: {message}")]
     Storage { path: String, message: String },
+    #[error("bank {path} is open to read only (it could not be opened for writing: {why}); nothing was changed")]
+    ReadOnly { path: String, why: String },
 }
 
 /// A bank or an entry the user named that is not there, or already is: bad input. A bank
@@ -50,7 +52,11 @@ impl crate::error::Classify for BankError {
             BankError::Duplicate { .. } | BankError::NoEntry { .. } | BankError::NotABank { .. } | BankError::Exists { .. } => {
                 Kind::BadInput
             }
-            BankError::InUse { .. } | BankError::TooNew { .. } | BankError::Invalid(_) | BankError::Storage { .. } => Kind::Failure,
+            BankError::InUse { .. }
+            | BankError::TooNew { .. }
+            | BankError::Invalid(_)
+            | BankError::Storage { .. }
+            | BankError::ReadOnly { .. } => Kind::Failure,
         }
     }
 }
@@ -70,6 +76,11 @@ pub struct Bank {
     /// Entries not removed; counted on first use, then kept up to date by every write
     /// (`UNCOUNTED` until then).
     live: std::sync::atomic::AtomicUsize,
+    /// Opened to read from a private copy of its files (the bank itself could not be
+    /// opened for writing: a read-only mount, a full disk): writes are refused. Last, so
+    /// that sled is closed before the copy goes.
+    snapshot: Option<tempfile::TempDir>,
+    read_only_why: String,
 }
 
 const UNCOUNTED: usize = usize::MAX;
@@ -102,6 +113,21 @@ enum Journal {
     None,
     Push(String),
     Pop(Vec<u8>),
+}
+
+/// Copy a folder's files (and folders) into another.
+fn copy_tree(from: &Path, to: &Path) -> std::io::Result<()> {
+    for e in std::fs::read_dir(from)? {
+        let e = e?;
+        let dest = to.join(e.file_name());
+        if e.file_type()?.is_dir() {
+            std::fs::create_dir_all(&dest)?;
+            copy_tree(&e.path(), &dest)?;
+        } else {
+            std::fs::copy(e.path(), &dest)?;
+        }
+    }
+    Ok(())
 }
 
 /// A sled error in words: its I/O errors read as the OS says them ("No space left on device
@@ -175,6 +201,46 @@ impl Bank {
         Bank::from_db(Self::open_db(path)?, path, cfg)
     }
 
+    /// Open a bank to read it (list, export, stats, retrieval). One this process cannot
+    /// open for writing (sled writes even to read: a read-only mount, a full disk) is read
+    /// from a private copy of its files in a temporary folder, and refuses writes.
+    pub fn open_read(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
+        let err = match Bank::open(path, cfg) {
+            Ok(b) => return Ok(b),
+            Err(e @ BankError::Storage { .. }) => e,
+            Err(e) => return Err(e),
+        };
+        let why = match &err {
+            BankError::Storage { message, .. } => message.clone(),
+            _ => String::new(),
+        };
+        let copy = std::iter::once(std::env::temp_dir()).chain(Some(PathBuf::from("/dev/shm")).filter(|p| p.is_dir())).find_map(|dir| {
+            let t = tempfile::Builder::new().prefix("crosswalk-bank-").tempdir_in(dir).ok()?;
+            copy_tree(path, t.path()).ok().map(|_| t)
+        });
+        let Some(copy) = copy else { return Err(err) };
+        let mut bank = match Bank::open(copy.path(), cfg) {
+            Ok(b) => b,
+            Err(_) => return Err(err),
+        };
+        bank.path = path.to_path_buf();
+        bank.snapshot = Some(copy);
+        bank.read_only_why = why;
+        Ok(bank)
+    }
+
+    /// Whether this bank was opened from a copy, to read only.
+    pub fn is_read_only(&self) -> bool {
+        self.snapshot.is_some()
+    }
+
+    fn writable(&self) -> Result<(), BankError> {
+        match self.snapshot {
+            Some(_) => Err(BankError::ReadOnly { path: self.path.display().to_string(), why: self.read_only_why.clone() }),
+            None => Ok(()),
+        }
+    }
+
     fn from_db(db: sled::Db, path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
         let p = path.display().to_string();
         let st = |e: sled::Error| BankError::Storage { path: p.clone(), message: sled_words(e) };
@@ -209,6 +275,8 @@ impl Bank {
             bank_id,
             count: 0,
             live: live.into(),
+            snapshot: None,
+            read_only_why: String::new(),
         };
         if version < BANK_SCHEMA_VERSION {
             bank.migrate(version)?;
@@ -334,6 +402,7 @@ impl Bank {
 
     /// Write entries (new or changed) in one atomic, durable step, with the journal change.
     fn put(&mut self, list: &[Entry], journal: Journal) -> Result<(), BankError> {
+        self.writable()?;
         let encoded: Vec<(String, Vec<u8>, Vec<u8>)> = list
             .iter()
             .map(|e| {
@@ -520,6 +589,7 @@ impl Bank {
 
     /// Bulk synthetic inserts for benchmarks: one flush at the end.
     pub fn insert_unsynced_batch(&mut self, list: &[Entry]) -> Result<(), BankError> {
+        self.writable()?;
         let mut be = sled::Batch::default();
         let mut bv = sled::Batch::default();
         for e in list {
