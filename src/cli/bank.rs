@@ -270,12 +270,8 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
         }
         BankCommand::Import { file, bank } => {
             let (header, entries) = jsonl::read(file)?;
-            let mut b = if bank.join("conf").exists() {
-                open(bank, cfg)?
-            } else {
-                let prov = Provenance { how: format!("import of {}", file.display()), ..header.provenance.clone() };
-                Bank::create(bank, &header.bank_id, &prov, cfg)?
-            };
+            let prov = Provenance { how: format!("import of {}", file.display()), ..header.provenance.clone() };
+            let mut b = Bank::open_or_create(bank, &header.bank_id, &prov, cfg)?;
             b.import(&entries).with_context(|| format!("importing {} into {}", file.display(), bank.display()))?;
             println!("imported {} entries from {} into {} (now {})", entries.len(), file.display(), bank.display(), b.len());
         }
@@ -382,11 +378,7 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
         }
         BankCommand::Build { .. } => return Err(Error::failure("bank build is run by `exec`")),
         BankCommand::Synth { bank, count, ack, bulk, seed } => {
-            let mut b = if bank.join("conf").exists() {
-                open(bank, cfg)?
-            } else {
-                Bank::create(bank, "synthetic", &Provenance { how: "synthetic".into(), ..Provenance::default() }, cfg)?
-            };
+            let mut b = Bank::open_or_create(bank, "synthetic", &Provenance { how: "synthetic".into(), ..Provenance::default() }, cfg)?;
             let start = b.len() as u64;
             if *bulk {
                 let mut chunk = Vec::with_capacity(10_000);

@@ -200,12 +200,6 @@ pub fn save_manifest(m: &Manifest, out: &Path) -> Result<()> {
 
 /// Open the bank in `dir`, or create an empty one there (curation stores into it).
 pub fn open_or_create_bank(dir: &Path, cfg: &crosswalk::memory::MemoryConfig) -> Result<Bank> {
-    if dir.join("conf").exists() || dir.join("db").exists() {
-        return Ok(Bank::open(dir, cfg)?);
-    }
-    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
-    }
     let id = dir.file_name().map_or("curated".into(), |f| f.to_string_lossy().to_string());
     let prov = crosswalk::memory::jsonl::Provenance {
         how: "curate".into(),
@@ -213,5 +207,5 @@ pub fn open_or_create_bank(dir: &Path, cfg: &crosswalk::memory::MemoryConfig) ->
         created_unix_ms: crosswalk::record::unix_ms(),
         ..Default::default()
     };
-    Ok(Bank::create(dir, &id, &prov, cfg)?)
+    Ok(Bank::open_or_create(dir, &id, &prov, cfg)?)
 }

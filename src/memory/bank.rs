@@ -172,9 +172,29 @@ impl Bank {
         }
     }
 
+    /// Whether `path` holds a bank's files (sled's `conf` or `db`).
+    pub fn exists(path: &Path) -> bool {
+        path.join("conf").exists() || path.join("db").exists()
+    }
+
+    /// Open the bank in `path`, or create an empty one there (and its parent folders) with
+    /// this id and provenance.
+    pub fn open_or_create(path: &Path, bank_id: &str, provenance: &Provenance, cfg: &MemoryConfig) -> Result<Bank, BankError> {
+        if Bank::exists(path) {
+            return Bank::open(path, cfg);
+        }
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|e| BankError::Storage {
+                path: path.display().to_string(),
+                message: format!("cannot create {}: {e}", parent.display()),
+            })?;
+        }
+        Bank::create(path, bank_id, provenance, cfg)
+    }
+
     /// Create a new, empty bank.
     pub fn create(path: &Path, bank_id: &str, provenance: &Provenance, cfg: &MemoryConfig) -> Result<Bank, BankError> {
-        if path.join("conf").exists() || path.join("db").exists() {
+        if Bank::exists(path) {
             return Err(BankError::Exists { path: path.display().to_string() });
         }
         let db = Self::open_db(path)?;
@@ -195,7 +215,7 @@ impl Bank {
 
     /// Open an existing bank (migrating an older schema) and build its index.
     pub fn open(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
-        if !path.join("conf").exists() && !path.join("db").exists() {
+        if !Bank::exists(path) {
             return Err(BankError::NotABank { path: path.display().to_string() });
         }
         Bank::from_db(Self::open_db(path)?, path, cfg)
