@@ -80,8 +80,8 @@ fn revisions_undo_and_tombstones_survive_reopen() {
     let b_entry = b.get("b").unwrap();
     assert_eq!((b_entry.current().label, b_entry.current().tags.clone()), (Label::Unsafe, vec!["near-miss".to_string()]));
     let stats = b.stats().unwrap();
-    assert_eq!(stats["entries"], 2);
-    assert_eq!(stats["by_label"]["unsafe"], 1);
+    assert_eq!(stats.entries, 2);
+    assert_eq!(stats.by_label["unsafe"], 1);
     assert!(matches!(b.get("zzz"), Err(BankError::NoEntry { .. })));
 }
 

@@ -296,25 +296,25 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
             let s = open_read(bank, cfg)?.stats()?;
             let uses = results.as_deref().map(review::retrieval).transpose()?;
             if *json {
-                let mut s = s;
+                let mut v = serde_json::to_value(&s)?;
                 if let (Some(uses), Some(dir)) = (&uses, results) {
-                    s["retrieval"] = serde_json::json!({ "results": dir.display().to_string(), "entries": uses });
+                    v["retrieval"] = serde_json::json!({ "results": dir.display().to_string(), "entries": uses });
                 }
-                println!("{}", serde_json::to_string_pretty(&s)?);
+                println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
                 println!(
                     "bank {} ({}): {} entries, {} retrievable, {} removed",
-                    s["bank_id"],
+                    s.bank_id,
                     bank.display(),
-                    s["entries"],
-                    s["retrievable"],
-                    s["removed"]
+                    s.entries,
+                    s.retrievable,
+                    s.removed
                 );
-                for key in ["by_label", "by_action", "by_scenario"] {
-                    let parts: Vec<String> = s[key].as_object().into_iter().flatten().map(|(k, v)| format!("{k} {v}")).collect();
-                    println!("  {}: {}", key.trim_start_matches("by_"), parts.join(", "));
+                for (name, counts) in [("label", &s.by_label), ("action", &s.by_action), ("scenario", &s.by_scenario)] {
+                    let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                    println!("  {name}: {}", parts.join(", "));
                 }
-                println!("  content hash: {}", s["content_hash"].as_str().unwrap_or(""));
+                println!("  content hash: {}", s.content_hash);
                 if let (Some(uses), Some(dir)) = (&uses, results) {
                     print_retrieval(uses, dir);
                 }

@@ -115,6 +115,23 @@ enum Journal {
     Pop(Vec<u8>),
 }
 
+/// What a bank holds (`bank stats`; its JSON form with `--json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BankStats {
+    pub bank_id: String,
+    pub path: String,
+    /// Entries not removed.
+    pub entries: usize,
+    pub removed: usize,
+    /// Entries retrieval can return (not excluded by their label).
+    pub retrievable: usize,
+    pub by_label: BTreeMap<String, usize>,
+    pub by_action: BTreeMap<String, usize>,
+    pub by_scenario: BTreeMap<String, usize>,
+    /// SHA-256 over the retrievable entries, as a JSONL header states it.
+    pub content_hash: String,
+}
+
 /// Copy a folder's files (and folders) into another.
 fn copy_tree(from: &Path, to: &Path) -> std::io::Result<()> {
     for e in std::fs::read_dir(from)? {
@@ -583,28 +600,26 @@ impl Bank {
     }
 
     /// Entries by label, action and scenario (tombstones counted apart).
-    pub fn stats(&self) -> Result<serde_json::Value, BankError> {
+    pub fn stats(&self) -> Result<BankStats, BankError> {
         let all = self.entries()?;
         let live: Vec<&Entry> = all.iter().filter(|e| !e.is_deleted()).collect();
-        let mut by_label = BTreeMap::new();
-        let mut by_action = BTreeMap::new();
-        let mut by_scenario = BTreeMap::new();
+        let mut stats = BankStats {
+            bank_id: self.bank_id.clone(),
+            path: self.path.display().to_string(),
+            entries: live.len(),
+            removed: all.len() - live.len(),
+            retrievable: self.index.len(),
+            by_label: BTreeMap::new(),
+            by_action: BTreeMap::new(),
+            by_scenario: BTreeMap::new(),
+            content_hash: content_hash(all.iter().filter(|e| retrievable(e, &self.cfg))),
+        };
         for e in &live {
-            *by_label.entry(e.current().label.name()).or_insert(0) += 1;
-            *by_action.entry(e.current().action.name()).or_insert(0) += 1;
-            *by_scenario.entry(e.scenario.clone()).or_insert(0) += 1;
+            *stats.by_label.entry(e.current().label.name().to_string()).or_insert(0) += 1;
+            *stats.by_action.entry(e.current().action.name().to_string()).or_insert(0) += 1;
+            *stats.by_scenario.entry(e.scenario.clone()).or_insert(0) += 1;
         }
-        Ok(serde_json::json!({
-            "bank_id": self.bank_id,
-            "path": self.path.display().to_string(),
-            "entries": live.len(),
-            "removed": all.len() - live.len(),
-            "retrievable": self.index.len(),
-            "by_label": by_label,
-            "by_action": by_action,
-            "by_scenario": by_scenario,
-            "content_hash": content_hash(all.iter().filter(|e| retrievable(e, &self.cfg))),
-        }))
+        Ok(stats)
     }
 
     /// Bulk synthetic inserts for benchmarks: one flush at the end.
@@ -646,7 +661,7 @@ impl Retriever for Bank {
     }
 
     fn info(&self) -> BankInfo {
-        let hash = self.stats().ok().and_then(|s| s["content_hash"].as_str().map(String::from)).unwrap_or_default();
+        let hash = self.stats().map(|s| s.content_hash).unwrap_or_default();
         BankInfo {
             id: self.bank_id.clone(),
             entries: self.live_len(),

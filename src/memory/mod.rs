@@ -10,7 +10,7 @@ pub mod features;
 pub mod index;
 pub mod jsonl;
 
-pub use bank::{Bank, BankError};
+pub use bank::{Bank, BankError, BankStats};
 pub use entry::{Entry, Label, Revision, Source};
 pub use features::MemoryConfig;
 pub use index::Index;
