@@ -1,6 +1,6 @@
 //! `crosswalk bank …`: create, import, export, inspect and build memory banks.
 
-use super::common::{progress_bar, Common, PolicyArgs, Setup};
+use super::common::{progress_bar, Common, PolicyArgs, Setup, Switch};
 use clap::{Args, Subcommand};
 use crosswalk::batch::seeds;
 use crosswalk::error::{Context, Error, Result};
@@ -11,6 +11,34 @@ use crosswalk::review::{self, EntryUse};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// Who teaches `bank build`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Teacher {
+    /// The rule-based expert.
+    Expert,
+    /// The model server (`--llm`).
+    Llm,
+}
+
+impl Teacher {
+    /// Its policy spec.
+    fn spec(self) -> &'static str {
+        match self {
+            Teacher::Expert => "expert",
+            Teacher::Llm => "llm",
+        }
+    }
+}
+
+/// The order of `bank list`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SortBy {
+    /// By entry id.
+    Id,
+    /// Most retrieved in failed or near-miss episodes first (needs --results).
+    Failures,
+}
 
 #[derive(Args)]
 pub struct BankArgs {
@@ -67,8 +95,8 @@ enum BankCommand {
         all: bool,
         /// Order: id (default), or failures (most failed or near-miss episodes retrieved
         /// in first; needs --results).
-        #[arg(long, default_value = "id", value_parser = ["id", "failures"])]
-        sort: String,
+        #[arg(long, value_enum, default_value_t = SortBy::Id)]
+        sort: SortBy,
         /// A batch's results folder, for --sort failures.
         #[arg(long, value_name = "DIR")]
         results: Option<PathBuf>,
@@ -101,9 +129,9 @@ enum BankCommand {
         /// scenario with fewer distinct steps gives what it has).
         #[arg(long)]
         target: usize,
-        /// expert or llm
-        #[arg(long, default_value = "expert")]
-        teacher: String,
+        /// Whose successful decisions are stored.
+        #[arg(long, value_enum, default_value_t = Teacher::Expert)]
+        teacher: Teacher,
         /// Seeds to run, e.g. 1001-1400 (keep evaluation seeds 1-50 unseen).
         #[arg(long)]
         seed_range: String,
@@ -161,20 +189,18 @@ pub fn exec(a: &BankArgs) -> Result<()> {
         return Err(Error::bad_input(format!("--scenario {scenario}: no scenario named")));
     }
     let seeds = seeds(None, Some(seed_range))?;
-    if !["expert", "llm"].contains(&teacher.as_str()) {
-        return Err(Error::bad_input(format!("--teacher {teacher}: expected expert or llm")));
-    }
     let student: Vec<u64> = match student_seeds {
-        Some(_) if teacher != "expert" => {
-            return Err(Error::bad_input(format!("--student-seeds: the student is corrected by the expert; not with --teacher {teacher}")))
+        Some(_) if *teacher != Teacher::Expert => {
+            return Err(Error::bad_input("--student-seeds: the student is corrected by the expert; not with --teacher llm"))
         }
         Some(r) => crosswalk::batch::seeds(None, Some(r))?,
         None => vec![],
     };
     let prompts = setup.prompts()?;
-    let args = PolicyArgs { pipeline: Some("off".into()), ..PolicyArgs::default() };
-    let connection = setup.policies(std::slice::from_ref(teacher), &args)?;
-    let mut policy = policy::from_spec(teacher, connection.as_ref().map(|c| &c.client))?;
+    let args = PolicyArgs { pipeline: Some(Switch::Off), ..PolicyArgs::default() };
+    let teacher = teacher.spec().to_string();
+    let connection = setup.policies(std::slice::from_ref(&teacher), &args)?;
+    let mut policy = policy::from_spec(&teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
     let id = id.clone().unwrap_or_else(|| if scenarios.len() == 1 { scenarios[0].name.clone() } else { "scenes".into() });
     let student_arg = student_seeds.as_ref().map(|r| format!(" --student-seeds {r}")).unwrap_or_default()
@@ -188,7 +214,7 @@ pub fn exec(a: &BankArgs) -> Result<()> {
         scenarios: &scenarios,
         seeds: &seeds,
         target: *target,
-        teacher,
+        teacher: &teacher,
         command: &command_line,
         per_episode: *per_episode,
         student_seeds: &student,
@@ -323,12 +349,12 @@ fn run(cmd: &BankCommand, cfg: &MemoryConfig) -> Result<()> {
         BankCommand::List { bank, all, sort, results } => {
             let b = open_read(bank, cfg)?;
             let mut entries = b.entries()?;
-            let uses: BTreeMap<String, EntryUse> = match (sort.as_str(), results) {
-                ("failures", None) => return Err(Error::bad_input("--sort failures needs --results DIR (a batch's results folder)")),
+            let uses: BTreeMap<String, EntryUse> = match (sort, results) {
+                (SortBy::Failures, None) => return Err(Error::bad_input("--sort failures needs --results DIR (a batch's results folder)")),
                 (_, Some(dir)) => review::retrieval(dir)?.into_iter().map(|u| (u.id.clone(), u)).collect(),
                 (_, None) => BTreeMap::new(),
             };
-            if sort == "failures" {
+            if *sort == SortBy::Failures {
                 let key = |id: &str| uses.get(id).map_or((0, 0), |u| (u.failed_episodes, u.retrieved));
                 entries.sort_by(|a, b| key(&b.id).cmp(&key(&a.id)).then(a.id.cmp(&b.id)));
             }

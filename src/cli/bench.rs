@@ -6,11 +6,22 @@ use super::common::{Common, PolicyArgs, Setup};
 use clap::Args;
 use crosswalk::error::{Error, Result};
 
+/// What `bench` measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Target {
+    /// SUMO steps/s and µs per decision for the non-LLM work.
+    Sim,
+    /// The model server's latency and decisions/s with pipelining and concurrency.
+    Llm,
+    /// Memory-bank insert, query and size figures.
+    Memory,
+}
+
 #[derive(Args)]
 pub struct BenchArgs {
-    /// What to measure: sim (default), llm, or memory.
-    #[arg(default_value = "sim", value_parser = ["sim", "llm", "memory"])]
-    target: String,
+    /// What to measure.
+    #[arg(value_enum, default_value_t = Target::Sim)]
+    target: Target,
     /// memory: synthetic entries for the large figures.
     #[arg(long, default_value_t = 1_000_000)]
     large: usize,
@@ -38,10 +49,10 @@ pub struct BenchArgs {
 }
 
 pub fn exec(a: &BenchArgs) -> Result<()> {
-    match a.target.as_str() {
-        "llm" => llm(a),
-        "memory" => memory(a),
-        _ => sim(a),
+    match a.target {
+        Target::Llm => llm(a),
+        Target::Memory => memory(a),
+        Target::Sim => sim(a),
     }
 }
 

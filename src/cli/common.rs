@@ -2,7 +2,7 @@
 //! them (config, data folder, catalogue, prompts, memory, model server), the progress-bar
 //! style and a shard's output folder.
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use crosswalk::config::Config;
 use crosswalk::error::{Context, Error, Result};
 use crosswalk::llm;
@@ -47,8 +47,8 @@ pub struct PolicyArgs {
     pub prompt_cache: bool,
     /// Keep the next request in flight while the current action executes
     /// (default: on for llm, off for rule policies).
-    #[arg(long, value_parser = ["on", "off"])]
-    pub pipeline: Option<String>,
+    #[arg(long, value_enum)]
+    pub pipeline: Option<Switch>,
     /// Stop each episode after N decisions (reported as truncated).
     #[arg(long)]
     pub max_decisions: Option<u32>,
@@ -145,8 +145,8 @@ impl Setup {
         if args.prompt_cache {
             self.config.llm.params.prompt_cache = true;
         }
-        if let Some(p) = &args.pipeline {
-            self.config.episode.pipeline = Some(p == "on");
+        if let Some(p) = args.pipeline {
+            self.config.episode.pipeline = Some(p == Switch::On);
         }
         if let Some(n) = args.max_decisions {
             self.config.episode.max_decisions = Some(n);
@@ -196,6 +196,13 @@ pub fn start_run(out: &Path, manifest: &Manifest, stale: &[&str], stale_dirs: &[
 /// Write a shard's manifest into its folder.
 pub fn save_manifest(m: &Manifest, out: &Path) -> Result<()> {
     m.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))
+}
+
+/// A flag that is on or off.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Switch {
+    On,
+    Off,
 }
 
 /// Open the bank in `dir`, or create an empty one there (curation stores into it).

@@ -1,6 +1,6 @@
 //! `crosswalk curate`: the curation screen over live episodes on SUMO.
 
-use super::common::{open_or_create_bank, Common, PolicyArgs, Setup};
+use super::common::{open_or_create_bank, Common, PolicyArgs, Setup, Switch};
 use clap::Args;
 use crosswalk::curation::{runner, Curation, Event, PauseRule};
 use crosswalk::error::{Error, Result};
@@ -9,6 +9,19 @@ use crosswalk::sim::SumoSim;
 use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+
+/// When the curation screen pauses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Pause {
+    /// At every decision step.
+    Every,
+    /// Where something in the memory key is present (a pedestrian, a sight-blocking or
+    /// lead vehicle).
+    Interaction,
+    /// Where the answer is doubtful (a fallback, an inconsistency, a disagreement with the
+    /// expert).
+    Doubtful,
+}
 
 #[derive(Args)]
 pub struct CurateArgs {
@@ -33,9 +46,9 @@ pub struct CurateArgs {
     /// Entries wanted, shown against the bank size.
     #[arg(long)]
     target: Option<usize>,
-    /// When to pause: every, interaction, doubtful (switch with p).
-    #[arg(long, default_value = "interaction")]
-    pause: String,
+    /// When to pause (switch with p).
+    #[arg(long, value_enum, default_value_t = Pause::Interaction)]
+    pause: Pause,
     /// A keymap TOML merged over the defaults (config/keymap.toml).
     #[arg(long)]
     keymap: Option<PathBuf>,
@@ -47,8 +60,11 @@ pub struct CurateArgs {
 
 pub fn exec(a: &CurateArgs) -> Result<()> {
     let mut setup = Setup::new(&a.common)?;
-    let rule = PauseRule::parse(&a.pause)
-        .ok_or_else(|| Error::bad_input(format!("--pause {}: expected every, interaction or doubtful", a.pause)))?;
+    let rule = match a.pause {
+        Pause::Every => PauseRule::Every,
+        Pause::Interaction => PauseRule::Interaction,
+        Pause::Doubtful => PauseRule::Doubtful,
+    };
     let scenario = setup.catalog.resolve(&a.scenario)?;
     let seeds: Vec<u64> = match (a.seed, a.seeds) {
         (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),
@@ -58,7 +74,7 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         (None, None) => vec![1],
     };
     let keymap = Keymap::load(a.keymap.as_deref())?;
-    let args = PolicyArgs { pipeline: Some("off".into()), ..a.policy_args.clone() };
+    let args = PolicyArgs { pipeline: Some(Switch::Off), ..a.policy_args.clone() };
     setup.options(&args);
     let prompts = setup.prompts()?;
     let connection = setup.policies(std::slice::from_ref(&a.policy), &args)?;

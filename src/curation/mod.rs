@@ -96,14 +96,6 @@ impl PauseRule {
             PauseRule::Doubtful => "doubtful",
         }
     }
-    pub fn parse(s: &str) -> Option<PauseRule> {
-        match s {
-            "every" => Some(PauseRule::Every),
-            "interaction" => Some(PauseRule::Interaction),
-            "doubtful" => Some(PauseRule::Doubtful),
-            _ => None,
-        }
-    }
 }
 
 /// Filters over recorded steps (audit).
