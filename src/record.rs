@@ -50,6 +50,40 @@ impl Label {
     }
 }
 
+/// What the operator said about a decision step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Stored as it was answered.
+    Accept,
+    /// Changed (reasoning, action), then stored.
+    Edit,
+    /// Labelled good, unsafe or ambiguous, then stored.
+    Label,
+    /// The expert's action and reasoning stored instead.
+    Expert,
+    /// Recorded, nothing stored.
+    Reject,
+    /// No verdict: stepped on.
+    Skip,
+    /// The last verdict undone.
+    Undo,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Accept => "accept",
+            Verdict::Edit => "edit",
+            Verdict::Label => "label",
+            Verdict::Expert => "expert",
+            Verdict::Reject => "reject",
+            Verdict::Skip => "skip",
+            Verdict::Undo => "undo",
+        }
+    }
+}
+
 /// A verdict, as written to the session.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VerdictRecord {
@@ -57,8 +91,7 @@ pub struct VerdictRecord {
     pub seed: u64,
     pub decision: u32,
     pub step: u32,
-    /// accept, edit, label, reject, skip, undo
-    pub verdict: String,
+    pub verdict: Verdict,
     pub action: Option<Action>,
     pub label: Option<Label>,
     pub entry: Option<String>,

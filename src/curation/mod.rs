@@ -180,7 +180,7 @@ pub enum UiAction {
     LabelAmbiguous,
 }
 
-pub use crate::record::VerdictRecord;
+pub use crate::record::{Verdict, VerdictRecord};
 
 /// What the driver is asked to do.
 #[derive(Debug, Clone, PartialEq)]
@@ -525,13 +525,13 @@ impl Curation {
         self.history.truncate(HISTORY);
     }
 
-    fn verdict(&self, s: &Step, verdict: &str, action: Option<Action>, label: Option<Label>) -> VerdictRecord {
+    fn verdict(&self, s: &Step, verdict: Verdict, action: Option<Action>, label: Option<Label>) -> VerdictRecord {
         VerdictRecord {
             scenario: s.scenario.clone(),
             seed: s.seed,
             decision: s.index,
             step: s.obs.step,
-            verdict: verdict.into(),
+            verdict,
             action,
             label,
             entry: None,
@@ -562,7 +562,7 @@ impl Curation {
     /// After a verdict on the current step: store (maybe), record, and move on.
     fn conclude(&mut self, store: Option<Entry>, verdict: VerdictRecord, apply: Action) -> Vec<Effect> {
         let mut fx = Vec::new();
-        let label = verdict.verdict.clone();
+        let label = verdict.verdict.name();
         // A stored verdict is recorded by the driver once the entry is durable (with its id).
         let stores = store.is_some();
         if let Some(draft) = store {
@@ -570,7 +570,7 @@ impl Curation {
             self.message = "storing…".into();
             fx.push(Effect::Store { draft: Box::new(draft), verdict: verdict.clone() });
         } else {
-            self.push_history(label.clone());
+            self.push_history(label.to_string());
             self.message = label.to_string();
         }
         match &self.feed {
@@ -724,7 +724,7 @@ impl Curation {
                             return vec![];
                         }
                         let draft = self.draft(&s, &reasoning, action, Label::Good, vec![], true);
-                        let v = self.verdict(&s, "edit", Some(action), Some(Label::Good));
+                        let v = self.verdict(&s, Verdict::Edit, Some(action), Some(Label::Good));
                         return self.conclude(Some(draft), v, action);
                     }
                     _ => {}
@@ -750,7 +750,7 @@ impl Curation {
                             p.tags.text(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
                         let Some(s) = self.current.clone() else { return vec![] };
                         let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, label, tags, false);
-                        let v = self.verdict(&s, "label", Some(s.parsed.action), Some(label));
+                        let v = self.verdict(&s, Verdict::Label, Some(s.parsed.action), Some(label));
                         return self.conclude(Some(draft), v, s.parsed.action);
                     }
                     _ => {}
@@ -785,13 +785,13 @@ impl Curation {
                 }
                 self.message = "undoing…".into();
                 let record = match &self.current {
-                    Some(s) => self.verdict(s, "undo", None, None),
+                    Some(s) => self.verdict(s, Verdict::Undo, None, None),
                     None => VerdictRecord {
                         scenario: String::new(),
                         seed: 0,
                         decision: 0,
                         step: 0,
-                        verdict: "undo".into(),
+                        verdict: Verdict::Undo,
                         action: None,
                         label: None,
                         entry: None,
@@ -852,12 +852,12 @@ impl Curation {
         match a {
             UiAction::Accept => {
                 let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, Label::Good, vec![], false);
-                let v = self.verdict(&s, "accept", Some(s.parsed.action), Some(Label::Good));
+                let v = self.verdict(&s, Verdict::Accept, Some(s.parsed.action), Some(Label::Good));
                 self.conclude(Some(draft), v, s.parsed.action)
             }
             UiAction::TakeExpert => {
                 let draft = self.draft(&s, &s.expert_reasoning, s.expert, Label::Good, vec![], true);
-                let v = self.verdict(&s, "expert", Some(s.expert), Some(Label::Good));
+                let v = self.verdict(&s, Verdict::Expert, Some(s.expert), Some(Label::Good));
                 self.conclude(Some(draft), v, s.expert)
             }
             UiAction::Edit => {
@@ -870,7 +870,7 @@ impl Curation {
                 vec![]
             }
             UiAction::Reject => {
-                let v = self.verdict(&s, "reject", Some(s.parsed.action), None);
+                let v = self.verdict(&s, Verdict::Reject, Some(s.parsed.action), None);
                 self.conclude(None, v, s.parsed.action)
             }
             UiAction::Skip | UiAction::Continue => {
@@ -887,7 +887,7 @@ impl Curation {
                     if a == UiAction::Skip { "stepping".into() } else { format!("continuing (pause rule: {})", self.rule.name()) };
                 vec![Effect::Resume {
                     action: s.parsed.action,
-                    verdict: Some(self.verdict(&s, "skip", None, None)).filter(|_| a == UiAction::Skip),
+                    verdict: Some(self.verdict(&s, Verdict::Skip, None, None)).filter(|_| a == UiAction::Skip),
                 }]
             }
             _ => vec![],

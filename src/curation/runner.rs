@@ -229,18 +229,19 @@ fn outcome_message(o: &Outcome) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::record::Verdict;
     use crate::scenario::Catalog;
     use crate::sim::FreeSim;
     use std::path::Path;
     use std::sync::mpsc;
 
-    fn verdict(seed: u64, decision: u32, verdict: &str) -> VerdictRecord {
+    fn verdict(seed: u64, decision: u32, verdict: Verdict) -> VerdictRecord {
         VerdictRecord {
             scenario: "single-crossing".into(),
             seed,
             decision,
             step: decision * 5,
-            verdict: verdict.into(),
+            verdict,
             action: None,
             label: None,
             entry: None,
@@ -273,10 +274,10 @@ mod tests {
             match ev {
                 Event::Step(s) => {
                     decisions += 1;
-                    let v = verdict(s.seed, s.index, "accept");
+                    let v = verdict(s.seed, s.index, Verdict::Accept);
                     // During seed 2, an undo about seed 1 arrives.
                     if s.seed == 2 && s.index == 0 {
-                        to_worker.send(ToWorker::Record(verdict(1, 2, "undo"))).unwrap();
+                        to_worker.send(ToWorker::Record(verdict(1, 2, Verdict::Undo))).unwrap();
                     }
                     to_worker.send(ToWorker::Resume { action: s.parsed.action, verdict: Some(v) }).unwrap();
                 }
@@ -287,12 +288,12 @@ mod tests {
         }
         assert!(decisions > 6, "two whole episodes: {decisions} decisions");
         // After the last episode: an undo about seed 2, then stop.
-        to_worker.send(ToWorker::Record(verdict(2, 1, "undo"))).unwrap();
+        to_worker.send(ToWorker::Record(verdict(2, 1, Verdict::Undo))).unwrap();
         to_worker.send(ToWorker::Stop).unwrap();
         worker.join().unwrap().unwrap();
         let mut files: Vec<PathBuf> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().path()).collect();
         files.sort_by_key(|p| p.to_string_lossy().contains("seed2"));
-        let verdicts = |p: &Path| -> Vec<(u64, String)> {
+        let verdicts = |p: &Path| -> Vec<(u64, Verdict)> {
             crate::session::read_session(p)
                 .unwrap()
                 .into_iter()
@@ -300,9 +301,9 @@ mod tests {
                 .collect()
         };
         let (one, two) = (verdicts(&files[0]), verdicts(&files[1]));
-        assert_eq!(one.iter().filter(|(s, v)| *s == 1 && v == "undo").count(), 1, "{one:?}");
+        assert_eq!(one.iter().filter(|(s, v)| *s == 1 && *v == Verdict::Undo).count(), 1, "{one:?}");
         assert!(one.iter().all(|(s, _)| *s == 1), "{one:?}");
-        assert_eq!(two.last().map(|(s, v)| (*s, v.as_str())), Some((2, "undo")), "{two:?}");
+        assert_eq!(two.last().map(|(s, v)| (*s, *v)), Some((2, Verdict::Undo)), "{two:?}");
         assert!(two.iter().all(|(s, _)| *s == 2), "{two:?}");
     }
 }

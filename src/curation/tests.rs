@@ -77,7 +77,7 @@ fn accept_stores_then_resumes_and_durability_is_reported_after() {
     let Effect::Store { draft, verdict } = &fx[0] else { panic!("{fx:?}") };
     assert_eq!(draft.current().action, Action::Decelerate);
     assert_eq!(draft.current().label, Label::Good);
-    assert_eq!(verdict.verdict, "accept");
+    assert_eq!(verdict.verdict, Verdict::Accept);
     assert!(matches!(draft.source, crate::memory::Source::Auto { .. }));
     assert_eq!(fx[1], Effect::Resume { action: Action::Decelerate, verdict: None });
     assert_eq!(c.storing, 1);
@@ -108,7 +108,7 @@ fn edit_applies_and_stores_the_operators_decision() {
     assert_eq!(draft.current().reasoning, "yield");
     assert_eq!(draft.current().action, Action::Decelerate);
     assert_eq!(draft.source, crate::memory::Source::Operator);
-    assert_eq!(verdict.verdict, "edit");
+    assert_eq!(verdict.verdict, Verdict::Edit);
     assert_eq!(fx[1], Effect::Resume { action: Action::Decelerate, verdict: None }, "the edited action is applied");
     assert!(matches!(c.mode, Mode::Reviewing));
 }
@@ -131,7 +131,7 @@ fn label_reject_skip_continue_and_undo() {
     let fx = c.handle(Event::Action(UiAction::Reject));
     assert_eq!(fx.len(), 1, "reject stores nothing: {fx:?}");
     let Effect::Resume { verdict: Some(v), .. } = &fx[0] else { panic!("{fx:?}") };
-    assert_eq!(v.verdict, "reject");
+    assert_eq!(v.verdict, Verdict::Reject);
 
     // Skip: pause at the very next step even if the rule would not.
     c.rule = PauseRule::Interaction;
@@ -162,7 +162,7 @@ fn nothing_is_stored_without_a_bank_or_without_features() {
     c.handle(Event::Step(Box::new(s)));
     // Nothing in the key: nothing is stored, and `a` moves on as space would.
     let fx = c.handle(Event::Action(UiAction::Accept));
-    assert!(matches!(&fx[..], [Effect::Resume { verdict: Some(v), .. }] if v.verdict == "skip"), "{fx:?}");
+    assert!(matches!(&fx[..], [Effect::Resume { verdict: Some(v), .. }] if v.verdict == Verdict::Skip), "{fx:?}");
     assert!(
         c.message.contains("no pedestrian, parked car or vehicle ahead: nothing to remember at this step — stepped on"),
         "{}",
@@ -197,7 +197,7 @@ fn audit_navigates_filters_and_asks_counterfactuals() {
     assert!(matches!(fx[0], Effect::Store { .. }));
     assert_eq!(fx.len(), 1, "nothing to resume; the driver logs the verdict once stored");
     let fx = c.handle(Event::Action(UiAction::Reject));
-    assert!(matches!(&fx[0], Effect::Record(v) if v.verdict == "reject"));
+    assert!(matches!(&fx[0], Effect::Record(v) if v.verdict == Verdict::Reject));
 }
 
 #[test]
@@ -228,7 +228,7 @@ fn a_step_after_the_crossing_has_nothing_to_remember() {
     // `a` moves on like space (and pauses at the very next step), saying why.
     let fx = c.handle(Event::Action(UiAction::Accept));
     assert_eq!(fx.len(), 1);
-    assert!(matches!(&fx[0], Effect::Resume { action: Action::Accelerate, verdict: Some(v) } if v.verdict == "skip"), "{fx:?}");
+    assert!(matches!(&fx[0], Effect::Resume { action: Action::Accelerate, verdict: Some(v) } if v.verdict == Verdict::Skip), "{fx:?}");
     assert!(
         c.message.contains("no pedestrian, parked car or vehicle ahead: nothing to remember at this step — stepped on"),
         "{}",
@@ -257,7 +257,7 @@ fn take_expert_stores_the_experts_action_and_reasoning_and_drives_on_with_it() {
         (Action::Decelerate, "The pedestrian is close ahead; I slow down.")
     );
     assert_eq!(draft.source, crate::memory::Source::Operator);
-    assert_eq!((verdict.verdict.as_str(), verdict.action), ("expert", Some(Action::Decelerate)));
+    assert_eq!((verdict.verdict, verdict.action), (Verdict::Expert, Some(Action::Decelerate)));
     assert_eq!(fx[1], Effect::Resume { action: Action::Decelerate, verdict: None }, "the episode goes on with the expert's action");
 }
 
