@@ -65,7 +65,9 @@ mod needs_model {
         assert_eq!(llm["parse_rate"], 1.0, "constrained answers always parse: {llm}");
         assert_eq!(llm["fallback_rate"], 0.0);
         assert!(llm["wall"]["latency_p50_s"].as_f64().unwrap() > 0.0);
-        assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 100.0, "{llm}");
+        // The server counts the prompt: without memory, the system line, the two default
+        // examples and the scene (about 98 tokens with SmolLM2).
+        assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 60.0, "{llm}");
         assert!(llm["completion_tokens_mean"].as_f64().unwrap() > 1.0);
         let session = &sessions(&dir.path().join("res/sessions"))[0];
         let ds = decisions(session);
