@@ -10,19 +10,6 @@ use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-/// When the curation screen pauses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Pause {
-    /// At every decision step.
-    Every,
-    /// Where something in the memory key is present (a pedestrian, a sight-blocking or
-    /// lead vehicle).
-    Interaction,
-    /// Where the answer is doubtful (a fallback, an inconsistency, a disagreement with the
-    /// expert).
-    Doubtful,
-}
-
 #[derive(Args)]
 pub struct CurateArgs {
     #[arg(long, default_value = "single-crossing")]
@@ -47,8 +34,8 @@ pub struct CurateArgs {
     #[arg(long)]
     target: Option<usize>,
     /// When to pause (switch with p).
-    #[arg(long, value_enum, default_value_t = Pause::Interaction)]
-    pause: Pause,
+    #[arg(long, value_enum, default_value_t = PauseRule::Interaction)]
+    pause: PauseRule,
     /// A keymap TOML merged over the defaults (config/keymap.toml).
     #[arg(long)]
     keymap: Option<PathBuf>,
@@ -60,11 +47,7 @@ pub struct CurateArgs {
 
 pub fn exec(a: &CurateArgs) -> Result<()> {
     let mut setup = Setup::new(&a.common)?;
-    let rule = match a.pause {
-        Pause::Every => PauseRule::Every,
-        Pause::Interaction => PauseRule::Interaction,
-        Pause::Doubtful => PauseRule::Doubtful,
-    };
+    let rule = a.pause;
     let scenario = setup.catalog.resolve(&a.scenario)?;
     let seeds: Vec<u64> = match (a.seed, a.seeds) {
         (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),

@@ -79,8 +79,13 @@ pub struct Bank {
     /// Opened to read from a private copy of its files (the bank itself could not be
     /// opened for writing: a read-only mount, a full disk): writes are refused. Last, so
     /// that sled is closed before the copy goes.
-    snapshot: Option<tempfile::TempDir>,
-    read_only_why: String,
+    snapshot: Option<Snapshot>,
+}
+
+/// The private copy a read-only bank is read from, and why the bank itself did not open.
+struct Snapshot {
+    _copy: tempfile::TempDir,
+    why: String,
 }
 
 const UNCOUNTED: usize = usize::MAX;
@@ -162,9 +167,50 @@ fn sled_words(e: sled::Error) -> String {
     }
 }
 
+/// An error as a bank's storage error tells it: sled's in words (`sled_words`), the
+/// others as they display.
+trait InWords {
+    fn in_words(self) -> String;
+}
+
+impl InWords for sled::Error {
+    fn in_words(self) -> String {
+        sled_words(self)
+    }
+}
+
+impl InWords for std::io::Error {
+    fn in_words(self) -> String {
+        self.to_string()
+    }
+}
+
+impl InWords for serde_json::Error {
+    fn in_words(self) -> String {
+        self.to_string()
+    }
+}
+
+impl InWords for String {
+    fn in_words(self) -> String {
+        self
+    }
+}
+
+impl InWords for &str {
+    fn in_words(self) -> String {
+        self.to_string()
+    }
+}
+
+/// A storage error of the bank at `path`, in words.
+fn storage_at(path: &Path, e: impl InWords) -> BankError {
+    BankError::Storage { path: path.display().to_string(), message: e.in_words() }
+}
+
 impl Bank {
-    fn storage(&self, e: impl std::fmt::Display) -> BankError {
-        BankError::Storage { path: self.path.display().to_string(), message: e.to_string() }
+    fn storage(&self, e: impl InWords) -> BankError {
+        storage_at(&self.path, e)
     }
 
     fn open_db(path: &Path) -> Result<sled::Db, BankError> {
@@ -215,13 +261,13 @@ impl Bank {
             return Err(BankError::Exists { path: path.display().to_string() });
         }
         let db = Self::open_db(path)?;
-        let meta = db.open_tree("meta").map_err(|e| BankError::Storage { path: path.display().to_string(), message: sled_words(e) })?;
+        let meta = db.open_tree("meta").map_err(|e| storage_at(path, e))?;
         let put = |k: &str, v: Vec<u8>| meta.insert(k, v).map(|_| ());
         put("schema_version", BANK_SCHEMA_VERSION.to_be_bytes().to_vec())
             .and_then(|_| put("bank_id", bank_id.as_bytes().to_vec()))
             .and_then(|_| put("provenance", serde_json::to_vec(provenance).unwrap_or_default()))
             .and_then(|_| put(LIVE_KEY, 0u64.to_be_bytes().to_vec()))
-            .map_err(|e| BankError::Storage { path: path.display().to_string(), message: sled_words(e) })?;
+            .map_err(|e| storage_at(path, e))?;
         drop(meta);
         // Keep this handle: a dropped sled Db releases its lock only once its background
         // flusher has stopped, so reopening at once can find the bank "in use".
@@ -242,45 +288,32 @@ impl Bank {
     /// open for writing (sled writes even to read: a read-only mount, a full disk) is read
     /// from a private copy of its files in a temporary folder, and refuses writes.
     pub fn open_read(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
-        let err = match Bank::open(path, cfg) {
+        let (shown, why) = match Bank::open(path, cfg) {
             Ok(b) => return Ok(b),
-            Err(e @ BankError::Storage { .. }) => e,
+            Err(BankError::Storage { path, message }) => (path, message),
             Err(e) => return Err(e),
-        };
-        let why = match &err {
-            BankError::Storage { message, .. } => message.clone(),
-            _ => String::new(),
         };
         let copy = std::iter::once(std::env::temp_dir()).chain(Some(PathBuf::from("/dev/shm")).filter(|p| p.is_dir())).find_map(|dir| {
             let t = tempfile::Builder::new().prefix("crosswalk-bank-").tempdir_in(dir).ok()?;
             copy_tree(path, t.path()).ok().map(|_| t)
         });
-        let Some(copy) = copy else { return Err(err) };
-        let mut bank = match Bank::open(copy.path(), cfg) {
-            Ok(b) => b,
-            Err(_) => return Err(err),
-        };
+        let opened = copy.and_then(|c| Bank::open(c.path(), cfg).ok().map(|b| (b, c)));
+        let Some((mut bank, copy)) = opened else { return Err(BankError::Storage { path: shown, message: why }) };
         bank.path = path.to_path_buf();
-        bank.snapshot = Some(copy);
-        bank.read_only_why = why;
+        bank.snapshot = Some(Snapshot { _copy: copy, why });
         Ok(bank)
     }
 
-    /// Whether this bank was opened from a copy, to read only.
-    pub fn is_read_only(&self) -> bool {
-        self.snapshot.is_some()
-    }
-
     fn writable(&self) -> Result<(), BankError> {
-        match self.snapshot {
-            Some(_) => Err(BankError::ReadOnly { path: self.path.display().to_string(), why: self.read_only_why.clone() }),
+        match &self.snapshot {
+            Some(s) => Err(BankError::ReadOnly { path: self.path.display().to_string(), why: s.why.clone() }),
             None => Ok(()),
         }
     }
 
     fn from_db(db: sled::Db, path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
         let p = path.display().to_string();
-        let st = |e: sled::Error| BankError::Storage { path: p.clone(), message: sled_words(e) };
+        let st = |e: sled::Error| storage_at(path, e);
         let meta = db.open_tree("meta").map_err(st)?;
         let version = match meta.get("schema_version").map_err(st)? {
             Some(v) if v.len() == 4 => u32::from_be_bytes(v.as_ref().try_into().expect("4 bytes")),
@@ -313,7 +346,6 @@ impl Bank {
             count: 0,
             live: live.into(),
             snapshot: None,
-            read_only_why: String::new(),
         };
         if version < BANK_SCHEMA_VERSION {
             bank.migrate(version)?;
@@ -327,13 +359,13 @@ impl Bank {
     fn migrate(&mut self, from: u32) -> Result<(), BankError> {
         let mut batch = sled::Batch::default();
         for kv in self.entries.iter() {
-            let (k, v) = kv.map_err(|e| self.storage(sled_words(e)))?;
+            let (k, v) = kv.map_err(|e| self.storage(e))?;
             let entry = Entry::from_json(&v).map_err(|e| self.storage(format!("entry {}: {e}", String::from_utf8_lossy(&k))))?;
             batch.insert(k, encode_vector(&entry.features, retrievable(&entry, &self.cfg)));
         }
-        self.vectors.apply_batch(batch).map_err(|e| self.storage(sled_words(e)))?;
-        self.meta.insert("schema_version", &BANK_SCHEMA_VERSION.to_be_bytes()).map_err(|e| self.storage(sled_words(e)))?;
-        self.meta.insert("migrated_from", &from.to_be_bytes()).map_err(|e| self.storage(sled_words(e)))?;
+        self.vectors.apply_batch(batch).map_err(|e| self.storage(e))?;
+        self.meta.insert("schema_version", &BANK_SCHEMA_VERSION.to_be_bytes()).map_err(|e| self.storage(e))?;
+        self.meta.insert("migrated_from", &from.to_be_bytes()).map_err(|e| self.storage(e))?;
         self.sync()
     }
 
@@ -341,7 +373,7 @@ impl Bank {
         let mut index = Index::new(&self.cfg);
         let mut count = 0;
         for kv in self.vectors.iter() {
-            let (k, v) = kv.map_err(|e| self.storage(sled_words(e)))?;
+            let (k, v) = kv.map_err(|e| self.storage(e))?;
             let (features, ok) = decode_vector(&v).ok_or_else(|| self.storage("corrupt vector record"))?;
             count += 1;
             if ok {
@@ -355,7 +387,7 @@ impl Bank {
 
     /// Make everything written so far durable.
     fn sync(&self) -> Result<(), BankError> {
-        self.db.flush().map_err(|e| self.storage(sled_words(e)))?;
+        self.db.flush().map_err(|e| self.storage(e))?;
         if let Some(f) = &self.data_file {
             f.sync_all().map_err(|e| self.storage(e))?;
         }
@@ -394,7 +426,7 @@ impl Bank {
     }
 
     pub fn get(&self, id: &str) -> Result<Entry, BankError> {
-        let v = self.entries.get(id).map_err(|e| self.storage(sled_words(e)))?.ok_or_else(|| BankError::NoEntry { id: id.into() })?;
+        let v = self.entries.get(id).map_err(|e| self.storage(e))?.ok_or_else(|| BankError::NoEntry { id: id.into() })?;
         Entry::from_json(&v).map_err(|e| self.storage(format!("entry {id}: {e}")))
     }
 
@@ -408,7 +440,7 @@ impl Bank {
             .iter()
             .values()
             .map(|v| {
-                let v = v.map_err(|e| self.storage(sled_words(e)))?;
+                let v = v.map_err(|e| self.storage(e))?;
                 Entry::from_json(&v).map_err(|e| self.storage(e))
             })
             .collect()
@@ -416,7 +448,7 @@ impl Bank {
 
     /// A fresh id with this prefix.
     pub fn next_id(&self, prefix: &str) -> Result<String, BankError> {
-        let n = self.db.generate_id().map_err(|e| self.storage(sled_words(e)))?;
+        let n = self.db.generate_id().map_err(|e| self.storage(e))?;
         let mut id = format!("{prefix}-{n:06}");
         let mut bump = n;
         while self.contains(&id) {
@@ -451,7 +483,7 @@ impl Bank {
         // removal or an undo.
         let (mut new, mut live_delta) = (0, 0isize);
         for e in list {
-            let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(sled_words(x)))? {
+            let was_live = match self.entries.get(e.id.as_bytes()).map_err(|x| self.storage(x))? {
                 Some(v) => Entry::from_json(&v).map(|old| !old.is_deleted()).unwrap_or(true),
                 None => {
                     new += 1;
@@ -461,7 +493,7 @@ impl Bank {
             live_delta += (!e.is_deleted()) as isize - was_live as isize;
         }
         let push_key = match &journal {
-            Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(sled_words(e)))?.to_be_bytes()),
+            Journal::Push(_) => Some(self.db.generate_id().map_err(|e| self.storage(e))?.to_be_bytes()),
             _ => None,
         };
         let known = self.live.load(std::sync::atomic::Ordering::Relaxed);
@@ -489,7 +521,7 @@ impl Bank {
             });
         r.map_err(|e| {
             self.storage(match e {
-                sled::transaction::TransactionError::Storage(e) => sled_words(e),
+                sled::transaction::TransactionError::Storage(e) => e.in_words(),
                 sled::transaction::TransactionError::Abort(()) => "the write was aborted".to_string(),
             })
         })?;

@@ -82,6 +82,11 @@ impl Key {
     }
 }
 
+/// The action a keymap file names ("accept", "take_expert", …).
+fn action_named(name: &str) -> Option<UiAction> {
+    serde_json::from_value(serde_json::Value::String(name.into())).ok()
+}
+
 fn mode_of(name: &str) -> Option<KeyMode> {
     match name {
         "reviewing" => Some(KeyMode::Reviewing),
@@ -102,8 +107,7 @@ impl Keymap {
             for (k, v) in keys {
                 let key = parse_key(k).ok_or_else(|| err(format!("[{mode_name}] `{k}` is not a key")))?;
                 let name = v.as_str().ok_or_else(|| err(format!("[{mode_name}] {k}: the action must be a string")))?;
-                let action: UiAction = serde_json::from_value(serde_json::Value::String(name.into()))
-                    .map_err(|_| err(format!("[{mode_name}] {k}: unknown action `{name}`")))?;
+                let action = action_named(name).ok_or_else(|| err(format!("[{mode_name}] {k}: unknown action `{name}`")))?;
                 self.map.insert((mode, key), action);
             }
         }
@@ -137,9 +141,7 @@ impl Keymap {
         v.sort();
         v
     }
-}
 
-impl Keymap {
     /// `text` with each `{action}` (an action's name as the keymap file spells it) replaced
     /// by the key bound to it in `mode` (the first in sort order; "unbound" when none), so a
     /// hint names the key the operator's keymap gives. Other braces are left as they are.
@@ -149,11 +151,7 @@ impl Keymap {
         while let Some(i) = rest.find('{') {
             out.push_str(&rest[..i]);
             let after = &rest[i + 1..];
-            let action = after.find('}').and_then(|j| {
-                let name = &after[..j];
-                let a: Option<UiAction> = serde_json::from_value(serde_json::Value::String(name.into())).ok();
-                a.map(|a| (a, j))
-            });
+            let action = after.find('}').and_then(|j| action_named(&after[..j]).map(|a| (a, j)));
             match action {
                 Some((a, j)) => {
                     out.push_str(self.keys_for(mode, a).first().map_or("unbound", String::as_str));
