@@ -2,16 +2,19 @@
 //! the non-LLM work of one decision (observe + features + prompt + parse + plan).
 
 use crate::config::Config;
-use crate::decide::DecisionStep;
-use crate::episode::Episode;
+use crate::decide::{Answered, DecisionStep};
+use crate::episode::{drive_episode, Crossings, Drive, Episode, EpisodeError, Flow, Hook, RunContext};
 use crate::observe::{observe, ObserveInput};
 use crate::parser::parse;
 use crate::policy::Expert;
 use crate::process::unpin_current_thread;
 use crate::prompt::PromptSet;
 use crate::scenario::Scenario;
+use crate::session::{NullRecorder, Recorder};
 use crate::sim::{FreeSim, SimError, Simulator, SumoSim};
 use crate::world::{Ego, Pedestrian, Vehicle};
+use std::cell::Cell;
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::time::Instant;
 
@@ -32,37 +35,81 @@ impl StepFigure {
 /// Steps/s of whole episodes (ego, the scenario's pedestrians, state read every step) on
 /// real SUMO, one TraCI round trip per step, driven by the expert. Only the steps are
 /// timed: not `load`, not the decisions (those are `decision_work`).
-pub fn sumo_steps(config: &Config, net_dir: &Path, scenario: &Scenario, steps: u64, pin: bool) -> Result<StepFigure, SimError> {
+pub fn sumo_steps(
+    config: &Config,
+    net_dir: &Path,
+    prompts: &PromptSet,
+    scenario: &Scenario,
+    steps: u64,
+    pin: bool,
+) -> Result<StepFigure, SimError> {
     let mut cfg = config.clone();
     cfg.sumo.pin_same_core = pin;
     if !pin {
         unpin_current_thread();
     }
     let mut sim = SumoSim::launch(&cfg, net_dir, false)?;
-    let road = sim.road().clone();
-    let (mut done, mut secs, mut episodes) = (0u64, 0.0, 0u64);
-    let mut seed = 1;
-    let expert = Expert::default();
-    while done < steps {
-        let mut ep = Episode::new(&cfg, scenario, seed, &road);
-        ep.start(&mut sim)?;
+    let ctx = RunContext { config: &cfg, prompts, scenario, memory: None };
+    let (done, secs) = (Cell::new(0u64), Cell::new(0.0));
+    let mut episodes = 0;
+    while done.get() < steps {
+        let mut timed = Timed { inner: &mut sim, steps: &done, seconds: &secs };
+        let mut hook = StopAfter { steps: &done, limit: steps };
+        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut hook) };
+        drive_episode(&ctx, episodes + 1, &mut timed, &mut Expert::default(), &mut NullRecorder, how).map_err(sim_error)?;
         episodes += 1;
-        while done < steps {
-            if ep.decision_due() {
-                let (action, _) = expert.choose(&ep.observe(), &road);
-                ep.planner.apply(action, ep.horizon());
-            }
-            done += 1;
-            let t = Instant::now();
-            let end = ep.advance(&mut sim)?;
-            secs += t.elapsed().as_secs_f64();
-            if end.is_some() {
-                break;
-            }
-        }
-        seed += 1;
     }
-    Ok(StepFigure { steps: done, seconds: secs, episodes, placement: sim.placement.to_string() })
+    Ok(StepFigure { steps: done.get(), seconds: secs.get(), episodes, placement: sim.placement.to_string() })
+}
+
+/// A simulator whose steps are counted and timed.
+struct Timed<'s> {
+    inner: &'s mut dyn Simulator,
+    steps: &'s Cell<u64>,
+    seconds: &'s Cell<f64>,
+}
+
+impl Simulator for Timed<'_> {
+    fn road(&self) -> &crate::world::Road {
+        self.inner.road()
+    }
+    fn describe(&self) -> String {
+        self.inner.describe()
+    }
+    fn start_episode(&mut self, start: &crate::sim::EpisodeStart) -> Result<(), SimError> {
+        self.inner.start_episode(start)
+    }
+    fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<crate::sim::StepReport, SimError> {
+        let t = Instant::now();
+        let report = self.inner.step(ego, pedestrians);
+        self.seconds.set(self.seconds.get() + t.elapsed().as_secs_f64());
+        self.steps.set(self.steps.get() + 1);
+        report
+    }
+}
+
+/// Ends the episode once `steps` has reached `limit`.
+struct StopAfter<'s> {
+    steps: &'s Cell<u64>,
+    limit: u64,
+}
+
+impl Hook for StopAfter<'_> {
+    fn stepped(&mut self, _ep: &Episode) -> ControlFlow<()> {
+        if self.steps.get() >= self.limit {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// The simulator's failure of an episode driven by the expert (which cannot fail itself).
+fn sim_error(e: EpisodeError) -> SimError {
+    match e {
+        EpisodeError::Sim(e) => e,
+        other => SimError::Command { context: "benchmark episode".into(), message: other.to_string() },
+    }
 }
 
 /// The raw inputs of one decision step.
@@ -87,33 +134,29 @@ pub struct DecisionFigure {
 pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, rounds: u32) -> DecisionFigure {
     let mut sim = FreeSim::new(config.episode.step_length);
     let road = sim.road().clone();
-    let mut samples = Vec::new();
-    let expert = Expert::default();
-    for seed in 1..=5 {
-        let mut ep = Episode::new(config, scenario, seed, &road);
-        let _ = ep.start(&mut sim);
-        loop {
-            if ep.decision_due() {
-                let obs = ep.observe();
-                let (action, reasoning) = expert.choose(&obs, &road);
-                let raw = crate::policy::answer(&reasoning, action);
-                samples.push(Sample {
-                    step: ep.step,
-                    time: ep.time,
-                    ego: ep.planner.ego,
-                    lane: ep.ego_lane,
-                    peds: ep.pedestrians(),
-                    vehicles: ep.vehicles.clone(),
-                    raw: raw.clone(),
-                });
-                ep.apply(&parse(&raw), None);
-            }
-            match ep.advance(&mut sim) {
-                Ok(None) => {}
-                _ => break,
-            }
+    /// Keeps the raw inputs of every decision.
+    struct Keep(Vec<Sample>);
+    impl Hook for Keep {
+        fn decided(&mut self, ep: &Episode, d: &Answered, _: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
+            self.0.push(Sample {
+                step: ep.step,
+                time: ep.time,
+                ego: ep.planner.ego,
+                lane: ep.ego_lane,
+                peds: ep.pedestrians(),
+                vehicles: ep.vehicles.clone(),
+                raw: d.proposal.raw.clone(),
+            });
+            Ok(Flow::policy(d))
         }
     }
+    let mut keep = Keep(Vec::new());
+    let ctx = RunContext { config, prompts, scenario, memory: None };
+    for seed in 1..=5 {
+        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut keep) };
+        let _ = drive_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut NullRecorder, how);
+    }
+    let samples = keep.0;
     let ep = Episode::new(config, scenario, 1, &road);
     let decide = DecisionStep::new(config, prompts, None, &road);
     let horizon = decide.horizon();
@@ -183,33 +226,31 @@ pub fn llm_figures(
     progress: &mut dyn FnMut(&str),
 ) -> crate::error::Result<LlmFigures> {
     use crate::batch::{run_batch, BatchSpec};
-    use crate::episode::{run_episode, RunContext};
+    use crate::episode::run_episode;
     use crate::policy::LlmPolicy;
-    use crate::session::NullRecorder;
 
     // Real prompts from expert episodes (seed 1, 2, ...), in decision order.
-    let mut reqs = Vec::new();
-    for seed in 1.. {
-        let mut sim = FreeSim::new(config.episode.step_length);
-        let road = sim.road().clone();
-        let mut ep = Episode::new(config, scenario, seed, &road);
-        let _ = ep.start(&mut sim);
-        let mut expert = Expert::default();
-        let decide = DecisionStep::new(config, prompts, memory, &road);
-        while reqs.len() < calls {
-            if ep.decision_due() {
-                let d = decide.ask(&mut expert, ep.decisions, ep.observe(), vec![])?.wait();
-                ep.apply(&d.parsed, None);
-                reqs.push(d.prompt);
+    /// Keeps the prompts until it has `calls` of them.
+    struct Prompts(Vec<crate::prompt::Prompt>, usize);
+    impl Hook for Prompts {
+        fn decided(&mut self, _: &Episode, d: &Answered, _: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
+            if self.0.len() >= self.1 {
+                return Ok(Flow::Stop);
             }
-            if !matches!(ep.advance(&mut sim), Ok(None)) {
-                break;
-            }
+            self.0.push(d.prompt.clone());
+            Ok(Flow::policy(d))
         }
-        if reqs.len() >= calls || seed > 100 {
+    }
+    let mut kept = Prompts(Vec::new(), calls);
+    let ctx = RunContext { config, prompts, scenario, memory };
+    for seed in 1..=100 {
+        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut kept) };
+        drive_episode(&ctx, seed, &mut FreeSim::new(config.episode.step_length), &mut Expert::default(), &mut NullRecorder, how)?;
+        if kept.0.len() >= calls {
             break;
         }
     }
+    let reqs = kept.0;
     let mut lat = Vec::new();
     let (mut new_tokens, mut reused_tokens, mut completion_tokens) = (0.0, 0.0, 0.0);
     for (i, r) in reqs.iter().enumerate() {

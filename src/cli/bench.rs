@@ -155,7 +155,7 @@ fn sim(a: &BenchArgs) -> Result<()> {
         d.micros_per_decision, d.decisions
     );
     for pin in [false, true] {
-        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &three, steps, pin)?;
+        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, steps, pin)?;
         println!(
             "sumo: {:.0} steps/s (ego + 3 pedestrians, one round trip per step, state read every step; {} steps over {} episodes; {})",
             f.per_second(),

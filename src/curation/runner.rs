@@ -5,47 +5,36 @@
 use super::{Event, Step, VerdictRecord};
 use crate::action::Action;
 use crate::config::Config;
-use crate::decide::{DecisionError, DecisionStep};
-use crate::episode::{header, Episode, RunContext};
+use crate::decide::Answered;
+use crate::episode::{drive_episode, Crossings, Drive, Episode, EpisodeError, Flow, Hook, RunContext};
 use crate::error::{Classify, Kind};
 use crate::memory::{Bank, Retriever};
 use crate::metrics::Outcome;
-use crate::policy::{Expert, Policy, PolicyError};
-use crate::prompt::{PromptError, PromptSet};
+use crate::policy::{Expert, Policy};
+use crate::prompt::PromptSet;
 use crate::record::unix_ms;
 use crate::scenario::Scenario;
-use crate::session::{Record, Recorder, SessionWriter, Summary, SummaryWall};
-use crate::sim::{SimError, Simulator};
+use crate::session::{Record, Recorder, SessionWriter};
+use crate::sim::Simulator;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
 
 /// Why the curation worker stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RunnerError {
     #[error("cannot write {path}: {source}")]
     Write { path: PathBuf, source: std::io::Error },
-    #[error(transparent)]
-    Decision(#[from] DecisionError),
-    #[error(transparent)]
-    Policy(#[from] PolicyError),
-    #[error(transparent)]
-    Prompt(#[from] PromptError),
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error("seed {seed}: {message}")]
-    Episode { seed: u64, message: String },
+    #[error("seed {seed}: {source}")]
+    Episode { seed: u64, source: EpisodeError },
 }
 
 impl Classify for RunnerError {
     fn kind(&self) -> Kind {
         match self {
-            RunnerError::Decision(e) => e.kind(),
-            RunnerError::Policy(e) => e.kind(),
-            RunnerError::Prompt(e) => e.kind(),
-            RunnerError::Sim(e) => e.kind(),
-            RunnerError::Write { .. } | RunnerError::Episode { .. } => Kind::Failure,
+            RunnerError::Episode { source, .. } => source.kind(),
+            RunnerError::Write { .. } => Kind::Failure,
         }
     }
 }
@@ -70,8 +59,110 @@ pub struct RunnerSpec {
 
 const TRAIL: usize = 40;
 
+/// A session of an episode that has ended: a verdict may still come for one of its steps
+/// (an undo after the episode ended), so it stays open.
+struct Finished {
+    seed: u64,
+    writer: SessionWriter,
+    path: PathBuf,
+}
+
+/// The curation side of a driven episode: each decision goes to the screen, and the action
+/// the screen sends back is applied, with its verdict recorded after the decision.
+struct Curating<'w> {
+    spec: &'w RunnerSpec,
+    seed: u64,
+    lanes: (i32, i32),
+    expert: Expert,
+    policy: crate::policy::PolicyInfo,
+    rx: &'w Receiver<ToWorker>,
+    to_ui: &'w dyn Fn(Event),
+    finished: &'w mut Vec<Finished>,
+    ego_trail: Vec<(f64, f64)>,
+    ped_trails: Vec<Vec<(f64, f64)>>,
+    /// The operator stopped the session.
+    stopped: bool,
+    /// A verdict for another session could not be written.
+    failed: Option<RunnerError>,
+}
+
+impl Curating<'_> {
+    fn step(&self, ep: &Episode, d: &Answered) -> Result<Step, EpisodeError> {
+        let (expert, expert_reasoning) = self.expert.choose(&d.obs, &ep.road);
+        Ok(Step {
+            scenario: self.spec.scenario.name.clone(),
+            seed: self.seed,
+            index: d.index,
+            obs: d.obs.clone(),
+            prompt: d.prompt.clone(),
+            scene: self.spec.prompts.scene(&d.obs, self.lanes)?.trim().to_string(),
+            neighbours: d.retrieved.clone(),
+            raw: d.proposal.raw.clone(),
+            parsed: d.parsed.clone(),
+            failure: d.proposal.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
+            latency_ms: d.latency_ms(),
+            policy: self.policy.name.clone(),
+            model: self.policy.model.clone(),
+            expert,
+            expert_reasoning,
+            ego_trail: self.ego_trail.clone(),
+            ped_trails: self.ped_trails.clone(),
+            unseen: d.unseen.clone(),
+            outcome: None,
+        })
+    }
+}
+
+impl Hook for Curating<'_> {
+    fn asking(&mut self, _ep: &Episode) {
+        (self.to_ui)(Event::Thinking);
+    }
+
+    fn decided(&mut self, ep: &Episode, d: &Answered, recorder: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
+        (self.to_ui)(Event::Step(Box::new(self.step(ep, d)?)));
+        loop {
+            match self.rx.recv() {
+                Ok(ToWorker::Resume { action, verdict }) => {
+                    let then = verdict.map(|v| Record::Verdict(Box::new(v))).into_iter().collect();
+                    return Ok(Flow::Apply { action, then });
+                }
+                Ok(ToWorker::Record(v)) if v.seed == self.seed || !self.finished.iter().any(|f| f.seed == v.seed) => {
+                    recorder.record(&Record::Verdict(Box::new(v)))?
+                }
+                Ok(ToWorker::Record(v)) => {
+                    if let Err(e) = route(v, self.finished) {
+                        self.failed = Some(e);
+                        return Ok(Flow::Stop);
+                    }
+                }
+                Ok(ToWorker::Stop) | Err(_) => {
+                    self.stopped = true;
+                    return Ok(Flow::Stop);
+                }
+            }
+        }
+    }
+
+    fn stepped(&mut self, ep: &Episode) -> ControlFlow<()> {
+        self.ego_trail.push((ep.planner.ego.x, ep.planner.ego.y));
+        if self.ego_trail.len() > TRAIL {
+            self.ego_trail.remove(0);
+        }
+        self.ped_trails.resize(ep.actors.len(), Vec::new());
+        for (t, a) in self.ped_trails.iter_mut().zip(&ep.actors) {
+            t.push((a.state.x, a.state.y));
+            if t.len() > TRAIL {
+                t.remove(0);
+            }
+        }
+        ControlFlow::Continue(())
+    }
+}
+
 /// Run the episodes; `to_ui` carries steps and news to the screen. Returns when all
-/// episodes are done, on Stop, or on an error (also sent as a message).
+/// episodes are done, on Stop, or on an error (also sent as a message). The pedestrians'
+/// crossings start live ([`Crossings::Live`]): the operator's actions cannot be asked
+/// beforehand; decisions are not pipelined, since each waits for the operator.
 pub fn run(
     spec: RunnerSpec,
     sim: &mut dyn Simulator,
@@ -80,149 +171,72 @@ pub fn run(
     rx: Receiver<ToWorker>,
     to_ui: &dyn Fn(Event),
 ) -> Result<(), RunnerError> {
-    let road = sim.road().clone();
-    let lanes = road.road_lane_range();
-    let expert = Expert::default();
-    let decide = DecisionStep::new(&spec.config, &spec.prompts, memory.as_deref().map(|m| m as &dyn Retriever), &road);
-    // Sessions of finished episodes stay open: a verdict may still come for one of their
-    // steps (an undo after the episode ended).
-    let mut finished: Vec<(u64, SessionWriter, PathBuf)> = Vec::new();
+    let lanes = sim.road().road_lane_range();
+    let ctx = RunContext {
+        config: &spec.config,
+        prompts: &spec.prompts,
+        scenario: &spec.scenario,
+        memory: memory.as_deref().map(|m| m as &dyn Retriever),
+    };
+    let mut finished: Vec<Finished> = Vec::new();
     for &seed in &spec.seeds {
-        let ctx = RunContext { config: &spec.config, prompts: &spec.prompts, scenario: &spec.scenario, memory: None };
-        let mut ep = Episode::new(&spec.config, &spec.scenario, seed, &road);
         let path = spec.sessions_dir.join(format!("curate__{}__seed{seed}__{}.jsonl", spec.scenario.name, unix_ms()));
         let mut writer = SessionWriter::create(&path).map_err(write_error(&path))?;
-        let rec = |w: &mut SessionWriter, r: Record| w.record(&r).map_err(write_error(&path));
-        policy.begin_episode(&spec.scenario.name, seed)?;
-        rec(&mut writer, Record::Header(Box::new(header(&ctx, &ep, policy, false, sim))))?;
-        ep.start(sim)?;
-        let started = Instant::now();
-        let mut ego_trail: Vec<(f64, f64)> = Vec::new();
-        let mut ped_trails: Vec<Vec<(f64, f64)>> = vec![Vec::new(); ep.actors.len()];
-        let outcome = loop {
-            if ep.decision_due() {
-                to_ui(Event::Thinking);
-                let index = ep.decisions;
-                let d = decide.ask(policy, index, ep.observe(), ep.unseen())?.wait();
-                let info = policy.info();
-                let (expert_action, expert_reasoning) = expert.choose(&d.obs, &road);
-                let step = Step {
-                    scenario: spec.scenario.name.clone(),
-                    seed,
-                    index,
-                    obs: d.obs.clone(),
-                    prompt: d.prompt.clone(),
-                    scene: spec.prompts.scene(&d.obs, lanes)?.trim().to_string(),
-                    neighbours: d.retrieved.clone(),
-                    raw: d.proposal.raw.clone(),
-                    parsed: d.parsed.clone(),
-                    failure: d.proposal.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
-                    latency_ms: d.latency_ms(),
-                    policy: info.name,
-                    model: info.model,
-                    expert: expert_action,
-                    expert_reasoning,
-                    ego_trail: ego_trail.clone(),
-                    ped_trails: ped_trails.clone(),
-                    unseen: d.unseen.clone(),
-                    outcome: None,
-                };
-                to_ui(Event::Step(Box::new(step)));
-                let applied = loop {
-                    match rx.recv() {
-                        Ok(ToWorker::Resume { action, verdict }) => {
-                            rec(&mut writer, Record::Decision(Box::new(d.record(ep.step, ep.planner.targets))))?;
-                            if let Some(v) = verdict {
-                                rec(&mut writer, Record::Verdict(Box::new(v)))?;
-                            }
-                            break action;
-                        }
-                        Ok(ToWorker::Record(v)) => route(v, Some((seed, &mut writer, &path)), &mut finished)?,
-                        Ok(ToWorker::Stop) | Err(_) => {
-                            let summary = Summary {
-                                outcome: Outcome::Truncated,
-                                metrics: ep.metrics(&Outcome::Truncated),
-                                wall: SummaryWall { elapsed_ms: 0.0, policy: Default::default() },
-                            };
-                            let _ = rec(&mut writer, Record::Summary(Box::new(summary)));
-                            return Ok(());
-                        }
-                    }
-                };
-                let mut p = d.parsed;
-                p.action = applied;
-                ep.apply(&p, d.fallback_cause.as_deref());
-            }
-            match ep.advance(sim) {
-                Ok(Some(o)) => break o,
-                Ok(None) => {}
-                Err(e) => break Outcome::Error { message: e.to_string() },
-            }
-            ego_trail.push((ep.planner.ego.x, ep.planner.ego.y));
-            if ego_trail.len() > TRAIL {
-                ego_trail.remove(0);
-            }
-            for (t, a) in ped_trails.iter_mut().zip(&ep.actors) {
-                t.push((a.state.x, a.state.y));
-                if t.len() > TRAIL {
-                    t.remove(0);
-                }
-            }
+        let mut hook = Curating {
+            spec: &spec,
+            seed,
+            lanes,
+            expert: Expert::default(),
+            policy: policy.info(),
+            rx: &rx,
+            to_ui,
+            finished: &mut finished,
+            ego_trail: Vec::new(),
+            ped_trails: Vec::new(),
+            stopped: false,
+            failed: None,
         };
-        let metrics = ep.metrics(&outcome);
-        let near_miss = metrics.near_miss;
-        let summary = Summary {
-            outcome: outcome.clone(),
-            metrics,
-            wall: SummaryWall { elapsed_ms: started.elapsed().as_secs_f64() * 1e3, policy: Default::default() },
-        };
-        rec(&mut writer, Record::Summary(Box::new(summary)))?;
-        finished.push((seed, writer, path.clone()));
-        let failed = matches!(outcome, Outcome::Error { .. });
-        to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: outcome.clone(), near_miss });
-        if failed {
-            return Err(RunnerError::Episode { seed, message: outcome_message(&outcome) });
+        let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut hook) };
+        let result = drive_episode(&ctx, seed, sim, policy, &mut writer, how);
+        let (stopped, failed) = (hook.stopped, hook.failed.take());
+        finished.push(Finished { seed, writer, path: path.clone() });
+        if let Some(e) = failed {
+            return Err(e);
         }
+        let r = match result {
+            Ok(r) => r,
+            Err(EpisodeError::Record(source)) => return Err(RunnerError::Write { path, source }),
+            Err(source) => {
+                let outcome = Outcome::Error { message: source.to_string() };
+                to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome, near_miss: false });
+                return Err(RunnerError::Episode { seed, source });
+            }
+        };
+        if stopped {
+            return Ok(());
+        }
+        to_ui(Event::EpisodeDone { scenario: spec.scenario.name.clone(), seed, outcome: r.outcome, near_miss: r.metrics.near_miss });
     }
     to_ui(Event::AllDone);
     // Keep recording verdicts (an undo after the last episode) until told to stop.
     loop {
         match rx.recv() {
-            Ok(ToWorker::Record(v)) => route(v, None, &mut finished)?,
-            Ok(ToWorker::Resume { verdict: Some(v), .. }) => route(v, None, &mut finished)?,
+            Ok(ToWorker::Record(v)) => route(v, &mut finished)?,
+            Ok(ToWorker::Resume { verdict: Some(v), .. }) => route(v, &mut finished)?,
             Ok(ToWorker::Resume { verdict: None, .. }) => {}
             Ok(ToWorker::Stop) | Err(_) => return Ok(()),
         }
     }
 }
 
-/// Write a verdict into the session of the episode it is about: the running one, or the
-/// latest finished one with its seed; failing both, the running one.
-fn route(
-    v: VerdictRecord,
-    current: Option<(u64, &mut SessionWriter, &PathBuf)>,
-    finished: &mut [(u64, SessionWriter, PathBuf)],
-) -> Result<(), RunnerError> {
-    let (writer, path) = match current {
-        Some((seed, w, p)) if seed == v.seed => (w, p),
-        current => match finished.iter_mut().rev().find(|(s, _, _)| *s == v.seed) {
-            Some((_, w, p)) => (w, &*p),
-            None => match current {
-                Some((_, w, p)) => (w, p),
-                None => match finished.last_mut() {
-                    Some((_, w, p)) => (w, &*p),
-                    None => return Ok(()),
-                },
-            },
-        },
-    };
-    writer.record(&Record::Verdict(Box::new(v))).map_err(write_error(path))
-}
-
-fn outcome_message(o: &Outcome) -> String {
-    match o {
-        Outcome::Error { message } => message.clone(),
-        other => other.label().to_string(),
+/// Write a verdict into the session of the ended episode it is about (the latest with its
+/// seed), failing that the latest session.
+fn route(v: VerdictRecord, finished: &mut [Finished]) -> Result<(), RunnerError> {
+    let seed = v.seed;
+    let at = finished.iter().rposition(|f| f.seed == seed).or(finished.len().checked_sub(1));
+    match at.map(|i| &mut finished[i]) {
+        Some(f) => f.writer.record(&Record::Verdict(Box::new(v))).map_err(write_error(&f.path)),
+        None => Ok(()),
     }
 }
 

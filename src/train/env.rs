@@ -6,10 +6,9 @@
 
 use crate::action::Action;
 use crate::config::Config;
-use crate::episode::Episode;
+use crate::episode::{Advanced, Episode};
 use crate::learn::encode::{encode, OBS_DIM};
 use crate::metrics::Outcome;
-use crate::parser::parse;
 use crate::scenario::Scenario;
 use crate::sim::{SimError, Simulator};
 use crate::world::Road;
@@ -61,25 +60,22 @@ impl<'a> LearnEnv<'a> {
     /// Apply `action` over one decision horizon.
     pub fn step(&mut self, sim: &mut dyn Simulator, action: Action) -> Result<StepResult, SimError> {
         let ep = self.episode.as_mut().expect("reset first");
-        ep.apply(&parse(&crate::policy::answer("", action)), None);
+        ep.apply(action);
         let x0 = ep.planner.ego.x;
-        let mut outcome = None;
         let mut min_gap = f64::INFINITY;
         let mut harsh = 0.0;
-        loop {
-            if let Some(o) = ep.advance(sim)? {
-                outcome = Some(o);
-                break;
-            }
-            harsh += ep.planner.ego.accel.abs() / self.config.ego.a_max;
-            let obs = ep.observe();
-            for p in &obs.pedestrians {
+        let a_max = self.config.ego.a_max;
+        let mut each = |ep: &Episode| {
+            harsh += ep.planner.ego.accel.abs() / a_max;
+            for p in &ep.observe().pedestrians {
                 min_gap = min_gap.min(p.distance);
             }
-            if ep.decision_due() {
-                break;
-            }
-        }
+            std::ops::ControlFlow::Continue(())
+        };
+        let outcome = match ep.advance_to_decision(sim, &mut each)? {
+            Advanced::Ended(o) => Some(o),
+            Advanced::Due | Advanced::Stopped => None,
+        };
         let r = &self.reward;
         let horizon = ep.horizon();
         let progress = (ep.planner.ego.x - x0) / (self.config.ego.speed_limit * horizon);
