@@ -703,7 +703,7 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
     for (i, (label, records)) in runs.iter().enumerate() {
         let colour = colours[i % colours.len()];
         let ego: Vec<(f64, f64)> =
-            records.iter().filter_map(|r| if let Record::Decision(d) = r { Some((d.ego.x, d.ego.y)) } else { None }).collect();
+            records.iter().filter_map(|r| if let Record::Decision(d) = r { Some((d.obs.ego.x, d.obs.ego.y)) } else { None }).collect();
         chart
             .draw_series(LineSeries::new(ego, colour.stroke_width(2)))
             .map_err(Error::failure)?
@@ -711,9 +711,13 @@ pub fn plot_trajectories(path: &Path, runs: &[(String, Vec<Record>)]) -> Result<
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         let peds: Vec<(f64, f64)> = records
             .iter()
-            .filter_map(
-                |r| if let Record::Decision(d) = r { Some(d.pedestrians.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()) } else { None },
-            )
+            .filter_map(|r| {
+                if let Record::Decision(d) = r {
+                    Some(d.obs.pedestrians.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>())
+                } else {
+                    None
+                }
+            })
             .flatten()
             .collect();
         chart.draw_series(peds.iter().map(|p| Circle::new(*p, 2, colour.mix(0.4).filled()))).map_err(Error::failure)?;

@@ -42,7 +42,9 @@ pub enum ParseRule {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Parsed {
     pub action: Action,
+    #[serde(rename = "parse_status")]
     pub status: ParseStatus,
+    #[serde(rename = "parse_rule")]
     pub rule: ParseRule,
     /// The reasoning part of the answer.
     pub reasoning: String,

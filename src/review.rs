@@ -125,7 +125,7 @@ pub fn critical_decision(records: &[Record]) -> Option<usize> {
     let ttc = decisions
         .iter()
         .enumerate()
-        .filter_map(|(i, d)| Some((i, d.features?.ttc)))
+        .filter_map(|(i, d)| Some((i, d.obs.features?.ttc)))
         .filter(|(_, t)| t.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
     if let Some((i, _)) = ttc {
@@ -306,7 +306,7 @@ mod tests {
             None,
         );
         let decisions = |r: &[Record]| -> Vec<Option<f64>> {
-            r.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.features.map(|f| f.ttc)) } else { None }).collect()
+            r.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.obs.features.map(|f| f.ttc)) } else { None }).collect()
         };
         let blind = read_session_until_torn(&tmp.path().join(rows[0].session.as_ref().unwrap())).unwrap().records;
         assert_eq!(critical_decision(&blind), Some(decisions(&blind).len() - 1));

@@ -5,20 +5,21 @@
 use crate::action::Action;
 use crate::config::Config;
 use crate::metrics::{EpisodeMetrics, Outcome};
-use crate::observe::{Features, ParkedView, PedestrianView, VehicleView};
-use crate::parser::{ParseRule, ParseStatus};
+use crate::observe::Observation;
+use crate::parser::Parsed;
 use crate::planner::Targets;
 use crate::prompt::Prompt;
 use crate::record::{Failure, PolicyInfo};
 use crate::scenario::ScenarioInstance;
-use crate::world::{Ego, Pedestrian, Road};
+use crate::world::{Pedestrian, Road};
 use serde::{Deserialize, Serialize};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 pub use crate::record::{unix_ms, Neighbour, VerdictRecord};
 
-pub const SCHEMA_VERSION: u32 = 1;
+/// 2: a decision holds its whole observation (`speed_limit` and `critical` added).
+pub const SCHEMA_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
@@ -48,27 +49,25 @@ pub struct HeaderWall {
     pub simulator: String,
 }
 
+/// One decision step as recorded: the observation the policy saw, the prompt, the answer
+/// as it came and as parsed. The observation's and the parse's fields sit at the top level
+/// of the record (serde `flatten`), as schema 1 wrote them; schema 2 adds the
+/// observation's `speed_limit` and `critical`, which a schema-1 session's reader works out
+/// again (`upgrade_schema_1`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Decision {
     /// Request number in the episode.
     pub index: u32,
-    /// Step of the observation the request was made from.
-    pub step: u32,
-    /// Step at which the answer was applied (later than `step` when pipelined).
+    /// Step at which the answer was applied (later than `obs.step` when pipelined).
     pub applied_step: u32,
-    pub time: f64,
-    pub ego: Ego,
-    pub ego_lane: i32,
     pub targets: Targets,
-    pub pedestrians: Vec<PedestrianView>,
-    pub vehicles: Vec<VehicleView>,
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub parked: Vec<ParkedView>,
+    /// What the policy saw, at step `obs.step`.
+    #[serde(flatten)]
+    pub obs: Observation,
     /// Pedestrians in range that the driver could not see (behind a parked vehicle): in
     /// the record for audits, never in the observation, prompt or features.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unseen: Vec<Pedestrian>,
-    pub features: Option<Features>,
     pub neighbours: Vec<Neighbour>,
     pub prompt: Prompt,
     pub raw_output: String,
@@ -76,35 +75,54 @@ pub struct Decision {
     pub failure: Option<Failure>,
     pub prompt_tokens: Option<u32>,
     pub completion_tokens: Option<u32>,
-    pub action: Action,
-    pub parse_status: ParseStatus,
-    pub parse_rule: ParseRule,
-    pub reasoning: String,
-    pub inconsistent: bool,
+    /// The answer as parsed: action, status, rule, reasoning.
+    #[serde(flatten)]
+    pub parsed: Parsed,
     /// The cause when the action is the fallback: the policy's failure, or no_action.
     pub fallback_cause: Option<String>,
     pub wall: DecisionWall,
 }
 
 impl Decision {
-    /// The observation the decision was made from.
-    /// The observation this decision saw, its critical pedestrian and memory key worked out
-    /// again from what it recorded (so sessions recorded before the scene key have one).
-    pub fn observation(&self, speed_limit: f64) -> crate::observe::Observation {
-        let critical = crate::observe::critical(&self.pedestrians, &self.ego);
-        let features = crate::observe::key::scene_key(&self.ego, &self.pedestrians, critical, &self.vehicles, &self.parked);
-        crate::observe::Observation {
-            step: self.step,
-            time: self.time,
-            ego: self.ego,
-            ego_lane: self.ego_lane,
-            speed_limit,
-            pedestrians: self.pedestrians.clone(),
-            vehicles: self.vehicles.clone(),
-            parked: self.parked.clone(),
-            critical,
-            features,
+    /// A decision answered with `raw` at the observation's step, with nothing else recorded
+    /// (no neighbours, no tokens, no wall time): a step written by hand.
+    pub fn of_answer(index: u32, obs: Observation, prompt: Prompt, raw: &str) -> Decision {
+        Decision {
+            index,
+            applied_step: obs.step,
+            targets: Targets { lane: obs.ego_lane, speed: obs.ego.speed },
+            obs,
+            unseen: vec![],
+            neighbours: vec![],
+            prompt,
+            raw_output: raw.to_string(),
+            failure: None,
+            prompt_tokens: None,
+            completion_tokens: None,
+            parsed: crate::parser::parse(raw),
+            fallback_cause: None,
+            wall: DecisionWall { latency_ms: 0.0, waited_ms: 0.0, cached: false, prompt_cached_tokens: None, unix_ms: 0 },
         }
+    }
+
+    /// The action the policy answered.
+    pub fn action(&self) -> Action {
+        self.parsed.action
+    }
+
+    /// Why there was no usable answer, in words ("timeout: ..."), if so.
+    pub fn failure_text(&self) -> Option<String> {
+        self.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message))
+    }
+
+    /// A schema-1 record has no speed limit and no critical pedestrian, and its memory key
+    /// may predate the scene key: all three are worked out again from what it recorded,
+    /// with the speed limit of its header's config.
+    fn upgrade_schema_1(&mut self, speed_limit: f64) {
+        let o = &mut self.obs;
+        o.speed_limit = speed_limit;
+        o.critical = crate::observe::critical(&o.pedestrians, &o.ego);
+        o.features = crate::observe::key::scene_key(&o.ego, &o.pedestrians, o.critical, &o.vehicles, &o.parked);
     }
 }
 
@@ -238,8 +256,10 @@ pub fn read_session_until_torn(path: &Path) -> Result<SessionRead, SessionError>
     let text = std::fs::read_to_string(path).map_err(|source| SessionError::Read { path: p.clone(), source })?;
     let lines: Vec<(usize, &str)> = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).collect();
     let mut out = SessionRead { records: Vec::with_capacity(lines.len()), torn_line: None, torn_message: String::new() };
+    // (schema version, speed limit) of the episode being read.
+    let mut episode = (SCHEMA_VERSION, f64::NAN);
     for (k, &(i, line)) in lines.iter().enumerate() {
-        let record: Record = match serde_json::from_str(line) {
+        let mut record: Record = match serde_json::from_str(line) {
             Ok(r) => r,
             Err(e) if k + 1 == lines.len() && (e.is_eof() || !text.ends_with('\n')) => {
                 out.torn_line = Some(i + 1);
@@ -258,6 +278,12 @@ pub fn read_session_until_torn(path: &Path) -> Result<SessionRead, SessionError>
                         h.schema_version
                     ),
                 });
+            }
+            episode = (h.schema_version, h.config.ego.speed_limit);
+        }
+        if let Record::Decision(d) = &mut record {
+            if episode.0 < 2 {
+                d.upgrade_schema_1(episode.1);
             }
         }
         out.records.push(record);
@@ -313,5 +339,46 @@ mod tests {
         std::fs::write(&path, broken.join("\n") + "\n").unwrap();
         let e = read_session_until_torn(&path).unwrap_err().to_string();
         assert!(e.contains(":3:"), "{e}");
+    }
+
+    /// A schema-1 session (decisions without `speed_limit` and `critical`, memory keys of
+    /// the five reference numbers) reads as the same session recorded now.
+    #[test]
+    fn a_schema_1_session_reads_as_it_would_be_recorded_now() {
+        let lines = session_lines();
+        let old: Vec<String> = lines
+            .iter()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                let o = v.as_object_mut().unwrap();
+                match o["type"].as_str() {
+                    Some("header") => {
+                        o.insert("schema_version".into(), 1.into());
+                    }
+                    Some("decision") => {
+                        o.remove("speed_limit");
+                        o.remove("critical");
+                        if let Some(f) = o.get_mut("features").and_then(|f| f.as_object_mut()) {
+                            f.retain(|k, _| ["dx", "dy", "v_ego", "v_ped", "ttc"].contains(&k.as_str()));
+                        }
+                    }
+                    _ => {}
+                }
+                v.to_string()
+            })
+            .collect();
+        assert_ne!(old, lines);
+        let tmp = tempfile::tempdir().unwrap();
+        let (now, then) = (tmp.path().join("now.jsonl"), tmp.path().join("then.jsonl"));
+        std::fs::write(&now, lines.join("\n") + "\n").unwrap();
+        std::fs::write(&then, old.join("\n") + "\n").unwrap();
+        let (now, mut then) = (read_session(&now).unwrap(), read_session(&then).unwrap());
+        let decisions = now.iter().filter(|r| matches!(r, Record::Decision(d) if d.obs.critical.is_some())).count();
+        assert!(decisions > 5, "decisions with a critical pedestrian: {decisions}");
+        if let Some(Record::Header(h)) = then.first_mut() {
+            assert_eq!(h.schema_version, 1);
+            h.schema_version = SCHEMA_VERSION;
+        }
+        assert_eq!(then, now);
     }
 }

@@ -95,7 +95,7 @@ fn audit_pass(
         for direction in walk {
             loop {
                 let (at, s) = cursor(&app);
-                if seen.insert(at) && s.disagrees() && s.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
+                if seen.insert(at) && s.disagrees() && s.decision.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
                     press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
                 }
                 press(&mut app, *direction, &mut bank, &mut reviewed, &mut stored);
@@ -162,7 +162,7 @@ fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Ro
         for f in std::fs::read_dir(dir.join(out).join("sessions")).unwrap().flatten() {
             for r in crosswalk::session::read_session(&f.path()).unwrap() {
                 if let crosswalk::session::Record::Decision(d) = r {
-                    *m.entry(d.action.name().to_string()).or_default() += 1;
+                    *m.entry(d.parsed.action.name().to_string()).or_default() += 1;
                 }
             }
         }

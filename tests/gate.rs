@@ -142,7 +142,7 @@ mod needs_sumo {
             for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
                 for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {
                     if let crosswalk::session::Record::Decision(d) = r {
-                        *actions.entry(d.action.name().to_string()).or_insert(0) += 1;
+                        *actions.entry(d.parsed.action.name().to_string()).or_insert(0) += 1;
                     }
                 }
             }

@@ -59,7 +59,7 @@ fn episode_decisions(client: Arc<LlmClient>, pipeline: bool) -> Vec<crosswalk::s
 fn assert_all_fall_back(decisions: &[crosswalk::session::Decision], cause: &str) {
     assert_eq!(decisions.len(), 3);
     for d in decisions {
-        assert_eq!(d.action, Action::Decelerate, "{d:?}");
+        assert_eq!(d.parsed.action, Action::Decelerate, "{d:?}");
         assert_eq!(d.fallback_cause.as_deref(), Some(cause), "{:?}", d.failure);
     }
 }
@@ -90,7 +90,7 @@ fn server_errors_are_retried_then_fall_back() {
         }
     });
     let d = episode_decisions(openai_client(&server.url(), fast_params()), false);
-    assert!(d.iter().all(|d| d.action == Action::Accelerate && d.fallback_cause.is_none()));
+    assert!(d.iter().all(|d| d.parsed.action == Action::Accelerate && d.fallback_cause.is_none()));
 }
 
 #[test]
@@ -137,9 +137,9 @@ fn ollama_protocol_conformance() {
     let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
     let conn = llm::connect(&cfg, dir.path()).unwrap();
     let d = episode_decisions(conn.client.clone(), false);
-    assert!(d.iter().all(|d| d.action == Action::Decelerate && d.fallback_cause.is_none()));
+    assert!(d.iter().all(|d| d.parsed.action == Action::Decelerate && d.fallback_cause.is_none()));
     assert_eq!((d[0].prompt_tokens, d[0].completion_tokens), (Some(412), Some(31)));
-    assert!(d[0].reasoning.starts_with("ped0 is crossing"));
+    assert!(d[0].parsed.reasoning.starts_with("ped0 is crossing"));
     let reqs = server.captured();
     assert_eq!(reqs[0].path, "/api/tags", "the model is checked before any episode");
     let body = reqs[1].json();

@@ -74,8 +74,8 @@ mod needs_model {
         assert_eq!(ds.len(), 4);
         for d in &ds {
             // The default layout's answer is the action's name alone, held to it by a grammar.
-            assert_eq!(d.raw_output, d.action.name(), "{:?}", d.raw_output);
-            assert_eq!(d.parse_rule, crosswalk::parser::ParseRule::Word);
+            assert_eq!(d.raw_output, d.parsed.action.name(), "{:?}", d.raw_output);
+            assert_eq!(d.parsed.rule, crosswalk::parser::ParseRule::Word);
             assert!(d.fallback_cause.is_none());
             // The default layout: examples as chat turns, the compact scene last.
             assert_eq!(d.prompt.layout, "chat");
@@ -87,7 +87,11 @@ mod needs_model {
             );
         }
         // Pipelined by default: each answer is applied one decision step after its request.
-        assert!(ds.iter().all(|d| d.applied_step == d.step + 5), "{:?}", ds.iter().map(|d| (d.step, d.applied_step)).collect::<Vec<_>>());
+        assert!(
+            ds.iter().all(|d| d.applied_step == d.obs.step + 5),
+            "{:?}",
+            ds.iter().map(|d| (d.obs.step, d.applied_step)).collect::<Vec<_>>()
+        );
 
         // The README's claim: same seed, same model, response cache off, prompt cache off (the
         // default), one request at a time: identical decision records apart from `wall` — with

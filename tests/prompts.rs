@@ -155,7 +155,7 @@ mod needs_sumo {
                 run_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut rec).unwrap();
                 for r in &rec.records {
                     let Record::Decision(d) = r else { continue };
-                    let obs = d.observation(config.ego.speed_limit);
+                    let obs = d.obs.clone();
                     let prompt = prompts.render(&obs, road.road_lane_range(), "Drive east.", 0.5, &[]).unwrap().user;
                     let used = expert.used(&obs, &road);
                     let at = format!("{name} seed {seed} step {}:\n{prompt}", obs.step);

@@ -2,11 +2,11 @@
 //! snapshot-tested (volatile fields filtered).
 
 use crosswalk::action::Action;
-use crosswalk::curation::{Curation, Event, PauseRule, Step, UiAction};
+use crosswalk::curation::{Curation, Event, PauseRule, Step, Trails, UiAction};
 use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
 use crosswalk::observe::snapshot;
-use crosswalk::parser::parse;
 use crosswalk::prompt::PromptSet;
+use crosswalk::session::Decision;
 use crosswalk::tui::keymap::Keymap;
 use crosswalk::tui::view::draw;
 use crosswalk::world::{Ego, Pedestrian, Road};
@@ -32,25 +32,23 @@ fn step_in(layout: &str, raw: &str) -> Step {
     let neighbours = bank.retrieve(obs.features.as_ref().unwrap());
     let examples: Vec<_> = neighbours.iter().map(|r| r.example()).collect();
     let prompt = prompts.render(&obs, (1, 3), "Drive east past x = 190 m.", 0.5, &examples).unwrap();
+    let scene = prompts.scene(&obs, (1, 3)).unwrap();
+    let mut decision = Decision::of_answer(11, obs, prompt, raw);
+    decision.wall.latency_ms = 4321.0;
     Step {
         scenario: "single-crossing".into(),
         seed: 7,
-        index: 11,
-        scene: prompts.scene(&obs, (1, 3)).unwrap(),
-        obs,
-        prompt,
-        neighbours,
-        raw: raw.into(),
-        parsed: parse(raw),
-        failure: None,
-        latency_ms: 4321.0,
         policy: "llm".into(),
         model: Some("smollm2".into()),
+        decision,
+        scene,
+        neighbours,
         expert: Action::Decelerate,
         expert_reasoning: "The pedestrian is close ahead; I slow down.".into(),
-        ego_trail: (0..10).map(|i| (42.0 + i as f64, 0.0)).collect(),
-        ped_trails: vec![(0..10).map(|i| (70.0, 5.0 - 0.15 * i as f64)).collect()],
-        unseen: vec![],
+        trails: Trails {
+            ego: (0..10).map(|i| (42.0 + i as f64, 0.0)).collect(),
+            pedestrians: vec![(0..10).map(|i| (70.0, 5.0 - 0.15 * i as f64)).collect()],
+        },
         outcome: None,
     }
 }
@@ -244,10 +242,10 @@ fn occluded_child_and_episode_tally() {
     assert!(obs.pedestrians.is_empty(), "the child is hidden from the policy");
     let mut s = step(GOOD);
     s.scene = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap().scene(&obs, (1, 3)).unwrap();
-    s.obs = obs;
+    s.decision.obs = obs;
     s.neighbours.clear();
-    s.ped_trails.clear();
-    s.unseen = vec![child];
+    s.trails.pedestrians.clear();
+    s.decision.unseen = vec![child];
     let mut c = Curation::live(Road::reference(), PauseRule::Every, Some("curated".into()), 12, Some(82));
     c.handle(Event::EpisodeDone {
         scenario: "occluded-child".into(),

@@ -161,7 +161,7 @@ mod needs_sumo {
         let mut rec = MemoryRecorder::default();
         run_episode(&ctx, 2, &mut sim, &mut Expert::default(), &mut rec).unwrap();
         let seen = rec.records.iter().any(|r| match r {
-            Record::Decision(d) => !d.vehicles.is_empty() && d.prompt.user.contains("veh0"),
+            Record::Decision(d) => !d.obs.vehicles.is_empty() && d.prompt.user.contains("veh0"),
             _ => false,
         });
         assert!(seen, "background vehicles appear in observations and prompts");

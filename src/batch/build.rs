@@ -169,13 +169,13 @@ fn build_one(
                 break;
             }
             let Record::Decision(d) = rec else { continue };
-            let obs = d.observation(config.ego.speed_limit);
+            let obs = d.obs.clone();
             let Some(&features) = memory.query(&obs) else { continue };
             if d.fallback_cause.is_some() {
                 continue;
             }
             let source = Source::Auto { policy: spec.teacher.to_string(), model: teacher.info().model };
-            if !keeper.offer(kept, report, (seed, d.step), &obs, &features, (d.reasoning.clone(), d.action), source)? {
+            if !keeper.offer(kept, report, (seed, d.obs.step), &obs, &features, (d.parsed.reasoning.clone(), d.parsed.action), source)? {
                 continue;
             }
             from_this += 1;
@@ -282,14 +282,14 @@ fn correct(
             if from_this >= spec.per_episode || kept.len() - start >= limit {
                 break;
             }
-            let obs = d.observation(config.ego.speed_limit);
+            let obs = d.obs.clone();
             let Some(&features) = memory.query(&obs) else { continue };
             let (action, reasoning) = expert.choose(&obs, &road);
-            if action == d.action {
+            if action == d.parsed.action {
                 continue;
             }
             let source = Source::Auto { policy: format!("{} (correcting knn)", spec.teacher), model: None };
-            if !keeper.offer(kept, report, (seed, d.step), &obs, &features, (reasoning, action), source)? {
+            if !keeper.offer(kept, report, (seed, d.obs.step), &obs, &features, (reasoning, action), source)? {
                 continue;
             }
             from_this += 1;

@@ -83,7 +83,8 @@ pub fn exec(a: &AuditArgs) -> Result<()> {
         Some(Arc::new(move |s: &Step| -> Result<_, DecisionError> {
             let mut policy = policy::from_spec(&spec, client.as_ref())?;
             let memory = memory.as_deref().map(|m| m as &dyn Retriever);
-            let answered = DecisionStep::new(&config, &prompts, memory, &road).ask(policy.as_mut(), 0, s.obs.clone(), vec![])?.wait();
+            let answered =
+                DecisionStep::new(&config, &prompts, memory, &road).ask(policy.as_mut(), 0, s.decision.obs.clone(), vec![])?.wait();
             Ok((answered.proposal.raw, answered.parsed.action))
         }))
     } else {

@@ -1,13 +1,10 @@
 //! Recorded sessions as steps for the curation screen (no simulator needed).
 
-use super::Step;
-use crate::config::Config;
+use super::{Origin, Step, Trails};
 use crate::memory::entry::{new_entry, Label, Source};
 use crate::memory::{Bank, Retrieved};
 use crate::metrics::Outcome;
 use crate::observe::Features;
-use crate::parser::parse;
-use crate::policy::Expert;
 use crate::prompt::PromptSet;
 use crate::session::Record;
 use crate::world::Road;
@@ -15,9 +12,7 @@ use crate::world::Road;
 /// The decision steps of a session, with each episode's outcome, the expert's view, and
 /// the neighbours' entries from `bank` where it has them.
 pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (Road, Vec<Step>) {
-    let expert = Expert::default();
     let mut road = Road::reference();
-    let mut config = Config::default();
     let mut out: Vec<Step> = Vec::new();
     let mut episode_start = 0;
     let (mut scenario, mut seed, mut policy, mut model) = (String::new(), 0, String::new(), None);
@@ -26,7 +21,6 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
         match r {
             Record::Header(h) => {
                 road = h.road.clone();
-                config = h.config.clone();
                 scenario = h.scenario.clone();
                 seed = h.seed;
                 policy = h.policy.name.clone();
@@ -35,7 +29,6 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                 ego_trail.clear();
             }
             Record::Decision(d) => {
-                let obs = d.observation(config.ego.speed_limit);
                 let neighbours = d
                     .neighbours
                     .iter()
@@ -61,30 +54,10 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                         Retrieved { entry, distance: n.distance, rank: n.rank }
                     })
                     .collect();
-                let scene = prompts.scene(&obs, road.road_lane_range()).map(|s| s.trim().to_string()).unwrap_or_default();
-                ego_trail.push((d.ego.x, d.ego.y));
-                let (expert_action, expert_reasoning) = expert.choose(&obs, &road);
-                out.push(Step {
-                    scenario: scenario.clone(),
-                    seed,
-                    index: d.index,
-                    expert: expert_action,
-                    expert_reasoning,
-                    obs,
-                    prompt: d.prompt.clone(),
-                    scene,
-                    neighbours,
-                    raw: d.raw_output.clone(),
-                    parsed: parse(&d.raw_output),
-                    failure: d.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
-                    latency_ms: d.wall.latency_ms,
-                    policy: policy.clone(),
-                    model: model.clone(),
-                    ego_trail: ego_trail.iter().rev().take(10).rev().copied().collect(),
-                    ped_trails: vec![],
-                    unseen: d.unseen.clone(),
-                    outcome: None,
-                });
+                ego_trail.push((d.obs.ego.x, d.obs.ego.y));
+                let origin = Origin { scenario: scenario.clone(), seed, policy: policy.clone(), model: model.clone() };
+                let trails = Trails { ego: ego_trail.iter().rev().take(10).rev().copied().collect(), pedestrians: vec![] };
+                out.push(Step::new(origin, d.as_ref().clone(), neighbours, trails, prompts, &road));
             }
             Record::Summary(s) => {
                 for st in &mut out[episode_start..] {

@@ -5,67 +5,19 @@
 
 pub mod audit;
 pub mod runner;
+pub mod step;
 pub mod text;
+
+pub use step::{Origin, Step, Trails};
 
 use crate::action::Action;
 use crate::memory::entry::{new_entry, Entry, Label, Source};
-use crate::memory::{MemoryConfig, Retrieved};
+use crate::memory::MemoryConfig;
 use crate::metrics::Outcome;
-use crate::observe::Observation;
-use crate::parser::{ParseStatus, Parsed};
-use crate::prompt::Prompt;
+use crate::parser::ParseStatus;
 use crate::world::Road;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-
-/// A decision step ready for review.
-#[derive(Debug, Clone)]
-pub struct Step {
-    pub scenario: String,
-    pub seed: u64,
-    pub index: u32,
-    pub obs: Observation,
-    pub prompt: Prompt,
-    /// The scene text alone, stored with an entry.
-    pub scene: String,
-    pub neighbours: Vec<Retrieved>,
-    pub raw: String,
-    pub parsed: Parsed,
-    pub failure: Option<String>,
-    pub latency_ms: f64,
-    pub policy: String,
-    pub model: Option<String>,
-    /// What the rule-based expert would do here, and why.
-    pub expert: Action,
-    pub expert_reasoning: String,
-    /// Recent positions: the ego's, then each pedestrian's.
-    pub ego_trail: Vec<(f64, f64)>,
-    pub ped_trails: Vec<Vec<(f64, f64)>>,
-    /// Pedestrians in range that the policy could not see (behind parked vehicles).
-    pub unseen: Vec<crate::world::Pedestrian>,
-    /// How the episode ended (recorded sessions).
-    pub outcome: Option<Outcome>,
-}
-
-impl Step {
-    /// The critical pedestrian's TTC, when there is one ahead.
-    pub fn ttc(&self) -> Option<f64> {
-        self.obs.features.filter(|f| f.phase.is_some()).map(|f| f.ttc)
-    }
-    /// Something to remember under `key` (the memory's retrieval rule).
-    pub fn interaction(&self, key: crate::observe::Key) -> bool {
-        self.obs.memory_features(key).is_some()
-    }
-    pub fn disagrees(&self) -> bool {
-        self.parsed.action != self.expert
-    }
-    pub fn doubtful(&self, ttc_threshold: f64) -> bool {
-        self.parsed.status == ParseStatus::Fallback
-            || self.parsed.inconsistent
-            || self.disagrees()
-            || self.ttc().is_some_and(|t| t < ttc_threshold)
-    }
-}
 
 /// When the curation screen pauses; also the values of `curate --pause` (the variants' docs
 /// are its help).
@@ -135,8 +87,8 @@ impl Filter {
     fn keeps(self, s: &Step, ttc_threshold: f64) -> bool {
         match self {
             Filter::All => true,
-            Filter::Fallbacks => s.parsed.status == ParseStatus::Fallback,
-            Filter::Inconsistent => s.parsed.inconsistent,
+            Filter::Fallbacks => s.decision.parsed.status == ParseStatus::Fallback,
+            Filter::Inconsistent => s.decision.parsed.inconsistent,
             Filter::LowTtc => s.ttc().is_some_and(|t| t < ttc_threshold),
             Filter::Collisions => matches!(s.outcome, Some(Outcome::Collision { .. })),
             Filter::Disagreements => s.disagrees(),
@@ -531,8 +483,8 @@ impl Curation {
         VerdictRecord {
             scenario: s.scenario.clone(),
             seed: s.seed,
-            decision: s.index,
-            step: s.obs.step,
+            decision: s.index(),
+            step: s.decision.obs.step,
             verdict,
             action,
             label,
@@ -541,14 +493,14 @@ impl Curation {
     }
 
     fn draft(&self, s: &Step, reasoning: &str, action: Action, label: Label, tags: Vec<String>, operator: bool) -> Entry {
-        let features = s.obs.features.unwrap_or(crate::observe::Features::nothing(s.obs.ego.speed));
+        let features = s.decision.obs.features.unwrap_or(crate::observe::Features::nothing(s.decision.obs.ego.speed));
         let source = if operator { Source::Operator } else { Source::Auto { policy: s.policy.clone(), model: s.model.clone() } };
         new_entry(
             String::new(),
             0,
             &s.scenario,
             s.seed,
-            s.obs.step,
+            s.decision.obs.step,
             features,
             self.memory.normalize(&features),
             s.scene.clone(),
@@ -612,7 +564,7 @@ impl Curation {
                 self.neighbour = 0;
                 self.episode_line = format!("{} seed {}", s.scenario, s.seed);
                 let pause = self.should_pause(&s);
-                let action = s.parsed.action;
+                let action = s.decision.parsed.action;
                 self.current = Some(*s);
                 if pause {
                     self.step_once = false;
@@ -751,9 +703,9 @@ impl Curation {
                         let tags: Vec<String> =
                             p.tags.text(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
                         let Some(s) = self.current.clone() else { return vec![] };
-                        let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, label, tags, false);
-                        let v = self.verdict(&s, Verdict::Label, Some(s.parsed.action), Some(label));
-                        return self.conclude(Some(draft), v, s.parsed.action);
+                        let draft = self.draft(&s, &s.decision.parsed.reasoning, s.decision.parsed.action, label, tags, false);
+                        let v = self.verdict(&s, Verdict::Label, Some(s.decision.parsed.action), Some(label));
+                        return self.conclude(Some(draft), v, s.decision.parsed.action);
                     }
                     _ => {}
                 }
@@ -841,7 +793,7 @@ impl Curation {
             self.message = "no bank: pass --bank DIR to store entries".into();
             return vec![];
         }
-        if let Some(why) = s.obs.nothing_to_remember(self.memory.key).filter(|_| stores) {
+        if let Some(why) = s.decision.obs.nothing_to_remember(self.memory.key).filter(|_| stores) {
             if matches!(a, UiAction::Accept | UiAction::TakeExpert) {
                 // Nothing to store: go on as `step` would, and say why.
                 let fx = self.verdict_key(UiAction::Skip);
@@ -853,9 +805,9 @@ impl Curation {
         }
         match a {
             UiAction::Accept => {
-                let draft = self.draft(&s, &s.parsed.reasoning, s.parsed.action, Label::Good, vec![], false);
-                let v = self.verdict(&s, Verdict::Accept, Some(s.parsed.action), Some(Label::Good));
-                self.conclude(Some(draft), v, s.parsed.action)
+                let draft = self.draft(&s, &s.decision.parsed.reasoning, s.decision.parsed.action, Label::Good, vec![], false);
+                let v = self.verdict(&s, Verdict::Accept, Some(s.decision.parsed.action), Some(Label::Good));
+                self.conclude(Some(draft), v, s.decision.parsed.action)
             }
             UiAction::TakeExpert => {
                 let draft = self.draft(&s, &s.expert_reasoning, s.expert, Label::Good, vec![], true);
@@ -863,8 +815,8 @@ impl Curation {
                 self.conclude(Some(draft), v, s.expert)
             }
             UiAction::Edit => {
-                let reasoning = text::TextField::new(&s.parsed.reasoning, "why this action");
-                self.mode = Mode::Editing(Box::new(Editor { reasoning, action: s.parsed.action, field: 0 }));
+                let reasoning = text::TextField::new(&s.decision.parsed.reasoning, "why this action");
+                self.mode = Mode::Editing(Box::new(Editor { reasoning, action: s.decision.parsed.action, field: 0 }));
                 vec![]
             }
             UiAction::Label => {
@@ -872,8 +824,8 @@ impl Curation {
                 vec![]
             }
             UiAction::Reject => {
-                let v = self.verdict(&s, Verdict::Reject, Some(s.parsed.action), None);
-                self.conclude(None, v, s.parsed.action)
+                let v = self.verdict(&s, Verdict::Reject, Some(s.decision.parsed.action), None);
+                self.conclude(None, v, s.decision.parsed.action)
             }
             UiAction::Skip | UiAction::Continue => {
                 if a == UiAction::Skip {
@@ -888,7 +840,7 @@ impl Curation {
                 self.message =
                     if a == UiAction::Skip { "stepping".into() } else { format!("continuing (pause rule: {})", self.rule.name()) };
                 vec![Effect::Resume {
-                    action: s.parsed.action,
+                    action: s.decision.parsed.action,
                     verdict: Some(self.verdict(&s, Verdict::Skip, None, None)).filter(|_| a == UiAction::Skip),
                 }]
             }

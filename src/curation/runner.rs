@@ -2,7 +2,7 @@
 //! episodes, stops at every decision step to hand the step to the screen, and applies the
 //! action the screen sends back. It writes the session (decisions and verdicts).
 
-use super::{Event, Step, VerdictRecord};
+use super::{Event, Origin, Step, Trails, VerdictRecord};
 use crate::action::Action;
 use crate::config::Config;
 use crate::decide::Answered;
@@ -10,7 +10,7 @@ use crate::episode::{drive_episode, Crossings, Drive, Episode, EpisodeError, Flo
 use crate::error::{Classify, Kind};
 use crate::memory::{Bank, Retriever};
 use crate::metrics::Outcome;
-use crate::policy::{Expert, Policy};
+use crate::policy::Policy;
 use crate::prompt::PromptSet;
 use crate::record::unix_ms;
 use crate::scenario::Scenario;
@@ -72,9 +72,7 @@ struct Finished {
 struct Curating<'w> {
     spec: &'w RunnerSpec,
     seed: u64,
-    lanes: (i32, i32),
-    expert: Expert,
-    policy: crate::policy::PolicyInfo,
+    origin: Origin,
     rx: &'w Receiver<ToWorker>,
     to_ui: &'w dyn Fn(Event),
     finished: &'w mut Vec<Finished>,
@@ -86,40 +84,16 @@ struct Curating<'w> {
     failed: Option<RunnerError>,
 }
 
-impl Curating<'_> {
-    fn step(&self, ep: &Episode, d: &Answered) -> Result<Step, EpisodeError> {
-        let (expert, expert_reasoning) = self.expert.choose(&d.obs, &ep.road);
-        Ok(Step {
-            scenario: self.spec.scenario.name.clone(),
-            seed: self.seed,
-            index: d.index,
-            obs: d.obs.clone(),
-            prompt: d.prompt.clone(),
-            scene: self.spec.prompts.scene(&d.obs, self.lanes)?.trim().to_string(),
-            neighbours: d.retrieved.clone(),
-            raw: d.proposal.raw.clone(),
-            parsed: d.parsed.clone(),
-            failure: d.proposal.failure.as_ref().map(|f| format!("{}: {}", f.cause, f.message)),
-            latency_ms: d.latency_ms(),
-            policy: self.policy.name.clone(),
-            model: self.policy.model.clone(),
-            expert,
-            expert_reasoning,
-            ego_trail: self.ego_trail.clone(),
-            ped_trails: self.ped_trails.clone(),
-            unseen: d.unseen.clone(),
-            outcome: None,
-        })
-    }
-}
-
 impl Hook for Curating<'_> {
     fn asking(&mut self, _ep: &Episode) {
         (self.to_ui)(Event::Thinking);
     }
 
     fn decided(&mut self, ep: &Episode, d: &Answered, recorder: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
-        (self.to_ui)(Event::Step(Box::new(self.step(ep, d)?)));
+        let trails = Trails { ego: self.ego_trail.clone(), pedestrians: self.ped_trails.clone() };
+        let neighbours = d.retrieved.clone();
+        let step = Step::new(self.origin.clone(), d.record(ep.step, ep.planner.targets), neighbours, trails, &self.spec.prompts, &ep.road);
+        (self.to_ui)(Event::Step(Box::new(step)));
         loop {
             match self.rx.recv() {
                 Ok(ToWorker::Resume { action, verdict }) => {
@@ -171,7 +145,7 @@ pub fn run(
     rx: Receiver<ToWorker>,
     to_ui: &dyn Fn(Event),
 ) -> Result<(), RunnerError> {
-    let lanes = sim.road().road_lane_range();
+    let info = policy.info();
     let ctx = RunContext {
         config: &spec.config,
         prompts: &spec.prompts,
@@ -185,9 +159,7 @@ pub fn run(
         let mut hook = Curating {
             spec: &spec,
             seed,
-            lanes,
-            expert: Expert::default(),
-            policy: policy.info(),
+            origin: Origin { scenario: spec.scenario.name.clone(), seed, policy: info.name.clone(), model: info.model.clone() },
             rx: &rx,
             to_ui,
             finished: &mut finished,
@@ -243,6 +215,7 @@ fn route(v: VerdictRecord, finished: &mut [Finished]) -> Result<(), RunnerError>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::policy::Expert;
     use crate::record::Verdict;
     use crate::scenario::Catalog;
     use crate::sim::FreeSim;
@@ -288,12 +261,12 @@ mod tests {
             match ev {
                 Event::Step(s) => {
                     decisions += 1;
-                    let v = verdict(s.seed, s.index, Verdict::Accept);
+                    let v = verdict(s.seed, s.index(), Verdict::Accept);
                     // During seed 2, an undo about seed 1 arrives.
-                    if s.seed == 2 && s.index == 0 {
+                    if s.seed == 2 && s.index() == 0 {
                         to_worker.send(ToWorker::Record(verdict(1, 2, Verdict::Undo))).unwrap();
                     }
-                    to_worker.send(ToWorker::Resume { action: s.parsed.action, verdict: Some(v) }).unwrap();
+                    to_worker.send(ToWorker::Resume { action: s.decision.parsed.action, verdict: Some(v) }).unwrap();
                 }
                 Event::AllDone => break,
                 Event::Failed(e) => panic!("{e}"),

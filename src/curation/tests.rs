@@ -2,8 +2,8 @@
 
 use super::*;
 use crate::observe::{snapshot, Features};
-use crate::parser::parse;
 use crate::prompt::Prompt;
+use crate::session::Decision;
 use crate::world::{Ego, Pedestrian};
 
 fn step(index: u32, crossing: bool, raw: &str) -> Step {
@@ -17,26 +17,20 @@ fn step(index: u32, crossing: bool, raw: &str) -> Step {
     };
     let mut obs = snapshot(&ego, &[ped], &[]);
     obs.step = index * 5;
-    let parsed = parse(raw);
+    let prompt = Prompt { system: "sys".into(), user: "user".into(), ..Prompt::default() };
+    let mut decision = Decision::of_answer(index, obs, prompt, raw);
+    decision.wall.latency_ms = 12.0;
     Step {
         scenario: "single-crossing".into(),
         seed: 1,
-        index,
-        obs,
-        prompt: Prompt { system: "sys".into(), user: "user".into(), ..Prompt::default() },
-        scene: "scene".into(),
-        neighbours: vec![],
-        raw: raw.into(),
-        parsed,
-        failure: None,
-        latency_ms: 12.0,
         policy: "llm".into(),
         model: Some("m".into()),
+        decision,
+        scene: "scene".into(),
+        neighbours: vec![],
         expert: Action::Decelerate,
         expert_reasoning: "The pedestrian is close ahead; I slow down.".into(),
-        ego_trail: vec![],
-        ped_trails: vec![],
-        unseen: vec![],
+        trails: Trails::default(),
         outcome: None,
     }
 }
@@ -61,7 +55,7 @@ fn pauses_by_rule_and_resumes_otherwise() {
     // Doubtful: the expert agrees with decelerate at TTC > 3 → not doubtful.
     let mut d = live(PauseRule::Doubtful);
     let mut s = step(2, true, DECEL);
-    s.obs.features = Some(Features::pedestrian(20.0, 3.0, 8.0, 1.0, 5.0));
+    s.decision.obs.features = Some(Features::pedestrian(20.0, 3.0, 8.0, 1.0, 5.0));
     assert!(!d.handle(Event::Step(Box::new(s))).is_empty());
     // ... but a disagreement is.
     assert!(d.handle(Event::Step(Box::new(step(3, true, ACCEL)))).is_empty());
@@ -158,7 +152,7 @@ fn nothing_is_stored_without_a_bank_or_without_features() {
     assert!(c.message.contains("--bank"));
     let mut c = live(PauseRule::Every);
     let mut s = step(1, true, DECEL);
-    s.obs.features = None;
+    s.decision.obs.features = None;
     c.handle(Event::Step(Box::new(s)));
     // Nothing in the key: nothing is stored, and `a` moves on as space would.
     let fx = c.handle(Event::Action(UiAction::Accept));
@@ -176,19 +170,19 @@ fn audit_navigates_filters_and_asks_counterfactuals() {
     let mut steps = vec![step(0, true, DECEL), step(1, true, "gibberish"), step(2, true, ACCEL), step(3, true, DECEL)];
     steps[3].outcome = Some(Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() });
     let mut c = Curation::recorded(Road::reference(), steps, Some("bank".into()), 0, Some("llm".into()));
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(0));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(0));
     c.handle(Event::Action(UiAction::Forward));
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(1));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(1));
     c.handle(Event::Action(UiAction::Filter)); // fallbacks
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(1));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(1));
     c.handle(Event::Action(UiAction::Forward));
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(1), "the only fallback");
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(1), "the only fallback");
     for _ in 0..3 {
         c.handle(Event::Action(UiAction::Filter)); // inconsistent, low TTC, collisions
     }
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(3));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(3));
     c.handle(Event::Action(UiAction::Filter)); // disagreements: the accelerate step
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(2));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(2));
     let fx = c.handle(Event::Action(UiAction::Counterfactual));
     assert_eq!(fx, vec![Effect::AskCounterfactual { step: 2 }]);
     c.handle(Event::Counterfactual { step: 2, result: Ok(("{}".into(), Action::Decelerate)) });
@@ -242,7 +236,7 @@ fn a_step_after_the_crossing_has_nothing_to_remember() {
     // In an audit, `a` there moves to the next step.
     let mut r = Curation::recorded(Road::reference(), vec![step(0, false, ACCEL), step(1, true, DECEL)], Some("bank".into()), 0, None);
     assert!(r.handle(Event::Action(UiAction::Accept)).is_empty());
-    assert_eq!(r.current.as_ref().map(|s| s.index), Some(1));
+    assert_eq!(r.current.as_ref().map(|s| s.index()), Some(1));
     assert!(r.message.contains("stepped on"), "{}", r.message);
 }
 
@@ -294,15 +288,15 @@ fn the_audit_queue_opens_each_episode_at_its_critical_step_and_counts_what_is_re
     let steps: Vec<Step> = (0..9).map(|i| step(i, true, if i % 3 == 1 { ACCEL } else { DECEL })).collect();
     let q = queue_of(&[(0, 3, 2, true), (3, 3, 5, false), (6, 3, 7, false)]);
     let mut c = Curation::queued(Road::reference(), steps, q, Some("bank".into()), 0, None);
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(5), "the first unreviewed episode, at its critical step");
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(5), "the first unreviewed episode, at its critical step");
     assert_eq!(c.queue().unwrap().progress(), "1 of 3 reviewed");
     // Steps stay within the episode under review.
     c.handle(Event::Action(UiAction::Forward));
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(5), "5 is this episode's last step");
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(5), "5 is this episode's last step");
     c.handle(Event::Action(UiAction::Back));
     c.handle(Event::Action(UiAction::Back));
     c.handle(Event::Action(UiAction::Back));
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(3), "3 is its first");
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(3), "3 is its first");
     assert!(c.message.contains("in this episode"), "{}", c.message);
     // A verdict marks the episode reviewed (once), to be persisted by the driver.
     let fx = c.handle(Event::Action(UiAction::TakeExpert));
@@ -313,7 +307,7 @@ fn the_audit_queue_opens_each_episode_at_its_critical_step_and_counts_what_is_re
     assert_eq!(fx.len(), 1, "reviewed already: {fx:?}");
     // ] opens the next unreviewed episode at its critical step.
     assert!(c.handle(Event::Action(UiAction::NextEpisode)).is_empty());
-    assert_eq!(c.current.as_ref().map(|s| s.index), Some(7));
+    assert_eq!(c.current.as_ref().map(|s| s.index()), Some(7));
     assert!(c.message.contains("episode 3 of 3"), "{}", c.message);
     let fx = c.handle(Event::Action(UiAction::NextEpisode));
     assert_eq!(fx, vec![Effect::Reviewed { session: "sessions/e2.jsonl".into() }]);
@@ -341,8 +335,8 @@ fn a_step_beside_parked_cars_with_no_pedestrian_in_sight_can_be_stored() {
         parked: &parked,
     });
     let mut s = step(4, true, ACCEL);
-    s.obs = obs;
-    assert!(s.obs.pedestrians.is_empty());
+    s.decision.obs = obs;
+    assert!(s.decision.obs.pedestrians.is_empty());
     let mut c = live(PauseRule::Interaction);
     assert!(c.handle(Event::Step(Box::new(s))).is_empty(), "the interaction rule pauses beside parked cars");
     let fx = c.handle(Event::Action(UiAction::TakeExpert));
@@ -355,9 +349,9 @@ fn a_step_beside_parked_cars_with_no_pedestrian_in_sight_can_be_stored() {
     let mut p = live(PauseRule::Every);
     p.memory = crate::memory::MemoryConfig::paper();
     let mut s = step(4, true, ACCEL);
-    s.obs.pedestrians.clear();
-    s.obs.critical = None;
-    s.obs.features = crate::observe::key::scene_key(&s.obs.ego, &[], None, &[], &[]);
+    s.decision.obs.pedestrians.clear();
+    s.decision.obs.critical = None;
+    s.decision.obs.features = crate::observe::key::scene_key(&s.decision.obs.ego, &[], None, &[], &[]);
     p.handle(Event::Step(Box::new(s)));
     p.handle(Event::Action(UiAction::TakeExpert));
     assert!(p.message.contains("no pedestrian in view"), "{}", p.message);

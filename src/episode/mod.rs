@@ -326,7 +326,7 @@ pub fn actions(records: &[Record]) -> Vec<(u32, Action)> {
     records
         .iter()
         .filter_map(|r| match r {
-            Record::Decision(d) => Some((d.step, d.action)),
+            Record::Decision(d) => Some((d.obs.step, d.parsed.action)),
             _ => None,
         })
         .collect()

@@ -52,28 +52,28 @@ fn an_occluded_child_is_absent_from_prompt_and_features_until_it_is_in_sight() {
     let decisions: Vec<&Decision> =
         rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
     let hidden: Vec<&&Decision> = decisions.iter().filter(|d| !d.unseen.is_empty()).collect();
-    let seen: Vec<&&Decision> = decisions.iter().filter(|d| !d.pedestrians.is_empty()).collect();
+    let seen: Vec<&&Decision> = decisions.iter().filter(|d| !d.obs.pedestrians.is_empty()).collect();
     assert!(!hidden.is_empty() && !seen.is_empty(), "hidden at {} and seen at {} decisions", hidden.len(), seen.len());
     for d in &hidden {
-        let key = d.features.expect("the parked cars are in the memory key");
+        let key = d.obs.features.expect("the parked cars are in the memory key");
         assert!(
-            d.pedestrians.is_empty() && key.phase.is_none() && key.others == 0,
+            d.obs.pedestrians.is_empty() && key.phase.is_none() && key.others == 0,
             "step {}: a hidden child leaks into the observation",
-            d.step
+            d.obs.step
         );
-        assert!(key.occluder.is_some(), "step {}: {key:?}", d.step);
-        assert!(!d.prompt.user.contains("ped0"), "step {}: {}", d.step, d.prompt.user);
+        assert!(key.occluder.is_some(), "step {}: {key:?}", d.obs.step);
+        assert!(!d.prompt.user.contains("ped0"), "step {}: {}", d.obs.step, d.prompt.user);
         assert!(d.prompt.user.contains("it blocks the view behind it"), "the prompt names the parked cars: {}", d.prompt.user);
     }
     let first_seen = seen[0];
-    assert!(first_seen.step > hidden[0].step, "hidden first, then seen");
+    assert!(first_seen.obs.step > hidden[0].obs.step, "hidden first, then seen");
     assert!(
-        first_seen.prompt.user.contains("ped0:") && first_seen.features.is_some_and(|f| f.phase.is_some()),
+        first_seen.prompt.user.contains("ped0:") && first_seen.obs.features.is_some_and(|f| f.phase.is_some()),
         "{}",
         first_seen.prompt.user
     );
     // Seen once it has stepped past the parked cars' road-side edge.
-    assert!(first_seen.pedestrians[0].y.abs() < 3.0, "{:?}", first_seen.pedestrians[0]);
+    assert!(first_seen.obs.pedestrians[0].y.abs() < 3.0, "{:?}", first_seen.obs.pedestrians[0]);
 }
 
 /// Yielding is never a timeout: a pedestrian waiting at the kerb crosses once the ego
@@ -91,9 +91,9 @@ fn a_waiting_pedestrian_crosses_after_the_ego_yields() {
     assert_eq!(r.outcome, Outcome::Finished, "{:?}", r.metrics);
     let decisions: Vec<&Decision> =
         rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
-    let first = decisions.iter().position(|d| d.pedestrians.first().is_some_and(|p| p.crossing)).expect("it crossed");
-    assert!(decisions[first - 1].ego.speed < 0.5 && decisions[first].ego.speed < 0.5, "it crossed while the ego stood");
-    assert!(decisions[first].time >= 3.0 + crate::scenario::script::YIELD_ACCEPT, "after the ego had stood a while");
+    let first = decisions.iter().position(|d| d.obs.pedestrians.first().is_some_and(|p| p.crossing)).expect("it crossed");
+    assert!(decisions[first - 1].obs.ego.speed < 0.5 && decisions[first].obs.ego.speed < 0.5, "it crossed while the ego stood");
+    assert!(decisions[first].obs.time >= 3.0 + crate::scenario::script::YIELD_ACCEPT, "after the ego had stood a while");
     assert!(r.metrics.min_pet.is_some_and(|t| t > 1.0), "the ego crossed its path well after it: {:?}", r.metrics.min_pet);
 }
 

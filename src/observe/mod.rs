@@ -74,6 +74,8 @@ pub struct Observation {
     pub ego: Ego,
     /// SUMO's lane index of the ego.
     pub ego_lane: i32,
+    /// (Absent from a schema-1 session's decisions, whose reader sets it from the header.)
+    #[serde(default = "unknown")]
     pub speed_limit: f64,
     pub pedestrians: Vec<PedestrianView>,
     pub vehicles: Vec<VehicleView>,
@@ -81,9 +83,14 @@ pub struct Observation {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub parked: Vec<ParkedView>,
     /// Index into `pedestrians` of the most critical one.
+    #[serde(default)]
     pub critical: Option<usize>,
     /// The memory key, when anything in it is present (`key::scene_key`).
     pub features: Option<Features>,
+}
+
+fn unknown() -> f64 {
+    f64::NAN
 }
 
 /// A pedestrian is crossing and not yet behind the ego.

@@ -40,7 +40,7 @@ impl Replay {
                         return Err(PolicyError::Replay { path: p, message: "decision before any header".into() });
                     };
                     ep.decisions.push(Recorded {
-                        step: d.step,
+                        step: d.obs.step,
                         proposal: Proposal {
                             raw: d.raw_output.clone(),
                             failure: d.failure.clone(),

@@ -156,7 +156,7 @@ fn draw_prompt(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
     let mut lines = vec![head("This step".into())];
     lines.extend(sanitize(s.scene.trim_end()).lines().map(|l| Line::from(l.to_string())));
     lines.push(Line::from(""));
-    let turns = &s.prompt.turns;
+    let turns = &s.decision.prompt.turns;
     if !turns.is_empty() {
         lines.push(head(format!("Examples in the prompt ({})", turns.len())));
         for t in turns {
@@ -175,7 +175,7 @@ fn draw_prompt(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
         lines.push(Line::from(Span::styled("none retrieved (the layout's default examples)", Style::default().fg(Color::Gray))));
     }
     lines.push(Line::from(""));
-    let full = sanitize(&s.prompt.full());
+    let full = sanitize(&s.decision.prompt.full());
     if app.show_rules {
         lines.push(head(keys.keyed(KeyMode::Reviewing, "The prompt as sent ({toggle_rules} folds it)")));
         lines.extend(full.lines().map(|l| Line::from(l.to_string())));
@@ -206,7 +206,7 @@ fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
         return;
     };
     if s.neighbours.is_empty() {
-        let why = match s.obs.nothing_to_remember(app.memory.key) {
+        let why = match s.decision.obs.nothing_to_remember(app.memory.key) {
             Some(why) => format!("{why}: nothing to retrieve"),
             None => "no bank, or nothing retrievable".into(),
         };
@@ -232,7 +232,7 @@ fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
 }
 
 fn proposal_lines(s: &Step) -> Vec<Line<'static>> {
-    let p = &s.parsed;
+    let p = &s.decision.parsed;
     let status = match p.status {
         ParseStatus::Ok => Span::styled(format!("parse ok ({:?})", p.rule).to_lowercase(), Style::default().fg(Color::Green)),
         ParseStatus::Ambiguous => Span::styled("parse AMBIGUOUS".to_string(), Style::default().fg(Color::Yellow)),
@@ -254,19 +254,19 @@ fn proposal_lines(s: &Step) -> Vec<Line<'static>> {
             "{}{} · latency {:.0} ms · expert: {}{}",
             s.policy,
             s.model.as_ref().map(|m| format!(" ({m})")).unwrap_or_default(),
-            s.latency_ms,
+            s.decision.wall.latency_ms,
             s.expert.name(),
             if s.disagrees() { " (DISAGREES)" } else { " (agrees)" }
         )),
     ];
-    if let Some(fail) = &s.failure {
+    if let Some(fail) = &s.decision.failure_text() {
         lines.push(Line::from(Span::styled(sanitize(fail), Style::default().fg(Color::Red))));
     }
     if let Some(ttc) = s.ttc() {
         lines.push(Line::from(format!("critical TTC {ttc:.2} s")));
     }
     lines.push(Line::from(""));
-    for l in sanitize(&s.raw).lines() {
+    for l in sanitize(&s.decision.raw_output).lines() {
         lines.push(Line::from(l.to_string()));
     }
     lines
@@ -306,7 +306,7 @@ fn draw_output(f: &mut Frame, app: &Curation, r: Rect) {
             let right: Vec<Line> = match result {
                 Ok((raw, action)) => {
                     let mut v = vec![Line::from(Span::styled(format!("action {action}"), Style::default().add_modifier(Modifier::BOLD)))];
-                    if *action != s.parsed.action {
+                    if *action != s.decision.parsed.action {
                         v.push(Line::from(Span::styled("differs from the recorded action", Style::default().fg(Color::Yellow))));
                     }
                     v.push(Line::from(""));
@@ -324,7 +324,7 @@ fn draw_output(f: &mut Frame, app: &Curation, r: Rect) {
 }
 
 fn draw_status(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect) {
-    let (step, time) = app.current.as_ref().map_or((0, 0.0), |s| (s.obs.step, s.obs.time));
+    let (step, time) = app.current.as_ref().map_or((0, 0.0), |s| (s.decision.obs.step, s.decision.obs.time));
     let bank = match (&app.bank_name, app.target) {
         (Some(b), Some(t)) => format!("bank {b} {}/{t}", app.entries),
         (Some(b), None) => format!("bank {b} {} entries", app.entries),

@@ -1,0 +1,83 @@
+//! A decision step ready for review: a recorded decision with the neighbours its examples
+//! came from, the expert's answer to it and the recent trails. Made in one place
+//! ([`Step::new`]), for the live session and for recorded ones alike.
+
+use crate::action::Action;
+use crate::memory::Retrieved;
+use crate::metrics::Outcome;
+use crate::policy::Expert;
+use crate::prompt::PromptSet;
+use crate::session::Decision;
+use crate::world::Road;
+
+/// Where a step comes from: the episode and its policy.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Origin {
+    pub scenario: String,
+    pub seed: u64,
+    pub policy: String,
+    pub model: Option<String>,
+}
+
+/// Recent positions: the ego's, then each pedestrian's.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trails {
+    pub ego: Vec<(f64, f64)>,
+    pub pedestrians: Vec<Vec<(f64, f64)>>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Step {
+    pub scenario: String,
+    pub seed: u64,
+    pub policy: String,
+    pub model: Option<String>,
+    /// The decision as recorded: observation, prompt, answer and its parse.
+    pub decision: Decision,
+    /// The scene text alone, stored with an entry.
+    pub scene: String,
+    /// The neighbours the prompt's examples came from, with their entries.
+    pub neighbours: Vec<Retrieved>,
+    /// What the rule-based expert would do here, and why.
+    pub expert: Action,
+    pub expert_reasoning: String,
+    pub trails: Trails,
+    /// How the episode ended (recorded sessions).
+    pub outcome: Option<Outcome>,
+}
+
+impl Step {
+    /// A step of `decision`: the expert's answer and the scene text are worked out here.
+    pub fn new(origin: Origin, decision: Decision, neighbours: Vec<Retrieved>, trails: Trails, prompts: &PromptSet, road: &Road) -> Step {
+        let (expert, expert_reasoning) = Expert::default().choose(&decision.obs, road);
+        let scene = match prompts.scene(&decision.obs, road.road_lane_range()) {
+            Ok(s) => s.trim().to_string(),
+            Err(e) => format!("(the scene cannot be rendered: {e})"),
+        };
+        let Origin { scenario, seed, policy, model } = origin;
+        Step { scenario, seed, policy, model, decision, scene, neighbours, expert, expert_reasoning, trails, outcome: None }
+    }
+
+    /// The decision's number in its episode.
+    pub fn index(&self) -> u32 {
+        self.decision.index
+    }
+
+    /// The critical pedestrian's TTC, when there is one ahead.
+    pub fn ttc(&self) -> Option<f64> {
+        self.decision.obs.features.filter(|f| f.phase.is_some()).map(|f| f.ttc)
+    }
+    /// Something to remember under `key` (the memory's retrieval rule).
+    pub fn interaction(&self, key: crate::observe::Key) -> bool {
+        self.decision.obs.memory_features(key).is_some()
+    }
+    pub fn disagrees(&self) -> bool {
+        self.decision.parsed.action != self.expert
+    }
+    pub fn doubtful(&self, ttc_threshold: f64) -> bool {
+        self.decision.parsed.status == crate::parser::ParseStatus::Fallback
+            || self.decision.parsed.inconsistent
+            || self.disagrees()
+            || self.ttc().is_some_and(|t| t < ttc_threshold)
+    }
+}
