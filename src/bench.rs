@@ -145,7 +145,8 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
                 lane: ep.ego_lane,
                 peds: ep.pedestrians(),
                 vehicles: ep.vehicles.clone(),
-                raw: d.proposal.raw.clone(),
+                // The answer as a model writes it, for the parser to read.
+                raw: crate::policy::answer(&d.parsed.reasoning, d.parsed.action),
             });
             Ok(Flow::policy(d))
         }

@@ -100,7 +100,7 @@ impl Asked {
         let mut proposal = self.pending.wait();
         let waited_ms = t.elapsed().as_secs_f64() * 1e3;
         proposal.latency_ms = Some(proposal.latency_ms.unwrap_or(self.request_ms + waited_ms));
-        let parsed = parse(&proposal.raw);
+        let parsed = proposal.decided.clone().unwrap_or_else(|| parse(&proposal.raw));
         let fallback_cause = fallback_cause(&parsed, &proposal);
         Answered {
             index: self.index,

@@ -37,6 +37,8 @@ pub enum ParseRule {
     Marker,
     Mention,
     None,
+    /// No text was parsed: the policy gave its action itself (a rule, a network, a replay).
+    Policy,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -283,11 +285,22 @@ pub fn parse(text: &str) -> Parsed {
         Some((a, ambiguous)) => (a, if ambiguous { ParseStatus::Ambiguous } else { ParseStatus::Ok }),
         None => (Action::FALLBACK, ParseStatus::Fallback),
     };
-    let slow = intent(&reasoning, SLOW_INTENT);
-    let fast = intent(&reasoning, FAST_INTENT);
-    let inconsistent = status != ParseStatus::Fallback
-        && ((action == Action::Accelerate && slow && !fast) || (action == Action::Decelerate && fast && !slow));
+    let inconsistent = status != ParseStatus::Fallback && contradicts(&reasoning, action);
     Parsed { action, status, rule, reasoning, inconsistent }
+}
+
+/// The answer of a policy that gives its action itself: nothing to parse, the reasoning
+/// checked against the action as a parsed answer's is.
+pub fn decided(action: Action, reasoning: &str) -> Parsed {
+    let inconsistent = contradicts(reasoning, action);
+    Parsed { action, status: ParseStatus::Ok, rule: ParseRule::Policy, reasoning: reasoning.to_string(), inconsistent }
+}
+
+/// The reasoning intends the opposite speed change of the action.
+fn contradicts(reasoning: &str, action: Action) -> bool {
+    let slow = intent(reasoning, SLOW_INTENT);
+    let fast = intent(reasoning, FAST_INTENT);
+    (action == Action::Accelerate && slow && !fast) || (action == Action::Decelerate && fast && !slow)
 }
 
 fn parse_action(text: &str) -> (Option<(Action, bool)>, ParseRule, String) {

@@ -1,6 +1,6 @@
 //! A trained Q-network as a policy (`dqn:FILE`, `dueling:FILE`, `rpf:FILE`).
 
-use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
+use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
 use crate::learn::encode::encode;
 use crate::learn::net::{act, Algo, QNet};
@@ -39,6 +39,6 @@ impl Policy for DqnPolicy {
         let s = encode(input.obs, input.road);
         let (action, q) = act(&self.net, &s).map_err(|e| PolicyError::Weights { path: self.spec_name.clone(), message: e.to_string() })?;
         let qs: Vec<String> = Action::ALL.iter().zip(&q).map(|(a, v)| format!("{} {v:.2}", a.name())).collect();
-        Ok(Pending::Ready(Proposal::text(answer(&format!("Q-values: {}.", qs.join(", ")), action))))
+        Ok(Pending::Ready(Proposal::decided(action, &format!("Q-values: {}.", qs.join(", ")))))
     }
 }

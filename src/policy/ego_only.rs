@@ -13,7 +13,7 @@
 //! - `random:SEED`: a seeded random action at every decision (the same sequence in every
 //!   episode: an open-loop plan drawn at random).
 
-use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
+use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
 use rand::{Rng, SeedableRng};
 
@@ -63,7 +63,7 @@ impl Policy for Constant {
     }
     fn request(&mut self, _input: &DecisionInput) -> Result<Pending, PolicyError> {
         let reasoning = format!("I always {}.", self.0.describe());
-        Ok(Pending::Ready(Proposal::text(answer(&reasoning, self.0))))
+        Ok(Pending::Ready(Proposal::decided(self.0, &reasoning)))
     }
 }
 
@@ -142,7 +142,7 @@ impl Policy for Plan {
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
         let a = self.at(input.index);
         let reasoning = format!("Decision {} of my plan: {}.", input.index, a.describe());
-        Ok(Pending::Ready(Proposal::text(answer(&reasoning, a))))
+        Ok(Pending::Ready(Proposal::decided(a, &reasoning)))
     }
 }
 
@@ -185,7 +185,7 @@ impl Policy for Hold {
             Action::Idle
         };
         let reasoning = format!("I hold {} m/s and drive at {:.1} m/s: {}.", self.speed, v, a.describe());
-        Ok(Pending::Ready(Proposal::text(answer(&reasoning, a))))
+        Ok(Pending::Ready(Proposal::decided(a, &reasoning)))
     }
 }
 
@@ -238,7 +238,7 @@ impl Policy for RandomActions {
     }
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
         let a = self.at(input.index);
-        Ok(Pending::Ready(Proposal::text(answer(&format!("A random choice: {}.", a.describe()), a))))
+        Ok(Pending::Ready(Proposal::decided(a, &format!("A random choice: {}.", a.describe()))))
     }
 }
 

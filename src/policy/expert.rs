@@ -2,7 +2,7 @@
 //! and explains itself in a short reasoning text, as a model would, so its decisions can
 //! teach memory banks.
 
-use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
+use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
 use crate::observe::{Observation, ParkedView, PedestrianView, VehicleView};
 use crate::world::Road;
@@ -307,7 +307,7 @@ impl Policy for Expert {
     }
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
         let (action, reasoning) = self.choose(input.obs, input.road);
-        Ok(Pending::Ready(Proposal::text(answer(&reasoning, action))))
+        Ok(Pending::Ready(Proposal::decided(action, &reasoning)))
     }
 }
 

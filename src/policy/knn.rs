@@ -1,7 +1,7 @@
 //! The retrieval-only ablation: the majority action of the retrieved neighbours, with no
 //! model. What an LLM with memory does beyond this is what the model adds.
 
-use super::{answer, DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
+use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
 
 /// `knn`: the action most of the k neighbours took (a tie goes to the one whose nearest
@@ -41,7 +41,7 @@ impl Policy for Knn {
             None if input.obs.ego.speed < input.obs.speed_limit - 0.5 => (Action::Accelerate, "Nothing retrieved; I drive on.".to_string()),
             None => (Action::Idle, "Nothing retrieved; I keep the limit.".to_string()),
         };
-        Ok(Pending::Ready(Proposal::text(answer(&why, action))))
+        Ok(Pending::Ready(Proposal::decided(action, &why)))
     }
 }
 

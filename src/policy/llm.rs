@@ -22,6 +22,7 @@ pub async fn propose(client: &LlmClient, req: ChatRequest) -> Proposal {
     match c.result {
         Ok(r) => Proposal {
             raw: r.content,
+            decided: None,
             failure: None,
             prompt_tokens: r.prompt_tokens,
             completion_tokens: r.completion_tokens,

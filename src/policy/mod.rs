@@ -1,5 +1,6 @@
-//! Policies: whatever turns a decision step (observation and prompt) into answer text.
-//! Every answer, from a rule or from a model, goes through the same parser.
+//! Policies: whatever turns a decision step (observation and prompt) into an answer. A
+//! model answers in text, which the parser reads; a rule, a network or a replay gives its
+//! action itself ([`Proposal::decided`]).
 
 pub mod dqn;
 pub mod ego_only;
@@ -32,7 +33,10 @@ pub struct DecisionInput<'a> {
 
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Proposal {
+    /// The answer as it came: a model's text, a rule's reasoning.
     pub raw: String,
+    /// The action of a policy that gives it itself, with its reasoning; None: parse `raw`.
+    pub decided: Option<crate::parser::Parsed>,
     pub failure: Option<Failure>,
     pub prompt_tokens: Option<u32>,
     pub completion_tokens: Option<u32>,
@@ -47,6 +51,10 @@ pub struct Proposal {
 impl Proposal {
     pub fn text(raw: String) -> Proposal {
         Proposal { raw, ..Proposal::default() }
+    }
+    /// A rule's answer: this action, for this reason.
+    pub fn decided(action: crate::action::Action, reasoning: &str) -> Proposal {
+        Proposal { raw: reasoning.to_string(), decided: Some(crate::parser::decided(action, reasoning)), ..Proposal::default() }
     }
     pub fn failed(cause: &str, message: impl Into<String>) -> Proposal {
         Proposal { failure: Some(Failure { cause: cause.into(), message: message.into() }), ..Proposal::default() }
@@ -122,7 +130,7 @@ pub trait Policy {
     }
 }
 
-/// The answer format of the prompt.
+/// The answer format of the prompt, as a model would write it.
 pub fn answer(reasoning: &str, action: crate::action::Action) -> String {
     serde_json::json!({ "reasoning": reasoning, "action": action.name() }).to_string()
 }

@@ -43,6 +43,7 @@ impl Replay {
                         step: d.obs.step,
                         proposal: Proposal {
                             raw: d.raw_output.clone(),
+                            decided: Some(d.parsed.clone()),
                             failure: d.failure.clone(),
                             prompt_tokens: d.prompt_tokens,
                             completion_tokens: d.completion_tokens,
