@@ -151,9 +151,11 @@ fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>) -> V
         let Some(&own) = level.get(&top) else { continue };
         for m in uses(&code) {
             match level.get(&m) {
+                // A module's files may name the module itself (`crate::memory::jsonl` in
+                // memory/bank/).
+                _ if m == top => {}
                 Some(&l) if l > own => {}
                 Some(_) => wrong.push(format!("{}: uses crate::{m} (layer {}), on or above its own ({})", rel.display(), level[&m], own)),
-                None if m == top => {}
                 None => wrong.push(format!("{}: uses crate::{m}, which is on no layer", rel.display())),
             }
         }

@@ -4,206 +4,23 @@
 //! events; `AutoDriver` (tests, headless use) answers every pause with a fixed verdict.
 
 pub mod audit;
+mod events;
+mod feed;
 pub mod runner;
 pub mod step;
 pub mod text;
 
+pub use crate::record::{Verdict, VerdictRecord};
+pub use events::{Effect, Event, Failed, UiAction};
+pub use feed::{CounterfactualAnswer, Feed, Filter, PauseRule, Queue, QueueItem};
 pub use step::{Origin, Step, Trails};
 
 use crate::action::Action;
 use crate::memory::entry::{new_entry, Entry, Label, Source};
 use crate::memory::MemoryConfig;
 use crate::metrics::Outcome;
-use crate::parser::ParseStatus;
 use crate::world::Road;
-use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-
-/// When the curation screen pauses; also the values of `curate --pause` (the variants' docs
-/// are its help).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum PauseRule {
-    /// Every decision step.
-    Every,
-    /// Only at steps with something to remember: memory's retrieval rule (the scene key:
-    /// a pedestrian, a sight-blocking vehicle or a lead vehicle ahead; the paper key: a
-    /// pedestrian crossing ahead).
-    Interaction,
-    /// Only when the proposal is doubtful: parse fallback, inconsistent, the expert
-    /// disagrees, or TTC below the threshold.
-    Doubtful,
-}
-
-impl PauseRule {
-    pub fn next(self) -> PauseRule {
-        match self {
-            PauseRule::Every => PauseRule::Interaction,
-            PauseRule::Interaction => PauseRule::Doubtful,
-            PauseRule::Doubtful => PauseRule::Every,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            PauseRule::Every => "every step",
-            PauseRule::Interaction => "interaction",
-            PauseRule::Doubtful => "doubtful",
-        }
-    }
-}
-
-/// Filters over recorded steps (audit).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Filter {
-    All,
-    Fallbacks,
-    Inconsistent,
-    LowTtc,
-    Collisions,
-    Disagreements,
-}
-
-impl Filter {
-    pub fn next(self) -> Filter {
-        match self {
-            Filter::All => Filter::Fallbacks,
-            Filter::Fallbacks => Filter::Inconsistent,
-            Filter::Inconsistent => Filter::LowTtc,
-            Filter::LowTtc => Filter::Collisions,
-            Filter::Collisions => Filter::Disagreements,
-            Filter::Disagreements => Filter::All,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Filter::All => "all",
-            Filter::Fallbacks => "fallbacks",
-            Filter::Inconsistent => "inconsistent",
-            Filter::LowTtc => "low TTC",
-            Filter::Collisions => "collisions",
-            Filter::Disagreements => "disagreements",
-        }
-    }
-    fn keeps(self, s: &Step, ttc_threshold: f64) -> bool {
-        match self {
-            Filter::All => true,
-            Filter::Fallbacks => s.decision.parsed.status == ParseStatus::Fallback,
-            Filter::Inconsistent => s.decision.parsed.inconsistent,
-            Filter::LowTtc => s.ttc().is_some_and(|t| t < ttc_threshold),
-            Filter::Collisions => matches!(s.outcome, Some(Outcome::Collision { .. })),
-            Filter::Disagreements => s.disagrees(),
-        }
-    }
-}
-
-/// What the operator can ask for; keys map to these per mode (see tui::keymap).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum UiAction {
-    Accept,
-    Edit,
-    Label,
-    Reject,
-    Skip,
-    Undo,
-    Continue,
-    Help,
-    Quit,
-    PauseRule,
-    ScrollUp,
-    ScrollDown,
-    NextNeighbour,
-    OpenNeighbour,
-    Forward,
-    Back,
-    Filter,
-    Counterfactual,
-    /// Store the expert's action (and its reasoning) instead of the policy's.
-    TakeExpert,
-    /// Show or fold the prompt's static rules.
-    ToggleRules,
-    /// Audit queue: this episode is done, open the next one at its critical step.
-    NextEpisode,
-    Confirm,
-    Cancel,
-    NextField,
-    ActionNext,
-    ActionPrev,
-    LabelGood,
-    LabelUnsafe,
-    LabelAmbiguous,
-}
-
-pub use crate::record::{Verdict, VerdictRecord};
-
-/// What the driver is asked to do.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Effect {
-    /// Apply this action and run on to the next decision step, recording the verdict.
-    Resume {
-        action: Action,
-        verdict: Option<VerdictRecord>,
-    },
-    /// Store a new entry (the driver assigns its id) and report `Stored`.
-    Store {
-        draft: Box<Entry>,
-        verdict: VerdictRecord,
-    },
-    /// An audit-queue episode was reviewed: remember it (the queue survives a restart).
-    Reviewed {
-        session: String,
-    },
-    /// Revert the last bank change and report `Undone`.
-    UndoLast,
-    /// Write a verdict record without resuming (audit, undo).
-    Record(VerdictRecord),
-    /// Ask the other model or bank at this recorded step; report `Counterfactual`.
-    AskCounterfactual {
-        step: usize,
-    },
-    Quit,
-}
-
-/// Something the screen asked for (a store, an undo, a counterfactual) that failed, as
-/// the error told it.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct Failed(pub String);
-
-#[derive(Debug, Clone)]
-pub enum Event {
-    /// The policy is thinking about the next step (live).
-    Thinking,
-    Step(Box<Step>),
-    EpisodeDone {
-        scenario: String,
-        seed: u64,
-        outcome: Outcome,
-        near_miss: bool,
-    },
-    AllDone,
-    /// The worker stopped on an error (SUMO lost, policy failed).
-    Failed(String),
-    /// Something to tell the operator on the status line.
-    Notice(String),
-    Action(UiAction),
-    /// A key the keymap did not bind, while a text is being edited.
-    EditorInput(text::Edit),
-    /// A store finished: the entry is durable (or the error).
-    Stored {
-        result: Result<String, Failed>,
-        entries: usize,
-    },
-    Undone {
-        result: Result<Option<String>, Failed>,
-        entries: usize,
-    },
-    Counterfactual {
-        step: usize,
-        result: Result<(String, Action), Failed>,
-    },
-    Tick,
-}
 
 #[allow(clippy::large_enum_variant)]
 pub enum Mode {
@@ -224,68 +41,6 @@ pub struct Editor {
 pub struct LabelPicker {
     pub label: Label,
     pub tags: text::TextField,
-}
-
-/// A counterfactual answer at a recorded step: (step, raw answer and action, or error).
-pub type CounterfactualAnswer = (usize, Result<(String, Action), Failed>);
-
-/// Live episodes or a recorded session.
-pub enum Feed {
-    Live,
-    Recorded {
-        steps: Vec<Step>,
-        cursor: usize,
-        filter: Filter,
-        counterfactual: Option<CounterfactualAnswer>,
-        other: Option<String>,
-        /// The episodes of a batch that need a look (`audit --results`), worst first.
-        queue: Option<Queue>,
-    },
-}
-
-/// One episode of the audit queue: its steps in the feed, where to open it, and whether
-/// the operator has reviewed it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct QueueItem {
-    /// The session file, relative to the results folder (`sessions/…jsonl`).
-    pub session: String,
-    /// Why it is in the queue ("collision with pedestrian ped0", "near miss", …).
-    pub why: String,
-    /// Its steps: `first..first + len` in the feed.
-    pub first: usize,
-    pub len: usize,
-    /// The step to open it at (the collision's last decision, or the minimum TTC).
-    pub critical: usize,
-    pub reviewed: bool,
-}
-
-impl QueueItem {
-    /// Its steps' indices in the feed.
-    pub fn steps(&self) -> std::ops::Range<usize> {
-        self.first..self.first + self.len
-    }
-}
-
-/// The audit queue: episodes in order, worst first.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Queue {
-    pub items: Vec<QueueItem>,
-}
-
-impl Queue {
-    pub fn reviewed(&self) -> usize {
-        self.items.iter().filter(|i| i.reviewed).count()
-    }
-
-    /// The item whose steps hold feed index `at`.
-    pub fn item_at(&self, at: usize) -> Option<usize> {
-        self.items.iter().position(|i| i.steps().contains(&at))
-    }
-
-    /// "7 of 23 reviewed".
-    pub fn progress(&self) -> String {
-        format!("{} of {} reviewed", self.reviewed(), self.items.len())
-    }
 }
 
 pub struct Curation {

@@ -7,6 +7,7 @@
 //! the current action executes.
 
 pub mod cache;
+mod connect;
 pub mod http;
 pub mod local;
 pub mod ollama;
@@ -20,6 +21,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 pub use cache::ResponseCache;
+pub use connect::{connect, Connection, LlmConfig};
 
 /// Which API a server speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -608,152 +610,4 @@ impl LlmClient {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_spec_without_url_reads_ollama_host_and_openai_base_url() {
-        let env =
-            |pairs: &'static [(&'static str, &'static str)]| move |k: &str| pairs.iter().find(|(n, _)| *n == k).map(|(_, v)| v.to_string());
-        let url = |spec: &str, e: &dyn Fn(&str) -> Option<String>| match LlmSpec::parse_env(spec, e).unwrap() {
-            LlmSpec::Remote { url, .. } => url,
-            other => panic!("{other:?}"),
-        };
-        let none = env(&[]);
-        assert_eq!(url("ollama:gemma3:1b", &none), "http://127.0.0.1:11434");
-        assert_eq!(url("openai:m", &none), "http://localhost:8080");
-        // As the ollama CLI reads OLLAMA_HOST.
-        for (value, want) in [
-            ("gpu-box", "http://gpu-box:11434"),
-            ("gpu-box:9000", "http://gpu-box:9000"),
-            ("0.0.0.0", "http://0.0.0.0:11434"),
-            (":9000", "http://127.0.0.1:9000"),
-            ("http://gpu-box", "http://gpu-box:80"),
-            ("https://ollama.example.com", "https://ollama.example.com:443"),
-            ("https://ollama.example.com:8443/base/", "https://ollama.example.com:8443/base"),
-            ("\"gpu-box:9000\"", "http://gpu-box:9000"),
-        ] {
-            let e = move |k: &str| (k == "OLLAMA_HOST").then(|| value.to_string());
-            assert_eq!(url("ollama:qwen3:1.7b", &e), want, "OLLAMA_HOST={value}");
-            assert_eq!(url("openai:m", &e), "http://localhost:8080", "OLLAMA_HOST is Ollama's only");
-        }
-        let e = env(&[("OPENAI_BASE_URL", "https://api.example.com/v1/")]);
-        assert_eq!(url("openai:gpt-4o-mini", &e), "https://api.example.com");
-        assert_eq!(url("ollama:m", &e), "http://127.0.0.1:11434");
-        // A URL in the spec wins over the environment.
-        let e = env(&[("OPENAI_BASE_URL", "https://api.example.com/v1"), ("OLLAMA_HOST", "gpu-box")]);
-        assert_eq!(url("openai:m@http://h:1", &e), "http://h:1");
-        assert_eq!(url("ollama:m@http://h:2", &e), "http://h:2");
-    }
-
-    #[test]
-    fn specs_parse() {
-        assert_eq!(
-            LlmSpec::parse("ollama:gemma3:1b@http://localhost:11434").unwrap(),
-            LlmSpec::Remote { kind: ApiKind::Ollama, model: "gemma3:1b".into(), url: "http://localhost:11434".into() }
-        );
-        assert_eq!(
-            LlmSpec::parse_env("ollama:qwen3:1.7b", &|_| None).unwrap(),
-            LlmSpec::Remote { kind: ApiKind::Ollama, model: "qwen3:1.7b".into(), url: OLLAMA_DEFAULT_URL.into() }
-        );
-        assert_eq!(
-            LlmSpec::parse("openai:gpt-4o-mini@https://api.example.com/").unwrap(),
-            LlmSpec::Remote { kind: ApiKind::OpenAi, model: "gpt-4o-mini".into(), url: "https://api.example.com".into() }
-        );
-        assert_eq!(LlmSpec::parse("local").unwrap(), LlmSpec::Local { model: "smollm2".into() });
-        assert_eq!(LlmSpec::parse("local:gemma3-270m").unwrap(), LlmSpec::Local { model: "gemma3-270m".into() });
-        assert!(LlmSpec::parse("claude").unwrap_err().0.contains("unknown LLM spec"));
-        assert!(LlmSpec::parse("openai:@http://x").unwrap_err().0.contains("model name"));
-        assert!(LlmSpec::parse("openai:m@ftp://x").unwrap_err().0.contains("http://"));
-        assert_eq!(
-            LlmSpec::parse("openai:m@http://a:1, http://b:2/,openai:m@http://c:3").unwrap(),
-            LlmSpec::Pool {
-                kind: ApiKind::OpenAi,
-                model: "m".into(),
-                urls: vec!["http://a:1".into(), "http://b:2".into(), "http://c:3".into()]
-            }
-        );
-        assert!(LlmSpec::parse("openai:m@http://a:1,openai:n@http://b:2").unwrap_err().0.contains("one model"));
-        assert!(LlmSpec::parse("openai:m@http://a:1,ollama:m@http://b:2").unwrap_err().0.contains("one model"));
-        assert!(LlmSpec::parse("openai:m@http://a:1,http://a:1").unwrap_err().0.contains("twice"));
-        assert!(LlmSpec::parse("local,local").unwrap_err().0.contains("pool"));
-    }
-}
-
-/// The `[llm]` section of the config.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LlmConfig {
-    /// `local`, `local:MODEL`, `ollama:MODEL@URL`, `openai:MODEL@URL`.
-    pub spec: String,
-    pub params: LlmParams,
-    pub local: local::LocalConfig,
-    /// Cache answers on disk.
-    pub cache: bool,
-    /// Default: $XDG_CACHE_HOME/crosswalk/llm (or ~/.cache/crosswalk/llm).
-    pub cache_dir: String,
-    /// A shard's own cache: answers are written there, and read from there or from the
-    /// shared cache (which is never written).
-    #[serde(skip)]
-    pub shard_cache: Option<std::path::PathBuf>,
-}
-
-impl Default for LlmConfig {
-    fn default() -> Self {
-        LlmConfig {
-            spec: "local".into(),
-            params: LlmParams::default(),
-            local: local::LocalConfig::default(),
-            cache: true,
-            cache_dir: String::new(),
-            shard_cache: None,
-        }
-    }
-}
-
-impl LlmConfig {
-    pub fn cache_path(&self) -> std::path::PathBuf {
-        if !self.cache_dir.is_empty() {
-            return self.cache_dir.clone().into();
-        }
-        let base = std::env::var_os("XDG_CACHE_HOME")
-            .map(std::path::PathBuf::from)
-            .unwrap_or_else(|| std::path::PathBuf::from(std::env::var_os("HOME").unwrap_or_else(|| "/root".into())).join(".cache"));
-        base.join("crosswalk/llm")
-    }
-}
-
-/// A connected client, and the local server it talks to when the program started one
-/// (stopped when this is dropped).
-pub struct Connection {
-    pub client: Arc<LlmClient>,
-    pub local: Option<local::LocalServer>,
-}
-
-/// Connect as the config says: start or reuse the local server, build the client, and
-/// check that the server answers — one clear error naming the URL otherwise.
-pub fn connect(cfg: &LlmConfig, data_dir: &std::path::Path) -> Result<Connection, LlmSetupError> {
-    let spec = LlmSpec::parse(&cfg.spec).map_err(|e| LlmSetupError::Spec(e.0))?;
-    let (endpoints, local) = match spec {
-        LlmSpec::Remote { kind, model, url } => (vec![Endpoint { kind, url, model, llama_cpp: false }], None),
-        LlmSpec::Pool { kind, model, urls } => {
-            (urls.into_iter().map(|url| Endpoint { kind, url, model: model.clone(), llama_cpp: false }).collect(), None)
-        }
-        LlmSpec::Local { model } => {
-            let (server, ep) = local::start(&model, &cfg.local, data_dir)?;
-            (vec![ep], Some(server))
-        }
-    };
-    let cache = if cfg.cache {
-        let shared = cfg.cache_path();
-        let dir = cfg.shard_cache.clone().unwrap_or_else(|| shared.clone());
-        let cache =
-            ResponseCache::open(&dir).map_err(|e| LlmSetupError::Io(format!("cannot open the response cache {}: {e}", dir.display())))?;
-        Some(if dir != shared { cache.also_read(&shared) } else { cache })
-    } else {
-        None
-    };
-    let mut client = LlmClient::pool(endpoints, cfg.params.clone(), cache)?;
-    client.check()?;
-    Ok(Connection { client: Arc::new(client), local })
-}
+mod tests;

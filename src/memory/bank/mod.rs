@@ -9,57 +9,22 @@
 //! bank), not whole entries), `journal` (the
 //! operator's changes in order, so `undo_last` works across restarts), `meta`.
 
-use super::entry::{Entry, Label, Revision};
-use super::features::MemoryConfig;
-use super::index::Index;
-use super::jsonl::{content_hash, retrievable, Header, Provenance, BANK_SCHEMA_VERSION};
-use super::{BankInfo, Retrieved, Retriever};
+mod error;
+
+pub use error::BankError;
+use error::{sled_words, storage_at, InWords};
+
 use crate::action::Action;
+use crate::memory::entry::{Entry, Label, Revision};
+use crate::memory::features::MemoryConfig;
+use crate::memory::index::Index;
+use crate::memory::jsonl::{content_hash, retrievable, Header, Provenance, BANK_SCHEMA_VERSION};
+use crate::memory::{BankInfo, Retrieved, Retriever};
 use crate::observe::Features;
 use sled::transaction::{ConflictableTransactionError, TransactionError};
 use sled::Transactional;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-#[derive(Debug, thiserror::Error)]
-pub enum BankError {
-    #[error("bank {path} is in use by another process (sled holds its lock); stop that process, or retrieve from an exported JSONL file instead")]
-    InUse { path: String },
-    #[error("{path} is not a crosswalk bank (no bank metadata); create one with `crosswalk bank new`")]
-    NotABank { path: String },
-    #[error("bank {path} has schema version {found}, newer than this crosswalk ({BANK_SCHEMA_VERSION}); upgrade crosswalk")]
-    TooNew { path: String, found: u32 },
-    #[error("bank {path} already exists")]
-    Exists { path: String },
-    #[error("no entry `{id}` in the bank")]
-    NoEntry { id: String },
-    #[error("entry `{id}` already exists in the bank")]
-    Duplicate { id: String },
-    #[error("{0}")]
-    Invalid(String),
-    #[error("bank {path}: {message}")]
-    Storage { path: String, message: String },
-    #[error("bank {path} is open to read only (it could not be opened for writing: {why}); nothing was changed")]
-    ReadOnly { path: String, why: String },
-}
-
-/// A bank or an entry the user named that is not there, or already is: bad input. A bank
-/// in use, too new, invalid or failing on disk: a failure.
-impl crate::error::Classify for BankError {
-    fn kind(&self) -> crate::error::Kind {
-        use crate::error::Kind;
-        match self {
-            BankError::Duplicate { .. } | BankError::NoEntry { .. } | BankError::NotABank { .. } | BankError::Exists { .. } => {
-                Kind::BadInput
-            }
-            BankError::InUse { .. }
-            | BankError::TooNew { .. }
-            | BankError::Invalid(_)
-            | BankError::Storage { .. }
-            | BankError::ReadOnly { .. } => Kind::Failure,
-        }
-    }
-}
 
 pub struct Bank {
     pub path: PathBuf,
@@ -150,62 +115,6 @@ fn copy_tree(from: &Path, to: &Path) -> std::io::Result<()> {
         }
     }
     Ok(())
-}
-
-/// A sled error in words: its I/O errors read as the OS says them ("No space left on device
-/// (os error 28)"), not as sled's debug form of them.
-fn sled_words(e: sled::Error) -> String {
-    match e {
-        sled::Error::Io(io) => {
-            let text = io.to_string();
-            // sled rewraps some OS errors with their debug text ("Os { code: 28, kind: …").
-            let code = text.split("Os { code: ").nth(1).and_then(|r| r.split(',').next()).and_then(|c| c.trim().parse().ok());
-            code.map_or(text, |c| std::io::Error::from_raw_os_error(c).to_string())
-        }
-        sled::Error::Corruption { .. } => "its files are damaged (sled read corrupted data)".to_string(),
-        e => e.to_string(),
-    }
-}
-
-/// An error as a bank's storage error tells it: sled's in words (`sled_words`), the
-/// others as they display.
-trait InWords {
-    fn in_words(self) -> String;
-}
-
-impl InWords for sled::Error {
-    fn in_words(self) -> String {
-        sled_words(self)
-    }
-}
-
-impl InWords for std::io::Error {
-    fn in_words(self) -> String {
-        self.to_string()
-    }
-}
-
-impl InWords for serde_json::Error {
-    fn in_words(self) -> String {
-        self.to_string()
-    }
-}
-
-impl InWords for String {
-    fn in_words(self) -> String {
-        self
-    }
-}
-
-impl InWords for &str {
-    fn in_words(self) -> String {
-        self.to_string()
-    }
-}
-
-/// A storage error of the bank at `path`, in words.
-fn storage_at(path: &Path, e: impl InWords) -> BankError {
-    BankError::Storage { path: path.display().to_string(), message: e.in_words() }
 }
 
 impl Bank {
@@ -705,21 +614,5 @@ impl Retriever for Bank {
 
     fn key(&self) -> crate::observe::Key {
         self.cfg.key
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::sled_words;
-
-    #[test]
-    fn storage_errors_read_in_words() {
-        let full = std::io::Error::from_raw_os_error(28);
-        assert_eq!(sled_words(sled::Error::Io(full)), "No space left on device (os error 28)");
-        // sled rewraps some OS errors with their debug text.
-        let rewrapped = std::io::Error::other("Os { code: 28, kind: StorageFull, message: \"No space left on device\" }");
-        assert_eq!(sled_words(sled::Error::Io(rewrapped)), "No space left on device (os error 28)");
-        let plain = std::io::Error::other("the disk went away");
-        assert_eq!(sled_words(sled::Error::Io(plain)), "the disk went away");
     }
 }
