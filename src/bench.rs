@@ -210,22 +210,55 @@ pub struct LlmFigures {
     pub rates: Vec<(String, u64, f64)>,
 }
 
+/// What the model-server benchmark runs on.
+pub struct LlmBench<'a> {
+    pub config: &'a Config,
+    pub net_dir: &'a Path,
+    pub prompts: &'a PromptSet,
+    pub scenario: &'a Scenario,
+    pub memory: Option<&'a dyn crate::memory::Retriever>,
+    /// Sequential calls timed for the latency and token figures.
+    pub calls: usize,
+    /// Decisions per episode for the rates.
+    pub decisions: u32,
+}
+
+impl LlmFigures {
+    /// The latency and token figures, in one line.
+    pub fn latency_line(&self, prompt_cache: &str) -> String {
+        format!(
+            "decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache {prompt_cache}); prompt tokens per decision: {:.0} new, {:.0} reused; {:.1} completion tokens",
+            self.latency_p50_s, self.latency_p95_s, self.calls, self.new_tokens, self.reused_tokens, self.completion_tokens
+        )
+    }
+
+    /// One line per rate, against `base` decisions/s (the sequential loop's).
+    pub fn rate_lines(&self, suffix: &str, base: f64) -> Vec<String> {
+        self.rates
+            .iter()
+            .map(|(label, d, s)| {
+                let rate = *d as f64 / s;
+                format!("{label}{suffix}: {rate:.3} decisions/s ({d} decisions in {s:.1} s, {:.2}x the sequential loop)", rate / base)
+            })
+            .collect()
+    }
+
+    /// The sequential loop's decisions/s.
+    pub fn base_rate(&self) -> f64 {
+        self.rates.first().map(|(_, d, s)| *d as f64 / s).unwrap_or(f64::NAN)
+    }
+}
+
 /// Latency of sequential calls on real prompts (an expert episode's decision steps, with
 /// the neighbours `memory` retrieves), then decisions/s of an episode with pipelining off
 /// and on, and of batches at the given concurrencies (pipelined).
-#[allow(clippy::too_many_arguments)]
 pub fn llm_figures(
-    config: &Config,
-    net_dir: &Path,
-    prompts: &PromptSet,
-    scenario: &Scenario,
-    memory: Option<&dyn crate::memory::Retriever>,
+    b: &LlmBench,
     client: &std::sync::Arc<crate::llm::LlmClient>,
-    calls: usize,
-    decisions: u32,
     concurrencies: &[usize],
     progress: &mut dyn FnMut(&str),
 ) -> crate::error::Result<LlmFigures> {
+    let LlmBench { config, net_dir, prompts, scenario, memory, calls, decisions } = *b;
     use crate::batch::{run_batch, BatchSpec};
     use crate::episode::run_episode;
     use crate::policy::LlmPolicy;

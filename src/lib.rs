@@ -8,6 +8,7 @@
 //! Layers, top to bottom. A module uses only modules on the lines below its own, never one
 //! on its own line or above (tests/layers.rs checks it):
 //!
+//! - ops — the workflows the commands run, over typed options: set-up, live curation, audit, experiments, banks
 //! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate
 //! - tui — the curation screen's terminal side
 //! - curation, batch, train — what runs episodes: curation, batches and bank builds, training
@@ -25,6 +26,8 @@
 //! - observe — what the driver sees, and the memory features
 //! - record, geometry — the record types sessions, memory and curation share; footprints and TTC
 //! - action, world, stats, process, assets, error — the ground floor
+
+pub mod ops;
 
 pub mod bench;
 pub mod experiments;

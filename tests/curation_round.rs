@@ -4,12 +4,16 @@
 //! batch again. The failures must fall, on the reviewed seeds and on seeds the operator
 //! never saw. The counts, actions and keystrokes are printed (`--nocapture`) for the record.
 
-use crosswalk::curation::{audit, Curation, Effect, Event, Feed, UiAction};
+use crosswalk::config::Config;
+use crosswalk::curation::effects::{Back, Reply};
+use crosswalk::curation::{Curation, Event, Feed, UiAction};
 use crosswalk::memory::{Bank, MemoryConfig};
+use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
 use crosswalk::prompt::PromptSet;
 use crosswalk::review::{self, Reviewed};
 use std::path::Path;
 use std::process::Command;
+use std::sync::Arc;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const SEEDS: &str = "20";
@@ -32,23 +36,6 @@ fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review
     review::queue(&review::rows(&dir.join(out)).unwrap())
 }
 
-/// Perform the screen's effects as the TUI driver does: stores go to the bank (durable
-/// before `Stored` comes back), reviewed episodes to the queue file.
-fn perform(app: &mut Curation, fx: Vec<Effect>, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize) {
-    for e in fx {
-        match e {
-            Effect::Store { draft, .. } => {
-                let result = bank.store_draft(*draft).map_err(|e| crosswalk::curation::Failed(e.to_string()));
-                *stored += result.is_ok() as usize;
-                let more = app.handle(Event::Stored { result, entries: bank.live_len() });
-                perform(app, more, bank, reviewed, stored);
-            }
-            Effect::Reviewed { session } => reviewed.mark(&session).unwrap(),
-            _ => {}
-        }
-    }
-}
-
 /// What a round changed: the episodes to review (failures and near misses) on the
 /// reviewed seeds and on held-out ones, before and after.
 struct Round {
@@ -63,28 +50,45 @@ struct Round {
 /// along `walk` (back to its first such step; then, for a whole episode, forward to its
 /// last), the expert's action is taken on every one with something to remember; then the
 /// next episode (]). Returns the entries stored.
-fn audit_pass(
-    dir: &Path,
-    out: &str,
-    queued: &[review::Queued],
-    walk: &[UiAction],
-    keys: &mut std::collections::BTreeMap<String, usize>,
-) -> usize {
-    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
-    let mut bank = Bank::open(&dir.join("bank"), &MemoryConfig::default()).unwrap();
+fn audit_pass(dir: &Path, out: &str, walk: &[UiAction], keys: &mut std::collections::BTreeMap<String, usize>) -> usize {
+    let prompts = Arc::new(PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap());
     let results = dir.join(out);
-    let mut reviewed = Reviewed::load(&results).unwrap();
-    let (road, steps, queue) = audit::queue_steps(&results, queued, &reviewed, &prompts, Some(&bank)).unwrap();
-    let episodes = queue.items.len();
-    let mut app = Curation::queued(road, steps, queue, Some(bank.bank_id.clone()), bank.live_len(), None);
+    let source = AuditSource::Results(results.clone());
+    let o = AuditOptions {
+        config: Config::default(),
+        prompts,
+        source,
+        bank: Some(dir.join("bank")),
+        what_if: None,
+        sessions: dir.join("audits"),
+    };
+    // The audit as `crosswalk audit --results` opens it, its effects performed by the same
+    // effector as on the screen (stores durable before `Stored` comes back).
+    let Audit { mut app, mut effector, .. } = audit::open(o).unwrap();
+    let episodes = app.queue().unwrap().items.len();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let back: Back = Arc::new(move |r| {
+        let _ = tx.send(r);
+    });
     let mut stored = 0usize;
-    let mut press = |app: &mut Curation, a: UiAction, bank: &mut Bank, reviewed: &mut Reviewed, stored: &mut usize| {
+    let mut press = |app: &mut Curation, a: UiAction| {
         *keys.entry(format!("{a:?}")).or_default() += 1;
-        let fx = app.handle(Event::Action(a));
-        perform(app, fx, bank, reviewed, stored);
+        let mut fx = app.handle(Event::Action(a));
+        while !fx.is_empty() {
+            assert!(effector.perform(std::mem::take(&mut fx), app, &back, &|job| job()));
+            while let Ok(reply) = rx.try_recv() {
+                match reply {
+                    Reply::Event(ev) => {
+                        stored += matches!(ev, Event::Stored { result: Ok(_), .. }) as usize;
+                        fx.extend(app.handle(ev));
+                    }
+                    Reply::Verdict(v) => effector.record(v, &back),
+                }
+            }
+        }
     };
     for _ in 0..5 {
-        press(&mut app, UiAction::Filter, &mut bank, &mut reviewed, &mut stored);
+        press(&mut app, UiAction::Filter);
     }
     let cursor = |app: &Curation| match &app.feed {
         Feed::Recorded { cursor, steps, .. } => (*cursor, steps[*cursor].clone()),
@@ -96,15 +100,15 @@ fn audit_pass(
             loop {
                 let (at, s) = cursor(&app);
                 if seen.insert(at) && s.disagrees() && s.decision.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
-                    press(&mut app, UiAction::TakeExpert, &mut bank, &mut reviewed, &mut stored);
+                    press(&mut app, UiAction::TakeExpert);
                 }
-                press(&mut app, *direction, &mut bank, &mut reviewed, &mut stored);
+                press(&mut app, *direction);
                 if cursor(&app).0 == at {
                     break;
                 }
             }
         }
-        press(&mut app, UiAction::NextEpisode, &mut bank, &mut reviewed, &mut stored);
+        press(&mut app, UiAction::NextEpisode);
     }
     let q = app.queue().unwrap();
     assert_eq!(q.reviewed(), episodes, "{}", q.progress());
@@ -135,7 +139,7 @@ fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Ro
     let (mut stored, mut queued, mut passes) = (0usize, before.clone(), 0usize);
     let mut out = "round1".to_string();
     while passes < rounds && !queued.is_empty() {
-        let n = audit_pass(dir, &out, &queued, walk, &mut keys);
+        let n = audit_pass(dir, &out, walk, &mut keys);
         stored += n;
         passes += 1;
         out = format!("round{}", passes + 1);

@@ -1,7 +1,7 @@
 //! `crosswalk batch`: scenarios × policies × seeds, with results.json, episodes.csv and
 //! summary.md (one shard of the grid with --shard).
 
-use super::common::{progress_bar, save_manifest, shard_arg, shard_out, start_run, Common, PolicyArgs, Setup};
+use super::common::{progress_bar, save_manifest, shard_arg, shard_out, start_run, Common, PolicyArgs};
 use clap::Args;
 use crosswalk::batch::{run_batch, seeds, BatchSpec};
 use crosswalk::error::{Context, Error, Result};
@@ -52,7 +52,7 @@ pub struct BatchArgs {
 }
 
 pub fn exec(a: &BatchArgs) -> Result<()> {
-    let mut setup = Setup::new(&a.common)?;
+    let mut setup = a.common.setup()?;
     let seeds = seeds(a.seeds, a.seed_range.as_deref())?;
     let shard = shard_arg(a.shard.as_deref())?;
     let out = &shard_out(&a.out, shard);
@@ -62,13 +62,13 @@ pub fn exec(a: &BatchArgs) -> Result<()> {
     }
     let policies = &a.policy;
     let scenarios: Vec<Scenario> = a.scenario.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?;
-    setup.options(&a.policy_args);
+    setup.options(&a.policy_args.options());
     let prompts = setup.prompts()?;
     if shard.count > 1 {
         // The shard's own response cache; answers already in the shared one are reused.
         setup.config.llm.shard_cache = Some(out.join("cache"));
     }
-    let connection = setup.policies(policies, &a.policy_args)?;
+    let connection = setup.policies(policies, &a.policy_args.options())?;
     let client = connection.as_ref().map(|c| c.client.clone());
     let memory = setup.memory(&a.policy_args.memory)?;
     let grid_jobs = scenarios.len() * policies.len() * seeds.len();

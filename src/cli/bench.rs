@@ -2,9 +2,12 @@
 //! latency, tokens and decisions/s (`llm`), the memory bank's query and insert figures
 //! (`memory`).
 
-use super::common::{Common, PolicyArgs, Setup};
+use super::common::{Common, PolicyArgs};
 use clap::Args;
+use crosswalk::bench::{llm_figures, LlmBench};
 use crosswalk::error::{Error, Result};
+use crosswalk::llm::{LlmClient, LlmParams};
+use std::sync::Arc;
 
 /// What `bench` measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -58,14 +61,14 @@ pub fn exec(a: &BenchArgs) -> Result<()> {
 
 fn llm(a: &BenchArgs) -> Result<()> {
     let (calls, decisions, concurrency) = (a.calls, a.decisions, &a.concurrency);
-    let mut setup = Setup::new(&a.common)?;
+    let mut setup = a.common.setup()?;
     let mut args = a.policy_args.clone();
     args.no_cache = true;
-    setup.options(&args);
+    setup.options(&args.options());
     let prompts = setup.prompts()?;
     let memory_path = args.memory.clone().unwrap_or_else(|| setup.data.join("memory_store/single-crossing.jsonl"));
     let memory = setup.memory(&Some(memory_path.clone()))?;
-    let connection = setup.policies(&["llm".to_string()], &args)?.ok_or_else(|| Error::failure("no model server"))?;
+    let connection = setup.policies(&["llm".to_string()], &args.options())?.ok_or_else(|| Error::failure("no model server"))?;
     let scenario = setup.catalog.resolve("single-crossing")?;
     let client = &connection.client;
     let entries = memory.as_ref().map_or(0, |m| m.info().entries);
@@ -76,50 +79,28 @@ fn llm(a: &BenchArgs) -> Result<()> {
         prompts.layout_name,
         memory_path.display()
     );
-    let figures = |client: &std::sync::Arc<crosswalk::llm::LlmClient>, concurrency: &[usize], label: &str| {
-        crosswalk::bench::llm_figures(
-            &setup.config,
-            &setup.net_dir(),
-            &prompts,
-            &scenario,
-            memory.as_deref(),
-            client,
-            calls,
-            decisions,
-            concurrency,
-            &mut |m| eprintln!("bench llm{label}: {m}"),
-        )
-    };
-    let say = |f: &crosswalk::bench::LlmFigures, cache: &str| {
-        println!(
-            "decision latency: p50 {:.2} s, p95 {:.2} s over {} sequential calls (prompt cache {cache}); prompt tokens per decision: {:.0} new, {:.0} reused; {:.1} completion tokens",
-            f.latency_p50_s, f.latency_p95_s, f.calls, f.new_tokens, f.reused_tokens, f.completion_tokens
-        );
+    let (net_dir, memory) = (setup.net_dir(), memory.as_deref());
+    let bench = LlmBench { config: &setup.config, net_dir: &net_dir, prompts: &prompts, scenario: &scenario, memory, calls, decisions };
+    let figures = |client: &Arc<LlmClient>, concurrency: &[usize], label: &str| {
+        llm_figures(&bench, client, concurrency, &mut |m| eprintln!("bench llm{label}: {m}"))
     };
     let f = figures(client, concurrency, "")?;
-    say(&f, if client.params.prompt_cache { "on" } else { "off" });
-    let base = f.rates.first().map(|(_, d, s)| *d as f64 / s).unwrap_or(f64::NAN);
-    let print = |f: &crosswalk::bench::LlmFigures, suffix: &str| {
-        for (label, d, s) in &f.rates {
-            let rate = *d as f64 / s;
-            println!("{label}{suffix}: {rate:.3} decisions/s ({d} decisions in {s:.1} s, {:.2}x the sequential loop)", rate / base);
-        }
-    };
-    print(&f, "");
+    println!("{}", f.latency_line(if client.params.prompt_cache { "on" } else { "off" }));
+    let base = f.base_rate();
+    f.rate_lines("", base).iter().for_each(|l| println!("{l}"));
     if !client.params.prompt_cache && client.endpoint.llama_cpp {
         // The same server, with llama.cpp reusing the prompt prefix it still holds.
-        let params = crosswalk::llm::LlmParams { prompt_cache: true, ..client.params.clone() };
-        let cached = std::sync::Arc::new(crosswalk::llm::LlmClient::new(client.endpoint.clone(), params, None)?);
-        let g = figures(&cached, &[2], " (prompt cache)")?;
-        say(&g, "on");
-        print(&g, ", prompt cache on");
+        let params = LlmParams { prompt_cache: true, ..client.params.clone() };
+        let g = figures(&Arc::new(LlmClient::new(client.endpoint.clone(), params, None)?), &[2], " (prompt cache)")?;
+        println!("{}", g.latency_line("on"));
+        g.rate_lines(", prompt cache on", base).iter().for_each(|l| println!("{l}"));
     }
     Ok(())
 }
 
 fn memory(a: &BenchArgs) -> Result<()> {
     let large = a.large;
-    let setup = Setup::new(&a.common)?;
+    let setup = a.common.setup()?;
     let small = setup.data.join("memory_store/turn-back.jsonl");
     let work = tempfile::Builder::new().prefix("crosswalk-bench-").tempdir()?;
     let cfg = &setup.config.memory;
@@ -146,7 +127,7 @@ fn memory(a: &BenchArgs) -> Result<()> {
 
 fn sim(a: &BenchArgs) -> Result<()> {
     let (steps, rounds) = (a.steps, a.rounds);
-    let setup = Setup::new(&a.common)?;
+    let setup = a.common.setup()?;
     let three = setup.catalog.resolve("three-pedestrians")?;
     let prompts = setup.prompts()?;
     let d = crosswalk::bench::decision_work(&setup.config, &prompts, &three, rounds);

@@ -1,18 +1,13 @@
-//! What the subcommands share: the global and policy arguments, the set-up they make from
-//! them (config, data folder, catalogue, prompts, memory, model server), the progress-bar
-//! style and a shard's output folder.
+//! What the subcommands share: the global and policy arguments and the set-up and policy
+//! options they map to (`ops::setup`), the progress-bar style and a shard's output folder.
 
 use clap::{Args, ValueEnum};
-use crosswalk::config::Config;
-use crosswalk::error::{Context, Error, Result};
-use crosswalk::llm;
-use crosswalk::memory::{Bank, JsonlBank, Retriever};
-use crosswalk::policy;
-use crosswalk::prompt::PromptSet;
-use crosswalk::scenario::Catalog;
-use crosswalk::shard::{Manifest, Shard, MANIFEST};
-use crosswalk::sim::{SimError, SumoSim};
+use crosswalk::error::Result;
+use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
+use crosswalk::shard::Shard;
 use std::path::{Path, PathBuf};
+
+pub use crosswalk::ops::setup::{save_manifest, start_run};
 
 #[derive(Args, Clone)]
 pub struct Common {
@@ -64,95 +59,22 @@ pub struct PolicyArgs {
     pub memory: Option<PathBuf>,
 }
 
-/// The config, data folder and scenario catalogue a command runs with.
-pub struct Setup {
-    pub config: Config,
-    pub data: PathBuf,
-    pub catalog: Catalog,
+impl Common {
+    /// The set-up a command runs with.
+    pub fn setup(&self) -> Result<Setup> {
+        Setup::new(&SetupOptions { config: self.config.clone(), data_dir: self.data_dir.clone(), sumo_port: self.sumo_port })
+    }
 }
 
-impl Setup {
-    pub fn new(common: &Common) -> Result<Setup> {
-        let mut config = match &common.config {
-            Some(p) => Config::load(p)?,
-            None => Config::default(),
-        };
-        if let Some(port) = common.sumo_port {
-            config.sumo.port = port;
-        }
-        let data = common.data_dir.clone().unwrap_or_else(crosswalk::assets::data_dir);
-        let catalog = Catalog::new(data.join("scenarios"));
-        Ok(Setup { config, data, catalog })
-    }
-
-    /// The prompt layout the config names, or the default for the model.
-    pub fn prompts(&self) -> Result<PromptSet> {
-        self.prompts_for(&self.config)
-    }
-
-    /// The prompt layout `config` names, or the default for its model.
-    pub fn prompts_for(&self, config: &Config) -> Result<PromptSet> {
-        let layout = config.episode.prompt_layout.clone().unwrap_or_else(|| crosswalk::prompt::default_layout(&config.llm.spec).into());
-        Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
-    }
-
-    pub fn net_dir(&self) -> PathBuf {
-        self.data.join("net")
-    }
-
-    pub fn launch(&self, gui: bool) -> Result<SumoSim, SimError> {
-        SumoSim::launch(&self.config, &self.net_dir(), gui)
-    }
-
-    /// The bank `--memory` names: a JSONL file (read-only, in memory) or a bank directory.
-    pub fn memory(&self, path: &Option<PathBuf>) -> Result<Option<Box<dyn Retriever>>> {
-        let Some(p) = path else { return Ok(None) };
-        let cfg = &self.config.memory;
-        if p.is_file() {
-            Ok(Some(Box::new(JsonlBank::load(p, cfg)?)))
-        } else if p.is_dir() {
-            Ok(Some(Box::new(Bank::open_read(p, cfg)?)))
-        } else {
-            Err(Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", p.display())))
-        }
-    }
-
-    /// Apply the policy options; connect the model server when a policy needs it (one clear
-    /// error naming the URL before any episode runs).
-    pub fn policies(&mut self, specs: &[String], args: &PolicyArgs) -> Result<Option<llm::Connection>> {
-        self.options(args);
-        let connection = if specs.iter().any(|s| s == "llm") {
-            eprintln!("connecting to the model server ({})…", self.config.llm.spec);
-            Some(llm::connect(&self.config.llm, &self.data)?)
-        } else {
-            None
-        };
-        for p in specs {
-            policy::from_spec(p, connection.as_ref().map(|c| &c.client))?;
-        }
-        Ok(connection)
-    }
-
-    /// Apply the policy options to the config (before the prompts load: `--prompt-layout`
-    /// and `--llm` choose the layout).
-    pub fn options(&mut self, args: &PolicyArgs) {
-        if let Some(spec) = &args.llm {
-            self.config.llm.spec = spec.clone();
-        }
-        if args.no_cache {
-            self.config.llm.cache = false;
-        }
-        if args.prompt_cache {
-            self.config.llm.params.prompt_cache = true;
-        }
-        if let Some(p) = args.pipeline {
-            self.config.episode.pipeline = Some(p == Switch::On);
-        }
-        if let Some(n) = args.max_decisions {
-            self.config.episode.max_decisions = Some(n);
-        }
-        if let Some(l) = &args.prompt_layout {
-            self.config.episode.prompt_layout = Some(l.clone());
+impl PolicyArgs {
+    pub fn options(&self) -> PolicyOptions {
+        PolicyOptions {
+            llm: self.llm.clone(),
+            no_cache: self.no_cache,
+            prompt_cache: self.prompt_cache,
+            pipeline: self.pipeline.map(|p| p == Switch::On),
+            max_decisions: self.max_decisions,
+            prompt_layout: self.prompt_layout.clone(),
         }
     }
 }
@@ -180,39 +102,9 @@ pub fn shard_out(out: &Path, shard: Option<Shard>) -> PathBuf {
     shard.map_or_else(|| out.to_path_buf(), |s| out.join(s.dir_name()))
 }
 
-/// Start a run in `out`: files a killed earlier run left there (`stale`, and the folders
-/// in `stale_dirs`) go, so nothing old is merged with the new; the response cache stays.
-/// Then the manifest, unfinished, says what runs there.
-pub fn start_run(out: &Path, manifest: &Manifest, stale: &[&str], stale_dirs: &[&str]) -> Result<()> {
-    for f in stale {
-        let _ = std::fs::remove_file(out.join(f));
-    }
-    for d in stale_dirs {
-        let _ = std::fs::remove_dir_all(out.join(d));
-    }
-    save_manifest(manifest, out)
-}
-
-/// Write a shard's manifest into its folder.
-pub fn save_manifest(m: &Manifest, out: &Path) -> Result<()> {
-    m.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))
-}
-
 /// A flag that is on or off.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Switch {
     On,
     Off,
-}
-
-/// Open the bank in `dir`, or create an empty one there (curation stores into it).
-pub fn open_or_create_bank(dir: &Path, cfg: &crosswalk::memory::MemoryConfig) -> Result<Bank> {
-    let id = dir.file_name().map_or("curated".into(), |f| f.to_string_lossy().to_string());
-    let prov = crosswalk::memory::jsonl::Provenance {
-        how: "curate".into(),
-        crosswalk_version: env!("CARGO_PKG_VERSION").into(),
-        created_unix_ms: crosswalk::record::unix_ms(),
-        ..Default::default()
-    };
-    Ok(Bank::open_or_create(dir, &id, &prov, cfg)?)
 }

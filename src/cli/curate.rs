@@ -1,14 +1,14 @@
 //! `crosswalk curate`: the curation screen over live episodes on SUMO.
 
-use super::common::{open_or_create_bank, Common, PolicyArgs, Setup, Switch};
+use super::common::{Common, PolicyArgs};
 use clap::Args;
-use crosswalk::curation::{runner, Curation, Event, PauseRule};
+use crosswalk::curation::PauseRule;
 use crosswalk::error::{Error, Result};
-use crosswalk::policy;
-use crosswalk::sim::SumoSim;
+use crosswalk::ops::curate::{self, Front, Launch, LiveOptions};
+use crosswalk::ops::PolicyOptions;
+use crosswalk::sim::{Simulator, SumoSim};
 use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
 
 #[derive(Args)]
 pub struct CurateArgs {
@@ -46,8 +46,7 @@ pub struct CurateArgs {
 }
 
 pub fn exec(a: &CurateArgs) -> Result<()> {
-    let mut setup = Setup::new(&a.common)?;
-    let rule = a.pause;
+    let mut setup = a.common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
     let seeds: Vec<u64> = match (a.seed, a.seeds) {
         (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),
@@ -57,68 +56,23 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         (None, None) => vec![1],
     };
     let keymap = Keymap::load(a.keymap.as_deref())?;
-    let args = PolicyArgs { pipeline: Some(Switch::Off), ..a.policy_args.clone() };
-    setup.options(&args);
-    let prompts = setup.prompts()?;
-    let connection = setup.policies(std::slice::from_ref(&a.policy), &args)?;
-    let client = connection.as_ref().map(|c| c.client.clone());
-    let bank = open_or_create_bank(&a.bank, &setup.config.memory)?;
-    let bank_name = bank.bank_id.clone();
-    let entries = bank.live_len();
-    let bank = Arc::new(Mutex::new(bank));
-    // The road for the first frame; the worker reads the real one from SUMO.
-    let road = crosswalk::world::Road::reference();
-    let app = Curation::live(road, rule, Some(bank_name), entries, a.target);
-    let (tx, rx) = crosswalk::tui::channel();
-    let (wtx, wrx) = std::sync::mpsc::channel();
-    let spec = runner::RunnerSpec { config: setup.config.clone(), prompts, scenario, seeds, sessions_dir: a.sessions.clone() };
-    let sumo_config = setup.config.clone();
-    let net = setup.net_dir();
-    let worker_bank = bank.clone();
-    let worker_tx = tx.clone();
-    let policy_spec = a.policy.clone();
-    let worker = std::thread::spawn(move || {
-        let send = |ev| {
-            let _ = worker_tx.send(crosswalk::tui::UiMsg::App(ev));
-        };
-        // A panic is a bug: it stops the worker (and its SUMO) with a message, never silently;
-        // every entry stored before it is already on disk.
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| -> Result<()> {
-            let mut policy = policy::from_spec(&policy_spec, client.as_ref())?;
-            let mut sim = SumoSim::launch(&sumo_config, &net, false)?;
-            Ok(runner::run(spec, &mut sim, policy.as_mut(), Some(worker_bank), wrx, &send)?)
-        }));
-        match result {
-            Ok(Ok(())) => None,
-            Ok(Err(e)) => {
-                send(Event::Failed(e.to_string()));
-                None
-            }
-            Err(panic) => {
-                let what = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
-                let message = format!("the curation worker stopped on a bug: {}", what.unwrap_or_else(|| "a panic".into()));
-                send(Event::Failed(message.clone()));
-                Some(message)
-            }
-        }
-    });
-    let driver = crosswalk::tui::Driver {
-        keymap,
-        worker: Some(wtx),
-        bank: Some(bank.clone()),
-        counterfactual: None,
-        audit_log: None,
-        reviewed: None,
+    let options = PolicyOptions { pipeline: Some(false), ..a.policy_args.options() };
+    let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;
+    let (config, net) = (setup.config.clone(), setup.net_dir());
+    let launch: Launch = Box::new(move || Ok(Box::new(SumoSim::launch(&config, &net, false)?) as Box<dyn Simulator>));
+    let live = LiveOptions {
+        prompts: setup.prompts()?,
+        config: setup.config,
+        scenario,
+        seeds,
+        policy: a.policy.clone(),
+        client: connection.as_ref().map(|c| c.client.clone()),
+        bank: a.bank.clone(),
+        target: a.target,
+        pause: a.pause,
+        sessions: a.sessions.clone(),
     };
-    driver.run_blocking(app, tx, rx)?;
-    let bug = worker.join().unwrap_or_else(|_| Some("the curation worker stopped on a bug".into()));
-    // The bank's entries are on disk whatever the worker did; a lock a panic poisoned still
-    // reads.
-    let b = bank.lock().unwrap_or_else(|p| p.into_inner());
-    println!("bank {}: {} entries ({})", b.bank_id, b.live_len(), b.path.display());
-    drop(connection);
-    match bug {
-        Some(message) => Err(Error::failure(message)),
-        None => Ok(()),
-    }
+    let report = curate::live(live, launch, Front::Terminal(keymap))?;
+    println!("bank {}: {} entries ({})", report.bank_id, report.entries, report.bank.display());
+    Ok(())
 }

@@ -2,7 +2,7 @@
 //! results.json, summary.md (and the rest of what `batch` writes) and gate.md, and exits 1
 //! when a scenario fails.
 
-use super::common::{progress_bar, Common, Setup};
+use super::common::{progress_bar, Common};
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::{Context, Error, Result};
@@ -55,7 +55,7 @@ pub struct GateArgs {
 }
 
 pub fn exec(a: &GateArgs) -> Result<()> {
-    let setup = Setup::new(&a.common)?;
+    let setup = a.common.setup()?;
     let seeds = seeds(a.seeds, a.seed_range.as_deref())?;
     if a.concurrency == 0 {
         return Err(Error::bad_input("--concurrency must be at least 1"));

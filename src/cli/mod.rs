@@ -4,6 +4,7 @@
 
 mod audit;
 mod bank;
+mod bank_build;
 mod batch;
 mod bench;
 mod common;

@@ -1,6 +1,6 @@
 //! `crosswalk run`: one episode on SUMO, a summary and its session file.
 
-use super::common::{Common, PolicyArgs, Setup};
+use super::common::{Common, PolicyArgs};
 use clap::Args;
 use crosswalk::batch::slug;
 use crosswalk::episode::{run_episode, RunContext};
@@ -42,11 +42,11 @@ pub struct RunArgs {
 }
 
 pub fn exec(a: &RunArgs) -> Result<()> {
-    let mut setup = Setup::new(&a.common)?;
+    let mut setup = a.common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
-    setup.options(&a.policy_args);
+    setup.options(&a.policy_args.options());
     let prompts = setup.prompts()?;
-    let connection = setup.policies(std::slice::from_ref(&a.policy), &a.policy_args)?;
+    let connection = setup.policies(std::slice::from_ref(&a.policy), &a.policy_args.options())?;
     let mut policy = policy::from_spec(&a.policy, connection.as_ref().map(|c| &c.client))?;
     if let Some(f) = a.gui_speed {
         if !f.is_finite() || f < 0.0 {

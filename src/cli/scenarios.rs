@@ -1,6 +1,6 @@
 //! `crosswalk scenarios`: the catalogue, one line per scenario.
 
-use super::common::{Common, Setup};
+use super::common::Common;
 use clap::Args;
 use crosswalk::error::Result;
 
@@ -11,7 +11,7 @@ pub struct ScenariosArgs {
 }
 
 pub fn exec(a: &ScenariosArgs) -> Result<()> {
-    let setup = Setup::new(&a.common)?;
+    let setup = a.common.setup()?;
     for name in setup.catalog.names() {
         match setup.catalog.resolve(&name) {
             Ok(s) => println!("{name:20} {}", s.description),

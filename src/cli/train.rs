@@ -1,6 +1,6 @@
 //! `crosswalk train`: a reinforcement-learning baseline trained on real SUMO.
 
-use super::common::{progress_bar, Common, Setup};
+use super::common::{progress_bar, Common};
 use clap::Args;
 use crosswalk::error::{Context, Error, Result};
 use crosswalk::learn::net::Algo;
@@ -26,7 +26,7 @@ pub struct TrainArgs {
 }
 
 pub fn exec(a: &TrainArgs) -> Result<()> {
-    let setup = Setup::new(&a.common)?;
+    let setup = a.common.setup()?;
     let algo = Algo::parse(&a.algo).ok_or_else(|| Error::bad_input(format!("--algo {}: expected dqn, dueling or rpf", a.algo)))?;
     if a.steps == 0 {
         return Err(Error::bad_input("--steps must be at least 1"));

@@ -4,6 +4,7 @@
 //! events; `AutoDriver` (tests, headless use) answers every pause with a fixed verdict.
 
 pub mod audit;
+pub mod effects;
 mod events;
 mod feed;
 pub mod runner;

@@ -410,20 +410,27 @@ impl GridProgress {
     }
 }
 
-/// Run the shard's jobs of the planned cells; `make_policy` receives the resolved spec.
-#[allow(clippy::too_many_arguments)]
+/// What the cells of one model (or the baselines) run with.
+pub struct Cells<'a> {
+    pub spec: &'a ExperimentSpec,
+    pub config: &'a Config,
+    pub prompts: &'a PromptSet,
+    pub catalog: &'a Catalog,
+    /// The shipped banks (`memory_store/`).
+    pub banks_dir: &'a Path,
+    /// Receives the resolved policy spec.
+    pub make_policy: &'a MakePolicy<'a>,
+}
+
+/// Run the shard's jobs of the planned cells.
 pub fn run_cells(
-    spec: &ExperimentSpec,
-    config: &Config,
-    prompts: &PromptSet,
-    catalog: &Catalog,
-    banks_dir: &Path,
+    cells: &Cells,
     planned: &[Planned],
     launch: &Launch,
-    make_policy: &MakePolicy,
     grid: &mut GridProgress,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<CellResult>, Error> {
+    let Cells { spec, config, prompts, catalog, banks_dir, make_policy } = *cells;
     let mut out = Vec::new();
     for p in planned {
         let cell = &p.cell;
@@ -506,17 +513,8 @@ pub fn trajectory_order(planned: &[Planned], t: &mut [Trajectory]) {
 
 /// One recorded episode (seed 1) per Exp 2 cell, for the trajectory plot; when sharded,
 /// recorded by the shard that runs the cell's first job.
-#[allow(clippy::too_many_arguments)]
-pub fn trajectory_runs(
-    spec: &ExperimentSpec,
-    planned: &[Planned],
-    config: &Config,
-    prompts: &PromptSet,
-    catalog: &Catalog,
-    banks_dir: &Path,
-    sim: &mut dyn Simulator,
-    make_policy: &MakePolicy,
-) -> Vec<Trajectory> {
+pub fn trajectory_runs(cells: &Cells, planned: &[Planned], sim: &mut dyn Simulator) -> Vec<Trajectory> {
+    let Cells { spec, config, prompts, catalog, banks_dir, make_policy } = *cells;
     let mut out = Vec::new();
     let Ok(scenario) = catalog.resolve("single-crossing") else { return out };
     for p in planned.iter().filter(|p| p.cell.experiment.starts_with('2') && spec.shard.owns(p.first_index)) {

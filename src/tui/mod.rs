@@ -8,14 +8,10 @@ pub mod road;
 pub mod sanitize;
 pub mod view;
 
-use crate::action::Action;
-use crate::curation::runner::ToWorker;
-use crate::curation::{Curation, Effect, Event, Failed, Feed, Mode, Step, VerdictRecord};
-use crate::decide::DecisionError;
-use crate::memory::Bank;
-use crate::session::{Record, Recorder, SessionWriter};
+use crate::curation::effects::{Back, Effector, Reply};
+use crate::curation::{Curation, Event, Mode, VerdictRecord};
 use keymap::{KeyMode, Keymap};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
 
@@ -28,18 +24,13 @@ pub enum UiMsg {
     Verdict(VerdictRecord),
 }
 
-/// Re-asks a recorded step (another model or bank): (raw answer, parsed action).
-pub type Counterfactual = dyn Fn(&Step) -> Result<(String, Action), DecisionError> + Send + Sync;
+pub use crate::curation::effects::Counterfactual;
 
+/// The terminal side of a curation session: keys and drawing here, effects performed by
+/// the session's [`Effector`].
 pub struct Driver {
     pub keymap: Keymap,
-    pub worker: Option<std::sync::mpsc::Sender<ToWorker>>,
-    pub bank: Option<Arc<Mutex<Bank>>>,
-    pub counterfactual: Option<Arc<Counterfactual>>,
-    /// Where audit verdicts go.
-    pub audit_log: Option<SessionWriter>,
-    /// The audit queue's reviewed episodes (`audit --results`).
-    pub reviewed: Option<crate::review::Reviewed>,
+    pub effector: Effector,
 }
 
 struct TerminalGuard;
@@ -51,92 +42,13 @@ impl Drop for TerminalGuard {
 }
 
 impl Driver {
-    /// Send a verdict to the worker's session, or write it to the audit log. A write that
-    /// fails comes back as a notice for the status line.
-    fn record(&mut self, v: VerdictRecord, tx: &UnboundedSender<UiMsg>) {
-        if let Some(w) = &self.worker {
-            let _ = w.send(ToWorker::Record(v));
-        } else if let Some(log) = &mut self.audit_log {
-            if let Err(e) = log.record(&Record::Verdict(Box::new(v))) {
-                let _ = tx.send(UiMsg::App(Event::Notice(format!("the verdict was NOT written to {}: {e}", log.path.display()))));
-            }
-        }
-    }
-
-    /// Perform effects; returns false to quit.
-    fn perform(&mut self, effects: Vec<Effect>, tx: &UnboundedSender<UiMsg>, app: &Curation) -> bool {
-        for fx in effects {
-            match fx {
-                Effect::Quit => return false,
-                Effect::Resume { action, verdict } => {
-                    if let Some(w) = &self.worker {
-                        let _ = w.send(ToWorker::Resume { action, verdict });
-                    }
-                }
-                Effect::Record(v) => self.record(v, tx),
-                Effect::Store { draft, verdict } => {
-                    let Some(bank) = self.bank.clone() else { continue };
-                    let tx = tx.clone();
-                    let worker = self.worker.clone();
-                    tokio::task::spawn_blocking(move || {
-                        let mut guard = match bank.lock() {
-                            Ok(g) => g,
-                            Err(p) => p.into_inner(),
-                        };
-                        let result = guard.store_draft(*draft).map_err(|x| Failed(x.to_string()));
-                        let entries = guard.live_len();
-                        drop(guard);
-                        if let Ok(id) = &result {
-                            let v = VerdictRecord { entry: Some(id.clone()), ..verdict };
-                            match worker {
-                                Some(w) => {
-                                    let _ = w.send(ToWorker::Record(v));
-                                }
-                                None => {
-                                    let _ = tx.send(UiMsg::Verdict(v));
-                                }
-                            }
-                        }
-                        let _ = tx.send(UiMsg::App(Event::Stored { result, entries }));
-                    });
-                }
-                Effect::Reviewed { session } => {
-                    if let Some(r) = &mut self.reviewed {
-                        if let Err(e) = r.mark(&session) {
-                            let _ = tx.send(UiMsg::App(Event::Notice(format!("the queue's progress was not saved: {e}"))));
-                        }
-                    }
-                }
-                Effect::UndoLast => {
-                    let Some(bank) = self.bank.clone() else { continue };
-                    let tx = tx.clone();
-                    tokio::task::spawn_blocking(move || {
-                        let mut guard = match bank.lock() {
-                            Ok(g) => g,
-                            Err(p) => p.into_inner(),
-                        };
-                        let result = guard.undo_last().map(|e| e.map(|e| e.id)).map_err(|x| Failed(x.to_string()));
-                        let entries = guard.live_len();
-                        let _ = tx.send(UiMsg::App(Event::Undone { result, entries }));
-                    });
-                }
-                Effect::AskCounterfactual { step } => {
-                    let (Some(cf), Feed::Recorded { steps, .. }) = (self.counterfactual.clone(), &app.feed) else { continue };
-                    let Some(s) = steps.get(step).cloned() else { continue };
-                    let tx = tx.clone();
-                    tokio::task::spawn_blocking(move || {
-                        let result = cf(&s).map_err(|e| Failed(e.to_string()));
-                        let _ = tx.send(UiMsg::App(Event::Counterfactual { step, result }));
-                    });
-                }
-            }
-        }
-        true
-    }
-
     /// Run the screen until quit. `rx` carries messages from the worker (if any); `tx`
     /// is its sending side, also used for keys and effect results.
     pub async fn run(mut self, mut app: Curation, tx: UnboundedSender<UiMsg>, mut rx: UnboundedReceiver<UiMsg>) -> std::io::Result<()> {
+        let back = back(tx.clone());
+        let spawn = |job: Box<dyn FnOnce() + Send>| {
+            tokio::task::spawn_blocking(job);
+        };
         let mut terminal = ratatui::init();
         let _guard = TerminalGuard;
         // Keys are read on their own thread; the UI task never blocks on the terminal.
@@ -169,7 +81,7 @@ impl Driver {
                 msg = rx.recv() => match msg {
                     None => break,
                     Some(UiMsg::Resize) => { dirty = true; vec![] }
-                    Some(UiMsg::Verdict(v)) => { self.record(v, &tx); vec![] }
+                    Some(UiMsg::Verdict(v)) => { self.effector.record(v, &back); vec![] }
                     Some(UiMsg::App(ev)) => { dirty = true; app.handle(ev) }
                     Some(UiMsg::Key(k)) => {
                         dirty = true;
@@ -195,13 +107,11 @@ impl Driver {
                 }
                 _ = sigterm.recv() => break,
             };
-            if !self.perform(effects, &tx, &app) {
+            if !self.effector.perform(effects, &app, &back, &spawn) {
                 break;
             }
         }
-        if let Some(w) = &self.worker {
-            let _ = w.send(ToWorker::Stop);
-        }
+        self.effector.stop();
         Ok(())
     }
 }
@@ -214,6 +124,16 @@ impl Driver {
         rt.shutdown_background();
         result
     }
+}
+
+/// Replies (from effects and from the episode worker) into the UI task's queue.
+pub fn back(tx: UnboundedSender<UiMsg>) -> Back {
+    Arc::new(move |r| {
+        let _ = tx.send(match r {
+            Reply::Event(e) => UiMsg::App(e),
+            Reply::Verdict(v) => UiMsg::Verdict(v),
+        });
+    })
 }
 
 /// A channel pair for the UI task.

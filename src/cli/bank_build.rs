@@ -1,0 +1,76 @@
+//! `crosswalk bank build`: a bank from a teacher's successful decisions on real SUMO.
+
+use super::common::progress_bar;
+use clap::Args;
+use crosswalk::error::Result;
+use crosswalk::ops::bank::{build_bank, BuildOptions, Teacher};
+use crosswalk::ops::Setup;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct BuildArgs {
+    /// Comma-separated scenario names or TOML paths, or `all` (every scenario of the
+    /// catalogue); each gives --target entries.
+    #[arg(long)]
+    pub scenario: String,
+    /// Entries to collect (with several scenarios: at most this many from each; a
+    /// scenario with fewer distinct steps gives what it has).
+    #[arg(long)]
+    pub target: usize,
+    /// Whose successful decisions are stored.
+    #[arg(long, value_enum, default_value_t = Teacher::Expert)]
+    pub teacher: Teacher,
+    /// Seeds to run, e.g. 1001-1400 (keep evaluation seeds 1-50 unseen).
+    #[arg(long)]
+    pub seed_range: String,
+    /// The JSONL file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Bank id (default: the scenario name; `scenes` for several).
+    #[arg(long)]
+    pub id: Option<String>,
+    /// Also import the result into this bank directory.
+    #[arg(long)]
+    pub bank: Option<PathBuf>,
+    /// At most this many entries from one episode.
+    #[arg(long, default_value_t = 8)]
+    pub per_episode: usize,
+    /// Then drive these seeds of each scenario with `knn` over the bank so far, and
+    /// store the expert's decision at each step where it would act otherwise (e.g.
+    /// 5001-5100; expert teacher only). The bank then also covers the situations the
+    /// student's own mistakes lead to.
+    #[arg(long)]
+    pub student_seeds: Option<String>,
+    /// At most this many entries from the student's episodes per scenario (with one
+    /// scenario: exactly this many, or an error). Default: no limit.
+    #[arg(long, requires = "student_seeds")]
+    pub corrections: Option<usize>,
+}
+
+pub fn exec(a: &BuildArgs, setup: Setup) -> Result<()> {
+    let o = BuildOptions {
+        scenario: a.scenario.clone(),
+        target: a.target,
+        teacher: a.teacher,
+        seed_range: a.seed_range.clone(),
+        out: a.out.clone(),
+        id: a.id.clone(),
+        bank: a.bank.clone(),
+        per_episode: a.per_episode,
+        student_seeds: a.student_seeds.clone(),
+        corrections: a.corrections,
+    };
+    let scenarios = if a.scenario == "all" { setup.catalog.names().len() } else { a.scenario.split(',').count() };
+    let bar = progress_bar((a.target * scenarios) as u64, "{pos}/{len} entries  {msg}");
+    let result = build_bank(
+        setup,
+        &o,
+        &mut |n, note| {
+            bar.set_position(n as u64);
+            bar.set_message(note.to_string());
+        },
+        &mut std::io::stdout().lock(),
+    );
+    bar.finish_and_clear();
+    result
+}

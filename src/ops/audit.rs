@@ -1,0 +1,151 @@
+//! Opening an audit: the curation screen over a recorded session, or over a batch's
+//! queue of episodes that need a look, with the bank to store into, the log the verdicts
+//! go to, and a counterfactual (another policy, model or bank re-asked at a step).
+
+use super::setup::curated_bank;
+use crate::config::Config;
+use crate::curation::effects::{Counterfactual, Effector};
+use crate::curation::{audit, Curation, Queue, Step};
+use crate::decide::{DecisionError, DecisionStep};
+use crate::error::{Context, Error, Result};
+use crate::llm::LlmClient;
+use crate::memory::{Bank, JsonlBank, Retriever};
+use crate::policy;
+use crate::prompt::PromptSet;
+use crate::review::{self, Reviewed};
+use crate::session::SessionWriter;
+use crate::world::Road;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// What is audited.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AuditSource {
+    /// One recorded session (JSONL).
+    Session(PathBuf),
+    /// A batch's results folder: its episodes that collided, nearly missed, timed out or
+    /// fell back, worst first (progress kept in DIR/audit-queue.json).
+    Results(PathBuf),
+}
+
+/// Re-ask steps with this policy (and the model server's client for `llm`), retrieving
+/// from this JSONL bank.
+pub struct WhatIf {
+    pub policy: String,
+    pub client: Option<Arc<LlmClient>>,
+    pub memory: Option<PathBuf>,
+}
+
+pub struct AuditOptions {
+    pub config: Config,
+    pub prompts: Arc<PromptSet>,
+    pub source: AuditSource,
+    /// Store verdicts into this bank (and show its neighbour entries).
+    pub bank: Option<PathBuf>,
+    pub what_if: Option<WhatIf>,
+    /// Where the audit log of verdicts is written.
+    pub sessions: PathBuf,
+}
+
+/// An audit ready for its front: the screen's state, where its effects go, and the log.
+pub struct Audit {
+    pub app: Curation,
+    pub effector: Effector,
+    pub log: PathBuf,
+}
+
+/// Read what is audited and open the bank and the log.
+pub fn open(o: AuditOptions) -> Result<Audit> {
+    let bank = o.bank.as_deref().map(|d| curated_bank(d, &o.config.memory)).transpose()?;
+    let source = Source::read(&o.source, &o.prompts, bank.as_ref())?;
+    let other = o
+        .what_if
+        .as_ref()
+        .map(|w| format!("{}{}", w.policy, w.memory.as_ref().map(|m| format!(" + memory {}", m.display())).unwrap_or_default()));
+    let counterfactual = o.what_if.map(|w| counterfactual(w, &o.config, o.prompts.clone(), &source.road)).transpose()?;
+    let (entries, bank_name) = (bank.as_ref().map_or(0, |b| b.live_len()), bank.as_ref().map(|b| b.bank_id.clone()));
+    let (mut app, reviewed) = match source.queue {
+        Some((queue, reviewed)) => (Curation::queued(source.road, source.steps, queue, bank_name, entries, other), Some(reviewed)),
+        None => (Curation::recorded(source.road, source.steps, bank_name, entries, other), None),
+    };
+    if let Some(m) = source.notice {
+        app.message = m;
+    }
+    let log = o.sessions.join(format!("audit__{}__{}.jsonl", source.stem, crate::record::unix_ms()));
+    let audit_log = SessionWriter::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+    let bank = bank.map(|b| Arc::new(Mutex::new(b)));
+    let effector = Effector { bank, counterfactual, audit_log: Some(audit_log), reviewed, ..Effector::default() };
+    Ok(Audit { app, effector, log })
+}
+
+/// The what-if as the screen asks it: the step's observation through the decision step.
+fn counterfactual(w: WhatIf, config: &Config, prompts: Arc<PromptSet>, road: &Road) -> Result<Arc<Counterfactual>> {
+    let memory: Option<Arc<dyn Retriever + Send>> = match &w.memory {
+        Some(p) if p.is_file() => Some(Arc::new(JsonlBank::load(p, &config.memory)?)),
+        Some(p) => return Err(Error::bad_input(format!("--memory {} for a counterfactual must be a JSONL bank file", p.display()))),
+        None => None,
+    };
+    policy::from_spec(&w.policy, w.client.as_ref())?;
+    let (config, road) = (config.clone(), road.clone());
+    Ok(Arc::new(move |s: &Step| -> Result<_, DecisionError> {
+        let mut policy = policy::from_spec(&w.policy, w.client.as_ref())?;
+        let memory = memory.as_deref().map(|m| m as &dyn Retriever);
+        let answered = DecisionStep::new(&config, &prompts, memory, &road).ask(policy.as_mut(), 0, s.decision.obs.clone(), vec![])?.wait();
+        Ok((answered.proposal.raw, answered.parsed.action))
+    }))
+}
+
+/// What the screen audits: one session's steps, or a batch's queue.
+struct Source {
+    road: Road,
+    steps: Vec<Step>,
+    queue: Option<(Queue, Reviewed)>,
+    /// For the audit log's name.
+    stem: String,
+    /// Said on the status line first (a torn session's end).
+    notice: Option<String>,
+}
+
+impl Source {
+    fn read(source: &AuditSource, prompts: &PromptSet, bank: Option<&Bank>) -> Result<Source> {
+        match source {
+            AuditSource::Results(dir) => Source::queue(dir, prompts, bank),
+            AuditSource::Session(path) => Source::session(path, prompts, bank),
+        }
+    }
+
+    fn queue(dir: &Path, prompts: &PromptSet, bank: Option<&Bank>) -> Result<Source> {
+        let rows = review::rows(dir)?;
+        let queued = review::queue(&rows);
+        if queued.is_empty() {
+            return Err(Error::bad_input(format!(
+                "{}: nothing to review: none of its {} episodes collided, nearly missed, timed out or fell back{}",
+                dir.display(),
+                rows.len(),
+                if rows.iter().all(|r| r.session.is_none()) { " (or it ran with --no-sessions)" } else { "" }
+            )));
+        }
+        let reviewed = Reviewed::load(dir)?;
+        let (road, steps, queue) = audit::queue_steps(dir, &queued, &reviewed, prompts, bank)?;
+        let stem = dir.file_name().map_or("results".into(), |s| s.to_string_lossy().to_string());
+        Ok(Source { road, steps, queue: Some((queue, reviewed)), stem, notice: None })
+    }
+
+    fn session(path: &Path, prompts: &PromptSet, bank: Option<&Bank>) -> Result<Source> {
+        let read = crate::session::read_session_until_torn(path)?;
+        let (road, steps) = audit::steps(&read.records, prompts, bank);
+        if steps.is_empty() {
+            return Err(Error::bad_input(format!("{}: no decision steps to audit", path.display())));
+        }
+        let notice = read.torn_line.map(|line| {
+            format!(
+                "{}: line {line} is torn (the run stopped mid-write): the session ends there; {} whole records, {} decision steps",
+                path.display(),
+                read.records.len(),
+                steps.len()
+            )
+        });
+        let stem = path.file_stem().map_or("session".into(), |s| s.to_string_lossy().to_string());
+        Ok(Source { road, steps, queue: None, stem, notice })
+    }
+}

@@ -1,0 +1,328 @@
+//! The bank commands: create, import, export, inspect, edit and build memory banks. Each
+//! writes what it has to say to `out`. Reading commands open a bank to read only, so a
+//! bank on a read-only mount or a full disk still lists, exports and shows.
+
+use super::setup::{PolicyOptions, Setup};
+use crate::batch::build::{build, BuildSpec};
+use crate::error::{Context, Error, Result};
+use crate::memory::jsonl::{self, Provenance};
+use crate::memory::{Bank, MemoryConfig};
+use crate::policy;
+use crate::review::{self, EntryUse};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Who teaches `bank build`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Teacher {
+    /// The rule-based expert.
+    Expert,
+    /// The model server (`--llm`).
+    Llm,
+}
+
+impl Teacher {
+    /// Its policy spec.
+    pub fn spec(self) -> &'static str {
+        match self {
+            Teacher::Expert => "expert",
+            Teacher::Llm => "llm",
+        }
+    }
+}
+
+/// The order of `bank list`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SortBy {
+    /// By entry id.
+    Id,
+    /// Most retrieved in failed or near-miss episodes first (needs --results).
+    Failures,
+}
+
+/// An empty bank in `dir`, with `id` (default: the folder's name).
+pub fn create(dir: &Path, id: Option<&str>, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let id = id.map_or_else(|| dir.file_name().map_or("bank".into(), |f| f.to_string_lossy().to_string()), str::to_string);
+    let prov = Provenance {
+        how: "new".into(),
+        crosswalk_version: env!("CARGO_PKG_VERSION").into(),
+        created_unix_ms: crate::record::unix_ms(),
+        ..Provenance::default()
+    };
+    Bank::create(dir, &id, &prov, cfg)?;
+    writeln!(out, "created bank `{id}` in {}", dir.display())?;
+    Ok(())
+}
+
+/// Every line of a JSONL bank file checked, then all entries stored at once or none (the
+/// bank is created if missing).
+pub fn import(file: &Path, bank: &Path, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let (header, entries) = jsonl::read(file)?;
+    let prov = Provenance { how: format!("import of {}", file.display()), ..header.provenance.clone() };
+    let mut b = Bank::open_or_create(bank, &header.bank_id, &prov, cfg)?;
+    b.import(&entries).with_context(|| format!("importing {} into {}", file.display(), bank.display()))?;
+    writeln!(out, "imported {} entries from {} into {} (now {})", entries.len(), file.display(), bank.display(), b.len())?;
+    Ok(())
+}
+
+/// The bank as JSONL: into `file`, or onto `out`.
+pub fn export(bank: &Path, file: Option<&Path>, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let b = Bank::open_read(bank, cfg)?;
+    let mut header = b.header();
+    header.provenance.how = format!("export of {} ({})", bank.display(), header.provenance.how);
+    let entries = b.entries()?;
+    match file {
+        Some(path) => {
+            jsonl::write(path, &header, &entries).with_context(|| format!("cannot write {}", path.display()))?;
+            writeln!(out, "exported {} entries to {}", entries.len(), path.display())?;
+        }
+        None => {
+            let tmp = tempfile::NamedTempFile::new()?;
+            jsonl::write(tmp.path(), &header, &entries)?;
+            out.write_all(&std::fs::read(tmp.path())?)?;
+        }
+    }
+    Ok(())
+}
+
+/// Entries by label, action and scenario; with `results`, how often each was retrieved in
+/// that batch and in how many failed or near-miss episodes.
+pub fn stats(bank: &Path, json: bool, results: Option<&Path>, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let s = Bank::open_read(bank, cfg)?.stats()?;
+    let uses = results.map(review::retrieval).transpose()?;
+    if json {
+        let mut v = serde_json::to_value(&s)?;
+        if let (Some(uses), Some(dir)) = (&uses, results) {
+            v["retrieval"] = serde_json::json!({ "results": dir.display().to_string(), "entries": uses });
+        }
+        writeln!(out, "{}", serde_json::to_string_pretty(&v)?)?;
+        return Ok(());
+    }
+    writeln!(out, "bank {} ({}): {} entries, {} retrievable, {} removed", s.bank_id, bank.display(), s.entries, s.retrievable, s.removed)?;
+    for (name, counts) in [("label", &s.by_label), ("action", &s.by_action), ("scenario", &s.by_scenario)] {
+        let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        writeln!(out, "  {name}: {}", parts.join(", "))?;
+    }
+    writeln!(out, "  content hash: {}", s.content_hash)?;
+    if let (Some(uses), Some(dir)) = (&uses, results) {
+        retrieval(uses, dir, out)?;
+    }
+    Ok(())
+}
+
+/// The retrieval accounting, most failed episodes first.
+fn retrieval(uses: &[EntryUse], dir: &Path, out: &mut dyn Write) -> std::io::Result<()> {
+    let flagged = uses.iter().filter(|u| u.flagged).count();
+    writeln!(
+        out,
+        "  retrieval in {}: {} entries retrieved; {flagged} flagged (retrieved in two or more failed or near-miss episodes, and in more of those than good ones)",
+        dir.display(),
+        uses.len()
+    )?;
+    writeln!(out, "    {:<22} {:>9} {:>8} {:>15}", "entry", "retrieved", "episodes", "failed/near miss")?;
+    for u in uses {
+        let flag = if u.flagged { "  ! mostly in failures" } else { "" };
+        writeln!(out, "    {:<22} {:>9} {:>8} {:>15}{flag}", u.id, u.retrieved, u.episodes, u.failed_episodes)?;
+    }
+    Ok(())
+}
+
+/// What `bank list` shows.
+pub struct ListOptions<'a> {
+    /// Include removed entries.
+    pub all: bool,
+    pub sort: SortBy,
+    /// A batch's results folder: each entry's retrieval counts.
+    pub results: Option<&'a Path>,
+}
+
+/// One line per entry.
+pub fn list(bank: &Path, o: &ListOptions, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let b = Bank::open_read(bank, cfg)?;
+    let mut entries = b.entries()?;
+    let uses: BTreeMap<String, EntryUse> = match (o.sort, o.results) {
+        (SortBy::Failures, None) => return Err(Error::bad_input("--sort failures needs --results DIR (a batch's results folder)")),
+        (_, Some(dir)) => review::retrieval(dir)?.into_iter().map(|u| (u.id.clone(), u)).collect(),
+        (_, None) => BTreeMap::new(),
+    };
+    if o.sort == SortBy::Failures {
+        let key = |id: &str| uses.get(id).map_or((0, 0), |u| (u.failed_episodes, u.retrieved));
+        entries.sort_by(|a, b| key(&b.id).cmp(&key(&a.id)).then(a.id.cmp(&b.id)));
+    }
+    let never = EntryUse::default();
+    for e in entries.iter().filter(|e| o.all || !e.is_deleted()) {
+        let r = e.current();
+        let first: String = r.reasoning.lines().next().unwrap_or("").chars().filter(|c| !c.is_control()).take(70).collect();
+        // With --results, every entry has the columns (never retrieved: zeros).
+        let usage = match uses.get(&e.id).or(o.results.map(|_| &never)) {
+            Some(u) => {
+                let flag = if u.flagged { " !" } else { "  " };
+                format!("{:>4}× {:>3}/{:<3} failed{flag} ", u.retrieved, u.failed_episodes, u.episodes)
+            }
+            None => String::new(),
+        };
+        let removed = if e.is_deleted() { " [removed]" } else { "" };
+        writeln!(
+            out,
+            "{:<22} {usage}{:<10} {:<9} {:<17} seed {:<5} step {:<4} {first}{removed}",
+            e.id,
+            r.action.name(),
+            r.label.name(),
+            e.scenario,
+            e.seed,
+            e.step
+        )?;
+    }
+    Ok(())
+}
+
+/// One entry in full, with its revisions.
+pub fn show(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let e = Bank::open_read(bank, cfg)?.get(id)?;
+    writeln!(out, "{}", serde_json::to_string_pretty(&e)?)?;
+    Ok(())
+}
+
+/// Remove an entry (a tombstone revision).
+pub fn remove(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    Bank::open(bank, cfg)?.remove(id)?;
+    writeln!(out, "removed {id} (undo with `crosswalk bank undo {id} --bank {}`)", bank.display())?;
+    Ok(())
+}
+
+/// Step an entry back one revision.
+pub fn undo(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let e = Bank::open(bank, cfg)?.undo(id)?;
+    let removed = if e.is_deleted() { ", removed" } else { "" };
+    writeln!(out, "{id}: now revision {} ({}){removed}", e.current().rev, e.current().change)?;
+    Ok(())
+}
+
+/// Synthetic entries (benchmarks, durability tests).
+pub struct SynthOptions {
+    pub count: usize,
+    /// Print each id once it is durable.
+    pub ack: bool,
+    /// One flush at the end instead of one per entry.
+    pub bulk: bool,
+    pub seed: u64,
+}
+
+pub fn synth(bank: &Path, o: &SynthOptions, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let mut b = Bank::open_or_create(bank, "synthetic", &Provenance { how: "synthetic".into(), ..Provenance::default() }, cfg)?;
+    let ids = b.len() as u64..b.len() as u64 + o.count as u64;
+    if o.bulk {
+        // Made and written 10 000 at a time: a million entries never sit in memory at once.
+        let mut chunk = Vec::with_capacity(10_000);
+        for i in ids {
+            chunk.push(crate::memory::synthetic(i, o.seed, cfg));
+            if chunk.len() == 10_000 {
+                b.insert_unsynced_batch(&chunk)?;
+                chunk.clear();
+            }
+        }
+        b.insert_unsynced_batch(&chunk)?;
+        b.flush()?;
+        writeln!(out, "{} entries in {}", b.len(), bank.display())?;
+        return Ok(());
+    }
+    for i in ids {
+        let e = crate::memory::synthetic(i, o.seed, cfg);
+        b.insert(&e)?;
+        if o.ack {
+            writeln!(out, "ok {}", e.id)?;
+            out.flush()?;
+        }
+    }
+    Ok(())
+}
+
+/// What `bank build` collects.
+pub struct BuildOptions {
+    /// Scenario names or TOML paths, or `all`.
+    pub scenario: String,
+    pub target: usize,
+    pub teacher: Teacher,
+    pub seed_range: String,
+    /// The JSONL file to write.
+    pub out: PathBuf,
+    pub id: Option<String>,
+    /// Also import the result into this bank directory.
+    pub bank: Option<PathBuf>,
+    pub per_episode: usize,
+    pub student_seeds: Option<String>,
+    pub corrections: Option<usize>,
+}
+
+/// Build a bank from a teacher's successful decisions on real SUMO; `progress` hears
+/// (entries so far, a note).
+pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(usize, &str), out: &mut dyn Write) -> Result<()> {
+    let names: Vec<String> =
+        if o.scenario == "all" { setup.catalog.names() } else { o.scenario.split(',').map(|s| s.trim().to_string()).collect() };
+    let scenarios: Vec<crate::scenario::Scenario> = names.iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
+    if scenarios.is_empty() {
+        return Err(Error::bad_input(format!("--scenario {}: no scenario named", o.scenario)));
+    }
+    let seeds = crate::batch::seeds(None, Some(&o.seed_range))?;
+    let student: Vec<u64> = match &o.student_seeds {
+        Some(_) if o.teacher != Teacher::Expert => {
+            return Err(Error::bad_input("--student-seeds: the student is corrected by the expert; not with --teacher llm"))
+        }
+        Some(r) => crate::batch::seeds(None, Some(r))?,
+        None => vec![],
+    };
+    let prompts = setup.prompts()?;
+    let teacher = o.teacher.spec().to_string();
+    let connection =
+        setup.policies(std::slice::from_ref(&teacher), &PolicyOptions { pipeline: Some(false), ..PolicyOptions::default() })?;
+    let mut policy = policy::from_spec(&teacher, connection.as_ref().map(|c| &c.client))?;
+    let mut sim = setup.launch(false)?;
+    let id = o.id.clone().unwrap_or_else(|| if scenarios.len() == 1 { scenarios[0].name.clone() } else { "scenes".into() });
+    let student_arg = o.student_seeds.as_ref().map(|r| format!(" --student-seeds {r}")).unwrap_or_default()
+        + &o.corrections.map(|c| format!(" --corrections {c}")).unwrap_or_default();
+    let command = format!(
+        "crosswalk bank build --scenario {} --target {} --teacher {teacher} --seed-range {} --per-episode {}{student_arg} --out {}",
+        o.scenario,
+        o.target,
+        o.seed_range,
+        o.per_episode,
+        o.out.display()
+    );
+    let spec = BuildSpec {
+        bank_id: &id,
+        scenarios: &scenarios,
+        seeds: &seeds,
+        target: o.target,
+        teacher: &teacher,
+        command: &command,
+        per_episode: o.per_episode,
+        student_seeds: &student,
+        corrections: o.corrections,
+        now_ms: crate::record::unix_ms(),
+    };
+    let (header, entries, rep) =
+        build(&spec, &setup.config, &prompts, &mut sim, policy.as_mut(), &mut |n, s| progress(n, &format!("{s} seeds")))?;
+    jsonl::write(&o.out, &header, &entries).with_context(|| format!("cannot write {}", o.out.display()))?;
+    writeln!(
+        out,
+        "{} entries from {} seeds ({} successful episodes, {} candidate steps, {} near-duplicates dropped) -> {}",
+        entries.len(),
+        rep.seeds_used,
+        rep.successful,
+        rep.candidates,
+        rep.duplicates,
+        o.out.display()
+    )?;
+    if rep.corrections > 0 {
+        writeln!(out, "  {} of them from the student's episodes, where the expert would have acted otherwise", rep.corrections)?;
+    }
+    if rep.per_scenario.len() > 1 {
+        let parts: Vec<String> = rep.per_scenario.iter().map(|(n, k)| format!("{n} {k}")).collect();
+        writeln!(out, "  per scenario: {}", parts.join(", "))?;
+    }
+    if let Some(dir) = &o.bank {
+        import(&o.out, dir, &setup.config.memory, out)?;
+    }
+    Ok(())
+}

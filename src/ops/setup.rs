@@ -1,0 +1,162 @@
+//! What every workflow starts from: the config, the data folder (scenarios, prompts, the
+//! network) and the scenario catalogue, with the policy options applied, the prompts, the
+//! memory to retrieve from and the model server connected when a policy needs it.
+
+use crate::config::Config;
+use crate::error::{Context, Error, Result};
+use crate::llm;
+use crate::memory::jsonl::Provenance;
+use crate::memory::{Bank, JsonlBank, MemoryConfig, Retriever};
+use crate::policy;
+use crate::prompt::PromptSet;
+use crate::scenario::Catalog;
+use crate::shard::{Manifest, MANIFEST};
+use crate::sim::{SimError, SumoSim};
+use std::path::{Path, PathBuf};
+
+/// Where the parameters and the data come from.
+#[derive(Debug, Clone, Default)]
+pub struct SetupOptions {
+    /// A TOML file over the default parameters.
+    pub config: Option<PathBuf>,
+    /// The folder holding scenarios/, prompts/ and net/ (default: `assets::data_dir`).
+    pub data_dir: Option<PathBuf>,
+    /// TraCI port for SUMO (default: a free one).
+    pub sumo_port: Option<u16>,
+}
+
+/// How policies run: the model server and its caches, pipelining, the decision limit, the
+/// prompt layout.
+#[derive(Debug, Clone, Default)]
+pub struct PolicyOptions {
+    pub llm: Option<String>,
+    pub no_cache: bool,
+    pub prompt_cache: bool,
+    pub pipeline: Option<bool>,
+    pub max_decisions: Option<u32>,
+    pub prompt_layout: Option<String>,
+}
+
+/// The config, data folder and scenario catalogue a workflow runs with.
+pub struct Setup {
+    pub config: Config,
+    pub data: PathBuf,
+    pub catalog: Catalog,
+}
+
+impl Setup {
+    pub fn new(o: &SetupOptions) -> Result<Setup> {
+        let mut config = match &o.config {
+            Some(p) => Config::load(p)?,
+            None => Config::default(),
+        };
+        if let Some(port) = o.sumo_port {
+            config.sumo.port = port;
+        }
+        let data = o.data_dir.clone().unwrap_or_else(crate::assets::data_dir);
+        let catalog = Catalog::new(data.join("scenarios"));
+        Ok(Setup { config, data, catalog })
+    }
+
+    /// The prompt layout the config names, or the default for the model.
+    pub fn prompts(&self) -> Result<PromptSet> {
+        self.prompts_for(&self.config)
+    }
+
+    /// The prompt layout `config` names, or the default for its model.
+    pub fn prompts_for(&self, config: &Config) -> Result<PromptSet> {
+        let layout = config.episode.prompt_layout.clone().unwrap_or_else(|| crate::prompt::default_layout(&config.llm.spec).into());
+        Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
+    }
+
+    pub fn net_dir(&self) -> PathBuf {
+        self.data.join("net")
+    }
+
+    pub fn launch(&self, gui: bool) -> Result<SumoSim, SimError> {
+        SumoSim::launch(&self.config, &self.net_dir(), gui)
+    }
+
+    /// The bank `--memory` names: a JSONL file (read-only, in memory) or a bank directory
+    /// (opened to read: a read-only mount or a full disk still serves).
+    pub fn memory(&self, path: &Option<PathBuf>) -> Result<Option<Box<dyn Retriever>>> {
+        let Some(p) = path else { return Ok(None) };
+        let cfg = &self.config.memory;
+        if p.is_file() {
+            Ok(Some(Box::new(JsonlBank::load(p, cfg)?)))
+        } else if p.is_dir() {
+            Ok(Some(Box::new(Bank::open_read(p, cfg)?)))
+        } else {
+            Err(Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", p.display())))
+        }
+    }
+
+    /// Apply the policy options; connect the model server when a policy needs it (one clear
+    /// error naming the URL before any episode runs).
+    pub fn policies(&mut self, specs: &[String], options: &PolicyOptions) -> Result<Option<llm::Connection>> {
+        self.options(options);
+        let connection = if specs.iter().any(|s| s == "llm") {
+            eprintln!("connecting to the model server ({})…", self.config.llm.spec);
+            Some(llm::connect(&self.config.llm, &self.data)?)
+        } else {
+            None
+        };
+        for p in specs {
+            policy::from_spec(p, connection.as_ref().map(|c| &c.client))?;
+        }
+        Ok(connection)
+    }
+
+    /// Apply the policy options to the config (before the prompts load: the layout and
+    /// the model choose the prompts).
+    pub fn options(&mut self, o: &PolicyOptions) {
+        if let Some(spec) = &o.llm {
+            self.config.llm.spec = spec.clone();
+        }
+        if o.no_cache {
+            self.config.llm.cache = false;
+        }
+        if o.prompt_cache {
+            self.config.llm.params.prompt_cache = true;
+        }
+        if let Some(p) = o.pipeline {
+            self.config.episode.pipeline = Some(p);
+        }
+        if let Some(n) = o.max_decisions {
+            self.config.episode.max_decisions = Some(n);
+        }
+        if let Some(l) = &o.prompt_layout {
+            self.config.episode.prompt_layout = Some(l.clone());
+        }
+    }
+}
+
+/// Start a run in `out`: files a killed earlier run left there (`stale`, and the folders
+/// in `stale_dirs`) go, so nothing old is merged with the new; the response cache stays.
+/// Then the manifest, unfinished, says what runs there.
+pub fn start_run(out: &Path, manifest: &Manifest, stale: &[&str], stale_dirs: &[&str]) -> Result<()> {
+    for f in stale {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    for d in stale_dirs {
+        let _ = std::fs::remove_dir_all(out.join(d));
+    }
+    save_manifest(manifest, out)
+}
+
+/// Write a shard's manifest into its folder.
+pub fn save_manifest(m: &Manifest, out: &Path) -> Result<()> {
+    m.write(out).with_context(|| format!("cannot write {}", out.join(MANIFEST).display()))
+}
+
+/// Open the bank in `dir`, or create an empty one there (curation stores into it).
+pub fn curated_bank(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
+    let id = dir.file_name().map_or("curated".into(), |f| f.to_string_lossy().to_string());
+    let prov = Provenance {
+        how: "curate".into(),
+        crosswalk_version: env!("CARGO_PKG_VERSION").into(),
+        created_unix_ms: crate::record::unix_ms(),
+        ..Default::default()
+    };
+    Ok(Bank::open_or_create(dir, &id, &prov, cfg)?)
+}

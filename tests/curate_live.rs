@@ -1,0 +1,114 @@
+//! The live curation session as a library call, with no terminal: the in-memory
+//! simulator, a scripted operator who accepts every pause, the bank on disk (sled). What
+//! the screen stores must be in the bank and in the sessions; a worker that fails or
+//! panics ends the session with a message, the bank keeping what was stored.
+
+use crosswalk::config::Config;
+use crosswalk::curation::{AutoDriver, PauseRule, UiAction, Verdict};
+use crosswalk::memory::{Bank, MemoryConfig};
+use crosswalk::ops::curate::{live, Front, Launch, LiveOptions};
+use crosswalk::prompt::PromptSet;
+use crosswalk::scenario::Catalog;
+use crosswalk::session::{read_session, Record};
+use crosswalk::sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
+use crosswalk::world::{Ego, Pedestrian, Road};
+use std::path::Path;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn options(dir: &Path, seeds: Vec<u64>) -> LiveOptions {
+    LiveOptions {
+        config: Config::default(),
+        prompts: PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap(),
+        scenario: Catalog::new(Path::new(ROOT).join("scenarios")).resolve("single-crossing").unwrap(),
+        seeds,
+        policy: "expert".into(),
+        client: None,
+        bank: dir.join("bank"),
+        target: None,
+        pause: PauseRule::Interaction,
+        sessions: dir.join("sessions"),
+    }
+}
+
+fn accept() -> Front {
+    Front::Scripted(AutoDriver { verdict: UiAction::Accept })
+}
+
+fn sessions(dir: &Path) -> Vec<Vec<Record>> {
+    let mut files: Vec<_> = std::fs::read_dir(dir.join("sessions")).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    files.iter().map(|f| read_session(f).unwrap()).collect()
+}
+
+#[test]
+fn a_scripted_live_session_stores_what_it_accepts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let launch: Launch = Box::new(|| Ok(Box::new(FreeSim::new(0.1)) as Box<dyn Simulator>));
+    let report = live(options(tmp.path(), vec![1, 2]), launch, accept()).unwrap();
+    assert!(report.entries >= 4, "{report:?}");
+    let bank = Bank::open(&tmp.path().join("bank"), &MemoryConfig::default()).unwrap();
+    assert_eq!(bank.live_len(), report.entries, "the report counts what is on disk");
+    let runs = sessions(tmp.path());
+    assert_eq!(runs.len(), 2, "one session per episode");
+    let mut stored = Vec::new();
+    for records in &runs {
+        assert!(matches!(records.first(), Some(Record::Header(_))));
+        assert!(matches!(records.last(), Some(Record::Summary(s)) if s.outcome == crosswalk::metrics::Outcome::Finished));
+        stored.extend(records.iter().filter_map(|r| match r {
+            Record::Verdict(v) if v.verdict == Verdict::Accept => v.entry.clone(),
+            _ => None,
+        }));
+    }
+    stored.sort();
+    let mut in_bank: Vec<String> = bank.entries().unwrap().into_iter().map(|e| e.id).collect();
+    in_bank.sort();
+    assert_eq!(stored, in_bank, "every accepted verdict names the entry it stored");
+}
+
+/// FreeSim until its `n`th step, where it panics (a bug) or fails (SUMO gone).
+struct Breaks {
+    inner: FreeSim,
+    at: u32,
+    steps: u32,
+    panic: bool,
+}
+
+impl Simulator for Breaks {
+    fn road(&self) -> &Road {
+        self.inner.road()
+    }
+    fn describe(&self) -> String {
+        "breaks".into()
+    }
+    fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
+        self.inner.start_episode(start)
+    }
+    fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
+        self.steps += 1;
+        match (self.steps >= self.at, self.panic) {
+            (true, true) => panic!("step {} went wrong", self.steps),
+            (true, false) => Err(SimError::Command { context: format!("step {}", self.steps), message: "SUMO went away".into() }),
+            (false, _) => self.inner.step(ego, pedestrians),
+        }
+    }
+}
+
+#[test]
+fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_keeps_its_entries() {
+    for panic in [false, true] {
+        let tmp = tempfile::tempdir().unwrap();
+        let launch: Launch =
+            Box::new(move || Ok(Box::new(Breaks { inner: FreeSim::new(0.1), at: 500, steps: 0, panic }) as Box<dyn Simulator>));
+        let e = live(options(tmp.path(), vec![1, 2, 3]), launch, accept()).unwrap_err().to_string();
+        let expected = if panic { "the curation worker stopped on a bug: step 500 went wrong" } else { "SUMO went away" };
+        assert!(e.contains(expected), "{e}");
+        let bank = Bank::open(&tmp.path().join("bank"), &MemoryConfig::default()).unwrap();
+        assert!(bank.live_len() > 0, "what was stored before the end stays stored");
+    }
+    // A simulator that cannot start is an error too, before anything is stored.
+    let tmp = tempfile::tempdir().unwrap();
+    let launch: Launch = Box::new(|| Err(crosswalk::error::Error::failure("sumo: not found")));
+    let e = live(options(tmp.path(), vec![1]), launch, accept()).unwrap_err().to_string();
+    assert!(e.contains("sumo: not found"), "{e}");
+}
