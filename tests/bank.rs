@@ -1,7 +1,7 @@
 //! The memory bank on real sled directories, through the library and the binary.
 
 use crosswalk::action::Action;
-use crosswalk::memory::entry::{new_entry, Label, Source};
+use crosswalk::memory::entry::{Label, NewEntry, Source};
 use crosswalk::memory::jsonl::{self, Provenance};
 use crosswalk::memory::{Bank, BankError, JsonlBank, MemoryConfig, Retriever};
 use crosswalk::observe::Features;
@@ -26,21 +26,22 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
 fn entry(id: &str, dx: f64, action: Action) -> crosswalk::memory::Entry {
     let cfg = MemoryConfig::default();
     let f = Features::pedestrian(dx, 2.0, 8.0, 1.0, 4.0);
-    new_entry(
-        id.into(),
-        1,
-        "single-crossing",
-        1,
-        10,
-        f,
-        cfg.normalize(&f),
-        "scene".into(),
-        "reason".into(),
+    NewEntry {
+        id: id.into(),
+        now_ms: 1,
+        scenario: "single-crossing".into(),
+        seed: 1,
+        step: 10,
+        features: f,
+        normalized: cfg.normalize(&f),
+        scene: "scene".into(),
+        reasoning: "reason".into(),
         action,
-        Label::Good,
-        vec![],
-        Source::Operator,
-    )
+        label: Label::Good,
+        tags: vec![],
+        source: Source::Operator,
+    }
+    .entry()
 }
 
 fn new_bank(dir: &Path) -> Bank {

@@ -172,8 +172,10 @@ mod needs_sumo {
         let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--policy", &replay, "--sessions", "s2"], dir.path());
         let (out2, err2) = text(&o);
         assert!(o.status.success(), "{out2}{err2}");
-        // The same outcome and metrics: everything after the policy line.
-        let tail = |s: &str| s.lines().filter(|l| !l.starts_with("scenario:") && !l.starts_with("session:")).collect::<Vec<_>>().join("\n");
+        // The same outcome and metrics: everything after the policy line but the policy's
+        // latency (wall time: shown only past 1 ms, which a loaded machine can reach).
+        let wall = |l: &str| l.starts_with("scenario:") || l.starts_with("session:") || l.starts_with("policy latency:");
+        let tail = |s: &str| s.lines().filter(|l| !wall(l)).collect::<Vec<_>>().join("\n");
         assert_eq!(tail(&out), tail(&out2));
         // Replaying another seed is refused with what the session holds.
         let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());

@@ -7,7 +7,7 @@
 use crate::config::Config;
 use crate::episode::{run_episode, EpisodeError, RunContext};
 use crate::error::{Classify, Kind};
-use crate::memory::entry::{new_entry, Entry, Label, Source};
+use crate::memory::entry::{Entry, Label, NewEntry, Source};
 use crate::memory::jsonl::{Header, Provenance, BANK_SCHEMA_VERSION};
 use crate::metrics::Outcome;
 use crate::policy::Policy;
@@ -80,12 +80,15 @@ pub fn build(
     teacher: &mut dyn Policy,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
-    let mut kept: Vec<Entry> = Vec::new();
-    let mut report =
+    let report =
         BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0, per_scenario: vec![], corrections: 0 };
+    let mut k = Kept { entries: Vec::new(), report };
+    let lanes = sim.road().road_lane_range();
+    let keeper = |scenario| Keeper { spec, config, prompts, lanes, scenario };
     for scenario in spec.scenarios {
-        let from = kept.len();
-        let r = build_one(spec, scenario, config, prompts, sim, teacher, &mut kept, &mut report, progress)?;
+        let from = k.entries.len();
+        let r = keeper(scenario).teach(sim, teacher, &mut k, progress)?;
+        let Kept { entries: kept, report } = &mut k;
         report.per_scenario.push((scenario.name.clone(), kept.len() - from));
         // One scenario must give the target; of several, each gives what it has up to the
         // target (a scenario with few distinct situations, such as following one vehicle,
@@ -96,7 +99,8 @@ pub fn build(
         }
     }
     for scenario in spec.scenarios.iter().filter(|_| !spec.student_seeds.is_empty()) {
-        let added = correct(spec, scenario, config, prompts, sim, &mut kept, &mut report, progress)?;
+        let added = keeper(scenario).correct(sim, &mut k, progress)?;
+        let report = &mut k.report;
         if let Some(want) = spec.corrections.filter(|&w| spec.scenarios.len() == 1 && added < w) {
             return Err(BuildError::TooFewCorrections { scenario: scenario.name.clone(), added, want });
         }
@@ -105,6 +109,7 @@ pub fn build(
         }
         report.corrections += added;
     }
+    let Kept { entries: kept, report } = k;
     let first = spec.seeds.first().copied().unwrap_or(0);
     let last = spec.seeds.get(report.seeds_used.saturating_sub(1)).copied().unwrap_or(first);
     let header = Header {
@@ -130,171 +135,157 @@ pub fn build(
     Ok((header, kept, report))
 }
 
-/// Collect `spec.target` entries of one scenario into `kept`; returns the seeds it ran and
-/// its successful episodes.
-#[allow(clippy::too_many_arguments)]
-fn build_one(
-    spec: &BuildSpec,
-    scenario: &Scenario,
-    config: &Config,
-    prompts: &PromptSet,
-    sim: &mut dyn Simulator,
-    teacher: &mut dyn Policy,
-    kept: &mut Vec<Entry>,
-    report: &mut BuildReport,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<(usize, usize), BuildError> {
-    let memory = &config.memory;
-    let ctx = RunContext { config, prompts, scenario, memory: None };
-    let lanes = sim.road().road_lane_range();
-    let keeper = Keeper { spec, memory: &config.memory, prompts, lanes, scenario: &scenario.name };
-    let (start, mut seeds_used, mut successful) = (kept.len(), 0, 0);
-    for &seed in spec.seeds {
-        if kept.len() - start >= spec.target {
-            break;
-        }
-        seeds_used += 1;
-        report.seeds_used = report.seeds_used.max(seeds_used);
-        let mut rec = MemoryRecorder::default();
-        let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
-        report.episodes += 1;
-        if r.outcome != Outcome::Finished || r.metrics.near_miss {
-            continue;
-        }
-        report.successful += 1;
-        successful += 1;
-        let mut from_this = 0;
-        for rec in &rec.records {
-            if from_this >= spec.per_episode {
-                break;
-            }
-            let Record::Decision(d) = rec else { continue };
-            let obs = d.obs.clone();
-            let Some(&features) = memory.query(&obs) else { continue };
-            if d.fallback_cause.is_some() {
-                continue;
-            }
-            let source = Source::Auto { policy: spec.teacher.to_string(), model: teacher.info().model };
-            if !keeper.offer(kept, report, (seed, d.obs.step), &obs, &features, (d.parsed.reasoning.clone(), d.parsed.action), source)? {
-                continue;
-            }
-            from_this += 1;
-            if kept.len() - start >= spec.target {
-                break;
-            }
-        }
-        progress(kept.len(), seeds_used);
-    }
-    Ok((seeds_used, successful))
+/// The entries kept so far, and what the build has counted.
+struct Kept {
+    entries: Vec<Entry>,
+    report: BuildReport,
 }
 
-/// What a candidate step becomes an entry with.
+/// What one scenario's candidate steps become entries with.
 struct Keeper<'a> {
     spec: &'a BuildSpec<'a>,
-    memory: &'a crate::memory::MemoryConfig,
+    config: &'a Config,
     prompts: &'a PromptSet,
     lanes: (i32, i32),
-    scenario: &'a str,
+    scenario: &'a Scenario,
 }
 
 impl Keeper<'_> {
+    /// Collect `spec.target` entries of the scenario from the teacher's episodes; returns
+    /// the seeds it ran and its successful episodes.
+    fn teach(
+        &self,
+        sim: &mut dyn Simulator,
+        teacher: &mut dyn Policy,
+        k: &mut Kept,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<(usize, usize), BuildError> {
+        let (spec, memory) = (self.spec, &self.config.memory);
+        let ctx = RunContext { config: self.config, prompts: self.prompts, scenario: self.scenario, memory: None };
+        let (start, mut seeds_used, mut successful) = (k.entries.len(), 0, 0);
+        for &seed in spec.seeds {
+            if k.entries.len() - start >= spec.target {
+                break;
+            }
+            seeds_used += 1;
+            k.report.seeds_used = k.report.seeds_used.max(seeds_used);
+            let mut rec = MemoryRecorder::default();
+            let r = run_episode(&ctx, seed, sim, teacher, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
+            k.report.episodes += 1;
+            if r.outcome != Outcome::Finished || r.metrics.near_miss {
+                continue;
+            }
+            k.report.successful += 1;
+            successful += 1;
+            let mut from_this = 0;
+            for rec in &rec.records {
+                if from_this >= spec.per_episode {
+                    break;
+                }
+                let Record::Decision(d) = rec else { continue };
+                let Some(&features) = memory.query(&d.obs) else { continue };
+                if d.fallback_cause.is_some() {
+                    continue;
+                }
+                let source = Source::Auto { policy: spec.teacher.to_string(), model: teacher.info().model };
+                if !self.offer(k, (seed, d.obs.step), &d.obs, &features, (d.parsed.reasoning.clone(), d.parsed.action), source)? {
+                    continue;
+                }
+                from_this += 1;
+                if k.entries.len() - start >= spec.target {
+                    break;
+                }
+            }
+            progress(k.entries.len(), seeds_used);
+        }
+        Ok((seeds_used, successful))
+    }
+
     /// Keep a candidate step unless a kept entry lies within the dedup distance; true
     /// when kept.
-    #[allow(clippy::too_many_arguments)]
     fn offer(
         &self,
-        kept: &mut Vec<Entry>,
-        report: &mut BuildReport,
+        k: &mut Kept,
         (seed, step): (u64, u32),
         obs: &crate::observe::Observation,
         features: &crate::observe::Features,
         (reasoning, action): (String, crate::action::Action),
         source: Source,
     ) -> Result<bool, BuildError> {
-        let memory = self.memory;
-        report.candidates += 1;
+        let memory = &self.config.memory;
+        k.report.candidates += 1;
         let n = memory.normalize(features);
         let conflict = memory.near_conflict(features);
-        if kept.iter().any(|e| memory.distance(&n, &memory.normalize(&e.features), conflict) < memory.dedup_distance) {
-            report.duplicates += 1;
+        if k.entries.iter().any(|e| memory.distance(&n, &memory.normalize(&e.features), conflict) < memory.dedup_distance) {
+            k.report.duplicates += 1;
             return Ok(false);
         }
         let scene = self.prompts.scene(obs, self.lanes)?.trim().to_string();
-        let id = format!("{}-{:04}", self.spec.bank_id, kept.len() + 1);
-        kept.push(new_entry(
-            id,
-            self.spec.now_ms,
-            self.scenario,
-            seed,
-            step,
-            *features,
-            n,
-            scene,
-            reasoning,
-            action,
-            Label::Good,
-            vec![],
-            source,
-        ));
+        let id = format!("{}-{:04}", self.spec.bank_id, k.entries.len() + 1);
+        k.entries.push(
+            NewEntry {
+                id,
+                now_ms: self.spec.now_ms,
+                scenario: self.scenario.name.clone(),
+                seed,
+                step,
+                features: *features,
+                normalized: n,
+                scene,
+                reasoning,
+                action,
+                label: Label::Good,
+                tags: vec![],
+                source,
+            }
+            .entry(),
+        );
         Ok(true)
     }
-}
 
-/// The student rounds of one scenario: `knn` over the bank so far drives each student
-/// seed; the steps where the expert disagrees join the bank with the expert's decision.
-/// Returns the entries added.
-#[allow(clippy::too_many_arguments)]
-fn correct(
-    spec: &BuildSpec,
-    scenario: &Scenario,
-    config: &Config,
-    prompts: &PromptSet,
-    sim: &mut dyn Simulator,
-    kept: &mut Vec<Entry>,
-    report: &mut BuildReport,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<usize, BuildError> {
-    let memory = &config.memory;
-    let expert = crate::policy::Expert::default();
-    let lanes = sim.road().road_lane_range();
-    let keeper = Keeper { spec, memory: &config.memory, prompts, lanes, scenario: &scenario.name };
-    let start = kept.len();
-    let limit = spec.corrections.unwrap_or(usize::MAX);
-    for (i, &seed) in spec.student_seeds.iter().enumerate() {
-        if kept.len() - start >= limit {
-            break;
-        }
-        let header = Header {
-            schema_version: BANK_SCHEMA_VERSION,
-            bank_id: spec.bank_id.to_string(),
-            provenance: Provenance::default(),
-            entries: None,
-        };
-        let bank = crate::memory::JsonlBank::from_entries(header, kept.clone(), "the bank being built", memory);
-        let ctx = RunContext { config, prompts, scenario, memory: Some(&bank) };
-        let mut rec = MemoryRecorder::default();
-        run_episode(&ctx, seed, sim, &mut crate::policy::Knn, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
-        report.episodes += 1;
-        let road = sim.road().clone();
-        let mut from_this = 0;
-        for rec in &rec.records {
-            let Record::Decision(d) = rec else { continue };
-            if from_this >= spec.per_episode || kept.len() - start >= limit {
+    /// The student rounds of the scenario: `knn` over the bank so far drives each student
+    /// seed; the steps where the expert disagrees join the bank with the expert's
+    /// decision. Returns the entries added.
+    fn correct(&self, sim: &mut dyn Simulator, k: &mut Kept, progress: &mut dyn FnMut(usize, usize)) -> Result<usize, BuildError> {
+        let (spec, memory) = (self.spec, &self.config.memory);
+        let expert = crate::policy::Expert::default();
+        let start = k.entries.len();
+        let limit = spec.corrections.unwrap_or(usize::MAX);
+        for (i, &seed) in spec.student_seeds.iter().enumerate() {
+            if k.entries.len() - start >= limit {
                 break;
             }
-            let obs = d.obs.clone();
-            let Some(&features) = memory.query(&obs) else { continue };
-            let (action, reasoning) = expert.choose(&obs, &road);
-            if action == d.parsed.action {
-                continue;
+            let header = Header {
+                schema_version: BANK_SCHEMA_VERSION,
+                bank_id: spec.bank_id.to_string(),
+                provenance: Provenance::default(),
+                entries: None,
+            };
+            let bank = crate::memory::JsonlBank::from_entries(header, k.entries.clone(), "the bank being built", memory);
+            let ctx = RunContext { config: self.config, prompts: self.prompts, scenario: self.scenario, memory: Some(&bank) };
+            let mut rec = MemoryRecorder::default();
+            run_episode(&ctx, seed, sim, &mut crate::policy::Knn, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
+            k.report.episodes += 1;
+            let road = sim.road().clone();
+            let mut from_this = 0;
+            for rec in &rec.records {
+                let Record::Decision(d) = rec else { continue };
+                if from_this >= spec.per_episode || k.entries.len() - start >= limit {
+                    break;
+                }
+                let Some(&features) = memory.query(&d.obs) else { continue };
+                let (action, reasoning) = expert.choose(&d.obs, &road);
+                if action == d.parsed.action {
+                    continue;
+                }
+                let source = Source::Auto { policy: format!("{} (correcting knn)", spec.teacher), model: None };
+                if !self.offer(k, (seed, d.obs.step), &d.obs, &features, (reasoning, action), source)? {
+                    continue;
+                }
+                from_this += 1;
             }
-            let source = Source::Auto { policy: format!("{} (correcting knn)", spec.teacher), model: None };
-            if !keeper.offer(kept, report, (seed, d.obs.step), &obs, &features, (reasoning, action), source)? {
-                continue;
-            }
-            from_this += 1;
+            progress(k.entries.len(), i + 1);
         }
-        progress(kept.len(), i + 1);
+        Ok(k.entries.len() - start)
     }
-    Ok(kept.len() - start)
 }

@@ -122,20 +122,20 @@ pub fn run_batch(
     let mut rows: Vec<Option<EpisodeRow>> = (0..jobs.len()).map(|_| None).collect();
     let mut describe = String::new();
     let mut fatal = None;
+    let shared = Shared { config, prompts, spec, launch, make_policy };
     std::thread::scope(|scope| {
         for w in 0..workers {
             let tx = tx.clone();
             let (jobs, next, stop) = (&jobs, &next, &stop);
             scope.spawn(move || {
-                let mut sim: Option<Box<dyn Simulator>> = None;
-                let mut policies: Vec<(String, Box<dyn Policy>)> = Vec::new();
+                let mut me = Worker { index: w, sim: None, policies: Vec::new() };
                 loop {
                     if stop.load(Ordering::Relaxed) {
                         return;
                     }
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { return };
-                    let r = run_job(job, w, config, prompts, spec, launch, make_policy, &mut sim, &mut policies);
+                    let r = run_job(job, shared, &mut me);
                     let failed = r.is_err();
                     let _ = tx.send(r.map(|(row, d)| (i, row, d)));
                     if failed {
@@ -167,18 +167,27 @@ pub fn run_batch(
     Ok((rows.into_iter().flatten().collect(), describe))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_job(
-    job: &Job,
-    worker: usize,
-    config: &Config,
-    prompts: &PromptSet,
-    spec: &BatchSpec,
-    launch: &Launch,
-    make_policy: &MakePolicy,
-    sim: &mut Option<Box<dyn Simulator>>,
-    policies: &mut Vec<(String, Box<dyn Policy>)>,
-) -> Result<(EpisodeRow, String), BatchError> {
+/// What every job of the grid shares.
+#[derive(Clone, Copy)]
+struct Shared<'a> {
+    config: &'a Config,
+    prompts: &'a PromptSet,
+    spec: &'a BatchSpec<'a>,
+    launch: &'a Launch<'a>,
+    make_policy: &'a MakePolicy<'a>,
+}
+
+/// A worker thread's own: its number, its simulator (launched at its first job) and the
+/// policies it has made.
+struct Worker {
+    index: usize,
+    sim: Option<Box<dyn Simulator>>,
+    policies: Vec<(String, Box<dyn Policy>)>,
+}
+
+fn run_job(job: &Job, shared: Shared, me: &mut Worker) -> Result<(EpisodeRow, String), BatchError> {
+    let Shared { config, prompts, spec, launch, make_policy } = shared;
+    let (worker, sim, policies) = (me.index, &mut me.sim, &mut me.policies);
     if sim.is_none() {
         *sim = Some(launch(worker)?);
     }

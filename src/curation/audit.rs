@@ -1,7 +1,7 @@
 //! Recorded sessions as steps for the curation screen (no simulator needed).
 
 use super::{Origin, Step, Trails};
-use crate::memory::entry::{new_entry, Label, Source};
+use crate::memory::entry::{Label, NewEntry, Source};
 use crate::memory::{Bank, Retrieved};
 use crate::metrics::Outcome;
 use crate::observe::Features;
@@ -35,21 +35,22 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                     .map(|n| {
                         let entry = bank.and_then(|b| b.get(&n.id).ok()).unwrap_or_else(|| {
                             let f = Features::nothing(0.0);
-                            new_entry(
-                                n.id.clone(),
-                                0,
-                                "",
-                                0,
-                                0,
-                                f,
-                                vec![0.0; 5],
-                                "(not in the open bank)".into(),
-                                "(not in the open bank)".into(),
-                                crate::action::Action::Idle,
-                                Label::Good,
-                                vec![],
-                                Source::Operator,
-                            )
+                            NewEntry {
+                                id: n.id.clone(),
+                                now_ms: 0,
+                                scenario: "".into(),
+                                seed: 0,
+                                step: 0,
+                                features: f,
+                                normalized: vec![0.0; 5],
+                                scene: "(not in the open bank)".into(),
+                                reasoning: "(not in the open bank)".into(),
+                                action: crate::action::Action::Idle,
+                                label: Label::Good,
+                                tags: vec![],
+                                source: Source::Operator,
+                            }
+                            .entry()
                         });
                         Retrieved { entry, distance: n.distance, rank: n.rank }
                     })

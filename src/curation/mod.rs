@@ -17,7 +17,7 @@ pub use feed::{CounterfactualAnswer, Feed, Filter, PauseRule, Queue, QueueItem};
 pub use step::{Origin, Step, Trails};
 
 use crate::action::Action;
-use crate::memory::entry::{new_entry, Entry, Label, Source};
+use crate::memory::entry::{Entry, Label, NewEntry, Source};
 use crate::memory::MemoryConfig;
 use crate::metrics::Outcome;
 use crate::world::Road;
@@ -251,22 +251,23 @@ impl Curation {
     fn draft(&self, s: &Step, reasoning: &str, action: Action, label: Label, tags: Vec<String>, operator: bool) -> Entry {
         let features = s.decision.obs.features.unwrap_or(crate::observe::Features::nothing(s.decision.obs.ego.speed));
         let source = if operator { Source::Operator } else { Source::Auto { policy: s.policy.clone(), model: s.model.clone() } };
-        new_entry(
-            String::new(),
-            0,
-            &s.scenario,
-            s.seed,
-            s.decision.obs.step,
+        NewEntry {
+            id: String::new(),
+            now_ms: 0,
+            scenario: s.scenario.clone(),
+            seed: s.seed,
+            step: s.decision.obs.step,
             features,
-            self.memory.normalize(&features),
-            s.scene.clone(),
+            normalized: self.memory.normalize(&features),
+            scene: s.scene.clone(),
             // An action-only answer (the `chat` layout) gives no reasoning: say what it does.
-            if reasoning.trim().is_empty() { format!("I {}.", action.describe()) } else { reasoning.to_string() },
+            reasoning: if reasoning.trim().is_empty() { format!("I {}.", action.describe()) } else { reasoning.to_string() },
             action,
             label,
             tags,
             source,
-        )
+        }
+        .entry()
     }
 
     /// After a verdict on the current step: store (maybe), record, and move on.

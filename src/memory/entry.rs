@@ -121,34 +121,43 @@ impl Entry {
     }
 }
 
-/// A new entry with its first revision.
-#[allow(clippy::too_many_arguments)]
-pub fn new_entry(
-    id: String,
-    now_ms: u64,
-    scenario: &str,
-    seed: u64,
-    step: u32,
-    features: Features,
-    normalized: Vec<f64>,
-    scene: String,
-    reasoning: String,
-    action: Action,
-    label: Label,
-    tags: Vec<String>,
-    source: Source,
-) -> Entry {
-    Entry {
-        id,
-        schema_version: ENTRY_SCHEMA_VERSION,
-        created_unix_ms: now_ms,
-        scenario: scenario.to_string(),
-        seed,
-        step,
-        features,
-        normalized,
-        scene,
-        source,
-        revisions: vec![Revision { rev: 1, unix_ms: now_ms, reasoning, action, label, tags, deleted: false, change: "created".into() }],
+/// A new entry, named field by field; [`NewEntry::entry`] makes it with its first
+/// revision.
+#[derive(Debug, Clone)]
+pub struct NewEntry {
+    pub id: String,
+    pub now_ms: u64,
+    /// Where the step was: the scenario, the seed and the decision step.
+    pub scenario: String,
+    pub seed: u64,
+    pub step: u32,
+    /// Its key, raw and normalised, and its scene text.
+    pub features: Features,
+    pub normalized: Vec<f64>,
+    pub scene: String,
+    /// The first revision: what the driver did there and why, and the label.
+    pub reasoning: String,
+    pub action: Action,
+    pub label: Label,
+    pub tags: Vec<String>,
+    pub source: Source,
+}
+
+impl NewEntry {
+    pub fn entry(self) -> Entry {
+        let NewEntry { id, now_ms, scenario, seed, step, features, normalized, scene, reasoning, action, label, tags, source } = self;
+        Entry {
+            id,
+            schema_version: ENTRY_SCHEMA_VERSION,
+            created_unix_ms: now_ms,
+            scenario,
+            seed,
+            step,
+            features,
+            normalized,
+            scene,
+            source,
+            revisions: vec![Revision { rev: 1, unix_ms: now_ms, reasoning, action, label, tags, deleted: false, change: "created".into() }],
+        }
     }
 }

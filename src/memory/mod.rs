@@ -104,19 +104,20 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
     }
     f.others = (rnd() * 4.0) as u32;
     let action = Action::ALL[(rnd() * 5.0) as usize % 5];
-    entry::new_entry(
-        format!("syn-{seed}-{i:08}"),
-        0,
-        "synthetic",
+    entry::NewEntry {
+        id: format!("syn-{seed}-{i:08}"),
+        now_ms: 0,
+        scenario: "synthetic".into(),
         seed,
-        i as u32,
-        f,
-        cfg.normalize(&f),
-        "synthetic scene".into(),
-        "synthetic reasoning".into(),
+        step: i as u32,
+        features: f,
+        normalized: cfg.normalize(&f),
+        scene: "synthetic scene".into(),
+        reasoning: "synthetic reasoning".into(),
         action,
-        Label::Good,
-        vec![],
-        Source::Auto { policy: "synthetic".into(), model: None },
-    )
+        label: Label::Good,
+        tags: vec![],
+        source: Source::Auto { policy: "synthetic".into(), model: None },
+    }
+    .entry()
 }
