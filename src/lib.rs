@@ -6,75 +6,38 @@
 //! `policy::Policy`, `session::Recorder`, `memory::Retriever`).
 //!
 //! Layers, top to bottom. A module uses only modules on the lines below its own, never one
-//! on its own line or above (tests/layers.rs checks it):
+//! on its own line or above (tests/layers.rs checks it). The folders hold consecutive
+//! layers: `runs/`, `decision/` and `base/` (their modules are re-exported here, so a path
+//! reads `crate::episode`), with `ops/` and `tui/` on top:
 //!
 //! - ops — the workflows the commands run, over typed options: set-up, live curation, audit, experiments, banks
-//! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate
 //! - tui — the curation screen's terminal side
-//! - curation, batch, train — what runs episodes: curation, batches and bank builds, training
-//! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look
-//! - report — results files, tables and intervals
-//! - episode — the closed loop: simulator, decision step, planner, metrics, session
-//! - decide — the decision step: retrieve, render, ask, parse, record
-//! - policy — rules, model servers, replays, trained networks
-//! - session — the audit trail of a run
-//! - sim — SUMO over TraCI, and the in-memory simulator
-//! - scenario, planner — scripted pedestrians and traffic; the kinematic planner
-//! - config — every parameter, from TOML
-//! - memory, llm, learn — the memory bank; model-server clients; the baselines' encoding and networks
-//! - prompt, metrics, parser — prompt layouts; episode metrics; answer text to action
-//! - observe — what the driver sees, and the memory features
-//! - record, geometry — the record types sessions, memory and curation share; footprints and TTC
-//! - action, world, stats, process, assets, error — the ground floor
+//! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate (runs/)
+//! - curation, batch, train — what runs episodes: curation, batches and bank builds, training (runs/)
+//! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look (runs/)
+//! - report — results files, tables and intervals (runs/)
+//! - episode — the closed loop: simulator, decision step, planner, metrics, session (decision/)
+//! - decide — the decision step: retrieve, render, ask, parse, record (decision/)
+//! - policy — rules, model servers, replays, trained networks (decision/)
+//! - session — the audit trail of a run (decision/)
+//! - sim — SUMO over TraCI, and the in-memory simulator (decision/)
+//! - scenario, planner — scripted pedestrians and traffic; the kinematic planner (decision/)
+//! - config — every parameter, from TOML (decision/)
+//! - memory, llm, learn — the memory bank; model-server clients; the baselines' encoding and networks (decision/)
+//! - prompt, metrics, parser — prompt layouts; episode metrics; answer text to action (base/)
+//! - observe — what the driver sees, and the memory features (base/)
+//! - record, geometry — the record types sessions, memory and curation share; footprints and TTC (base/)
+//! - action, world, stats, process, assets, error — the ground floor (base/)
 
 pub mod ops;
-
-pub mod bench;
-pub mod experiments;
-pub mod gate;
-
 pub mod tui;
 
-pub mod batch;
-pub mod curation;
-pub mod train;
+mod base;
+mod decision;
+mod runs;
 
-pub mod review;
-pub mod shard;
+pub use runs::{batch, bench, curation, experiments, gate, report, review, shard, train};
 
-pub mod report;
+pub use decision::{config, decide, episode, learn, llm, memory, planner, policy, scenario, session, sim};
 
-pub mod episode;
-
-pub mod decide;
-
-pub mod policy;
-
-pub mod session;
-
-pub mod sim;
-
-pub mod planner;
-pub mod scenario;
-
-pub mod config;
-
-pub mod learn;
-pub mod llm;
-pub mod memory;
-
-pub mod metrics;
-pub mod parser;
-pub mod prompt;
-
-pub mod observe;
-
-pub mod geometry;
-pub mod record;
-
-pub mod action;
-pub mod assets;
-pub mod error;
-pub mod process;
-pub mod stats;
-pub mod world;
+pub use base::{action, assets, error, geometry, metrics, observe, parser, process, prompt, record, stats, world};

@@ -1,7 +1,8 @@
 //! The crate keeps to the layers `src/lib.rs` names: every `crate::MODULE` a module's code
 //! (outside its `#[cfg(test)]` items and `tests.rs` files) uses is on a line below its own,
-//! so no import cycle follows; and only `src/tui/` names a UI crate (ratatui, crossterm,
-//! tui_textarea).
+//! so no import cycle follows; only `src/tui/` names a UI crate (ratatui, crossterm,
+//! tui_textarea); and each folder of modules (`src/runs/`, `src/decision/`, `src/base/`)
+//! holds consecutive layers, so the folders show the layering.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -17,8 +18,47 @@ fn layers(lib: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
-fn declared(lib: &str) -> BTreeSet<String> {
-    lib.lines().filter_map(|l| l.strip_prefix("pub mod ")).map(|m| m.trim_end_matches(';').to_string()).collect()
+/// The modules lib.rs declares (`pub mod m;`) or re-exports from a folder
+/// (`pub use folder::{a, b};`), by folder ("" for the crate root).
+fn declared(lib: &str) -> BTreeMap<String, BTreeSet<String>> {
+    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for l in lib.lines() {
+        if let Some(m) = l.strip_prefix("pub mod ") {
+            out.entry(String::new()).or_default().insert(m.trim_end_matches(';').to_string());
+        } else if let Some((folder, list)) = l.strip_prefix("pub use ").and_then(|r| r.split_once("::{")) {
+            let names = list.trim_end_matches("};").split(',').map(|m| m.trim().to_string());
+            out.entry(folder.to_string()).or_default().extend(names);
+        }
+    }
+    out
+}
+
+/// The module a file belongs to: its first path component, or, inside a folder of
+/// modules, its second.
+fn module_of(rel: &Path, folders: &BTreeSet<String>) -> String {
+    let mut parts = rel.iter().map(|p| p.to_string_lossy().trim_end_matches(".rs").to_string());
+    let first = parts.next().unwrap_or_default();
+    if folders.contains(&first) {
+        parts.next().unwrap_or(first)
+    } else {
+        first
+    }
+}
+
+/// Folders whose modules are not on consecutive layers (another module's layer lies
+/// between two of theirs).
+fn scattered(folders: &BTreeMap<String, BTreeSet<String>>, level: &BTreeMap<String, usize>) -> Vec<String> {
+    let mut wrong = Vec::new();
+    for (folder, modules) in folders.iter().filter(|(f, _)| !f.is_empty()) {
+        let levels: Vec<usize> = modules.iter().filter_map(|m| level.get(m)).copied().collect();
+        let (Some(&lo), Some(&hi)) = (levels.iter().min(), levels.iter().max()) else { continue };
+        for (m, &l) in level {
+            if (lo..=hi).contains(&l) && !modules.contains(m) {
+                wrong.push(format!("{folder}/: {m} (layer {l}, not in {folder}/) lies between its layers {lo} and {hi}"));
+            }
+        }
+    }
+    wrong
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -128,14 +168,14 @@ fn without_tests(code: &str) -> String {
 const UI_CRATES: [&str; 3] = ["ratatui", "crossterm", "tui_textarea"];
 
 /// What breaks the layering in these files (paths relative to `src/`, with their code).
-fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>) -> Vec<String> {
+fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>, folders: &BTreeSet<String>) -> Vec<String> {
     let mut wrong = Vec::new();
     for (rel, code) in files {
         if rel.file_name().is_some_and(|n| n == "tests.rs") {
             continue; // a unit-test module in a file of its own
         }
         let code = without_tests(code);
-        let top = rel.iter().next().unwrap().to_string_lossy().trim_end_matches(".rs").to_string();
+        let top = module_of(rel, folders);
         if top != "tui" {
             for c in UI_CRATES {
                 let named = code.match_indices(c).any(|(i, _)| {
@@ -173,12 +213,27 @@ fn every_module_uses_only_modules_on_lower_layers() {
     let level = levels(&lib);
     let declared = declared(&lib);
     let listed: BTreeSet<String> = level.keys().cloned().collect();
-    assert_eq!(declared, listed, "lib.rs: the layer lines and the `pub mod` lines name different modules");
+    let all: BTreeSet<String> = declared.values().flatten().cloned().collect();
+    assert_eq!(all, listed, "lib.rs: the layer lines and the `pub mod` and `pub use` lines name different modules");
+    let folders: BTreeSet<String> = declared.keys().filter(|f| !f.is_empty()).cloned().collect();
+    for f in &folders {
+        // A folder's mod.rs declares what lib.rs re-exports from it.
+        let inner = std::fs::read_to_string(Path::new(SRC).join(f).join("mod.rs")).unwrap();
+        let mods: BTreeSet<String> =
+            inner.lines().filter_map(|l| l.strip_prefix("pub mod ")).map(|m| m.trim_end_matches(';').to_string()).collect();
+        assert_eq!(mods, declared[f], "src/{f}/mod.rs declares other modules than lib.rs re-exports");
+    }
+    let wrong = scattered(&declared, &level);
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
     let mut paths = Vec::new();
     rust_files(Path::new(SRC), &mut paths);
     let files: Vec<(PathBuf, String)> =
         paths.iter().map(|f| (f.strip_prefix(SRC).unwrap().to_path_buf(), std::fs::read_to_string(f).unwrap())).collect();
-    let wrong = violations(&files, &level);
+    // Every module on a layer has its files read (none is skipped as unknown).
+    let read: BTreeSet<String> = files.iter().map(|(rel, _)| module_of(rel, &folders)).collect();
+    let unread: Vec<&String> = listed.iter().filter(|m| !read.contains(*m)).collect();
+    assert!(unread.is_empty(), "modules whose files the check did not find: {unread:?}");
+    let wrong = violations(&files, &level, &folders);
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
@@ -196,7 +251,8 @@ fn injected_violations_of_each_kind_are_caught() {
         file("tui/view.rs", "use crate::curation::Curation;\nuse ratatui::Frame;\n"),
         file("world.rs", "// a comment on the ratatuis of old\nfn crossterms() {}\n"),
     ];
-    assert_eq!(violations(&clean, &level), Vec::<String>::new());
+    let folders: BTreeSet<String> = ["runs".to_string()].into();
+    assert_eq!(violations(&clean, &level, &folders), Vec::<String>::new());
     for (f, want) in [
         // Production code after a test module is still read.
         (
@@ -208,10 +264,22 @@ fn injected_violations_of_each_kind_are_caught() {
         (file("world.rs", "use crossterm::event::KeyEvent;\n"), "world.rs: uses the UI crate crossterm"),
         (file("curation/d.rs", "use ratatui;\n"), "curation/d.rs: uses the UI crate ratatui"),
         (file("curation/e.rs", "use crate::nowhere::X;\n"), "curation/e.rs: uses crate::nowhere, which is on no layer"),
+        // Inside a folder of modules, a file belongs to the module after the folder.
+        (file("runs/curation/f.rs", "use crate::tui::X;\n"), "runs/curation/f.rs: uses crate::tui (layer 0)"),
+        (file("runs/curation/g.rs", "use ratatui::Frame;\n"), "runs/curation/g.rs: uses the UI crate ratatui"),
     ] {
-        let wrong = violations(&[f], &level);
+        let wrong = violations(&[f], &level, &folders);
         assert!(wrong.len() == 1 && wrong[0].starts_with(want), "{want}: {wrong:?}");
     }
+}
+
+#[test]
+fn a_folder_whose_layers_another_module_splits_is_caught() {
+    let level = levels("//! - tui — top\n//! - curation — middle\n//! - world — ground\n");
+    let lib = "pub mod tui;\nmod runs;\npub use runs::{curation};\nmod base;\npub use base::{world};\n";
+    assert_eq!(scattered(&declared(lib), &level), Vec::<String>::new());
+    let split = "pub mod curation;\nmod both;\npub use both::{tui, world};\n";
+    assert_eq!(scattered(&declared(split), &level), ["both/: curation (layer 1, not in both/) lies between its layers 0 and 2"]);
 }
 
 #[test]

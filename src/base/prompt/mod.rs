@@ -164,7 +164,7 @@ impl Layout {
     /// the shipped `prompts/reference.toml`, built in so that a folder of the four templates
     /// without it still loads.
     pub fn reference() -> Layout {
-        toml::from_str(include_str!("../../prompts/reference.toml")).expect("prompts/reference.toml is a valid layout")
+        toml::from_str(include_str!("../../../prompts/reference.toml")).expect("prompts/reference.toml is a valid layout")
     }
 
     fn templates(&self) -> Vec<&str> {
