@@ -7,8 +7,6 @@ use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
 use crosswalk::shard::Shard;
 use std::path::{Path, PathBuf};
 
-pub use crosswalk::ops::setup::{save_manifest, start_run};
-
 #[derive(Args, Clone)]
 pub struct Common {
     /// TOML file overriding the default parameters ([episode], [ego], [sumo]).

@@ -5,15 +5,10 @@
 use super::common::{progress_bar, Common};
 use clap::Args;
 use crosswalk::batch::seeds;
-use crosswalk::error::{Context, Error, Result};
-use crosswalk::gate::{self, GateSpec, Thresholds};
+use crosswalk::error::{Error, Result};
 use crosswalk::metrics::Outcome;
-use crosswalk::policy;
-use crosswalk::report;
-use crosswalk::scenario::Scenario;
-use crosswalk::sim::SumoSim;
+use crosswalk::ops::gate::{self, GateEvent, GateOptions};
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Args)]
 pub struct GateArgs {
@@ -55,84 +50,39 @@ pub struct GateArgs {
 }
 
 pub fn exec(a: &GateArgs) -> Result<()> {
-    let setup = a.common.setup()?;
-    let seeds = seeds(a.seeds, a.seed_range.as_deref())?;
-    if a.concurrency == 0 {
-        return Err(Error::bad_input("--concurrency must be at least 1"));
-    }
-    let scenarios: Vec<Scenario> = if a.scenario.is_empty() {
-        let all: Vec<Scenario> = setup.catalog.names().iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
-        all.into_iter().filter(|s| s.pedestrians.iter().any(|p| p.crosses)).collect()
-    } else {
-        a.scenario.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?
-    };
-    if scenarios.is_empty() {
-        return Err(Error::bad_input(format!("no scenario with a crossing pedestrian in {}", setup.catalog.dir.display())));
-    }
-    let drivers: Vec<String> = if a.drivers.is_empty() { policy::ego_only::family(a.cycles3, a.randoms) } else { a.drivers.clone() };
-    for d in &drivers {
-        if !policy::ego_only::is_ego_only(d) {
-            return Err(Error::bad_input(format!(
-                "--drivers: `{d}` is not an ego-only driver (constant, constant:ACTION, plan:PREFIX/CYCLE, hold:SPEED, random:SEED)"
-            )));
-        }
-        policy::from_spec(d, None)?;
-    }
-    let screen = (a.screen > 0 && a.screen < seeds.len()).then(|| &seeds[..a.screen]);
-    let prompts = setup.prompts()?;
-    let spec = GateSpec {
-        scenarios: &scenarios,
-        drivers: &drivers,
-        seeds: &seeds,
-        screen_seeds: screen,
+    let o = GateOptions {
+        scenarios: a.scenario.clone(),
+        drivers: a.drivers.clone(),
+        cycles3: a.cycles3,
+        randoms: a.randoms,
+        seeds: seeds(a.seeds, a.seed_range.as_deref())?,
+        screen: a.screen,
         finalists: a.finalists,
         concurrency: a.concurrency,
+        out: a.out.clone(),
     };
-    eprintln!(
-        "gate: {} ego-only drivers and the expert on {} scenario(s), {} seeds{}",
-        drivers.len(),
-        scenarios.len(),
-        seeds.len(),
-        screen.map_or(String::new(), |s| format!(" (screened on {})", s.len()))
-    );
-    let bar = progress_bar(gate::episodes(&spec) as u64, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}");
-    let started = Instant::now();
-    let concurrency = a.concurrency;
-    let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), worker, concurrency > 1);
-    let make_policy = |spec: &str| policy::from_spec(spec, None);
-    let mut progress = |row: &report::EpisodeRow| {
-        if let Outcome::Error { message } = &row.outcome {
-            bar.println(format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+    let bar = progress_bar(0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}");
+    let done = gate::run(a.common.setup()?, &o, &mut |e| match e {
+        GateEvent::Start { drivers, scenarios, seeds, screened, episodes } => {
+            let screened = screened.map_or(String::new(), |s| format!(" (screened on {s})"));
+            eprintln!("gate: {drivers} ego-only drivers and the expert on {scenarios} scenario(s), {seeds} seeds{screened}");
+            bar.set_length(episodes as u64);
         }
-        bar.set_message(format!("{} {}", row.scenario, row.policy));
-        bar.inc(1);
-    };
-    let (run, simulator) = gate::run_gate(&spec, &setup.config, &prompts, &launch, &make_policy, &mut progress)?;
+        GateEvent::Row(row) => {
+            if let Outcome::Error { message } = &row.outcome {
+                bar.println(format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+            }
+            bar.set_message(format!("{} {}", row.scenario, row.policy));
+            bar.inc(1);
+        }
+    });
     bar.finish_and_clear();
-    let out = &a.out;
-    let wall = report::RunWall { elapsed_s: started.elapsed().as_secs_f64(), ..Default::default() };
-    if !run.screening.is_empty() {
-        report::write_all(&out.join("screen"), &run.screening, &seeds[..a.screen], &simulator, None, &wall)
-            .with_context(|| format!("cannot write the screening into {}", out.join("screen").display()))?;
-    }
-    let conds = report::write_all(out, &run.rows, &seeds, &simulator, None, &wall)
-        .with_context(|| format!("cannot write results into {}", out.display()))?;
-    let th = Thresholds::default();
-    let names: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
-    let verdicts = gate::verdicts(&conds, &names, th);
-    let md = gate::markdown(&verdicts, th, drivers.len(), seeds.len(), screen.map(|s| s.len()));
-    std::fs::write(out.join("gate.md"), &md).with_context(|| format!("cannot write {}", out.join("gate.md").display()))?;
-    print!("{md}");
-    println!(
-        "{} episodes in {:.1} s ({simulator}); gate.md, results.json and summary.md in {}",
-        run.rows.len() + run.screening.len(),
-        started.elapsed().as_secs_f64(),
-        out.display()
-    );
-    let failed: Vec<&str> = verdicts.iter().filter(|v| !v.pass).map(|v| v.scenario.as_str()).collect();
-    if failed.is_empty() {
-        Ok(())
-    } else {
-        Err(Error::failure(format!("the gate fails on {}", failed.join(", "))))
+    let done = done?;
+    print!("{}", done.markdown);
+    let (n, s, sim) = (done.episodes, done.seconds, &done.simulator);
+    println!("{n} episodes in {s:.1} s ({sim}); gate.md, results.json and summary.md in {}", o.out.display());
+    match done.failed.is_empty() {
+        true => Ok(()),
+        false => Err(Error::failure(format!("the gate fails on {}", done.failed.join(", ")))),
     }
 }

@@ -1,12 +1,14 @@
 //! The workflows the commands run, as library functions over typed options (as cargo's
 //! `ops`): the set-up every command starts from, the live curation session, opening an
-//! audit, running the experiments grid, and the bank commands. `src/cli/` maps arguments
+//! audit, a batch, the ego-only gate, the experiments grid, and the bank commands. `src/cli/` maps arguments
 //! onto these and prints what they return.
 
 pub mod audit;
 pub mod bank;
+pub mod batch;
 pub mod curate;
 pub mod experiments;
+pub mod gate;
 pub mod setup;
 
 pub use setup::{PolicyOptions, Setup, SetupOptions};
