@@ -60,7 +60,7 @@ fn assert_all_fall_back(decisions: &[crosswalk::session::Decision], cause: &str)
     assert_eq!(decisions.len(), 3);
     for d in decisions {
         assert_eq!(d.parsed.action, Action::Decelerate, "{d:?}");
-        assert_eq!(d.fallback_cause.as_deref(), Some(cause), "{:?}", d.failure);
+        assert_eq!(d.fallback_cause.map(|c| c.name()), Some(cause), "{:?}", d.failure);
     }
 }
 

@@ -79,7 +79,7 @@ pub struct EpisodeMetrics {
     pub ambiguous: u32,
     pub inconsistent: u32,
     /// Fallbacks by cause (timeout, connection, no_action, ...).
-    pub fallback_causes: BTreeMap<String, u32>,
+    pub fallback_causes: BTreeMap<crate::record::Cause, u32>,
 }
 
 /// Wall-time figures of the policy calls in an episode (kept apart from the
@@ -141,7 +141,7 @@ pub struct MetricsAccumulator {
     pub fallbacks: u32,
     pub ambiguous: u32,
     pub inconsistent: u32,
-    pub fallback_causes: BTreeMap<String, u32>,
+    pub fallback_causes: BTreeMap<crate::record::Cause, u32>,
 }
 
 fn min_opt(a: Option<f64>, b: f64) -> Option<f64> {

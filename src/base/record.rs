@@ -18,9 +18,55 @@ pub struct PolicyInfo {
 /// Why a policy produced no usable answer (the parser then falls back).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
-    /// timeout, connection, http_status, too_large, invalid_response, ...
-    pub cause: String,
+    pub cause: Cause,
     pub message: String,
+}
+
+/// Why a decision fell back, in records and counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Cause {
+    /// The model server did not answer in time.
+    Timeout,
+    /// It could not be reached.
+    Connection,
+    /// It answered with an HTTP error.
+    HttpStatus,
+    /// Its answer was larger than allowed.
+    TooLarge,
+    /// Its answer was not what the API says.
+    InvalidResponse,
+    /// The request ended without an answer (a bug, or the program stopping).
+    Internal,
+    /// A replay reached a step the recorded run did not apply.
+    Unrecorded,
+    /// An answer came, but no action could be read from it.
+    NoAction,
+    /// A cause this crosswalk does not know (a record from a newer one).
+    #[serde(other)]
+    Other,
+}
+
+impl Cause {
+    pub fn name(self) -> &'static str {
+        match self {
+            Cause::Timeout => "timeout",
+            Cause::Connection => "connection",
+            Cause::HttpStatus => "http_status",
+            Cause::TooLarge => "too_large",
+            Cause::InvalidResponse => "invalid_response",
+            Cause::Internal => "internal",
+            Cause::Unrecorded => "unrecorded",
+            Cause::NoAction => "no_action",
+            Cause::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for Cause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// One retrieved memory entry (filled by the memory bank).
@@ -100,4 +146,22 @@ pub struct VerdictRecord {
 /// Milliseconds since the Unix epoch (wall time, kept under `wall` in records).
 pub fn unix_ms() -> u64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as u64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Cause, Failure};
+
+    /// Causes are written as the words records always had; one this crosswalk does not
+    /// know reads as `other` instead of failing the whole session.
+    #[test]
+    fn causes_read_and_write_as_words() {
+        let f = Failure { cause: Cause::HttpStatus, message: "503".into() };
+        assert_eq!(serde_json::to_string(&f).unwrap(), r#"{"cause":"http_status","message":"503"}"#);
+        let counts: std::collections::BTreeMap<Cause, u32> = [(Cause::Timeout, 2), (Cause::NoAction, 1)].into();
+        assert_eq!(serde_json::to_string(&counts).unwrap(), r#"{"timeout":2,"no_action":1}"#);
+        let newer: Failure = serde_json::from_str(r#"{"cause":"rate_limited","message":"m"}"#).unwrap();
+        assert_eq!(newer.cause, Cause::Other);
+        assert_eq!(Cause::TooLarge.to_string(), "too_large");
+    }
 }

@@ -126,7 +126,7 @@ pub struct Answered {
     pub proposal: Proposal,
     pub parsed: Parsed,
     /// Why the decision fell back, when it did.
-    pub fallback_cause: Option<String>,
+    pub fallback_cause: Option<crate::record::Cause>,
     /// Time spent waiting for the answer, ms.
     pub waited_ms: f64,
 }
@@ -153,7 +153,7 @@ impl Answered {
             prompt_tokens: proposal.prompt_tokens,
             completion_tokens: proposal.completion_tokens,
             parsed: parsed.clone(),
-            fallback_cause: self.fallback_cause.clone(),
+            fallback_cause: self.fallback_cause,
             wall: DecisionWall {
                 latency_ms: self.latency_ms(),
                 waited_ms: self.waited_ms,
@@ -166,6 +166,6 @@ impl Answered {
 }
 
 /// Why a decision fell back: the policy's own failure, or no action in its answer.
-pub fn fallback_cause(parsed: &Parsed, proposal: &Proposal) -> Option<String> {
-    (parsed.status == ParseStatus::Fallback).then(|| proposal.failure.as_ref().map_or("no_action".to_string(), |f| f.cause.clone()))
+pub fn fallback_cause(parsed: &Parsed, proposal: &Proposal) -> Option<crate::record::Cause> {
+    (parsed.status == ParseStatus::Fallback).then(|| proposal.failure.as_ref().map_or(crate::record::Cause::NoAction, |f| f.cause))
 }

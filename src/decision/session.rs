@@ -79,7 +79,7 @@ pub struct Decision {
     #[serde(flatten)]
     pub parsed: Parsed,
     /// The cause when the action is the fallback: the policy's failure, or no_action.
-    pub fallback_cause: Option<String>,
+    pub fallback_cause: Option<crate::record::Cause>,
     pub wall: DecisionWall,
 }
 

@@ -43,7 +43,7 @@ pub struct ContractWall {
 pub struct LlmContract {
     pub parse_rate: Option<f64>,
     pub fallback_rate: Option<f64>,
-    pub fallback_causes: BTreeMap<String, u64>,
+    pub fallback_causes: BTreeMap<crate::record::Cause, u64>,
     pub prompt_tokens_mean: Option<f64>,
     pub completion_tokens_mean: Option<f64>,
     pub wall: ContractWall,
@@ -64,7 +64,7 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
     let mut causes = BTreeMap::new();
     for m in ran {
         for (c, n) in &m.fallback_causes {
-            *causes.entry(c.clone()).or_insert(0) += *n as u64;
+            *causes.entry(*c).or_insert(0) += *n as u64;
         }
     }
     let mut lat: Vec<f64> = rows.iter().flat_map(|r| r.stats.latencies_ms.iter().map(|ms| ms / 1e3)).collect();
@@ -452,7 +452,7 @@ mod tests {
             fallbacks: 1,
             ambiguous: 0,
             inconsistent: 0,
-            fallback_causes: [("timeout".to_string(), 1)].into(),
+            fallback_causes: [(crate::record::Cause::Timeout, 1)].into(),
         });
         let stats = PolicyStats { latencies_ms: vec![100.0 * seed as f64], ..PolicyStats::default() };
         EpisodeRow { index: seed as usize, scenario: "s".into(), policy: "p".into(), seed, outcome, metrics, stats, session: None }
@@ -475,7 +475,7 @@ mod tests {
         assert_eq!(c.avg_speed_mean, Some(9.0), "successful episodes only");
         assert_eq!(c.min_ttc_mean, Some(10.0), "never on a collision course counts the cap");
         assert_eq!(c.fallbacks, 4);
-        assert_eq!(c.llm.fallback_causes["timeout"], 4);
+        assert_eq!(c.llm.fallback_causes[&crate::record::Cause::Timeout], 4);
         assert_eq!(c.llm.parse_rate, Some(156.0 / 160.0));
         assert_eq!(c.llm.wall.latency_max_s, Some(0.5));
         assert_eq!(c.llm.wall.latency_p50_s, Some(0.3));

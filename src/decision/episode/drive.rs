@@ -146,7 +146,7 @@ fn drive(
                 for r in &then {
                     recorder.record(r)?;
                 }
-                ep.count(&d.parsed, d.fallback_cause.as_deref());
+                ep.count(&d.parsed, d.fallback_cause);
                 ep.apply(action);
             }
         }

@@ -152,11 +152,11 @@ impl<'a> Episode<'a> {
 
     /// Count a decision's answer: fallbacks (with their cause), ambiguous and
     /// inconsistent answers.
-    pub fn count(&mut self, parsed: &Parsed, fallback_cause: Option<&str>) {
+    pub fn count(&mut self, parsed: &Parsed, fallback_cause: Option<crate::record::Cause>) {
         match parsed.status {
             ParseStatus::Fallback => {
                 self.metrics.fallbacks += 1;
-                *self.metrics.fallback_causes.entry(fallback_cause.unwrap_or("no_action").to_string()).or_default() += 1;
+                *self.metrics.fallback_causes.entry(fallback_cause.unwrap_or(crate::record::Cause::NoAction)).or_default() += 1;
             }
             ParseStatus::Ambiguous => self.metrics.ambiguous += 1,
             ParseStatus::Ok => {}

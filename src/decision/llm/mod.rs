@@ -284,14 +284,15 @@ pub enum LlmError {
 }
 
 impl LlmError {
-    /// A short cause for records and counts.
-    pub fn cause(&self) -> &'static str {
+    /// The cause for records and counts.
+    pub fn cause(&self) -> crate::record::Cause {
+        use crate::record::Cause;
         match self {
-            LlmError::Timeout(_) => "timeout",
-            LlmError::Connect { .. } => "connection",
-            LlmError::Status { .. } => "http_status",
-            LlmError::TooLarge(_) => "too_large",
-            LlmError::Invalid(_) => "invalid_response",
+            LlmError::Timeout(_) => Cause::Timeout,
+            LlmError::Connect { .. } => Cause::Connection,
+            LlmError::Status { .. } => Cause::HttpStatus,
+            LlmError::TooLarge(_) => Cause::TooLarge,
+            LlmError::Invalid(_) => Cause::InvalidResponse,
         }
     }
 }

@@ -137,7 +137,7 @@ mod tests {
         let c = parse_response(r).unwrap();
         assert_eq!(c.content, r#"{"reasoning":"x","action":"idle"}"#);
         assert_eq!((c.prompt_tokens, c.completion_tokens), (Some(430), Some(12)));
-        assert_eq!(parse_response(b"{}").unwrap_err().cause(), "invalid_response");
-        assert_eq!(parse_response(b"<html>").unwrap_err().cause(), "invalid_response");
+        assert_eq!(parse_response(b"{}").unwrap_err().cause(), crate::record::Cause::InvalidResponse);
+        assert_eq!(parse_response(b"<html>").unwrap_err().cause(), crate::record::Cause::InvalidResponse);
     }
 }

@@ -56,8 +56,8 @@ impl Proposal {
     pub fn decided(action: crate::action::Action, reasoning: &str) -> Proposal {
         Proposal { raw: reasoning.to_string(), decided: Some(crate::parser::decided(action, reasoning)), ..Proposal::default() }
     }
-    pub fn failed(cause: &str, message: impl Into<String>) -> Proposal {
-        Proposal { failure: Some(Failure { cause: cause.into(), message: message.into() }), ..Proposal::default() }
+    pub fn failed(cause: crate::record::Cause, message: impl Into<String>) -> Proposal {
+        Proposal { failure: Some(Failure { cause, message: message.into() }), ..Proposal::default() }
     }
 }
 
@@ -72,9 +72,9 @@ impl Pending {
     pub fn wait(self) -> Proposal {
         match self {
             Pending::Ready(p) => p,
-            Pending::InFlight(rx) => {
-                rx.blocking_recv().unwrap_or_else(|_| Proposal::failed("internal", "the request ended without an answer"))
-            }
+            Pending::InFlight(rx) => rx
+                .blocking_recv()
+                .unwrap_or_else(|_| Proposal::failed(crate::record::Cause::Internal, "the request ended without an answer")),
         }
     }
 }

@@ -121,7 +121,7 @@ impl Policy for Replay {
             // A pipelined run ends with one request in flight whose answer was never
             // applied, so never recorded.
             None if ep.pipelined && input.index as usize == ep.decisions.len() => {
-                Ok(Pending::Ready(Proposal::failed("unrecorded", "not applied in the recorded run")))
+                Ok(Pending::Ready(Proposal::failed(crate::record::Cause::Unrecorded, "not applied in the recorded run")))
             }
             None => Err(PolicyError::Replay {
                 path,
