@@ -10,7 +10,7 @@
 //! layers: `runs/`, `decision/` and `base/` (their modules are re-exported here, so a path
 //! reads `crate::episode`), with `ops/` and `tui/` on top:
 //!
-//! - ops — the workflows the commands run, over typed options: set-up, live curation, audit, experiments, banks
+//! - ops — the workflows the commands run, over typed options: set-up, live curation, audit, batch, gate, experiments, banks
 //! - tui — the curation screen's terminal side
 //! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate (runs/)
 //! - curation, batch, train — what runs episodes: curation, batches and bank builds, training (runs/)

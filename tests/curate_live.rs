@@ -60,6 +60,17 @@ fn a_scripted_live_session_stores_what_it_accepts() {
             _ => None,
         }));
     }
+    // Each verdict follows the record of the decision it is about.
+    for records in &runs {
+        let mut last_decision = None;
+        for r in records {
+            match r {
+                Record::Decision(d) => last_decision = Some(d.index),
+                Record::Verdict(v) => assert_eq!(last_decision, Some(v.decision), "a verdict before its decision: {v:?}"),
+                _ => {}
+            }
+        }
+    }
     stored.sort();
     let mut in_bank: Vec<String> = bank.entries().unwrap().into_iter().map(|e| e.id).collect();
     in_bank.sort();
@@ -92,6 +103,14 @@ impl Simulator for Breaks {
             (false, _) => self.inner.step(ego, pedestrians),
         }
     }
+}
+
+#[test]
+fn a_scripted_verdict_that_never_resumes_is_an_error_not_a_hang() {
+    let tmp = tempfile::tempdir().unwrap();
+    let launch: Launch = Box::new(|| Ok(Box::new(FreeSim::new(0.1)) as Box<dyn Simulator>));
+    let e = live(options(tmp.path(), vec![1]), launch, Front::Scripted(AutoDriver { verdict: UiAction::Edit })).unwrap_err();
+    assert!(e.to_string().contains("Edit leaves the step paused"), "{e}");
 }
 
 #[test]

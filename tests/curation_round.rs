@@ -4,12 +4,11 @@
 //! batch again. The failures must fall, on the reviewed seeds and on seeds the operator
 //! never saw. The counts, actions and keystrokes are printed (`--nocapture`) for the record.
 
-use crosswalk::config::Config;
 use crosswalk::curation::effects::{Back, Reply};
 use crosswalk::curation::{Curation, Event, Feed, UiAction};
 use crosswalk::memory::{Bank, MemoryConfig};
 use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
-use crosswalk::prompt::PromptSet;
+use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
 use crosswalk::review::{self, Reviewed};
 use std::path::Path;
 use std::process::Command;
@@ -51,20 +50,14 @@ struct Round {
 /// last), the expert's action is taken on every one with something to remember; then the
 /// next episode (]). Returns the entries stored.
 fn audit_pass(dir: &Path, out: &str, walk: &[UiAction], keys: &mut std::collections::BTreeMap<String, usize>) -> usize {
-    let prompts = Arc::new(PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap());
+    let setup = Setup::new(&SetupOptions { data_dir: Some(ROOT.into()), ..SetupOptions::default() }).unwrap();
     let results = dir.join(out);
     let source = AuditSource::Results(results.clone());
-    let o = AuditOptions {
-        config: Config::default(),
-        prompts,
-        source,
-        bank: Some(dir.join("bank")),
-        what_if: None,
-        sessions: dir.join("audits"),
-    };
+    let policy = PolicyOptions { prompt_layout: Some("chat".into()), ..PolicyOptions::default() };
+    let o = AuditOptions { source, bank: Some(dir.join("bank")), what_if: None, policy, sessions: dir.join("audits") };
     // The audit as `crosswalk audit --results` opens it, its effects performed by the same
     // effector as on the screen (stores durable before `Stored` comes back).
-    let Audit { mut app, mut effector, .. } = audit::open(o).unwrap();
+    let Audit { mut app, mut effector, .. } = audit::open(setup, o).unwrap();
     let episodes = app.queue().unwrap().items.len();
     let (tx, rx) = std::sync::mpsc::channel();
     let back: Back = Arc::new(move |r| {

@@ -22,8 +22,8 @@ pub struct Failure {
     pub message: String,
 }
 
-/// Why a decision fell back, in records and counts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+/// Why a decision fell back, in records and counts (ordered by name, as counts are listed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Cause {
     /// The model server did not answer in time.
@@ -60,6 +60,18 @@ impl Cause {
             Cause::NoAction => "no_action",
             Cause::Other => "other",
         }
+    }
+}
+
+impl Ord for Cause {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.name().cmp(other.name())
+    }
+}
+
+impl PartialOrd for Cause {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
     }
 }
 
@@ -159,7 +171,7 @@ mod tests {
         let f = Failure { cause: Cause::HttpStatus, message: "503".into() };
         assert_eq!(serde_json::to_string(&f).unwrap(), r#"{"cause":"http_status","message":"503"}"#);
         let counts: std::collections::BTreeMap<Cause, u32> = [(Cause::Timeout, 2), (Cause::NoAction, 1)].into();
-        assert_eq!(serde_json::to_string(&counts).unwrap(), r#"{"timeout":2,"no_action":1}"#);
+        assert_eq!(serde_json::to_string(&counts).unwrap(), r#"{"no_action":1,"timeout":2}"#, "by name");
         let newer: Failure = serde_json::from_str(r#"{"cause":"rate_limited","message":"m"}"#).unwrap();
         assert_eq!(newer.cause, Cause::Other);
         assert_eq!(Cause::TooLarge.to_string(), "too_large");

@@ -4,10 +4,9 @@
 use super::common::{Common, PolicyArgs};
 use clap::Args;
 use crosswalk::error::{Error, Result};
-use crosswalk::ops::audit::{self, AuditOptions, AuditSource, WhatIf};
+use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource, WhatIf};
 use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
-use std::sync::Arc;
 
 #[derive(Args)]
 pub struct AuditArgs {
@@ -37,9 +36,8 @@ pub struct AuditArgs {
 }
 
 pub fn exec(a: &AuditArgs) -> Result<()> {
-    let mut setup = a.common.setup()?;
+    let setup = a.common.setup()?;
     let options = a.policy_args.options();
-    setup.options(&options);
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let source = match (&a.session, &a.results) {
         (_, Some(dir)) => AuditSource::Results(dir.clone()),
@@ -48,20 +46,13 @@ pub fn exec(a: &AuditArgs) -> Result<()> {
     };
     // Counterfactual: another policy or model (--policy, --llm) and/or another bank (--memory).
     let policy = a.policy.clone().or_else(|| options.llm.as_ref().map(|_| "llm".to_string()));
-    let connection = match &policy {
-        Some(p) => setup.policies(std::slice::from_ref(p), &options)?,
-        None => None,
-    };
-    let what_if = (policy.is_some() || a.policy_args.memory.is_some()).then(|| WhatIf {
-        policy: policy.unwrap_or_else(|| "expert".into()),
-        client: connection.as_ref().map(|c| c.client.clone()),
-        memory: a.policy_args.memory.clone(),
-    });
-    let prompts = Arc::new(setup.prompts()?);
-    let o = AuditOptions { config: setup.config, prompts, source, bank: a.bank.clone(), what_if, sessions: a.sessions.clone() };
-    let audit = audit::open(o)?;
+    let memory = a.policy_args.memory.clone();
+    let what_if = (policy.is_some() || memory.is_some()).then(|| WhatIf { policy: policy.unwrap_or_else(|| "expert".into()), memory });
+    let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.sessions.clone() };
+    let Audit { app, effector, log, connection } = audit::open(setup, o)?;
     let (tx, rx) = crosswalk::tui::channel();
-    crosswalk::tui::Driver { keymap, effector: audit.effector }.run_blocking(audit.app, tx, rx)?;
-    println!("verdicts logged to {}", audit.log.display());
+    crosswalk::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    drop(connection);
+    println!("verdicts logged to {}", log.display());
     Ok(())
 }

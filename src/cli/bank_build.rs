@@ -62,15 +62,14 @@ pub fn exec(a: &BuildArgs, setup: Setup) -> Result<()> {
     };
     let scenarios = if a.scenario == "all" { setup.catalog.names().len() } else { a.scenario.split(',').count() };
     let bar = progress_bar((a.target * scenarios) as u64, "{pos}/{len} entries  {msg}");
-    let result = build_bank(
-        setup,
-        &o,
-        &mut |n, note| {
-            bar.set_position(n as u64);
-            bar.set_message(note.to_string());
-        },
-        &mut std::io::stdout().lock(),
-    );
+    // What the build says is printed once the bar is gone.
+    let mut said = Vec::new();
+    let mut progress = |n: usize, note: &str| {
+        bar.set_position(n as u64);
+        bar.set_message(note.to_string());
+    };
+    let result = build_bank(setup, &o, &mut progress, &mut said);
     bar.finish_and_clear();
+    std::io::Write::write_all(&mut std::io::stdout(), &said)?;
     result
 }

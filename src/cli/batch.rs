@@ -1,7 +1,7 @@
 //! `crosswalk batch`: scenarios × policies × seeds, with results.json, episodes.csv and
 //! summary.md (one shard of the grid with --shard).
 
-use super::common::{progress_bar, shard_arg, shard_out, Common, PolicyArgs};
+use super::common::{note, progress_bar, shard_arg, shard_out, Common, PolicyArgs};
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::Result;
@@ -68,7 +68,7 @@ pub fn exec(a: &BatchArgs) -> Result<()> {
         }
         BatchEvent::Row(row) => {
             if let Outcome::Error { message } = &row.outcome {
-                bar.println(format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+                note(&bar, format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
             }
             bar.set_message(format!("{} {} seed {}: {}", row.scenario, row.policy, row.seed, row.outcome.label()));
             bar.inc(1);

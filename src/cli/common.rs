@@ -87,6 +87,16 @@ pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
+/// A line above the bar, or on stderr when the bar is hidden (stderr is not a terminal),
+/// where the bar's own println would print nothing.
+pub fn note(bar: &indicatif::ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
+
 /// The shard from --shard, or from the cluster engine's environment.
 pub fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
     Ok(match shard {

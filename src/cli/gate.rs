@@ -2,7 +2,7 @@
 //! results.json, summary.md (and the rest of what `batch` writes) and gate.md, and exits 1
 //! when a scenario fails.
 
-use super::common::{progress_bar, Common};
+use super::common::{note, progress_bar, Common};
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
@@ -70,7 +70,7 @@ pub fn exec(a: &GateArgs) -> Result<()> {
         }
         GateEvent::Row(row) => {
             if let Outcome::Error { message } = &row.outcome {
-                bar.println(format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+                note(&bar, format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
             }
             bar.set_message(format!("{} {}", row.scenario, row.policy));
             bar.inc(1);

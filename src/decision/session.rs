@@ -2,7 +2,6 @@
 //! step, and an episode summary. Fields that depend on wall time live under `wall`, so the
 //! same seed gives identical records once `wall` is set aside.
 
-use crate::action::Action;
 use crate::config::Config;
 use crate::metrics::{EpisodeMetrics, Outcome};
 use crate::observe::Observation;
@@ -103,11 +102,6 @@ impl Decision {
             fallback_cause: None,
             wall: DecisionWall { latency_ms: 0.0, waited_ms: 0.0, cached: false, prompt_cached_tokens: None, unix_ms: 0 },
         }
-    }
-
-    /// The action the policy answered.
-    pub fn action(&self) -> Action {
-        self.parsed.action
     }
 
     /// Why there was no usable answer, in words ("timeout: ..."), if so.

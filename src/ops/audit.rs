@@ -2,13 +2,13 @@
 //! queue of episodes that need a look, with the bank to store into, the log the verdicts
 //! go to, and a counterfactual (another policy, model or bank re-asked at a step).
 
-use super::setup::curated_bank;
+use super::setup::{curated_bank, PolicyOptions, Setup};
 use crate::config::Config;
 use crate::curation::effects::{Counterfactual, Effector};
 use crate::curation::{audit, Curation, Queue, Step};
 use crate::decide::{DecisionError, DecisionStep};
 use crate::error::{Context, Error, Result};
-use crate::llm::LlmClient;
+use crate::llm::{Connection, LlmClient};
 use crate::memory::{Bank, JsonlBank, Retriever};
 use crate::policy;
 use crate::prompt::PromptSet;
@@ -28,21 +28,19 @@ pub enum AuditSource {
     Results(PathBuf),
 }
 
-/// Re-ask steps with this policy (and the model server's client for `llm`), retrieving
-/// from this JSONL bank.
+/// Re-ask steps with this policy, retrieving from this JSONL bank.
 pub struct WhatIf {
     pub policy: String,
-    pub client: Option<Arc<LlmClient>>,
     pub memory: Option<PathBuf>,
 }
 
 pub struct AuditOptions {
-    pub config: Config,
-    pub prompts: Arc<PromptSet>,
     pub source: AuditSource,
     /// Store verdicts into this bank (and show its neighbour entries).
     pub bank: Option<PathBuf>,
     pub what_if: Option<WhatIf>,
+    /// The model server and prompt layout (the what-if's).
+    pub policy: PolicyOptions,
     /// Where the audit log of verdicts is written.
     pub sessions: PathBuf,
 }
@@ -52,17 +50,27 @@ pub struct Audit {
     pub app: Curation,
     pub effector: Effector,
     pub log: PathBuf,
+    /// The what-if's model server, kept while the audit is open.
+    pub connection: Option<Connection>,
 }
 
-/// Read what is audited and open the bank and the log.
-pub fn open(o: AuditOptions) -> Result<Audit> {
-    let bank = o.bank.as_deref().map(|d| curated_bank(d, &o.config.memory)).transpose()?;
-    let source = Source::read(&o.source, &o.prompts, bank.as_ref())?;
+/// Read what is audited, then open the bank and the log, and connect the what-if's model
+/// server (after the session is read: a bad session is told before any server starts).
+pub fn open(mut setup: Setup, o: AuditOptions) -> Result<Audit> {
+    setup.options(&o.policy);
+    let prompts = Arc::new(setup.prompts()?);
+    let bank = o.bank.as_deref().map(|d| curated_bank(d, &setup.config.memory)).transpose()?;
+    let source = Source::read(&o.source, &prompts, bank.as_ref())?;
     let other = o
         .what_if
         .as_ref()
         .map(|w| format!("{}{}", w.policy, w.memory.as_ref().map(|m| format!(" + memory {}", m.display())).unwrap_or_default()));
-    let counterfactual = o.what_if.map(|w| counterfactual(w, &o.config, o.prompts.clone(), &source.road)).transpose()?;
+    let connection = match &o.what_if {
+        Some(w) => setup.policies(std::slice::from_ref(&w.policy), &o.policy)?,
+        None => None,
+    };
+    let client = connection.as_ref().map(|c| c.client.clone());
+    let counterfactual = o.what_if.map(|w| counterfactual(w, client, &setup.config, prompts.clone(), &source.road)).transpose()?;
     let (entries, bank_name) = (bank.as_ref().map_or(0, |b| b.live_len()), bank.as_ref().map(|b| b.bank_id.clone()));
     let (mut app, reviewed) = match source.queue {
         Some((queue, reviewed)) => (Curation::queued(source.road, source.steps, queue, bank_name, entries, other), Some(reviewed)),
@@ -75,20 +83,26 @@ pub fn open(o: AuditOptions) -> Result<Audit> {
     let audit_log = SessionWriter::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
     let bank = bank.map(|b| Arc::new(Mutex::new(b)));
     let effector = Effector { bank, counterfactual, audit_log: Some(audit_log), reviewed, ..Effector::default() };
-    Ok(Audit { app, effector, log })
+    Ok(Audit { app, effector, log, connection })
 }
 
 /// The what-if as the screen asks it: the step's observation through the decision step.
-fn counterfactual(w: WhatIf, config: &Config, prompts: Arc<PromptSet>, road: &Road) -> Result<Arc<Counterfactual>> {
+fn counterfactual(
+    w: WhatIf,
+    client: Option<Arc<LlmClient>>,
+    config: &Config,
+    prompts: Arc<PromptSet>,
+    road: &Road,
+) -> Result<Arc<Counterfactual>> {
     let memory: Option<Arc<dyn Retriever + Send>> = match &w.memory {
         Some(p) if p.is_file() => Some(Arc::new(JsonlBank::load(p, &config.memory)?)),
         Some(p) => return Err(Error::bad_input(format!("--memory {} for a counterfactual must be a JSONL bank file", p.display()))),
         None => None,
     };
-    policy::from_spec(&w.policy, w.client.as_ref())?;
+    policy::from_spec(&w.policy, client.as_ref())?;
     let (config, road) = (config.clone(), road.clone());
     Ok(Arc::new(move |s: &Step| -> Result<_, DecisionError> {
-        let mut policy = policy::from_spec(&w.policy, w.client.as_ref())?;
+        let mut policy = policy::from_spec(&w.policy, client.as_ref())?;
         let memory = memory.as_deref().map(|m| m as &dyn Retriever);
         let answered = DecisionStep::new(&config, &prompts, memory, &road).ask(policy.as_mut(), 0, s.decision.obs.clone(), vec![])?.wait();
         Ok((answered.proposal.raw, answered.parsed.action))

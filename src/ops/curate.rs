@@ -141,6 +141,15 @@ fn scripted(
                 let last = matches!(ev, Event::AllDone | Event::Failed(_));
                 let mut fx = app.handle(ev);
                 auto.respond(&mut app, &mut fx);
+                if app.paused {
+                    // A verdict that only opens a mode (edit, label, help) never resumes.
+                    effector.stop();
+                    let _ = worker.join();
+                    return Err((
+                        format!("the scripted operator's {:?} leaves the step paused; use accept, reject or skip", auto.verdict),
+                        false,
+                    ));
+                }
                 if !effector.perform(fx, &app, &back, &at_once) || last {
                     break;
                 }

@@ -45,6 +45,8 @@ pub fn sumo_steps(
 ) -> Result<StepFigure, SimError> {
     let mut cfg = config.clone();
     cfg.sumo.pin_same_core = pin;
+    // Whole episodes: a decision limit from the config would end them at once.
+    cfg.episode.max_decisions = None;
     if !pin {
         unpin_current_thread();
     }
@@ -55,7 +57,7 @@ pub fn sumo_steps(
     while done.get() < steps {
         let mut timed = Timed { inner: &mut sim, steps: &done, seconds: &secs };
         let mut hook = StopAfter { steps: &done, limit: steps };
-        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut hook) };
+        let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut hook) };
         drive_episode(&ctx, episodes + 1, &mut timed, &mut Expert::default(), &mut NullRecorder, how).map_err(sim_error)?;
         episodes += 1;
     }
@@ -112,6 +114,13 @@ fn sim_error(e: EpisodeError) -> SimError {
     }
 }
 
+/// The config without its decision limit: the benchmarks' episodes run whole.
+fn whole_episodes(config: &Config) -> Config {
+    let mut c = config.clone();
+    c.episode.max_decisions = None;
+    c
+}
+
 /// The raw inputs of one decision step.
 struct Sample {
     step: u32,
@@ -152,9 +161,10 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
         }
     }
     let mut keep = Keep(Vec::new());
-    let ctx = RunContext { config, prompts, scenario, memory: None };
+    let whole = whole_episodes(config);
+    let ctx = RunContext { config: &whole, prompts, scenario, memory: None };
     for seed in 1..=5 {
-        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut keep) };
+        let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut keep) };
         let _ = drive_episode(&ctx, seed, &mut sim, &mut Expert::default(), &mut NullRecorder, how);
     }
     let samples = keep.0;
@@ -276,9 +286,10 @@ pub fn llm_figures(
         }
     }
     let mut kept = Prompts(Vec::new(), calls);
-    let ctx = RunContext { config, prompts, scenario, memory };
+    let whole = whole_episodes(config);
+    let ctx = RunContext { config: &whole, prompts, scenario, memory };
     for seed in 1..=100 {
-        let how = Drive { crossings: Crossings::Live, ..Drive::new(&mut kept) };
+        let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut kept) };
         drive_episode(&ctx, seed, &mut FreeSim::new(config.episode.step_length), &mut Expert::default(), &mut NullRecorder, how)?;
         if kept.0.len() >= calls {
             break;

@@ -1,7 +1,8 @@
 //! One closed loop: simulator ⇄ policy ⇄ planner, with metrics and session records.
 //!
 //! `Episode` holds the state and does one thing per call (observe, apply a decision,
-//! advance one step), so the batch loop here and the curation screen drive the same core.
+//! advance one step or to the next decision); `drive` is the one loop over it that every
+//! run goes through, and the learning environment steps it one decision at a time.
 
 use crate::action::Action;
 use crate::config::Config;
@@ -194,7 +195,7 @@ impl<'a> Episode<'a> {
         }
     }
 
-    /// End the episode from outside the step (decision limit).
+    /// End the episode from outside the step (its outcome as the driver decided it).
     pub fn stop(&mut self, outcome: Outcome) {
         self.outcome = Some(outcome);
     }

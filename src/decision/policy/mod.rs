@@ -49,9 +49,6 @@ pub struct Proposal {
 }
 
 impl Proposal {
-    pub fn text(raw: String) -> Proposal {
-        Proposal { raw, ..Proposal::default() }
-    }
     /// A rule's answer: this action, for this reason.
     pub fn decided(action: crate::action::Action, reasoning: &str) -> Proposal {
         Proposal { raw: reasoning.to_string(), decided: Some(crate::parser::decided(action, reasoning)), ..Proposal::default() }

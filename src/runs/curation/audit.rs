@@ -58,7 +58,10 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                 ego_trail.push((d.obs.ego.x, d.obs.ego.y));
                 let origin = Origin { scenario: scenario.clone(), seed, policy: policy.clone(), model: model.clone() };
                 let trails = Trails { ego: ego_trail.iter().rev().take(10).rev().copied().collect(), pedestrians: vec![] };
-                out.push(Step::new(origin, d.as_ref().clone(), neighbours, trails, prompts, &road));
+                // The templates were checked when they loaded; a scene that still fails to
+                // render shows (and would be stored) empty.
+                let scene = Step::scene(prompts, &d.obs, &road).unwrap_or_default();
+                out.push(Step::new(origin, d.as_ref().clone(), neighbours, trails, scene, &road));
             }
             Record::Summary(s) => {
                 for st in &mut out[episode_start..] {

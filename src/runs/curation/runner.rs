@@ -92,14 +92,21 @@ impl Hook for Curating<'_> {
     fn decided(&mut self, ep: &Episode, d: &Answered, recorder: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
         let trails = Trails { ego: self.ego_trail.clone(), pedestrians: self.ped_trails.clone() };
         let neighbours = d.retrieved.clone();
-        let step = Step::new(self.origin.clone(), d.record(ep.step, ep.planner.targets), neighbours, trails, &self.spec.prompts, &ep.road);
+        let scene = Step::scene(&self.spec.prompts, &d.obs, &ep.road)?;
+        let step = Step::new(self.origin.clone(), d.record(ep.step, ep.planner.targets), neighbours, trails, scene, &ep.road);
         (self.to_ui)(Event::Step(Box::new(step)));
+        let mut held = Vec::new();
         loop {
             match self.rx.recv() {
                 Ok(ToWorker::Resume { action, verdict }) => {
-                    let then = verdict.map(|v| Record::Verdict(Box::new(v))).into_iter().collect();
+                    // The decision is recorded first, then its verdicts.
+                    let mut then: Vec<Record> = verdict.map(|v| Record::Verdict(Box::new(v))).into_iter().collect();
+                    then.append(&mut held);
                     return Ok(Flow::Apply { action, then });
                 }
+                // A verdict on this decision (its entry stored before the screen resumed):
+                // after the decision's record.
+                Ok(ToWorker::Record(v)) if v.seed == self.seed && v.decision == d.index => held.push(Record::Verdict(Box::new(v))),
                 Ok(ToWorker::Record(v)) if v.seed == self.seed || !self.finished.iter().any(|f| f.seed == v.seed) => {
                     recorder.record(&Record::Verdict(Box::new(v)))?
                 }
@@ -110,6 +117,10 @@ impl Hook for Curating<'_> {
                     }
                 }
                 Ok(ToWorker::Stop) | Err(_) => {
+                    // The decision is not recorded; what was said about it still is.
+                    for r in &held {
+                        recorder.record(r)?;
+                    }
                     self.stopped = true;
                     return Ok(Flow::Stop);
                 }
@@ -134,7 +145,7 @@ impl Hook for Curating<'_> {
 }
 
 /// Run the episodes; `to_ui` carries steps and news to the screen. Returns when all
-/// episodes are done, on Stop, or on an error (also sent as a message). The pedestrians'
+/// episodes are done, on Stop, or on an error (which the caller tells the screen). The pedestrians'
 /// crossings start live ([`Crossings::Live`]): the operator's actions cannot be asked
 /// beforehand; decisions are not pipelined, since each waits for the operator.
 pub fn run(

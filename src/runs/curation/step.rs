@@ -47,15 +47,17 @@ pub struct Step {
 }
 
 impl Step {
-    /// A step of `decision`: the expert's answer and the scene text are worked out here.
-    pub fn new(origin: Origin, decision: Decision, neighbours: Vec<Retrieved>, trails: Trails, prompts: &PromptSet, road: &Road) -> Step {
+    /// A step of `decision`, with its scene text (`Step::scene`): the expert's answer is
+    /// worked out here.
+    pub fn new(origin: Origin, decision: Decision, neighbours: Vec<Retrieved>, trails: Trails, scene: String, road: &Road) -> Step {
         let (expert, expert_reasoning) = Expert::default().choose(&decision.obs, road);
-        let scene = match prompts.scene(&decision.obs, road.road_lane_range()) {
-            Ok(s) => s.trim().to_string(),
-            Err(e) => format!("(the scene cannot be rendered: {e})"),
-        };
         let Origin { scenario, seed, policy, model } = origin;
         Step { scenario, seed, policy, model, decision, scene, neighbours, expert, expert_reasoning, trails, outcome: None }
+    }
+
+    /// The scene text of an observation, as an entry stores it.
+    pub fn scene(prompts: &PromptSet, obs: &crate::observe::Observation, road: &Road) -> Result<String, crate::prompt::PromptError> {
+        Ok(prompts.scene(obs, road.road_lane_range())?.trim().to_string())
     }
 
     /// The decision's number in its episode.
