@@ -61,7 +61,7 @@ fn revisions_undo_and_tombstones_survive_reopen() {
         b.edit("a", "edited reasoning", Action::TurnLeft).unwrap();
         b.label("b", Label::Unsafe, &["near-miss".to_string()]).unwrap();
         assert_eq!(b.retrievable_len(), 1, "unsafe entries are never retrieved");
-        b.remove("a").unwrap();
+        assert!(b.remove("a").unwrap().1, "removed now");
         assert_eq!(b.retrievable_len(), 0);
     }
     let mut b = Bank::open(&dir, &cfg).unwrap();
@@ -84,6 +84,65 @@ fn revisions_undo_and_tombstones_survive_reopen() {
     assert_eq!(stats.entries, 2);
     assert_eq!(stats.by_label["unsafe"], 1);
     assert!(matches!(b.get("zzz"), Err(BankError::NoEntry { .. })));
+}
+
+/// `rm` of a removed entry is a no-op that says so, `undo` then restores it, `list --all`
+/// marks it while removed; a path that is no bank gets the hint that fits it.
+#[test]
+fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("b");
+    let mut b = new_bank(&dir);
+    b.insert(&entry("a", 5.0, Action::Decelerate)).unwrap();
+    drop(b);
+    let bank = dir.to_str().unwrap();
+    let (code, out, err) = run(&["bank", "rm", "a", "--bank", bank]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("removed a"), "{out}");
+    let (code, out, _) = run(&["bank", "rm", "a", "--bank", bank]);
+    assert_eq!(code, Some(0));
+    assert!(out.contains("a was already removed; nothing changed"), "{out}");
+    let (_, listed, _) = run(&["bank", "list", "--all", "--bank", bank]);
+    assert!(listed.lines().any(|l| l.starts_with("a ") && l.ends_with("[removed]")), "{listed}");
+    let (_, live, _) = run(&["bank", "list", "--bank", bank]);
+    assert!(!live.lines().any(|l| l.starts_with("a ")), "a removed entry is not listed without --all: {live}");
+    let (code, out, err) = run(&["bank", "undo", "a", "--bank", bank]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("now revision 1 (created)") && !out.contains("removed"), "undo restores it: {out}");
+    // No such folder; a JSONL file given as the bank.
+    let missing = tmp.path().join("nowhere");
+    let (code, _, err) = run(&["bank", "stats", "--bank", missing.to_str().unwrap()]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("no such folder") && err.contains("bank new"), "{err}");
+    let file = tmp.path().join("bank.jsonl");
+    std::fs::write(&file, "{}\n").unwrap();
+    let (code, _, err) = run(&["bank", "list", "--bank", file.to_str().unwrap()]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("is a file, not a bank folder") && err.contains("bank import"), "{err}");
+}
+
+/// A reader that closes the pipe early (`| head -1`) ends the listing quietly: status 0,
+/// nothing on stderr.
+#[test]
+fn a_closed_pipe_ends_a_listing_quietly() {
+    use std::io::{BufRead, BufReader};
+    let tmp = tempfile::tempdir().unwrap();
+    let bank = tmp.path().join("scenes");
+    let (code, _, err) = run(&["bank", "import", shipped("scenes").to_str().unwrap(), "--bank", bank.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    // Thousands of lines: far more than a pipe holds, so the program writes into a closed one.
+    for args in [["bank", "list", "--bank"], ["bank", "export", "--bank"]] {
+        let mut cmd = bin();
+        cmd.args(args).arg(&bank).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
+        let mut child = cmd.spawn().unwrap();
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!first.is_empty(), "{args:?}: a first line");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(err.is_empty(), "{args:?}: quiet, but: {err}");
+    }
 }
 
 #[test]

@@ -17,6 +17,39 @@ fn text(o: &Output) -> (String, String) {
     (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
+/// The screens need a terminal: without one they refuse with exit 2 before anything is
+/// started or written.
+#[test]
+fn the_screens_refuse_without_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [vec!["audit", "some-session.jsonl"], vec!["curate", "--policy", "expert"]] {
+        let o = bin().args(&args).current_dir(dir.path()).stdin(std::process::Stdio::null()).output().unwrap();
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("is a screen and needs a terminal"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "{args:?}: nothing written");
+    }
+}
+
+/// A grid's axes are sets: a repeated scenario, policy or driver is refused before any
+/// episode runs (a condition would otherwise count its seeds twice).
+#[test]
+fn a_repeated_grid_entry_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (vec!["batch", "--policy", "expert,expert", "--seeds", "3"], "--policy: `expert` is given twice"),
+        (vec!["batch", "--scenario", "turn-back,single-crossing,turn-back", "--seeds", "3"], "--scenario: `turn-back` is given twice"),
+        (vec!["gate", "--drivers", "constant,hold:5,constant", "--seeds", "3"], "--drivers: `constant` is given twice"),
+    ] {
+        let o = run(&args, dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(!dir.path().join("results").exists(), "nothing written");
+    }
+}
+
 #[test]
 fn unknown_scenario_lists_the_known_ones() {
     let dir = tempfile::tempdir().unwrap();

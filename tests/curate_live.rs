@@ -131,3 +131,35 @@ fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_ke
     let e = live(options(tmp.path(), vec![1]), launch, accept()).unwrap_err().to_string();
     assert!(e.contains("sumo: not found"), "{e}");
 }
+
+/// An audit's log is made at its first verdict: opening an audit and leaving it writes
+/// nothing.
+#[test]
+fn an_audit_log_is_made_at_the_first_verdict() {
+    use crosswalk::episode::{run_episode, RunContext};
+    use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
+    use crosswalk::ops::{Setup, SetupOptions};
+    use crosswalk::session::SessionWriter;
+    let tmp = tempfile::tempdir().unwrap();
+    let o = options(tmp.path(), vec![]);
+    let session = tmp.path().join("run.jsonl");
+    let ctx = RunContext { config: &o.config, prompts: &o.prompts, scenario: &o.scenario, memory: None };
+    run_episode(&ctx, 1, &mut FreeSim::new(0.1), &mut crosswalk::policy::Expert::default(), &mut SessionWriter::create(&session).unwrap())
+        .unwrap();
+    let setup = Setup::new(&SetupOptions { data_dir: Some(ROOT.into()), ..SetupOptions::default() }).unwrap();
+    let logs = tmp.path().join("audits");
+    let opts = AuditOptions {
+        source: AuditSource::Session(session),
+        bank: None,
+        what_if: None,
+        policy: Default::default(),
+        sessions: logs.clone(),
+    };
+    let Audit { mut app, mut effector, log, .. } = audit::open(setup, opts).unwrap();
+    assert!(!logs.exists(), "nothing written on opening");
+    let back: crosswalk::curation::effects::Back = std::sync::Arc::new(|_| {});
+    let fx = app.handle(crosswalk::curation::Event::Action(UiAction::Reject));
+    assert!(effector.perform(fx, &app, &back, &|job| job()));
+    let records = read_session(&log).unwrap();
+    assert!(matches!(&records[..], [Record::Verdict(v)] if v.verdict == Verdict::Reject), "{records:?}");
+}

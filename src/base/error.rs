@@ -62,6 +62,12 @@ impl Error {
         self.kind
     }
 
+    /// The output was a pipe its reader closed (`crosswalk bank list | head -1`): not an
+    /// error to report.
+    pub fn is_broken_pipe(&self) -> bool {
+        self.inner.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe))
+    }
+
     /// Say what was being done; the kind stays.
     pub fn context(self, context: impl fmt::Display + Send + Sync + 'static) -> Error {
         Error { kind: self.kind, inner: self.inner.context(context) }

@@ -36,6 +36,7 @@ pub struct AuditArgs {
 }
 
 pub fn exec(a: &AuditArgs) -> Result<()> {
+    super::common::need_terminal("audit")?;
     let setup = a.common.setup()?;
     let options = a.policy_args.options();
     let keymap = Keymap::load(a.keymap.as_deref())?;
@@ -51,8 +52,11 @@ pub fn exec(a: &AuditArgs) -> Result<()> {
     let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.sessions.clone() };
     let Audit { app, effector, log, connection } = audit::open(setup, o)?;
     let (tx, rx) = crosswalk::tui::channel();
-    crosswalk::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    let effector = crosswalk::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
     drop(connection);
-    println!("verdicts logged to {}", log.display());
+    match effector.audit_log.is_some_and(|l| l.written()) {
+        true => println!("verdicts logged to {}", log.display()),
+        false => println!("no verdicts; nothing logged"),
+    }
     Ok(())
 }

@@ -97,6 +97,18 @@ pub fn note(bar: &indicatif::ProgressBar, line: String) {
     }
 }
 
+/// The screens read keys and draw: without a terminal on stdin and stdout they refuse,
+/// before anything is started or written.
+pub fn need_terminal(command: &str) -> Result<()> {
+    use std::io::IsTerminal;
+    if std::io::stdin().is_terminal() && std::io::stdout().is_terminal() {
+        return Ok(());
+    }
+    Err(crosswalk::error::Error::bad_input(format!(
+        "crosswalk {command} is a screen and needs a terminal (stdin and stdout are not one); run it in a terminal (or in tmux)"
+    )))
+}
+
 /// The shard from --shard, or from the cluster engine's environment.
 pub fn shard_arg(shard: Option<&str>) -> Result<Option<Shard>> {
     Ok(match shard {

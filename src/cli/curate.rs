@@ -46,6 +46,7 @@ pub struct CurateArgs {
 }
 
 pub fn exec(a: &CurateArgs) -> Result<()> {
+    super::common::need_terminal("curate")?;
     let mut setup = a.common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
     let seeds: Vec<u64> = match (a.seed, a.seeds) {

@@ -4,16 +4,15 @@
 
 use super::setup::{curated_bank, PolicyOptions, Setup};
 use crate::config::Config;
-use crate::curation::effects::{Counterfactual, Effector};
+use crate::curation::effects::{AuditLog, Counterfactual, Effector};
 use crate::curation::{audit, Curation, Queue, Step};
 use crate::decide::{DecisionError, DecisionStep};
-use crate::error::{Context, Error, Result};
+use crate::error::{Error, Result};
 use crate::llm::{Connection, LlmClient};
 use crate::memory::{Bank, JsonlBank, Retriever};
 use crate::policy;
 use crate::prompt::PromptSet;
 use crate::review::{self, Reviewed};
-use crate::session::SessionWriter;
 use crate::world::Road;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -45,7 +44,8 @@ pub struct AuditOptions {
     pub sessions: PathBuf,
 }
 
-/// An audit ready for its front: the screen's state, where its effects go, and the log.
+/// An audit ready for its front: the screen's state, where its effects go, and the log
+/// (made at the first verdict).
 pub struct Audit {
     pub app: Curation,
     pub effector: Effector,
@@ -80,9 +80,8 @@ pub fn open(mut setup: Setup, o: AuditOptions) -> Result<Audit> {
         app.message = m;
     }
     let log = o.sessions.join(format!("audit__{}__{}.jsonl", source.stem, crate::record::unix_ms()));
-    let audit_log = SessionWriter::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
     let bank = bank.map(|b| Arc::new(Mutex::new(b)));
-    let effector = Effector { bank, counterfactual, audit_log: Some(audit_log), reviewed, ..Effector::default() };
+    let effector = Effector { bank, counterfactual, audit_log: Some(AuditLog::new(log.clone())), reviewed, ..Effector::default() };
     Ok(Audit { app, effector, log, connection })
 }
 

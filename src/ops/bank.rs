@@ -186,8 +186,10 @@ pub fn show(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> R
 
 /// Remove an entry (a tombstone revision).
 pub fn remove(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
-    Bank::open(bank, cfg)?.remove(id)?;
-    writeln!(out, "removed {id} (undo with `crosswalk bank undo {id} --bank {}`)", bank.display())?;
+    match Bank::open(bank, cfg)?.remove(id)? {
+        (_, true) => writeln!(out, "removed {id} (undo with `crosswalk bank undo {id} --bank {}`)", bank.display())?,
+        (_, false) => writeln!(out, "{id} was already removed; nothing changed (`crosswalk bank undo {id}` restores it)")?,
+    }
     Ok(())
 }
 

@@ -2,7 +2,7 @@
 //! episode on its own SUMO, into results.json, episodes.csv, summary.md and the sessions;
 //! the shard's manifest says what ran and whether it finished.
 
-use super::setup::{save_manifest, start_run, PolicyOptions, Setup};
+use super::setup::{distinct, save_manifest, start_run, PolicyOptions, Setup};
 use crate::batch::{grid_description, run_batch, BatchSpec};
 use crate::error::{Context, Error, Result};
 use crate::metrics::Outcome;
@@ -57,6 +57,9 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     if o.concurrency == 0 {
         return Err(Error::bad_input("--concurrency must be at least 1"));
     }
+    distinct("--scenario", &o.scenarios)?;
+    distinct("--policy", &o.policies)?;
+    distinct("seeds", &o.seeds)?;
     let (out, shard) = (&o.out, o.shard);
     let scenarios: Vec<Scenario> = o.scenarios.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?;
     setup.options(&o.policy);

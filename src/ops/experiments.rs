@@ -50,6 +50,7 @@ pub fn join_pools(parts: &[String]) -> Vec<String> {
 /// Run the grid (the shard's part of it); `say` hears the progress.
 pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -> Result<Done> {
     let (models, spec) = (&o.models, &o.spec);
+    super::setup::distinct("--models", models)?;
     for m in models {
         llm::LlmSpec::parse(m).context("--models")?;
     }

@@ -1,7 +1,7 @@
 //! Running the ego-only gate: a family of drivers that never look at a pedestrian, beside
 //! the expert, on every scenario with a crossing; gate.md says on which a driver passes.
 
-use super::setup::Setup;
+use super::setup::{distinct, Setup};
 use crate::error::{Context, Error, Result};
 use crate::gate::{self, GateSpec, Thresholds};
 use crate::policy;
@@ -47,6 +47,8 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
     if o.concurrency == 0 {
         return Err(Error::bad_input("--concurrency must be at least 1"));
     }
+    distinct("--scenario", &o.scenarios)?;
+    distinct("--drivers", &o.drivers)?;
     let scenarios: Vec<Scenario> = if o.scenarios.is_empty() {
         let all: Vec<Scenario> = setup.catalog.names().iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
         all.into_iter().filter(|s| s.pedestrians.iter().any(|p| p.crosses)).collect()

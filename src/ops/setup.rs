@@ -160,3 +160,14 @@ pub fn curated_bank(dir: &Path, cfg: &MemoryConfig) -> Result<Bank> {
     };
     Ok(Bank::open_or_create(dir, &id, &prov, cfg)?)
 }
+
+/// A grid's axis is a set: the first value given twice is refused, named (a condition's
+/// episodes must be distinct seeds; the second run would overwrite the first's sessions).
+pub fn distinct<T: PartialEq + std::fmt::Display>(flag: &str, values: &[T]) -> Result<()> {
+    for (i, v) in values.iter().enumerate() {
+        if values[..i].contains(v) {
+            return Err(Error::bad_input(format!("{flag}: `{v}` is given twice; give each once")));
+        }
+    }
+    Ok(())
+}

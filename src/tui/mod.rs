@@ -44,7 +44,13 @@ impl Drop for TerminalGuard {
 impl Driver {
     /// Run the screen until quit. `rx` carries messages from the worker (if any); `tx`
     /// is its sending side, also used for keys and effect results.
-    pub async fn run(mut self, mut app: Curation, tx: UnboundedSender<UiMsg>, mut rx: UnboundedReceiver<UiMsg>) -> std::io::Result<()> {
+    /// Returns the effector, for what its effects left (an audit's log).
+    pub async fn run(
+        mut self,
+        mut app: Curation,
+        tx: UnboundedSender<UiMsg>,
+        mut rx: UnboundedReceiver<UiMsg>,
+    ) -> std::io::Result<Effector> {
         let back = back(tx.clone());
         let spawn = |job: Box<dyn FnOnce() + Send>| {
             tokio::task::spawn_blocking(job);
@@ -112,13 +118,13 @@ impl Driver {
             }
         }
         self.effector.stop();
-        Ok(())
+        Ok(self.effector)
     }
 }
 
 impl Driver {
     /// Run the screen on its own current-thread runtime until quit.
-    pub fn run_blocking(self, app: Curation, tx: UnboundedSender<UiMsg>, rx: UnboundedReceiver<UiMsg>) -> std::io::Result<()> {
+    pub fn run_blocking(self, app: Curation, tx: UnboundedSender<UiMsg>, rx: UnboundedReceiver<UiMsg>) -> std::io::Result<Effector> {
         let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
         let result = rt.block_on(self.run(app, tx, rx));
         rt.shutdown_background();

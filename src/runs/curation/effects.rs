@@ -38,9 +38,35 @@ pub struct Effector {
     pub bank: Option<Arc<Mutex<Bank>>>,
     pub counterfactual: Option<Arc<Counterfactual>>,
     /// Where audit verdicts go.
-    pub audit_log: Option<SessionWriter>,
+    pub audit_log: Option<AuditLog>,
     /// The audit queue's reviewed episodes (`audit --results`).
     pub reviewed: Option<Reviewed>,
+}
+
+/// An audit's log of verdicts: the file is made at the first verdict, so an audit that
+/// decided nothing leaves nothing behind.
+pub struct AuditLog {
+    pub path: std::path::PathBuf,
+    writer: Option<SessionWriter>,
+}
+
+impl AuditLog {
+    pub fn new(path: std::path::PathBuf) -> AuditLog {
+        AuditLog { path, writer: None }
+    }
+
+    /// Whether a verdict has been written.
+    pub fn written(&self) -> bool {
+        self.writer.is_some()
+    }
+
+    fn record(&mut self, r: &Record) -> std::io::Result<()> {
+        let w = match &mut self.writer {
+            Some(w) => w,
+            None => self.writer.insert(SessionWriter::create(&self.path)?),
+        };
+        w.record(r)
+    }
 }
 
 /// The bank's lock; a lock a panic poisoned still serves (every entry is on disk).

@@ -10,6 +10,10 @@ pub enum BankError {
     InUse { path: String },
     #[error("{path} is not a crosswalk bank (no bank metadata); create one with `crosswalk bank new`")]
     NotABank { path: String },
+    #[error("no bank at {path}: no such folder; create one with `crosswalk bank new {path}`")]
+    NoSuchBank { path: String },
+    #[error("{path} is a file, not a bank folder; a JSONL bank is read with --memory {path}, or made a bank with `crosswalk bank import {path} --bank DIR`")]
+    FileNotBank { path: String },
     #[error("bank {path} has schema version {found}, newer than this crosswalk ({BANK_SCHEMA_VERSION}); upgrade crosswalk")]
     TooNew { path: String, found: u32 },
     #[error("bank {path} already exists")]
@@ -32,9 +36,12 @@ impl crate::error::Classify for BankError {
     fn kind(&self) -> crate::error::Kind {
         use crate::error::Kind;
         match self {
-            BankError::Duplicate { .. } | BankError::NoEntry { .. } | BankError::NotABank { .. } | BankError::Exists { .. } => {
-                Kind::BadInput
-            }
+            BankError::Duplicate { .. }
+            | BankError::NoEntry { .. }
+            | BankError::NotABank { .. }
+            | BankError::NoSuchBank { .. }
+            | BankError::FileNotBank { .. }
+            | BankError::Exists { .. } => Kind::BadInput,
             BankError::InUse { .. }
             | BankError::TooNew { .. }
             | BankError::Invalid(_)

@@ -187,8 +187,15 @@ impl Bank {
 
     /// Open an existing bank (migrating an older schema) and build its index.
     pub fn open(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
+        let shown = path.display().to_string();
+        if !path.exists() {
+            return Err(BankError::NoSuchBank { path: shown });
+        }
+        if path.is_file() {
+            return Err(BankError::FileNotBank { path: shown });
+        }
         if !Bank::exists(path) {
-            return Err(BankError::NotABank { path: path.display().to_string() });
+            return Err(BankError::NotABank { path: shown });
         }
         Bank::from_db(Self::open_db(path)?, path, cfg)
     }
@@ -493,8 +500,14 @@ impl Bank {
     }
 
     /// Remove as a tombstone revision (undo brings it back).
-    pub fn remove(&mut self, id: &str) -> Result<Entry, BankError> {
-        self.revise(id, "removed", |r| r.deleted = true)
+    /// Remove an entry (a tombstone revision). One already removed stays as it is: the
+    /// second bool is false, and no revision is added (an `undo` then restores it).
+    pub fn remove(&mut self, id: &str) -> Result<(Entry, bool), BankError> {
+        let e = self.get(id)?;
+        if e.is_deleted() {
+            return Ok((e, false));
+        }
+        Ok((self.revise(id, "removed", |r| r.deleted = true)?, true))
     }
 
     /// Step back one revision; undoing the creation leaves a tombstone.
