@@ -32,6 +32,38 @@ fn the_screens_refuse_without_a_terminal() {
     }
 }
 
+/// Curate's seeds: one of --seed, --seeds and --seed-range, checked before the screen.
+#[test]
+fn curate_takes_a_seed_range_and_one_way_of_naming_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (vec!["curate", "--seed", "3", "--seed-range", "5001-5002"], "give one of --seed, --seeds and --seed-range"),
+        (vec!["curate", "--seeds", "3", "--seed-range", "5001-5002"], "give either --seeds or --seed-range"),
+        (vec!["curate", "--seed-range", "5009-5001"], "5009 is above 5001"),
+    ] {
+        let o = run(&args, dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
+/// What is given is checked: `--llm` whatever the policy, `knn` needs `--memory`.
+#[test]
+fn a_bad_llm_spec_and_knn_without_memory_are_usage_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (vec!["batch", "--policy", "expert", "--llm", "bogus:x", "--seeds", "1"], "--llm"),
+        (vec!["batch", "--policy", "knn", "--seeds", "1"], "--policy knn takes the majority action of the --memory neighbours"),
+        (vec!["run", "--policy", "knn"], "give --memory BANK"),
+    ] {
+        let o = run(&args, dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
 /// A grid's axes are sets: a repeated scenario, policy or driver is refused before any
 /// episode runs (a condition would otherwise count its seeds twice).
 #[test]
@@ -135,6 +167,42 @@ fn an_unreachable_model_server_stops_the_run_before_any_episode() {
 /// `cargo test -- --ignored needs_sumo::` or `scripts/test`.
 mod needs_sumo {
     use super::*;
+
+    /// Without a terminal a batch logs plain progress lines on stderr (the last at the end),
+    /// its results on stdout and what the run was on stderr; `--quiet` drops the progress.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_batch_without_a_terminal_logs_progress_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out", "res"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        assert!(err.lines().any(|l| l.starts_with("batch: 2/2 episodes, ")), "{err}");
+        assert!(err.contains("2 episodes in") && !out.contains("episodes in"), "the trailer on stderr: {out}");
+        assert!(out.contains("| expert |") || out.contains("expert"), "the results on stdout: {out}");
+        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out", "res", "-q"], dir.path());
+        let (_, err) = text(&o);
+        assert!(o.status.success() && !err.contains("batch: "), "{err}");
+    }
+
+    /// A batch run again into its folder replaces what it wrote there: the old grid's
+    /// sessions do not stay to be counted or merged with the new.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_batch_into_a_used_folder_replaces_its_old_sessions() {
+        let dir = tempfile::tempdir().unwrap();
+        let sessions = |out: &str| std::fs::read_dir(dir.path().join(out).join("sessions")).map_or(0, |d| d.count());
+        for (policies, seeds, want) in [("expert,constant", "2", 4), ("expert", "1", 1)] {
+            let o = run(&["batch", "--policy", policies, "--seeds", seeds, "--out", "res"], dir.path());
+            let (out, err) = text(&o);
+            assert!(o.status.success(), "{out}{err}");
+            assert_eq!(sessions("res"), want, "{policies} x {seeds} seeds");
+        }
+        let o = run(&["merge", "res", "--out", "merged"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        assert_eq!(sessions("merged"), 1, "{out}");
+    }
 
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]

@@ -124,11 +124,16 @@ mod needs_sumo {
         let dir = tempfile::tempdir().unwrap();
         let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
             let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out", out];
-            let bank;
-            if let Some(m) = memory {
-                bank = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl"));
-                args.extend(["--memory", bank.to_str().unwrap()]);
+            // Without memory: an empty bank (knn without --memory is a usage error).
+            let bank = match memory {
+                Some(m) => Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl")),
+                None => dir.path().join("empty"),
+            };
+            if memory.is_none() && !bank.exists() {
+                let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).args(["bank", "new"]).arg(&bank).output().unwrap();
+                assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             }
+            args.extend(["--memory", bank.to_str().unwrap()]);
             let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
                 .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
                 .current_dir(dir.path())

@@ -66,6 +66,29 @@ mod needs_tmux {
         assert!(sessions.contains("\"verdict\":\"undo\""));
     }
 
+    /// `curate --seed-range`: an operator curates on seeds the evaluation never sees.
+    #[test]
+    #[ignore = "needs SUMO and tmux; scripts/test runs it"]
+    fn curate_runs_the_seeds_of_a_seed_range() {
+        let tmp = tempfile::tempdir().unwrap();
+        let tmux = Tmux::new("range");
+        let command = curate_command(tmp.path(), "--scenario single-crossing --seed-range 5001-5002 --policy expert --pause every");
+        tmux.start("r1", &command);
+        tmux.wait("r1", "a pause", |s| s.contains("PAUSED"));
+        tmux.keys("r1", "q");
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !tmux.cmd(&["list-sessions"]).is_empty() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let names: Vec<String> = std::fs::read_dir(tmp.path().join("sessions"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .collect();
+        assert!(names.iter().any(|n| n.contains("__seed5001__")), "{names:?}");
+        assert!(!names.iter().any(|n| n.contains("__seed1__")), "{names:?}");
+    }
+
     /// `audit --results`: the batch's failures as a queue, opened at the worst one's critical
     /// step; `t` stores the expert's action into the bank and counts the episode reviewed;
     /// the progress survives a restart. A session with a torn last line opens, saying so.
@@ -78,8 +101,9 @@ mod needs_tmux {
             let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
             assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
         };
-        // knn with nothing to retrieve drives on: every episode fails.
-        run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--out", "res"]);
+        // knn over an empty bank has nothing to retrieve and drives on: episodes fail.
+        run(&["bank", "new", "empty"]);
+        run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", "empty", "--out", "res"]);
         let rows: Vec<serde_json::Value> =
             std::fs::read_to_string(dir.join("res/rows.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
         let failing = rows.iter().filter(|r| r["outcome"]["kind"] != "finished" || r["metrics"]["near_miss"] == true).count();

@@ -1,6 +1,6 @@
 //! `crosswalk bank build`: a bank from a teacher's successful decisions on real SUMO.
 
-use super::common::progress_bar;
+use super::progress::progress_bar;
 use clap::Args;
 use crosswalk::error::Result;
 use crosswalk::ops::bank::{build_bank, BuildOptions, Teacher};

@@ -1,7 +1,8 @@
 //! `crosswalk batch`: scenarios × policies × seeds, with results.json, episodes.csv and
 //! summary.md (one shard of the grid with --shard).
 
-use super::common::{note, progress_bar, shard_arg, shard_out, Common, PolicyArgs};
+use super::common::{shard_arg, shard_out, Common, PolicyArgs};
+use super::progress::Episodes;
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::Result;
@@ -32,6 +33,9 @@ pub struct BatchArgs {
     /// Episodes at once, each with its own SUMO (sharing the model server's slots).
     #[arg(long, default_value_t = 1)]
     concurrency: usize,
+    /// The results folder. A batch owns what it writes there: run again into it, it first
+    /// removes its old results.json, episodes.csv, summary.md, rows.jsonl and sessions/
+    /// (the response cache in cache/ stays).
     #[arg(long, default_value = "results")]
     out: PathBuf,
     /// Do not write a session file per episode.
@@ -43,6 +47,9 @@ pub struct BatchArgs {
     /// $SLURM_ARRAY_TASK_COUNT.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
+    /// No progress lines (errors and results still show).
+    #[arg(long, short)]
+    quiet: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -61,25 +68,32 @@ pub fn exec(a: &BatchArgs) -> Result<()> {
         sessions: !a.no_sessions,
         shard: shard.unwrap_or(Shard::WHOLE),
     };
-    let bar = progress_bar(batch::shard_episodes(&o) as u64, "{pos}/{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}");
+    let template = "{pos}/{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}";
+    let mut progress = Episodes::new("batch", batch::shard_episodes(&o) as u64, template, a.quiet);
     let done = batch::run(setup, &o, &mut |e| match e {
         BatchEvent::Shard { label, episodes, grid } => {
-            eprintln!("shard {label} of the grid: {episodes} of {grid} episodes, into {}", o.out.display())
+            progress.note(format!("shard {label} of the grid: {episodes} of {grid} episodes, into {}", o.out.display()))
         }
         BatchEvent::Row(row) => {
             if let Outcome::Error { message } = &row.outcome {
-                note(&bar, format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+                progress.note(format!(
+                    "{} {} seed {}: error: {}",
+                    row.scenario,
+                    row.policy,
+                    row.seed,
+                    message.lines().next().unwrap_or("")
+                ));
             }
-            bar.set_message(format!("{} {} seed {}: {}", row.scenario, row.policy, row.seed, row.outcome.label()));
-            bar.inc(1);
+            progress.done(format!("{} {} seed {}: {}", row.scenario, row.policy, row.seed, row.outcome.label()));
         }
     });
-    bar.finish_and_clear();
+    progress.finish();
     let done = done?;
+    // The results on stdout; what the run was, on stderr.
     print!("{}", done.summary);
-    println!("{} episodes in {:.1} s ({}); results in {}", done.episodes, done.seconds, done.simulator, done.results.display());
+    eprintln!("{} episodes in {:.1} s ({}); results in {}", done.episodes, done.seconds, done.simulator, done.results.display());
     if done.errors > 0 {
-        println!("{} episode(s) ended in an error; see episodes.csv", done.errors);
+        eprintln!("{} episode(s) ended in an error; see episodes.csv", done.errors);
     }
     Ok(())
 }

@@ -1,5 +1,5 @@
 //! What the subcommands share: the global and policy arguments and the set-up and policy
-//! options they map to (`ops::setup`), the progress-bar style and a shard's output folder.
+//! options they map to (`ops::setup`), the terminal check and a shard's output folder.
 
 use clap::{Args, ValueEnum};
 use crosswalk::error::Result;
@@ -73,27 +73,8 @@ impl PolicyArgs {
             pipeline: self.pipeline.map(|p| p == Switch::On),
             max_decisions: self.max_decisions,
             prompt_layout: self.prompt_layout.clone(),
+            memory: self.memory.clone(),
         }
-    }
-}
-
-/// A progress bar of `len` in the program's one style: the bar, then `what` (a template
-/// tail such as "{pos}/{len} episodes  {msg}").
-pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!("{{bar:30}} {what}")).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
-}
-
-/// A line above the bar, or on stderr when the bar is hidden (stderr is not a terminal),
-/// where the bar's own println would print nothing.
-pub fn note(bar: &indicatif::ProgressBar, line: String) {
-    if bar.is_hidden() {
-        eprintln!("{line}");
-    } else {
-        bar.println(line);
     }
 }
 

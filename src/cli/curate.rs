@@ -17,9 +17,12 @@ pub struct CurateArgs {
     /// One seed…
     #[arg(long)]
     seed: Option<u64>,
-    /// …or seeds 1..=K (default: seed 1; with --target, seeds 1, 2, … until you quit).
+    /// …or seeds 1..=K (default: seed 1; with --target, seeds 1, 2, … until you quit)…
     #[arg(long)]
     seeds: Option<u64>,
+    /// …or seeds A..=B, e.g. 5001-5100: seeds the evaluation (1-50) never sees.
+    #[arg(long, value_name = "A-B")]
+    seed_range: Option<String>,
     /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
     /// decelerate), knn (the majority of the --memory neighbours), llm,
     /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
@@ -46,16 +49,16 @@ pub struct CurateArgs {
 }
 
 pub fn exec(a: &CurateArgs) -> Result<()> {
+    let seeds: Vec<u64> = match (a.seed, a.seeds, &a.seed_range) {
+        (Some(s), None, None) => vec![s],
+        (Some(_), _, _) => return Err(Error::bad_input("give one of --seed, --seeds and --seed-range")),
+        (None, None, None) if a.target.is_some() => (1..=10_000).collect(),
+        (None, None, None) => vec![1],
+        (None, count, range) => crosswalk::batch::seeds(count, range.as_deref())?,
+    };
     super::common::need_terminal("curate")?;
     let mut setup = a.common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
-    let seeds: Vec<u64> = match (a.seed, a.seeds) {
-        (Some(_), Some(_)) => return Err(Error::bad_input("give either --seed or --seeds")),
-        (Some(s), None) => vec![s],
-        (None, Some(k)) => (1..=k.max(1)).collect(),
-        (None, None) if a.target.is_some() => (1..=10_000).collect(),
-        (None, None) => vec![1],
-    };
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let options = PolicyOptions { pipeline: Some(false), ..a.policy_args.options() };
     let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;

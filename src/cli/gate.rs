@@ -2,7 +2,8 @@
 //! results.json, summary.md (and the rest of what `batch` writes) and gate.md, and exits 1
 //! when a scenario fails.
 
-use super::common::{note, progress_bar, Common};
+use super::common::Common;
+use super::progress::Episodes;
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
@@ -45,6 +46,9 @@ pub struct GateArgs {
     concurrency: usize,
     #[arg(long, default_value = "results/gate")]
     out: PathBuf,
+    /// No progress lines (errors and results still show).
+    #[arg(long, short)]
+    quiet: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -61,26 +65,31 @@ pub fn exec(a: &GateArgs) -> Result<()> {
         concurrency: a.concurrency,
         out: a.out.clone(),
     };
-    let bar = progress_bar(0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}");
+    let mut progress = Episodes::new("gate", 0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}", a.quiet);
     let done = gate::run(a.common.setup()?, &o, &mut |e| match e {
         GateEvent::Start { drivers, scenarios, seeds, screened, episodes } => {
             let screened = screened.map_or(String::new(), |s| format!(" (screened on {s})"));
             eprintln!("gate: {drivers} ego-only drivers and the expert on {scenarios} scenario(s), {seeds} seeds{screened}");
-            bar.set_length(episodes as u64);
+            progress.bar.set_length(episodes as u64);
         }
         GateEvent::Row(row) => {
             if let Outcome::Error { message } = &row.outcome {
-                note(&bar, format!("{} {} seed {}: error: {}", row.scenario, row.policy, row.seed, message.lines().next().unwrap_or("")));
+                progress.note(format!(
+                    "{} {} seed {}: error: {}",
+                    row.scenario,
+                    row.policy,
+                    row.seed,
+                    message.lines().next().unwrap_or("")
+                ));
             }
-            bar.set_message(format!("{} {}", row.scenario, row.policy));
-            bar.inc(1);
+            progress.done(format!("{} {}", row.scenario, row.policy));
         }
     });
-    bar.finish_and_clear();
+    progress.finish();
     let done = done?;
     print!("{}", done.markdown);
     let (n, s, sim) = (done.episodes, done.seconds, &done.simulator);
-    println!("{n} episodes in {s:.1} s ({sim}); gate.md, results.json and summary.md in {}", o.out.display());
+    eprintln!("{n} episodes in {s:.1} s ({sim}); gate.md, results.json and summary.md in {}", o.out.display());
     match done.failed.is_empty() {
         true => Ok(()),
         false => Err(Error::failure(format!("the gate fails on {}", done.failed.join(", ")))),

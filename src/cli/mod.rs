@@ -12,6 +12,7 @@ mod curate;
 mod experiments;
 mod gate;
 mod merge;
+mod progress;
 mod run;
 mod scenarios;
 mod train;

@@ -1,6 +1,7 @@
 //! `crosswalk train`: a reinforcement-learning baseline trained on real SUMO.
 
-use super::common::{progress_bar, Common};
+use super::common::Common;
+use super::progress::progress_bar;
 use clap::Args;
 use crosswalk::error::{Context, Error, Result};
 use crosswalk::learn::net::Algo;

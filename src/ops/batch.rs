@@ -85,10 +85,10 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     };
     let grid = grid_description(&spec, &setup.config, &prompts.dir)?;
     let mut manifest = Manifest::new("batch", grid, shard, grid_jobs);
-    // A rerun of a killed shard starts it again from a clean folder; a shard's folder is
-    // its own, so its old sessions go too.
-    let stale_dirs: &[&str] = if shard.count > 1 { &["sessions"] } else { &[] };
-    start_run(out, &manifest, &[report::ROWS, "results.json", "episodes.csv", "summary.md"], stale_dirs)?;
+    // A batch owns what it writes into its folder: a rerun (or a killed shard's restart)
+    // replaces all of it, sessions too, so no old session is counted or merged with the
+    // new grid. The response cache stays.
+    start_run(out, &manifest, &[report::ROWS, "results.json", "episodes.csv", "summary.md"], &["sessions"])?;
     if shard.count > 1 {
         tell(BatchEvent::Shard { label: shard.label(), episodes: shard_episodes(o), grid: grid_jobs });
     }

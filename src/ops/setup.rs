@@ -35,6 +35,8 @@ pub struct PolicyOptions {
     pub pipeline: Option<bool>,
     pub max_decisions: Option<u32>,
     pub prompt_layout: Option<String>,
+    /// The bank the examples come from (`--memory`), which `knn` needs.
+    pub memory: Option<PathBuf>,
 }
 
 /// The config, data folder and scenario catalogue a workflow runs with.
@@ -94,6 +96,15 @@ impl Setup {
     /// Apply the policy options; connect the model server when a policy needs it (one clear
     /// error naming the URL before any episode runs).
     pub fn policies(&mut self, specs: &[String], options: &PolicyOptions) -> Result<Option<llm::Connection>> {
+        // What was given is checked whether or not a policy uses it.
+        if let Some(spec) = &options.llm {
+            llm::LlmSpec::parse(spec).context("--llm")?;
+        }
+        if specs.iter().any(|s| s == "knn") && options.memory.is_none() {
+            return Err(Error::bad_input(
+                "--policy knn takes the majority action of the --memory neighbours: give --memory BANK (a bank folder or a JSONL file)",
+            ));
+        }
         self.options(options);
         let connection = if specs.iter().any(|s| s == "llm") {
             eprintln!("connecting to the model server ({})…", self.config.llm.spec);

@@ -1,0 +1,68 @@
+//! Progress, in the program's one style: a bar on a terminal; without one (a log under
+//! nohup, Slurm or CI) plain lines on stderr at a steady pace; nothing with `--quiet`.
+
+use std::time::{Duration, Instant};
+
+/// A progress bar of `len`: the bar, then `what` (a template tail such as
+/// "{pos}/{len} episodes  {msg}").
+pub fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!("{{bar:30}} {what}")).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// A line above the bar, or on stderr when the bar is hidden (stderr is not a terminal),
+/// where the bar's own println would print nothing.
+pub fn note(bar: &indicatif::ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
+
+/// How often a log gets a progress line.
+const EVERY: Duration = Duration::from_secs(10);
+
+/// Episodes done of a run: the bar on a terminal, else a line on stderr every 10 s and at
+/// the end ("batch: 12/40 episodes, 35 s elapsed, about 80 s left").
+pub struct Episodes {
+    pub bar: indicatif::ProgressBar,
+    command: &'static str,
+    quiet: bool,
+    started: Instant,
+    said: Instant,
+}
+
+impl Episodes {
+    pub fn new(command: &'static str, len: u64, template: &str, quiet: bool) -> Episodes {
+        let bar = if quiet { indicatif::ProgressBar::hidden() } else { progress_bar(len, template) };
+        Episodes { bar, command, quiet, started: Instant::now(), said: Instant::now() }
+    }
+
+    /// A line for the log (an error, a start); `--quiet` keeps errors.
+    pub fn note(&self, line: String) {
+        note(&self.bar, line);
+    }
+
+    /// One more episode done, with the bar's message.
+    pub fn done(&mut self, message: String) {
+        self.bar.set_message(message);
+        self.bar.inc(1);
+        let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
+        if self.quiet || !self.bar.is_hidden() || (self.said.elapsed() < EVERY && pos < len) {
+            return;
+        }
+        self.said = Instant::now();
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let left = (pos > 0 && pos < len).then(|| elapsed / pos as f64 * (len - pos) as f64);
+        let left = left.map_or(String::new(), |s| format!(", about {s:.0} s left"));
+        eprintln!("{}: {pos}/{len} episodes, {elapsed:.0} s elapsed{left}", self.command);
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
