@@ -282,6 +282,21 @@ mod needs_sumo {
         let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());
         assert!(!o.status.success());
         assert!(text(&o).1.contains("turn-back seed 4"), "{}", text(&o).1);
+        // In a batch, the seeds the session lacks are errored episodes: they count as not
+        // successful, the summary names them, and the batch exits 1 unless --allow-errors.
+        let args = ["batch", "--scenario", "turn-back", "--seed-range", "3-5", "--policy", &replay, "--out", "res"];
+        let o = run(&args, dir.path());
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{out}{err}");
+        assert!(err.contains("2 episode(s) ended in an error") && err.contains("--allow-errors"), "{err}");
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
+        let c = &results["conditions"][0];
+        assert_eq!((c["episodes"].as_u64(), c["errors"].as_u64()), (Some(3), Some(2)), "{c}");
+        assert!(c["success_rate"].as_f64().unwrap() <= 1.0 / 3.0 + 1e-9, "errored episodes are in the denominator: {c}");
+        assert!(out.contains("| timeouts | too slow | truncated | errors |"), "{out}");
+        let o = run(&[&args[..], &["--allow-errors"]].concat(), dir.path());
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o).1);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use super::common::{shard_arg, shard_out, Common, PolicyArgs};
 use super::progress::Episodes;
 use clap::Args;
 use crosswalk::batch::seeds;
-use crosswalk::error::Result;
+use crosswalk::error::{Error, Result};
 use crosswalk::metrics::Outcome;
 use crosswalk::ops::batch::{self, BatchEvent, BatchOptions};
 use crosswalk::shard::Shard;
@@ -50,6 +50,12 @@ pub struct BatchArgs {
     /// No progress lines (errors and results still show).
     #[arg(long, short)]
     quiet: bool,
+    /// Exit 0 even when episodes ended in an error (a simulator or policy failure). By
+    /// default the batch then exits 1, once its results are written; errored episodes
+    /// count as not successful in every rate, and the summary's `errors` column says how
+    /// many.
+    #[arg(long)]
+    allow_errors: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -92,6 +98,12 @@ pub fn exec(a: &BatchArgs) -> Result<()> {
     // The results on stdout; what the run was, on stderr.
     print!("{}", done.summary);
     eprintln!("{} episodes in {:.1} s ({}); results in {}", done.episodes, done.seconds, done.simulator, done.results.display());
+    if done.errors > 0 && !a.allow_errors {
+        return Err(Error::failure(format!(
+            "{} episode(s) ended in an error (counted as not successful); see episodes.csv, or give --allow-errors to exit 0",
+            done.errors
+        )));
+    }
     if done.errors > 0 {
         eprintln!("{} episode(s) ended in an error; see episodes.csv", done.errors);
     }

@@ -258,13 +258,13 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 pub fn summary_markdown(conds: &[Condition]) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | near miss % (95% CI) | safe success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | min PET s | collisions (impact m/s mean/max) | too slow | errors |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| scenario | policy | episodes | success % (95% CI) | near miss % (95% CI) | safe success % (95% CI) | avg speed m/s | steps | min ped dist m | min lateral m | min TTC s | TTF s | min PET s | collisions (impact m/s mean/max) | timeouts | too slow | truncated | errors |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for c in conds {
         let pct = |v: Option<f64>| opt(v.map(|v| v * 100.0), 1);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} ({}–{}) | {} ({}–{}) | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} | {} ({}/{}) | {} | {} |",
+            "| {} | {} | {} | {} ({}–{}) | {} ({}–{}) | {} ({}–{}) | {} | {} | {} | {} | {} | {} | {} | {} ({}/{}) | {} | {} | {} | {} |",
             c.scenario,
             c.policy,
             c.episodes,
@@ -287,7 +287,9 @@ pub fn summary_markdown(conds: &[Condition]) -> String {
             c.collisions,
             opt(c.impact_speed_mean, 1),
             opt(c.impact_speed_max, 1),
+            c.timeouts,
             c.too_slow,
+            c.truncated,
             c.errors
         );
     }
@@ -485,6 +487,9 @@ mod tests {
         let md = summary_markdown(std::slice::from_ref(c));
         assert!(md.contains("| s | p | 5 | 40.0 ("), "{md}");
         assert!(md.contains("near miss %") && md.contains("safe success %") && md.contains("| 20.0 ("), "{md}");
-        assert!(md.contains("min PET s") && md.contains("| 1 (6.5/6.5) | 1 | 1 |"), "{md}");
+        assert!(
+            md.contains("min PET s") && md.contains("| 1 (6.5/6.5) | 0 | 1 | 0 | 1 |"),
+            "collisions, timeouts, too slow, truncated, errors: {md}"
+        );
     }
 }
