@@ -64,6 +64,22 @@ fn a_bad_llm_spec_and_knn_without_memory_are_usage_errors() {
     }
 }
 
+/// The common options work before the subcommand too, and a data folder without
+/// scenarios is said to be one.
+#[test]
+fn global_options_go_before_the_subcommand() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["--data-dir", env!("CARGO_MANIFEST_DIR"), "scenarios"], dir.path());
+    let (out, err) = text(&o);
+    assert!(o.status.success() && out.contains("single-crossing"), "{out}{err}");
+    let o = run(&["scenarios", "--data-dir", env!("CARGO_MANIFEST_DIR")], dir.path());
+    assert!(o.status.success() && text(&o).0.contains("turn-back"));
+    let o = run(&["--data-dir", dir.path().to_str().unwrap(), "scenarios"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no scenario in") && err.contains("--data-dir"), "{err}");
+}
+
 /// A grid's axes are sets: a repeated scenario, policy or driver is refused before any
 /// episode runs (a condition would otherwise count its seeds twice).
 #[test]

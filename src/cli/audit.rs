@@ -31,13 +31,11 @@ pub struct AuditArgs {
     keymap: Option<PathBuf>,
     #[arg(long, default_value = "sessions")]
     sessions: PathBuf,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &AuditArgs) -> Result<()> {
+pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     super::common::need_terminal("audit")?;
-    let setup = a.common.setup()?;
+    let setup = common.setup()?;
     let options = a.policy_args.options();
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let source = match (&a.session, &a.results) {

@@ -11,8 +11,6 @@ use std::path::PathBuf;
 pub struct BankArgs {
     #[command(subcommand)]
     command: BankCommand,
-    #[command(flatten)]
-    common: Common,
 }
 
 #[derive(Subcommand)]
@@ -106,8 +104,8 @@ enum BankCommand {
     },
 }
 
-pub fn exec(a: &BankArgs) -> Result<()> {
-    let setup = a.common.setup()?;
+pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
+    let setup = common.setup()?;
     let cfg = &setup.config.memory;
     let out = &mut std::io::stdout().lock();
     match &a.command {

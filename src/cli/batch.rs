@@ -56,12 +56,10 @@ pub struct BatchArgs {
     /// many.
     #[arg(long)]
     allow_errors: bool,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &BatchArgs) -> Result<()> {
-    let setup = a.common.setup()?;
+pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
+    let setup = common.setup()?;
     let shard = shard_arg(a.shard.as_deref())?;
     let o = BatchOptions {
         scenarios: a.scenario.clone(),

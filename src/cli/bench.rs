@@ -47,21 +47,19 @@ pub struct BenchArgs {
     /// Rounds over the recorded decision samples.
     #[arg(long, default_value_t = 50)]
     rounds: u32,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &BenchArgs) -> Result<()> {
+pub fn exec(a: &BenchArgs, common: &Common) -> Result<()> {
     match a.target {
-        Target::Llm => llm(a),
-        Target::Memory => memory(a),
-        Target::Sim => sim(a),
+        Target::Llm => llm(a, common),
+        Target::Memory => memory(a, common),
+        Target::Sim => sim(a, common),
     }
 }
 
-fn llm(a: &BenchArgs) -> Result<()> {
+fn llm(a: &BenchArgs, common: &Common) -> Result<()> {
     let (calls, decisions, concurrency) = (a.calls, a.decisions, &a.concurrency);
-    let mut setup = a.common.setup()?;
+    let mut setup = common.setup()?;
     let mut args = a.policy_args.clone();
     args.no_cache = true;
     setup.options(&args.options());
@@ -98,9 +96,9 @@ fn llm(a: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn memory(a: &BenchArgs) -> Result<()> {
+fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
     let large = a.large;
-    let setup = a.common.setup()?;
+    let setup = common.setup()?;
     let small = setup.data.join("memory_store/turn-back.jsonl");
     let work = tempfile::Builder::new().prefix("crosswalk-bench-").tempdir()?;
     let cfg = &setup.config.memory;
@@ -125,9 +123,9 @@ fn memory(a: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-fn sim(a: &BenchArgs) -> Result<()> {
+fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
     let (steps, rounds) = (a.steps, a.rounds);
-    let setup = a.common.setup()?;
+    let setup = common.setup()?;
     let three = setup.catalog.resolve("three-pedestrians")?;
     let prompts = setup.prompts()?;
     let d = crosswalk::bench::decision_work(&setup.config, &prompts, &three, rounds);

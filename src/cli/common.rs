@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Clone)]
 pub struct Common {
-    /// TOML file overriding the default parameters ([episode], [ego], [sumo]).
+    /// TOML file overriding the default parameters ([episode], [ego], [sumo], [llm], [memory]).
     #[arg(long, global = true)]
     pub config: Option<PathBuf>,
     /// Folder holding scenarios/, prompts/ and net/ (default: $CROSSWALK_HOME, the current

@@ -44,11 +44,9 @@ pub struct CurateArgs {
     keymap: Option<PathBuf>,
     #[arg(long, default_value = "sessions")]
     sessions: PathBuf,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &CurateArgs) -> Result<()> {
+pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
     let seeds: Vec<u64> = match (a.seed, a.seeds, &a.seed_range) {
         (Some(s), None, None) => vec![s],
         (Some(_), _, _) => return Err(Error::bad_input("give one of --seed, --seeds and --seed-range")),
@@ -57,7 +55,7 @@ pub fn exec(a: &CurateArgs) -> Result<()> {
         (None, count, range) => crosswalk::batch::seeds(count, range.as_deref())?,
     };
     super::common::need_terminal("curate")?;
-    let mut setup = a.common.setup()?;
+    let mut setup = common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let options = PolicyOptions { pipeline: Some(false), ..a.policy_args.options() };

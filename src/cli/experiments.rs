@@ -49,12 +49,10 @@ pub struct ExperimentsArgs {
     /// sharded run).
     #[arg(long)]
     train_only: bool,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &ExperimentsArgs) -> Result<()> {
-    let setup = a.common.setup()?;
+pub fn exec(a: &ExperimentsArgs, common: &Common) -> Result<()> {
+    let setup = common.setup()?;
     let shard = shard_arg(a.shard.as_deref())?;
     let spec = ExperimentSpec {
         out: shard_out(&a.out, shard),

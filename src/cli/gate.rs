@@ -49,11 +49,9 @@ pub struct GateArgs {
     /// No progress lines (errors and results still show).
     #[arg(long, short)]
     quiet: bool,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &GateArgs) -> Result<()> {
+pub fn exec(a: &GateArgs, common: &Common) -> Result<()> {
     let o = GateOptions {
         scenarios: a.scenario.clone(),
         drivers: a.drivers.clone(),
@@ -66,7 +64,7 @@ pub fn exec(a: &GateArgs) -> Result<()> {
         out: a.out.clone(),
     };
     let mut progress = Episodes::new("gate", 0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}", a.quiet);
-    let done = gate::run(a.common.setup()?, &o, &mut |e| match e {
+    let done = gate::run(common.setup()?, &o, &mut |e| match e {
         GateEvent::Start { drivers, scenarios, seeds, screened, episodes } => {
             let screened = screened.map_or(String::new(), |s| format!(" (screened on {s})"));
             eprintln!("gate: {drivers} ego-only drivers and the expert on {scenarios} scenario(s), {seeds} seeds{screened}");

@@ -1,5 +1,6 @@
 //! `crosswalk merge`: the shards of a grid combined into what one unsharded run writes.
 
+use super::common::Common;
 use clap::Args;
 use crosswalk::error::{Error, Result};
 use crosswalk::report;
@@ -19,7 +20,7 @@ pub struct MergeArgs {
     check: bool,
 }
 
-pub fn exec(a: &MergeArgs) -> Result<()> {
+pub fn exec(a: &MergeArgs, _: &Common) -> Result<()> {
     let shards = crosswalk::shard::collect(&a.dirs)?;
     if a.check {
         for s in &shards {

@@ -25,6 +25,9 @@ use crosswalk::error::Result;
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The options every command takes, before or after its name.
+    #[command(flatten)]
+    common: common::Common,
 }
 
 #[derive(Subcommand)]
@@ -62,17 +65,17 @@ enum Command {
 impl Cli {
     pub fn exec(&self) -> Result<()> {
         match &self.command {
-            Command::Run(a) => run::exec(a),
-            Command::Batch(a) => batch::exec(a),
-            Command::Merge(a) => merge::exec(a),
-            Command::Bank(a) => bank::exec(a),
-            Command::Curate(a) => curate::exec(a),
-            Command::Audit(a) => audit::exec(a),
-            Command::Train(a) => train::exec(a),
-            Command::Experiments(a) => experiments::exec(a),
-            Command::Gate(a) => gate::exec(a),
-            Command::Scenarios(a) => scenarios::exec(a),
-            Command::Bench(a) => bench::exec(a),
+            Command::Run(a) => run::exec(a, &self.common),
+            Command::Batch(a) => batch::exec(a, &self.common),
+            Command::Merge(a) => merge::exec(a, &self.common),
+            Command::Bank(a) => bank::exec(a, &self.common),
+            Command::Curate(a) => curate::exec(a, &self.common),
+            Command::Audit(a) => audit::exec(a, &self.common),
+            Command::Train(a) => train::exec(a, &self.common),
+            Command::Experiments(a) => experiments::exec(a, &self.common),
+            Command::Gate(a) => gate::exec(a, &self.common),
+            Command::Scenarios(a) => scenarios::exec(a, &self.common),
+            Command::Bench(a) => bench::exec(a, &self.common),
         }
     }
 }

@@ -37,12 +37,10 @@ pub struct RunArgs {
     /// Folder for the session file.
     #[arg(long, default_value = "sessions")]
     sessions: PathBuf,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &RunArgs) -> Result<()> {
-    let mut setup = a.common.setup()?;
+pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
+    let mut setup = common.setup()?;
     let scenario = setup.catalog.resolve(&a.scenario)?;
     setup.options(&a.policy_args.options());
     let prompts = setup.prompts()?;

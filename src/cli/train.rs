@@ -22,12 +22,10 @@ pub struct TrainArgs {
     out: PathBuf,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    #[command(flatten)]
-    common: Common,
 }
 
-pub fn exec(a: &TrainArgs) -> Result<()> {
-    let setup = a.common.setup()?;
+pub fn exec(a: &TrainArgs, common: &Common) -> Result<()> {
+    let setup = common.setup()?;
     let algo = Algo::parse(&a.algo).ok_or_else(|| Error::bad_input(format!("--algo {}: expected dqn, dueling or rpf", a.algo)))?;
     if a.steps == 0 {
         return Err(Error::bad_input("--steps must be at least 1"));
