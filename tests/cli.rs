@@ -80,6 +80,20 @@ fn global_options_go_before_the_subcommand() {
     assert!(err.contains("no scenario in") && err.contains("--data-dir"), "{err}");
 }
 
+/// A missing file or folder the user named is bad input (2), said once, naming it.
+#[test]
+fn a_missing_weights_file_or_shard_folder_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["run", "--policy", "dqn:nowhere/w.safetensors"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("weights nowhere/w.safetensors: no such file"), "{err}");
+    let o = run(&["merge", "nowhere", "--out", "m"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim(), "error: nowhere: no such folder");
+}
+
 /// A grid's axes are sets: a repeated scenario, policy or driver is refused before any
 /// episode runs (a condition would otherwise count its seeds twice).
 #[test]

@@ -21,6 +21,11 @@ pub struct MergeArgs {
 }
 
 pub fn exec(a: &MergeArgs, _: &Common) -> Result<()> {
+    // A folder named that is not there is a usage error (2); shards that cannot be merged
+    // are a run that did not complete (1).
+    if let Some(d) = a.dirs.iter().find(|d| !d.is_dir()) {
+        return Err(Error::bad_input(format!("{}: no such folder", d.display())));
+    }
     let shards = crosswalk::shard::collect(&a.dirs)?;
     if a.check {
         for s in &shards {

@@ -14,6 +14,9 @@ pub struct DqnPolicy {
 impl DqnPolicy {
     pub fn load(algo: Algo, path: &Path) -> Result<DqnPolicy, PolicyError> {
         let p = path.display().to_string();
+        if !path.is_file() {
+            return Err(PolicyError::NoWeights { path: p });
+        }
         let net = QNet::load(path).map_err(|e| PolicyError::Weights { path: p.clone(), message: e.to_string() })?;
         if net.spec.algo != algo {
             return Err(PolicyError::Weights {

@@ -90,6 +90,8 @@ pub enum PolicyError {
     NoLlm,
     #[error("weights {path}: {message}")]
     Weights { path: String, message: String },
+    #[error("weights {path}: no such file; train them with `crosswalk train`")]
+    NoWeights { path: String },
     #[error("replay {path}: {message}")]
     Replay { path: String, message: String },
 }
@@ -100,9 +102,11 @@ impl crate::error::Classify for PolicyError {
     fn kind(&self) -> crate::error::Kind {
         use crate::error::Kind;
         match self {
-            PolicyError::Unknown(_) | PolicyError::UnknownAction(_) | PolicyError::BadEgoOnly { .. } | PolicyError::Replay { .. } => {
-                Kind::BadInput
-            }
+            PolicyError::Unknown(_)
+            | PolicyError::UnknownAction(_)
+            | PolicyError::BadEgoOnly { .. }
+            | PolicyError::Replay { .. }
+            | PolicyError::NoWeights { .. } => Kind::BadInput,
             PolicyError::NoLlm | PolicyError::Weights { .. } => Kind::Failure,
         }
     }
