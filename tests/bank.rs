@@ -104,6 +104,9 @@ fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
     assert!(out.contains("a was already removed; nothing changed"), "{out}");
     let (_, listed, _) = run(&["bank", "list", "--all", "--bank", bank]);
     assert!(listed.lines().any(|l| l.starts_with("a ") && l.ends_with("[removed]")), "{listed}");
+    let (_, json, _) = run(&["bank", "list", "--all", "--json", "--bank", bank]);
+    let v: serde_json::Value = serde_json::from_str(json.lines().next().unwrap()).unwrap();
+    assert_eq!((v["id"].as_str(), v["removed"].as_bool(), v["action"].as_str()), (Some("a"), Some(true), Some("decelerate")), "{json}");
     let (_, live, _) = run(&["bank", "list", "--bank", bank]);
     assert!(!live.lines().any(|l| l.starts_with("a ")), "a removed entry is not listed without --all: {live}");
     let (code, out, err) = run(&["bank", "undo", "a", "--bank", bank]);

@@ -94,6 +94,18 @@ fn a_missing_weights_file_or_shard_folder_is_bad_input() {
     assert_eq!(err.trim(), "error: nowhere: no such folder");
 }
 
+/// `scenarios --json`: one object a line.
+#[test]
+fn scenarios_list_as_json_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["scenarios", "--json"], dir.path());
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let items: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(items.len() >= 7, "{out}");
+    assert!(items.iter().any(|v| v["name"] == "single-crossing" && v["valid"] == true && !v["description"].as_str().unwrap().is_empty()));
+}
+
 /// A grid's axes are sets: a repeated scenario, policy or driver is refused before any
 /// episode runs (a condition would otherwise count its seeds twice).
 #[test]
@@ -308,6 +320,17 @@ mod needs_sumo {
         let wall = |l: &str| l.starts_with("scenario:") || l.starts_with("session:") || l.starts_with("policy latency:");
         let tail = |s: &str| s.lines().filter(|l| !wall(l)).collect::<Vec<_>>().join("\n");
         assert_eq!(tail(&out), tail(&out2));
+        // --json: one object with the outcome, the metrics and where the data came from.
+        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--sessions", "s3", "--json"], dir.path());
+        let (out3, err3) = text(&o);
+        assert!(o.status.success(), "{out3}{err3}");
+        let v: serde_json::Value = serde_json::from_str(out3.trim()).unwrap();
+        assert_eq!(
+            (v["scenario"].as_str(), v["seed"].as_u64(), v["outcome"]["kind"].as_str()),
+            (Some("turn-back"), Some(4), Some("finished")),
+            "{v}"
+        );
+        assert!(v["metrics"]["steps"].as_u64().is_some() && v["data_dir"].as_str().is_some(), "{v}");
         // Replaying another seed is refused with what the session holds.
         let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());
         assert!(!o.status.success());

@@ -29,11 +29,13 @@ enum BankCommand {
     /// at once or none (the bank is created if missing).
     Import {
         file: PathBuf,
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
     },
     /// Write the bank as JSONL (to stdout without --out).
     Export {
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
         #[arg(long)]
@@ -43,8 +45,10 @@ enum BankCommand {
     /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
     /// retrieved mostly in failures.
     Stats {
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
+        /// The figures as one JSON object.
         #[arg(long)]
         json: bool,
         /// A batch's results folder (its sessions' recorded neighbours).
@@ -53,6 +57,7 @@ enum BankCommand {
     },
     /// One line per entry.
     List {
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
         /// Include removed entries.
@@ -65,22 +70,28 @@ enum BankCommand {
         /// A batch's results folder, for --sort failures.
         #[arg(long, value_name = "DIR")]
         results: Option<PathBuf>,
+        /// One JSON object per entry, a line each.
+        #[arg(long)]
+        json: bool,
     },
     /// One entry in full, with its revisions.
     Show {
         id: String,
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
     },
     /// Remove an entry (a tombstone revision; `bank undo` brings it back).
     Rm {
         id: String,
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
     },
     /// Step an entry back one revision.
     Undo {
         id: String,
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
     },
@@ -90,6 +101,7 @@ enum BankCommand {
     /// once it is durable.
     #[command(hide = true)]
     Synth {
+        /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
         #[arg(long)]
@@ -116,8 +128,8 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
         BankCommand::Import { file, bank } => bank::import(file, bank, cfg, out),
         BankCommand::Export { bank, out: file } => bank::export(bank, file.as_deref(), cfg, out),
         BankCommand::Stats { bank, json, results } => bank::stats(bank, *json, results.as_deref(), cfg, out),
-        BankCommand::List { bank, all, sort, results } => {
-            bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref() }, cfg, out)
+        BankCommand::List { bank, all, sort, results, json } => {
+            bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref(), json: *json }, cfg, out)
         }
         BankCommand::Show { id, bank } => bank::show(bank, id, cfg, out),
         BankCommand::Rm { id, bank } => bank::remove(bank, id, cfg, out),

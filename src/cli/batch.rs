@@ -92,11 +92,15 @@ pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
         }
     });
     progress.finish();
-    let done = done?;
-    // The results on stdout; what the run was, on stderr.
+    report(done?, a.allow_errors)
+}
+
+/// The results on stdout; what the run was on stderr; errored episodes fail the command
+/// unless they are allowed.
+fn report(done: crosswalk::ops::batch::BatchDone, allow_errors: bool) -> Result<()> {
     print!("{}", done.summary);
     eprintln!("{} episodes in {:.1} s ({}); results in {}", done.episodes, done.seconds, done.simulator, done.results.display());
-    if done.errors > 0 && !a.allow_errors {
+    if done.errors > 0 && !allow_errors {
         return Err(Error::failure(format!(
             "{} episode(s) ended in an error (counted as not successful); see episodes.csv, or give --allow-errors to exit 0",
             done.errors

@@ -37,6 +37,10 @@ pub struct RunArgs {
     /// Folder for the session file.
     #[arg(long, default_value = "sessions")]
     sessions: PathBuf,
+    /// The result as one JSON object (scenario, seed, policy, data dir, session, outcome,
+    /// metrics) instead of lines.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
@@ -58,29 +62,45 @@ pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
     let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
     let memory = setup.memory(&a.policy_args.memory)?;
     let ctx = RunContext { config: &setup.config, prompts: &prompts, scenario: &scenario, memory: memory.as_deref() };
-    println!("scenario: {} (seed {seed}), policy: {}, {}", scenario.name, a.policy, sim.describe());
+    if !a.json {
+        println!("scenario: {} (seed {seed}), policy: {}, {}; data from {}", scenario.name, a.policy, sim.describe(), setup.data.display());
+    }
     let result = run_episode(&ctx, seed, &mut sim, policy.as_mut(), &mut writer);
+    if a.json {
+        let r = result?;
+        let v = serde_json::json!({
+            "scenario": scenario.name, "seed": seed, "policy": a.policy, "simulator": sim.version(),
+            "data_dir": setup.data.display().to_string(), "session": path.display().to_string(),
+            "outcome": r.outcome, "metrics": r.metrics,
+        });
+        println!("{v}");
+        return Ok(());
+    }
     println!("session: {}", path.display());
     let r = result?;
     print_metrics(&r.outcome, &r.metrics);
-    let mut lat = r.policy.latencies_ms.clone();
-    lat.sort_by(f64::total_cmp);
-    if let (Some(p50), Some(max)) = (report::percentile(&lat, 50.0), lat.last()) {
-        if *max > 1.0 {
-            let waited: f64 = r.policy.waited_ms.iter().sum();
-            let called: f64 = r.policy.latencies_ms.iter().sum();
-            println!(
-                "policy latency: p50 {:.2} s, max {:.2} s; waited {:.1} s of {:.1} s of calls ({} cache hits)",
-                p50 / 1e3,
-                max / 1e3,
-                waited / 1e3,
-                called / 1e3,
-                r.policy.cache_hits
-            );
-        }
-    }
+    print_latency(&r.policy);
     drop(connection);
     Ok(())
+}
+
+/// The policy's latency, when it took any time at all (a model).
+fn print_latency(p: &crosswalk::metrics::PolicyStats) {
+    let mut lat = p.latencies_ms.clone();
+    lat.sort_by(f64::total_cmp);
+    let (Some(p50), Some(max)) = (report::percentile(&lat, 50.0), lat.last()) else { return };
+    if *max > 1.0 {
+        let waited: f64 = p.waited_ms.iter().sum();
+        let called: f64 = p.latencies_ms.iter().sum();
+        println!(
+            "policy latency: p50 {:.2} s, max {:.2} s; waited {:.1} s of {:.1} s of calls ({} cache hits)",
+            p50 / 1e3,
+            max / 1e3,
+            waited / 1e3,
+            called / 1e3,
+            p.cache_hits
+        );
+    }
 }
 
 fn print_metrics(outcome: &Outcome, m: &EpisodeMetrics) {

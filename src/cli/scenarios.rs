@@ -5,9 +5,13 @@ use clap::Args;
 use crosswalk::error::{Error, Result};
 
 #[derive(Args)]
-pub struct ScenariosArgs {}
+pub struct ScenariosArgs {
+    /// One JSON object per scenario, a line each (name, description, valid, error).
+    #[arg(long)]
+    json: bool,
+}
 
-pub fn exec(_: &ScenariosArgs, common: &Common) -> Result<()> {
+pub fn exec(a: &ScenariosArgs, common: &Common) -> Result<()> {
     let setup = common.setup()?;
     let names = setup.catalog.names();
     if names.is_empty() {
@@ -17,9 +21,17 @@ pub fn exec(_: &ScenariosArgs, common: &Common) -> Result<()> {
         )));
     }
     for name in names {
-        match setup.catalog.resolve(&name) {
-            Ok(s) => println!("{name:20} {}", s.description),
-            Err(e) => println!("{name:20} INVALID: {e}"),
+        let resolved = setup.catalog.resolve(&name);
+        match (a.json, resolved) {
+            (true, r) => {
+                let (description, error) = match &r {
+                    Ok(s) => (s.description.clone(), None),
+                    Err(e) => (String::new(), Some(e.to_string())),
+                };
+                println!("{}", serde_json::json!({ "name": name, "description": description, "valid": r.is_ok(), "error": error }));
+            }
+            (false, Ok(s)) => println!("{name:20} {}", s.description),
+            (false, Err(e)) => println!("{name:20} INVALID: {e}"),
         }
     }
     Ok(())

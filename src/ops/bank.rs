@@ -135,6 +135,8 @@ pub struct ListOptions<'a> {
     pub sort: SortBy,
     /// A batch's results folder: each entry's retrieval counts.
     pub results: Option<&'a Path>,
+    /// One JSON object a line instead of a table row.
+    pub json: bool,
 }
 
 /// One line per entry.
@@ -153,6 +155,17 @@ pub fn list(bank: &Path, o: &ListOptions, cfg: &MemoryConfig, out: &mut dyn Writ
     let never = EntryUse::default();
     for e in entries.iter().filter(|e| o.all || !e.is_deleted()) {
         let r = e.current();
+        if o.json {
+            let mut v = serde_json::json!({
+                "id": e.id, "action": r.action.name(), "label": r.label.name(), "scenario": e.scenario, "seed": e.seed,
+                "step": e.step, "removed": e.is_deleted(), "revision": r.rev, "reasoning": r.reasoning,
+            });
+            if let Some(u) = uses.get(&e.id).or(o.results.map(|_| &never)) {
+                v["retrieval"] = serde_json::json!({ "retrieved": u.retrieved, "episodes": u.episodes, "failed_episodes": u.failed_episodes, "flagged": u.flagged });
+            }
+            writeln!(out, "{v}")?;
+            continue;
+        }
         let first: String = r.reasoning.lines().next().unwrap_or("").chars().filter(|c| !c.is_control()).take(70).collect();
         // With --results, every entry has the columns (never retrieved: zeros).
         let usage = match uses.get(&e.id).or(o.results.map(|_| &never)) {
