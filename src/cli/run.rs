@@ -116,7 +116,7 @@ fn print_metrics(outcome: &Outcome, m: &EpisodeMetrics) {
     println!("min pedestrian distance: {}", f(m.min_ped_distance, "m"));
     println!("min lateral clearance: {}", f(m.min_lateral, "m"));
     println!("min TTC: {}", m.min_ttc.map_or("∞ (never on a collision course)".into(), |t| format!("{t:.2} s")));
-    println!("TTF: {}", f(m.ttf, "s"));
+    println!("TTF (first crossing start to the ego past every crossing line): {}", f(m.ttf, "s"));
     println!("decisions: {} (fallbacks {}, ambiguous {}, inconsistent {})", m.decisions, m.fallbacks, m.ambiguous, m.inconsistent);
     if !m.fallback_causes.is_empty() {
         let causes: Vec<String> = m.fallback_causes.iter().map(|(c, n)| format!("{c} {n}")).collect();
