@@ -73,6 +73,6 @@ mod needs_sumo {
             Err(e) => panic!("{e}"),
             Ok(_) => panic!("loaded the wrong kind of weights"),
         }
-        assert!(matches!(from_spec("rpf:/no/such/file.safetensors", None), Err(PolicyError::Weights { .. })));
+        assert!(matches!(from_spec("rpf:/no/such/file.safetensors", None), Err(PolicyError::NoWeights { .. })));
     }
 }
