@@ -72,6 +72,32 @@ fn refused_connection_falls_back() {
     assert!(d[0].failure.as_ref().unwrap().message.contains(&port.to_string()));
 }
 
+/// A server that cannot be reached for several decisions in a row is gone: the episode
+/// ends as an error naming it (in the session's summary too), not as the policy's driving.
+#[test]
+fn a_server_gone_for_several_decisions_ends_the_episode_as_an_error() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let mut config = Config::default();
+    config.episode.max_decisions = Some(20);
+    config.episode.pipeline = Some(false);
+    let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
+    let scenario = Catalog::new(Path::new(ROOT).join("scenarios")).resolve("single-crossing").unwrap();
+    let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+    let mut rec = MemoryRecorder::default();
+    let client = openai_client(&format!("http://127.0.0.1:{port}"), fast_params());
+    let e = run_episode(&ctx, 1, &mut FreeSim::new(0.1), &mut LlmPolicy::new(client), &mut rec).unwrap_err();
+    assert!(matches!(e, crosswalk::episode::EpisodeError::ServerGone { decisions: crosswalk::episode::SERVER_GONE, .. }), "{e}");
+    assert!(e.to_string().contains("the model server stopped answering") && e.to_string().contains(&port.to_string()), "{e}");
+    // (Here the server is found gone while the crossing is timed, before the episode's
+    // own decisions; the summary says why the episode ended.)
+    match rec.records.last() {
+        Some(Record::Summary(s)) => {
+            assert!(matches!(&s.outcome, crosswalk::metrics::Outcome::Error { message } if message.contains("stopped answering")))
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn server_errors_are_retried_then_fall_back() {
     let server = MockServer::start(|_, _| Reply::Json(500, "{\"error\":\"boom\"}".into()));

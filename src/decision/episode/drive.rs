@@ -49,6 +49,10 @@ pub trait Hook {
     }
 }
 
+/// Decisions in a row that could not reach the model server before the episode ends as an
+/// error (the server is gone; a slow answer, a timeout, does not count).
+pub const SERVER_GONE: u32 = 5;
+
 /// The hook that changes nothing: the policy drives.
 pub struct PolicyDrives;
 
@@ -109,7 +113,7 @@ fn drive(
     let road = ep.road.clone();
     let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
     let mut in_flight: Option<Asked> = None;
-    let mut requests = 0u32;
+    let (mut requests, mut unreachable) = (0u32, 0u32);
     // Answers come back in request order, so a memo's position is the request index.
     let keep = |memo: &mut Option<&mut Memo>, d: &Answered| {
         if let Some(m) = memo.as_deref_mut() {
@@ -148,6 +152,11 @@ fn drive(
                 }
                 ep.count(&d.parsed, d.fallback_cause);
                 ep.apply(action);
+                unreachable = if d.fallback_cause == Some(crate::record::Cause::Connection) { unreachable + 1 } else { 0 };
+                if unreachable >= SERVER_GONE {
+                    let last = d.proposal.failure.as_ref().map_or(String::new(), |f| f.message.clone());
+                    return Err(EpisodeError::ServerGone { decisions: unreachable, last });
+                }
             }
         }
         let mut stopped = |ep: &Episode| if reached(ep) { ControlFlow::Break(()) } else { hook.stepped(ep) };

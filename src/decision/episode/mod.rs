@@ -32,6 +32,10 @@ pub enum EpisodeError {
     Prompt(#[from] PromptError),
     #[error("cannot write the session: {0}")]
     Record(#[from] std::io::Error),
+    /// The model server could not be reached for this many decisions in a row: the server
+    /// is gone, which is no outcome of the policy's driving.
+    #[error("the model server stopped answering: {decisions} decisions in a row could not reach it ({last})")]
+    ServerGone { decisions: u32, last: String },
 }
 
 impl From<DecisionError> for EpisodeError {
@@ -49,7 +53,7 @@ impl Classify for EpisodeError {
             EpisodeError::Sim(e) => e.kind(),
             EpisodeError::Policy(e) => e.kind(),
             EpisodeError::Prompt(e) => e.kind(),
-            EpisodeError::Record(_) => Kind::Failure,
+            EpisodeError::Record(_) | EpisodeError::ServerGone { .. } => Kind::Failure,
         }
     }
 }
@@ -337,4 +341,4 @@ mod drive;
 #[cfg(test)]
 mod tests;
 
-pub use drive::{drive_episode, run_episode, Crossings, Drive, Flow, Hook, PolicyDrives};
+pub use drive::{drive_episode, run_episode, Crossings, Drive, Flow, Hook, PolicyDrives, SERVER_GONE};

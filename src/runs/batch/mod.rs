@@ -217,6 +217,11 @@ fn run_job(job: &Job, shared: Shared, me: &mut Worker) -> Result<(EpisodeRow, St
         }
         Err(EpisodeError::Policy(e)) => (Outcome::Error { message: e.to_string() }, None, PolicyStats::default()),
         Err(EpisodeError::Prompt(e)) => return Err(BatchError::Fatal(e.to_string())),
+        // Not the policy's outcome, and every episode after it would meet the same: the
+        // batch stops, saying so (the sessions of the episodes that finished are kept).
+        Err(e @ EpisodeError::ServerGone { .. }) => {
+            return Err(BatchError::Fatal(format!("seed {}: {e}; the batch stops (no rate mixes a lost server with driving)", job.seed)))
+        }
         Err(EpisodeError::Record(e)) => return Err(BatchError::Fatal(format!("cannot write the session: {e}"))),
     };
     let row = EpisodeRow {
