@@ -6,7 +6,6 @@ use super::progress::Episodes;
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
-use crosswalk::metrics::Outcome;
 use crosswalk::ops::batch::{self, BatchEvent, BatchOptions};
 use crosswalk::shard::Shard;
 use std::path::PathBuf;
@@ -78,18 +77,7 @@ pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
         BatchEvent::Shard { label, episodes, grid } => {
             progress.note(format!("shard {label} of the grid: {episodes} of {grid} episodes, into {}", o.out.display()))
         }
-        BatchEvent::Row(row) => {
-            if let Outcome::Error { message } = &row.outcome {
-                progress.note(format!(
-                    "{} {} seed {}: error: {}",
-                    row.scenario,
-                    row.policy,
-                    row.seed,
-                    message.lines().next().unwrap_or("")
-                ));
-            }
-            progress.done(format!("{} {} seed {}: {}", row.scenario, row.policy, row.seed, row.outcome.label()));
-        }
+        BatchEvent::Row(row) => progress.row(row, format!("{} {} seed {}: {}", row.scenario, row.policy, row.seed, row.outcome.label())),
     });
     progress.finish();
     report(done?, a.allow_errors)

@@ -7,7 +7,6 @@ use super::progress::Episodes;
 use clap::Args;
 use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
-use crosswalk::metrics::Outcome;
 use crosswalk::ops::gate::{self, GateEvent, GateOptions};
 use std::path::PathBuf;
 
@@ -70,18 +69,7 @@ pub fn exec(a: &GateArgs, common: &Common) -> Result<()> {
             eprintln!("gate: {drivers} ego-only drivers and the expert on {scenarios} scenario(s), {seeds} seeds{screened}");
             progress.bar.set_length(episodes as u64);
         }
-        GateEvent::Row(row) => {
-            if let Outcome::Error { message } = &row.outcome {
-                progress.note(format!(
-                    "{} {} seed {}: error: {}",
-                    row.scenario,
-                    row.policy,
-                    row.seed,
-                    message.lines().next().unwrap_or("")
-                ));
-            }
-            progress.done(format!("{} {}", row.scenario, row.policy));
-        }
+        GateEvent::Row(row) => progress.row(row, format!("{} {}", row.scenario, row.policy)),
     });
     progress.finish();
     let done = done?;

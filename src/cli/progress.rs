@@ -62,6 +62,15 @@ impl Episodes {
         eprintln!("{}: {pos}/{len} episodes, {elapsed:.0} s elapsed{left}", self.command);
     }
 
+    /// An episode's row: its error, if it ended in one, as a line; then one more done.
+    pub fn row(&mut self, row: &crosswalk::report::EpisodeRow, message: String) {
+        if let crosswalk::metrics::Outcome::Error { message } = &row.outcome {
+            let first = message.lines().next().unwrap_or("");
+            self.note(format!("{} {} seed {}: error: {first}", row.scenario, row.policy, row.seed));
+        }
+        self.done(message);
+    }
+
     pub fn finish(&self) {
         self.bar.finish_and_clear();
     }

@@ -113,7 +113,7 @@ fn terminal(app: Curation, effector: Effector, keymap: Keymap, work: impl FnOnce
         move || work(back)
     });
     crate::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
-    let end = worker.join().unwrap_or_else(|_| Err(("the curation worker stopped on a bug".into(), true)));
+    let end = join(worker);
     Ok(end.or_else(|(m, bug)| if bug { Err((m, bug)) } else { Ok(()) }))
 }
 
@@ -157,5 +157,10 @@ fn scripted(
         }
     }
     effector.stop();
+    join(worker)
+}
+
+/// The worker's end; a panic that escaped its own catch is a bug too.
+fn join(worker: std::thread::JoinHandle<WorkerEnd>) -> WorkerEnd {
     worker.join().unwrap_or_else(|_| Err(("the curation worker stopped on a bug".into(), true)))
 }

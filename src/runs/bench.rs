@@ -43,10 +43,8 @@ pub fn sumo_steps(
     steps: u64,
     pin: bool,
 ) -> Result<StepFigure, SimError> {
-    let mut cfg = config.clone();
+    let mut cfg = whole_episodes(config);
     cfg.sumo.pin_same_core = pin;
-    // Whole episodes: a decision limit from the config would end them at once.
-    cfg.episode.max_decisions = None;
     if !pin {
         unpin_current_thread();
     }

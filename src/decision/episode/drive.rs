@@ -222,6 +222,7 @@ fn schedule_crossings(
     sim: &mut dyn Simulator,
     policy: &mut dyn Policy,
     memo: &mut Memo,
+    pipeline: Option<bool>,
 ) -> Result<Vec<Option<Scheduled>>, EpisodeError> {
     let road = sim.road().clone();
     let mut order: Vec<usize> = (0..actors.len()).filter(|&i| actors[i].impact_timed()).collect();
@@ -241,7 +242,7 @@ fn schedule_crossings(
         policy.begin_episode(&ctx.scenario.name, seed)?;
         ep.start(sim)?;
         let line = ep.actors[i].plan.x;
-        let pipelined = ctx.config.episode.pipeline.unwrap_or_else(|| policy.pipelined());
+        let pipelined = pipelining(pipeline, ctx, policy);
         let leg = Leg {
             recorder: &mut crate::session::NullRecorder,
             stats: &mut PolicyStats::default(),
@@ -254,6 +255,13 @@ fn schedule_crossings(
         pending.retain(|&j| j != i);
     }
     Ok(schedule)
+}
+
+/// Whether decisions are pipelined: the driver's override, else the config's, else the
+/// policy's own default. The scheduling passes and the episode decide alike, so the
+/// passes' answers can be served again.
+fn pipelining(over: Option<bool>, ctx: &RunContext, policy: &dyn Policy) -> bool {
+    over.or(ctx.config.episode.pipeline).unwrap_or_else(|| policy.pipelined())
 }
 
 /// Run one episode to its end with the policy driving; see [`drive_episode`].
@@ -299,7 +307,7 @@ pub fn drive_episode(
             policy.begin_episode(&ctx.scenario.name, seed)?;
             let schedule = match policy.recorded_schedule() {
                 Some(s) => s,
-                None => schedule_crossings(ctx, seed, &ep.actors, sim, policy, &mut memo)?,
+                None => schedule_crossings(ctx, seed, &ep.actors, sim, policy, &mut memo, how.pipelined)?,
             };
             for (a, s) in ep.actors.iter_mut().zip(schedule) {
                 if a.impact_timed() {
@@ -313,7 +321,7 @@ pub fn drive_episode(
         memo.serving = !memo.answers.is_empty();
         let mut policy = Memoised { inner: policy, memo: &mut memo };
         policy.begin_episode(&ctx.scenario.name, seed)?;
-        let pipelined = how.pipelined.or(ctx.config.episode.pipeline).unwrap_or_else(|| policy.pipelined());
+        let pipelined = pipelining(how.pipelined, ctx, &policy);
         recorder.record(&Record::Header(Box::new(header(ctx, &ep, &policy, pipelined, sim))))?;
         ep.start(sim)?;
         let leg = Leg { recorder: &mut *recorder, stats: &mut stats, memo: None, until: None, pipelined };
