@@ -112,6 +112,13 @@ fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
     let (code, out, err) = run(&["bank", "undo", "a", "--bank", bank]);
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("now revision 1 (created)") && !out.contains("removed"), "undo restores it: {out}");
+    // `show --json`: the entry on one line; the undo stepped back past the tombstone.
+    let (code, out, err) = run(&["bank", "show", "a", "--json", "--bank", bank]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.lines().count(), 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!((v["id"].as_str(), v["revisions"].as_array().map(Vec::len)), (Some("a"), Some(1)), "{v}");
+    assert_eq!(v["revisions"][0]["deleted"].as_bool(), Some(false), "{v}");
     // No such folder; a JSONL file given as the bank.
     let missing = tmp.path().join("nowhere");
     let (code, _, err) = run(&["bank", "stats", "--bank", missing.to_str().unwrap()]);
@@ -266,7 +273,7 @@ fn shipped_banks_import_with_their_sizes() {
         assert_eq!(stats["by_scenario"][name], n);
         // Exported again, the file holds the same entries.
         let out_file = tmp.path().join(format!("{name}-export.jsonl"));
-        let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "--out", out_file.to_str().unwrap()]);
+        let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "-o", out_file.to_str().unwrap()]);
         assert_eq!(code, Some(0), "{err}");
         let (_, a) = jsonl::read(&shipped(name)).unwrap();
         let (_, b) = jsonl::read(&out_file).unwrap();
@@ -407,7 +414,7 @@ fn a_schema_one_bank_imports_retrieves_and_exports_as_schema_two() {
     let (code, out, err) = run(&["bank", "import", old.to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{out}{err}");
     let out_file = tmp.path().join("export.jsonl");
-    let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "--out", out_file.to_str().unwrap()]);
+    let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "-o", out_file.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     let text = std::fs::read_to_string(&out_file).unwrap();
     let header: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
@@ -501,7 +508,7 @@ fn a_read_only_bank_is_listed_exported_and_counted_and_refuses_writes() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["entries"], 82, "{out}");
     let exported = tmp.path().join("out.jsonl");
-    let (code, _, err) = run(&["bank", "export", "--bank", b, "--out", exported.to_str().unwrap()]);
+    let (code, _, err) = run(&["bank", "export", "--bank", b, "-o", exported.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
     let again = JsonlBank::load(&exported, &MemoryConfig::default()).unwrap();
     assert_eq!(again.len(), 82);
@@ -528,12 +535,12 @@ mod needs_sumo {
             let cmd = header.provenance.command.clone();
             let args: Vec<String> = cmd.split_whitespace().skip(1).map(String::from).collect();
             let out = tmp.path().join(format!("{name}.jsonl"));
-            let mut args: Vec<String> = args.iter().take_while(|a| *a != "--out").cloned().collect();
-            args.extend(["--out".to_string(), out.display().to_string()]);
+            let mut args: Vec<String> = args.iter().take_while(|a| !a.starts_with("--out")).cloned().collect();
+            args.extend(["--output".to_string(), out.display().to_string()]);
             let o = bin().args(&args).output().unwrap();
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             let (h2, rebuilt) = jsonl::read(&out).unwrap();
-            let before_out = |c: &str| c.split(" --out ").next().unwrap_or("").to_string();
+            let before_out = |c: &str| c.split(" --out").next().unwrap_or("").to_string();
             assert_eq!(before_out(&h2.provenance.command), before_out(&cmd));
             assert_eq!(h2.provenance.seeds, header.provenance.seeds);
             let strip = |v: &[crosswalk::memory::Entry]| {
@@ -574,7 +581,7 @@ mod needs_sumo {
         assert_eq!(run(&["bank", "import", &format!("{ROOT}/memory_store/single-crossing.jsonl"), "--bank", &bank]).0, Some(0));
         let o = bin()
             .current_dir(tmp.path())
-            .args(["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank, "--out", "res"])
+            .args(["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", &bank, "--out-dir", "res"])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -626,7 +633,7 @@ mod needs_sumo {
                 "knn",
                 "--memory",
                 bank.to_str().unwrap(),
-                "--out",
+                "--out-dir",
                 "res",
             ])
             .output()

@@ -32,15 +32,27 @@ fn the_screens_refuse_without_a_terminal() {
     }
 }
 
-/// Curate's seeds: one of --seed, --seeds and --seed-range, checked before the screen.
+/// Seeds: one of --seed, --seeds and --seed-range, the same on every command that runs
+/// episodes, checked before anything starts (curate: before the screen).
 #[test]
-fn curate_takes_a_seed_range_and_one_way_of_naming_seeds() {
+fn every_episode_command_names_seeds_one_way() {
     let dir = tempfile::tempdir().unwrap();
-    for (args, want) in [
-        (vec!["curate", "--seed", "3", "--seed-range", "5001-5002"], "give one of --seed, --seeds and --seed-range"),
-        (vec!["curate", "--seeds", "3", "--seed-range", "5001-5002"], "give either --seeds or --seed-range"),
-        (vec!["curate", "--seed-range", "5009-5001"], "5009 is above 5001"),
+    let mut cases = vec![];
+    for command in [
+        &["run"][..],
+        &["batch"],
+        &["curate"],
+        &["experiments"],
+        &["gate"],
+        &["bank", "build", "--scenario", "x", "--target", "1", "-o", "x.jsonl"],
     ] {
+        let with = |extra: &[&'static str]| [command, extra].concat();
+        cases.push((with(&["--seed", "3", "--seed-range", "5001-5002"]), "cannot be used with"));
+        cases.push((with(&["--seeds", "3", "--seed-range", "5001-5002"]), "cannot be used with"));
+        cases.push((with(&["--seed-range", "5009-5001"]), "5009 is above 5001"));
+        cases.push((with(&["--seeds", "0"]), "--seeds must be at least 1"));
+    }
+    for (args, want) in cases {
         let o = run(&args, dir.path());
         let (_, err) = text(&o);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
@@ -80,6 +92,50 @@ fn global_options_go_before_the_subcommand() {
     assert!(err.contains("no scenario in") && err.contains("--data-dir"), "{err}");
 }
 
+/// Completions for bash and zsh come from the command line's definition: every
+/// subcommand and the shared flags are in them, and bash reads the script.
+#[test]
+fn completions_are_generated_for_bash_and_zsh() {
+    let dir = tempfile::tempdir().unwrap();
+    for shell in ["bash", "zsh"] {
+        let o = run(&["completions", shell], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{shell}: {err}");
+        for word in ["batch", "curate", "audit", "--seed-range", "--out-dir", "--concurrency", "completions"] {
+            assert!(out.contains(word), "{shell} completions lack {word}");
+        }
+        std::fs::write(dir.path().join(format!("crosswalk.{shell}")), &out).unwrap();
+    }
+    assert!(std::fs::read_to_string(dir.path().join("crosswalk.zsh")).unwrap().starts_with("#compdef crosswalk"));
+    let o = Command::new("bash").arg("-n").arg(dir.path().join("crosswalk.bash")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&["completions", "tcsh"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+}
+
+/// `config show`: every key with its value and source; a flag beats the file, the file
+/// beats the default.
+#[test]
+fn config_show_names_every_key_and_its_source() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("my.toml"), "[episode]\nmax_time = 25.0\n[llm]\nspec = \"ollama:qwen\"\n").unwrap();
+    let o = run(&["--config", "my.toml", "config", "show", "--llm", "local", "--sumo-port", "9123", "--json"], dir.path());
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let rows: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let get = |k: &str| rows.iter().find(|r| r["key"] == k).unwrap_or_else(|| panic!("no {k} in {out}")).clone();
+    assert_eq!((get("episode.max_time")["value"].as_f64(), get("episode.max_time")["source"].as_str()), (Some(25.0), Some("file")));
+    assert_eq!((get("llm.spec")["value"].as_str(), get("llm.spec")["source"].as_str()), (Some("local"), Some("flag")));
+    assert_eq!((get("sumo.port")["value"].as_u64(), get("sumo.port")["source"].as_str()), (Some(9123), Some("flag")));
+    assert_eq!(get("episode.step_length")["source"].as_str(), Some("default"));
+    let o = run(&["config", "show"], dir.path());
+    let (out, _) = text(&o);
+    assert!(o.status.success());
+    assert!(out.lines().any(|l| l.starts_with("llm.spec") && l.contains("\"local\"") && l.ends_with("default")), "{out}");
+    let o = run(&["--config", "nowhere.toml", "config", "show"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+}
+
 /// A missing file or folder the user named is bad input (2), said once, naming it.
 #[test]
 fn a_missing_weights_file_or_shard_folder_is_bad_input() {
@@ -88,7 +144,7 @@ fn a_missing_weights_file_or_shard_folder_is_bad_input() {
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("weights nowhere/w.safetensors: no such file"), "{err}");
-    let o = run(&["merge", "nowhere", "--out", "m"], dir.path());
+    let o = run(&["merge", "nowhere", "--out-dir", "m"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert_eq!(err.trim(), "error: nowhere: no such folder");
@@ -141,7 +197,7 @@ fn malformed_and_out_of_range_scenarios_name_file_line_and_field() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "name = \"bad\"\n[[pedestrian]]\nspeed = { uniform = [1.2, 9.0] }\nscript = [{ walk = \"far\" }]\n").unwrap();
-    let o = run(&["batch", "--scenario", bad.to_str().unwrap(), "--seeds", "1", "--out", "out"], dir.path());
+    let o = run(&["batch", "--scenario", bad.to_str().unwrap(), "--seeds", "1", "--out-dir", "out"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains(&format!("{}:3:", bad.display())) && err.contains("pedestrian[0].speed"), "{err}");
@@ -157,7 +213,7 @@ fn bad_usage_exits_2() {
     let dir = tempfile::tempdir().unwrap();
     let o = run(&["batch", "--seeds", "3", "--seed-range", "1-3"], dir.path());
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).1.contains("either --seeds or --seed-range"));
+    assert!(text(&o).1.contains("cannot be used with"));
     let o = run(&["batch", "--seed-range", "9-3"], dir.path());
     assert_eq!(o.status.code(), Some(2));
     let o = run(&["run", "--policy", "genius"], dir.path());
@@ -195,7 +251,7 @@ fn an_unreachable_model_server_stops_the_run_before_any_episode() {
     let dir = tempfile::tempdir().unwrap();
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let spec = format!("openai:some-model@http://127.0.0.1:{port}");
-    let o = run(&["batch", "--policy", "llm", "--llm", &spec, "--seeds", "2", "--out", "res"], dir.path());
+    let o = run(&["batch", "--policy", "llm", "--llm", &spec, "--seeds", "2", "--out-dir", "res"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains(&format!("http://127.0.0.1:{port}")) && err.contains("not reachable"), "{err}");
@@ -203,6 +259,42 @@ fn an_unreachable_model_server_stops_the_run_before_any_episode() {
     let o = run(&["run", "--policy", "llm", "--llm", "claude:opus"], dir.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("unknown LLM spec"));
+}
+
+/// Needs man and zsh (scripts/setup installs them); scripts/test runs it: ignored by a
+/// plain `cargo test`, run with `cargo test -- --ignored needs_man::`.
+mod needs_man {
+    use super::*;
+
+    /// The man pages render with `man -l` without warnings, one per subcommand; zsh reads
+    /// the zsh completions.
+    #[test]
+    #[ignore = "needs man and zsh; scripts/test runs it"]
+    fn the_man_pages_render_and_zsh_reads_its_completions() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["man"], dir.path());
+        assert!(o.status.success(), "{}", text(&o).1);
+        std::fs::write(dir.path().join("top.1"), &o.stdout).unwrap();
+        let o = run(&["man", "--out-dir", "pages"], dir.path());
+        assert!(o.status.success(), "{}", text(&o).1);
+        let read = |page: &Path| {
+            let o =
+                Command::new("man").args(["--warnings", "-l"]).arg(page).env("MANPAGER", "cat").env("MANWIDTH", "100").output().unwrap();
+            let (out, err) = text(&o);
+            assert!(o.status.success() && err.trim().is_empty(), "{}: {err}", page.display());
+            out
+        };
+        let top = read(&dir.path().join("top.1"));
+        assert!(top.contains("SUBCOMMANDS") && top.contains("crosswalk-batch(1)") && top.contains("Exit status"), "{top}");
+        let batch = read(&dir.path().join("pages/crosswalk-batch.1"));
+        assert!(batch.contains("--seed-range") && batch.contains("--allow-errors") && batch.contains("Examples:"), "{batch}");
+        let pages = std::fs::read_dir(dir.path().join("pages")).unwrap().count();
+        assert!(pages >= 20, "{pages} pages");
+        let o = run(&["completions", "zsh"], dir.path());
+        std::fs::write(dir.path().join("_crosswalk"), &o.stdout).unwrap();
+        let o = Command::new("zsh").arg("-n").arg(dir.path().join("_crosswalk")).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
 }
 
 /// Needs SUMO; scripts/test runs it: ignored by a plain `cargo test`, run with
@@ -216,13 +308,13 @@ mod needs_sumo {
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_batch_without_a_terminal_logs_progress_lines() {
         let dir = tempfile::tempdir().unwrap();
-        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out", "res"], dir.path());
+        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out-dir", "res"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         assert!(err.lines().any(|l| l.starts_with("batch: 2/2 episodes, ")), "{err}");
         assert!(err.contains("2 episodes in") && !out.contains("episodes in"), "the trailer on stderr: {out}");
         assert!(out.contains("| expert |") || out.contains("expert"), "the results on stdout: {out}");
-        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out", "res", "-q"], dir.path());
+        let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out-dir", "res", "-q"], dir.path());
         let (_, err) = text(&o);
         assert!(o.status.success() && !err.contains("batch: "), "{err}");
     }
@@ -235,12 +327,12 @@ mod needs_sumo {
         let dir = tempfile::tempdir().unwrap();
         let sessions = |out: &str| std::fs::read_dir(dir.path().join(out).join("sessions")).map_or(0, |d| d.count());
         for (policies, seeds, want) in [("expert,constant", "2", 4), ("expert", "1", 1)] {
-            let o = run(&["batch", "--policy", policies, "--seeds", seeds, "--out", "res"], dir.path());
+            let o = run(&["batch", "--policy", policies, "--seeds", seeds, "--out-dir", "res"], dir.path());
             let (out, err) = text(&o);
             assert!(o.status.success(), "{out}{err}");
             assert_eq!(sessions("res"), want, "{policies} x {seeds} seeds");
         }
-        let o = run(&["merge", "res", "--out", "merged"], dir.path());
+        let o = run(&["merge", "res", "--out-dir", "merged"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         assert_eq!(sessions("merged"), 1, "{out}");
@@ -250,7 +342,7 @@ mod needs_sumo {
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn blind_drivers_run_and_a_wrong_action_is_named() {
         let dir = tempfile::tempdir().unwrap();
-        let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--sessions", "s"], dir.path());
+        let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--out-dir", "s"], dir.path());
         let (out, err) = text(&o);
         assert_eq!(o.status.code(), Some(0), "{out}{err}");
         assert!(out.contains("outcome: collision"), "a blind driver meets the pedestrian: {out}");
@@ -271,7 +363,7 @@ mod needs_sumo {
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn ego_only_drivers_run_and_bad_specs_are_named() {
         let dir = tempfile::tempdir().unwrap();
-        let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out", "res"], dir.path());
+        let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out-dir", "res"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         assert!(
@@ -302,7 +394,7 @@ mod needs_sumo {
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn run_writes_a_session_that_replays() {
         let dir = tempfile::tempdir().unwrap();
-        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--sessions", "s1"], dir.path());
+        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--out-dir", "s1"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         assert!(out.contains("outcome: finished"), "{out}");
@@ -311,42 +403,67 @@ mod needs_sumo {
         let lines = std::fs::read_to_string(&session).unwrap();
         assert!(lines.lines().next().unwrap().contains("\"type\":\"header\""));
         assert!(lines.lines().last().unwrap().contains("\"type\":\"summary\""));
+        // replay: takes the scenario and seed from the session.
         let replay = format!("replay:{}", session.display());
-        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--policy", &replay, "--sessions", "s2"], dir.path());
+        let o = run(&["run", "--policy", &replay, "--out-dir", "s2"], dir.path());
         let (out2, err2) = text(&o);
         assert!(o.status.success(), "{out2}{err2}");
+        assert!(out2.contains("scenario: turn-back (seed 4)"), "{out2}");
         // The same outcome and metrics: everything after the policy line but the policy's
         // latency (wall time: shown only past 1 ms, which a loaded machine can reach).
         let wall = |l: &str| l.starts_with("scenario:") || l.starts_with("session:") || l.starts_with("policy latency:");
         let tail = |s: &str| s.lines().filter(|l| !wall(l)).collect::<Vec<_>>().join("\n");
         assert_eq!(tail(&out), tail(&out2));
-        // --json: one object with the outcome, the metrics and where the data came from.
-        let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--sessions", "s3", "--json"], dir.path());
+        // --json: one object with the outcome, the metrics and where the data came from;
+        // one line per seed.
+        let o = run(&["run", "--scenario", "turn-back", "--seeds", "2", "--out-dir", "s3", "--json"], dir.path());
         let (out3, err3) = text(&o);
         assert!(o.status.success(), "{out3}{err3}");
-        let v: serde_json::Value = serde_json::from_str(out3.trim()).unwrap();
-        assert_eq!(
-            (v["scenario"].as_str(), v["seed"].as_u64(), v["outcome"]["kind"].as_str()),
-            (Some("turn-back"), Some(4), Some("finished")),
-            "{v}"
-        );
+        let lines: Vec<serde_json::Value> = out3.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(lines.iter().map(|v| v["seed"].as_u64()).collect::<Vec<_>>(), [Some(1), Some(2)], "{out3}");
+        let v = &lines[0];
+        assert_eq!((v["scenario"].as_str(), v["outcome"]["kind"].as_str()), (Some("turn-back"), Some("finished")), "{v}");
         assert!(v["metrics"]["steps"].as_u64().is_some() && v["data_dir"].as_str().is_some(), "{v}");
-        // Replaying another seed is refused with what the session holds.
-        let o = run(&["run", "--scenario", "turn-back", "--seed", "5", "--policy", &replay], dir.path());
-        assert!(!o.status.success());
-        assert!(text(&o).1.contains("turn-back seed 4"), "{}", text(&o).1);
-        // In a batch, the seeds the session lacks are errored episodes: they count as not
-        // successful, the summary names them, and the batch exits 1 unless --allow-errors.
-        let args = ["batch", "--scenario", "turn-back", "--seed-range", "3-5", "--policy", &replay, "--out", "res"];
+        assert_eq!(std::fs::read_dir(dir.path().join("s3")).unwrap().count(), 2);
+        // A seed or scenario that contradicts the session is refused (2), naming what it
+        // holds, before any file is written.
+        for args in [&["--seed", "5"][..], &["--scenario", "single-crossing"]] {
+            let o = run(&[&["run", "--policy", &replay, "--out-dir", "s4"][..], args].concat(), dir.path());
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o).1);
+            assert!(text(&o).1.contains("turn-back seed 4"), "{}", text(&o).1);
+            assert!(!dir.path().join("s4").exists());
+        }
+        let o = run(&["batch", "--seed-range", "3-5", "--policy", &replay, "--out-dir", "res0"], dir.path());
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+        assert!(!dir.path().join("res0").exists());
+    }
+
+    /// Errored episodes count in the denominator, the summary names them, and the batch
+    /// exits 1 unless --allow-errors. The error: a replay whose session lost the end of one
+    /// of its two episodes.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn errored_episodes_count_and_fail_the_batch() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(&["run", "--scenario", "turn-back", "--seed-range", "4-5", "--out-dir", "s"], dir.path());
+        assert!(o.status.success(), "{}", text(&o).1);
+        let mut sessions: Vec<PathBuf> = std::fs::read_dir(dir.path().join("s")).unwrap().map(|e| e.unwrap().path()).collect();
+        sessions.sort_by_key(|p| p.display().to_string().contains("seed5"));
+        let whole = std::fs::read_to_string(&sessions[0]).unwrap();
+        let cut: Vec<String> = std::fs::read_to_string(&sessions[1]).unwrap().lines().take(4).map(String::from).collect();
+        let both = dir.path().join("both.jsonl");
+        std::fs::write(&both, format!("{whole}{}\n", cut.join("\n"))).unwrap();
+        let replay = format!("replay:{}", both.display());
+        let args = ["batch", "--policy", &replay, "--out-dir", "res"];
         let o = run(&args, dir.path());
         let (out, err) = text(&o);
         assert_eq!(o.status.code(), Some(1), "{out}{err}");
-        assert!(err.contains("2 episode(s) ended in an error") && err.contains("--allow-errors"), "{err}");
+        assert!(err.contains("1 episode(s) ended in an error") && err.contains("--allow-errors"), "{err}");
         let results: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
         let c = &results["conditions"][0];
-        assert_eq!((c["episodes"].as_u64(), c["errors"].as_u64()), (Some(3), Some(2)), "{c}");
-        assert!(c["success_rate"].as_f64().unwrap() <= 1.0 / 3.0 + 1e-9, "errored episodes are in the denominator: {c}");
+        assert_eq!((c["episodes"].as_u64(), c["errors"].as_u64()), (Some(2), Some(1)), "{c}");
+        assert!(c["success_rate"].as_f64().unwrap() <= 0.5 + 1e-9, "errored episodes are in the denominator: {c}");
         assert!(out.contains("| timeouts | too slow | truncated | errors |"), "{out}");
         let o = run(&[&args[..], &["--allow-errors"]].concat(), dir.path());
         assert_eq!(o.status.code(), Some(0), "{}", text(&o).1);
@@ -357,7 +474,7 @@ mod needs_sumo {
     fn batch_writes_results_csv_and_summary() {
         let dir = tempfile::tempdir().unwrap();
         let o = run(
-            &["batch", "--scenario", "single-crossing,bidirectional", "--seeds", "3", "--policy", "expert,constant", "--out", "res"],
+            &["batch", "--scenario", "single-crossing,bidirectional", "--seeds", "3", "--policy", "expert,constant", "--out-dir", "res"],
             dir.path(),
         );
         let (out, err) = text(&o);
@@ -401,7 +518,7 @@ mod needs_sumo {
     fn sumo_dies_with_the_program() {
         let dir = tempfile::tempdir().unwrap();
         let mut child = bin()
-            .args(["batch", "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out", "res"])
+            .args(["batch", "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out-dir", "res"])
             .current_dir(dir.path())
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -459,8 +576,10 @@ mod needs_sumo {
     fn batch_with_memory_records_the_bank_and_neighbours() {
         let dir = tempfile::tempdir().unwrap();
         let bank = concat!(env!("CARGO_MANIFEST_DIR"), "/memory_store/turn-back.jsonl");
-        let o =
-            run(&["batch", "--scenario", "turn-back", "--seeds", "2", "--policy", "expert", "--memory", bank, "--out", "res"], dir.path());
+        let o = run(
+            &["batch", "--scenario", "turn-back", "--seeds", "2", "--policy", "expert", "--memory", bank, "--out-dir", "res"],
+            dir.path(),
+        );
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
@@ -491,7 +610,7 @@ mod needs_model {
         // One small grid, run whole here and in two shards below.
         let grid =
             ["experiments", "--quick", "--seeds", "3", "--llm-seeds", "1", "--llm-decisions", "2", "--config", cfg.to_str().unwrap()];
-        let o = run(&[&grid[..], &["--train-steps", "300", "--out", "ex"]].concat(), dir.path());
+        let o = run(&[&grid[..], &["--train-steps", "300", "--out-dir", "ex"]].concat(), dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         let ex = dir.path().join("ex");
@@ -536,12 +655,12 @@ mod needs_model {
         // response cache), merged: the same table, CSV and plots.
         for i in 0..2 {
             let shard = format!("{i}/2");
-            let o = run(&[&grid[..], &["--weights", "ex/weights", "--out", "exs", "--shard", &shard]].concat(), dir.path());
+            let o = run(&[&grid[..], &["--weights", "ex/weights", "--out-dir", "exs", "--shard", &shard]].concat(), dir.path());
             let (out, err) = text(&o);
             assert!(o.status.success(), "{out}{err}");
             assert!(out.contains(&format!("shard {shard} written to")), "{out}");
         }
-        let o = run(&["merge", "exs", "--out", "exm"], dir.path());
+        let o = run(&["merge", "exs", "--out-dir", "exm"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
         for f in ["table.md", "table.csv", "min_distance.svg", "min_lateral.svg", "trajectories.svg"] {
@@ -554,7 +673,7 @@ mod needs_model {
             );
         }
         // A shard without the trained weights is told how to get them.
-        let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out", "x", "--shard", "0/2"], dir.path());
+        let o = run(&["experiments", "--quick", "--weights", "nowhere", "--out-dir", "x", "--shard", "0/2"], dir.path());
         let (_, err) = text(&o);
         assert_eq!(o.status.code(), Some(2), "{err}");
         assert!(err.contains("--train-only --weights nowhere"), "{err}");

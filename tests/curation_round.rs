@@ -29,7 +29,7 @@ fn batch(dir: &Path, scenario: &str, out: &str) -> Vec<review::Queued> {
 }
 
 fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review::Queued> {
-    let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out", out];
+    let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out-dir", out];
     args.extend(seeds);
     crosswalk(dir, &args);
     review::queue(&review::rows(&dir.join(out)).unwrap())
@@ -119,10 +119,7 @@ fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Ro
     let dir = tmp.path();
     // The starting bank: 82 of the expert's own steps on single-crossing (no corrections,
     // no pedestrian who turns back, no parked car).
-    crosswalk(
-        dir,
-        &["bank", "build", "--scenario", "single-crossing", "--target", "82", "--seed-range", "1001-1400", "--out", "start.jsonl"],
-    );
+    crosswalk(dir, &["bank", "build", "--scenario", "single-crossing", "--target", "82", "--seed-range", "1001-1400", "-o", "start.jsonl"]);
     crosswalk(dir, &["bank", "import", "start.jsonl", "--bank", "bank"]);
     let before = batch(dir, scenario, "round1");
     let held_out_before = batch_on(dir, scenario, "held1", &held);

@@ -47,7 +47,7 @@ fn gate(scenarios: &[&str], dir: &Path) -> (bool, Vec<serde_json::Value>, String
             "0",
             "--drivers",
             &DRIVERS.join(","),
-            "--out",
+            "--out-dir",
             "gate",
         ])
         .output()
@@ -123,7 +123,7 @@ mod needs_sumo {
     fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
         let dir = tempfile::tempdir().unwrap();
         let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
-            let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out", out];
+            let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out-dir", out];
             // Without memory: an empty bank (knn without --memory is a usage error).
             let bank = match memory {
                 Some(m) => Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl")),

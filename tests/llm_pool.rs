@@ -14,7 +14,7 @@ fn batch(dir: &Path, llm: &str, out: &str) -> std::process::Child {
     Command::new(env!("CARGO_BIN_EXE_crosswalk"))
         .env("CROSSWALK_HOME", ROOT)
         .current_dir(dir)
-        .args(["batch", "--llm", llm, "--out", out])
+        .args(["batch", "--llm", llm, "--out-dir", out])
         .args(GRID)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -97,5 +97,43 @@ mod needs_model {
         assert!(n(eb, "failures") >= 1, "requests reached the stopped server and failed there: {eps:?}");
         assert_eq!(n(eb, "moved"), n(eb, "failures"), "{eps:?}");
         eprintln!("endpoint counts: {eps:?}");
+    }
+
+    /// A model server killed with SIGKILL in the middle of a batch: the episode it served
+    /// is not scored as driving. The batch stops with exit 1, naming the server, and
+    /// writes no success rate.
+    #[test]
+    #[ignore = "needs SUMO and the local model server; scripts/test runs it"]
+    fn a_server_killed_mid_batch_stops_the_batch_instead_of_scoring_it() {
+        let cfg = LocalConfig { threads: 1, parallel: 2, ..LocalConfig::default() };
+        let (server, _) =
+            start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
+        let pid = server.guard.as_ref().expect("a server of our own").pid();
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let child = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
+            .env("CROSSWALK_HOME", ROOT)
+            .current_dir(d)
+            .args(["batch", "--llm", &format!("openai:smollm2@{}", server.url), "--out-dir", "res"])
+            .args(["--policy", "llm", "--seeds", "4", "--no-cache"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = Instant::now();
+        while decisions_so_far(&d.join("res/sessions")) < 3 {
+            assert!(started.elapsed() < Duration::from_secs(300), "the batch made no progress");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let killed = Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+        assert!(killed.success());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("the model server stopped answering") && err.contains(&server.url), "{err}");
+        assert!(err.contains("the batch stops"), "{err}");
+        assert!(!d.join("res/results.json").exists(), "no success rate is written for a batch whose server was lost");
+        let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("res/manifest.json")).unwrap()).unwrap();
+        assert_eq!(manifest["finished"].as_bool(), Some(false), "{manifest}");
     }
 }

@@ -51,7 +51,7 @@ mod needs_model {
 
         // A short batch with real model answers, parsed.
         let (ok, out, err) = crosswalk(
-            &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "4", "--no-cache", "--out", "res", "--config", cfg],
+            &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "4", "--no-cache", "--out-dir", "res", "--config", cfg],
             dir.path(),
         );
         assert!(ok, "{out}{err}");
@@ -115,7 +115,7 @@ mod needs_model {
                         "--no-cache",
                         "--memory",
                         bank.to_str().unwrap(),
-                        "--sessions",
+                        "--out-dir",
                         &out_dir,
                         "--config",
                         cfg,
@@ -138,7 +138,7 @@ mod needs_model {
         // With the cache: the second run is answered from it.
         for i in 0..2 {
             let (ok, out, err) = crosswalk(
-                &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out", &format!("cached-{i}"), "--config", cfg],
+                &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out-dir", &format!("cached-{i}"), "--config", cfg],
                 dir.path(),
             );
             assert!(ok, "{out}{err}");
@@ -168,7 +168,7 @@ mod needs_model {
                 "--max-decisions",
                 "8",
                 "--no-cache",
-                "--sessions",
+                "--out-dir",
                 "mem",
                 "--config",
                 far.to_str().unwrap(),
@@ -196,7 +196,7 @@ mod needs_model {
                 "--max-decisions",
                 "2",
                 "--no-cache",
-                "--sessions",
+                "--out-dir",
                 "ref",
                 "--config",
                 far.to_str().unwrap(),
@@ -209,7 +209,7 @@ mod needs_model {
 
         // The base model Gemma 3 270M, served with the gemma template: its own server.
         let (ok, out, err) = crosswalk(
-            &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--sessions", "gemma"],
+            &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--out-dir", "gemma"],
             dir.path(),
         );
         assert!(ok, "{out}{err}");

@@ -32,7 +32,7 @@ fn fails(o: &Output) -> String {
 const GRID: [&str; 6] = ["--scenario", "single-crossing,turn-back", "--seeds", "4", "--policy", "expert,constant"];
 
 fn batch(out: &str, extra: &[&str]) -> Vec<String> {
-    let mut v: Vec<String> = ["batch", "--out", out].iter().chain(GRID.iter()).map(|s| s.to_string()).collect();
+    let mut v: Vec<String> = ["batch", "--out-dir", out].iter().chain(GRID.iter()).map(|s| s.to_string()).collect();
     v.extend(extra.iter().map(|s| s.to_string()));
     v
 }
@@ -72,24 +72,24 @@ mod needs_sumo {
         for i in 0..3 {
             assert!(d.join(format!("grid/shard-00{i}-of-003/manifest.json")).is_file());
         }
-        let out = ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+        let out = ok(&run(&["merge", "grid", "--out-dir", "merged"], d, &[]));
         assert!(out.contains("merged 3 shards (16 episodes, 16 session files"), "{out}");
         assert_same_results(&d.join("whole"), &d.join("merged"));
         // The shard folders may also be named one by one, in any order.
-        ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out", "merged2"], d, &[]));
+        ok(&run(&["merge", "grid/shard-002-of-003", "grid/shard-000-of-003", "grid/shard-001-of-003", "--out-dir", "merged2"], d, &[]));
         assert_same_results(&d.join("whole"), &d.join("merged2"));
 
         // Merging again into the same folder is fine; into another grid's results it is not.
-        ok(&run(&["merge", "grid", "--out", "merged"], d, &[]));
+        ok(&run(&["merge", "grid", "--out-dir", "merged"], d, &[]));
         assert_same_results(&d.join("whole"), &d.join("merged"));
         std::fs::create_dir_all(d.join("busy")).unwrap();
         std::fs::write(d.join("busy/notes.txt"), "mine").unwrap();
-        let err = fails(&run(&["merge", "grid", "--out", "busy"], d, &[]));
+        let err = fails(&run(&["merge", "grid", "--out-dir", "busy"], d, &[]));
         assert!(err.contains("busy is not empty"), "{err}");
         assert_eq!(std::fs::read_to_string(d.join("busy/notes.txt")).unwrap(), "mine");
 
         // A missing shard is named.
-        let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out", "m3"], d, &[]));
+        let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out-dir", "m3"], d, &[]));
         assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
         assert!(!d.join("m3").exists(), "nothing is written");
         // --check reports the shards and writes nothing.
@@ -101,16 +101,26 @@ mod needs_sumo {
             out.contains("shard     0/3") && err.contains("shards 1/3 (shard-001-of-003), 2/3 (shard-002-of-003) missing"),
             "{out}{err}"
         );
+        // --check --json: one object, the same verdict, the same exit status.
+        let out = ok(&run(&["merge", "--check", "--json", "grid"], d, &[]));
+        let v: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+        assert_eq!((v["ready"].as_bool(), v["shards"].as_array().map(Vec::len)), (Some(true), Some(3)), "{v}");
+        assert_eq!((v["shards"][1]["shard"].as_str(), v["shards"][1]["finished"].as_bool()), (Some("1/3"), Some(true)), "{v}");
+        let o = run(&["merge", "--check", "--json", "grid/shard-000-of-003"], d, &[]);
+        fails(&o);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["ready"].as_bool(), Some(false), "{v}");
+        assert!(v["problem"].as_str().unwrap().contains("shard-001-of-003"), "{v}");
         // A duplicated one too.
         std::fs::create_dir_all(d.join("copy")).unwrap();
         support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
-        let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out", "m4"], d, &[]));
+        let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out-dir", "m4"], d, &[]));
         assert!(err.contains("shard 1/3 is given twice"), "{err}");
         // A shard of another grid (other seeds) is refused, saying what differs.
         ok(&run(
             &[
                 "batch",
-                "--out",
+                "--out-dir",
                 "other",
                 "--scenario",
                 "single-crossing,turn-back",
@@ -125,10 +135,10 @@ mod needs_sumo {
             &[],
         ));
         let err =
-            fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out", "m5"], d, &[]));
+            fails(&run(&["merge", "grid/shard-000-of-003", "other/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m5"], d, &[]));
         assert!(err.contains("different grids") && err.contains("seeds"), "{err}");
         // Nor does merge write over another grid's results.
-        let err = fails(&run(&["merge", "grid", "--out", "other/shard-001-of-003"], d, &[]));
+        let err = fails(&run(&["merge", "grid", "--out-dir", "other/shard-001-of-003"], d, &[]));
         assert!(err.contains("holds the results of another grid"), "{err}");
         // A shard from another build is refused.
         let m = d.join("copy/shard-001-of-003/manifest.json");
@@ -136,25 +146,28 @@ mod needs_sumo {
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
         let build = v["crosswalk_build"].as_str().unwrap().to_string();
         std::fs::write(&m, text.replace(&build, "0.0.9+0123456789ab")).unwrap();
-        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m6"], d, &[]));
+        let err =
+            fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m6"], d, &[]));
         assert!(err.contains("0.0.9+0123456789ab") && err.contains("one build"), "{err}");
         // A shard killed before it finished: its manifest says so.
         std::fs::write(&m, text.replace("\"finished\": true", "\"finished\": false")).unwrap();
-        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m7"], d, &[]));
+        let err =
+            fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m7"], d, &[]));
         assert!(err.contains("shard 1/3") && err.contains("did not finish") && err.contains("task 1 again"), "{err}");
         // A truncated rows file is caught even when the manifest claims success.
         std::fs::write(&m, &text).unwrap();
         let rows = d.join("copy/shard-001-of-003/rows.jsonl");
         let kept: Vec<String> = std::fs::read_to_string(&rows).unwrap().lines().take(2).map(String::from).collect();
         std::fs::write(&rows, kept.join("\n") + "\n").unwrap();
-        let err = fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out", "m8"], d, &[]));
+        let err =
+            fails(&run(&["merge", "grid/shard-000-of-003", "copy/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m8"], d, &[]));
         assert!(err.contains("2 rows but shard 1/3 has 5 episodes"), "{err}");
         // So is a lost session file.
         support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy2/shard-001-of-003"));
         let lost = std::fs::read_dir(d.join("copy2/shard-001-of-003/sessions")).unwrap().next().unwrap().unwrap();
         std::fs::remove_file(lost.path()).unwrap();
         let err =
-            fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out", "m9"], d, &[]));
+            fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m9"], d, &[]));
         assert!(err.contains("is missing") && err.contains(&lost.file_name().to_string_lossy().into_owned()), "{err}");
         // Bad shard settings are usage errors.
         let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));

@@ -50,7 +50,7 @@ const GRID: &[&str] = &["--scenario", "single-crossing,turn-back", "--seeds", "9
 /// Submit the recipe; returns (array job, merge job).
 fn submit(dir: &Path, out: &str, tasks: Option<&str>) -> (String, String) {
     let mut c = Command::new(format!("{ROOT}/deploy/slurm/submit"));
-    env(&mut c).current_dir(dir).args(["-n", "3", "--out", out]);
+    env(&mut c).current_dir(dir).args(["-n", "3", "--out-dir", out]);
     if let Some(t) = tasks {
         c.args(["--tasks", t]);
     }
@@ -97,7 +97,7 @@ mod needs_slurm {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let _cluster = Cluster::start();
-        sh(env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(d).args(["batch", "--out", "whole"]).args(GRID));
+        sh(env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(d).args(["batch", "--out-dir", "whole"]).args(GRID));
 
         // The array and its dependent merge, as the recipe queues them.
         let (array, merge_job) = submit(d, "grid", None);
@@ -126,11 +126,11 @@ mod needs_slurm {
         // The merge job depended on every task succeeding: it never runs.
         wait(&merge_job, &d.join("again"));
         assert!(!d.join("again/merged/results.json").exists(), "the merge ran although task 1 was cancelled");
-        let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
+        let (ok, out) = merge(d, &["again", "--out-dir", "again-merged"]);
         assert!(!ok && out.contains("shard 1/3") && out.contains("did not finish"), "{out}");
         // With its folder gone, the shard is named as missing.
         std::fs::rename(d.join("again/shard-001-of-003"), d.join("killed-shard-1")).unwrap();
-        let (ok, out) = merge(d, &["again", "--out", "again-merged"]);
+        let (ok, out) = merge(d, &["again", "--out-dir", "again-merged"]);
         assert!(!ok && out.contains("shard 1/3 (shard-001-of-003) missing"), "{out}");
 
         // Resubmit only task 1; its merge job runs when it succeeds.

@@ -103,14 +103,14 @@ mod needs_tmux {
         };
         // knn over an empty bank has nothing to retrieve and drives on: episodes fail.
         run(&["bank", "new", "empty"]);
-        run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", "empty", "--out", "res"]);
+        run(&["batch", "--scenario", "turn-back", "--seeds", "4", "--policy", "knn", "--memory", "empty", "--out-dir", "res"]);
         let rows: Vec<serde_json::Value> =
             std::fs::read_to_string(dir.join("res/rows.jsonl")).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
         let failing = rows.iter().filter(|r| r["outcome"]["kind"] != "finished" || r["metrics"]["near_miss"] == true).count();
         assert!(failing >= 2, "knn without memory fails turn-back: {failing} of 4");
         let tmux = Tmux::new("audit");
         let command = format!(
-            "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit --results res --bank bank --sessions s 2>stderr",
+            "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit --results res --bank bank --out-dir s 2>stderr",
             dir.display(),
             env!("CARGO_BIN_EXE_crosswalk")
         );
@@ -139,7 +139,7 @@ mod needs_tmux {
         let cut = text.trim_end().len() - 40;
         std::fs::write(dir.join("torn.jsonl"), &text[..cut]).unwrap();
         let command = format!(
-            "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit torn.jsonl --sessions s 2>stderr",
+            "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit torn.jsonl --out-dir s 2>stderr",
             dir.display(),
             env!("CARGO_BIN_EXE_crosswalk")
         );

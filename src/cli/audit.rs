@@ -1,7 +1,7 @@
 //! `crosswalk audit`: the curation screen over a recorded session, no SUMO needed; with
 //! --policy, --llm or --memory it re-asks steps (a counterfactual) through the decision step.
 
-use super::common::{Common, PolicyArgs};
+use super::common::{Common, FilesEnv, ModelArgs};
 use clap::Args;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource, WhatIf};
@@ -9,6 +9,10 @@ use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Examples:
+  crosswalk audit sessions/single-crossing__llm__seed1__1766000000000.jsonl --bank banks/curated
+  crosswalk audit --results results --bank banks/curated
+  crosswalk audit --results results --policy llm --llm local --memory banks/curated")]
 pub struct AuditArgs {
     /// A recorded session (JSONL)…
     #[arg(required_unless_present = "results", conflicts_with = "results")]
@@ -21,22 +25,26 @@ pub struct AuditArgs {
     /// Store verdicts into this bank (and show its neighbour entries).
     #[arg(long)]
     bank: Option<PathBuf>,
-    /// Counterfactual: re-ask steps with this policy (default llm when --llm is given,
-    /// else expert)…
-    #[arg(long)]
+    /// Counterfactual: re-ask steps with this policy; --llm or --memory alone also ask
+    /// again [default: llm when --llm is given, else expert].
+    #[arg(long, value_name = "SPEC")]
     policy: Option<String>,
-    #[command(flatten)]
-    policy_args: PolicyArgs,
-    #[arg(long)]
+    /// A keymap TOML merged over the defaults (config/keymap.toml).
+    #[arg(long, value_name = "FILE")]
     keymap: Option<PathBuf>,
-    #[arg(long, default_value = "sessions")]
-    sessions: PathBuf,
+    /// Folder for the audit log (audit__….jsonl, made at the first verdict).
+    #[arg(long, value_name = "DIR", default_value = "sessions", alias = "sessions")]
+    out_dir: PathBuf,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    pub env: FilesEnv,
 }
 
 pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     super::common::need_terminal("audit")?;
     let setup = common.setup()?;
-    let options = a.policy_args.options();
+    let options = a.model.options();
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let source = match (&a.session, &a.results) {
         (_, Some(dir)) => AuditSource::Results(dir.clone()),
@@ -45,9 +53,9 @@ pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     };
     // Counterfactual: another policy or model (--policy, --llm) and/or another bank (--memory).
     let policy = a.policy.clone().or_else(|| options.llm.as_ref().map(|_| "llm".to_string()));
-    let memory = a.policy_args.memory.clone();
+    let memory = a.model.memory.clone();
     let what_if = (policy.is_some() || memory.is_some()).then(|| WhatIf { policy: policy.unwrap_or_else(|| "expert".into()), memory });
-    let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.sessions.clone() };
+    let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.out_dir.clone() };
     let Audit { app, effector, log, connection } = audit::open(setup, o)?;
     let (tx, rx) = crosswalk::tui::channel();
     let effector = crosswalk::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;

@@ -1,45 +1,59 @@
 //! `crosswalk bank …`: create, import, export, inspect and build memory banks.
 
 use super::bank_build::BuildArgs;
-use super::common::Common;
+use super::common::{Common, Env};
 use clap::{Args, Subcommand};
 use crosswalk::error::{Error, Result};
+use crosswalk::memory::MemoryConfig;
 use crosswalk::ops::bank::{self, ListOptions, SortBy, SynthOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Examples:
+  crosswalk bank new banks/mine
+  crosswalk bank import memory_store/scenes.jsonl --bank banks/mine
+  crosswalk bank list --bank banks/mine | head
+  crosswalk bank build --scenario all --target 60 --seed-range 1001-1400 -o banks/scenes.jsonl")]
 pub struct BankArgs {
     #[command(subcommand)]
     command: BankCommand,
+    /// TOML file overriding the default parameters (the bank commands read [memory]: the
+    /// scene key's weights; `bank build` reads them all).
+    #[arg(long, global = true, value_name = "FILE", help_heading = "Set-up")]
+    config: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
 enum BankCommand {
     /// Create an empty bank (a sled directory): `bank new DIR` or `bank new --bank DIR`.
     New {
+        /// The folder to create.
         #[arg(required_unless_present = "bank", conflicts_with = "bank")]
         dir: Option<PathBuf>,
-        #[arg(long)]
+        /// The folder to create (the same as DIR).
+        #[arg(long, value_name = "DIR")]
         bank: Option<PathBuf>,
-        /// Bank id (default: the directory name).
+        /// Bank id [default: the folder's name].
         #[arg(long)]
         id: Option<String>,
     },
     /// Import a JSONL bank file: every line is checked first, then all entries are stored
     /// at once or none (the bank is created if missing).
     Import {
+        /// A bank file: one JSON entry a line, after a header line (memory_store/*.jsonl).
         file: PathBuf,
         /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
     },
-    /// Write the bank as JSONL (to stdout without --out).
+    /// Write the bank as JSONL (to stdout without -o).
     Export {
         /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
-        #[arg(long)]
-        out: Option<PathBuf>,
+        /// The file to write [default: stdout].
+        #[arg(long, short = 'o', value_name = "FILE", alias = "out")]
+        output: Option<PathBuf>,
     },
     /// Entries by label, action and scenario; with --results, how often each entry was
     /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
@@ -63,8 +77,8 @@ enum BankCommand {
         /// Include removed entries.
         #[arg(long)]
         all: bool,
-        /// Order: id (default), or failures (most failed or near-miss episodes retrieved
-        /// in first; needs --results).
+        /// Order: id, or failures (most failed or near-miss episodes retrieved in first;
+        /// needs --results).
         #[arg(long, value_enum, default_value_t = SortBy::Id)]
         sort: SortBy,
         /// A batch's results folder, for --sort failures.
@@ -74,15 +88,20 @@ enum BankCommand {
         #[arg(long)]
         json: bool,
     },
-    /// One entry in full, with its revisions.
+    /// One entry in full, with its revisions (indented JSON).
     Show {
+        /// The entry's id (as `bank list` shows it).
         id: String,
         /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
+        /// The entry as one JSON line.
+        #[arg(long)]
+        json: bool,
     },
     /// Remove an entry (a tombstone revision; `bank undo` brings it back).
     Rm {
+        /// The entry's id.
         id: String,
         /// The bank (a folder).
         #[arg(long)]
@@ -90,6 +109,7 @@ enum BankCommand {
     },
     /// Step an entry back one revision.
     Undo {
+        /// The entry's id.
         id: String,
         /// The bank (a folder).
         #[arg(long)]
@@ -104,39 +124,46 @@ enum BankCommand {
         /// The bank (a folder).
         #[arg(long)]
         bank: PathBuf,
+        /// Entries to insert.
         #[arg(long)]
         count: usize,
+        /// Print each id once it is durable.
         #[arg(long)]
         ack: bool,
         /// One flush at the end instead of one per entry.
         #[arg(long)]
         bulk: bool,
+        /// The generator's seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
 }
 
 pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
-    let setup = common.setup()?;
-    let cfg = &setup.config.memory;
+    let mut common = Common { config: a.config.clone().or(common.config.clone()), ..common.clone() };
+    // The bank verbs read only the [memory] parameters; build runs SUMO with them all.
+    let memory = || -> Result<MemoryConfig> { Ok(common.setup()?.config.memory) };
     let out = &mut std::io::stdout().lock();
     match &a.command {
         BankCommand::New { dir, bank, id } => {
             let dir = dir.as_ref().or(bank.as_ref()).ok_or_else(|| Error::bad_input("give the bank's folder: bank new DIR"))?;
-            bank::create(dir, id.as_deref(), cfg, out)
+            bank::create(dir, id.as_deref(), &memory()?, out)
         }
-        BankCommand::Import { file, bank } => bank::import(file, bank, cfg, out),
-        BankCommand::Export { bank, out: file } => bank::export(bank, file.as_deref(), cfg, out),
-        BankCommand::Stats { bank, json, results } => bank::stats(bank, *json, results.as_deref(), cfg, out),
+        BankCommand::Import { file, bank } => bank::import(file, bank, &memory()?, out),
+        BankCommand::Export { bank, output } => bank::export(bank, output.as_deref(), &memory()?, out),
+        BankCommand::Stats { bank, json, results } => bank::stats(bank, *json, results.as_deref(), &memory()?, out),
         BankCommand::List { bank, all, sort, results, json } => {
-            bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref(), json: *json }, cfg, out)
+            bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref(), json: *json }, &memory()?, out)
         }
-        BankCommand::Show { id, bank } => bank::show(bank, id, cfg, out),
-        BankCommand::Rm { id, bank } => bank::remove(bank, id, cfg, out),
-        BankCommand::Undo { id, bank } => bank::undo(bank, id, cfg, out),
-        BankCommand::Build(b) => super::bank_build::exec(b, setup),
+        BankCommand::Show { id, bank, json } => bank::show(bank, id, *json, &memory()?, out),
+        BankCommand::Rm { id, bank } => bank::remove(bank, id, &memory()?, out),
+        BankCommand::Undo { id, bank } => bank::undo(bank, id, &memory()?, out),
+        BankCommand::Build(b) => {
+            b.over(&mut common);
+            super::bank_build::exec(b, &common)
+        }
         BankCommand::Synth { bank, count, ack, bulk, seed } => {
-            bank::synth(bank, &SynthOptions { count: *count, ack: *ack, bulk: *bulk, seed: *seed }, cfg, out)
+            bank::synth(bank, &SynthOptions { count: *count, ack: *ack, bulk: *bulk, seed: *seed }, &memory()?, out)
         }
     }
 }

@@ -1,49 +1,50 @@
 //! `crosswalk batch`: scenarios × policies × seeds, with results.json, episodes.csv and
 //! summary.md (one shard of the grid with --shard).
 
-use super::common::{shard_arg, shard_out, Common, PolicyArgs};
+use super::common::{shard_arg, shard_out, Common, PolicyArgs, SeedArgs, SimEnv};
 use super::progress::Episodes;
 use clap::Args;
-use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::batch::{self, BatchEvent, BatchOptions};
 use crosswalk::shard::Shard;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Seeds: every condition runs the same seeds [default: --seeds 50; for replay:, the sessions'].
+
+Exit status: 0 when every episode ran (collisions and timeouts are results); 1 when an \
+episode ended in an error (unless --allow-errors) or the model server was lost; 2 for bad input.
+
+Examples:
+  crosswalk batch --scenario single-crossing,turn-back --seeds 20 --policy expert,knn --memory memory_store/scenes.jsonl -j 2
+  crosswalk batch --policy llm --llm local --seed-range 1001-1050 --out-dir results/llm
+  nohup crosswalk batch --seeds 50 --policy expert > batch.md 2> batch.log &")]
 pub struct BatchArgs {
-    /// Comma-separated scenario names or TOML paths.
-    #[arg(long, value_delimiter = ',', default_value = "single-crossing")]
+    /// Comma-separated scenario names or TOML paths [default: single-crossing; for
+    /// replay:, the sessions'].
+    #[arg(long, value_delimiter = ',')]
     scenario: Vec<String>,
-    /// Seeds 1..=N (default 50).
-    #[arg(long)]
-    seeds: Option<u64>,
-    /// Seeds A..=B, e.g. 1001-1100.
-    #[arg(long)]
-    seed_range: Option<String>,
     /// Comma-separated policies: expert; ego-only drivers (constant, constant:ACTION,
     /// plan:PREFIX/CYCLE with actions as digits 0-4, hold:SPEED, random:SEED); knn (the
     /// majority of the --memory neighbours), llm, replay:SESSION.jsonl, dqn:FILE,
     /// dueling:FILE, rpf:FILE
     #[arg(long, value_delimiter = ',', default_value = "expert")]
     policy: Vec<String>,
-    #[command(flatten)]
-    policy_args: PolicyArgs,
     /// Episodes at once, each with its own SUMO (sharing the model server's slots).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, short = 'j', value_name = "N", default_value_t = 1, alias = "jobs")]
     concurrency: usize,
     /// The results folder. A batch owns what it writes there: run again into it, it first
     /// removes its old results.json, episodes.csv, summary.md, rows.jsonl and sessions/
     /// (the response cache in cache/ stays).
-    #[arg(long, default_value = "results")]
-    out: PathBuf,
+    #[arg(long, value_name = "DIR", default_value = "results", alias = "out")]
+    out_dir: PathBuf,
     /// Do not write a session file per episode.
     #[arg(long)]
     no_sessions: bool,
-    /// Run only shard I of N (0-based) of the grid, into OUT/shard-III-of-NNN; merge the
-    /// shards with `crosswalk merge`. Default: from $SLURM_ARRAY_TASK_ID or
+    /// Run only shard I of N (0-based) of the grid, into DIR/shard-III-of-NNN; merge the
+    /// shards with `crosswalk merge` [default: from $SLURM_ARRAY_TASK_ID or
     /// $JOB_COMPLETION_INDEX, with the count from $CROSSWALK_SHARDS or
-    /// $SLURM_ARRAY_TASK_COUNT.
+    /// $SLURM_ARRAY_TASK_COUNT; else the whole grid].
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
     /// No progress lines (errors and results still show).
@@ -55,19 +56,28 @@ pub struct BatchArgs {
     /// many.
     #[arg(long)]
     allow_errors: bool,
+    #[command(flatten)]
+    seeds: SeedArgs,
+    #[command(flatten)]
+    policy_args: PolicyArgs,
+    #[command(flatten)]
+    pub env: SimEnv,
 }
 
 pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
     let setup = common.setup()?;
     let shard = shard_arg(a.shard.as_deref())?;
+    let given = (!a.scenario.is_empty()).then(|| a.scenario.clone());
+    let default = (vec!["single-crossing".to_string()], (1..=50).collect());
+    let (scenarios, seeds) = setup.episodes(&a.policy, given, a.seeds.given()?, default)?;
     let o = BatchOptions {
-        scenarios: a.scenario.clone(),
+        scenarios,
         policies: a.policy.clone(),
-        seeds: seeds(a.seeds, a.seed_range.as_deref())?,
+        seeds,
         policy: a.policy_args.options(),
-        memory: a.policy_args.memory.clone(),
+        memory: a.policy_args.model.memory.clone(),
         concurrency: a.concurrency,
-        out: shard_out(&a.out, shard),
+        out: shard_out(&a.out_dir, shard),
         sessions: !a.no_sessions,
         shard: shard.unwrap_or(Shard::WHOLE),
     };

@@ -2,7 +2,7 @@
 //! latency, tokens and decisions/s (`llm`), the memory bank's query and insert figures
 //! (`memory`).
 
-use super::common::{Common, PolicyArgs};
+use super::common::{Common, ModelArgs, SimEnv};
 use clap::Args;
 use crosswalk::bench::{llm_figures, LlmBench};
 use crosswalk::error::{Error, Result};
@@ -28,8 +28,6 @@ pub struct BenchArgs {
     /// memory: synthetic entries for the large figures.
     #[arg(long, default_value_t = 1_000_000)]
     large: usize,
-    #[command(flatten)]
-    policy_args: PolicyArgs,
     /// llm: sequential calls timed for the latency and token figures (an expert episode's
     /// decision steps with the neighbours --memory retrieves; default the 82-entry
     /// memory_store/single-crossing.jsonl).
@@ -47,6 +45,10 @@ pub struct BenchArgs {
     /// Rounds over the recorded decision samples.
     #[arg(long, default_value_t = 50)]
     rounds: u32,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    pub env: SimEnv,
 }
 
 pub fn exec(a: &BenchArgs, common: &Common) -> Result<()> {
@@ -60,7 +62,7 @@ pub fn exec(a: &BenchArgs, common: &Common) -> Result<()> {
 fn llm(a: &BenchArgs, common: &Common) -> Result<()> {
     let (calls, decisions, concurrency) = (a.calls, a.decisions, &a.concurrency);
     let mut setup = common.setup()?;
-    let mut args = a.policy_args.clone();
+    let mut args = a.model.clone();
     args.no_cache = true;
     setup.options(&args.options());
     let prompts = setup.prompts()?;

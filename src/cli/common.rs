@@ -1,4 +1,4 @@
-//! What the subcommands share: the global and policy arguments and the set-up and policy
+//! What the subcommands share: the set-up, model, policy and seed arguments and the set-up and policy
 //! options they map to (`ops::setup`), the terminal check and a shard's output folder.
 
 use clap::{Args, ValueEnum};
@@ -7,29 +7,127 @@ use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
 use crosswalk::shard::Shard;
 use std::path::{Path, PathBuf};
 
-#[derive(Args, Clone)]
-pub struct Common {
-    /// TOML file overriding the default parameters ([episode], [ego], [sumo], [llm], [memory]).
-    #[arg(long, global = true)]
+/// `--config FILE`: the parameters a command reads.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Set-up")]
+pub struct ConfigArg {
+    /// TOML file overriding the default parameters ([episode], [ego], [sumo], [llm],
+    /// [memory]; `crosswalk config show` prints them all with where each came from).
+    #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Folder holding scenarios/, prompts/ and net/ (default: $CROSSWALK_HOME, the current
-    /// folder, or the repository the binary was built in).
-    #[arg(long, global = true)]
+}
+
+/// `--data-dir DIR`: where scenarios, prompts and the road come from.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Set-up")]
+pub struct DataArg {
+    /// Folder holding scenarios/, prompts/ and net/ [default: $CROSSWALK_HOME, the current
+    /// folder, or the repository the binary was built in].
+    #[arg(long, value_name = "DIR")]
     pub data_dir: Option<PathBuf>,
-    /// TraCI port for SUMO (default: a free one).
-    #[arg(long, global = true)]
+}
+
+/// `--sumo-port PORT`: for the commands that launch SUMO.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Set-up")]
+pub struct SumoArg {
+    /// TraCI port for SUMO [default: a free one].
+    #[arg(long, value_name = "PORT")]
     pub sumo_port: Option<u16>,
 }
 
+/// The set-up options of a command that reads a data folder but runs no SUMO.
 #[derive(Args, Clone, Default)]
-pub struct PolicyArgs {
+pub struct FilesEnv {
+    #[command(flatten)]
+    pub config: ConfigArg,
+    #[command(flatten)]
+    pub data: DataArg,
+}
+
+/// The set-up options of a command that runs SUMO; also the options before a subcommand
+/// (`crosswalk --data-dir X scenarios`).
+#[derive(Args, Clone, Default)]
+pub struct SimEnv {
+    #[command(flatten)]
+    pub files: FilesEnv,
+    #[command(flatten)]
+    pub sumo: SumoArg,
+}
+
+/// The set-up a command runs with: the options before the subcommand, overridden by the
+/// ones after it. A command offers only the set-up options it uses.
+#[derive(Clone, Default)]
+pub struct Common {
+    pub config: Option<PathBuf>,
+    pub data_dir: Option<PathBuf>,
+    pub sumo_port: Option<u16>,
+}
+
+/// Set-up options given after a subcommand, laid over those given before it.
+pub trait Env {
+    fn over(&self, c: &mut Common);
+}
+
+impl Env for ConfigArg {
+    fn over(&self, c: &mut Common) {
+        c.config = self.config.clone().or(c.config.take());
+    }
+}
+
+impl Env for DataArg {
+    fn over(&self, c: &mut Common) {
+        c.data_dir = self.data_dir.clone().or(c.data_dir.take());
+    }
+}
+
+impl Env for SumoArg {
+    fn over(&self, c: &mut Common) {
+        c.sumo_port = self.sumo_port.or(c.sumo_port);
+    }
+}
+
+impl Env for FilesEnv {
+    fn over(&self, c: &mut Common) {
+        self.config.over(c);
+        self.data.over(c);
+    }
+}
+
+impl Env for SimEnv {
+    fn over(&self, c: &mut Common) {
+        self.files.over(c);
+        self.sumo.over(c);
+    }
+}
+
+/// A command that uses no set-up option.
+impl Env for () {
+    fn over(&self, _: &mut Common) {}
+}
+
+impl SimEnv {
+    /// The options before the subcommand, with `after` laid over them.
+    pub fn with(&self, after: &dyn Env) -> Common {
+        let mut c = Common::default();
+        self.over(&mut c);
+        after.over(&mut c);
+        c
+    }
+}
+
+/// The model options of every command that asks a policy (`run`, `batch`, `curate`,
+/// `audit`, `bench llm`).
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Model")]
+pub struct ModelArgs {
     /// Model server for the llm policy: local, local:gemma3-270m, ollama:MODEL[@URL],
     /// openai:MODEL[@URL] (API key from $OPENAI_API_KEY); a pool of servers of one model as
     /// openai:MODEL@URL1,URL2,... (least-loaded first, failover). Without a URL, ollama:
-    /// reads $OLLAMA_HOST as the ollama CLI does (default http://127.0.0.1:11434) and
-    /// openai: reads $OPENAI_BASE_URL (default http://localhost:8080). Default: the
-    /// config's, `local`.
-    #[arg(long)]
+    /// reads $OLLAMA_HOST as the ollama CLI does (http://127.0.0.1:11434 without it) and
+    /// openai: reads $OPENAI_BASE_URL (http://localhost:8080 without it). [default: the
+    /// config's `[llm] spec`, local]
+    #[arg(long, value_name = "SPEC")]
     pub llm: Option<String>,
     /// Do not read or write the response cache.
     #[arg(long)]
@@ -38,23 +136,66 @@ pub struct PolicyArgs {
     /// then differ between runs).
     #[arg(long)]
     pub prompt_cache: bool,
-    /// Keep the next request in flight while the current action executes
-    /// (default: on for llm, off for rule policies).
-    #[arg(long, value_enum)]
-    pub pipeline: Option<Switch>,
-    /// Stop each episode after N decisions (reported as truncated).
-    #[arg(long)]
-    pub max_decisions: Option<u32>,
     /// Prompt layout from prompts/NAME.toml: chat (examples as chat turns, action-only
     /// answers), chat-reasoning (a short reason first), completion (one text, for base
-    /// models), reference (the reference system's prompt). Default: completion for
-    /// local:gemma3-270m, chat otherwise.
+    /// models), reference (the reference system's prompt). [default: completion for
+    /// local:gemma3-270m, chat otherwise]
     #[arg(long, value_name = "NAME")]
     pub prompt_layout: Option<String>,
-    /// Few-shot examples from this memory bank: a bank directory, or a JSONL bank file
-    /// (read-only, e.g. memory_store/single-crossing.jsonl).
-    #[arg(long)]
+    /// Few-shot examples from this memory bank: a bank folder, or a JSONL bank file
+    /// (read-only, e.g. memory_store/single-crossing.jsonl). knn needs one.
+    #[arg(long, value_name = "BANK")]
     pub memory: Option<PathBuf>,
+}
+
+/// `--max-decisions N`, for the commands that drive episodes.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Model")]
+pub struct LimitArg {
+    /// Stop each episode after N decisions (reported as truncated).
+    #[arg(long, value_name = "N")]
+    pub max_decisions: Option<u32>,
+}
+
+/// The policy options of `run` and `batch`: the model, the limit and pipelining.
+#[derive(Args, Clone, Default)]
+pub struct PolicyArgs {
+    /// Keep the next request in flight while the current action executes [default: on
+    /// for llm, off for rule policies].
+    #[arg(long, value_enum, help_heading = "Model")]
+    pub pipeline: Option<Switch>,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub limit: LimitArg,
+}
+
+/// `--seed N`, `--seeds N` or `--seed-range A-B`: the same three on every command that
+/// runs episodes. Each command says its default in its own help.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Seeds")]
+pub struct SeedArgs {
+    /// One seed.
+    #[arg(long, value_name = "N", conflicts_with_all = ["seeds", "seed_range"])]
+    pub seed: Option<u64>,
+    /// Seeds 1..=N.
+    #[arg(long, value_name = "N", conflicts_with = "seed_range")]
+    pub seeds: Option<u64>,
+    /// Seeds A..=B, e.g. 1001-1100 (the evaluation's 1-50 stay unseen).
+    #[arg(long, value_name = "A-B")]
+    pub seed_range: Option<String>,
+}
+
+impl SeedArgs {
+    /// The seeds given, or None.
+    pub fn given(&self) -> Result<Option<Vec<u64>>> {
+        Ok(crosswalk::batch::seeds(self.seed, self.seeds, self.seed_range.as_deref())?)
+    }
+
+    /// The seeds given, or `default`.
+    pub fn or(&self, default: impl FnOnce() -> Vec<u64>) -> Result<Vec<u64>> {
+        Ok(self.given()?.unwrap_or_else(default))
+    }
 }
 
 impl Common {
@@ -64,17 +205,23 @@ impl Common {
     }
 }
 
-impl PolicyArgs {
+impl ModelArgs {
     pub fn options(&self) -> PolicyOptions {
         PolicyOptions {
             llm: self.llm.clone(),
             no_cache: self.no_cache,
             prompt_cache: self.prompt_cache,
-            pipeline: self.pipeline.map(|p| p == Switch::On),
-            max_decisions: self.max_decisions,
+            pipeline: None,
+            max_decisions: None,
             prompt_layout: self.prompt_layout.clone(),
             memory: self.memory.clone(),
         }
+    }
+}
+
+impl PolicyArgs {
+    pub fn options(&self) -> PolicyOptions {
+        PolicyOptions { pipeline: self.pipeline.map(|p| p == Switch::On), max_decisions: self.limit.max_decisions, ..self.model.options() }
     }
 }
 

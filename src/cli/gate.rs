@@ -2,33 +2,35 @@
 //! results.json, summary.md (and the rest of what `batch` writes) and gate.md, and exits 1
 //! when a scenario fails.
 
-use super::common::Common;
+use super::common::{Common, SeedArgs, SimEnv};
 use super::progress::Episodes;
 use clap::Args;
-use crosswalk::batch::seeds;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::gate::{self, GateEvent, GateOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Seeds: every driver runs the same seeds [default: --seeds 50].
+
+Exit status: 0 when no ego-only driver passes a scenario; 1 when one does (the scenario \
+does not test looking at pedestrians); 2 for bad input.
+
+Examples:
+  crosswalk gate
+  crosswalk gate --scenario occluded-child,kerb-dart --seeds 20 --screen 0
+  crosswalk gate --drivers constant,plan:444/340,hold:5 --seed-range 1001-1050")]
 pub struct GateArgs {
-    /// Comma-separated scenario names or TOML paths (default: every catalogue scenario
-    /// with a pedestrian who crosses).
+    /// Comma-separated scenario names or TOML paths [default: every catalogue scenario
+    /// with a pedestrian who crosses].
     #[arg(long, value_delimiter = ',')]
     scenario: Vec<String>,
-    /// Seeds 1..=N (default 50).
-    #[arg(long)]
-    seeds: Option<u64>,
-    /// Seeds A..=B, e.g. 1001-1100.
-    #[arg(long)]
-    seed_range: Option<String>,
     /// Screen every driver on the first N of the seeds, then rerun the constants and the
     /// strongest (--finalists) of each scenario on all of them; 0 runs every driver on every
     /// seed.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, value_name = "N", default_value_t = 10)]
     screen: usize,
     /// Drivers per scenario that go from the screening to the full seeds.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, value_name = "N", default_value_t = 5)]
     finalists: usize,
     /// Comma-separated ego-only drivers to run instead of the built-in family (constant,
     /// constant:ACTION, plan:PREFIX/CYCLE, hold:SPEED, random:SEED).
@@ -41,13 +43,18 @@ pub struct GateArgs {
     #[arg(long, default_value_t = 10)]
     randoms: u64,
     /// Episodes at once, each with its own SUMO.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, short = 'j', value_name = "N", default_value_t = 2, alias = "jobs")]
     concurrency: usize,
-    #[arg(long, default_value = "results/gate")]
-    out: PathBuf,
+    /// The results folder (a batch's files and gate.md).
+    #[arg(long, value_name = "DIR", default_value = "results/gate", alias = "out")]
+    out_dir: PathBuf,
     /// No progress lines (errors and results still show).
     #[arg(long, short)]
     quiet: bool,
+    #[command(flatten)]
+    seeds: SeedArgs,
+    #[command(flatten)]
+    pub env: SimEnv,
 }
 
 pub fn exec(a: &GateArgs, common: &Common) -> Result<()> {
@@ -56,11 +63,11 @@ pub fn exec(a: &GateArgs, common: &Common) -> Result<()> {
         drivers: a.drivers.clone(),
         cycles3: a.cycles3,
         randoms: a.randoms,
-        seeds: seeds(a.seeds, a.seed_range.as_deref())?,
+        seeds: a.seeds.or(|| (1..=50).collect())?,
         screen: a.screen,
         finalists: a.finalists,
         concurrency: a.concurrency,
-        out: a.out.clone(),
+        out: a.out_dir.clone(),
     };
     let mut progress = Episodes::new("gate", 0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}", a.quiet);
     let done = gate::run(common.setup()?, &o, &mut |e| match e {

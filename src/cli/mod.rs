@@ -8,6 +8,8 @@ mod bank_build;
 mod batch;
 mod bench;
 mod common;
+mod completions;
+mod config;
 mod curate;
 mod experiments;
 mod gate;
@@ -21,18 +23,33 @@ use clap::{Parser, Subcommand};
 use crosswalk::error::Result;
 
 #[derive(Parser)]
-#[command(name = "crosswalk", version = crosswalk::shard::BUILD, about = "An LLM drives a car in SUMO past pedestrians: run episodes, batches and benchmarks")]
+#[command(
+    name = "crosswalk",
+    version = crosswalk::shard::BUILD,
+    about = "An LLM drives a car in SUMO past pedestrians: curate memory banks, run episodes, batches and benchmarks",
+    after_help = "The set-up options may come before the subcommand (`crosswalk --data-dir X scenarios`) or after it; \
+each subcommand offers those it uses.
+
+Examples:
+  crosswalk curate --target 20 --seed-range 5001-5100
+  crosswalk run --scenario occluded-child --policy llm --llm local
+  crosswalk batch --scenario single-crossing,turn-back --seeds 20 --policy expert,knn --memory memory_store/scenes.jsonl -j 2
+  crosswalk gate --seeds 50
+
+Exit status: 0 done; 1 something failed (SUMO, a model server, an errored episode, a failing gate); \
+2 bad input (a flag, a file, a spec)."
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// The options every command takes, before or after its name.
+    /// The set-up options, given before the subcommand.
     #[command(flatten)]
-    common: common::Common,
+    env: common::SimEnv,
 }
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run one episode on SUMO; prints a summary and writes the session JSONL.
+    /// Run episodes on SUMO, one per seed; prints a summary and writes a session JSONL each.
     Run(run::RunArgs),
     /// Run scenarios × policies × seeds; writes results.json, episodes.csv, summary.md.
     Batch(batch::BatchArgs),
@@ -60,22 +77,176 @@ enum Command {
     /// Print SUMO steps/s and µs per decision for the non-LLM work (`bench`), or the
     /// model server's latency and decisions/s with pipelining and concurrency (`bench llm`).
     Bench(bench::BenchArgs),
+    /// The effective configuration: every key, its value and where it came from (default,
+    /// file or flag).
+    Config(config::ConfigArgs),
+    /// A shell completion script on stdout (`crosswalk completions bash > …`).
+    Completions(completions::CompletionsArgs),
+    /// The manual page (roff) on stdout, or every page into a folder.
+    Man(completions::ManArgs),
 }
 
 impl Cli {
     pub fn exec(&self) -> Result<()> {
+        let env = &self.env;
         match &self.command {
-            Command::Run(a) => run::exec(a, &self.common),
-            Command::Batch(a) => batch::exec(a, &self.common),
-            Command::Merge(a) => merge::exec(a, &self.common),
-            Command::Bank(a) => bank::exec(a, &self.common),
-            Command::Curate(a) => curate::exec(a, &self.common),
-            Command::Audit(a) => audit::exec(a, &self.common),
-            Command::Train(a) => train::exec(a, &self.common),
-            Command::Experiments(a) => experiments::exec(a, &self.common),
-            Command::Gate(a) => gate::exec(a, &self.common),
-            Command::Scenarios(a) => scenarios::exec(a, &self.common),
-            Command::Bench(a) => bench::exec(a, &self.common),
+            Command::Run(a) => run::exec(a, &env.with(&a.env)),
+            Command::Batch(a) => batch::exec(a, &env.with(&a.env)),
+            Command::Merge(a) => merge::exec(a),
+            Command::Bank(a) => bank::exec(a, &env.with(&())),
+            Command::Curate(a) => curate::exec(a, &env.with(&a.env)),
+            Command::Audit(a) => audit::exec(a, &env.with(&a.env)),
+            Command::Train(a) => train::exec(a, &env.with(&a.env)),
+            Command::Experiments(a) => experiments::exec(a, &env.with(&a.env)),
+            Command::Gate(a) => gate::exec(a, &env.with(&a.env)),
+            Command::Scenarios(a) => scenarios::exec(a, &env.with(&a.env)),
+            Command::Bench(a) => bench::exec(a, &env.with(&a.env)),
+            Command::Config(a) => config::exec(a, env),
+            Command::Completions(a) => completions::completions(a),
+            Command::Man(a) => completions::man(a),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::{CommandFactory, Parser};
+
+    /// Every command below the root, with its path (`bank build`).
+    fn commands() -> Vec<(String, clap::Command)> {
+        fn walk(path: &str, c: &clap::Command, out: &mut Vec<(String, clap::Command)>) {
+            for s in c.get_subcommands().filter(|s| s.get_name() != "help") {
+                let p = format!("{path} {}", s.get_name()).trim().to_string();
+                out.push((p.clone(), s.clone()));
+                walk(&p, s, out);
+            }
+        }
+        let mut out = vec![];
+        let mut root = Cli::command();
+        root.build();
+        walk("", &root, &mut out);
+        out
+    }
+
+    fn longs(c: &clap::Command) -> Vec<String> {
+        c.get_arguments().filter_map(|a| a.get_long().map(String::from)).collect()
+    }
+
+    #[test]
+    fn the_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    /// Every flag says what it does, and a default shows one way: `[default: …]`.
+    #[test]
+    fn every_flag_is_described_and_defaults_read_one_way() {
+        let root = ("crosswalk".to_string(), Cli::command());
+        for (path, c) in std::iter::once(root).chain(commands()) {
+            for a in c.get_arguments().filter(|a| !matches!(a.get_id().as_str(), "help" | "version")) {
+                let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                assert!(!help.trim().is_empty(), "{path}: {} has no description", a.get_id());
+                let lower = help.to_lowercase();
+                let loose = lower.contains("(default")
+                    || help.contains("Default")
+                    || lower.match_indices("default:").any(|(i, _)| !lower[..i].ends_with('['));
+                assert!(!loose, "{path} {}: say the default as [default: …]: {help}", a.get_id());
+            }
+        }
+    }
+
+    /// The commands that run episodes take the same seed flags; folders are --out-dir and
+    /// files -o/--output, with the old --out as a hidden alias; -j is concurrency.
+    #[test]
+    fn one_vocabulary_for_seeds_outputs_and_concurrency() {
+        let all = commands();
+        let find = |p: &str| all.iter().find(|(q, _)| q == p).map(|(_, c)| c.clone()).unwrap_or_else(|| panic!("no command {p}"));
+        for p in ["run", "batch", "curate", "bank build", "experiments", "gate"] {
+            let l = longs(&find(p));
+            for flag in ["seed", "seeds", "seed-range"] {
+                assert!(l.iter().any(|x| x == flag), "{p} lacks --{flag}");
+            }
+        }
+        for (path, c) in &all {
+            let l = longs(c);
+            assert!(!l.iter().any(|x| x == "out" || x == "sessions"), "{path} still offers --out or --sessions");
+        }
+        for p in ["batch", "gate", "experiments"] {
+            let c = find(p);
+            let j = c.get_arguments().find(|a| a.get_short() == Some('j')).unwrap_or_else(|| panic!("{p} has no -j"));
+            assert_eq!(j.get_long(), Some("concurrency"));
+        }
+        for p in ["bank export", "bank build", "train"] {
+            let c = find(p);
+            let o = c.get_arguments().find(|a| a.get_short() == Some('o')).unwrap_or_else(|| panic!("{p} has no -o"));
+            assert_eq!(o.get_long(), Some("output"));
+        }
+        // The old spellings still parse.
+        for old in [
+            &["crosswalk", "batch", "--out", "r", "--jobs", "2"][..],
+            &["crosswalk", "run", "--sessions", "s"],
+            &["crosswalk", "bank", "export", "--bank", "b", "--out", "f.jsonl"],
+            &["crosswalk", "merge", "d", "--out", "m"],
+            &["crosswalk", "train", "--algo", "dqn", "--out", "w"],
+        ] {
+            assert!(Cli::try_parse_from(old).is_ok(), "{old:?}");
+        }
+    }
+
+    /// A command offers only the set-up options it uses; all of them work before the
+    /// subcommand.
+    #[test]
+    fn options_that_do_nothing_are_not_offered() {
+        let all = commands();
+        let has = |p: &str, flag: &str| all.iter().find(|(q, _)| q == p).is_some_and(|(_, c)| longs(c).iter().any(|x| x == flag));
+        for (p, flag) in [
+            ("bank show", "sumo-port"),
+            ("scenarios", "sumo-port"),
+            ("audit", "sumo-port"),
+            ("audit", "pipeline"),
+            ("merge", "data-dir"),
+            ("curate", "pipeline"),
+            ("bench", "pipeline"),
+        ] {
+            assert!(!has(p, flag), "{p} offers --{flag}, which it does not use");
+        }
+        for (p, flag) in
+            [("run", "sumo-port"), ("bank build", "sumo-port"), ("bank show", "config"), ("audit", "data-dir"), ("curate", "max-decisions")]
+        {
+            assert!(has(p, flag), "{p} lacks --{flag}");
+        }
+        for args in [&["crosswalk", "--data-dir", "d", "scenarios"][..], &["crosswalk", "--sumo-port", "9", "--config", "c", "batch"]] {
+            assert!(Cli::try_parse_from(args).is_ok(), "{args:?}");
+        }
+        assert!(Cli::try_parse_from(["crosswalk", "bank", "show", "x", "--bank", "b", "--sumo-port", "9"]).is_err());
+    }
+
+    /// Every subcommand a user starts from has examples in its help.
+    #[test]
+    fn help_has_examples() {
+        for (path, c) in commands() {
+            if matches!(
+                path.as_str(),
+                "bank new"
+                    | "bank import"
+                    | "bank export"
+                    | "bank stats"
+                    | "bank list"
+                    | "bank show"
+                    | "bank rm"
+                    | "bank undo"
+                    | "bank synth"
+                    | "bank build"
+                    | "scenarios"
+                    | "completions"
+                    | "man"
+                    | "config"
+                    | "bench"
+            ) {
+                continue;
+            }
+            let after = c.get_after_help().map(|h| h.to_string()).unwrap_or_default();
+            assert!(after.contains("Examples:\n  crosswalk "), "{path} has no examples");
         }
     }
 }

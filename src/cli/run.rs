@@ -1,6 +1,6 @@
-//! `crosswalk run`: one episode on SUMO, a summary and its session file.
+//! `crosswalk run`: one episode on SUMO per seed, a summary and its session file each.
 
-use super::common::{Common, PolicyArgs};
+use super::common::{Common, PolicyArgs, SeedArgs, SimEnv};
 use clap::Args;
 use crosswalk::batch::slug;
 use crosswalk::episode::{run_episode, RunContext};
@@ -13,42 +13,58 @@ use crosswalk::sim::Simulator;
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Seeds: one episode per seed [default: --seed 1].
+
+Examples:
+  crosswalk run --scenario occluded-child --policy llm --llm local
+  crosswalk run --policy knn --memory memory_store/scenes.jsonl --seed-range 1001-1005
+  crosswalk run --gui --gui-speed 2
+  crosswalk run --policy replay:sessions/S.jsonl --json")]
 pub struct RunArgs {
-    /// Scenario name from the catalogue, or a path to a TOML file.
-    #[arg(long, default_value = "single-crossing")]
-    scenario: String,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Scenario name from the catalogue, or a path to a TOML file [default:
+    /// single-crossing; for replay:, the session's].
+    #[arg(long)]
+    scenario: Option<String>,
     /// expert; an ego-only driver: constant (idle), constant:ACTION (turn_left,
     /// turn_right, accelerate, decelerate), plan:PREFIX/CYCLE (actions as digits 0-4, e.g.
     /// plan:444/340), hold:SPEED (m/s), random:SEED; knn (the majority of the --memory
     /// neighbours), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
     #[arg(long, default_value = "expert")]
     policy: String,
-    #[command(flatten)]
-    policy_args: PolicyArgs,
     /// Watch in sumo-gui (paced to real time; see --gui-speed).
     #[arg(long)]
     gui: bool,
     /// With --gui: simulated seconds per real second (2 is twice as fast, 0 as fast as
-    /// SUMO goes). Default 1, or `[sumo] gui_speed`.
+    /// SUMO goes) [default: `[sumo] gui_speed`, 1].
     #[arg(long, value_name = "FACTOR")]
     gui_speed: Option<f64>,
-    /// Folder for the session file.
-    #[arg(long, default_value = "sessions")]
-    sessions: PathBuf,
-    /// The result as one JSON object (scenario, seed, policy, data dir, session, outcome,
-    /// metrics) instead of lines.
+    /// Folder for the session files.
+    #[arg(long, value_name = "DIR", default_value = "sessions", alias = "sessions")]
+    out_dir: PathBuf,
+    /// Each episode's result as one JSON line (scenario, seed, policy, simulator, data dir,
+    /// session, outcome, metrics) instead of text.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    seeds: SeedArgs,
+    #[command(flatten)]
+    policy_args: PolicyArgs,
+    #[command(flatten)]
+    pub env: SimEnv,
 }
 
 pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
     let mut setup = common.setup()?;
-    let scenario = setup.catalog.resolve(&a.scenario)?;
+    let policies = std::slice::from_ref(&a.policy);
+    let default = (vec!["single-crossing".to_string()], vec![1]);
+    let (scenario, seeds) = setup.episodes(policies, a.scenario.clone().map(|s| vec![s]), a.seeds.given()?, default)?;
+    let [scenario] = &scenario[..] else {
+        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", a.policy)));
+    };
+    let scenario = setup.catalog.resolve(scenario)?;
     setup.options(&a.policy_args.options());
     let prompts = setup.prompts()?;
-    let connection = setup.policies(std::slice::from_ref(&a.policy), &a.policy_args.options())?;
+    let connection = setup.policies(policies, &a.policy_args.options())?;
     let mut policy = policy::from_spec(&a.policy, connection.as_ref().map(|c| &c.client))?;
     if let Some(f) = a.gui_speed {
         if !f.is_finite() || f < 0.0 {
@@ -56,30 +72,38 @@ pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
         }
         setup.config.sumo.gui_speed = f;
     }
+    let memory = setup.memory(&a.policy_args.model.memory)?;
     let mut sim = setup.launch(a.gui)?;
-    let seed = a.seed;
-    let path = a.sessions.join(format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk::record::unix_ms()));
-    let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
-    let memory = setup.memory(&a.policy_args.memory)?;
     let ctx = RunContext { config: &setup.config, prompts: &prompts, scenario: &scenario, memory: memory.as_deref() };
-    if !a.json {
-        println!("scenario: {} (seed {seed}), policy: {}, {}; data from {}", scenario.name, a.policy, sim.describe(), setup.data.display());
-    }
-    let result = run_episode(&ctx, seed, &mut sim, policy.as_mut(), &mut writer);
-    if a.json {
+    for seed in seeds {
+        let name = format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk::record::unix_ms());
+        let path = a.out_dir.join(name);
+        let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
+        if !a.json {
+            println!(
+                "scenario: {} (seed {seed}), policy: {}, {}; data from {}",
+                scenario.name,
+                a.policy,
+                sim.describe(),
+                setup.data.display()
+            );
+        }
+        let result = run_episode(&ctx, seed, &mut sim, policy.as_mut(), &mut writer);
+        if a.json {
+            let r = result?;
+            let v = serde_json::json!({
+                "scenario": scenario.name, "seed": seed, "policy": a.policy, "simulator": sim.version(),
+                "data_dir": setup.data.display().to_string(), "session": path.display().to_string(),
+                "outcome": r.outcome, "metrics": r.metrics,
+            });
+            println!("{v}");
+            continue;
+        }
+        println!("session: {}", path.display());
         let r = result?;
-        let v = serde_json::json!({
-            "scenario": scenario.name, "seed": seed, "policy": a.policy, "simulator": sim.version(),
-            "data_dir": setup.data.display().to_string(), "session": path.display().to_string(),
-            "outcome": r.outcome, "metrics": r.metrics,
-        });
-        println!("{v}");
-        return Ok(());
+        print_metrics(&r.outcome, &r.metrics);
+        print_latency(&r.policy);
     }
-    println!("session: {}", path.display());
-    let r = result?;
-    print_metrics(&r.outcome, &r.metrics);
-    print_latency(&r.policy);
     drop(connection);
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `crosswalk scenarios`: the catalogue, one line per scenario.
 
-use super::common::Common;
+use super::common::{Common, DataArg};
 use clap::Args;
 use crosswalk::error::{Error, Result};
 
@@ -9,6 +9,8 @@ pub struct ScenariosArgs {
     /// One JSON object per scenario, a line each (name, description, valid, error).
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    pub env: DataArg,
 }
 
 pub fn exec(a: &ScenariosArgs, common: &Common) -> Result<()> {

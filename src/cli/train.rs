@@ -1,6 +1,6 @@
 //! `crosswalk train`: a reinforcement-learning baseline trained on real SUMO.
 
-use super::common::Common;
+use super::common::{Common, SimEnv};
 use super::progress::progress_bar;
 use clap::Args;
 use crosswalk::error::{Context, Error, Result};
@@ -10,18 +10,28 @@ use crosswalk::train::{agent, env::LearnEnv};
 use std::path::PathBuf;
 
 #[derive(Args)]
+#[command(after_help = "Examples:
+  crosswalk train --algo dqn --steps 200000 -o weights/dqn.safetensors
+  crosswalk batch --policy dqn:weights/dqn.safetensors,expert --seeds 50")]
 pub struct TrainArgs {
-    /// dqn, dueling or rpf
-    #[arg(long)]
+    /// The learner: dqn, dueling or rpf.
+    #[arg(long, value_name = "ALGO")]
     algo: String,
+    /// Scenario name from the catalogue, or a path to a TOML file.
     #[arg(long, default_value = "single-crossing")]
     scenario: String,
-    #[arg(long, default_value_t = 200_000)]
+    /// Environment steps to train for.
+    #[arg(long, value_name = "N", default_value_t = 200_000)]
     steps: u64,
-    #[arg(long)]
-    out: PathBuf,
-    #[arg(long, default_value_t = 1)]
+    /// The weights file to write (safetensors; FILE.json beside it).
+    #[arg(long, short = 'o', value_name = "FILE", alias = "out")]
+    output: PathBuf,
+    /// The learner's seed (exploration, replay sampling, initial weights); training
+    /// episodes run seeds from 100000 on, so the evaluation's stay unseen.
+    #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
+    #[command(flatten)]
+    pub env: SimEnv,
 }
 
 pub fn exec(a: &TrainArgs, common: &Common) -> Result<()> {
@@ -46,7 +56,7 @@ pub fn exec(a: &TrainArgs, common: &Common) -> Result<()> {
         ));
     })?;
     bar.finish_and_clear();
-    let out = &a.out;
+    let out = &a.output;
     if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }

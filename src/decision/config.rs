@@ -219,6 +219,96 @@ impl Config {
     }
 }
 
+/// Where a setting's value came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Source {
+    /// crosswalk's own default.
+    Default,
+    /// The `--config` file.
+    File,
+    /// A command-line flag (`--llm`, `--sumo-port`, …).
+    Flag,
+}
+
+impl Source {
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Default => "default",
+            Source::File => "file",
+            Source::Flag => "flag",
+        }
+    }
+}
+
+/// One key of the effective configuration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Setting {
+    /// Dotted, as in the TOML file: `episode.step_length`.
+    pub key: String,
+    pub value: serde_json::Value,
+    pub source: Source,
+}
+
+/// Every key of `effective`, in the file's order of sections, with where its value came
+/// from: a flag when it differs from `from_file` (what the file, or the defaults, gave),
+/// the file when `file_text` sets it, the default otherwise.
+pub fn settings(effective: &Config, from_file: &Config, file_text: Option<&str>) -> Vec<Setting> {
+    let set_in_file: Vec<String> = file_text
+        .and_then(|t| toml::from_str::<toml::Table>(t).ok())
+        .map(|t| {
+            let mut keys = vec![];
+            toml_keys("", &t, &mut keys);
+            keys
+        })
+        .unwrap_or_default();
+    let (mut now, mut before) = (vec![], vec![]);
+    leaves("", &serde_json::to_value(effective).unwrap_or_default(), &mut now);
+    leaves("", &serde_json::to_value(from_file).unwrap_or_default(), &mut before);
+    now.into_iter()
+        .map(|(key, value)| {
+            let source = if before.iter().any(|(k, v)| *k == key && *v != value) {
+                Source::Flag
+            } else if set_in_file.contains(&key) {
+                Source::File
+            } else {
+                Source::Default
+            };
+            Setting { key, value, source }
+        })
+        .collect()
+}
+
+/// The leaves of a JSON object, by dotted key.
+fn leaves(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, serde_json::Value)>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, v) in m {
+                leaves(&dotted(prefix, k), v, out);
+            }
+        }
+        leaf => out.push((prefix.to_string(), leaf.clone())),
+    }
+}
+
+/// The keys a TOML table sets, dotted.
+fn toml_keys(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+    for (k, v) in t {
+        match v {
+            toml::Value::Table(inner) => toml_keys(&dotted(prefix, k), inner, out),
+            _ => out.push(dotted(prefix, k)),
+        }
+    }
+}
+
+fn dotted(prefix: &str, key: &str) -> String {
+    if prefix.is_empty() {
+        key.to_string()
+    } else {
+        format!("{prefix}.{key}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,5 +330,29 @@ mod tests {
     fn out_of_range_names_field() {
         let err = Config::parse("[ego]\nk_theta = 3.0\n", "c.toml").unwrap_err();
         assert!(err.to_string().contains("ego.k_theta"), "{err}");
+    }
+
+    #[test]
+    fn settings_name_every_key_and_where_it_came_from() {
+        let text = "[episode]\nmax_time = 30.0\n[llm]\nspec = \"ollama:qwen\"\n";
+        let from_file = Config::parse(text, "x.toml").unwrap();
+        let mut effective = from_file.clone();
+        effective.llm.spec = "local".into();
+        effective.sumo.port = 9999;
+        let s = settings(&effective, &from_file, Some(text));
+        let find = |k: &str| s.iter().find(|x| x.key == k).unwrap_or_else(|| panic!("no key {k}"));
+        assert_eq!(find("episode.max_time").source, Source::File);
+        assert_eq!(find("episode.max_time").value, serde_json::json!(30.0));
+        assert_eq!(find("llm.spec").source, Source::Flag);
+        assert_eq!(find("llm.spec").value, serde_json::json!("local"));
+        assert_eq!(find("sumo.port").source, Source::Flag);
+        assert_eq!(find("episode.step_length").source, Source::Default);
+        // Every leaf of the configuration is listed once.
+        let mut keys: Vec<&str> = s.iter().map(|x| x.key.as_str()).collect();
+        let n = keys.len();
+        keys.dedup();
+        assert_eq!(keys.len(), n);
+        assert!(n > 30, "only {n} keys");
+        assert!(s.iter().all(|x| !x.value.is_object()));
     }
 }

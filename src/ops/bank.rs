@@ -191,9 +191,11 @@ pub fn list(bank: &Path, o: &ListOptions, cfg: &MemoryConfig, out: &mut dyn Writ
 }
 
 /// One entry in full, with its revisions.
-pub fn show(bank: &Path, id: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+/// One entry with its revisions: indented JSON, or one line with `json`.
+pub fn show(bank: &Path, id: &str, json: bool, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
     let e = Bank::open_read(bank, cfg)?.get(id)?;
-    writeln!(out, "{}", serde_json::to_string_pretty(&e)?)?;
+    let text = if json { serde_json::to_string(&e)? } else { serde_json::to_string_pretty(&e)? };
+    writeln!(out, "{text}")?;
     Ok(())
 }
 
@@ -259,14 +261,16 @@ pub struct BuildOptions {
     pub scenario: String,
     pub target: usize,
     pub teacher: Teacher,
-    pub seed_range: String,
+    /// The teacher's seeds.
+    pub seeds: Vec<u64>,
     /// The JSONL file to write.
     pub out: PathBuf,
     pub id: Option<String>,
     /// Also import the result into this bank directory.
     pub bank: Option<PathBuf>,
     pub per_episode: usize,
-    pub student_seeds: Option<String>,
+    /// The student's seeds (none: no student round).
+    pub student_seeds: Vec<u64>,
     pub corrections: Option<usize>,
 }
 
@@ -279,14 +283,13 @@ pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(u
     if scenarios.is_empty() {
         return Err(Error::bad_input(format!("--scenario {}: no scenario named", o.scenario)));
     }
-    let seeds = crate::batch::seeds(None, Some(&o.seed_range))?;
-    let student: Vec<u64> = match &o.student_seeds {
-        Some(_) if o.teacher != Teacher::Expert => {
-            return Err(Error::bad_input("--student-seeds: the student is corrected by the expert; not with --teacher llm"))
-        }
-        Some(r) => crate::batch::seeds(None, Some(r))?,
-        None => vec![],
-    };
+    let (seeds, student) = (&o.seeds, &o.student_seeds);
+    if seeds.is_empty() {
+        return Err(Error::bad_input("bank build: give the teacher's seeds (--seed-range A-B, --seeds N or --seed N)"));
+    }
+    if !student.is_empty() && o.teacher != Teacher::Expert {
+        return Err(Error::bad_input("--student-seeds: the student is corrected by the expert; not with --teacher llm"));
+    }
     let prompts = setup.prompts()?;
     let teacher = o.teacher.spec().to_string();
     let connection =
@@ -294,25 +297,28 @@ pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(u
     let mut policy = policy::from_spec(&teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
     let id = o.id.clone().unwrap_or_else(|| if scenarios.len() == 1 { scenarios[0].name.clone() } else { "scenes".into() });
-    let student_arg = o.student_seeds.as_ref().map(|r| format!(" --student-seeds {r}")).unwrap_or_default()
-        + &o.corrections.map(|c| format!(" --corrections {c}")).unwrap_or_default();
+    let student_arg = match (student.first(), student.last()) {
+        (Some(a), Some(b)) => format!(" --student-seeds {a}-{b}"),
+        _ => String::new(),
+    } + &o.corrections.map(|c| format!(" --corrections {c}")).unwrap_or_default();
     let command = format!(
-        "crosswalk bank build --scenario {} --target {} --teacher {teacher} --seed-range {} --per-episode {}{student_arg} --out {}",
+        "crosswalk bank build --scenario {} --target {} --teacher {teacher} --seed-range {}-{} --per-episode {}{student_arg} --output {}",
         o.scenario,
         o.target,
-        o.seed_range,
+        seeds[0],
+        seeds[seeds.len() - 1],
         o.per_episode,
         o.out.display()
     );
     let spec = BuildSpec {
         bank_id: &id,
         scenarios: &scenarios,
-        seeds: &seeds,
+        seeds,
         target: o.target,
         teacher: &teacher,
         command: &command,
         per_episode: o.per_episode,
-        student_seeds: &student,
+        student_seeds: student,
         corrections: o.corrections,
         now_ms: crate::record::unix_ms(),
     };

@@ -118,6 +118,52 @@ impl Setup {
         Ok(connection)
     }
 
+    /// The scenarios and seeds to run `policies` on: as given, else, when a policy is a
+    /// replay, the episodes its session holds, else `default`. A scenario or seed a replay
+    /// session does not hold is refused, before anything is written.
+    pub fn episodes(
+        &self,
+        policies: &[String],
+        scenarios: Option<Vec<String>>,
+        seeds: Option<Vec<u64>>,
+        default: (Vec<String>, Vec<u64>),
+    ) -> Result<(Vec<String>, Vec<u64>)> {
+        let mut recorded = Vec::new();
+        for spec in policies {
+            if let Some(file) = spec.strip_prefix("replay:") {
+                recorded.push((spec, policy::Replay::load(Path::new(file))?.episodes()));
+            }
+        }
+        let held = recorded.iter().flat_map(|(_, e)| e.iter());
+        let mut from_sessions: (Vec<String>, Vec<u64>) = (vec![], vec![]);
+        for (name, seed) in held {
+            if !from_sessions.0.contains(name) {
+                from_sessions.0.push(name.clone());
+            }
+            if !from_sessions.1.contains(seed) {
+                from_sessions.1.push(*seed);
+            }
+        }
+        let (default_scenarios, default_seeds) = if recorded.is_empty() { default } else { from_sessions };
+        let scenarios = scenarios.unwrap_or(default_scenarios);
+        let seeds = seeds.unwrap_or(default_seeds);
+        for (spec, episodes) in &recorded {
+            for given in &scenarios {
+                let name = self.catalog.resolve(given)?.name;
+                for seed in &seeds {
+                    if !episodes.iter().any(|(n, s)| *n == name && s == seed) {
+                        let holds: Vec<String> = episodes.iter().map(|(n, s)| format!("{n} seed {s}")).collect();
+                        return Err(Error::bad_input(format!(
+                            "--policy {spec}: the session holds no episode of {name} seed {seed} (it holds {}); leave out --scenario and the seeds to replay what it holds",
+                            holds.join(", ")
+                        )));
+                    }
+                }
+            }
+        }
+        Ok((scenarios, seeds))
+    }
+
     /// Apply the policy options to the config (before the prompts load: the layout and
     /// the model choose the prompts).
     pub fn options(&mut self, o: &PolicyOptions) {

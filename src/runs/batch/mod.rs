@@ -64,23 +64,27 @@ pub fn slug(s: &str) -> String {
     base.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
 }
 
-/// Parse `--seeds N` (1..=N) or `--seed-range A-B`.
-pub fn seeds(count: Option<u64>, range: Option<&str>) -> Result<Vec<u64>, BadInput> {
-    match (count, range) {
-        (Some(_), Some(_)) => Err(BadInput("give either --seeds or --seed-range, not both".into())),
-        (Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
-        (Some(n), None) => Ok((1..=n).collect()),
-        (None, Some(r)) => {
-            let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("--seed-range `{r}`: expected A-B, e.g. 1001-1100")))?;
-            let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{a}` is not a seed")))?;
-            let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{b}` is not a seed")))?;
-            if a > b {
-                return Err(BadInput(format!("--seed-range `{r}`: {a} is above {b}")));
-            }
-            Ok((a..=b).collect())
-        }
-        (None, None) => Ok((1..=50).collect()),
+/// Parse `--seed N`, `--seeds N` (1..=N) or `--seed-range A-B`; None when none is given.
+pub fn seeds(one: Option<u64>, count: Option<u64>, range: Option<&str>) -> Result<Option<Vec<u64>>, BadInput> {
+    match (one, count, range) {
+        (None, None, None) => Ok(None),
+        (Some(s), None, None) => Ok(Some(vec![s])),
+        (None, Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
+        (None, Some(n), None) => Ok(Some((1..=n).collect())),
+        (None, None, Some(r)) => seed_range(r).map(Some),
+        _ => Err(BadInput("give one of --seed, --seeds and --seed-range".into())),
     }
+}
+
+/// `A-B` as the seeds A..=B.
+pub fn seed_range(r: &str) -> Result<Vec<u64>, BadInput> {
+    let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("--seed-range `{r}`: expected A-B, e.g. 1001-1100")))?;
+    let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{a}` is not a seed")))?;
+    let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{b}` is not a seed")))?;
+    if a > b {
+        return Err(BadInput(format!("--seed-range `{r}`: {a} is above {b}")));
+    }
+    Ok((a..=b).collect())
 }
 
 /// Makes a simulator for worker `i` (again after one died).

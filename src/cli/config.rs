@@ -1,0 +1,68 @@
+//! `crosswalk config show`: the effective configuration, every key with its value and
+//! where it came from (default, the `--config` file, a flag).
+
+use super::common::{PolicyArgs, SimEnv};
+use clap::{Args, Subcommand};
+use crosswalk::config::{settings, Config};
+use crosswalk::error::{Context, Result};
+
+#[derive(Args)]
+pub struct ConfigArgs {
+    #[command(subcommand)]
+    command: ConfigCommand,
+}
+
+#[derive(Subcommand)]
+enum ConfigCommand {
+    /// Every key, its value and its source; the model and policy flags given here are
+    /// applied as a run would apply them.
+    #[command(after_help = "Examples:
+  crosswalk config show
+  crosswalk --config my.toml config show --llm ollama:qwen2.5:0.5b
+  crosswalk config show --json | jq 'select(.source != \"default\")'")]
+    Show {
+        #[command(flatten)]
+        policy: PolicyArgs,
+        /// One JSON object per key, a line each (key, value, source).
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        env: SimEnv,
+    },
+}
+
+/// `root`: the set-up options given before the subcommand.
+pub fn exec(a: &ConfigArgs, root: &SimEnv) -> Result<()> {
+    let ConfigCommand::Show { policy, json, env } = &a.command;
+    let common = &root.with(env);
+    let mut setup = common.setup()?;
+    setup.options(&policy.options());
+    let text = match &common.config {
+        Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?),
+        None => None,
+    };
+    let from_file = match &common.config {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    };
+    let all = settings(&setup.config, &from_file, text.as_deref());
+    let out = &mut std::io::stdout().lock();
+    use std::io::Write;
+    if *json {
+        for s in &all {
+            writeln!(out, "{}", serde_json::to_string(s)?)?;
+        }
+        return Ok(());
+    }
+    let from = common.config.as_ref().map_or("no --config file".to_string(), |p| format!("file {}", p.display()));
+    writeln!(out, "# crosswalk configuration ({from}; data from {})", setup.data.display())?;
+    let width = all.iter().map(|s| s.key.len()).max().unwrap_or(0);
+    for s in &all {
+        let value = match &s.value {
+            serde_json::Value::Null => "(unset)".to_string(),
+            v => v.to_string(),
+        };
+        writeln!(out, "{:width$}  {value:24}  {}", s.key, s.source.name())?;
+    }
+    Ok(())
+}
