@@ -144,6 +144,17 @@ fn a_missing_weights_file_or_shard_folder_is_bad_input() {
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("weights nowhere/w.safetensors: no such file"), "{err}");
+    for args in [
+        &["run", "--config", "nowhere.toml"][..],
+        &["bank", "import", "nowhere.jsonl", "--bank", "b"],
+        &["run", "--scenario", "nowhere.toml"],
+    ] {
+        let o = run(args, dir.path());
+        let (_, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.matches("No such file or directory").count(), 1, "{args:?}: the OS error once: {err}");
+        assert!(err.contains("nowhere"), "{err}");
+    }
     let o = run(&["merge", "nowhere", "--out-dir", "m"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");

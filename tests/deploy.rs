@@ -66,7 +66,7 @@ print(json.dumps(out))
         }
         let merge_cmd = merge["command"].to_string();
         let out_arg =
-            grid["command"].as_array().unwrap().iter().find_map(|a| a.as_str().unwrap().strip_prefix("--out=")).unwrap().to_string();
-        assert!(merge_cmd.contains(&format!("\"{out_arg}\"")), "the merge job reads the grid's --out: {merge_cmd}");
+            grid["command"].as_array().unwrap().iter().find_map(|a| a.as_str().unwrap().strip_prefix("--out-dir=")).unwrap().to_string();
+        assert!(merge_cmd.contains(&format!("\"{out_arg}\"")), "the merge job reads the grid's --out-dir: {merge_cmd}");
     }
 }

@@ -30,7 +30,7 @@ spec:
           image: registry.example.org/crosswalk:latest
           command: ["crosswalk", "batch"]
           args:
-            - --out=/results/grid
+            - --out-dir=/results/grid
             - --scenario=single-crossing,three-pedestrians,turn-back,hesitation,bidirectional
             - --seeds=50
             - --policy=expert,llm

@@ -11,7 +11,7 @@ spec:
       containers:
         - name: merge
           image: registry.example.org/crosswalk:latest
-          command: ["crosswalk", "merge", "/results/grid", "--out", "/results/grid/merged"]
+          command: ["crosswalk", "merge", "/results/grid", "--out-dir", "/results/grid/merged"]
           volumeMounts:
             - { name: results, mountPath: /results }
       volumes:

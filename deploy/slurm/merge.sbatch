@@ -5,4 +5,4 @@
 #SBATCH --cpus-per-task=1
 #SBATCH --ntasks=1
 set -euo pipefail
-exec "${CROSSWALK:-crosswalk}" merge "$1" --out "$2"
+exec "${CROSSWALK:-crosswalk}" merge "$1" --out-dir "$2"

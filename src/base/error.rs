@@ -81,9 +81,21 @@ impl<E: Classify + std::error::Error + Send + Sync + 'static> From<E> for Error 
 }
 
 impl fmt::Display for Error {
-    /// The whole chain, outermost first ("cannot write X: No space left on device").
+    /// The whole chain, outermost first ("cannot write X: No space left on device"); a
+    /// cause the message before it already tells (an error that writes its source into its
+    /// own message) is not repeated.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{:#}", self.inner)
+        let mut told = String::new();
+        for cause in self.inner.chain().map(|c| c.to_string()) {
+            if told.contains(&cause) {
+                continue;
+            }
+            if !told.is_empty() {
+                told.push_str(": ");
+            }
+            told.push_str(&cause);
+        }
+        f.write_str(&told)
     }
 }
 
@@ -145,5 +157,26 @@ mod tests {
         let e = io.with_context(|| "cannot write f").unwrap_err();
         assert_eq!((e.kind(), e.to_string().as_str()), (Kind::Failure, "cannot write f: disk full"));
         assert_eq!(Error::bad_input("no").kind(), Kind::BadInput);
+    }
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read {path}: {source}")]
+    struct Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    }
+    impl Classify for Read {
+        fn kind(&self) -> Kind {
+            Kind::BadInput
+        }
+    }
+
+    #[test]
+    fn an_os_error_is_said_once() {
+        let e: Error = Read { path: "x.toml".into(), source: std::io::Error::from(std::io::ErrorKind::NotFound) }.into();
+        assert_eq!(e.to_string(), "cannot read x.toml: entity not found");
+        let e = e.context("loading the config");
+        assert_eq!(e.to_string(), "loading the config: cannot read x.toml: entity not found");
     }
 }

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReviewError {
-    #[error("{dir}: not a batch's results folder ({message}); give the --out folder of `crosswalk batch`")]
+    #[error("{dir}: not a batch's results folder ({message}); give the --out-dir folder of `crosswalk batch`")]
     NotResults { dir: String, message: String },
     #[error("{dir}: the batch ran with --no-sessions, so there is nothing to review or count")]
     NoSessions { dir: String },

@@ -80,7 +80,7 @@ impl Shard {
         range.filter(|&i| self.owns(i)).count()
     }
 
-    /// The folder a shard writes into, below the run's `--out`.
+    /// The folder a shard writes into, below the run's `--out-dir`.
     pub fn dir_name(&self) -> String {
         format!("shard-{:03}-of-{:03}", self.index, self.count)
     }
@@ -203,7 +203,7 @@ pub struct ShardDir {
 }
 
 /// The shard folders named on the command line: a folder with a manifest is one shard;
-/// a folder without one (the `--out` of a sharded run) stands for its `shard-*` folders.
+/// a folder without one (the `--out-dir` of a sharded run) stands for its `shard-*` folders.
 pub fn collect(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, MergeError> {
     let mut out = Vec::new();
     for d in dirs {
@@ -405,7 +405,7 @@ pub fn prepare_out(out: &Path, first: &ShardDir) -> Result<(), MergeError> {
         let old = Manifest::read(out)?;
         if old.fingerprint != first.manifest.fingerprint || old.kind != first.manifest.kind {
             return Err(MergeError(format!(
-                "--out {} holds the results of another grid; merge into a new folder (or remove it)",
+                "--out-dir {} holds the results of another grid; merge into a new folder (or remove it)",
                 out.display()
             )));
         }
@@ -414,7 +414,7 @@ pub fn prepare_out(out: &Path, first: &ShardDir) -> Result<(), MergeError> {
     }
     let non_empty = std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false);
     if non_empty {
-        return Err(MergeError(format!("--out {} is not empty and holds no merged results; merge into a new folder", out.display())));
+        return Err(MergeError(format!("--out-dir {} is not empty and holds no merged results; merge into a new folder", out.display())));
     }
     Ok(())
 }
@@ -439,7 +439,7 @@ pub fn merge_batch(shards: &[ShardDir], out: &Path) -> Result<Merged, MergeError
     let out_abs = std::fs::canonicalize(out).ok();
     for s in shards {
         if out_abs.is_some() && std::fs::canonicalize(&s.dir).ok() == out_abs {
-            return Err(MergeError(format!("--out {} is one of the shards; merge into another folder", out.display())));
+            return Err(MergeError(format!("--out-dir {} is one of the shards; merge into another folder", out.display())));
         }
     }
     let rows = collect_rows(shards)?;
