@@ -1,7 +1,7 @@
 //! `crosswalk bank build`: a bank from a teacher's successful decisions on real SUMO.
 
 use super::common::{Common, DataArg, Env, SeedArgs, SumoArg};
-use super::progress::progress_bar;
+use super::progress::Progress;
 use clap::Args;
 use crosswalk::batch::seed_range;
 use crosswalk::error::{Error, Result};
@@ -51,6 +51,9 @@ pub struct BuildArgs {
     pub corrections: Option<usize>,
     #[command(flatten)]
     pub seeds: SeedArgs,
+    /// No progress lines (errors and the result still show).
+    #[arg(long, short)]
+    pub quiet: bool,
     #[command(flatten)]
     pub data: DataArg,
     #[command(flatten)]
@@ -73,15 +76,11 @@ pub fn exec(a: &BuildArgs, common: &Common) -> Result<()> {
         corrections: a.corrections,
     };
     let scenarios = if a.scenario == "all" { setup.catalog.names().len() } else { a.scenario.split(',').count() };
-    let bar = progress_bar((a.target * scenarios) as u64, "{pos}/{len} entries  {msg}");
+    let mut progress = Progress::new("bank build", "entries", (a.target * scenarios) as u64, "{pos}/{len} entries  {msg}", a.quiet);
     // What the build says is printed once the bar is gone.
     let mut said = Vec::new();
-    let mut progress = |n: usize, note: &str| {
-        bar.set_position(n as u64);
-        bar.set_message(note.to_string());
-    };
-    let result = build_bank(setup, &o, &mut progress, &mut said);
-    bar.finish_and_clear();
+    let result = build_bank(setup, &o, &mut |n, note| progress.set(n as u64, note.to_string()), &mut said);
+    progress.finish();
     std::io::Write::write_all(&mut std::io::stdout(), &said)?;
     result
 }

@@ -2,7 +2,7 @@
 //! summary.md (one shard of the grid with --shard).
 
 use super::common::{shard_arg, shard_out, Common, PolicyArgs, SeedArgs, SimEnv};
-use super::progress::Episodes;
+use super::progress::Progress;
 use clap::Args;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::batch::{self, BatchEvent, BatchOptions};
@@ -82,7 +82,7 @@ pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
         shard: shard.unwrap_or(Shard::WHOLE),
     };
     let template = "{pos}/{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}";
-    let mut progress = Episodes::new("batch", batch::shard_episodes(&o) as u64, template, a.quiet);
+    let mut progress = Progress::new("batch", "episodes", batch::shard_episodes(&o) as u64, template, a.quiet);
     let done = batch::run(setup, &o, &mut |e| match e {
         BatchEvent::Shard { label, episodes, grid } => {
             progress.note(format!("shard {label} of the grid: {episodes} of {grid} episodes, into {}", o.out.display()))

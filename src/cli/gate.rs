@@ -3,7 +3,7 @@
 //! when a scenario fails.
 
 use super::common::{Common, SeedArgs, SimEnv};
-use super::progress::Episodes;
+use super::progress::Progress;
 use clap::Args;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::gate::{self, GateEvent, GateOptions};
@@ -69,7 +69,7 @@ pub fn exec(a: &GateArgs, common: &Common) -> Result<()> {
         concurrency: a.concurrency,
         out: a.out_dir.clone(),
     };
-    let mut progress = Episodes::new("gate", 0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}", a.quiet);
+    let mut progress = Progress::new("gate", "episodes", 0, "{pos}/~{len} episodes  {elapsed} elapsed, ETA {eta}  {msg}", a.quiet);
     let done = gate::run(common.setup()?, &o, &mut |e| match e {
         GateEvent::Start { drivers, scenarios, seeds, screened, episodes } => {
             let screened = screened.map_or(String::new(), |s| format!(" (screened on {s})"));

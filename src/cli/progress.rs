@@ -26,20 +26,22 @@ pub fn note(bar: &indicatif::ProgressBar, line: String) {
 /// How often a log gets a progress line.
 const EVERY: Duration = Duration::from_secs(10);
 
-/// Episodes done of a run: the bar on a terminal, else a line on stderr every 10 s and at
-/// the end ("batch: 12/40 episodes, 35 s elapsed, about 80 s left").
-pub struct Episodes {
+/// Work done of a run, counted in `unit`s (episodes, steps, entries): the bar on a
+/// terminal, else a line on stderr every 10 s and at the end ("batch: 12/40 episodes, 35 s
+/// elapsed, about 80 s left"); nothing with `--quiet`.
+pub struct Progress {
     pub bar: indicatif::ProgressBar,
     command: &'static str,
+    unit: &'static str,
     quiet: bool,
     started: Instant,
     said: Instant,
 }
 
-impl Episodes {
-    pub fn new(command: &'static str, len: u64, template: &str, quiet: bool) -> Episodes {
+impl Progress {
+    pub fn new(command: &'static str, unit: &'static str, len: u64, template: &str, quiet: bool) -> Progress {
         let bar = if quiet { indicatif::ProgressBar::hidden() } else { progress_bar(len, template) };
-        Episodes { bar, command, quiet, started: Instant::now(), said: Instant::now() }
+        Progress { bar, command, unit, quiet, started: Instant::now(), said: Instant::now() }
     }
 
     /// A line for the log (an error, a start); `--quiet` keeps errors.
@@ -47,11 +49,16 @@ impl Episodes {
         note(&self.bar, line);
     }
 
-    /// One more episode done, with the bar's message.
+    /// One more done, with the bar's message.
     pub fn done(&mut self, message: String) {
+        self.set(self.bar.position() + 1, message);
+    }
+
+    /// `pos` done, with the bar's message.
+    pub fn set(&mut self, pos: u64, message: String) {
         self.bar.set_message(message);
-        self.bar.inc(1);
-        let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
+        self.bar.set_position(pos);
+        let len = self.bar.length().unwrap_or(0);
         if self.quiet || !self.bar.is_hidden() || (self.said.elapsed() < EVERY && pos < len) {
             return;
         }
@@ -59,7 +66,7 @@ impl Episodes {
         let elapsed = self.started.elapsed().as_secs_f64();
         let left = (pos > 0 && pos < len).then(|| elapsed / pos as f64 * (len - pos) as f64);
         let left = left.map_or(String::new(), |s| format!(", about {s:.0} s left"));
-        eprintln!("{}: {pos}/{len} episodes, {elapsed:.0} s elapsed{left}", self.command);
+        eprintln!("{}: {pos}/{len} {}, {elapsed:.0} s elapsed{left}", self.command, self.unit);
     }
 
     /// An episode's row: its error, if it ended in one, as a line; then one more done.

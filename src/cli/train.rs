@@ -1,7 +1,7 @@
 //! `crosswalk train`: a reinforcement-learning baseline trained on real SUMO.
 
 use super::common::{Common, SimEnv};
-use super::progress::progress_bar;
+use super::progress::Progress;
 use clap::Args;
 use crosswalk::error::{Context, Error, Result};
 use crosswalk::learn::net::Algo;
@@ -30,6 +30,9 @@ pub struct TrainArgs {
     /// episodes run seeds from 100000 on, so the evaluation's stay unseen.
     #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
+    /// No progress lines (errors and the result still show).
+    #[arg(long, short)]
+    quiet: bool,
     #[command(flatten)]
     pub env: SimEnv,
 }
@@ -46,16 +49,15 @@ pub fn exec(a: &TrainArgs, common: &Common) -> Result<()> {
     let mut env = LearnEnv::new(&setup.config, &scenario, road);
     let mut spec = agent::TrainSpec::new(algo, a.steps);
     spec.seed = a.seed;
-    let bar = progress_bar(a.steps, "{pos}/{len} steps  {per_sec}  ETA {eta}  {msg}");
-    let (net, report) = agent::train(&spec, &mut env, &mut sim, &mut |t, r| {
-        bar.set_position(t);
+    let mut progress = Progress::new("train", "steps", a.steps, "{pos}/{len} steps  {per_sec}  ETA {eta}  {msg}", a.quiet);
+    let trained = agent::train(&spec, &mut env, &mut sim, &mut |t, r| {
         let mean = if r.last_returns.is_empty() { 0.0 } else { r.last_returns.iter().sum::<f64>() / r.last_returns.len() as f64 };
-        bar.set_message(format!(
-            "episodes {} · return {:.2} (last 20) · collisions {} · finished {}",
-            r.episodes, mean, r.collisions, r.finished
-        ));
-    })?;
-    bar.finish_and_clear();
+        let message =
+            format!("episodes {} · return {:.2} (last 20) · collisions {} · finished {}", r.episodes, mean, r.collisions, r.finished);
+        progress.set(t, message);
+    });
+    progress.finish();
+    let (net, report) = trained?;
     let out = &a.output;
     if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
