@@ -449,6 +449,40 @@ mod needs_sumo {
         assert!(!dir.path().join("res0").exists());
     }
 
+    /// A replay's grid comes from the episodes every session holds (within a --scenario
+    /// or seeds given); sessions that do not make one scenarios × seeds grid are refused,
+    /// saying so, before anything is written.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn replay_grids_come_from_the_sessions() {
+        let dir = tempfile::tempdir().unwrap();
+        for (scenario, seed, out) in [("turn-back", "4", "a"), ("single-crossing", "5", "b")] {
+            let o = run(&["run", "--scenario", scenario, "--seed", seed, "--out-dir", out], dir.path());
+            assert!(o.status.success(), "{}", text(&o).1);
+        }
+        let (a, b) = (session_in(&dir.path().join("a")), session_in(&dir.path().join("b")));
+        let both = dir.path().join("both.jsonl");
+        std::fs::write(&both, std::fs::read_to_string(&a).unwrap() + &std::fs::read_to_string(&b).unwrap()).unwrap();
+        let replay = |p: &Path| format!("replay:{}", p.display());
+        // Two sessions with nothing in common; one session holding (turn-back, 4) and
+        // (single-crossing, 5), which is no 2 × 2 grid.
+        for policies in [format!("{},{}", replay(&a), replay(&b)), replay(&both)] {
+            let o = run(&["batch", "--policy", &policies, "--out-dir", "r"], dir.path());
+            let (_, err) = text(&o);
+            assert_eq!(o.status.code(), Some(2), "{err}");
+            assert!(err.contains("scenarios × seeds grid") && !err.contains("leave out"), "{err}");
+            assert!(!dir.path().join("r").exists());
+        }
+        // Within a scenario given, the seeds are the session's for it.
+        let o = run(&["batch", "--policy", &replay(&both), "--scenario", "single-crossing", "--out-dir", "r"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        assert!(out.contains("| single-crossing | replay:") && err.contains("1 episodes"), "{out}{err}");
+        let o = run(&["run", "--policy", &replay(&both), "--scenario", "turn-back", "--out-dir", "r2"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success() && out.contains("scenario: turn-back (seed 4)"), "{out}{err}");
+    }
+
     /// Errored episodes count in the denominator, the summary names them, and the batch
     /// exits 1 unless --allow-errors. The error: a replay whose session lost the end of one
     /// of its two episodes.

@@ -82,12 +82,12 @@ impl<E: Classify + std::error::Error + Send + Sync + 'static> From<E> for Error 
 
 impl fmt::Display for Error {
     /// The whole chain, outermost first ("cannot write X: No space left on device"); a
-    /// cause the message before it already tells (an error that writes its source into its
-    /// own message) is not repeated.
+    /// cause the message before it already ends with (an error that writes its source into
+    /// its own message) is not repeated.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let mut told = String::new();
         for cause in self.inner.chain().map(|c| c.to_string()) {
-            if told.contains(&cause) {
+            if told.ends_with(&cause) {
                 continue;
             }
             if !told.is_empty() {

@@ -29,7 +29,7 @@ pub struct AuditArgs {
     /// again [default: llm when --llm is given, else expert].
     #[arg(long, value_name = "SPEC")]
     policy: Option<String>,
-    /// A keymap TOML merged over the defaults (config/keymap.toml).
+    /// A keymap TOML laid over the built-in keys (config/keymap.toml shows them).
     #[arg(long, value_name = "FILE")]
     keymap: Option<PathBuf>,
     /// Folder for the audit log (audit__….jsonl, made at the first verdict).

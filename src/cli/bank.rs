@@ -17,7 +17,7 @@ use std::path::PathBuf;
 pub struct BankArgs {
     #[command(subcommand)]
     command: BankCommand,
-    /// TOML file overriding the default parameters (the bank commands read [memory]: the
+    /// TOML file over the built-in parameters (the bank commands read [memory]: the
     /// scene key's weights; `bank build` reads them all).
     #[arg(long, global = true, value_name = "FILE", help_heading = "Set-up")]
     config: Option<PathBuf>,
@@ -116,7 +116,7 @@ enum BankCommand {
         bank: PathBuf,
     },
     /// Build a bank from a teacher's successful decisions on real SUMO.
-    Build(BuildArgs),
+    Build(Box<BuildArgs>),
     /// Insert synthetic entries (benchmarks, durability tests); with --ack, print each id
     /// once it is durable.
     #[command(hide = true)]

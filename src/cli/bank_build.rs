@@ -1,6 +1,6 @@
 //! `crosswalk bank build`: a bank from a teacher's successful decisions on real SUMO.
 
-use super::common::{Common, DataArg, Env, SeedArgs, SumoArg};
+use super::common::{Common, DataArg, Env, SeedArgs, ServerArgs, SumoArg};
 use super::progress::Progress;
 use clap::Args;
 use crosswalk::batch::seed_range;
@@ -24,6 +24,9 @@ pub struct BuildArgs {
     /// scenario with fewer distinct steps gives what it has).
     #[arg(long)]
     pub target: usize,
+    /// No progress lines (errors and the result still show).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Whose successful decisions are stored.
     #[arg(long, value_enum, default_value_t = Teacher::Expert)]
     pub teacher: Teacher,
@@ -51,9 +54,8 @@ pub struct BuildArgs {
     pub corrections: Option<usize>,
     #[command(flatten)]
     pub seeds: SeedArgs,
-    /// No progress lines (errors and the result still show).
-    #[arg(long, short)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub server: ServerArgs,
     #[command(flatten)]
     pub data: DataArg,
     #[command(flatten)]
@@ -72,8 +74,9 @@ pub fn exec(a: &BuildArgs, common: &Common) -> Result<()> {
         id: a.id.clone(),
         bank: a.bank.clone(),
         per_episode: a.per_episode,
-        student_seeds: a.student_seeds.as_deref().map(seed_range).transpose()?.unwrap_or_default(),
+        student_seeds: a.student_seeds.as_deref().map(|r| seed_range("--student-seeds", r)).transpose()?.unwrap_or_default(),
         corrections: a.corrections,
+        model: a.server.options(),
     };
     let scenarios = if a.scenario == "all" { setup.catalog.names().len() } else { a.scenario.split(',').count() };
     let mut progress = Progress::new("bank build", "entries", (a.target * scenarios) as u64, "{pos}/{len} entries  {msg}", a.quiet);

@@ -50,8 +50,8 @@ pub struct BatchArgs {
     /// No progress lines (errors and results still show).
     #[arg(long, short)]
     quiet: bool,
-    /// Exit 0 even when episodes ended in an error (a simulator or policy failure). By
-    /// default the batch then exits 1, once its results are written; errored episodes
+    /// Exit 0 even when episodes ended in an error (a simulator or policy failure).
+    /// Without it the batch then exits 1, once its results are written; errored episodes
     /// count as not successful in every rate, and the summary's `errors` column says how
     /// many.
     #[arg(long)]

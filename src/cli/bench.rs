@@ -29,8 +29,8 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1_000_000)]
     large: usize,
     /// llm: sequential calls timed for the latency and token figures (an expert episode's
-    /// decision steps with the neighbours --memory retrieves; default the 82-entry
-    /// memory_store/single-crossing.jsonl).
+    /// decision steps with the neighbours --memory retrieves; without --memory, from the
+    /// 82-entry memory_store/single-crossing.jsonl).
     #[arg(long, default_value_t = 40)]
     calls: usize,
     /// llm: decisions per episode.
@@ -63,7 +63,7 @@ fn llm(a: &BenchArgs, common: &Common) -> Result<()> {
     let (calls, decisions, concurrency) = (a.calls, a.decisions, &a.concurrency);
     let mut setup = common.setup()?;
     let mut args = a.model.clone();
-    args.no_cache = true;
+    args.server.no_cache = true;
     setup.options(&args.options());
     let prompts = setup.prompts()?;
     let memory_path = args.memory.clone().unwrap_or_else(|| setup.data.join("memory_store/single-crossing.jsonl"));

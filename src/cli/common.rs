@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 #[derive(Args, Clone, Default)]
 #[command(next_help_heading = "Set-up")]
 pub struct ConfigArg {
-    /// TOML file overriding the default parameters ([episode], [ego], [sumo], [llm],
+    /// TOML file over the built-in parameters ([episode], [ego], [sumo], [llm],
     /// [memory]; `crosswalk config show` prints them all with where each came from).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
@@ -116,11 +116,10 @@ impl SimEnv {
     }
 }
 
-/// The model options of every command that asks a policy (`run`, `batch`, `curate`,
-/// `audit`, `bench llm`).
+/// The model server options: for the llm policy, a teacher or a counterfactual.
 #[derive(Args, Clone, Default)]
 #[command(next_help_heading = "Model")]
-pub struct ModelArgs {
+pub struct ServerArgs {
     /// Model server for the llm policy: local, local:gemma3-270m, ollama:MODEL[@URL],
     /// openai:MODEL[@URL] (API key from $OPENAI_API_KEY); a pool of servers of one model as
     /// openai:MODEL@URL1,URL2,... (least-loaded first, failover). Without a URL, ollama:
@@ -142,9 +141,17 @@ pub struct ModelArgs {
     /// local:gemma3-270m, chat otherwise]
     #[arg(long, value_name = "NAME")]
     pub prompt_layout: Option<String>,
+}
+
+/// The model options of every command that asks a policy (`run`, `batch`, `curate`,
+/// `audit`, `bench llm`): the server and the bank the examples come from.
+#[derive(Args, Clone, Default)]
+pub struct ModelArgs {
+    #[command(flatten)]
+    pub server: ServerArgs,
     /// Few-shot examples from this memory bank: a bank folder, or a JSONL bank file
     /// (read-only, e.g. memory_store/single-crossing.jsonl). knn needs one.
-    #[arg(long, value_name = "BANK")]
+    #[arg(long, value_name = "BANK", help_heading = "Model")]
     pub memory: Option<PathBuf>,
 }
 
@@ -157,17 +164,25 @@ pub struct LimitArg {
     pub max_decisions: Option<u32>,
 }
 
+/// `--pipeline on|off`.
+#[derive(Args, Clone, Default)]
+#[command(next_help_heading = "Model")]
+pub struct PipelineArg {
+    /// Keep the next request in flight while the current action executes [default: on
+    /// for llm, off for rule policies; a replay runs as it was recorded].
+    #[arg(long, value_enum)]
+    pub pipeline: Option<Switch>,
+}
+
 /// The policy options of `run` and `batch`: the model, the limit and pipelining.
 #[derive(Args, Clone, Default)]
 pub struct PolicyArgs {
-    /// Keep the next request in flight while the current action executes [default: on
-    /// for llm, off for rule policies].
-    #[arg(long, value_enum, help_heading = "Model")]
-    pub pipeline: Option<Switch>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
     pub limit: LimitArg,
+    #[command(flatten)]
+    pub pipeline: PipelineArg,
 }
 
 /// `--seed N`, `--seeds N` or `--seed-range A-B`: the same three on every command that
@@ -181,7 +196,7 @@ pub struct SeedArgs {
     /// Seeds 1..=N.
     #[arg(long, value_name = "N", conflicts_with = "seed_range")]
     pub seeds: Option<u64>,
-    /// Seeds A..=B, e.g. 1001-1100 (the evaluation's 1-50 stay unseen).
+    /// Seeds A..=B, e.g. 1001-1100.
     #[arg(long, value_name = "A-B")]
     pub seed_range: Option<String>,
 }
@@ -205,23 +220,33 @@ impl Common {
     }
 }
 
-impl ModelArgs {
+impl ServerArgs {
     pub fn options(&self) -> PolicyOptions {
         PolicyOptions {
             llm: self.llm.clone(),
             no_cache: self.no_cache,
             prompt_cache: self.prompt_cache,
-            pipeline: None,
-            max_decisions: None,
             prompt_layout: self.prompt_layout.clone(),
-            memory: self.memory.clone(),
+            ..PolicyOptions::default()
         }
+    }
+}
+
+impl ModelArgs {
+    pub fn options(&self) -> PolicyOptions {
+        PolicyOptions { memory: self.memory.clone(), ..self.server.options() }
+    }
+}
+
+impl PipelineArg {
+    pub fn on(&self) -> Option<bool> {
+        self.pipeline.map(|p| p == Switch::On)
     }
 }
 
 impl PolicyArgs {
     pub fn options(&self) -> PolicyOptions {
-        PolicyOptions { pipeline: self.pipeline.map(|p| p == Switch::On), max_decisions: self.limit.max_decisions, ..self.model.options() }
+        PolicyOptions { pipeline: self.pipeline.on(), max_decisions: self.limit.max_decisions, ..self.model.options() }
     }
 }
 

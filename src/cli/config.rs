@@ -1,10 +1,11 @@
 //! `crosswalk config show`: the effective configuration, every key with its value and
 //! where it came from (default, the `--config` file, a flag).
 
-use super::common::{PolicyArgs, SimEnv};
+use super::common::{LimitArg, PipelineArg, ServerArgs, SimEnv};
 use clap::{Args, Subcommand};
 use crosswalk::config::{settings, Config};
 use crosswalk::error::{Context, Result};
+use crosswalk::ops::PolicyOptions;
 
 #[derive(Args)]
 pub struct ConfigArgs {
@@ -21,11 +22,15 @@ enum ConfigCommand {
   crosswalk --config my.toml config show --llm ollama:qwen2.5:0.5b
   crosswalk config show --json | jq 'select(.source != \"default\")'")]
     Show {
-        #[command(flatten)]
-        policy: PolicyArgs,
         /// One JSON object per key, a line each (key, value, source).
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        server: ServerArgs,
+        #[command(flatten)]
+        limit: LimitArg,
+        #[command(flatten)]
+        pipeline: PipelineArg,
         #[command(flatten)]
         env: SimEnv,
     },
@@ -33,10 +38,10 @@ enum ConfigCommand {
 
 /// `root`: the set-up options given before the subcommand.
 pub fn exec(a: &ConfigArgs, root: &SimEnv) -> Result<()> {
-    let ConfigCommand::Show { policy, json, env } = &a.command;
+    let ConfigCommand::Show { json, server, limit, pipeline, env } = &a.command;
     let common = &root.with(env);
     let mut setup = common.setup()?;
-    setup.options(&policy.options());
+    setup.options(&PolicyOptions { pipeline: pipeline.on(), max_decisions: limit.max_decisions, ..server.options() });
     let text = match &common.config {
         Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?),
         None => None,

@@ -3,7 +3,7 @@
 use super::common::{Common, LimitArg, ModelArgs, SeedArgs, SimEnv};
 use clap::Args;
 use crosswalk::curation::PauseRule;
-use crosswalk::error::Result;
+use crosswalk::error::{Error, Result};
 use crosswalk::ops::curate::{self, Front, Launch, LiveOptions};
 use crosswalk::ops::PolicyOptions;
 use crosswalk::sim::{Simulator, SumoSim};
@@ -12,16 +12,17 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 #[command(after_help = "Seeds: the episodes to curate, one after another [default: --seed 1; with --target, \
-seeds 1, 2, … until you quit]. Curate on seeds the evaluation never sees (it runs 1-50), e.g. --seed-range 5001-5100.
+seeds 1, 2, … until you quit; for replay:, the session's]. Curate on seeds the evaluation never sees (it runs 1-50), e.g. --seed-range 5001-5100.
 
 Examples:
   crosswalk curate
   crosswalk curate --scenario occluded-child --target 20 --seed-range 5001-5100 --bank banks/child
   crosswalk curate --policy knn --memory banks/child --bank banks/child --pause every")]
 pub struct CurateArgs {
-    /// Scenario name from the catalogue, or a path to a TOML file.
-    #[arg(long, default_value = "single-crossing")]
-    scenario: String,
+    /// Scenario name from the catalogue, or a path to a TOML file [default:
+    /// single-crossing; for replay:, the session's].
+    #[arg(long)]
+    scenario: Option<String>,
     /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
     /// decelerate), knn (the majority of the --memory neighbours), llm,
     /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
@@ -36,7 +37,7 @@ pub struct CurateArgs {
     /// When to pause (switch with p).
     #[arg(long, value_enum, default_value_t = PauseRule::Interaction)]
     pause: PauseRule,
-    /// A keymap TOML merged over the defaults (config/keymap.toml).
+    /// A keymap TOML laid over the built-in keys (config/keymap.toml shows them).
     #[arg(long, value_name = "FILE")]
     keymap: Option<PathBuf>,
     /// Folder for the session files of the curated episodes.
@@ -53,10 +54,16 @@ pub struct CurateArgs {
 }
 
 pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
-    let seeds = a.seeds.or(|| if a.target.is_some() { (1..=10_000).collect() } else { vec![1] })?;
+    let given = a.seeds.given()?;
     super::common::need_terminal("curate")?;
     let mut setup = common.setup()?;
-    let scenario = setup.catalog.resolve(&a.scenario)?;
+    let default_seeds = if a.target.is_some() { (1..=10_000).collect() } else { vec![1] };
+    let default = (vec!["single-crossing".to_string()], default_seeds);
+    let (scenarios, seeds) = setup.episodes(std::slice::from_ref(&a.policy), a.scenario.clone().map(|s| vec![s]), given, default)?;
+    let [scenario] = &scenarios[..] else {
+        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", a.policy)));
+    };
+    let scenario = setup.catalog.resolve(scenario)?;
     let keymap = Keymap::load(a.keymap.as_deref())?;
     let options = PolicyOptions { pipeline: Some(false), max_decisions: a.limit.max_decisions, ..a.model.options() };
     let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;

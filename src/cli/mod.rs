@@ -86,7 +86,45 @@ enum Command {
     Man(completions::ManArgs),
 }
 
+/// Parse the command line and run it.
+pub fn run() -> Result<()> {
+    use clap::{CommandFactory, FromArgMatches};
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    cli.refuse_unused_setup(&matches)?;
+    cli.exec()
+}
+
 impl Cli {
+    /// A set-up option given before a subcommand that does not use it (`crosswalk
+    /// --sumo-port 9 scenarios`) would be dropped without a word: refuse it.
+    fn refuse_unused_setup(&self, matches: &clap::ArgMatches) -> Result<()> {
+        use clap::CommandFactory;
+        let mut root = Cli::command();
+        root.build();
+        let (mut command, mut m, mut path) = (&root, matches, vec![]);
+        while let Some((name, sub)) = m.subcommand() {
+            let Some(c) = command.find_subcommand(name) else { break };
+            (command, m) = (c, sub);
+            path.push(name);
+        }
+        let offered: Vec<&str> = command.get_arguments().filter_map(|a| a.get_long()).collect();
+        let files = &self.env.files;
+        let given = [
+            ("config", files.config.config.is_some()),
+            ("data-dir", files.data.data_dir.is_some()),
+            ("sumo-port", self.env.sumo.sumo_port.is_some()),
+        ];
+        match given.iter().find(|(flag, given)| *given && !offered.contains(flag)) {
+            Some((flag, _)) => Err(crosswalk::error::Error::bad_input(format!(
+                "--{flag}: `crosswalk {}` does not use it (see `crosswalk {} --help`)",
+                path.join(" "),
+                path.join(" ")
+            ))),
+            None => Ok(()),
+        }
+    }
+
     pub fn exec(&self) -> Result<()> {
         let env = &self.env;
         match &self.command {
@@ -110,8 +148,8 @@ impl Cli {
 
 #[cfg(test)]
 mod tests {
-    use super::Cli;
-    use clap::{CommandFactory, Parser};
+    use super::{Cli, Command};
+    use clap::{CommandFactory, FromArgMatches, Parser};
 
     /// Every command below the root, with its path (`bank build`).
     fn commands() -> Vec<(String, clap::Command)> {
@@ -147,9 +185,7 @@ mod tests {
                 let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
                 assert!(!help.trim().is_empty(), "{path}: {} has no description", a.get_id());
                 let lower = help.to_lowercase();
-                let loose = lower.contains("(default")
-                    || help.contains("Default")
-                    || lower.match_indices("default:").any(|(i, _)| !lower[..i].ends_with('['));
+                let loose = lower.match_indices("default").any(|(i, _)| !(lower[..i].ends_with('[') && lower[i..].starts_with("default:")));
                 assert!(!loose, "{path} {}: say the default as [default: …]: {help}", a.get_id());
             }
         }
@@ -188,6 +224,11 @@ mod tests {
             &["crosswalk", "bank", "export", "--bank", "b", "--out", "f.jsonl"],
             &["crosswalk", "merge", "d", "--out", "m"],
             &["crosswalk", "train", "--algo", "dqn", "--out", "w"],
+            &["crosswalk", "gate", "--out", "g"],
+            &["crosswalk", "experiments", "--out", "x"],
+            &["crosswalk", "curate", "--sessions", "s"],
+            &["crosswalk", "audit", "s.jsonl", "--sessions", "s"],
+            &["crosswalk", "bank", "build", "--scenario", "x", "--target", "1", "--seeds", "2", "--out", "f"],
         ] {
             assert!(Cli::try_parse_from(old).is_ok(), "{old:?}");
         }
@@ -219,6 +260,70 @@ mod tests {
             assert!(Cli::try_parse_from(args).is_ok(), "{args:?}");
         }
         assert!(Cli::try_parse_from(["crosswalk", "bank", "show", "x", "--bank", "b", "--sumo-port", "9"]).is_err());
+        // Before a subcommand that does not use them, they are refused, not dropped.
+        let refused = |args: &[&str]| {
+            let m = Cli::command().try_get_matches_from(args).unwrap();
+            Cli::from_arg_matches(&m).unwrap().refuse_unused_setup(&m).map_err(|e| e.to_string())
+        };
+        let e = refused(&["crosswalk", "--sumo-port", "9", "scenarios"]).unwrap_err();
+        assert!(e.contains("--sumo-port") && e.contains("crosswalk scenarios"), "{e}");
+        assert!(refused(&["crosswalk", "--config", "c.toml", "merge", "d", "--out-dir", "m"]).is_err());
+        assert!(refused(&["crosswalk", "--data-dir", "d", "bank", "list", "--bank", "b"]).is_err());
+        assert!(refused(&[
+            "crosswalk",
+            "--data-dir",
+            "d",
+            "--sumo-port",
+            "9",
+            "bank",
+            "build",
+            "--scenario",
+            "x",
+            "--target",
+            "1",
+            "--seeds",
+            "2",
+            "-o",
+            "f"
+        ])
+        .is_ok());
+        assert!(refused(&["crosswalk", "--config", "c.toml", "bank", "list", "--bank", "b"]).is_ok());
+        assert!(refused(&["crosswalk", "--data-dir", "d", "config", "show"]).is_ok());
+    }
+
+    /// The options after the subcommand win over those before it; each reaches the set-up.
+    #[test]
+    fn options_after_the_subcommand_win() {
+        let cli =
+            Cli::try_parse_from(["crosswalk", "--config", "a.toml", "--sumo-port", "7", "run", "--config", "b.toml", "--data-dir", "d"])
+                .unwrap();
+        let Command::Run(a) = &cli.command else { panic!("not run") };
+        let c = cli.env.with(&a.env);
+        assert_eq!(
+            (c.config.as_deref(), c.data_dir.as_deref(), c.sumo_port),
+            (Some(std::path::Path::new("b.toml")), Some(std::path::Path::new("d")), Some(7))
+        );
+        let cli = Cli::try_parse_from(["crosswalk", "--config", "a.toml", "bank", "list", "--bank", "b"]).unwrap();
+        let Command::Bank(_) = &cli.command else { panic!("not bank") };
+        assert_eq!(cli.env.with(&()).config.as_deref(), Some(std::path::Path::new("a.toml")));
+    }
+
+    /// A command's own options are not listed under a shared group's heading.
+    #[test]
+    fn headings_hold_their_own_options() {
+        let groups: [(&str, &[&str]); 3] = [
+            ("Seeds", &["seed", "seeds", "seed_range"]),
+            ("Set-up", &["config", "data_dir", "sumo_port"]),
+            ("Model", &["llm", "no_cache", "prompt_cache", "prompt_layout", "memory", "max_decisions", "pipeline"]),
+        ];
+        for (path, c) in commands() {
+            for a in c.get_arguments() {
+                for (heading, ids) in groups {
+                    let id = a.get_id().as_str();
+                    assert!(a.get_help_heading() != Some(heading) || ids.contains(&id), "{path}: --{id} is listed under {heading}");
+                }
+            }
+        }
     }
 
     /// Every subcommand a user starts from has examples in its help.

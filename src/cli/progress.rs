@@ -58,11 +58,18 @@ impl Progress {
     pub fn set(&mut self, pos: u64, message: String) {
         self.bar.set_message(message);
         self.bar.set_position(pos);
-        let len = self.bar.length().unwrap_or(0);
-        if self.quiet || !self.bar.is_hidden() || (self.said.elapsed() < EVERY && pos < len) {
+        if self.said.elapsed() >= EVERY {
+            self.log();
+        }
+    }
+
+    /// The progress line, when there is no bar and no `--quiet`.
+    fn log(&mut self) {
+        if self.quiet || !self.bar.is_hidden() {
             return;
         }
         self.said = Instant::now();
+        let (pos, len) = (self.bar.position(), self.bar.length().unwrap_or(0));
         let elapsed = self.started.elapsed().as_secs_f64();
         let left = (pos > 0 && pos < len).then(|| elapsed / pos as f64 * (len - pos) as f64);
         let left = left.map_or(String::new(), |s| format!(", about {s:.0} s left"));
@@ -78,7 +85,9 @@ impl Progress {
         self.done(message);
     }
 
-    pub fn finish(&self) {
+    /// The bar goes; a log gets its last line.
+    pub fn finish(&mut self) {
+        self.log();
         self.bar.finish_and_clear();
     }
 }

@@ -13,7 +13,7 @@ use crosswalk::sim::Simulator;
 use std::path::PathBuf;
 
 #[derive(Args)]
-#[command(after_help = "Seeds: one episode per seed [default: --seed 1].
+#[command(after_help = "Seeds: one episode per seed [default: --seed 1; for replay:, the session's].
 
 Examples:
   crosswalk run --scenario occluded-child --policy llm --llm local

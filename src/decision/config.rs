@@ -250,9 +250,10 @@ pub struct Setting {
     pub source: Source,
 }
 
-/// Every key of `effective`, in the file's order of sections, with where its value came
-/// from: a flag when it differs from `from_file` (what the file, or the defaults, gave),
-/// the file when `file_text` sets it, the default otherwise.
+/// Every key of the configuration, by name, with its value in `effective` and where that
+/// came from: a flag when it differs from `from_file` (what the file, or the defaults,
+/// gave), the file when `file_text` sets it, the default otherwise. (A flag that gives the
+/// value the file or the default already had reads as that source.)
 pub fn settings(effective: &Config, from_file: &Config, file_text: Option<&str>) -> Vec<Setting> {
     let set_in_file: Vec<String> = file_text
         .and_then(|t| toml::from_str::<toml::Table>(t).ok())
@@ -262,12 +263,26 @@ pub fn settings(effective: &Config, from_file: &Config, file_text: Option<&str>)
             keys
         })
         .unwrap_or_default();
-    let (mut now, mut before) = (vec![], vec![]);
+    let (mut now, mut before, mut every) = (vec![], vec![], vec![]);
     leaves("", &serde_json::to_value(effective).unwrap_or_default(), &mut now);
     leaves("", &serde_json::to_value(from_file).unwrap_or_default(), &mut before);
-    now.into_iter()
-        .map(|(key, value)| {
-            let source = if before.iter().any(|(k, v)| *k == key && *v != value) {
+    // Keys written only when set (`skip_serializing_if`) are listed unset too.
+    let mut all_set = Config::default();
+    all_set.episode.prompt_layout = Some(String::new());
+    leaves("", &serde_json::to_value(&all_set).unwrap_or_default(), &mut every);
+    for (k, v) in &now {
+        if !every.iter().any(|(e, _)| e == k) {
+            every.push((k.clone(), v.clone()));
+        }
+    }
+    let value_in = |list: &[(String, serde_json::Value)], key: &str| {
+        list.iter().find(|(k, _)| k == key).map_or(serde_json::Value::Null, |(_, v)| v.clone())
+    };
+    every
+        .into_iter()
+        .map(|(key, _)| {
+            let value = value_in(&now, &key);
+            let source = if value_in(&before, &key) != value {
                 Source::Flag
             } else if set_in_file.contains(&key) {
                 Source::File
@@ -347,6 +362,20 @@ mod tests {
         assert_eq!(find("llm.spec").value, serde_json::json!("local"));
         assert_eq!(find("sumo.port").source, Source::Flag);
         assert_eq!(find("episode.step_length").source, Source::Default);
+        // A key written only when set is listed unset; set by a flag, it says so.
+        assert_eq!(
+            (find("episode.prompt_layout").value.clone(), find("episode.prompt_layout").source),
+            (serde_json::Value::Null, Source::Default)
+        );
+        effective.episode.prompt_layout = Some("chat".into());
+        effective.episode.max_decisions = Some(4);
+        let s2 = settings(&effective, &from_file, Some(text));
+        let find2 = |k: &str| s2.iter().find(|x| x.key == k).unwrap_or_else(|| panic!("no key {k}")).clone();
+        assert_eq!(
+            (find2("episode.prompt_layout").value, find2("episode.prompt_layout").source),
+            (serde_json::json!("chat"), Source::Flag)
+        );
+        assert_eq!((find2("episode.max_decisions").value, find2("episode.max_decisions").source), (serde_json::json!(4), Source::Flag));
         // Every leaf of the configuration is listed once.
         let mut keys: Vec<&str> = s.iter().map(|x| x.key.as_str()).collect();
         let n = keys.len();

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub enum Teacher {
     /// The rule-based expert.
     Expert,
-    /// The model server (`--llm`).
+    /// The model server (`--llm`, or the config's `[llm] spec`).
     Llm,
 }
 
@@ -272,6 +272,8 @@ pub struct BuildOptions {
     /// The student's seeds (none: no student round).
     pub student_seeds: Vec<u64>,
     pub corrections: Option<usize>,
+    /// The model server of the llm teacher.
+    pub model: PolicyOptions,
 }
 
 /// Build a bank from a teacher's successful decisions on real SUMO; `progress` hears
@@ -292,8 +294,7 @@ pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(u
     }
     let prompts = setup.prompts()?;
     let teacher = o.teacher.spec().to_string();
-    let connection =
-        setup.policies(std::slice::from_ref(&teacher), &PolicyOptions { pipeline: Some(false), ..PolicyOptions::default() })?;
+    let connection = setup.policies(std::slice::from_ref(&teacher), &PolicyOptions { pipeline: Some(false), ..o.model.clone() })?;
     let mut policy = policy::from_spec(&teacher, connection.as_ref().map(|c| &c.client))?;
     let mut sim = setup.launch(false)?;
     let id = o.id.clone().unwrap_or_else(|| if scenarios.len() == 1 { scenarios[0].name.clone() } else { "scenes".into() });

@@ -4,7 +4,7 @@
 
 use super::setup::{distinct, save_manifest, start_run, PolicyOptions, Setup};
 use crate::batch::{grid_description, run_batch, BatchSpec};
-use crate::error::{Context, Error, Result};
+use crate::error::{Context, Result};
 use crate::metrics::Outcome;
 use crate::policy;
 use crate::report::{self, EpisodeRow};
@@ -54,9 +54,7 @@ pub fn shard_episodes(o: &BatchOptions) -> usize {
 }
 
 pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent)) -> Result<BatchDone> {
-    if o.concurrency == 0 {
-        return Err(Error::bad_input("--concurrency must be at least 1"));
-    }
+    setup.check_concurrency(o.concurrency)?;
     distinct("--scenario", &o.scenarios)?;
     distinct("--policy", &o.policies)?;
     distinct("seeds", &o.seeds)?;

@@ -51,6 +51,7 @@ pub fn join_pools(parts: &[String]) -> Vec<String> {
 pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -> Result<Done> {
     let (models, spec) = (&o.models, &o.spec);
     super::setup::distinct("--models", models)?;
+    setup.check_concurrency(spec.concurrency)?;
     for m in models {
         llm::LlmSpec::parse(m).context("--models")?;
     }

@@ -44,9 +44,7 @@ pub struct GateDone {
 
 pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Result<GateDone> {
     let seeds = &o.seeds;
-    if o.concurrency == 0 {
-        return Err(Error::bad_input("--concurrency must be at least 1"));
-    }
+    setup.check_concurrency(o.concurrency)?;
     distinct("--scenario", &o.scenarios)?;
     distinct("--drivers", &o.drivers)?;
     let scenarios: Vec<Scenario> = if o.scenarios.is_empty() {

@@ -118,9 +118,25 @@ impl Setup {
         Ok(connection)
     }
 
+    /// Episodes at once, each with its own SUMO: at least one, and a fixed TraCI port
+    /// (`--sumo-port`) serves only one.
+    pub fn check_concurrency(&self, n: usize) -> Result<()> {
+        if n == 0 {
+            return Err(Error::bad_input("--concurrency must be at least 1"));
+        }
+        if n > 1 && self.config.sumo.port != 0 {
+            return Err(Error::bad_input(format!(
+                "--sumo-port {} with -j {n}: each episode at once runs its own SUMO on a port of its own; leave out --sumo-port or give -j 1",
+                self.config.sumo.port
+            )));
+        }
+        Ok(())
+    }
+
     /// The scenarios and seeds to run `policies` on: as given, else, when a policy is a
-    /// replay, the episodes its session holds, else `default`. A scenario or seed a replay
-    /// session does not hold is refused, before anything is written.
+    /// replay, the episodes every replay session holds (within what was given), else
+    /// `default`. Every scenario × seed must be held by every replay session; what is not
+    /// is refused, naming it, before anything is written.
     pub fn episodes(
         &self,
         policies: &[String],
@@ -131,37 +147,69 @@ impl Setup {
         let mut recorded = Vec::new();
         for spec in policies {
             if let Some(file) = spec.strip_prefix("replay:") {
-                recorded.push((spec, policy::Replay::load(Path::new(file))?.episodes()));
+                recorded.push((spec, policy::Replay::load(Path::new(file))?));
             }
         }
-        let held = recorded.iter().flat_map(|(_, e)| e.iter());
-        let mut from_sessions: (Vec<String>, Vec<u64>) = (vec![], vec![]);
-        for (name, seed) in held {
-            if !from_sessions.0.contains(name) {
-                from_sessions.0.push(name.clone());
+        if recorded.is_empty() {
+            return Ok((scenarios.unwrap_or(default.0), seeds.unwrap_or(default.1)));
+        }
+        let given = scenarios.is_some() || seeds.is_some();
+        let names: Option<Vec<String>> =
+            scenarios.as_ref().map(|v| v.iter().map(|s| Ok(self.catalog.resolve(s)?.name)).collect::<Result<_>>()).transpose()?;
+        // The episodes every session holds, within what was given.
+        let held_by_all = |(n, s): &(String, u64)| recorded.iter().all(|(_, r)| r.episodes().contains(&(n.clone(), *s)));
+        let shared: Vec<(String, u64)> = recorded[0]
+            .1
+            .episodes()
+            .into_iter()
+            .filter(held_by_all)
+            .filter(|(n, _)| names.as_ref().is_none_or(|g| g.contains(n)))
+            .filter(|(_, s)| seeds.as_ref().is_none_or(|g| g.contains(s)))
+            .collect();
+        let mut axes: (Vec<String>, Vec<u64>) = (names.clone().unwrap_or_default(), seeds.clone().unwrap_or_default());
+        for (n, s) in &shared {
+            if names.is_none() && !axes.0.contains(n) {
+                axes.0.push(n.clone());
             }
-            if !from_sessions.1.contains(seed) {
-                from_sessions.1.push(*seed);
+            if seeds.is_none() && !axes.1.contains(s) {
+                axes.1.push(*s);
             }
         }
-        let (default_scenarios, default_seeds) = if recorded.is_empty() { default } else { from_sessions };
-        let scenarios = scenarios.unwrap_or(default_scenarios);
-        let seeds = seeds.unwrap_or(default_seeds);
-        for (spec, episodes) in &recorded {
-            for given in &scenarios {
-                let name = self.catalog.resolve(given)?.name;
-                for seed in &seeds {
-                    if !episodes.iter().any(|(n, s)| *n == name && s == seed) {
-                        let holds: Vec<String> = episodes.iter().map(|(n, s)| format!("{n} seed {s}")).collect();
-                        return Err(Error::bad_input(format!(
-                            "--policy {spec}: the session holds no episode of {name} seed {seed} (it holds {}); leave out --scenario and the seeds to replay what it holds",
-                            holds.join(", ")
-                        )));
-                    }
+        for (spec, replay) in &recorded {
+            let holds: Vec<String> = replay.episodes().iter().map(|(n, s)| format!("{n} seed {s}")).collect();
+            let hint = if given {
+                "leave out --scenario and the seeds to replay what it holds"
+            } else {
+                "the replay sessions do not hold one scenarios × seeds grid between them: give a --scenario and seeds they all hold"
+            };
+            if axes.0.is_empty() || axes.1.is_empty() {
+                return Err(Error::bad_input(format!(
+                    "--policy {spec}: no episode to replay (the session holds {}); {hint}",
+                    holds.join(", ")
+                )));
+            }
+            for (name, seed) in axes.0.iter().flat_map(|n| axes.1.iter().map(move |s| (n, s))) {
+                if !replay.episodes().contains(&(name.clone(), *seed)) {
+                    return Err(Error::bad_input(format!(
+                        "--policy {spec}: the session holds no episode of {name} seed {seed} (it holds {}); {hint}",
+                        holds.join(", ")
+                    )));
                 }
             }
         }
-        Ok((scenarios, seeds))
+        // A scenario the catalogue does not have is named by the file it was read from.
+        let specs = match scenarios {
+            Some(given) => given,
+            None => axes
+                .0
+                .iter()
+                .map(|n| match self.catalog.resolve(n) {
+                    Ok(_) => n.clone(),
+                    Err(_) => recorded.iter().find_map(|(_, r)| r.source(n)).map_or_else(|| n.clone(), String::from),
+                })
+                .collect(),
+        };
+        Ok((specs, axes.1))
     }
 
     /// Apply the policy options to the config (before the prompts load: the layout and

@@ -64,7 +64,7 @@ impl Drop for Tmux {
 /// in `dir/bank`, the sessions in `dir/sessions` and stderr in `dir/stderr`.
 pub fn curate_command(dir: &std::path::Path, args: &str) -> String {
     format!(
-        "cd {} && exec env CROSSWALK_HOME={} {} curate {args} --bank {} --sessions {} 2>{}",
+        "cd {} && exec env CROSSWALK_HOME={} {} curate {args} --bank {} --out-dir {} 2>{}",
         dir.display(),
         env!("CARGO_MANIFEST_DIR"),
         env!("CARGO_BIN_EXE_crosswalk"),

@@ -11,6 +11,8 @@ struct Recorded {
 }
 
 struct RecordedEpisode {
+    /// Where the scenario was read from (a catalogue file or the user's TOML).
+    source: String,
     pipelined: bool,
     schedule: Vec<Option<crate::scenario::Scheduled>>,
     decisions: Vec<Recorded>,
@@ -32,7 +34,15 @@ impl Replay {
             match r {
                 Record::Header(h) => {
                     let k = (h.scenario.clone(), h.seed);
-                    episodes.insert(k.clone(), RecordedEpisode { pipelined: h.pipelined, schedule: h.schedule.clone(), decisions: vec![] });
+                    episodes.insert(
+                        k.clone(),
+                        RecordedEpisode {
+                            source: h.scenario_source.clone(),
+                            pipelined: h.pipelined,
+                            schedule: h.schedule.clone(),
+                            decisions: vec![],
+                        },
+                    );
                     key = Some(k);
                 }
                 Record::Decision(d) => {
@@ -67,6 +77,11 @@ impl Replay {
         let mut v: Vec<_> = self.episodes.keys().cloned().collect();
         v.sort();
         v
+    }
+
+    /// Where the session's scenario `name` was read from (its TOML file).
+    pub fn source(&self, name: &str) -> Option<&str> {
+        self.episodes.iter().find(|((n, _), _)| n == name).map(|(_, e)| e.source.as_str())
     }
 }
 

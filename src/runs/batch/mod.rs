@@ -71,18 +71,18 @@ pub fn seeds(one: Option<u64>, count: Option<u64>, range: Option<&str>) -> Resul
         (Some(s), None, None) => Ok(Some(vec![s])),
         (None, Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
         (None, Some(n), None) => Ok(Some((1..=n).collect())),
-        (None, None, Some(r)) => seed_range(r).map(Some),
+        (None, None, Some(r)) => seed_range("--seed-range", r).map(Some),
         _ => Err(BadInput("give one of --seed, --seeds and --seed-range".into())),
     }
 }
 
-/// `A-B` as the seeds A..=B.
-pub fn seed_range(r: &str) -> Result<Vec<u64>, BadInput> {
-    let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("--seed-range `{r}`: expected A-B, e.g. 1001-1100")))?;
-    let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{a}` is not a seed")))?;
-    let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("--seed-range `{r}`: `{b}` is not a seed")))?;
+/// `A-B`, given as `flag`, as the seeds A..=B.
+pub fn seed_range(flag: &str, r: &str) -> Result<Vec<u64>, BadInput> {
+    let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("{flag} `{r}`: expected A-B, e.g. 1001-1100")))?;
+    let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{a}` is not a seed")))?;
+    let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{b}` is not a seed")))?;
     if a > b {
-        return Err(BadInput(format!("--seed-range `{r}`: {a} is above {b}")));
+        return Err(BadInput(format!("{flag} `{r}`: {a} is above {b}")));
     }
     Ok((a..=b).collect())
 }
