@@ -1,5 +1,7 @@
 //! The real binary: bad input, one episode, a batch, replay.
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -134,6 +136,18 @@ fn config_show_names_every_key_and_its_source() {
     assert!(out.lines().any(|l| l.starts_with("llm.spec") && l.contains("\"local\"") && l.ends_with("default")), "{out}");
     let o = run(&["--config", "nowhere.toml", "config", "show"], dir.path());
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
+}
+
+/// SUMO's library holds one simulation per process: libsumo with -j 2 is refused before
+/// anything starts.
+#[test]
+fn libsumo_with_several_jobs_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(&["batch", "--sim", "libsumo", "-j", "2", "--seeds", "1"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("one simulation per process") && err.contains("--sim traci"), "{err}");
+    assert!(!dir.path().join("results").exists());
 }
 
 /// A missing file or folder the user named is bad input (2), said once, naming it.
@@ -481,6 +495,69 @@ mod needs_sumo {
         let o = run(&["run", "--policy", &replay(&both), "--scenario", "turn-back", "--out-dir", "r2"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success() && out.contains("scenario: turn-back (seed 4)"), "{out}{err}");
+    }
+
+    /// The libsumo backend (SUMO in this process) gives the TraCI backend's results and
+    /// session records, apart from wall time and the simulator's name: rule policies, knn,
+    /// a replay; background traffic and stopped vehicles among the scenarios.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn the_libsumo_backend_gives_the_traci_backends_results() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let bank = format!("{}/memory_store/scenes.jsonl", env!("CARGO_MANIFEST_DIR"));
+        let grid = [
+            "batch",
+            "--scenario",
+            "occluded-child,vehicle-traffic,three-pedestrians",
+            "--seeds",
+            "4",
+            "--policy",
+            "expert,knn,plan:23,random:7",
+            "--memory",
+            &bank,
+            "-q",
+        ];
+        for (sim, out) in [("traci", "t"), ("libsumo", "l")] {
+            let o = run(&[&grid[..], &["--sim", sim, "--out-dir", out]].concat(), d);
+            let (_, err) = text(&o);
+            assert!(o.status.success(), "{sim}: {err}");
+            assert!(err.contains(if sim == "libsumo" { "(libsumo, API" } else { "(TraCI API" }), "the trailer names the backend: {err}");
+        }
+        let replay = format!("replay:{}", d.join("t/sessions/occluded-child__knn__seed2.jsonl").display());
+        for (sim, out) in [("traci", "t/replay"), ("libsumo", "l/replay")] {
+            let o = run(&["batch", "--policy", &replay, "--sim", sim, "--out-dir", out, "-q"], d);
+            assert!(o.status.success(), "{sim}: {}", text(&o).1);
+        }
+        for (a, b) in [("t", "l"), ("t/replay", "l/replay")] {
+            let (a, b) = (d.join(a), d.join(b));
+            for f in ["episodes.csv", "summary.md"] {
+                assert_eq!(std::fs::read_to_string(a.join(f)).unwrap(), std::fs::read_to_string(b.join(f)).unwrap(), "{f}");
+            }
+            let results = |p: &Path| {
+                let mut v = support::results::without_wall(
+                    serde_json::from_str(&std::fs::read_to_string(p.join("results.json")).unwrap()).unwrap(),
+                );
+                let sim = v["simulator"].take();
+                (v, sim)
+            };
+            let ((ra, sa), (rb, sb)) = (results(&a), results(&b));
+            assert_eq!(ra, rb);
+            assert!(sa.as_str().unwrap().contains("TraCI") && sb.as_str().unwrap().contains("libsumo"), "{sa} {sb}");
+            let mut names: Vec<_> = std::fs::read_dir(a.join("sessions")).unwrap().map(|e| e.unwrap().file_name()).collect();
+            names.sort();
+            assert!(!names.is_empty());
+            for n in names {
+                let lines = |p: PathBuf| -> Vec<serde_json::Value> {
+                    std::fs::read_to_string(&p)
+                        .unwrap()
+                        .lines()
+                        .map(|l| support::results::without_wall(serde_json::from_str(l).unwrap()))
+                        .collect()
+                };
+                assert_eq!(lines(a.join("sessions").join(&n)), lines(b.join("sessions").join(&n)), "{n:?}");
+            }
+        }
     }
 
     /// Errored episodes count in the denominator, the summary names them, and the batch

@@ -135,10 +135,27 @@ fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
         "decision (observe + features + prompt + parse + plan): {:.1} µs per decision over {} decisions",
         d.micros_per_decision, d.decisions
     );
-    for pin in [false, true] {
-        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, steps, pin)?;
+    use crosswalk::config::Backend;
+    let mut traci_pinned = None;
+    for (pin, backend) in [(false, Backend::Traci), (true, Backend::Traci), (true, Backend::Libsumo)] {
+        if backend == Backend::Libsumo {
+            if let Some(why) = crosswalk::sim::libsumo::missing() {
+                println!("sumo (libsumo): not built: {why}");
+                continue;
+            }
+        }
+        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, steps, pin, backend)?;
+        let how = if backend == Backend::Libsumo { "direct calls, in process" } else { "one round trip per step" };
+        let ratio = match (backend, traci_pinned) {
+            (Backend::Libsumo, Some(t)) => format!("; {:.2}x TraCI pinned", f.per_second() / t),
+            _ => String::new(),
+        };
+        if backend == Backend::Traci && pin {
+            traci_pinned = Some(f.per_second());
+        }
         println!(
-            "sumo: {:.0} steps/s (ego + 3 pedestrians, one round trip per step, state read every step; {} steps over {} episodes; {})",
+            "sumo ({}): {:.0} steps/s (ego + 3 pedestrians, {how}, state read every step; {} steps over {} episodes; {}{ratio})",
+            backend.name(),
             f.per_second(),
             f.steps,
             f.episodes,

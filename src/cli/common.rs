@@ -34,6 +34,11 @@ pub struct SumoArg {
     /// TraCI port for SUMO [default: a free one].
     #[arg(long, value_name = "PORT")]
     pub sumo_port: Option<u16>,
+    /// Which SUMO runs the episodes: traci (a sumo process over a socket) or libsumo
+    /// (SUMO's library in this process; -j 1; not with --gui) [default: the config's
+    /// `[sumo] backend`, traci].
+    #[arg(long, value_enum, value_name = "BACKEND")]
+    pub sim: Option<crosswalk::config::Backend>,
 }
 
 /// The set-up options of a command that reads a data folder but runs no SUMO.
@@ -62,6 +67,7 @@ pub struct Common {
     pub config: Option<PathBuf>,
     pub data_dir: Option<PathBuf>,
     pub sumo_port: Option<u16>,
+    pub sim: Option<crosswalk::config::Backend>,
 }
 
 /// Set-up options given after a subcommand, laid over those given before it.
@@ -84,6 +90,7 @@ impl Env for DataArg {
 impl Env for SumoArg {
     fn over(&self, c: &mut Common) {
         c.sumo_port = self.sumo_port.or(c.sumo_port);
+        c.sim = self.sim.or(c.sim);
     }
 }
 
@@ -216,7 +223,7 @@ impl SeedArgs {
 impl Common {
     /// The set-up a command runs with.
     pub fn setup(&self) -> Result<Setup> {
-        Setup::new(&SetupOptions { config: self.config.clone(), data_dir: self.data_dir.clone(), sumo_port: self.sumo_port })
+        Setup::new(&SetupOptions { config: self.config.clone(), data_dir: self.data_dir.clone(), sumo_port: self.sumo_port, sim: self.sim })
     }
 }
 

@@ -114,6 +114,7 @@ impl Cli {
             ("config", files.config.config.is_some()),
             ("data-dir", files.data.data_dir.is_some()),
             ("sumo-port", self.env.sumo.sumo_port.is_some()),
+            ("sim", self.env.sumo.sim.is_some()),
         ];
         match given.iter().find(|(flag, given)| *given && !offered.contains(flag)) {
             Some((flag, _)) => Err(crosswalk::error::Error::bad_input(format!(
@@ -313,7 +314,7 @@ mod tests {
     fn headings_hold_their_own_options() {
         let groups: [(&str, &[&str]); 3] = [
             ("Seeds", &["seed", "seeds", "seed_range"]),
-            ("Set-up", &["config", "data_dir", "sumo_port"]),
+            ("Set-up", &["config", "data_dir", "sumo_port", "sim"]),
             ("Model", &["llm", "no_cache", "prompt_cache", "prompt_layout", "memory", "max_decisions", "pipeline"]),
         ];
         for (path, c) in commands() {

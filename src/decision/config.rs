@@ -123,6 +123,32 @@ pub struct SumoConfig {
     /// With --gui, simulated seconds per wall-clock second: 1 is real time, 2 twice as
     /// fast, 0 as fast as SUMO can go.
     pub gui_speed: f64,
+    /// Which SUMO runs headless episodes: `traci` (a sumo process over a socket) or
+    /// `libsumo` (SUMO's library in this process). sumo-gui always runs over TraCI. Not in
+    /// a session's recorded config: the results do not depend on it (the header's
+    /// simulator names it).
+    #[serde(skip_serializing)]
+    pub backend: Backend,
+}
+
+/// The SUMO backends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// A sumo process, driven over TraCI on a local port.
+    #[default]
+    Traci,
+    /// SUMO's C++ library in this process (no socket); one simulation per process.
+    Libsumo,
+}
+
+impl Backend {
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Traci => "traci",
+            Backend::Libsumo => "libsumo",
+        }
+    }
 }
 
 impl Default for SumoConfig {
@@ -137,6 +163,7 @@ impl Default for SumoConfig {
             pin_core: None,
             gui_delay_ms: 0,
             gui_speed: 1.0,
+            backend: Backend::Traci,
         }
     }
 }
@@ -278,6 +305,11 @@ pub fn settings(effective: &Config, from_file: &Config, file_text: Option<&str>)
     let value_in = |list: &[(String, serde_json::Value)], key: &str| {
         list.iter().find(|(k, _)| k == key).map_or(serde_json::Value::Null, |(_, v)| v.clone())
     };
+    // Keys kept out of a session's recorded config are listed too.
+    now.push(("sumo.backend".into(), serde_json::json!(effective.sumo.backend.name())));
+    before.push(("sumo.backend".into(), serde_json::json!(from_file.sumo.backend.name())));
+    every.push(("sumo.backend".into(), serde_json::Value::Null));
+    every.sort_by(|a, b| a.0.cmp(&b.0));
     every
         .into_iter()
         .map(|(key, _)| {

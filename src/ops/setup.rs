@@ -11,7 +11,7 @@ use crate::policy;
 use crate::prompt::PromptSet;
 use crate::scenario::Catalog;
 use crate::shard::{Manifest, MANIFEST};
-use crate::sim::{SimError, SumoSim};
+use crate::sim::SimError;
 use std::path::{Path, PathBuf};
 
 /// Where the parameters and the data come from.
@@ -23,6 +23,8 @@ pub struct SetupOptions {
     pub data_dir: Option<PathBuf>,
     /// TraCI port for SUMO (default: a free one).
     pub sumo_port: Option<u16>,
+    /// The SUMO backend (default: the config's).
+    pub sim: Option<crate::config::Backend>,
 }
 
 /// How policies run: the model server and its caches, pipelining, the decision limit, the
@@ -55,6 +57,9 @@ impl Setup {
         if let Some(port) = o.sumo_port {
             config.sumo.port = port;
         }
+        if let Some(b) = o.sim {
+            config.sumo.backend = b;
+        }
         let data = o.data_dir.clone().unwrap_or_else(crate::assets::data_dir);
         let catalog = Catalog::new(data.join("scenarios"));
         Ok(Setup { config, data, catalog })
@@ -75,8 +80,8 @@ impl Setup {
         self.data.join("net")
     }
 
-    pub fn launch(&self, gui: bool) -> Result<SumoSim, SimError> {
-        SumoSim::launch(&self.config, &self.net_dir(), gui)
+    pub fn launch(&self, gui: bool) -> Result<Box<dyn crate::sim::Simulator>, SimError> {
+        crate::sim::launch(&self.config, &self.net_dir(), gui)
     }
 
     /// The bank `--memory` names: a JSONL file (read-only, in memory) or a bank directory
@@ -123,6 +128,11 @@ impl Setup {
     pub fn check_concurrency(&self, n: usize) -> Result<()> {
         if n == 0 {
             return Err(Error::bad_input("--concurrency must be at least 1"));
+        }
+        if n > 1 && self.config.sumo.backend == crate::config::Backend::Libsumo {
+            return Err(Error::bad_input(format!(
+                "--sim libsumo with -j {n}: SUMO's library holds one simulation per process (worker processes are not built yet); give -j 1, or --sim traci"
+            )));
         }
         if n > 1 && self.config.sumo.port != 0 {
             return Err(Error::bad_input(format!(

@@ -33,8 +33,9 @@ impl StepFigure {
 }
 
 /// Steps/s of whole episodes (ego, the scenario's pedestrians, state read every step) on
-/// real SUMO, one TraCI round trip per step, driven by the expert. Only the steps are
-/// timed: not `load`, not the decisions (those are `decision_work`).
+/// real SUMO — one TraCI round trip per step, or direct calls with `Backend::Libsumo` —
+/// driven by the expert. Only the steps are timed: not `load`, not the decisions (those
+/// are `decision_work`).
 pub fn sumo_steps(
     config: &Config,
     net_dir: &Path,
@@ -42,24 +43,26 @@ pub fn sumo_steps(
     scenario: &Scenario,
     steps: u64,
     pin: bool,
+    backend: crate::config::Backend,
 ) -> Result<StepFigure, SimError> {
     let mut cfg = whole_episodes(config);
     cfg.sumo.pin_same_core = pin;
+    cfg.sumo.backend = backend;
     if !pin {
         unpin_current_thread();
     }
-    let mut sim = SumoSim::launch(&cfg, net_dir, false)?;
+    let mut sim = crate::sim::launch(&cfg, net_dir, false)?;
     let ctx = RunContext { config: &cfg, prompts, scenario, memory: None };
     let (done, secs) = (Cell::new(0u64), Cell::new(0.0));
     let mut episodes = 0;
     while done.get() < steps {
-        let mut timed = Timed { inner: &mut sim, steps: &done, seconds: &secs };
+        let mut timed = Timed { inner: sim.as_mut(), steps: &done, seconds: &secs };
         let mut hook = StopAfter { steps: &done, limit: steps };
         let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut hook) };
         drive_episode(&ctx, episodes + 1, &mut timed, &mut Expert::default(), &mut NullRecorder, how).map_err(sim_error)?;
         episodes += 1;
     }
-    Ok(StepFigure { steps: done.get(), seconds: secs.get(), episodes, placement: sim.placement.to_string() })
+    Ok(StepFigure { steps: done.get(), seconds: secs.get(), episodes, placement: sim.describe() })
 }
 
 /// A simulator whose steps are counted and timed.

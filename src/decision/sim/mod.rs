@@ -1,6 +1,7 @@
 //! The simulator edge: a small trait the episode loop drives, the SUMO implementation,
 //! and an in-memory one for tests that need no SUMO.
 
+pub mod libsumo;
 pub mod network;
 pub mod sumo;
 pub mod traci;
@@ -12,6 +13,7 @@ use crate::world::{Ego, Pedestrian, Road, Vehicle};
 /// parked, not as traffic.
 pub const PARKED_PREFIX: &str = "parked";
 
+pub use libsumo::LibsumoSim;
 pub use sumo::{Placement, SumoSim, SumoVehicle};
 
 #[derive(Debug, thiserror::Error)]
@@ -41,6 +43,15 @@ impl crate::error::Classify for SimError {
             SimError::PortInUse { .. } => crate::error::Kind::BadInput,
             _ => crate::error::Kind::Failure,
         }
+    }
+}
+
+/// The simulator the config names: SUMO's library in this process (`[sumo] backend =
+/// "libsumo"`, headless only) or a sumo process over TraCI (sumo-gui always).
+pub fn launch(config: &crate::config::Config, net_dir: &std::path::Path, gui: bool) -> Result<Box<dyn Simulator>, SimError> {
+    match config.sumo.backend {
+        crate::config::Backend::Libsumo if !gui => Ok(Box::new(LibsumoSim::launch(config, net_dir)?)),
+        _ => Ok(Box::new(SumoSim::launch(config, net_dir, gui)?)),
     }
 }
 
@@ -82,6 +93,25 @@ pub trait Simulator {
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError>;
     /// Place the ego and the pedestrians and advance one step.
     fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError>;
+}
+
+/// A boxed simulator (the backend chosen at run time) is one.
+impl<S: Simulator + ?Sized> Simulator for Box<S> {
+    fn road(&self) -> &Road {
+        (**self).road()
+    }
+    fn describe(&self) -> String {
+        (**self).describe()
+    }
+    fn version(&self) -> String {
+        (**self).version()
+    }
+    fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
+        (**self).start_episode(start)
+    }
+    fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
+        (**self).step(ego, pedestrians)
+    }
 }
 
 /// An in-memory simulator: the reference road, no other vehicles, time counted by steps.

@@ -30,10 +30,10 @@ impl std::fmt::Display for Placement {
     }
 }
 
-const EGO: &str = "ego";
+pub(super) const EGO: &str = "ego";
 const EGO_VARS: [u8; 4] = [c::VAR_POSITION, c::VAR_SPEED, c::VAR_ANGLE, c::VAR_LANE_INDEX];
 const CONTEXT_VARS: [u8; 6] = [c::VAR_POSITION, c::VAR_SPEED, c::VAR_ANGLE, c::VAR_LANE_INDEX, c::VAR_LENGTH, c::VAR_WIDTH];
-const CONTEXT_RANGE: f64 = 100.0;
+pub(super) const CONTEXT_RANGE: f64 = 100.0;
 
 pub struct SumoSim {
     conn: Connection,
@@ -64,12 +64,12 @@ pub struct SumoVehicle {
     pub speed: f64,
 }
 
-fn sumo_angle(heading: f64) -> f64 {
+pub(super) fn sumo_angle(heading: f64) -> f64 {
     // SUMO: degrees, 0 = north, clockwise; ours: radians, 0 = east, counter-clockwise.
     (90.0 - heading.to_degrees()).rem_euclid(360.0)
 }
 
-fn heading_from_sumo(angle: f64) -> f64 {
+pub(super) fn heading_from_sumo(angle: f64) -> f64 {
     (90.0 - angle).to_radians()
 }
 
@@ -179,6 +179,9 @@ impl SumoSim {
     /// use (number the workers of all shards on a node together, so that shards started
     /// at once do not share a core).
     pub fn launch_worker(config: &Config, net_dir: &Path, worker: usize, spread: bool) -> Result<Box<dyn Simulator>, SimError> {
+        if config.sumo.backend == crate::config::Backend::Libsumo {
+            return super::launch(config, net_dir, false);
+        }
         let mut config = config.clone();
         if spread && config.sumo.pin_core.is_none() {
             let cores = crate::process::allowed_cores();
@@ -347,7 +350,7 @@ impl SumoSim {
     }
 }
 
-fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64) -> Vec<String> {
+pub(super) fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64) -> Vec<String> {
     vec![
         "--net-file".into(),
         net.display().to_string(),
