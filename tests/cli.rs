@@ -138,18 +138,6 @@ fn config_show_names_every_key_and_its_source() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
 }
 
-/// SUMO's library holds one simulation per process: libsumo with -j 2 is refused before
-/// anything starts.
-#[test]
-fn libsumo_with_several_jobs_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(&["batch", "--sim", "libsumo", "-j", "2", "--seeds", "1"], dir.path());
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("one simulation per process") && err.contains("--sim traci"), "{err}");
-    assert!(!dir.path().join("results").exists());
-}
-
 /// A missing file or folder the user named is bad input (2), said once, naming it.
 #[test]
 fn a_missing_weights_file_or_shard_folder_is_bad_input() {
@@ -256,7 +244,7 @@ fn missing_sumo_is_reported_with_the_install_command() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, "[sumo]\nbinary = \"sumo-that-is-not-installed\"\n").unwrap();
-    let o = run(&["run", "--config", cfg.to_str().unwrap()], dir.path());
+    let o = run(&["run", "--sim", "traci", "--config", cfg.to_str().unwrap()], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("sumo-that-is-not-installed") && err.contains("apt-get install -y sumo"), "{err}");
@@ -497,9 +485,11 @@ mod needs_sumo {
         assert!(o.status.success() && out.contains("scenario: turn-back (seed 4)"), "{out}{err}");
     }
 
-    /// The libsumo backend (SUMO in this process) gives the TraCI backend's results and
-    /// session records, apart from wall time and the simulator's name: rule policies, knn,
-    /// a replay; background traffic and stopped vehicles among the scenarios.
+    /// The libsumo backend (SUMO's library in worker processes, two at once) gives the
+    /// TraCI backend's results and session records, apart from wall time and the
+    /// simulator's name: rule policies, knn, a replay; 5 scenarios × 4 seeds, background
+    /// traffic and stopped vehicles among them (the README's 5 × 20 check is this grid on
+    /// the release build).
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn the_libsumo_backend_gives_the_traci_backends_results() {
@@ -509,13 +499,15 @@ mod needs_sumo {
         let grid = [
             "batch",
             "--scenario",
-            "occluded-child,vehicle-traffic,three-pedestrians",
+            "occluded-child,vehicle-traffic,three-pedestrians,turn-back,kerb-dart",
             "--seeds",
             "4",
             "--policy",
             "expert,knn,plan:23,random:7",
             "--memory",
             &bank,
+            "-j",
+            "2",
             "-q",
         ];
         for (sim, out) in [("traci", "t"), ("libsumo", "l")] {
@@ -558,6 +550,82 @@ mod needs_sumo {
                 assert_eq!(lines(a.join("sessions").join(&n)), lines(b.join("sessions").join(&n)), "{n:?}");
             }
         }
+    }
+
+    /// The batch process's children whose command line holds `arg`.
+    fn children_with(parent: u32, arg: &str) -> Vec<u32> {
+        let mut found = vec![];
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else { continue };
+            let (Ok(stat), Ok(cmd)) = (std::fs::read_to_string(e.path().join("stat")), std::fs::read(e.path().join("cmdline"))) else {
+                continue;
+            };
+            // pid (comm) state ppid ...: the comm may hold spaces, so read after the last ')'.
+            let ppid = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(1)).and_then(|p| p.parse::<u32>().ok());
+            if ppid == Some(parent) && cmd.split(|b| *b == 0).any(|a| a == arg.as_bytes()) {
+                found.push(pid);
+            }
+        }
+        found
+    }
+
+    /// libsumo runs each batch worker's episodes in a process of its own: one killed in
+    /// the middle of the grid costs that episode only, reported as errored (naming the
+    /// worker and how it ended), and the batch runs every other episode to its end with a
+    /// fresh worker.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_killed_libsumo_worker_errs_its_episode_and_the_batch_goes_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let args = [
+            "batch",
+            "--sim",
+            "libsumo",
+            "-j",
+            "2",
+            "--scenario",
+            "three-pedestrians",
+            "--policy",
+            "expert",
+            "--seeds",
+            "40",
+            "--allow-errors",
+        ];
+        let child = bin()
+            .args(args)
+            .args(["--out-dir", "res", "-q"])
+            .current_dir(d)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        // Mid-grid: some sessions written, both workers up.
+        let workers_at_kill = loop {
+            assert!(std::time::Instant::now() < deadline, "the batch's workers did not show");
+            let written = std::fs::read_dir(d.join("res/sessions")).map(|r| r.count()).unwrap_or(0);
+            let workers = children_with(child.id(), "__episode-worker");
+            if written >= 4 && workers.len() == 2 {
+                break workers;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let (victim, other) = (workers_at_kill[0], workers_at_kill[1]);
+        // SAFETY: a signal to a process of this test's own batch.
+        assert_eq!(unsafe { libc::kill(victim as i32, libc::SIGKILL) }, 0);
+        let o = child.wait_with_output().unwrap();
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(0), "--allow-errors: {out}{err}");
+        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("res/results.json")).unwrap()).unwrap();
+        let c = &results["conditions"][0];
+        assert_eq!((c["episodes"].as_u64(), c["errors"].as_u64()), (Some(40), Some(1)), "{c}");
+        let csv = std::fs::read_to_string(d.join("res/episodes.csv")).unwrap();
+        let errored: Vec<&str> = csv.lines().filter(|l| l.contains("SUMO worker process")).collect();
+        assert_eq!(errored.len(), 1, "{csv}");
+        assert!(errored[0].contains(&format!("process {victim}")) && errored[0].contains("SIGKILL"), "{}", errored[0]);
+        assert_eq!(csv.lines().filter(|l| l.contains(",finished,")).count(), 39, "{csv}");
+        assert!(!Path::new(&format!("/proc/{other}")).exists(), "the batch's workers end with it");
     }
 
     /// Errored episodes count in the denominator, the summary names them, and the batch
@@ -638,9 +706,16 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn sumo_dies_with_the_program() {
+        // TraCI's sumo process, and libsumo's worker process.
+        for (sim, program) in [("traci", "sumo"), ("libsumo", "__episode-worker")] {
+            sumo_dies_with_the_program_on(sim, program);
+        }
+    }
+
+    fn sumo_dies_with_the_program_on(sim: &str, program: &str) {
         let dir = tempfile::tempdir().unwrap();
         let mut child = bin()
-            .args(["batch", "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out-dir", "res"])
+            .args(["batch", "--sim", sim, "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out-dir", "res"])
             .current_dir(dir.path())
             .stdout(std::process::Stdio::null())
             .stderr(std::process::Stdio::null())
@@ -660,11 +735,12 @@ mod needs_sumo {
                 .join(" ");
             // A child caught between fork and exec still shows our own command line: wait for SUMO's.
             let started = children.split_whitespace().filter_map(|c| c.parse::<u32>().ok()).find(|c| {
-                std::fs::read_to_string(format!("/proc/{c}/cmdline"))
-                    .unwrap_or_default()
-                    .split('\0')
-                    .next()
-                    .is_some_and(|a| a.ends_with("sumo"))
+                let cmd = std::fs::read_to_string(format!("/proc/{c}/cmdline")).unwrap_or_default();
+                let mut args = cmd.split('\0');
+                match program {
+                    "sumo" => args.next().is_some_and(|a| a.ends_with("sumo")),
+                    arg => args.nth(1) == Some(arg),
+                }
             });
             if started.is_some() {
                 sumo = started;
@@ -674,10 +750,10 @@ mod needs_sumo {
         }
         let Some(sumo) = sumo else {
             let _ = child.kill();
-            panic!("crosswalk started no SUMO");
+            panic!("crosswalk --sim {sim} started no {program}");
         };
         let cmdline = std::fs::read_to_string(format!("/proc/{sumo}/cmdline")).unwrap_or_default();
-        assert!(cmdline.contains("sumo"), "{cmdline}");
+        assert!(cmdline.contains(program), "{cmdline}");
         // SAFETY: signalling the child we spawned.
         unsafe { libc::kill(pid as i32, libc::SIGTERM) };
         child.wait().unwrap();
@@ -690,7 +766,7 @@ mod needs_sumo {
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
-        assert!(gone, "SUMO {sumo} outlived crosswalk");
+        assert!(gone, "{program} {sumo} outlived crosswalk --sim {sim}");
     }
 
     #[test]

@@ -184,6 +184,7 @@ mod needs_sumo {
             memory: None,
             shard: crosswalk::shard::Shard::WHOLE,
             first_index: 0,
+            processes: None,
         };
         let launches = AtomicU32::new(0);
         // Each episode loads SUMO twice: once for the run that times its crossing, once for

@@ -8,7 +8,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::net::{Ipv4Addr, TcpListener};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
 
 pub struct ProcessGuard {
     child: Child,
@@ -22,6 +22,26 @@ impl ProcessGuard {
     pub fn spawn(mut cmd: Command, name: &str, log_path: &Path, pin: Option<usize>) -> std::io::Result<ProcessGuard> {
         let log = File::create(log_path)?;
         cmd.stdin(Stdio::null()).stdout(log.try_clone()?).stderr(log);
+        Self::start(cmd, name, log_path, pin)
+    }
+
+    /// Spawn `cmd` talking over its stdin and stdout (returned), stderr appended to
+    /// `log_path`.
+    pub fn spawn_piped(
+        mut cmd: Command,
+        name: &str,
+        log_path: &Path,
+        pin: Option<usize>,
+    ) -> std::io::Result<(ProcessGuard, ChildStdin, ChildStdout)> {
+        cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(File::create(log_path)?);
+        let mut guard = Self::start(cmd, name, log_path, pin)?;
+        let (Some(stdin), Some(stdout)) = (guard.child.stdin.take(), guard.child.stdout.take()) else {
+            return Err(std::io::Error::other("the child's pipes were not set up"));
+        };
+        Ok((guard, stdin, stdout))
+    }
+
+    fn start(mut cmd: Command, name: &str, log_path: &Path, pin: Option<usize>) -> std::io::Result<ProcessGuard> {
         // SAFETY: only async-signal-safe libc calls between fork and exec.
         unsafe {
             cmd.pre_exec(move || {

@@ -42,6 +42,11 @@ pub struct BenchArgs {
     /// Steps to time on SUMO per placement.
     #[arg(long, default_value_t = 30000)]
     steps: u64,
+    /// sim: run the libsumo episodes once more, logging their calls into SUMO in this
+    /// folder (the network, each episode's routes, calls.tsv), for scripts/bench-peers to
+    /// replay with Python's libsumo and traci.
+    #[arg(long, value_name = "DIR")]
+    trace: Option<std::path::PathBuf>,
     /// Rounds over the recorded decision samples.
     #[arg(long, default_value_t = 50)]
     rounds: u32,
@@ -135,31 +140,52 @@ fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
         "decision (observe + features + prompt + parse + plan): {:.1} µs per decision over {} decisions",
         d.micros_per_decision, d.decisions
     );
-    use crosswalk::config::Backend;
+    use crosswalk::bench::{StepPath, StepRun};
     let mut traci_pinned = None;
-    for (pin, backend) in [(false, Backend::Traci), (true, Backend::Traci), (true, Backend::Libsumo)] {
-        if backend == Backend::Libsumo {
+    for (pin, path) in [(false, StepPath::Traci), (true, StepPath::Traci), (true, StepPath::Libsumo)] {
+        let (name, how) = match path {
+            StepPath::Traci => ("traci", "one round trip per step"),
+            StepPath::Libsumo => ("libsumo", "direct calls, in process"),
+        };
+        if path != StepPath::Traci {
             if let Some(why) = crosswalk::sim::libsumo::missing() {
-                println!("sumo (libsumo): not built: {why}");
+                println!("sumo ({name}): not built: {why}");
                 continue;
             }
         }
-        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, steps, pin, backend)?;
-        let how = if backend == Backend::Libsumo { "direct calls, in process" } else { "one round trip per step" };
-        let ratio = match (backend, traci_pinned) {
-            (Backend::Libsumo, Some(t)) => format!("; {:.2}x TraCI pinned", f.per_second() / t),
+        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, StepRun { steps, pin, path, trace: None })?;
+        let ratio = match (path, traci_pinned) {
+            (StepPath::Traci, _) => String::new(),
+            (_, Some(t)) => format!("; {:.2}x TraCI pinned", f.per_second() / t),
             _ => String::new(),
         };
-        if backend == Backend::Traci && pin {
+        if path == StepPath::Traci && pin {
             traci_pinned = Some(f.per_second());
         }
         println!(
-            "sumo ({}): {:.0} steps/s (ego + 3 pedestrians, {how}, state read every step; {} steps over {} episodes; {}{ratio})",
-            backend.name(),
+            "sumo ({name}): {:.0} steps/s (ego + 3 pedestrians, {how}, state read every step; {} steps over {} episodes; {}{ratio})",
             f.per_second(),
             f.steps,
             f.episodes,
             f.placement
+        );
+    }
+    if let Some(dir) = &a.trace {
+        // Its own run, so that the logging costs no figure above anything; the same
+        // episodes (the expert, the same seeds and steps).
+        let f = crosswalk::bench::sumo_steps(
+            &setup.config,
+            &setup.net_dir(),
+            &prompts,
+            &three,
+            StepRun { steps, pin: true, path: StepPath::Libsumo, trace: Some(dir) },
+        )?;
+        println!(
+            "trace of the libsumo run ({} steps over {} episodes) in {}: replay it with scripts/bench-peers {}",
+            f.steps,
+            f.episodes,
+            dir.display(),
+            dir.display()
         );
     }
     Ok(())

@@ -34,9 +34,10 @@ pub struct SumoArg {
     /// TraCI port for SUMO [default: a free one].
     #[arg(long, value_name = "PORT")]
     pub sumo_port: Option<u16>,
-    /// Which SUMO runs the episodes: traci (a sumo process over a socket) or libsumo
-    /// (SUMO's library in this process; -j 1; not with --gui) [default: the config's
-    /// `[sumo] backend`, traci].
+    /// Which SUMO runs the episodes: libsumo (SUMO's library, no socket; in worker
+    /// processes for batches), traci (a sumo process over a socket) or auto (libsumo where
+    /// this build has it and no --sumo-port is given, else traci); --gui always runs
+    /// sumo-gui over TraCI [default: the config's `[sumo] backend`, auto].
     #[arg(long, value_enum, value_name = "BACKEND")]
     pub sim: Option<crosswalk::config::Backend>,
 }

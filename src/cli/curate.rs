@@ -6,7 +6,6 @@ use crosswalk::curation::PauseRule;
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::curate::{self, Front, Launch, LiveOptions};
 use crosswalk::ops::PolicyOptions;
-use crosswalk::sim::{Simulator, SumoSim};
 use crosswalk::tui::keymap::Keymap;
 use std::path::PathBuf;
 
@@ -68,7 +67,7 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
     let options = PolicyOptions { pipeline: Some(false), max_decisions: a.limit.max_decisions, ..a.model.options() };
     let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;
     let (config, net) = (setup.config.clone(), setup.net_dir());
-    let launch: Launch = Box::new(move || Ok(Box::new(SumoSim::launch(&config, &net, false)?) as Box<dyn Simulator>));
+    let launch: Launch = Box::new(move || Ok(crosswalk::sim::launch_apart(&config, &net)?));
     let live = LiveOptions {
         prompts: setup.prompts()?,
         config: setup.config,

@@ -123,28 +123,45 @@ pub struct SumoConfig {
     /// With --gui, simulated seconds per wall-clock second: 1 is real time, 2 twice as
     /// fast, 0 as fast as SUMO can go.
     pub gui_speed: f64,
-    /// Which SUMO runs headless episodes: `traci` (a sumo process over a socket) or
-    /// `libsumo` (SUMO's library in this process). sumo-gui always runs over TraCI. Not in
-    /// a session's recorded config: the results do not depend on it (the header's
-    /// simulator names it).
+    /// Which SUMO runs headless episodes: `traci` (a sumo process over a socket),
+    /// `libsumo` (SUMO's library, in this process or in worker processes) or `auto`
+    /// (libsumo where this build has it and no `port` is set, else traci). sumo-gui always
+    /// runs over TraCI. Not in a session's recorded config: the results do not depend on
+    /// it (the header's simulator names it).
     #[serde(skip_serializing)]
     pub backend: Backend,
+}
+
+impl SumoConfig {
+    /// The backend headless episodes run on: `auto` resolved.
+    pub fn headless_backend(&self) -> Backend {
+        match self.backend {
+            // build.rs leaves the shim's path empty when it could not build it.
+            Backend::Auto if self.port != 0 || env!("CROSSWALK_LIBSUMO_SHIM").is_empty() => Backend::Traci,
+            Backend::Auto => Backend::Libsumo,
+            b => b,
+        }
+    }
 }
 
 /// The SUMO backends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// A sumo process, driven over TraCI on a local port.
+    /// libsumo where this build has it and no port is set, else traci.
     #[default]
+    Auto,
+    /// A sumo process, driven over TraCI on a local port.
     Traci,
-    /// SUMO's C++ library in this process (no socket); one simulation per process.
+    /// SUMO's C++ library, no socket: one simulation per process (parallel episodes run
+    /// in worker processes).
     Libsumo,
 }
 
 impl Backend {
     pub fn name(self) -> &'static str {
         match self {
+            Backend::Auto => "auto",
             Backend::Traci => "traci",
             Backend::Libsumo => "libsumo",
         }
@@ -163,7 +180,7 @@ impl Default for SumoConfig {
             pin_core: None,
             gui_delay_ms: 0,
             gui_speed: 1.0,
-            backend: Backend::Traci,
+            backend: Backend::Auto,
         }
     }
 }
@@ -307,7 +324,7 @@ pub fn settings(effective: &Config, from_file: &Config, file_text: Option<&str>)
     };
     // Keys kept out of a session's recorded config are listed too.
     now.push(("sumo.backend".into(), serde_json::json!(effective.sumo.backend.name())));
-    before.push(("sumo.backend".into(), serde_json::json!(from_file.sumo.backend.name())));
+    before.push(("sumo.backend".into(), serde_json::json!(from_file.sumo.headless_backend().name())));
     every.push(("sumo.backend".into(), serde_json::Value::Null));
     every.sort_by(|a, b| a.0.cmp(&b.0));
     every

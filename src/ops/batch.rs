@@ -80,6 +80,7 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
         memory: memory.as_deref(),
         shard,
         first_index: 0,
+        processes: setup.processes(o.memory.as_deref(), shard.index * o.concurrency, o.concurrency > 1 || shard.count > 1),
     };
     let grid = grid_description(&spec, &setup.config, &prompts.dir)?;
     let mut manifest = Manifest::new("batch", grid, shard, grid_jobs);

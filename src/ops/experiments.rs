@@ -85,12 +85,20 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
         setup.config.llm.shard_cache = Some(out.join("cache"));
     }
     let sharded = spec.concurrency > 1 || spec.shard.count > 1;
+    let processes = setup.processes(None, spec.shard.index * spec.concurrency, sharded);
     let launch = |w: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), spec.shard.index * spec.concurrency + w, sharded);
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     let mut progress = ex::GridProgress::new(&planned, spec.shard, spec.llm_decisions);
-    let cells =
-        Cells { spec, config: &setup.config, prompts: &prompts, catalog: &setup.catalog, banks_dir: &banks, make_policy: &baseline_policy };
+    let cells = Cells {
+        spec,
+        config: &setup.config,
+        prompts: &prompts,
+        catalog: &setup.catalog,
+        banks_dir: &banks,
+        make_policy: &baseline_policy,
+        processes: processes.clone(),
+    };
     let mut results = ex::run_cells(&cells, &baselines, &launch, &mut progress, say)?;
     let mut trajectories = ex::trajectory_runs(&cells, &baselines, &mut sim);
     let mut endpoints = Vec::new();
@@ -108,7 +116,15 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
         let conn = llm::connect(&cfg.llm, &setup.data)?;
         let client = conn.client.clone();
         let make = |s: &str| policy::from_spec(s, Some(&client));
-        let cells = Cells { spec, config: &cfg, prompts: &prompts, catalog: &setup.catalog, banks_dir: &banks, make_policy: &make };
+        let cells = Cells {
+            spec,
+            config: &cfg,
+            prompts: &prompts,
+            catalog: &setup.catalog,
+            banks_dir: &banks,
+            make_policy: &make,
+            processes: processes.clone(),
+        };
         results.extend(ex::run_cells(&cells, &mine, &launch, &mut progress, say)?);
         trajectories.extend(ex::trajectory_runs(&cells, &mine, &mut sim));
         endpoints.extend(client.endpoint_counts());

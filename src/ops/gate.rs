@@ -74,6 +74,7 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
         screen_seeds: screen,
         finalists: o.finalists,
         concurrency: o.concurrency,
+        processes: setup.processes(None, 0, o.concurrency > 1),
     };
     let episodes = gate::episodes(&spec);
     tell(GateEvent::Start {

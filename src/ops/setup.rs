@@ -6,7 +6,7 @@ use crate::config::Config;
 use crate::error::{Context, Error, Result};
 use crate::llm;
 use crate::memory::jsonl::Provenance;
-use crate::memory::{Bank, JsonlBank, MemoryConfig, Retriever};
+use crate::memory::{Bank, MemoryConfig, Retriever};
 use crate::policy;
 use crate::prompt::PromptSet;
 use crate::scenario::Catalog;
@@ -23,7 +23,7 @@ pub struct SetupOptions {
     pub data_dir: Option<PathBuf>,
     /// TraCI port for SUMO (default: a free one).
     pub sumo_port: Option<u16>,
-    /// The SUMO backend (default: the config's).
+    /// The SUMO backend (default: the config's, `auto`).
     pub sim: Option<crate::config::Backend>,
 }
 
@@ -60,6 +60,19 @@ impl Setup {
         if let Some(b) = o.sim {
             config.sumo.backend = b;
         }
+        if config.sumo.backend == crate::config::Backend::Libsumo && config.sumo.port != 0 {
+            return Err(Error::bad_input(format!(
+                "--sim libsumo with --sumo-port {}: libsumo runs SUMO inside crosswalk, on no port; leave out --sumo-port, or give --sim traci",
+                config.sumo.port
+            )));
+        }
+        if let (crate::config::Backend::Libsumo, Some(why)) = (config.sumo.backend, crate::sim::libsumo::missing()) {
+            return Err(Error::bad_input(format!(
+                "--sim libsumo: this crosswalk was built without the libsumo backend: {why}; use --sim traci"
+            )));
+        }
+        // What `auto` comes to here, so that every report names the backend that runs.
+        config.sumo.backend = config.sumo.headless_backend();
         let data = o.data_dir.clone().unwrap_or_else(crate::assets::data_dir);
         let catalog = Catalog::new(data.join("scenarios"));
         Ok(Setup { config, data, catalog })
@@ -84,18 +97,22 @@ impl Setup {
         crate::sim::launch(&self.config, &self.net_dir(), gui)
     }
 
+    /// How a batch runs its episodes in worker processes: with the libsumo backend, always
+    /// (one SUMO per process; a crash ends a worker, not the batch), over TraCI never.
+    pub fn processes(&self, memory: Option<&Path>, first_worker: usize, spread: bool) -> Option<crate::batch::worker::Processes> {
+        (self.config.sumo.headless_backend() == crate::config::Backend::Libsumo).then(|| crate::batch::worker::Processes {
+            net_dir: self.net_dir(),
+            memory: memory.map(Path::to_path_buf),
+            first_worker,
+            spread,
+        })
+    }
+
     /// The bank `--memory` names: a JSONL file (read-only, in memory) or a bank directory
     /// (opened to read: a read-only mount or a full disk still serves).
     pub fn memory(&self, path: &Option<PathBuf>) -> Result<Option<Box<dyn Retriever>>> {
         let Some(p) = path else { return Ok(None) };
-        let cfg = &self.config.memory;
-        if p.is_file() {
-            Ok(Some(Box::new(JsonlBank::load(p, cfg)?)))
-        } else if p.is_dir() {
-            Ok(Some(Box::new(Bank::open_read(p, cfg)?)))
-        } else {
-            Err(Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", p.display())))
-        }
+        crate::memory::open_retriever(p, &self.config.memory).map(Some)
     }
 
     /// Apply the policy options; connect the model server when a policy needs it (one clear
@@ -128,11 +145,6 @@ impl Setup {
     pub fn check_concurrency(&self, n: usize) -> Result<()> {
         if n == 0 {
             return Err(Error::bad_input("--concurrency must be at least 1"));
-        }
-        if n > 1 && self.config.sumo.backend == crate::config::Backend::Libsumo {
-            return Err(Error::bad_input(format!(
-                "--sim libsumo with -j {n}: SUMO's library holds one simulation per process (worker processes are not built yet); give -j 1, or --sim traci"
-            )));
         }
         if n > 1 && self.config.sumo.port != 0 {
             return Err(Error::bad_input(format!(

@@ -32,26 +32,50 @@ impl StepFigure {
     }
 }
 
+/// How the benchmark's steps reach SUMO.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepPath {
+    /// A sumo process, one TraCI round trip per step.
+    Traci,
+    /// SUMO's library in this process, direct calls.
+    Libsumo,
+}
+
+/// A run of the steps benchmark.
+#[derive(Debug, Clone, Copy)]
+pub struct StepRun<'a> {
+    /// Steps to time.
+    pub steps: u64,
+    /// SUMO and the client on one core (`[sumo] pin_same_core`).
+    pub pin: bool,
+    pub path: StepPath,
+    /// Log the calls into SUMO's library in this folder (`StepPath::Libsumo` only), for a
+    /// peer to replay (`LibsumoSim::trace_into`).
+    pub trace: Option<&'a Path>,
+}
+
 /// Steps/s of whole episodes (ego, the scenario's pedestrians, state read every step) on
-/// real SUMO — one TraCI round trip per step, or direct calls with `Backend::Libsumo` —
-/// driven by the expert. Only the steps are timed: not `load`, not the decisions (those
-/// are `decision_work`).
-pub fn sumo_steps(
-    config: &Config,
-    net_dir: &Path,
-    prompts: &PromptSet,
-    scenario: &Scenario,
-    steps: u64,
-    pin: bool,
-    backend: crate::config::Backend,
-) -> Result<StepFigure, SimError> {
+/// real SUMO — one TraCI round trip per step, or direct calls into libsumo — driven by the
+/// expert. Only the steps are timed: not `load`, not the decisions (those are
+/// `decision_work`).
+pub fn sumo_steps(config: &Config, net_dir: &Path, prompts: &PromptSet, scenario: &Scenario, run: StepRun) -> Result<StepFigure, SimError> {
+    let StepRun { steps, pin, path, trace } = run;
     let mut cfg = whole_episodes(config);
     cfg.sumo.pin_same_core = pin;
-    cfg.sumo.backend = backend;
+    cfg.sumo.backend = if path == StepPath::Traci { crate::config::Backend::Traci } else { crate::config::Backend::Libsumo };
     if !pin {
         unpin_current_thread();
     }
-    let mut sim = crate::sim::launch(&cfg, net_dir, false)?;
+    let mut sim: Box<dyn Simulator> = match path {
+        StepPath::Libsumo => {
+            let mut sim = crate::sim::LibsumoSim::launch(&cfg, net_dir)?;
+            if let Some(dir) = trace {
+                sim.trace_into(dir)?;
+            }
+            Box::new(sim)
+        }
+        StepPath::Traci => Box::new(SumoSim::launch(&cfg, net_dir, false)?),
+    };
     let ctx = RunContext { config: &cfg, prompts, scenario, memory: None };
     let (done, secs) = (Cell::new(0u64), Cell::new(0.0));
     let mut episodes = 0;
@@ -347,6 +371,7 @@ pub fn llm_figures(
                 memory,
                 shard: crate::shard::Shard::WHOLE,
                 first_index: 0,
+                processes: None,
             };
             let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
             let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crate::policy::Policy>);

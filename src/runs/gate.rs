@@ -40,6 +40,8 @@ pub struct GateSpec<'a> {
     /// always do).
     pub finalists: usize,
     pub concurrency: usize,
+    /// Episodes in worker processes (the libsumo backend), or here.
+    pub processes: Option<crate::batch::worker::Processes>,
 }
 
 /// What the gate ran: the screening's rows (empty without one) and the final rows.
@@ -97,6 +99,7 @@ pub fn run_gate(
             memory: None,
             shard: crate::shard::Shard::WHOLE,
             first_index: first,
+            processes: spec.processes.clone(),
         };
         run_batch(&b, config, prompts, launch, make_policy, progress)
     };

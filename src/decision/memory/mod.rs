@@ -66,6 +66,29 @@ pub trait Retriever: Sync {
     }
 }
 
+/// The bank at `path` to retrieve from: a JSONL file (read-only, in memory) or a bank
+/// directory (opened to read: a read-only mount, a full disk or another process holding
+/// it still serves, from a private copy).
+pub fn open_retriever(path: &std::path::Path, cfg: &MemoryConfig) -> crate::error::Result<Box<dyn Retriever>> {
+    if path.is_file() {
+        Ok(Box::new(JsonlBank::load(path, cfg)?))
+    } else if path.is_dir() {
+        Ok(Box::new(Bank::open_read(path, cfg)?))
+    } else {
+        Err(crate::error::Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", path.display())))
+    }
+}
+
+/// As [`open_retriever`], for a batch's worker process: a bank directory is read from a
+/// private copy (the batch's own process holds it).
+pub fn open_retriever_copy(path: &std::path::Path, cfg: &MemoryConfig) -> crate::error::Result<Box<dyn Retriever>> {
+    if path.is_dir() {
+        Ok(Box::new(Bank::open_copy(path, cfg, "a batch worker's copy".into())?))
+    } else {
+        open_retriever(path, cfg)
+    }
+}
+
 /// A bank shared with the curation screen: locked only while it retrieves.
 impl<R: Retriever + Send> Retriever for std::sync::Mutex<R> {
     fn retrieve(&self, features: &Features) -> Vec<Retrieved> {

@@ -18,6 +18,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Where build.rs put the shim; empty when it could not build it.
 const SHIM: &str = env!("CROSSWALK_LIBSUMO_SHIM");
 
+/// Added to every load: SUMO's warnings (emergency braking of the driven ego, …) would go
+/// to this process's stderr; the TraCI backend keeps them in SUMO's log file.
+const QUIET: [&str; 2] = ["--no-warnings", "true"];
+
 /// The one simulation this process may hold.
 static IN_USE: AtomicBool = AtomicBool::new(false);
 
@@ -89,6 +93,29 @@ pub struct LibsumoSim {
     ped_angles: Vec<f64>,
     err: Vec<u8>,
     text: Vec<u8>,
+    trace: Option<Trace>,
+}
+
+/// A log of the calls made into SUMO's library, for a peer to replay the same run
+/// (`crosswalk bench sim --trace DIR`; scripts/bench-peers). In DIR: `road.net.xml`, each
+/// episode's routes as `episode-N.rou.xml`, and `calls.tsv`, a call a line, fields split
+/// by tabs: `load ARGS...` (files named relative to DIR), `step` (a step whose state is
+/// not read), `subscribe RANGE` (the ego's, its context's and the colliding vehicles'
+/// subscriptions, and the ego's speed and lane-change modes), `vehicle ID EDGE LANE X Y
+/// ANGLE KEEP` and `person ID EDGE X Y ANGLE KEEP` (moveToXY), `stepread` (a step and the
+/// reads of the three subscriptions).
+struct Trace {
+    dir: PathBuf,
+    calls: std::io::BufWriter<std::fs::File>,
+    episodes: usize,
+}
+
+impl Trace {
+    fn line(&mut self, fields: std::fmt::Arguments) {
+        use std::io::Write as _;
+        let _ = self.calls.write_fmt(fields);
+        let _ = self.calls.write_all(b"\n");
+    }
 }
 
 /// A C string of an id or a path (SUMO's never hold a NUL).
@@ -128,6 +155,7 @@ impl LibsumoSim {
             ped_angles: vec![],
             err: vec![0; 4096],
             text: vec![0; 1 << 16],
+            trace: None,
         };
         let routes = sim.dir.path().join("episode.rou.xml");
         std::fs::write(&routes, "<routes/>\n").map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
@@ -137,6 +165,41 @@ impl LibsumoSim {
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
         sim.road = sim.query_road()?;
         Ok(sim)
+    }
+
+    /// From now on, log every call into SUMO's library in `dir` (see [`Trace`]).
+    pub fn trace_into(&mut self, dir: &Path) -> Result<(), SimError> {
+        let io = |what: &Path, e: std::io::Error| SimError::Io(format!("cannot write the trace {}: {e}", what.display()));
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        let net = dir.join("road.net.xml");
+        std::fs::copy(&self.net, &net).map_err(|e| io(&net, e))?;
+        let path = dir.join("calls.tsv");
+        let calls = std::fs::File::create(&path).map_err(|e| io(&path, e))?;
+        self.trace = Some(Trace { dir: dir.to_path_buf(), calls: std::io::BufWriter::new(calls), episodes: 0 });
+        Ok(())
+    }
+
+    /// The args of a load as the trace names them: its files relative to the trace folder.
+    fn trace_load(&mut self, args: &[String], routes: &Path) -> Result<(), SimError> {
+        let Some(t) = self.trace.as_mut() else { return Ok(()) };
+        t.episodes += 1;
+        let name = format!("episode-{}.rou.xml", t.episodes);
+        std::fs::copy(routes, t.dir.join(&name)).map_err(|e| SimError::Io(format!("cannot write the trace: {e}")))?;
+        let (net, routes) = (self.net.display().to_string(), routes.display().to_string());
+        let args: Vec<&str> = args
+            .iter()
+            .map(|a| {
+                if *a == net {
+                    "road.net.xml"
+                } else if *a == routes {
+                    name.as_str()
+                } else {
+                    a.as_str()
+                }
+            })
+            .collect();
+        t.line(format_args!("load\t{}\t{}", args.join("\t"), QUIET.join("\t")));
+        Ok(())
     }
 
     fn error(&self, context: &str) -> SimError {
@@ -154,9 +217,7 @@ impl LibsumoSim {
 
     fn load(&mut self, args: &[String], context: &str) -> Result<(), SimError> {
         let mut args = args.to_vec();
-        // SUMO's warnings (emergency braking of the driven ego, …) would go to this
-        // process's stderr; the TraCI backend keeps them in SUMO's log file.
-        args.extend(["--no-warnings".into(), "true".into()]);
+        args.extend(QUIET.map(String::from));
         let owned: Vec<CString> = args.iter().map(|a| c(a)).collect();
         let ptrs: Vec<*const c_char> = owned.iter().map(|a| a.as_ptr()).collect();
         // SAFETY: `ptrs` points into `owned`, alive for the call; `err` is a buffer of its length.
@@ -246,6 +307,7 @@ impl Simulator for LibsumoSim {
         std::fs::write(&routes, xml).map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
         let args = base_args(&self.net, &routes, start.seed, self.step_length);
         self.load(&args, "the episode")?;
+        self.trace_load(&args, &routes)?;
         // The ego and the persons depart at time 0 and exist after the first step.
         // SAFETY: `err` is a buffer of its length.
         let rc = unsafe { (self.api.step)(self.err.as_mut_ptr().cast(), self.err.len()) };
@@ -253,6 +315,10 @@ impl Simulator for LibsumoSim {
         // SAFETY: as above.
         let rc = unsafe { (self.api.setup_ego)(CONTEXT_RANGE, self.err.as_mut_ptr().cast(), self.err.len()) };
         self.check(rc, "ego subscription (did the ego depart?)")?;
+        if let Some(t) = self.trace.as_mut() {
+            t.line(format_args!("step"));
+            t.line(format_args!("subscribe\t{CONTEXT_RANGE}"));
+        }
         self.ped_angles = vec![0.0; start.pedestrians.len()];
         Ok(())
     }
@@ -269,6 +335,10 @@ impl Simulator for LibsumoSim {
             (self.api.move_vehicle)(ego_id.as_ptr(), edge.as_ptr(), lane, front.0, front.1, sumo_angle(ego.heading), 2, err, errlen)
         };
         self.check(rc, "moveToXY of the ego")?;
+        if let Some(t) = self.trace.as_mut() {
+            let (edge, angle) = (&self.road.edge, sumo_angle(ego.heading));
+            t.line(format_args!("vehicle\t{EGO}\t{edge}\t{lane}\t{:?}\t{:?}\t{angle:?}\t2", front.0, front.1));
+        }
         if self.ped_angles.len() < pedestrians.len() {
             self.ped_angles.resize(pedestrians.len(), 0.0);
         }
@@ -281,10 +351,17 @@ impl Simulator for LibsumoSim {
             // SAFETY: as above.
             let rc = unsafe { (self.api.move_person)(id.as_ptr(), edge.as_ptr(), p.x, p.y, self.ped_angles[i], 2, err, errlen) };
             self.check(rc, &format!("moveToXY of pedestrian {}", p.id))?;
+            if let Some(t) = self.trace.as_mut() {
+                let (edge, angle) = (&self.road.edge, self.ped_angles[i]);
+                t.line(format_args!("person\t{}\t{edge}\t{:?}\t{:?}\t{angle:?}\t2", p.id, p.x, p.y));
+            }
         }
         // SAFETY: as above.
         let rc = unsafe { (self.api.step)(self.err.as_mut_ptr().cast(), self.err.len()) };
         self.check(rc, "step")?;
+        if let Some(t) = self.trace.as_mut() {
+            t.line(format_args!("stepread"));
+        }
         let mut state = [0.0f64; 4];
         // SAFETY: `state` holds the four values the call writes.
         let rc = unsafe { (self.api.ego)(state.as_mut_ptr(), self.err.as_mut_ptr().cast(), self.err.len()) };

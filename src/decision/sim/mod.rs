@@ -5,6 +5,7 @@ pub mod libsumo;
 pub mod network;
 pub mod sumo;
 pub mod traci;
+pub mod worker;
 
 use crate::scenario::VehicleSpawn;
 use crate::world::{Ego, Pedestrian, Road, Vehicle};
@@ -15,6 +16,7 @@ pub const PARKED_PREFIX: &str = "parked";
 
 pub use libsumo::LibsumoSim;
 pub use sumo::{Placement, SumoSim, SumoVehicle};
+pub use worker::WorkerSim;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -46,12 +48,22 @@ impl crate::error::Classify for SimError {
     }
 }
 
-/// The simulator the config names: SUMO's library in this process (`[sumo] backend =
-/// "libsumo"`, headless only) or a sumo process over TraCI (sumo-gui always).
+/// The simulator the config names: SUMO's library in this process (libsumo, headless
+/// only) or a sumo process over TraCI (sumo-gui always).
 pub fn launch(config: &crate::config::Config, net_dir: &std::path::Path, gui: bool) -> Result<Box<dyn Simulator>, SimError> {
-    match config.sumo.backend {
+    match config.sumo.headless_backend() {
         crate::config::Backend::Libsumo if !gui => Ok(Box::new(LibsumoSim::launch(config, net_dir)?)),
         _ => Ok(Box::new(SumoSim::launch(config, net_dir, gui)?)),
+    }
+}
+
+/// As [`launch`], headless, with libsumo in a worker process: for a screen that SUMO's own
+/// output must not reach and whose operator's work a crash inside SUMO must not end (the
+/// curation screen).
+pub fn launch_apart(config: &crate::config::Config, net_dir: &std::path::Path) -> Result<Box<dyn Simulator>, SimError> {
+    match config.sumo.headless_backend() {
+        crate::config::Backend::Libsumo => Ok(Box::new(WorkerSim::launch(config, net_dir)?)),
+        _ => Ok(Box::new(SumoSim::launch(config, net_dir, false)?)),
     }
 }
 
@@ -68,7 +80,7 @@ pub struct EpisodeStart<'a> {
 }
 
 /// What the simulator reports after a step.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepReport {
     /// Simulation time after the step, as the simulator counts it.
     pub time: f64,

@@ -179,15 +179,15 @@ impl SumoSim {
     /// use (number the workers of all shards on a node together, so that shards started
     /// at once do not share a core).
     pub fn launch_worker(config: &Config, net_dir: &Path, worker: usize, spread: bool) -> Result<Box<dyn Simulator>, SimError> {
-        if config.sumo.backend == crate::config::Backend::Libsumo {
-            return super::launch(config, net_dir, false);
-        }
         let mut config = config.clone();
         if spread && config.sumo.pin_core.is_none() {
             let cores = crate::process::allowed_cores();
             if !cores.is_empty() {
                 config.sumo.pin_core = Some(cores[worker % cores.len()]);
             }
+        }
+        if config.sumo.headless_backend() == crate::config::Backend::Libsumo {
+            return super::WorkerSim::launch(&config, net_dir).map(|s| Box::new(s) as Box<dyn Simulator>);
         }
         SumoSim::launch(&config, net_dir, false).map(|s| Box::new(s) as Box<dyn Simulator>)
     }

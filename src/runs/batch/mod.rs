@@ -5,6 +5,7 @@
 //! bank from a teacher's episodes (`build`) sits here too: it runs episodes like a batch.
 
 pub mod build;
+pub mod worker;
 
 use crate::config::Config;
 use crate::episode::{run_episode, EpisodeError, RunContext};
@@ -35,6 +36,9 @@ pub struct BatchSpec<'a> {
     pub shard: crate::shard::Shard,
     /// The grid index of this batch's first job (when it is part of a larger grid).
     pub first_index: usize,
+    /// Run the episodes in worker processes (the libsumo backend); None runs them here,
+    /// each worker with the simulator `launch` gives it.
+    pub processes: Option<worker::Processes>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -45,6 +49,9 @@ pub enum BatchError {
     Policy(#[from] PolicyError),
     #[error("{0}")]
     Fatal(String),
+    /// What stopped an episode worker's job, as it said it.
+    #[error("{message}")]
+    Worker { message: String, bad_input: bool },
 }
 
 impl Classify for BatchError {
@@ -53,6 +60,8 @@ impl Classify for BatchError {
             BatchError::Sim(e) => e.kind(),
             BatchError::Policy(e) => e.kind(),
             BatchError::Fatal(_) => Kind::Failure,
+            BatchError::Worker { bad_input: true, .. } => Kind::BadInput,
+            BatchError::Worker { .. } => Kind::Failure,
         }
     }
 }
@@ -132,14 +141,17 @@ pub fn run_batch(
             let tx = tx.clone();
             let (jobs, next, stop) = (&jobs, &next, &stop);
             scope.spawn(move || {
-                let mut me = Worker { index: w, sim: None, policies: Vec::new() };
+                let mut me = Worker { index: w, sim: None, policies: Vec::new(), remote: None };
                 loop {
                     if stop.load(Ordering::Relaxed) {
                         return;
                     }
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(job) = jobs.get(i) else { return };
-                    let r = run_job(job, shared, &mut me);
+                    let r = match &spec.processes {
+                        Some(p) if worker::Processes::runs(job.policy) => run_in_worker(job, shared, p, &mut me),
+                        _ => run_job(job, shared, &mut me),
+                    };
                     let failed = r.is_err();
                     let _ = tx.send(r.map(|(row, d)| (i, row, d)));
                     if failed {
@@ -182,11 +194,32 @@ struct Shared<'a> {
 }
 
 /// A worker thread's own: its number, its simulator (launched at its first job) and the
-/// policies it has made.
+/// policies it has made, or the worker process that runs its jobs.
 struct Worker {
     index: usize,
     sim: Option<Box<dyn Simulator>>,
     policies: Vec<(String, Box<dyn Policy>)>,
+    remote: Option<worker::EpisodeWorker>,
+}
+
+/// The session file of a job.
+fn session_name(job: &Job) -> String {
+    format!("{}__{}__seed{}.jsonl", job.scenario.name, slug(job.policy), job.seed)
+}
+
+/// Run a job in this worker's process (started at its first job, and again after one died).
+fn run_in_worker(job: &Job, shared: Shared, p: &worker::Processes, me: &mut Worker) -> Result<(EpisodeRow, String), BatchError> {
+    if me.remote.is_none() {
+        me.remote = Some(worker::EpisodeWorker::launch(&shared, p, me.index)?);
+    }
+    let remote = me.remote.as_mut().expect("started above");
+    match remote.run(job, shared.spec.sessions_dir.as_deref())? {
+        worker::Sent::Row(row, version) => Ok((row, version)),
+        worker::Sent::Died(row) => {
+            me.remote = None;
+            Ok((row, String::new()))
+        }
+    }
 }
 
 fn run_job(job: &Job, shared: Shared, me: &mut Worker) -> Result<(EpisodeRow, String), BatchError> {
@@ -205,7 +238,7 @@ fn run_job(job: &Job, shared: Shared, me: &mut Worker) -> Result<(EpisodeRow, St
         }
     };
     let policy = policies[slot].1.as_mut();
-    let session_name = format!("{}__{}__seed{}.jsonl", job.scenario.name, slug(job.policy), job.seed);
+    let session_name = session_name(job);
     let session = spec.sessions_dir.as_ref().map(|d| d.join(&session_name));
     let mut writer: Box<dyn Recorder> = match &session {
         Some(p) => Box::new(SessionWriter::create(p).map_err(|e| BatchError::Fatal(format!("cannot create {}: {e}", p.display())))?),

@@ -420,6 +420,8 @@ pub struct Cells<'a> {
     pub banks_dir: &'a Path,
     /// Receives the resolved policy spec.
     pub make_policy: &'a MakePolicy<'a>,
+    /// Episodes in worker processes (the libsumo backend), or here.
+    pub processes: Option<crate::batch::worker::Processes>,
 }
 
 /// Run the shard's jobs of the planned cells.
@@ -430,7 +432,7 @@ pub fn run_cells(
     grid: &mut GridProgress,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Vec<CellResult>, Error> {
-    let Cells { spec, config, prompts, catalog, banks_dir, make_policy } = *cells;
+    let Cells { spec, config, prompts, catalog, banks_dir, make_policy, .. } = *cells;
     let mut out = Vec::new();
     for p in planned {
         let cell = &p.cell;
@@ -440,8 +442,9 @@ pub fn run_cells(
             out.push(CellResult { cell: cell.clone(), index: p.index, rows: Vec::new() });
             continue;
         }
-        let bank = match cell.memory {
-            Some(b) => Some(JsonlBank::load(&banks_dir.join(format!("{b}.jsonl")), &cfg.memory)?),
+        let bank_file = cell.memory.map(|b| banks_dir.join(format!("{b}.jsonl")));
+        let bank = match &bank_file {
+            Some(f) => Some(JsonlBank::load(f, &cfg.memory)?),
             None => None,
         };
         let scenario = catalog.resolve(cell.scenario)?;
@@ -457,6 +460,7 @@ pub fn run_cells(
             memory: bank.as_ref().map(|b| b as &dyn Retriever),
             shard: spec.shard,
             first_index: p.first_index,
+            processes: cells.processes.clone().map(|p| crate::batch::worker::Processes { memory: bank_file.clone(), ..p }),
         };
         let model = cell.policy == "llm";
         let (rows, _) = run_batch(&bspec, &cfg, prompts, launch, make_policy, &mut |row| {
@@ -514,7 +518,7 @@ pub fn trajectory_order(planned: &[Planned], t: &mut [Trajectory]) {
 /// One recorded episode (seed 1) per Exp 2 cell, for the trajectory plot; when sharded,
 /// recorded by the shard that runs the cell's first job.
 pub fn trajectory_runs(cells: &Cells, planned: &[Planned], sim: &mut dyn Simulator) -> Vec<Trajectory> {
-    let Cells { spec, config, prompts, catalog, banks_dir, make_policy } = *cells;
+    let Cells { spec, config, prompts, catalog, banks_dir, make_policy, .. } = *cells;
     let mut out = Vec::new();
     let Ok(scenario) = catalog.resolve("single-crossing") else { return out };
     for p in planned.iter().filter(|p| p.cell.experiment.starts_with('2') && spec.shard.owns(p.first_index)) {

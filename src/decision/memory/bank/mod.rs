@@ -209,12 +209,21 @@ impl Bank {
             Err(BankError::Storage { path, message }) => (path, message),
             Err(e) => return Err(e),
         };
+        Bank::open_copy(path, cfg, why.clone()).map_err(|_| BankError::Storage { path: shown, message: why })
+    }
+
+    /// Open a private copy of a bank, to read: for a worker process of a batch whose own
+    /// process holds the bank (sled's lock) and only reads it. Writes are refused, saying
+    /// `why`.
+    pub fn open_copy(path: &Path, cfg: &MemoryConfig, why: String) -> Result<Bank, BankError> {
         let copy = std::iter::once(std::env::temp_dir()).chain(Some(PathBuf::from("/dev/shm")).filter(|p| p.is_dir())).find_map(|dir| {
             let t = tempfile::Builder::new().prefix("crosswalk-bank-").tempdir_in(dir).ok()?;
             copy_tree(path, t.path()).ok().map(|_| t)
         });
-        let opened = copy.and_then(|c| Bank::open(c.path(), cfg).ok().map(|b| (b, c)));
-        let Some((mut bank, copy)) = opened else { return Err(BankError::Storage { path: shown, message: why }) };
+        let Some(copy) = copy else {
+            return Err(BankError::Storage { path: path.display().to_string(), message: "cannot copy it into a temporary folder".into() });
+        };
+        let mut bank = Bank::open(copy.path(), cfg)?;
         bank.path = path.to_path_buf();
         bank.snapshot = Some(Snapshot { _copy: copy, why });
         Ok(bank)

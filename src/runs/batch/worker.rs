@@ -1,0 +1,309 @@
+//! Whole episodes in worker processes, for the libsumo backend: SUMO's library holds one
+//! simulation per process, so each batch worker gets a child process — the crosswalk
+//! binary run as `crosswalk __episode-worker` — that holds one in-process SUMO and runs
+//! the jobs it is sent with the same code a batch runs them with here ([`run_job`]):
+//! policy, episode, session file, row. Only a job and its row cross the pipe, so the
+//! steps run at in-process speed. A crash inside SUMO ends that worker only: its episode
+//! is reported as errored, and the next job gets a fresh worker.
+//!
+//! Policies that call the model server stay in the batch process (their steps go to a
+//! SUMO worker one by one, `sim::WorkerSim`): the server's client, response cache and
+//! endpoint counts are the batch's.
+
+use super::{run_job, BatchError, BatchSpec, Job, Shared, Worker};
+use crate::config::{Backend, Config};
+use crate::metrics::{Outcome, PolicyStats};
+use crate::process::{log_tail, ProcessGuard};
+use crate::prompt::PromptSet;
+use crate::report::EpisodeRow;
+use crate::scenario::Scenario;
+use crate::sim::worker::{protocol_output, read_frame, worker_program, write_frame};
+use crate::sim::{LibsumoSim, Simulator};
+use serde::{Deserialize, Serialize};
+use std::io::{BufReader, BufWriter};
+use std::path::{Path, PathBuf};
+use std::process::{ChildStdin, ChildStdout, Command};
+
+/// The first argument that makes the crosswalk binary an episode worker.
+pub const EPISODE_WORKER_ARG: &str = "__episode-worker";
+
+/// How a batch runs its episodes in worker processes (the libsumo backend).
+#[derive(Debug, Clone)]
+pub struct Processes {
+    /// The network folder (`net/`).
+    pub net_dir: PathBuf,
+    /// The bank behind the batch's `memory`, for each worker to open.
+    pub memory: Option<PathBuf>,
+    /// The number of this batch's first worker among all that share the node (shards),
+    /// for spreading them over the cores.
+    pub first_worker: usize,
+    /// Pin the workers round-robin over the cores this process may use.
+    pub spread: bool,
+}
+
+impl Processes {
+    /// Whether `policy`'s episodes run in a worker process (all but the model's).
+    pub fn runs(policy: &str) -> bool {
+        policy != "llm"
+    }
+}
+
+#[derive(Serialize)]
+enum RequestOut<'a> {
+    Hello {
+        config: &'a Config,
+        prompts_dir: &'a Path,
+        layout: &'a str,
+        net_dir: &'a Path,
+        memory: Option<&'a Path>,
+        sessions_dir: Option<&'a Path>,
+        /// The core SUMO runs on (the config's own stays as it is: sessions record it).
+        pin: Option<usize>,
+    },
+    Job {
+        index: usize,
+        scenario: &'a Scenario,
+        policy: &'a str,
+        seed: u64,
+    },
+}
+
+#[derive(Deserialize)]
+enum Request {
+    Hello {
+        config: Box<Config>,
+        prompts_dir: PathBuf,
+        layout: String,
+        net_dir: PathBuf,
+        memory: Option<PathBuf>,
+        sessions_dir: Option<PathBuf>,
+        pin: Option<usize>,
+    },
+    Job {
+        index: usize,
+        scenario: Box<Scenario>,
+        policy: String,
+        seed: u64,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+enum Reply {
+    Ready {
+        version: String,
+    },
+    Row {
+        row: Box<EpisodeRow>,
+        version: String,
+    },
+    /// What stops the batch, as [`BatchError`] would say it; `bad_input` keeps its kind.
+    Failed {
+        message: String,
+        bad_input: bool,
+    },
+}
+
+fn failed(e: &BatchError) -> Reply {
+    use crate::error::Classify;
+    Reply::Failed { message: e.to_string(), bad_input: e.kind() == crate::error::Kind::BadInput }
+}
+
+/// What a worker holds after its hello.
+struct Served {
+    config: Config,
+    /// The config SUMO is launched with (pinned).
+    sim_config: Config,
+    prompts: PromptSet,
+    net_dir: PathBuf,
+    memory: Option<Box<dyn crate::memory::Retriever>>,
+    sessions_dir: Option<PathBuf>,
+    worker: Worker,
+}
+
+/// The worker's side: a hello, then jobs, until stdin closes. Returns the exit code.
+pub fn serve() -> i32 {
+    let say = |m: String| {
+        eprintln!("crosswalk episode worker: {m}");
+        1
+    };
+    let proto = match protocol_output() {
+        Ok(f) => f,
+        Err(e) => return say(format!("cannot set up its output: {e}")),
+    };
+    let (mut input, mut output) = (std::io::stdin().lock(), BufWriter::new(proto));
+    let (mut inbuf, mut outbuf) = (Vec::new(), Vec::new());
+    let mut served: Option<Served> = None;
+    loop {
+        match read_frame(&mut input, &mut inbuf) {
+            Ok(true) => {}
+            Ok(false) => return 0,
+            Err(e) => return say(format!("cannot read a request: {e}")),
+        }
+        let reply = match serde_json::from_slice::<Request>(&inbuf) {
+            Err(e) => Reply::Failed { message: format!("episode worker: unreadable request: {e}"), bad_input: false },
+            Ok(req) => handle(&mut served, req),
+        };
+        if let Err(e) = write_frame(&mut output, &mut outbuf, &reply) {
+            return say(format!("cannot write a reply: {e}"));
+        }
+    }
+}
+
+fn handle(served: &mut Option<Served>, req: Request) -> Reply {
+    match req {
+        Request::Hello { mut config, prompts_dir, layout, net_dir, memory, sessions_dir, pin } => {
+            config.sumo.backend = Backend::Libsumo;
+            let mut sim_config = (*config).clone();
+            sim_config.sumo.pin_core = pin;
+            let prompts = match PromptSet::load_layout(&prompts_dir, &layout) {
+                Ok(p) => p,
+                Err(e) => return Reply::Failed { message: e.to_string(), bad_input: true },
+            };
+            let memory = match memory.as_deref().map(|m| crate::memory::open_retriever_copy(m, &config.memory)).transpose() {
+                Ok(m) => m,
+                Err(e) => return Reply::Failed { message: e.to_string(), bad_input: true },
+            };
+            let sim = match LibsumoSim::launch(&sim_config, &net_dir) {
+                Ok(s) => s,
+                Err(e) => return failed(&BatchError::Sim(e)),
+            };
+            let version = sim.version();
+            let worker = Worker { index: 0, sim: Some(Box::new(sim)), policies: Vec::new(), remote: None };
+            *served = Some(Served { config: *config, sim_config, prompts, net_dir, memory, sessions_dir, worker });
+            Reply::Ready { version }
+        }
+        Request::Job { index, scenario, policy, seed } => {
+            let Some(s) = served.as_mut() else {
+                return Reply::Failed { message: "episode worker: a job before the hello".into(), bad_input: false };
+            };
+            let spec = BatchSpec {
+                scenarios: &[],
+                policies: &[],
+                seeds: &[],
+                sessions_dir: s.sessions_dir.clone(),
+                concurrency: 1,
+                memory: s.memory.as_deref(),
+                shard: crate::shard::Shard::WHOLE,
+                first_index: 0,
+                processes: None,
+            };
+            let (config, sim_config, net_dir) = (&s.config, &s.sim_config, &s.net_dir);
+            let launch = |_: usize| LibsumoSim::launch(sim_config, net_dir).map(|s| Box::new(s) as Box<dyn Simulator>);
+            let make_policy = |p: &str| crate::policy::from_spec(p, None);
+            let shared = Shared { config, prompts: &s.prompts, spec: &spec, launch: &launch, make_policy: &make_policy };
+            let job = Job { index, scenario: &scenario, policy: &policy, seed };
+            match run_job(&job, shared, &mut s.worker) {
+                Ok((row, version)) => Reply::Row { row: Box::new(row), version },
+                Err(e) => failed(&e),
+            }
+        }
+    }
+}
+
+/// The batch's side: one worker process and its pipes.
+pub struct EpisodeWorker {
+    guard: ProcessGuard,
+    tx: BufWriter<ChildStdin>,
+    rx: BufReader<ChildStdout>,
+    buf: Vec<u8>,
+    _dir: tempfile::TempDir,
+}
+
+/// How a job sent to a worker ended.
+pub enum Sent {
+    Row(EpisodeRow, String),
+    /// The worker died (or broke the protocol) during the job: the row says so, and the
+    /// worker is not to be used again.
+    Died(EpisodeRow),
+}
+
+impl EpisodeWorker {
+    /// Start worker `worker` of the batch and set it up (SUMO launched, bank opened).
+    pub(super) fn launch(shared: &Shared, p: &Processes, worker: usize) -> Result<EpisodeWorker, BatchError> {
+        let fatal = |m: String| BatchError::Fatal(m);
+        let program = worker_program()?;
+        let dir = tempfile::Builder::new()
+            .prefix("crosswalk-worker-")
+            .tempdir()
+            .map_err(|e| fatal(format!("cannot create a work folder for an episode worker: {e}")))?;
+        let config = shared.config;
+        let sumo = &config.sumo;
+        let pin = if p.spread && sumo.pin_core.is_none() {
+            let cores = crate::process::allowed_cores();
+            (!cores.is_empty()).then(|| cores[(p.first_worker + worker) % cores.len()])
+        } else {
+            sumo.pin_core
+        }
+        .filter(|_| sumo.pin_same_core);
+        let log = dir.path().join("worker.log");
+        let mut cmd = Command::new(&program);
+        cmd.arg(EPISODE_WORKER_ARG);
+        let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, "crosswalk episode worker", &log, pin)
+            .map_err(|e| fatal(format!("cannot start an episode worker ({}): {e}", program.display())))?;
+        let mut w = EpisodeWorker { guard, tx: BufWriter::new(stdin), rx: BufReader::new(stdout), buf: Vec::new(), _dir: dir };
+        let hello = RequestOut::Hello {
+            config,
+            pin,
+            prompts_dir: &shared.prompts.dir,
+            layout: &shared.prompts.layout_name,
+            net_dir: &p.net_dir,
+            memory: p.memory.as_deref(),
+            sessions_dir: shared.spec.sessions_dir.as_deref(),
+        };
+        match w.call(&hello) {
+            Ok(Reply::Ready { .. }) => Ok(w),
+            Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
+            Ok(_) => Err(fatal(format!("episode worker {}: an unexpected reply to its hello", w.guard.pid()))),
+            Err(why) => Err(fatal(format!("episode worker {} did not start: {why}", w.guard.pid()))),
+        }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.guard.pid()
+    }
+
+    /// One request and its reply; Err says how the worker failed to answer.
+    fn call(&mut self, req: &RequestOut) -> Result<Reply, String> {
+        let gone = |w: &mut EpisodeWorker, what: String| {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            let status = w.guard.exited().map(|s| format!(" ({s})")).unwrap_or_default();
+            let tail = log_tail(&w.guard.log_path, 1500);
+            let log = if tail.is_empty() { String::new() } else { format!("; its log ({}) ends: {tail}", w.guard.log_path.display()) };
+            format!("{what}{status}{log}")
+        };
+        if let Err(e) = write_frame(&mut self.tx, &mut self.buf, req) {
+            return Err(gone(self, format!("did not take the request: {e}")));
+        }
+        match read_frame(&mut self.rx, &mut self.buf) {
+            Ok(true) => {}
+            Ok(false) => return Err(gone(self, "ended".into())),
+            Err(e) => return Err(gone(self, format!("broke off its reply: {e}"))),
+        }
+        serde_json::from_slice::<Reply>(&self.buf).map_err(|e| format!("sent an unreadable reply: {e}"))
+    }
+
+    /// Run one job in the worker.
+    pub(super) fn run(&mut self, job: &Job, sessions_dir: Option<&Path>) -> Result<Sent, BatchError> {
+        let req = RequestOut::Job { index: job.index, scenario: job.scenario, policy: job.policy, seed: job.seed };
+        match self.call(&req) {
+            Ok(Reply::Row { row, version }) => Ok(Sent::Row(*row, version)),
+            Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
+            Ok(Reply::Ready { .. }) => Err(BatchError::Fatal(format!("episode worker {}: an unexpected reply to a job", self.pid()))),
+            Err(why) => {
+                self.guard.kill();
+                let name = super::session_name(job);
+                let session = sessions_dir.filter(|d| d.join(&name).is_file()).map(|_| format!("sessions/{name}"));
+                Ok(Sent::Died(EpisodeRow {
+                    index: job.index,
+                    scenario: job.scenario.name.clone(),
+                    policy: job.policy.to_string(),
+                    seed: job.seed,
+                    outcome: Outcome::Error { message: format!("the episode's SUMO worker process {} {why}", self.pid()) },
+                    metrics: None,
+                    stats: PolicyStats::default(),
+                    session,
+                }))
+            }
+        }
+    }
+}
