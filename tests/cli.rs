@@ -138,6 +138,30 @@ fn config_show_names_every_key_and_its_source() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o).1);
 }
 
+/// `auto` is libsumo where the build has it, TraCI for a SUMO on a port; libsumo with a
+/// port is refused before anything runs.
+#[test]
+fn the_default_backend_follows_the_build_and_the_port() {
+    let dir = tempfile::tempdir().unwrap();
+    let backend = |args: &[&str]| {
+        let o = run(&[args, &["config", "show"]].concat(), dir.path());
+        assert!(o.status.success(), "{}", text(&o).1);
+        text(&o).0.lines().find(|l| l.starts_with("sumo.backend")).unwrap_or_default().to_string()
+    };
+    let built = !env!("CROSSWALK_LIBSUMO_SHIM").is_empty();
+    let auto = backend(&[]);
+    assert!(auto.contains(if built { "\"libsumo\"" } else { "\"traci\"" }) && auto.ends_with("default"), "{auto}");
+    let ported = backend(&["--sumo-port", "9999"]);
+    assert!(ported.contains("\"traci\"") && ported.ends_with("flag"), "{ported}");
+    assert!(backend(&["--sim", "traci"]).contains("\"traci\""));
+    let o = run(&["batch", "--sim", "libsumo", "--sumo-port", "9999", "--seeds", "1", "--out-dir", "r"], dir.path());
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let why = if built { "on no port" } else { "built without the libsumo backend" };
+    assert!(err.contains(why) && err.contains("--sim traci"), "{err}");
+    assert!(!dir.path().join("r").exists());
+}
+
 /// A missing file or folder the user named is bad input (2), said once, naming it.
 #[test]
 fn a_missing_weights_file_or_shard_folder_is_bad_input() {
@@ -567,6 +591,29 @@ mod needs_sumo {
             }
         }
         found
+    }
+
+    /// `--gui` runs sumo-gui over TraCI whatever the backend: here a stand-in for
+    /// sumo-gui (sumo itself, without the GUI's own options) named by `[sumo] gui_binary`.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn the_gui_runs_over_traci_whatever_the_backend() {
+        let dir = tempfile::tempdir().unwrap();
+        let gui = dir.path().join("fake-sumo-gui");
+        std::fs::write(
+            &gui,
+            "#!/bin/sh\n# sumo-gui's own options are not sumo's\nfor a in \"$@\"; do shift; case \"$a\" in --start|--quit-on-end) ;; --delay) skip=1 ;; *) if [ -n \"$skip\" ]; then skip=; else set -- \"$@\" \"$a\"; fi ;; esac; done\nexec sumo \"$@\"\n",
+        )
+        .unwrap();
+        std::fs::set_permissions(&gui, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        let cfg = dir.path().join("c.toml");
+        std::fs::write(&cfg, format!("[sumo]\ngui_binary = \"{}\"\nbackend = \"libsumo\"\n", gui.display())).unwrap();
+        let o = run(&["run", "--config", cfg.to_str().unwrap(), "--gui", "--gui-speed", "0", "--seed", "2", "--out-dir", "s"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        let header = out.lines().next().unwrap_or_default();
+        assert!(header.contains("(TraCI API") && header.contains("gui"), "{header}");
+        assert!(out.contains("outcome: finished"), "{out}");
     }
 
     /// libsumo runs each batch worker's episodes in a process of its own: one killed in

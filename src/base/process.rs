@@ -72,6 +72,18 @@ impl ProcessGuard {
         log_tail(&self.log_path, max_bytes)
     }
 
+    /// Wait up to `patience` for the process to end by itself; whether it did.
+    pub fn wait_for(&mut self, patience: std::time::Duration) -> bool {
+        let deadline = std::time::Instant::now() + patience;
+        while self.exited().is_none() {
+            if std::time::Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        true
+    }
+
     pub fn kill(&mut self) {
         if self.exited().is_none() {
             let _ = self.child.kill();

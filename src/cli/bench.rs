@@ -132,6 +132,9 @@ fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
 
 fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
     let (steps, rounds) = (a.steps, a.rounds);
+    if let (Some(_), Some(why)) = (&a.trace, crosswalk::sim::libsumo::missing()) {
+        return Err(Error::bad_input(format!("--trace logs the libsumo run, and this crosswalk was built without it: {why}")));
+    }
     let setup = common.setup()?;
     let three = setup.catalog.resolve("three-pedestrians")?;
     let prompts = setup.prompts()?;

@@ -60,15 +60,15 @@ impl Setup {
         if let Some(b) = o.sim {
             config.sumo.backend = b;
         }
-        if config.sumo.backend == crate::config::Backend::Libsumo && config.sumo.port != 0 {
-            return Err(Error::bad_input(format!(
-                "--sim libsumo with --sumo-port {}: libsumo runs SUMO inside crosswalk, on no port; leave out --sumo-port, or give --sim traci",
-                config.sumo.port
-            )));
-        }
         if let (crate::config::Backend::Libsumo, Some(why)) = (config.sumo.backend, crate::sim::libsumo::missing()) {
             return Err(Error::bad_input(format!(
                 "--sim libsumo: this crosswalk was built without the libsumo backend: {why}; use --sim traci"
+            )));
+        }
+        if config.sumo.backend == crate::config::Backend::Libsumo && config.sumo.port != 0 {
+            return Err(Error::bad_input(format!(
+                "the libsumo backend (--sim or [sumo] backend) with SUMO port {} (--sumo-port or [sumo] port): libsumo runs SUMO inside crosswalk, on no port; leave out the port, or use --sim traci",
+                config.sumo.port
             )));
         }
         // What `auto` comes to here, so that every report names the backend that runs.

@@ -297,7 +297,9 @@ pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
         )));
     }
     for s in &shards {
-        if s.manifest.finished && shards[0].manifest.finished && s.manifest.simulator != shards[0].manifest.simulator {
+        // The backend (libsumo or TraCI) changes no result: the SUMO version must agree.
+        let sumo = |m: &Manifest| crate::sim::sumo_version(&m.simulator);
+        if s.manifest.finished && shards[0].manifest.finished && sumo(&s.manifest) != sumo(&shards[0].manifest) {
             return Err(MergeError(format!(
                 "{} ran on `{}` but {} on `{}`: shards must run on the same SUMO",
                 s.dir.display(),
@@ -555,6 +557,12 @@ mod tests {
         old.manifest.crosswalk_build = "0.0.1+abc".into();
         let e = check(vec![a.clone(), old, c.clone()]).unwrap_err().0;
         assert!(e.contains("0.0.1+abc") && e.contains("one build"), "{e}");
+        // Shards of one SUMO through different backends merge: the backend changes no result.
+        let (mut t, mut l, mut t2) = (a.clone(), b.clone(), c.clone());
+        t.manifest.simulator = "SUMO 1.15.0 (TraCI API 20)".into();
+        l.manifest.simulator = "SUMO 1.15.0 (libsumo, API 20)".into();
+        t2.manifest.simulator = t.manifest.simulator.clone();
+        assert!(check(vec![t, l, t2]).is_ok(), "traci and libsumo shards of SUMO 1.15.0");
         let mut elsewhere = b.clone();
         elsewhere.manifest.simulator = "SUMO 1.19.0".into();
         let e = check(vec![a, elsewhere, c]).unwrap_err().0;

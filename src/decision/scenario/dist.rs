@@ -14,13 +14,25 @@ pub enum Dist {
         low: f64,
         high: f64,
     },
-    /// Normal, clamped into [min, max].
+    /// Normal, clamped into [min, max]; an open side is infinite, `null` in JSON (which
+    /// has no infinity), and read back as such (a batch's worker process gets its
+    /// scenarios as JSON).
     Normal {
         mean: f64,
         sd: f64,
+        #[serde(deserialize_with = "or_neg_infinity")]
         min: f64,
+        #[serde(deserialize_with = "or_infinity")]
         max: f64,
     },
+}
+
+fn or_neg_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NEG_INFINITY))
+}
+
+fn or_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 impl Dist {
@@ -118,6 +130,17 @@ fn finite(f: f64) -> Result<f64, BadInput> {
 
 #[cfg(test)]
 mod tests {
+
+    /// An open-ended normal survives JSON (the worker processes' wire), its infinities too.
+    #[test]
+    fn an_open_normal_round_trips_through_json() {
+        let d = Dist::Normal { mean: 2.0, sd: 0.5, min: 0.0, max: f64::INFINITY };
+        let text = serde_json::to_string(&d).unwrap();
+        assert_eq!(serde_json::from_str::<Dist>(&text).unwrap(), d, "{text}");
+        let d = Dist::Normal { mean: 2.0, sd: 0.5, min: f64::NEG_INFINITY, max: 3.0 };
+        assert_eq!(serde_json::from_str::<Dist>(&serde_json::to_string(&d).unwrap()).unwrap(), d);
+    }
+
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

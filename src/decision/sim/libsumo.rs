@@ -26,6 +26,23 @@ const QUIET: [&str; 2] = ["--no-warnings", "true"];
 static IN_USE: AtomicBool = AtomicBool::new(false);
 
 type TextFn = unsafe extern "C" fn(*mut c_char, usize, *mut c_char, usize) -> c_int;
+/// `cw_read(skip, ego4, rows, cap, nrows, ids, idslen, colliding, collen, err, errlen)`.
+type ReadFn = unsafe extern "C" fn(
+    *const c_char,
+    *mut f64,
+    *mut f64,
+    usize,
+    *mut usize,
+    *mut c_char,
+    usize,
+    *mut c_char,
+    usize,
+    *mut c_char,
+    usize,
+) -> c_int;
+
+/// Numbers per vehicle row of `cw_read`: x y speed angle lane length width.
+const ROW: usize = 7;
 
 /// The shim's functions (C ABI, see libsumo_shim.cpp), with the library kept open.
 struct Api {
@@ -36,9 +53,7 @@ struct Api {
     setup_ego: unsafe extern "C" fn(f64, *mut c_char, usize) -> c_int,
     move_vehicle: unsafe extern "C" fn(*const c_char, *const c_char, c_int, f64, f64, f64, c_int, *mut c_char, usize) -> c_int,
     move_person: unsafe extern "C" fn(*const c_char, *const c_char, f64, f64, f64, c_int, *mut c_char, usize) -> c_int,
-    ego: unsafe extern "C" fn(*mut f64, *mut c_char, usize) -> c_int,
-    context: TextFn,
-    colliding: TextFn,
+    read: ReadFn,
     lanes: TextFn,
     close: unsafe extern "C" fn(*mut c_char, usize) -> c_int,
 }
@@ -70,9 +85,7 @@ impl Api {
                 setup_ego: f!("cw_setup_ego"),
                 move_vehicle: f!("cw_move_vehicle"),
                 move_person: f!("cw_move_person"),
-                ego: f!("cw_ego"),
-                context: f!("cw_context"),
-                colliding: f!("cw_colliding"),
+                read: f!("cw_read"),
                 lanes: f!("cw_lanes"),
                 close: f!("cw_close"),
                 _lib: lib,
@@ -93,6 +106,10 @@ pub struct LibsumoSim {
     ped_angles: Vec<f64>,
     err: Vec<u8>,
     text: Vec<u8>,
+    /// What `cw_read` fills: the vehicles' rows, their ids, the colliding ids.
+    rows: Vec<f64>,
+    ids: Vec<u8>,
+    crashed: Vec<u8>,
     trace: Option<Trace>,
 }
 
@@ -155,6 +172,9 @@ impl LibsumoSim {
             ped_angles: vec![],
             err: vec![0; 4096],
             text: vec![0; 1 << 16],
+            rows: vec![0.0; ROW * 64],
+            ids: vec![0; 4096],
+            crashed: vec![0; 1024],
             trace: None,
         };
         let routes = sim.dir.path().join("episode.rou.xml");
@@ -363,12 +383,36 @@ impl Simulator for LibsumoSim {
             t.line(format_args!("stepread"));
         }
         let mut state = [0.0f64; 4];
-        // SAFETY: `state` holds the four values the call writes.
-        let rc = unsafe { (self.api.ego)(state.as_mut_ptr(), self.err.as_mut_ptr().cast(), self.err.len()) };
-        match rc {
-            0 => {}
-            1 => return Err(SimError::Command { context: "step".into(), message: "SUMO no longer reports the ego vehicle".into() }),
-            _ => return Err(self.error("ego subscription")),
+        let skip = c(super::PARKED_PREFIX); // parked vehicles are the scenario's, reported as such
+        let mut n = 0usize;
+        loop {
+            let (err, errlen) = (self.err.as_mut_ptr().cast::<c_char>(), self.err.len());
+            // SAFETY: every buffer is passed with its length (`rows` in rows of ROW).
+            let rc = unsafe {
+                (self.api.read)(
+                    skip.as_ptr(),
+                    state.as_mut_ptr(),
+                    self.rows.as_mut_ptr(),
+                    self.rows.len() / ROW,
+                    &mut n,
+                    self.ids.as_mut_ptr().cast(),
+                    self.ids.len(),
+                    self.crashed.as_mut_ptr().cast(),
+                    self.crashed.len(),
+                    err,
+                    errlen,
+                )
+            };
+            match rc {
+                0 => break,
+                1 => return Err(SimError::Command { context: "step".into(), message: "SUMO no longer reports the ego vehicle".into() }),
+                -2 if n > self.rows.len() / ROW => self.rows.resize(n * ROW, 0.0),
+                -2 => {
+                    self.ids.resize(self.ids.len() * 4, 0);
+                    self.crashed.resize(self.crashed.len() * 4, 0);
+                }
+                _ => return Err(self.error("the step's subscriptions")),
+            }
         }
         let h = heading_from_sumo(state[2]);
         let mut report = StepReport {
@@ -376,31 +420,22 @@ impl Simulator for LibsumoSim {
             ego_xy: (state[0] - h.cos() * ego.length / 2.0, state[1] - h.sin() * ego.length / 2.0),
             ..StepReport::default()
         };
-        let colliding = self.text_call("colliding vehicles", self.api.colliding)?;
-        report.colliding = colliding.lines().map(String::from).collect();
-        let context = self.text_call("vehicles around the ego", self.api.context)?;
-        for line in context.lines() {
-            let f: Vec<&str> = line.split('\t').collect();
-            let [id, x, y, speed, angle, lane, length, width] = f[..] else {
-                return Err(SimError::Protocol { context: "vehicles around the ego".into(), message: format!("line `{line}`") });
-            };
-            if id == EGO || id.starts_with(super::PARKED_PREFIX) {
-                continue; // parked vehicles are the scenario's, reported as such
-            }
-            let num = |s: &str| s.parse::<f64>().unwrap_or(0.0);
-            let mut v = Vehicle {
+        let text = |b: &[u8]| CStr::from_bytes_until_nul(b).map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        report.colliding = text(&self.crashed).lines().map(String::from).collect();
+        let ids = text(&self.ids);
+        for (id, row) in ids.lines().zip(self.rows.chunks_exact(ROW)).take(n) {
+            let (x, y, speed, angle, lane, length, width) = (row[0], row[1], row[2], row[3], row[4], row[5], row[6]);
+            let heading = heading_from_sumo(angle);
+            report.vehicles.push(Vehicle {
                 id: id.to_string(),
-                x: 0.0,
-                y: 0.0,
-                heading: heading_from_sumo(num(angle)),
-                speed: num(speed),
-                lane: lane.parse().unwrap_or(-1),
-                length: num(length),
-                width: num(width),
-            };
-            v.x = num(x) - v.heading.cos() * v.length / 2.0;
-            v.y = num(y) - v.heading.sin() * v.length / 2.0;
-            report.vehicles.push(v);
+                x: x - heading.cos() * length / 2.0,
+                y: y - heading.sin() * length / 2.0,
+                heading,
+                speed,
+                lane: lane as i32,
+                length,
+                width,
+            });
         }
         report.vehicles.sort_by(|a, b| a.id.cmp(&b.id));
         Ok(report)

@@ -40,7 +40,7 @@ int put(const std::string& text, char* out, size_t len, char* err, size_t errlen
     return 0;
 }
 
-std::string num(double v) {
+std::string num(double v) {  // exact: %.17g reads back as the same double
     char b[40];
     std::snprintf(b, sizeof b, "%.17g", v);
     return b;
@@ -90,58 +90,78 @@ int cw_move_person(const char* id, const char* edge, double x, double y, double 
     return guarded(err, errlen, [&] { Person::moveToXY(id, edge, x, y, angle, keep); });
 }
 
-// The ego's subscription after a step: x y angle lane; 1 when SUMO no longer reports it.
-int cw_ego(double* out4, char* err, size_t errlen) {
-    bool gone = false;
+// What a step left, from the subscriptions: the ego (x y angle lane) in `ego4`; the
+// vehicles around it, but the ego and those whose id starts with `skip`, as `*nrows` rows
+// of 7 numbers in `rows` (x y speed angle lane length width) with their ids in `ids`, a
+// line each; the vehicles SUMO reports in a collision in `colliding`, a line each.
+// Returns 1 when SUMO no longer reports the ego, -2 when a buffer is too small (then
+// `*nrows` is the rows there are; the text buffers are to be grown), else 0 or -1.
+int cw_read(const char* skip, double* ego4, double* rows, size_t cap, size_t* nrows, char* ids, size_t idslen, char* colliding,
+            size_t collen, char* err, size_t errlen) {
+    int status = 0;
+    std::string names, crashed;
     int rc = guarded(err, errlen, [&] {
         auto r = Vehicle::getSubscriptionResults(EGO);
         if (r.empty()) {
-            gone = true;
+            status = 1;
             return;
         }
         auto pos = std::dynamic_pointer_cast<TraCIPosition>(r[VAR_POSITION]);
         auto angle = std::dynamic_pointer_cast<TraCIDouble>(r[VAR_ANGLE]);
         auto lane = std::dynamic_pointer_cast<TraCIInt>(r[VAR_LANE_INDEX]);
-        out4[0] = pos ? pos->x : 0.0;
-        out4[1] = pos ? pos->y : 0.0;
-        out4[2] = angle ? angle->value : 90.0;
-        out4[3] = lane ? lane->value : -2147483648.0;
-    });
-    return rc ? rc : (gone ? 1 : 0);
-}
-
-// The vehicles around the ego, a line each: id x y speed angle lane length width.
-int cw_context(char* out, size_t len, char* err, size_t errlen) {
-    std::string text;
-    int rc = guarded(err, errlen, [&] {
+        ego4[0] = pos ? pos->x : 0.0;
+        ego4[1] = pos ? pos->y : 0.0;
+        ego4[2] = angle ? angle->value : 90.0;
+        ego4[3] = lane ? lane->value : -2147483648.0;
+        const size_t skiplen = std::strlen(skip);
+        size_t n = 0;
         for (auto& [id, vars] : Vehicle::getContextSubscriptionResults(EGO)) {
-            auto get = [&](int v) -> std::shared_ptr<TraCIResult> {
-                auto it = vars.find(v);
-                return it == vars.end() ? nullptr : it->second;
-            };
-            auto d = [&](int v, double dflt) {
-                auto x = std::dynamic_pointer_cast<TraCIDouble>(get(v));
-                return x ? x->value : dflt;
-            };
-            auto pos = std::dynamic_pointer_cast<TraCIPosition>(get(VAR_POSITION));
-            auto lane = std::dynamic_pointer_cast<TraCIInt>(get(VAR_LANE_INDEX));
-            text += id + "\t" + num(pos ? pos->x : 0.0) + "\t" + num(pos ? pos->y : 0.0) + "\t" + num(d(VAR_SPEED, 0.0)) + "\t" +
-                    num(d(VAR_ANGLE, 90.0)) + "\t" + std::to_string(lane ? lane->value : -1) + "\t" + num(d(VAR_LENGTH, 5.0)) + "\t" +
-                    num(d(VAR_WIDTH, 1.8)) + "\n";
+            if (id == EGO || id.compare(0, skiplen, skip) == 0) {
+                continue;
+            }
+            if (n < cap) {
+                auto get = [&](int v) -> std::shared_ptr<TraCIResult> {
+                    auto it = vars.find(v);
+                    return it == vars.end() ? nullptr : it->second;
+                };
+                auto d = [&](int v, double dflt) {
+                    auto x = std::dynamic_pointer_cast<TraCIDouble>(get(v));
+                    return x ? x->value : dflt;
+                };
+                auto p = std::dynamic_pointer_cast<TraCIPosition>(get(VAR_POSITION));
+                auto l = std::dynamic_pointer_cast<TraCIInt>(get(VAR_LANE_INDEX));
+                double* row = rows + 7 * n;
+                row[0] = p ? p->x : 0.0;
+                row[1] = p ? p->y : 0.0;
+                row[2] = d(VAR_SPEED, 0.0);
+                row[3] = d(VAR_ANGLE, 90.0);
+                row[4] = l ? l->value : -1.0;
+                row[5] = d(VAR_LENGTH, 5.0);
+                row[6] = d(VAR_WIDTH, 1.8);
+            }
+            names += id + "\n";
+            n++;
         }
-    });
-    return rc ? rc : put(text, out, len, err, errlen);
-}
-
-// The vehicles SUMO reports in a collision this step, a line each.
-int cw_colliding(char* out, size_t len, char* err, size_t errlen) {
-    std::string text;
-    int rc = guarded(err, errlen, [&] {
+        *nrows = n;
+        if (n > cap) {
+            status = -2;
+            return;
+        }
         for (auto& id : Simulation::getCollidingVehiclesIDList()) {
-            text += id + "\n";
+            crashed += id + "\n";
         }
     });
-    return rc ? rc : put(text, out, len, err, errlen);
+    if (rc) {
+        return rc;
+    }
+    if (status) {
+        if (status == -2) {
+            say(err, errlen, "more vehicles than rows");
+        }
+        return status;
+    }
+    rc = put(names, ids, idslen, err, errlen);
+    return rc ? rc : put(crashed, colliding, collen, err, errlen);
 }
 
 // The network's lanes, a line each: edge index width length allowed(comma-joined) shape(x,y;x,y...)

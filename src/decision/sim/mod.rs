@@ -67,6 +67,12 @@ pub fn launch_apart(config: &crate::config::Config, net_dir: &std::path::Path) -
     }
 }
 
+/// A simulator's version without the backend it ran through: `SUMO 1.15.0 (TraCI API 20)`
+/// and `SUMO 1.15.0 (libsumo, API 20)` are both `SUMO 1.15.0 (API 20)`.
+pub fn sumo_version(simulator: &str) -> String {
+    simulator.replace("(TraCI API ", "(API ").replace("(libsumo, API ", "(API ")
+}
+
 /// What the simulator needs to set up an episode.
 pub struct EpisodeStart<'a> {
     pub seed: u64,

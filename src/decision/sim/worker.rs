@@ -133,7 +133,8 @@ pub fn protocol_output() -> std::io::Result<std::fs::File> {
     // SAFETY: plain descriptor calls on this process's own stdout and stderr; `fd` is a
     // fresh descriptor owned by nothing else.
     unsafe {
-        let fd = libc::dup(1);
+        // Close-on-exec: netconvert, started in the worker, must not hold the replies open.
+        let fd = libc::fcntl(1, libc::F_DUPFD_CLOEXEC, 3);
         if fd < 0 || libc::dup2(2, 1) < 0 {
             return Err(std::io::Error::last_os_error());
         }
@@ -198,7 +199,8 @@ fn handle(sim: &mut Option<LibsumoSim>, req: Request) -> Reply {
 /// The parent's side: a [`Simulator`] whose SUMO runs in a worker process.
 pub struct WorkerSim {
     guard: ProcessGuard,
-    tx: BufWriter<ChildStdin>,
+    /// None once dropped (closing it tells the worker to end).
+    tx: Option<BufWriter<ChildStdin>>,
     rx: BufReader<ChildStdout>,
     road: Road,
     version: String,
@@ -231,12 +233,13 @@ impl WorkerSim {
         config.sumo.pin_same_core = pin.is_some();
         let log = dir.path().join("worker.log");
         let mut cmd = Command::new(&program);
-        cmd.arg(WORKER_ARG);
+        // Its temporary files go in this folder, gone with it even if the worker is killed.
+        cmd.arg(WORKER_ARG).env("TMPDIR", dir.path());
         let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, "crosswalk SUMO worker", &log, pin)
             .map_err(|e| SimError::Io(format!("cannot start the SUMO worker {}: {e}", program.display())))?;
         let mut sim = WorkerSim {
             guard,
-            tx: BufWriter::new(stdin),
+            tx: Some(BufWriter::new(stdin)),
             rx: BufReader::new(stdout),
             road: Road { edge: String::new(), length: 0.0, lanes: vec![] },
             version: String::new(),
@@ -284,7 +287,11 @@ impl WorkerSim {
     }
 
     fn call_within(&mut self, req: &RequestOut, context: &str, patience: Duration) -> Result<Reply, SimError> {
-        if let Err(e) = write_frame(&mut self.tx, &mut self.buf, req) {
+        let sent = match self.tx.as_mut() {
+            Some(tx) => write_frame(tx, &mut self.buf, req),
+            None => Err(std::io::Error::other("its input is closed")),
+        };
+        if let Err(e) = sent {
             return Err(self.lost(context, format!("did not take the request: {e}")));
         }
         if self.rx.buffer().is_empty() && !readable(&self.rx, patience) {
@@ -317,6 +324,15 @@ pub fn readable(rx: &BufReader<ChildStdout>, patience: Duration) -> bool {
         if std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
             return true; // let the read report it
         }
+    }
+}
+
+/// Closing its input ends a worker: it closes SUMO and removes its files. One that does
+/// not end within a second is killed.
+impl Drop for WorkerSim {
+    fn drop(&mut self) {
+        self.tx.take();
+        self.guard.wait_for(Duration::from_secs(1));
     }
 }
 

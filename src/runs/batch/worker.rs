@@ -17,12 +17,13 @@ use crate::process::{log_tail, ProcessGuard};
 use crate::prompt::PromptSet;
 use crate::report::EpisodeRow;
 use crate::scenario::Scenario;
-use crate::sim::worker::{protocol_output, read_frame, worker_program, write_frame};
+use crate::sim::worker::{protocol_output, read_frame, readable, worker_program, write_frame};
 use crate::sim::{LibsumoSim, Simulator};
 use serde::{Deserialize, Serialize};
 use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 use std::process::{ChildStdin, ChildStdout, Command};
+use std::time::Duration;
 
 /// The first argument that makes the crosswalk binary an episode worker.
 pub const EPISODE_WORKER_ARG: &str = "__episode-worker";
@@ -203,10 +204,27 @@ fn handle(served: &mut Option<Served>, req: Request) -> Reply {
 /// The batch's side: one worker process and its pipes.
 pub struct EpisodeWorker {
     guard: ProcessGuard,
-    tx: BufWriter<ChildStdin>,
+    /// None once dropped (closing it tells the worker to end).
+    tx: Option<BufWriter<ChildStdin>>,
     rx: BufReader<ChildStdout>,
     buf: Vec<u8>,
     _dir: tempfile::TempDir,
+    /// How long a job may take before its SUMO is taken as hung.
+    job_patience: Duration,
+}
+
+/// A job may take this many `[sumo] io_timeout`s (5 minutes by default) before the worker is
+/// taken as hung, killed, and its episode reported as an error; an episode of a rule
+/// policy takes well under a second.
+const JOB_PATIENCE: u32 = 30;
+
+/// Closing its input ends a worker: it closes SUMO and removes its files. One that does
+/// not end within a second is killed.
+impl Drop for EpisodeWorker {
+    fn drop(&mut self) {
+        self.tx.take();
+        self.guard.wait_for(Duration::from_secs(1));
+    }
 }
 
 /// How a job sent to a worker ended.
@@ -237,10 +255,20 @@ impl EpisodeWorker {
         .filter(|_| sumo.pin_same_core);
         let log = dir.path().join("worker.log");
         let mut cmd = Command::new(&program);
-        cmd.arg(EPISODE_WORKER_ARG);
+        // Its temporary files (SUMO's, a bank's copy) go in this folder, gone with it even
+        // if the worker is killed.
+        cmd.arg(EPISODE_WORKER_ARG).env("TMPDIR", dir.path());
         let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, "crosswalk episode worker", &log, pin)
             .map_err(|e| fatal(format!("cannot start an episode worker ({}): {e}", program.display())))?;
-        let mut w = EpisodeWorker { guard, tx: BufWriter::new(stdin), rx: BufReader::new(stdout), buf: Vec::new(), _dir: dir };
+        let io = Duration::from_secs_f64(config.sumo.io_timeout.max(0.1));
+        let mut w = EpisodeWorker {
+            guard,
+            tx: Some(BufWriter::new(stdin)),
+            rx: BufReader::new(stdout),
+            buf: Vec::new(),
+            _dir: dir,
+            job_patience: io * JOB_PATIENCE,
+        };
         let hello = RequestOut::Hello {
             config,
             pin,
@@ -250,7 +278,9 @@ impl EpisodeWorker {
             memory: p.memory.as_deref(),
             sessions_dir: shared.spec.sessions_dir.as_deref(),
         };
-        match w.call(&hello) {
+        // The hello builds the network, loads SUMO and opens (or copies) the bank.
+        let patience = Duration::from_secs_f64(config.sumo.connect_timeout.max(0.1)) + io * 3;
+        match w.call(&hello, patience) {
             Ok(Reply::Ready { .. }) => Ok(w),
             Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
             Ok(_) => Err(fatal(format!("episode worker {}: an unexpected reply to its hello", w.guard.pid()))),
@@ -263,7 +293,7 @@ impl EpisodeWorker {
     }
 
     /// One request and its reply; Err says how the worker failed to answer.
-    fn call(&mut self, req: &RequestOut) -> Result<Reply, String> {
+    fn call(&mut self, req: &RequestOut, patience: Duration) -> Result<Reply, String> {
         let gone = |w: &mut EpisodeWorker, what: String| {
             std::thread::sleep(std::time::Duration::from_millis(20));
             let status = w.guard.exited().map(|s| format!(" ({s})")).unwrap_or_default();
@@ -271,21 +301,32 @@ impl EpisodeWorker {
             let log = if tail.is_empty() { String::new() } else { format!("; its log ({}) ends: {tail}", w.guard.log_path.display()) };
             format!("{what}{status}{log}")
         };
-        if let Err(e) = write_frame(&mut self.tx, &mut self.buf, req) {
+        let sent = match self.tx.as_mut() {
+            Some(tx) => write_frame(tx, &mut self.buf, req),
+            None => Err(std::io::Error::other("its input is closed")),
+        };
+        if let Err(e) = sent {
             return Err(gone(self, format!("did not take the request: {e}")));
+        }
+        if self.rx.buffer().is_empty() && !readable(&self.rx, patience) {
+            self.guard.kill();
+            return Err(gone(self, format!("did not answer within {:.0} s and was stopped", patience.as_secs_f64())));
         }
         match read_frame(&mut self.rx, &mut self.buf) {
             Ok(true) => {}
             Ok(false) => return Err(gone(self, "ended".into())),
             Err(e) => return Err(gone(self, format!("broke off its reply: {e}"))),
         }
-        serde_json::from_slice::<Reply>(&self.buf).map_err(|e| format!("sent an unreadable reply: {e}"))
+        match serde_json::from_slice::<Reply>(&self.buf) {
+            Ok(reply) => Ok(reply),
+            Err(e) => Err(gone(self, format!("sent an unreadable reply ({e})"))),
+        }
     }
 
     /// Run one job in the worker.
     pub(super) fn run(&mut self, job: &Job, sessions_dir: Option<&Path>) -> Result<Sent, BatchError> {
         let req = RequestOut::Job { index: job.index, scenario: job.scenario, policy: job.policy, seed: job.seed };
-        match self.call(&req) {
+        match self.call(&req, self.job_patience) {
             Ok(Reply::Row { row, version }) => Ok(Sent::Row(*row, version)),
             Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
             Ok(Reply::Ready { .. }) => Err(BatchError::Fatal(format!("episode worker {}: an unexpected reply to a job", self.pid()))),
