@@ -606,6 +606,12 @@ mod needs_sumo {
         )
         .unwrap();
         std::fs::set_permissions(&gui, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+        // netconvert is looked for beside the SUMO binary in use.
+        let netconvert = std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+            .map(|d| d.join("netconvert"))
+            .find(|p| p.is_file())
+            .expect("netconvert on PATH");
+        std::os::unix::fs::symlink(netconvert, dir.path().join("netconvert")).unwrap();
         let cfg = dir.path().join("c.toml");
         std::fs::write(&cfg, format!("[sumo]\ngui_binary = \"{}\"\nbackend = \"libsumo\"\n", gui.display())).unwrap();
         let o = run(&["run", "--config", cfg.to_str().unwrap(), "--gui", "--gui-speed", "0", "--seed", "2", "--out-dir", "s"], dir.path());

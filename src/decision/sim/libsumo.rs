@@ -60,7 +60,14 @@ struct Api {
 
 /// Why this build has no libsumo backend, or None when it has one.
 pub fn missing() -> Option<String> {
-    SHIM.is_empty().then(|| option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built").to_string())
+    if SHIM.is_empty() {
+        return Some(option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built").to_string());
+    }
+    (!Path::new(SHIM).is_file()).then(|| {
+        format!(
+            "its shim {SHIM}, built with this binary, is not there (a binary copied away from its build; build crosswalk where it runs)"
+        )
+    })
 }
 
 impl Api {
