@@ -60,10 +60,8 @@ impl Setup {
         if let Some(b) = o.sim {
             config.sumo.backend = b;
         }
-        if let (crate::config::Backend::Libsumo, Some(why)) = (config.sumo.backend, crate::sim::libsumo::missing()) {
-            return Err(Error::bad_input(format!(
-                "--sim libsumo: this crosswalk was built without the libsumo backend: {why}; use --sim traci"
-            )));
+        if config.sumo.backend == crate::config::Backend::Libsumo {
+            crate::sim::libsumo::available().map_err(|e| Error::bad_input(format!("--sim libsumo: {e}")))?;
         }
         if config.sumo.backend == crate::config::Backend::Libsumo && config.sumo.port != 0 {
             return Err(Error::bad_input(format!(

@@ -5,7 +5,7 @@
 //! the colliding vehicles' subscriptions — as direct calls, with no socket. SUMO's library
 //! holds one simulation per process: a second one here is refused.
 
-use super::network::{build_network, routes_xml};
+use super::network::{build_network, write_routes};
 use super::sumo::{base_args, heading_from_sumo, sumo_angle, CONTEXT_RANGE, EGO};
 use super::{EpisodeStart, SimError, Simulator, StepReport};
 use crate::config::{Config, EgoConfig};
@@ -70,11 +70,17 @@ pub fn missing() -> Option<String> {
     })
 }
 
+/// Ok when this build has the libsumo backend, else the error that says why.
+pub fn available() -> Result<(), SimError> {
+    match missing() {
+        None => Ok(()),
+        Some(why) => Err(SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci"))),
+    }
+}
+
 impl Api {
     fn open() -> Result<Api, SimError> {
-        if let Some(why) = missing() {
-            return Err(SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci")));
-        }
+        available()?;
         let unavailable = |e: libloading::Error| SimError::Io(format!("cannot open the libsumo shim {SHIM}: {e}; use --sim traci"));
         // SAFETY: the shim is ours, built by build.rs against the installed libsumocpp; its
         // functions have the C signatures declared here (libsumo_shim.cpp).
@@ -113,6 +119,11 @@ pub struct LibsumoSim {
     ped_angles: Vec<f64>,
     err: Vec<u8>,
     text: Vec<u8>,
+    /// The road's edge, the ego's id and the parked vehicles' id prefix (they are the
+    /// scenario's, reported as such, not as traffic) as C strings, made once.
+    edge_c: CString,
+    ego_c: CString,
+    parked_c: CString,
     /// What `cw_read` fills: the vehicles' rows, their ids, the colliding ids.
     rows: Vec<f64>,
     ids: Vec<u8>,
@@ -179,6 +190,9 @@ impl LibsumoSim {
             ped_angles: vec![],
             err: vec![0; 4096],
             text: vec![0; 1 << 16],
+            edge_c: CString::default(),
+            ego_c: c(EGO),
+            parked_c: c(super::PARKED_PREFIX),
             rows: vec![0.0; ROW * 64],
             ids: vec![0; 4096],
             crashed: vec![0; 1024],
@@ -191,6 +205,7 @@ impl LibsumoSim {
         let version = sim.text_call("version", sim.api.version)?;
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
         sim.road = sim.query_road()?;
+        sim.edge_c = c(&sim.road.edge);
         Ok(sim)
     }
 
@@ -329,9 +344,7 @@ impl Simulator for LibsumoSim {
     }
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
-        let routes = self.dir.path().join("episode.rou.xml");
-        let xml = routes_xml(&self.road, &self.ego_cfg, start);
-        std::fs::write(&routes, xml).map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
+        let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
         let args = base_args(&self.net, &routes, start.seed, self.step_length);
         self.load(&args, "the episode")?;
         self.trace_load(&args, &routes)?;
@@ -354,8 +367,7 @@ impl Simulator for LibsumoSim {
         let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
         let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);
         let lane = self.road.nearest_road_lane(ego.y).map_or(-1, |l| l.index);
-        let edge = c(&self.road.edge);
-        let ego_id = c(EGO);
+        let (edge, ego_id) = (&self.edge_c, &self.ego_c);
         let (err, errlen) = (self.err.as_mut_ptr().cast::<c_char>(), self.err.len());
         // SAFETY: the C strings live for the calls; `err` is a buffer of `errlen`.
         let rc = unsafe {
@@ -390,14 +402,13 @@ impl Simulator for LibsumoSim {
             t.line(format_args!("stepread"));
         }
         let mut state = [0.0f64; 4];
-        let skip = c(super::PARKED_PREFIX); // parked vehicles are the scenario's, reported as such
         let mut n = 0usize;
         loop {
             let (err, errlen) = (self.err.as_mut_ptr().cast::<c_char>(), self.err.len());
             // SAFETY: every buffer is passed with its length (`rows` in rows of ROW).
             let rc = unsafe {
                 (self.api.read)(
-                    skip.as_ptr(),
+                    self.parked_c.as_ptr(),
                     state.as_mut_ptr(),
                     self.rows.as_mut_ptr(),
                     self.rows.len() / ROW,

@@ -49,6 +49,15 @@ fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// Write an episode's routes file (`episode.rou.xml` in `dir`, replacing the last
+/// episode's) and return its path.
+pub fn write_routes(dir: &Path, road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Result<PathBuf, SimError> {
+    let routes = dir.join("episode.rou.xml");
+    std::fs::write(&routes, routes_xml(road, ego_cfg, start))
+        .map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
+    Ok(routes)
+}
+
 /// The routes file for one episode. The ego departs with its front at the planner's start;
 /// persons get a walking stage on the sidewalk to the far end of the edge (moveToXY on
 /// persons needs a walking stage; a long one keeps SUMO from ending it) and are then

@@ -3,7 +3,7 @@
 //! and run each step as one message — [moveToXY ego][moveToXY each pedestrian][step] —
 //! answered by one response (statuses in order, then the subscription results).
 
-use super::network::{build_network, routes_xml, sumo_home};
+use super::network::{build_network, sumo_home, write_routes};
 use super::traci::{self, Connection, SubscriptionResult, Value, VAR_COLLIDING_VEHICLES_IDS};
 use super::{EpisodeStart, SimError, Simulator, StepReport};
 use crate::config::{Config, EgoConfig, SumoConfig};
@@ -95,13 +95,11 @@ impl SumoSim {
         if let Some(core) = pin {
             pin_current_thread(core);
         }
-        let routes = dir.path().join("episode.rou.xml");
         let default_ego =
             Ego { x: config.ego.start_x, y: 0.0, heading: 0.0, speed: 0.0, accel: 0.0, length: config.ego.length, width: config.ego.width };
         // The first network load needs a routes file; the real one comes with each episode.
         let start = EpisodeStart { seed: 0, ego: &default_ego, ego_lane: 2, pedestrians: &[], traffic: &[], parked: &[] };
-        std::fs::write(&routes, routes_xml(&Road { edge: "road".into(), length: 200.0, lanes: vec![] }, &config.ego, &start))
-            .map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
+        let routes = write_routes(dir.path(), &Road { edge: "road".into(), length: 200.0, lanes: vec![] }, &config.ego, &start)?;
         let step_length = config.episode.step_length;
         let attempts = if cfg.port == 0 { 3 } else { 1 };
         let mut last_err = None;
@@ -396,9 +394,7 @@ impl Simulator for SumoSim {
     }
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
-        let routes = self.dir.path().join("episode.rou.xml");
-        let xml = routes_xml(&self.road, &self.ego_cfg, start);
-        std::fs::write(&routes, xml).map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
+        let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
         let mut args = base_args(&self.net, &routes, start.seed, self.step_length);
         if self.gui {
             args.extend(["--start".into(), "--quit-on-end".into(), "--delay".into(), self.cfg.gui_delay_ms.to_string()]);

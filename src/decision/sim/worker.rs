@@ -215,9 +215,7 @@ impl WorkerSim {
     /// pin_same_core`), the worker and the calling thread share one core (`pin_core`, else
     /// the one this thread is on): a request and its reply then cost a few µs.
     pub fn launch(config: &Config, net_dir: &Path) -> Result<WorkerSim, SimError> {
-        if let Some(why) = super::libsumo::missing() {
-            return Err(SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci")));
-        }
+        super::libsumo::available()?;
         let program = worker_program()?;
         let dir = tempfile::Builder::new()
             .prefix("crosswalk-worker-")
