@@ -30,7 +30,10 @@ mod measure {
         let deadline = started + Duration::from_secs(60 * 30);
         let done = format!("bank bank {target}/{target}");
         let (mut accepts, mut experts) = (0usize, 0usize);
-        let mut entries_seen = 0usize;
+        // The pause last answered (its episode, step and time, as the status line names it)
+        // and when: each pause gets one key, and again only if the screen still shows it
+        // well after the key (a key the program did not take).
+        let mut answered: Option<(String, Instant)> = None;
         loop {
             let s = tmux.screen("op");
             assert!(
@@ -41,28 +44,18 @@ mod measure {
             if s.contains(&done) {
                 break;
             }
-            // A pause the last key has not answered yet: the bank count is where it was.
-            let count = (0..=target).rev().find(|n| s.contains(&format!("bank bank {n}/{target}"))).unwrap_or(0);
-            if s.contains("PAUSED") && !s.contains("storing") && count == entries_seen {
-                if s.contains("(DISAGREES)") {
-                    tmux.keys("op", "t");
-                    experts += 1;
-                } else {
-                    tmux.keys("op", "a");
-                    accepts += 1;
-                }
-                entries_seen += 1;
-                // Wait until the key has been taken (the entry stored, or the screen moved on).
-                let wait = Instant::now() + Duration::from_secs(30);
-                while Instant::now() < wait {
-                    let s = tmux.screen("op");
-                    if s.contains(&format!("bank bank {entries_seen}/{target}")) || !s.contains("PAUSED") {
-                        break;
+            if let Some(pause) = pause_of(&s).filter(|_| !s.contains("storing")) {
+                let fresh = answered.as_ref().is_none_or(|(last, at)| *last != pause || at.elapsed() > Duration::from_secs(10));
+                if fresh {
+                    if s.contains("(DISAGREES)") {
+                        tmux.keys("op", "t");
+                        experts += 1;
+                    } else {
+                        tmux.keys("op", "a");
+                        accepts += 1;
                     }
-                    std::thread::sleep(Duration::from_millis(50));
+                    answered = Some((pause, Instant::now()));
                 }
-                entries_seen =
-                    (0..=target).rev().find(|n| tmux.screen("op").contains(&format!("bank bank {n}/{target}"))).unwrap_or(entries_seen);
             }
             std::thread::sleep(Duration::from_millis(100));
         }
@@ -81,4 +74,12 @@ mod measure {
         assert!(entries >= target, "the bank holds {entries} of {target}");
         assert!(keys <= target + target / 2 + 2, "{keys} keystrokes for {target} entries");
     }
+}
+
+/// The pause the screen shows, named by its status line (`single-crossing seed 1 · step 35
+/// · t 3.5 s`), or None while it runs.
+fn pause_of(screen: &str) -> Option<String> {
+    let line = screen.lines().find(|l| l.trim_start().starts_with("PAUSED · "))?;
+    let rest = line.trim_start().trim_start_matches("PAUSED · ");
+    Some(rest.split(" · bank").next().unwrap_or(rest).to_string())
 }

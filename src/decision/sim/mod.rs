@@ -3,6 +3,7 @@
 
 pub mod libsumo;
 pub mod network;
+pub mod pipe;
 pub mod sumo;
 pub mod traci;
 pub mod worker;

@@ -5,45 +5,20 @@
 //! inside SUMO ends that worker only: the parent sees the pipe close and reports the
 //! episode's simulator as lost (the batch starts a fresh worker and goes on).
 //!
-//! The wire: each message is a little-endian u32 length and that many bytes of JSON, one
-//! request and one reply at a time. The worker's stderr (SUMO's messages) goes to a log
-//! file whose tail comes with the error when the worker dies.
+//! The pipes, their wire and the worker's log are [`super::pipe`]'s.
 
+use super::pipe::{self, Pipe};
 use super::{EpisodeStart, LibsumoSim, SimError, Simulator, StepReport};
 use crate::config::Config;
-use crate::process::{current_core, log_tail, pin_current_thread, ProcessGuard};
+use crate::process::{current_core, pin_current_thread};
 use crate::scenario::VehicleSpawn;
 use crate::world::{Ego, Parked, Pedestrian, Road};
 use serde::{Deserialize, Serialize};
-use std::io::{BufReader, BufWriter, Read, Write};
-use std::os::fd::{AsRawFd, FromRawFd};
 use std::path::{Path, PathBuf};
-use std::process::{ChildStdin, ChildStdout, Command};
 use std::time::Duration;
 
 /// The first argument that makes the crosswalk binary a worker (`main` checks it first).
 pub const WORKER_ARG: &str = "__sim-worker";
-
-/// The program run as a worker: `CROSSWALK_WORKER` if set, else this executable when it
-/// is the crosswalk binary, else (a test harness or another program on the library) the
-/// crosswalk binary cargo builds beside it (`target/PROFILE/crosswalk`, next to `deps/`).
-pub fn worker_program() -> Result<PathBuf, SimError> {
-    if let Some(p) = std::env::var_os("CROSSWALK_WORKER") {
-        return Ok(PathBuf::from(p));
-    }
-    let exe = std::env::current_exe().map_err(|e| SimError::Io(format!("cannot find this program to start a SUMO worker: {e}")))?;
-    if exe.file_stem().is_some_and(|s| s == "crosswalk") {
-        return Ok(exe);
-    }
-    let dir = exe.parent();
-    let beside = [dir.map(|d| d.join("crosswalk")), dir.and_then(Path::parent).map(|d| d.join("crosswalk"))];
-    beside.into_iter().flatten().find(|p| p.is_file()).ok_or_else(|| {
-        SimError::Io(format!(
-            "SUMO worker processes run the crosswalk binary, and {} is not it: set CROSSWALK_WORKER to the crosswalk binary, or use --sim traci",
-            exe.display()
-        ))
-    })
-}
 
 /// A request, as the parent writes it (borrowing) ...
 #[derive(Serialize)]
@@ -103,76 +78,14 @@ impl From<WireError> for SimError {
     }
 }
 
-/// Write one message: its length, then its JSON.
-pub fn write_frame(w: &mut impl Write, buf: &mut Vec<u8>, msg: &impl Serialize) -> std::io::Result<()> {
-    buf.clear();
-    buf.extend_from_slice(&[0; 4]);
-    serde_json::to_writer(&mut *buf, msg).map_err(std::io::Error::other)?;
-    let len = (buf.len() - 4) as u32;
-    buf[..4].copy_from_slice(&len.to_le_bytes());
-    w.write_all(buf)?;
-    w.flush()
-}
-
-/// One frame into `buf`; Ok(false) at a clean end of input (no byte of a next frame).
-pub fn read_frame(r: &mut impl Read, buf: &mut Vec<u8>) -> std::io::Result<bool> {
-    let mut len = [0u8; 4];
-    match r.read_exact(&mut len[..1]) {
-        Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(false),
-        other => other?,
-    }
-    r.read_exact(&mut len[1..])?;
-    buf.resize(u32::from_le_bytes(len) as usize, 0);
-    r.read_exact(buf)?;
-    Ok(true)
-}
-
-/// A worker's reply channel: a copy of its stdout, with stdout itself sent where stderr
-/// goes (the worker's log), since SUMO writes its own messages to stdout.
-pub fn protocol_output() -> std::io::Result<std::fs::File> {
-    // SAFETY: plain descriptor calls on this process's own stdout and stderr; `fd` is a
-    // fresh descriptor owned by nothing else.
-    unsafe {
-        // Close-on-exec: netconvert, started in the worker, must not hold the replies open.
-        let fd = libc::fcntl(1, libc::F_DUPFD_CLOEXEC, 3);
-        if fd < 0 || libc::dup2(2, 1) < 0 {
-            return Err(std::io::Error::last_os_error());
-        }
-        Ok(std::fs::File::from_raw_fd(fd))
-    }
-}
-
 /// The worker's side: answer requests on stdin until it closes. Returns the process's
 /// exit code.
 pub fn serve() -> i32 {
-    let proto = match protocol_output() {
-        Ok(f) => f,
-        Err(e) => {
-            eprintln!("crosswalk SUMO worker: cannot set up its output: {e}");
-            return 1;
-        }
-    };
-    let (mut input, mut output) = (std::io::stdin().lock(), BufWriter::new(proto));
-    let (mut inbuf, mut outbuf) = (Vec::new(), Vec::new());
     let mut sim: Option<LibsumoSim> = None;
-    loop {
-        match read_frame(&mut input, &mut inbuf) {
-            Ok(true) => {}
-            Ok(false) => return 0,
-            Err(e) => {
-                eprintln!("crosswalk SUMO worker: cannot read a request: {e}");
-                return 1;
-            }
-        }
-        let reply = match serde_json::from_slice::<Request>(&inbuf) {
-            Err(e) => Reply::Failed(WireError::Protocol { context: "worker request".into(), message: e.to_string() }),
-            Ok(req) => handle(&mut sim, req),
-        };
-        if let Err(e) = write_frame(&mut output, &mut outbuf, &reply) {
-            eprintln!("crosswalk SUMO worker: cannot write a reply: {e}");
-            return 1;
-        }
-    }
+    pipe::serve("crosswalk SUMO worker", |req: Result<Request, String>| match req {
+        Ok(req) => handle(&mut sim, req),
+        Err(message) => Reply::Failed(WireError::Protocol { context: "worker request".into(), message }),
+    })
 }
 
 fn handle(sim: &mut Option<LibsumoSim>, req: Request) -> Reply {
@@ -198,16 +111,11 @@ fn handle(sim: &mut Option<LibsumoSim>, req: Request) -> Reply {
 
 /// The parent's side: a [`Simulator`] whose SUMO runs in a worker process.
 pub struct WorkerSim {
-    guard: ProcessGuard,
-    /// None once dropped (closing it tells the worker to end).
-    tx: Option<BufWriter<ChildStdin>>,
-    rx: BufReader<ChildStdout>,
+    pipe: Pipe,
     road: Road,
     version: String,
     pinned_core: Option<usize>,
     io_timeout: Duration,
-    _dir: tempfile::TempDir,
-    buf: Vec<u8>,
 }
 
 impl WorkerSim {
@@ -216,11 +124,6 @@ impl WorkerSim {
     /// the one this thread is on): a request and its reply then cost a few µs.
     pub fn launch(config: &Config, net_dir: &Path) -> Result<WorkerSim, SimError> {
         super::libsumo::available()?;
-        let program = worker_program()?;
-        let dir = tempfile::Builder::new()
-            .prefix("crosswalk-worker-")
-            .tempdir()
-            .map_err(|e| SimError::Io(format!("cannot create a work folder for the SUMO worker: {e}")))?;
         let cfg = &config.sumo;
         let pin = cfg.pin_same_core.then(|| cfg.pin_core.or_else(current_core)).flatten();
         if let Some(core) = pin {
@@ -229,26 +132,18 @@ impl WorkerSim {
         let mut config = config.clone();
         config.sumo.pin_core = pin;
         config.sumo.pin_same_core = pin.is_some();
-        let log = dir.path().join("worker.log");
-        let mut cmd = Command::new(&program);
-        // Its temporary files go in this folder, gone with it even if the worker is killed.
-        cmd.arg(WORKER_ARG).env("TMPDIR", dir.path());
-        let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, "crosswalk SUMO worker", &log, pin)
-            .map_err(|e| SimError::Io(format!("cannot start the SUMO worker {}: {e}", program.display())))?;
+        let pipe = Pipe::spawn(WORKER_ARG, "SUMO worker", pin).map_err(SimError::Io)?;
+        let io_timeout = Duration::from_secs_f64(cfg.io_timeout.max(0.1));
         let mut sim = WorkerSim {
-            guard,
-            tx: Some(BufWriter::new(stdin)),
-            rx: BufReader::new(stdout),
+            pipe,
             road: Road { edge: String::new(), length: 0.0, lanes: vec![] },
             version: String::new(),
             pinned_core: pin,
-            // The launch builds the network (netconvert) and loads it: give it the
-            // connect timeout on top.
-            io_timeout: Duration::from_secs_f64(cfg.io_timeout.max(0.1)),
-            _dir: dir,
-            buf: Vec::new(),
+            io_timeout,
         };
-        let patience = Duration::from_secs_f64(cfg.connect_timeout.max(0.1)) + sim.io_timeout;
+        // The launch builds the network (netconvert) and loads it: give it the connect
+        // timeout on top.
+        let patience = Duration::from_secs_f64(cfg.connect_timeout.max(0.1)) + io_timeout;
         match sim.call_within(&RequestOut::Launch { config: &config, net_dir }, "launch", patience)? {
             Reply::Launched { road, version, .. } => {
                 sim.road = road;
@@ -260,24 +155,11 @@ impl WorkerSim {
     }
 
     pub fn pid(&self) -> u32 {
-        self.guard.pid()
+        self.pipe.pid()
     }
 
     fn protocol(&self, context: &str, message: &str) -> SimError {
-        SimError::Protocol { context: format!("{context} (SUMO worker {})", self.guard.pid()), message: message.into() }
-    }
-
-    /// The worker has gone (or stopped answering): what it left in its log, and how it ended.
-    fn lost(&mut self, context: &str, what: String) -> SimError {
-        std::thread::sleep(Duration::from_millis(20));
-        let status = self.guard.exited().map(|s| format!(" ({s})")).unwrap_or_default();
-        let log = self.guard.log_path.display().to_string();
-        SimError::Disconnected {
-            context: context.into(),
-            message: format!("the SUMO worker process {} {what}{status}", self.guard.pid()),
-            tail: log_tail(&self.guard.log_path, 2000),
-            log,
-        }
+        SimError::Protocol { context: format!("{context} (SUMO worker {})", self.pid()), message: message.into() }
     }
 
     fn call(&mut self, req: &RequestOut, context: &str) -> Result<Reply, SimError> {
@@ -285,52 +167,16 @@ impl WorkerSim {
     }
 
     fn call_within(&mut self, req: &RequestOut, context: &str, patience: Duration) -> Result<Reply, SimError> {
-        let sent = match self.tx.as_mut() {
-            Some(tx) => write_frame(tx, &mut self.buf, req),
-            None => Err(std::io::Error::other("its input is closed")),
-        };
-        if let Err(e) = sent {
-            return Err(self.lost(context, format!("did not take the request: {e}")));
-        }
-        if self.rx.buffer().is_empty() && !readable(&self.rx, patience) {
-            self.guard.kill();
-            return Err(self.lost(context, format!("did not answer within {:.1} s and was stopped", patience.as_secs_f64())));
-        }
-        match read_frame(&mut self.rx, &mut self.buf) {
-            Ok(true) => {}
-            Ok(false) => return Err(self.lost(context, "ended".into())),
-            Err(e) => return Err(self.lost(context, format!("broke off its reply: {e}"))),
-        }
-        match serde_json::from_slice::<Reply>(&self.buf) {
+        match self.pipe.call::<Reply>(req, patience) {
             Ok(Reply::Failed(e)) => Err(e.into()),
             Ok(reply) => Ok(reply),
-            Err(e) => Err(self.protocol(context, &format!("unreadable reply: {e}"))),
+            Err(gone) => Err(SimError::Disconnected {
+                context: context.into(),
+                message: format!("the SUMO worker process {} {}", self.pid(), gone.what),
+                log: gone.log.display().to_string(),
+                tail: gone.tail,
+            }),
         }
-    }
-}
-
-/// Whether the pipe has something to read (or has closed) within `patience`.
-pub fn readable(rx: &BufReader<ChildStdout>, patience: Duration) -> bool {
-    let mut fd = libc::pollfd { fd: rx.get_ref().as_raw_fd(), events: libc::POLLIN, revents: 0 };
-    let ms = patience.as_millis().min(i32::MAX as u128) as i32;
-    loop {
-        // SAFETY: one valid pollfd for the call.
-        let n = unsafe { libc::poll(&mut fd, 1, ms) };
-        if n >= 0 {
-            return n > 0;
-        }
-        if std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted {
-            return true; // let the read report it
-        }
-    }
-}
-
-/// Closing its input ends a worker: it closes SUMO and removes its files. One that does
-/// not end within a second is killed.
-impl Drop for WorkerSim {
-    fn drop(&mut self) {
-        self.tx.take();
-        self.guard.wait_for(Duration::from_secs(1));
     }
 }
 
@@ -340,7 +186,7 @@ impl Simulator for WorkerSim {
     }
 
     fn describe(&self) -> String {
-        let pid = self.guard.pid();
+        let pid = self.pid();
         match self.pinned_core {
             Some(core) => format!("{}, in worker process {pid} on core {core} with the client", self.version),
             None => format!("{}, in worker process {pid}, unpinned", self.version),

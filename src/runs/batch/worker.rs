@@ -13,16 +13,13 @@
 use super::{run_job, BatchError, BatchSpec, Job, Shared, Worker};
 use crate::config::{Backend, Config};
 use crate::metrics::{Outcome, PolicyStats};
-use crate::process::{log_tail, ProcessGuard};
 use crate::prompt::PromptSet;
 use crate::report::EpisodeRow;
 use crate::scenario::Scenario;
-use crate::sim::worker::{protocol_output, read_frame, readable, worker_program, write_frame};
+use crate::sim::pipe::{self, Pipe};
 use crate::sim::{LibsumoSim, Simulator};
 use serde::{Deserialize, Serialize};
-use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
-use std::process::{ChildStdin, ChildStdout, Command};
 use std::time::Duration;
 
 /// The first argument that makes the crosswalk binary an episode worker.
@@ -123,31 +120,11 @@ struct Served {
 
 /// The worker's side: a hello, then jobs, until stdin closes. Returns the exit code.
 pub fn serve() -> i32 {
-    let say = |m: String| {
-        eprintln!("crosswalk episode worker: {m}");
-        1
-    };
-    let proto = match protocol_output() {
-        Ok(f) => f,
-        Err(e) => return say(format!("cannot set up its output: {e}")),
-    };
-    let (mut input, mut output) = (std::io::stdin().lock(), BufWriter::new(proto));
-    let (mut inbuf, mut outbuf) = (Vec::new(), Vec::new());
     let mut served: Option<Served> = None;
-    loop {
-        match read_frame(&mut input, &mut inbuf) {
-            Ok(true) => {}
-            Ok(false) => return 0,
-            Err(e) => return say(format!("cannot read a request: {e}")),
-        }
-        let reply = match serde_json::from_slice::<Request>(&inbuf) {
-            Err(e) => Reply::Failed { message: format!("episode worker: unreadable request: {e}"), bad_input: false },
-            Ok(req) => handle(&mut served, req),
-        };
-        if let Err(e) = write_frame(&mut output, &mut outbuf, &reply) {
-            return say(format!("cannot write a reply: {e}"));
-        }
-    }
+    pipe::serve("crosswalk episode worker", |req: Result<Request, String>| match req {
+        Ok(req) => handle(&mut served, req),
+        Err(e) => Reply::Failed { message: format!("episode worker: unreadable request: {e}"), bad_input: false },
+    })
 }
 
 fn handle(served: &mut Option<Served>, req: Request) -> Reply {
@@ -203,12 +180,7 @@ fn handle(served: &mut Option<Served>, req: Request) -> Reply {
 
 /// The batch's side: one worker process and its pipes.
 pub struct EpisodeWorker {
-    guard: ProcessGuard,
-    /// None once dropped (closing it tells the worker to end).
-    tx: Option<BufWriter<ChildStdin>>,
-    rx: BufReader<ChildStdout>,
-    buf: Vec<u8>,
-    _dir: tempfile::TempDir,
+    pipe: Pipe,
     /// How long a job may take before its SUMO is taken as hung.
     job_patience: Duration,
 }
@@ -217,15 +189,6 @@ pub struct EpisodeWorker {
 /// taken as hung, killed, and its episode reported as an error; an episode of a rule
 /// policy takes well under a second.
 const JOB_PATIENCE: u32 = 30;
-
-/// Closing its input ends a worker: it closes SUMO and removes its files. One that does
-/// not end within a second is killed.
-impl Drop for EpisodeWorker {
-    fn drop(&mut self) {
-        self.tx.take();
-        self.guard.wait_for(Duration::from_secs(1));
-    }
-}
 
 /// How a job sent to a worker ended.
 pub enum Sent {
@@ -238,12 +201,6 @@ pub enum Sent {
 impl EpisodeWorker {
     /// Start worker `worker` of the batch and set it up (SUMO launched, bank opened).
     pub(super) fn launch(shared: &Shared, p: &Processes, worker: usize) -> Result<EpisodeWorker, BatchError> {
-        let fatal = |m: String| BatchError::Fatal(m);
-        let program = worker_program()?;
-        let dir = tempfile::Builder::new()
-            .prefix("crosswalk-worker-")
-            .tempdir()
-            .map_err(|e| fatal(format!("cannot create a work folder for an episode worker: {e}")))?;
         let config = shared.config;
         let sumo = &config.sumo;
         let pin = if p.spread && sumo.pin_core.is_none() {
@@ -253,22 +210,9 @@ impl EpisodeWorker {
             sumo.pin_core
         }
         .filter(|_| sumo.pin_same_core);
-        let log = dir.path().join("worker.log");
-        let mut cmd = Command::new(&program);
-        // Its temporary files (SUMO's, a bank's copy) go in this folder, gone with it even
-        // if the worker is killed.
-        cmd.arg(EPISODE_WORKER_ARG).env("TMPDIR", dir.path());
-        let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, "crosswalk episode worker", &log, pin)
-            .map_err(|e| fatal(format!("cannot start an episode worker ({}): {e}", program.display())))?;
+        let pipe = Pipe::spawn(EPISODE_WORKER_ARG, "episode worker", pin).map_err(BatchError::Fatal)?;
         let io = Duration::from_secs_f64(config.sumo.io_timeout.max(0.1));
-        let mut w = EpisodeWorker {
-            guard,
-            tx: Some(BufWriter::new(stdin)),
-            rx: BufReader::new(stdout),
-            buf: Vec::new(),
-            _dir: dir,
-            job_patience: io * JOB_PATIENCE,
-        };
+        let mut w = EpisodeWorker { pipe, job_patience: io * JOB_PATIENCE };
         let hello = RequestOut::Hello {
             config,
             pin,
@@ -280,58 +224,27 @@ impl EpisodeWorker {
         };
         // The hello builds the network, loads SUMO and opens (or copies) the bank.
         let patience = Duration::from_secs_f64(config.sumo.connect_timeout.max(0.1)) + io * 3;
-        match w.call(&hello, patience) {
+        match w.pipe.call(&hello, patience) {
             Ok(Reply::Ready { .. }) => Ok(w),
             Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
-            Ok(_) => Err(fatal(format!("episode worker {}: an unexpected reply to its hello", w.guard.pid()))),
-            Err(why) => Err(fatal(format!("episode worker {} did not start: {why}", w.guard.pid()))),
+            Ok(_) => Err(BatchError::Fatal(format!("episode worker {}: an unexpected reply to its hello", w.pid()))),
+            Err(why) => Err(BatchError::Fatal(format!("episode worker {} did not start: {why}", w.pid()))),
         }
     }
 
     pub fn pid(&self) -> u32 {
-        self.guard.pid()
-    }
-
-    /// One request and its reply; Err says how the worker failed to answer.
-    fn call(&mut self, req: &RequestOut, patience: Duration) -> Result<Reply, String> {
-        let gone = |w: &mut EpisodeWorker, what: String| {
-            std::thread::sleep(std::time::Duration::from_millis(20));
-            let status = w.guard.exited().map(|s| format!(" ({s})")).unwrap_or_default();
-            let tail = log_tail(&w.guard.log_path, 1500);
-            let log = if tail.is_empty() { String::new() } else { format!("; its log ({}) ends: {tail}", w.guard.log_path.display()) };
-            format!("{what}{status}{log}")
-        };
-        let sent = match self.tx.as_mut() {
-            Some(tx) => write_frame(tx, &mut self.buf, req),
-            None => Err(std::io::Error::other("its input is closed")),
-        };
-        if let Err(e) = sent {
-            return Err(gone(self, format!("did not take the request: {e}")));
-        }
-        if self.rx.buffer().is_empty() && !readable(&self.rx, patience) {
-            self.guard.kill();
-            return Err(gone(self, format!("did not answer within {:.0} s and was stopped", patience.as_secs_f64())));
-        }
-        match read_frame(&mut self.rx, &mut self.buf) {
-            Ok(true) => {}
-            Ok(false) => return Err(gone(self, "ended".into())),
-            Err(e) => return Err(gone(self, format!("broke off its reply: {e}"))),
-        }
-        match serde_json::from_slice::<Reply>(&self.buf) {
-            Ok(reply) => Ok(reply),
-            Err(e) => Err(gone(self, format!("sent an unreadable reply ({e})"))),
-        }
+        self.pipe.pid()
     }
 
     /// Run one job in the worker.
     pub(super) fn run(&mut self, job: &Job, sessions_dir: Option<&Path>) -> Result<Sent, BatchError> {
         let req = RequestOut::Job { index: job.index, scenario: job.scenario, policy: job.policy, seed: job.seed };
-        match self.call(&req, self.job_patience) {
+        match self.pipe.call(&req, self.job_patience) {
             Ok(Reply::Row { row, version }) => Ok(Sent::Row(*row, version)),
             Ok(Reply::Failed { message, bad_input }) => Err(BatchError::Worker { message, bad_input }),
             Ok(Reply::Ready { .. }) => Err(BatchError::Fatal(format!("episode worker {}: an unexpected reply to a job", self.pid()))),
             Err(why) => {
-                self.guard.kill();
+                self.pipe.kill();
                 let name = super::session_name(job);
                 let session = sessions_dir.filter(|d| d.join(&name).is_file()).map(|_| format!("sessions/{name}"));
                 Ok(Sent::Died(EpisodeRow {
