@@ -162,6 +162,52 @@ fn the_default_backend_follows_the_build_and_the_port() {
     assert!(!dir.path().join("r").exists());
 }
 
+/// The libsumo shim is looked for where `CROSSWALK_LIBSUMO` names it, then beside the
+/// binary, then where the build put it: a binary installed with its shim beside it runs
+/// libsumo away from its build. Seen through shims that do not open (empty files), whose
+/// errors name the one that was picked.
+#[test]
+fn the_shim_is_taken_from_crosswalk_libsumo_then_beside_the_binary() {
+    let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
+    let away = dir.path().join("crosswalk");
+    if std::fs::hard_link(env!("CARGO_BIN_EXE_crosswalk"), &away).is_err() {
+        std::fs::copy(env!("CARGO_BIN_EXE_crosswalk"), &away).unwrap();
+    }
+    let run_away = |args: &[&str], named: Option<&Path>| {
+        let mut c = Command::new(&away);
+        c.env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR")).env_remove("CROSSWALK_LIBSUMO").args(args).current_dir(dir.path());
+        if let Some(p) = named {
+            c.env("CROSSWALK_LIBSUMO", p);
+        }
+        c.output().expect("binary runs")
+    };
+    let episode = ["run", "--sim", "libsumo", "--seed", "1", "--out-dir", "r"];
+    // A name that is not a file is bad input, said as such.
+    let o = run_away(&episode, Some(Path::new("/nowhere/shim.so")));
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("CROSSWALK_LIBSUMO names /nowhere/shim.so, which is not a file"), "{err}");
+    // So it is with `auto`, which would otherwise run TraCI without a word.
+    let o = run_away(&["batch", "--seeds", "1", "--out-dir", "r"], Some(Path::new("/nowhere/shim.so")));
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("CROSSWALK_LIBSUMO names /nowhere/shim.so"), "{err}");
+    assert!(!dir.path().join("r").exists());
+    // One beside the binary comes before the build's.
+    let beside = dir.path().join("libcrosswalk_libsumo.so");
+    std::fs::write(&beside, b"").unwrap();
+    let o = run_away(&episode, None);
+    let (_, err) = text(&o);
+    assert!(!o.status.success());
+    assert!(err.contains(&format!("cannot open the libsumo shim {}", beside.display())), "{err}");
+    // A named one comes before both.
+    let named = dir.path().join("named.so");
+    std::fs::write(&named, b"").unwrap();
+    let o = run_away(&episode, Some(&named));
+    let (_, err) = text(&o);
+    assert!(err.contains(&format!("cannot open the libsumo shim {}", named.display())), "{err}");
+}
+
 /// A missing file or folder the user named is bad input (2), said once, naming it.
 #[test]
 fn a_missing_weights_file_or_shard_folder_is_bad_input() {

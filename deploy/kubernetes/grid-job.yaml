@@ -9,7 +9,8 @@
 #
 # A failed shard is retried by the Job itself (backoffLimitPerIndex, Kubernetes 1.29 or
 # later; validated against the 1.33 schema); a shard that finished is never rerun. The image needs the crosswalk binary, its data folder
-# (CROSSWALK_HOME: scenarios/, prompts/, net/, memory_store/) and SUMO (Debian's `sumo`).
+# (CROSSWALK_HOME: scenarios/, prompts/, net/, memory_store/) and SUMO (Debian's `sumo`);
+# for the libsumo backend, the shim libcrosswalk_libsumo.so beside the binary (README "SUMO backends").
 # The model servers run as their own Deployment + Service (llama.cpp server, vLLM or
 # Ollama); list several replicas' addresses in --llm to pool them.
 apiVersion: batch/v1

@@ -1,6 +1,7 @@
 //! Where the data the program reads at run time lives: `scenarios/`, `prompts/` and `net/`.
 //! Looked up in `$CROSSWALK_HOME`, then the current folder, then beside the executable
-//! (a build inside the repository), then the source tree it was built from.
+//! (a build inside the repository), then the source tree it was built from. And where the
+//! libsumo backend's shim is ([`libsumo_shim`]).
 
 use std::path::{Path, PathBuf};
 
@@ -23,4 +24,35 @@ pub fn data_dir() -> PathBuf {
         }
     }
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The libsumo backend's shim, as build.rs names it.
+pub const SHIM_FILE: &str = "libcrosswalk_libsumo.so";
+
+/// Where build.rs put the shim; empty when it could not build it.
+const BUILT_SHIM: &str = env!("CROSSWALK_LIBSUMO_SHIM");
+
+/// The libsumo backend's shim: `$CROSSWALK_LIBSUMO` if set (and then only that), else
+/// [`SHIM_FILE`] beside the executable (a binary installed or copied with its shim), else
+/// where build.rs put it. Err says why there is none. Only looked up, not opened: opening
+/// it loads SUMO's library, which a process that does not run libsumo should not pay for.
+pub fn libsumo_shim() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("CROSSWALK_LIBSUMO") {
+        let p = PathBuf::from(p);
+        return if p.is_file() { Ok(p) } else { Err(format!("CROSSWALK_LIBSUMO names {}, which is not a file", p.display())) };
+    }
+    let beside = std::env::current_exe().ok().and_then(|e| e.parent().map(|d| d.join(SHIM_FILE)));
+    if let Some(p) = beside.as_ref().filter(|p| p.is_file()) {
+        return Ok(p.clone());
+    }
+    if !BUILT_SHIM.is_empty() && Path::new(BUILT_SHIM).is_file() {
+        return Ok(PathBuf::from(BUILT_SHIM));
+    }
+    let why = if BUILT_SHIM.is_empty() {
+        option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built").to_string()
+    } else {
+        format!("its shim {BUILT_SHIM}, built with this binary, is not there (a binary copied away from its build)")
+    };
+    let beside = beside.map(|p| format!(", and there is none beside it ({})", p.display())).unwrap_or_default();
+    Err(format!("{why}{beside}; put the shim there or name it with CROSSWALK_LIBSUMO"))
 }

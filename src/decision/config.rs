@@ -136,9 +136,8 @@ impl SumoConfig {
     /// The backend headless episodes run on: `auto` resolved.
     pub fn headless_backend(&self) -> Backend {
         match self.backend {
-            // build.rs leaves the shim's path empty when it could not build it; a binary
-            // copied away from its build finds no shim there either.
-            Backend::Auto if self.port != 0 || !std::path::Path::new(env!("CROSSWALK_LIBSUMO_SHIM")).is_file() => Backend::Traci,
+            // A build without the shim, or a binary copied away from it alone, has none.
+            Backend::Auto if self.port != 0 || crate::assets::libsumo_shim().is_err() => Backend::Traci,
             Backend::Auto => Backend::Libsumo,
             b => b,
         }

@@ -63,6 +63,11 @@ impl Setup {
         if config.sumo.backend == crate::config::Backend::Libsumo {
             crate::sim::libsumo::available().map_err(|e| Error::bad_input(format!("--sim libsumo: {e}")))?;
         }
+        // A shim the user named is asked for: one that is not there is their mistake, not a
+        // reason for `auto` to run TraCI in silence.
+        if std::env::var_os("CROSSWALK_LIBSUMO").is_some() {
+            crate::assets::libsumo_shim().map_err(Error::bad_input)?;
+        }
         if config.sumo.backend == crate::config::Backend::Libsumo && config.sumo.port != 0 {
             return Err(Error::bad_input(format!(
                 "the libsumo backend (--sim or [sumo] backend) with SUMO port {} (--sumo-port or [sumo] port): libsumo runs SUMO inside crosswalk, on no port; leave out the port, or use --sim traci",

@@ -15,9 +15,6 @@ use std::ffi::{c_char, c_int, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Where build.rs put the shim; empty when it could not build it.
-const SHIM: &str = env!("CROSSWALK_LIBSUMO_SHIM");
-
 /// Added to every load: SUMO's warnings (emergency braking of the driven ego, …) would go
 /// to this process's stderr; the TraCI backend keeps them in SUMO's log file.
 const QUIET: [&str; 2] = ["--no-warnings", "true"];
@@ -58,34 +55,26 @@ struct Api {
     close: unsafe extern "C" fn(*mut c_char, usize) -> c_int,
 }
 
-/// Why this build has no libsumo backend, or None when it has one.
+/// Why this program has no libsumo backend, or None when it has one.
 pub fn missing() -> Option<String> {
-    if SHIM.is_empty() {
-        return Some(option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built").to_string());
-    }
-    (!Path::new(SHIM).is_file()).then(|| {
-        format!(
-            "its shim {SHIM}, built with this binary, is not there (a binary copied away from its build; build crosswalk where it runs)"
-        )
-    })
+    crate::assets::libsumo_shim().err()
 }
 
-/// Ok when this build has the libsumo backend, else the error that says why.
-pub fn available() -> Result<(), SimError> {
-    match missing() {
-        None => Ok(()),
-        Some(why) => Err(SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci"))),
-    }
+/// The shim when this program has the libsumo backend, else the error that says why.
+pub fn available() -> Result<PathBuf, SimError> {
+    crate::assets::libsumo_shim()
+        .map_err(|why| SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci")))
 }
 
 impl Api {
     fn open() -> Result<Api, SimError> {
-        available()?;
-        let unavailable = |e: libloading::Error| SimError::Io(format!("cannot open the libsumo shim {SHIM}: {e}; use --sim traci"));
+        let shim = available()?;
+        let unavailable =
+            |e: libloading::Error| SimError::Io(format!("cannot open the libsumo shim {}: {e}; use --sim traci", shim.display()));
         // SAFETY: the shim is ours, built by build.rs against the installed libsumocpp; its
         // functions have the C signatures declared here (libsumo_shim.cpp).
         unsafe {
-            let lib = libloading::Library::new(SHIM).map_err(unavailable)?;
+            let lib = libloading::Library::new(&shim).map_err(unavailable)?;
             macro_rules! f {
                 ($name:literal) => {
                     *lib.get(concat!($name, "\0").as_bytes()).map_err(unavailable)?
