@@ -36,7 +36,8 @@ pub struct SumoArg {
     pub sumo_port: Option<u16>,
     /// Which SUMO runs the episodes: libsumo (SUMO's library, no socket; in worker
     /// processes for batches), traci (a sumo process over a socket) or auto (libsumo where
-    /// this build has it and no --sumo-port is given, else traci); --gui always runs
+    /// its shim is found and no --sumo-port is given, else traci; the shim is looked for at
+    /// $CROSSWALK_LIBSUMO, beside the binary, then in the build); --gui always runs
     /// sumo-gui over TraCI [default: the config's `[sumo] backend`, auto].
     #[arg(long, value_enum, value_name = "BACKEND")]
     pub sim: Option<crosswalk::config::Backend>,

@@ -125,7 +125,7 @@ pub struct SumoConfig {
     pub gui_speed: f64,
     /// Which SUMO runs headless episodes: `traci` (a sumo process over a socket),
     /// `libsumo` (SUMO's library, in this process or in worker processes) or `auto`
-    /// (libsumo where this build has it and no `port` is set, else traci). sumo-gui always
+    /// (libsumo where its shim is found and no `port` is set, else traci). sumo-gui always
     /// runs over TraCI. Not in a session's recorded config: the results do not depend on
     /// it (the header's simulator names it).
     #[serde(skip_serializing)]
@@ -148,7 +148,7 @@ impl SumoConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// libsumo where this build has it and no port is set, else traci.
+    /// libsumo where its shim is found and no port is set, else traci.
     #[default]
     Auto,
     /// A sumo process, driven over TraCI on a local port.
