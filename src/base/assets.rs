@@ -49,9 +49,10 @@ pub fn libsumo_shim() -> Result<PathBuf, String> {
         return Ok(PathBuf::from(BUILT_SHIM));
     }
     let why = if BUILT_SHIM.is_empty() {
-        option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built").to_string()
+        let missing = option_env!("CROSSWALK_LIBSUMO_MISSING").unwrap_or("the shim was not built");
+        format!("this crosswalk was built without the libsumo backend: {missing}")
     } else {
-        format!("its shim {BUILT_SHIM}, built with this binary, is not there (a binary copied away from its build)")
+        format!("the libsumo shim built with this crosswalk ({BUILT_SHIM}) is not there (a binary copied away from its build)")
     };
     let beside = beside.map(|p| format!(", and there is none beside it ({})", p.display())).unwrap_or_default();
     Err(format!("{why}{beside}; put the shim there or name it with CROSSWALK_LIBSUMO"))

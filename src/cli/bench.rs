@@ -133,7 +133,7 @@ fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
 fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
     let (steps, rounds) = (a.steps, a.rounds);
     if let (Some(_), Some(why)) = (&a.trace, crosswalk::sim::libsumo::missing()) {
-        return Err(Error::bad_input(format!("--trace logs the libsumo run, and this crosswalk was built without it: {why}")));
+        return Err(Error::bad_input(format!("--trace logs the libsumo run, which this crosswalk cannot run: {why}")));
     }
     let setup = common.setup()?;
     let three = setup.catalog.resolve("three-pedestrians")?;
@@ -152,7 +152,7 @@ fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
         };
         if path != StepPath::Traci {
             if let Some(why) = crosswalk::sim::libsumo::missing() {
-                println!("sumo ({name}): not built: {why}");
+                println!("sumo ({name}): not available: {why}");
                 continue;
             }
         }

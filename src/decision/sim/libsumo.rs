@@ -62,8 +62,7 @@ pub fn missing() -> Option<String> {
 
 /// The shim when this program has the libsumo backend, else the error that says why.
 pub fn available() -> Result<PathBuf, SimError> {
-    crate::assets::libsumo_shim()
-        .map_err(|why| SimError::Io(format!("this crosswalk was built without the libsumo backend: {why}; use --sim traci")))
+    crate::assets::libsumo_shim().map_err(|why| SimError::Io(format!("{why}; use --sim traci")))
 }
 
 impl Api {
