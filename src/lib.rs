@@ -12,7 +12,7 @@
 //!
 //! - ops — the workflows the commands run, over typed options: set-up, live curation, audit, batch, gate, experiments, banks
 //! - tui — the curation screen's terminal side
-//! - experiments, bench, gate — the reference table, the benchmarks, the ego-only gate (runs/)
+//! - experiments, bench, gate, curve — the reference table, the benchmarks, the ego-only gate, the bank-size curve (runs/)
 //! - curation, batch, train — what runs episodes: curation, batches and bank builds, training (runs/)
 //! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look (runs/)
 //! - report — results files, tables and intervals (runs/)
@@ -36,7 +36,7 @@ mod base;
 mod decision;
 mod runs;
 
-pub use runs::{batch, bench, curation, experiments, gate, report, review, shard, train};
+pub use runs::{batch, bench, curation, curve, experiments, gate, report, review, shard, train};
 
 pub use decision::{config, decide, episode, learn, llm, memory, planner, policy, scenario, session, sim};
 

@@ -68,7 +68,7 @@ fn a_bad_llm_spec_and_knn_without_memory_are_usage_errors() {
     let dir = tempfile::tempdir().unwrap();
     for (args, want) in [
         (vec!["batch", "--policy", "expert", "--llm", "bogus:x", "--seeds", "1"], "--llm"),
-        (vec!["batch", "--policy", "knn", "--seeds", "1"], "--policy knn takes the majority action of the --memory neighbours"),
+        (vec!["batch", "--policy", "knn", "--seeds", "1"], "--policy knn decides from the --memory neighbours"),
         (vec!["run", "--policy", "knn"], "give --memory BANK"),
     ] {
         let o = run(&args, dir.path());

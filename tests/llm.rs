@@ -244,7 +244,9 @@ fn cached_answers_cost_nothing() {
 fn retrieved_examples_reach_the_model_and_the_session() {
     use crosswalk::memory::{JsonlBank, MemoryConfig};
     let server = MockServer::start(|_, _| Reply::Json(200, chat_body("{\"reasoning\":\"keep going\",\"action\":\"idle\"}")));
-    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &MemoryConfig::default()).unwrap();
+    // The scene key retrieves only with something in view (the conflict key, at every step).
+    let cfg = MemoryConfig { key: crosswalk::observe::Key::Scene, ..MemoryConfig::default() };
+    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg).unwrap();
     let mut config = Config::default();
     config.episode.max_decisions = Some(16);
     config.episode.pipeline = Some(false);

@@ -100,7 +100,7 @@ fn reviewing_a_chat_layout_step() {
     let screen = render(&c, 120, 36);
     // What changes per step first: the scene, then the examples as the prompt gave them.
     assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
-    assert!(screen.contains("• Speed 5. Pedestrian"), "{screen}");
+    assert!(screen.contains("• Speed 14. Pedestrian"), "{screen}");
     let tall = render(&c, 120, 60);
     assert!(tall.contains("→ decelerate"), "{tall}");
     assert!(!screen.contains("[user] Speed"), "the prompt as sent is folded: {screen}");

@@ -42,6 +42,8 @@ pub enum Cause {
     Unrecorded,
     /// An answer came, but no action could be read from it.
     NoAction,
+    /// Memory gave no neighbour to decide from (`knn` over an empty bank).
+    NoNeighbour,
     /// A cause this crosswalk does not know (a record from a newer one).
     #[serde(other)]
     Other,
@@ -58,6 +60,7 @@ impl Cause {
             Cause::Internal => "internal",
             Cause::Unrecorded => "unrecorded",
             Cause::NoAction => "no_action",
+            Cause::NoNeighbour => "no_neighbour",
             Cause::Other => "other",
         }
     }

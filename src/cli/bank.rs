@@ -1,11 +1,12 @@
 //! `crosswalk bank …`: create, import, export, inspect and build memory banks.
 
 use super::bank_build::BuildArgs;
+use super::bank_curve::CurveArgs;
 use super::common::{Common, Env};
 use clap::{Args, Subcommand};
 use crosswalk::error::{Error, Result};
 use crosswalk::memory::MemoryConfig;
-use crosswalk::ops::bank::{self, ListOptions, SortBy, SynthOptions};
+use crosswalk::ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -13,7 +14,10 @@ use std::path::PathBuf;
   crosswalk bank new banks/mine
   crosswalk bank import memory_store/scenes.jsonl --bank banks/mine
   crosswalk bank list --bank banks/mine | head
-  crosswalk bank build --scenario all --target 60 --seed-range 1001-1400 -o banks/scenes.jsonl")]
+  crosswalk bank build --scenario all --target 60 --seed-range 1001-1400 -o banks/scenes.jsonl
+  crosswalk bank check --bank memory_store/curated.jsonl
+  crosswalk bank condense --bank memory_store/scenes.jsonl -o banks/condensed.jsonl
+  crosswalk bank curve --bank memory_store/scenes.jsonl --sizes 100,400 --draws 3 -j 2")]
 pub struct BankArgs {
     #[command(subcommand)]
     command: BankCommand,
@@ -117,6 +121,42 @@ enum BankCommand {
     },
     /// Build a bank from a teacher's successful decisions on real SUMO.
     Build(Box<BuildArgs>),
+    /// Suspect entries, with their reasons: actions their own neighbours contradict
+    /// (leave-one-out with knn's vote), near-duplicates, and with --results entries a batch
+    /// never retrieved. Exit status 0 whatever it finds.
+    #[command(after_help = "Examples:
+  crosswalk bank check --bank memory_store/curated.jsonl
+  crosswalk bank check --bank banks/mine --results results --json | jq -r .id")]
+    Check {
+        /// The bank: a folder or a JSONL file.
+        #[arg(long)]
+        bank: PathBuf,
+        /// One JSON object a line: {"id", "action", "reasons": [{"reason", ...}]}.
+        #[arg(long)]
+        json: bool,
+        /// A batch's results folder (its sessions' recorded neighbours).
+        #[arg(long, value_name = "DIR")]
+        results: Option<PathBuf>,
+        /// Contradicted: the neighbours want a speed more than this off the entry's own
+        /// label, m/s [default: one action's speed change, a_max × horizon].
+        #[arg(long, value_name = "M/S")]
+        threshold: Option<f64>,
+    },
+    /// A subset that decides the bank's entries as they are labelled (Hart's condensation
+    /// with knn's vote), for reading and auditing; prints the sizes and the agreements.
+    #[command(after_help = "Examples:
+  crosswalk bank condense --bank memory_store/scenes.jsonl -o banks/scenes-condensed.jsonl")]
+    Condense {
+        /// The bank: a folder or a JSONL file.
+        #[arg(long)]
+        bank: PathBuf,
+        /// The JSONL file to write.
+        #[arg(long, short = 'o', value_name = "FILE")]
+        output: PathBuf,
+    },
+    /// Success against bank size: random subsets of a bank (and whole banks beside them)
+    /// driven by knn over the same scenarios and seeds; a table, a CSV and an SVG plot.
+    Curve(Box<CurveArgs>),
     /// Insert synthetic entries (benchmarks, durability tests); with --ack, print each id
     /// once it is durable.
     #[command(hide = true)]
@@ -161,6 +201,22 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
         BankCommand::Build(b) => {
             b.over(&mut common);
             super::bank_build::exec(b, &common)
+        }
+        BankCommand::Check { bank, json, results, threshold } => {
+            let setup = common.setup()?;
+            let step = setup.config.ego.a_max * setup.config.episode.horizon();
+            let o = CheckOptions { results: results.as_deref(), json: *json, threshold: threshold.unwrap_or(step), step };
+            bank::check(bank, &o, &setup.config.memory, out).map(|_| ())
+        }
+        BankCommand::Condense { bank, output } => {
+            let setup = common.setup()?;
+            let step = setup.config.ego.a_max * setup.config.episode.horizon();
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            bank::condense(bank, output, step, &command, &setup.config.memory, out)
+        }
+        BankCommand::Curve(c) => {
+            c.over(&mut common);
+            super::bank_curve::exec(c, &common)
         }
         BankCommand::Synth { bank, count, ack, bulk, seed } => {
             bank::synth(bank, &SynthOptions { count: *count, ack: *ack, bulk: *bulk, seed: *seed }, &memory()?, out)

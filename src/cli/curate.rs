@@ -2,7 +2,7 @@
 
 use super::common::{Common, LimitArg, ModelArgs, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk::curation::PauseRule;
+use crosswalk::curation::{AutoDriver, PauseRule, UiAction};
 use crosswalk::error::{Error, Result};
 use crosswalk::ops::curate::{self, Front, Launch, LiveOptions};
 use crosswalk::ops::PolicyOptions;
@@ -39,6 +39,11 @@ pub struct CurateArgs {
     /// A keymap TOML laid over the built-in keys (config/keymap.toml shows them).
     #[arg(long, value_name = "FILE")]
     keymap: Option<PathBuf>,
+    /// No screen: a scripted operator answers every pause with this key (a: accept, t:
+    /// take the expert's action, r: reject, space: step on), and the keys and minutes are
+    /// printed at the end. How the shipped curated bank was made.
+    #[arg(long, value_enum, value_name = "KEY")]
+    operator: Option<OperatorKey>,
     /// Folder for the session files of the curated episodes.
     #[arg(long, value_name = "DIR", default_value = "sessions", alias = "sessions")]
     out_dir: PathBuf,
@@ -52,9 +57,44 @@ pub struct CurateArgs {
     pub env: SimEnv,
 }
 
+/// The one key of a scripted operator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum OperatorKey {
+    /// `a`: store the proposal as it is.
+    Accept,
+    /// `t`: store the expert's action and drive it.
+    TakeExpert,
+    /// `r`: reject the proposal (nothing stored).
+    Reject,
+    /// space: step on.
+    Skip,
+}
+
+impl OperatorKey {
+    fn action(self) -> UiAction {
+        match self {
+            OperatorKey::Accept => UiAction::Accept,
+            OperatorKey::TakeExpert => UiAction::TakeExpert,
+            OperatorKey::Reject => UiAction::Reject,
+            OperatorKey::Skip => UiAction::Skip,
+        }
+    }
+    fn key(self) -> &'static str {
+        match self {
+            OperatorKey::Accept => "a",
+            OperatorKey::TakeExpert => "t",
+            OperatorKey::Reject => "r",
+            OperatorKey::Skip => "space",
+        }
+    }
+}
+
 pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
     let given = a.seeds.given()?;
-    super::common::need_terminal("curate")?;
+    if a.operator.is_none() {
+        super::common::need_terminal("curate")?;
+    }
+    let started = std::time::Instant::now();
     let mut setup = common.setup()?;
     let default_seeds = if a.target.is_some() { (1..=10_000).collect() } else { vec![1] };
     let default = (vec!["single-crossing".to_string()], default_seeds);
@@ -80,7 +120,19 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
         pause: a.pause,
         sessions: a.out_dir.clone(),
     };
-    let report = curate::live(live, launch, Front::Terminal(keymap))?;
+    let episodes = live.seeds.len();
+    let front = match a.operator {
+        Some(k) => Front::Scripted(AutoDriver { verdict: k.action() }),
+        None => Front::Terminal(keymap),
+    };
+    let report = curate::live(live, launch, front)?;
     println!("bank {}: {} entries ({})", report.bank_id, report.entries, report.bank.display());
+    if let (Some(k), Some(keys)) = (a.operator, report.keys) {
+        println!(
+            "scripted operator: {keys} keys ({keys} {}) over {episodes} episodes in {:.1} min",
+            k.key(),
+            started.elapsed().as_secs_f64() / 60.0
+        );
+    }
     Ok(())
 }

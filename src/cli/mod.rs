@@ -5,6 +5,7 @@
 mod audit;
 mod bank;
 mod bank_build;
+mod bank_curve;
 mod batch;
 mod bench;
 mod common;

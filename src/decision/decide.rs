@@ -42,11 +42,13 @@ pub struct DecisionStep<'a> {
     road: &'a Road,
     instruction: &'a str,
     horizon: f64,
+    speed_step: f64,
 }
 
 impl<'a> DecisionStep<'a> {
     pub fn new(config: &'a Config, prompts: &'a PromptSet, memory: Option<&'a dyn Retriever>, road: &'a Road) -> DecisionStep<'a> {
-        DecisionStep { prompts, memory, road, instruction: &config.episode.instruction, horizon: config.episode.horizon() }
+        let horizon = config.episode.horizon();
+        DecisionStep { prompts, memory, road, instruction: &config.episode.instruction, horizon, speed_step: config.ego.a_max * horizon }
     }
 
     /// How long a decision's action is held, s.
@@ -73,6 +75,7 @@ impl<'a> DecisionStep<'a> {
             examples: &examples,
             road: self.road,
             horizon: self.horizon,
+            speed_step: self.speed_step,
         })?;
         let request_ms = t.elapsed().as_secs_f64() * 1e3;
         Ok(Asked { index, obs, unseen, retrieved, prompt, request_ms, pending })

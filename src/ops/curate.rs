@@ -53,6 +53,8 @@ pub struct LiveReport {
     pub bank_id: String,
     pub entries: usize,
     pub bank: PathBuf,
+    /// The keys a scripted operator pressed (None: the terminal's operator).
+    pub keys: Option<usize>,
 }
 
 /// How the worker ended: Ok, or the message it stopped with (and whether it was a bug).
@@ -64,7 +66,9 @@ type WorkerEnd = std::result::Result<(), (String, bool)>;
 /// entry stored before it.
 pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> {
     let bank = curated_bank(&o.bank, &o.config.memory)?;
-    let app = Curation::live(crate::world::Road::reference(), o.pause, Some(bank.bank_id.clone()), bank.live_len(), o.target);
+    let mut app = Curation::live(crate::world::Road::reference(), o.pause, Some(bank.bank_id.clone()), bank.live_len(), o.target);
+    // The screen stores and pauses under the key the bank retrieves with.
+    app.memory = o.config.memory.clone();
     let bank = Arc::new(Mutex::new(bank));
     let (wtx, wrx) = std::sync::mpsc::channel();
     let effector = Effector { worker: Some(wtx), bank: Some(bank.clone()), ..Effector::default() };
@@ -90,14 +94,17 @@ pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> 
         }
         end
     };
-    let end = match front {
-        Front::Terminal(keymap) => terminal(app, effector, keymap, work)?,
-        Front::Scripted(auto) => scripted(app, effector, auto, work),
+    let (end, keys) = match front {
+        Front::Terminal(keymap) => (terminal(app, effector, keymap, work)?, None),
+        Front::Scripted(auto) => {
+            let (end, keys) = scripted(app, effector, auto, work);
+            (end, Some(keys))
+        }
     };
     // The bank's entries are on disk whatever the worker did; a lock a panic poisoned
     // still reads.
     let b = bank.lock().unwrap_or_else(|p| p.into_inner());
-    let report = LiveReport { bank_id: b.bank_id.clone(), entries: b.live_len(), bank: b.path.clone() };
+    let report = LiveReport { bank_id: b.bank_id.clone(), entries: b.live_len(), bank: b.path.clone(), keys };
     match end {
         Err((message, _)) => Err(Error::failure(message)),
         Ok(()) => Ok(report),
@@ -118,13 +125,14 @@ fn terminal(app: Curation, effector: Effector, keymap: Keymap, work: impl FnOnce
 }
 
 /// No terminal: every pause answered by `auto`, effects performed at once, until the
-/// episodes end or the worker stops.
+/// episodes end or the worker stops; with the keys it pressed.
 fn scripted(
     mut app: Curation,
     mut effector: Effector,
     auto: AutoDriver,
     work: impl FnOnce(Back) -> WorkerEnd + Send + 'static,
-) -> WorkerEnd {
+) -> (WorkerEnd, usize) {
+    let mut keys = 0;
     let (tx, rx) = std::sync::mpsc::channel::<Reply>();
     let back: Back = Arc::new(move |r| {
         let _ = tx.send(r);
@@ -140,15 +148,13 @@ fn scripted(
             Reply::Event(ev) => {
                 let last = matches!(ev, Event::AllDone | Event::Failed(_));
                 let mut fx = app.handle(ev);
-                auto.respond(&mut app, &mut fx);
+                keys += auto.respond(&mut app, &mut fx) as usize;
                 if app.paused {
                     // A verdict that only opens a mode (edit, label, help) never resumes.
                     effector.stop();
                     let _ = worker.join();
-                    return Err((
-                        format!("the scripted operator's {:?} leaves the step paused; use accept, reject or skip", auto.verdict),
-                        false,
-                    ));
+                    let message = format!("the scripted operator's {:?} leaves the step paused; use accept, reject or skip", auto.verdict);
+                    return (Err((message, false)), keys);
                 }
                 if !effector.perform(fx, &app, &back, &at_once) || last {
                     break;
@@ -157,7 +163,7 @@ fn scripted(
         }
     }
     effector.stop();
-    join(worker)
+    (join(worker), keys)
 }
 
 /// The worker's end; a panic that escaped its own catch is a bug too.

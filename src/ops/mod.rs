@@ -7,6 +7,7 @@ pub mod audit;
 pub mod bank;
 pub mod batch;
 pub mod curate;
+pub mod curve;
 pub mod experiments;
 pub mod gate;
 pub mod setup;

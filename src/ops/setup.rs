@@ -125,10 +125,10 @@ impl Setup {
         if let Some(spec) = &options.llm {
             llm::LlmSpec::parse(spec).context("--llm")?;
         }
-        if specs.iter().any(|s| s == "knn") && options.memory.is_none() {
-            return Err(Error::bad_input(
-                "--policy knn takes the majority action of the --memory neighbours: give --memory BANK (a bank folder or a JSONL file)",
-            ));
+        if let Some(knn) = specs.iter().find(|s| *s == "knn" || *s == "knn-majority").filter(|_| options.memory.is_none()) {
+            return Err(Error::bad_input(format!(
+                "--policy {knn} decides from the --memory neighbours: give --memory BANK (a bank folder or a JSONL file)"
+            )));
         }
         self.options(options);
         let connection = if specs.iter().any(|s| s == "llm") {

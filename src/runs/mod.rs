@@ -8,6 +8,7 @@
 pub mod batch;
 pub mod bench;
 pub mod curation;
+pub mod curve;
 pub mod experiments;
 pub mod gate;
 pub mod report;

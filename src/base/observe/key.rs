@@ -12,6 +12,12 @@
 //!
 //! An absent object has defined values (`ABSENT_*`): as far away as the ranges reach, no
 //! closing speed. The paper's key is the first five numbers (`Key::Paper`).
+//!
+//! `Key::Conflict` (the default) reads the same numbers another way, so that one entry
+//! covers more scenes: the phase one-hot, the pedestrian by its distance from the ego's
+//! path (either side alike) and its time to reach it, the lead by its own speed, and the
+//! ego's speed apart, lightly weighted, because `knn` reads an entry's action as a bound
+//! on the speed wanted in that scene (`policy::knn`). An empty road is a scene too.
 
 use super::{ParkedView, PedestrianView, VehicleView, TTC_CAP};
 use crate::world::Ego;
@@ -126,6 +132,8 @@ pub struct Second {
 /// Values of an absent pedestrian: beyond the range ahead, beyond the lateral range, still.
 pub const ABSENT_DX: f64 = 60.0;
 pub const ABSENT_DY: f64 = 8.0;
+/// An absent lead's speed, m/s: as fast as the ranges reach.
+pub const ABSENT_LEAD_SPEED: f64 = 15.0;
 /// A sight-blocking vehicle counts up to this far ahead, m, and up to this lateral gap.
 pub const OCCLUDER_AHEAD: f64 = 40.0;
 pub const OCCLUDER_GAP: f64 = 4.0;
@@ -168,8 +176,47 @@ pub enum Key {
     /// crosses.
     Paper,
     /// Everything a driver acts on (this module), retrieved whenever any of it is present.
-    #[default]
     Scene,
+    /// The scene around the conflict point, with nothing tied to one side of the road or
+    /// to the ego's speed but the speed itself (`CONFLICT_NAMES`); retrieved at every step,
+    /// the empty road included.
+    #[default]
+    Conflict,
+}
+
+/// The names of the conflict key's numbers, in vector order.
+pub const CONFLICT_NAMES: [&str; 21] = [
+    "no_pedestrian",
+    "along",
+    "waiting",
+    "crossing",
+    "stopped",
+    "back",
+    "leaving",
+    "dx",
+    "lateral",
+    "v_ped",
+    "t_ped",
+    "v_ego",
+    "occluder_ahead",
+    "occluder_gap",
+    "lead_gap",
+    "lead_speed",
+    "dx2",
+    "lateral2",
+    "v_ped2",
+    "t_ped2",
+    "others",
+];
+
+/// A pedestrian's time to reach the ego's centre line at its speed toward it, s, capped
+/// (the cap when it does not walk toward it).
+pub fn time_to_path(dy: f64, toward: f64) -> f64 {
+    if toward > 0.05 {
+        (dy.abs() / toward).min(TTC_CAP)
+    } else {
+        TTC_CAP
+    }
 }
 
 /// The names of the scene key's numbers, in vector order (the paper key is the first five).
@@ -196,6 +243,7 @@ impl Key {
         match self {
             Key::Paper => 5,
             Key::Scene => FEATURE_NAMES.len(),
+            Key::Conflict => CONFLICT_NAMES.len(),
         }
     }
 
@@ -203,6 +251,16 @@ impl Key {
         match self {
             Key::Paper => "paper",
             Key::Scene => "scene",
+            Key::Conflict => "conflict",
+        }
+    }
+
+    /// The names of its numbers, in vector order.
+    pub fn names(self) -> &'static [&'static str] {
+        match self {
+            Key::Paper => &FEATURE_NAMES[..5],
+            Key::Scene => &FEATURE_NAMES,
+            Key::Conflict => &CONFLICT_NAMES,
         }
     }
 }
@@ -241,6 +299,9 @@ impl Features {
 
     /// The raw vector of `key`, absent objects at their defined values.
     pub fn vector(&self, key: Key) -> Vec<f64> {
+        if key == Key::Conflict {
+            return self.conflict_vector();
+        }
         let mut v = self.as_array().to_vec();
         if key == Key::Scene {
             let occ = self.occluder.unwrap_or(Occluder { ahead: OCCLUDER_AHEAD, gap: OCCLUDER_GAP });
@@ -252,6 +313,34 @@ impl Features {
             }
             v.push(self.others as f64);
         }
+        v
+    }
+
+    /// The conflict key's numbers (`CONFLICT_NAMES`).
+    fn conflict_vector(&self) -> Vec<f64> {
+        let mut v = vec![0.0; CONFLICT_NAMES.len()];
+        v[self.phase.map_or(0, |p| p.code() as usize)] = 1.0;
+        let (dx, lateral, toward) = match self.phase {
+            Some(_) => (self.dx, self.dy.abs(), self.v_ped),
+            None => (ABSENT_DX, ABSENT_DY, 0.0),
+        };
+        v[7] = dx;
+        v[8] = lateral;
+        v[9] = toward;
+        v[10] = time_to_path(lateral, toward);
+        v[11] = self.v_ego;
+        let occ = self.occluder.unwrap_or(Occluder { ahead: OCCLUDER_AHEAD, gap: OCCLUDER_GAP });
+        v[12] = occ.ahead;
+        v[13] = occ.gap;
+        let lead = self.lead.map_or((LEAD_GAP, ABSENT_LEAD_SPEED), |l| (l.gap, (self.v_ego - l.closing).max(0.0)));
+        v[14] = lead.0;
+        v[15] = lead.1;
+        let second = self.second.map_or((ABSENT_DX, ABSENT_DY, 0.0), |p| (p.dx, p.dy.abs(), p.v_ped));
+        v[16] = second.0;
+        v[17] = second.1;
+        v[18] = second.2;
+        v[19] = time_to_path(second.1, second.2);
+        v[20] = self.others as f64;
         v
     }
 

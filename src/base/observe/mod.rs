@@ -105,15 +105,16 @@ impl Observation {
     }
 
     /// The key memory retrieves with and stores under at this step, or None when there is
-    /// nothing to remember: the scene key whenever anything in it is present; the paper's
-    /// key only while a pedestrian crosses ahead (the reference's rule). Banks hold such
-    /// steps only (`bank build`, and curation stores nothing else); a step without one
-    /// retrieves nothing: the prompt then shows its layout's default examples, and `knn`
-    /// drives on.
-    pub fn memory_features(&self, key: Key) -> Option<&Features> {
+    /// nothing to remember: the conflict key at every step (an empty road is a scene: its
+    /// cruise is taught like any other); the scene key whenever anything in it is present;
+    /// the paper's key only while a pedestrian crosses ahead (the reference's rule). Banks
+    /// hold such steps only (`bank build`, and curation stores nothing else); a step
+    /// without one retrieves nothing: the prompt then shows its layout's default examples.
+    pub fn memory_features(&self, key: Key) -> Option<Features> {
         match key {
-            Key::Scene => self.features.as_ref(),
-            Key::Paper => self.features.as_ref().filter(|f| f.phase.is_some() && self.interaction()),
+            Key::Conflict => Some(self.features.unwrap_or(Features::nothing(self.ego.speed))),
+            Key::Scene => self.features,
+            Key::Paper => self.features.filter(|f| f.phase.is_some() && self.interaction()),
         }
     }
 
@@ -123,6 +124,7 @@ impl Observation {
             return None;
         }
         Some(match key {
+            Key::Conflict => "nothing",
             Key::Scene => "no pedestrian, parked car or vehicle ahead",
             Key::Paper if self.pedestrians.is_empty() => "no pedestrian in view",
             Key::Paper => "no pedestrian crossing ahead",

@@ -218,6 +218,9 @@ pub struct Example {
     /// The entry's features (layouts that render scenes from features need them).
     #[serde(default)]
     pub features: Option<Features>,
+    /// Its weighted distance from the query (a retrieved neighbour's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance: Option<f64>,
 }
 
 /// A few-shot example as a pair of chat turns.
@@ -491,6 +494,7 @@ fn sample_example() -> Example {
             others: 1,
             ..Features::pedestrian(20.0, -4.0, 8.0, 1.2, 3.0)
         }),
+        distance: None,
     }
 }
 

@@ -1,7 +1,7 @@
 //! The kNN index: kiddo k-d trees over the normalised vectors, one scaled by the base
 //! weights and one with the lateral weight raised, so a query uses the tree its own
 //! conflict rule selects and gets exact weighted distances. The trees' fixed dimension
-//! follows the key (5 for the paper's, 15 for the scene key).
+//! follows the key (5 for the paper's, 15 for the scene key, 21 for the conflict key).
 
 use super::features::MemoryConfig;
 use crate::observe::{Features, Key};
@@ -67,6 +67,7 @@ impl<const K: usize> Trees<K> {
 enum Forest {
     Paper(Trees<5>),
     Scene(Trees<15>),
+    Conflict(Trees<21>),
 }
 
 impl Forest {
@@ -74,6 +75,7 @@ impl Forest {
         match key {
             Key::Paper => Forest::Paper(Trees::new()),
             Key::Scene => Forest::Scene(Trees::new()),
+            Key::Conflict => Forest::Conflict(Trees::new()),
         }
     }
 }
@@ -114,6 +116,7 @@ impl Index {
         let added = match &mut self.trees {
             Forest::Paper(t) => t.add(&base, &conflict, slot),
             Forest::Scene(t) => t.add(&base, &conflict, slot),
+            Forest::Conflict(t) => t.add(&base, &conflict, slot),
         };
         if !added {
             self.overflow.push(slot);
@@ -132,6 +135,7 @@ impl Index {
                 match &mut self.trees {
                     Forest::Paper(t) => t.remove(&base, &conflict, slot),
                     Forest::Scene(t) => t.remove(&base, &conflict, slot),
+                    Forest::Conflict(t) => t.remove(&base, &conflict, slot),
                 }
             }
         }
@@ -149,6 +153,7 @@ impl Index {
         let mut hits = match &self.trees {
             Forest::Paper(t) => t.nearest(&scaled, conflict, k),
             Forest::Scene(t) => t.nearest(&scaled, conflict, k),
+            Forest::Conflict(t) => t.nearest(&scaled, conflict, k),
         };
         for &slot in &self.overflow {
             if let Some((_, n)) = &self.slots[slot as usize] {
@@ -182,7 +187,7 @@ mod tests {
 
     #[test]
     fn matches_brute_force_with_and_without_conflict() {
-        for cfg in [MemoryConfig::default(), MemoryConfig::paper()] {
+        for cfg in [MemoryConfig::default(), MemoryConfig::paper(), MemoryConfig { key: Key::Scene, ..MemoryConfig::default() }] {
             brute_force_agrees(&cfg);
         }
     }
@@ -194,7 +199,11 @@ mod tests {
         let crossing = f(25.0, -5.0, 8.0, 0.0, 10.0);
         let waiting = Features { phase: Some(crate::observe::Phase::Waiting), ..crossing };
         let occluded = Features { occluder: Some(crate::observe::Occluder { ahead: 5.0, gap: 0.5 }), ..crossing };
-        for (cfg, apart) in [(MemoryConfig::default(), true), (MemoryConfig::paper(), false)] {
+        for (cfg, apart) in [
+            (MemoryConfig::default(), true),
+            (MemoryConfig { key: Key::Scene, ..MemoryConfig::default() }, true),
+            (MemoryConfig::paper(), false),
+        ] {
             let mut idx = Index::new(&cfg);
             idx.insert("crossing", &crossing);
             idx.insert("waiting", &waiting);

@@ -4,11 +4,13 @@
 //! kiddo k-d trees; `features` the normalisation and weighting of the key
 //! (`observe::key`).
 
+pub mod audit;
 pub mod bank;
 pub mod entry;
 pub mod features;
 pub mod index;
 pub mod jsonl;
+pub mod vote;
 
 pub use bank::{Bank, BankError, BankStats};
 pub use entry::{Entry, Label, Revision, Source};
@@ -37,7 +39,13 @@ impl Retrieved {
 
     pub fn example(&self) -> Example {
         let r = self.entry.current();
-        Example { scene: self.entry.scene.clone(), reasoning: r.reasoning.clone(), action: r.action, features: Some(self.entry.features) }
+        Example {
+            scene: self.entry.scene.clone(),
+            reasoning: r.reasoning.clone(),
+            action: r.action,
+            features: Some(self.entry.features),
+            distance: Some(self.distance),
+        }
     }
 }
 
@@ -62,7 +70,7 @@ pub trait Retriever: Sync {
     /// The neighbours of a decision step: the k nearest when the step has something to
     /// remember under the key, none otherwise (`Observation::memory_features`).
     fn retrieve_at(&self, obs: &crate::observe::Observation) -> Vec<Retrieved> {
-        obs.memory_features(self.key()).map(|f| self.retrieve(f)).unwrap_or_default()
+        obs.memory_features(self.key()).map(|f| self.retrieve(&f)).unwrap_or_default()
     }
 }
 

@@ -1,15 +1,39 @@
-//! The retrieval-only ablation: the majority action of the retrieved neighbours, with no
-//! model. What an LLM with memory does beyond this is what the model adds.
+//! The retrieval-only ablation: a decision from the retrieved neighbours alone, with no
+//! model and no driving rule. What an LLM with memory does beyond this is what the model
+//! adds.
+//!
+//! `knn` (the default vote) decides by the speed its neighbours want (`memory::vote`): an
+//! entry teaches every speed of its scene, not only its own, which is what lets a bank of a
+//! few hundred entries drive. `knn-majority` is the plain majority of the actions (the
+//! earlier vote), kept to compare.
 
 use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
+use crate::memory::vote::{speed_vote, Query, Voter};
+use crate::observe::Features;
+use crate::record::Cause;
 
-/// `knn`: the action most of the k neighbours took (a tie goes to the one whose nearest
-/// voter ranks first). With nothing retrieved (no pedestrian in sight, or an empty bank)
-/// it drives on: accelerate below the speed limit, idle at it — the default the prompts'
-/// fixed examples teach the models.
+/// How the neighbours' actions become one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Vote {
+    /// The speed the neighbours want, turned into the action that reaches it (module doc).
+    #[default]
+    Speed,
+    /// The action most neighbours took (a tie goes to the one whose nearest voter ranks
+    /// first); with nothing retrieved it drives on, as the prompts' fixed examples teach.
+    Majority,
+}
+
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Knn;
+pub struct Knn {
+    pub vote: Vote,
+}
+
+impl Knn {
+    pub fn majority() -> Knn {
+        Knn { vote: Vote::Majority }
+    }
+}
 
 /// The majority action of `actions` (nearest first); ties go to the earliest.
 pub fn majority(actions: &[Action]) -> Option<Action> {
@@ -23,15 +47,31 @@ pub fn majority(actions: &[Action]) -> Option<Action> {
 
 impl Policy for Knn {
     fn info(&self) -> PolicyInfo {
+        let vote = match self.vote {
+            Vote::Speed => "the speed the retrieved neighbours want, reached by one action",
+            Vote::Majority => "majority of the retrieved neighbours",
+        };
         PolicyInfo {
-            name: "knn".into(),
+            name: match self.vote {
+                Vote::Speed => "knn".into(),
+                Vote::Majority => "knn-majority".into(),
+            },
             backend: "memory".into(),
             model: None,
-            parameters: serde_json::json!({ "vote": "majority of the retrieved neighbours" }),
+            parameters: serde_json::json!({ "vote": vote }),
         }
     }
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
+        if self.vote == Vote::Speed {
+            let voters: Vec<Voter> =
+                input.examples.iter().filter_map(|e| Some(Voter::new(e.features.as_ref()?, e.action, e.distance.unwrap_or(0.0)))).collect();
+            let here = input.obs.features.unwrap_or(Features::nothing(input.obs.ego.speed));
+            return Ok(Pending::Ready(match speed_vote(&voters, Query::of(&here), input.speed_step) {
+                Some((action, why)) => Proposal::decided(action, &why),
+                None => Proposal::failed(Cause::NoNeighbour, "memory retrieved no neighbour to decide from"),
+            }));
+        }
         let actions: Vec<Action> = input.examples.iter().map(|e| e.action).collect();
         let (action, why) = match majority(&actions) {
             Some(a) => {

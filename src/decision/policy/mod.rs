@@ -29,6 +29,8 @@ pub struct DecisionInput<'a> {
     pub examples: &'a [crate::prompt::Example],
     pub road: &'a Road,
     pub horizon: f64,
+    /// What one accelerate or decelerate changes the target speed by (a_max × horizon), m/s.
+    pub speed_step: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -142,8 +144,8 @@ pub fn spec_file(spec: &str) -> Option<&str> {
 }
 
 /// A policy from its spec: `expert`, an ego-only driver (`constant`, `constant:ACTION`,
-/// `plan:PREFIX/CYCLE`, `hold:V`, `random:SEED`; see `ego_only`), `knn` (the neighbours'
-/// majority), `llm` (with the connected model), `replay:SESSION.jsonl`, `dqn:FILE`,
+/// `plan:PREFIX/CYCLE`, `hold:V`, `random:SEED`; see `ego_only`), `knn` (the speed its
+/// neighbours want), `knn-majority` (their majority action), `llm` (with the connected model), `replay:SESSION.jsonl`, `dqn:FILE`,
 /// `dueling:FILE`, `rpf:FILE`.
 pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
     if let Some(driver) = ego_only::parse(spec) {
@@ -151,7 +153,8 @@ pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crate::llm::LlmClient>>
     }
     match spec {
         "expert" => Ok(Box::new(Expert::default())),
-        "knn" => Ok(Box::new(Knn)),
+        "knn" => Ok(Box::new(Knn::default())),
+        "knn-majority" => Ok(Box::new(Knn::majority())),
         "llm" => Ok(Box::new(LlmPolicy::new(llm.ok_or(PolicyError::NoLlm)?.clone()))),
         s if s.starts_with("replay:") => Ok(Box::new(Replay::load(Path::new(&s["replay:".len()..]))?)),
         s if s.contains(':') && crate::learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {

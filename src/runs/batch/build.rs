@@ -183,7 +183,7 @@ impl Keeper<'_> {
                     break;
                 }
                 let Record::Decision(d) = rec else { continue };
-                let Some(&features) = memory.query(&d.obs) else { continue };
+                let Some(features) = memory.query(&d.obs) else { continue };
                 if d.fallback_cause.is_some() {
                     continue;
                 }
@@ -264,7 +264,8 @@ impl Keeper<'_> {
             let bank = crate::memory::JsonlBank::from_entries(header, k.entries.clone(), "the bank being built", memory);
             let ctx = RunContext { config: self.config, prompts: self.prompts, scenario: self.scenario, memory: Some(&bank) };
             let mut rec = MemoryRecorder::default();
-            run_episode(&ctx, seed, sim, &mut crate::policy::Knn, &mut rec).map_err(|source| BuildError::Episode { seed, source })?;
+            run_episode(&ctx, seed, sim, &mut crate::policy::Knn::default(), &mut rec)
+                .map_err(|source| BuildError::Episode { seed, source })?;
             k.report.episodes += 1;
             let road = sim.road().clone();
             let mut from_this = 0;
@@ -273,7 +274,7 @@ impl Keeper<'_> {
                 if from_this >= spec.per_episode || k.entries.len() - start >= limit {
                     break;
                 }
-                let Some(&features) = memory.query(&d.obs) else { continue };
+                let Some(features) = memory.query(&d.obs) else { continue };
                 let (action, reasoning) = expert.choose(&d.obs, &road);
                 if action == d.parsed.action {
                     continue;

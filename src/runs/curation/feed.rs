@@ -14,9 +14,8 @@ use serde::{Deserialize, Serialize};
 pub enum PauseRule {
     /// Every decision step.
     Every,
-    /// Only at steps with something to remember: memory's retrieval rule (the scene key:
-    /// a pedestrian, a sight-blocking vehicle or a lead vehicle ahead; the paper key: a
-    /// pedestrian crossing ahead).
+    /// Only at steps with something in view: a pedestrian, a sight-blocking vehicle or a
+    /// lead vehicle ahead (the paper key: a pedestrian crossing ahead).
     Interaction,
     /// Only when the proposal is doubtful: parse fallback, inconsistent, the expert
     /// disagrees, or TTC below the threshold.

@@ -647,10 +647,13 @@ pub struct AutoDriver {
 }
 
 impl AutoDriver {
-    pub fn respond(&self, state: &mut Curation, effects: &mut Vec<Effect>) {
+    /// Answer the pause the state is at, if any: true when it pressed its key.
+    pub fn respond(&self, state: &mut Curation, effects: &mut Vec<Effect>) -> bool {
         if state.paused && effects.is_empty() {
             effects.extend(state.handle(Event::Action(self.verdict)));
+            return true;
         }
+        false
     }
 }
 

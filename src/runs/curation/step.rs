@@ -69,9 +69,14 @@ impl Step {
     pub fn ttc(&self) -> Option<f64> {
         self.decision.obs.features.filter(|f| f.phase.is_some()).map(|f| f.ttc)
     }
-    /// Something to remember under `key` (the memory's retrieval rule).
+    /// Something in view to act on: memory's retrieval rule for the paper and scene keys;
+    /// for the conflict key, which remembers every step (the empty road too), anything of
+    /// the scene key ahead.
     pub fn interaction(&self, key: crate::observe::Key) -> bool {
-        self.decision.obs.memory_features(key).is_some()
+        match key {
+            crate::observe::Key::Conflict => self.decision.obs.features.is_some(),
+            _ => self.decision.obs.memory_features(key).is_some(),
+        }
     }
     pub fn disagrees(&self) -> bool {
         self.decision.parsed.action != self.expert

@@ -150,7 +150,9 @@ fn nothing_is_stored_without_a_bank_or_without_features() {
     c.handle(Event::Step(Box::new(step(1, true, DECEL))));
     assert!(c.handle(Event::Action(UiAction::Accept)).is_empty());
     assert!(c.message.contains("--bank"));
+    // The scene key remembers only steps with something in view.
     let mut c = live(PauseRule::Every);
+    c.memory.key = crate::observe::Key::Scene;
     let mut s = step(1, true, DECEL);
     s.decision.obs.features = None;
     c.handle(Event::Step(Box::new(s)));
@@ -214,10 +216,11 @@ fn an_action_only_answer_is_stored_with_a_reasoning_that_says_what_it_does() {
 }
 
 #[test]
-fn a_step_after_the_crossing_has_nothing_to_remember() {
-    // The pedestrian has crossed and stands behind the ego: memory retrieves nothing
-    // there, so nothing is stored there either.
+fn a_step_after_the_crossing_has_nothing_to_remember_under_the_scene_key() {
+    // The pedestrian has crossed and stands behind the ego: the scene key retrieves
+    // nothing there, so nothing is stored there either.
     let mut c = live(PauseRule::Every);
+    c.memory.key = crate::observe::Key::Scene;
     c.handle(Event::Step(Box::new(step(1, false, ACCEL))));
     // `a` moves on like space (and pauses at the very next step), saying why.
     let fx = c.handle(Event::Action(UiAction::Accept));
@@ -235,6 +238,7 @@ fn a_step_after_the_crossing_has_nothing_to_remember() {
     assert!(matches!(c.mode, Mode::Reviewing) && c.paused);
     // In an audit, `a` there moves to the next step.
     let mut r = Curation::recorded(Road::reference(), vec![step(0, false, ACCEL), step(1, true, DECEL)], Some("bank".into()), 0, None);
+    r.memory.key = crate::observe::Key::Scene;
     assert!(r.handle(Event::Action(UiAction::Accept)).is_empty());
     assert_eq!(r.current.as_ref().map(|s| s.index()), Some(1));
     assert!(r.message.contains("stepped on"), "{}", r.message);
@@ -355,4 +359,20 @@ fn a_step_beside_parked_cars_with_no_pedestrian_in_sight_can_be_stored() {
     p.handle(Event::Step(Box::new(s)));
     p.handle(Event::Action(UiAction::TakeExpert));
     assert!(p.message.contains("no pedestrian in view"), "{}", p.message);
+}
+
+#[test]
+fn the_empty_road_is_taught_under_the_conflict_key() {
+    // Nothing in view (the pedestrian is behind): `t` stores the expert's decision there,
+    // under the empty road's key, and says so.
+    let mut c = live(PauseRule::Every);
+    assert_eq!(c.memory.key, crate::observe::Key::Conflict);
+    c.handle(Event::Step(Box::new(step(1, false, ACCEL))));
+    let fx = c.handle(Event::Action(UiAction::TakeExpert));
+    let Effect::Store { draft, .. } = &fx[0] else { panic!("{fx:?}") };
+    assert_eq!(draft.current().action, Action::Decelerate);
+    assert_eq!(draft.features, Features::nothing(8.0));
+    // The interaction rule still passes the empty road by.
+    let mut c = live(PauseRule::Interaction);
+    assert!(!c.handle(Event::Step(Box::new(step(2, false, ACCEL)))).is_empty());
 }
