@@ -209,13 +209,47 @@ pub const CONFLICT_NAMES: [&str; 21] = [
     "others",
 ];
 
-/// A pedestrian's time to reach the ego's centre line at its speed toward it, s, capped
-/// (the cap when it does not walk toward it).
+/// What each number of the conflict key measures, in `CONFLICT_NAMES` order: every one a
+/// physical quantity of the scene (m, m/s, s), a phase (one-hot) or a count; never a
+/// scenario's name nor anything a policy's rules compute.
+pub const CONFLICT_UNITS: [&str; 21] = [
+    "phase", "phase", "phase", "phase", "phase", "phase", "phase", "m", "m", "m/s", "s", "m/s", "m", "m", "m", "m/s", "m", "m", "m/s", "s",
+    "count",
+];
+
+/// Half the width of the ego's path as the conflict key reads it: the reference car's half
+/// width (1.8 m / 2) plus an adult's radius, m.
+pub const PATH_HALF_WIDTH: f64 = 0.9 + 0.25;
+
+/// A pedestrian's time to reach the ego's path at its speed toward it, s: 0 inside it,
+/// capped (the cap when it does not walk toward it).
 pub fn time_to_path(dy: f64, toward: f64) -> f64 {
-    if toward > 0.05 {
-        (dy.abs() / toward).min(TTC_CAP)
+    let outside = dy.abs() - PATH_HALF_WIDTH;
+    if outside <= 0.0 {
+        0.0
+    } else if toward > 0.05 {
+        (outside / toward).min(TTC_CAP)
     } else {
         TTC_CAP
+    }
+}
+
+/// A pedestrian as the conflict key reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Walker {
+    pub phase: Phase,
+    pub dx: f64,
+    /// From the ego's centre line, either side, m.
+    pub lateral: f64,
+    /// Toward the ego's path, m/s.
+    pub toward: f64,
+    /// Its time to reach the ego's path, s (`time_to_path`).
+    pub t_path: f64,
+}
+
+impl Walker {
+    fn new(phase: Phase, dx: f64, dy: f64, toward: f64) -> Walker {
+        Walker { phase, dx, lateral: dy.abs(), toward, t_path: time_to_path(dy, toward) }
     }
 }
 
@@ -316,18 +350,29 @@ impl Features {
         v
     }
 
+    /// The two pedestrians of the key, the one sooner in the ego's path first (then the
+    /// nearer): the critical one by TTC may be the one walking out of the path while the
+    /// other walks into it.
+    pub fn walkers(&self) -> (Option<Walker>, Option<Walker>) {
+        let a = self.phase.map(|p| Walker::new(p, self.dx, self.dy, self.v_ped));
+        let b = self.second.filter(|_| a.is_some()).map(|q| Walker::new(q.phase, q.dx, q.dy, q.v_ped));
+        match (a, b) {
+            (Some(a), Some(b)) if (b.t_path, b.dx) < (a.t_path, a.dx) => (Some(b), Some(a)),
+            other => other,
+        }
+    }
+
     /// The conflict key's numbers (`CONFLICT_NAMES`).
     fn conflict_vector(&self) -> Vec<f64> {
         let mut v = vec![0.0; CONFLICT_NAMES.len()];
-        v[self.phase.map_or(0, |p| p.code() as usize)] = 1.0;
-        let (dx, lateral, toward) = match self.phase {
-            Some(_) => (self.dx, self.dy.abs(), self.v_ped),
-            None => (ABSENT_DX, ABSENT_DY, 0.0),
-        };
-        v[7] = dx;
-        v[8] = lateral;
-        v[9] = toward;
-        v[10] = time_to_path(lateral, toward);
+        let (first, second) = self.walkers();
+        v[first.map_or(0, |p| p.phase.code() as usize)] = 1.0;
+        let absent = Walker { phase: Phase::Along, dx: ABSENT_DX, lateral: ABSENT_DY, toward: 0.0, t_path: TTC_CAP };
+        let w = first.unwrap_or(absent);
+        v[7] = w.dx;
+        v[8] = w.lateral;
+        v[9] = w.toward;
+        v[10] = w.t_path;
         v[11] = self.v_ego;
         let occ = self.occluder.unwrap_or(Occluder { ahead: OCCLUDER_AHEAD, gap: OCCLUDER_GAP });
         v[12] = occ.ahead;
@@ -335,11 +380,11 @@ impl Features {
         let lead = self.lead.map_or((LEAD_GAP, ABSENT_LEAD_SPEED), |l| (l.gap, (self.v_ego - l.closing).max(0.0)));
         v[14] = lead.0;
         v[15] = lead.1;
-        let second = self.second.map_or((ABSENT_DX, ABSENT_DY, 0.0), |p| (p.dx, p.dy.abs(), p.v_ped));
-        v[16] = second.0;
-        v[17] = second.1;
-        v[18] = second.2;
-        v[19] = time_to_path(second.1, second.2);
+        let w = second.unwrap_or(absent);
+        v[16] = w.dx;
+        v[17] = w.lateral;
+        v[18] = w.toward;
+        v[19] = w.t_path;
         v[20] = self.others as f64;
         v
     }
@@ -556,6 +601,43 @@ mod tests {
         let s = f.second.unwrap();
         assert_eq!((s.phase, s.dx), (Phase::Waiting, 60.0 - 22.25));
         assert_eq!(f.others, 1);
+    }
+
+    #[test]
+    fn the_conflict_key_is_the_scene_measured() {
+        assert!(CONFLICT_UNITS.iter().all(|u| ["phase", "m", "m/s", "s", "count"].contains(u)));
+        assert_eq!(CONFLICT_UNITS.len(), CONFLICT_NAMES.len());
+        // Recomputed from the positions and speeds alone: a pedestrian 30 m ahead, 4 m to the
+        // right, walking toward the path at 1.5 m/s; a lead 20 m ahead at 6 m/s.
+        let e = ego(9.0);
+        let p = ped("p", 20.0 + 2.25 + 30.0, -4.0, 1.5, true, -5.8);
+        let lead =
+            [Vehicle { id: "v".into(), x: 20.0 + 2.25 + 20.0 + 2.5, y: 0.0, heading: 0.0, speed: 6.0, lane: 2, length: 5.0, width: 1.8 }];
+        let v = key(&e, &[p], &lead, &[]).unwrap().vector(Key::Conflict);
+        let at = |name: &str| v[CONFLICT_NAMES.iter().position(|n| *n == name).unwrap()];
+        assert_eq!(at("crossing"), 1.0);
+        assert_eq!(at("no_pedestrian") + at("waiting") + at("back"), 0.0);
+        assert!((at("dx") - 30.0).abs() < 1e-9 && (at("lateral") - 4.0).abs() < 1e-9 && (at("v_ped") - 1.5).abs() < 1e-9);
+        assert!((at("t_ped") - (4.0 - PATH_HALF_WIDTH) / 1.5).abs() < 1e-9);
+        assert!((at("lead_gap") - 20.0).abs() < 1e-9 && (at("lead_speed") - 6.0).abs() < 1e-9);
+        assert_eq!((at("v_ego"), at("others")), (9.0, 0.0));
+    }
+
+    #[test]
+    fn the_pedestrian_sooner_in_the_path_comes_first() {
+        // The critical one by TTC walks out of the path; the other walks into it.
+        let f = Features {
+            second: Some(Second { dx: 6.0, dy: 2.0, v_ped: 1.3, phase: Phase::Crossing }),
+            ..Features { phase: Some(Phase::Leaving), ..Features::pedestrian(4.0, -3.0, 2.0, -1.4, 1.0) }
+        };
+        let (first, second) = f.walkers();
+        assert_eq!(first.map(|w| (w.phase, w.dx)), Some((Phase::Crossing, 6.0)));
+        assert_eq!(second.map(|w| w.phase), Some(Phase::Leaving));
+        let v = f.vector(Key::Conflict);
+        assert_eq!((v[3], v[6], v[7], v[16]), (1.0, 0.0, 6.0, 4.0));
+        // Inside the path a pedestrian is there already, walking or not.
+        assert_eq!(time_to_path(0.5, -1.0), 0.0);
+        assert_eq!(time_to_path(5.0, -1.0), TTC_CAP);
     }
 
     #[test]

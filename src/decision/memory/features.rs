@@ -364,8 +364,8 @@ mod tests {
         let d = |a: &[f64], b: &[f64]| c.distance(a, b, false);
         let (w, x, s) = (at(crate::observe::Phase::Waiting), at(crate::observe::Phase::Crossing), at(crate::observe::Phase::Back));
         assert!((d(&w, &x) - d(&x, &s)).abs() < 1e-12 && d(&w, &x) > 0.9);
-        // The time to reach the ego's path: 3 m at 1 m/s.
-        assert!((c.normalize(&left)[10] - 0.3).abs() < 1e-12);
+        // The time to reach the ego's path: 3 m less its half width at 1 m/s.
+        assert!((c.normalize(&left)[10] - (3.0 - crate::observe::key::PATH_HALF_WIDTH) / 10.0).abs() < 1e-12);
         // The empty road has a key of its own, apart from any pedestrian.
         let empty = c.normalize(&Features::nothing(8.0));
         assert_eq!(empty.len(), c.dims());

@@ -14,10 +14,10 @@
 use crate::action::Action;
 use crate::observe::Features;
 
-/// The distance to the pedestrian ahead that speeds are carried over by, m (at least
-/// `MIN_GAP`); None without one.
+/// The distance to the pedestrian ahead that speeds are carried over by (the conflict
+/// key's first, `Features::walkers`), m (at least `MIN_GAP`); None without one.
 pub fn conflict_gap(f: &Features) -> Option<f64> {
-    (f.phase.is_some() && f.dx > 0.0).then(|| f.dx.max(MIN_GAP))
+    f.walkers().0.filter(|w| w.dx > 0.0).map(|w| w.dx.max(MIN_GAP))
 }
 
 /// Closer than this, a speed carries over as if from this far, m.

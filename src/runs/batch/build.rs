@@ -82,13 +82,13 @@ pub fn build(
 ) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
     let report =
         BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0, per_scenario: vec![], corrections: 0 };
-    let mut k = Kept { entries: Vec::new(), report };
+    let mut k = Kept { entries: Vec::new(), index: crate::memory::Index::new(&config.memory), report };
     let lanes = sim.road().road_lane_range();
     let keeper = |scenario| Keeper { spec, config, prompts, lanes, scenario };
     for scenario in spec.scenarios {
         let from = k.entries.len();
         let r = keeper(scenario).teach(sim, teacher, &mut k, progress)?;
-        let Kept { entries: kept, report } = &mut k;
+        let Kept { entries: kept, report, .. } = &mut k;
         report.per_scenario.push((scenario.name.clone(), kept.len() - from));
         // One scenario must give the target; of several, each gives what it has up to the
         // target (a scenario with few distinct situations, such as following one vehicle,
@@ -109,7 +109,7 @@ pub fn build(
         }
         report.corrections += added;
     }
-    let Kept { entries: kept, report } = k;
+    let Kept { entries: kept, report, .. } = k;
     let first = spec.seeds.first().copied().unwrap_or(0);
     let last = spec.seeds.get(report.seeds_used.saturating_sub(1)).copied().unwrap_or(first);
     let header = Header {
@@ -138,6 +138,8 @@ pub fn build(
 /// The entries kept so far, and what the build has counted.
 struct Kept {
     entries: Vec<Entry>,
+    /// The kept entries' vectors, for the dedup check.
+    index: crate::memory::Index,
     report: BuildReport,
 }
 
@@ -215,13 +217,13 @@ impl Keeper<'_> {
         let memory = &self.config.memory;
         k.report.candidates += 1;
         let n = memory.normalize(features);
-        let conflict = memory.near_conflict(features);
-        if k.entries.iter().any(|e| memory.distance(&n, &memory.normalize(&e.features), conflict) < memory.dedup_distance) {
+        if k.index.query(features, 1).first().is_some_and(|(_, d)| *d < memory.dedup_distance) {
             k.report.duplicates += 1;
             return Ok(false);
         }
         let scene = self.prompts.scene(obs, self.lanes)?.trim().to_string();
         let id = format!("{}-{:04}", self.spec.bank_id, k.entries.len() + 1);
+        k.index.insert(&id, features);
         k.entries.push(
             NewEntry {
                 id,

@@ -20,6 +20,9 @@ pub enum PauseRule {
     /// Only when the proposal is doubtful: parse fallback, inconsistent, the expert
     /// disagrees, or TTC below the threshold.
     Doubtful,
+    /// Only where the driver goes wrong: its action is not the expert's, or it had no
+    /// action of its own (a fallback). Each pause is a correction to teach (DAgger).
+    Disagrees,
 }
 
 impl PauseRule {
@@ -27,7 +30,8 @@ impl PauseRule {
         match self {
             PauseRule::Every => PauseRule::Interaction,
             PauseRule::Interaction => PauseRule::Doubtful,
-            PauseRule::Doubtful => PauseRule::Every,
+            PauseRule::Doubtful => PauseRule::Disagrees,
+            PauseRule::Disagrees => PauseRule::Every,
         }
     }
     pub fn name(self) -> &'static str {
@@ -35,6 +39,7 @@ impl PauseRule {
             PauseRule::Every => "every step",
             PauseRule::Interaction => "interaction",
             PauseRule::Doubtful => "doubtful",
+            PauseRule::Disagrees => "disagrees",
         }
     }
 }

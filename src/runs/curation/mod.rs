@@ -227,6 +227,7 @@ impl Curation {
                 PauseRule::Every => true,
                 PauseRule::Interaction => s.interaction(self.memory.key),
                 PauseRule::Doubtful => s.doubtful(self.ttc_threshold),
+                PauseRule::Disagrees => s.disagrees() || s.decision.parsed.status == crate::parser::ParseStatus::Fallback,
             }
     }
 
