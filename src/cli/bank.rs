@@ -121,9 +121,10 @@ enum BankCommand {
     },
     /// Build a bank from a teacher's successful decisions on real SUMO.
     Build(Box<BuildArgs>),
-    /// Suspect entries, with their reasons: actions their own neighbours contradict
-    /// (leave-one-out with knn's vote), near-duplicates, and with --results entries a batch
-    /// never retrieved. Exit status 0 whatever it finds.
+    /// Suspect entries, with their reasons: actions the expert contradicts in the scene the
+    /// entry's key describes, actions their own neighbours contradict (leave-one-out with
+    /// knn's vote), near-duplicates, and with --results entries a batch never retrieved.
+    /// Exit status 0 whatever it finds.
     #[command(after_help = "Examples:
   crosswalk bank check --bank memory_store/curated.jsonl
   crosswalk bank check --bank banks/mine --results results --json | jq -r .id")]
@@ -138,7 +139,7 @@ enum BankCommand {
         #[arg(long, value_name = "DIR")]
         results: Option<PathBuf>,
         /// Contradicted: the neighbours want a speed more than this off the entry's own
-        /// label, m/s [default: one action's speed change, a_max × horizon].
+        /// label, m/s [default: three actions' speed change, 3 × a_max × horizon].
         #[arg(long, value_name = "M/S")]
         threshold: Option<f64>,
     },
@@ -205,7 +206,7 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
         BankCommand::Check { bank, json, results, threshold } => {
             let setup = common.setup()?;
             let step = setup.config.ego.a_max * setup.config.episode.horizon();
-            let o = CheckOptions { results: results.as_deref(), json: *json, threshold: threshold.unwrap_or(step), step };
+            let o = CheckOptions { results: results.as_deref(), json: *json, threshold: threshold.unwrap_or(3.0 * step), step };
             bank::check(bank, &o, &setup.config.memory, out).map(|_| ())
         }
         BankCommand::Condense { bank, output } => {

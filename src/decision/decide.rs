@@ -43,12 +43,21 @@ pub struct DecisionStep<'a> {
     instruction: &'a str,
     horizon: f64,
     speed_step: f64,
+    prompt_examples: usize,
 }
 
 impl<'a> DecisionStep<'a> {
     pub fn new(config: &'a Config, prompts: &'a PromptSet, memory: Option<&'a dyn Retriever>, road: &'a Road) -> DecisionStep<'a> {
         let horizon = config.episode.horizon();
-        DecisionStep { prompts, memory, road, instruction: &config.episode.instruction, horizon, speed_step: config.ego.a_max * horizon }
+        DecisionStep {
+            prompts,
+            memory,
+            road,
+            instruction: &config.episode.instruction,
+            horizon,
+            speed_step: config.ego.a_max * horizon,
+            prompt_examples: config.memory.prompt_examples,
+        }
     }
 
     /// How long a decision's action is held, s.
@@ -61,12 +70,13 @@ impl<'a> DecisionStep<'a> {
         self.prompts.render(obs, self.road.road_lane_range(), self.instruction, self.horizon, examples)
     }
 
-    /// Retrieve (only while a pedestrian interaction is under way), render and send the
+    /// Retrieve (where the key has something to remember), render and send the
     /// request; the answer may come later.
     pub fn ask(&self, policy: &mut dyn Policy, index: u32, obs: Observation, unseen: Vec<Pedestrian>) -> Result<Asked, DecisionError> {
         let retrieved = self.memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default();
         let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
-        let prompt = self.render(&obs, &examples)?;
+        // The policy sees every neighbour (knn votes over them); the prompt the nearest few.
+        let prompt = self.render(&obs, &examples[..examples.len().min(self.prompt_examples)])?;
         let t = Instant::now();
         let pending = policy.request(&DecisionInput {
             index,

@@ -384,6 +384,14 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     for (id, r) in loo.contradicted.iter().cloned().chain(duplicates.iter().cloned()) {
         reasons.entry(id).or_default().push(r);
     }
+    let mut against_expert = 0;
+    for e in &entries {
+        let expert = expert_on(&e.features);
+        if expert != e.current().action {
+            reasons.entry(e.id.clone()).or_default().push(Reason::ExpertDisagrees { expert });
+            against_expert += 1;
+        }
+    }
     let mut unused = 0;
     if let Some(dir) = o.results {
         let uses = review::retrieval(dir)?;
@@ -406,7 +414,7 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     if !o.json {
         writeln!(
             out,
-            "{} of {} entries suspect: {contradicted} contradicted by their neighbours, {} near-duplicates{}; leave-one-out agreement {:.1} % ({} key, k = {})",
+            "{} of {} entries suspect: {contradicted} contradicted by their neighbours, {against_expert} by the expert, {} near-duplicates{}; leave-one-out agreement {:.1} % ({} key, k = {})",
             reasons.len(),
             entries.len(),
             duplicates.len(),
@@ -417,6 +425,65 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
         )?;
     }
     Ok(reasons.len())
+}
+
+/// What the expert does in the scene an entry's key describes: the ego in the middle lane
+/// at the entry's speed, the key's pedestrians, sight-blocking vehicle and lead where the
+/// key puts them (the others it only counts are left out, and a parked car on the side of
+/// the pedestrian). What an entry keeps is all the expert can read of it.
+pub fn expert_on(f: &crate::observe::Features) -> crate::action::Action {
+    use crate::observe::{Phase, TTC_CAP};
+    use crate::world::{Ego, Parked, Pedestrian, Road, Vehicle};
+    let road = Road::reference();
+    let ego = Ego { x: 50.0, y: 0.0, heading: 0.0, speed: f.v_ego, accel: 0.0, length: 4.5, width: 1.8 };
+    let front = ego.x + ego.length / 2.0;
+    let walker = |id: &str, phase: Phase, dx: f64, dy: f64, toward: f64| {
+        let crossing = !matches!(phase, Phase::Along | Phase::Waiting);
+        let vy = if dy.abs() < 1e-9 { toward } else { -dy.signum() * toward };
+        let vx = if phase == Phase::Along { 1.2 } else { 0.0 };
+        Pedestrian { id: id.into(), x: front + dx, y: ego.y + dy, vx, vy, radius: 0.25, crossing, from_y: None }
+    };
+    let mut pedestrians = Vec::new();
+    if let Some(phase) = f.phase {
+        pedestrians.push(walker("ped0", phase, f.dx, f.dy, f.v_ped));
+    }
+    if let Some(q) = f.second {
+        pedestrians.push(walker("ped1", q.phase, q.dx, q.dy, q.v_ped));
+    }
+    let parked: Vec<Parked> = f
+        .occluder
+        .map(|o| {
+            let side = if f.phase.is_some() && f.dy > 0.0 { 1.0 } else { -1.0 };
+            Parked { id: "parked0".into(), x: front + o.ahead + 2.25, y: side * (o.gap + 1.8), length: 4.5, width: 1.8 }
+        })
+        .into_iter()
+        .collect();
+    let vehicles: Vec<Vehicle> = f
+        .lead
+        .map(|l| Vehicle {
+            id: "veh0".into(),
+            x: ego.x + l.gap + (ego.length + 5.0) / 2.0,
+            y: ego.y,
+            heading: 0.0,
+            speed: (f.v_ego - l.closing).max(0.0),
+            lane: 2,
+            length: 5.0,
+            width: 1.8,
+        })
+        .into_iter()
+        .collect();
+    let obs = crate::observe::observe(&crate::observe::ObserveInput {
+        step: 0,
+        time: 0.0,
+        ego: &ego,
+        ego_lane: 2,
+        speed_limit: 13.89,
+        perception_range: 60.0 + TTC_CAP,
+        pedestrians: &pedestrians,
+        vehicles: &vehicles,
+        parked: &parked,
+    });
+    crate::policy::Expert::default().choose(&obs, &road).0
 }
 
 /// Hart's condensation of a bank into `output`: the entries that still decide the whole

@@ -15,6 +15,8 @@ pub enum Reason {
     /// Its own neighbours, without it, decide otherwise, by more than one action's speed
     /// change (`violation`, m/s) away from its label.
     Contradicted { neighbours_say: Action, wanted_speed: f64, violation: f64 },
+    /// The expert, in the scene the entry's key describes, acts otherwise.
+    ExpertDisagrees { expert: Action },
     /// Another entry lies within the dedup distance with the same action.
     NearDuplicate { of: String, distance: f64 },
     /// The results folder's episodes never retrieved it.
@@ -27,6 +29,7 @@ impl Reason {
             Reason::Contradicted { neighbours_say, wanted_speed, violation } => {
                 format!("its neighbours {} (they want {wanted_speed:.1} m/s; {violation:.1} m/s off its label)", neighbours_say.name())
             }
+            Reason::ExpertDisagrees { expert } => format!("the expert would {} there", expert.name()),
             Reason::NearDuplicate { of, distance } => format!("near-duplicate of {of} ({distance:.3} away, same action)"),
             Reason::NeverRetrieved => "never retrieved by the results' episodes".into(),
         }

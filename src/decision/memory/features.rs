@@ -203,8 +203,10 @@ pub struct MemoryConfig {
     /// on, retrieved whenever any of it is present; `paper`: the reference's five numbers,
     /// retrieved while a pedestrian crosses.
     pub key: Key,
-    /// Neighbours per query.
+    /// Neighbours per query: what `knn` votes over.
     pub k: usize,
+    /// Of those, the nearest this many are the prompt's examples.
+    pub prompt_examples: usize,
     /// The scene and paper keys' ranges and weights.
     pub features: FeatureTable,
     /// The conflict key's ranges and weights.
@@ -225,7 +227,8 @@ impl Default for MemoryConfig {
     fn default() -> Self {
         MemoryConfig {
             key: Key::Conflict,
-            k: 3,
+            k: 5,
+            prompt_examples: 3,
             features: FeatureTable::default(),
             conflict: ConflictTable::default(),
             conflict_lateral_factor: 2.0,
@@ -240,12 +243,15 @@ impl Default for MemoryConfig {
 impl MemoryConfig {
     /// The reference's configuration: the paper key, default ranges and weights.
     pub fn paper() -> MemoryConfig {
-        MemoryConfig { key: Key::Paper, ..MemoryConfig::default() }
+        MemoryConfig { key: Key::Paper, k: 3, ..MemoryConfig::default() }
     }
 
     pub fn validate(&self) -> Result<(), BadInput> {
         if self.k == 0 || self.k > 20 {
             return Err(BadInput("memory.k must be in 1..=20".into()));
+        }
+        if self.prompt_examples > self.k {
+            return Err(BadInput(format!("memory.prompt_examples ({}) cannot exceed memory.k ({})", self.prompt_examples, self.k)));
         }
         let tables = FEATURE_NAMES.iter().zip(self.features.all()).map(|(n, s)| ("features", *n, s));
         for (table, name, s) in tables.chain(CONFLICT_NAMES.iter().zip(self.conflict.all()).map(|(n, s)| ("conflict", *n, s))) {
