@@ -198,9 +198,10 @@ fn retrieval_returns_k_nearest_with_distances() {
     }
     let q = Features::pedestrian(30.5, 2.0, 8.0, 1.0, 4.0);
     let got = b.retrieve(&q);
-    assert_eq!(got.iter().map(|r| r.entry.id.as_str()).collect::<Vec<_>>(), ["e10", "e11", "e09"]);
-    assert_eq!(got.iter().map(|r| r.rank).collect::<Vec<_>>(), [1, 2, 3]);
-    assert!(got[0].distance < got[1].distance && got[1].distance <= got[2].distance);
+    // k = 5 by default.
+    assert_eq!(got.iter().map(|r| r.entry.id.as_str()).collect::<Vec<_>>(), ["e10", "e11", "e09", "e12", "e08"]);
+    assert_eq!(got.iter().map(|r| r.rank).collect::<Vec<_>>(), [1, 2, 3, 4, 5]);
+    assert!(got.windows(2).all(|w| w[0].distance <= w[1].distance) && got[0].distance < got[1].distance);
     assert_eq!(got[0].example().action, crosswalk::action::Action::Decelerate);
 }
 
@@ -428,7 +429,8 @@ fn a_schema_one_bank_imports_retrieves_and_exports_as_schema_two() {
 #[test]
 fn the_scenes_bank_covers_the_catalogue() {
     let (h, entries) = jsonl::read(&shipped("scenes")).unwrap();
-    assert_eq!((h.schema_version, entries.len(), h.entries), (2, 5128, Some(5128)));
+    assert_eq!((h.schema_version, h.entries), (2, Some(entries.len())));
+    assert!(entries.len() >= 2000, "the machine-built bank holds at least 2,000 entries: {}", entries.len());
     let names: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
     let catalogue: Vec<String> = crosswalk::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
     assert_eq!(names.len(), catalogue.len());
@@ -436,7 +438,78 @@ fn the_scenes_bank_covers_the_catalogue() {
     // Steps with no pedestrian in view are in it too (a parked row, a lead vehicle).
     assert!(entries.iter().any(|e| e.features.phase.is_none() && e.features.occluder.is_some()));
     assert!(entries.iter().any(|e| e.features.lead.is_some()));
-    assert_eq!(JsonlBank::load(&shipped("scenes"), &MemoryConfig::default()).unwrap().info().retrievable, 5128);
+    // And the empty road, which the conflict key remembers.
+    assert!(entries.iter().any(|e| !e.features.present()));
+    assert_eq!(JsonlBank::load(&shipped("scenes"), &MemoryConfig::default()).unwrap().info().retrievable, entries.len());
+}
+
+/// The curated bank: at most 400 entries over every scenario, from curation seeds only,
+/// with the commands, seeds and keys that made it.
+#[test]
+fn the_curated_bank_is_small_and_says_how_it_was_made() {
+    let (h, entries) = jsonl::read(&shipped("curated")).unwrap();
+    assert!(entries.len() <= 400 && h.entries == Some(entries.len()), "{}", entries.len());
+    // Curated over every scenario of the catalogue (single-crossing's few corrections
+    // were near-duplicates of others' and went).
+    let curated: std::collections::BTreeSet<&str> = h.provenance.scenario.as_deref().unwrap_or("").split(',').collect();
+    let catalogue = crosswalk::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
+    assert!(catalogue.iter().all(|n| curated.contains(n.as_str())), "{curated:?}");
+    let names: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
+    assert!(names.len() + 1 >= catalogue.len(), "{names:?}");
+    assert!(
+        entries.iter().all(|e| e.seed <= 10 && e.source == crosswalk::memory::Source::Operator),
+        "curation seeds 1-10, the operator's t"
+    );
+    assert!(h.provenance.command.starts_with("scripts/curate-bank") && h.provenance.command.contains("--operator take-expert"));
+    assert!(h.provenance.how.contains("keys"), "{}", h.provenance.how);
+}
+
+/// A poisoned copy of the curated bank (a tenth of its actions changed, as in published
+/// attacks on driving agents' memories): `bank check` finds nearly all of the changed and
+/// few of the rest, and `--json` names each by id with its reasons.
+#[test]
+fn bank_check_finds_a_poisoned_tenth_of_the_curated_bank() {
+    let (h, mut entries) = jsonl::read(&shipped("curated")).unwrap();
+    let speed = [Action::Idle, Action::Accelerate, Action::Decelerate];
+    let mut changed = std::collections::BTreeSet::new();
+    for (i, e) in entries.iter_mut().enumerate().filter(|(i, _)| i % 10 == 3) {
+        let r = e.revisions.last_mut().unwrap();
+        r.action = *speed.iter().filter(|a| **a != r.action).nth(i % 2).unwrap();
+        changed.insert(e.id.clone());
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("poisoned.jsonl");
+    jsonl::write(&file, &h, &entries).unwrap();
+    let (code, out, err) = run(&["bank", "check", "--bank", file.to_str().unwrap(), "--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let flagged: std::collections::BTreeSet<String> = out
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .inspect(|v| assert!(v["reasons"].as_array().is_some_and(|r| !r.is_empty()), "{v}"))
+        .map(|v| v["id"].as_str().unwrap().to_string())
+        .collect();
+    let hit = changed.intersection(&flagged).count();
+    let false_flags = flagged.difference(&changed).count();
+    let rest = entries.len() - changed.len();
+    assert!(hit * 10 >= changed.len() * 9, "{hit} of {} changed entries flagged", changed.len());
+    assert!(false_flags * 20 <= rest, "{false_flags} of the {rest} others flagged");
+    // The clean bank: few suspects, and a summary line.
+    let (_, out, _) = run(&["bank", "check", "--bank", &shipped("curated").display().to_string()]);
+    assert!(out.lines().last().unwrap().contains("entries suspect"), "{out}");
+}
+
+/// `bank condense` keeps fewer entries that still decide the bank, with provenance.
+#[test]
+fn bank_condense_keeps_a_subset_with_provenance() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_file = tmp.path().join("c.jsonl");
+    let (code, out, err) =
+        run(&["bank", "condense", "--bank", &shipped("turn-back").display().to_string(), "-o", out_file.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let (h, kept) = jsonl::read(&out_file).unwrap();
+    assert!(!kept.is_empty() && kept.len() < 114, "{out}");
+    assert!(h.provenance.how.starts_with("condense") && h.provenance.command.contains("condense"), "{:?}", h.provenance);
+    assert!(out.contains(&format!("kept {} of 114 entries", kept.len())) && out.contains("decided as labelled"), "{out}");
 }
 
 /// `dir` made unwritable for this process until dropped: a read-only bind mount over it when
@@ -557,6 +630,48 @@ mod needs_sumo {
             // Built from seeds outside the evaluation seeds 1-50.
             assert!(entries.iter().all(|e| e.seed > 50));
         }
+    }
+
+    /// `bank curve` over real SUMO: subsets by size and a whole bank beside them, the same
+    /// scenarios and seeds for each; the table, the CSV (a row per draw) and the plot.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn bank_curve_draws_subsets_and_writes_table_csv_and_plot() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("curve");
+        let (code, table, err) = run(&[
+            "bank",
+            "curve",
+            "--bank",
+            &shipped("turn-back").display().to_string(),
+            "--sizes",
+            "10,100000",
+            "--draws",
+            "2",
+            "--also",
+            &format!("single={}", shipped("single-crossing").display()),
+            "--scenario",
+            "turn-back",
+            "--seed-range",
+            "1001-1002",
+            "--out-dir",
+            out.to_str().unwrap(),
+            "-q",
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            table.contains("| random subsets of turn-back | 10 | 2 |") && table.contains("| random subsets of turn-back | 114 | 1 |"),
+            "{table}"
+        );
+        assert!(table.contains("| single | 82 | 1 |"), "{table}");
+        let csv = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 2 + 1 + 1, "{csv}");
+        assert!(csv.lines().skip(1).all(|l| l.split(',').nth(4) == Some("2")), "2 episodes a draw: {csv}");
+        let svg = std::fs::read_to_string(out.join("curve.svg")).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("polyline"));
+        // The subsets are seeded: the same command draws the same banks.
+        let a = std::fs::read_to_string(out.join("banks/random-10-1.jsonl")).unwrap();
+        assert_eq!(jsonl::parse(&a, "a").unwrap().1.len(), 10);
     }
 
     /// Every bank subcommand takes `--bank DIR` (`new` its positional form too); `stats

@@ -385,6 +385,50 @@ mod needs_man {
 mod needs_sumo {
     use super::*;
 
+    /// The curation screen's scripted front from an empty bank: `t` at every pause where
+    /// knn disagrees with the expert (knn over an empty bank has no neighbour: it falls
+    /// back, and that pauses too); each key stores one entry, and the keys are printed.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_scripted_operator_teaches_knn_from_an_empty_bank() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = run(
+            &[
+                "curate",
+                "--scenario",
+                "hesitation",
+                "--policy",
+                "knn",
+                "--memory",
+                "b",
+                "--bank",
+                "b",
+                "--pause",
+                "disagrees",
+                "--seed-range",
+                "1-2",
+                "--operator",
+                "take-expert",
+                "--out-dir",
+                "s",
+            ],
+            dir.path(),
+        );
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{out}{err}");
+        let keys: usize = out
+            .lines()
+            .find_map(|l| l.strip_prefix("scripted operator: ")?.split(' ').next()?.parse().ok())
+            .unwrap_or_else(|| panic!("no key count: {out}"));
+        assert!(keys > 0 && out.contains(&format!("({keys} t) over 2 episodes")), "{out}");
+        assert!(out.contains(&format!("bank b: {keys} entries")), "every t stored one entry: {out}");
+        // The bank now drives: no fallback on a held-out seed.
+        let o =
+            run(&["run", "--scenario", "hesitation", "--policy", "knn", "--memory", "b", "--seed", "1001", "--out-dir", "r"], dir.path());
+        let (out, err) = text(&o);
+        assert!(o.status.success() && out.contains("(fallbacks 0,"), "{out}{err}");
+    }
+
     /// Without a terminal a batch logs plain progress lines on stderr (the last at the end),
     /// its results on stdout and what the run was on stderr; `--quiet` drops the progress.
     #[test]

@@ -115,9 +115,9 @@ mod measure {
 mod needs_sumo {
     use super::*;
 
-    /// The retrieval-only ablation: `knn` (the majority action of the k neighbours) with the
-    /// shipped bank of a scenario yields and does far better than with nothing to retrieve,
-    /// where it only drives on and fails like a blind driver.
+    /// The retrieval-only ablation: `knn` (the speed its neighbours want) with the shipped
+    /// bank of a scenario yields and does far better than with nothing to retrieve, where it
+    /// has no action of its own: every decision falls back (and is counted so).
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
@@ -171,7 +171,9 @@ mod needs_sumo {
             let (c, actions) = run(scenario, None, &format!("{scenario}-none"));
             let without = c["success_rate"].as_f64().unwrap();
             assert!(without <= 0.35 && with >= without + 0.25, "{scenario}: knn without memory is blind: {c}");
-            assert!(actions.keys().all(|a| a == "accelerate" || a == "idle"), "{scenario}: it only drives on: {actions:?}");
+            assert!(actions.keys().all(|a| a == "decelerate"), "{scenario}: only the fallback action: {actions:?}");
+            let decisions: u64 = actions.values().sum();
+            assert_eq!(c["fallbacks"].as_u64(), Some(decisions), "{scenario}: every decision a fallback: {c}");
         }
     }
 }

@@ -267,7 +267,7 @@ fn retrieved_examples_reach_the_model_and_the_session() {
             assert!(!user.contains("Past decisions"));
             continue;
         }
-        assert_eq!(d.neighbours.len(), 3, "k = 3");
+        assert_eq!(d.neighbours.len(), 5, "k = 5 retrieved, the nearest 3 in the prompt");
         assert!(d.neighbours.windows(2).all(|w| w[0].distance <= w[1].distance));
         assert!(user.starts_with("Past decisions in similar situations"), "{user}");
         assert!(user.contains("Example 3:") && !user.contains("Example 4:"));

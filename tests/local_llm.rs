@@ -179,7 +179,11 @@ mod needs_model {
         let ds = decisions(&sessions(&dir.path().join("mem"))[0]);
         assert!(ds.iter().any(|d| !d.neighbours.is_empty()), "the crossing starts within 8 decisions");
         assert!(
-            ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| d.neighbours.len() == 3 && d.prompt.turns.len() == 3),
+            // knn votes over k; the prompt shows the nearest few.
+            ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| {
+                let m = crosswalk::memory::MemoryConfig::default();
+                d.neighbours.len() == m.k && d.prompt.turns.len() == m.prompt_examples
+            }),
             "{:?}",
             ds.iter().map(|d| &d.neighbours).collect::<Vec<_>>()
         );

@@ -20,9 +20,11 @@ fn observation(ped: bool) -> crosswalk::observe::Observation {
     obs
 }
 
+/// The prompt's examples: the nearest `prompt_examples` of the k retrieved.
 fn examples(obs: &crosswalk::observe::Observation) -> Vec<Example> {
-    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &MemoryConfig::default()).unwrap();
-    bank.retrieve(obs.features.as_ref().unwrap()).iter().map(|r| r.example()).collect()
+    let cfg = MemoryConfig::default();
+    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg).unwrap();
+    bank.retrieve(obs.features.as_ref().unwrap()).iter().take(cfg.prompt_examples).map(|r| r.example()).collect()
 }
 
 fn render(layout: &str, ped: bool) -> Prompt {

@@ -30,7 +30,8 @@ fn step_in(layout: &str, raw: &str) -> Step {
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), layout).unwrap();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &MemoryConfig::default()).unwrap();
     let neighbours = bank.retrieve(obs.features.as_ref().unwrap());
-    let examples: Vec<_> = neighbours.iter().map(|r| r.example()).collect();
+    // The prompt shows the nearest `prompt_examples` of the k the screen lists.
+    let examples: Vec<_> = neighbours.iter().take(MemoryConfig::default().prompt_examples).map(|r| r.example()).collect();
     let prompt = prompts.render(&obs, (1, 3), "Drive east past x = 190 m.", 0.5, &examples).unwrap();
     let scene = prompts.scene(&obs, (1, 3)).unwrap();
     let mut decision = Decision::of_answer(11, obs, prompt, raw);
@@ -100,7 +101,7 @@ fn reviewing_a_chat_layout_step() {
     let screen = render(&c, 120, 36);
     // What changes per step first: the scene, then the examples as the prompt gave them.
     assert!(screen.contains("This step") && screen.contains("Examples in the prompt (3)"), "{screen}");
-    assert!(screen.contains("• Speed 14. Pedestrian"), "{screen}");
+    assert!(screen.contains("• Speed 5. Pedestrian"), "{screen}");
     let tall = render(&c, 120, 60);
     assert!(tall.contains("→ decelerate"), "{tall}");
     assert!(!screen.contains("[user] Speed"), "the prompt as sent is folded: {screen}");

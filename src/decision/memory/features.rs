@@ -219,7 +219,8 @@ pub struct MemoryConfig {
     pub conflict_dy: f64,
     /// Entries with these labels are never retrieved.
     pub excluded_labels: Vec<Label>,
-    /// `bank build` drops a step closer than this (weighted distance) to a kept entry.
+    /// `bank build` drops a step closer than this (weighted distance) to a kept entry with
+    /// the same action; `bank check` calls such entries near-duplicates.
     pub dedup_distance: f64,
 }
 

@@ -82,7 +82,7 @@ pub fn build(
 ) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
     let report =
         BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0, per_scenario: vec![], corrections: 0 };
-    let mut k = Kept { entries: Vec::new(), index: crate::memory::Index::new(&config.memory), report };
+    let mut k = Kept { entries: Vec::new(), by_id: Default::default(), index: crate::memory::Index::new(&config.memory), report };
     let lanes = sim.road().road_lane_range();
     let keeper = |scenario| Keeper { spec, config, prompts, lanes, scenario };
     for scenario in spec.scenarios {
@@ -138,9 +138,17 @@ pub fn build(
 /// The entries kept so far, and what the build has counted.
 struct Kept {
     entries: Vec<Entry>,
+    /// id → index in `entries`.
+    by_id: std::collections::HashMap<String, usize>,
     /// The kept entries' vectors, for the dedup check.
     index: crate::memory::Index,
     report: BuildReport,
+}
+
+impl Kept {
+    fn action_of(&self, id: &str) -> Option<crate::action::Action> {
+        self.by_id.get(id).map(|&i| self.entries[i].current().action)
+    }
 }
 
 /// What one scenario's candidate steps become entries with.
@@ -217,13 +225,17 @@ impl Keeper<'_> {
         let memory = &self.config.memory;
         k.report.candidates += 1;
         let n = memory.normalize(features);
-        if k.index.query(features, 1).first().is_some_and(|(_, d)| *d < memory.dedup_distance) {
+        // A near-duplicate repeats a kept step's action close by (`bank check`'s rule); a
+        // near step with another action marks where the choice changes, which knn needs.
+        let near = k.index.query(features, 8);
+        if near.iter().take_while(|(_, d)| *d < memory.dedup_distance).any(|(id, _)| k.action_of(id) == Some(action)) {
             k.report.duplicates += 1;
             return Ok(false);
         }
         let scene = self.prompts.scene(obs, self.lanes)?.trim().to_string();
         let id = format!("{}-{:04}", self.spec.bank_id, k.entries.len() + 1);
         k.index.insert(&id, features);
+        k.by_id.insert(id.clone(), k.entries.len());
         k.entries.push(
             NewEntry {
                 id,
