@@ -26,7 +26,7 @@ pub struct BatchArgs {
     scenario: Vec<String>,
     /// Comma-separated policies: expert; ego-only drivers (constant, constant:ACTION,
     /// plan:PREFIX/CYCLE with actions as digits 0-4, hold:SPEED, random:SEED); knn (the
-    /// majority of the --memory neighbours), llm, replay:SESSION.jsonl, dqn:FILE,
+    /// speed the --memory neighbours want), knn-majority (their majority action), llm, replay:SESSION.jsonl, dqn:FILE,
     /// dueling:FILE, rpf:FILE
     #[arg(long, value_delimiter = ',', default_value = "expert")]
     policy: Vec<String>,

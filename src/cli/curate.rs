@@ -23,7 +23,7 @@ pub struct CurateArgs {
     #[arg(long)]
     scenario: Option<String>,
     /// expert, constant (idle) or constant:ACTION (turn_left, turn_right, accelerate,
-    /// decelerate), knn (the majority of the --memory neighbours), llm,
+    /// decelerate), knn (the speed the --memory neighbours want), knn-majority, llm,
     /// replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
     #[arg(long, default_value = "llm")]
     policy: String,

@@ -27,8 +27,8 @@ pub struct RunArgs {
     scenario: Option<String>,
     /// expert; an ego-only driver: constant (idle), constant:ACTION (turn_left,
     /// turn_right, accelerate, decelerate), plan:PREFIX/CYCLE (actions as digits 0-4, e.g.
-    /// plan:444/340), hold:SPEED (m/s), random:SEED; knn (the majority of the --memory
-    /// neighbours), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
+    /// plan:444/340), hold:SPEED (m/s), random:SEED; knn (the speed the --memory
+    /// neighbours want), knn-majority (their majority action), llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE
     #[arg(long, default_value = "expert")]
     policy: String,
     /// Watch in sumo-gui (paced to real time; see --gui-speed).

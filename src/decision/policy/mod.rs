@@ -81,7 +81,7 @@ impl Pending {
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     #[error(
-        "unknown policy `{0}`; known: expert, constant, constant:ACTION, plan:PREFIX/CYCLE, hold:SPEED, random:SEED, knn, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE"
+        "unknown policy `{0}`; known: expert, constant, constant:ACTION, plan:PREFIX/CYCLE, hold:SPEED, random:SEED, knn, knn-majority, llm, replay:SESSION.jsonl, dqn:FILE, dueling:FILE, rpf:FILE"
     )]
     Unknown(String),
     #[error("ego-only driver `{spec}`: {message}")]
