@@ -9,7 +9,8 @@
 //!
 //! With a pedestrian ahead in both scenes, a neighbour's speed is carried over to the
 //! query's distance from it at the same deceleration to stop short of it (`u·√(d'/d)`): a
-//! speed right 25 m before a pedestrian is too fast 13 m before it.
+//! speed right 25 m before a pedestrian is too fast 13 m before it. Behind a lead vehicle
+//! in both (and no pedestrian), the closing speed carries over by the gap the same way.
 
 use crate::action::Action;
 use crate::observe::Features;
@@ -20,6 +21,23 @@ pub fn conflict_gap(f: &Features) -> Option<f64> {
     f.walkers().0.filter(|w| w.dx > 0.0).map(|w| w.dx.max(MIN_GAP))
 }
 
+/// What a speed is carried over by: the pedestrian ahead, else the lead vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Anchor {
+    /// The distance to the pedestrian, m.
+    Pedestrian(f64),
+    /// The gap to the lead, m, and its speed, m/s.
+    Lead { gap: f64, speed: f64 },
+}
+
+/// The anchor of a scene (`Anchor`).
+pub fn anchor(f: &Features) -> Option<Anchor> {
+    if let Some(g) = conflict_gap(f) {
+        return Some(Anchor::Pedestrian(g));
+    }
+    f.lead.map(|l| Anchor::Lead { gap: l.gap.max(MIN_GAP), speed: (f.v_ego - l.closing).max(0.0) })
+}
+
 /// Closer than this, a speed carries over as if from this far, m.
 pub const MIN_GAP: f64 = 1.0;
 
@@ -27,12 +45,12 @@ pub const MIN_GAP: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Query {
     pub speed: f64,
-    pub gap: Option<f64>,
+    pub gap: Option<Anchor>,
 }
 
 impl Query {
     pub fn of(f: &Features) -> Query {
-        Query { speed: f.v_ego, gap: conflict_gap(f) }
+        Query { speed: f.v_ego, gap: anchor(f) }
     }
 }
 
@@ -41,8 +59,8 @@ impl Query {
 pub struct Voter {
     /// The ego's speed in the neighbour's scene, m/s.
     pub speed: f64,
-    /// Its distance to the pedestrian ahead, m (`conflict_gap`).
-    pub gap: Option<f64>,
+    /// What its speed is carried over by (`anchor`).
+    pub gap: Option<Anchor>,
     pub action: Action,
     /// Its distance from the query (weighted, normalised).
     pub distance: f64,
@@ -50,13 +68,17 @@ pub struct Voter {
 
 impl Voter {
     pub fn new(f: &Features, action: Action, distance: f64) -> Voter {
-        Voter { speed: f.v_ego, gap: conflict_gap(f), action, distance }
+        Voter { speed: f.v_ego, gap: anchor(f), action, distance }
     }
 
-    /// Its speed carried over to a scene `gap` from the pedestrian.
-    fn speed_at(&self, gap: Option<f64>) -> f64 {
+    /// Its speed carried over to a scene anchored at `gap`: at the same deceleration to
+    /// stop short of the pedestrian, or to close on the lead.
+    fn speed_at(&self, gap: Option<Anchor>) -> f64 {
         match (self.gap, gap) {
-            (Some(from), Some(to)) => self.speed * (to / from).sqrt(),
+            (Some(Anchor::Pedestrian(from)), Some(Anchor::Pedestrian(to))) => self.speed * (to / from).sqrt(),
+            (Some(Anchor::Lead { gap: from, speed: lead }), Some(Anchor::Lead { gap: to, speed: lead_here })) => {
+                lead_here + (self.speed - lead) * (to / from).sqrt()
+            }
             _ => self.speed,
         }
     }
@@ -71,7 +93,7 @@ fn weight(d: f64) -> f64 {
 /// The range of wanted speeds the voters' bounds violate least, `(lo, hi)` (either end may
 /// be unbounded), and how much of the total weight agrees with it. None without a voter
 /// that speaks of speed.
-pub fn wanted_range(voters: &[Voter], gap: Option<f64>, step: f64) -> Option<(f64, f64)> {
+pub fn wanted_range(voters: &[Voter], gap: Option<Anchor>, step: f64) -> Option<(f64, f64)> {
     let half = step / 2.0;
     let speedy: Vec<(f64, Action, f64)> = voters
         .iter()
@@ -206,10 +228,16 @@ mod tests {
     fn a_speed_carries_over_to_a_nearer_pedestrian_at_the_same_deceleration() {
         // Holding 6.5 m/s 24 m before a stopped pedestrian: 13.5 m before it, that is
         // 6.5·√(13.5/24) ≈ 4.9 m/s, so at 6.5 slow down, at 4.9 hold.
-        let held = [Voter { speed: 6.5, gap: Some(24.0), action: Idle, distance: 0.2 }];
-        let at = |v| speed_vote(&held, Query { speed: v, gap: Some(13.5) }, 1.5).unwrap().0;
+        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), action: Idle, distance: 0.2 }];
+        let at = |v| speed_vote(&held, Query { speed: v, gap: Some(Anchor::Pedestrian(13.5)) }, 1.5).unwrap().0;
         assert_eq!(at(6.5), Decelerate);
         assert_eq!(at(4.9), Idle);
+        // Behind a lead the closing speed carries over by the gap: holding 9 m/s 30 m behind
+        // one at 5 m/s is closing at 4; 7.5 m behind one at 5 that is closing at 2.
+        let follow = [Voter { speed: 9.0, gap: Some(Anchor::Lead { gap: 30.0, speed: 5.0 }), action: Idle, distance: 0.2 }];
+        let behind = |v| speed_vote(&follow, Query { speed: v, gap: Some(Anchor::Lead { gap: 7.5, speed: 5.0 }) }, 1.5).unwrap().0;
+        assert_eq!(behind(9.0), Decelerate);
+        assert_eq!(behind(7.0), Idle);
         // Without a pedestrian in the query, the speed carries over as it is.
         assert_eq!(speed_vote(&held, Query { speed: 6.5, gap: None }, 1.5).unwrap().0, Idle);
     }
