@@ -6,6 +6,7 @@
 use super::vote::{speed_vote, wanted_range, Query, Voter};
 use super::{Entry, Index, MemoryConfig};
 use crate::action::Action;
+use crate::observe::Features;
 use serde::Serialize;
 
 /// Why an entry is suspect.
@@ -49,6 +50,24 @@ pub fn violation(action: Action, v: f64, w: f64, step: f64) -> f64 {
     }
 }
 
+/// The `k` nearest entries of `index` to `f` as voters, leaving out the entry `skip`.
+fn voters(
+    index: &Index,
+    entries: &[Entry],
+    by_id: &std::collections::HashMap<&str, usize>,
+    f: &Features,
+    k: usize,
+    skip: Option<&str>,
+) -> Vec<Voter> {
+    index
+        .query(f, k + skip.is_some() as usize)
+        .into_iter()
+        .filter(|(id, _)| Some(id.as_str()) != skip)
+        .take(k)
+        .filter_map(|(id, d)| by_id.get(id.as_str()).map(|&i| Voter::new(&entries[i].features, entries[i].current().action, d)))
+        .collect()
+}
+
 /// The vote of an entry's `k` nearest others, in its place: the action and the wanted
 /// speed (None: no neighbour spoke of speed; a turn has no speed).
 fn vote_without(
@@ -59,14 +78,7 @@ fn vote_without(
     k: usize,
     step: f64,
 ) -> Option<(Action, Option<f64>)> {
-    let voters: Vec<Voter> = index
-        .query(&e.features, k + 1)
-        .into_iter()
-        .filter(|(id, _)| *id != e.id)
-        .take(k)
-        .filter_map(|(id, d)| by_id.get(id.as_str()).map(|&i| (&entries[i], d)))
-        .map(|(n, d)| Voter::new(&n.features, n.current().action, d))
-        .collect();
+    let voters = voters(index, entries, by_id, &e.features, k, Some(&e.id));
     let q = Query::of(&e.features);
     let (action, _) = speed_vote(&voters, q, step)?;
     let wanted = wanted_range(&voters, q.gap, step).map(|(lo, hi)| e.features.v_ego.clamp(lo, hi));
@@ -159,11 +171,7 @@ pub fn condense(entries: &[Entry], cfg: &MemoryConfig, step: f64) -> Vec<usize> 
             if kept[i] {
                 continue;
             }
-            let voters: Vec<Voter> = index
-                .query(&e.features, cfg.k)
-                .into_iter()
-                .filter_map(|(id, d)| by_id.get(id.as_str()).map(|&j| Voter::new(&entries[j].features, entries[j].current().action, d)))
-                .collect();
+            let voters = voters(&index, entries, &by_id, &e.features, cfg.k, None);
             let said = speed_vote(&voters, Query::of(&e.features), step).map(|(a, _)| a);
             if said != Some(e.current().action) {
                 kept[i] = true;
@@ -186,11 +194,7 @@ pub fn agreement_with(kept: &[Entry], entries: &[Entry], cfg: &MemoryConfig, ste
     entries
         .iter()
         .filter(|e| {
-            let voters: Vec<Voter> = index
-                .query(&e.features, cfg.k)
-                .into_iter()
-                .filter_map(|(id, d)| by_id.get(id.as_str()).map(|&j| Voter::new(&kept[j].features, kept[j].current().action, d)))
-                .collect();
+            let voters = voters(&index, kept, &by_id, &e.features, cfg.k, None);
             speed_vote(&voters, Query::of(&e.features), step).map(|(a, _)| a) == Some(e.current().action)
         })
         .count()
