@@ -65,6 +65,50 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
     insta::assert_snapshot!("chat_full", p.full());
 }
 
+/// The default layout shows each retrieved example at the ego's speed, answered with what
+/// its label says at that speed here (its speed bound carried over, as knn reads it); the
+/// policy still gets the neighbours as stored.
+#[test]
+fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
+    use crosswalk::action::Action;
+    use crosswalk::config::Config;
+    use crosswalk::decide::DecisionStep;
+    use crosswalk::memory::vote::lesson;
+    let cfg = Config::default();
+    let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg.memory).unwrap();
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+    let road = crosswalk::world::Road::reference();
+    let step = DecisionStep::new(&cfg, &prompts, Some(&bank), &road);
+    for speed in [2.0, 8.0, 13.0] {
+        let ego = Ego { speed, ..observation(true).ego };
+        let obs = snapshot(
+            &ego,
+            &[Pedestrian { id: "ped0".into(), x: 80.0, y: -4.6, vx: 0.0, vy: 1.3, radius: 0.25, crossing: true, from_y: None }],
+            &[],
+        );
+        let here = obs.features.unwrap();
+        let asked = step.ask(&mut crosswalk::policy::Knn::default(), 0, obs, vec![]).unwrap();
+        let shown: Vec<_> = asked.retrieved.iter().take(cfg.memory.prompt_examples).collect();
+        assert_eq!(asked.prompt.turns.len(), shown.len());
+        // Nearest last: turn i shows neighbour n - 1 - i.
+        for (t, r) in asked.prompt.turns.iter().zip(shown.iter().rev()) {
+            assert!(t.user.starts_with(&format!("Speed {speed:.0}.")), "{speed}: {t:?}");
+            let e = r.example();
+            let want = lesson(e.features.as_ref().unwrap(), e.action, &here, cfg.ego.a_max * cfg.episode.horizon());
+            assert_eq!(t.assistant, want.name(), "{speed}: {t:?}");
+        }
+        // At 2 m/s far from the pedestrian no example says slow down; at 13 m/s 26 m before
+        // a pedestrian crossing toward the path, none says speed up.
+        let said: Vec<&str> = asked.prompt.turns.iter().map(|t| t.assistant.as_str()).collect();
+        if speed == 2.0 {
+            assert!(!said.contains(&Action::Decelerate.name()), "{said:?}");
+        }
+        if speed == 13.0 {
+            assert!(!said.contains(&Action::Accelerate.name()), "{said:?}");
+        }
+    }
+}
+
 #[test]
 fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);

@@ -12,7 +12,7 @@ use crate::observe::Observation;
 use crate::parser::{parse, ParseStatus, Parsed};
 use crate::planner::Targets;
 use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
-use crate::prompt::{Example, Prompt, PromptError, PromptSet};
+use crate::prompt::{Example, ExampleSpeed, Prompt, PromptError, PromptSet};
 use crate::record::unix_ms;
 use crate::session::{Decision, DecisionWall};
 use crate::world::{Pedestrian, Road};
@@ -76,7 +76,11 @@ impl<'a> DecisionStep<'a> {
         let retrieved = self.memory.map(|m| m.retrieve_at(&obs)).unwrap_or_default();
         let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
         // The policy sees every neighbour (knn votes over them); the prompt the nearest few.
-        let prompt = self.render(&obs, &examples[..examples.len().min(self.prompt_examples)])?;
+        let shown = &examples[..examples.len().min(self.prompt_examples)];
+        let prompt = match (self.prompts.layout.example_speed, obs.features) {
+            (ExampleSpeed::Query, Some(here)) => self.render(&obs, &at_query(shown, &here, self.speed_step))?,
+            _ => self.render(&obs, shown)?,
+        };
         let t = Instant::now();
         let pending = policy.request(&DecisionInput {
             index,
@@ -90,6 +94,23 @@ impl<'a> DecisionStep<'a> {
         let request_ms = t.elapsed().as_secs_f64() * 1e3;
         Ok(Asked { index, obs, unseen, retrieved, prompt, request_ms, pending })
     }
+}
+
+/// The examples as `ExampleSpeed::Query` shows them: each at the ego's speed in `here`,
+/// with the action its label says at that speed in this scene (`vote::lesson`).
+fn at_query(examples: &[Example], here: &crate::observe::Features, step: f64) -> Vec<Example> {
+    examples
+        .iter()
+        .map(|e| match e.features {
+            Some(f) => {
+                let action = crate::memory::vote::lesson(&f, e.action, here, step);
+                // A reasoning written for another action would contradict the answer.
+                let reasoning = if action == e.action { e.reasoning.clone() } else { String::new() };
+                Example { action, reasoning, features: Some(f.at_speed(here.v_ego)), ..e.clone() }
+            }
+            None => e.clone(),
+        })
+        .collect()
 }
 
 /// A decision asked, its answer pending.

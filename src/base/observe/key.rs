@@ -321,6 +321,14 @@ impl Features {
         }
     }
 
+    /// The same scene with the ego at speed `v`: the lead keeps its own speed (the closing
+    /// speed changes with the ego's) and a TTC below the cap scales with the ego's speed.
+    pub fn at_speed(&self, v: f64) -> Features {
+        let ttc = if self.ttc < TTC_CAP && v > 0.05 { (self.ttc * self.v_ego / v).min(TTC_CAP) } else { self.ttc };
+        let lead = self.lead.map(|l| Lead { closing: l.closing + v - self.v_ego, ..l });
+        Features { v_ego: v, ttc, lead, ..*self }
+    }
+
     /// Anything in the key present: a pedestrian ahead, a sight-blocking vehicle, a lead.
     pub fn present(&self) -> bool {
         self.phase.is_some() || self.occluder.is_some() || self.lead.is_some()

@@ -83,6 +83,18 @@ pub enum ExampleOrder {
     NearestLast,
 }
 
+/// The speed a retrieved example is shown at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExampleSpeed {
+    /// As stored, with its own action.
+    #[default]
+    Own,
+    /// At the ego's speed now, answered with what the example's label says there (its speed
+    /// bound carried over to this scene, as `knn` reads it: `memory::vote::lesson`).
+    Query,
+}
+
 /// How the parts of a prompt are put together.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -134,6 +146,9 @@ pub struct Layout {
     /// `chat`/`completion`: the order of the retrieved examples.
     #[serde(default)]
     pub example_order: ExampleOrder,
+    /// `chat`/`completion`: the speed the retrieved examples are shown at (`ExampleSpeed`).
+    #[serde(default)]
+    pub example_speed: ExampleSpeed,
     pub system: String,
     pub scene: String,
     /// The scene stored with memory entries and shown to operators: the whole

@@ -174,6 +174,17 @@ pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, Stri
     Some((action, why))
 }
 
+/// What one neighbour's label says to do at the query: its speed bound alone, carried over
+/// to the query's scene and read at the ego's speed (a turn stays a turn). The prompt's
+/// examples can be shown this way (`example_speed = "query"`): "accelerate" said at
+/// 5 m/s says nothing of 14 m/s, its bound does.
+pub fn lesson(f: &Features, action: Action, here: &Features, step: f64) -> Action {
+    match action {
+        Action::TurnLeft | Action::TurnRight => action,
+        _ => speed_vote(&[Voter::new(f, action, 0.0)], Query::of(here), step).map_or(action, |(a, _)| a),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,5 +251,21 @@ mod tests {
         assert_eq!(behind(7.0), Idle);
         // Without a pedestrian in the query, the speed carries over as it is.
         assert_eq!(speed_vote(&held, Query { speed: 6.5, gap: None }, 1.5).unwrap().0, Idle);
+    }
+
+    #[test]
+    fn a_lesson_is_the_bound_read_at_the_ego_s_speed() {
+        let ahead = Features::pedestrian(20.0, -3.0, 5.0, 1.4, 3.0);
+        // Speeding up at 5 m/s 20 m before a crossing pedestrian bounds the speed from
+        // below only: at 14 m/s it asks for no more speed, so hold.
+        assert_eq!(lesson(&ahead, Accelerate, &ahead, 1.5), Accelerate);
+        assert_eq!(lesson(&ahead, Accelerate, &ahead.at_speed(14.0), 1.5), Idle);
+        // Holding 5 m/s there: at 14 slow down, at 2 speed up.
+        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(14.0), 1.5), Decelerate);
+        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(2.0), 1.5), Accelerate);
+        // Carried over: holding 5 m/s 20 m before it is too fast 5 m before it.
+        let near = Features { dx: 5.0, ..ahead };
+        assert_eq!(lesson(&ahead, Idle, &near, 1.5), Decelerate);
+        assert_eq!(lesson(&ahead, TurnLeft, &near, 1.5), TurnLeft);
     }
 }
