@@ -104,6 +104,12 @@ impl Observation {
         interaction_under_way(&self.pedestrians, &self.ego)
     }
 
+    /// The step's key numbers, the empty road (`Features::nothing`) when nothing in the key
+    /// is in view.
+    pub fn features_or_road(&self) -> Features {
+        self.features.unwrap_or(Features::nothing(self.ego.speed))
+    }
+
     /// The key memory retrieves with and stores under at this step, or None when there is
     /// nothing to remember: the conflict key at every step (an empty road is a scene: its
     /// cruise is taught like any other); the scene key whenever anything in it is present;
@@ -112,7 +118,7 @@ impl Observation {
     /// without one retrieves nothing: the prompt then shows its layout's default examples.
     pub fn memory_features(&self, key: Key) -> Option<Features> {
         match key {
-            Key::Conflict => Some(self.features.unwrap_or(Features::nothing(self.ego.speed))),
+            Key::Conflict => Some(self.features_or_road()),
             Key::Scene => self.features,
             Key::Paper => self.features.filter(|f| f.phase.is_some() && self.interaction()),
         }

@@ -10,7 +10,6 @@
 use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crate::action::Action;
 use crate::memory::vote::{speed_vote, Query, Voter};
-use crate::observe::Features;
 use crate::record::Cause;
 
 /// How the neighbours' actions become one.
@@ -66,7 +65,7 @@ impl Policy for Knn {
         if self.vote == Vote::Speed {
             let voters: Vec<Voter> =
                 input.examples.iter().filter_map(|e| Some(Voter::new(e.features.as_ref()?, e.action, e.distance.unwrap_or(0.0)))).collect();
-            let here = input.obs.features.unwrap_or(Features::nothing(input.obs.ego.speed));
+            let here = input.obs.features_or_road();
             return Ok(Pending::Ready(match speed_vote(&voters, Query::of(&here), input.speed_step) {
                 Some((action, why)) => Proposal::decided(action, &why),
                 None => Proposal::failed(Cause::NoNeighbour, "memory retrieved no neighbour to decide from"),

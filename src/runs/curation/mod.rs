@@ -250,7 +250,7 @@ impl Curation {
     }
 
     fn draft(&self, s: &Step, reasoning: &str, action: Action, label: Label, tags: Vec<String>, operator: bool) -> Entry {
-        let features = s.decision.obs.features.unwrap_or(crate::observe::Features::nothing(s.decision.obs.ego.speed));
+        let features = s.decision.obs.features_or_road();
         let source = if operator { Source::Operator } else { Source::Auto { policy: s.policy.clone(), model: s.model.clone() } };
         NewEntry {
             id: String::new(),
