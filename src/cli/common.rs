@@ -177,8 +177,9 @@ pub struct LimitArg {
 #[derive(Args, Clone, Default)]
 #[command(next_help_heading = "Model")]
 pub struct PipelineArg {
-    /// Keep the next request in flight while the current action executes [default: on
-    /// for llm, off for rule policies; a replay runs as it was recorded].
+    /// Keep the next request in flight while the current action executes, asked from the
+    /// scene foreseen for when its answer lands [default: off; a replay runs as it was
+    /// recorded].
     #[arg(long, value_enum)]
     pub pipeline: Option<Switch>,
 }

@@ -77,9 +77,9 @@ impl<'a> DecisionStep<'a> {
         let examples: Vec<Example> = retrieved.iter().map(|r| r.example()).collect();
         // The policy sees every neighbour (knn votes over them); the prompt the nearest few.
         let shown = &examples[..examples.len().min(self.prompt_examples)];
-        let prompt = match (self.prompts.layout.example_speed, obs.features) {
-            (ExampleSpeed::Query, Some(here)) => self.render(&obs, &at_query(shown, &here, self.speed_step))?,
-            _ => self.render(&obs, shown)?,
+        let prompt = match self.prompts.layout.example_speed {
+            ExampleSpeed::Query => self.render(&obs, &at_query(shown, &obs.features_or_road(), self.speed_step))?,
+            ExampleSpeed::Own => self.render(&obs, shown)?,
         };
         let t = Instant::now();
         let pending = policy.request(&DecisionInput {

@@ -135,9 +135,15 @@ fn drive(
         }
         if ep.decision_due() && !limited {
             hook.asking(ep);
-            let now = decide.ask(policy, requests, ep.observe(), ep.unseen())?;
-            requests += 1;
-            let due = if pipelined { in_flight.replace(now) } else { Some(now) };
+            // Pipelined, the answer in flight is applied now, and then the next request
+            // goes out, reading the scene foreseen for when its own answer lands (the next
+            // decision step): no answer acts on a scene half a second old.
+            let due = if pipelined {
+                in_flight.take()
+            } else {
+                requests += 1;
+                Some(decide.ask(policy, requests - 1, ep.observe(), ep.unseen())?)
+            };
             if let Some(asked) = due {
                 let d = asked.wait();
                 keep(&mut memo, &d);
@@ -157,6 +163,11 @@ fn drive(
                     let last = d.proposal.failure.as_ref().map_or(String::new(), |f| f.message.clone());
                     return Err(EpisodeError::ServerGone { decisions: unreachable, last });
                 }
+            }
+            if pipelined {
+                let (obs, unseen) = ep.foreseen(ctx.config.episode.decision_every);
+                in_flight = Some(decide.ask(policy, requests, obs, unseen)?);
+                requests += 1;
             }
         }
         let mut stopped = |ep: &Episode| if reached(ep) { ControlFlow::Break(()) } else { hook.stepped(ep) };

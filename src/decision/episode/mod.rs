@@ -155,6 +155,46 @@ impl<'a> Episode<'a> {
         crate::observe::unseen(&self.observe_input(&self.pedestrians()))
     }
 
+    /// The scene as the driver foresees it `steps` steps on, and who it will not see then:
+    /// the ego moved by the planner under its current targets, each pedestrian and vehicle
+    /// at its present velocity. A pipelined decision is asked from it, because its answer
+    /// is applied then, not now.
+    pub fn foreseen(&self, steps: u32) -> (Observation, Vec<Pedestrian>) {
+        let dt = self.config.episode.step_length;
+        let ahead = f64::from(steps) * dt;
+        let mut planner = self.planner.clone();
+        for _ in 0..steps {
+            planner.step(dt);
+        }
+        let pedestrians: Vec<Pedestrian> = self
+            .pedestrians()
+            .into_iter()
+            .map(|mut p| {
+                p.x += p.vx * ahead;
+                p.y += p.vy * ahead;
+                p
+            })
+            .collect();
+        let vehicles: Vec<Vehicle> = self
+            .vehicles
+            .iter()
+            .cloned()
+            .map(|mut v| {
+                v.x += v.speed * v.heading.cos() * ahead;
+                v.y += v.speed * v.heading.sin() * ahead;
+                v
+            })
+            .collect();
+        let input = ObserveInput {
+            step: self.step + steps,
+            time: f64::from(self.step + steps) * dt,
+            ego: &planner.ego,
+            vehicles: &vehicles,
+            ..self.observe_input(&pedestrians)
+        };
+        (observe(&input), crate::observe::unseen(&input))
+    }
+
     /// Count a decision's answer: fallbacks (with their cause), ambiguous and
     /// inconsistent answers.
     pub fn count(&mut self, parsed: &Parsed, fallback_cause: Option<crate::record::Cause>) {

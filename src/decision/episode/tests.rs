@@ -170,3 +170,45 @@ fn a_hook_that_stops_truncates_the_episode() {
         assert!(matches!(rec.records.last(), Some(Record::Summary(s)) if s.outcome == Outcome::Truncated));
     }
 }
+
+/// Pipelined, each answer is applied one decision after it was asked, so it is asked from
+/// the scene foreseen for then: where the ego will be under its targets (exactly, the
+/// planner is deterministic), each pedestrian moved on at its velocity. A walker crossing
+/// at a steady pace is where it was foreseen; the scene as it stood when asking is
+/// half a second of walking off.
+#[test]
+fn a_pipelined_answer_is_asked_from_the_scene_foreseen_for_when_it_lands() {
+    use crate::decide::Answered;
+    use crate::session::Recorder;
+    #[derive(Default)]
+    struct Compare {
+        ego_off: Vec<f64>,
+        walker_off: Vec<f64>,
+        steps: Vec<(u32, u32)>,
+    }
+    impl Hook for Compare {
+        fn decided(&mut self, ep: &Episode, d: &Answered, _: &mut dyn Recorder) -> Result<Flow, EpisodeError> {
+            let truth = ep.observe();
+            self.steps.push((d.obs.step, truth.step));
+            self.ego_off.push((d.obs.ego.x - truth.ego.x).hypot(d.obs.ego.y - truth.ego.y));
+            for p in &d.obs.pedestrians {
+                if let Some(t) = truth.pedestrians.iter().find(|t| t.id == p.id && t.vx.hypot(t.vy) > 0.5) {
+                    self.walker_off.push((p.x - t.x).hypot(p.y - t.y));
+                }
+            }
+            Ok(Flow::policy(d))
+        }
+    }
+    let (config, prompts, scenario) = setup();
+    let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+    let mut hook = Compare::default();
+    let how = Drive { crossings: Crossings::Live, pipelined: Some(true), ..Drive::new(&mut hook) };
+    let r = drive_episode(&ctx, 3, &mut FreeSim::new(0.1), &mut Expert::default(), &mut MemoryRecorder::default(), how).unwrap();
+    assert!(r.metrics.success, "{:?}", r.outcome);
+    assert!(hook.steps.len() > 20);
+    assert!(hook.steps.iter().all(|(asked, applied)| asked == applied), "{:?}", hook.steps);
+    assert!(hook.ego_off.iter().all(|&e| e < 1e-9), "{:?}", hook.ego_off);
+    assert!(hook.walker_off.len() >= 5, "a walker is in view at {} decisions", hook.walker_off.len());
+    let mean = hook.walker_off.iter().sum::<f64>() / hook.walker_off.len() as f64;
+    assert!(mean < 0.2, "a walker was {mean:.2} m from where it was foreseen, on average");
+}

@@ -58,8 +58,4 @@ impl Policy for LlmPolicy {
         });
         Ok(Pending::InFlight(rx))
     }
-
-    fn pipelined(&self) -> bool {
-        true
-    }
 }
