@@ -86,15 +86,15 @@ mod needs_model {
                 d.prompt.user
             );
         }
-        // Pipelined by default: each answer is applied one decision step after its request.
+        // Not pipelined by default: each answer is applied at the step it read.
         assert!(
-            ds.iter().all(|d| d.applied_step == d.obs.step + 5),
+            ds.iter().all(|d| d.applied_step == d.obs.step),
             "{:?}",
             ds.iter().map(|d| (d.obs.step, d.applied_step)).collect::<Vec<_>>()
         );
 
-        // The README's claim: same seed, same model, response cache off, prompt cache off (the
-        // default), one request at a time: identical decision records apart from `wall` — with
+        // The README's claim: same seed, same model, response cache off, prompt cache off
+        // (`--no-prompt-cache`), one request at a time: identical decision records apart from `wall` — with
         // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
         // (Pipelined, two requests share llama.cpp's batch and their arrival timing changes
         // the numerics, so pipelined runs are not reproducible; observed once in ~6 runs.)
@@ -113,6 +113,7 @@ mod needs_model {
                         "--max-decisions",
                         "16",
                         "--no-cache",
+                        "--no-prompt-cache",
                         "--memory",
                         bank.to_str().unwrap(),
                         "--out-dir",

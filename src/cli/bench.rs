@@ -87,18 +87,26 @@ fn llm(a: &BenchArgs, common: &Common) -> Result<()> {
     let (net_dir, memory) = (setup.net_dir(), memory.as_deref());
     let bench = LlmBench { config: &setup.config, net_dir: &net_dir, prompts: &prompts, scenario: &scenario, memory, calls, decisions };
     let figures = |client: &Arc<LlmClient>, concurrency: &[usize], label: &str| {
-        llm_figures(&bench, client, concurrency, &mut |m| eprintln!("bench llm{label}: {m}"))
+        let mut paced = super::progress::Paced::default();
+        llm_figures(&bench, client, concurrency, &mut |m| {
+            if paced.due(m) {
+                eprintln!("bench llm{label}: {m}")
+            }
+        })
     };
     let f = figures(client, concurrency, "")?;
     println!("{}", f.latency_line(if client.params.prompt_cache { "on" } else { "off" }));
     let base = f.base_rate();
     f.rate_lines("", base).iter().for_each(|l| println!("{l}"));
-    if !client.params.prompt_cache && client.endpoint.llama_cpp {
-        // The same server, with llama.cpp reusing the prompt prefix it still holds.
-        let params = LlmParams { prompt_cache: true, ..client.params.clone() };
-        let g = figures(&Arc::new(LlmClient::new(client.endpoint.clone(), params, None)?), &[2], " (prompt cache)")?;
-        println!("{}", g.latency_line("on"));
-        g.rate_lines(", prompt cache on", base).iter().for_each(|l| println!("{l}"));
+    if client.endpoint.llama_cpp {
+        // The same server with the prompt cache the other way: llama.cpp reusing the
+        // prompt prefix it still holds, or evaluating every prompt whole.
+        let other = !client.params.prompt_cache;
+        let (word, label) = if other { ("on", " (prompt cache)") } else { ("off", " (no prompt cache)") };
+        let params = LlmParams { prompt_cache: other, ..client.params.clone() };
+        let g = figures(&Arc::new(LlmClient::new(client.endpoint.clone(), params, None)?), &[2], label)?;
+        println!("{}", g.latency_line(word));
+        g.rate_lines(&format!(", prompt cache {word}"), base).iter().for_each(|l| println!("{l}"));
     }
     Ok(())
 }

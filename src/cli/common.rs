@@ -140,10 +140,15 @@ pub struct ServerArgs {
     /// Do not read or write the response cache.
     #[arg(long)]
     pub no_cache: bool,
-    /// Let the local llama.cpp server reuse the shared prompt prefix (faster; outputs may
-    /// then differ between runs).
-    #[arg(long)]
+    /// Let a llama.cpp server reuse the prompt prefix it still holds (`cache_prompt`; about
+    /// 13x faster a decision here) [default: on; config: llm.params.prompt_cache]
+    #[arg(long, overrides_with = "no_prompt_cache")]
     pub prompt_cache: bool,
+    /// Have the server evaluate every prompt whole, for records that repeat exactly from
+    /// run to run (with the prefix reused, a logit's last digits can differ, and rarely an
+    /// answer)
+    #[arg(long, overrides_with = "prompt_cache")]
+    pub no_prompt_cache: bool,
     /// Prompt layout from prompts/NAME.toml: chat (examples as chat turns, action-only
     /// answers), chat-reasoning (a short reason first), completion (one text, for base
     /// models), reference (the reference system's prompt). [default: completion for
@@ -235,7 +240,11 @@ impl ServerArgs {
         PolicyOptions {
             llm: self.llm.clone(),
             no_cache: self.no_cache,
-            prompt_cache: self.prompt_cache,
+            prompt_cache: match (self.prompt_cache, self.no_prompt_cache) {
+                (true, _) => Some(true),
+                (_, true) => Some(false),
+                _ => None,
+            },
             prompt_layout: self.prompt_layout.clone(),
             ..PolicyOptions::default()
         }

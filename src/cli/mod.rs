@@ -316,7 +316,7 @@ mod tests {
         let groups: [(&str, &[&str]); 3] = [
             ("Seeds", &["seed", "seeds", "seed_range"]),
             ("Set-up", &["config", "data_dir", "sumo_port", "sim"]),
-            ("Model", &["llm", "no_cache", "prompt_cache", "prompt_layout", "memory", "max_decisions", "pipeline"]),
+            ("Model", &["llm", "no_cache", "prompt_cache", "no_prompt_cache", "prompt_layout", "memory", "max_decisions", "pipeline"]),
         ];
         for (path, c) in commands() {
             for a in c.get_arguments() {

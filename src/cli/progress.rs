@@ -26,6 +26,29 @@ pub fn note(bar: &indicatif::ProgressBar, line: String) {
 /// How often a log gets a progress line.
 const EVERY: Duration = Duration::from_secs(10);
 
+/// Progress messages of a long measurement on stderr at the program's pace: each new stage
+/// at once, and within a stage ("latency: call 3/80") a line every 10 s, not one a call.
+#[derive(Default)]
+pub struct Paced {
+    said: Option<(String, Instant)>,
+}
+
+impl Paced {
+    /// Whether `message` is due: the first of its stage (the text before its last number),
+    /// or 10 s after the last line.
+    pub fn due(&mut self, message: &str) -> bool {
+        let stage = message.trim_end_matches(|c: char| c.is_ascii_digit() || c == '/').to_string();
+        let due = match &self.said {
+            Some((s, at)) => *s != stage || at.elapsed() >= EVERY,
+            None => true,
+        };
+        if due {
+            self.said = Some((stage, Instant::now()));
+        }
+        due
+    }
+}
+
 /// Work done of a run, counted in `unit`s (episodes, steps, entries): the bar on a
 /// terminal, else a line on stderr every 10 s and at the end ("batch: 12/40 episodes, 35 s
 /// elapsed, about 80 s left"); nothing with `--quiet`.
@@ -89,5 +112,22 @@ impl Progress {
     pub fn finish(&mut self) {
         self.log();
         self.bar.finish_and_clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stage_s_first_message_is_said_and_its_next_calls_wait_ten_seconds() {
+        let mut p = Paced::default();
+        assert!(p.due("latency: call 1/80"));
+        assert!(!p.due("latency: call 2/80"));
+        assert!(!p.due("latency: call 3/80"));
+        assert!(p.due("episode, sequential"), "a new stage is said at once");
+        assert!(p.due("latency: call 4/80"));
+        p.said = p.said.take().map(|(s, at)| (s, at - EVERY));
+        assert!(p.due("latency: call 5/80"), "ten seconds on");
     }
 }

@@ -33,7 +33,8 @@ pub struct SetupOptions {
 pub struct PolicyOptions {
     pub llm: Option<String>,
     pub no_cache: bool,
-    pub prompt_cache: bool,
+    /// The server's prompt-prefix reuse, in place of the config's.
+    pub prompt_cache: Option<bool>,
     pub pipeline: Option<bool>,
     pub max_decisions: Option<u32>,
     pub prompt_layout: Option<String>,
@@ -246,8 +247,8 @@ impl Setup {
         if o.no_cache {
             self.config.llm.cache = false;
         }
-        if o.prompt_cache {
-            self.config.llm.params.prompt_cache = true;
+        if let Some(on) = o.prompt_cache {
+            self.config.llm.params.prompt_cache = on;
         }
         if let Some(p) = o.pipeline {
             self.config.episode.pipeline = Some(p);

@@ -203,8 +203,10 @@ pub struct LlmParams {
     pub max_response_bytes: usize,
     /// Environment variable holding the API key for OpenAI-compatible services.
     pub api_key_env: String,
-    /// Let llama.cpp reuse the KV cache of the shared prompt prefix (about 1.6x faster
-    /// here) at the price of determinism: outputs can differ between runs.
+    /// Let llama.cpp reuse the KV cache of the prompt prefix it still holds
+    /// (`cache_prompt`): on by default, about 13x faster a decision here. A prefix
+    /// evaluated in another batch shape can give different logits, so outputs can differ
+    /// between runs; off, a server run repeats exactly. (Ollama reuses prefixes itself.)
     pub prompt_cache: bool,
 }
 
@@ -222,7 +224,7 @@ impl Default for LlmParams {
             retries: 2,
             max_response_bytes: 1 << 20,
             api_key_env: "OPENAI_API_KEY".into(),
-            prompt_cache: false,
+            prompt_cache: true,
         }
     }
 }

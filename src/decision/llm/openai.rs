@@ -110,7 +110,9 @@ mod tests {
         assert_eq!(b["max_tokens"], 2000);
         assert_eq!(b["messages"][1]["content"], "usr");
         assert_eq!(b["response_format"]["json_schema"]["strict"], true);
-        assert_eq!(b["cache_prompt"], false);
+        // The prompt prefix is reused by default; off on request.
+        assert_eq!(b["cache_prompt"], true);
+        assert_eq!(body(&ep(true), &LlmParams { prompt_cache: false, ..LlmParams::default() }, &req)["cache_prompt"], false);
         // A hosted service gets no llama.cpp extensions.
         let b = body(&ep(false), &LlmParams { constraint: Constraint::Grammar, ..LlmParams::default() }, &req);
         assert!(b.get("cache_prompt").is_none() && b.get("grammar").is_none());
