@@ -148,6 +148,28 @@ fn terminal_escapes_in_answers_are_data() {
     assert!(!line.contains('\u{1b}'), "no raw escape byte in the session line");
 }
 
+/// Ollama's `logprobs` list becomes the decision's confidence: the chosen action's share of
+/// the alternatives that spell an action at the token where its name begins.
+#[test]
+fn ollama_log_probabilities_give_the_confidence() {
+    let tags = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/tags.json")).unwrap();
+    let chat = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/chat_logprobs.json")).unwrap();
+    let server = MockServer::start(move |req, _| match (req.method.as_str(), req.path.as_str()) {
+        ("GET", "/api/tags") => Reply::Json(200, tags.clone()),
+        ("POST", "/api/chat") => Reply::Json(200, chat.clone()),
+        _ => Reply::Json(404, "{\"error\":\"not found\"}".into()),
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
+    let conn = llm::connect(&cfg, dir.path()).unwrap();
+    let d = episode_decisions(conn.client.clone(), false);
+    let c = d[0].confidence.as_ref().expect("a confidence from the log-probabilities");
+    assert_eq!(d[0].parsed.action, Action::Decelerate);
+    // "dec" 0.72, "id" 0.18, "acc" 0.06 spell actions; a bare quote does not.
+    assert!((c.chosen - 0.72 / 0.96).abs() < 1e-6, "{c:?}");
+    assert!((c.mass["idle"] - 0.18 / 0.96).abs() < 1e-6 && (c.mass["accelerate"] - 0.06 / 0.96).abs() < 1e-6, "{c:?}");
+}
+
 #[test]
 fn ollama_protocol_conformance() {
     let tags = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/tags.json")).unwrap();
@@ -181,6 +203,9 @@ fn ollama_protocol_conformance() {
     assert!(body["messages"][1]["content"].as_str().unwrap().contains("Ego at x ="));
     assert_eq!(body["format"]["properties"]["action"]["enum"].as_array().unwrap().len(), 5);
     assert_eq!(body["format"]["additionalProperties"], false);
+    // Log-probabilities are asked for, for the decision's confidence; this answer has none.
+    assert_eq!((body["logprobs"].as_bool(), body["top_logprobs"].as_u64()), (Some(true), Some(10)));
+    assert!(d.iter().all(|d| d.confidence.is_none()), "no log-probabilities, no confidence");
     // A model that is not pulled is named, with the command to get it.
     let cfg = LlmConfig { spec: format!("ollama:qwen3:1.7b@{}", server.url()), cache: false, ..LlmConfig::default() };
     match llm::connect(&cfg, dir.path()) {

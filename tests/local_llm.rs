@@ -65,6 +65,9 @@ mod needs_model {
         assert_eq!(llm["parse_rate"], 1.0, "constrained answers always parse: {llm}");
         assert_eq!(llm["fallback_rate"], 0.0);
         assert!(llm["wall"]["latency_p50_s"].as_f64().unwrap() > 0.0);
+        // The calibration table: the four decisions, each in a bucket.
+        let buckets = llm["calibration"].as_array().unwrap_or_else(|| panic!("no calibration: {llm}"));
+        assert_eq!(buckets.iter().map(|b| b["decisions"].as_u64().unwrap()).sum::<u64>(), 4, "{llm}");
         // The server counts the prompt: without memory, the system line, the two default
         // examples and the scene (about 98 tokens with SmolLM2).
         assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 60.0, "{llm}");
@@ -77,6 +80,12 @@ mod needs_model {
             assert_eq!(d.raw_output, d.parsed.action.name(), "{:?}", d.raw_output);
             assert_eq!(d.parsed.rule, crosswalk::parser::ParseRule::Word);
             assert!(d.fallback_cause.is_none());
+            // llama.cpp gives log-probabilities: the confidence is the chosen action's
+            // probability among the five, the masses summing to 1.
+            let c = d.confidence.as_ref().unwrap_or_else(|| panic!("no confidence from llama.cpp: {d:?}"));
+            assert!(c.chosen > 0.0 && c.chosen <= 1.0 + 1e-9, "{c:?}");
+            assert!((c.mass.values().sum::<f64>() - 1.0).abs() < 1e-6, "{c:?}");
+            assert_eq!(c.mass.get(d.parsed.action.name()), Some(&c.chosen), "{c:?}");
             // The default layout: examples as chat turns, the compact scene last.
             assert_eq!(d.prompt.layout, "chat");
             assert!(

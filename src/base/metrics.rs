@@ -91,6 +91,9 @@ pub struct PolicyStats {
     pub prompt_tokens: Vec<u32>,
     pub completion_tokens: Vec<u32>,
     pub cache_hits: u32,
+    /// The model's confidence in each decision's action, where its server gave one.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub confidences: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Default)]

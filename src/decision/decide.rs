@@ -136,7 +136,13 @@ impl Asked {
         proposal.latency_ms = Some(proposal.latency_ms.unwrap_or(self.request_ms + waited_ms));
         let parsed = proposal.decided.clone().unwrap_or_else(|| parse(&proposal.raw));
         let fallback_cause = fallback_cause(&parsed, &proposal);
+        let confidence = match (&proposal.logprobs, parsed.status) {
+            _ if proposal.confidence.is_some() => proposal.confidence.clone(),
+            (Some(tokens), ParseStatus::Ok) => crate::llm::confidence::confidence(tokens, parsed.action),
+            _ => None,
+        };
         Answered {
+            confidence,
             index: self.index,
             obs: self.obs,
             unseen: self.unseen,
@@ -163,6 +169,8 @@ pub struct Answered {
     pub fallback_cause: Option<crate::record::Cause>,
     /// Time spent waiting for the answer, ms.
     pub waited_ms: f64,
+    /// How sure the model was of the action, where its server gave log-probabilities.
+    pub confidence: Option<crate::llm::confidence::Confidence>,
 }
 
 impl Answered {
@@ -188,6 +196,7 @@ impl Answered {
             completion_tokens: proposal.completion_tokens,
             parsed: parsed.clone(),
             fallback_cause: self.fallback_cause,
+            confidence: self.confidence.clone(),
             wall: DecisionWall {
                 latency_ms: self.latency_ms(),
                 waited_ms: self.waited_ms,

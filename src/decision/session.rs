@@ -79,6 +79,10 @@ pub struct Decision {
     pub parsed: Parsed,
     /// The cause when the action is the fallback: the policy's failure, or no_action.
     pub fallback_cause: Option<crate::record::Cause>,
+    /// How sure the model was of the action (`llm::confidence`): absent where its server
+    /// gave no log-probabilities, and for rule policies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<crate::llm::confidence::Confidence>,
     pub wall: DecisionWall,
 }
 
@@ -100,6 +104,7 @@ impl Decision {
             completion_tokens: None,
             parsed: crate::parser::parse(raw),
             fallback_cause: None,
+            confidence: None,
             wall: DecisionWall { latency_ms: 0.0, waited_ms: 0.0, cached: false, prompt_cached_tokens: None, unix_ms: 0 },
         }
     }

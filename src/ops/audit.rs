@@ -76,6 +76,7 @@ pub fn open(mut setup: Setup, o: AuditOptions) -> Result<Audit> {
         Some((queue, reviewed)) => (Curation::queued(source.road, source.steps, queue, bank_name, entries, other), Some(reviewed)),
         None => (Curation::recorded(source.road, source.steps, bank_name, entries, other), None),
     };
+    app.unsure_below = setup.config.llm.unsure_below;
     if let Some(m) = source.notice {
         app.message = m;
     }

@@ -69,6 +69,7 @@ pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> 
     let mut app = Curation::live(crate::world::Road::reference(), o.pause, Some(bank.bank_id.clone()), bank.live_len(), o.target);
     // The screen stores and pauses under the key the bank retrieves with.
     app.memory = o.config.memory.clone();
+    app.unsure_below = o.config.llm.unsure_below;
     let bank = Arc::new(Mutex::new(bank));
     let (wtx, wrx) = std::sync::mpsc::channel();
     let effector = Effector { worker: Some(wtx), bank: Some(bank.clone()), ..Effector::default() };

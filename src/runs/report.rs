@@ -46,7 +46,48 @@ pub struct LlmContract {
     pub fallback_causes: BTreeMap<crate::record::Cause, u64>,
     pub prompt_tokens_mean: Option<f64>,
     pub completion_tokens_mean: Option<f64>,
+    /// Decisions by the model's confidence in their action: how many, and how many of
+    /// them were in episodes that succeeded. Empty where the server gave no
+    /// log-probabilities.
+    pub calibration: Vec<ConfidenceBucket>,
     pub wall: ContractWall,
+}
+
+/// The decisions whose confidence lies in `[low, high)` (the last bucket includes 1).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConfidenceBucket {
+    pub low: f64,
+    pub high: f64,
+    pub decisions: u64,
+    /// Of them, in episodes that succeeded.
+    pub in_successes: u64,
+    pub success_rate: Option<f64>,
+}
+
+/// Where the calibration table's buckets begin.
+pub const CONFIDENCE_BUCKETS: [f64; 5] = [0.0, 0.5, 0.7, 0.9, 1.0];
+
+fn calibration(rows: &[&EpisodeRow]) -> Vec<ConfidenceBucket> {
+    if rows.iter().all(|r| r.stats.confidences.is_empty()) {
+        return vec![];
+    }
+    CONFIDENCE_BUCKETS
+        .windows(2)
+        .map(|w| {
+            let (low, high) = (w[0], w[1]);
+            let inside = |c: f64| c >= low && (c < high || (high >= 1.0 && c <= high));
+            let (mut decisions, mut in_successes) = (0, 0);
+            for r in rows {
+                let n = r.stats.confidences.iter().filter(|&&c| inside(c)).count() as u64;
+                decisions += n;
+                if r.metrics.as_ref().is_some_and(|m| m.success) {
+                    in_successes += n;
+                }
+            }
+            let success_rate = (decisions > 0).then(|| in_successes as f64 / decisions as f64);
+            ConfidenceBucket { low, high, decisions, in_successes, success_rate }
+        })
+        .collect()
 }
 
 /// Nearest-rank percentile of sorted values.
@@ -79,6 +120,7 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         fallback_causes: causes,
         prompt_tokens_mean: mean_u32(&|s| &s.prompt_tokens),
         completion_tokens_mean: mean_u32(&|s| &s.completion_tokens),
+        calibration: calibration(rows),
         wall: ContractWall {
             latency_p50_s: percentile(&lat, 50.0),
             latency_p95_s: percentile(&lat, 95.0),
@@ -491,5 +533,22 @@ mod tests {
             md.contains("min PET s") && md.contains("| 1 (6.5/6.5) | 0 | 1 | 0 | 1 |"),
             "collisions, timeouts, too slow, truncated, errors: {md}"
         );
+    }
+
+    /// The calibration table counts each decision's confidence in its bucket, with the
+    /// share of them in episodes that succeeded; without confidences it is empty.
+    #[test]
+    fn calibration_buckets_decisions_by_confidence_and_episode_success() {
+        let mut ok = row(1, Outcome::Finished, 8.0);
+        ok.stats.confidences = vec![0.95, 1.0, 0.6, 0.3];
+        let mut hit = row(2, Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() }, 2.0);
+        hit.stats.confidences = vec![0.92, 0.4, 0.45];
+        let c = &conditions(&[ok.clone(), hit])[0];
+        let b: Vec<(u64, u64)> = c.llm.calibration.iter().map(|b| (b.decisions, b.in_successes)).collect();
+        assert_eq!(b, vec![(3, 1), (1, 1), (0, 0), (3, 2)], "{:?}", c.llm.calibration);
+        assert_eq!(c.llm.calibration[0].success_rate, Some(1.0 / 3.0));
+        assert_eq!(c.llm.calibration[2].success_rate, None);
+        ok.stats.confidences.clear();
+        assert!(conditions(&[ok])[0].llm.calibration.is_empty());
     }
 }

@@ -265,6 +265,10 @@ fn proposal_lines(s: &Step) -> Vec<Line<'static>> {
     if let Some(ttc) = s.ttc() {
         lines.push(Line::from(format!("critical TTC {ttc:.2} s")));
     }
+    if let Some(c) = &s.decision.confidence {
+        let style = if c.chosen < 0.6 { Style::default().fg(Color::Yellow) } else { Style::default() };
+        lines.push(Line::from(Span::styled(sanitize(&format!("confidence {}", c.describe())), style)));
+    }
     lines.push(Line::from(""));
     for l in sanitize(&s.decision.raw_output).lines() {
         lines.push(Line::from(l.to_string()));

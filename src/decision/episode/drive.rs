@@ -365,5 +365,6 @@ impl PolicyStats {
         self.prompt_tokens.extend(d.proposal.prompt_tokens);
         self.completion_tokens.extend(d.proposal.completion_tokens);
         self.cache_hits += d.proposal.cached as u32;
+        self.confidences.extend(d.confidence.as_ref().map(|c| c.chosen));
     }
 }

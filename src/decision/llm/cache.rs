@@ -104,7 +104,8 @@ mod tests {
         let req = ChatRequest { system: "s".into(), user: "u".into(), ..ChatRequest::default() };
         let k = key(&ep, &p, &req);
         assert!(cache.get(&k).is_none());
-        let resp = ChatResponse { content: "{}".into(), prompt_tokens: Some(3), completion_tokens: Some(4), cached_tokens: None };
+        let resp =
+            ChatResponse { content: "{}".into(), prompt_tokens: Some(3), completion_tokens: Some(4), cached_tokens: None, logprobs: None };
         cache.put(&k, &resp);
         assert_eq!(cache.get(&k), Some(resp));
         assert_eq!(cache.hits.load(Ordering::Relaxed), 1);
@@ -121,7 +122,7 @@ mod tests {
         assert_eq!(shard.get(&k).map(|r| r.content), Some("{}".to_string()));
         shard.put(
             &key(&ep, &p, &other),
-            &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None, cached_tokens: None },
+            &ChatResponse { content: "x".into(), prompt_tokens: None, completion_tokens: None, cached_tokens: None, logprobs: None },
         );
         assert!(cache.get(&key(&ep, &p, &other)).is_none(), "the shared cache is not written");
         std::fs::write(cache.path(&k), b"not json").unwrap();

@@ -15,6 +15,10 @@ pub struct LlmConfig {
     pub local: local::LocalConfig,
     /// Cache answers on disk.
     pub cache: bool,
+    /// A decision whose confidence in its action (`llm::confidence`) is below this is
+    /// unsure: where `curate --pause unsure` stops, and what the audit's `unsure` filter
+    /// keeps.
+    pub unsure_below: f64,
     /// Default: $XDG_CACHE_HOME/crosswalk/llm (or ~/.cache/crosswalk/llm).
     pub cache_dir: String,
     /// A shard's own cache: answers are written there, and read from there or from the
@@ -30,6 +34,7 @@ impl Default for LlmConfig {
             params: LlmParams::default(),
             local: local::LocalConfig::default(),
             cache: true,
+            unsure_below: 0.6,
             cache_dir: String::new(),
             shard_cache: None,
         }

@@ -7,6 +7,7 @@
 //! the current action executes.
 
 pub mod cache;
+pub mod confidence;
 mod connect;
 pub mod http;
 pub mod local;
@@ -208,6 +209,9 @@ pub struct LlmParams {
     /// evaluated in another batch shape can give different logits, so outputs can differ
     /// between runs; off, a server run repeats exactly. (Ollama reuses prefixes itself.)
     pub prompt_cache: bool,
+    /// Alternatives asked for at each generated token, for the decision's confidence (the
+    /// probability of its action, `llm::confidence`); 0 asks for none.
+    pub top_logprobs: u32,
 }
 
 impl Default for LlmParams {
@@ -225,6 +229,7 @@ impl Default for LlmParams {
             max_response_bytes: 1 << 20,
             api_key_env: "OPENAI_API_KEY".into(),
             prompt_cache: true,
+            top_logprobs: 10,
         }
     }
 }
@@ -269,6 +274,9 @@ pub struct ChatResponse {
     /// Of the prompt tokens, those the server's prompt cache reused (llama.cpp reports it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cached_tokens: Option<u32>,
+    /// The generated tokens with their log-probabilities, where the server gave them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub logprobs: Option<Vec<confidence::TokenLogprob>>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -607,6 +615,7 @@ impl LlmClient {
             "timeout_s": self.params.timeout_s,
             "cache": self.cache.is_some(),
             "prompt_cache": self.params.prompt_cache,
+            "top_logprobs": self.params.top_logprobs,
             "api_key": self.api_key.as_ref().map(|_| format!("from ${}", self.params.api_key_env)),
         })
     }

@@ -31,6 +31,10 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
     if let Some(schema) = req.schema(params).filter(|_| params.constraint != Constraint::Off) {
         b["format"] = schema;
     }
+    if params.top_logprobs > 0 {
+        b["logprobs"] = json!(true);
+        b["top_logprobs"] = json!(params.top_logprobs);
+    }
     b
 }
 
@@ -49,6 +53,8 @@ pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
         prompt_tokens: tokens("prompt_eval_count"),
         completion_tokens: tokens("eval_count"),
         cached_tokens: None,
+        // Ollama lists them at the top level, each as the chat API's `logprobs.content`.
+        logprobs: super::openai::token_logprobs(&json!({ "content": v["logprobs"] })),
     })
 }
 

@@ -39,10 +39,58 @@ pub fn body(ep: &Endpoint, params: &LlmParams, req: &ChatRequest) -> Value {
         _ => {}
     }
     if ep.llama_cpp {
-        // Prompt caching makes llama.cpp's outputs differ between runs: off unless asked.
+        // The prompt prefix reused (the default) can make outputs differ between runs.
         b["cache_prompt"] = json!(params.prompt_cache);
     }
+    if params.top_logprobs > 0 {
+        // The chat API takes a flag and a count; the completions API a count.
+        match &req.completion {
+            None => {
+                b["logprobs"] = json!(true);
+                b["top_logprobs"] = json!(params.top_logprobs);
+            }
+            Some(_) => b["logprobs"] = json!(params.top_logprobs),
+        }
+    }
     b
+}
+
+/// The generated tokens' log-probabilities: the chat API's `logprobs.content` (also what
+/// llama.cpp's server gives on both endpoints), or the completions API's parallel
+/// `tokens`/`token_logprobs`/`top_logprobs` lists.
+pub fn token_logprobs(logprobs: &Value) -> Option<Vec<super::confidence::TokenLogprob>> {
+    use super::confidence::TokenLogprob;
+    if let Some(content) = logprobs["content"].as_array() {
+        return content
+            .iter()
+            .map(|t| {
+                Some(TokenLogprob {
+                    token: t["token"].as_str()?.to_string(),
+                    logprob: t["logprob"].as_f64()?,
+                    top: t["top_logprobs"]
+                        .as_array()
+                        .map(|a| a.iter().filter_map(|c| Some((c["token"].as_str()?.to_string(), c["logprob"].as_f64()?))).collect())
+                        .unwrap_or_default(),
+                })
+            })
+            .collect();
+    }
+    let tokens = logprobs["tokens"].as_array()?;
+    let lps = logprobs["token_logprobs"].as_array()?;
+    let tops = logprobs["top_logprobs"].as_array();
+    tokens
+        .iter()
+        .zip(lps)
+        .enumerate()
+        .map(|(i, (t, lp))| {
+            let top = tops
+                .and_then(|a| a.get(i))
+                .and_then(Value::as_object)
+                .map(|o| o.iter().filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect::<Vec<_>>())
+                .unwrap_or_default();
+            Some(TokenLogprob { token: t.as_str()?.to_string(), logprob: lp.as_f64()?, top })
+        })
+        .collect()
 }
 
 pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
@@ -58,6 +106,7 @@ pub fn parse_response(bytes: &[u8]) -> Result<ChatResponse, LlmError> {
         prompt_tokens: tokens("prompt_tokens"),
         completion_tokens: tokens("completion_tokens"),
         cached_tokens: v["usage"]["prompt_tokens_details"]["cached_tokens"].as_u64().map(|n| n as u32),
+        logprobs: token_logprobs(&choice["logprobs"]),
     })
 }
 

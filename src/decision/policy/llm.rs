@@ -29,6 +29,8 @@ pub async fn propose(client: &LlmClient, req: ChatRequest) -> Proposal {
             cached_tokens: r.cached_tokens,
             cached: c.cached,
             latency_ms,
+            logprobs: r.logprobs,
+            confidence: None,
         },
         Err(e) => Proposal { latency_ms, ..Proposal::failed(e.cause(), e.to_string()) },
     }

@@ -48,6 +48,11 @@ pub struct Proposal {
     pub cached: bool,
     /// Wall time of the call itself (a model request), ms.
     pub latency_ms: Option<f64>,
+    /// The generated tokens' log-probabilities, where the model server gave them.
+    pub logprobs: Option<Vec<crate::llm::confidence::TokenLogprob>>,
+    /// The confidence as a policy knows it already (a replay, as recorded); else it is
+    /// read from `logprobs`.
+    pub confidence: Option<crate::llm::confidence::Confidence>,
 }
 
 impl Proposal {

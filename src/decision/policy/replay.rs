@@ -60,6 +60,8 @@ impl Replay {
                             cached_tokens: None,
                             cached: false,
                             latency_ms: None,
+                            logprobs: None,
+                            confidence: d.confidence.clone(),
                         },
                     });
                 }

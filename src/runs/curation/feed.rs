@@ -23,6 +23,10 @@ pub enum PauseRule {
     /// Only where the driver goes wrong: its action is not the expert's, or it had no
     /// action of its own (a fallback). Each pause is a correction to teach (DAgger).
     Disagrees,
+    /// Only where the model was unsure of its answer: its confidence in the action below
+    /// `llm.unsure_below` (0.6). Answers without a confidence (rule policies, servers
+    /// that give no log-probabilities) never pause.
+    Unsure,
 }
 
 impl PauseRule {
@@ -31,7 +35,8 @@ impl PauseRule {
             PauseRule::Every => PauseRule::Interaction,
             PauseRule::Interaction => PauseRule::Doubtful,
             PauseRule::Doubtful => PauseRule::Disagrees,
-            PauseRule::Disagrees => PauseRule::Every,
+            PauseRule::Disagrees => PauseRule::Unsure,
+            PauseRule::Unsure => PauseRule::Every,
         }
     }
     pub fn name(self) -> &'static str {
@@ -40,6 +45,7 @@ impl PauseRule {
             PauseRule::Interaction => "interaction",
             PauseRule::Doubtful => "doubtful",
             PauseRule::Disagrees => "disagrees",
+            PauseRule::Unsure => "unsure",
         }
     }
 }
@@ -53,6 +59,8 @@ pub enum Filter {
     LowTtc,
     Collisions,
     Disagreements,
+    /// The model's confidence below `llm.unsure_below`.
+    Unsure,
 }
 
 impl Filter {
@@ -63,7 +71,8 @@ impl Filter {
             Filter::Inconsistent => Filter::LowTtc,
             Filter::LowTtc => Filter::Collisions,
             Filter::Collisions => Filter::Disagreements,
-            Filter::Disagreements => Filter::All,
+            Filter::Disagreements => Filter::Unsure,
+            Filter::Unsure => Filter::All,
         }
     }
     pub fn name(self) -> &'static str {
@@ -74,9 +83,10 @@ impl Filter {
             Filter::LowTtc => "low TTC",
             Filter::Collisions => "collisions",
             Filter::Disagreements => "disagreements",
+            Filter::Unsure => "unsure",
         }
     }
-    pub(super) fn keeps(self, s: &Step, ttc_threshold: f64) -> bool {
+    pub(super) fn keeps(self, s: &Step, ttc_threshold: f64, unsure_below: f64) -> bool {
         match self {
             Filter::All => true,
             Filter::Fallbacks => s.decision.parsed.status == ParseStatus::Fallback,
@@ -84,6 +94,7 @@ impl Filter {
             Filter::LowTtc => s.ttc().is_some_and(|t| t < ttc_threshold),
             Filter::Collisions => matches!(s.outcome, Some(Outcome::Collision { .. })),
             Filter::Disagreements => s.disagrees(),
+            Filter::Unsure => s.unsure(unsure_below),
         }
     }
 }

@@ -57,6 +57,8 @@ pub struct Curation {
     /// After a skip, pause at the very next step whatever the rule.
     step_once: bool,
     pub ttc_threshold: f64,
+    /// Confidence below which a model's decision is unsure (`llm.unsure_below`).
+    pub unsure_below: f64,
     pub bank_name: Option<String>,
     pub entries: usize,
     pub target: Option<usize>,
@@ -119,6 +121,7 @@ impl Curation {
             rule,
             step_once: false,
             ttc_threshold: 3.0,
+            unsure_below: crate::llm::LlmConfig::default().unsure_below,
             bank_name,
             entries,
             target,
@@ -228,6 +231,7 @@ impl Curation {
                 PauseRule::Interaction => s.interaction(self.memory.key),
                 PauseRule::Doubtful => s.doubtful(self.ttc_threshold),
                 PauseRule::Disagrees => s.disagrees() || s.decision.parsed.status == crate::parser::ParseStatus::Fallback,
+                PauseRule::Unsure => s.unsure(self.unsure_below),
             }
     }
 
@@ -607,14 +611,15 @@ impl Curation {
     }
 
     fn navigate(&mut self, a: UiAction) {
-        let threshold = self.ttc_threshold;
+        let (threshold, unsure_below) = (self.ttc_threshold, self.unsure_below);
         let Feed::Recorded { steps, cursor, filter, queue, .. } = &mut self.feed else { return };
         if a == UiAction::Filter {
             *filter = filter.next();
         }
         // In a queue, the steps of the episode under review (] moves on to the next one).
         let episode = queue.as_ref().and_then(|q| q.item_at(*cursor).map(|i| q.items[i].steps()));
-        let keep: Vec<usize> = episode.clone().unwrap_or(0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold)).collect();
+        let keep: Vec<usize> =
+            episode.clone().unwrap_or(0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold, unsure_below)).collect();
         let scope = if episode.is_some() { " in this episode" } else { "" };
         if keep.is_empty() {
             self.message = format!("filter {}: no steps{scope}", filter.name());

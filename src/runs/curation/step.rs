@@ -81,6 +81,11 @@ impl Step {
     pub fn disagrees(&self) -> bool {
         self.decision.parsed.action != self.expert
     }
+    /// The model's confidence in the action is known and below `below`.
+    pub fn unsure(&self, below: f64) -> bool {
+        self.decision.confidence.as_ref().is_some_and(|c| c.chosen < below)
+    }
+
     pub fn doubtful(&self, ttc_threshold: f64) -> bool {
         self.decision.parsed.status == crate::parser::ParseStatus::Fallback
             || self.decision.parsed.inconsistent

@@ -62,6 +62,32 @@ fn pauses_by_rule_and_resumes_otherwise() {
     assert!(d.paused);
 }
 
+/// `unsure` pauses where the model's confidence in its action is below the threshold, and
+/// passes steps that are sure, or that have no confidence (a rule policy, a server without
+/// log-probabilities).
+#[test]
+fn unsure_pauses_below_the_confidence_threshold_only() {
+    use crate::llm::confidence::Confidence;
+    let sure = |index: u32, chosen: Option<f64>| {
+        let mut s = step(index, true, DECEL);
+        s.decision.confidence = chosen.map(|c| Confidence { chosen: c, mass: [("decelerate".to_string(), c)].into() });
+        Box::new(s)
+    };
+    let mut c = live(PauseRule::Unsure);
+    assert_eq!(c.unsure_below, 0.6);
+    for chosen in [Some(0.9), None] {
+        let fx = c.handle(Event::Step(sure(0, chosen)));
+        assert_eq!(fx, vec![Effect::Resume { action: Action::Decelerate, verdict: None }], "{chosen:?}");
+    }
+    assert!(c.handle(Event::Step(sure(1, Some(0.45)))).is_empty());
+    assert!(c.paused);
+    let mut c2 = live(PauseRule::Unsure);
+    c2.unsure_below = 0.4;
+    assert!(!c2.handle(Event::Step(sure(2, Some(0.45)))).is_empty(), "above a lowered threshold");
+    // The audit filter keeps the same steps.
+    assert!(Filter::Unsure.keeps(&sure(3, Some(0.3)), 3.0, 0.6) && !Filter::Unsure.keeps(&sure(3, None), 3.0, 0.6));
+}
+
 #[test]
 fn accept_stores_then_resumes_and_durability_is_reported_after() {
     let mut c = live(PauseRule::Every);
