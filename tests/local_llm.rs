@@ -95,7 +95,8 @@ mod needs_model {
                 d.prompt.user
             );
         }
-        // Not pipelined by default: each answer is applied at the step it read.
+        // Pipelined by default, each answer asked from the scene foreseen for the step it
+        // is applied at.
         assert!(
             ds.iter().all(|d| d.applied_step == d.obs.step),
             "{:?}",
@@ -105,10 +106,10 @@ mod needs_model {
         // The README's claim: same seed, same model, response cache off, prompt cache off
         // (`--no-prompt-cache`), one request at a time: identical decision records apart from `wall` — with
         // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
-        // (Pipelined, two requests share llama.cpp's batch and their arrival timing changes
-        // the numerics, so pipelined runs are not reproducible; observed once in ~6 runs.)
+        // Pipelined too: one request is in flight at a time, so the server's numerics do
+        // not depend on arrival timing.
         let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
-        for pipeline in ["off"] {
+        for pipeline in ["off", "on"] {
             let mut runs = Vec::new();
             for i in 0..2 {
                 let out_dir = format!("det-{pipeline}-{i}");

@@ -94,6 +94,13 @@ pub struct PolicyStats {
     /// The model's confidence in each decision's action, where its server gave one.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub confidences: Vec<f64>,
+    /// Pipelined answers asked again because the scene did not come as foreseen.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub asked_again: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 #[derive(Debug, Clone, Default)]

@@ -183,7 +183,8 @@ pub struct LimitArg {
 #[command(next_help_heading = "Model")]
 pub struct PipelineArg {
     /// Keep the next request in flight while the current action executes, asked from the
-    /// scene foreseen for when its answer lands [default: off; a replay runs as it was
+    /// scene foreseen for when its answer lands (and asked again where the scene came
+    /// otherwise) [default: on for llm, off for rule policies; a replay runs as it was
     /// recorded].
     #[arg(long, value_enum)]
     pub pipeline: Option<Switch>,

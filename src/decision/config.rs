@@ -29,8 +29,8 @@ pub struct EpisodeConfig {
     /// The driving instruction given to the policy.
     pub instruction: String,
     /// Keep the next request in flight while the current action executes (its answer is
-    /// applied one decision later, so it is asked from the scene foreseen for then).
-    /// Unset: off, but a replay runs as it was recorded.
+    /// applied one decision later, so it is asked from the scene foreseen for then, and
+    /// again where the scene came otherwise). Unset: on for model policies, off for rules.
     pub pipeline: Option<bool>,
     /// Stop the episode after this many decisions (reported as truncated).
     pub max_decisions: Option<u32>,

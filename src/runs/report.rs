@@ -50,6 +50,8 @@ pub struct LlmContract {
     /// them were in episodes that succeeded. Empty where the server gave no
     /// log-probabilities.
     pub calibration: Vec<ConfidenceBucket>,
+    /// Pipelined answers asked again because the scene did not come as foreseen.
+    pub asked_again: u64,
     pub wall: ContractWall,
 }
 
@@ -121,6 +123,7 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         prompt_tokens_mean: mean_u32(&|s| &s.prompt_tokens),
         completion_tokens_mean: mean_u32(&|s| &s.completion_tokens),
         calibration: calibration(rows),
+        asked_again: rows.iter().map(|r| r.stats.asked_again as u64).sum(),
         wall: ContractWall {
             latency_p50_s: percentile(&lat, 50.0),
             latency_p95_s: percentile(&lat, 95.0),

@@ -98,7 +98,43 @@ pub fn interaction_under_way(pedestrians: &[PedestrianView], ego: &Ego) -> bool 
     pedestrians.iter().any(|p| p.crossing && p.dx > -ego.length)
 }
 
+/// How far an object may stand from where it was foreseen, m, and how much its speed may
+/// differ, m/s, before a pipelined answer is asked again (`Observation::unforeseen`).
+pub const FORESIGHT_POSITION: f64 = 0.3;
+pub const FORESIGHT_SPEED: f64 = 0.3;
+
 impl Observation {
+    /// How the scene as it came differs from this one, foreseen for it: someone came into
+    /// view or left it, or someone stands or moves off what their velocity foretold (a
+    /// pedestrian who started, stopped or turned; a vehicle that braked). None when it came
+    /// as foreseen.
+    pub fn unforeseen(&self, came: &Observation) -> Option<String> {
+        let ids = |o: &Observation| {
+            let mut v: Vec<String> = o.pedestrians.iter().map(|p| p.id.clone()).chain(o.vehicles.iter().map(|v| v.id.clone())).collect();
+            v.sort();
+            v
+        };
+        if ids(self) != ids(came) {
+            return Some(format!("in view: {:?} foreseen, {:?} came", ids(self), ids(came)));
+        }
+        let off = |id: &str, dp: f64, dv: f64| {
+            (dp > FORESIGHT_POSITION || dv > FORESIGHT_SPEED).then(|| format!("{id} {dp:.2} m and {dv:.2} m/s off what was foreseen"))
+        };
+        for p in &self.pedestrians {
+            let q = came.pedestrians.iter().find(|q| q.id == p.id)?;
+            if let Some(why) = off(&p.id, (p.x - q.x).hypot(p.y - q.y), (p.vx - q.vx).hypot(p.vy - q.vy)) {
+                return Some(why);
+            }
+        }
+        for v in &self.vehicles {
+            let w = came.vehicles.iter().find(|w| w.id == v.id)?;
+            if let Some(why) = off(&v.id, (v.x - w.x).hypot(v.y - w.y), (v.speed - w.speed).abs()) {
+                return Some(why);
+            }
+        }
+        None
+    }
+
     /// A pedestrian interaction is under way (one crossing, not yet behind the ego).
     pub fn interaction(&self) -> bool {
         interaction_under_way(&self.pedestrians, &self.ego)
@@ -313,6 +349,18 @@ mod tests {
 
     fn obs(peds: &[Pedestrian]) -> Observation {
         snapshot(&ego(), peds, &[])
+    }
+
+    /// A scene comes as foreseen when everyone is where their velocity foretold; not when
+    /// a pedestrian who stood starts to walk, or someone comes into view.
+    #[test]
+    fn a_scene_is_unforeseen_where_someone_starts_or_comes_into_view() {
+        let foreseen = obs(&[ped("ped0", 30.0, -5.8, 0.0), ped("ped1", 40.0, -4.0, 1.4)]);
+        assert_eq!(foreseen.unforeseen(&obs(&[ped("ped0", 30.0, -5.8, 0.0), ped("ped1", 40.0, -3.9, 1.4)])), None);
+        let started = obs(&[ped("ped0", 30.0, -5.5, 1.2), ped("ped1", 40.0, -4.0, 1.4)]);
+        assert!(foreseen.unforeseen(&started).is_some_and(|w| w.starts_with("ped0")), "{:?}", foreseen.unforeseen(&started));
+        let more = obs(&[ped("ped0", 30.0, -5.8, 0.0), ped("ped1", 40.0, -4.0, 1.4), ped("child", 45.0, -3.0, 2.0)]);
+        assert!(foreseen.unforeseen(&more).is_some_and(|w| w.contains("child")));
     }
 
     #[test]

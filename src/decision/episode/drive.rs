@@ -145,8 +145,17 @@ fn drive(
                 Some(decide.ask(policy, requests - 1, ep.observe(), ep.unseen())?)
             };
             if let Some(asked) = due {
-                let d = asked.wait();
+                let mut d = asked.wait();
                 keep(&mut memo, &d);
+                // A pipelined answer read the scene foreseen for now; where the scene came
+                // otherwise (a pedestrian started or turned, someone came into view), it is
+                // asked again from the scene as it is.
+                if pipelined && d.obs.unforeseen(&ep.observe()).is_some() {
+                    d = decide.ask(policy, requests, ep.observe(), ep.unseen())?.wait();
+                    requests += 1;
+                    keep(&mut memo, &d);
+                    stats.asked_again += 1;
+                }
                 let (action, then) = match hook.decided(ep, &d, recorder)? {
                     Flow::Apply { action, then } => (action, then),
                     Flow::Stop => return Ok(Some(Outcome::Truncated)),

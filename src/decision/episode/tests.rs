@@ -212,3 +212,26 @@ fn a_pipelined_answer_is_asked_from_the_scene_foreseen_for_when_it_lands() {
     let mean = hook.walker_off.iter().sum::<f64>() / hook.walker_off.len() as f64;
     assert!(mean < 0.2, "a walker was {mean:.2} m from where it was foreseen, on average");
 }
+
+/// Pipelined, a dart from the kerb comes unforeseen: the answer that read the scene
+/// without it is asked again from the scene as it is, so every applied answer read the
+/// scene it acts in (within the foresight tolerance).
+#[test]
+fn a_pipelined_answer_the_scene_overtook_is_asked_again() {
+    let (config, prompts, _) = setup();
+    let scenario = Scenario::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/kerb-dart.toml"))).unwrap();
+    let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+    let mut again = 0;
+    for seed in 1..=5 {
+        let mut rec = MemoryRecorder::default();
+        let mut hook = PolicyDrives;
+        let how = Drive { pipelined: Some(true), ..Drive::new(&mut hook) };
+        let r = drive_episode(&ctx, seed, &mut FreeSim::new(0.1), &mut Expert::default(), &mut rec, how).unwrap();
+        assert!(r.metrics.success, "seed {seed}: {:?}", r.outcome);
+        again += r.policy.asked_again;
+        let decisions: Vec<&Decision> =
+            rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
+        assert!(decisions.iter().all(|d| d.obs.step == d.applied_step));
+    }
+    assert!(again >= 5, "the darts were asked again {again} times in 5 episodes");
+}

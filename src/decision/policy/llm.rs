@@ -60,4 +60,12 @@ impl Policy for LlmPolicy {
         });
         Ok(Pending::InFlight(rx))
     }
+
+    /// The reference system's design: the next answer is asked while the current action
+    /// runs. Asked from the scene foreseen for when it lands, and asked again where the
+    /// scene came otherwise, it measured as safe as the sequential loop (README,
+    /// "Pipelining").
+    fn pipelined(&self) -> bool {
+        true
+    }
 }

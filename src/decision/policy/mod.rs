@@ -127,10 +127,8 @@ pub trait Policy {
     /// Ask for the decision at this step; the answer may come later.
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError>;
     /// Whether, by default, the next request should go out while the current action
-    /// executes (its answer applied at the next cycle), as in the reference system. No
-    /// policy asks for it today but a replay of a pipelined run: a pipelined answer acts
-    /// half a second after the scene it reads, which costs safety where a pedestrian
-    /// starts to move in between (README, "Pipelining").
+    /// executes (its answer applied at the next cycle), as in the reference system: a
+    /// model's, and a replay of a pipelined run. Rules answer at once and gain nothing.
     fn pipelined(&self) -> bool {
         false
     }
