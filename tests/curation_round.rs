@@ -32,7 +32,7 @@ fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review
     let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out-dir", out];
     args.extend(seeds);
     crosswalk(dir, &args);
-    review::queue(&review::rows(&dir.join(out)).unwrap())
+    review::queue(&review::rows(&dir.join(out)).unwrap(), crosswalk::llm::LlmConfig::default().unsure_below)
 }
 
 /// What a round changed: the episodes to review (failures and near misses) on the

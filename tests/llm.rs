@@ -148,6 +148,37 @@ fn terminal_escapes_in_answers_are_data() {
     assert!(!line.contains('\u{1b}'), "no raw escape byte in the session line");
 }
 
+/// An OpenAI-compatible server's `logprobs.content` becomes the decision's confidence: the
+/// request asks for the top alternatives, and the answer's first token's alternatives
+/// that spell an action share the mass.
+#[test]
+fn openai_log_probabilities_give_the_confidence() {
+    let lp = |p: f64| p.ln();
+    let body = serde_json::json!({
+        "choices": [{ "index": 0, "finish_reason": "stop",
+            "message": { "role": "assistant", "content": "idle" },
+            "logprobs": { "content": [
+                { "token": "id", "logprob": lp(0.6), "top_logprobs": [
+                    { "token": "id", "logprob": lp(0.6) }, { "token": "dec", "logprob": lp(0.3) },
+                    { "token": "speed", "logprob": lp(0.05) }, { "token": "acc", "logprob": lp(0.05) } ] },
+                { "token": "le", "logprob": lp(0.99), "top_logprobs": [ { "token": "le", "logprob": lp(0.99) } ] } ] } }],
+        "usage": { "prompt_tokens": 100, "completion_tokens": 2, "total_tokens": 102 },
+    })
+    .to_string();
+    let server = MockServer::start(move |_, _| Reply::Json(200, body.clone()));
+    let d = episode_decisions(openai_client(&server.url(), fast_params()), false);
+    let c = d[0].confidence.as_ref().expect("a confidence from logprobs");
+    assert_eq!(d[0].parsed.action, Action::Idle);
+    assert!((c.chosen - 0.6 / 0.95).abs() < 1e-9 && (c.mass["decelerate"] - 0.3 / 0.95).abs() < 1e-9, "{c:?}");
+    let req = server.captured()[0].json();
+    assert_eq!((req["logprobs"].as_bool(), req["top_logprobs"].as_u64()), (Some(true), Some(10)));
+    // Asked for none, none is recorded.
+    let server = MockServer::start(move |_, _| Reply::Json(200, chat_body("idle")));
+    let d = episode_decisions(openai_client(&server.url(), LlmParams { top_logprobs: 0, ..fast_params() }), false);
+    assert!(d.iter().all(|d| d.confidence.is_none()));
+    assert!(server.captured()[0].json().get("logprobs").is_none());
+}
+
 /// Ollama's `logprobs` list becomes the decision's confidence: the chosen action's share of
 /// the alternatives that spell an action at the token where its name begins.
 #[test]

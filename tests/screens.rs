@@ -92,6 +92,20 @@ fn reviewing() {
     snap!("reviewing", screen);
 }
 
+/// A model's confidence shows in the Output pane: the chosen action's probability, then
+/// the mass on each action, largest first.
+#[test]
+fn reviewing_shows_the_model_s_confidence() {
+    let mut c = Curation::live(Road::reference(), PauseRule::Interaction, Some("curated".into()), 12, Some(82));
+    let mut s = step_in("chat", "decelerate");
+    let mass = [("decelerate", 0.54), ("idle", 0.38), ("accelerate", 0.08)].map(|(a, m)| (a.to_string(), m)).into();
+    s.decision.confidence = Some(crosswalk::llm::confidence::Confidence { chosen: 0.54, mass });
+    c.handle(Event::Step(Box::new(s)));
+    let screen = render(&c, 120, 36);
+    assert!(screen.contains("confidence 0.54 (decelerate 0.54, idle 0.38, accelerate 0.08)"), "{screen}");
+    snap!("reviewing_confidence", screen);
+}
+
 /// The panes show the layout that ran: with the default `chat` layout the Prompt pane
 /// reads the examples as chat turns and the action-only answer in the Output pane.
 #[test]

@@ -60,7 +60,7 @@ pub fn open(mut setup: Setup, o: AuditOptions) -> Result<Audit> {
     setup.options(&o.policy);
     let prompts = Arc::new(setup.prompts()?);
     let bank = o.bank.as_deref().map(|d| curated_bank(d, &setup.config.memory)).transpose()?;
-    let source = Source::read(&o.source, &prompts, bank.as_ref())?;
+    let source = Source::read(&o.source, &prompts, bank.as_ref(), setup.config.llm.unsure_below)?;
     let other = o
         .what_if
         .as_ref()
@@ -121,19 +121,19 @@ struct Source {
 }
 
 impl Source {
-    fn read(source: &AuditSource, prompts: &PromptSet, bank: Option<&Bank>) -> Result<Source> {
+    fn read(source: &AuditSource, prompts: &PromptSet, bank: Option<&Bank>, unsure_below: f64) -> Result<Source> {
         match source {
-            AuditSource::Results(dir) => Source::queue(dir, prompts, bank),
+            AuditSource::Results(dir) => Source::queue(dir, prompts, bank, unsure_below),
             AuditSource::Session(path) => Source::session(path, prompts, bank),
         }
     }
 
-    fn queue(dir: &Path, prompts: &PromptSet, bank: Option<&Bank>) -> Result<Source> {
+    fn queue(dir: &Path, prompts: &PromptSet, bank: Option<&Bank>, unsure_below: f64) -> Result<Source> {
         let rows = review::rows(dir)?;
-        let queued = review::queue(&rows);
+        let queued = review::queue(&rows, unsure_below);
         if queued.is_empty() {
             return Err(Error::bad_input(format!(
-                "{}: nothing to review: none of its {} episodes collided, nearly missed, timed out or fell back{}",
+                "{}: nothing to review: none of its {} episodes collided, nearly missed, timed out, fell back or had an unsure answer{}",
                 dir.display(),
                 rows.len(),
                 if rows.iter().all(|r| r.session.is_none()) { " (or it ran with --no-sessions)" } else { "" }

@@ -1,6 +1,6 @@
 //! What a batch's results say needs a look: the queue of episodes to audit — those that
-//! collided, nearly missed, timed out or fell back, worst first, each with its critical
-//! step — and how often each bank entry was retrieved in good and in bad episodes. Both
+//! collided, nearly missed, timed out, fell back or were unsure of an answer, worst first,
+//! each with its critical step — and how often each bank entry was retrieved in good and in bad episodes. Both
 //! read the results folder as `batch` wrote it (rows and sessions); nothing new is logged.
 
 use crate::metrics::Outcome;
@@ -39,6 +39,8 @@ pub enum Reason {
     NearMiss,
     Timeout,
     Fallbacks,
+    /// The model was unsure of an answer (its confidence below `llm.unsure_below`).
+    Unsure,
 }
 
 impl Reason {
@@ -48,18 +50,26 @@ impl Reason {
             Reason::NearMiss => "near miss",
             Reason::Timeout => "timeout",
             Reason::Fallbacks => "fallbacks",
+            Reason::Unsure => "unsure answers",
         }
     }
 }
 
-/// Why a row needs a look, if it does.
-pub fn reason(row: &EpisodeRow) -> Option<Reason> {
+/// The least confidence of a row's decisions, where its model gave any.
+fn least_confidence(row: &EpisodeRow) -> Option<f64> {
+    row.stats.confidences.iter().copied().min_by(f64::total_cmp)
+}
+
+/// Why a row needs a look, if it does; a decision below `unsure_below` confidence makes a
+/// clean episode one to look at too.
+pub fn reason(row: &EpisodeRow, unsure_below: f64) -> Option<Reason> {
     let m = row.metrics.as_ref();
     match &row.outcome {
         Outcome::Collision { .. } => Some(Reason::Collision),
         _ if m.is_some_and(|m| m.near_miss) => Some(Reason::NearMiss),
         Outcome::Timeout | Outcome::TooSlow => Some(Reason::Timeout),
         _ if m.is_some_and(|m| m.fallbacks > 0) => Some(Reason::Fallbacks),
+        _ if least_confidence(row).is_some_and(|c| c < unsure_below) => Some(Reason::Unsure),
         _ => None,
     }
 }
@@ -96,14 +106,21 @@ pub fn rows(dir: &Path) -> Result<Vec<EpisodeRow>, ReviewError> {
     read_rows(dir).map_err(|e| ReviewError::NotResults { dir: dir.display().to_string(), message: e.0 })
 }
 
-/// The episodes that need a look, worst first: collisions, then near misses, timeouts
-/// and fallbacks; within a reason the lowest minimum TTC, then the nearest approach.
-pub fn queue(rows: &[EpisodeRow]) -> Vec<Queued> {
-    let mut q: Vec<Queued> =
-        rows.iter().filter_map(|r| Some(Queued { reason: reason(r)?, session: r.session.clone()?, row: r.clone() })).collect();
+/// The episodes that need a look, worst first: collisions, then near misses, timeouts,
+/// fallbacks and unsure answers; within a reason the lowest minimum TTC, then the nearest
+/// approach (unsure answers: the least confidence first).
+pub fn queue(rows: &[EpisodeRow], unsure_below: f64) -> Vec<Queued> {
+    let mut q: Vec<Queued> = rows
+        .iter()
+        .filter_map(|r| Some(Queued { reason: reason(r, unsure_below)?, session: r.session.clone()?, row: r.clone() }))
+        .collect();
     let key = |q: &Queued| {
         let m = q.row.metrics.as_ref();
-        (q.reason, m.and_then(|m| m.min_ttc).unwrap_or(f64::INFINITY), m.and_then(|m| m.min_ped_distance).unwrap_or(f64::INFINITY))
+        let first = match q.reason {
+            Reason::Unsure => least_confidence(&q.row),
+            _ => m.and_then(|m| m.min_ttc),
+        };
+        (q.reason, first.unwrap_or(f64::INFINITY), m.and_then(|m| m.min_ped_distance).unwrap_or(f64::INFINITY))
     };
     q.sort_by(|a, b| {
         let (ka, kb) = (key(a), key(b));
@@ -279,8 +296,8 @@ mod tests {
             &mut [("expert", &mut Expert::default(), 1), ("blind", &mut Constant(crate::action::Action::Accelerate), 2)],
             None,
         );
-        assert!(reason(&rows[0]).is_none(), "{:?}", rows[0].outcome);
-        assert_eq!(reason(&rows[1]), Some(Reason::Collision));
+        assert!(reason(&rows[0], 0.6).is_none(), "{:?}", rows[0].outcome);
+        assert_eq!(reason(&rows[1], 0.6), Some(Reason::Collision));
         // The same clean row as a near miss, a timeout, with fallbacks, and without a session.
         let clean = rows[0].clone();
         let mut near = clean.clone();
@@ -291,10 +308,19 @@ mod tests {
         fallbacks.metrics.as_mut().unwrap().fallbacks = 2;
         let mut unrecorded = rows[1].clone();
         unrecorded.session = None;
-        rows = vec![fallbacks, clean, timeout, near, rows[1].clone(), unrecorded];
-        let q: Vec<Reason> = queue(&rows).iter().map(|q| q.reason).collect();
-        assert_eq!(q, [Reason::Collision, Reason::NearMiss, Reason::Timeout, Reason::Fallbacks]);
-        assert!(queue(&rows)[0].why().starts_with("collision with pedestrian"), "{}", queue(&rows)[0].why());
+        // Clean but unsure: the least sure first; sure enough, not queued.
+        let (mut unsure, mut unsurer, mut sure) = (clean.clone(), clean.clone(), clean.clone());
+        unsure.stats.confidences = vec![0.9, 0.55];
+        unsurer.stats.confidences = vec![0.4, 0.95];
+        unsurer.index = 99;
+        sure.stats.confidences = vec![0.9, 0.65];
+        rows = vec![unsure, fallbacks, clean, sure, timeout, near, rows[1].clone(), unrecorded, unsurer];
+        let queued = queue(&rows, 0.6);
+        let q: Vec<Reason> = queued.iter().map(|q| q.reason).collect();
+        assert_eq!(q, [Reason::Collision, Reason::NearMiss, Reason::Timeout, Reason::Fallbacks, Reason::Unsure, Reason::Unsure]);
+        assert_eq!(queued[4].row.index, 99, "the least sure first");
+        assert!(queued[0].why().starts_with("collision with pedestrian"), "{}", queued[0].why());
+        assert_eq!(queue(&rows, 0.3).len(), 4, "a lower threshold queues none of them");
     }
 
     #[test]
