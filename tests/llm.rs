@@ -179,21 +179,31 @@ fn openai_log_probabilities_give_the_confidence() {
     assert!(server.captured()[0].json().get("logprobs").is_none());
 }
 
+/// A mock Ollama that has gemma3:1b pulled and answers its chats with the fixture `chat`.
+fn ollama_mock(chat: &str) -> MockServer {
+    let fixture = |name: &str| std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama").join(name)).unwrap();
+    let (tags, chat, missing) = (fixture("tags.json"), fixture(chat), fixture("chat_not_found.json"));
+    MockServer::start(move |req, _| match (req.method.as_str(), req.path.as_str()) {
+        ("GET", "/api/tags") => Reply::Json(200, tags.clone()),
+        ("POST", "/api/chat") if req.json()["model"] == "gemma3:1b" => Reply::Json(200, chat.clone()),
+        ("POST", "/api/chat") => Reply::Json(404, missing.clone()),
+        _ => Reply::Json(404, "{\"error\":\"not found\"}".into()),
+    })
+}
+
+/// A 3-decision episode's decisions from the mock Ollama's gemma3:1b.
+fn ollama_decisions(server: &MockServer) -> Vec<crosswalk::session::Decision> {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
+    let conn = llm::connect(&cfg, dir.path()).unwrap();
+    episode_decisions(conn.client.clone(), false)
+}
+
 /// Ollama's `logprobs` list becomes the decision's confidence: the chosen action's share of
 /// the alternatives that spell an action at the token where its name begins.
 #[test]
 fn ollama_log_probabilities_give_the_confidence() {
-    let tags = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/tags.json")).unwrap();
-    let chat = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/chat_logprobs.json")).unwrap();
-    let server = MockServer::start(move |req, _| match (req.method.as_str(), req.path.as_str()) {
-        ("GET", "/api/tags") => Reply::Json(200, tags.clone()),
-        ("POST", "/api/chat") => Reply::Json(200, chat.clone()),
-        _ => Reply::Json(404, "{\"error\":\"not found\"}".into()),
-    });
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
-    let conn = llm::connect(&cfg, dir.path()).unwrap();
-    let d = episode_decisions(conn.client.clone(), false);
+    let d = ollama_decisions(&ollama_mock("chat_logprobs.json"));
     let c = d[0].confidence.as_ref().expect("a confidence from the log-probabilities");
     assert_eq!(d[0].parsed.action, Action::Decelerate);
     // "dec" 0.72, "id" 0.18, "acc" 0.06 spell actions; a bare quote does not.
@@ -203,19 +213,8 @@ fn ollama_log_probabilities_give_the_confidence() {
 
 #[test]
 fn ollama_protocol_conformance() {
-    let tags = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/tags.json")).unwrap();
-    let chat = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/chat.json")).unwrap();
-    let missing = std::fs::read_to_string(Path::new(ROOT).join("tests/fixtures/ollama/chat_not_found.json")).unwrap();
-    let server = MockServer::start(move |req, _| match (req.method.as_str(), req.path.as_str()) {
-        ("GET", "/api/tags") => Reply::Json(200, tags.clone()),
-        ("POST", "/api/chat") if req.json()["model"] == "gemma3:1b" => Reply::Json(200, chat.clone()),
-        ("POST", "/api/chat") => Reply::Json(404, missing.clone()),
-        _ => Reply::Json(404, "{\"error\":\"not found\"}".into()),
-    });
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
-    let conn = llm::connect(&cfg, dir.path()).unwrap();
-    let d = episode_decisions(conn.client.clone(), false);
+    let server = ollama_mock("chat.json");
+    let d = ollama_decisions(&server);
     assert!(d.iter().all(|d| d.parsed.action == Action::Decelerate && d.fallback_cause.is_none()));
     assert_eq!((d[0].prompt_tokens, d[0].completion_tokens), (Some(412), Some(31)));
     assert!(d[0].parsed.reasoning.starts_with("ped0 is crossing"));
@@ -238,6 +237,7 @@ fn ollama_protocol_conformance() {
     assert_eq!((body["logprobs"].as_bool(), body["top_logprobs"].as_u64()), (Some(true), Some(10)));
     assert!(d.iter().all(|d| d.confidence.is_none()), "no log-probabilities, no confidence");
     // A model that is not pulled is named, with the command to get it.
+    let dir = tempfile::tempdir().unwrap();
     let cfg = LlmConfig { spec: format!("ollama:qwen3:1.7b@{}", server.url()), cache: false, ..LlmConfig::default() };
     match llm::connect(&cfg, dir.path()) {
         Err(e) => assert!(e.to_string().contains("ollama pull qwen3:1.7b"), "{e}"),

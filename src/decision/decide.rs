@@ -136,11 +136,11 @@ impl Asked {
         proposal.latency_ms = Some(proposal.latency_ms.unwrap_or(self.request_ms + waited_ms));
         let parsed = proposal.decided.clone().unwrap_or_else(|| parse(&proposal.raw));
         let fallback_cause = fallback_cause(&parsed, &proposal);
-        let confidence = match (&proposal.logprobs, parsed.status) {
-            _ if proposal.confidence.is_some() => proposal.confidence.clone(),
+        // As the policy knows it (a replay), else read from the answer's log-probabilities.
+        let confidence = proposal.confidence.clone().or_else(|| match (&proposal.logprobs, parsed.status) {
             (Some(tokens), ParseStatus::Ok) => crate::llm::confidence::confidence(tokens, parsed.action),
             _ => None,
-        };
+        });
         Answered {
             confidence,
             index: self.index,

@@ -150,8 +150,9 @@ fn drive(
                 // A pipelined answer read the scene foreseen for now; where the scene came
                 // otherwise (a pedestrian started or turned, someone came into view), it is
                 // asked again from the scene as it is.
-                if pipelined && d.obs.unforeseen(&ep.observe()).is_some() {
-                    d = decide.ask(policy, requests, ep.observe(), ep.unseen())?.wait();
+                let came = if pipelined { Some(ep.observe()) } else { None };
+                if let Some(came) = came.filter(|came| d.obs.unforeseen(came).is_some()) {
+                    d = decide.ask(policy, requests, came, ep.unseen())?.wait();
                     requests += 1;
                     keep(&mut memo, &d);
                     stats.asked_again += 1;

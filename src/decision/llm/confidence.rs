@@ -63,9 +63,6 @@ pub fn confidence(tokens: &[TokenLogprob], chosen: Action) -> Option<Confidence>
     let j = j?;
     let lead = text.get(start..at)?;
     let (here, next) = (&tokens[j], tokens.get(j + 1));
-    if here.top.is_empty() {
-        return None;
-    }
     let mut mass: BTreeMap<String, f64> = BTreeMap::new();
     for (tok, lp) in &here.top {
         let Some(rest) = tok.strip_prefix(lead).filter(|r| !r.is_empty()) else { continue };
