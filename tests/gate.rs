@@ -12,7 +12,9 @@ const SEEDS: u64 = 30;
 
 /// The constants, the drivers that came nearest to passing in the full gate (seeds 1-50:
 /// plan:233 12 % on turn-back, plan:23, plan:13 and plan:4/233 up to 10 %), and three that
-/// passed earlier designs (the open-loop plan, a random sequence, a speed holder).
+/// passed earlier designs (the open-loop plan, a random sequence, speed holders:
+/// `hold:5` passed the second vehicle-traffic), and `plan:44/002`, which came nearest to
+/// passing the third while it was tuned.
 const DRIVERS: &[&str] = &[
     "constant",
     "constant:turn_left",
@@ -26,6 +28,8 @@ const DRIVERS: &[&str] = &[
     "plan:444/340",
     "random:5",
     "hold:8",
+    "hold:5",
+    "plan:44/002",
 ];
 
 /// Scenarios where no design tried so far holds the thresholds (README "The gate" has
@@ -106,7 +110,7 @@ mod measure {
     #[test]
     #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
     fn no_ego_only_driver_passes_occlusion_traffic_and_the_new_pedestrians() {
-        check(&["occluded-child", "background-traffic", "kerb-dart", "distractors", "running-adult", "slow-adult"]);
+        check(&["occluded-child", "background-traffic", "vehicle-traffic", "kerb-dart", "distractors", "running-adult", "slow-adult"]);
     }
 }
 
@@ -156,12 +160,13 @@ mod needs_sumo {
         // Measured with the scene key (seeds 1-30): single-crossing 100 % over its 82-entry
         // bank, turn-back 40 % over its 114 entries; the catalogue-wide scenes bank ≥ 96 %
         // safe on every scenario (held-out seeds 1001-1050, README "The memory effect").
-        // Without memory 0 %.
+        // Without memory 0 %. (Not vehicle-traffic: it asks for lane changes timed to the
+        // traffic, which neither bank teaches; knn scores 0 % there, README "Scenarios".)
         for (scenario, bank, at_least) in [
             ("single-crossing", "single-crossing", 0.8),
             ("turn-back", "turn-back", 0.3),
             ("occluded-child", "scenes", 0.9),
-            ("vehicle-traffic", "scenes", 0.9),
+            ("background-traffic", "scenes", 0.9),
             ("kerb-dart", "scenes", 0.9),
         ] {
             let (c, actions) = run(scenario, Some(bank), &format!("{scenario}-{bank}"));

@@ -192,7 +192,7 @@ mod needs_sumo {
         let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
         let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
         let expert = Expert::default();
-        let mut checked = [0usize; 3];
+        let mut checked = [0usize; 4];
         for name in catalog.names() {
             let scenario = catalog.resolve(&name).unwrap();
             let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
@@ -232,13 +232,24 @@ mod needs_sumo {
                     }
                     for &i in &used.vehicles {
                         let v = &obs.vehicles[i];
-                        let line = format!("Car ahead in my lane, {:.0} m", v.dx - (obs.ego.length + v.length) / 2.0);
-                        assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
-                        checked[2] += 1;
+                        let bumper = v.dx.abs() - (obs.ego.length + v.length) / 2.0;
+                        let dy = v.y - obs.ego.y;
+                        if dy.abs() < crosswalk::observe::key::SAME_LANE {
+                            let line = format!("Car ahead in my lane, {bumper:.0} m");
+                            assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
+                            checked[2] += 1;
+                            continue;
+                        }
+                        // In an adjacent lane: the room there (a car alongside closes it).
+                        let side = if dy > 0.0 { "Left lane: " } else { "Right lane: " };
+                        let lane = prompt.split(". ").find(|l| l.contains(side)).unwrap_or_else(|| panic!("no {side} sentence at {at}"));
+                        let said = format!("a car {:.0} m {}", bumper.max(0.0), if v.dx > 0.0 { "ahead" } else { "behind" });
+                        assert!(lane.contains("a car beside me") || lane.contains(&said), "{} ({said}) is not in {lane:?} at {at}", v.id);
+                        checked[3] += 1;
                     }
                 }
             }
         }
-        assert!(checked.iter().all(|&n| n > 20), "pedestrians, parked vehicles and vehicles checked: {checked:?}");
+        assert!(checked.iter().all(|&n| n > 20), "pedestrians, parked vehicles, leads and vehicles beside checked: {checked:?}");
     }
 }

@@ -20,8 +20,7 @@ Examples:
   crosswalk gate --scenario occluded-child,kerb-dart --seeds 20 --screen 0
   crosswalk gate --drivers constant,plan:444/340,hold:5 --seed-range 1001-1050")]
 pub struct GateArgs {
-    /// Comma-separated scenario names or TOML paths [default: every catalogue scenario
-    /// with a pedestrian who crosses].
+    /// Comma-separated scenario names or TOML paths [default: every catalogue scenario].
     #[arg(long, value_delimiter = ',')]
     scenario: Vec<String>,
     /// Screen every driver on the first N of the seeds, then rerun the constants and the

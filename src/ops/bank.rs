@@ -387,7 +387,13 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     let mut against_expert = 0;
     for e in &entries {
         let expert = expert_on(&e.features);
-        if expert != e.current().action {
+        // Where the expert would change lanes past a lead but the entry keeps its lane, the
+        // key cannot tell them apart: it holds neither the ego's lane (was there a lane to
+        // change to?), nor its heading (was a change under way?), nor the speeds of the
+        // vehicles bounding the room.
+        let turn = |a: crate::action::Action| matches!(a, crate::action::Action::TurnLeft | crate::action::Action::TurnRight);
+        let undecidable = e.features.lead.is_some() && turn(expert) && !turn(e.current().action);
+        if expert != e.current().action && !undecidable {
             reasons.entry(e.id.clone()).or_default().push(Reason::ExpertDisagrees { expert });
             against_expert += 1;
         }
@@ -458,20 +464,28 @@ pub fn expert_on(f: &crate::observe::Features) -> crate::action::Action {
         })
         .into_iter()
         .collect();
-    let vehicles: Vec<Vehicle> = f
-        .lead
-        .map(|l| Vehicle {
-            id: "veh0".into(),
-            x: ego.x + l.gap + (ego.length + 5.0) / 2.0,
-            y: ego.y,
-            heading: 0.0,
-            speed: (f.v_ego - l.closing).max(0.0),
-            lane: 2,
-            length: 5.0,
-            width: 1.8,
-        })
-        .into_iter()
-        .collect();
+    let vehicle = |id: String, x: f64, y: f64, speed: f64| Vehicle { id, x, y, heading: 0.0, speed, lane: 2, length: 5.0, width: 1.8 };
+    let reach = (ego.length + 5.0) / 2.0;
+    let mut vehicles = Vec::new();
+    if let Some(l) = f.lead {
+        vehicles.push(vehicle("veh0".into(), ego.x + l.gap + reach, ego.y, (f.v_ego - l.closing).max(0.0)));
+        // The room in the adjacent lanes, bounded by vehicles as fast as the ego (the key
+        // holds their gaps, not their speeds).
+        use crate::observe::key::{LANE_WIDTH, ROOM};
+        for (side, r) in [(1.0, l.left), (-1.0, l.right)] {
+            let y = ego.y + side * LANE_WIDTH;
+            if r.ahead <= 0.0 && r.behind <= 0.0 {
+                vehicles.push(vehicle(format!("beside{side}"), ego.x, y, f.v_ego));
+                continue;
+            }
+            if r.ahead < ROOM {
+                vehicles.push(vehicle(format!("ahead{side}"), ego.x + r.ahead + reach, y, f.v_ego));
+            }
+            if r.behind < ROOM {
+                vehicles.push(vehicle(format!("behind{side}"), ego.x - r.behind - reach, y, f.v_ego));
+            }
+        }
+    }
     let obs = crate::observe::observe(&crate::observe::ObserveInput {
         step: 0,
         time: 0.0,

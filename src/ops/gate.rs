@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 pub struct GateOptions {
-    /// Scenario names (default: every scenario with a crossing pedestrian).
+    /// Scenario names (default: every catalogue scenario).
     pub scenarios: Vec<String>,
     /// Ego-only driver specs (default: the family).
     pub drivers: Vec<String>,
@@ -48,13 +48,12 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
     distinct("--scenario", &o.scenarios)?;
     distinct("--drivers", &o.drivers)?;
     let scenarios: Vec<Scenario> = if o.scenarios.is_empty() {
-        let all: Vec<Scenario> = setup.catalog.names().iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
-        all.into_iter().filter(|s| s.pedestrians.iter().any(|p| p.crosses)).collect()
+        setup.catalog.names().iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?
     } else {
         o.scenarios.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?
     };
     if scenarios.is_empty() {
-        return Err(Error::bad_input(format!("no scenario with a crossing pedestrian in {}", setup.catalog.dir.display())));
+        return Err(Error::bad_input(format!("no scenario in {}", setup.catalog.dir.display())));
     }
     let drivers: Vec<String> = if o.drivers.is_empty() { policy::ego_only::family(o.cycles3, o.randoms) } else { o.drivers.clone() };
     for d in &drivers {

@@ -6,7 +6,9 @@
 //!   ego's path on the far side);
 //! - the nearest sight-blocking (parked or stopped) vehicle not yet passed: its distance
 //!   ahead (negative while alongside) and the lateral gap between its side and the ego's;
-//! - the lead vehicle in the ego's lane: the gap and the closing speed;
+//! - the lead vehicle in the ego's lane: the gap and the closing speed, and with it the
+//!   room in each adjacent lane (the free gap ahead of the ego and behind it there), which
+//!   says whether a lane change past it can be made;
 //! - the next most critical pedestrian ahead (dx, dy, lateral speed, phase), and how many
 //!   more are in view ahead.
 //!
@@ -117,7 +119,39 @@ pub struct Lead {
     pub gap: f64,
     /// The ego's speed minus its speed, m/s (positive: closing in).
     pub closing: f64,
+    /// The room in the adjacent lanes (entries stored before it was keyed: unknown, read
+    /// as free).
+    #[serde(default = "Room::free")]
+    pub left: Room,
+    #[serde(default = "Room::free")]
+    pub right: Room,
 }
+
+impl Lead {
+    /// A lead with free adjacent lanes.
+    pub fn new(gap: f64, closing: f64) -> Lead {
+        Lead { gap, closing, left: Room::free(), right: Room::free() }
+    }
+}
+
+/// The free road in an adjacent lane: bumper-to-bumper gaps from the ego to the nearest
+/// vehicle there ahead and behind, capped at `ROOM`; both 0 while one is alongside.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Room {
+    pub ahead: f64,
+    pub behind: f64,
+}
+
+impl Room {
+    pub fn free() -> Room {
+        Room { ahead: ROOM, behind: ROOM }
+    }
+}
+
+/// The room in an adjacent lane counts up to this gap, m.
+pub const ROOM: f64 = 40.0;
+/// The lane width the adjacent lanes are found at, m (the reference road's).
+pub const LANE_WIDTH: f64 = 3.2;
 
 /// The second most critical pedestrian ahead.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -185,7 +219,7 @@ pub enum Key {
 }
 
 /// The names of the conflict key's numbers, in vector order.
-pub const CONFLICT_NAMES: [&str; 21] = [
+pub const CONFLICT_NAMES: [&str; 25] = [
     "no_pedestrian",
     "along",
     "waiting",
@@ -207,14 +241,18 @@ pub const CONFLICT_NAMES: [&str; 21] = [
     "v_ped2",
     "t_ped2",
     "others",
+    "left_ahead",
+    "left_behind",
+    "right_ahead",
+    "right_behind",
 ];
 
 /// What each number of the conflict key measures, in `CONFLICT_NAMES` order: every one a
 /// physical quantity of the scene (m, m/s, s), a phase (one-hot) or a count; never a
 /// scenario's name nor anything a policy's rules compute.
-pub const CONFLICT_UNITS: [&str; 21] = [
+pub const CONFLICT_UNITS: [&str; 25] = [
     "phase", "phase", "phase", "phase", "phase", "phase", "phase", "m", "m", "m/s", "s", "m/s", "m", "m", "m", "m/s", "m", "m", "m/s", "s",
-    "count",
+    "count", "m", "m", "m", "m",
 ];
 
 /// Half the width of the ego's path as the conflict key reads it: the reference car's half
@@ -347,7 +385,7 @@ impl Features {
         let mut v = self.as_array().to_vec();
         if key == Key::Scene {
             let occ = self.occluder.unwrap_or(Occluder { ahead: OCCLUDER_AHEAD, gap: OCCLUDER_GAP });
-            let lead = self.lead.unwrap_or(Lead { gap: LEAD_GAP, closing: 0.0 });
+            let lead = self.lead.unwrap_or(Lead::new(LEAD_GAP, 0.0));
             v.extend([self.phase.map_or(0.0, Phase::code), occ.ahead, occ.gap, lead.gap, lead.closing]);
             match self.second {
                 Some(p) => v.extend([p.dx, p.dy, p.v_ped, p.phase.code()]),
@@ -394,16 +432,22 @@ impl Features {
         v[18] = w.toward;
         v[19] = w.t_path;
         v[20] = self.others as f64;
+        let (left, right) = self.lead.map_or((Room::free(), Room::free()), |l| (l.left, l.right));
+        v[21] = left.ahead;
+        v[22] = left.behind;
+        v[23] = right.ahead;
+        v[24] = right.behind;
         v
     }
 
     /// Read back a stored vector: five numbers (a schema-1 entry: a crossing pedestrian) or
     /// the scene key's fifteen, where NaN marks an absent occluder, lead or second
-    /// pedestrian.
+    /// pedestrian, then with a lead the room in its adjacent lanes (four more; none in
+    /// entries stored before it was keyed).
     pub fn from_stored(v: &[f64]) -> Option<Features> {
         match v.len() {
             5 => Some(Features::pedestrian(v[0], v[1], v[2], v[3], v[4])),
-            15 => Some(Features {
+            15 | 19 => Some(Features {
                 dx: v[0],
                 dy: v[1],
                 v_ego: v[2],
@@ -411,7 +455,15 @@ impl Features {
                 ttc: v[4],
                 phase: Phase::from_code(v[5]),
                 occluder: (!v[6].is_nan()).then_some(Occluder { ahead: v[6], gap: v[7] }),
-                lead: (!v[8].is_nan()).then_some(Lead { gap: v[8], closing: v[9] }),
+                lead: (!v[8].is_nan()).then(|| match v.get(15..19) {
+                    Some(r) => Lead {
+                        gap: v[8],
+                        closing: v[9],
+                        left: Room { ahead: r[0], behind: r[1] },
+                        right: Room { ahead: r[2], behind: r[3] },
+                    },
+                    None => Lead::new(v[8], v[9]),
+                }),
                 second: Phase::from_code(v[13]).filter(|_| !v[10].is_nan()).map(|phase| Second {
                     dx: v[10],
                     dy: v[11],
@@ -441,6 +493,9 @@ impl Features {
             None => v.extend([f64::NAN; 4]),
         }
         v.push(self.others as f64);
+        if let Some(l) = self.lead {
+            v.extend([l.left.ahead, l.left.behind, l.right.ahead, l.right.behind]);
+        }
         v
     }
 
@@ -507,9 +562,31 @@ pub fn lead(ego: &Ego, vehicles: &[VehicleView]) -> Option<(usize, Lead)> {
         .iter()
         .enumerate()
         .filter(|(_, v)| v.dx > 0.0 && (v.y - ego.y).abs() < SAME_LANE)
-        .map(|(i, v)| (i, Lead { gap: v.dx - (ego.length + v.length) / 2.0, closing: ego.speed - v.speed }))
+        .map(|(i, v)| (i, Lead::new(v.dx - (ego.length + v.length) / 2.0, ego.speed - v.speed)))
         .filter(|(_, l)| l.gap < LEAD_GAP)
         .min_by(|a, b| a.1.gap.total_cmp(&b.1.gap))
+        .map(|(i, l)| (i, Lead { left: room(ego, vehicles, 1.0), right: room(ego, vehicles, -1.0), ..l }))
+}
+
+/// The vehicles in the adjacent lane on `side` (1 left, -1 right of the ego's lateral
+/// position).
+pub fn beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> impl Iterator<Item = &'v VehicleView> + 'v {
+    let y = ego.y + side * LANE_WIDTH;
+    vehicles.iter().filter(move |v| (v.y - y).abs() < LANE_WIDTH / 2.0)
+}
+
+/// The room in the adjacent lane on `side` (1 left, -1 right).
+pub fn room(ego: &Ego, vehicles: &[VehicleView], side: f64) -> Room {
+    beside(ego, vehicles, side).fold(Room::free(), |r, v| {
+        let bumper = (v.dx.abs() - (ego.length + v.length) / 2.0).max(0.0);
+        if bumper == 0.0 {
+            Room { ahead: 0.0, behind: 0.0 }
+        } else if v.dx > 0.0 {
+            Room { ahead: r.ahead.min(bumper), ..r }
+        } else {
+            Room { behind: r.behind.min(bumper), ..r }
+        }
+    })
 }
 
 /// The key of a step; None when nothing in it is present.
@@ -587,6 +664,28 @@ mod tests {
         assert_eq!(phase(ped("p", 50.0, 3.0, 1.4, true, -5.8)), Some(Phase::Leaving));
         // Behind the ego: not in the key.
         assert_eq!(key(&e, &[ped("p", 5.0, 5.8, 0.0, false, -5.8)], &[], &[]), None);
+    }
+
+    #[test]
+    fn a_lead_brings_the_room_in_the_adjacent_lanes() {
+        let e = ego(9.0); // x 20, front at 22.25
+        let v = |id: &str, x: f64, y: f64| Vehicle { id: id.into(), x, y, heading: 0.0, speed: 5.0, lane: 2, length: 5.0, width: 1.8 };
+        // Left: one 30.25 m ahead (bumper 30.25 - 4.75 = 25.5 from centre gap), one further; right: one behind.
+        let f = key(&e, &[], &[v("lead", 45.0, 0.0), v("l1", 50.25, 3.2), v("l2", 70.0, 3.3), v("r1", 2.0, -3.2)], &[]).unwrap();
+        let l = f.lead.unwrap();
+        assert!((l.left.ahead - 25.5).abs() < 1e-9 && l.left.behind == ROOM, "{l:?}");
+        assert!(l.right.ahead == ROOM && (l.right.behind - 13.25).abs() < 1e-9, "{l:?}");
+        // One alongside closes the lane both ways.
+        let f = key(&e, &[], &[v("lead", 45.0, 0.0), v("r1", 21.0, -3.2)], &[]).unwrap();
+        assert_eq!(f.lead.unwrap().right, Room { ahead: 0.0, behind: 0.0 });
+        // In the conflict key, after the count; without a lead, free.
+        let at = |f: &Features, name: &str| f.vector(Key::Conflict)[CONFLICT_NAMES.iter().position(|n| *n == name).unwrap()];
+        assert_eq!((at(&f, "right_ahead"), at(&f, "right_behind"), at(&f, "left_ahead")), (0.0, 0.0, ROOM));
+        assert_eq!(at(&Features::nothing(5.0), "right_behind"), ROOM);
+        // Stored and read back with it; a vector stored before it was keyed reads as free.
+        assert_eq!(Features::from_stored(&f.to_stored()), Some(f));
+        let old = f.to_stored()[..15].to_vec();
+        assert_eq!(Features::from_stored(&old).unwrap().lead.unwrap().right, Room::free());
     }
 
     #[test]

@@ -504,7 +504,7 @@ fn sample_example() -> Example {
         action: Action::Idle,
         features: Some(Features {
             occluder: Some(crate::observe::Occluder { ahead: 12.0, gap: 0.5 }),
-            lead: Some(Lead { gap: 18.0, closing: 3.0 }),
+            lead: Some(Lead::new(18.0, 3.0)),
             second: Some(crate::observe::key::Second { dx: 30.0, dy: 5.0, v_ped: 0.0, phase: Phase::Waiting }),
             others: 1,
             ..Features::pedestrian(20.0, -4.0, 8.0, 1.2, 3.0)

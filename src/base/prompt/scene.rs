@@ -101,6 +101,8 @@ pub(super) struct LeadLine {
     gap: String,
     /// "3 m/s slower", "as fast", "2 m/s faster".
     relative: String,
+    /// The room in the adjacent lanes, a sentence each (`room_line`).
+    lanes: Vec<String>,
 }
 
 /// Whole numbers where a decimal is not worth its tokens (a digit is a token).
@@ -130,6 +132,20 @@ pub(super) fn ped_line(dx: f64, dy: f64, toward: f64, ttc: f64, phase: Phase) ->
     }
 }
 
+/// The room in an adjacent lane as the compact scene says it: "Left lane clear", "Left
+/// lane: a car beside me", "Right lane: a car 12 m behind, a car 30 m ahead".
+pub(super) fn room_line(side: &str, r: &key::Room) -> String {
+    let car = |gap: f64, where_: &str| (gap < key::ROOM).then(|| format!("a car {} m {where_}", f0(gap)));
+    if r.ahead <= 0.0 && r.behind <= 0.0 {
+        format!("{side} lane: a car beside me")
+    } else {
+        match (car(r.behind, "behind"), car(r.ahead, "ahead")) {
+            (None, None) => format!("{side} lane clear"),
+            (b, a) => format!("{side} lane: {}", b.into_iter().chain(a).collect::<Vec<_>>().join(", ")),
+        }
+    }
+}
+
 pub(super) fn lead_line(l: &Lead) -> LeadLine {
     let d = f0(l.closing.abs());
     let relative = if d == "0" {
@@ -139,7 +155,7 @@ pub(super) fn lead_line(l: &Lead) -> LeadLine {
     } else {
         format!("{d} m/s faster")
     };
-    LeadLine { gap: f0(l.gap.max(0.0)), relative }
+    LeadLine { gap: f0(l.gap.max(0.0)), relative, lanes: vec![room_line("Left", &l.left), room_line("Right", &l.right)] }
 }
 
 /// The compact scene's context.

@@ -108,8 +108,9 @@ impl Entry {
         if !self.features.is_finite() {
             return bad("features", "must be finite numbers".into());
         }
-        if ![5, crate::observe::key::FEATURE_NAMES.len(), crate::observe::key::CONFLICT_NAMES.len()].contains(&self.normalized.len()) {
-            return bad("normalized", format!("has {} values; a key has 5 (paper), 15 (scene) or 21 (conflict)", self.normalized.len()));
+        // 21: the conflict key before it held the adjacent lanes' room.
+        if ![5, crate::observe::key::FEATURE_NAMES.len(), 21, crate::observe::key::CONFLICT_NAMES.len()].contains(&self.normalized.len()) {
+            return bad("normalized", format!("has {} values; a key has 5 (paper), 15 (scene) or 25 (conflict; 21 in banks written before it held the adjacent lanes)", self.normalized.len()));
         }
         if self.normalized.iter().any(|v| !(0.0..=1.0).contains(v)) {
             return bad("normalized", "values must lie in [0, 1]".into());

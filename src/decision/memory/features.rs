@@ -4,7 +4,7 @@
 
 use super::entry::Label;
 use crate::error::BadInput;
-use crate::observe::key::{ABSENT_LEAD_SPEED, CONFLICT_NAMES, FEATURE_NAMES, LEAD_GAP, OCCLUDER_AHEAD, OCCLUDER_GAP};
+use crate::observe::key::{ABSENT_LEAD_SPEED, CONFLICT_NAMES, FEATURE_NAMES, LEAD_GAP, OCCLUDER_AHEAD, OCCLUDER_GAP, ROOM};
 use crate::observe::{Features, Key, Observation, TTC_CAP};
 use serde::{Deserialize, Serialize};
 
@@ -135,6 +135,12 @@ pub struct ConflictTable {
     pub t_ped2: FeatureSpec,
     /// Other pedestrians in view ahead.
     pub others: FeatureSpec,
+    /// With a lead, the room in the adjacent lanes: the free gap ahead of the ego and
+    /// behind it in the lane to its left and to its right, m (free without a lead).
+    pub left_ahead: FeatureSpec,
+    pub left_behind: FeatureSpec,
+    pub right_ahead: FeatureSpec,
+    pub right_behind: FeatureSpec,
 }
 
 impl Default for ConflictTable {
@@ -162,13 +168,17 @@ impl Default for ConflictTable {
             v_ped2: spec(-2.0, 2.0, 0.4),
             t_ped2: spec(0.0, TTC_CAP, 0.6),
             others: spec(0.0, 3.0, 0.3),
+            left_ahead: spec(0.0, ROOM, 0.8),
+            left_behind: spec(0.0, ROOM, 0.8),
+            right_ahead: spec(0.0, ROOM, 0.8),
+            right_behind: spec(0.0, ROOM, 0.8),
         }
     }
 }
 
 impl ConflictTable {
     /// In vector order (`observe::key::CONFLICT_NAMES`).
-    pub fn all(&self) -> [&FeatureSpec; 21] {
+    pub fn all(&self) -> [&FeatureSpec; 25] {
         [
             &self.no_pedestrian,
             &self.along,
@@ -191,6 +201,10 @@ impl ConflictTable {
             &self.v_ped2,
             &self.t_ped2,
             &self.others,
+            &self.left_ahead,
+            &self.left_behind,
+            &self.right_ahead,
+            &self.right_behind,
         ]
     }
 }

@@ -131,7 +131,14 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
         f.occluder = Some(crate::observe::Occluder { ahead: rnd() * 50.0 - 10.0, gap: rnd() * 4.0 });
     }
     if rnd() < 0.5 {
-        f.lead = Some(crate::observe::Lead { gap: rnd() * 60.0, closing: rnd() * 15.0 - 5.0 });
+        let room =
+            |a: f64, b: f64| crate::observe::key::Room { ahead: a * crate::observe::key::ROOM, behind: b * crate::observe::key::ROOM };
+        f.lead = Some(crate::observe::Lead {
+            gap: rnd() * 60.0,
+            closing: rnd() * 15.0 - 5.0,
+            left: room(rnd(), rnd()),
+            right: room(rnd(), rnd()),
+        });
     }
     f.others = (rnd() * 4.0) as u32;
     let action = Action::ALL[(rnd() * 5.0) as usize % 5];

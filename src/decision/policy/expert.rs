@@ -42,6 +42,14 @@ pub struct Expert {
     pub time_headway: f64,
     /// Braking assumed to close the difference to a slower vehicle ahead, m/s².
     pub follow_decel: f64,
+    /// Overtake a vehicle ahead in the lane that is this much slower than the speed the
+    /// expert would drive, m/s, once it is within `overtake_within` m (bumper to bumper).
+    pub overtake_slower: f64,
+    pub overtake_within: f64,
+    /// The distance a lane change takes (the planner steers to the new lane's centre over
+    /// about this much road), m: the time the gaps in the new lane must hold is this over
+    /// the ego's speed.
+    pub change_distance: f64,
     /// What one accelerate adds over a decision (a_max × horizon), m/s: it does not
     /// speed up past its target by more than the tolerance, so it holds a low target
     /// speed instead of see-sawing around it.
@@ -66,6 +74,9 @@ impl Default for Expert {
             follow_gap: 3.0,
             time_headway: 1.2,
             follow_decel: 2.0,
+            overtake_slower: 2.0,
+            overtake_within: 35.0,
+            change_distance: 25.0,
             speed_step: 1.5,
         }
     }
@@ -194,6 +205,53 @@ impl Expert {
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
+    /// The slow vehicle ahead to overtake, when there is one: in the ego's lane, slower by
+    /// `overtake_slower` than the speed the expert would drive (`target`), within
+    /// `overtake_within`; and the ego in the middle of its lane, so that one change is under
+    /// way at a time.
+    fn slow_lead<'a>(&self, obs: &'a Observation, road: &Road, target: f64) -> Option<&'a VehicleView> {
+        let ego = &obs.ego;
+        let (_, slow) = self.follow_cap(obs)?;
+        let gap = slow.dx - (ego.length + slow.length) / 2.0;
+        let lane = road.nearest_road_lane(ego.y)?;
+        let settled = (ego.y - lane.y_center).abs() <= 0.3 && ego.heading.abs() <= 0.03;
+        (settled && slow.speed <= target - self.overtake_slower && gap <= self.overtake_within).then_some(slow)
+    }
+
+    /// A lane change past a slow vehicle ahead (`slow_lead`): to the adjacent road lane (the
+    /// left one first) whose gaps ahead and behind hold while the change takes.
+    fn overtake<'a>(&self, obs: &'a Observation, road: &Road, target: f64) -> Option<(Action, &'static str, &'a VehicleView)> {
+        let ego = &obs.ego;
+        let slow = self.slow_lead(obs, road, target)?;
+        let lane = road.nearest_road_lane(ego.y)?;
+        let (lo, hi) = road.road_lane_range();
+        let t = self.change_distance / ego.speed.max(1.0);
+        let holds = |l: &crate::world::Lane| {
+            obs.vehicles.iter().filter(|v| (v.y - l.y_center).abs() < l.width / 2.0).all(|v| {
+                let bumper = v.dx.abs() - (ego.length + v.length) / 2.0;
+                if v.dx > 0.0 {
+                    bumper >= self.follow_gap + self.time_headway * ego.speed + (ego.speed - v.speed).max(0.0) * t
+                } else {
+                    bumper >= self.follow_gap + self.time_headway * v.speed + (v.speed - ego.speed).max(0.0) * t
+                }
+            })
+        };
+        [(Action::TurnLeft, lane.index + 1, "left"), (Action::TurnRight, lane.index - 1, "right")]
+            .into_iter()
+            .filter(|(_, i, _)| (lo..=hi).contains(i))
+            .find(|(_, i, _)| road.lane(*i).is_some_and(holds))
+            .map(|(a, _, side)| (a, side, slow))
+    }
+
+    /// The speed the expert would drive but for vehicles: its cruise, the limit, and the
+    /// caps for pedestrians at the kerb and for sight-blocking vehicles.
+    fn free_target(&self, obs: &Observation) -> f64 {
+        [self.kerb_cap(obs).map(|c| c.0), self.occluder_cap(obs).map(|c| c.0)]
+            .into_iter()
+            .flatten()
+            .fold(self.cruise_speed.min(obs.speed_limit), f64::min)
+    }
+
     /// The objects the rules act on at this step (indices into the observation's lists):
     /// the pedestrian of the conflict it yields to, the crossing pedestrians walking into
     /// its path, the pedestrian at the kerb, the parked vehicle and the vehicle ahead that
@@ -206,7 +264,25 @@ impl Expert {
         pedestrians.sort_unstable();
         pedestrians.dedup();
         let parked = self.occluder_cap(obs).and_then(|(_, v)| obs.parked.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
-        let vehicles = self.follow_cap(obs).and_then(|(_, v)| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
+        let mut vehicles: Vec<usize> =
+            self.follow_cap(obs).and_then(|(_, v)| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
+        // Overtaking reads the room in the adjacent lanes: the nearest vehicle ahead and
+        // behind in each.
+        if self.slow_lead(obs, road, self.free_target(obs)).is_some() {
+            let ego = &obs.ego;
+            for side in [1.0, -1.0] {
+                let near = |ahead: bool| {
+                    crate::observe::key::beside(ego, &obs.vehicles, side)
+                        .filter(|v| (v.dx > 0.0) == ahead && v.dx.abs() - (ego.length + v.length) / 2.0 < crate::observe::key::ROOM)
+                        .min_by(|a, b| a.dx.abs().total_cmp(&b.dx.abs()))
+                };
+                vehicles.extend(
+                    [near(true), near(false)].into_iter().flatten().filter_map(|v| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))),
+                );
+            }
+        }
+        vehicles.sort_unstable();
+        vehicles.dedup();
         Used { pedestrians, parked, vehicles }
     }
 
@@ -254,6 +330,15 @@ impl Expert {
                     .into_iter()
                     .flatten()
                     .fold(self.cruise_speed.min(obs.speed_limit), f64::min);
+                if let Some((action, side, slow)) = self.overtake(obs, road, self.free_target(obs)) {
+                    return (
+                        action,
+                        format!(
+                            "{} ahead in my lane is slow ({:.1} m/s); the {side} lane is clear, so I change to it to pass.",
+                            slow.id, slow.speed
+                        ),
+                    );
+                }
                 if v > target + 0.5 || follow.is_some_and(|(c, _)| v > c + 0.3) {
                     let why = match (follow, occluder, kerb) {
                         (Some((c, veh)), _, _) if c <= target + 1e-9 => {
@@ -386,12 +471,85 @@ mod tests {
     fn keeps_a_gap_behind_a_slower_vehicle() {
         let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
         let slow = crate::world::Vehicle { id: "veh0".into(), x: 32.0, y: 0.0, heading: 0.0, speed: 5.0, lane: 2, length: 5.0, width: 1.8 };
-        let obs = snapshot(&ego, &[], std::slice::from_ref(&slow));
+        // Cars beside the ego in both adjacent lanes: no way past, so it slows down.
+        let beside = |id: &str, y: f64| crate::world::Vehicle {
+            id: id.into(),
+            y,
+            lane: if y > 0.0 { 3 } else { 1 },
+            x: 21.0,
+            speed: 8.0,
+            ..slow.clone()
+        };
+        let obs = snapshot(&ego, &[], &[slow.clone(), beside("veh1", 3.2), beside("veh2", -3.2)]);
         let (a, why) = Expert::default().choose(&obs, &Road::reference());
         assert_eq!(a, Action::Decelerate, "{why}");
         assert!(why.contains("veh0"), "{why}");
         // The same vehicle in the next lane is no reason to slow down.
-        let beside = crate::world::Vehicle { y: 3.2, lane: 3, ..slow };
-        assert_eq!(Expert::default().choose(&snapshot(&ego, &[], &[beside]), &Road::reference()).0, Action::Accelerate);
+        let next = crate::world::Vehicle { y: 3.2, lane: 3, ..slow };
+        assert_eq!(Expert::default().choose(&snapshot(&ego, &[], &[next]), &Road::reference()).0, Action::Accelerate);
+    }
+
+    #[test]
+    fn overtakes_a_slow_vehicle_where_the_next_lane_has_room_and_only_then() {
+        let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 6.0, accel: 0.0, length: 4.5, width: 1.8 };
+        let v = |id: &str, x: f64, y: f64, speed: f64| crate::world::Vehicle {
+            id: id.into(),
+            x,
+            y,
+            heading: 0.0,
+            speed,
+            lane: if y > 1.0 {
+                3
+            } else if y < -1.0 {
+                1
+            } else {
+                2
+            },
+            length: 5.0,
+            width: 1.8,
+        };
+        let road = Road::reference();
+        let choose = |vehicles: &[crate::world::Vehicle]| Expert::default().choose(&snapshot(&ego, &[], vehicles), &road);
+        let slow = v("veh0", 35.0, 0.0, 3.0);
+        // Both lanes free: the left one first.
+        let (a, why) = choose(std::slice::from_ref(&slow));
+        assert_eq!(a, Action::TurnLeft, "{why}");
+        assert!(why.contains("veh0") && why.contains("left"), "{why}");
+        // A car beside on the left: the right lane.
+        assert_eq!(choose(&[slow.clone(), v("veh1", 19.0, 3.2, 6.0)]).0, Action::TurnRight);
+        // A faster car coming up behind on the left, too close for the change to take, and
+        // a slower one ahead on the right, too close to drive up to: it stays and follows.
+        let (a, why) = choose(&[slow.clone(), v("veh1", 5.0, 3.2, 9.0), v("veh2", 32.0, -3.2, 3.0)]);
+        assert_eq!(a, Action::Decelerate, "{why}");
+        // The same car behind, far enough: it goes.
+        assert_eq!(choose(&[slow.clone(), v("veh1", -40.0, 3.2, 9.0), v("veh2", 32.0, -3.2, 3.0)]).0, Action::TurnLeft);
+        // A vehicle ahead that is not much slower than the cruise is followed, not passed.
+        assert_ne!(choose(&[v("veh0", 35.0, 0.0, 10.0)]).0, Action::TurnLeft);
+        // Mid-change (off the lane's centre) it does not start another.
+        let off = Ego { y: 1.2, heading: 0.05, ..ego };
+        let o = snapshot(&off, &[], &[v("veh0", 35.0, 1.2, 3.0)]);
+        assert!(!matches!(Expert::default().choose(&o, &road).0, Action::TurnLeft | Action::TurnRight));
+    }
+
+    #[test]
+    fn the_vehicles_it_overtakes_by_are_the_ones_it_reports_using() {
+        let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 6.0, accel: 0.0, length: 4.5, width: 1.8 };
+        let v = |id: &str, x: f64, y: f64, speed: f64| crate::world::Vehicle {
+            id: id.into(),
+            x,
+            y,
+            heading: 0.0,
+            speed,
+            lane: 2,
+            length: 5.0,
+            width: 1.8,
+        };
+        let vehicles = [v("veh0", 35.0, 0.0, 3.0), v("veh1", 50.0, 3.2, 7.0), v("veh2", 80.0, 3.2, 7.0), v("veh3", 5.0, -3.2, 7.0)];
+        let obs = snapshot(&ego, &[], &vehicles);
+        let used = Expert::default().used(&obs, &Road::reference());
+        let ids: Vec<&str> = used.vehicles.iter().map(|&i| obs.vehicles[i].id.as_str()).collect();
+        // The slow one, the nearest ahead on the left (not the one behind it) and the one
+        // behind on the right.
+        assert_eq!(ids, ["veh0", "veh1", "veh3"]);
     }
 }
