@@ -763,3 +763,24 @@ mod needs_sumo {
         assert!(neighbours > 5, "the episodes retrieved from the read-only bank: {neighbours} decisions with neighbours");
     }
 }
+
+#[test]
+fn export_without_a_scenario_writes_a_leave_one_scenario_out_bank() {
+    let (_, entries) = jsonl::read(&shipped("curated")).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("without.jsonl");
+    let curated = shipped("curated").display().to_string();
+    let (code, _, err) =
+        run(&["bank", "export", "--bank", &curated, "--without-scenario", "turn-back,kerb-dart", "-o", out.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let (h, kept) = jsonl::read(&out).unwrap();
+    let expected: Vec<_> = entries.iter().filter(|e| e.scenario != "turn-back" && e.scenario != "kerb-dart").cloned().collect();
+    assert!(expected.len() < entries.len() && !expected.is_empty());
+    assert_eq!(kept, expected, "the other entries, unchanged and in order");
+    assert_eq!(h.entries, Some(kept.len()));
+    assert!(h.provenance.how.contains("without turn-back, kerb-dart"), "{}", h.provenance.how);
+    // A scenario the bank never saw is a mistake, named with the ones it did.
+    let (code, _, err) = run(&["bank", "export", "--bank", &curated, "--without-scenario", "turnback", "-o", out.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--without-scenario turnback") && err.contains("turn-back"), "{err}");
+}

@@ -52,12 +52,16 @@ enum BankCommand {
     },
     /// Write the bank as JSONL (to stdout without -o).
     Export {
-        /// The bank (a folder).
+        /// The bank (a folder, or a JSONL bank file to filter).
         #[arg(long)]
         bank: PathBuf,
         /// The file to write [default: stdout].
         #[arg(long, short = 'o', value_name = "FILE", alias = "out")]
         output: Option<PathBuf>,
+        /// Leave out the entries recorded on these scenarios (comma-separated names): a
+        /// leave-one-scenario-out bank, to drive a scenario its bank never saw.
+        #[arg(long, value_delimiter = ',', value_name = "SCENARIO")]
+        without_scenario: Vec<String>,
     },
     /// Entries by label, action and scenario; with --results, how often each entry was
     /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
@@ -191,7 +195,7 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
             bank::create(dir, id.as_deref(), &memory()?, out)
         }
         BankCommand::Import { file, bank } => bank::import(file, bank, &memory()?, out),
-        BankCommand::Export { bank, output } => bank::export(bank, output.as_deref(), &memory()?, out),
+        BankCommand::Export { bank, output, without_scenario } => bank::export(bank, output.as_deref(), without_scenario, &memory()?, out),
         BankCommand::Stats { bank, json, results } => bank::stats(bank, *json, results.as_deref(), &memory()?, out),
         BankCommand::List { bank, all, sort, results, json } => {
             bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref(), json: *json }, &memory()?, out)

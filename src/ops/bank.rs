@@ -67,11 +67,33 @@ pub fn import(file: &Path, bank: &Path, cfg: &MemoryConfig, out: &mut dyn Write)
 }
 
 /// The bank as JSONL: into `file`, or onto `out`.
-pub fn export(bank: &Path, file: Option<&Path>, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
-    let b = Bank::open_read(bank, cfg)?;
-    let mut header = b.header();
-    header.provenance.how = format!("export of {} ({})", bank.display(), header.provenance.how);
-    let entries = b.entries()?;
+/// Write a bank (a folder, with its removed entries' history; or a JSONL file) as JSONL,
+/// without the entries recorded on the scenarios in `without`.
+pub fn export(bank: &Path, file: Option<&Path>, without: &[String], cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
+    let (mut header, mut entries) = if bank.is_file() {
+        jsonl::read(bank)?
+    } else {
+        let b = Bank::open_read(bank, cfg)?;
+        (b.header(), b.entries()?)
+    };
+    let how = header.provenance.how.clone();
+    header.provenance.how = format!("export of {} ({how})", bank.display());
+    if !without.is_empty() {
+        let known: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
+        if let Some(s) = without.iter().find(|s| !known.contains(s.as_str())) {
+            let list = known.into_iter().collect::<Vec<_>>().join(", ");
+            return Err(Error::bad_input(format!(
+                "--without-scenario {s}: no entry of {} was recorded on it (its scenarios: {list})",
+                bank.display()
+            )));
+        }
+        let before = entries.len();
+        entries.retain(|e| !without.contains(&e.scenario));
+        header.provenance.how =
+            format!("export of {} without {} ({} of {before} entries; {how})", bank.display(), without.join(", "), entries.len());
+        header.bank_id = format!("{}-without-{}", header.bank_id, without.join("-"));
+    }
+    header.entries = Some(entries.len());
     match file {
         Some(path) => {
             jsonl::write(path, &header, &entries).with_context(|| format!("cannot write {}", path.display()))?;
