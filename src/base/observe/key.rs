@@ -575,18 +575,31 @@ pub fn beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> impl Ite
     vehicles.iter().filter(move |v| (v.y - y).abs() < LANE_WIDTH / 2.0)
 }
 
+/// Bumper to bumper along the road, from the ego to a vehicle ahead or behind it, m; 0
+/// while they overlap.
+pub fn bumper_gap(ego: &Ego, v: &VehicleView) -> f64 {
+    (v.dx.abs() - (ego.length + v.length) / 2.0).max(0.0)
+}
+
+/// The nearest vehicle (by `bumper_gap`) ahead of the ego and behind it in the adjacent
+/// lane on `side` (1 left, -1 right): the two that bound its room.
+pub fn nearest_beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> (Option<&'v VehicleView>, Option<&'v VehicleView>) {
+    let nearest = |ahead: bool| {
+        beside(ego, vehicles, side).filter(|v| (v.dx > 0.0) == ahead).min_by(|a, b| bumper_gap(ego, a).total_cmp(&bumper_gap(ego, b)))
+    };
+    (nearest(true), nearest(false))
+}
+
 /// The room in the adjacent lane on `side` (1 left, -1 right).
 pub fn room(ego: &Ego, vehicles: &[VehicleView], side: f64) -> Room {
-    beside(ego, vehicles, side).fold(Room::free(), |r, v| {
-        let bumper = (v.dx.abs() - (ego.length + v.length) / 2.0).max(0.0);
-        if bumper == 0.0 {
-            Room { ahead: 0.0, behind: 0.0 }
-        } else if v.dx > 0.0 {
-            Room { ahead: r.ahead.min(bumper), ..r }
-        } else {
-            Room { behind: r.behind.min(bumper), ..r }
-        }
-    })
+    let (ahead, behind) = nearest_beside(ego, vehicles, side);
+    let gap = |v: Option<&VehicleView>| v.map_or(ROOM, |v| bumper_gap(ego, v).min(ROOM));
+    let r = Room { ahead: gap(ahead), behind: gap(behind) };
+    if r.ahead == 0.0 || r.behind == 0.0 {
+        Room { ahead: 0.0, behind: 0.0 }
+    } else {
+        r
+    }
 }
 
 /// The key of a step; None when nothing in it is present.

@@ -244,12 +244,10 @@ impl Expert {
     }
 
     /// The speed the expert would drive but for vehicles: its cruise, the limit, and the
-    /// caps for pedestrians at the kerb and for sight-blocking vehicles.
-    fn free_target(&self, obs: &Observation) -> f64 {
-        [self.kerb_cap(obs).map(|c| c.0), self.occluder_cap(obs).map(|c| c.0)]
-            .into_iter()
-            .flatten()
-            .fold(self.cruise_speed.min(obs.speed_limit), f64::min)
+    /// caps for pedestrians at the kerb and for sight-blocking vehicles (`kerb_cap`,
+    /// `occluder_cap`).
+    fn free_target(&self, obs: &Observation, kerb: Option<f64>, occluder: Option<f64>) -> f64 {
+        [kerb, occluder].into_iter().flatten().fold(self.cruise_speed.min(obs.speed_limit), f64::min)
     }
 
     /// The objects the rules act on at this step (indices into the observation's lists):
@@ -266,19 +264,14 @@ impl Expert {
         let parked = self.occluder_cap(obs).and_then(|(_, v)| obs.parked.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
         let mut vehicles: Vec<usize> =
             self.follow_cap(obs).and_then(|(_, v)| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
-        // Overtaking reads the room in the adjacent lanes: the nearest vehicle ahead and
-        // behind in each.
-        if self.slow_lead(obs, road, self.free_target(obs)).is_some() {
-            let ego = &obs.ego;
+        // Overtaking reads the room in the adjacent lanes: the vehicles that bound it.
+        let free = self.free_target(obs, self.kerb_cap(obs).map(|c| c.0), self.occluder_cap(obs).map(|c| c.0));
+        if self.slow_lead(obs, road, free).is_some() {
+            use crate::observe::key::{bumper_gap, nearest_beside, ROOM};
             for side in [1.0, -1.0] {
-                let near = |ahead: bool| {
-                    crate::observe::key::beside(ego, &obs.vehicles, side)
-                        .filter(|v| (v.dx > 0.0) == ahead && v.dx.abs() - (ego.length + v.length) / 2.0 < crate::observe::key::ROOM)
-                        .min_by(|a, b| a.dx.abs().total_cmp(&b.dx.abs()))
-                };
-                vehicles.extend(
-                    [near(true), near(false)].into_iter().flatten().filter_map(|v| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))),
-                );
+                let (ahead, behind) = nearest_beside(&obs.ego, &obs.vehicles, side);
+                let bounding = [ahead, behind].into_iter().flatten().filter(|v| bumper_gap(&obs.ego, v) < ROOM);
+                vehicles.extend(bounding.filter_map(|v| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))));
             }
         }
         vehicles.sort_unstable();
@@ -326,11 +319,9 @@ impl Expert {
                 let kerb = self.kerb_cap(obs);
                 let occluder = self.occluder_cap(obs);
                 let follow = self.follow_cap(obs);
-                let target = [kerb.map(|c| c.0), occluder.map(|c| c.0), follow.map(|c| c.0)]
-                    .into_iter()
-                    .flatten()
-                    .fold(self.cruise_speed.min(obs.speed_limit), f64::min);
-                if let Some((action, side, slow)) = self.overtake(obs, road, self.free_target(obs)) {
+                let free = self.free_target(obs, kerb.map(|c| c.0), occluder.map(|c| c.0));
+                let target = follow.map_or(free, |c| free.min(c.0));
+                if let Some((action, side, slow)) = self.overtake(obs, road, free) {
                     return (
                         action,
                         format!(
@@ -489,25 +480,16 @@ mod tests {
         assert_eq!(Expert::default().choose(&snapshot(&ego, &[], &[next]), &Road::reference()).0, Action::Accelerate);
     }
 
+    /// A car at (x, y) in the reference road's lane there.
+    fn car(id: &str, x: f64, y: f64, speed: f64) -> crate::world::Vehicle {
+        let lane = Road::reference().nearest_road_lane(y).map_or(2, |l| l.index);
+        crate::world::Vehicle { id: id.into(), x, y, heading: 0.0, speed, lane, length: 5.0, width: 1.8 }
+    }
+
     #[test]
     fn overtakes_a_slow_vehicle_where_the_next_lane_has_room_and_only_then() {
         let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 6.0, accel: 0.0, length: 4.5, width: 1.8 };
-        let v = |id: &str, x: f64, y: f64, speed: f64| crate::world::Vehicle {
-            id: id.into(),
-            x,
-            y,
-            heading: 0.0,
-            speed,
-            lane: if y > 1.0 {
-                3
-            } else if y < -1.0 {
-                1
-            } else {
-                2
-            },
-            length: 5.0,
-            width: 1.8,
-        };
+        let v = car;
         let road = Road::reference();
         let choose = |vehicles: &[crate::world::Vehicle]| Expert::default().choose(&snapshot(&ego, &[], vehicles), &road);
         let slow = v("veh0", 35.0, 0.0, 3.0);
@@ -534,16 +516,7 @@ mod tests {
     #[test]
     fn the_vehicles_it_overtakes_by_are_the_ones_it_reports_using() {
         let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 6.0, accel: 0.0, length: 4.5, width: 1.8 };
-        let v = |id: &str, x: f64, y: f64, speed: f64| crate::world::Vehicle {
-            id: id.into(),
-            x,
-            y,
-            heading: 0.0,
-            speed,
-            lane: 2,
-            length: 5.0,
-            width: 1.8,
-        };
+        let v = car;
         let vehicles = [v("veh0", 35.0, 0.0, 3.0), v("veh1", 50.0, 3.2, 7.0), v("veh2", 80.0, 3.2, 7.0), v("veh3", 5.0, -3.2, 7.0)];
         let obs = snapshot(&ego, &[], &vehicles);
         let used = Expert::default().used(&obs, &Road::reference());
