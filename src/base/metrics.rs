@@ -97,6 +97,11 @@ pub struct PolicyStats {
     /// Pipelined answers asked again because the scene did not come as foreseen.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub asked_again: u32,
+    /// Requests that reached a model server, the passes that time the crossings and the
+    /// answers asked again included (answers from the response cache or served again from
+    /// a pass are not).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub model_calls: u32,
 }
 
 fn is_zero(n: &u32) -> bool {

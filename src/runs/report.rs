@@ -35,6 +35,14 @@ pub struct ContractWall {
     pub latency_max_s: Option<f64>,
     /// Answers served from the response cache (depends on what earlier runs cached).
     pub cache_hits: u64,
+    /// Requests that reached a model server: the episodes', the answers asked again and
+    /// those of the passes that time the crossings (answers from the response cache, or
+    /// served again from a pass, are not calls).
+    pub model_calls: u64,
+    /// The calls of the episodes that ran (not errors) per decision: over 1 where the
+    /// passes or the asked-again answers called, 0 when every answer came from the
+    /// response cache.
+    pub calls_per_decision: Option<f64>,
 }
 
 /// The LLM contract of a condition: how often answers parse, why they fall back, how
@@ -110,6 +118,12 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
             *causes.entry(*c).or_insert(0) += *n as u64;
         }
     }
+    let model_calls: u64 = rows.iter().map(|r| r.stats.model_calls as u64).sum();
+    let ran_calls: u64 = rows
+        .iter()
+        .filter(|r| r.metrics.is_some() && !matches!(r.outcome, Outcome::Error { .. }))
+        .map(|r| r.stats.model_calls as u64)
+        .sum();
     let mut lat: Vec<f64> = rows.iter().flat_map(|r| r.stats.latencies_ms.iter().map(|ms| ms / 1e3)).collect();
     lat.sort_by(f64::total_cmp);
     let mean_u32 = |f: &dyn Fn(&PolicyStats) -> &Vec<u32>| {
@@ -125,6 +139,8 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         calibration: calibration(rows),
         asked_again: rows.iter().map(|r| r.stats.asked_again as u64).sum(),
         wall: ContractWall {
+            model_calls,
+            calls_per_decision: (decisions > 0).then(|| ran_calls as f64 / decisions as f64),
             latency_p50_s: percentile(&lat, 50.0),
             latency_p95_s: percentile(&lat, 95.0),
             latency_max_s: lat.last().copied(),
@@ -501,7 +517,7 @@ mod tests {
             inconsistent: 0,
             fallback_causes: [(crate::record::Cause::Timeout, 1)].into(),
         });
-        let stats = PolicyStats { latencies_ms: vec![100.0 * seed as f64], ..PolicyStats::default() };
+        let stats = PolicyStats { latencies_ms: vec![100.0 * seed as f64], model_calls: 50, ..PolicyStats::default() };
         EpisodeRow { index: seed as usize, scenario: "s".into(), policy: "p".into(), seed, outcome, metrics, stats, session: None }
     }
 
@@ -524,6 +540,8 @@ mod tests {
         assert_eq!(c.fallbacks, 4);
         assert_eq!(c.llm.fallback_causes[&crate::record::Cause::Timeout], 4);
         assert_eq!(c.llm.parse_rate, Some(156.0 / 160.0));
+        assert_eq!(c.llm.wall.model_calls, 250, "the errored episode's calls were made too");
+        assert_eq!(c.llm.wall.calls_per_decision, Some(200.0 / 160.0), "over the episodes that ran");
         assert_eq!(c.llm.wall.latency_max_s, Some(0.5));
         assert_eq!(c.llm.wall.latency_p50_s, Some(0.3));
         assert!((c.near_miss_rate.unwrap() - 1.0 / 5.0).abs() < 1e-12, "seed 2 came close");

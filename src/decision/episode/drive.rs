@@ -125,7 +125,9 @@ fn drive(
     loop {
         if reached(ep) {
             if let Some(asked) = in_flight.take() {
-                keep(&mut memo, &asked.wait());
+                let d = asked.wait();
+                stats.model_calls += d.proposal.called() as u32;
+                keep(&mut memo, &d);
             }
             return Ok(None);
         }
@@ -146,6 +148,7 @@ fn drive(
             };
             if let Some(asked) = due {
                 let mut d = asked.wait();
+                stats.model_calls += d.proposal.called() as u32;
                 keep(&mut memo, &d);
                 // A pipelined answer read the scene foreseen for now; where the scene came
                 // otherwise (a pedestrian started or turned, someone came into view), it is
@@ -153,6 +156,7 @@ fn drive(
                 let came = if pipelined { Some(ep.observe()) } else { None };
                 if let Some(came) = came.filter(|came| d.obs.unforeseen(came).is_some()) {
                     d = decide.ask(policy, requests, came, ep.unseen())?.wait();
+                    stats.model_calls += d.proposal.called() as u32;
                     requests += 1;
                     keep(&mut memo, &d);
                     stats.asked_again += 1;
@@ -201,6 +205,8 @@ struct Memo {
     answers: Vec<(crate::prompt::Prompt, Observation, Proposal)>,
     /// Serving from `answers` (false once a prompt or an observation differed).
     serving: bool,
+    /// Requests the passes sent to a model server.
+    calls: u32,
 }
 
 struct Memoised<'p> {
@@ -218,7 +224,9 @@ impl Policy for Memoised<'_> {
     fn request(&mut self, input: &crate::policy::DecisionInput) -> Result<Pending, PolicyError> {
         if self.memo.serving {
             match self.memo.answers.get(input.index as usize) {
-                Some((prompt, obs, p)) if prompt == input.prompt && obs == input.obs => return Ok(Pending::Ready(p.clone())),
+                Some((prompt, obs, p)) if prompt == input.prompt && obs == input.obs => {
+                    return Ok(Pending::Ready(Proposal { served_again: true, ..p.clone() }))
+                }
                 _ => self.memo.serving = false,
             }
         }
@@ -264,14 +272,11 @@ fn schedule_crossings(
         ep.start(sim)?;
         let line = ep.actors[i].plan.x;
         let pipelined = pipelining(pipeline, ctx, policy);
-        let leg = Leg {
-            recorder: &mut crate::session::NullRecorder,
-            stats: &mut PolicyStats::default(),
-            memo: Some(&mut *memo),
-            until: Some(line),
-            pipelined,
-        };
+        let mut stats = PolicyStats::default();
+        let leg =
+            Leg { recorder: &mut crate::session::NullRecorder, stats: &mut stats, memo: Some(&mut *memo), until: Some(line), pipelined };
         let ended = drive(ctx, &mut ep, sim, policy, &mut PolicyDrives, leg)?;
+        memo.calls += stats.model_calls;
         schedule[i] = if ended.is_none() { ep.actors[i].schedule_for(ep.time, ep.planner.ego.y) } else { None };
         pending.retain(|&j| j != i);
     }
@@ -340,6 +345,7 @@ pub fn drive_episode(
             }
         }
         memo.serving = !memo.answers.is_empty();
+        stats.model_calls += memo.calls;
         let mut policy = Memoised { inner: policy, memo: &mut memo };
         policy.begin_episode(&ctx.scenario.name, seed)?;
         let pipelined = pipelining(how.pipelined, ctx, &policy);

@@ -235,3 +235,43 @@ fn a_pipelined_answer_the_scene_overtook_is_asked_again() {
     }
     assert!(again >= 5, "the darts were asked again {again} times in 5 episodes");
 }
+
+/// The expert's answers timed as a model's, every `cached_every`-th one from the response
+/// cache; counts the requests that reach it.
+struct AsModel {
+    expert: Expert,
+    requests: u32,
+    cached_every: u32,
+}
+
+impl crate::policy::Policy for AsModel {
+    fn info(&self) -> crate::policy::PolicyInfo {
+        self.expert.info()
+    }
+    fn request(&mut self, input: &crate::policy::DecisionInput) -> Result<crate::policy::Pending, crate::policy::PolicyError> {
+        self.requests += 1;
+        let mut p = self.expert.request(input)?.wait();
+        p.latency_ms = Some(1.0);
+        p.cached = self.requests.is_multiple_of(self.cached_every);
+        Ok(crate::policy::Pending::Ready(p))
+    }
+}
+
+/// The calls an episode counts are the requests that reached the model: those of the
+/// passes that time the crossings too, not the answers served again from them nor those
+/// from the response cache.
+#[test]
+fn model_calls_count_the_passes_and_leave_out_what_was_served_again_or_cached() {
+    let (config, prompts, scenario) = setup();
+    assert!(Episode::new(&config, &scenario, 1, &crate::world::Road::reference()).has_timed_crossings());
+    let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
+    for cached_every in [u32::MAX, 3] {
+        let mut policy = AsModel { expert: Expert::default(), requests: 0, cached_every };
+        let r = run_episode(&ctx, 4, &mut FreeSim::new(0.1), &mut policy, &mut MemoryRecorder::default()).unwrap();
+        let cached = policy.requests / cached_every;
+        assert_eq!(r.policy.model_calls, policy.requests - cached, "{} requests, {cached} cached", policy.requests);
+        let decisions = r.metrics.decisions;
+        assert!(policy.requests > decisions, "the pass asked too: {} requests for {decisions} decisions", policy.requests);
+        assert!(policy.requests < 2 * decisions, "the episode was served the pass's answers: {} requests", policy.requests);
+    }
+}

@@ -31,6 +31,7 @@ pub async fn propose(client: &LlmClient, req: ChatRequest) -> Proposal {
             latency_ms,
             logprobs: r.logprobs,
             confidence: None,
+            served_again: false,
         },
         Err(e) => Proposal { latency_ms, ..Proposal::failed(e.cause(), e.to_string()) },
     }

@@ -53,9 +53,16 @@ pub struct Proposal {
     /// The confidence as a policy knows it already (a replay, as recorded); else it is
     /// read from `logprobs`.
     pub confidence: Option<crate::llm::confidence::Confidence>,
+    /// Served again from an earlier pass over the same episode (no new call).
+    pub served_again: bool,
 }
 
 impl Proposal {
+    /// Whether getting this answer asked a model server: a request was timed, and the
+    /// answer came neither from the response cache nor from an earlier pass.
+    pub fn called(&self) -> bool {
+        self.latency_ms.is_some() && !self.cached && !self.served_again
+    }
     /// A rule's answer: this action, for this reason.
     pub fn decided(action: crate::action::Action, reasoning: &str) -> Proposal {
         Proposal { raw: reasoning.to_string(), decided: Some(crate::parser::decided(action, reasoning)), ..Proposal::default() }

@@ -62,6 +62,7 @@ impl Replay {
                             latency_ms: None,
                             logprobs: None,
                             confidence: d.confidence.clone(),
+                            served_again: false,
                         },
                     });
                 }
