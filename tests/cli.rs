@@ -602,7 +602,7 @@ mod needs_sumo {
     /// The libsumo backend (SUMO's library in worker processes, two at once) gives the
     /// TraCI backend's results and session records, apart from wall time and the
     /// simulator's name: rule policies, knn, a replay; 5 scenarios × 4 seeds, background
-    /// traffic and stopped vehicles among them (the README's 5 × 20 check is this grid on
+    /// traffic and stopped vehicles among them (the 5 × 20 check in docs/results.md is this grid on
     /// the release build).
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]

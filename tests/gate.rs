@@ -1,7 +1,7 @@
 //! The benchmark gate: a scenario is only useful if no driver that ignores pedestrians
 //! passes it. `crosswalk gate` runs, through the real binary on real SUMO at 30 seeds, the
 //! five constants and the strongest ego-only drivers the full gate (the whole family at 50
-//! seeds, README "The gate") found, beside the expert; each scenario must hold the
+//! seeds, docs/results.md, "The gate") found, beside the expert; each scenario must hold the
 //! thresholds (best ego-only ≤ 35 % success and ≤ 20 % safe success, the expert ≥ 95 %
 //! safe success). The table is printed (`--nocapture`) for the record.
 
@@ -32,7 +32,7 @@ const DRIVERS: &[&str] = &[
     "plan:44/002",
 ];
 
-/// Scenarios where no design tried so far holds the thresholds (README "The gate" has
+/// Scenarios where no design tried so far holds the thresholds (docs/results.md, "The gate", has
 /// the numbers and what was tried): the gate runs them and prints their verdict, but only
 /// the others must pass.
 const KNOWN_FAILING: &[&str] = &[];
@@ -159,9 +159,9 @@ mod needs_sumo {
         };
         // Measured with the scene key (seeds 1-30): single-crossing 100 % over its 82-entry
         // bank, turn-back 40 % over its 114 entries; the catalogue-wide scenes bank ≥ 96 %
-        // safe on every scenario (held-out seeds 1001-1050, README "The memory effect").
+        // safe on every scenario (held-out seeds 1001-1050, docs/results.md, "The memory effect").
         // Without memory 0 %. (Not vehicle-traffic: it asks for lane changes timed to the
-        // traffic, which neither bank teaches; knn scores 0 % there, README "Scenarios".)
+        // traffic, which neither bank teaches; knn scores 0 % there, docs/scenarios.md.)
         for (scenario, bank, at_least) in [
             ("single-crossing", "single-crossing", 0.8),
             ("turn-back", "turn-back", 0.3),

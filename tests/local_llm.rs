@@ -103,7 +103,7 @@ mod needs_model {
             ds.iter().map(|d| (d.obs.step, d.applied_step)).collect::<Vec<_>>()
         );
 
-        // The README's claim: same seed, same model, response cache off, prompt cache off
+        // The claim in docs/models.md: same seed, same model, response cache off, prompt cache off
         // (`--no-prompt-cache`), one request at a time: identical decision records apart from `wall` — with
         // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
         // Pipelined too: one request is in flight at a time, so the server's numerics do

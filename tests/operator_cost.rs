@@ -4,7 +4,7 @@
 //! expert's action) when it does not, until the bank holds the target. Keystrokes and
 //! wall time are printed (`--nocapture`).
 //!
-//! CI builds a small bank (6 entries). The README's figure is this test at 82:
+//! CI builds a small bank (6 entries). The figure in docs/operator-guide.md is this test at 82:
 //! `CROSSWALK_OPERATOR_TARGET=82 cargo test --release --test operator_cost -- --ignored --nocapture`.
 
 mod support;

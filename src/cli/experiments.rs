@@ -19,7 +19,7 @@ Examples:
   crosswalk experiments --models local,local:gemma3-270m --seeds 50 -j 2
   crosswalk experiments --train-only --out-dir results/exp && crosswalk experiments --shard 0/4 --out-dir results/exp")]
 pub struct ExperimentsArgs {
-    /// 10 seeds, short training, 3 seeds per model row (whole episodes; about 10 min with
+    /// 10 seeds, short training, 1 seed per model row (whole episodes; about 8 min with
     /// the local model here).
     #[arg(long)]
     quick: bool,
@@ -27,7 +27,7 @@ pub struct ExperimentsArgs {
     /// its spec as bare URLs: openai:m@http://a:8080,http://b:8080,local.
     #[arg(long, value_delimiter = ',', default_value = "local")]
     models: Vec<String>,
-    /// Seeds per model condition: the first N of the seeds [default: all of them, or 3
+    /// Seeds per model condition: the first N of the seeds [default: all of them, or 1
     /// with --quick].
     #[arg(long, value_name = "N")]
     llm_seeds: Option<u64>,
@@ -70,7 +70,7 @@ pub fn exec(a: &ExperimentsArgs, common: &Common) -> Result<()> {
     let setup = common.setup()?;
     let shard = shard_arg(a.shard.as_deref())?;
     let seeds = a.seeds.or(|| (1..=if a.quick { 10 } else { 50 }).collect())?;
-    let llm_seeds = a.llm_seeds.map_or(if a.quick { 3 } else { seeds.len() }, |n| n as usize);
+    let llm_seeds = a.llm_seeds.map_or(if a.quick { 1 } else { seeds.len() }, |n| n as usize);
     let spec = ExperimentSpec {
         out: shard_out(&a.out_dir, shard),
         weights: a.weights.clone().unwrap_or_else(|| a.out_dir.join("weights")),

@@ -471,6 +471,11 @@ impl LlmClient {
             .enable_all()
             .build()
             .map_err(|e| LlmSetupError::Io(format!("cannot start the HTTP runtime: {e}")))?;
+        // The process's TLS provider: ring, a short build where aws-lc-rs is a long C one.
+        // rustls deprecates it for lacking post-quantum key exchange, which a client of
+        // model servers does not need. Err when a provider is installed already.
+        #[allow(deprecated)]
+        let _ = rustls::crypto::ring::default_provider().install_default();
         let http = reqwest::Client::builder()
             .connect_timeout(Duration::from_secs_f64(params.connect_timeout_s))
             .pool_idle_timeout(Duration::from_secs(30))

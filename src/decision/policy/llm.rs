@@ -64,7 +64,7 @@ impl Policy for LlmPolicy {
 
     /// The reference system's design: the next answer is asked while the current action
     /// runs. Asked from the scene foreseen for when it lands, and asked again where the
-    /// scene came otherwise, it measured as safe as the sequential loop (README,
+    /// scene came otherwise, it measured as safe as the sequential loop (docs/models.md,
     /// "Pipelining").
     fn pipelined(&self) -> bool {
         true

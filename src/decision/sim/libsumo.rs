@@ -56,7 +56,7 @@ struct Api {
 }
 
 /// Why this program has no libsumo backend, or None when it has one.
-pub fn missing() -> Option<String> {
+pub fn missing() -> Option<crate::assets::ShimError> {
     crate::assets::libsumo_shim().err()
 }
 

@@ -58,7 +58,7 @@ fn protocol_output() -> std::io::Result<std::fs::File> {
 /// The worker's side: read requests on stdin until it closes, answering each with
 /// `handle` (given the request, or why it could not be read). `name` starts the worker's
 /// own complaints in its log. Returns the process's exit code.
-pub fn serve<Req: DeserializeOwned, Rep: Serialize>(name: &str, mut handle: impl FnMut(Result<Req, String>) -> Rep) -> i32 {
+pub fn serve<Req: DeserializeOwned, Rep: Serialize>(name: &str, mut handle: impl FnMut(Result<Req, serde_json::Error>) -> Rep) -> i32 {
     let say = |m: String| {
         eprintln!("{name}: {m}");
         1
@@ -75,32 +75,40 @@ pub fn serve<Req: DeserializeOwned, Rep: Serialize>(name: &str, mut handle: impl
             Ok(false) => return 0,
             Err(e) => return say(format!("cannot read a request: {e}")),
         }
-        let reply = handle(serde_json::from_slice::<Req>(&inbuf).map_err(|e| e.to_string()));
+        let reply = handle(serde_json::from_slice::<Req>(&inbuf));
         if let Err(e) = write_frame(&mut output, &mut outbuf, &reply) {
             return say(format!("cannot write a reply: {e}"));
         }
     }
 }
 
+/// Why a worker process could not be started.
+#[derive(Debug, thiserror::Error)]
+pub enum SpawnError {
+    #[error("cannot find this program to start a SUMO worker: {0}")]
+    CurrentExe(std::io::Error),
+    #[error("SUMO worker processes run the crosswalk binary, and {} is not it: set CROSSWALK_WORKER to the crosswalk binary, or use --sim traci", .0.display())]
+    NotCrosswalk(PathBuf),
+    #[error("cannot create a work folder for the {name}: {source}")]
+    WorkFolder { name: String, source: std::io::Error },
+    #[error("cannot start the {name} ({}): {source}", .program.display())]
+    Start { name: String, program: PathBuf, source: std::io::Error },
+}
+
 /// The program run as a worker: `CROSSWALK_WORKER` if set, else this executable when it
 /// is the crosswalk binary, else (a test harness or another program on the library) the
 /// crosswalk binary cargo builds beside it (`target/PROFILE/crosswalk`, next to `deps/`).
-pub fn worker_program() -> Result<PathBuf, String> {
+pub fn worker_program() -> Result<PathBuf, SpawnError> {
     if let Some(p) = std::env::var_os("CROSSWALK_WORKER") {
         return Ok(PathBuf::from(p));
     }
-    let exe = std::env::current_exe().map_err(|e| format!("cannot find this program to start a SUMO worker: {e}"))?;
+    let exe = std::env::current_exe().map_err(SpawnError::CurrentExe)?;
     if exe.file_stem().is_some_and(|s| s == "crosswalk") {
         return Ok(exe);
     }
     let dir = exe.parent();
     let beside = [dir.map(|d| d.join("crosswalk")), dir.and_then(Path::parent).map(|d| d.join("crosswalk"))];
-    beside.into_iter().flatten().find(|p| p.is_file()).ok_or_else(|| {
-        format!(
-            "SUMO worker processes run the crosswalk binary, and {} is not it: set CROSSWALK_WORKER to the crosswalk binary, or use --sim traci",
-            exe.display()
-        )
-    })
+    beside.into_iter().flatten().find(|p| p.is_file()).ok_or(SpawnError::NotCrosswalk(exe))
 }
 
 /// How a worker failed to answer a request.
@@ -139,17 +147,20 @@ pub struct Pipe {
 impl Pipe {
     /// Start the crosswalk binary as the worker `arg` names (`name` in messages), on core
     /// `pin` if given.
-    pub fn spawn(arg: &str, name: &str, pin: Option<usize>) -> Result<Pipe, String> {
+    pub fn spawn(arg: &str, name: &str, pin: Option<usize>) -> Result<Pipe, SpawnError> {
         let program = worker_program()?;
         let dir = tempfile::Builder::new()
             .prefix("crosswalk-worker-")
             .tempdir()
-            .map_err(|e| format!("cannot create a work folder for the {name}: {e}"))?;
+            .map_err(|source| SpawnError::WorkFolder { name: name.into(), source })?;
         let log = dir.path().join("worker.log");
         let mut cmd = Command::new(&program);
         cmd.arg(arg).env("TMPDIR", dir.path());
-        let (guard, stdin, stdout) =
-            ProcessGuard::spawn_piped(cmd, name, &log, pin).map_err(|e| format!("cannot start the {name} ({}): {e}", program.display()))?;
+        let (guard, stdin, stdout) = ProcessGuard::spawn_piped(cmd, name, &log, pin).map_err(|source| SpawnError::Start {
+            name: name.into(),
+            program: program.clone(),
+            source,
+        })?;
         Ok(Pipe { guard, tx: Some(BufWriter::new(stdin)), rx: BufReader::new(stdout), buf: Vec::new(), _dir: dir })
     }
 

@@ -82,9 +82,9 @@ impl From<WireError> for SimError {
 /// exit code.
 pub fn serve() -> i32 {
     let mut sim: Option<LibsumoSim> = None;
-    pipe::serve("crosswalk SUMO worker", |req: Result<Request, String>| match req {
+    pipe::serve("crosswalk SUMO worker", |req: Result<Request, serde_json::Error>| match req {
         Ok(req) => handle(&mut sim, req),
-        Err(message) => Reply::Failed(WireError::Protocol { context: "worker request".into(), message }),
+        Err(e) => Reply::Failed(WireError::Protocol { context: "worker request".into(), message: e.to_string() }),
     })
 }
 
@@ -132,7 +132,7 @@ impl WorkerSim {
         let mut config = config.clone();
         config.sumo.pin_core = pin;
         config.sumo.pin_same_core = pin.is_some();
-        let pipe = Pipe::spawn(WORKER_ARG, "SUMO worker", pin).map_err(SimError::Io)?;
+        let pipe = Pipe::spawn(WORKER_ARG, "SUMO worker", pin).map_err(|e| SimError::Io(e.to_string()))?;
         let io_timeout = Duration::from_secs_f64(cfg.io_timeout.max(0.1));
         let mut sim = WorkerSim {
             pipe,

@@ -121,7 +121,7 @@ struct Served {
 /// The worker's side: a hello, then jobs, until stdin closes. Returns the exit code.
 pub fn serve() -> i32 {
     let mut served: Option<Served> = None;
-    pipe::serve("crosswalk episode worker", |req: Result<Request, String>| match req {
+    pipe::serve("crosswalk episode worker", |req: Result<Request, serde_json::Error>| match req {
         Ok(req) => handle(&mut served, req),
         Err(e) => Reply::Failed { message: format!("episode worker: unreadable request: {e}"), bad_input: false },
     })
@@ -210,7 +210,7 @@ impl EpisodeWorker {
             sumo.pin_core
         }
         .filter(|_| sumo.pin_same_core);
-        let pipe = Pipe::spawn(EPISODE_WORKER_ARG, "episode worker", pin).map_err(BatchError::Fatal)?;
+        let pipe = Pipe::spawn(EPISODE_WORKER_ARG, "episode worker", pin).map_err(|e| BatchError::Fatal(e.to_string()))?;
         let io = Duration::from_secs_f64(config.sumo.io_timeout.max(0.1));
         let mut w = EpisodeWorker { pipe, job_patience: io * JOB_PATIENCE };
         let hello = RequestOut::Hello {

@@ -311,11 +311,12 @@ fn cell_config(config: &Config, spec_llm_decisions: Option<u32>, cell: &Cell) ->
 }
 
 /// Expected cost of one episode, seconds, on this 2-core machine with the local SmolLM2 and
-/// the default layout (about 0.7 s a decision, `crosswalk bench llm`): with memory a model
-/// drives the whole way (35–70 decisions: 28 s on single-crossing, 38 s on turn-back);
-/// without, it meets the pedestrian within ~10 decisions (6.5 s). A rule or network episode
-/// on SUMO takes a few ms.
-pub const LLM_MEMORY_EPISODE_S: f64 = 35.0;
+/// the default layout (about 0.9 s a call, `crosswalk bench llm`, and 1.2–1.7 calls a
+/// decision with the passes that time the crossings): with memory a model drives the whole
+/// way (47–117 s an episode measured on 2026-12-21, 74 s on average: 51–80 s on
+/// single-crossing, 71–117 s on turn-back); without, it meets the pedestrian within ~10
+/// decisions (7–10 s). A rule or network episode on SUMO takes a few ms.
+pub const LLM_MEMORY_EPISODE_S: f64 = 75.0;
 pub const LLM_EPISODE_S: f64 = 8.0;
 pub const RULE_EPISODE_S: f64 = 0.02;
 /// Training rate measured here, steps/s (RPF trains ten networks).
