@@ -1,5 +1,7 @@
 //! The memory bank on real sled directories, through the library and the binary.
 
+mod support;
+
 use crosswalk::action::Action;
 use crosswalk::memory::entry::{Label, NewEntry, Source};
 use crosswalk::memory::jsonl::{self, Provenance};
@@ -10,12 +12,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_crosswalk"));
-    c.env("CROSSWALK_HOME", ROOT);
-    c
+    support::bin::crosswalk()
 }
 
 fn run(args: &[&str]) -> (Option<i32>, String, String) {
@@ -50,7 +50,7 @@ fn new_bank(dir: &Path) -> Bank {
 
 #[test]
 fn revisions_undo_and_tombstones_survive_reopen() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     let cfg = MemoryConfig::default();
     {
@@ -90,7 +90,7 @@ fn revisions_undo_and_tombstones_survive_reopen() {
 /// marks it while removed; a path that is no bank gets the hint that fits it.
 #[test]
 fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     let mut b = new_bank(&dir);
     b.insert(&entry("a", 5.0, Action::Decelerate)).unwrap();
@@ -136,7 +136,7 @@ fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
 #[test]
 fn a_closed_pipe_ends_a_listing_quietly() {
     use std::io::{BufRead, BufReader};
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let bank = tmp.path().join("scenes");
     let (code, _, err) = run(&["bank", "import", shipped("scenes").to_str().unwrap(), "--bank", bank.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
@@ -157,7 +157,7 @@ fn a_closed_pipe_ends_a_listing_quietly() {
 
 #[test]
 fn the_live_count_follows_every_change() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     let mut b = new_bank(&dir);
     let scan = |b: &Bank| b.entries().unwrap().iter().filter(|e| !e.is_deleted()).count();
@@ -191,7 +191,7 @@ fn the_live_count_follows_every_change() {
 
 #[test]
 fn retrieval_returns_k_nearest_with_distances() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let mut b = new_bank(&tmp.path().join("b"));
     for i in 0..20 {
         b.insert(&entry(&format!("e{i:02}"), i as f64 * 3.0, Action::Decelerate)).unwrap();
@@ -207,7 +207,7 @@ fn retrieval_returns_k_nearest_with_distances() {
 
 #[test]
 fn a_bank_in_use_is_reported_as_such() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     let _held = new_bank(&dir);
     let (code, _, err) = run(&["bank", "stats", "--bank", dir.to_str().unwrap()]);
@@ -217,7 +217,7 @@ fn a_bank_in_use_is_reported_as_such() {
 
 #[test]
 fn schema_versions_newer_refused_older_migrated() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     {
         let mut b = new_bank(&dir);
@@ -262,7 +262,7 @@ fn shipped(name: &str) -> PathBuf {
 
 #[test]
 fn shipped_banks_import_with_their_sizes() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     for (name, n) in [("single-crossing", 82), ("turn-back", 114)] {
         let dir = tmp.path().join(name);
         let (code, out, err) = run(&["bank", "import", shipped(name).to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
@@ -291,7 +291,7 @@ fn stats_of(dir: &Path) -> serde_json::Value {
 
 #[test]
 fn bad_jsonl_fails_with_line_and_field_and_changes_nothing() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     let good = std::fs::read_to_string(shipped("single-crossing")).unwrap();
     let lines: Vec<&str> = good.lines().collect();
@@ -343,7 +343,7 @@ fn bad_jsonl_fails_with_line_and_field_and_changes_nothing() {
 
 #[test]
 fn sigkill_during_inserts_loses_no_acknowledged_entry() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("b");
     new_bank(&dir);
     let mut acked: Vec<String> = Vec::new();
@@ -410,7 +410,7 @@ fn a_schema_one_bank_imports_retrieves_and_exports_as_schema_two() {
     let q = entries[2].features;
     assert_eq!(mem.retrieve(&q)[0].entry.id, entries[2].id);
     // Imported into a sled bank, exported again: schema 2, same entries.
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path().join("bank");
     let (code, out, err) = run(&["bank", "import", old.to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{out}{err}");
@@ -477,7 +477,7 @@ fn bank_check_finds_a_poisoned_tenth_of_the_curated_bank() {
         r.action = *speed.iter().filter(|a| **a != r.action).nth(i % 2).unwrap();
         changed.insert(e.id.clone());
     }
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let file = tmp.path().join("poisoned.jsonl");
     jsonl::write(&file, &h, &entries).unwrap();
     let (code, out, err) = run(&["bank", "check", "--bank", file.to_str().unwrap(), "--json"]);
@@ -501,7 +501,7 @@ fn bank_check_finds_a_poisoned_tenth_of_the_curated_bank() {
 /// `bank condense` keeps fewer entries that still decide the bank, with provenance.
 #[test]
 fn bank_condense_keeps_a_subset_with_provenance() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let out_file = tmp.path().join("c.jsonl");
     let (code, out, err) =
         run(&["bank", "condense", "--bank", &shipped("turn-back").display().to_string(), "-o", out_file.to_str().unwrap()]);
@@ -570,7 +570,7 @@ fn read_only_bank(tmp: &Path) -> (PathBuf, Unwritable) {
 
 #[test]
 fn a_read_only_bank_is_listed_exported_and_counted_and_refuses_writes() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let (bank, guard) = read_only_bank(tmp.path());
     let b = bank.to_str().unwrap();
     let (code, out, err) = run(&["bank", "list", "--bank", b]);
@@ -602,7 +602,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_rebuild_reproduces_the_shipped_banks() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         for name in ["single-crossing", "turn-back"] {
             let (header, entries) = jsonl::read(&shipped(name)).unwrap();
             let cmd = header.provenance.command.clone();
@@ -637,7 +637,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn bank_curve_draws_subsets_and_writes_table_csv_and_plot() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let out = tmp.path().join("curve");
         let (code, table, err) = run(&[
             "bank",
@@ -679,7 +679,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn bank_commands_take_bank_and_account_for_a_batchs_retrievals() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let d = |p: &str| tmp.path().join(p).display().to_string();
         let (code, out, err) = run(&["bank", "new", "--bank", &d("flag")]);
         assert_eq!(code, Some(0), "{err}");
@@ -734,7 +734,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_batch_retrieves_from_a_read_only_bank() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let (bank, _guard) = read_only_bank(tmp.path());
         let o = bin()
             .current_dir(tmp.path())
@@ -767,7 +767,7 @@ mod needs_sumo {
 #[test]
 fn export_without_a_scenario_writes_a_leave_one_scenario_out_bank() {
     let (_, entries) = jsonl::read(&shipped("curated")).unwrap();
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let out = tmp.path().join("without.jsonl");
     let curated = shipped("curated").display().to_string();
     let (code, _, err) =

@@ -2,28 +2,24 @@
 
 mod support;
 
+use support::bin::text;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_crosswalk"));
-    c.env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"));
-    c
+    support::bin::crosswalk()
 }
 
 fn run(args: &[&str], cwd: &Path) -> Output {
-    bin().args(args).current_dir(cwd).output().expect("binary runs")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    support::bin::run_in(cwd, args)
 }
 
 /// The screens need a terminal: without one they refuse with exit 2 before anything is
 /// started or written.
 #[test]
 fn the_screens_refuse_without_a_terminal() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     for args in [vec!["audit", "some-session.jsonl"], vec!["curate", "--policy", "expert"]] {
         let o = bin().args(&args).current_dir(dir.path()).stdin(std::process::Stdio::null()).output().unwrap();
         let (_, err) = text(&o);
@@ -38,7 +34,7 @@ fn the_screens_refuse_without_a_terminal() {
 /// episodes, checked before anything starts (curate: before the screen).
 #[test]
 fn every_episode_command_names_seeds_one_way() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let mut cases = vec![];
     for command in [
         &["run"][..],
@@ -65,7 +61,7 @@ fn every_episode_command_names_seeds_one_way() {
 /// What is given is checked: `--llm` whatever the policy, `knn` needs `--memory`.
 #[test]
 fn a_bad_llm_spec_and_knn_without_memory_are_usage_errors() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     for (args, want) in [
         (vec!["batch", "--policy", "expert", "--llm", "bogus:x", "--seeds", "1"], "--llm"),
         (vec!["batch", "--policy", "knn", "--seeds", "1"], "--policy knn decides from the --memory neighbours"),
@@ -82,11 +78,11 @@ fn a_bad_llm_spec_and_knn_without_memory_are_usage_errors() {
 /// scenarios is said to be one.
 #[test]
 fn global_options_go_before_the_subcommand() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = run(&["--data-dir", env!("CARGO_MANIFEST_DIR"), "scenarios"], dir.path());
+    let dir = support::bin::scratch();
+    let o = run(&["--data-dir", support::bin::ROOT, "scenarios"], dir.path());
     let (out, err) = text(&o);
     assert!(o.status.success() && out.contains("single-crossing"), "{out}{err}");
-    let o = run(&["scenarios", "--data-dir", env!("CARGO_MANIFEST_DIR")], dir.path());
+    let o = run(&["scenarios", "--data-dir", support::bin::ROOT], dir.path());
     assert!(o.status.success() && text(&o).0.contains("turn-back"));
     let o = run(&["--data-dir", dir.path().to_str().unwrap(), "scenarios"], dir.path());
     let (_, err) = text(&o);
@@ -98,7 +94,7 @@ fn global_options_go_before_the_subcommand() {
 /// subcommand and the shared flags are in them, and bash reads the script.
 #[test]
 fn completions_are_generated_for_bash_and_zsh() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     for shell in ["bash", "zsh"] {
         let o = run(&["completions", shell], dir.path());
         let (out, err) = text(&o);
@@ -119,7 +115,7 @@ fn completions_are_generated_for_bash_and_zsh() {
 /// beats the default.
 #[test]
 fn config_show_names_every_key_and_its_source() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     std::fs::write(dir.path().join("my.toml"), "[episode]\nmax_time = 25.0\n[llm]\nspec = \"ollama:qwen\"\n").unwrap();
     let o = run(&["--config", "my.toml", "config", "show", "--llm", "local", "--sumo-port", "9123", "--json"], dir.path());
     let (out, err) = text(&o);
@@ -142,7 +138,7 @@ fn config_show_names_every_key_and_its_source() {
 /// port is refused before anything runs.
 #[test]
 fn the_default_backend_follows_the_build_and_the_port() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let backend = |args: &[&str]| {
         let o = run(&[args, &["config", "show"]].concat(), dir.path());
         assert!(o.status.success(), "{}", text(&o).1);
@@ -170,12 +166,12 @@ fn the_default_backend_follows_the_build_and_the_port() {
 fn the_shim_is_taken_from_crosswalk_libsumo_then_beside_the_binary() {
     let dir = tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
     let away = dir.path().join("crosswalk");
-    if std::fs::hard_link(env!("CARGO_BIN_EXE_crosswalk"), &away).is_err() {
-        std::fs::copy(env!("CARGO_BIN_EXE_crosswalk"), &away).unwrap();
+    if std::fs::hard_link(support::bin::BIN, &away).is_err() {
+        std::fs::copy(support::bin::BIN, &away).unwrap();
     }
     let run_away = |args: &[&str], named: Option<&Path>| {
         let mut c = Command::new(&away);
-        c.env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR")).env_remove("CROSSWALK_LIBSUMO").args(args).current_dir(dir.path());
+        c.env("CROSSWALK_HOME", support::bin::ROOT).env_remove("CROSSWALK_LIBSUMO").args(args).current_dir(dir.path());
         if let Some(p) = named {
             c.env("CROSSWALK_LIBSUMO", p);
         }
@@ -211,7 +207,7 @@ fn the_shim_is_taken_from_crosswalk_libsumo_then_beside_the_binary() {
 /// A missing file or folder the user named is bad input (2), said once, naming it.
 #[test]
 fn a_missing_weights_file_or_shard_folder_is_bad_input() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let o = run(&["run", "--policy", "dqn:nowhere/w.safetensors"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -236,7 +232,7 @@ fn a_missing_weights_file_or_shard_folder_is_bad_input() {
 /// `scenarios --json`: one object a line.
 #[test]
 fn scenarios_list_as_json_lines() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let o = run(&["scenarios", "--json"], dir.path());
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
@@ -249,7 +245,7 @@ fn scenarios_list_as_json_lines() {
 /// episode runs (a condition would otherwise count its seeds twice).
 #[test]
 fn a_repeated_grid_entry_is_refused() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     for (args, want) in [
         (vec!["batch", "--policy", "expert,expert", "--seeds", "3"], "--policy: `expert` is given twice"),
         (vec!["batch", "--scenario", "turn-back,single-crossing,turn-back", "--seeds", "3"], "--scenario: `turn-back` is given twice"),
@@ -265,7 +261,7 @@ fn a_repeated_grid_entry_is_refused() {
 
 #[test]
 fn unknown_scenario_lists_the_known_ones() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let o = run(&["run", "--scenario", "zebra"], dir.path());
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -277,7 +273,7 @@ fn unknown_scenario_lists_the_known_ones() {
 
 #[test]
 fn malformed_and_out_of_range_scenarios_name_file_line_and_field() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, "name = \"bad\"\n[[pedestrian]]\nspeed = { uniform = [1.2, 9.0] }\nscript = [{ walk = \"far\" }]\n").unwrap();
     let o = run(&["batch", "--scenario", bad.to_str().unwrap(), "--seeds", "1", "--out-dir", "out"], dir.path());
@@ -293,7 +289,7 @@ fn malformed_and_out_of_range_scenarios_name_file_line_and_field() {
 
 #[test]
 fn bad_usage_exits_2() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let o = run(&["batch", "--seeds", "3", "--seed-range", "1-3"], dir.path());
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("cannot be used with"));
@@ -311,7 +307,7 @@ fn bad_usage_exits_2() {
 
 #[test]
 fn missing_sumo_is_reported_with_the_install_command() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let cfg = dir.path().join("c.toml");
     std::fs::write(&cfg, "[sumo]\nbinary = \"sumo-that-is-not-installed\"\n").unwrap();
     let o = run(&["run", "--sim", "traci", "--config", cfg.to_str().unwrap()], dir.path());
@@ -331,7 +327,7 @@ fn session_in(dir: &Path) -> PathBuf {
 
 #[test]
 fn an_unreachable_model_server_stops_the_run_before_any_episode() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let spec = format!("openai:some-model@http://127.0.0.1:{port}");
     let o = run(&["batch", "--policy", "llm", "--llm", &spec, "--seeds", "2", "--out-dir", "res"], dir.path());
@@ -354,7 +350,7 @@ mod needs_man {
     #[test]
     #[ignore = "needs man and zsh; scripts/test runs it"]
     fn the_man_pages_render_and_zsh_reads_its_completions() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["man"], dir.path());
         assert!(o.status.success(), "{}", text(&o).1);
         std::fs::write(dir.path().join("top.1"), &o.stdout).unwrap();
@@ -391,7 +387,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_scripted_operator_teaches_knn_from_an_empty_bank() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(
             &[
                 "curate",
@@ -434,7 +430,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_batch_without_a_terminal_logs_progress_lines() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["batch", "--policy", "expert", "--seeds", "2", "--out-dir", "res"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
@@ -451,7 +447,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_batch_into_a_used_folder_replaces_its_old_sessions() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let sessions = |out: &str| std::fs::read_dir(dir.path().join(out).join("sessions")).map_or(0, |d| d.count());
         for (policies, seeds, want) in [("expert,constant", "2", 4), ("expert", "1", 1)] {
             let o = run(&["batch", "--policy", policies, "--seeds", seeds, "--out-dir", "res"], dir.path());
@@ -468,7 +464,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn blind_drivers_run_and_a_wrong_action_is_named() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["run", "--policy", "constant:turn_left", "--seed", "3", "--out-dir", "s"], dir.path());
         let (out, err) = text(&o);
         assert_eq!(o.status.code(), Some(0), "{out}{err}");
@@ -489,7 +485,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn ego_only_drivers_run_and_bad_specs_are_named() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["batch", "--seeds", "2", "--policy", "plan:444/340,hold:6,random:3", "--out-dir", "res"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
@@ -520,7 +516,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn run_writes_a_session_that_replays() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["run", "--scenario", "turn-back", "--seed", "4", "--out-dir", "s1"], dir.path());
         let (out, err) = text(&o);
         assert!(o.status.success(), "{out}{err}");
@@ -571,7 +567,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn replay_grids_come_from_the_sessions() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         for (scenario, seed, out) in [("turn-back", "4", "a"), ("single-crossing", "5", "b")] {
             let o = run(&["run", "--scenario", scenario, "--seed", seed, "--out-dir", out], dir.path());
             assert!(o.status.success(), "{}", text(&o).1);
@@ -607,9 +603,9 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn the_libsumo_backend_gives_the_traci_backends_results() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
-        let bank = format!("{}/memory_store/scenes.jsonl", env!("CARGO_MANIFEST_DIR"));
+        let bank = format!("{}/memory_store/scenes.jsonl", support::bin::ROOT);
         let grid = [
             "batch",
             "--scenario",
@@ -688,7 +684,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn the_gui_runs_over_traci_whatever_the_backend() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let gui = dir.path().join("fake-sumo-gui");
         std::fs::write(
             &gui,
@@ -719,7 +715,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_killed_libsumo_worker_errs_its_episode_and_the_batch_goes_on() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
         let args = [
             "batch",
@@ -777,7 +773,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn errored_episodes_count_and_fail_the_batch() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(&["run", "--scenario", "turn-back", "--seed-range", "4-5", "--out-dir", "s"], dir.path());
         assert!(o.status.success(), "{}", text(&o).1);
         let mut sessions: Vec<PathBuf> = std::fs::read_dir(dir.path().join("s")).unwrap().map(|e| e.unwrap().path()).collect();
@@ -805,7 +801,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn batch_writes_results_csv_and_summary() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let o = run(
             &["batch", "--scenario", "single-crossing,bidirectional", "--seeds", "3", "--policy", "expert,constant", "--out-dir", "res"],
             dir.path(),
@@ -856,7 +852,7 @@ mod needs_sumo {
     }
 
     fn sumo_dies_with_the_program_on(sim: &str, program: &str) {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let mut child = bin()
             .args(["batch", "--sim", sim, "--scenario", "three-pedestrians", "--seeds", "5000", "--no-sessions", "--out-dir", "res"])
             .current_dir(dir.path())
@@ -915,7 +911,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn batch_with_memory_records_the_bank_and_neighbours() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let bank = concat!(env!("CARGO_MANIFEST_DIR"), "/memory_store/turn-back.jsonl");
         let o = run(
             &["batch", "--scenario", "turn-back", "--seeds", "2", "--policy", "expert", "--memory", bank, "--out-dir", "res"],
@@ -944,7 +940,7 @@ mod needs_model {
     #[test]
     #[ignore = "needs SUMO and the local model server; scripts/test runs it"]
     fn experiments_quick_writes_the_table_and_plots() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let cache = dir.path().join("cache");
         let cfg = dir.path().join("c.toml");
         std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n", cache.display())).unwrap();

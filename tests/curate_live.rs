@@ -3,6 +3,8 @@
 //! the screen stores must be in the bank and in the sessions; a worker that fails or
 //! panics ends the session with a message, the bank keeping what was stored.
 
+mod support;
+
 use crosswalk::config::Config;
 use crosswalk::curation::{AutoDriver, PauseRule, UiAction, Verdict};
 use crosswalk::memory::{Bank, MemoryConfig};
@@ -14,7 +16,7 @@ use crosswalk::sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
 use crosswalk::world::{Ego, Pedestrian, Road};
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn options(dir: &Path, seeds: Vec<u64>) -> LiveOptions {
     LiveOptions {
@@ -43,7 +45,7 @@ fn sessions(dir: &Path) -> Vec<Vec<Record>> {
 
 #[test]
 fn a_scripted_live_session_stores_what_it_accepts() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let launch: Launch = Box::new(|| Ok(Box::new(FreeSim::new(0.1)) as Box<dyn Simulator>));
     let report = live(options(tmp.path(), vec![1, 2]), launch, accept()).unwrap();
     assert!(report.entries >= 4, "{report:?}");
@@ -107,7 +109,7 @@ impl Simulator for Breaks {
 
 #[test]
 fn a_scripted_verdict_that_never_resumes_is_an_error_not_a_hang() {
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let launch: Launch = Box::new(|| Ok(Box::new(FreeSim::new(0.1)) as Box<dyn Simulator>));
     let e = live(options(tmp.path(), vec![1]), launch, Front::Scripted(AutoDriver { verdict: UiAction::Edit })).unwrap_err();
     assert!(e.to_string().contains("Edit leaves the step paused"), "{e}");
@@ -116,7 +118,7 @@ fn a_scripted_verdict_that_never_resumes_is_an_error_not_a_hang() {
 #[test]
 fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_keeps_its_entries() {
     for panic in [false, true] {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let launch: Launch =
             Box::new(move || Ok(Box::new(Breaks { inner: FreeSim::new(0.1), at: 500, steps: 0, panic }) as Box<dyn Simulator>));
         let e = live(options(tmp.path(), vec![1, 2, 3]), launch, accept()).unwrap_err().to_string();
@@ -126,7 +128,7 @@ fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_ke
         assert!(bank.live_len() > 0, "what was stored before the end stays stored");
     }
     // A simulator that cannot start is an error too, before anything is stored.
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let launch: Launch = Box::new(|| Err(crosswalk::error::Error::failure("sumo: not found")));
     let e = live(options(tmp.path(), vec![1]), launch, accept()).unwrap_err().to_string();
     assert!(e.contains("sumo: not found"), "{e}");
@@ -140,7 +142,7 @@ fn an_audit_log_is_made_at_the_first_verdict() {
     use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
     use crosswalk::ops::{Setup, SetupOptions};
     use crosswalk::session::SessionWriter;
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let o = options(tmp.path(), vec![]);
     let session = tmp.path().join("run.jsonl");
     let ctx = RunContext { config: &o.config, prompts: &o.prompts, scenario: &o.scenario, memory: None };

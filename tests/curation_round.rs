@@ -4,6 +4,8 @@
 //! batch again. The failures must fall, on the reviewed seeds and on seeds the operator
 //! never saw. The counts, actions and keystrokes are printed (`--nocapture`) for the record.
 
+mod support;
+
 use crosswalk::curation::effects::{Back, Reply};
 use crosswalk::curation::{Curation, Event, Feed, UiAction};
 use crosswalk::memory::{Bank, MemoryConfig};
@@ -11,14 +13,13 @@ use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
 use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
 use crosswalk::review::{self, Reviewed};
 use std::path::Path;
-use std::process::Command;
 use std::sync::Arc;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 const SEEDS: &str = "20";
 
 fn crosswalk(dir: &Path, args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
+    let out = support::bin::crosswalk().current_dir(dir).args(args).output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "crosswalk {args:?}\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     stdout
@@ -115,7 +116,7 @@ fn audit_pass(dir: &Path, out: &str, walk: &[UiAction], keys: &mut std::collecti
 fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Round {
     // Seeds the operator never saw.
     let held = ["--seed-range", held_out];
-    let tmp = tempfile::tempdir().unwrap();
+    let tmp = support::bin::scratch();
     let dir = tmp.path();
     // The starting bank: 82 of the expert's own steps on single-crossing (no corrections,
     // no pedestrian who turns back, no parked car).

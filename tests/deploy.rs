@@ -2,10 +2,12 @@
 //! an Indexed Job whose shard count matches its completions, and container commands the
 //! binary accepts. (The Slurm recipe runs for real in tests/slurm.rs.)
 
+mod support;
+
 use std::path::PathBuf;
 use std::process::Command;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn venv_bin(name: &str) -> PathBuf {
     crosswalk::llm::local::llm_home().join("llm-venv/bin").join(name)
@@ -30,7 +32,7 @@ mod needs_kube {
         assert!(o.status.success(), "{text}");
         assert_eq!(text.matches("passed").count(), 2, "{text}");
         // And it does reject a mistake (a misspelt field).
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let bad = dir.path().join("bad.yaml");
         std::fs::write(&bad, std::fs::read_to_string(&manifests()[0]).unwrap().replace("completionMode:", "completionMod:")).unwrap();
         let o = Command::new(&validator).args(["--strict", "-k", "1.33.0"]).arg(&bad).output().unwrap();
@@ -61,7 +63,7 @@ print(json.dumps(out))
             let cmd: Vec<String> = job["command"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
             assert_eq!(cmd[0], "crosswalk");
             // clap reads every option before it prints the help: exit 0 means they all parse.
-            let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).args(&cmd[1..]).arg("--help").output().unwrap();
+            let o = support::bin::crosswalk().args(&cmd[1..]).arg("--help").output().unwrap();
             assert!(o.status.success(), "{cmd:?} does not parse: {}", String::from_utf8_lossy(&o.stderr));
         }
         let merge_cmd = merge["command"].to_string();

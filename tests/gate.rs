@@ -5,8 +5,9 @@
 //! thresholds (best ego-only ≤ 35 % success and ≤ 20 % safe success, the expert ≥ 95 %
 //! safe success). The table is printed (`--nocapture`) for the record.
 
+mod support;
+
 use std::path::Path;
-use std::process::Command;
 
 const SEEDS: u64 = 30;
 
@@ -38,8 +39,8 @@ const DRIVERS: &[&str] = &[
 const KNOWN_FAILING: &[&str] = &[];
 
 fn gate(scenarios: &[&str], dir: &Path) -> (bool, Vec<serde_json::Value>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
-        .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
+    let out = support::bin::crosswalk()
+        .env("CROSSWALK_HOME", support::bin::ROOT)
         .current_dir(dir)
         .args([
             "gate",
@@ -65,7 +66,7 @@ fn gate(scenarios: &[&str], dir: &Path) -> (bool, Vec<serde_json::Value>, String
 }
 
 fn check(scenarios: &[&str]) {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let (ok, conditions, stdout) = gate(scenarios, dir.path());
     let (mut failures, mut any_fail) = (Vec::new(), false);
     for s in scenarios {
@@ -125,25 +126,21 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn knn_with_a_shipped_bank_yields_and_without_one_drives_blind() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let run = |scenario: &str, memory: Option<&str>, out: &str| -> (serde_json::Value, std::collections::BTreeMap<String, u64>) {
             let mut args = vec!["batch", "--scenario", scenario, "--seeds", "20", "--policy", "knn", "--out-dir", out];
             // Without memory: an empty bank (knn without --memory is a usage error).
             let bank = match memory {
-                Some(m) => Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("memory_store/{m}.jsonl")),
+                Some(m) => Path::new(support::bin::ROOT).join(format!("memory_store/{m}.jsonl")),
                 None => dir.path().join("empty"),
             };
             if memory.is_none() && !bank.exists() {
-                let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).args(["bank", "new"]).arg(&bank).output().unwrap();
+                let o = support::bin::crosswalk().args(["bank", "new"]).arg(&bank).output().unwrap();
                 assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             }
             args.extend(["--memory", bank.to_str().unwrap()]);
-            let o = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
-                .env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"))
-                .current_dir(dir.path())
-                .args(&args)
-                .output()
-                .unwrap();
+            let o =
+                support::bin::crosswalk().env("CROSSWALK_HOME", support::bin::ROOT).current_dir(dir.path()).args(&args).output().unwrap();
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             let results: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();

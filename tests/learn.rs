@@ -1,6 +1,8 @@
 //! Baselines on real SUMO: short training runs, weights round trips, trained policies in
 //! the decision loop.
 
+mod support;
+
 use crosswalk::config::Config;
 use crosswalk::episode::{run_episode, RunContext};
 use crosswalk::learn::encode::{encode, OBS_DIM};
@@ -15,7 +17,7 @@ use crosswalk::train::agent::{train, TrainSpec};
 use crosswalk::train::env::LearnEnv;
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 #[test]
 fn observation_vector_has_the_documented_layout() {
@@ -47,7 +49,7 @@ mod needs_sumo {
         let mut sim = SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).unwrap();
         let road = sim.road().clone();
         let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         for algo in [Algo::Dqn, Algo::Dueling, Algo::Rpf] {
             let mut env = LearnEnv::new(&config, &scenario, road.clone());
             let spec = TrainSpec { warmup: 64, ..TrainSpec::new(algo, 300) };

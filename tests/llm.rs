@@ -17,7 +17,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use support::mock_http::{MockServer, Reply};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn openai_client(url: &str, params: LlmParams) -> Arc<LlmClient> {
     let ep = Endpoint { kind: ApiKind::OpenAi, url: url.into(), model: "m".into(), llama_cpp: true };
@@ -193,7 +193,7 @@ fn ollama_mock(chat: &str) -> MockServer {
 
 /// A 3-decision episode's decisions from the mock Ollama's gemma3:1b.
 fn ollama_decisions(server: &MockServer) -> Vec<crosswalk::session::Decision> {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
     let conn = llm::connect(&cfg, dir.path()).unwrap();
     episode_decisions(conn.client.clone(), false)
@@ -237,7 +237,7 @@ fn ollama_protocol_conformance() {
     assert_eq!((body["logprobs"].as_bool(), body["top_logprobs"].as_u64()), (Some(true), Some(10)));
     assert!(d.iter().all(|d| d.confidence.is_none()), "no log-probabilities, no confidence");
     // A model that is not pulled is named, with the command to get it.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let cfg = LlmConfig { spec: format!("ollama:qwen3:1.7b@{}", server.url()), cache: false, ..LlmConfig::default() };
     match llm::connect(&cfg, dir.path()) {
         Err(e) => assert!(e.to_string().contains("ollama pull qwen3:1.7b"), "{e}"),
@@ -249,7 +249,7 @@ fn ollama_protocol_conformance() {
 fn an_unreachable_server_is_one_clear_error_at_start() {
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let url = format!("http://127.0.0.1:{port}");
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     for spec in [format!("openai:m@{url}"), format!("ollama:gemma3:1b@{url}")] {
         let cfg = LlmConfig { spec, cache: false, ..LlmConfig::default() };
         match llm::connect(&cfg, dir.path()) {
@@ -285,7 +285,7 @@ fn api_key_comes_from_the_environment_and_stays_out_of_records() {
 #[test]
 fn cached_answers_cost_nothing() {
     let server = MockServer::start(|_, _| Reply::Json(200, chat_body("{\"reasoning\":\"ok\",\"action\":\"idle\"}")));
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     let ep = Endpoint { kind: ApiKind::OpenAi, url: server.url(), model: "m".into(), llama_cpp: true };
     let client = LlmClient::new(ep, LlmParams::default(), Some(ResponseCache::open(dir.path()).unwrap())).unwrap();
     let req = ChatRequest { system: "s".into(), user: "u".into(), ..ChatRequest::default() };

@@ -2,16 +2,18 @@
 //! stopped in the middle of a batch; the batch completes and loses no decision — the
 //! fallback count is the same as with one healthy server.
 
+mod support;
+
 use crosswalk::llm::local::{start, LocalConfig};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 const GRID: &[&str] = &["--policy", "llm", "--seeds", "2", "--max-decisions", "4", "--no-cache", "--concurrency", "2"];
 
 fn batch(dir: &Path, llm: &str, out: &str) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_crosswalk"))
+    support::bin::crosswalk()
         .env("CROSSWALK_HOME", ROOT)
         .current_dir(dir)
         .args(["batch", "--llm", llm, "--out-dir", out])
@@ -56,7 +58,7 @@ mod needs_model {
         let (a, _) =
             start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
         let (b, _) = start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("a second local LLM server must start: {e}"));
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
 
         // The reference: one healthy server.
@@ -109,9 +111,9 @@ mod needs_model {
         let (server, _) =
             start("smollm2", &cfg, Path::new(ROOT)).unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
         let pid = server.guard.as_ref().expect("a server of our own").pid();
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
-        let child = Command::new(env!("CARGO_BIN_EXE_crosswalk"))
+        let child = support::bin::crosswalk()
             .env("CROSSWALK_HOME", ROOT)
             .current_dir(d)
             .args(["batch", "--llm", &format!("openai:smollm2@{}", server.url), "--out-dir", "res"])

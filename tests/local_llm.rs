@@ -3,15 +3,16 @@
 //!
 //! One test function: the server it starts is tied to the thread that started it.
 
+mod support;
+
 use crosswalk::llm::local::{start, LocalConfig};
 use crosswalk::session::{read_session, without_wall, Record};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn crosswalk(args: &[&str], cwd: &Path) -> (bool, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).args(args).current_dir(cwd).output().unwrap();
+    let o = support::bin::crosswalk().args(args).current_dir(cwd).output().unwrap();
     (o.status.success(), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
 }
 
@@ -43,7 +44,7 @@ mod needs_model {
         let (server, _ep) = start("smollm2", &LocalConfig::default(), Path::new(ROOT))
             .unwrap_or_else(|e| panic!("the local LLM server from scripts/setup must start: {e}"));
         let port: u16 = server.url.rsplit(':').next().unwrap().parse().unwrap();
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let cfg = dir.path().join("crosswalk.toml");
         let cache = dir.path().join("cache");
         std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n[llm.local]\nport = {port}\n", cache.display())).unwrap();

@@ -21,7 +21,7 @@ mod measure {
     #[ignore = "a measurement (minutes, needs SUMO); scripts/test runs it"]
     fn building_a_bank_costs_about_one_key_an_entry() {
         let target: usize = std::env::var("CROSSWALK_OPERATOR_TARGET").ok().and_then(|t| t.parse().ok()).unwrap_or(6);
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let bank = tmp.path().join("bank");
         let tmux = Tmux::new("op");
         let command = curate_command(tmp.path(), &format!("--scenario single-crossing --policy llm --llm local --target {target}"));

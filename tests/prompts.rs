@@ -2,6 +2,8 @@
 //! shipped bank retrieves for it, and snapshot-tested as the model receives them (the
 //! request body) and as an operator reads them (`Prompt::full`).
 
+mod support;
+
 use crosswalk::llm::{openai, ApiKind, Endpoint, LlmParams};
 use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
 use crosswalk::observe::snapshot;
@@ -9,7 +11,7 @@ use crosswalk::prompt::{AnswerForm, Example, Prompt, PromptSet};
 use crosswalk::world::{Ego, Pedestrian};
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn observation(ped: bool) -> crosswalk::observe::Observation {
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
@@ -162,7 +164,7 @@ fn reference_layout_is_the_reference_prompt() {
 fn a_missing_or_broken_layout_is_a_clear_error() {
     let e = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "nonsense").err().unwrap().to_string();
     assert!(e.contains("nonsense.toml") && e.contains("chat") && e.contains("reference"), "{e}");
-    let dir = tempfile::tempdir().unwrap();
+    let dir = support::bin::scratch();
     std::fs::write(dir.path().join("mine.toml"), "form = \"chat\"\nanswer = \"action\"\nsystem = \"s.j2\"\nscene = \"c.j2\"\n").unwrap();
     let e = PromptSet::load_layout(dir.path(), "mine").err().unwrap().to_string();
     assert!(e.contains("mine.toml") && e.contains("example_answer"), "{e}");

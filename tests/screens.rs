@@ -1,6 +1,8 @@
 //! Every screen and mode of the curation TUI, drawn into a fixed-size TestBackend and
 //! snapshot-tested (volatile fields filtered).
 
+mod support;
+
 use crosswalk::action::Action;
 use crosswalk::curation::{Curation, Event, PauseRule, Step, Trails, UiAction};
 use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
@@ -14,7 +16,7 @@ use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn step(raw: &str) -> Step {
     step_in("reference", raw)

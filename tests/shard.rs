@@ -4,15 +4,11 @@
 mod support;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use support::results::assert_same_results;
 
 fn run(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_crosswalk"));
-    c.env("CROSSWALK_HOME", env!("CARGO_MANIFEST_DIR"));
-    for k in ["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT", "JOB_COMPLETION_INDEX", "CROSSWALK_SHARDS"] {
-        c.env_remove(k);
-    }
+    let mut c = support::bin::crosswalk();
     c.envs(env.iter().copied());
     c.args(args).current_dir(cwd).output().expect("binary runs")
 }
@@ -61,7 +57,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn shards_merge_into_the_unsharded_results_and_bad_sets_are_refused() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
         ok(&run(&args(&batch("whole", &[])), d, &[]));
         // Shard 0 from --shard, 1 from Slurm's variables, 2 from Kubernetes' index.

@@ -10,7 +10,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 use support::results::assert_same_results;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 /// Starts the local cluster; stops it (and cancels our jobs) when dropped.
 struct Cluster;
@@ -42,7 +42,7 @@ fn sh(cmd: &mut Command) -> String {
 }
 
 fn env(c: &mut Command) -> &mut Command {
-    c.env("CROSSWALK", env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT)
+    c.env("CROSSWALK", support::bin::BIN).env("CROSSWALK_HOME", ROOT)
 }
 
 const GRID: &[&str] = &["--scenario", "single-crossing,turn-back", "--seeds", "90", "--policy", "expert"];
@@ -82,7 +82,7 @@ fn logs(dir: &Path) -> String {
 }
 
 fn merge(dir: &Path, args: &[&str]) -> (bool, String) {
-    let o = env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(dir).arg("merge").args(args).output().unwrap();
+    let o = env(&mut support::bin::crosswalk()).current_dir(dir).arg("merge").args(args).output().unwrap();
     (o.status.success(), format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
 }
 
@@ -94,10 +94,10 @@ mod needs_slurm {
     #[test]
     #[ignore = "needs SUMO and a local Slurm cluster; scripts/test runs it"]
     fn a_slurm_job_array_merged_equals_the_unsharded_run_and_a_killed_shard_is_resubmitted_alone() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let d = dir.path();
         let _cluster = Cluster::start();
-        sh(env(&mut Command::new(env!("CARGO_BIN_EXE_crosswalk"))).current_dir(d).args(["batch", "--out-dir", "whole"]).args(GRID));
+        sh(env(&mut support::bin::crosswalk()).current_dir(d).args(["batch", "--out-dir", "whole"]).args(GRID));
 
         // The array and its dependent merge, as the recipe queues them.
         let (array, merge_job) = submit(d, "grid", None);

@@ -1,5 +1,7 @@
 //! Integration tests against the real SUMO (Debian's `sumo` package).
 
+mod support;
+
 use crosswalk::batch::{run_batch, BatchSpec};
 use crosswalk::config::Config;
 use crosswalk::episode::{actions, run_episode, RunContext};
@@ -14,7 +16,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    PathBuf::from(support::bin::ROOT)
 }
 
 fn launch(config: &Config) -> SumoSim {
@@ -131,7 +133,7 @@ mod needs_sumo {
         let prompts = prompts();
         let scenario = scenario("hesitation");
         let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         let run = |sim: &mut SumoSim, policy: &mut dyn crosswalk::policy::Policy, name: &str| -> Vec<serde_json::Value> {
             let path = dir.path().join(name);
             let mut w = SessionWriter::create(&path).unwrap();
@@ -243,7 +245,7 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_broken_net_folder_is_reported() {
-        let dir = tempfile::tempdir().unwrap();
+        let dir = support::bin::scratch();
         match SumoSim::launch(&Config::default(), dir.path(), false) {
             Err(e) => assert!(e.to_string().contains("road.nod.xml"), "{e}"),
             Ok(_) => panic!("launched without a network"),

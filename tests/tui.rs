@@ -6,11 +6,10 @@ mod support;
 
 use crosswalk::memory::{Bank, MemoryConfig};
 use std::path::Path;
-use std::process::Command;
 use std::time::{Duration, Instant};
 use support::tmux::{curate_command, Tmux};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+use support::bin::ROOT;
 
 fn live_entries(dir: &Path) -> usize {
     Bank::open(dir, &MemoryConfig::default()).unwrap().live_len()
@@ -24,7 +23,7 @@ mod needs_tmux {
     #[test]
     #[ignore = "needs SUMO and tmux; scripts/test runs it"]
     fn curate_in_a_terminal_stores_durably_and_undoes_after_restart() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let bank = tmp.path().join("bank");
         let tmux = Tmux::new("test");
         let command = curate_command(tmp.path(), "--scenario single-crossing --seed 1 --policy expert --pause interaction --target 82");
@@ -70,7 +69,7 @@ mod needs_tmux {
     #[test]
     #[ignore = "needs SUMO and tmux; scripts/test runs it"]
     fn curate_runs_the_seeds_of_a_seed_range() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let tmux = Tmux::new("range");
         let command = curate_command(tmp.path(), "--scenario single-crossing --seed-range 5001-5002 --policy expert --pause every");
         tmux.start("r1", &command);
@@ -95,10 +94,10 @@ mod needs_tmux {
     #[test]
     #[ignore = "needs SUMO and tmux; scripts/test runs it"]
     fn audit_of_a_batchs_results_queues_its_failures_and_remembers_the_progress() {
-        let tmp = tempfile::tempdir().unwrap();
+        let tmp = support::bin::scratch();
         let dir = tmp.path();
         let run = |args: &[&str]| {
-            let o = Command::new(env!("CARGO_BIN_EXE_crosswalk")).env("CROSSWALK_HOME", ROOT).current_dir(dir).args(args).output().unwrap();
+            let o = support::bin::crosswalk().current_dir(dir).args(args).output().unwrap();
             assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
         };
         // knn over an empty bank has nothing to retrieve and drives on: episodes fail.
@@ -112,7 +111,7 @@ mod needs_tmux {
         let command = format!(
             "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit --results res --bank bank --out-dir s 2>stderr",
             dir.display(),
-            env!("CARGO_BIN_EXE_crosswalk")
+            support::bin::BIN
         );
         tmux.start_sized("a1", &command, 240, 42);
         let s = tmux.wait("a1", "the queue", |s| s.contains(&format!("0 of {failing} reviewed")));
@@ -138,11 +137,8 @@ mod needs_tmux {
         let text = std::fs::read_to_string(&session).unwrap();
         let cut = text.trim_end().len() - 40;
         std::fs::write(dir.join("torn.jsonl"), &text[..cut]).unwrap();
-        let command = format!(
-            "cd {} && exec env CROSSWALK_HOME={ROOT} {} audit torn.jsonl --out-dir s 2>stderr",
-            dir.display(),
-            env!("CARGO_BIN_EXE_crosswalk")
-        );
+        let command =
+            format!("cd {} && exec env CROSSWALK_HOME={ROOT} {} audit torn.jsonl --out-dir s 2>stderr", dir.display(), support::bin::BIN);
         tmux.start_sized("a3", &command, 240, 42);
         tmux.wait("a3", "the torn line named", |s| s.contains("is torn"));
         tmux.keys("a3", "q");
