@@ -7,6 +7,7 @@ pub mod audit;
 pub mod effects;
 mod events;
 mod feed;
+mod modes;
 pub mod runner;
 pub mod step;
 pub mod text;
@@ -312,337 +313,93 @@ impl Curation {
 
     pub fn handle(&mut self, ev: Event) -> Vec<Effect> {
         match ev {
-            Event::Thinking => {
-                self.thinking = true;
-                vec![]
-            }
-            Event::Tick => {
-                self.tick += 1;
-                vec![]
-            }
-            Event::Step(s) => {
-                self.thinking = false;
-                self.prompt_scroll = 0;
-                self.neighbour = 0;
-                self.episode_line = format!("{} seed {}", s.scenario, s.seed);
-                let pause = self.should_pause(&s);
-                let action = s.decision.parsed.action;
-                self.current = Some(*s);
-                if pause {
-                    self.step_once = false;
-                    self.paused = true;
-                    self.message =
-                        "paused: {accept} accept · {edit} edit · {label} label · {reject} reject · {skip} step · {continue} continue"
-                            .into();
-                    vec![]
-                } else {
-                    self.thinking = true;
-                    self.message = format!("running to the next pause ({})", self.rule.name());
-                    vec![Effect::Resume { action, verdict: None }]
-                }
-            }
+            Event::Thinking => self.thinking = true,
+            Event::Tick => self.tick += 1,
+            Event::Step(s) => return self.on_step(*s),
             Event::EpisodeDone { scenario, seed, outcome, near_miss } => {
                 let close = if near_miss { " (near miss)" } else { "" };
                 self.tally.add(&outcome, near_miss);
                 self.push_history(format!("{scenario} seed {seed}: {}{close}", outcome.label()));
                 self.message = format!("{scenario} seed {seed} ended: {}{close}", outcome.label());
-                vec![]
             }
-            Event::AllDone => {
-                self.done = true;
-                self.thinking = false;
-                self.paused = false;
-                self.message = "all episodes done — {quit} to quit".into();
-                vec![]
-            }
-            Event::Failed(e) => {
-                self.done = true;
-                self.thinking = false;
-                self.paused = false;
-                self.message = format!("stopped: {e} — {{quit}} to quit");
-                vec![]
-            }
-            Event::Stored { result, entries } => {
-                self.storing = self.storing.saturating_sub(1);
-                self.entries = entries;
-                match result {
-                    Ok(id) => {
-                        self.message = format!("stored {id} ✓ durable");
-                        self.push_history(format!("stored {id}"));
-                        if self.target.is_some_and(|t| entries >= t) {
-                            self.message = format!("stored {id} ✓ — target of {} entries reached", self.target.unwrap_or(0));
-                        }
-                    }
-                    Err(e) => self.message = format!("NOT stored: {e}"),
-                }
-                vec![]
-            }
-            Event::Undone { result, entries } => {
-                self.entries = entries;
-                self.message = match result {
-                    Ok(Some(id)) => {
-                        self.push_history(format!("undid {id}"));
-                        format!("undone: {id} reverted")
-                    }
-                    Ok(None) => "nothing to undo".into(),
-                    Err(e) => format!("undo failed: {e}"),
-                };
-                vec![]
-            }
-            Event::Notice(m) => {
-                self.message = m;
-                vec![]
-            }
+            Event::AllDone => self.finish("all episodes done — {quit} to quit".into()),
+            Event::Failed(e) => self.finish(format!("stopped: {e} — {{quit}} to quit")),
+            Event::Stored { result, entries } => self.on_stored(result, entries),
+            Event::Undone { result, entries } => self.on_undone(result, entries),
+            Event::Notice(m) => self.message = m,
             Event::Counterfactual { step, result } => {
                 if let Feed::Recorded { counterfactual, .. } = &mut self.feed {
                     *counterfactual = Some((step, result));
                 }
                 self.message = "counterfactual ready".into();
-                vec![]
             }
-            Event::EditorInput(input) => {
-                match &mut self.mode {
-                    Mode::Editing(ed) if ed.field == 0 => {
-                        ed.reasoning.apply(input);
-                    }
-                    Mode::Labelling(p) => {
-                        p.tags.apply(input);
-                    }
-                    _ => {}
-                }
-                vec![]
-            }
-            Event::Action(a) => self.action(a),
-        }
-    }
-
-    fn action(&mut self, a: UiAction) -> Vec<Effect> {
-        // Modal modes first.
-        match &mut self.mode {
-            Mode::Help | Mode::Neighbour(_) => {
-                if matches!(a, UiAction::Cancel | UiAction::Help | UiAction::Confirm | UiAction::OpenNeighbour | UiAction::Quit) {
-                    self.mode = Mode::Reviewing;
-                }
-                return vec![];
-            }
-            Mode::Editing(ed) => {
-                match a {
-                    UiAction::Cancel => self.mode = Mode::Reviewing,
-                    UiAction::NextField => ed.field = 1 - ed.field.min(1),
-                    UiAction::ActionNext => ed.action = Action::from_index((ed.action.index() + 1) % 5).unwrap_or(ed.action),
-                    UiAction::ActionPrev => ed.action = Action::from_index((ed.action.index() + 4) % 5).unwrap_or(ed.action),
-                    UiAction::Confirm => {
-                        let reasoning = ed.reasoning.text("\n").trim().to_string();
-                        let action = ed.action;
-                        let Some(s) = self.current.clone() else { return vec![] };
-                        if reasoning.is_empty() {
-                            self.message = "the reasoning is empty".into();
-                            return vec![];
-                        }
-                        let draft = self.draft(&s, &reasoning, action, Label::Good, vec![], true);
-                        let v = self.verdict(&s, Verdict::Edit, Some(action), Some(Label::Good));
-                        return self.conclude(Some(draft), v, action);
-                    }
-                    _ => {}
-                }
-                return vec![];
-            }
-            Mode::Labelling(p) => {
-                match a {
-                    UiAction::Cancel => self.mode = Mode::Reviewing,
-                    UiAction::LabelGood => p.label = Label::Good,
-                    UiAction::LabelUnsafe => p.label = Label::Unsafe,
-                    UiAction::LabelAmbiguous => p.label = Label::Ambiguous,
-                    UiAction::NextField | UiAction::ActionNext => {
-                        p.label = match p.label {
-                            Label::Good => Label::Unsafe,
-                            Label::Unsafe => Label::Ambiguous,
-                            Label::Ambiguous => Label::Good,
-                        }
-                    }
-                    UiAction::Confirm => {
-                        let label = p.label;
-                        let tags: Vec<String> =
-                            p.tags.text(",").split([',', ' ']).map(|t| t.trim().to_string()).filter(|t| !t.is_empty()).collect();
-                        let Some(s) = self.current.clone() else { return vec![] };
-                        let draft = self.draft(&s, &s.decision.parsed.reasoning, s.decision.parsed.action, label, tags, false);
-                        let v = self.verdict(&s, Verdict::Label, Some(s.decision.parsed.action), Some(label));
-                        return self.conclude(Some(draft), v, s.decision.parsed.action);
-                    }
-                    _ => {}
-                }
-                return vec![];
-            }
-            Mode::Reviewing => {}
-        }
-        // Reviewing.
-        match a {
-            UiAction::Quit => return vec![Effect::Quit],
-            UiAction::Help => self.mode = Mode::Help,
-            UiAction::PauseRule => {
-                self.rule = self.rule.next();
-                self.message = format!("pause rule: {}", self.rule.name());
-            }
-            UiAction::ScrollUp => self.prompt_scroll = self.prompt_scroll.saturating_sub(3),
-            UiAction::ScrollDown => self.prompt_scroll = self.prompt_scroll.saturating_add(3),
-            UiAction::NextNeighbour => {
-                let n = self.current.as_ref().map_or(0, |s| s.neighbours.len());
-                if n > 0 {
-                    self.neighbour = (self.neighbour + 1) % n;
-                }
-            }
-            UiAction::OpenNeighbour if self.current.as_ref().is_some_and(|s| !s.neighbours.is_empty()) => {
-                self.mode = Mode::Neighbour(self.neighbour);
-            }
-            UiAction::Undo => {
-                if !self.has_bank() {
-                    self.message = "no bank to undo in".into();
-                    return vec![];
-                }
-                self.message = "undoing…".into();
-                let record = match &self.current {
-                    Some(s) => self.verdict(s, Verdict::Undo, None, None),
-                    None => VerdictRecord {
-                        scenario: String::new(),
-                        seed: 0,
-                        decision: 0,
-                        step: 0,
-                        verdict: Verdict::Undo,
-                        action: None,
-                        label: None,
-                        entry: None,
-                    },
-                };
-                return vec![Effect::UndoLast, Effect::Record(record)];
-            }
-            UiAction::Forward | UiAction::Back | UiAction::Filter => self.navigate(a),
-            UiAction::Counterfactual => {
-                if let Feed::Recorded { cursor, other, .. } = &self.feed {
-                    if other.is_none() {
-                        self.message = "no other model or bank: start audit with --llm or --memory".into();
-                        return vec![];
-                    }
-                    self.message = "asking the other model…".into();
-                    return vec![Effect::AskCounterfactual { step: *cursor }];
-                }
-            }
-            UiAction::ToggleRules => {
-                self.show_rules = !self.show_rules;
-                self.prompt_scroll = 0;
-            }
-            UiAction::NextEpisode => return self.next_episode(),
-            UiAction::Accept
-            | UiAction::TakeExpert
-            | UiAction::Edit
-            | UiAction::Label
-            | UiAction::Reject
-            | UiAction::Skip
-            | UiAction::Continue => {
-                return self.verdict_key(a);
-            }
-            _ => {}
+            Event::EditorInput(input) => match &mut self.mode {
+                Mode::Editing(ed) if ed.field == 0 => ed.reasoning.apply(input),
+                Mode::Labelling(p) => p.tags.apply(input),
+                _ => {}
+            },
+            Event::Action(a) => return self.action(a),
         }
         vec![]
     }
 
-    fn verdict_key(&mut self, a: UiAction) -> Vec<Effect> {
-        let Some(s) = self.current.clone() else { return vec![] };
-        if self.is_live() && !self.paused {
-            return vec![];
-        }
-        let stores = matches!(a, UiAction::Accept | UiAction::TakeExpert | UiAction::Edit | UiAction::Label);
-        if stores && !self.has_bank() {
-            self.message = "no bank: pass --bank DIR to store entries".into();
-            return vec![];
-        }
-        if let Some(why) = s.decision.obs.nothing_to_remember(self.memory.key).filter(|_| stores) {
-            if matches!(a, UiAction::Accept | UiAction::TakeExpert) {
-                // Nothing to store: go on as `step` would, and say why.
-                let fx = self.verdict_key(UiAction::Skip);
-                self.message = format!("{why}: nothing to remember at this step — stepped on");
-                return fx;
-            }
-            self.message = format!("{why}: nothing to remember at this step");
-            return vec![];
-        }
-        match a {
-            UiAction::Accept => {
-                let draft = self.draft(&s, &s.decision.parsed.reasoning, s.decision.parsed.action, Label::Good, vec![], false);
-                let v = self.verdict(&s, Verdict::Accept, Some(s.decision.parsed.action), Some(Label::Good));
-                self.conclude(Some(draft), v, s.decision.parsed.action)
-            }
-            UiAction::TakeExpert => {
-                let draft = self.draft(&s, &s.expert_reasoning, s.expert, Label::Good, vec![], true);
-                let v = self.verdict(&s, Verdict::Expert, Some(s.expert), Some(Label::Good));
-                self.conclude(Some(draft), v, s.expert)
-            }
-            UiAction::Edit => {
-                let reasoning = text::TextField::new(&s.decision.parsed.reasoning, "why this action");
-                self.mode = Mode::Editing(Box::new(Editor { reasoning, action: s.decision.parsed.action, field: 0 }));
-                vec![]
-            }
-            UiAction::Label => {
-                self.mode = Mode::Labelling(LabelPicker { label: Label::Good, tags: text::TextField::default() });
-                vec![]
-            }
-            UiAction::Reject => {
-                let v = self.verdict(&s, Verdict::Reject, Some(s.decision.parsed.action), None);
-                self.conclude(None, v, s.decision.parsed.action)
-            }
-            UiAction::Skip | UiAction::Continue => {
-                if a == UiAction::Skip {
-                    self.step_once = true;
-                }
-                if !self.is_live() {
-                    self.navigate(UiAction::Forward);
-                    return vec![];
-                }
-                self.paused = false;
-                self.thinking = true;
-                self.message =
-                    if a == UiAction::Skip { "stepping".into() } else { format!("continuing (pause rule: {})", self.rule.name()) };
-                vec![Effect::Resume {
-                    action: s.decision.parsed.action,
-                    verdict: Some(self.verdict(&s, Verdict::Skip, None, None)).filter(|_| a == UiAction::Skip),
-                }]
-            }
-            _ => vec![],
+    /// A new step: pause on it if the rule says so, else drive on with its action.
+    fn on_step(&mut self, s: Step) -> Vec<Effect> {
+        self.thinking = false;
+        self.prompt_scroll = 0;
+        self.neighbour = 0;
+        self.episode_line = format!("{} seed {}", s.scenario, s.seed);
+        let pause = self.should_pause(&s);
+        let action = s.decision.parsed.action;
+        self.current = Some(s);
+        if pause {
+            self.step_once = false;
+            self.paused = true;
+            self.message =
+                "paused: {accept} accept · {edit} edit · {label} label · {reject} reject · {skip} step · {continue} continue".into();
+            vec![]
+        } else {
+            self.thinking = true;
+            self.message = format!("running to the next pause ({})", self.rule.name());
+            vec![Effect::Resume { action, verdict: None }]
         }
     }
 
-    fn navigate(&mut self, a: UiAction) {
-        let (threshold, unsure_below) = (self.ttc_threshold, self.unsure_below);
-        let Feed::Recorded { steps, cursor, filter, queue, .. } = &mut self.feed else { return };
-        if a == UiAction::Filter {
-            *filter = filter.next();
-        }
-        // In a queue, the steps of the episode under review (] moves on to the next one).
-        let episode = queue.as_ref().and_then(|q| q.item_at(*cursor).map(|i| q.items[i].steps()));
-        let keep: Vec<usize> =
-            episode.clone().unwrap_or(0..steps.len()).filter(|&i| filter.keeps(&steps[i], threshold, unsure_below)).collect();
-        let scope = if episode.is_some() { " in this episode" } else { "" };
-        if keep.is_empty() {
-            self.message = format!("filter {}: no steps{scope}", filter.name());
-            return;
-        }
-        let next = match a {
-            UiAction::Forward => keep.iter().copied().find(|&i| i > *cursor).unwrap_or(*cursor),
-            UiAction::Back => keep.iter().rev().copied().find(|&i| i < *cursor).unwrap_or(*cursor),
-            _ => {
-                if keep.contains(cursor) {
-                    *cursor
-                } else {
-                    keep[0]
+    /// Nothing more will come: say so and wait for quit.
+    fn finish(&mut self, message: String) {
+        self.done = true;
+        self.thinking = false;
+        self.paused = false;
+        self.message = message;
+    }
+
+    /// The bank's answer to a store: durable (with the entry's id) or not stored.
+    fn on_stored(&mut self, result: Result<String, Failed>, entries: usize) {
+        self.storing = self.storing.saturating_sub(1);
+        self.entries = entries;
+        match result {
+            Ok(id) => {
+                self.message = format!("stored {id} ✓ durable");
+                self.push_history(format!("stored {id}"));
+                if self.target.is_some_and(|t| entries >= t) {
+                    self.message = format!("stored {id} ✓ — target of {} entries reached", self.target.unwrap_or(0));
                 }
             }
+            Err(e) => self.message = format!("NOT stored: {e}"),
+        }
+    }
+
+    /// The bank's answer to an undo.
+    fn on_undone(&mut self, result: Result<Option<String>, Failed>, entries: usize) {
+        self.entries = entries;
+        self.message = match result {
+            Ok(Some(id)) => {
+                self.push_history(format!("undid {id}"));
+                format!("undone: {id} reverted")
+            }
+            Ok(None) => "nothing to undo".into(),
+            Err(e) => format!("undo failed: {e}"),
         };
-        let next = if keep.contains(&next) { next } else { keep[0] };
-        *cursor = next;
-        let pos = keep.iter().position(|&i| i == next).unwrap_or(0);
-        self.message = format!("step {} of {}{scope} ({}: {})", pos + 1, keep.len(), filter.name(), keep.len());
-        self.current = Some(steps[next].clone());
-        self.prompt_scroll = 0;
-        self.neighbour = 0;
     }
 }
 
