@@ -77,7 +77,7 @@ impl Curation {
         vec![]
     }
 
-    pub(in crate::runs::curation) fn verdict_key(&mut self, a: UiAction) -> Vec<Effect> {
+    fn verdict_key(&mut self, a: UiAction) -> Vec<Effect> {
         let Some(s) = self.current.clone() else { return vec![] };
         if self.is_live() && !self.paused {
             return vec![];
@@ -142,7 +142,7 @@ impl Curation {
         }
     }
 
-    pub(in crate::runs::curation) fn navigate(&mut self, a: UiAction) {
+    fn navigate(&mut self, a: UiAction) {
         let (threshold, unsure_below) = (self.ttc_threshold, self.unsure_below);
         let Feed::Recorded { steps, cursor, filter, queue, .. } = &mut self.feed else { return };
         if a == UiAction::Filter {
