@@ -119,11 +119,7 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         }
     }
     let model_calls: u64 = rows.iter().map(|r| r.stats.model_calls as u64).sum();
-    let ran_calls: u64 = rows
-        .iter()
-        .filter(|r| r.metrics.is_some() && !matches!(r.outcome, Outcome::Error { .. }))
-        .map(|r| r.stats.model_calls as u64)
-        .sum();
+    let ran_calls: u64 = rows.iter().filter(|r| ran_metrics(r).is_some()).map(|r| r.stats.model_calls as u64).sum();
     let mut lat: Vec<f64> = rows.iter().flat_map(|r| r.stats.latencies_ms.iter().map(|ms| ms / 1e3)).collect();
     lat.sort_by(f64::total_cmp);
     let mean_u32 = |f: &dyn Fn(&PolicyStats) -> &Vec<u32>| {
@@ -215,9 +211,13 @@ fn split(ci: Option<MeanCi>) -> (Option<f64>, Option<f64>, Option<f64>) {
     ci.map_or((None, None, None), |c| (Some(c.mean), Some(c.low), Some(c.high)))
 }
 
+/// The metrics of an episode that ran: one that ended in an error has none to count.
+fn ran_metrics(r: &EpisodeRow) -> Option<&EpisodeMetrics> {
+    r.metrics.as_ref().filter(|_| !matches!(r.outcome, Outcome::Error { .. }))
+}
+
 pub fn aggregate(scenario: &str, policy: &str, rows: &[&EpisodeRow]) -> Condition {
-    let ran: Vec<&EpisodeMetrics> =
-        rows.iter().filter_map(|r| r.metrics.as_ref().filter(|_| !matches!(r.outcome, Outcome::Error { .. }))).collect();
+    let ran: Vec<&EpisodeMetrics> = rows.iter().copied().filter_map(ran_metrics).collect();
     let ok: Vec<&EpisodeMetrics> = ran.iter().copied().filter(|m| m.success).collect();
     let errors = rows.iter().filter(|r| matches!(r.outcome, Outcome::Error { .. })).count();
     // Rates count every episode: one that errored is not a success.

@@ -114,8 +114,11 @@ fn drive(
     let decide = DecisionStep::new(ctx.config, ctx.prompts, ctx.memory, &road);
     let mut in_flight: Option<Asked> = None;
     let (mut requests, mut unreachable) = (0u32, 0u32);
-    // Answers come back in request order, so a memo's position is the request index.
-    let keep = |memo: &mut Option<&mut Memo>, d: &Answered| {
+    // Each answer that comes back is counted if it called a model, and kept in the memo if
+    // there is one. Answers come back in request order, so a memo's position is the
+    // request index.
+    let came_back = |memo: &mut Option<&mut Memo>, stats: &mut PolicyStats, d: &Answered| {
+        stats.model_calls += d.proposal.called() as u32;
         if let Some(m) = memo.as_deref_mut() {
             debug_assert_eq!(m.answers.len(), d.index as usize);
             m.answers.push((d.prompt.clone(), d.obs.clone(), d.proposal.clone()));
@@ -125,9 +128,7 @@ fn drive(
     loop {
         if reached(ep) {
             if let Some(asked) = in_flight.take() {
-                let d = asked.wait();
-                stats.model_calls += d.proposal.called() as u32;
-                keep(&mut memo, &d);
+                came_back(&mut memo, stats, &asked.wait());
             }
             return Ok(None);
         }
@@ -148,17 +149,15 @@ fn drive(
             };
             if let Some(asked) = due {
                 let mut d = asked.wait();
-                stats.model_calls += d.proposal.called() as u32;
-                keep(&mut memo, &d);
+                came_back(&mut memo, stats, &d);
                 // A pipelined answer read the scene foreseen for now; where the scene came
                 // otherwise (a pedestrian started or turned, someone came into view), it is
                 // asked again from the scene as it is.
                 let came = if pipelined { Some(ep.observe()) } else { None };
                 if let Some(came) = came.filter(|came| d.obs.unforeseen(came).is_some()) {
                     d = decide.ask(policy, requests, came, ep.unseen())?.wait();
-                    stats.model_calls += d.proposal.called() as u32;
                     requests += 1;
-                    keep(&mut memo, &d);
+                    came_back(&mut memo, stats, &d);
                     stats.asked_again += 1;
                 }
                 let (action, then) = match hook.decided(ep, &d, recorder)? {

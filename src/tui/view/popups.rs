@@ -1,12 +1,12 @@
 //! The popups over the panes: the editor, the label picker, help and an entry read whole.
 
-use super::{centered, choices, help_text, pane, text_area};
-use crate::curation::{Curation, Editor, LabelPicker};
+use super::pane;
+use crate::curation::{Curation, Editor, LabelPicker, UiAction};
 use crate::memory::entry::Label;
 use crate::tui::keymap::{KeyMode, Keymap};
 use crate::tui::sanitize::sanitize;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
-use ratatui::style::Color;
+use ratatui::style::{Color, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Borders, Clear, Paragraph, Wrap};
 use ratatui::Frame;
@@ -90,4 +90,70 @@ pub(super) fn entry(f: &mut Frame, n: &crate::memory::Retrieved, keys: &Keymap, 
         Paragraph::new(sanitize(&text)).block(pane(&keys.keyed(KeyMode::Reviewing, "Entry ({cancel} closes)"))).wrap(Wrap { trim: false }),
         r,
     );
+}
+
+/// A row of choices with the selected one highlighted.
+fn choices<'a>(items: impl Iterator<Item = (&'a str, bool)>, highlight: Color) -> Vec<Span<'static>> {
+    items
+        .map(|(name, selected)| {
+            let s = format!(" {name} ");
+            if selected {
+                Span::styled(s, Style::default().fg(Color::Black).bg(highlight))
+            } else {
+                Span::raw(s)
+            }
+        })
+        .collect()
+}
+
+fn centered(area: Rect, pct_x: u16, pct_y: u16) -> Rect {
+    let w = area.width * pct_x / 100;
+    let h = (area.height * pct_y / 100).max(8).min(area.height);
+    Rect { x: area.x + (area.width - w) / 2, y: area.y + (area.height - h) / 2, width: w, height: h }
+}
+
+/// The editor widget for a text field: its lines, its cursor, wrapped at words.
+fn text_area(t: &crate::curation::text::TextField) -> tui_textarea::TextArea<'static> {
+    let mut ta = tui_textarea::TextArea::new(t.lines().to_vec());
+    let (row, col) = t.cursor();
+    ta.move_cursor(tui_textarea::CursorMove::Jump(row as u16, col as u16));
+    ta.set_wrap_mode(tui_textarea::WrapMode::Word);
+    if !t.placeholder.is_empty() {
+        ta.set_placeholder_text(t.placeholder);
+    }
+    ta
+}
+
+fn help_text(keys: &Keymap, app: &Curation) -> String {
+    let k = |a| keys.keys_for(KeyMode::Reviewing, a).join("/");
+    let mut s = format!(
+        "Reviewing a decision step\n  {} accept: store the step as an entry (label good)\n  {} expert's: store the expert's action and reasoning instead (and drive on with it)\n  {} edit: change reasoning and action, then store\n  {} label: good / unsafe / ambiguous and tags, then store\n  {} reject: record the verdict, store nothing\n  {} step: no verdict, stop again at the next decision\n  {} continue: no verdict, run on to the next pause\n  {} undo the last verdict (reverts the bank, also after a restart)\n  {} pause rule: every step → interaction → doubtful\n  {} / {} scroll the prompt · {} show or fold its static rules · {} next neighbour · {} read it whole\n  {} help · {} quit\n\nEvery verdict is written to the session; an entry counts as stored only once it is on disk.\n",
+        k(UiAction::Accept),
+        k(UiAction::TakeExpert),
+        k(UiAction::Edit),
+        k(UiAction::Label),
+        k(UiAction::Reject),
+        k(UiAction::Skip),
+        k(UiAction::Continue),
+        k(UiAction::Undo),
+        k(UiAction::PauseRule),
+        k(UiAction::ScrollUp),
+        k(UiAction::ScrollDown),
+        k(UiAction::ToggleRules),
+        k(UiAction::NextNeighbour),
+        k(UiAction::OpenNeighbour),
+        k(UiAction::Help),
+        k(UiAction::Quit)
+    );
+    if !app.is_live() {
+        s.push_str(&format!(
+            "\nAudit\n  {} / {} next / previous step · {} filter: all, fallbacks, inconsistent, low TTC, collisions, disagreements\n  {} re-ask this step with the other model or bank, shown side by side\n  {} (audit --results) this episode is reviewed: open the next one at its critical step\n",
+            k(UiAction::Forward),
+            k(UiAction::Back),
+            k(UiAction::Filter),
+            k(UiAction::Counterfactual),
+            k(UiAction::NextEpisode)
+        ));
+    }
+    s
 }
