@@ -7,11 +7,13 @@ mod cli;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    // A worker of another crosswalk (src/decision/sim/worker.rs, src/runs/batch/worker.rs),
+    // A worker of another crosswalk (crates/edges/src/sim/worker.rs, crates/runs/src/batch/worker.rs),
     // not a command.
     match std::env::args_os().nth(1) {
-        Some(a) if a == crosswalk::sim::worker::WORKER_ARG => return ExitCode::from(crosswalk::sim::worker::serve() as u8),
-        Some(a) if a == crosswalk::batch::worker::EPISODE_WORKER_ARG => return ExitCode::from(crosswalk::batch::worker::serve() as u8),
+        Some(a) if a == crosswalk_edges::sim::worker::WORKER_ARG => return ExitCode::from(crosswalk_edges::sim::worker::serve() as u8),
+        Some(a) if a == crosswalk_runs::batch::worker::EPISODE_WORKER_ARG => {
+            return ExitCode::from(crosswalk_runs::batch::worker::serve() as u8)
+        }
         _ => {}
     }
     quiet_on_closed_pipe();

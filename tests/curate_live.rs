@@ -5,15 +5,15 @@
 
 mod support;
 
-use crosswalk::config::Config;
-use crosswalk::curation::{AutoDriver, PauseRule, UiAction, Verdict};
-use crosswalk::memory::{Bank, MemoryConfig};
-use crosswalk::ops::curate::{live, Front, Launch, LiveOptions};
-use crosswalk::prompt::PromptSet;
-use crosswalk::scenario::Catalog;
-use crosswalk::session::{read_session, Record};
-use crosswalk::sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
-use crosswalk::world::{Ego, Pedestrian, Road};
+use crosswalk_base::prompt::PromptSet;
+use crosswalk_base::world::{Ego, Pedestrian, Road};
+use crosswalk_decision::session::{read_session, Record};
+use crosswalk_edges::config::Config;
+use crosswalk_edges::memory::{Bank, MemoryConfig};
+use crosswalk_edges::scenario::Catalog;
+use crosswalk_edges::sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
+use crosswalk_ops::curate::{live, Front, Launch, LiveOptions};
+use crosswalk_runs::curation::{AutoDriver, PauseRule, UiAction, Verdict};
 use std::path::Path;
 
 use support::bin::ROOT;
@@ -56,7 +56,7 @@ fn a_scripted_live_session_stores_what_it_accepts() {
     let mut stored = Vec::new();
     for records in &runs {
         assert!(matches!(records.first(), Some(Record::Header(_))));
-        assert!(matches!(records.last(), Some(Record::Summary(s)) if s.outcome == crosswalk::metrics::Outcome::Finished));
+        assert!(matches!(records.last(), Some(Record::Summary(s)) if s.outcome == crosswalk_base::metrics::Outcome::Finished));
         stored.extend(records.iter().filter_map(|r| match r {
             Record::Verdict(v) if v.verdict == Verdict::Accept => v.entry.clone(),
             _ => None,
@@ -129,7 +129,7 @@ fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_ke
     }
     // A simulator that cannot start is an error too, before anything is stored.
     let tmp = support::bin::scratch();
-    let launch: Launch = Box::new(|| Err(crosswalk::error::Error::failure("sumo: not found")));
+    let launch: Launch = Box::new(|| Err(crosswalk_base::error::Error::failure("sumo: not found")));
     let e = live(options(tmp.path(), vec![1]), launch, accept()).unwrap_err().to_string();
     assert!(e.contains("sumo: not found"), "{e}");
 }
@@ -138,16 +138,22 @@ fn a_worker_that_fails_or_panics_ends_the_session_with_a_message_and_the_bank_ke
 /// nothing.
 #[test]
 fn an_audit_log_is_made_at_the_first_verdict() {
-    use crosswalk::episode::{run_episode, RunContext};
-    use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
-    use crosswalk::ops::{Setup, SetupOptions};
-    use crosswalk::session::SessionWriter;
+    use crosswalk_decision::episode::{run_episode, RunContext};
+    use crosswalk_decision::session::SessionWriter;
+    use crosswalk_ops::audit::{self, Audit, AuditOptions, AuditSource};
+    use crosswalk_ops::{Setup, SetupOptions};
     let tmp = support::bin::scratch();
     let o = options(tmp.path(), vec![]);
     let session = tmp.path().join("run.jsonl");
     let ctx = RunContext { config: &o.config, prompts: &o.prompts, scenario: &o.scenario, memory: None };
-    run_episode(&ctx, 1, &mut FreeSim::new(0.1), &mut crosswalk::policy::Expert::default(), &mut SessionWriter::create(&session).unwrap())
-        .unwrap();
+    run_episode(
+        &ctx,
+        1,
+        &mut FreeSim::new(0.1),
+        &mut crosswalk_decision::policy::Expert::default(),
+        &mut SessionWriter::create(&session).unwrap(),
+    )
+    .unwrap();
     let setup = Setup::new(&SetupOptions { data_dir: Some(ROOT.into()), ..SetupOptions::default() }).unwrap();
     let logs = tmp.path().join("audits");
     let opts = AuditOptions {
@@ -159,8 +165,8 @@ fn an_audit_log_is_made_at_the_first_verdict() {
     };
     let Audit { mut app, mut effector, log, .. } = audit::open(setup, opts).unwrap();
     assert!(!logs.exists(), "nothing written on opening");
-    let back: crosswalk::curation::effects::Back = std::sync::Arc::new(|_| {});
-    let fx = app.handle(crosswalk::curation::Event::Action(UiAction::Reject));
+    let back: crosswalk_runs::curation::effects::Back = std::sync::Arc::new(|_| {});
+    let fx = app.handle(crosswalk_runs::curation::Event::Action(UiAction::Reject));
     assert!(effector.perform(fx, &app, &back, &|job| job()));
     let records = read_session(&log).unwrap();
     assert!(matches!(&records[..], [Record::Verdict(v)] if v.verdict == Verdict::Reject), "{records:?}");

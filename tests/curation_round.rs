@@ -6,12 +6,12 @@
 
 mod support;
 
-use crosswalk::curation::effects::{Back, Reply};
-use crosswalk::curation::{Curation, Event, Feed, UiAction};
-use crosswalk::memory::{Bank, MemoryConfig};
-use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource};
-use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
-use crosswalk::review::{self, Reviewed};
+use crosswalk_edges::memory::{Bank, MemoryConfig};
+use crosswalk_ops::audit::{self, Audit, AuditOptions, AuditSource};
+use crosswalk_ops::{PolicyOptions, Setup, SetupOptions};
+use crosswalk_runs::curation::effects::{Back, Reply};
+use crosswalk_runs::curation::{Curation, Event, Feed, UiAction};
+use crosswalk_runs::review::{self, Reviewed};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -33,7 +33,7 @@ fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review
     let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out-dir", out];
     args.extend(seeds);
     crosswalk(dir, &args);
-    review::queue(&review::rows(&dir.join(out)).unwrap(), crosswalk::llm::LlmConfig::default().unsure_below)
+    review::queue(&review::rows(&dir.join(out)).unwrap(), crosswalk_edges::llm::LlmConfig::default().unsure_below)
 }
 
 /// What a round changed: the episodes to review (failures and near misses) on the
@@ -93,7 +93,7 @@ fn audit_pass(dir: &Path, out: &str, walk: &[UiAction], keys: &mut std::collecti
         for direction in walk {
             loop {
                 let (at, s) = cursor(&app);
-                if seen.insert(at) && s.disagrees() && s.decision.obs.memory_features(crosswalk::observe::Key::default()).is_some() {
+                if seen.insert(at) && s.disagrees() && s.decision.obs.memory_features(crosswalk_base::observe::Key::default()).is_some() {
                     press(&mut app, UiAction::TakeExpert);
                 }
                 press(&mut app, *direction);
@@ -155,8 +155,8 @@ fn round(scenario: &str, rounds: usize, held_out: &str, walk: &[UiAction]) -> Ro
     let actions = |out: &str| {
         let mut m = std::collections::BTreeMap::<String, usize>::new();
         for f in std::fs::read_dir(dir.join(out).join("sessions")).unwrap().flatten() {
-            for r in crosswalk::session::read_session(&f.path()).unwrap() {
-                if let crosswalk::session::Record::Decision(d) = r {
+            for r in crosswalk_decision::session::read_session(&f.path()).unwrap() {
+                if let crosswalk_decision::session::Record::Decision(d) = r {
                     *m.entry(d.parsed.action.name().to_string()).or_default() += 1;
                 }
             }

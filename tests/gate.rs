@@ -146,8 +146,8 @@ mod needs_sumo {
                 serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join("results.json")).unwrap()).unwrap();
             let mut actions = std::collections::BTreeMap::new();
             for f in std::fs::read_dir(dir.path().join(out).join("sessions")).unwrap() {
-                for r in crosswalk::session::read_session(&f.unwrap().path()).unwrap() {
-                    if let crosswalk::session::Record::Decision(d) = r {
+                for r in crosswalk_decision::session::read_session(&f.unwrap().path()).unwrap() {
+                    if let crosswalk_decision::session::Record::Decision(d) = r {
                         *actions.entry(d.parsed.action.name().to_string()).or_insert(0) += 1;
                     }
                 }

@@ -1,15 +1,21 @@
-//! The crate keeps to the layers `src/lib.rs` names: every `crate::MODULE` a module's code
-//! (outside its `#[cfg(test)]` items and `tests.rs` files) uses is on a line below its own,
-//! so no import cycle follows; only `src/tui/` names a UI crate (ratatui, crossterm,
-//! tui_textarea); and each folder of modules (`src/runs/`, `src/decision/`, `src/base/`)
-//! holds consecutive layers, so the folders show the layering.
+//! What cargo cannot check about the layers. Cargo keeps the crates in order (a crate
+//! names only the crates its manifest lists, and the manifests admit no cycle), so this
+//! checks the rest:
+//! - inside each crate, every `crate::MODULE` a module's code (outside its `#[cfg(test)]`
+//!   items and `tests.rs` files) uses is on a line below its own in the crate's `lib.rs`
+//!   opening comment, so no import cycle follows;
+//! - only the screen crate (`crates/tui`) depends on a UI crate (ratatui, crossterm,
+//!   tui-textarea); the binary may for its tests only.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const SRC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The layer lines of lib.rs's opening comment, top first: `//! - a, b — what they are`.
+/// The layer crates, bottom first.
+const CRATES: [&str; 6] = ["base", "edges", "decision", "runs", "tui", "ops"];
+
+/// The layer lines of a lib.rs's opening comment, top first: `//! - a, b — what they are`.
 fn layers(lib: &str) -> Vec<Vec<String>> {
     lib.lines()
         .take_while(|l| l.starts_with("//!"))
@@ -18,47 +24,14 @@ fn layers(lib: &str) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// The modules lib.rs declares (`pub mod m;`) or re-exports from a folder
-/// (`pub use folder::{a, b};`), by folder ("" for the crate root).
-fn declared(lib: &str) -> BTreeMap<String, BTreeSet<String>> {
-    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for l in lib.lines() {
-        if let Some(m) = l.strip_prefix("pub mod ") {
-            out.entry(String::new()).or_default().insert(m.trim_end_matches(';').to_string());
-        } else if let Some((folder, list)) = l.strip_prefix("pub use ").and_then(|r| r.split_once("::{")) {
-            let names = list.trim_end_matches("};").split(',').map(|m| m.trim().to_string());
-            out.entry(folder.to_string()).or_default().extend(names);
-        }
-    }
-    out
+/// The modules a lib.rs declares (`pub mod m;`).
+fn declared(lib: &str) -> BTreeSet<String> {
+    lib.lines().filter_map(|l| l.strip_prefix("pub mod ")).map(|m| m.trim_end_matches(';').to_string()).collect()
 }
 
-/// The module a file belongs to: its first path component, or, inside a folder of
-/// modules, its second.
-fn module_of(rel: &Path, folders: &BTreeSet<String>) -> String {
-    let mut parts = rel.iter().map(|p| p.to_string_lossy().trim_end_matches(".rs").to_string());
-    let first = parts.next().unwrap_or_default();
-    if folders.contains(&first) {
-        parts.next().unwrap_or(first)
-    } else {
-        first
-    }
-}
-
-/// Folders whose modules are not on consecutive layers (another module's layer lies
-/// between two of theirs).
-fn scattered(folders: &BTreeMap<String, BTreeSet<String>>, level: &BTreeMap<String, usize>) -> Vec<String> {
-    let mut wrong = Vec::new();
-    for (folder, modules) in folders.iter().filter(|(f, _)| !f.is_empty()) {
-        let levels: Vec<usize> = modules.iter().filter_map(|m| level.get(m)).copied().collect();
-        let (Some(&lo), Some(&hi)) = (levels.iter().min(), levels.iter().max()) else { continue };
-        for (m, &l) in level {
-            if (lo..=hi).contains(&l) && !modules.contains(m) {
-                wrong.push(format!("{folder}/: {m} (layer {l}, not in {folder}/) lies between its layers {lo} and {hi}"));
-            }
-        }
-    }
-    wrong
+/// The module a file belongs to: its first path component below `src/`.
+fn module_of(rel: &Path) -> String {
+    rel.iter().next().map(|p| p.to_string_lossy().trim_end_matches(".rs").to_string()).unwrap_or_default()
 }
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -164,30 +137,16 @@ fn without_tests(code: &str) -> String {
     out
 }
 
-/// The UI crates: only `src/tui/` may name them.
-const UI_CRATES: [&str; 3] = ["ratatui", "crossterm", "tui_textarea"];
-
-/// What breaks the layering in these files (paths relative to `src/`, with their code).
-fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>, folders: &BTreeSet<String>) -> Vec<String> {
+/// What breaks the layering in one crate's files (paths relative to its `src/`, with
+/// their code).
+fn violations(files: &[(PathBuf, String)], level: &BTreeMap<String, usize>) -> Vec<String> {
     let mut wrong = Vec::new();
     for (rel, code) in files {
-        if rel.file_name().is_some_and(|n| n == "tests.rs") {
-            continue; // a unit-test module in a file of its own
+        if rel.file_name().is_some_and(|n| n == "tests.rs" || n == "lib.rs") {
+            continue; // a unit-test module in a file of its own; the crate root
         }
         let code = without_tests(code);
-        let top = module_of(rel, folders);
-        if top != "tui" {
-            for c in UI_CRATES {
-                let named = code.match_indices(c).any(|(i, _)| {
-                    let before = code[..i].chars().next_back();
-                    let after = &code[i + c.len()..];
-                    !before.is_some_and(|b| b.is_ascii_alphanumeric() || b == '_') && (after.starts_with("::") || after.starts_with(';'))
-                });
-                if named {
-                    wrong.push(format!("{}: uses the UI crate {c}, which only tui/ may", rel.display()));
-                }
-            }
-        }
+        let top = module_of(rel);
         let Some(&own) = level.get(&top) else { continue };
         for m in uses(&code) {
             match level.get(&m) {
@@ -208,84 +167,98 @@ fn levels(lib: &str) -> BTreeMap<String, usize> {
 }
 
 #[test]
-fn every_module_uses_only_modules_on_lower_layers() {
-    let lib = std::fs::read_to_string(Path::new(SRC).join("lib.rs")).unwrap();
-    let level = levels(&lib);
-    let declared = declared(&lib);
-    let listed: BTreeSet<String> = level.keys().cloned().collect();
-    let all: BTreeSet<String> = declared.values().flatten().cloned().collect();
-    assert_eq!(all, listed, "lib.rs: the layer lines and the `pub mod` and `pub use` lines name different modules");
-    let folders: BTreeSet<String> = declared.keys().filter(|f| !f.is_empty()).cloned().collect();
-    for f in &folders {
-        // A folder's mod.rs declares what lib.rs re-exports from it.
-        let inner = std::fs::read_to_string(Path::new(SRC).join(f).join("mod.rs")).unwrap();
-        let mods: BTreeSet<String> =
-            inner.lines().filter_map(|l| l.strip_prefix("pub mod ")).map(|m| m.trim_end_matches(';').to_string()).collect();
-        assert_eq!(mods, declared[f], "src/{f}/mod.rs declares other modules than lib.rs re-exports");
+fn inside_each_crate_every_module_uses_only_modules_on_lower_layers() {
+    for krate in CRATES {
+        let src = Path::new(ROOT).join("crates").join(krate).join("src");
+        let lib = std::fs::read_to_string(src.join("lib.rs")).unwrap();
+        let level = levels(&lib);
+        if level.is_empty() {
+            continue; // one layer: nothing to order
+        }
+        let listed: BTreeSet<String> = level.keys().cloned().collect();
+        assert_eq!(declared(&lib), listed, "crates/{krate}/src/lib.rs: the layer lines and the `pub mod` lines name different modules");
+        let mut paths = Vec::new();
+        rust_files(&src, &mut paths);
+        let files: Vec<(PathBuf, String)> =
+            paths.iter().map(|f| (f.strip_prefix(&src).unwrap().to_path_buf(), std::fs::read_to_string(f).unwrap())).collect();
+        let read: BTreeSet<String> = files.iter().map(|(rel, _)| module_of(rel)).collect();
+        let unread: Vec<&String> = listed.iter().filter(|m| !read.contains(*m)).collect();
+        assert!(unread.is_empty(), "crates/{krate}: modules whose files the check did not find: {unread:?}");
+        let wrong = violations(&files, &level);
+        assert!(wrong.is_empty(), "crates/{krate}:\n{}", wrong.join("\n"));
     }
-    let wrong = scattered(&declared, &level);
+}
+
+/// The UI crates, as manifests name them.
+const UI_CRATES: [&str; 3] = ["ratatui", "crossterm", "tui-textarea-2"];
+
+/// The packages a manifest's `[dependencies]` table names (not dev- or build-).
+fn dependencies(manifest: &str) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    let mut inside = false;
+    for l in manifest.lines() {
+        let l = l.trim();
+        if l.starts_with('[') {
+            inside = l == "[dependencies]";
+        } else if inside && !l.is_empty() && !l.starts_with('#') {
+            let name = l.split(['=', '.']).next().unwrap_or("").trim();
+            out.insert(name.to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn only_the_screen_crate_depends_on_a_ui_crate() {
+    let mut manifests = vec![("the binary".to_string(), Path::new(ROOT).join("Cargo.toml"))];
+    manifests.extend(CRATES.iter().map(|c| (format!("crates/{c}"), Path::new(ROOT).join("crates").join(c).join("Cargo.toml"))));
+    let mut wrong = Vec::new();
+    for (who, path) in manifests {
+        let deps = dependencies(&std::fs::read_to_string(&path).unwrap());
+        assert!(!deps.is_empty() || who == "crates/base", "{who}: no [dependencies] read from {}", path.display());
+        for ui in UI_CRATES.iter().filter(|u| deps.contains(**u)) {
+            if who != "crates/tui" {
+                wrong.push(format!("{who} depends on the UI crate {ui}, which only crates/tui may"));
+            }
+        }
+    }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));
-    let mut paths = Vec::new();
-    rust_files(Path::new(SRC), &mut paths);
-    let files: Vec<(PathBuf, String)> =
-        paths.iter().map(|f| (f.strip_prefix(SRC).unwrap().to_path_buf(), std::fs::read_to_string(f).unwrap())).collect();
-    // Every module on a layer has its files read (none is skipped as unknown).
-    let read: BTreeSet<String> = files.iter().map(|(rel, _)| module_of(rel, &folders)).collect();
-    let unread: Vec<&String> = listed.iter().filter(|m| !read.contains(*m)).collect();
-    assert!(unread.is_empty(), "modules whose files the check did not find: {unread:?}");
-    let wrong = violations(&files, &level, &folders);
-    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    let tui = dependencies(&std::fs::read_to_string(Path::new(ROOT).join("crates/tui/Cargo.toml")).unwrap());
+    assert!(UI_CRATES.iter().all(|u| tui.contains(*u)), "crates/tui lists {tui:?}");
 }
 
 #[test]
 fn injected_violations_of_each_kind_are_caught() {
-    let level = levels("//! - tui — top\n//! - curation — middle\n//! - world — ground\n");
+    let level = levels("//! - curation — top\n//! - report — middle\n//! - shard — ground\n");
     let file = |p: &str, code: &str| (PathBuf::from(p), code.to_string());
     let clean = [
-        file("curation/mod.rs", "use crate::world::Road;\n#[cfg(test)]\nmod tests;\nfn f() { let s = \"}\"; }\n"),
-        file("curation/tests.rs", "use crate::tui::X;\nuse ratatui::Frame;\n"),
-        file(
-            "curation/a.rs",
-            "fn f() {}\n#[cfg(test)]\nmod tests {\n    use crate::tui::X;\n    use ratatui::Frame;\n    fn g() { let c = '{'; }\n}\n",
-        ),
-        file("tui/view.rs", "use crate::curation::Curation;\nuse ratatui::Frame;\n"),
-        file("world.rs", "// a comment on the ratatuis of old\nfn crossterms() {}\n"),
+        file("curation/mod.rs", "use crate::report::Row;\n#[cfg(test)]\nmod tests;\nfn f() { let s = \"}\"; }\n"),
+        file("report/tests.rs", "use crate::curation::X;\n"),
+        file("report/a.rs", "fn f() {}\n#[cfg(test)]\nmod tests {\n    use crate::curation::X;\n    fn g() { let c = '{'; }\n}\n"),
+        file("shard.rs", "use crosswalk_base::world::Road;\n"),
     ];
-    let folders: BTreeSet<String> = ["runs".to_string()].into();
-    assert_eq!(violations(&clean, &level, &folders), Vec::<String>::new());
+    assert_eq!(violations(&clean, &level), Vec::<String>::new());
     for (f, want) in [
         // Production code after a test module is still read.
         (
-            file("curation/b.rs", "#[cfg(test)]\nmod tests {\n    fn t() {}\n}\nuse crate::tui::X;\n"),
-            "curation/b.rs: uses crate::tui (layer 0)",
+            file("report/b.rs", "#[cfg(test)]\nmod tests {\n    fn t() {}\n}\nuse crate::curation::X;\n"),
+            "report/b.rs: uses crate::curation (layer 0)",
         ),
-        (file("world.rs", "use crate::curation::Step;\n"), "world.rs: uses crate::curation (layer 1)"),
-        (file("curation/c.rs", "pub fn f(i: tui_textarea::Input) {}\n"), "curation/c.rs: uses the UI crate tui_textarea"),
-        (file("world.rs", "use crossterm::event::KeyEvent;\n"), "world.rs: uses the UI crate crossterm"),
-        (file("curation/d.rs", "use ratatui;\n"), "curation/d.rs: uses the UI crate ratatui"),
-        (file("curation/e.rs", "use crate::nowhere::X;\n"), "curation/e.rs: uses crate::nowhere, which is on no layer"),
-        // Inside a folder of modules, a file belongs to the module after the folder.
-        (file("runs/curation/f.rs", "use crate::tui::X;\n"), "runs/curation/f.rs: uses crate::tui (layer 0)"),
-        (file("runs/curation/g.rs", "use ratatui::Frame;\n"), "runs/curation/g.rs: uses the UI crate ratatui"),
+        (file("shard.rs", "use crate::report::Step;\n"), "shard.rs: uses crate::report (layer 1)"),
+        (file("report/e.rs", "use crate::nowhere::X;\n"), "report/e.rs: uses crate::nowhere, which is on no layer"),
+        (file("report/c.rs", "use crate::{shard, curation::Y};\n"), "report/c.rs: uses crate::curation (layer 0)"),
     ] {
-        let wrong = violations(&[f], &level, &folders);
+        let wrong = violations(&[f], &level);
         assert!(wrong.len() == 1 && wrong[0].starts_with(want), "{want}: {wrong:?}");
     }
 }
 
 #[test]
-fn a_folder_whose_layers_another_module_splits_is_caught() {
-    let level = levels("//! - tui — top\n//! - curation — middle\n//! - world — ground\n");
-    let lib = "pub mod tui;\nmod runs;\npub use runs::{curation};\nmod base;\npub use base::{world};\n";
-    assert_eq!(scattered(&declared(lib), &level), Vec::<String>::new());
-    let split = "pub mod curation;\nmod both;\npub use both::{tui, world};\n";
-    assert_eq!(scattered(&declared(split), &level), ["both/: curation (layer 1, not in both/) lies between its layers 0 and 2"]);
-}
-
-#[test]
-fn the_checker_sees_grouped_and_nested_uses() {
+fn the_checker_reads_grouped_uses_and_manifests() {
     let code = "use crate::a::X;\nuse crate::{b::{C, D}, c, d::e::F};\nlet x = crate::e::f();";
     assert_eq!(uses(code), ["a", "b", "c", "d", "e"].iter().map(|s| s.to_string()).collect());
     let lib = "//! Intro\n//!\n//! - x, y — top\n//! - z — ground\n\npub mod x;\n";
     assert_eq!(layers(lib), vec![vec!["x".to_string(), "y".to_string()], vec!["z".to_string()]]);
+    let manifest = "[package]\nname = \"a\"\n\n[dependencies]\nratatui.workspace = true\nserde = { version = \"1\" }\n\n[dev-dependencies]\ninsta = \"1\"\n";
+    assert_eq!(dependencies(manifest), ["ratatui", "serde"].iter().map(|s| s.to_string()).collect());
 }

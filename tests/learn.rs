@@ -3,26 +3,26 @@
 
 mod support;
 
-use crosswalk::config::Config;
-use crosswalk::episode::{run_episode, RunContext};
-use crosswalk::learn::encode::{encode, OBS_DIM};
-use crosswalk::learn::net::act;
-use crosswalk::learn::net::{Algo, QNet};
-use crosswalk::policy::{from_spec, PolicyError};
-use crosswalk::prompt::PromptSet;
-use crosswalk::scenario::Catalog;
-use crosswalk::session::MemoryRecorder;
-use crosswalk::sim::{Simulator, SumoSim};
-use crosswalk::train::agent::{train, TrainSpec};
-use crosswalk::train::env::LearnEnv;
+use crosswalk_base::prompt::PromptSet;
+use crosswalk_decision::episode::{run_episode, RunContext};
+use crosswalk_decision::policy::{from_spec, PolicyError};
+use crosswalk_decision::session::MemoryRecorder;
+use crosswalk_edges::config::Config;
+use crosswalk_edges::learn::encode::{encode, OBS_DIM};
+use crosswalk_edges::learn::net::act;
+use crosswalk_edges::learn::net::{Algo, QNet};
+use crosswalk_edges::scenario::Catalog;
+use crosswalk_edges::sim::{Simulator, SumoSim};
+use crosswalk_runs::train::agent::{train, TrainSpec};
+use crosswalk_runs::train::env::LearnEnv;
 use std::path::Path;
 
 use support::bin::ROOT;
 
 #[test]
 fn observation_vector_has_the_documented_layout() {
-    use crosswalk::observe::snapshot;
-    use crosswalk::world::{Ego, Pedestrian, Road, Vehicle};
+    use crosswalk_base::observe::snapshot;
+    use crosswalk_base::world::{Ego, Pedestrian, Road, Vehicle};
     let ego = Ego { x: 10.0, y: 0.0, heading: 0.0, speed: 7.5, accel: 0.0, length: 4.5, width: 1.8 };
     let peds = [Pedestrian { id: "p".into(), x: 40.0, y: -4.0, vx: 0.0, vy: 1.0, radius: 0.25, crossing: true, from_y: None }];
     let veh = [Vehicle { id: "v".into(), x: 30.0, y: 3.2, heading: 0.0, speed: 8.0, lane: 3, length: 5.0, width: 1.8 }];

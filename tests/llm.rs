@@ -3,15 +3,15 @@
 
 mod support;
 
-use crosswalk::action::Action;
-use crosswalk::config::Config;
-use crosswalk::episode::{run_episode, RunContext};
-use crosswalk::llm::{self, ApiKind, ChatRequest, Endpoint, LlmClient, LlmConfig, LlmParams, LlmSetupError, ResponseCache};
-use crosswalk::policy::LlmPolicy;
-use crosswalk::prompt::PromptSet;
-use crosswalk::scenario::Catalog;
-use crosswalk::session::{MemoryRecorder, Record};
-use crosswalk::sim::FreeSim;
+use crosswalk_base::action::Action;
+use crosswalk_base::prompt::PromptSet;
+use crosswalk_decision::episode::{run_episode, RunContext};
+use crosswalk_decision::policy::LlmPolicy;
+use crosswalk_decision::session::{MemoryRecorder, Record};
+use crosswalk_edges::config::Config;
+use crosswalk_edges::llm::{self, ApiKind, ChatRequest, Endpoint, LlmClient, LlmConfig, LlmParams, LlmSetupError, ResponseCache};
+use crosswalk_edges::scenario::Catalog;
+use crosswalk_edges::sim::FreeSim;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -37,7 +37,7 @@ fn chat_body(content: &str) -> String {
 }
 
 /// Run a 3-decision episode with the LLM policy; return the decision records.
-fn episode_decisions(client: Arc<LlmClient>, pipeline: bool) -> Vec<crosswalk::session::Decision> {
+fn episode_decisions(client: Arc<LlmClient>, pipeline: bool) -> Vec<crosswalk_decision::session::Decision> {
     let mut config = Config::default();
     config.episode.max_decisions = Some(3);
     config.episode.pipeline = Some(pipeline);
@@ -46,7 +46,7 @@ fn episode_decisions(client: Arc<LlmClient>, pipeline: bool) -> Vec<crosswalk::s
     let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
     let mut rec = MemoryRecorder::default();
     let r = run_episode(&ctx, 1, &mut FreeSim::new(0.1), &mut LlmPolicy::new(client), &mut rec).unwrap();
-    assert_eq!(r.outcome, crosswalk::metrics::Outcome::Truncated);
+    assert_eq!(r.outcome, crosswalk_base::metrics::Outcome::Truncated);
     rec.records
         .into_iter()
         .filter_map(|r| match r {
@@ -56,7 +56,7 @@ fn episode_decisions(client: Arc<LlmClient>, pipeline: bool) -> Vec<crosswalk::s
         .collect()
 }
 
-fn assert_all_fall_back(decisions: &[crosswalk::session::Decision], cause: &str) {
+fn assert_all_fall_back(decisions: &[crosswalk_decision::session::Decision], cause: &str) {
     assert_eq!(decisions.len(), 3);
     for d in decisions {
         assert_eq!(d.parsed.action, Action::Decelerate, "{d:?}");
@@ -86,13 +86,16 @@ fn a_server_gone_for_several_decisions_ends_the_episode_as_an_error() {
     let mut rec = MemoryRecorder::default();
     let client = openai_client(&format!("http://127.0.0.1:{port}"), fast_params());
     let e = run_episode(&ctx, 1, &mut FreeSim::new(0.1), &mut LlmPolicy::new(client), &mut rec).unwrap_err();
-    assert!(matches!(e, crosswalk::episode::EpisodeError::ServerGone { decisions: crosswalk::episode::SERVER_GONE, .. }), "{e}");
+    assert!(
+        matches!(e, crosswalk_decision::episode::EpisodeError::ServerGone { decisions: crosswalk_decision::episode::SERVER_GONE, .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("the model server stopped answering") && e.to_string().contains(&port.to_string()), "{e}");
     // (Here the server is found gone while the crossing is timed, before the episode's
     // own decisions; the summary says why the episode ended.)
     match rec.records.last() {
         Some(Record::Summary(s)) => {
-            assert!(matches!(&s.outcome, crosswalk::metrics::Outcome::Error { message } if message.contains("stopped answering")))
+            assert!(matches!(&s.outcome, crosswalk_base::metrics::Outcome::Error { message } if message.contains("stopped answering")))
         }
         other => panic!("{other:?}"),
     }
@@ -192,7 +195,7 @@ fn ollama_mock(chat: &str) -> MockServer {
 }
 
 /// A 3-decision episode's decisions from the mock Ollama's gemma3:1b.
-fn ollama_decisions(server: &MockServer) -> Vec<crosswalk::session::Decision> {
+fn ollama_decisions(server: &MockServer) -> Vec<crosswalk_decision::session::Decision> {
     let dir = support::bin::scratch();
     let cfg = LlmConfig { spec: format!("ollama:gemma3:1b@{}", server.url()), cache: false, ..LlmConfig::default() };
     let conn = llm::connect(&cfg, dir.path()).unwrap();
@@ -298,10 +301,10 @@ fn cached_answers_cost_nothing() {
 
 #[test]
 fn retrieved_examples_reach_the_model_and_the_session() {
-    use crosswalk::memory::{JsonlBank, MemoryConfig};
+    use crosswalk_edges::memory::{JsonlBank, MemoryConfig};
     let server = MockServer::start(|_, _| Reply::Json(200, chat_body("{\"reasoning\":\"keep going\",\"action\":\"idle\"}")));
     // The scene key retrieves only with something in view (the conflict key, at every step).
-    let cfg = MemoryConfig { key: crosswalk::observe::Key::Scene, ..MemoryConfig::default() };
+    let cfg = MemoryConfig { key: crosswalk_base::observe::Key::Scene, ..MemoryConfig::default() };
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg).unwrap();
     let mut config = Config::default();
     config.episode.max_decisions = Some(16);

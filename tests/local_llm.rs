@@ -5,8 +5,8 @@
 
 mod support;
 
-use crosswalk::llm::local::{start, LocalConfig};
-use crosswalk::session::{read_session, without_wall, Record};
+use crosswalk_decision::session::{read_session, without_wall, Record};
+use crosswalk_edges::llm::local::{start, LocalConfig};
 use std::path::{Path, PathBuf};
 
 use support::bin::ROOT;
@@ -22,7 +22,7 @@ fn sessions(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-fn decisions(path: &Path) -> Vec<crosswalk::session::Decision> {
+fn decisions(path: &Path) -> Vec<crosswalk_decision::session::Decision> {
     read_session(path)
         .unwrap()
         .into_iter()
@@ -79,7 +79,7 @@ mod needs_model {
         for d in &ds {
             // The default layout's answer is the action's name alone, held to it by a grammar.
             assert_eq!(d.raw_output, d.parsed.action.name(), "{:?}", d.raw_output);
-            assert_eq!(d.parsed.rule, crosswalk::parser::ParseRule::Word);
+            assert_eq!(d.parsed.rule, crosswalk_base::parser::ParseRule::Word);
             assert!(d.fallback_cause.is_none());
             // llama.cpp gives log-probabilities: the confidence is the chosen action's
             // probability among the five, the masses summing to 1.
@@ -193,7 +193,7 @@ mod needs_model {
         assert!(
             // knn votes over k; the prompt shows the nearest few.
             ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| {
-                let m = crosswalk::memory::MemoryConfig::default();
+                let m = crosswalk_edges::memory::MemoryConfig::default();
                 d.neighbours.len() == m.k && d.prompt.turns.len() == m.prompt_examples
             }),
             "{:?}",

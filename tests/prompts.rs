@@ -4,16 +4,16 @@
 
 mod support;
 
-use crosswalk::llm::{openai, ApiKind, Endpoint, LlmParams};
-use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
-use crosswalk::observe::snapshot;
-use crosswalk::prompt::{AnswerForm, Example, Prompt, PromptSet};
-use crosswalk::world::{Ego, Pedestrian};
+use crosswalk_base::observe::snapshot;
+use crosswalk_base::prompt::{AnswerForm, Example, Prompt, PromptSet};
+use crosswalk_base::world::{Ego, Pedestrian};
+use crosswalk_edges::llm::{openai, ApiKind, Endpoint, LlmParams};
+use crosswalk_edges::memory::{JsonlBank, MemoryConfig, Retriever};
 use std::path::Path;
 
 use support::bin::ROOT;
 
-fn observation(ped: bool) -> crosswalk::observe::Observation {
+fn observation(ped: bool) -> crosswalk_base::observe::Observation {
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.5, width: 1.8 };
     let peds = [Pedestrian { id: "ped0".into(), x: 80.0, y: -4.6, vx: 0.0, vy: 1.3, radius: 0.25, crossing: true, from_y: None }];
     let mut obs = snapshot(&ego, if ped { &peds } else { &[] }, &[]);
@@ -23,7 +23,7 @@ fn observation(ped: bool) -> crosswalk::observe::Observation {
 }
 
 /// The prompt's examples: the nearest `prompt_examples` of the k retrieved.
-fn examples(obs: &crosswalk::observe::Observation) -> Vec<Example> {
+fn examples(obs: &crosswalk_base::observe::Observation) -> Vec<Example> {
     let cfg = MemoryConfig::default();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg).unwrap();
     bank.retrieve(obs.features.as_ref().unwrap()).iter().take(cfg.prompt_examples).map(|r| r.example()).collect()
@@ -56,7 +56,7 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
     assert!(p.completion.is_none());
     // The example scenes and the query read alike (both from features); an example's answer
     // is its action's name, as the model is asked to answer.
-    let names: Vec<&str> = crosswalk::action::Action::ALL.iter().map(|a| a.name()).collect();
+    let names: Vec<&str> = crosswalk_base::action::Action::ALL.iter().map(|a| a.name()).collect();
     assert!(
         p.turns.iter().all(|t| t.user.starts_with("Speed ") && t.user.contains(" Pedestrian ") && names.contains(&t.assistant.as_str())),
         "{p:?}"
@@ -72,14 +72,14 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
 /// policy still gets the neighbours as stored.
 #[test]
 fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
-    use crosswalk::action::Action;
-    use crosswalk::config::Config;
-    use crosswalk::decide::DecisionStep;
-    use crosswalk::memory::vote::lesson;
+    use crosswalk_base::action::Action;
+    use crosswalk_decision::decide::DecisionStep;
+    use crosswalk_edges::config::Config;
+    use crosswalk_edges::memory::vote::lesson;
     let cfg = Config::default();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg.memory).unwrap();
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
-    let road = crosswalk::world::Road::reference();
+    let road = crosswalk_base::world::Road::reference();
     let step = DecisionStep::new(&cfg, &prompts, Some(&bank), &road);
     for speed in [2.0, 8.0, 13.0] {
         let ego = Ego { speed, ..observation(true).ego };
@@ -89,7 +89,7 @@ fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
             &[],
         );
         let here = obs.features.unwrap();
-        let asked = step.ask(&mut crosswalk::policy::Knn::default(), 0, obs, vec![]).unwrap();
+        let asked = step.ask(&mut crosswalk_decision::policy::Knn::default(), 0, obs, vec![]).unwrap();
         let shown: Vec<_> = asked.retrieved.iter().take(cfg.memory.prompt_examples).collect();
         assert_eq!(asked.prompt.turns.len(), shown.len());
         // Nearest last: turn i shows neighbour n - 1 - i.
@@ -183,14 +183,15 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn the_default_prompt_shows_every_object_the_expert_acts_on() {
-        use crosswalk::config::Config;
-        use crosswalk::episode::{run_episode, RunContext};
-        use crosswalk::policy::Expert;
-        use crosswalk::scenario::Catalog;
-        use crosswalk::session::{MemoryRecorder, Record};
+        use crosswalk_decision::episode::{run_episode, RunContext};
+        use crosswalk_decision::policy::Expert;
+        use crosswalk_decision::session::{MemoryRecorder, Record};
+        use crosswalk_edges::config::Config;
+        use crosswalk_edges::scenario::Catalog;
         let config = Config::default();
-        let mut sim = crosswalk::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
-        let road = crosswalk::sim::Simulator::road(&sim).clone();
+        let mut sim =
+            crosswalk_edges::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
+        let road = crosswalk_edges::sim::Simulator::road(&sim).clone();
         let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
         let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
         let expert = Expert::default();
@@ -236,7 +237,7 @@ mod needs_sumo {
                         let v = &obs.vehicles[i];
                         let bumper = v.dx.abs() - (obs.ego.length + v.length) / 2.0;
                         let dy = v.y - obs.ego.y;
-                        if dy.abs() < crosswalk::observe::key::SAME_LANE {
+                        if dy.abs() < crosswalk_base::observe::key::SAME_LANE {
                             let line = format!("Car ahead in my lane, {bumper:.0} m");
                             assert!(prompt.contains(&line), "{} ({line}) is not in the prompt at {at}", v.id);
                             checked[2] += 1;

@@ -3,15 +3,15 @@
 
 mod support;
 
-use crosswalk::action::Action;
-use crosswalk::curation::{Curation, Event, PauseRule, Step, Trails, UiAction};
-use crosswalk::memory::{JsonlBank, MemoryConfig, Retriever};
-use crosswalk::observe::snapshot;
-use crosswalk::prompt::PromptSet;
-use crosswalk::session::Decision;
-use crosswalk::tui::keymap::Keymap;
-use crosswalk::tui::view::draw;
-use crosswalk::world::{Ego, Pedestrian, Road};
+use crosswalk_base::action::Action;
+use crosswalk_base::observe::snapshot;
+use crosswalk_base::prompt::PromptSet;
+use crosswalk_base::world::{Ego, Pedestrian, Road};
+use crosswalk_decision::session::Decision;
+use crosswalk_edges::memory::{JsonlBank, MemoryConfig, Retriever};
+use crosswalk_runs::curation::{Curation, Event, PauseRule, Step, Trails, UiAction};
+use crosswalk_tui::keymap::Keymap;
+use crosswalk_tui::view::draw;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 use std::path::Path;
@@ -101,7 +101,7 @@ fn reviewing_shows_the_model_s_confidence() {
     let mut c = Curation::live(Road::reference(), PauseRule::Interaction, Some("curated".into()), 12, Some(82));
     let mut s = step_in("chat", "decelerate");
     let mass = [("decelerate", 0.54), ("idle", 0.38), ("accelerate", 0.08)].map(|(a, m)| (a.to_string(), m)).into();
-    s.decision.confidence = Some(crosswalk::llm::confidence::Confidence { chosen: 0.54, mass });
+    s.decision.confidence = Some(crosswalk_edges::llm::confidence::Confidence { chosen: 0.54, mass });
     c.handle(Event::Step(Box::new(s)));
     let screen = render(&c, 120, 36);
     assert!(screen.contains("confidence 0.54 (decelerate 0.54, idle 0.38, accelerate 0.08)"), "{screen}");
@@ -239,13 +239,13 @@ fn smallest_terminal() {
 fn occluded_child_and_episode_tally() {
     // Parked cars at the south kerb hide a child the policy cannot see.
     let ego = Ego { x: 52.0, y: 0.0, heading: 0.0, speed: 4.0, accel: 0.0, length: 4.5, width: 1.8 };
-    let parked: Vec<crosswalk::world::Parked> = [62.0, 68.0, 74.0]
+    let parked: Vec<crosswalk_base::world::Parked> = [62.0, 68.0, 74.0]
         .iter()
         .enumerate()
-        .map(|(i, &x)| crosswalk::world::Parked { id: format!("parked{i}"), x, y: -3.7, length: 4.5, width: 1.8 })
+        .map(|(i, &x)| crosswalk_base::world::Parked { id: format!("parked{i}"), x, y: -3.7, length: 4.5, width: 1.8 })
         .collect();
     let child = Pedestrian { id: "ped0".into(), x: 71.0, y: -4.3, vx: 0.0, vy: 0.0, radius: 0.15, crossing: false, from_y: None };
-    let obs = crosswalk::observe::observe(&crosswalk::observe::ObserveInput {
+    let obs = crosswalk_base::observe::observe(&crosswalk_base::observe::ObserveInput {
         step: 40,
         time: 4.0,
         ego: &ego,
@@ -267,13 +267,13 @@ fn occluded_child_and_episode_tally() {
     c.handle(Event::EpisodeDone {
         scenario: "occluded-child".into(),
         seed: 1,
-        outcome: crosswalk::metrics::Outcome::Finished,
+        outcome: crosswalk_base::metrics::Outcome::Finished,
         near_miss: true,
     });
     c.handle(Event::EpisodeDone {
         scenario: "occluded-child".into(),
         seed: 2,
-        outcome: crosswalk::metrics::Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() },
+        outcome: crosswalk_base::metrics::Outcome::Collision { with: "ped0".into(), agent: "pedestrian".into() },
         near_miss: false,
     });
     c.handle(Event::Step(Box::new(s)));

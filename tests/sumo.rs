@@ -2,16 +2,16 @@
 
 mod support;
 
-use crosswalk::batch::{run_batch, BatchSpec};
-use crosswalk::config::Config;
-use crosswalk::episode::{actions, run_episode, RunContext};
-use crosswalk::metrics::Outcome;
-use crosswalk::policy::{Constant, Expert, Replay};
-use crosswalk::prompt::PromptSet;
-use crosswalk::scenario::{Catalog, Scenario};
-use crosswalk::session::{read_session, without_wall, MemoryRecorder, Record, SessionWriter};
-use crosswalk::sim::{EpisodeStart, SimError, Simulator, StepReport, SumoSim};
-use crosswalk::world::{Ego, Pedestrian, Road};
+use crosswalk_base::metrics::Outcome;
+use crosswalk_base::prompt::PromptSet;
+use crosswalk_base::world::{Ego, Pedestrian, Road};
+use crosswalk_decision::episode::{actions, run_episode, RunContext};
+use crosswalk_decision::policy::{Constant, Expert, Replay};
+use crosswalk_decision::session::{read_session, without_wall, MemoryRecorder, Record, SessionWriter};
+use crosswalk_edges::config::Config;
+use crosswalk_edges::scenario::{Catalog, Scenario};
+use crosswalk_edges::sim::{EpisodeStart, SimError, Simulator, StepReport, SumoSim};
+use crosswalk_runs::batch::{run_batch, BatchSpec};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -134,7 +134,7 @@ mod needs_sumo {
         let scenario = scenario("hesitation");
         let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
         let dir = support::bin::scratch();
-        let run = |sim: &mut SumoSim, policy: &mut dyn crosswalk::policy::Policy, name: &str| -> Vec<serde_json::Value> {
+        let run = |sim: &mut SumoSim, policy: &mut dyn crosswalk_decision::policy::Policy, name: &str| -> Vec<serde_json::Value> {
             let path = dir.path().join(name);
             let mut w = SessionWriter::create(&path).unwrap();
             run_episode(&ctx, 5, sim, policy, &mut w).unwrap();
@@ -149,7 +149,7 @@ mod needs_sumo {
         let c = run(&mut sim, &mut replay, "c.jsonl");
         assert_eq!(a, c, "replay reproduces the recorded decisions");
         let recorded = read_session(&dir.path().join("a.jsonl")).unwrap();
-        assert!(actions(&recorded).iter().any(|(_, a)| *a == crosswalk::action::Action::Decelerate));
+        assert!(actions(&recorded).iter().any(|(_, a)| *a == crosswalk_base::action::Action::Decelerate));
     }
 
     #[test]
@@ -184,7 +184,7 @@ mod needs_sumo {
             sessions_dir: None,
             concurrency: 1,
             memory: None,
-            shard: crosswalk::shard::Shard::WHOLE,
+            shard: crosswalk_runs::shard::Shard::WHOLE,
             first_index: 0,
             processes: None,
         };
@@ -197,7 +197,7 @@ mod needs_sumo {
             Ok(Box::new(KillDuring { inner, episode: 0, kill_episode: if n == 1 { 4 } else { 0 }, step: 0, kill_step: 50 })
                 as Box<dyn Simulator>)
         };
-        let make_policy = |spec: &str| crosswalk::policy::from_spec(spec, None);
+        let make_policy = |spec: &str| crosswalk_decision::policy::from_spec(spec, None);
         let (rows, _) = run_batch(&spec, &config, &prompts, &launcher, &make_policy, &mut |_| {}).unwrap();
         assert_eq!(rows.len(), 4);
         match &rows[1].outcome {
@@ -208,7 +208,7 @@ mod needs_sumo {
             assert_eq!(rows[i].outcome, Outcome::Finished, "seed {}", rows[i].seed);
         }
         assert_eq!(launches.load(Ordering::SeqCst), 2, "one SUMO for seeds 1-2, a fresh one for 3-4 (reused between episodes)");
-        let conds = crosswalk::report::conditions(&rows);
+        let conds = crosswalk_runs::report::conditions(&rows);
         assert_eq!(conds[0].errors, 1);
         assert_eq!(conds[0].success_rate, Some(0.75), "the errored episode stays in the denominator");
     }
@@ -283,11 +283,11 @@ x = 80
         let road = sim.road().clone();
         let instance = scenario.instantiate(1, &road);
         assert_eq!(instance.parked.len(), 2);
-        let mut ep = crosswalk::episode::Episode::new(&config, &scenario, 1, &road);
+        let mut ep = crosswalk_decision::episode::Episode::new(&config, &scenario, 1, &road);
         ep.start(&mut sim).unwrap();
         // The ego stops well short of them; SUMO runs on for 20 s.
         for _ in 0..200 {
-            ep.planner.apply(crosswalk::action::Action::Decelerate, 0.5);
+            ep.planner.apply(crosswalk_base::action::Action::Decelerate, 0.5);
             ep.advance(&mut sim).unwrap();
         }
         let vehicles = sim.sumo_vehicles().unwrap();

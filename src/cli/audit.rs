@@ -3,9 +3,9 @@
 
 use super::common::{Common, FilesEnv, ModelArgs};
 use clap::Args;
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::audit::{self, Audit, AuditOptions, AuditSource, WhatIf};
-use crosswalk::tui::keymap::Keymap;
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::audit::{self, Audit, AuditOptions, AuditSource, WhatIf};
+use crosswalk_tui::keymap::Keymap;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -57,8 +57,8 @@ pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     let what_if = (policy.is_some() || memory.is_some()).then(|| WhatIf { policy: policy.unwrap_or_else(|| "expert".into()), memory });
     let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.out_dir.clone() };
     let Audit { app, effector, log, connection } = audit::open(setup, o)?;
-    let (tx, rx) = crosswalk::tui::channel();
-    let effector = crosswalk::tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    let (tx, rx) = crosswalk_tui::channel();
+    let effector = crosswalk_tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
     drop(connection);
     match effector.audit_log.is_some_and(|l| l.written()) {
         true => println!("verdicts logged to {}", log.display()),

@@ -4,9 +4,9 @@ use super::bank_build::BuildArgs;
 use super::bank_curve::CurveArgs;
 use super::common::{Common, Env};
 use clap::{Args, Subcommand};
-use crosswalk::error::{Error, Result};
-use crosswalk::memory::MemoryConfig;
-use crosswalk::ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions};
+use crosswalk_base::error::{Error, Result};
+use crosswalk_edges::memory::MemoryConfig;
+use crosswalk_ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]

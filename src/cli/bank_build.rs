@@ -3,9 +3,9 @@
 use super::common::{Common, DataArg, Env, SeedArgs, ServerArgs, SumoArg};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk::batch::seed_range;
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::bank::{build_bank, BuildOptions, Teacher};
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::bank::{build_bank, BuildOptions, Teacher};
+use crosswalk_runs::batch::seed_range;
 use std::path::PathBuf;
 
 #[derive(Args)]

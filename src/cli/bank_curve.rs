@@ -4,8 +4,8 @@
 use super::common::{Common, DataArg, Env, SeedArgs, ServerArgs, SumoArg};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::curve::{self, CurveOptions};
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::curve::{self, CurveOptions};
 use std::path::PathBuf;
 
 /// Every scenario of the catalogue, the default of the curve.

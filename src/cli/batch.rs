@@ -4,9 +4,9 @@
 use super::common::{shard_arg, shard_out, Common, PolicyArgs, SeedArgs, SimEnv};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::batch::{self, BatchEvent, BatchOptions};
-use crosswalk::shard::Shard;
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::batch::{self, BatchEvent, BatchOptions};
+use crosswalk_runs::shard::Shard;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -95,7 +95,7 @@ pub fn exec(a: &BatchArgs, common: &Common) -> Result<()> {
 
 /// The results on stdout; what the run was on stderr; errored episodes fail the command
 /// unless they are allowed.
-fn report(done: crosswalk::ops::batch::BatchDone, allow_errors: bool) -> Result<()> {
+fn report(done: crosswalk_ops::batch::BatchDone, allow_errors: bool) -> Result<()> {
     print!("{}", done.summary);
     eprintln!("{} episodes in {:.1} s ({}); results in {}", done.episodes, done.seconds, done.simulator, done.results.display());
     if done.errors > 0 && !allow_errors {

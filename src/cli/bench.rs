@@ -4,9 +4,9 @@
 
 use super::common::{Common, ModelArgs, SimEnv};
 use clap::Args;
-use crosswalk::bench::{llm_figures, LlmBench};
-use crosswalk::error::{Error, Result};
-use crosswalk::llm::{LlmClient, LlmParams};
+use crosswalk_base::error::{Error, Result};
+use crosswalk_edges::llm::{LlmClient, LlmParams};
+use crosswalk_runs::bench::{llm_figures, LlmBench};
 use std::sync::Arc;
 
 /// What `bench` measures.
@@ -117,7 +117,7 @@ fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
     let small = setup.data.join("memory_store/turn-back.jsonl");
     let work = tempfile::Builder::new().prefix("crosswalk-bench-").tempdir()?;
     let cfg = &setup.config.memory;
-    let f = crosswalk::bench::memory_figures(cfg, &small, large, work.path(), &mut |m| eprintln!("bench memory: {m}"))?;
+    let f = crosswalk_runs::bench::memory_figures(cfg, &small, large, work.path(), &mut |m| eprintln!("bench memory: {m}"))?;
     println!("kNN query, k = {}: {:.2} µs at {} entries ({})", cfg.k, f.small_query_us, f.small_entries, small.display());
     println!(
         "kNN query, k = {}: {:.2} µs at {} synthetic entries (index built in {:.2} s)",
@@ -140,18 +140,18 @@ fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
 
 fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
     let (steps, rounds) = (a.steps, a.rounds);
-    if let (Some(_), Some(why)) = (&a.trace, crosswalk::sim::libsumo::missing()) {
+    if let (Some(_), Some(why)) = (&a.trace, crosswalk_edges::sim::libsumo::missing()) {
         return Err(Error::bad_input(format!("--trace logs the libsumo run, which this crosswalk cannot run: {why}")));
     }
     let setup = common.setup()?;
     let three = setup.catalog.resolve("three-pedestrians")?;
     let prompts = setup.prompts()?;
-    let d = crosswalk::bench::decision_work(&setup.config, &prompts, &three, rounds);
+    let d = crosswalk_runs::bench::decision_work(&setup.config, &prompts, &three, rounds);
     println!(
         "decision (observe + features + prompt + parse + plan): {:.1} µs per decision over {} decisions",
         d.micros_per_decision, d.decisions
     );
-    use crosswalk::bench::{StepPath, StepRun};
+    use crosswalk_runs::bench::{StepPath, StepRun};
     let mut traci_pinned = None;
     for (pin, path) in [(false, StepPath::Traci), (true, StepPath::Traci), (true, StepPath::Libsumo)] {
         let (name, how) = match path {
@@ -159,12 +159,18 @@ fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
             StepPath::Libsumo => ("libsumo", "direct calls, in process"),
         };
         if path != StepPath::Traci {
-            if let Some(why) = crosswalk::sim::libsumo::missing() {
+            if let Some(why) = crosswalk_edges::sim::libsumo::missing() {
                 println!("sumo ({name}): not available: {why}");
                 continue;
             }
         }
-        let f = crosswalk::bench::sumo_steps(&setup.config, &setup.net_dir(), &prompts, &three, StepRun { steps, pin, path, trace: None })?;
+        let f = crosswalk_runs::bench::sumo_steps(
+            &setup.config,
+            &setup.net_dir(),
+            &prompts,
+            &three,
+            StepRun { steps, pin, path, trace: None },
+        )?;
         let ratio = match (path, traci_pinned) {
             (StepPath::Traci, _) => String::new(),
             (_, Some(t)) => format!("; {:.2}x TraCI pinned", f.per_second() / t),
@@ -184,7 +190,7 @@ fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
     if let Some(dir) = &a.trace {
         // Its own run, so that the logging costs no figure above anything; the same
         // episodes (the expert, the same seeds and steps).
-        let f = crosswalk::bench::sumo_steps(
+        let f = crosswalk_runs::bench::sumo_steps(
             &setup.config,
             &setup.net_dir(),
             &prompts,

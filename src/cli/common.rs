@@ -2,9 +2,9 @@
 //! options they map to (`ops::setup`), the terminal check and a shard's output folder.
 
 use clap::{Args, ValueEnum};
-use crosswalk::error::Result;
-use crosswalk::ops::{PolicyOptions, Setup, SetupOptions};
-use crosswalk::shard::Shard;
+use crosswalk_base::error::Result;
+use crosswalk_ops::{PolicyOptions, Setup, SetupOptions};
+use crosswalk_runs::shard::Shard;
 use std::path::{Path, PathBuf};
 
 /// `--config FILE`: the parameters a command reads.
@@ -40,7 +40,7 @@ pub struct SumoArg {
     /// $CROSSWALK_LIBSUMO, beside the binary, then in the build); --gui always runs
     /// sumo-gui over TraCI [default: the config's `[sumo] backend`, auto].
     #[arg(long, value_enum, value_name = "BACKEND")]
-    pub sim: Option<crosswalk::config::Backend>,
+    pub sim: Option<crosswalk_edges::config::Backend>,
 }
 
 /// The set-up options of a command that reads a data folder but runs no SUMO.
@@ -69,7 +69,7 @@ pub struct Common {
     pub config: Option<PathBuf>,
     pub data_dir: Option<PathBuf>,
     pub sumo_port: Option<u16>,
-    pub sim: Option<crosswalk::config::Backend>,
+    pub sim: Option<crosswalk_edges::config::Backend>,
 }
 
 /// Set-up options given after a subcommand, laid over those given before it.
@@ -220,7 +220,7 @@ pub struct SeedArgs {
 impl SeedArgs {
     /// The seeds given, or None.
     pub fn given(&self) -> Result<Option<Vec<u64>>> {
-        Ok(crosswalk::batch::seeds(self.seed, self.seeds, self.seed_range.as_deref())?)
+        Ok(crosswalk_runs::batch::seeds(self.seed, self.seeds, self.seed_range.as_deref())?)
     }
 
     /// The seeds given, or `default`.
@@ -277,7 +277,7 @@ pub fn need_terminal(command: &str) -> Result<()> {
     if std::io::stdin().is_terminal() && std::io::stdout().is_terminal() {
         return Ok(());
     }
-    Err(crosswalk::error::Error::bad_input(format!(
+    Err(crosswalk_base::error::Error::bad_input(format!(
         "crosswalk {command} is a screen and needs a terminal (stdin and stdout are not one); run it in a terminal (or in tmux)"
     )))
 }

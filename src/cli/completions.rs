@@ -2,7 +2,7 @@
 //! manual pages, both generated from the command line's own definition.
 
 use clap::{Args, CommandFactory};
-use crosswalk::error::{Context, Result};
+use crosswalk_base::error::{Context, Result};
 use std::path::PathBuf;
 
 #[derive(Args)]

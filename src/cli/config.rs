@@ -3,9 +3,9 @@
 
 use super::common::{LimitArg, PipelineArg, ServerArgs, SimEnv};
 use clap::{Args, Subcommand};
-use crosswalk::config::{settings, Config};
-use crosswalk::error::{Context, Result};
-use crosswalk::ops::PolicyOptions;
+use crosswalk_base::error::{Context, Result};
+use crosswalk_edges::config::{settings, Config};
+use crosswalk_ops::PolicyOptions;
 
 #[derive(Args)]
 pub struct ConfigArgs {

@@ -2,11 +2,11 @@
 
 use super::common::{Common, LimitArg, ModelArgs, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk::curation::{AutoDriver, PauseRule, UiAction};
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::curate::{self, Front, Launch, LiveOptions};
-use crosswalk::ops::PolicyOptions;
-use crosswalk::tui::keymap::Keymap;
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::curate::{self, Front, Launch, LiveOptions};
+use crosswalk_ops::PolicyOptions;
+use crosswalk_runs::curation::{AutoDriver, PauseRule, UiAction};
+use crosswalk_tui::keymap::Keymap;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -107,7 +107,7 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
     let options = PolicyOptions { pipeline: Some(false), max_decisions: a.limit.max_decisions, ..a.model.options() };
     let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;
     let (config, net) = (setup.config.clone(), setup.net_dir());
-    let launch: Launch = Box::new(move || Ok(crosswalk::sim::launch_apart(&config, &net)?));
+    let launch: Launch = Box::new(move || Ok(crosswalk_edges::sim::launch_apart(&config, &net)?));
     let live = LiveOptions {
         prompts: setup.prompts()?,
         config: setup.config,

@@ -3,10 +3,10 @@
 
 use super::common::{shard_arg, shard_out, Common, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk::error::Result;
-use crosswalk::experiments::ExperimentSpec;
-use crosswalk::ops::experiments::{self, join_pools, Done, ExperimentsOptions};
-use crosswalk::shard::Shard;
+use crosswalk_base::error::Result;
+use crosswalk_ops::experiments::{self, join_pools, Done, ExperimentsOptions};
+use crosswalk_runs::experiments::ExperimentSpec;
+use crosswalk_runs::shard::Shard;
 use std::path::PathBuf;
 use std::time::Instant;
 

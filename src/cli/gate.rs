@@ -5,8 +5,8 @@
 use super::common::{Common, SeedArgs, SimEnv};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk::error::{Error, Result};
-use crosswalk::ops::gate::{self, GateEvent, GateOptions};
+use crosswalk_base::error::{Error, Result};
+use crosswalk_ops::gate::{self, GateEvent, GateOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]

@@ -1,8 +1,8 @@
 //! `crosswalk merge`: the shards of a grid combined into what one unsharded run writes.
 
 use clap::Args;
-use crosswalk::error::{Error, Result};
-use crosswalk::report;
+use crosswalk_base::error::{Error, Result};
+use crosswalk_runs::report;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -35,19 +35,19 @@ pub fn exec(a: &MergeArgs) -> Result<()> {
     if let Some(d) = a.dirs.iter().find(|d| !d.is_dir()) {
         return Err(Error::bad_input(format!("{}: no such folder", d.display())));
     }
-    let shards = crosswalk::shard::collect(&a.dirs)?;
+    let shards = crosswalk_runs::shard::collect(&a.dirs)?;
     if a.check {
         return check(shards, a.json);
     }
     let out = a.out_dir.as_deref().ok_or_else(|| Error::bad_input("give --out-dir DIR"))?;
-    let shards = crosswalk::shard::check(shards)?;
+    let shards = crosswalk_runs::shard::check(shards)?;
     if shards[0].manifest.kind == "experiments" {
-        let md = crosswalk::experiments::merge(&shards, out)?;
+        let md = crosswalk_runs::experiments::merge(&shards, out)?;
         print!("{md}");
         println!("merged {} shards ({} episodes) into {}", shards.len(), shards[0].manifest.grid_jobs, out.display());
         return Ok(());
     }
-    let m = crosswalk::shard::merge_batch(&shards, out)?;
+    let m = crosswalk_runs::shard::merge_batch(&shards, out)?;
     print!("{}", report::summary_markdown(&m.conditions));
     println!(
         "merged {} shards ({} episodes, {} session files, {} cached answers) into {}",
@@ -61,7 +61,7 @@ pub fn exec(a: &MergeArgs) -> Result<()> {
 }
 
 /// Each shard's state, and whether the set merges: lines, or one JSON object.
-fn check(shards: Vec<crosswalk::shard::ShardDir>, json: bool) -> Result<()> {
+fn check(shards: Vec<crosswalk_runs::shard::ShardDir>, json: bool) -> Result<()> {
     let listed: Vec<serde_json::Value> = shards
         .iter()
         .map(|s| {
@@ -76,7 +76,7 @@ fn check(shards: Vec<crosswalk::shard::ShardDir>, json: bool) -> Result<()> {
             println!("shard {:>7}  {:<8} {:>6} episodes  {state}  {}", m.shard.label(), m.kind, m.jobs, s.dir.display());
         }
     }
-    let verdict = crosswalk::shard::check(shards);
+    let verdict = crosswalk_runs::shard::check(shards);
     if json {
         let problem = verdict.as_ref().err().map(|e| e.to_string());
         println!("{}", serde_json::json!({ "shards": listed, "ready": verdict.is_ok(), "problem": problem }));

@@ -21,12 +21,12 @@ mod scenarios;
 mod train;
 
 use clap::{Parser, Subcommand};
-use crosswalk::error::Result;
+use crosswalk_base::error::Result;
 
 #[derive(Parser)]
 #[command(
     name = "crosswalk",
-    version = crosswalk::shard::BUILD,
+    version = crosswalk_runs::shard::BUILD,
     about = "An LLM drives a car in SUMO past pedestrians: curate memory banks, run episodes, batches and benchmarks",
     after_help = "The set-up options may come before the subcommand (`crosswalk --data-dir X scenarios`) or after it; \
 each subcommand offers those it uses.
@@ -118,7 +118,7 @@ impl Cli {
             ("sim", self.env.sumo.sim.is_some()),
         ];
         match given.iter().find(|(flag, given)| *given && !offered.contains(flag)) {
-            Some((flag, _)) => Err(crosswalk::error::Error::bad_input(format!(
+            Some((flag, _)) => Err(crosswalk_base::error::Error::bad_input(format!(
                 "--{flag}: `crosswalk {}` does not use it (see `crosswalk {} --help`)",
                 path.join(" "),
                 path.join(" ")

@@ -2,14 +2,14 @@
 
 use super::common::{Common, PolicyArgs, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk::batch::slug;
-use crosswalk::episode::{run_episode, RunContext};
-use crosswalk::error::{Context, Error, Result};
-use crosswalk::metrics::{EpisodeMetrics, Outcome};
-use crosswalk::policy;
-use crosswalk::report;
-use crosswalk::session::SessionWriter;
-use crosswalk::sim::Simulator;
+use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_base::metrics::{EpisodeMetrics, Outcome};
+use crosswalk_decision::episode::{run_episode, RunContext};
+use crosswalk_decision::policy;
+use crosswalk_decision::session::SessionWriter;
+use crosswalk_edges::sim::Simulator;
+use crosswalk_runs::batch::slug;
+use crosswalk_runs::report;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -76,7 +76,7 @@ pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
     let mut sim = setup.launch(a.gui)?;
     let ctx = RunContext { config: &setup.config, prompts: &prompts, scenario: &scenario, memory: memory.as_deref() };
     for seed in seeds {
-        let name = format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk::record::unix_ms());
+        let name = format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk_base::record::unix_ms());
         let path = a.out_dir.join(name);
         let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
         if !a.json {
@@ -109,7 +109,7 @@ pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
 }
 
 /// The policy's latency, when it took any time at all (a model).
-fn print_latency(p: &crosswalk::metrics::PolicyStats) {
+fn print_latency(p: &crosswalk_base::metrics::PolicyStats) {
     let mut lat = p.latencies_ms.clone();
     lat.sort_by(f64::total_cmp);
     let (Some(p50), Some(max)) = (report::percentile(&lat, 50.0), lat.last()) else { return };

@@ -2,7 +2,7 @@
 
 use super::common::{Common, DataArg};
 use clap::Args;
-use crosswalk::error::{Error, Result};
+use crosswalk_base::error::{Error, Result};
 
 #[derive(Args)]
 pub struct ScenariosArgs {

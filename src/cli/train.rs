@@ -3,10 +3,10 @@
 use super::common::{Common, SimEnv};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk::error::{Context, Error, Result};
-use crosswalk::learn::net::Algo;
-use crosswalk::sim::Simulator;
-use crosswalk::train::{agent, env::LearnEnv};
+use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_edges::learn::net::Algo;
+use crosswalk_edges::sim::Simulator;
+use crosswalk_runs::train::{agent, env::LearnEnv};
 use std::path::PathBuf;
 
 #[derive(Args)]

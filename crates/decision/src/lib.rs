@@ -1,0 +1,18 @@
+//! One decision and one episode, over the edges' traits (`sim::Simulator`,
+//! `memory::Retriever`): the kinematic planner, the policies (rules, model servers,
+//! replays, trained networks), the session record, the decision step and the closed loop.
+//!
+//! Layers, top to bottom; a module uses only modules on the lines below its own
+//! (tests/layers.rs checks it):
+//!
+//! - episode — the closed loop: simulator, decision step, planner, metrics, session
+//! - decide — the decision step: retrieve, render, ask, parse, record
+//! - policy — rules, model servers, replays, trained networks
+//! - session — the audit trail of a run
+//! - planner — the kinematic planner
+
+pub mod decide;
+pub mod episode;
+pub mod planner;
+pub mod policy;
+pub mod session;

@@ -1,0 +1,163 @@
+//! Memory: past good decisions as weighted, normalised feature vectors, retrieved by kNN
+//! and rendered as few-shot examples. `bank` is the durable sled store the curation screen
+//! writes into; `jsonl` the exchange format (and a read-only in-memory bank); `index` the
+//! kiddo k-d trees; `features` the normalisation and weighting of the key
+//! (`observe::key`).
+
+pub mod audit;
+pub mod bank;
+pub mod entry;
+pub mod features;
+pub mod index;
+pub mod jsonl;
+pub mod vote;
+
+pub use bank::{Bank, BankError, BankStats};
+pub use entry::{Entry, Label, Revision, Source};
+pub use features::MemoryConfig;
+pub use index::Index;
+pub use jsonl::{JsonlBank, JsonlError};
+
+use crosswalk_base::action::Action;
+use crosswalk_base::observe::{Features, Key};
+use crosswalk_base::prompt::Example;
+use serde::{Deserialize, Serialize};
+
+/// One retrieved entry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Retrieved {
+    pub entry: Entry,
+    pub distance: f64,
+    pub rank: u32,
+}
+
+impl Retrieved {
+    /// The session record of this neighbour.
+    pub fn neighbour(&self) -> crosswalk_base::record::Neighbour {
+        crosswalk_base::record::Neighbour { id: self.entry.id.clone(), distance: self.distance, rank: self.rank }
+    }
+
+    pub fn example(&self) -> Example {
+        let r = self.entry.current();
+        Example {
+            scene: self.entry.scene.clone(),
+            reasoning: r.reasoning.clone(),
+            action: r.action,
+            features: Some(self.entry.features),
+            distance: Some(self.distance),
+        }
+    }
+}
+
+/// What a results file says about the bank a condition used.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BankInfo {
+    pub id: String,
+    pub entries: usize,
+    pub retrievable: usize,
+    pub content_hash: String,
+    pub source: String,
+}
+
+/// Anything the decision loop can retrieve neighbours from.
+pub trait Retriever: Sync {
+    /// The k nearest retrievable entries to `features`, nearest first.
+    fn retrieve(&self, features: &Features) -> Vec<Retrieved>;
+    fn info(&self) -> BankInfo;
+    /// The key it retrieves with.
+    fn key(&self) -> Key;
+
+    /// The neighbours of a decision step: the k nearest when the step has something to
+    /// remember under the key, none otherwise (`Observation::memory_features`).
+    fn retrieve_at(&self, obs: &crosswalk_base::observe::Observation) -> Vec<Retrieved> {
+        obs.memory_features(self.key()).map(|f| self.retrieve(&f)).unwrap_or_default()
+    }
+}
+
+/// The bank at `path` to retrieve from: a JSONL file (read-only, in memory) or a bank
+/// directory (opened to read: a read-only mount, a full disk or another process holding
+/// it still serves, from a private copy).
+pub fn open_retriever(path: &std::path::Path, cfg: &MemoryConfig) -> crosswalk_base::error::Result<Box<dyn Retriever>> {
+    if path.is_file() {
+        Ok(Box::new(JsonlBank::load(path, cfg)?))
+    } else if path.is_dir() {
+        Ok(Box::new(Bank::open_read(path, cfg)?))
+    } else {
+        Err(crosswalk_base::error::Error::bad_input(format!("--memory {}: no such bank directory or JSONL file", path.display())))
+    }
+}
+
+/// As [`open_retriever`], for a batch's worker process: a bank directory is read from a
+/// private copy (the batch's own process holds it).
+pub fn open_retriever_copy(path: &std::path::Path, cfg: &MemoryConfig) -> crosswalk_base::error::Result<Box<dyn Retriever>> {
+    if path.is_dir() {
+        Ok(Box::new(Bank::open_copy(path, cfg, "a batch worker's copy".into())?))
+    } else {
+        open_retriever(path, cfg)
+    }
+}
+
+/// A bank shared with the curation screen: locked only while it retrieves.
+impl<R: Retriever + Send> Retriever for std::sync::Mutex<R> {
+    fn retrieve(&self, features: &Features) -> Vec<Retrieved> {
+        self.lock().map(|b| b.retrieve(features)).unwrap_or_default()
+    }
+    fn info(&self) -> BankInfo {
+        match self.lock() {
+            Ok(b) => b.info(),
+            Err(p) => p.into_inner().info(),
+        }
+    }
+    fn key(&self) -> Key {
+        match self.lock() {
+            Ok(b) => b.key(),
+            Err(p) => p.into_inner().key(),
+        }
+    }
+}
+
+/// A synthetic entry with features spread over the normalised ranges.
+pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
+    let mut x = seed.wrapping_mul(0x9E3779B97F4A7C15) ^ i.wrapping_mul(0xBF58476D1CE4E5B9);
+    let mut rnd = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut f = Features::pedestrian(rnd() * 70.0 - 10.0, rnd() * 16.0 - 8.0, rnd() * 15.0, rnd() * 4.0 - 2.0, rnd() * 10.0);
+    f.phase = crosswalk_base::observe::Phase::from_code((rnd() * 7.0).floor());
+    if rnd() < 0.5 {
+        f.occluder = Some(crosswalk_base::observe::Occluder { ahead: rnd() * 50.0 - 10.0, gap: rnd() * 4.0 });
+    }
+    if rnd() < 0.5 {
+        let room = |a: f64, b: f64| crosswalk_base::observe::key::Room {
+            ahead: a * crosswalk_base::observe::key::ROOM,
+            behind: b * crosswalk_base::observe::key::ROOM,
+        };
+        f.lead = Some(crosswalk_base::observe::Lead {
+            gap: rnd() * 60.0,
+            closing: rnd() * 15.0 - 5.0,
+            left: room(rnd(), rnd()),
+            right: room(rnd(), rnd()),
+        });
+    }
+    f.others = (rnd() * 4.0) as u32;
+    let action = Action::ALL[(rnd() * 5.0) as usize % 5];
+    entry::NewEntry {
+        id: format!("syn-{seed}-{i:08}"),
+        now_ms: 0,
+        scenario: "synthetic".into(),
+        seed,
+        step: i as u32,
+        features: f,
+        normalized: cfg.normalize(&f),
+        scene: "synthetic scene".into(),
+        reasoning: "synthetic reasoning".into(),
+        action,
+        label: Label::Good,
+        tags: vec![],
+        source: Source::Auto { policy: "synthetic".into(), model: None },
+    }
+    .entry()
+}

@@ -1,0 +1,271 @@
+//! The speed vote: how retrieved neighbours become one action. Each neighbour's action is
+//! read as a bound on the speed wanted in its scene: accelerating at `u` says the speed
+//! wanted there is at least `u + s/2`, slowing says at most `u − s/2`, holding says within
+//! `s/2` of `u`, where `s` is what one action changes the target speed by (a_max ×
+//! horizon). The wanted speed is where those bounds, weighted by nearness, are least
+//! violated, taken as close to the ego's own speed as they allow; the action is the one
+//! whose target lands nearest it. So an entry teaches every speed of its scene, not only
+//! its own. `knn` decides with it, and `bank check` and `bank condense` judge entries by it.
+//!
+//! With a pedestrian ahead in both scenes, a neighbour's speed is carried over to the
+//! query's distance from it at the same deceleration to stop short of it (`u·√(d'/d)`): a
+//! speed right 25 m before a pedestrian is too fast 13 m before it. Behind a lead vehicle
+//! in both (and no pedestrian), the closing speed carries over by the gap the same way.
+
+use crosswalk_base::action::Action;
+use crosswalk_base::observe::Features;
+
+/// The distance to the pedestrian ahead that speeds are carried over by (the conflict
+/// key's first, `Features::walkers`), m (at least `MIN_GAP`); None without one.
+pub fn conflict_gap(f: &Features) -> Option<f64> {
+    f.walkers().0.filter(|w| w.dx > 0.0).map(|w| w.dx.max(MIN_GAP))
+}
+
+/// What a speed is carried over by: the pedestrian ahead, else the lead vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Anchor {
+    /// The distance to the pedestrian, m.
+    Pedestrian(f64),
+    /// The gap to the lead, m, and its speed, m/s.
+    Lead { gap: f64, speed: f64 },
+}
+
+/// The anchor of a scene (`Anchor`).
+pub fn anchor(f: &Features) -> Option<Anchor> {
+    if let Some(g) = conflict_gap(f) {
+        return Some(Anchor::Pedestrian(g));
+    }
+    f.lead.map(|l| Anchor::Lead { gap: l.gap.max(MIN_GAP), speed: (f.v_ego - l.closing).max(0.0) })
+}
+
+/// Closer than this, a speed carries over as if from this far, m.
+pub const MIN_GAP: f64 = 1.0;
+
+/// The query of a vote: the ego's speed and its distance to the pedestrian ahead.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Query {
+    pub speed: f64,
+    pub gap: Option<Anchor>,
+}
+
+impl Query {
+    pub fn of(f: &Features) -> Query {
+        Query { speed: f.v_ego, gap: anchor(f) }
+    }
+}
+
+/// A neighbour as the speed vote reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Voter {
+    /// The ego's speed in the neighbour's scene, m/s.
+    pub speed: f64,
+    /// What its speed is carried over by (`anchor`).
+    pub gap: Option<Anchor>,
+    pub action: Action,
+    /// Its distance from the query (weighted, normalised).
+    pub distance: f64,
+}
+
+impl Voter {
+    pub fn new(f: &Features, action: Action, distance: f64) -> Voter {
+        Voter { speed: f.v_ego, gap: anchor(f), action, distance }
+    }
+
+    /// Its speed carried over to a scene anchored at `gap`: at the same deceleration to
+    /// stop short of the pedestrian, or to close on the lead.
+    fn speed_at(&self, gap: Option<Anchor>) -> f64 {
+        match (self.gap, gap) {
+            (Some(Anchor::Pedestrian(from)), Some(Anchor::Pedestrian(to))) => self.speed * (to / from).sqrt(),
+            (Some(Anchor::Lead { gap: from, speed: lead }), Some(Anchor::Lead { gap: to, speed: lead_here })) => {
+                lead_here + (self.speed - lead) * (to / from).sqrt()
+            }
+            _ => self.speed,
+        }
+    }
+}
+
+/// Nearness weight of a neighbour at weighted distance `d`: an exact match counts ten
+/// times one at distance 1.
+fn weight(d: f64) -> f64 {
+    1.0 / (d.max(0.0) + 0.1)
+}
+
+/// The range of wanted speeds the voters' bounds violate least, `(lo, hi)` (either end may
+/// be unbounded), and how much of the total weight agrees with it. None without a voter
+/// that speaks of speed.
+pub fn wanted_range(voters: &[Voter], gap: Option<Anchor>, step: f64) -> Option<(f64, f64)> {
+    let half = step / 2.0;
+    let speedy: Vec<(f64, Action, f64)> = voters
+        .iter()
+        .filter(|v| matches!(v.action, Action::Idle | Action::Accelerate | Action::Decelerate))
+        .map(|v| (v.speed_at(gap), v.action, weight(v.distance)))
+        .collect();
+    if speedy.is_empty() {
+        return None;
+    }
+    let cost = |w: f64| -> f64 {
+        speedy
+            .iter()
+            .map(|&(u, a, c)| {
+                c * match a {
+                    Action::Accelerate => ((u + half) - w).max(0.0),
+                    Action::Decelerate => (w - (u - half)).max(0.0),
+                    _ => ((w - u).abs() - half).max(0.0),
+                }
+            })
+            .sum()
+    };
+    let mut points: Vec<f64> = speedy
+        .iter()
+        .flat_map(|&(u, a, _)| match a {
+            Action::Accelerate => vec![u + half],
+            Action::Decelerate => vec![u - half],
+            _ => vec![u - half, u + half],
+        })
+        .collect();
+    points.sort_by(f64::total_cmp);
+    let costs: Vec<f64> = points.iter().map(|&w| cost(w)).collect();
+    let best = costs.iter().copied().fold(f64::INFINITY, f64::min);
+    let tol = 1e-9 * (1.0 + best);
+    let at_best: Vec<f64> = points.iter().zip(&costs).filter(|(_, &c)| c <= best + tol).map(|(&w, _)| w).collect();
+    let (mut lo, mut hi) = (at_best[0], at_best[at_best.len() - 1]);
+    // Beyond the outermost bound the cost stays flat when nothing bounds that side.
+    if !speedy.iter().any(|&(_, a, _)| a != Action::Decelerate) {
+        lo = f64::NEG_INFINITY;
+    }
+    if !speedy.iter().any(|&(_, a, _)| a != Action::Accelerate) {
+        hi = f64::INFINITY;
+    }
+    Some((lo, hi))
+}
+
+/// The speed vote at the query: the action, and why.
+pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, String)> {
+    let v = q.speed;
+    // A turn wins only when its voters outweigh all the others.
+    let total: f64 = voters.iter().map(|n| weight(n.distance)).sum();
+    for turn in [Action::TurnLeft, Action::TurnRight] {
+        let w: f64 = voters.iter().filter(|n| n.action == turn).map(|n| weight(n.distance)).sum();
+        if w > total / 2.0 {
+            let n = voters.iter().filter(|n| n.action == turn).count();
+            return Some((turn, format!("{n} of {} neighbours {}, and they are the nearer.", voters.len(), turn.name())));
+        }
+    }
+    let (lo, hi) = wanted_range(voters, q.gap, step)?;
+    let wanted = v.clamp(lo, hi);
+    let half = step / 2.0;
+    let action = if wanted >= v + half - 1e-9 {
+        Action::Accelerate
+    } else if wanted <= v - half + 1e-9 {
+        Action::Decelerate
+    } else {
+        Action::Idle
+    };
+    let why = format!(
+        "My {} neighbours want {:.1} m/s here; I am at {v:.1} m/s, so I {}.",
+        voters.len(),
+        wanted,
+        match action {
+            Action::Accelerate => "speed up",
+            Action::Decelerate => "slow down",
+            _ => "hold my speed",
+        }
+    );
+    Some((action, why))
+}
+
+/// What one neighbour's label says to do at the query: its speed bound alone, carried over
+/// to the query's scene and read at the ego's speed (a turn stays a turn). The prompt's
+/// examples can be shown this way (`example_speed = "query"`): "accelerate" said at
+/// 5 m/s says nothing of 14 m/s, its bound does.
+pub fn lesson(f: &Features, action: Action, here: &Features, step: f64) -> Action {
+    match action {
+        Action::TurnLeft | Action::TurnRight => action,
+        _ => speed_vote(&[Voter::new(f, action, 0.0)], Query::of(here), step).map_or(action, |(a, _)| a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Action::*;
+
+    fn n(speed: f64, action: Action, distance: f64) -> Voter {
+        Voter { speed, gap: None, action, distance }
+    }
+
+    fn act(voters: &[Voter], v: f64) -> Action {
+        speed_vote(voters, Query { speed: v, gap: None }, 1.5).unwrap().0
+    }
+
+    #[test]
+    fn one_entry_teaches_every_speed_of_its_scene() {
+        // Slowing at 8 m/s: slow down at 8 and above, and nothing says to brake below.
+        let slow = [n(8.0, Decelerate, 0.1)];
+        assert_eq!(act(&slow, 8.0), Decelerate);
+        assert_eq!(act(&slow, 12.0), Decelerate);
+        assert_eq!(act(&slow, 5.0), Idle);
+        // Speeding up at 6: speed up at 6 and below; nothing says so above.
+        let fast = [n(6.0, Accelerate, 0.1)];
+        assert_eq!(act(&fast, 6.0), Accelerate);
+        assert_eq!(act(&fast, 2.0), Accelerate);
+        assert_eq!(act(&fast, 9.0), Idle);
+        // Holding 11: hold near it, reach it from either side.
+        let cruise = [n(11.0, Idle, 0.1)];
+        assert_eq!(act(&cruise, 11.0), Idle);
+        assert_eq!(act(&cruise, 13.9), Decelerate);
+        assert_eq!(act(&cruise, 8.0), Accelerate);
+    }
+
+    #[test]
+    fn the_nearer_neighbours_outweigh_the_far() {
+        // Two far ones held 11, one near one slowed at 7: at 9 the near one wins.
+        let mixed = [n(7.0, Decelerate, 0.05), n(11.0, Idle, 1.5), n(11.0, Idle, 1.6)];
+        assert_eq!(act(&mixed, 9.0), Decelerate);
+        // Bounds that agree: the speed lies between them and is held there.
+        let (lo, hi) = wanted_range(&[n(4.0, Accelerate, 0.2), n(9.0, Decelerate, 0.2)], None, 1.5).unwrap();
+        assert_eq!((lo, hi), (4.75, 8.25));
+        assert_eq!(act(&[n(4.0, Accelerate, 0.2), n(9.0, Decelerate, 0.2)], 6.0), Idle);
+    }
+
+    #[test]
+    fn turns_need_the_weight_and_nothing_retrieved_is_no_vote() {
+        assert_eq!(act(&[n(8.0, TurnLeft, 0.1), n(8.0, Idle, 0.9)], 8.0), TurnLeft);
+        assert_eq!(act(&[n(8.0, TurnLeft, 0.9), n(8.0, Idle, 0.1)], 8.0), Idle);
+        assert_eq!(speed_vote(&[], Query { speed: 8.0, gap: None }, 1.5), None);
+    }
+
+    #[test]
+    fn a_speed_carries_over_to_a_nearer_pedestrian_at_the_same_deceleration() {
+        // Holding 6.5 m/s 24 m before a stopped pedestrian: 13.5 m before it, that is
+        // 6.5·√(13.5/24) ≈ 4.9 m/s, so at 6.5 slow down, at 4.9 hold.
+        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), action: Idle, distance: 0.2 }];
+        let at = |v| speed_vote(&held, Query { speed: v, gap: Some(Anchor::Pedestrian(13.5)) }, 1.5).unwrap().0;
+        assert_eq!(at(6.5), Decelerate);
+        assert_eq!(at(4.9), Idle);
+        // Behind a lead the closing speed carries over by the gap: holding 9 m/s 30 m behind
+        // one at 5 m/s is closing at 4; 7.5 m behind one at 5 that is closing at 2.
+        let follow = [Voter { speed: 9.0, gap: Some(Anchor::Lead { gap: 30.0, speed: 5.0 }), action: Idle, distance: 0.2 }];
+        let behind = |v| speed_vote(&follow, Query { speed: v, gap: Some(Anchor::Lead { gap: 7.5, speed: 5.0 }) }, 1.5).unwrap().0;
+        assert_eq!(behind(9.0), Decelerate);
+        assert_eq!(behind(7.0), Idle);
+        // Without a pedestrian in the query, the speed carries over as it is.
+        assert_eq!(speed_vote(&held, Query { speed: 6.5, gap: None }, 1.5).unwrap().0, Idle);
+    }
+
+    #[test]
+    fn a_lesson_is_the_bound_read_at_the_ego_s_speed() {
+        let ahead = Features::pedestrian(20.0, -3.0, 5.0, 1.4, 3.0);
+        // Speeding up at 5 m/s 20 m before a crossing pedestrian bounds the speed from
+        // below only: at 14 m/s it asks for no more speed, so hold.
+        assert_eq!(lesson(&ahead, Accelerate, &ahead, 1.5), Accelerate);
+        assert_eq!(lesson(&ahead, Accelerate, &ahead.at_speed(14.0), 1.5), Idle);
+        // Holding 5 m/s there: at 14 slow down, at 2 speed up.
+        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(14.0), 1.5), Decelerate);
+        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(2.0), 1.5), Accelerate);
+        // Carried over: holding 5 m/s 20 m before it is too fast 5 m before it.
+        let near = Features { dx: 5.0, ..ahead };
+        assert_eq!(lesson(&ahead, Idle, &near, 1.5), Decelerate);
+        assert_eq!(lesson(&ahead, TurnLeft, &near, 1.5), TurnLeft);
+    }
+}

@@ -1,0 +1,213 @@
+//! Training: replay buffer, target network, epsilon schedule; DQN and dueling DQN, and
+//! RPF with bootstrap masks and one ensemble member sampled per episode (Thompson).
+
+use super::env::LearnEnv;
+use crosswalk_base::action::Action;
+use crosswalk_base::metrics::Outcome;
+use crosswalk_edges::learn::encode::OBS_DIM;
+use crosswalk_edges::learn::net::{Algo, NetSpec, QNet};
+use crosswalk_edges::sim::{SimError, Simulator};
+
+/// Training stops: SUMO failed, or the tensor maths did.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("training: {0}")]
+    Net(#[from] candle_core::Error),
+}
+
+impl crosswalk_base::error::Classify for TrainError {
+    fn kind(&self) -> crosswalk_base::error::Kind {
+        match self {
+            TrainError::Sim(e) => e.kind(),
+            TrainError::Net(_) => crosswalk_base::error::Kind::Failure,
+        }
+    }
+}
+use candle_core::{DType, Device, Tensor, D};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[derive(Debug, Clone)]
+pub struct TrainSpec {
+    pub algo: Algo,
+    pub steps: u64,
+    pub hidden: usize,
+    pub batch: usize,
+    pub gamma: f64,
+    pub lr: f64,
+    pub buffer: usize,
+    pub warmup: u64,
+    pub target_every: u64,
+    pub eps_start: f64,
+    pub eps_end: f64,
+    /// Fraction of the steps over which epsilon decays.
+    pub eps_fraction: f64,
+    pub seed: u64,
+    /// Training episodes use seeds from here on (evaluation seeds stay unseen).
+    pub first_episode_seed: u64,
+    pub members: usize,
+    pub prior_scale: f64,
+}
+
+impl TrainSpec {
+    pub fn new(algo: Algo, steps: u64) -> TrainSpec {
+        TrainSpec {
+            algo,
+            steps,
+            hidden: 64,
+            batch: 64,
+            gamma: 0.99,
+            lr: 1e-3,
+            buffer: 50_000,
+            warmup: 1_000.min(steps / 4).max(64),
+            target_every: 1_000,
+            eps_start: 1.0,
+            eps_end: 0.05,
+            eps_fraction: 0.5,
+            seed: 1,
+            first_episode_seed: 100_000,
+            members: if algo == Algo::Rpf { 10 } else { 1 },
+            prior_scale: if algo == Algo::Rpf { 50.0 } else { 0.0 },
+        }
+    }
+}
+
+struct Transition {
+    s: [f32; OBS_DIM],
+    a: u32,
+    r: f32,
+    s2: [f32; OBS_DIM],
+    done: bool,
+    mask: u16,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct TrainReport {
+    pub steps: u64,
+    pub episodes: u64,
+    pub collisions: u64,
+    pub finished: u64,
+    pub last_returns: Vec<f64>,
+    pub seconds: f64,
+}
+
+fn greedy(net: &QNet, s: &[f32; OBS_DIM], member: Option<usize>) -> candle_core::Result<u32> {
+    let x = Tensor::from_slice(s, (1, OBS_DIM), &Device::Cpu)?;
+    let q = match member {
+        Some(k) => net.member_q(k, &x)?,
+        None => net.q(&x)?,
+    };
+    q.argmax(D::Minus1)?.squeeze(0)?.to_scalar::<u32>()
+}
+
+pub fn train(
+    spec: &TrainSpec,
+    env: &mut LearnEnv,
+    sim: &mut dyn Simulator,
+    progress: &mut dyn FnMut(u64, &TrainReport),
+) -> Result<(QNet, TrainReport), TrainError> {
+    let net_spec = NetSpec {
+        algo: spec.algo,
+        obs_dim: OBS_DIM,
+        hidden: spec.hidden,
+        actions: 5,
+        members: spec.members,
+        prior_scale: spec.prior_scale,
+        scenario: env.scenario.name.clone(),
+        steps: spec.steps,
+        crosswalk_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    let online = QNet::new(net_spec.clone())?;
+    let target = QNet::new(net_spec)?;
+    target.copy_from(&online)?;
+    let mut opt = AdamW::new(online.trainable(), ParamsAdamW { lr: spec.lr, weight_decay: 0.0, ..Default::default() })?;
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut buffer: Vec<Transition> = Vec::with_capacity(spec.buffer.min(1 << 20));
+    let mut next_slot = 0;
+    let mut report = TrainReport::default();
+    let started = std::time::Instant::now();
+    let mut episode_seed = spec.first_episode_seed;
+    let mut s = env.reset(sim, episode_seed)?;
+    let mut member = rng.random_range(0..spec.members);
+    let mut ret = 0.0;
+    for t in 0..spec.steps {
+        let frac = (t as f64 / (spec.steps as f64 * spec.eps_fraction)).min(1.0);
+        let eps = spec.eps_start + (spec.eps_end - spec.eps_start) * frac;
+        let a = if rng.random_bool(eps.clamp(0.0, 1.0)) {
+            rng.random_range(0..5u32)
+        } else {
+            greedy(&online, &s, (spec.algo == Algo::Rpf).then_some(member))?
+        };
+        let r = env.step(sim, Action::from_index(a as u8).unwrap_or(Action::Idle))?;
+        ret += r.reward as f64;
+        let mask: u16 = if spec.members > 1 { rng.random::<u16>() | 1 } else { 1 };
+        let tr = Transition { s, a, r: r.reward, s2: r.obs, done: r.done, mask };
+        if buffer.len() < spec.buffer {
+            buffer.push(tr);
+        } else {
+            buffer[next_slot] = tr;
+            next_slot = (next_slot + 1) % spec.buffer;
+        }
+        s = r.obs;
+        if r.done {
+            report.episodes += 1;
+            match r.outcome {
+                Some(Outcome::Collision { .. }) => report.collisions += 1,
+                Some(Outcome::Finished) => report.finished += 1,
+                _ => {}
+            }
+            report.last_returns.push(ret);
+            if report.last_returns.len() > 20 {
+                report.last_returns.remove(0);
+            }
+            ret = 0.0;
+            episode_seed += 1;
+            s = env.reset(sim, episode_seed)?;
+            member = rng.random_range(0..spec.members);
+        }
+        if t >= spec.warmup && buffer.len() >= spec.batch {
+            let idx: Vec<usize> = (0..spec.batch).map(|_| rng.random_range(0..buffer.len())).collect();
+            let dev = Device::Cpu;
+            let flat = |f: &dyn Fn(&Transition) -> [f32; OBS_DIM]| -> Vec<f32> { idx.iter().flat_map(|&i| f(&buffer[i])).collect() };
+            let xs = Tensor::from_vec(flat(&|t| t.s), (spec.batch, OBS_DIM), &dev)?;
+            let xs2 = Tensor::from_vec(flat(&|t| t.s2), (spec.batch, OBS_DIM), &dev)?;
+            let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (spec.batch, 1), &dev)?;
+            let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
+            let not_done =
+                Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
+            let mut loss = Tensor::zeros((), DType::F32, &dev)?;
+            for k in 0..online.members() {
+                let q = online.member_q(k, &xs)?.gather(&acts, 1)?.squeeze(1)?;
+                let q2 = target.member_q(k, &xs2)?.max(D::Minus1)?.detach();
+                let y = (&rews + (q2 * not_done.clone())? * spec.gamma)?;
+                let d = (q - y)?;
+                // Huber loss.
+                let ad = d.abs()?;
+                let quad = ad.clamp(0f32, 1f32)?;
+                let lin = (&ad - &quad)?;
+                let h = ((quad.sqr()? * 0.5)? + lin)?;
+                let h = if online.members() > 1 {
+                    let m: Vec<f32> = idx.iter().map(|&i| ((buffer[i].mask >> (k % 16)) & 1) as f32).collect();
+                    (h * Tensor::from_vec(m, (spec.batch,), &dev)?)?
+                } else {
+                    h
+                };
+                loss = (loss + h.mean_all()?)?;
+            }
+            opt.backward_step(&loss)?;
+        }
+        if t % spec.target_every == 0 {
+            target.copy_from(&online)?;
+        }
+        report.steps = t + 1;
+        if t % 500 == 0 || t + 1 == spec.steps {
+            report.seconds = started.elapsed().as_secs_f64();
+            progress(t + 1, &report);
+        }
+    }
+    report.seconds = started.elapsed().as_secs_f64();
+    Ok((online, report))
+}
