@@ -7,14 +7,9 @@ mod cli;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    // A worker of another crosswalk (crates/edges/src/sim/worker.rs, crates/runs/src/batch/worker.rs),
-    // not a command.
-    match std::env::args_os().nth(1) {
-        Some(a) if a == crosswalk_edges::sim::worker::WORKER_ARG => return ExitCode::from(crosswalk_edges::sim::worker::serve() as u8),
-        Some(a) if a == crosswalk_runs::batch::worker::EPISODE_WORKER_ARG => {
-            return ExitCode::from(crosswalk_runs::batch::worker::serve() as u8)
-        }
-        _ => {}
+    // A worker of another crosswalk (crates/ops/src/worker.rs), not a command.
+    if let Some(code) = std::env::args_os().nth(1).and_then(|a| crosswalk_ops::worker::serve(&a)) {
+        return ExitCode::from(code as u8);
     }
     quiet_on_closed_pipe();
     match cli::run() {

@@ -262,3 +262,115 @@ fn the_checker_reads_grouped_uses_and_manifests() {
     let manifest = "[package]\nname = \"a\"\n\n[dependencies]\nratatui.workspace = true\nserde = { version = \"1\" }\n\n[dev-dependencies]\ninsta = \"1\"\n";
     assert_eq!(dependencies(manifest), ["ratatui", "serde"].iter().map(|s| s.to_string()).collect());
 }
+
+/// The layer crates below ops, as the binary's code names them.
+const BELOW_OPS: [&str; 5] = ["crosswalk_base", "crosswalk_edges", "crosswalk_decision", "crosswalk_runs", "crosswalk_tui"];
+
+/// The paths of a `use` tree or an inline path, from just after its crate's `::`: each leaf
+/// as its segments (`a::{B, c::D}` → [a, B], [a, c, D]).
+fn leaves(rest: &str) -> Vec<Vec<String>> {
+    fn skip_space(s: &[char], i: &mut usize) {
+        while *i < s.len() && s[*i].is_whitespace() {
+            *i += 1;
+        }
+    }
+    /// The items of a `{…}` group opening at `i`, each under `prefix`.
+    fn group(s: &[char], i: &mut usize, prefix: &[String], out: &mut Vec<Vec<String>>) {
+        *i += 1;
+        loop {
+            skip_space(s, i);
+            if s.get(*i) == Some(&'}') {
+                *i += 1;
+                return;
+            }
+            tree(s, i, prefix.to_vec(), out, true);
+            skip_space(s, i);
+            match s.get(*i) {
+                Some(',') => *i += 1,
+                Some('}') => {
+                    *i += 1;
+                    return;
+                }
+                _ => return,
+            }
+        }
+    }
+    fn tree(s: &[char], i: &mut usize, mut path: Vec<String>, out: &mut Vec<Vec<String>>, grouped: bool) {
+        loop {
+            if grouped {
+                skip_space(s, i);
+            }
+            if s.get(*i) == Some(&'{') {
+                return group(s, i, &path, out);
+            }
+            let start = *i;
+            while *i < s.len() && (s[*i].is_ascii_alphanumeric() || s[*i] == '_') {
+                *i += 1;
+            }
+            if *i > start {
+                path.push(s[start..*i].iter().collect());
+            }
+            if *i > start && s[*i..].starts_with(&[':', ':']) {
+                *i += 2;
+                continue;
+            }
+            out.push(path);
+            return;
+        }
+    }
+    let chars: Vec<char> = rest.chars().collect();
+    let mut out = Vec::new();
+    tree(&chars, &mut 0, Vec::new(), &mut out, false);
+    out
+}
+
+/// Where the binary's code names a layer crate below ops for something other than a type,
+/// a trait or a constant (a path with no segment that starts upper-case: a function, a
+/// module, a free item of work).
+fn work_below_ops(rel: &str, code: &str) -> Vec<String> {
+    let mut wrong = Vec::new();
+    for krate in BELOW_OPS {
+        let prefix = format!("{krate}::");
+        for (i, _) in code.match_indices(&prefix) {
+            if code[..i].chars().next_back().is_some_and(|c| c.is_ascii_alphanumeric() || c == '_') {
+                continue;
+            }
+            for leaf in leaves(&code[i + prefix.len()..]) {
+                if !leaf.iter().any(|s| s.starts_with(|c: char| c.is_ascii_uppercase())) {
+                    wrong.push(format!("{rel}: names {krate}::{}, not a type: go through crosswalk_ops", leaf.join("::")));
+                }
+            }
+        }
+    }
+    wrong
+}
+
+#[test]
+fn the_command_line_names_only_ops_and_types() {
+    let src = Path::new(ROOT).join("src");
+    let mut paths = Vec::new();
+    rust_files(&src, &mut paths);
+    assert!(paths.len() > 10, "the binary's files: {paths:?}");
+    let mut wrong = Vec::new();
+    for p in &paths {
+        let rel = p.strip_prefix(ROOT).unwrap().display().to_string();
+        wrong.extend(work_below_ops(&rel, &std::fs::read_to_string(p).unwrap()));
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn work_below_ops_named_by_the_command_line_is_caught() {
+    let clean = "use crosswalk_base::metrics::{EpisodeMetrics, Outcome::{self, Error}};\nuse crosswalk_ops::batch::run;\n\
+                 let e = crosswalk_base::error::Error::bad_input(\"x\");\nprintln!(\"{}\", crosswalk_runs::shard::BUILD);";
+    assert_eq!(work_below_ops("a.rs", clean), Vec::<String>::new());
+    for (code, want) in [
+        ("use crosswalk_edges::config::{settings, Config};", "crosswalk_edges::config::settings"),
+        ("let r = crosswalk_runs::batch::run_batch(&spec);", "crosswalk_runs::batch::run_batch"),
+        ("use crosswalk_decision::{policy, episode::RunContext};", "crosswalk_decision::policy"),
+        ("use crosswalk_tui::keymap::{\n    self,\n    Keymap,\n};", "crosswalk_tui::keymap::self"),
+    ] {
+        let wrong = work_below_ops("a.rs", code);
+        assert!(wrong.len() == 1 && wrong[0].contains(want), "{code}: {wrong:?}");
+    }
+}

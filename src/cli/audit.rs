@@ -4,7 +4,7 @@
 use super::common::{Common, FilesEnv, ModelArgs};
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
-use crosswalk_ops::audit::{self, Audit, AuditOptions, AuditSource, WhatIf};
+use crosswalk_ops::audit::{self, AuditOptions, AuditSource, WhatIf};
 use crosswalk_tui::keymap::Keymap;
 use std::path::PathBuf;
 
@@ -56,12 +56,9 @@ pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     let memory = a.model.memory.clone();
     let what_if = (policy.is_some() || memory.is_some()).then(|| WhatIf { policy: policy.unwrap_or_else(|| "expert".into()), memory });
     let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.out_dir.clone() };
-    let Audit { app, effector, log, connection } = audit::open(setup, o)?;
-    let (tx, rx) = crosswalk_tui::channel();
-    let effector = crosswalk_tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
-    drop(connection);
-    match effector.audit_log.is_some_and(|l| l.written()) {
-        true => println!("verdicts logged to {}", log.display()),
+    let done = audit::screen(setup, o, keymap)?;
+    match done.logged {
+        true => println!("verdicts logged to {}", done.log.display()),
         false => println!("no verdicts; nothing logged"),
     }
     Ok(())

@@ -5,7 +5,7 @@ use super::progress::Progress;
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::bank::{build_bank, BuildOptions, Teacher};
-use crosswalk_runs::batch::seed_range;
+use crosswalk_ops::setup::seed_range;
 use std::path::PathBuf;
 
 #[derive(Args)]

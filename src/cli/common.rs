@@ -220,7 +220,7 @@ pub struct SeedArgs {
 impl SeedArgs {
     /// The seeds given, or None.
     pub fn given(&self) -> Result<Option<Vec<u64>>> {
-        Ok(crosswalk_runs::batch::seeds(self.seed, self.seeds, self.seed_range.as_deref())?)
+        Ok(crosswalk_ops::setup::seeds(self.seed, self.seeds, self.seed_range.as_deref())?)
     }
 
     /// The seeds given, or `default`.

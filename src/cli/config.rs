@@ -3,8 +3,8 @@
 
 use super::common::{LimitArg, PipelineArg, ServerArgs, SimEnv};
 use clap::{Args, Subcommand};
-use crosswalk_base::error::{Context, Result};
-use crosswalk_edges::config::{settings, Config};
+use crosswalk_base::error::Result;
+use crosswalk_ops::config::Shown;
 use crosswalk_ops::PolicyOptions;
 
 #[derive(Args)]
@@ -40,17 +40,8 @@ enum ConfigCommand {
 pub fn exec(a: &ConfigArgs, root: &SimEnv) -> Result<()> {
     let ConfigCommand::Show { json, server, limit, pipeline, env } = &a.command;
     let common = &root.with(env);
-    let mut setup = common.setup()?;
-    setup.options(&PolicyOptions { pipeline: pipeline.on(), max_decisions: limit.max_decisions, ..server.options() });
-    let text = match &common.config {
-        Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?),
-        None => None,
-    };
-    let from_file = match &common.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    let all = settings(&setup.config, &from_file, text.as_deref());
+    let flags = PolicyOptions { pipeline: pipeline.on(), max_decisions: limit.max_decisions, ..server.options() };
+    let Shown { settings: all, data } = crosswalk_ops::config::show(common.setup()?, &flags, common.config.as_deref())?;
     let out = &mut std::io::stdout().lock();
     use std::io::Write;
     if *json {
@@ -60,7 +51,7 @@ pub fn exec(a: &ConfigArgs, root: &SimEnv) -> Result<()> {
         return Ok(());
     }
     let from = common.config.as_ref().map_or("no --config file".to_string(), |p| format!("file {}", p.display()));
-    writeln!(out, "# crosswalk configuration ({from}; data from {})", setup.data.display())?;
+    writeln!(out, "# crosswalk configuration ({from}; data from {})", data.display())?;
     let width = all.iter().map(|s| s.key.len()).max().unwrap_or(0);
     for s in &all {
         let value = match &s.value {

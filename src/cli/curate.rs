@@ -2,11 +2,10 @@
 
 use super::common::{Common, LimitArg, ModelArgs, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk_base::error::{Error, Result};
-use crosswalk_ops::curate::{self, Front, Launch, LiveOptions};
+use crosswalk_base::error::Result;
+use crosswalk_ops::curate::{self, CurateOptions};
 use crosswalk_ops::PolicyOptions;
-use crosswalk_runs::curation::{AutoDriver, PauseRule, UiAction};
-use crosswalk_tui::keymap::Keymap;
+use crosswalk_runs::curation::{PauseRule, UiAction};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -95,42 +94,25 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
         super::common::need_terminal("curate")?;
     }
     let started = std::time::Instant::now();
-    let mut setup = common.setup()?;
-    let default_seeds = if a.target.is_some() { (1..=10_000).collect() } else { vec![1] };
-    let default = (vec!["single-crossing".to_string()], default_seeds);
-    let (scenarios, seeds) = setup.episodes(std::slice::from_ref(&a.policy), a.scenario.clone().map(|s| vec![s]), given, default)?;
-    let [scenario] = &scenarios[..] else {
-        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", a.policy)));
-    };
-    let scenario = setup.catalog.resolve(scenario)?;
-    let keymap = Keymap::load(a.keymap.as_deref())?;
-    let options = PolicyOptions { pipeline: Some(false), max_decisions: a.limit.max_decisions, ..a.model.options() };
-    let connection = setup.policies(std::slice::from_ref(&a.policy), &options)?;
-    let (config, net) = (setup.config.clone(), setup.net_dir());
-    let launch: Launch = Box::new(move || Ok(crosswalk_edges::sim::launch_apart(&config, &net)?));
-    let live = LiveOptions {
-        prompts: setup.prompts()?,
-        config: setup.config,
-        scenario,
-        seeds,
+    let o = CurateOptions {
+        scenario: a.scenario.clone(),
         policy: a.policy.clone(),
-        client: connection.as_ref().map(|c| c.client.clone()),
+        seeds: given,
+        policy_options: PolicyOptions { max_decisions: a.limit.max_decisions, ..a.model.options() },
         bank: a.bank.clone(),
         target: a.target,
         pause: a.pause,
         sessions: a.out_dir.clone(),
+        keymap: a.keymap.clone(),
+        operator: a.operator.map(OperatorKey::action),
     };
-    let episodes = live.seeds.len();
-    let front = match a.operator {
-        Some(k) => Front::Scripted(AutoDriver { verdict: k.action() }),
-        None => Front::Terminal(keymap),
-    };
-    let report = curate::live(live, launch, front)?;
+    let report = curate::run(common.setup()?, o)?;
     println!("bank {}: {} entries ({})", report.bank_id, report.entries, report.bank.display());
     if let (Some(k), Some(keys)) = (a.operator, report.keys) {
         println!(
-            "scripted operator: {keys} keys ({keys} {}) over {episodes} episodes in {:.1} min",
+            "scripted operator: {keys} keys ({keys} {}) over {} episodes in {:.1} min",
             k.key(),
+            report.episodes,
             started.elapsed().as_secs_f64() / 60.0
         );
     }

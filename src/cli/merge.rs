@@ -2,7 +2,8 @@
 
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
-use crosswalk_runs::report;
+use crosswalk_ops::merge::{self, MergeDone};
+use crosswalk_runs::shard::ShardDir;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -32,36 +33,31 @@ pub struct MergeArgs {
 pub fn exec(a: &MergeArgs) -> Result<()> {
     // A folder named that is not there is a usage error (2); shards that cannot be merged
     // are a run that did not complete (1).
-    if let Some(d) = a.dirs.iter().find(|d| !d.is_dir()) {
-        return Err(Error::bad_input(format!("{}: no such folder", d.display())));
-    }
-    let shards = crosswalk_runs::shard::collect(&a.dirs)?;
     if a.check {
-        return check(shards, a.json);
+        return check(merge::shards(&a.dirs)?, a.json);
     }
     let out = a.out_dir.as_deref().ok_or_else(|| Error::bad_input("give --out-dir DIR"))?;
-    let shards = crosswalk_runs::shard::check(shards)?;
-    if shards[0].manifest.kind == "experiments" {
-        let md = crosswalk_runs::experiments::merge(&shards, out)?;
-        print!("{md}");
-        println!("merged {} shards ({} episodes) into {}", shards.len(), shards[0].manifest.grid_jobs, out.display());
-        return Ok(());
+    match merge::merge(&a.dirs, out)? {
+        MergeDone::Experiments { markdown, shards, episodes, out } => {
+            print!("{markdown}");
+            println!("merged {shards} shards ({episodes} episodes) into {}", out.display());
+        }
+        MergeDone::Batch { merged: m, summary, shards, results } => {
+            print!("{summary}");
+            println!(
+                "merged {shards} shards ({} episodes, {} session files, {} cached answers) into {}",
+                m.episodes,
+                m.sessions,
+                m.cached,
+                results.display()
+            );
+        }
     }
-    let m = crosswalk_runs::shard::merge_batch(&shards, out)?;
-    print!("{}", report::summary_markdown(&m.conditions));
-    println!(
-        "merged {} shards ({} episodes, {} session files, {} cached answers) into {}",
-        shards.len(),
-        m.episodes,
-        m.sessions,
-        m.cached,
-        out.join("results.json").display()
-    );
     Ok(())
 }
 
 /// Each shard's state, and whether the set merges: lines, or one JSON object.
-fn check(shards: Vec<crosswalk_runs::shard::ShardDir>, json: bool) -> Result<()> {
+fn check(shards: Vec<ShardDir>, json: bool) -> Result<()> {
     let listed: Vec<serde_json::Value> = shards
         .iter()
         .map(|s| {
@@ -76,7 +72,7 @@ fn check(shards: Vec<crosswalk_runs::shard::ShardDir>, json: bool) -> Result<()>
             println!("shard {:>7}  {:<8} {:>6} episodes  {state}  {}", m.shard.label(), m.kind, m.jobs, s.dir.display());
         }
     }
-    let verdict = crosswalk_runs::shard::check(shards);
+    let verdict = merge::check(shards);
     if json {
         let problem = verdict.as_ref().err().map(|e| e.to_string());
         println!("{}", serde_json::json!({ "shards": listed, "ready": verdict.is_ok(), "problem": problem }));

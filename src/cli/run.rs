@@ -2,14 +2,9 @@
 
 use super::common::{Common, PolicyArgs, SeedArgs, SimEnv};
 use clap::Args;
-use crosswalk_base::error::{Context, Error, Result};
-use crosswalk_base::metrics::{EpisodeMetrics, Outcome};
-use crosswalk_decision::episode::{run_episode, RunContext};
-use crosswalk_decision::policy;
-use crosswalk_decision::session::SessionWriter;
-use crosswalk_edges::sim::Simulator;
-use crosswalk_runs::batch::slug;
-use crosswalk_runs::report;
+use crosswalk_base::error::Result;
+use crosswalk_base::metrics::{EpisodeMetrics, Outcome, PolicyStats};
+use crosswalk_ops::run::{RunEvent, RunOptions};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -54,66 +49,46 @@ pub struct RunArgs {
 }
 
 pub fn exec(a: &RunArgs, common: &Common) -> Result<()> {
-    let mut setup = common.setup()?;
-    let policies = std::slice::from_ref(&a.policy);
-    let default = (vec!["single-crossing".to_string()], vec![1]);
-    let (scenario, seeds) = setup.episodes(policies, a.scenario.clone().map(|s| vec![s]), a.seeds.given()?, default)?;
-    let [scenario] = &scenario[..] else {
-        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", a.policy)));
+    let o = RunOptions {
+        scenario: a.scenario.clone(),
+        policy: a.policy.clone(),
+        seeds: a.seeds.given()?,
+        gui: a.gui,
+        gui_speed: a.gui_speed,
+        out_dir: a.out_dir.clone(),
+        policy_options: a.policy_args.options(),
     };
-    let scenario = setup.catalog.resolve(scenario)?;
-    setup.options(&a.policy_args.options());
-    let prompts = setup.prompts()?;
-    let connection = setup.policies(policies, &a.policy_args.options())?;
-    let mut policy = policy::from_spec(&a.policy, connection.as_ref().map(|c| &c.client))?;
-    if let Some(f) = a.gui_speed {
-        if !f.is_finite() || f < 0.0 {
-            return Err(Error::bad_input(format!("--gui-speed {f}: give a factor of 0 or more (1 is real time)")));
+    let json = a.json;
+    let mut session = PathBuf::new();
+    let mut data = String::new();
+    let mut policy = String::new();
+    crosswalk_ops::run::run(common.setup()?, &o, &mut |e| match e {
+        RunEvent::Start { scenario, seed, policy: p, simulator, data: d, session: s } => {
+            (session, data, policy) = (s.to_path_buf(), d.display().to_string(), p.to_string());
+            if !json {
+                println!("scenario: {scenario} (seed {seed}), policy: {p}, {simulator}; data from {data}");
+                println!("session: {}", s.display());
+            }
         }
-        setup.config.sumo.gui_speed = f;
-    }
-    let memory = setup.memory(&a.policy_args.model.memory)?;
-    let mut sim = setup.launch(a.gui)?;
-    let ctx = RunContext { config: &setup.config, prompts: &prompts, scenario: &scenario, memory: memory.as_deref() };
-    for seed in seeds {
-        let name = format!("{}__{}__seed{seed}__{}.jsonl", scenario.name, slug(&a.policy), crosswalk_base::record::unix_ms());
-        let path = a.out_dir.join(name);
-        let mut writer = SessionWriter::create(&path).with_context(|| format!("cannot create session file {}", path.display()))?;
-        if !a.json {
-            println!(
-                "scenario: {} (seed {seed}), policy: {}, {}; data from {}",
-                scenario.name,
-                a.policy,
-                sim.describe(),
-                setup.data.display()
-            );
-        }
-        let result = run_episode(&ctx, seed, &mut sim, policy.as_mut(), &mut writer);
-        if a.json {
-            let r = result?;
+        RunEvent::Done { scenario, seed, simulator, result: r } if json => {
             let v = serde_json::json!({
-                "scenario": scenario.name, "seed": seed, "policy": a.policy, "simulator": sim.version(),
-                "data_dir": setup.data.display().to_string(), "session": path.display().to_string(),
+                "scenario": scenario, "seed": seed, "policy": policy, "simulator": simulator,
+                "data_dir": data, "session": session.display().to_string(),
                 "outcome": r.outcome, "metrics": r.metrics,
             });
             println!("{v}");
-            continue;
         }
-        println!("session: {}", path.display());
-        let r = result?;
-        print_metrics(&r.outcome, &r.metrics);
-        print_latency(&r.policy);
-    }
-    drop(connection);
-    Ok(())
+        RunEvent::Done { result: r, .. } => {
+            print_metrics(&r.outcome, &r.metrics);
+            print_latency(&r.policy);
+        }
+    })
 }
 
 /// The policy's latency, when it took any time at all (a model).
-fn print_latency(p: &crosswalk_base::metrics::PolicyStats) {
-    let mut lat = p.latencies_ms.clone();
-    lat.sort_by(f64::total_cmp);
-    let (Some(p50), Some(max)) = (report::percentile(&lat, 50.0), lat.last()) else { return };
-    if *max > 1.0 {
+fn print_latency(p: &PolicyStats) {
+    let (Some(p50), Some(max)) = (p.latency_percentile_ms(50.0), p.latency_percentile_ms(100.0)) else { return };
+    if max > 1.0 {
         let waited: f64 = p.waited_ms.iter().sum();
         let called: f64 = p.latencies_ms.iter().sum();
         println!(

@@ -2,7 +2,7 @@
 
 use super::common::{Common, DataArg};
 use clap::Args;
-use crosswalk_base::error::{Error, Result};
+use crosswalk_base::error::Result;
 
 #[derive(Args)]
 pub struct ScenariosArgs {
@@ -14,16 +14,7 @@ pub struct ScenariosArgs {
 }
 
 pub fn exec(a: &ScenariosArgs, common: &Common) -> Result<()> {
-    let setup = common.setup()?;
-    let names = setup.catalog.names();
-    if names.is_empty() {
-        return Err(Error::bad_input(format!(
-            "no scenario in {}: is --data-dir (or $CROSSWALK_HOME) the folder holding scenarios/, prompts/ and net/?",
-            setup.catalog.dir.display()
-        )));
-    }
-    for name in names {
-        let resolved = setup.catalog.resolve(&name);
+    for (name, resolved) in crosswalk_ops::scenarios::list(&common.setup()?)? {
         match (a.json, resolved) {
             (true, r) => {
                 let (description, error) = match &r {

@@ -3,10 +3,8 @@
 use super::common::{Common, SimEnv};
 use super::progress::Progress;
 use clap::Args;
-use crosswalk_base::error::{Context, Error, Result};
-use crosswalk_edges::learn::net::Algo;
-use crosswalk_edges::sim::Simulator;
-use crosswalk_runs::train::{agent, env::LearnEnv};
+use crosswalk_base::error::Result;
+use crosswalk_ops::train::{TrainOptions, Trained};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -38,42 +36,26 @@ pub struct TrainArgs {
 }
 
 pub fn exec(a: &TrainArgs, common: &Common) -> Result<()> {
-    let setup = common.setup()?;
-    let algo = Algo::parse(&a.algo).ok_or_else(|| Error::bad_input(format!("--algo {}: expected dqn, dueling or rpf", a.algo)))?;
-    if a.steps == 0 {
-        return Err(Error::bad_input("--steps must be at least 1"));
-    }
-    let scenario = setup.catalog.resolve(&a.scenario)?;
-    let mut sim = setup.launch(false)?;
-    let road = sim.road().clone();
-    let mut env = LearnEnv::new(&setup.config, &scenario, road);
-    let mut spec = agent::TrainSpec::new(algo, a.steps);
-    spec.seed = a.seed;
+    let o = TrainOptions { algo: a.algo.clone(), scenario: a.scenario.clone(), steps: a.steps, seed: a.seed, output: a.output.clone() };
     let mut progress = Progress::new("train", "steps", a.steps, "{pos}/{len} steps  {per_sec}  ETA {eta}  {msg}", a.quiet);
-    let trained = agent::train(&spec, &mut env, &mut sim, &mut |t, r| {
+    let trained = crosswalk_ops::train::run(common.setup()?, &o, &mut |t, r| {
         let mean = if r.last_returns.is_empty() { 0.0 } else { r.last_returns.iter().sum::<f64>() / r.last_returns.len() as f64 };
         let message =
             format!("episodes {} · return {:.2} (last 20) · collisions {} · finished {}", r.episodes, mean, r.collisions, r.finished);
         progress.set(t, message);
     });
     progress.finish();
-    let (net, report) = trained?;
-    let out = &a.output;
-    if let Some(dir) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
-    net.save(out).map_err(|e| Error::failure(format!("cannot save {}: {e}", out.display())))?;
+    let Trained { algo, report, simulator, weights } = trained?;
     println!(
-        "{} trained {} steps in {:.1} s ({:.0} steps/s; {}): {} episodes, {} collisions, {} finished; weights {}",
+        "{} trained {} steps in {:.1} s ({:.0} steps/s; {simulator}): {} episodes, {} collisions, {} finished; weights {}",
         algo.name(),
         report.steps,
         report.seconds,
         report.steps as f64 / report.seconds,
-        sim.describe(),
         report.episodes,
         report.collisions,
         report.finished,
-        out.display()
+        weights.display()
     );
     Ok(())
 }

@@ -104,6 +104,15 @@ pub struct PolicyStats {
     pub model_calls: u32,
 }
 
+impl PolicyStats {
+    /// The p-th percentile (nearest rank) of the decisions' latencies, in ms.
+    pub fn latency_percentile_ms(&self, p: f64) -> Option<f64> {
+        let mut lat = self.latencies_ms.clone();
+        lat.sort_by(f64::total_cmp);
+        crate::stats::percentile(&lat, p)
+    }
+}
+
 fn is_zero(n: &u32) -> bool {
     *n == 0
 }

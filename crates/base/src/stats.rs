@@ -60,6 +60,15 @@ pub fn mean_ci(values: &[f64]) -> Option<MeanCi> {
     Some(MeanCi { mean, low: mean - half, high: mean + half, n })
 }
 
+/// Nearest-rank percentile of sorted values.
+pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let rank = ((p / 100.0) * sorted.len() as f64).ceil().max(1.0) as usize;
+    Some(sorted[rank.min(sorted.len()) - 1])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

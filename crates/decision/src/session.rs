@@ -20,6 +20,23 @@ pub use crosswalk_base::record::{unix_ms, Neighbour, VerdictRecord};
 /// 2: a decision holds its whole observation (`speed_limit` and `critical` added).
 pub const SCHEMA_VERSION: u32 = 2;
 
+/// A session file's name, the same for every command: `SCENARIO__POLICY__seedN.jsonl`,
+/// with the policy made safe for a file name ([`slug`]). A command that writes into a
+/// shared folder (`run`, `curate`) stamps it with the time it started, in ms since the
+/// epoch (`…__seedN__MS.jsonl`), so that a later run keeps an earlier one; a batch owns
+/// its folder and does not.
+pub fn file_name(scenario: &str, policy: &str, seed: u64, stamp_ms: Option<u64>) -> String {
+    let stamp = stamp_ms.map(|ms| format!("__{ms}")).unwrap_or_default();
+    format!("{scenario}__{}__seed{seed}{stamp}.jsonl", slug(policy))
+}
+
+/// A file-name-safe form of a policy spec.
+pub fn slug(s: &str) -> String {
+    let base = Path::new(s.trim_start_matches("replay:")).file_stem().and_then(|f| f.to_str()).unwrap_or(s);
+    let base = if s.starts_with("replay:") { format!("replay-{base}") } else { s.to_string() };
+    base.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     pub schema_version: u32,

@@ -14,6 +14,7 @@ use crosswalk_edges::memory::{Bank, JsonlBank, Retriever};
 use crosswalk_runs::curation::effects::{AuditLog, Counterfactual, Effector};
 use crosswalk_runs::curation::{audit, Curation, Queue, Step};
 use crosswalk_runs::review::{self, Reviewed};
+use crosswalk_tui::keymap::Keymap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -52,6 +53,22 @@ pub struct Audit {
     pub log: PathBuf,
     /// The what-if's model server, kept while the audit is open.
     pub connection: Option<Connection>,
+}
+
+/// What an audit on the screen left: the log, and whether a verdict went into it.
+pub struct AuditDone {
+    pub log: PathBuf,
+    pub logged: bool,
+}
+
+/// Open the audit and run it on the terminal's screen with these keys until the operator
+/// quits.
+pub fn screen(setup: Setup, o: AuditOptions, keymap: Keymap) -> Result<AuditDone> {
+    let Audit { app, effector, log, connection } = open(setup, o)?;
+    let (tx, rx) = crosswalk_tui::channel();
+    let effector = crosswalk_tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    drop(connection);
+    Ok(AuditDone { logged: effector.audit_log.is_some_and(|l| l.written()), log })
 }
 
 /// Read what is audited, then open the bank and the log, and connect the what-if's model

@@ -3,7 +3,7 @@
 //! operator with no terminal — gives the verdicts; accepted entries are stored into the
 //! bank, durably before the screen says so ([`Effector`]).
 
-use super::setup::curated_bank;
+use super::setup::{curated_bank, PolicyOptions, Setup};
 use crosswalk_base::error::{Error, Result};
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_decision::policy;
@@ -12,7 +12,7 @@ use crosswalk_edges::llm::LlmClient;
 use crosswalk_edges::scenario::Scenario;
 use crosswalk_edges::sim::Simulator;
 use crosswalk_runs::curation::effects::{Back, Effector, Reply};
-use crosswalk_runs::curation::{runner, AutoDriver, Curation, Event, PauseRule};
+use crosswalk_runs::curation::{runner, AutoDriver, Curation, Event, PauseRule, UiAction};
 use crosswalk_tui::keymap::Keymap;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
@@ -55,6 +55,64 @@ pub struct LiveReport {
     pub bank: PathBuf,
     /// The keys a scripted operator pressed (None: the terminal's operator).
     pub keys: Option<usize>,
+    /// The episodes the session was given (a target may end it sooner).
+    pub episodes: usize,
+}
+
+/// A curation session as the command gives it: what to drive, with what, and who answers.
+pub struct CurateOptions {
+    /// A catalogue name or a TOML file; None: single-crossing, or a replay's own.
+    pub scenario: Option<String>,
+    pub policy: String,
+    /// None: seed 1 (with a target, seeds from 1 until it is met), or a replay's own.
+    pub seeds: Option<Vec<u64>>,
+    /// The model server and the bank the examples come from; the session is never
+    /// pipelined (each pause shows the step's own proposal).
+    pub policy_options: PolicyOptions,
+    pub bank: PathBuf,
+    pub target: Option<usize>,
+    pub pause: PauseRule,
+    pub sessions: PathBuf,
+    /// A keymap laid over the built-in keys (the terminal's).
+    pub keymap: Option<PathBuf>,
+    /// A scripted operator's one verdict at every pause, in place of the terminal.
+    pub operator: Option<UiAction>,
+}
+
+/// Set up and run a curation session on live episodes, each on a SUMO of its own.
+pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
+    let default_seeds = if o.target.is_some() { (1..=10_000).collect() } else { vec![1] };
+    let default = (vec!["single-crossing".to_string()], default_seeds);
+    let policies = std::slice::from_ref(&o.policy);
+    let (scenarios, seeds) = setup.episodes(policies, o.scenario.clone().map(|s| vec![s]), o.seeds.clone(), default)?;
+    let [scenario] = &scenarios[..] else {
+        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", o.policy)));
+    };
+    let scenario = setup.catalog.resolve(scenario)?;
+    let keymap = Keymap::load(o.keymap.as_deref())?;
+    let options = PolicyOptions { pipeline: Some(false), ..o.policy_options.clone() };
+    let connection = setup.policies(policies, &options)?;
+    let (config, net) = (setup.config.clone(), setup.net_dir());
+    let launch: Launch = Box::new(move || Ok(crosswalk_edges::sim::launch_apart(&config, &net)?));
+    let session = LiveOptions {
+        prompts: setup.prompts()?,
+        config: setup.config,
+        scenario,
+        seeds,
+        policy: o.policy.clone(),
+        client: connection.as_ref().map(|c| c.client.clone()),
+        bank: o.bank,
+        target: o.target,
+        pause: o.pause,
+        sessions: o.sessions,
+    };
+    let front = match o.operator {
+        Some(verdict) => Front::Scripted(AutoDriver { verdict }),
+        None => Front::Terminal(keymap),
+    };
+    let report = live(session, launch, front);
+    drop(connection);
+    report
 }
 
 /// How the worker ended: Ok, or the message it stopped with (and whether it was a bug).
@@ -65,6 +123,7 @@ type WorkerEnd = std::result::Result<(), (String, bool)>;
 /// returns it. A panic in the worker ends the session with a message; the bank keeps every
 /// entry stored before it.
 pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> {
+    let episodes = o.seeds.len();
     let bank = curated_bank(&o.bank, &o.config.memory)?;
     let mut app = Curation::live(crosswalk_base::world::Road::reference(), o.pause, Some(bank.bank_id.clone()), bank.live_len(), o.target);
     // The screen stores and pauses under the key the bank retrieves with.
@@ -105,7 +164,7 @@ pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> 
     // The bank's entries are on disk whatever the worker did; a lock a panic poisoned
     // still reads.
     let b = bank.lock().unwrap_or_else(|p| p.into_inner());
-    let report = LiveReport { bank_id: b.bank_id.clone(), entries: b.live_len(), bank: b.path.clone(), keys };
+    let report = LiveReport { bank_id: b.bank_id.clone(), entries: b.live_len(), bank: b.path.clone(), keys, episodes };
     match end {
         Err((message, _)) => Err(Error::failure(message)),
         Ok(()) => Ok(report),

@@ -89,7 +89,7 @@ pub fn run(setup: &dyn Fn() -> Result<Setup>, o: &CurveOptions, tell: &mut dyn F
     let count = runs.len();
     for (i, r) in runs.iter().enumerate() {
         tell(i, count, &format!("{} · {} entries · draw {}", r.series, r.size, r.draw + 1));
-        let out = o.out.join("runs").join(format!("{}-{}-{}", crosswalk_runs::batch::slug(&r.series), r.size, r.draw));
+        let out = o.out.join("runs").join(format!("{}-{}-{}", crosswalk_decision::session::slug(&r.series), r.size, r.draw));
         let bo = BatchOptions {
             scenarios: o.scenarios.clone(),
             policies: vec![o.policy.clone()],

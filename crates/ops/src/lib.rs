@@ -6,10 +6,17 @@
 pub mod audit;
 pub mod bank;
 pub mod batch;
+pub mod bench;
+pub mod config;
 pub mod curate;
 pub mod curve;
 pub mod experiments;
 pub mod gate;
+pub mod merge;
+pub mod run;
+pub mod scenarios;
 pub mod setup;
+pub mod train;
+pub mod worker;
 
 pub use setup::{PolicyOptions, Setup, SetupOptions};

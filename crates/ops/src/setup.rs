@@ -2,7 +2,7 @@
 //! network) and the scenario catalogue, with the policy options applied, the prompts, the
 //! memory to retrieve from and the model server connected when a policy needs it.
 
-use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_base::error::{BadInput, Context, Error, Result};
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_decision::policy;
 use crosswalk_edges::config::Config;
@@ -304,4 +304,27 @@ pub fn distinct<T: PartialEq + std::fmt::Display>(flag: &str, values: &[T]) -> R
         }
     }
     Ok(())
+}
+
+/// Parse `--seed N`, `--seeds N` (1..=N) or `--seed-range A-B`; None when none is given.
+pub fn seeds(one: Option<u64>, count: Option<u64>, range: Option<&str>) -> Result<Option<Vec<u64>>, BadInput> {
+    match (one, count, range) {
+        (None, None, None) => Ok(None),
+        (Some(s), None, None) => Ok(Some(vec![s])),
+        (None, Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
+        (None, Some(n), None) => Ok(Some((1..=n).collect())),
+        (None, None, Some(r)) => seed_range("--seed-range", r).map(Some),
+        _ => Err(BadInput("give one of --seed, --seeds and --seed-range".into())),
+    }
+}
+
+/// `A-B`, given as `flag`, as the seeds A..=B.
+pub fn seed_range(flag: &str, r: &str) -> Result<Vec<u64>, BadInput> {
+    let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("{flag} `{r}`: expected A-B, e.g. 1001-1100")))?;
+    let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{a}` is not a seed")))?;
+    let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{b}` is not a seed")))?;
+    if a > b {
+        return Err(BadInput(format!("{flag} `{r}`: {a} is above {b}")));
+    }
+    Ok((a..=b).collect())
 }

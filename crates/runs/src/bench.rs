@@ -336,7 +336,7 @@ pub fn llm_figures(
     }
     let per_call = |total: f64| total / reqs.len().max(1) as f64;
     lat.sort_by(f64::total_cmp);
-    let pct = |p| crate::report::percentile(&lat, p).unwrap_or(f64::NAN);
+    let pct = |p| crosswalk_base::stats::percentile(&lat, p).unwrap_or(f64::NAN);
     let mut cfg = config.clone();
     cfg.episode.max_decisions = Some(decisions);
     let mut rates = Vec::new();
@@ -530,8 +530,8 @@ pub fn memory_figures(
         large_entries: large,
         large_index_build_s,
         large_query_us,
-        insert_p50_us: crate::report::percentile(&lat, 50.0).unwrap_or(f64::NAN),
-        insert_p95_us: crate::report::percentile(&lat, 95.0).unwrap_or(f64::NAN),
+        insert_p50_us: crosswalk_base::stats::percentile(&lat, 50.0).unwrap_or(f64::NAN),
+        insert_p95_us: crosswalk_base::stats::percentile(&lat, 95.0).unwrap_or(f64::NAN),
         large_bank_write_s,
         large_bank_open_s,
         large_bank_bytes,

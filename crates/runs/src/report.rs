@@ -100,15 +100,6 @@ fn calibration(rows: &[&EpisodeRow]) -> Vec<ConfidenceBucket> {
         .collect()
 }
 
-/// Nearest-rank percentile of sorted values.
-pub fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil().max(1.0) as usize;
-    Some(sorted[rank.min(sorted.len()) - 1])
-}
-
 fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
     let decisions: u64 = ran.iter().map(|m| m.decisions as u64).sum();
     let fallbacks: u64 = ran.iter().map(|m| m.fallbacks as u64).sum();
@@ -137,8 +128,8 @@ fn contract(rows: &[&EpisodeRow], ran: &[&EpisodeMetrics]) -> LlmContract {
         wall: ContractWall {
             model_calls,
             calls_per_decision: (decisions > 0).then(|| ran_calls as f64 / decisions as f64),
-            latency_p50_s: percentile(&lat, 50.0),
-            latency_p95_s: percentile(&lat, 95.0),
+            latency_p50_s: crosswalk_base::stats::percentile(&lat, 50.0),
+            latency_p95_s: crosswalk_base::stats::percentile(&lat, 95.0),
             latency_max_s: lat.last().copied(),
             cache_hits: rows.iter().map(|r| r.stats.cache_hits as u64).sum(),
         },

@@ -13,7 +13,7 @@ use crosswalk_base::metrics::{Outcome, PolicyStats};
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_decision::episode::{run_episode, EpisodeError, RunContext};
 use crosswalk_decision::policy::{Policy, PolicyError};
-use crosswalk_decision::session::{NullRecorder, Recorder, SessionWriter};
+use crosswalk_decision::session::{self, NullRecorder, Recorder, SessionWriter};
 use crosswalk_edges::config::Config;
 use crosswalk_edges::scenario::Scenario;
 use crosswalk_edges::sim::{SimError, Simulator};
@@ -64,36 +64,6 @@ impl Classify for BatchError {
             BatchError::Worker { .. } => Kind::Failure,
         }
     }
-}
-
-/// A file-name-safe form of a policy spec.
-pub fn slug(s: &str) -> String {
-    let base = Path::new(s.trim_start_matches("replay:")).file_stem().and_then(|f| f.to_str()).unwrap_or(s);
-    let base = if s.starts_with("replay:") { format!("replay-{base}") } else { s.to_string() };
-    base.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect()
-}
-
-/// Parse `--seed N`, `--seeds N` (1..=N) or `--seed-range A-B`; None when none is given.
-pub fn seeds(one: Option<u64>, count: Option<u64>, range: Option<&str>) -> Result<Option<Vec<u64>>, BadInput> {
-    match (one, count, range) {
-        (None, None, None) => Ok(None),
-        (Some(s), None, None) => Ok(Some(vec![s])),
-        (None, Some(0), None) => Err(BadInput("--seeds must be at least 1".into())),
-        (None, Some(n), None) => Ok(Some((1..=n).collect())),
-        (None, None, Some(r)) => seed_range("--seed-range", r).map(Some),
-        _ => Err(BadInput("give one of --seed, --seeds and --seed-range".into())),
-    }
-}
-
-/// `A-B`, given as `flag`, as the seeds A..=B.
-pub fn seed_range(flag: &str, r: &str) -> Result<Vec<u64>, BadInput> {
-    let (a, b) = r.split_once('-').ok_or_else(|| BadInput(format!("{flag} `{r}`: expected A-B, e.g. 1001-1100")))?;
-    let a: u64 = a.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{a}` is not a seed")))?;
-    let b: u64 = b.trim().parse().map_err(|_| BadInput(format!("{flag} `{r}`: `{b}` is not a seed")))?;
-    if a > b {
-        return Err(BadInput(format!("{flag} `{r}`: {a} is above {b}")));
-    }
-    Ok((a..=b).collect())
 }
 
 /// Makes a simulator for worker `i` (again after one died).
@@ -202,9 +172,9 @@ struct Worker {
     remote: Option<worker::EpisodeWorker>,
 }
 
-/// The session file of a job.
+/// The session file of a job: the batch owns its folder, so the name is not stamped.
 fn session_name(job: &Job) -> String {
-    format!("{}__{}__seed{}.jsonl", job.scenario.name, slug(job.policy), job.seed)
+    session::file_name(&job.scenario.name, job.policy, job.seed, None)
 }
 
 /// Run a job in this worker's process (started at its first job, and again after one died).

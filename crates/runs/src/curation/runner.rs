@@ -11,7 +11,7 @@ use crosswalk_base::record::unix_ms;
 use crosswalk_decision::decide::Answered;
 use crosswalk_decision::episode::{drive_episode, Crossings, Drive, Episode, EpisodeError, Flow, Hook, RunContext};
 use crosswalk_decision::policy::Policy;
-use crosswalk_decision::session::{Record, Recorder, SessionWriter};
+use crosswalk_decision::session::{self, Record, Recorder, SessionWriter};
 use crosswalk_edges::config::Config;
 use crosswalk_edges::memory::{Bank, Retriever};
 use crosswalk_edges::scenario::Scenario;
@@ -165,7 +165,7 @@ pub fn run(
     };
     let mut finished: Vec<Finished> = Vec::new();
     for &seed in &spec.seeds {
-        let path = spec.sessions_dir.join(format!("curate__{}__seed{seed}__{}.jsonl", spec.scenario.name, unix_ms()));
+        let path = spec.sessions_dir.join(session::file_name(&spec.scenario.name, "curate", seed, Some(unix_ms())));
         let mut writer = SessionWriter::create(&path).map_err(write_error(&path))?;
         let mut hook = Curating {
             spec: &spec,
