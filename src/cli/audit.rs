@@ -1,7 +1,8 @@
 //! `crosswalk audit`: the curation screen over a recorded session, no SUMO needed; with
 //! --policy, --llm or --memory it re-asks steps (a counterfactual) through the decision step.
 
-use super::common::{Common, FilesEnv, ModelArgs};
+use super::common::{Common, FilesEnv};
+use super::model::ModelArgs;
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::audit::{self, AuditOptions, AuditSource, WhatIf};

@@ -2,11 +2,12 @@
 
 use super::bank_build::BuildArgs;
 use super::bank_curve::CurveArgs;
+use super::bank_inspect::{CheckArgs, CondenseArgs, ListArgs, StatsArgs, SynthArgs};
 use super::common::{Common, Env};
 use clap::{Args, Subcommand};
 use crosswalk_base::error::{Error, Result};
 use crosswalk_edges::memory::MemoryConfig;
-use crosswalk_ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions};
+use crosswalk_ops::bank;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -63,39 +64,8 @@ enum BankCommand {
         #[arg(long, value_delimiter = ',', value_name = "SCENARIO")]
         without_scenario: Vec<String>,
     },
-    /// Entries by label, action and scenario; with --results, how often each entry was
-    /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
-    /// retrieved mostly in failures.
-    Stats {
-        /// The bank (a folder).
-        #[arg(long)]
-        bank: PathBuf,
-        /// The figures as one JSON object.
-        #[arg(long)]
-        json: bool,
-        /// A batch's results folder (its sessions' recorded neighbours).
-        #[arg(long, value_name = "DIR")]
-        results: Option<PathBuf>,
-    },
-    /// One line per entry.
-    List {
-        /// The bank (a folder).
-        #[arg(long)]
-        bank: PathBuf,
-        /// Include removed entries.
-        #[arg(long)]
-        all: bool,
-        /// Order: id, or failures (most failed or near-miss episodes retrieved in first;
-        /// needs --results).
-        #[arg(long, value_enum, default_value_t = SortBy::Id)]
-        sort: SortBy,
-        /// A batch's results folder, for --sort failures.
-        #[arg(long, value_name = "DIR")]
-        results: Option<PathBuf>,
-        /// One JSON object per entry, a line each.
-        #[arg(long)]
-        json: bool,
-    },
+    Stats(StatsArgs),
+    List(ListArgs),
     /// One entry in full, with its revisions (indented JSON).
     Show {
         /// The entry's id (as `bank list` shows it).
@@ -125,63 +95,13 @@ enum BankCommand {
     },
     /// Build a bank from a teacher's successful decisions on real SUMO.
     Build(Box<BuildArgs>),
-    /// Suspect entries, with their reasons: actions the expert contradicts in the scene the
-    /// entry's key describes, actions their own neighbours contradict (leave-one-out with
-    /// knn's vote), near-duplicates, and with --results entries a batch never retrieved.
-    /// Exit status 0 whatever it finds.
-    #[command(after_help = "Examples:
-  crosswalk bank check --bank memory_store/curated.jsonl
-  crosswalk bank check --bank banks/mine --results results --json | jq -r .id")]
-    Check {
-        /// The bank: a folder or a JSONL file.
-        #[arg(long)]
-        bank: PathBuf,
-        /// One JSON object a line: {"id", "action", "reasons": [{"reason", ...}]}.
-        #[arg(long)]
-        json: bool,
-        /// A batch's results folder (its sessions' recorded neighbours).
-        #[arg(long, value_name = "DIR")]
-        results: Option<PathBuf>,
-        /// Contradicted: the neighbours want a speed more than this off the entry's own
-        /// label, m/s [default: three actions' speed change, 3 × a_max × horizon].
-        #[arg(long, value_name = "M/S")]
-        threshold: Option<f64>,
-    },
-    /// A subset that decides the bank's entries as they are labelled (Hart's condensation
-    /// with knn's vote), for reading and auditing; prints the sizes and the agreements.
-    #[command(after_help = "Examples:
-  crosswalk bank condense --bank memory_store/scenes.jsonl -o banks/scenes-condensed.jsonl")]
-    Condense {
-        /// The bank: a folder or a JSONL file.
-        #[arg(long)]
-        bank: PathBuf,
-        /// The JSONL file to write.
-        #[arg(long, short = 'o', value_name = "FILE")]
-        output: PathBuf,
-    },
+    Check(CheckArgs),
+    Condense(CondenseArgs),
     /// Success against bank size: random subsets of a bank (and whole banks beside them)
     /// driven by knn over the same scenarios and seeds; a table, a CSV and an SVG plot.
     Curve(Box<CurveArgs>),
-    /// Insert synthetic entries (benchmarks, durability tests); with --ack, print each id
-    /// once it is durable.
     #[command(hide = true)]
-    Synth {
-        /// The bank (a folder).
-        #[arg(long)]
-        bank: PathBuf,
-        /// Entries to insert.
-        #[arg(long)]
-        count: usize,
-        /// Print each id once it is durable.
-        #[arg(long)]
-        ack: bool,
-        /// One flush at the end instead of one per entry.
-        #[arg(long)]
-        bulk: bool,
-        /// The generator's seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-    },
+    Synth(SynthArgs),
 }
 
 pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
@@ -196,10 +116,8 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
         }
         BankCommand::Import { file, bank } => bank::import(file, bank, &memory()?, out),
         BankCommand::Export { bank, output, without_scenario } => bank::export(bank, output.as_deref(), without_scenario, &memory()?, out),
-        BankCommand::Stats { bank, json, results } => bank::stats(bank, *json, results.as_deref(), &memory()?, out),
-        BankCommand::List { bank, all, sort, results, json } => {
-            bank::list(bank, &ListOptions { all: *all, sort: *sort, results: results.as_deref(), json: *json }, &memory()?, out)
-        }
+        BankCommand::Stats(s) => super::bank_inspect::stats(s, &memory()?, out),
+        BankCommand::List(l) => super::bank_inspect::list(l, &memory()?, out),
         BankCommand::Show { id, bank, json } => bank::show(bank, id, *json, &memory()?, out),
         BankCommand::Rm { id, bank } => bank::remove(bank, id, &memory()?, out),
         BankCommand::Undo { id, bank } => bank::undo(bank, id, &memory()?, out),
@@ -207,24 +125,12 @@ pub fn exec(a: &BankArgs, common: &Common) -> Result<()> {
             b.over(&mut common);
             super::bank_build::exec(b, &common)
         }
-        BankCommand::Check { bank, json, results, threshold } => {
-            let setup = common.setup()?;
-            let step = setup.config.ego.a_max * setup.config.episode.horizon();
-            let o = CheckOptions { results: results.as_deref(), json: *json, threshold: threshold.unwrap_or(3.0 * step), step };
-            bank::check(bank, &o, &setup.config.memory, out).map(|_| ())
-        }
-        BankCommand::Condense { bank, output } => {
-            let setup = common.setup()?;
-            let step = setup.config.ego.a_max * setup.config.episode.horizon();
-            let command = std::env::args().collect::<Vec<_>>().join(" ");
-            bank::condense(bank, output, step, &command, &setup.config.memory, out)
-        }
+        BankCommand::Check(c) => super::bank_inspect::check(c, &common, out),
+        BankCommand::Condense(c) => super::bank_inspect::condense(c, &common, out),
         BankCommand::Curve(c) => {
             c.over(&mut common);
             super::bank_curve::exec(c, &common)
         }
-        BankCommand::Synth { bank, count, ack, bulk, seed } => {
-            bank::synth(bank, &SynthOptions { count: *count, ack: *ack, bulk: *bulk, seed: *seed }, &memory()?, out)
-        }
+        BankCommand::Synth(s) => super::bank_inspect::synth(s, &memory()?, out),
     }
 }

@@ -1,7 +1,9 @@
 //! `crosswalk bank build`: a bank from a teacher's successful decisions on real SUMO.
 
-use super::common::{Common, DataArg, Env, SeedArgs, ServerArgs, SumoArg};
+use super::common::{Common, DataArg, Env, SumoArg};
+use super::model::ServerArgs;
 use super::progress::Progress;
+use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::bank::{build_bank, BuildOptions, Teacher};

@@ -1,8 +1,10 @@
 //! `crosswalk bank curve`: success against bank size, from random subsets of a bank and any
 //! whole banks beside them.
 
-use super::common::{Common, DataArg, Env, SeedArgs, ServerArgs, SumoArg};
+use super::common::{Common, DataArg, Env, SumoArg};
+use super::model::ServerArgs;
 use super::progress::Progress;
+use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::curve::{self, CurveOptions};

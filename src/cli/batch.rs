@@ -1,8 +1,10 @@
 //! `crosswalk batch`: scenarios × policies × seeds, with results.json, episodes.csv and
 //! summary.md (one shard of the grid with --shard).
 
-use super::common::{shard_arg, shard_out, Common, PolicyArgs, SeedArgs, SimEnv};
+use super::common::{Common, SimEnv};
+use super::model::PolicyArgs;
 use super::progress::Progress;
+use super::seeds::{shard_arg, shard_out, SeedArgs};
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::batch::{self, BatchEvent, BatchOptions};

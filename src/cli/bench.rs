@@ -2,11 +2,11 @@
 //! latency, tokens and decisions/s (`llm`), the memory bank's query and insert figures
 //! (`memory`).
 
-use super::common::{Common, ModelArgs, SimEnv};
+use super::common::{Common, SimEnv};
+use super::model::ModelArgs;
 use clap::Args;
 use crosswalk_base::error::Result;
-use crosswalk_ops::bench::{LlmBenchEvent, LlmBenchOptions, MemoryBench, SimBenchEvent};
-use crosswalk_runs::bench::StepPath;
+use crosswalk_ops::bench::{LlmBenchEvent, LlmBenchOptions, MemoryBench};
 
 /// What `bench` measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -59,7 +59,7 @@ pub fn exec(a: &BenchArgs, common: &Common) -> Result<()> {
     match a.target {
         Target::Llm => llm(a, common),
         Target::Memory => memory(a, common),
-        Target::Sim => sim(a, common),
+        Target::Sim => super::bench_sim::exec(a.steps, a.rounds, a.trace.as_deref(), common),
     }
 }
 
@@ -110,45 +110,4 @@ fn memory(a: &BenchArgs, common: &Common) -> Result<()> {
         f.large_live_first_s, f.large_store_and_count_us, f.large_live_reopened_us
     );
     Ok(())
-}
-
-fn sim(a: &BenchArgs, common: &Common) -> Result<()> {
-    let mut traci_pinned = None;
-    crosswalk_ops::bench::sim(common.setup()?, a.steps, a.rounds, a.trace.as_deref(), &mut |e| match e {
-        SimBenchEvent::Decision(d) => println!(
-            "decision (observe + features + prompt + parse + plan): {:.1} µs per decision over {} decisions",
-            d.micros_per_decision, d.decisions
-        ),
-        SimBenchEvent::Steps { path, pin, figure } => {
-            let (name, how) = match path {
-                StepPath::Traci => ("traci", "one round trip per step"),
-                StepPath::Libsumo => ("libsumo", "direct calls, in process"),
-            };
-            let f = match figure {
-                Ok(f) => f,
-                Err(why) => return println!("sumo ({name}): not available: {why}"),
-            };
-            let ratio = match (path, traci_pinned) {
-                (StepPath::Libsumo, Some(t)) => format!("; {:.2}x TraCI pinned", f.per_second() / t),
-                _ => String::new(),
-            };
-            if path == StepPath::Traci && pin {
-                traci_pinned = Some(f.per_second());
-            }
-            println!(
-                "sumo ({name}): {:.0} steps/s (ego + 3 pedestrians, {how}, state read every step; {} steps over {} episodes; {}{ratio})",
-                f.per_second(),
-                f.steps,
-                f.episodes,
-                f.placement
-            );
-        }
-        SimBenchEvent::Trace { figure: f, dir } => println!(
-            "trace of the libsumo run ({} steps over {} episodes) in {}: replay it with scripts/bench-peers {}",
-            f.steps,
-            f.episodes,
-            dir.display(),
-            dir.display()
-        ),
-    })
 }

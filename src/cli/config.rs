@@ -1,7 +1,8 @@
 //! `crosswalk config show`: the effective configuration, every key with its value and
 //! where it came from (default, the `--config` file, a flag).
 
-use super::common::{LimitArg, PipelineArg, ServerArgs, SimEnv};
+use super::common::SimEnv;
+use super::model::{LimitArg, PipelineArg, ServerArgs};
 use clap::{Args, Subcommand};
 use crosswalk_base::error::Result;
 use crosswalk_ops::config::Shown;

@@ -1,6 +1,8 @@
 //! `crosswalk curate`: the curation screen over live episodes on SUMO.
 
-use super::common::{Common, LimitArg, ModelArgs, SeedArgs, SimEnv};
+use super::common::{Common, SimEnv};
+use super::model::{LimitArg, ModelArgs};
+use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::Result;
 use crosswalk_ops::curate::{self, CurateOptions};

@@ -1,7 +1,8 @@
 //! `crosswalk experiments`: the reference table (Exp 1–4) regenerated — models × memory
 //! off/on × baselines — with a latency table and plots; shardable like `batch`.
 
-use super::common::{shard_arg, shard_out, Common, SeedArgs, SimEnv};
+use super::common::{Common, SimEnv};
+use super::seeds::{shard_arg, shard_out, SeedArgs};
 use clap::Args;
 use crosswalk_base::error::Result;
 use crosswalk_ops::experiments::{self, join_pools, Done, ExperimentsOptions};

@@ -2,8 +2,9 @@
 //! results.json, summary.md (and the rest of what `batch` writes) and gate.md, and exits 1
 //! when a scenario fails.
 
-use super::common::{Common, SeedArgs, SimEnv};
+use super::common::{Common, SimEnv};
 use super::progress::Progress;
+use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::gate::{self, GateEvent, GateOptions};

@@ -1,6 +1,8 @@
 //! `crosswalk run`: one episode on SUMO per seed, a summary and its session file each.
 
-use super::common::{Common, PolicyArgs, SeedArgs, SimEnv};
+use super::common::{Common, SimEnv};
+use super::model::PolicyArgs;
+use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::Result;
 use crosswalk_base::metrics::{EpisodeMetrics, Outcome, PolicyStats};
