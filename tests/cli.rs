@@ -381,6 +381,39 @@ mod needs_man {
 mod needs_sumo {
     use super::*;
 
+    /// A PNG's width and height, from its header.
+    fn png_size(bytes: &[u8]) -> Option<(u32, u32)> {
+        let be = |i: usize| bytes.get(i..i + 4).map(|b| u32::from_be_bytes([b[0], b[1], b[2], b[3]]));
+        (bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.get(12..16) == Some(b"IHDR")).then(|| Some((be(16)?, be(20)?))).flatten()
+    }
+
+    /// sumo-gui under a virtual display opens a window wide enough for the road around
+    /// the ego, follows it, and saves its view when the config asks (docs/images/sumo-gui.png
+    /// is one).
+    #[test]
+    #[ignore = "needs SUMO and xvfb-run; scripts/test runs it"]
+    fn sumo_gui_follows_the_ego_and_saves_its_view() {
+        let dir = support::bin::scratch();
+        let shot = dir.path().join("view.png");
+        let config = dir.path().join("gui.toml");
+        std::fs::write(&config, format!("[sumo]\ngui_screenshot = \"{}\"\ngui_screenshot_at = 7.5\n", shot.display())).unwrap();
+        let o = std::process::Command::new("xvfb-run")
+            .args(["-a", "-s", "-screen 0 1280x800x24", support::bin::BIN, "run", "--gui", "--gui-speed", "0"])
+            .arg("--config")
+            .arg(&config)
+            .args(["--out-dir", "s"])
+            .current_dir(dir.path())
+            .env("CROSSWALK_HOME", support::bin::ROOT)
+            .output()
+            .expect("xvfb-run (scripts/setup installs it)");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains(", gui;") && out.contains("outcome: finished"), "{out}");
+        let bytes = std::fs::read(&shot).unwrap_or_else(|e| panic!("{}: {e}", shot.display()));
+        let (w, h) = png_size(&bytes).expect("a PNG");
+        assert!(w >= 1000 && h >= 400, "the view is {w} x {h} pixels");
+    }
+
     /// The curation screen's scripted front from an empty bank: `t` at every pause where
     /// knn disagrees with the expert (knn over an empty bank has no neighbour: it falls
     /// back, and that pauses too); each key stores one entry, and the keys are printed.

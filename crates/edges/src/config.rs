@@ -124,6 +124,15 @@ pub struct SumoConfig {
     /// With --gui, simulated seconds per wall-clock second: 1 is real time, 2 twice as
     /// fast, 0 as fast as SUMO can go.
     pub gui_speed: f64,
+    /// With --gui, the view follows the ego at this zoom (sumo-gui's percent; 100 shows
+    /// the whole road, 600 some 35 m around the ego, where a pedestrian is a few dozen
+    /// pixels); 0 leaves sumo-gui's own view.
+    pub gui_zoom: f64,
+    /// With --gui, sumo-gui saves its view as this image (PNG) when the simulated time
+    /// reaches `gui_screenshot_at`, in each episode; empty: none.
+    pub gui_screenshot: String,
+    /// The simulated time of that screenshot, seconds.
+    pub gui_screenshot_at: f64,
     /// Which SUMO runs headless episodes: `traci` (a sumo process over a socket),
     /// `libsumo` (SUMO's library, in this process or in worker processes) or `auto`
     /// (libsumo where its shim is found and no `port` is set, else traci). sumo-gui always
@@ -181,6 +190,9 @@ impl Default for SumoConfig {
             pin_core: None,
             gui_delay_ms: 0,
             gui_speed: 1.0,
+            gui_zoom: 600.0,
+            gui_screenshot: String::new(),
+            gui_screenshot_at: 0.0,
             backend: Backend::Auto,
         }
     }

@@ -31,6 +31,10 @@ impl std::fmt::Display for Placement {
 }
 
 pub(super) const EGO: &str = "ego";
+/// sumo-gui's one view.
+const GUI_VIEW: &str = "View #0";
+/// sumo-gui's window, pixels: wide enough for the road around the ego at `gui_zoom`.
+const GUI_WINDOW: &str = "1200,700";
 const EGO_VARS: [u8; 4] = [c::VAR_POSITION, c::VAR_SPEED, c::VAR_ANGLE, c::VAR_LANE_INDEX];
 const CONTEXT_VARS: [u8; 6] = [c::VAR_POSITION, c::VAR_SPEED, c::VAR_ANGLE, c::VAR_LANE_INDEX, c::VAR_LENGTH, c::VAR_WIDTH];
 pub(super) const CONTEXT_RANGE: f64 = 100.0;
@@ -53,6 +57,8 @@ pub struct SumoSim {
     /// With --gui: when the episode's first step ran, and the simulated time since, so that
     /// steps are paced to `gui_speed` × real time.
     paced: Option<(Instant, f64)>,
+    /// This episode's screenshot (`gui_screenshot`) is taken.
+    shot: bool,
 }
 
 /// A vehicle as SUMO's own getters report it: footprint centre, m, and speed, m/s.
@@ -118,7 +124,7 @@ impl SumoSim {
             cmd.args(base_args(&net, &routes, 0, step_length));
             cmd.arg("--remote-port").arg(port.to_string());
             if gui {
-                cmd.args(["--start", "--quit-on-end", "--delay", &cfg.gui_delay_ms.to_string()]);
+                cmd.args(["--start", "--quit-on-end", "--window-size", GUI_WINDOW, "--delay", &cfg.gui_delay_ms.to_string()]);
             }
             let mut guard = ProcessGuard::spawn(cmd, &binary, &log, pin).map_err(|e| match e.kind() {
                 std::io::ErrorKind::NotFound => SimError::NotFound { binary: binary.clone() },
@@ -143,6 +149,7 @@ impl SumoSim {
                         port,
                         ped_angles: vec![],
                         paced: None,
+                        shot: false,
                         msg: Storage::new(),
                     };
                     sim.version = sim.query_version()?;
@@ -212,6 +219,25 @@ impl SumoSim {
         self.msg = msg;
         self.msg.reset();
         r.map_err(|e| self.lost(context, e))
+    }
+
+    /// sumo-gui's view follows the ego at `gui_zoom`, so that the ego and a pedestrian
+    /// near it are more than a few pixels.
+    fn follow_ego(&mut self) -> Result<(), SimError> {
+        traci::push_command(&mut self.msg, c::CMD_SET_GUI_VARIABLE, &traci::set_string(c::VAR_TRACK_VEHICLE, GUI_VIEW, EGO));
+        traci::push_command(&mut self.msg, c::CMD_SET_GUI_VARIABLE, &traci::set_double(c::VAR_VIEW_ZOOM, GUI_VIEW, self.cfg.gui_zoom));
+        let mut r = self.send("sumo-gui view")?;
+        Self::status(&mut r, c::CMD_SET_GUI_VARIABLE, "sumo-gui: follow the ego")?;
+        Self::status(&mut r, c::CMD_SET_GUI_VARIABLE, "sumo-gui: zoom")
+    }
+
+    /// sumo-gui saves its view into `gui_screenshot` (at the end of the next step).
+    fn screenshot(&mut self) -> Result<(), SimError> {
+        self.shot = true;
+        let file = self.cfg.gui_screenshot.clone();
+        traci::push_command(&mut self.msg, c::CMD_SET_GUI_VARIABLE, &traci::screenshot(GUI_VIEW, &file));
+        let mut r = self.send("sumo-gui screenshot")?;
+        Self::status(&mut r, c::CMD_SET_GUI_VARIABLE, "sumo-gui screenshot")
     }
 
     fn protocol(context: &str) -> impl Fn(traci::TraciError) -> SimError + '_ {
@@ -432,20 +458,29 @@ impl Simulator for SumoSim {
         Self::status(&mut r, c::CMD_SET_VEHICLE_VARIABLE, "ego lane change mode")?;
         self.ped_angles = vec![0.0; start.pedestrians.len()];
         self.paced = self.gui.then(|| (Instant::now(), 0.0));
+        self.shot = false;
+        if self.gui && self.cfg.gui_zoom > 0.0 {
+            self.follow_ego()?;
+        }
         Ok(())
     }
 
     fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
         // sumo-gui under TraCI runs as fast as the client steps it: pace it so that a
         // person can watch (sumo-gui's own delay only adds to this).
+        let mut shot_due = false;
         if let Some((t0, sim)) = &mut self.paced {
             *sim += self.step_length;
+            shot_due = !self.shot && !self.cfg.gui_screenshot.is_empty() && *sim >= self.cfg.gui_screenshot_at;
             if self.cfg.gui_speed > 0.0 {
                 let due = Duration::from_secs_f64(*sim / self.cfg.gui_speed);
                 if let Some(wait) = due.checked_sub(t0.elapsed()) {
                     std::thread::sleep(wait);
                 }
             }
+        }
+        if shot_due {
+            self.screenshot()?;
         }
         let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
         let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);

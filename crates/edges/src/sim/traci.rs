@@ -150,6 +150,43 @@ pub fn set_int(var: u8, object: &str, value: i32) -> Storage {
     s
 }
 
+/// Content of a set command with a string value.
+pub fn set_string(var: u8, object: &str, value: &str) -> Storage {
+    let mut s = Storage::new();
+    s.write_u8(var);
+    s.write_string(object);
+    s.write_u8(c::TYPE_STRING);
+    s.write_string(value);
+    s
+}
+
+/// Content of a set command with a double value.
+pub fn set_double(var: u8, object: &str, value: f64) -> Storage {
+    let mut s = Storage::new();
+    s.write_u8(var);
+    s.write_string(object);
+    s.write_u8(c::TYPE_DOUBLE);
+    s.write_f64(value);
+    s
+}
+
+/// Content of sumo-gui's screenshot command: the view `view` into `file` (PNG by its
+/// extension), at the view's own size.
+pub fn screenshot(view: &str, file: &str) -> Storage {
+    let mut s = Storage::new();
+    s.write_u8(c::VAR_SCREENSHOT);
+    s.write_string(view);
+    s.write_u8(c::TYPE_COMPOUND);
+    s.write_i32(3);
+    s.write_u8(c::TYPE_STRING);
+    s.write_string(file);
+    for size in [-1, -1] {
+        s.write_u8(c::TYPE_INTEGER);
+        s.write_i32(size);
+    }
+    s
+}
+
 pub fn sim_step() -> Storage {
     let mut s = Storage::new();
     s.write_f64(0.0);
