@@ -721,7 +721,7 @@ mod needs_sumo {
         let gui = dir.path().join("fake-sumo-gui");
         std::fs::write(
             &gui,
-            "#!/bin/sh\n# sumo-gui's own options are not sumo's\nfor a in \"$@\"; do shift; case \"$a\" in --start|--quit-on-end) ;; --delay) skip=1 ;; *) if [ -n \"$skip\" ]; then skip=; else set -- \"$@\" \"$a\"; fi ;; esac; done\nexec sumo \"$@\"\n",
+            "#!/bin/sh\n# sumo-gui's own options are not sumo's (nor is its view: sumo declines the view's commands)\nfor a in \"$@\"; do shift; case \"$a\" in --start|--quit-on-end) ;; --delay|--window-size) skip=1 ;; *) if [ -n \"$skip\" ]; then skip=; else set -- \"$@\" \"$a\"; fi ;; esac; done\nexec sumo \"$@\"\n",
         )
         .unwrap();
         std::fs::set_permissions(&gui, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();

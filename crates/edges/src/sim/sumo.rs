@@ -222,13 +222,17 @@ impl SumoSim {
     }
 
     /// sumo-gui's view follows the ego at `gui_zoom`, so that the ego and a pedestrian
-    /// near it are more than a few pixels.
+    /// near it are more than a few pixels. A view the binary declines (a `gui_binary`
+    /// without one) stays as it is: the episode runs on.
     fn follow_ego(&mut self) -> Result<(), SimError> {
         traci::push_command(&mut self.msg, c::CMD_SET_GUI_VARIABLE, &traci::set_string(c::VAR_TRACK_VEHICLE, GUI_VIEW, EGO));
         traci::push_command(&mut self.msg, c::CMD_SET_GUI_VARIABLE, &traci::set_double(c::VAR_VIEW_ZOOM, GUI_VIEW, self.cfg.gui_zoom));
         let mut r = self.send("sumo-gui view")?;
-        Self::status(&mut r, c::CMD_SET_GUI_VARIABLE, "sumo-gui: follow the ego")?;
-        Self::status(&mut r, c::CMD_SET_GUI_VARIABLE, "sumo-gui: zoom")
+        for context in ["sumo-gui: follow the ego", "sumo-gui: zoom"] {
+            // Err only when the reply is malformed; a declined command is Ok(Err).
+            let _declined = traci::read_status(&mut r, c::CMD_SET_GUI_VARIABLE).map_err(Self::protocol(context))?;
+        }
+        Ok(())
     }
 
     /// sumo-gui saves its view into `gui_screenshot` (at the end of the next step).
