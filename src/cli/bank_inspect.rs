@@ -113,16 +113,22 @@ pub fn list(l: &ListArgs, memory: &MemoryConfig, out: &mut dyn Write) -> Result<
     bank::list(&l.bank, &ListOptions { all: l.all, sort: l.sort, results: l.results.as_deref(), json: l.json }, memory, out)
 }
 
+/// One action's change of speed over a decision's horizon, m/s (a_max × horizon): the
+/// unit the check's threshold and the condensation's vote measure in.
+fn action_step(setup: &crosswalk_ops::Setup) -> f64 {
+    setup.config.ego.a_max * setup.config.episode.horizon()
+}
+
 pub fn check(c: &CheckArgs, common: &Common, out: &mut dyn Write) -> Result<()> {
     let setup = common.setup()?;
-    let step = setup.config.ego.a_max * setup.config.episode.horizon();
+    let step = action_step(&setup);
     let o = CheckOptions { results: c.results.as_deref(), json: c.json, threshold: c.threshold.unwrap_or(3.0 * step), step };
     bank::check(&c.bank, &o, &setup.config.memory, out).map(|_| ())
 }
 
 pub fn condense(c: &CondenseArgs, common: &Common, out: &mut dyn Write) -> Result<()> {
     let setup = common.setup()?;
-    let step = setup.config.ego.a_max * setup.config.episode.horizon();
+    let step = action_step(&setup);
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     bank::condense(&c.bank, &c.output, step, &command, &setup.config.memory, out)
 }

@@ -64,9 +64,7 @@ pub fn exec(a: &BenchArgs, common: &Common) -> Result<()> {
 }
 
 fn llm(a: &BenchArgs, common: &Common) -> Result<()> {
-    let mut model = a.model.options();
-    model.no_cache = true;
-    let o = LlmBenchOptions { model, calls: a.calls, decisions: a.decisions, concurrency: a.concurrency.clone() };
+    let o = LlmBenchOptions { model: a.model.options(), calls: a.calls, decisions: a.decisions, concurrency: a.concurrency.clone() };
     let mut paced = super::progress::Paced::default();
     let mut base = None;
     crosswalk_ops::bench::llm(common.setup()?, &o, &mut |e| match e {

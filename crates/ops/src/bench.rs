@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 pub struct LlmBenchOptions {
-    /// The server, the bank (default: the 82-entry single-crossing bank) and the prompt layout.
+    /// The server, the bank (default: the 82-entry single-crossing bank) and the prompt
+    /// layout; the response cache is always off (every call is timed).
     pub model: PolicyOptions,
     pub calls: usize,
     pub decisions: u32,

@@ -82,13 +82,8 @@ pub struct CurateOptions {
 /// Set up and run a curation session on live episodes, each on a SUMO of its own.
 pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
     let default_seeds = if o.target.is_some() { (1..=10_000).collect() } else { vec![1] };
-    let default = (vec!["single-crossing".to_string()], default_seeds);
+    let (scenario, seeds) = setup.one_scenario(&o.policy, o.scenario.as_deref(), o.seeds.clone(), default_seeds)?;
     let policies = std::slice::from_ref(&o.policy);
-    let (scenarios, seeds) = setup.episodes(policies, o.scenario.clone().map(|s| vec![s]), o.seeds.clone(), default)?;
-    let [scenario] = &scenarios[..] else {
-        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", o.policy)));
-    };
-    let scenario = setup.catalog.resolve(scenario)?;
     let keymap = Keymap::load(o.keymap.as_deref())?;
     let options = PolicyOptions { pipeline: Some(false), ..o.policy_options.clone() };
     let connection = setup.policies(policies, &options)?;

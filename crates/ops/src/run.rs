@@ -31,12 +31,7 @@ pub enum RunEvent<'r> {
 
 pub fn run(mut setup: Setup, o: &RunOptions, tell: &mut dyn FnMut(RunEvent)) -> Result<()> {
     let policies = std::slice::from_ref(&o.policy);
-    let default = (vec!["single-crossing".to_string()], vec![1]);
-    let (scenario, seeds) = setup.episodes(policies, o.scenario.clone().map(|s| vec![s]), o.seeds.clone(), default)?;
-    let [scenario] = &scenario[..] else {
-        return Err(Error::bad_input(format!("--policy {}: the session holds several scenarios; give --scenario", o.policy)));
-    };
-    let scenario = setup.catalog.resolve(scenario)?;
+    let (scenario, seeds) = setup.one_scenario(&o.policy, o.scenario.as_deref(), o.seeds.clone(), vec![1])?;
     setup.options(&o.policy_options);
     let prompts = setup.prompts()?;
     let connection = setup.policies(policies, &o.policy_options)?;

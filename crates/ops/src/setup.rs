@@ -9,7 +9,7 @@ use crosswalk_edges::config::Config;
 use crosswalk_edges::llm;
 use crosswalk_edges::memory::jsonl::Provenance;
 use crosswalk_edges::memory::{Bank, MemoryConfig, Retriever};
-use crosswalk_edges::scenario::Catalog;
+use crosswalk_edges::scenario::{Catalog, Scenario};
 use crosswalk_edges::sim::SimError;
 use crosswalk_runs::shard::{Manifest, MANIFEST};
 use std::path::{Path, PathBuf};
@@ -160,6 +160,25 @@ impl Setup {
             )));
         }
         Ok(())
+    }
+
+    /// The one scenario and the seeds a command that drives one scenario (`run`,
+    /// `curate`) runs `policy` on: as [`Setup::episodes`] finds them, single-crossing and
+    /// `default_seeds` when nothing says otherwise; a replay of several scenarios needs
+    /// `--scenario`.
+    pub fn one_scenario(
+        &self,
+        policy: &str,
+        scenario: Option<&str>,
+        seeds: Option<Vec<u64>>,
+        default_seeds: Vec<u64>,
+    ) -> Result<(Scenario, Vec<u64>)> {
+        let default = (vec!["single-crossing".to_string()], default_seeds);
+        let (scenarios, seeds) = self.episodes(&[policy.to_string()], scenario.map(|s| vec![s.to_string()]), seeds, default)?;
+        let [scenario] = &scenarios[..] else {
+            return Err(Error::bad_input(format!("--policy {policy}: the session holds several scenarios; give --scenario")));
+        };
+        Ok((self.catalog.resolve(scenario)?, seeds))
     }
 
     /// The scenarios and seeds to run `policies` on: as given, else, when a policy is a

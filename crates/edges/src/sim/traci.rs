@@ -140,32 +140,33 @@ pub fn get_var(var: u8, object: &str) -> Storage {
     s
 }
 
-/// Content of a set command with an integer value.
-pub fn set_int(var: u8, object: &str, value: i32) -> Storage {
+/// The head of a set command's content: the variable, the object and the value's type
+/// (the value follows).
+fn set_head(var: u8, object: &str, value_type: u8) -> Storage {
     let mut s = Storage::new();
     s.write_u8(var);
     s.write_string(object);
-    s.write_u8(c::TYPE_INTEGER);
+    s.write_u8(value_type);
+    s
+}
+
+/// Content of a set command with an integer value.
+pub fn set_int(var: u8, object: &str, value: i32) -> Storage {
+    let mut s = set_head(var, object, c::TYPE_INTEGER);
     s.write_i32(value);
     s
 }
 
 /// Content of a set command with a string value.
 pub fn set_string(var: u8, object: &str, value: &str) -> Storage {
-    let mut s = Storage::new();
-    s.write_u8(var);
-    s.write_string(object);
-    s.write_u8(c::TYPE_STRING);
+    let mut s = set_head(var, object, c::TYPE_STRING);
     s.write_string(value);
     s
 }
 
 /// Content of a set command with a double value.
 pub fn set_double(var: u8, object: &str, value: f64) -> Storage {
-    let mut s = Storage::new();
-    s.write_u8(var);
-    s.write_string(object);
-    s.write_u8(c::TYPE_DOUBLE);
+    let mut s = set_head(var, object, c::TYPE_DOUBLE);
     s.write_f64(value);
     s
 }
@@ -173,10 +174,7 @@ pub fn set_double(var: u8, object: &str, value: f64) -> Storage {
 /// Content of sumo-gui's screenshot command: the view `view` into `file` (PNG by its
 /// extension), at the view's own size.
 pub fn screenshot(view: &str, file: &str) -> Storage {
-    let mut s = Storage::new();
-    s.write_u8(c::VAR_SCREENSHOT);
-    s.write_string(view);
-    s.write_u8(c::TYPE_COMPOUND);
+    let mut s = set_head(c::VAR_SCREENSHOT, view, c::TYPE_COMPOUND);
     s.write_i32(3);
     s.write_u8(c::TYPE_STRING);
     s.write_string(file);
