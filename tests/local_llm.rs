@@ -50,14 +50,22 @@ mod needs_model {
         std::fs::write(&cfg, format!("[llm]\ncache_dir = \"{}\"\n[llm.local]\nport = {port}\n", cache.display())).unwrap();
         let cfg = cfg.to_str().unwrap();
 
-        // A short batch with real model answers, parsed.
+        short_batch_parses(dir.path(), cfg);
+        same_seed_same_records(dir.path(), cfg);
+        the_cache_answers_a_rerun(dir.path(), cfg);
+        memory_fills_the_prompt(dir.path(), port);
+        gemma_answers_in_its_layout(dir.path());
+        drop(server);
+    }
+
+    /// A short batch with real answers: parsed, calibrated, pipelined.
+    fn short_batch_parses(dir: &Path, cfg: &str) {
         let (ok, out, err) = crosswalk(
             &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "4", "--no-cache", "--out-dir", "res", "--config", cfg],
-            dir.path(),
+            dir,
         );
         assert!(ok, "{out}{err}");
-        let results: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("res/results.json")).unwrap()).unwrap();
+        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("res/results.json")).unwrap()).unwrap();
         let c = &results["conditions"][0];
         assert_eq!(c["policy"], "llm");
         assert_eq!(c["truncated"], 1);
@@ -73,7 +81,7 @@ mod needs_model {
         // examples and the scene (about 98 tokens with SmolLM2).
         assert!(llm["prompt_tokens_mean"].as_f64().unwrap() > 60.0, "{llm}");
         assert!(llm["completion_tokens_mean"].as_f64().unwrap() > 1.0);
-        let session = &sessions(&dir.path().join("res/sessions"))[0];
+        let session = &sessions(&dir.join("res/sessions"))[0];
         let ds = decisions(session);
         assert_eq!(ds.len(), 4);
         for d in &ds {
@@ -103,7 +111,10 @@ mod needs_model {
             "{:?}",
             ds.iter().map(|d| (d.obs.step, d.applied_step)).collect::<Vec<_>>()
         );
+    }
 
+    /// Same seed, same model, caches off: identical records, pipelined or not.
+    fn same_seed_same_records(dir: &Path, cfg: &str) {
         // The claim in docs/models.md: same seed, same model, response cache off, prompt cache off
         // (`--no-prompt-cache`), one request at a time: identical decision records apart from `wall` — with
         // memory, through the crossing (decisions 8-20 of seed 1 retrieve neighbours).
@@ -132,10 +143,10 @@ mod needs_model {
                         "--config",
                         cfg,
                     ],
-                    dir.path(),
+                    dir,
                 );
                 assert!(ok, "{out}{err}");
-                let s = &sessions(&dir.path().join(&out_dir))[0];
+                let s = &sessions(&dir.join(&out_dir))[0];
                 runs.push(read_session(s).unwrap().iter().skip(1).map(without_wall).collect::<Vec<_>>());
                 let ds = decisions(s);
                 assert!(
@@ -146,29 +157,35 @@ mod needs_model {
             }
             assert_eq!(runs[0], runs[1], "pipeline {pipeline}: two runs differ");
         }
+    }
 
-        // With the cache: the second run is answered from it.
+    /// With the cache: the second run is answered from it.
+    fn the_cache_answers_a_rerun(dir: &Path, cfg: &str) {
         for i in 0..2 {
             let (ok, out, err) = crosswalk(
                 &["batch", "--policy", "llm", "--seeds", "1", "--max-decisions", "3", "--out-dir", &format!("cached-{i}"), "--config", cfg],
-                dir.path(),
+                dir,
             );
             assert!(ok, "{out}{err}");
         }
         let hits = |i: usize| -> serde_json::Value {
             let r: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(dir.path().join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
+                serde_json::from_str(&std::fs::read_to_string(dir.join(format!("cached-{i}/results.json"))).unwrap()).unwrap();
             r["conditions"][0]["llm"]["wall"]["cache_hits"].clone()
         };
         assert_eq!(hits(0), 0);
         assert_eq!(hits(1), 3);
-        let a = decisions(&sessions(&dir.path().join("cached-0/sessions"))[0]);
-        let b = decisions(&sessions(&dir.path().join("cached-1/sessions"))[0]);
+        let a = decisions(&sessions(&dir.join("cached-0/sessions"))[0]);
+        let b = decisions(&sessions(&dir.join("cached-1/sessions"))[0]);
         assert_eq!(a.iter().map(|d| &d.raw_output).collect::<Vec<_>>(), b.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
+    }
 
+    /// With memory: the retrieved examples in the prompt, in both layouts.
+    fn memory_fills_the_prompt(dir: &Path, port: u16) {
+        let bank = Path::new(ROOT).join("memory_store/single-crossing.jsonl");
         // With memory: the prompt carries the retrieved examples and the session their ids.
         // (A long perception range puts the pedestrian in view from the first decision.)
-        let far = dir.path().join("far.toml");
+        let far = dir.join("far.toml");
         std::fs::write(&far, format!("[episode]\nperception_range = 200.0\n[llm.local]\nport = {port}\n")).unwrap();
         let (ok, out, err) = crosswalk(
             &[
@@ -185,10 +202,10 @@ mod needs_model {
                 "--config",
                 far.to_str().unwrap(),
             ],
-            dir.path(),
+            dir,
         );
         assert!(ok, "{out}{err}");
-        let ds = decisions(&sessions(&dir.path().join("mem"))[0]);
+        let ds = decisions(&sessions(&dir.join("mem"))[0]);
         assert!(ds.iter().any(|d| !d.neighbours.is_empty()), "the crossing starts within 8 decisions");
         assert!(
             // knn votes over k; the prompt shows the nearest few.
@@ -217,19 +234,22 @@ mod needs_model {
                 "--config",
                 far.to_str().unwrap(),
             ],
-            dir.path(),
+            dir,
         );
         assert!(ok, "{out}{err}");
-        let ds = decisions(&sessions(&dir.path().join("ref"))[0]);
+        let ds = decisions(&sessions(&dir.join("ref"))[0]);
         assert!(ds.iter().all(|d| d.prompt.turns.is_empty() && d.prompt.user.contains("Ego at x =")), "{:?}", ds[0].prompt);
+    }
 
+    /// Gemma 3 270M, a base model, on its own server with the completion layout.
+    fn gemma_answers_in_its_layout(dir: &Path) {
         // The base model Gemma 3 270M, served with the gemma template: its own server.
         let (ok, out, err) = crosswalk(
             &["run", "--policy", "llm", "--llm", "local:gemma3-270m", "--max-decisions", "2", "--no-cache", "--out-dir", "gemma"],
-            dir.path(),
+            dir,
         );
         assert!(ok, "{out}{err}");
-        let ds = decisions(&sessions(&dir.path().join("gemma"))[0]);
+        let ds = decisions(&sessions(&dir.join("gemma"))[0]);
         assert_eq!(ds.len(), 2);
         assert!(
             ds.iter().all(|d| d.prompt.layout == "completion" && d.prompt.completion.as_deref().is_some_and(|t| t.ends_with("Answer:"))),
@@ -237,6 +257,5 @@ mod needs_model {
             ds[0].prompt
         );
         assert!(ds.iter().all(|d| d.fallback_cause.is_none()), "{:?}", ds.iter().map(|d| &d.raw_output).collect::<Vec<_>>());
-        drop(server);
     }
 }

@@ -84,6 +84,13 @@ mod needs_sumo {
         assert!(err.contains("busy is not empty"), "{err}");
         assert_eq!(std::fs::read_to_string(d.join("busy/notes.txt")).unwrap(), "mine");
 
+        incomplete_sets_are_named(d);
+        foreign_or_broken_shards_are_refused(d);
+        bad_shard_settings_are_usage_errors(d);
+    }
+
+    /// A missing or a duplicated shard is named; `--check` says so and writes nothing.
+    fn incomplete_sets_are_named(d: &Path) {
         // A missing shard is named.
         let err = fails(&run(&["merge", "grid/shard-000-of-003", "grid/shard-002-of-003", "--out-dir", "m3"], d, &[]));
         assert!(err.contains("shard 1/3 (shard-001-of-003) missing"), "{err}");
@@ -112,6 +119,10 @@ mod needs_sumo {
         support_copy(&d.join("grid/shard-001-of-003"), &d.join("copy/shard-001-of-003"));
         let err = fails(&run(&["merge", "grid", "copy/shard-001-of-003", "--out-dir", "m4"], d, &[]));
         assert!(err.contains("shard 1/3 is given twice"), "{err}");
+    }
+
+    /// Shards of another grid, another build, unfinished, or with lost files are refused.
+    fn foreign_or_broken_shards_are_refused(d: &Path) {
         // A shard of another grid (other seeds) is refused, saying what differs.
         ok(&run(
             &[
@@ -165,7 +176,10 @@ mod needs_sumo {
         let err =
             fails(&run(&["merge", "grid/shard-000-of-003", "copy2/shard-001-of-003", "grid/shard-002-of-003", "--out-dir", "m9"], d, &[]));
         assert!(err.contains("is missing") && err.contains(&lost.file_name().to_string_lossy().into_owned()), "{err}");
-        // Bad shard settings are usage errors.
+    }
+
+    /// Bad shard settings are usage errors.
+    fn bad_shard_settings_are_usage_errors(d: &Path) {
         let err = fails(&run(&args(&batch("x", &["--shard", "3/3"])), d, &[]));
         assert!(err.contains("0-based"), "{err}");
         let err = fails(&run(&args(&batch("x", &[])), d, &[("JOB_COMPLETION_INDEX", "1")]));

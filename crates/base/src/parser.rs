@@ -16,7 +16,7 @@
 //! slow down while the action accelerates (or the reverse) is flagged inconsistent.
 
 use crate::action::Action;
-use regex::Regex;
+use regex_lite::Regex;
 use serde::{Deserialize, Serialize};
 use std::sync::LazyLock;
 

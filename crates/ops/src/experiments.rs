@@ -50,11 +50,7 @@ pub fn join_pools(parts: &[String]) -> Vec<String> {
 /// Run the grid (the shard's part of it); `say` hears the progress.
 pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -> Result<Done> {
     let (models, spec) = (&o.models, &o.spec);
-    super::setup::distinct("--models", models)?;
-    setup.check_concurrency(spec.concurrency)?;
-    for m in models {
-        llm::LlmSpec::parse(m).context("--models")?;
-    }
+    check(&setup, &o)?;
     let started = Instant::now();
     let prompts = setup.prompts()?;
     let out = &spec.out;
@@ -63,14 +59,9 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
     let planned = ex::plan(models, &spec.weights, &spec.seeds, &spec.llm_seeds);
     if !o.train_only {
         say(&ex::estimate(&planned, spec, &missing).1);
-    }
-    if spec.shard.count > 1 && !o.train_only && !missing.is_empty() {
-        return Err(Error::bad_input(format!(
-            "shard {}: the baselines' weights are missing ({}); train them once with `crosswalk experiments --train-only --weights {}` and give every shard the same --weights",
-            spec.shard.label(),
-            missing.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
-            spec.weights.display()
-        )));
+        if spec.shard.count > 1 && !missing.is_empty() {
+            return Err(missing_in_shard(spec, &missing));
+        }
     }
     ex::ensure_weights(spec, &setup.config, &setup.catalog, &mut sim, say)?;
     if o.train_only {
@@ -129,26 +120,59 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
         trajectories.extend(ex::trajectory_runs(&cells, &mine, &mut sim));
         endpoints.extend(client.endpoint_counts());
     }
-    let mut rows: Vec<report::EpisodeRow> = results.iter().flat_map(|r| r.rows.iter().cloned()).collect();
-    rows.sort_by_key(|r| r.index);
     ex::trajectory_order(&planned, &mut trajectories);
-    ex::write_shard_files(out, &rows, &trajectories).with_context(|| format!("cannot write into {}", out.display()))?;
-    let mut markdown = String::new();
-    if spec.shard.count == 1 {
-        ex::table_order(&mut results);
-        markdown = ex::write_outputs(out, &results, &trajectories, spec.seeds.len(), spec.llm_seeds.len())?;
-    }
-    manifest.simulator = sim.version();
-    manifest.finished = true;
+    let markdown = write_results(spec, &mut results, &trajectories)?;
     let seconds = started.elapsed().as_secs_f64();
-    manifest.wall["elapsed_s"] = seconds.into();
-    manifest.wall["endpoints"] = serde_json::to_value(&endpoints)?;
-    save_manifest(&manifest, out)?;
+    finish(&mut manifest, sim.version(), seconds, &endpoints, out)?;
     Ok(if spec.shard.count > 1 {
         Done::Shard { label: spec.shard.label(), out: out.clone(), seconds }
     } else {
         Done::Tables { out: out.clone(), markdown, seconds }
     })
+}
+
+/// The options a grid cannot run with: a model twice, a concurrency the machine cannot
+/// give, a model spec that does not parse.
+fn check(setup: &Setup, o: &ExperimentsOptions) -> Result<()> {
+    super::setup::distinct("--models", &o.models)?;
+    setup.check_concurrency(o.spec.concurrency)?;
+    for m in &o.models {
+        llm::LlmSpec::parse(m).context("--models")?;
+    }
+    Ok(())
+}
+
+/// The manifest of a finished run: the simulator, the wall time, the model endpoints' counts.
+fn finish(manifest: &mut Manifest, simulator: String, seconds: f64, endpoints: &[llm::EndpointCount], out: &std::path::Path) -> Result<()> {
+    manifest.simulator = simulator;
+    manifest.finished = true;
+    manifest.wall["elapsed_s"] = seconds.into();
+    manifest.wall["endpoints"] = serde_json::to_value(endpoints)?;
+    save_manifest(manifest, out)
+}
+
+/// A shard cannot train the baselines: every shard must read the same weights.
+fn missing_in_shard(spec: &ExperimentSpec, missing: &[PathBuf]) -> Error {
+    Error::bad_input(format!(
+        "shard {}: the baselines' weights are missing ({}); train them once with `crosswalk experiments --train-only --weights {}` and give every shard the same --weights",
+        spec.shard.label(),
+        missing.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+        spec.weights.display()
+    ))
+}
+
+/// The shard's files (rows in grid order, trajectories), and unsharded the tables and
+/// plots, whose markdown it returns (empty for a shard).
+fn write_results(spec: &ExperimentSpec, results: &mut [ex::CellResult], trajectories: &[ex::Trajectory]) -> Result<String> {
+    let out = &spec.out;
+    let mut rows: Vec<report::EpisodeRow> = results.iter().flat_map(|r| r.rows.iter().cloned()).collect();
+    rows.sort_by_key(|r| r.index);
+    ex::write_shard_files(out, &rows, trajectories).with_context(|| format!("cannot write into {}", out.display()))?;
+    if spec.shard.count > 1 {
+        return Ok(String::new());
+    }
+    ex::table_order(results);
+    ex::write_outputs(out, results, trajectories, spec.seeds.len(), spec.llm_seeds.len())
 }
 
 #[cfg(test)]

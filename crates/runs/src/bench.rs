@@ -285,21 +285,8 @@ impl LlmFigures {
     }
 }
 
-/// Latency of sequential calls on real prompts (an expert episode's decision steps, with
-/// the neighbours `memory` retrieves), then decisions/s of an episode with pipelining off
-/// and on, and of batches at the given concurrencies (pipelined).
-pub fn llm_figures(
-    b: &LlmBench,
-    client: &std::sync::Arc<crosswalk_edges::llm::LlmClient>,
-    concurrencies: &[usize],
-    progress: &mut dyn FnMut(&str),
-) -> crosswalk_base::error::Result<LlmFigures> {
-    let LlmBench { config, net_dir, prompts, scenario, memory, calls, decisions } = *b;
-    use crate::batch::{run_batch, BatchSpec};
-    use crosswalk_decision::episode::run_episode;
-    use crosswalk_decision::policy::LlmPolicy;
-
-    // Real prompts from expert episodes (seed 1, 2, ...), in decision order.
+/// Real prompts from expert episodes (seed 1, 2, ...), in decision order: `b.calls` of them.
+fn expert_prompts(b: &LlmBench) -> crosswalk_base::error::Result<Vec<crosswalk_base::prompt::Prompt>> {
     /// Keeps the prompts until it has `calls` of them.
     struct Prompts(Vec<crosswalk_base::prompt::Prompt>, usize);
     impl Hook for Prompts {
@@ -311,17 +298,66 @@ pub fn llm_figures(
             Ok(Flow::policy(d))
         }
     }
-    let mut kept = Prompts(Vec::new(), calls);
-    let whole = whole_episodes(config);
-    let ctx = RunContext { config: &whole, prompts, scenario, memory };
+    let mut kept = Prompts(Vec::new(), b.calls);
+    let whole = whole_episodes(b.config);
+    let ctx = RunContext { config: &whole, prompts: b.prompts, scenario: b.scenario, memory: b.memory };
     for seed in 1..=100 {
         let how = Drive { crossings: Crossings::Live, pipelined: Some(false), ..Drive::new(&mut kept) };
-        drive_episode(&ctx, seed, &mut FreeSim::new(config.episode.step_length), &mut Expert::default(), &mut NullRecorder, how)?;
-        if kept.0.len() >= calls {
+        drive_episode(&ctx, seed, &mut FreeSim::new(b.config.episode.step_length), &mut Expert::default(), &mut NullRecorder, how)?;
+        if kept.0.len() >= b.calls {
             break;
         }
     }
-    let reqs = kept.0;
+    Ok(kept.0)
+}
+
+/// The decisions the model made: one episode (seed 1) with `concurrency` 0, else a batch
+/// of 4 episodes at that concurrency.
+fn llm_decisions(
+    b: &LlmBench,
+    client: &std::sync::Arc<crosswalk_edges::llm::LlmClient>,
+    concurrency: usize,
+) -> crosswalk_base::error::Result<u64> {
+    use crate::batch::{run_batch, BatchSpec};
+    use crosswalk_decision::episode::run_episode;
+    use crosswalk_decision::policy::LlmPolicy;
+    if concurrency == 0 {
+        let ctx = RunContext { config: b.config, prompts: b.prompts, scenario: b.scenario, memory: b.memory };
+        let mut sim = SumoSim::launch(b.config, b.net_dir, false)?;
+        let r = run_episode(&ctx, 1, &mut sim, &mut LlmPolicy::new(client.clone()), &mut NullRecorder)?;
+        return Ok(r.metrics.decisions as u64);
+    }
+    let seeds: Vec<u64> = (1..=4).collect();
+    let scenarios = [b.scenario.clone()];
+    let policies = ["llm".to_string()];
+    let spec = BatchSpec {
+        scenarios: &scenarios,
+        policies: &policies,
+        seeds: &seeds,
+        sessions_dir: None,
+        concurrency,
+        memory: b.memory,
+        shard: crate::shard::Shard::WHOLE,
+        first_index: 0,
+        processes: None,
+    };
+    let launch = |w: usize| SumoSim::launch_worker(b.config, b.net_dir, w, true);
+    let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crosswalk_decision::policy::Policy>);
+    let (rows, _) = run_batch(&spec, b.config, b.prompts, &launch, &make, &mut |_| {})?;
+    Ok(rows.iter().filter_map(|r| r.metrics.as_ref()).map(|m| m.decisions as u64).sum())
+}
+
+/// Latency of sequential calls on real prompts (an expert episode's decision steps, with
+/// the neighbours `memory` retrieves), then decisions/s of an episode with pipelining off
+/// and on, and of batches at the given concurrencies (pipelined).
+pub fn llm_figures(
+    b: &LlmBench,
+    client: &std::sync::Arc<crosswalk_edges::llm::LlmClient>,
+    concurrencies: &[usize],
+    progress: &mut dyn FnMut(&str),
+) -> crosswalk_base::error::Result<LlmFigures> {
+    let LlmBench { config, net_dir, prompts, scenario, memory, decisions, .. } = *b;
+    let reqs = expert_prompts(b)?;
     let mut lat = Vec::new();
     let (mut new_tokens, mut reused_tokens, mut completion_tokens) = (0.0, 0.0, 0.0);
     for (i, r) in reqs.iter().enumerate() {
@@ -354,31 +390,8 @@ pub fn llm_figures(
         let mut c = cfg.clone();
         c.episode.pipeline = Some(pipeline);
         let t = Instant::now();
-        let done: u64 = if n == 0 {
-            let ctx = RunContext { config: &c, prompts, scenario, memory };
-            let mut sim = SumoSim::launch(&c, net_dir, false)?;
-            let r = run_episode(&ctx, 1, &mut sim, &mut LlmPolicy::new(client.clone()), &mut NullRecorder)?;
-            r.metrics.decisions as u64
-        } else {
-            let seeds: Vec<u64> = (1..=4).collect();
-            let scenarios = [scenario.clone()];
-            let policies = ["llm".to_string()];
-            let spec = BatchSpec {
-                scenarios: &scenarios,
-                policies: &policies,
-                seeds: &seeds,
-                sessions_dir: None,
-                concurrency: n,
-                memory,
-                shard: crate::shard::Shard::WHOLE,
-                first_index: 0,
-                processes: None,
-            };
-            let launch = |w: usize| SumoSim::launch_worker(&c, net_dir, w, true);
-            let make = |_: &str| Ok(Box::new(LlmPolicy::new(client.clone())) as Box<dyn crosswalk_decision::policy::Policy>);
-            let (rows, _) = run_batch(&spec, &c, prompts, &launch, &make, &mut |_| {})?;
-            rows.iter().filter_map(|r| r.metrics.as_ref()).map(|m| m.decisions as u64).sum()
-        };
+        let at = LlmBench { config: &c, net_dir, prompts, scenario, memory, calls: 0, decisions };
+        let done = llm_decisions(&at, client, n)?;
         rates.push((label, done, t.elapsed().as_secs_f64()));
     }
     Ok(LlmFigures {
@@ -435,6 +448,42 @@ fn dir_bytes(p: &Path) -> u64 {
         .sum()
 }
 
+/// 300 durable inserts into a new bank in `dir`: each one's time, µs, sorted.
+fn insert_latencies_us(cfg: &crosswalk_edges::memory::MemoryConfig, dir: &Path) -> crosswalk_base::error::Result<Vec<f64>> {
+    use crosswalk_edges::memory::{synthetic, Bank};
+    let _ = std::fs::remove_dir_all(dir);
+    let mut bank = Bank::create(dir, "bench", &Default::default(), cfg)?;
+    let mut lat = Vec::new();
+    for i in 0..300 {
+        let e = synthetic(i, 7, cfg);
+        let t = Instant::now();
+        bank.insert(&e)?;
+        lat.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    lat.sort_by(f64::total_cmp);
+    Ok(lat)
+}
+
+/// Write `large` synthetic entries into a new bank in `dir` (batches of 10,000, one flush
+/// at the end): seconds.
+fn write_large_bank(cfg: &crosswalk_edges::memory::MemoryConfig, dir: &Path, large: usize) -> crosswalk_base::error::Result<f64> {
+    use crosswalk_edges::memory::{synthetic, Bank};
+    let _ = std::fs::remove_dir_all(dir);
+    let t = Instant::now();
+    let mut bank = Bank::create(dir, "bench-large", &Default::default(), cfg)?;
+    let mut chunk = Vec::with_capacity(10_000);
+    for i in 0..large as u64 {
+        chunk.push(synthetic(i, 1, cfg));
+        if chunk.len() == 10_000 {
+            bank.insert_unsynced_batch(&chunk)?;
+            chunk.clear();
+        }
+    }
+    bank.insert_unsynced_batch(&chunk)?;
+    bank.flush()?;
+    Ok(t.elapsed().as_secs_f64())
+}
+
 /// kNN query time (k from the config) on a real bank and on `large` synthetic entries,
 /// durable insert latency, and write and open time of a `large`-entry sled bank.
 pub fn memory_figures(
@@ -463,35 +512,10 @@ pub fn memory_figures(
     drop(big);
     progress("timing durable inserts");
     let small_dir = work.join("insert-bank");
-    let _ = std::fs::remove_dir_all(&small_dir);
-    let mut bank = Bank::create(&small_dir, "bench", &Default::default(), cfg)?;
-    let mut lat = Vec::new();
-    for i in 0..300 {
-        let e = synthetic(i, 7, cfg);
-        let t = Instant::now();
-        bank.insert(&e)?;
-        lat.push(t.elapsed().as_secs_f64() * 1e6);
-    }
-    drop(bank);
-    lat.sort_by(f64::total_cmp);
+    let lat = insert_latencies_us(cfg, &small_dir)?;
     progress(&format!("writing a {large}-entry bank"));
     let big_dir = work.join("large-bank");
-    let _ = std::fs::remove_dir_all(&big_dir);
-    let t = Instant::now();
-    {
-        let mut bank = Bank::create(&big_dir, "bench-large", &Default::default(), cfg)?;
-        let mut chunk = Vec::with_capacity(10_000);
-        for i in 0..large as u64 {
-            chunk.push(synthetic(i, 1, cfg));
-            if chunk.len() == 10_000 {
-                bank.insert_unsynced_batch(&chunk)?;
-                chunk.clear();
-            }
-        }
-        bank.insert_unsynced_batch(&chunk)?;
-        bank.flush()?;
-    }
-    let large_bank_write_s = t.elapsed().as_secs_f64();
+    let large_bank_write_s = write_large_bank(cfg, &big_dir, large)?;
     progress("opening it");
     let t = Instant::now();
     let mut bank = Bank::open(&big_dir, cfg)?;

@@ -181,23 +181,64 @@ pub fn csv(points: &[Point]) -> String {
     s
 }
 
+/// The plot's geometry: the canvas, the margins, and the log-size axis's range.
+struct Frame {
+    w: f64,
+    h: f64,
+    left: f64,
+    top: f64,
+    pw: f64,
+    ph: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl Frame {
+    fn new(points: &[Point]) -> Frame {
+        let (w, h, left, right, top, bottom) = (760.0, 420.0, 60.0, 200.0, 40.0, 50.0);
+        let sizes: Vec<f64> = points.iter().map(|p| (p.size.max(1) as f64).log10()).collect();
+        let (lo, hi) = sizes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let (lo, hi) = if hi - lo < 1e-9 { (lo - 0.5, hi + 0.5) } else { (lo - 0.05, hi + 0.05) };
+        Frame { w, h, left, top, pw: w - left - right, ph: h - top - bottom, lo, hi }
+    }
+    fn x(&self, size: usize) -> f64 {
+        self.left + self.pw * (((size.max(1) as f64).log10() - self.lo) / (self.hi - self.lo))
+    }
+    fn y(&self, rate: f64) -> f64 {
+        self.top + self.ph * (1.0 - rate)
+    }
+}
+
 /// The curve as an SVG plot: success and safe success (every scenario together, with the
 /// 95 % interval as a bar, and the worst scenario dashed) against entries on a log axis,
 /// one colour a series.
 pub fn svg(points: &[Point], title: &str) -> String {
-    let (w, h, left, right, top, bottom) = (760.0, 420.0, 60.0, 200.0, 40.0, 50.0);
-    let (pw, ph) = (w - left - right, h - top - bottom);
-    let sizes: Vec<f64> = points.iter().map(|p| (p.size.max(1) as f64).log10()).collect();
-    let (lo, hi) = sizes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-    let (lo, hi) = if hi - lo < 1e-9 { (lo - 0.5, hi + 0.5) } else { (lo - 0.05, hi + 0.05) };
-    let x = |size: usize| left + pw * (((size.max(1) as f64).log10() - lo) / (hi - lo));
-    let y = |rate: f64| top + ph * (1.0 - rate);
+    let f = Frame::new(points);
+    let (w, h, left) = (f.w, f.h, f.left);
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{left}\" y=\"22\" font-size=\"14\">{}</text>\n",
         escape(title)
     );
+    axes(&mut s, &f, points);
+    let mut series: Vec<&str> = Vec::new();
+    for p in points {
+        if !series.contains(&p.series.as_str()) {
+            series.push(&p.series);
+        }
+    }
+    let mut legend_y = f.top + 10.0;
+    for (i, name) in series.iter().enumerate() {
+        plot_series(&mut s, &f, points, i, name, &mut legend_y);
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// The grid lines, the rate and size ticks, and the size axis's label.
+fn axes(s: &mut String, f: &Frame, points: &[Point]) {
+    let (left, top, pw, ph) = (f.left, f.top, f.pw, f.ph);
     for pctl in [0, 25, 50, 75, 90, 100] {
-        let yy = y(pctl as f64 / 100.0);
+        let yy = f.y(pctl as f64 / 100.0);
         let _ = writeln!(
             s,
             "<line x1=\"{left}\" y1=\"{yy:.1}\" x2=\"{:.1}\" y2=\"{yy:.1}\" stroke=\"#ddd\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{pctl} %</text>",
@@ -210,7 +251,7 @@ pub fn svg(points: &[Point], title: &str) -> String {
     ticks.sort_unstable();
     ticks.dedup();
     for t in &ticks {
-        let xx = x(*t);
+        let xx = f.x(*t);
         let _ = writeln!(
             s,
             "<line x1=\"{xx:.1}\" y1=\"{top}\" x2=\"{xx:.1}\" y2=\"{:.1}\" stroke=\"#eee\"/><text x=\"{xx:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{t}</text>",
@@ -222,54 +263,49 @@ pub fn svg(points: &[Point], title: &str) -> String {
         s,
         "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">entries in the bank (log scale)</text>",
         left + pw / 2.0,
-        h - 10.0
+        f.h - 10.0
     );
-    let mut series: Vec<&str> = Vec::new();
-    for p in points {
-        if !series.contains(&p.series.as_str()) {
-            series.push(&p.series);
-        }
-    }
+}
+
+/// Series `name` (the `i`th, for its colour): its success and safe-success lines with their
+/// intervals, and their two legend lines from `legend_y` down.
+fn plot_series(s: &mut String, f: &Frame, points: &[Point], i: usize, name: &str, legend_y: &mut f64) {
     const COLOURS: [&str; 6] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"];
-    let mut legend_y = top + 10.0;
-    for (i, name) in series.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
-        let mut ps: Vec<&Point> = points.iter().filter(|p| p.series == *name).collect();
-        ps.sort_by_key(|p| p.size);
-        for (safe, dash, label) in [(false, "", "success"), (true, "6,3", "safe success")] {
-            let pts: Vec<(f64, Cell)> = ps.iter().filter_map(|p| p.overall(safe).map(|c| (x(p.size), c))).collect();
-            if pts.len() > 1 {
-                let path: Vec<String> = pts.iter().map(|(xx, c)| format!("{xx:.1},{:.1}", y(c.rate))).collect();
-                let _ = writeln!(
-                    s,
-                    "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\" points=\"{}\"/>",
-                    path.join(" ")
-                );
-            }
-            for (xx, c) in &pts {
-                let _ = writeln!(
-                    s,
-                    "<line x1=\"{xx:.1}\" y1=\"{:.1}\" x2=\"{xx:.1}\" y2=\"{:.1}\" stroke=\"{colour}\"/><circle cx=\"{xx:.1}\" cy=\"{:.1}\" r=\"3.5\" fill=\"{}\" stroke=\"{colour}\"/>",
-                    y(c.low),
-                    y(c.high),
-                    y(c.rate),
-                    if safe { "white" } else { colour }
-                );
-            }
+    let colour = COLOURS[i % COLOURS.len()];
+    let mut ps: Vec<&Point> = points.iter().filter(|p| p.series == name).collect();
+    ps.sort_by_key(|p| p.size);
+    for (safe, dash, label) in [(false, "", "success"), (true, "6,3", "safe success")] {
+        let pts: Vec<(f64, Cell)> = ps.iter().filter_map(|p| p.overall(safe).map(|c| (f.x(p.size), c))).collect();
+        if pts.len() > 1 {
+            let path: Vec<String> = pts.iter().map(|(xx, c)| format!("{xx:.1},{:.1}", f.y(c.rate))).collect();
             let _ = writeln!(
                 s,
-                "<line x1=\"{:.1}\" y1=\"{legend_y:.1}\" x2=\"{:.1}\" y2=\"{legend_y:.1}\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\"/><text x=\"{:.1}\" y=\"{:.1}\">{} {label}</text>",
-                left + pw + 12.0,
-                left + pw + 36.0,
-                left + pw + 42.0,
-                legend_y + 4.0,
-                escape(name)
+                "<polyline fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\" points=\"{}\"/>",
+                path.join(" ")
             );
-            legend_y += 18.0;
         }
+        for (xx, c) in &pts {
+            let _ = writeln!(
+                s,
+                "<line x1=\"{xx:.1}\" y1=\"{:.1}\" x2=\"{xx:.1}\" y2=\"{:.1}\" stroke=\"{colour}\"/><circle cx=\"{xx:.1}\" cy=\"{:.1}\" r=\"3.5\" fill=\"{}\" stroke=\"{colour}\"/>",
+                f.y(c.low),
+                f.y(c.high),
+                f.y(c.rate),
+                if safe { "white" } else { colour }
+            );
+        }
+        let ly = *legend_y;
+        let _ = writeln!(
+            s,
+            "<line x1=\"{:.1}\" y1=\"{ly:.1}\" x2=\"{:.1}\" y2=\"{ly:.1}\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\"/><text x=\"{:.1}\" y=\"{:.1}\">{} {label}</text>",
+            f.left + f.pw + 12.0,
+            f.left + f.pw + 36.0,
+            f.left + f.pw + 42.0,
+            ly + 4.0,
+            escape(name)
+        );
+        *legend_y += 18.0;
     }
-    s.push_str("</svg>\n");
-    s
 }
 
 fn escape(t: &str) -> String {

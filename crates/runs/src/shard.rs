@@ -235,67 +235,11 @@ pub fn collect(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, MergeError> {
 /// present exactly once. Returns them sorted by index.
 pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
     let Some(first) = shards.first().cloned() else { return Err(MergeError("no shards to merge".into())) };
-    let m0 = &first.manifest;
     for s in &shards[1..] {
-        let m = &s.manifest;
-        let name = |sd: &ShardDir| format!("{} (shard {})", sd.dir.display(), sd.manifest.shard.label());
-        if m.kind != m0.kind {
-            return Err(MergeError(format!("{} is a `{}` shard but {} is a `{}` shard", name(s), m.kind, name(&first), m0.kind)));
-        }
-        if m.crosswalk_build != m0.crosswalk_build {
-            return Err(MergeError(format!(
-                "{} was written by crosswalk {} but {} by crosswalk {}: rerun all shards with one build",
-                name(s),
-                m.crosswalk_build,
-                name(&first),
-                m0.crosswalk_build
-            )));
-        }
-        if m.fingerprint != m0.fingerprint {
-            let keys: std::collections::BTreeSet<&String> = m.grid.keys().chain(m0.grid.keys()).collect();
-            let differ: Vec<&str> = keys.into_iter().filter(|k| m.grid.get(*k) != m0.grid.get(*k)).map(|k| k.as_str()).collect();
-            return Err(MergeError(format!(
-                "{} and {} are from different grids (they differ in: {}); shards must share scenarios, policies, seeds, config, memory and prompts",
-                name(s),
-                name(&first),
-                differ.join(", ")
-            )));
-        }
-        if m.shard.count != m0.shard.count {
-            return Err(MergeError(format!(
-                "{} is one of {} shards but {} is one of {}",
-                name(s),
-                m.shard.count,
-                name(&first),
-                m0.shard.count
-            )));
-        }
+        same_grid(&first, s)?;
     }
     shards.sort_by_key(|s| s.manifest.shard.index);
-    for w in shards.windows(2) {
-        if w[0].manifest.shard.index == w[1].manifest.shard.index {
-            return Err(MergeError(format!(
-                "shard {} is given twice: {} and {}; keep one",
-                w[0].manifest.shard.label(),
-                w[0].dir.display(),
-                w[1].dir.display()
-            )));
-        }
-    }
-    let count = m0.shard.count;
-    let have: Vec<usize> = shards.iter().map(|s| s.manifest.shard.index).collect();
-    let missing: Vec<String> =
-        (0..count).filter(|i| !have.contains(i)).map(|i| format!("{i}/{count} ({})", Shard { index: i, count }.dir_name())).collect();
-    if !missing.is_empty() {
-        return Err(MergeError(format!(
-            "shard{} {} missing (have {}); run the missing task{} again, e.g. `sbatch --array={} …`",
-            if missing.len() > 1 { "s" } else { "" },
-            missing.join(", "),
-            if have.is_empty() { "none".into() } else { have.iter().map(|i| format!("{i}/{count}")).collect::<Vec<_>>().join(", ") },
-            if missing.len() > 1 { "s" } else { "" },
-            (0..count).filter(|i| !have.contains(i)).map(|i| i.to_string()).collect::<Vec<_>>().join(",")
-        )));
-    }
+    each_index_once(&shards)?;
     for s in &shards {
         // The backend (libsumo or TraCI) changes no result: the SUMO version must agree.
         let sumo = |m: &Manifest| crosswalk_edges::sim::sumo_version(&m.simulator);
@@ -318,6 +262,68 @@ pub fn check(mut shards: Vec<ShardDir>) -> Result<Vec<ShardDir>, MergeError> {
         }
     }
     Ok(shards)
+}
+
+/// Shard `s` is of `first`'s grid: the same kind, build, grid and shard count.
+fn same_grid(first: &ShardDir, s: &ShardDir) -> Result<(), MergeError> {
+    let m0 = &first.manifest;
+    let m = &s.manifest;
+    let name = |sd: &ShardDir| format!("{} (shard {})", sd.dir.display(), sd.manifest.shard.label());
+    if m.kind != m0.kind {
+        return Err(MergeError(format!("{} is a `{}` shard but {} is a `{}` shard", name(s), m.kind, name(first), m0.kind)));
+    }
+    if m.crosswalk_build != m0.crosswalk_build {
+        return Err(MergeError(format!(
+            "{} was written by crosswalk {} but {} by crosswalk {}: rerun all shards with one build",
+            name(s),
+            m.crosswalk_build,
+            name(first),
+            m0.crosswalk_build
+        )));
+    }
+    if m.fingerprint != m0.fingerprint {
+        let keys: std::collections::BTreeSet<&String> = m.grid.keys().chain(m0.grid.keys()).collect();
+        let differ: Vec<&str> = keys.into_iter().filter(|k| m.grid.get(*k) != m0.grid.get(*k)).map(|k| k.as_str()).collect();
+        return Err(MergeError(format!(
+            "{} and {} are from different grids (they differ in: {}); shards must share scenarios, policies, seeds, config, memory and prompts",
+            name(s),
+            name(first),
+            differ.join(", ")
+        )));
+    }
+    if m.shard.count != m0.shard.count {
+        return Err(MergeError(format!("{} is one of {} shards but {} is one of {}", name(s), m.shard.count, name(first), m0.shard.count)));
+    }
+    Ok(())
+}
+
+/// Every index of the shards (sorted by index) is there, and once.
+fn each_index_once(shards: &[ShardDir]) -> Result<(), MergeError> {
+    for w in shards.windows(2) {
+        if w[0].manifest.shard.index == w[1].manifest.shard.index {
+            return Err(MergeError(format!(
+                "shard {} is given twice: {} and {}; keep one",
+                w[0].manifest.shard.label(),
+                w[0].dir.display(),
+                w[1].dir.display()
+            )));
+        }
+    }
+    let count = shards[0].manifest.shard.count;
+    let have: Vec<usize> = shards.iter().map(|s| s.manifest.shard.index).collect();
+    let missing: Vec<String> =
+        (0..count).filter(|i| !have.contains(i)).map(|i| format!("{i}/{count} ({})", Shard { index: i, count }.dir_name())).collect();
+    if !missing.is_empty() {
+        return Err(MergeError(format!(
+            "shard{} {} missing (have {}); run the missing task{} again, e.g. `sbatch --array={} …`",
+            if missing.len() > 1 { "s" } else { "" },
+            missing.join(", "),
+            if have.is_empty() { "none".into() } else { have.iter().map(|i| format!("{i}/{count}")).collect::<Vec<_>>().join(", ") },
+            if missing.len() > 1 { "s" } else { "" },
+            (0..count).filter(|i| !have.contains(i)).map(|i| i.to_string()).collect::<Vec<_>>().join(",")
+        )));
+    }
+    Ok(())
 }
 
 /// Link (or copy, across file systems) every file below `from` into `to`, keeping the

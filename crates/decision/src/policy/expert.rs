@@ -280,94 +280,105 @@ impl Expert {
     }
 
     pub fn choose(&self, obs: &Observation, road: &Road) -> (Action, String) {
-        let v = obs.ego.speed;
         match self.assess(obs, road.kerbs()) {
-            Some(c) => {
-                let p = c.ped;
-                let side = if p.dy >= 0.0 { "left" } else { "right" };
-                let motion = if p.vy.abs() < 0.05 {
-                    "standing in the road".to_string()
-                } else if -p.dy.signum() * p.vy > 0.0 {
-                    "walking toward my lane".to_string()
-                } else {
-                    "walking across".to_string()
-                };
-                let ttc = p.ttc.map(|t| format!(" (TTC {t:.1} s)")).unwrap_or_default();
-                let urgent = p.ttc.is_some_and(|t| t < self.ttc_brake);
-                let follow = self.follow_cap(obs).filter(|(c, _)| v > c + 0.3);
-                if v < 0.05 {
-                    (Action::Decelerate, format!("I am stopped and {} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it may still enter my path. I stay stopped.", p.id, p.dx.max(0.0), p.dy.abs()))
-                } else if urgent || c.needed >= self.brake_above {
-                    (Action::Decelerate, format!("{} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it can be in my path when I get there{ttc}. I slow down and let it cross.", p.id, p.dx.max(0.0), p.dy.abs()))
-                } else if let Some((_, veh)) = follow {
-                    (
-                        Action::Decelerate,
-                        format!("{} ahead in my lane is slower; I slow down to keep my distance while {} may cross.", veh.id, p.id),
-                    )
-                } else {
-                    (
-                        Action::Idle,
-                        format!(
-                            "{} is {:.1} m ahead and may cross my path, but there is room to stop later. I keep my speed and watch it.",
-                            p.id,
-                            p.dx.max(0.0)
-                        ),
-                    )
+            Some(c) => self.yield_or_hold(obs, &c),
+            None => self.cruise(obs, road),
+        }
+    }
+
+    /// A pedestrian may be in the path: stay stopped, slow down and let it cross, keep the
+    /// distance to a slower vehicle, or hold the speed while there is room to stop later.
+    fn yield_or_hold(&self, obs: &Observation, c: &Conflict) -> (Action, String) {
+        let v = obs.ego.speed;
+        let p = c.ped;
+        let side = if p.dy >= 0.0 { "left" } else { "right" };
+        let motion = if p.vy.abs() < 0.05 {
+            "standing in the road".to_string()
+        } else if -p.dy.signum() * p.vy > 0.0 {
+            "walking toward my lane".to_string()
+        } else {
+            "walking across".to_string()
+        };
+        let ttc = p.ttc.map(|t| format!(" (TTC {t:.1} s)")).unwrap_or_default();
+        let urgent = p.ttc.is_some_and(|t| t < self.ttc_brake);
+        let follow = self.follow_cap(obs).filter(|(c, _)| v > c + 0.3);
+        if v < 0.05 {
+            (
+                Action::Decelerate,
+                format!(
+                    "I am stopped and {} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it may still enter my path. I stay stopped.",
+                    p.id,
+                    p.dx.max(0.0),
+                    p.dy.abs()
+                ),
+            )
+        } else if urgent || c.needed >= self.brake_above {
+            (Action::Decelerate, format!("{} is {:.1} m ahead, {:.1} m to my {side}, {motion}; it can be in my path when I get there{ttc}. I slow down and let it cross.", p.id, p.dx.max(0.0), p.dy.abs()))
+        } else if let Some((_, veh)) = follow {
+            (
+                Action::Decelerate,
+                format!("{} ahead in my lane is slower; I slow down to keep my distance while {} may cross.", veh.id, p.id),
+            )
+        } else {
+            (
+                Action::Idle,
+                format!(
+                    "{} is {:.1} m ahead and may cross my path, but there is room to stop later. I keep my speed and watch it.",
+                    p.id,
+                    p.dx.max(0.0)
+                ),
+            )
+        }
+    }
+
+    /// No pedestrian can be in the path: keep the cruise, following a slower vehicle,
+    /// slowing past a parked vehicle or a pedestrian at the kerb, or overtaking.
+    fn cruise(&self, obs: &Observation, road: &Road) -> (Action, String) {
+        let v = obs.ego.speed;
+        let kerb = self.kerb_cap(obs);
+        let occluder = self.occluder_cap(obs);
+        let follow = self.follow_cap(obs);
+        let free = self.free_target(obs, kerb.map(|c| c.0), occluder.map(|c| c.0));
+        let target = follow.map_or(free, |c| free.min(c.0));
+        if let Some((action, side, slow)) = self.overtake(obs, road, free) {
+            return (
+                action,
+                format!(
+                    "{} ahead in my lane is slow ({:.1} m/s); the {side} lane is clear, so I change to it to pass.",
+                    slow.id, slow.speed
+                ),
+            );
+        }
+        if v > target + 0.5 || follow.is_some_and(|(c, _)| v > c + 0.3) {
+            let why = match (follow, occluder, kerb) {
+                (Some((c, veh)), _, _) if c <= target + 1e-9 => {
+                    format!("{} ahead in my lane is slower than me, {:.1} m away; I slow down to keep a safe gap.", veh.id, veh.dx)
                 }
-            }
-            None => {
-                let kerb = self.kerb_cap(obs);
-                let occluder = self.occluder_cap(obs);
-                let follow = self.follow_cap(obs);
-                let free = self.free_target(obs, kerb.map(|c| c.0), occluder.map(|c| c.0));
-                let target = follow.map_or(free, |c| free.min(c.0));
-                if let Some((action, side, slow)) = self.overtake(obs, road, free) {
-                    return (
-                        action,
-                        format!(
-                            "{} ahead in my lane is slow ({:.1} m/s); the {side} lane is clear, so I change to it to pass.",
-                            slow.id, slow.speed
-                        ),
-                    );
+                (_, Some((c, pv)), _) if c <= target + 1e-9 => format!(
+                    "{} is parked {:.1} m ahead and hides the kerb behind it; someone could step out, so I slow down.",
+                    pv.id,
+                    pv.dx.max(0.0)
+                ),
+                (_, _, Some((_, p))) => {
+                    format!("{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.", p.id, p.dx)
                 }
-                if v > target + 0.5 || follow.is_some_and(|(c, _)| v > c + 0.3) {
-                    let why = match (follow, occluder, kerb) {
-                        (Some((c, veh)), _, _) if c <= target + 1e-9 => {
-                            format!("{} ahead in my lane is slower than me, {:.1} m away; I slow down to keep a safe gap.", veh.id, veh.dx)
-                        }
-                        (_, Some((c, pv)), _) if c <= target + 1e-9 => format!(
-                            "{} is parked {:.1} m ahead and hides the kerb behind it; someone could step out, so I slow down.",
-                            pv.id,
-                            pv.dx.max(0.0)
-                        ),
-                        (_, _, Some((_, p))) => {
-                            format!(
-                                "{} stands at the kerb {:.1} m ahead and could step out; I slow down so that I can stop in time.",
-                                p.id, p.dx
-                            )
-                        }
-                        _ => "I am faster than is safe here; I slow down.".into(),
-                    };
-                    (Action::Decelerate, why)
-                } else if v < target - 0.2
-                    && v + self.speed_step <= target + 0.5
-                    && follow.is_none_or(|(c, _)| v < c - 0.5)
-                    && !self.approaching(obs)
-                {
-                    (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
-                } else if let Some((_, pv)) = occluder.filter(|(c, _)| *c <= target + 1e-9) {
-                    (Action::Idle, format!("{} is parked ahead and hides the kerb; I hold this low speed past it.", pv.id))
-                } else if let Some((_, veh)) = follow.filter(|(c, _)| *c <= target + 1e-9) {
-                    (Action::Idle, format!("I follow {} at a safe distance.", veh.id))
-                } else if let Some((_, p)) = kerb {
-                    (
-                        Action::Idle,
-                        format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx),
-                    )
-                } else {
-                    (Action::Idle, "The road ahead is clear and I am at my cruising speed; I keep my lane and speed.".into())
-                }
-            }
+                _ => "I am faster than is safe here; I slow down.".into(),
+            };
+            (Action::Decelerate, why)
+        } else if v < target - 0.2
+            && v + self.speed_step <= target + 0.5
+            && follow.is_none_or(|(c, _)| v < c - 0.5)
+            && !self.approaching(obs)
+        {
+            (Action::Accelerate, "No pedestrian can be in my path; I speed up toward my cruising speed.".into())
+        } else if let Some((_, pv)) = occluder.filter(|(c, _)| *c <= target + 1e-9) {
+            (Action::Idle, format!("{} is parked ahead and hides the kerb; I hold this low speed past it.", pv.id))
+        } else if let Some((_, veh)) = follow.filter(|(c, _)| *c <= target + 1e-9) {
+            (Action::Idle, format!("I follow {} at a safe distance.", veh.id))
+        } else if let Some((_, p)) = kerb {
+            (Action::Idle, format!("No pedestrian is crossing, but {} stands at the kerb {:.1} m ahead; I hold this speed.", p.id, p.dx))
+        } else {
+            (Action::Idle, "The road ahead is clear and I am at my cruising speed; I keep my lane and speed.".into())
         }
     }
 }

@@ -29,7 +29,7 @@
 //! driver arrived after it was over; the mean speed alone lagged a driver that slowed down
 //! and then accelerated to the limit, which arrived before the pedestrian.
 
-use super::{Budget, ParkedLane, ParkedSide, Pass, Scenario, Segment, Side, StartAt, StartRule, Target};
+use super::{Budget, ParkedLane, ParkedSide, Pass, PedestrianSpec, Scenario, Segment, Side, StartAt, StartRule, Target};
 use crosswalk_base::world::{Ego, Parked, Pedestrian, Road};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -188,21 +188,28 @@ impl ScenarioInstance {
     }
 }
 
+/// Where and when a scenario's crossings are anchored, drawn once an episode: the
+/// crossing line `x` (m), the trigger time or impact delay `timing` (s), the impact offset.
+#[derive(Debug, Clone, Copy)]
+struct Anchor {
+    x: f64,
+    timing: f64,
+    offset: f64,
+}
+
 impl Scenario {
     /// Draw one episode. Same seed ⇒ same episode; draws happen in file order.
     pub fn instantiate(&self, seed: u64, road: &Road) -> ScenarioInstance {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let ego_start_speed = self.ego_start_speed.as_ref().map(|d| d.sample(&mut rng));
-        let anchor_x = self.crossing_x.sample(&mut rng);
+        let x = self.crossing_x.sample(&mut rng);
         let anchor = match &self.start {
-            StartRule::Trigger(t) => (t.sample(&mut rng), 0.0),
+            StartRule::Trigger(t) => Anchor { x, timing: t.sample(&mut rng), offset: 0.0 },
             StartRule::Impact { offset, delay, .. } => {
-                let o = offset.sample(&mut rng);
-                (delay.sample(&mut rng), o)
+                let offset = offset.sample(&mut rng);
+                Anchor { x, timing: delay.sample(&mut rng), offset }
             }
         };
-        let (kerb_s, kerb_n) = road.kerbs();
-        let (walk_s, walk_n) = road.sidewalk_centers();
         let mut first_south = true;
         let mut pedestrians = Vec::new();
         for (i, p) in self.pedestrians.iter().enumerate() {
@@ -215,53 +222,7 @@ impl Scenario {
             if i == 0 {
                 first_south = south;
             }
-            let x = anchor_x + p.x_offset.sample(&mut rng);
-            let timing = anchor.0 + p.trigger_offset.sample(&mut rng);
-            let start = match self.start {
-                StartRule::Trigger(_) => PlanStart::Trigger { tta: timing.max(0.0) },
-                StartRule::Impact { lane, .. } => PlanStart::Impact {
-                    offset: anchor.1,
-                    delay: timing,
-                    pass: p.impact_pass,
-                    lane_y: lane.and_then(|l| road.lane(l)).map(|l| l.y_center),
-                },
-            };
-            let speed = p.speed.sample(&mut rng);
-            let (near_walk, far_walk, near_kerb, far_kerb) =
-                if south { (walk_s, walk_n, kerb_s, kerb_n) } else { (walk_n, walk_s, kerb_n, kerb_s) };
-            let steps = p
-                .script
-                .iter()
-                .map(|seg| match seg {
-                    Segment::Walk { to, speed: seg_speed } => {
-                        let to = match to {
-                            Target::Near => PlanTarget::Y(near_walk),
-                            Target::Far => PlanTarget::Y(far_walk),
-                            Target::RoadFraction(f) => PlanTarget::Y(near_kerb + f.sample(&mut rng) * (far_kerb - near_kerb)),
-                            Target::ShortOfEgo(d) => PlanTarget::ShortOfEgo(d.sample(&mut rng)),
-                            Target::PastEgo(d) => PlanTarget::PastEgo(d.sample(&mut rng)),
-                            Target::Along(d) => PlanTarget::Along(d.sample(&mut rng)),
-                        };
-                        let speed = seg_speed.as_ref().map_or(speed, |d| d.sample(&mut rng));
-                        Step::Walk { to, speed }
-                    }
-                    Segment::Wait { duration } => Step::Wait { duration: duration.sample(&mut rng).max(0.0) },
-                })
-                .collect();
-            pedestrians.push(PedestrianPlan {
-                id: format!("ped{i}"),
-                radius: p.radius,
-                x: x.clamp(0.0, road.length),
-                start_y: match p.start_at {
-                    StartAt::Sidewalk => near_walk,
-                    StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),
-                    StartAt::KerbEdge => near_kerb - 0.3 * (far_kerb - near_kerb).signum(),
-                },
-                kerbs: (kerb_s, kerb_n),
-                start,
-                steps,
-                crosses: p.crosses,
-            });
+            pedestrians.push(self.draw_pedestrian(i, p, south, anchor, road, &mut rng));
         }
         let traffic = self
             .traffic
@@ -274,14 +235,88 @@ impl Scenario {
                 speed: v.speed.sample(&mut rng),
             })
             .collect();
-        // Stopped vehicles stand on a lane's centre line, as SUMO stops them; every draw is
-        // made whether or not the vehicle is there, so one's chance leaves the others alone.
+        let parked = self.draw_parked(&pedestrians, first_south, anchor.x, road, &mut rng);
+        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked, budget: Some(self.budget) }
+    }
+
+    /// Draw pedestrian `i` (`p`), on the `south` side or not; the draws follow the file's order.
+    fn draw_pedestrian(
+        &self,
+        i: usize,
+        p: &PedestrianSpec,
+        south: bool,
+        anchor: Anchor,
+        road: &Road,
+        rng: &mut ChaCha8Rng,
+    ) -> PedestrianPlan {
+        let (kerb_s, kerb_n) = road.kerbs();
+        let (walk_s, walk_n) = road.sidewalk_centers();
+        let x = anchor.x + p.x_offset.sample(rng);
+        let timing = anchor.timing + p.trigger_offset.sample(rng);
+        let start = match self.start {
+            StartRule::Trigger(_) => PlanStart::Trigger { tta: timing.max(0.0) },
+            StartRule::Impact { lane, .. } => PlanStart::Impact {
+                offset: anchor.offset,
+                delay: timing,
+                pass: p.impact_pass,
+                lane_y: lane.and_then(|l| road.lane(l)).map(|l| l.y_center),
+            },
+        };
+        let speed = p.speed.sample(rng);
+        let (near_walk, far_walk, near_kerb, far_kerb) =
+            if south { (walk_s, walk_n, kerb_s, kerb_n) } else { (walk_n, walk_s, kerb_n, kerb_s) };
+        let steps = p
+            .script
+            .iter()
+            .map(|seg| match seg {
+                Segment::Walk { to, speed: seg_speed } => {
+                    let to = match to {
+                        Target::Near => PlanTarget::Y(near_walk),
+                        Target::Far => PlanTarget::Y(far_walk),
+                        Target::RoadFraction(f) => PlanTarget::Y(near_kerb + f.sample(rng) * (far_kerb - near_kerb)),
+                        Target::ShortOfEgo(d) => PlanTarget::ShortOfEgo(d.sample(rng)),
+                        Target::PastEgo(d) => PlanTarget::PastEgo(d.sample(rng)),
+                        Target::Along(d) => PlanTarget::Along(d.sample(rng)),
+                    };
+                    let speed = seg_speed.as_ref().map_or(speed, |d| d.sample(rng));
+                    Step::Walk { to, speed }
+                }
+                Segment::Wait { duration } => Step::Wait { duration: duration.sample(rng).max(0.0) },
+            })
+            .collect();
+        PedestrianPlan {
+            id: format!("ped{i}"),
+            radius: p.radius,
+            x: x.clamp(0.0, road.length),
+            start_y: match p.start_at {
+                StartAt::Sidewalk => near_walk,
+                StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),
+                StartAt::KerbEdge => near_kerb - 0.3 * (far_kerb - near_kerb).signum(),
+            },
+            kerbs: (kerb_s, kerb_n),
+            start,
+            steps,
+            crosses: p.crosses,
+        }
+    }
+
+    /// Draw the parked vehicles. Stopped vehicles stand on a lane's centre line, as SUMO
+    /// stops them; every draw is made whether or not the vehicle is there, so one's chance
+    /// leaves the others alone.
+    fn draw_parked(
+        &self,
+        pedestrians: &[PedestrianPlan],
+        first_south: bool,
+        anchor_x: f64,
+        road: &Road,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Parked> {
         let (outer_s, outer_n) = road.road_lane_range();
         let mut parked = Vec::new();
         for (i, v) in self.parked.iter().enumerate() {
             let here = rng.random::<f64>() < v.chance;
             let outer_south = rng.random_bool(0.5);
-            let x_offset = v.x_offset.sample(&mut rng);
+            let x_offset = v.x_offset.sample(rng);
             let south = match v.side {
                 ParkedSide::South => true,
                 ParkedSide::North => false,
@@ -310,7 +345,7 @@ impl Scenario {
                 parked.push(Parked { id: format!("parked{i}"), x: line + x_offset, y: lane.y_center, length: v.length, width: v.width });
             }
         }
-        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked, budget: Some(self.budget) }
+        parked
     }
 }
 

@@ -307,51 +307,9 @@ impl LibsumoSim {
     }
 }
 
-impl Drop for LibsumoSim {
-    fn drop(&mut self) {
-        // SAFETY: `err` is a buffer of its length.
-        unsafe { (self.api.close)(self.err.as_mut_ptr().cast(), self.err.len()) };
-        IN_USE.store(false, Ordering::SeqCst);
-    }
-}
-
-impl Simulator for LibsumoSim {
-    fn road(&self) -> &Road {
-        &self.road
-    }
-
-    fn describe(&self) -> String {
-        match self.pinned_core {
-            Some(core) => format!("{}, in process on core {core}", self.version),
-            None => format!("{}, in process, unpinned", self.version),
-        }
-    }
-
-    fn version(&self) -> String {
-        self.version.clone()
-    }
-
-    fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
-        let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
-        let args = base_args(&self.net, &routes, start.seed, self.step_length);
-        self.load(&args, "the episode")?;
-        self.trace_load(&args, &routes)?;
-        // The ego and the persons depart at time 0 and exist after the first step.
-        // SAFETY: `err` is a buffer of its length.
-        let rc = unsafe { (self.api.step)(self.err.as_mut_ptr().cast(), self.err.len()) };
-        self.check(rc, "first step")?;
-        // SAFETY: as above.
-        let rc = unsafe { (self.api.setup_ego)(CONTEXT_RANGE, self.err.as_mut_ptr().cast(), self.err.len()) };
-        self.check(rc, "ego subscription (did the ego depart?)")?;
-        if let Some(t) = self.trace.as_mut() {
-            t.line(format_args!("step"));
-            t.line(format_args!("subscribe\t{CONTEXT_RANGE}"));
-        }
-        self.ped_angles = vec![0.0; start.pedestrians.len()];
-        Ok(())
-    }
-
-    fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
+impl LibsumoSim {
+    /// Move the ego and the pedestrians to their planned places, and step.
+    fn move_actors(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<(), SimError> {
         let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
         let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);
         let lane = self.road.nearest_road_lane(ego.y).map_or(-1, |l| l.index);
@@ -389,6 +347,12 @@ impl Simulator for LibsumoSim {
         if let Some(t) = self.trace.as_mut() {
             t.line(format_args!("stepread"));
         }
+        Ok(())
+    }
+
+    /// The step's results: the ego's rear-axle position and lane (SUMO reports the front),
+    /// the colliding vehicles, and the other vehicles in range, sorted by id.
+    fn read_step(&mut self, ego: &Ego) -> Result<StepReport, SimError> {
         let mut state = [0.0f64; 4];
         let mut n = 0usize;
         loop {
@@ -445,5 +409,55 @@ impl Simulator for LibsumoSim {
         }
         report.vehicles.sort_by(|a, b| a.id.cmp(&b.id));
         Ok(report)
+    }
+}
+
+impl Drop for LibsumoSim {
+    fn drop(&mut self) {
+        // SAFETY: `err` is a buffer of its length.
+        unsafe { (self.api.close)(self.err.as_mut_ptr().cast(), self.err.len()) };
+        IN_USE.store(false, Ordering::SeqCst);
+    }
+}
+
+impl Simulator for LibsumoSim {
+    fn road(&self) -> &Road {
+        &self.road
+    }
+
+    fn describe(&self) -> String {
+        match self.pinned_core {
+            Some(core) => format!("{}, in process on core {core}", self.version),
+            None => format!("{}, in process, unpinned", self.version),
+        }
+    }
+
+    fn version(&self) -> String {
+        self.version.clone()
+    }
+
+    fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
+        let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
+        let args = base_args(&self.net, &routes, start.seed, self.step_length);
+        self.load(&args, "the episode")?;
+        self.trace_load(&args, &routes)?;
+        // The ego and the persons depart at time 0 and exist after the first step.
+        // SAFETY: `err` is a buffer of its length.
+        let rc = unsafe { (self.api.step)(self.err.as_mut_ptr().cast(), self.err.len()) };
+        self.check(rc, "first step")?;
+        // SAFETY: as above.
+        let rc = unsafe { (self.api.setup_ego)(CONTEXT_RANGE, self.err.as_mut_ptr().cast(), self.err.len()) };
+        self.check(rc, "ego subscription (did the ego depart?)")?;
+        if let Some(t) = self.trace.as_mut() {
+            t.line(format_args!("step"));
+            t.line(format_args!("subscribe\t{CONTEXT_RANGE}"));
+        }
+        self.ped_angles = vec![0.0; start.pedestrians.len()];
+        Ok(())
+    }
+
+    fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
+        self.move_actors(ego, pedestrians)?;
+        self.read_step(ego)
     }
 }

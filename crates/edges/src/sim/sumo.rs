@@ -79,6 +79,42 @@ pub(super) fn heading_from_sumo(angle: f64) -> f64 {
     (90.0 - angle).to_radians()
 }
 
+/// The program `name` in the folder of `binary` (when it names one), else `name` on PATH.
+fn beside(binary: &str, name: &str) -> String {
+    Path::new(binary).parent().filter(|p| !p.as_os_str().is_empty()).map_or(name.to_string(), |p| p.join(name).display().to_string())
+}
+
+/// The configured port (refused when taken), or a free one for 0.
+fn pick_port(configured: u16) -> Result<u16, SimError> {
+    if configured == 0 {
+        return free_port().map_err(|e| SimError::Io(format!("no free port on 127.0.0.1: {e}")));
+    }
+    if port_in_use(configured) {
+        return Err(SimError::PortInUse { port: configured });
+    }
+    Ok(configured)
+}
+
+/// Why SUMO accepted no connection (with its log's tail), and whether it lost a race for
+/// its port (it exited, and its log says the port was taken).
+fn start_failure(
+    guard: &mut ProcessGuard,
+    binary: &str,
+    port: u16,
+    log: &Path,
+    e: &dyn std::fmt::Display,
+    connect_timeout: f64,
+) -> (SimError, bool) {
+    let exited = guard.exited();
+    let tail = guard.log_tail(2000);
+    let port_race = exited.is_some() && (tail.contains("in use") || tail.contains("bind"));
+    let message = match exited {
+        Some(status) => format!("{binary} exited ({status}) before accepting a connection on port {port}"),
+        None => format!("no TraCI connection on port {port} within {connect_timeout} s: {e}"),
+    };
+    (SimError::Start { message, log: log.display().to_string(), tail }, port_race)
+}
+
 impl SumoSim {
     /// Launch SUMO (or sumo-gui) on the network built from `net_dir`.
     pub fn launch(config: &Config, net_dir: &Path, gui: bool) -> Result<SumoSim, SimError> {
@@ -88,10 +124,7 @@ impl SumoSim {
             .prefix("crosswalk-sumo-")
             .tempdir()
             .map_err(|e| SimError::Io(format!("cannot create a work folder for SUMO: {e}")))?;
-        let netconvert = Path::new(&binary)
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string());
+        let netconvert = beside(&binary, "netconvert");
         // A binary that does not exist is reported as such, before netconvert is tried.
         if which(&binary).is_none() {
             return Err(SimError::NotFound { binary });
@@ -110,14 +143,7 @@ impl SumoSim {
         let attempts = if cfg.port == 0 { 3 } else { 1 };
         let mut last_err = None;
         for attempt in 0..attempts {
-            let port = if cfg.port != 0 {
-                if port_in_use(cfg.port) {
-                    return Err(SimError::PortInUse { port: cfg.port });
-                }
-                cfg.port
-            } else {
-                free_port().map_err(|e| SimError::Io(format!("no free port on 127.0.0.1: {e}")))?
-            };
+            let port = pick_port(cfg.port)?;
             let log = dir.path().join(format!("sumo-{attempt}.log"));
             let mut cmd = Command::new(&binary);
             cmd.env("SUMO_HOME", sumo_home());
@@ -157,19 +183,9 @@ impl SumoSim {
                     return Ok(sim);
                 }
                 Err(e) => {
-                    let exited = guard.exited();
-                    let tail = guard.log_tail(2000);
-                    let err = SimError::Start {
-                        message: match exited {
-                            Some(status) => format!("{binary} exited ({status}) before accepting a connection on port {port}"),
-                            None => format!("no TraCI connection on port {port} within {} s: {e}", cfg.connect_timeout),
-                        },
-                        log: log.display().to_string(),
-                        tail: tail.clone(),
-                    };
-                    // Someone took the port between our check and SUMO's bind: try another.
-                    let port_race = exited.is_some() && (tail.contains("in use") || tail.contains("bind"));
+                    let (err, port_race) = start_failure(&mut guard, &binary, port, &log, &e, cfg.connect_timeout);
                     last_err = Some(err);
+                    // Someone took the port between our check and SUMO's bind: try another.
                     if !port_race {
                         break;
                     }
@@ -515,64 +531,74 @@ impl Simulator for SumoSim {
         }
         Self::status(&mut r, c::CMD_SIMSTEP, "step")?;
         let subs = traci::read_subscriptions(&mut r).map_err(Self::protocol("step results"))?;
-        let mut report = StepReport { ego_lane: i32::MIN, ..StepReport::default() };
-        let mut saw_ego = false;
-        for s in subs {
-            match s {
-                SubscriptionResult::Variables { response: c::RESPONSE_SUBSCRIBE_VEHICLE_VARIABLE, object, values } if object == EGO => {
-                    saw_ego = true;
-                    let mut angle = 90.0;
-                    let mut pos = (0.0, 0.0);
-                    for (var, v) in values {
-                        match (var, v) {
-                            (c::VAR_POSITION, Value::Pos(x, y)) => pos = (x, y),
-                            (c::VAR_ANGLE, Value::Double(a)) => angle = a,
-                            (c::VAR_LANE_INDEX, Value::Int(l)) => report.ego_lane = l,
-                            _ => {}
-                        }
-                    }
-                    let h = heading_from_sumo(angle);
-                    report.ego_xy = (pos.0 - h.cos() * ego.length / 2.0, pos.1 - h.sin() * ego.length / 2.0);
-                }
-                SubscriptionResult::Variables { response: c::RESPONSE_SUBSCRIBE_SIM_VARIABLE, values, .. } => {
-                    for (var, v) in values {
-                        if let (VAR_COLLIDING_VEHICLES_IDS, Value::StringList(ids)) = (var, v) {
-                            report.colliding = ids;
-                        }
-                    }
-                }
-                SubscriptionResult::Context { objects, .. } => {
-                    for (id, values) in objects {
-                        if id == EGO || id.starts_with(super::PARKED_PREFIX) {
-                            continue; // parked vehicles are the scenario's, reported as such
-                        }
-                        let mut v = Vehicle { id, x: 0.0, y: 0.0, heading: 0.0, speed: 0.0, lane: -1, length: 5.0, width: 1.8 };
-                        let mut front = (0.0, 0.0);
-                        for (var, val) in values {
-                            match (var, val) {
-                                (c::VAR_POSITION, Value::Pos(x, y)) => front = (x, y),
-                                (c::VAR_SPEED, Value::Double(s)) => v.speed = s,
-                                (c::VAR_ANGLE, Value::Double(a)) => v.heading = heading_from_sumo(a),
-                                (c::VAR_LANE_INDEX, Value::Int(l)) => v.lane = l,
-                                (c::VAR_LENGTH, Value::Double(l)) => v.length = l,
-                                (c::VAR_WIDTH, Value::Double(w)) => v.width = w,
-                                _ => {}
-                            }
-                        }
-                        v.x = front.0 - v.heading.cos() * v.length / 2.0;
-                        v.y = front.1 - v.heading.sin() * v.length / 2.0;
-                        report.vehicles.push(v);
-                    }
-                }
-                _ => {}
-            }
-        }
-        if !saw_ego {
-            return Err(SimError::Command { context: "step".into(), message: "SUMO no longer reports the ego vehicle".into() });
-        }
-        report.vehicles.sort_by(|a, b| a.id.cmp(&b.id));
-        Ok(report)
+        step_report(subs, ego.length)
     }
+}
+
+/// The step's subscription results as a report: the ego's rear-axle position and lane
+/// (SUMO reports the front), the colliding vehicles, and the other vehicles in range
+/// (sorted by id; the scenario's parked vehicles left out).
+fn step_report(subs: Vec<SubscriptionResult>, ego_length: f64) -> Result<StepReport, SimError> {
+    let mut report = StepReport { ego_lane: i32::MIN, ..StepReport::default() };
+    let mut saw_ego = false;
+    for s in subs {
+        match s {
+            SubscriptionResult::Variables { response: c::RESPONSE_SUBSCRIBE_VEHICLE_VARIABLE, object, values } if object == EGO => {
+                saw_ego = true;
+                let mut angle = 90.0;
+                let mut pos = (0.0, 0.0);
+                for (var, v) in values {
+                    match (var, v) {
+                        (c::VAR_POSITION, Value::Pos(x, y)) => pos = (x, y),
+                        (c::VAR_ANGLE, Value::Double(a)) => angle = a,
+                        (c::VAR_LANE_INDEX, Value::Int(l)) => report.ego_lane = l,
+                        _ => {}
+                    }
+                }
+                let h = heading_from_sumo(angle);
+                report.ego_xy = (pos.0 - h.cos() * ego_length / 2.0, pos.1 - h.sin() * ego_length / 2.0);
+            }
+            SubscriptionResult::Variables { response: c::RESPONSE_SUBSCRIBE_SIM_VARIABLE, values, .. } => {
+                for (var, v) in values {
+                    if let (VAR_COLLIDING_VEHICLES_IDS, Value::StringList(ids)) = (var, v) {
+                        report.colliding = ids;
+                    }
+                }
+            }
+            SubscriptionResult::Context { objects, .. } => {
+                // parked vehicles are the scenario's, reported as such
+                let others = objects.into_iter().filter(|(id, _)| id != EGO && !id.starts_with(super::PARKED_PREFIX));
+                report.vehicles.extend(others.map(|(id, values)| vehicle(id, values)));
+            }
+            _ => {}
+        }
+    }
+    if !saw_ego {
+        return Err(SimError::Command { context: "step".into(), message: "SUMO no longer reports the ego vehicle".into() });
+    }
+    report.vehicles.sort_by(|a, b| a.id.cmp(&b.id));
+    Ok(report)
+}
+
+/// A vehicle from its context subscription's values, placed at its centre (SUMO reports
+/// the front).
+fn vehicle(id: String, values: Vec<(u8, Value)>) -> Vehicle {
+    let mut v = Vehicle { id, x: 0.0, y: 0.0, heading: 0.0, speed: 0.0, lane: -1, length: 5.0, width: 1.8 };
+    let mut front = (0.0, 0.0);
+    for (var, val) in values {
+        match (var, val) {
+            (c::VAR_POSITION, Value::Pos(x, y)) => front = (x, y),
+            (c::VAR_SPEED, Value::Double(s)) => v.speed = s,
+            (c::VAR_ANGLE, Value::Double(a)) => v.heading = heading_from_sumo(a),
+            (c::VAR_LANE_INDEX, Value::Int(l)) => v.lane = l,
+            (c::VAR_LENGTH, Value::Double(l)) => v.length = l,
+            (c::VAR_WIDTH, Value::Double(w)) => v.width = w,
+            _ => {}
+        }
+    }
+    v.x = front.0 - v.heading.cos() * v.length / 2.0;
+    v.y = front.1 - v.heading.sin() * v.length / 2.0;
+    v
 }
 
 #[cfg(test)]

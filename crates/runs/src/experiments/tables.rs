@@ -28,46 +28,62 @@ fn pct(v: Option<f64>) -> String {
     v.map_or("–".into(), |v| format!("{:.1}", v * 100.0))
 }
 
+/// The columns of table.csv.
+const CSV_COLUMNS: [&str; 21] = [
+    "experiment",
+    "condition",
+    "scenario",
+    "policy",
+    "model",
+    "success",
+    "ci_low",
+    "ci_high",
+    "safe_success",
+    "safe_ci_low",
+    "safe_ci_high",
+    "near_miss",
+    "near_miss_ci_low",
+    "near_miss_ci_high",
+    "paper_model",
+    "paper",
+    "episodes",
+    "truncated",
+    "errors",
+    "min_ped_distance_mean",
+    "min_lateral_mean",
+];
+
+/// The policy as a row names it: `llm (MODEL)`, or the policy without its weights file.
+fn who(c: &super::Cell) -> String {
+    match &c.model {
+        Some(m) => format!("llm ({m})"),
+        None => policy_name(&c.policy),
+    }
+}
+
 /// table.md and table.csv (the same for the same grid), and latency.md (wall time);
 /// returns table.md followed by latency.md.
 pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds: usize) -> std::io::Result<String> {
     std::fs::create_dir_all(out)?;
+    let md = reference_table(out, results, seeds, llm_seeds)?;
+    std::fs::write(out.join("table.md"), &md)?;
+    let lat_md = latency_table(results);
+    std::fs::write(out.join("latency.md"), &lat_md)?;
+    Ok(md + "\n" + &lat_md)
+}
+
+/// The reference table: returned as markdown, written as OUT/table.csv.
+fn reference_table(out: &Path, results: &[CellResult], seeds: usize, llm_seeds: usize) -> std::io::Result<String> {
     let mut md = String::new();
     let _ = writeln!(md, "# Reference table, reproduced\n\n{seeds} seeds per baseline condition, {llm_seeds} per model condition (`episodes`; `truncated` counts episodes stopped at the decision limit, which are not successes). `ours` is the success rate (collision-free finish) with its Wilson 95% interval; `safe %` is success without a near miss (a pedestrian within 1 m of the footprint, or TTC below 1 s), `near miss %` the share of collision-free episodes with one; `paper` is the reference value for the model or baseline named in `paper model`.\n");
     let _ = writeln!(md, "| experiment | condition | scenario | ours: policy | ours % | 95% CI | safe % | 95% CI | near miss % | paper model | paper % | episodes | truncated | min ped dist m | min lateral m |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = csv::Writer::from_path(out.join("table.csv"))?;
-    csv.write_record([
-        "experiment",
-        "condition",
-        "scenario",
-        "policy",
-        "model",
-        "success",
-        "ci_low",
-        "ci_high",
-        "safe_success",
-        "safe_ci_low",
-        "safe_ci_high",
-        "near_miss",
-        "near_miss_ci_low",
-        "near_miss_ci_high",
-        "paper_model",
-        "paper",
-        "episodes",
-        "truncated",
-        "errors",
-        "min_ped_distance_mean",
-        "min_lateral_mean",
-    ])?;
+    csv.write_record(CSV_COLUMNS)?;
     for r in results {
         let c = &r.cell;
         let rows: Vec<&EpisodeRow> = r.rows.iter().collect();
         let a = aggregate(c.scenario, &c.policy, &rows);
-        let who = match &c.model {
-            Some(m) => format!("llm ({m})"),
-            None => policy_name(&c.policy),
-        };
         let f2 = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.2}"));
         let _ = writeln!(
             md,
@@ -75,7 +91,7 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
             c.experiment,
             c.condition,
             c.scenario,
-            who,
+            who(c),
             pct(a.success_rate),
             pct(a.success_ci_low),
             pct(a.success_ci_high),
@@ -117,8 +133,11 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
     }
     csv.flush()?;
     let _ = writeln!(md, "\nPlots: `min_distance.svg`, `min_lateral.svg`, `trajectories.svg`; latency per decision in `latency.md`.");
-    std::fs::write(out.join("table.md"), &md)?;
-    // Latency per decision, per policy: wall time, so apart from the table.
+    Ok(md)
+}
+
+/// Latency per decision, per policy: wall time, so apart from the table.
+fn latency_table(results: &[CellResult]) -> String {
     let mut lat_md = String::new();
     let _ = writeln!(
         lat_md,
@@ -126,10 +145,7 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
     );
     let mut by_policy: Vec<(String, Vec<f64>)> = Vec::new();
     for r in results {
-        let who = match &r.cell.model {
-            Some(m) => format!("llm ({m})"),
-            None => policy_name(&r.cell.policy),
-        };
+        let who = who(&r.cell);
         let lat: Vec<f64> = r.rows.iter().flat_map(|row| row.stats.latencies_ms.iter().copied()).collect();
         match by_policy.iter_mut().find(|(p, _)| *p == who) {
             Some((_, v)) => v.extend(lat),
@@ -148,8 +164,7 @@ pub fn write_tables(out: &Path, results: &[CellResult], seeds: usize, llm_seeds:
         let _ = writeln!(lat_md, "| {p} | {} | {mean:.3} | {max:.3} | {min:.3} | {sd:.3} |", lat.len());
     }
     let _ = writeln!(lat_md, "\nReference latency: Gemma3-1B avg 118 ms (max 1.26 s, std 0.19 s) on a GPU; Dueling DQN 1.3 ms.");
-    std::fs::write(out.join("latency.md"), &lat_md)?;
-    Ok(md + "\n" + &lat_md)
+    lat_md
 }
 
 /// Strip plots of a per-episode metric per condition.

@@ -103,6 +103,77 @@ fn greedy(net: &QNet, s: &[f32; OBS_DIM], member: Option<usize>) -> candle_core:
     q.argmax(D::Minus1)?.squeeze(0)?.to_scalar::<u32>()
 }
 
+/// The replay buffer: a ring of `capacity` transitions.
+struct Replay {
+    items: Vec<Transition>,
+    capacity: usize,
+    next_slot: usize,
+}
+
+impl Replay {
+    fn new(capacity: usize) -> Replay {
+        Replay { items: Vec::with_capacity(capacity.min(1 << 20)), capacity, next_slot: 0 }
+    }
+
+    fn push(&mut self, tr: Transition) {
+        if self.items.len() < self.capacity {
+            self.items.push(tr);
+        } else {
+            self.items[self.next_slot] = tr;
+            self.next_slot = (self.next_slot + 1) % self.capacity;
+        }
+    }
+}
+
+impl TrainReport {
+    /// An episode ended with `outcome` and return `ret` (the last 20 returns are kept).
+    fn episode_ended(&mut self, outcome: Option<&Outcome>, ret: f64) {
+        self.episodes += 1;
+        match outcome {
+            Some(Outcome::Collision { .. }) => self.collisions += 1,
+            Some(Outcome::Finished) => self.finished += 1,
+            _ => {}
+        }
+        self.last_returns.push(ret);
+        if self.last_returns.len() > 20 {
+            self.last_returns.remove(0);
+        }
+    }
+}
+
+/// One gradient step on a minibatch `idx` of the buffer: the Huber loss of every member
+/// against the target network (RPF: each member on its bootstrap mask).
+fn learn_step(online: &QNet, target: &QNet, opt: &mut AdamW, buffer: &[Transition], idx: &[usize], gamma: f64) -> candle_core::Result<()> {
+    let dev = Device::Cpu;
+    let n = idx.len();
+    let flat = |f: &dyn Fn(&Transition) -> [f32; OBS_DIM]| -> Vec<f32> { idx.iter().flat_map(|&i| f(&buffer[i])).collect() };
+    let xs = Tensor::from_vec(flat(&|t| t.s), (n, OBS_DIM), &dev)?;
+    let xs2 = Tensor::from_vec(flat(&|t| t.s2), (n, OBS_DIM), &dev)?;
+    let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (n, 1), &dev)?;
+    let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (n,), &dev)?;
+    let not_done = Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (n,), &dev)?;
+    let mut loss = Tensor::zeros((), DType::F32, &dev)?;
+    for k in 0..online.members() {
+        let q = online.member_q(k, &xs)?.gather(&acts, 1)?.squeeze(1)?;
+        let q2 = target.member_q(k, &xs2)?.max(D::Minus1)?.detach();
+        let y = (&rews + (q2 * not_done.clone())? * gamma)?;
+        let d = (q - y)?;
+        // Huber loss.
+        let ad = d.abs()?;
+        let quad = ad.clamp(0f32, 1f32)?;
+        let lin = (&ad - &quad)?;
+        let h = ((quad.sqr()? * 0.5)? + lin)?;
+        let h = if online.members() > 1 {
+            let m: Vec<f32> = idx.iter().map(|&i| ((buffer[i].mask >> (k % 16)) & 1) as f32).collect();
+            (h * Tensor::from_vec(m, (n,), &dev)?)?
+        } else {
+            h
+        };
+        loss = (loss + h.mean_all()?)?;
+    }
+    opt.backward_step(&loss)
+}
+
 pub fn train(
     spec: &TrainSpec,
     env: &mut LearnEnv,
@@ -125,8 +196,7 @@ pub fn train(
     target.copy_from(&online)?;
     let mut opt = AdamW::new(online.trainable(), ParamsAdamW { lr: spec.lr, weight_decay: 0.0, ..Default::default() })?;
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut buffer: Vec<Transition> = Vec::with_capacity(spec.buffer.min(1 << 20));
-    let mut next_slot = 0;
+    let mut buffer = Replay::new(spec.buffer);
     let mut report = TrainReport::default();
     let started = std::time::Instant::now();
     let mut episode_seed = spec.first_episode_seed;
@@ -144,60 +214,18 @@ pub fn train(
         let r = env.step(sim, Action::from_index(a as u8).unwrap_or(Action::Idle))?;
         ret += r.reward as f64;
         let mask: u16 = if spec.members > 1 { rng.random::<u16>() | 1 } else { 1 };
-        let tr = Transition { s, a, r: r.reward, s2: r.obs, done: r.done, mask };
-        if buffer.len() < spec.buffer {
-            buffer.push(tr);
-        } else {
-            buffer[next_slot] = tr;
-            next_slot = (next_slot + 1) % spec.buffer;
-        }
+        buffer.push(Transition { s, a, r: r.reward, s2: r.obs, done: r.done, mask });
         s = r.obs;
         if r.done {
-            report.episodes += 1;
-            match r.outcome {
-                Some(Outcome::Collision { .. }) => report.collisions += 1,
-                Some(Outcome::Finished) => report.finished += 1,
-                _ => {}
-            }
-            report.last_returns.push(ret);
-            if report.last_returns.len() > 20 {
-                report.last_returns.remove(0);
-            }
+            report.episode_ended(r.outcome.as_ref(), ret);
             ret = 0.0;
             episode_seed += 1;
             s = env.reset(sim, episode_seed)?;
             member = rng.random_range(0..spec.members);
         }
-        if t >= spec.warmup && buffer.len() >= spec.batch {
-            let idx: Vec<usize> = (0..spec.batch).map(|_| rng.random_range(0..buffer.len())).collect();
-            let dev = Device::Cpu;
-            let flat = |f: &dyn Fn(&Transition) -> [f32; OBS_DIM]| -> Vec<f32> { idx.iter().flat_map(|&i| f(&buffer[i])).collect() };
-            let xs = Tensor::from_vec(flat(&|t| t.s), (spec.batch, OBS_DIM), &dev)?;
-            let xs2 = Tensor::from_vec(flat(&|t| t.s2), (spec.batch, OBS_DIM), &dev)?;
-            let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (spec.batch, 1), &dev)?;
-            let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
-            let not_done =
-                Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (spec.batch,), &dev)?;
-            let mut loss = Tensor::zeros((), DType::F32, &dev)?;
-            for k in 0..online.members() {
-                let q = online.member_q(k, &xs)?.gather(&acts, 1)?.squeeze(1)?;
-                let q2 = target.member_q(k, &xs2)?.max(D::Minus1)?.detach();
-                let y = (&rews + (q2 * not_done.clone())? * spec.gamma)?;
-                let d = (q - y)?;
-                // Huber loss.
-                let ad = d.abs()?;
-                let quad = ad.clamp(0f32, 1f32)?;
-                let lin = (&ad - &quad)?;
-                let h = ((quad.sqr()? * 0.5)? + lin)?;
-                let h = if online.members() > 1 {
-                    let m: Vec<f32> = idx.iter().map(|&i| ((buffer[i].mask >> (k % 16)) & 1) as f32).collect();
-                    (h * Tensor::from_vec(m, (spec.batch,), &dev)?)?
-                } else {
-                    h
-                };
-                loss = (loss + h.mean_all()?)?;
-            }
-            opt.backward_step(&loss)?;
+        if t >= spec.warmup && buffer.items.len() >= spec.batch {
+            let idx: Vec<usize> = (0..spec.batch).map(|_| rng.random_range(0..buffer.items.len())).collect();
+            learn_step(&online, &target, &mut opt, &buffer.items, &idx, spec.gamma)?;
         }
         if t % spec.target_every == 0 {
             target.copy_from(&online)?;
