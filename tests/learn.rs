@@ -57,12 +57,22 @@ mod needs_sumo {
             let (net, report) = train(&spec, &mut env, &mut sim, &mut |_, _| calls += 1).unwrap();
             assert_eq!(report.steps, 300);
             assert!(report.episodes >= 1 && calls >= 1);
+            if algo == Algo::Dqn {
+                // The weights are drawn from the training seed: the same seed, the same net.
+                let mut env = LearnEnv::new(&config, &scenario, road.clone());
+                let (again, _) = train(&spec, &mut env, &mut sim, &mut |_, _| {}).unwrap();
+                assert!(again == net, "two trainings with one seed differ");
+                let other = TrainSpec { seed: 2, ..spec.clone() };
+                let mut env = LearnEnv::new(&config, &scenario, road.clone());
+                let (third, _) = train(&other, &mut env, &mut sim, &mut |_, _| {}).unwrap();
+                assert!(third != net, "another seed, another net");
+            }
             let path = dir.path().join(format!("{}.safetensors", algo.name()));
             net.save(&path).unwrap();
             let loaded = QNet::load(&path).unwrap();
             let mut env = LearnEnv::new(&config, &scenario, road.clone());
             let s = env.reset(&mut sim, 3).unwrap();
-            assert_eq!(act(&net, &s).unwrap(), act(&loaded, &s).unwrap(), "{}: weights (and priors) round-trip", algo.name());
+            assert_eq!(act(&net, &s), act(&loaded, &s), "{}: weights (and priors) round-trip", algo.name());
             // As a policy in the ordinary decision loop.
             let mut policy = from_spec(&format!("{}:{}", algo.name(), path.display()), None).unwrap();
             let ctx = RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };

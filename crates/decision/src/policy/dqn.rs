@@ -32,7 +32,7 @@ impl Policy for DqnPolicy {
     fn info(&self) -> PolicyInfo {
         PolicyInfo {
             name: self.spec_name.clone(),
-            backend: "candle".into(),
+            backend: "mlp".into(),
             model: Some(format!("{} trained {} steps on {}", self.net.spec.algo.name(), self.net.spec.steps, self.net.spec.scenario)),
             parameters: serde_json::to_value(&self.net.spec).unwrap_or_default(),
         }
@@ -40,7 +40,7 @@ impl Policy for DqnPolicy {
 
     fn request(&mut self, input: &DecisionInput) -> Result<Pending, PolicyError> {
         let s = encode(input.obs, input.road);
-        let (action, q) = act(&self.net, &s).map_err(|e| PolicyError::Weights { path: self.spec_name.clone(), message: e.to_string() })?;
+        let (action, q) = act(&self.net, &s);
         let qs: Vec<String> = Action::ALL.iter().zip(&q).map(|(a, v)| format!("{} {v:.2}", a.name())).collect();
         Ok(Pending::Ready(Proposal::decided(action, &format!("Q-values: {}.", qs.join(", ")))))
     }

@@ -3,4 +3,5 @@
 //! `train`, above the episode loop; this module imports nothing above `observe`.
 
 pub mod encode;
+pub mod mlp;
 pub mod net;

@@ -1,14 +1,18 @@
-//! Q-networks on candle: an MLP (DQN), a dueling head (V + A − mean A), and the
-//! randomized-prior ensemble (RPF: each member a trainable MLP plus a fixed, randomly
-//! initialised prior MLP scaled by β).
+//! Q-networks: an MLP (DQN), a dueling head (V + A − mean A), and the randomized-prior
+//! ensemble (RPF: each member a trainable MLP plus a fixed, randomly initialised prior MLP
+//! scaled by β). The maths is in `mlp`; the weights files are safetensors.
 
 use super::encode::OBS_DIM;
-use candle_core::{DType, Device, Result, Tensor, D};
-use candle_nn::{linear, Linear, Module, VarBuilder, VarMap};
+use super::mlp::Mlp;
 use crosswalk_base::action::Action;
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::TensorView;
+use safetensors::{Dtype, SafeTensors};
 use serde::{Deserialize, Serialize};
 
-/// Weights that cannot be read: a missing or malformed file the user named.
+/// Weights that cannot be read or written: a missing or malformed file the user named.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct LoadError(String);
@@ -53,126 +57,138 @@ pub struct NetSpec {
     pub crosswalk_version: String,
 }
 
-struct Mlp {
-    l1: Linear,
-    l2: Linear,
-    out: Linear,
-    /// Dueling: a value head beside the advantage head `out`.
-    value: Option<Linear>,
-}
-
-impl Mlp {
-    fn new(vb: VarBuilder, spec: &NetSpec, dueling: bool) -> Result<Mlp> {
-        Ok(Mlp {
-            l1: linear(spec.obs_dim, spec.hidden, vb.pp("l1"))?,
-            l2: linear(spec.hidden, spec.hidden, vb.pp("l2"))?,
-            out: linear(spec.hidden, spec.actions, vb.pp("out"))?,
-            value: if dueling { Some(linear(spec.hidden, 1, vb.pp("value"))?) } else { None },
-        })
-    }
-
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let h = self.l2.forward(&self.l1.forward(x)?.relu()?)?.relu()?;
-        let a = self.out.forward(&h)?;
-        match &self.value {
-            None => Ok(a),
-            Some(v) => {
-                let v = v.forward(&h)?;
-                a.broadcast_sub(&a.mean_keepdim(D::Minus1)?)?.broadcast_add(&v)
-            }
-        }
-    }
-}
-
 /// A Q-network: one member (DQN, dueling) or an ensemble with priors (RPF).
+#[derive(Debug, Clone, PartialEq)]
 pub struct QNet {
     pub spec: NetSpec,
-    /// Trainable members under `m{k}`, fixed priors under `p{k}` (saved with the weights,
-    /// never given to the optimizer).
-    pub vars: VarMap,
-    members: Vec<Mlp>,
-    priors: Vec<Mlp>,
+    /// The trainable members, `m{k}` in a weights file.
+    pub members: Vec<Mlp>,
+    /// RPF's fixed, randomly initialised priors, `p{k}` (saved with the weights, never
+    /// trained).
+    pub priors: Vec<Mlp>,
+}
+
+/// A batch of observations as the networks take it: one column a sample.
+pub fn batch(states: &[[f32; OBS_DIM]]) -> DMatrix<f32> {
+    DMatrix::from_iterator(OBS_DIM, states.len(), states.iter().flatten().copied())
 }
 
 impl QNet {
-    pub fn new(spec: NetSpec) -> Result<QNet> {
-        let dev = Device::Cpu;
-        let vars = VarMap::new();
-        let vb = VarBuilder::from_varmap(&vars, DType::F32, &dev);
+    /// New weights, drawn from `seed`.
+    pub fn new(spec: NetSpec, seed: u64) -> QNet {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let dueling = spec.algo == Algo::Dueling;
-        let members = (0..spec.members).map(|k| Mlp::new(vb.pp(format!("m{k}")), &spec, dueling)).collect::<Result<Vec<_>>>()?;
+        let members = (0..spec.members).map(|_| Mlp::init(spec.obs_dim, spec.hidden, spec.actions, dueling, &mut rng)).collect();
         let priors = if spec.algo == Algo::Rpf {
-            (0..spec.members).map(|k| Mlp::new(vb.pp(format!("p{k}")), &spec, false)).collect::<Result<Vec<_>>>()?
+            (0..spec.members).map(|_| Mlp::init(spec.obs_dim, spec.hidden, spec.actions, false, &mut rng)).collect()
         } else {
             vec![]
         };
-        Ok(QNet { spec, vars, members, priors })
+        QNet { spec, members, priors }
     }
 
-    /// The trainable variables (not the priors).
-    pub fn trainable(&self) -> Vec<candle_core::Var> {
-        let data = self.vars.data().lock().expect("var map lock");
-        let mut v: Vec<(String, candle_core::Var)> =
-            data.iter().filter(|(k, _)| k.starts_with('m')).map(|(k, v)| (k.clone(), v.clone())).collect();
-        v.sort_by(|a, b| a.0.cmp(&b.0));
-        v.into_iter().map(|(_, v)| v).collect()
+    /// Member `k`'s prior's share of its Q-values for a batch (zero without priors).
+    pub fn prior_q(&self, k: usize, x: &DMatrix<f32>) -> Option<DMatrix<f32>> {
+        self.priors.get(k).map(|p| p.forward(x) * self.spec.prior_scale as f32)
     }
 
-    /// Q-values of member `k` for a batch [n, obs_dim] → [n, actions].
-    pub fn member_q(&self, k: usize, x: &Tensor) -> Result<Tensor> {
-        let q = self.members[k].forward(x)?;
-        match self.priors.get(k) {
-            Some(p) => q + (p.forward(x)?.detach() * self.spec.prior_scale)?,
-            None => Ok(q),
+    /// Q-values of member `k` for a batch (obs_dim × n → actions × n).
+    pub fn member_q(&self, k: usize, x: &DMatrix<f32>) -> DMatrix<f32> {
+        let q = self.members[k].forward(x);
+        match self.prior_q(k, x) {
+            Some(p) => q + p,
+            None => q,
         }
     }
 
     /// The ensemble's mean Q-values.
-    pub fn q(&self, x: &Tensor) -> Result<Tensor> {
-        let mut sum = self.member_q(0, x)?;
+    pub fn q(&self, x: &DMatrix<f32>) -> DMatrix<f32> {
+        let mut sum = self.member_q(0, x);
         for k in 1..self.members.len() {
-            sum = (sum + self.member_q(k, x)?)?;
+            sum += self.member_q(k, x);
         }
-        sum / self.members.len() as f64
+        sum / self.members.len() as f32
     }
 
     pub fn members(&self) -> usize {
         self.members.len()
     }
 
-    /// Copy every trainable weight from `other` (target network update).
-    pub fn copy_from(&self, other: &QNet) -> Result<()> {
-        let src = other.vars.data().lock().map_err(|_| candle_core::Error::Msg("poisoned".into()))?;
-        let dst = self.vars.data().lock().map_err(|_| candle_core::Error::Msg("poisoned".into()))?;
-        for (name, var) in dst.iter() {
-            if let Some(s) = src.get(name) {
-                var.set(s.as_tensor())?;
-            }
-        }
-        Ok(())
+    /// Every weight of `other`, priors too (target network update).
+    pub fn copy_from(&mut self, other: &QNet) {
+        self.members.clone_from(&other.members);
+        self.priors.clone_from(&other.priors);
     }
 
-    pub fn save(&self, path: &std::path::Path) -> Result<()> {
-        self.vars.save(path)?;
-        let meta = serde_json::to_string_pretty(&self.spec).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
-        std::fs::write(path.with_extension("json"), meta)?;
-        Ok(())
+    /// The tensors as a weights file names them: `m{k}.LAYER.weight` (outputs × inputs,
+    /// row-major) and `.bias`, then the priors under `p{k}`.
+    fn tensors(&self) -> Vec<(String, Vec<usize>, Vec<f32>)> {
+        let mut out = Vec::new();
+        for (prefix, nets) in [("m", &self.members), ("p", &self.priors)] {
+            for (k, net) in nets.iter().enumerate() {
+                for (name, layer) in net.layers() {
+                    let w = &layer.w;
+                    let row_major: Vec<f32> = w.transpose().as_slice().to_vec();
+                    out.push((format!("{prefix}{k}.{name}.weight"), vec![w.nrows(), w.ncols()], row_major));
+                    out.push((format!("{prefix}{k}.{name}.bias"), vec![layer.b.len()], layer.b.as_slice().to_vec()));
+                }
+            }
+        }
+        out
+    }
+
+    /// The weights as safetensors (f32), and the spec beside them as FILE.json.
+    pub fn save(&self, path: &std::path::Path) -> std::result::Result<(), LoadError> {
+        let tensors = self.tensors();
+        let bytes: Vec<Vec<u8>> = tensors.iter().map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect()).collect();
+        let views = tensors
+            .iter()
+            .zip(&bytes)
+            .map(|((name, shape, _), b)| TensorView::new(Dtype::F32, shape.clone(), b).map(|v| (name.clone(), v)))
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(|e| LoadError(format!("cannot write weights {}: {e}", path.display())))?;
+        safetensors::serialize_to_file(views, None, path)
+            .map_err(|e| LoadError(format!("cannot write weights {}: {e}", path.display())))?;
+        let meta = serde_json::to_string_pretty(&self.spec).map_err(|e| LoadError(e.to_string()))?;
+        let meta_path = path.with_extension("json");
+        std::fs::write(&meta_path, meta).map_err(|e| LoadError(format!("cannot write {}: {e}", meta_path.display())))
     }
 
     pub fn load(path: &std::path::Path) -> std::result::Result<QNet, LoadError> {
         let meta_path = path.with_extension("json");
         let meta = std::fs::read_to_string(&meta_path).map_err(|e| LoadError(format!("cannot read {}: {e}", meta_path.display())))?;
         let spec: NetSpec = serde_json::from_str(&meta).map_err(|e| LoadError(format!("{}: {e}", meta_path.display())))?;
-        let mut net = QNet::new(spec).map_err(|e| LoadError(e.to_string()))?;
-        net.vars.load(path).map_err(|e| LoadError(format!("cannot load weights {}: {e}", path.display())))?;
+        let bad = |m: String| LoadError(format!("cannot load weights {}: {m}", path.display()));
+        let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+        let file = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
+        let mut net = QNet::new(spec, 0);
+        for (prefix, nets) in [("m", &mut net.members), ("p", &mut net.priors)] {
+            for (k, mlp) in nets.iter_mut().enumerate() {
+                for (name, layer) in mlp.layers_mut() {
+                    let (rows, cols) = (layer.w.nrows(), layer.w.ncols());
+                    let w = read_f32(&file, &format!("{prefix}{k}.{name}.weight"), &[rows, cols]).map_err(bad)?;
+                    layer.w = DMatrix::from_row_slice(rows, cols, &w);
+                    let b = read_f32(&file, &format!("{prefix}{k}.{name}.bias"), &[rows]).map_err(bad)?;
+                    layer.b = DVector::from_vec(b);
+                }
+            }
+        }
         Ok(net)
     }
 }
 
-/// The greedy action of a trained network (ensemble mean for RPF).
-pub fn act(net: &QNet, s: &[f32; OBS_DIM]) -> Result<(Action, Vec<f32>)> {
-    let x = Tensor::from_slice(s, (1, OBS_DIM), &Device::Cpu)?;
-    let q = net.q(&x).and_then(|q| q.squeeze(0)).and_then(|q| q.to_vec1::<f32>())?;
+/// Tensor `name` of the file: f32 of shape `shape`.
+fn read_f32(file: &SafeTensors, name: &str, shape: &[usize]) -> std::result::Result<Vec<f32>, String> {
+    let t = file.tensor(name).map_err(|e| format!("{name}: {e}"))?;
+    if t.dtype() != Dtype::F32 || t.shape() != shape {
+        return Err(format!("{name} is {:?} {:?}, not F32 {shape:?} (does the .json beside it belong to it?)", t.dtype(), t.shape()));
+    }
+    Ok(t.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
+}
+
+/// The greedy action of a trained network (ensemble mean for RPF), with the Q-values.
+pub fn act(net: &QNet, s: &[f32; OBS_DIM]) -> (Action, Vec<f32>) {
+    let q: Vec<f32> = net.q(&batch(std::slice::from_ref(s))).iter().copied().collect();
     let best = q.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i);
-    Ok((Action::from_index(best as u8).unwrap_or(Action::Idle), q))
+    (Action::from_index(best as u8).unwrap_or(Action::Idle), q)
 }

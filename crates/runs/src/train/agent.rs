@@ -5,28 +5,25 @@ use super::env::LearnEnv;
 use crosswalk_base::action::Action;
 use crosswalk_base::metrics::Outcome;
 use crosswalk_edges::learn::encode::OBS_DIM;
-use crosswalk_edges::learn::net::{Algo, NetSpec, QNet};
+use crosswalk_edges::learn::mlp::Adam;
+use crosswalk_edges::learn::net::{batch, Algo, NetSpec, QNet};
 use crosswalk_edges::sim::{SimError, Simulator};
 
-/// Training stops: SUMO failed, or the tensor maths did.
+/// Training stops: SUMO failed.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
     #[error(transparent)]
     Sim(#[from] SimError),
-    #[error("training: {0}")]
-    Net(#[from] candle_core::Error),
 }
 
 impl crosswalk_base::error::Classify for TrainError {
     fn kind(&self) -> crosswalk_base::error::Kind {
         match self {
             TrainError::Sim(e) => e.kind(),
-            TrainError::Net(_) => crosswalk_base::error::Kind::Failure,
         }
     }
 }
-use candle_core::{DType, Device, Tensor, D};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -94,13 +91,13 @@ pub struct TrainReport {
     pub seconds: f64,
 }
 
-fn greedy(net: &QNet, s: &[f32; OBS_DIM], member: Option<usize>) -> candle_core::Result<u32> {
-    let x = Tensor::from_slice(s, (1, OBS_DIM), &Device::Cpu)?;
+fn greedy(net: &QNet, s: &[f32; OBS_DIM], member: Option<usize>) -> u32 {
+    let x = batch(std::slice::from_ref(s));
     let q = match member {
-        Some(k) => net.member_q(k, &x)?,
-        None => net.q(&x)?,
+        Some(k) => net.member_q(k, &x),
+        None => net.q(&x),
     };
-    q.argmax(D::Minus1)?.squeeze(0)?.to_scalar::<u32>()
+    q.column(0).argmax().0 as u32
 }
 
 /// The replay buffer: a ring of `capacity` transitions.
@@ -142,36 +139,34 @@ impl TrainReport {
 }
 
 /// One gradient step on a minibatch `idx` of the buffer: the Huber loss of every member
-/// against the target network (RPF: each member on its bootstrap mask).
-fn learn_step(online: &QNet, target: &QNet, opt: &mut AdamW, buffer: &[Transition], idx: &[usize], gamma: f64) -> candle_core::Result<()> {
-    let dev = Device::Cpu;
+/// against the target network (RPF: each member on its bootstrap mask), summed over the
+/// members, each the mean over the batch.
+fn learn_step(online: &mut QNet, target: &QNet, opt: &mut Adam, buffer: &[Transition], idx: &[usize], gamma: f64) {
     let n = idx.len();
-    let flat = |f: &dyn Fn(&Transition) -> [f32; OBS_DIM]| -> Vec<f32> { idx.iter().flat_map(|&i| f(&buffer[i])).collect() };
-    let xs = Tensor::from_vec(flat(&|t| t.s), (n, OBS_DIM), &dev)?;
-    let xs2 = Tensor::from_vec(flat(&|t| t.s2), (n, OBS_DIM), &dev)?;
-    let acts = Tensor::from_vec(idx.iter().map(|&i| buffer[i].a).collect::<Vec<u32>>(), (n, 1), &dev)?;
-    let rews = Tensor::from_vec(idx.iter().map(|&i| buffer[i].r).collect::<Vec<f32>>(), (n,), &dev)?;
-    let not_done = Tensor::from_vec(idx.iter().map(|&i| if buffer[i].done { 0f32 } else { 1f32 }).collect::<Vec<f32>>(), (n,), &dev)?;
-    let mut loss = Tensor::zeros((), DType::F32, &dev)?;
+    let xs = batch(&idx.iter().map(|&i| buffer[i].s).collect::<Vec<_>>());
+    let xs2 = batch(&idx.iter().map(|&i| buffer[i].s2).collect::<Vec<_>>());
+    let masked = online.members() > 1;
+    let mut grads = Vec::with_capacity(online.members());
     for k in 0..online.members() {
-        let q = online.member_q(k, &xs)?.gather(&acts, 1)?.squeeze(1)?;
-        let q2 = target.member_q(k, &xs2)?.max(D::Minus1)?.detach();
-        let y = (&rews + (q2 * not_done.clone())? * gamma)?;
-        let d = (q - y)?;
-        // Huber loss.
-        let ad = d.abs()?;
-        let quad = ad.clamp(0f32, 1f32)?;
-        let lin = (&ad - &quad)?;
-        let h = ((quad.sqr()? * 0.5)? + lin)?;
-        let h = if online.members() > 1 {
-            let m: Vec<f32> = idx.iter().map(|&i| ((buffer[i].mask >> (k % 16)) & 1) as f32).collect();
-            (h * Tensor::from_vec(m, (n,), &dev)?)?
-        } else {
-            h
-        };
-        loss = (loss + h.mean_all()?)?;
+        let next = target.member_q(k, &xs2);
+        let (mut q, trace) = online.members[k].forward_traced(&xs);
+        if let Some(p) = online.prior_q(k, &xs) {
+            q += p;
+        }
+        let mut dq = DMatrix::zeros(q.nrows(), n);
+        for (j, &i) in idx.iter().enumerate() {
+            let t = &buffer[i];
+            let best_next = next.column(j).max() as f64;
+            let y = t.r as f64 + if t.done { 0.0 } else { gamma * best_next };
+            let d = q[(t.a as usize, j)] as f64 - y;
+            let mask = if masked { ((t.mask >> (k % 16)) & 1) as f64 } else { 1.0 };
+            // The Huber loss's derivative: d within ±1, its sign beyond.
+            dq[(t.a as usize, j)] = (d.clamp(-1.0, 1.0) * mask / n as f64) as f32;
+        }
+        grads.push(online.members[k].backward(&trace, &dq));
     }
-    opt.backward_step(&loss)
+    let mut nets: Vec<&mut crosswalk_edges::learn::mlp::Mlp> = online.members.iter_mut().collect();
+    opt.step(&mut nets, &grads);
 }
 
 pub fn train(
@@ -191,10 +186,10 @@ pub fn train(
         steps: spec.steps,
         crosswalk_version: env!("CARGO_PKG_VERSION").into(),
     };
-    let online = QNet::new(net_spec.clone())?;
-    let target = QNet::new(net_spec)?;
-    target.copy_from(&online)?;
-    let mut opt = AdamW::new(online.trainable(), ParamsAdamW { lr: spec.lr, weight_decay: 0.0, ..Default::default() })?;
+    // The weights' draws apart from the exploration's (both from `spec.seed`).
+    let mut online = QNet::new(net_spec.clone(), spec.seed ^ 0x9e37_79b9_7f4a_7c15);
+    let mut target = online.clone();
+    let mut opt = Adam::new(spec.lr);
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
     let mut buffer = Replay::new(spec.buffer);
     let mut report = TrainReport::default();
@@ -209,7 +204,7 @@ pub fn train(
         let a = if rng.random_bool(eps.clamp(0.0, 1.0)) {
             rng.random_range(0..5u32)
         } else {
-            greedy(&online, &s, (spec.algo == Algo::Rpf).then_some(member))?
+            greedy(&online, &s, (spec.algo == Algo::Rpf).then_some(member))
         };
         let r = env.step(sim, Action::from_index(a as u8).unwrap_or(Action::Idle))?;
         ret += r.reward as f64;
@@ -225,10 +220,10 @@ pub fn train(
         }
         if t >= spec.warmup && buffer.items.len() >= spec.batch {
             let idx: Vec<usize> = (0..spec.batch).map(|_| rng.random_range(0..buffer.items.len())).collect();
-            learn_step(&online, &target, &mut opt, &buffer.items, &idx, spec.gamma)?;
+            learn_step(&mut online, &target, &mut opt, &buffer.items, &idx, spec.gamma);
         }
         if t % spec.target_every == 0 {
-            target.copy_from(&online)?;
+            target.copy_from(&online);
         }
         report.steps = t + 1;
         if t % 500 == 0 || t + 1 == spec.steps {
