@@ -87,7 +87,7 @@ pub enum SimBenchEvent<'e> {
     Decision(&'e DecisionFigure),
     /// SUMO steps one way (`pin`: SUMO and the client on one core); `figure` is Err with
     /// why that way cannot run here.
-    Steps { path: StepPath, pin: bool, figure: std::result::Result<&'e StepFigure, String> },
+    Steps { path: StepPath, pin: bool, figure: std::result::Result<&'e StepFigure, &'e crosswalk_edges::shim::ShimError> },
     /// The traced libsumo run, in its own run after the figures.
     Trace { figure: &'e StepFigure, dir: &'e Path },
 }
@@ -104,7 +104,7 @@ pub fn sim(setup: Setup, steps: u64, rounds: u32, trace: Option<&Path>, tell: &m
     let steps_run = |run: StepRun| bench::sumo_steps(&setup.config, &net, &prompts, &three, run);
     for (pin, path) in [(false, StepPath::Traci), (true, StepPath::Traci), (true, StepPath::Libsumo)] {
         if let (StepPath::Libsumo, Some(why)) = (path, &missing) {
-            tell(SimBenchEvent::Steps { path, pin, figure: Err(why.to_string()) });
+            tell(SimBenchEvent::Steps { path, pin, figure: Err(why) });
             continue;
         }
         let f = steps_run(StepRun { steps, pin, path, trace: None })?;
