@@ -166,9 +166,9 @@ impl QNet {
             for (k, mlp) in nets.iter_mut().enumerate() {
                 for (name, layer) in mlp.layers_mut() {
                     let (rows, cols) = (layer.w.nrows(), layer.w.ncols());
-                    let w = read_f32(&file, &format!("{prefix}{k}.{name}.weight"), &[rows, cols]).map_err(bad)?;
+                    let w = read_f32(&file, &format!("{prefix}{k}.{name}.weight"), &[rows, cols], path)?;
                     layer.w = DMatrix::from_row_slice(rows, cols, &w);
-                    let b = read_f32(&file, &format!("{prefix}{k}.{name}.bias"), &[rows]).map_err(bad)?;
+                    let b = read_f32(&file, &format!("{prefix}{k}.{name}.bias"), &[rows], path)?;
                     layer.b = DVector::from_vec(b);
                 }
             }
@@ -177,11 +177,12 @@ impl QNet {
     }
 }
 
-/// Tensor `name` of the file: f32 of shape `shape`.
-fn read_f32(file: &SafeTensors, name: &str, shape: &[usize]) -> std::result::Result<Vec<f32>, String> {
-    let t = file.tensor(name).map_err(|e| format!("{name}: {e}"))?;
+/// Tensor `name` of the weights file `path`: f32 of shape `shape`.
+fn read_f32(file: &SafeTensors, name: &str, shape: &[usize], path: &std::path::Path) -> std::result::Result<Vec<f32>, LoadError> {
+    let bad = |m: String| LoadError(format!("cannot load weights {}: {name}: {m}", path.display()));
+    let t = file.tensor(name).map_err(|e| bad(e.to_string()))?;
     if t.dtype() != Dtype::F32 || t.shape() != shape {
-        return Err(format!("{name} is {:?} {:?}, not F32 {shape:?} (does the .json beside it belong to it?)", t.dtype(), t.shape()));
+        return Err(bad(format!("{:?} {:?}, not F32 {shape:?} (does the .json beside it belong to it?)", t.dtype(), t.shape())));
     }
     Ok(t.data().chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect())
 }
@@ -191,4 +192,69 @@ pub fn act(net: &QNet, s: &[f32; OBS_DIM]) -> (Action, Vec<f32>) {
     let q: Vec<f32> = net.q(&batch(std::slice::from_ref(s))).iter().copied().collect();
     let best = q.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i);
     (Action::from_index(best as u8).unwrap_or(Action::Idle), q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(algo: Algo) -> NetSpec {
+        NetSpec {
+            algo,
+            obs_dim: OBS_DIM,
+            hidden: 8,
+            actions: 5,
+            members: if algo == Algo::Rpf { 3 } else { 1 },
+            prior_scale: if algo == Algo::Rpf { 50.0 } else { 0.0 },
+            scenario: "single-crossing".into(),
+            steps: 0,
+            crosswalk_version: "test".into(),
+        }
+    }
+
+    #[test]
+    fn weights_round_trip_priors_included() {
+        let dir = tempfile::tempdir().unwrap();
+        for algo in [Algo::Dqn, Algo::Dueling, Algo::Rpf] {
+            let net = QNet::new(spec(algo), 5);
+            let path = dir.path().join(format!("{}.safetensors", algo.name()));
+            net.save(&path).unwrap();
+            let loaded = QNet::load(&path).unwrap();
+            assert!(loaded == net, "{}: the loaded net differs", algo.name());
+            assert_eq!(loaded.priors.len(), if algo == Algo::Rpf { 3 } else { 0 });
+            assert!(QNet::new(spec(algo), 6) != net, "another seed draws other weights");
+        }
+    }
+
+    #[test]
+    fn a_file_that_does_not_match_its_spec_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.safetensors");
+        QNet::new(spec(Algo::Dqn), 1).save(&path).unwrap();
+        // The .json says 16 hidden units; the tensors have 8.
+        let meta = path.with_extension("json");
+        let text = std::fs::read_to_string(&meta).unwrap().replace("\"hidden\": 8", "\"hidden\": 16");
+        std::fs::write(&meta, text).unwrap();
+        let e = QNet::load(&path).unwrap_err().to_string();
+        assert!(e.contains("w.safetensors") && e.contains("m0.l1.weight") && e.contains("[8, "), "{e}");
+        // A cut file.
+        QNet::new(spec(Algo::Dqn), 1).save(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let e = QNet::load(&path).unwrap_err().to_string();
+        assert!(e.starts_with("cannot load weights") && e.contains("w.safetensors"), "{e}");
+    }
+
+    #[test]
+    fn the_greedy_action_is_the_largest_q_value() {
+        let net = QNet::new(spec(Algo::Rpf), 2);
+        let s = [0.3f32; OBS_DIM];
+        let (action, q) = act(&net, &s);
+        let best = q.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+        assert_eq!(action.index() as usize, best);
+        // The ensemble mean of the members' Q-values, priors included.
+        let x = batch(&[s]);
+        let mean: f32 = (0..3).map(|k| net.member_q(k, &x)[(0, 0)]).sum::<f32>() / 3.0;
+        assert!((q[0] - mean).abs() < 1e-4, "{} vs {mean}", q[0]);
+    }
 }
