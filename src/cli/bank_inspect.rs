@@ -9,10 +9,6 @@ use crosswalk_ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions}
 use std::io::Write;
 use std::path::PathBuf;
 
-/// Suspect entries, with their reasons: actions the expert contradicts in the scene the
-/// entry's key describes, actions their own neighbours contradict (leave-one-out with
-/// knn's vote), near-duplicates, and with --results entries a batch never retrieved.
-/// Exit status 0 whatever it finds.
 /// Entries by label, action and scenario; with --results, how often each entry was
 /// retrieved in a batch and in how many failed or near-miss episodes, flagging those
 /// retrieved mostly in failures.
@@ -50,6 +46,10 @@ pub struct ListArgs {
     pub json: bool,
 }
 
+/// Suspect entries, with their reasons: actions the expert contradicts in the scene the
+/// entry's key describes, actions their own neighbours contradict (leave-one-out with
+/// knn's vote), near-duplicates, and with --results entries a batch never retrieved.
+/// Exit status 0 whatever it finds.
 #[derive(Args)]
 #[command(after_help = "Examples:
   crosswalk bank check --bank memory_store/curated.jsonl

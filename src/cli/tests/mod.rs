@@ -31,6 +31,21 @@ fn the_definition_is_consistent() {
     Cli::command().debug_assert();
 }
 
+/// Every command says what it does, and no two the same (a doc comment on the wrong type
+/// gave `bank stats` the text of `bank check`, and `bank check` none).
+#[test]
+fn every_command_is_described_once() {
+    let mut seen: Vec<(String, String)> = vec![];
+    for (path, c) in commands().into_iter().filter(|(_, c)| !c.is_hide_set()) {
+        let about = c.get_about().map(|h| h.to_string()).unwrap_or_default();
+        assert!(!about.trim().is_empty(), "`crosswalk {path}` has no description");
+        if let Some((other, _)) = seen.iter().find(|(_, a)| *a == about) {
+            panic!("`crosswalk {path}` and `crosswalk {other}` have the same description: {about}");
+        }
+        seen.push((path, about));
+    }
+}
+
 /// Every flag says what it does, and a default shows one way: `[default: …]`.
 #[test]
 fn every_flag_is_described_and_defaults_read_one_way() {

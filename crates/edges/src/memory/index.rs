@@ -1,7 +1,8 @@
 //! The kNN index: kiddo k-d trees over the normalised vectors, one scaled by the base
 //! weights and one with the lateral weight raised, so a query uses the tree its own
 //! conflict rule selects and gets exact weighted distances. The trees' fixed dimension
-//! follows the key (5 for the paper's, 15 for the scene key, 21 for the conflict key).
+//! follows the key (5 for the paper's, 15 for the scene key, 25 for the conflict key;
+//! a test holds each to the key's `dims`).
 
 use super::features::MemoryConfig;
 use crosswalk_base::observe::{Features, Key};
@@ -67,7 +68,7 @@ impl<const K: usize> Trees<K> {
 enum Forest {
     Paper(Trees<5>),
     Scene(Trees<15>),
-    Conflict(Trees<21>),
+    Conflict(Trees<25>),
 }
 
 impl Forest {
@@ -183,6 +184,42 @@ mod tests {
         v.sort_by(|a, b| a.1.total_cmp(&b.1));
         v.truncate(k);
         v
+    }
+
+    /// Every number of each key reaches its tree: the adjacent lanes' room, the conflict
+    /// key's last four, once fell off a tree of 21, and knn could not tell a free lane
+    /// beside a slow lead from a blocked one.
+    #[test]
+    fn the_trees_hold_every_number_of_the_key() {
+        use crosswalk_base::observe::key::{Lead, Room};
+        let cfg = MemoryConfig::default();
+        assert_eq!(cfg.dims(), 25);
+        let behind_lead = |left: f64, right: f64| Features {
+            lead: Some(Lead {
+                gap: 8.0,
+                closing: 0.7,
+                left: Room { ahead: left, behind: 40.0 },
+                right: Room { ahead: right, behind: 40.0 },
+            }),
+            ..Features::nothing(3.5)
+        };
+        let items: Vec<(String, Features)> = [(0.0, 12.0), (5.0, 0.0), (20.0, 0.0), (0.0, 0.0), (40.0, 40.0)]
+            .iter()
+            .map(|&(l, r)| (format!("l{l}-r{r}"), behind_lead(l, r)))
+            .collect();
+        let mut idx = Index::new(&cfg);
+        for (id, f) in &items {
+            idx.insert(id, f);
+        }
+        let q = behind_lead(4.8, 0.0);
+        let got = idx.query(&q, 5);
+        let want = brute(&cfg, &items, &q, 5);
+        assert_eq!(got.iter().map(|(id, _)| id.clone()).collect::<Vec<_>>(), want.iter().map(|(id, _)| id.clone()).collect::<Vec<_>>());
+        for ((_, a), (_, b)) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-9, "index {a} against brute force {b}");
+        }
+        assert_eq!(got[0].0, "l5-r0", "the free lane on the same side is nearest");
+        assert!(got.iter().find(|(id, _)| id == "l0-r12").unwrap().1 > 0.2, "a mirror image is far: {got:?}");
     }
 
     #[test]
