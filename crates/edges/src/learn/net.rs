@@ -158,6 +158,17 @@ impl QNet {
         let meta_path = path.with_extension("json");
         let meta = std::fs::read_to_string(&meta_path).map_err(|e| LoadError(format!("cannot read {}: {e}", meta_path.display())))?;
         let spec: NetSpec = serde_json::from_str(&meta).map_err(|e| LoadError(format!("{}: {e}", meta_path.display())))?;
+        let members_ok = if spec.algo == Algo::Rpf { spec.members >= 1 } else { spec.members == 1 };
+        if spec.obs_dim != OBS_DIM || spec.actions != 5 || !members_ok {
+            return Err(LoadError(format!(
+                "{}: a {} network of {} inputs, {} actions and {} members; this crosswalk's are {OBS_DIM} inputs and 5 actions, with one member (RPF: at least one)",
+                meta_path.display(),
+                spec.algo.name(),
+                spec.obs_dim,
+                spec.actions,
+                spec.members
+            )));
+        }
         let bad = |m: String| LoadError(format!("cannot load weights {}: {m}", path.display()));
         let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
         let file = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
@@ -237,6 +248,16 @@ mod tests {
         std::fs::write(&meta, text).unwrap();
         let e = QNet::load(&path).unwrap_err().to_string();
         assert!(e.contains("w.safetensors") && e.contains("m0.l1.weight") && e.contains("[8, "), "{e}");
+        // A network of another shape than this crosswalk's observation.
+        for (from, to) in
+            [(format!("\"obs_dim\": {OBS_DIM}"), "\"obs_dim\": 7".to_string()), ("\"members\": 1".into(), "\"members\": 0".into())]
+        {
+            QNet::new(spec(Algo::Dqn), 1).save(&path).unwrap();
+            let text = std::fs::read_to_string(&meta).unwrap().replace(&from, &to);
+            std::fs::write(&meta, text).unwrap();
+            let e = QNet::load(&path).unwrap_err().to_string();
+            assert!(e.contains("w.json") && e.contains("this crosswalk's are"), "{e}");
+        }
         // A cut file.
         QNet::new(spec(Algo::Dqn), 1).save(&path).unwrap();
         let bytes = std::fs::read(&path).unwrap();
