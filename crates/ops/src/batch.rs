@@ -112,9 +112,7 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     }
     let conds = report::write_all(out, &rows, &o.seeds, &simulator, bank.as_ref(), &wall)
         .with_context(|| format!("cannot write results into {}", out.display()))?;
-    manifest.simulator = simulator.clone();
-    manifest.finished = true;
-    manifest.wall["elapsed_s"] = wall.elapsed_s.into();
+    manifest.finish(simulator.clone(), wall.elapsed_s);
     save_manifest(&manifest, out)?;
     let summary = report::summary_markdown(&conds);
     Ok(BatchDone {

@@ -144,9 +144,7 @@ fn check(setup: &Setup, o: &ExperimentsOptions) -> Result<()> {
 
 /// The manifest of a finished run: the simulator, the wall time, the model endpoints' counts.
 fn finish(manifest: &mut Manifest, simulator: String, seconds: f64, endpoints: &[llm::EndpointCount], out: &std::path::Path) -> Result<()> {
-    manifest.simulator = simulator;
-    manifest.finished = true;
-    manifest.wall["elapsed_s"] = seconds.into();
+    manifest.finish(simulator, seconds);
     manifest.wall["endpoints"] = serde_json::to_value(endpoints)?;
     save_manifest(manifest, out)
 }

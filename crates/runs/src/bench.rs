@@ -465,7 +465,7 @@ fn insert_latencies_us(cfg: &crosswalk_edges::memory::MemoryConfig, dir: &Path) 
 }
 
 /// Write `large` synthetic entries into a new bank in `dir` (batches of 10,000, one flush
-/// at the end): seconds.
+/// at the end) and close it: seconds.
 fn write_large_bank(cfg: &crosswalk_edges::memory::MemoryConfig, dir: &Path, large: usize) -> crosswalk_base::error::Result<f64> {
     use crosswalk_edges::memory::{synthetic, Bank};
     let _ = std::fs::remove_dir_all(dir);
@@ -481,6 +481,7 @@ fn write_large_bank(cfg: &crosswalk_edges::memory::MemoryConfig, dir: &Path, lar
     }
     bank.insert_unsynced_batch(&chunk)?;
     bank.flush()?;
+    drop(bank);
     Ok(t.elapsed().as_secs_f64())
 }
 

@@ -155,6 +155,13 @@ impl Manifest {
         }
     }
 
+    /// A run that ran to its end: on `simulator`, in `elapsed_s` seconds.
+    pub fn finish(&mut self, simulator: String, elapsed_s: f64) {
+        self.simulator = simulator;
+        self.finished = true;
+        self.wall["elapsed_s"] = elapsed_s.into();
+    }
+
     /// The manifest of the merge of this manifest's grid: one whole, finished shard.
     pub fn merged(&self, wall: serde_json::Value) -> Manifest {
         Manifest { shard: Shard::WHOLE, jobs: self.grid_jobs, finished: true, wall, ..self.clone() }

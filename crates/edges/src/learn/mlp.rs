@@ -89,10 +89,17 @@ impl Mlp {
 
     /// The Q-values of a batch (inputs × n → actions × n).
     pub fn forward(&self, x: &DMatrix<f32>) -> DMatrix<f32> {
-        self.forward_traced(x).0
+        self.layers_forward(x).2
     }
 
+    /// The Q-values, with what the backward pass needs (the input is copied into it).
     pub fn forward_traced(&self, x: &DMatrix<f32>) -> (DMatrix<f32>, Trace) {
+        let (h1, h2, q) = self.layers_forward(x);
+        (q, Trace { x: x.clone(), h1, h2 })
+    }
+
+    /// Both hidden layers' activations and the Q-values.
+    fn layers_forward(&self, x: &DMatrix<f32>) -> (DMatrix<f32>, DMatrix<f32>, DMatrix<f32>) {
         let h1 = relu(self.l1.forward(x));
         let h2 = relu(self.l2.forward(&h1));
         let mut q = self.out.forward(&h2);
@@ -103,7 +110,7 @@ impl Mlp {
                 col.add_scalar_mut(shift);
             }
         }
-        (q, Trace { x: x.clone(), h1, h2 })
+        (h1, h2, q)
     }
 
     /// The gradient of a loss with respect to every weight, given its gradient `dq` with

@@ -1,10 +1,11 @@
 //! The kNN index: kiddo k-d trees over the normalised vectors, one scaled by the base
 //! weights and one with the lateral weight raised, so a query uses the tree its own
 //! conflict rule selects and gets exact weighted distances. The trees' fixed dimension
-//! follows the key (5 for the paper's, 15 for the scene key, 25 for the conflict key;
-//! a test holds each to the key's `dims`).
+//! follows the key (5 for the paper's; the scene and conflict keys' widths are their
+//! names' counts, as `Key::dims` says).
 
 use super::features::MemoryConfig;
+use crosswalk_base::observe::key::{CONFLICT_NAMES, FEATURE_NAMES};
 use crosswalk_base::observe::{Features, Key};
 use kiddo::{MutableKdTree, SquaredEuclidean};
 use std::collections::HashMap;
@@ -16,9 +17,11 @@ struct Trees<const K: usize> {
     conflict: MutableKdTree<f64, K>,
 }
 
+/// A vector as a tree's point: exactly the tree's width (a longer vector is a bug, not
+/// numbers to drop).
 fn point<const K: usize>(v: &[f64]) -> [f64; K] {
     let mut p = [0.0; K];
-    p.copy_from_slice(&v[..K]);
+    p.copy_from_slice(v);
     p
 }
 
@@ -67,8 +70,8 @@ impl<const K: usize> Trees<K> {
 
 enum Forest {
     Paper(Trees<5>),
-    Scene(Trees<15>),
-    Conflict(Trees<25>),
+    Scene(Trees<{ FEATURE_NAMES.len() }>),
+    Conflict(Trees<{ CONFLICT_NAMES.len() }>),
 }
 
 impl Forest {
