@@ -409,14 +409,15 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     let mut against_expert = 0;
     for e in &entries {
         let expert = expert_on(&e.features);
-        // Where the expert would change lanes past a lead but the entry keeps its lane, the
-        // key cannot tell them apart: it holds neither the ego's lane (was there a lane to
-        // change to?), nor its heading (was a change under way?), nor the speeds of the
-        // vehicles bounding the room.
+        // Where the expert would change lanes past a lead but the entry keeps its lane or
+        // changes to the other side, the key cannot tell them apart: it holds neither the
+        // ego's lane (was there a lane to change to?) nor the speeds of the vehicles bounding
+        // the room (the expert takes the left lane when both hold as far as the key says);
+        // its heading, which says whether a change is under way, it holds.
         let turn = |a: crosswalk_base::action::Action| {
             matches!(a, crosswalk_base::action::Action::TurnLeft | crosswalk_base::action::Action::TurnRight)
         };
-        let undecidable = e.features.lead.is_some() && turn(expert) && !turn(e.current().action);
+        let undecidable = e.features.lead.is_some() && turn(expert);
         if expert != e.current().action && !undecidable {
             reasons.entry(e.id.clone()).or_default().push(Reason::ExpertDisagrees { expert });
             against_expert += 1;
@@ -465,7 +466,8 @@ pub fn expert_on(f: &crosswalk_base::observe::Features) -> crosswalk_base::actio
     use crosswalk_base::observe::{Phase, TTC_CAP};
     use crosswalk_base::world::{Ego, Parked, Pedestrian, Road, Vehicle};
     let road = Road::reference();
-    let ego = Ego { x: 50.0, y: 0.0, heading: 0.0, speed: f.v_ego, accel: 0.0, length: 4.5, width: 1.8 };
+    let heading = f.lead.map_or(0.0, |l| l.heading);
+    let ego = Ego { x: 50.0, y: 0.0, heading, speed: f.v_ego, accel: 0.0, length: 4.5, width: 1.8 };
     let front = ego.x + ego.length / 2.0;
     let walker = |id: &str, phase: Phase, dx: f64, dy: f64, toward: f64| {
         let crossing = !matches!(phase, Phase::Along | Phase::Waiting);

@@ -125,12 +125,17 @@ pub struct Lead {
     pub left: Room,
     #[serde(default = "Room::free")]
     pub right: Room,
+    /// The ego's heading against the road, rad (positive: toward the left), as it drives
+    /// behind the lead: not 0 while a lane change is under way (entries stored before it
+    /// was keyed: 0).
+    #[serde(default)]
+    pub heading: f64,
 }
 
 impl Lead {
     /// A lead with free adjacent lanes.
     pub fn new(gap: f64, closing: f64) -> Lead {
-        Lead { gap, closing, left: Room::free(), right: Room::free() }
+        Lead { gap, closing, left: Room::free(), right: Room::free(), heading: 0.0 }
     }
 }
 
@@ -219,7 +224,7 @@ pub enum Key {
 }
 
 /// The names of the conflict key's numbers, in vector order.
-pub const CONFLICT_NAMES: [&str; 25] = [
+pub const CONFLICT_NAMES: [&str; 26] = [
     "no_pedestrian",
     "along",
     "waiting",
@@ -245,14 +250,15 @@ pub const CONFLICT_NAMES: [&str; 25] = [
     "left_behind",
     "right_ahead",
     "right_behind",
+    "heading",
 ];
 
 /// What each number of the conflict key measures, in `CONFLICT_NAMES` order: every one a
-/// physical quantity of the scene (m, m/s, s), a phase (one-hot) or a count; never a
+/// physical quantity of the scene (m, m/s, s, rad), a phase (one-hot) or a count; never a
 /// scenario's name nor anything a policy's rules compute.
-pub const CONFLICT_UNITS: [&str; 25] = [
+pub const CONFLICT_UNITS: [&str; 26] = [
     "phase", "phase", "phase", "phase", "phase", "phase", "phase", "m", "m", "m/s", "s", "m/s", "m", "m", "m", "m/s", "m", "m", "m/s", "s",
-    "count", "m", "m", "m", "m",
+    "count", "m", "m", "m", "m", "rad",
 ];
 
 /// Half the width of the ego's path as the conflict key reads it: the reference car's half
@@ -437,17 +443,18 @@ impl Features {
         v[22] = left.behind;
         v[23] = right.ahead;
         v[24] = right.behind;
+        v[25] = self.lead.map_or(0.0, |l| l.heading);
         v
     }
 
     /// Read back a stored vector: five numbers (a schema-1 entry: a crossing pedestrian) or
     /// the scene key's fifteen, where NaN marks an absent occluder, lead or second
     /// pedestrian, then with a lead the room in its adjacent lanes (four more; none in
-    /// entries stored before it was keyed).
+    /// entries stored before it was keyed) and the ego's heading (one more; none before).
     pub fn from_stored(v: &[f64]) -> Option<Features> {
         match v.len() {
             5 => Some(Features::pedestrian(v[0], v[1], v[2], v[3], v[4])),
-            15 | 19 => Some(Features {
+            15 | 19 | 20 => Some(Features {
                 dx: v[0],
                 dy: v[1],
                 v_ego: v[2],
@@ -461,6 +468,7 @@ impl Features {
                         closing: v[9],
                         left: Room { ahead: r[0], behind: r[1] },
                         right: Room { ahead: r[2], behind: r[3] },
+                        heading: v.get(19).copied().unwrap_or(0.0),
                     },
                     None => Lead::new(v[8], v[9]),
                 }),
@@ -494,7 +502,7 @@ impl Features {
         }
         v.push(self.others as f64);
         if let Some(l) = self.lead {
-            v.extend([l.left.ahead, l.left.behind, l.right.ahead, l.right.behind]);
+            v.extend([l.left.ahead, l.left.behind, l.right.ahead, l.right.behind, l.heading]);
         }
         v
     }
@@ -565,7 +573,7 @@ pub fn lead(ego: &Ego, vehicles: &[VehicleView]) -> Option<(usize, Lead)> {
         .map(|(i, v)| (i, Lead::new(v.dx - (ego.length + v.length) / 2.0, ego.speed - v.speed)))
         .filter(|(_, l)| l.gap < LEAD_GAP)
         .min_by(|a, b| a.1.gap.total_cmp(&b.1.gap))
-        .map(|(i, l)| (i, Lead { left: room(ego, vehicles, 1.0), right: room(ego, vehicles, -1.0), ..l }))
+        .map(|(i, l)| (i, Lead { left: room(ego, vehicles, 1.0), right: room(ego, vehicles, -1.0), heading: ego.heading, ..l }))
 }
 
 /// The vehicles in the adjacent lane on `side` (1 left, -1 right of the ego's lateral
@@ -699,6 +707,15 @@ mod tests {
         assert_eq!(Features::from_stored(&f.to_stored()), Some(f));
         let old = f.to_stored()[..15].to_vec();
         assert_eq!(Features::from_stored(&old).unwrap().lead.unwrap().right, Room::free());
+        // The ego's heading comes with the lead: a lane change under way is not a settled
+        // follow. Stored before it was keyed (19 numbers): 0.
+        assert_eq!(at(&f, "heading"), 0.0);
+        let turning = Ego { heading: 0.2, ..e };
+        let g = key(&turning, &[], &[v("lead", 45.0, 0.0)], &[]).unwrap();
+        assert_eq!((g.lead.unwrap().heading, at(&g, "heading")), (0.2, 0.2));
+        assert_eq!(Features::from_stored(&g.to_stored()), Some(g));
+        assert_eq!(Features::from_stored(&g.to_stored()[..19]).unwrap().lead.unwrap().heading, 0.0);
+        assert_eq!(at(&Features::nothing(5.0), "heading"), 0.0);
     }
 
     #[test]
@@ -725,7 +742,7 @@ mod tests {
 
     #[test]
     fn the_conflict_key_is_the_scene_measured() {
-        assert!(CONFLICT_UNITS.iter().all(|u| ["phase", "m", "m/s", "s", "count"].contains(u)));
+        assert!(CONFLICT_UNITS.iter().all(|u| ["phase", "m", "m/s", "s", "rad", "count"].contains(u)));
         assert_eq!(CONFLICT_UNITS.len(), CONFLICT_NAMES.len());
         // Recomputed from the positions and speeds alone: a pedestrian 30 m ahead, 4 m to the
         // right, walking toward the path at 1.5 m/s; a lead 20 m ahead at 6 m/s.

@@ -123,11 +123,14 @@ pub fn leave_one_out(entries: &[Entry], cfg: &MemoryConfig, step: f64, threshold
         let own = e.current().action;
         out.agree += (said == own) as usize;
         let off = match (own, wanted) {
+            // A turn among neighbours that keep the lane is what a lane change looks like in
+            // a bank (it is taken at one place; `vote::lane_vote`): only the other turn
+            // contradicts it. The expert check judges turns.
             (Action::TurnLeft | Action::TurnRight, _) => {
-                if said == own {
-                    0.0
-                } else {
+                if matches!(said, Action::TurnLeft | Action::TurnRight) && said != own {
                     f64::INFINITY
+                } else {
+                    0.0
                 }
             }
             (_, Some(w)) => violation(own, e.features.v_ego, w, step),
@@ -249,6 +252,22 @@ mod tests {
         let poisoned = leave_one_out(&b, &cfg, 1.5, 1.5);
         assert!(poisoned.contradicted.iter().any(|(id, _)| *id == b[4].id), "{:?}", poisoned.contradicted);
         assert!(poisoned.agreement() < clean.agreement());
+    }
+
+    #[test]
+    fn a_lone_turn_among_lane_keepers_is_not_contradicted_but_the_other_turn_is() {
+        let cfg = MemoryConfig { k: 5, ..MemoryConfig::default() };
+        let mut b = bank();
+        b[20].revisions[0].action = Action::TurnLeft;
+        let loo = leave_one_out(&b, &cfg, 1.5, 1.5);
+        assert!(!loo.contradicted.iter().any(|(id, _)| *id == b[20].id), "{:?}", loo.contradicted);
+        // Turns left all round it, and one right among them: the right one is.
+        for i in [17, 22, 26] {
+            b[i].revisions[0].action = Action::TurnLeft;
+        }
+        b[23].revisions[0].action = Action::TurnRight;
+        let loo = leave_one_out(&b, &cfg, 1.5, 1.5);
+        assert!(loo.contradicted.iter().any(|(id, _)| *id == b[23].id), "{:?}", loo.contradicted);
     }
 
     #[test]

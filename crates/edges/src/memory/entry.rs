@@ -108,11 +108,12 @@ impl Entry {
         if !self.features.is_finite() {
             return bad("features", "must be finite numbers".into());
         }
-        // 21: the conflict key before it held the adjacent lanes' room.
-        if ![5, crosswalk_base::observe::key::FEATURE_NAMES.len(), 21, crosswalk_base::observe::key::CONFLICT_NAMES.len()]
+        // 21 and 25: the conflict key before it held the adjacent lanes' room, and before
+        // it held the ego's heading.
+        if ![5, crosswalk_base::observe::key::FEATURE_NAMES.len(), 21, 25, crosswalk_base::observe::key::CONFLICT_NAMES.len()]
             .contains(&self.normalized.len())
         {
-            return bad("normalized", format!("has {} values; a key has 5 (paper), 15 (scene) or 25 (conflict; 21 in banks written before it held the adjacent lanes)", self.normalized.len()));
+            return bad("normalized", format!("has {} values; a key has 5 (paper), 15 (scene) or 26 (conflict; 21 or 25 in banks written before it held the adjacent lanes or the heading)", self.normalized.len()));
         }
         if self.normalized.iter().any(|v| !(0.0..=1.0).contains(v)) {
             return bad("normalized", "values must lie in [0, 1]".into());

@@ -141,6 +141,8 @@ pub struct ConflictTable {
     pub left_behind: FeatureSpec,
     pub right_ahead: FeatureSpec,
     pub right_behind: FeatureSpec,
+    /// With a lead, the ego's heading against the road, rad: a lane change under way.
+    pub heading: FeatureSpec,
 }
 
 impl Default for ConflictTable {
@@ -172,13 +174,14 @@ impl Default for ConflictTable {
             left_behind: spec(0.0, ROOM, 0.8),
             right_ahead: spec(0.0, ROOM, 0.8),
             right_behind: spec(0.0, ROOM, 0.8),
+            heading: spec(-0.3, 0.3, 1.0),
         }
     }
 }
 
 impl ConflictTable {
     /// In vector order (`observe::key::CONFLICT_NAMES`).
-    pub fn all(&self) -> [&FeatureSpec; 25] {
+    pub fn all(&self) -> [&FeatureSpec; 26] {
         [
             &self.no_pedestrian,
             &self.along,
@@ -205,6 +208,7 @@ impl ConflictTable {
             &self.left_behind,
             &self.right_ahead,
             &self.right_behind,
+            &self.heading,
         ]
     }
 }

@@ -196,13 +196,14 @@ mod tests {
     fn the_trees_hold_every_number_of_the_key() {
         use crosswalk_base::observe::key::{Lead, Room};
         let cfg = MemoryConfig::default();
-        assert_eq!(cfg.dims(), 25);
+        assert_eq!(cfg.dims(), 26);
         let behind_lead = |left: f64, right: f64| Features {
             lead: Some(Lead {
                 gap: 8.0,
                 closing: 0.7,
                 left: Room { ahead: left, behind: 40.0 },
                 right: Room { ahead: right, behind: 40.0 },
+                heading: 0.0,
             }),
             ..Features::nothing(3.5)
         };

@@ -140,6 +140,7 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
             closing: rnd() * 15.0 - 5.0,
             left: room(rnd(), rnd()),
             right: room(rnd(), rnd()),
+            heading: rnd() * 0.4 - 0.2,
         });
     }
     f.others = (rnd() * 4.0) as u32;

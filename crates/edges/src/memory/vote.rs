@@ -139,17 +139,35 @@ pub fn wanted_range(voters: &[Voter], gap: Option<Anchor>, step: f64) -> Option<
     Some((lo, hi))
 }
 
-/// The speed vote at the query: the action, and why.
+/// The lane a vote keeps or changes to: the nearest neighbour's turn, when that neighbour
+/// lies within `LANE_NEAR` of the query; else a turn whose voters outweigh all the others.
+/// Speeds combine across neighbours (each one bounds the speed wanted); lanes do not: a
+/// change is taken at one place, where the gaps open, so a bank holds few turns among many
+/// entries that keep the lane just before it, and a weighted majority of five would never
+/// change lanes. Far from every entry, the nearest is no better a guide than the rest, and a
+/// lone turn does not win. None: keep the lane.
+pub fn lane_vote(voters: &[Voter]) -> Option<Action> {
+    let nearest = voters.iter().min_by(|a, b| a.distance.total_cmp(&b.distance))?;
+    if matches!(nearest.action, Action::TurnLeft | Action::TurnRight) && nearest.distance <= LANE_NEAR {
+        return Some(nearest.action);
+    }
+    let total: f64 = voters.iter().map(|n| weight(n.distance)).sum();
+    [Action::TurnLeft, Action::TurnRight]
+        .into_iter()
+        .find(|&turn| voters.iter().filter(|n| n.action == turn).map(|n| weight(n.distance)).sum::<f64>() > total / 2.0)
+}
+
+/// Within this weighted distance the nearest neighbour's turn is taken (`lane_vote`): half
+/// of what one number of weight 1 differing across its whole range puts between two scenes.
+pub const LANE_NEAR: f64 = 0.5;
+
+/// The speed vote at the query: the lane (`lane_vote`), else the action that reaches the
+/// speed the neighbours want; and why.
 pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, String)> {
     let v = q.speed;
-    // A turn wins only when its voters outweigh all the others.
-    let total: f64 = voters.iter().map(|n| weight(n.distance)).sum();
-    for turn in [Action::TurnLeft, Action::TurnRight] {
-        let w: f64 = voters.iter().filter(|n| n.action == turn).map(|n| weight(n.distance)).sum();
-        if w > total / 2.0 {
-            let n = voters.iter().filter(|n| n.action == turn).count();
-            return Some((turn, format!("{n} of {} neighbours {}, and they are the nearer.", voters.len(), turn.name())));
-        }
+    if let Some(turn) = lane_vote(voters) {
+        let n = voters.iter().filter(|n| n.action == turn).count();
+        return Some((turn, format!("{n} of {} neighbours {}, the nearest among them.", voters.len(), turn.name())));
     }
     let (lo, hi) = wanted_range(voters, q.gap, step)?;
     let wanted = v.clamp(lo, hi);
@@ -229,9 +247,19 @@ mod tests {
     }
 
     #[test]
-    fn turns_need_the_weight_and_nothing_retrieved_is_no_vote() {
+    fn a_turn_is_the_nearest_neighbour_s_or_the_weight_s_and_nothing_retrieved_is_no_vote() {
         assert_eq!(act(&[n(8.0, TurnLeft, 0.1), n(8.0, Idle, 0.9)], 8.0), TurnLeft);
         assert_eq!(act(&[n(8.0, TurnLeft, 0.9), n(8.0, Idle, 0.1)], 8.0), Idle);
+        // The nearest turned, and it is near: change lanes though the four that kept the lane
+        // outweigh it.
+        let boundary = [n(3.5, Idle, 0.3), n(3.5, TurnRight, 0.05), n(3.5, Idle, 0.2), n(3.5, Decelerate, 0.25), n(3.5, Idle, 0.3)];
+        assert_eq!(act(&boundary, 3.5), TurnRight);
+        // Far from every entry, a lone nearest turn does not win.
+        let far = [n(8.0, TurnLeft, 0.76), n(8.0, Idle, 0.81), n(8.0, Accelerate, 0.85), n(8.0, Decelerate, 0.86), n(8.0, Idle, 0.87)];
+        assert_eq!(lane_vote(&far), None);
+        // Two turns that together outweigh the nearest, which kept the lane.
+        assert_eq!(act(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12), n(8.0, TurnLeft, 0.12)], 8.0), TurnLeft);
+        assert_eq!(lane_vote(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)]), None);
         assert_eq!(speed_vote(&[], Query { speed: 8.0, gap: None }, 1.5), None);
     }
 
