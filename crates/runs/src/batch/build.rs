@@ -146,8 +146,10 @@ struct Kept {
 }
 
 impl Kept {
-    fn action_of(&self, id: &str) -> Option<crosswalk_base::action::Action> {
-        self.by_id.get(id).map(|&i| self.entries[i].current().action)
+    /// The action of a kept entry of `scenario` (None: no such entry, or another
+    /// scenario's).
+    fn action_in(&self, id: &str, scenario: &str) -> Option<crosswalk_base::action::Action> {
+        self.by_id.get(id).map(|&i| &self.entries[i]).filter(|e| e.scenario == scenario).map(|e| e.current().action)
     }
 }
 
@@ -227,8 +229,14 @@ impl Keeper<'_> {
         let n = memory.normalize(features);
         // A near-duplicate repeats a kept step's action close by (`bank check`'s rule); a
         // near step with another action marks where the choice changes, which knn needs.
-        let near = k.index.query(features, 8);
-        if near.iter().take_while(|(_, d)| *d < memory.dedup_distance).any(|(id, _)| k.action_of(id) == Some(action)) {
+        // Only the same scenario's entries count: a scene many scenarios show (the empty
+        // road, a pedestrian waiting far ahead) stays in the bank as often as the
+        // scenarios that show it, so a random subset holds it in proportion (deduplicated
+        // across the bank, the empty road was 3 entries of 3,200, and a random 400 held
+        // none).
+        let near = k.index.query(features, 64);
+        let name = self.scenario.name.as_str();
+        if near.iter().take_while(|(_, d)| *d < memory.dedup_distance).any(|(id, _)| k.action_in(id, name) == Some(action)) {
             k.report.duplicates += 1;
             return Ok(false);
         }
