@@ -82,7 +82,7 @@ pub fn build(
 ) -> Result<(Header, Vec<Entry>, BuildReport), BuildError> {
     let report =
         BuildReport { episodes: 0, successful: 0, candidates: 0, duplicates: 0, seeds_used: 0, per_scenario: vec![], corrections: 0 };
-    let mut k = Kept { entries: Vec::new(), by_id: Default::default(), index: crosswalk_edges::memory::Index::new(&config.memory), report };
+    let mut k = Kept { entries: Vec::new(), by_id: Default::default(), index: Default::default(), report };
     let lanes = sim.road().road_lane_range();
     let keeper = |scenario| Keeper { spec, config, prompts, lanes, scenario };
     for scenario in spec.scenarios {
@@ -140,16 +140,15 @@ struct Kept {
     entries: Vec<Entry>,
     /// id → index in `entries`.
     by_id: std::collections::HashMap<String, usize>,
-    /// The kept entries' vectors, for the dedup check.
-    index: crosswalk_edges::memory::Index,
+    /// The kept entries' vectors, each scenario's apart (scenario → index), for the dedup
+    /// check.
+    index: std::collections::HashMap<String, crosswalk_edges::memory::Index>,
     report: BuildReport,
 }
 
 impl Kept {
-    /// The action of a kept entry of `scenario` (None: no such entry, or another
-    /// scenario's).
-    fn action_in(&self, id: &str, scenario: &str) -> Option<crosswalk_base::action::Action> {
-        self.by_id.get(id).map(|&i| &self.entries[i]).filter(|e| e.scenario == scenario).map(|e| e.current().action)
+    fn action_of(&self, id: &str) -> Option<crosswalk_base::action::Action> {
+        self.by_id.get(id).map(|&i| self.entries[i].current().action)
     }
 }
 
@@ -234,15 +233,15 @@ impl Keeper<'_> {
         // scenarios that show it, so a random subset holds it in proportion (deduplicated
         // across the bank, the empty road was 3 entries of 3,200, and a random 400 held
         // none).
-        let near = k.index.query(features, 64);
-        let name = self.scenario.name.as_str();
-        if near.iter().take_while(|(_, d)| *d < memory.dedup_distance).any(|(id, _)| k.action_in(id, name) == Some(action)) {
+        let index = k.index.entry(self.scenario.name.clone()).or_insert_with(|| crosswalk_edges::memory::Index::new(memory));
+        let near = index.query(features, 64);
+        if near.iter().take_while(|(_, d)| *d < memory.dedup_distance).any(|(id, _)| k.action_of(id) == Some(action)) {
             k.report.duplicates += 1;
             return Ok(false);
         }
         let scene = self.prompts.scene(obs, self.lanes)?.trim().to_string();
         let id = format!("{}-{:04}", self.spec.bank_id, k.entries.len() + 1);
-        k.index.insert(&id, features);
+        k.index.get_mut(&self.scenario.name).expect("the scenario's index, made above").insert(&id, features);
         k.by_id.insert(id.clone(), k.entries.len());
         k.entries.push(
             NewEntry {
