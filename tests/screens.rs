@@ -255,6 +255,7 @@ fn occluded_child_and_episode_tally() {
         pedestrians: std::slice::from_ref(&child),
         vehicles: &[],
         parked: &parked,
+        carriageway: None,
     });
     assert!(obs.pedestrians.is_empty(), "the child is hidden from the policy");
     let mut s = step(GOOD);

@@ -20,6 +20,11 @@ impl Action {
     /// The action a decision falls back to when no usable answer exists.
     pub const FALLBACK: Action = Action::Decelerate;
 
+    /// A lane change.
+    pub fn is_turn(self) -> bool {
+        matches!(self, Action::TurnLeft | Action::TurnRight)
+    }
+
     pub fn index(self) -> u8 {
         match self {
             Action::Idle => 0,

@@ -409,15 +409,23 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     let mut against_expert = 0;
     for e in &entries {
         let expert = expert_on(&e.features);
-        // Where the expert would change lanes past a lead but the entry keeps its lane or
-        // changes to the other side, the key cannot tell them apart: it holds neither the
-        // ego's lane (was there a lane to change to?) nor the speeds of the vehicles bounding
-        // the room (the expert takes the left lane when both hold as far as the key says);
-        // its heading, which says whether a change is under way, it holds.
-        let turn = |a: crosswalk_base::action::Action| {
-            matches!(a, crosswalk_base::action::Action::TurnLeft | crosswalk_base::action::Action::TurnRight)
+        // Past a lead, the room the key holds is gaps without the speeds of the vehicles
+        // that bound them, and those speeds decide whether a gap holds while a change takes.
+        // So where the expert would change lanes but the entry keeps its lane or changes to
+        // the other side (the expert takes the left lane when both hold as far as the key
+        // says), or where the entry changes into a lane with a vehicle in it and the expert
+        // would not, the key cannot tell them apart. Whether the lane exists, and whether a
+        // change is under way (the heading), it holds.
+        use crosswalk_base::action::Action;
+        let bounded = |a: Action| {
+            e.features.lead.is_some_and(|l| {
+                let r = if a == Action::TurnLeft { l.left } else { l.right };
+                a.is_turn()
+                    && r.ahead > 0.0
+                    && (r.ahead < crosswalk_base::observe::key::ROOM || r.behind < crosswalk_base::observe::key::ROOM)
+            })
         };
-        let undecidable = e.features.lead.is_some() && turn(expert);
+        let undecidable = e.features.lead.is_some() && (expert.is_turn() || bounded(e.current().action));
         if expert != e.current().action && !undecidable {
             reasons.entry(e.id.clone()).or_default().push(Reason::ExpertDisagrees { expert });
             against_expert += 1;
@@ -522,6 +530,7 @@ pub fn expert_on(f: &crosswalk_base::observe::Features) -> crosswalk_base::actio
         pedestrians: &pedestrians,
         vehicles: &vehicles,
         parked: &parked,
+        carriageway: None,
     });
     crosswalk_decision::policy::Expert::default().choose(&obs, &road).0
 }

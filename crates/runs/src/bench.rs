@@ -213,6 +213,7 @@ pub fn decision_work(config: &Config, prompts: &PromptSet, scenario: &Scenario, 
                 pedestrians: &s.peds,
                 vehicles: &s.vehicles,
                 parked: &ep.instance.parked,
+                carriageway: Some(ep.road.kerbs()),
             });
             let prompt = decide.render(&obs, &[]).expect("renders");
             let parsed = parse(&s.raw);

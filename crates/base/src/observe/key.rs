@@ -564,8 +564,9 @@ pub fn occluder(ego: &Ego, parked: &[ParkedView]) -> Option<Occluder> {
         .min_by(|a, b| a.ahead.total_cmp(&b.ahead))
 }
 
-/// The vehicle ahead in the ego's lane, with its index in `vehicles`.
-pub fn lead(ego: &Ego, vehicles: &[VehicleView]) -> Option<(usize, Lead)> {
+/// The vehicle ahead in the ego's lane, with its index in `vehicles`; `carriageway`, the
+/// road's south and north edges where known, tells which adjacent lanes exist (`room`).
+pub fn lead(ego: &Ego, vehicles: &[VehicleView], carriageway: Option<(f64, f64)>) -> Option<(usize, Lead)> {
     vehicles
         .iter()
         .enumerate()
@@ -573,7 +574,10 @@ pub fn lead(ego: &Ego, vehicles: &[VehicleView]) -> Option<(usize, Lead)> {
         .map(|(i, v)| (i, Lead::new(v.dx - (ego.length + v.length) / 2.0, ego.speed - v.speed)))
         .filter(|(_, l)| l.gap < LEAD_GAP)
         .min_by(|a, b| a.1.gap.total_cmp(&b.1.gap))
-        .map(|(i, l)| (i, Lead { left: room(ego, vehicles, 1.0), right: room(ego, vehicles, -1.0), heading: ego.heading, ..l }))
+        .map(|(i, l)| {
+            let (left, right) = (room(ego, vehicles, 1.0, carriageway), room(ego, vehicles, -1.0, carriageway));
+            (i, Lead { left, right, heading: ego.heading, ..l })
+        })
 }
 
 /// The vehicles in the adjacent lane on `side` (1 left, -1 right of the ego's lateral
@@ -598,8 +602,14 @@ pub fn nearest_beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> 
     (nearest(true), nearest(false))
 }
 
-/// The room in the adjacent lane on `side` (1 left, -1 right).
-pub fn room(ego: &Ego, vehicles: &[VehicleView], side: f64) -> Room {
+/// The room in the adjacent lane on `side` (1 left, -1 right): none where the road has no
+/// lane there, the adjacent lane's centre lying beyond the `carriageway`'s edges (south,
+/// north; unknown: every lane exists).
+pub fn room(ego: &Ego, vehicles: &[VehicleView], side: f64, carriageway: Option<(f64, f64)>) -> Room {
+    let centre = ego.y + side * LANE_WIDTH;
+    if carriageway.is_some_and(|(south, north)| centre < south || centre > north) {
+        return Room { ahead: 0.0, behind: 0.0 };
+    }
     let (ahead, behind) = nearest_beside(ego, vehicles, side);
     let gap = |v: Option<&VehicleView>| v.map_or(ROOM, |v| bumper_gap(ego, v).min(ROOM));
     let r = Room { ahead: gap(ahead), behind: gap(behind) };
@@ -617,6 +627,7 @@ pub fn scene_key(
     critical: Option<usize>,
     vehicles: &[VehicleView],
     parked: &[ParkedView],
+    carriageway: Option<(f64, f64)>,
 ) -> Option<Features> {
     let mut f = Features::nothing(ego.speed);
     let ahead_count = pedestrians.iter().filter(|p| ahead(p, ego)).count() as u32;
@@ -638,7 +649,7 @@ pub fn scene_key(
         f.others = ahead_count;
     }
     f.occluder = occluder(ego, parked);
-    f.lead = lead(ego, vehicles).map(|(_, l)| l);
+    f.lead = lead(ego, vehicles, carriageway).map(|(_, l)| l);
     f.present().then_some(f)
 }
 
@@ -667,6 +678,7 @@ mod tests {
             pedestrians: peds,
             vehicles,
             parked,
+            carriageway: None,
         })
         .features
     }
@@ -738,6 +750,38 @@ mod tests {
         let s = f.second.unwrap();
         assert_eq!((s.phase, s.dx), (Phase::Waiting, 60.0 - 22.25));
         assert_eq!(f.others, 1);
+    }
+
+    #[test]
+    fn a_lane_the_road_does_not_have_has_no_room() {
+        // The reference road's carriageway: three lanes 3.2 m wide, centres at -3.2, 0, 3.2.
+        let road = Some((-4.8, 4.8));
+        let lead_at = |y: f64, carriageway: Option<(f64, f64)>| {
+            let e = Ego { y, ..ego(6.0) };
+            let lead = [Vehicle { id: "veh0".into(), x: 40.0, y, heading: 0.0, speed: 3.0, lane: 2, length: 5.0, width: 1.8 }];
+            let input = ObserveInput {
+                step: 0,
+                time: 0.0,
+                ego: &e,
+                ego_lane: 2,
+                speed_limit: 13.89,
+                perception_range: 60.0,
+                pedestrians: &[],
+                vehicles: &lead,
+                parked: &[],
+                carriageway,
+            };
+            let l = observe(&input).features.and_then(|f| f.lead).unwrap();
+            (l.left, l.right)
+        };
+        let none = Room { ahead: 0.0, behind: 0.0 };
+        // In the middle lane both lanes beside are free.
+        assert_eq!(lead_at(0.0, road), (Room::free(), Room::free()));
+        // In the left lane there is no lane further left: no room there; the right is free.
+        assert_eq!(lead_at(3.2, road), (none, Room::free()));
+        assert_eq!(lead_at(-3.2, road), (Room::free(), none));
+        // Without the road's edges every lane beside counts as there.
+        assert_eq!(lead_at(3.2, None), (Room::free(), Room::free()));
     }
 
     #[test]

@@ -198,6 +198,9 @@ pub struct ObserveInput<'a> {
     pub pedestrians: &'a [Pedestrian],
     pub vehicles: &'a [Vehicle],
     pub parked: &'a [Parked],
+    /// The road's south and north edges (`Road::kerbs`), which tell the key which adjacent
+    /// lanes exist; None: every one does.
+    pub carriageway: Option<(f64, f64)>,
 }
 
 pub fn parked_rect(p: &Parked) -> Rect {
@@ -258,6 +261,7 @@ pub fn snapshot(ego: &Ego, pedestrians: &[Pedestrian], vehicles: &[Vehicle]) -> 
         pedestrians,
         vehicles,
         parked: &[],
+        carriageway: None,
     })
 }
 
@@ -320,7 +324,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
         })
         .collect();
     let critical = critical(&pedestrians, ego);
-    let features = key::scene_key(ego, &pedestrians, critical, &vehicles, &parked);
+    let features = key::scene_key(ego, &pedestrians, critical, &vehicles, &parked, input.carriageway);
     Observation {
         step: input.step,
         time: input.time,
@@ -405,6 +409,7 @@ mod tests {
                 pedestrians: &[ped("child", ped_x, ped_y, 1.2)],
                 vehicles: &[],
                 parked: &parked,
+                carriageway: None,
             });
             assert_eq!(o.parked.len(), 1);
             assert!(o.features.is_some_and(|f| f.occluder.is_some()), "the parked car is in the key");

@@ -234,7 +234,7 @@ pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
             }
         })
         .collect();
-    let lead = key::lead(ego, &obs.vehicles).map(|(_, l)| lead_line(&l));
+    let lead = key::lead(ego, &obs.vehicles, None).map(|(_, l)| lead_line(&l));
     compact_ctx(peds, 0, parked, lead, ego.speed, obs.speed_limit)
 }
 

@@ -142,6 +142,7 @@ impl<'a> Episode<'a> {
             pedestrians,
             vehicles: &self.vehicles,
             parked: &self.instance.parked,
+            carriageway: Some(self.road.kerbs()),
         }
     }
 

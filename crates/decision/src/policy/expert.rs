@@ -459,6 +459,7 @@ mod tests {
                 pedestrians: &[],
                 vehicles: &[],
                 parked: &parked,
+                carriageway: None,
             });
             Expert::default().choose(&obs, &Road::reference())
         };
@@ -530,7 +531,7 @@ mod tests {
         // Mid-change (off the lane's centre) it does not start another.
         let off = Ego { y: 1.2, heading: 0.05, ..ego };
         let o = snapshot(&off, &[], &[v("veh0", 35.0, 1.2, 3.0)]);
-        assert!(!matches!(Expert::default().choose(&o, &road).0, Action::TurnLeft | Action::TurnRight));
+        assert!(!Expert::default().choose(&o, &road).0.is_turn());
     }
 
     #[test]

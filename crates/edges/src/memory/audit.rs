@@ -3,7 +3,7 @@
 //! condensation (the subset that still decides every entry as the whole bank does).
 //! `bank check` and `bank condense` print and write what this returns.
 
-use super::vote::{speed_vote, wanted_range, Query, Voter};
+use super::vote::{rooms, speed_vote, wanted_range, Query, Voter, ROOM_SLACK};
 use super::{Entry, Index, MemoryConfig};
 use crosswalk_base::action::Action;
 use crosswalk_base::observe::Features;
@@ -68,8 +68,8 @@ fn voters(
         .collect()
 }
 
-/// The vote of an entry's `k` nearest others, in its place: the action and the wanted
-/// speed (None: no neighbour spoke of speed; a turn has no speed).
+/// The vote of an entry's `k` nearest others, in its place: the action, the wanted speed
+/// (None: no neighbour spoke of speed; a turn has no speed), and the voters.
 fn vote_without(
     index: &Index,
     entries: &[Entry],
@@ -77,12 +77,24 @@ fn vote_without(
     e: &Entry,
     k: usize,
     step: f64,
-) -> Option<(Action, Option<f64>)> {
+) -> Option<(Action, Option<f64>, Vec<Voter>)> {
     let voters = voters(index, entries, by_id, &e.features, k, Some(&e.id));
     let q = Query::of(&e.features);
     let (action, _) = speed_vote(&voters, q, step)?;
     let wanted = wanted_range(&voters, q.gap, step).map(|(lo, hi)| e.features.v_ego.clamp(lo, hi));
-    Some((action, wanted))
+    Some((action, wanted, voters))
+}
+
+/// Whether neighbours that changed lanes the other way contradict a lane change `own` at
+/// `f`: one of them had at least the entry's room on the entry's side, so it could have
+/// changed that way too. With less, it may have been blocked there, and says nothing.
+fn other_way(voters: &[Voter], said: Action, own: Action, f: &Features) -> bool {
+    let side = usize::from(own == Action::TurnRight);
+    let has = rooms(f)[side];
+    voters.iter().filter(|v| v.action == said).any(|v| {
+        let had = v.rooms[side];
+        had.ahead >= has.ahead - ROOM_SLACK && had.behind >= has.behind - ROOM_SLACK
+    })
 }
 
 /// What leave-one-out found over a bank.
@@ -119,15 +131,16 @@ pub fn leave_one_out(entries: &[Entry], cfg: &MemoryConfig, step: f64, threshold
     let by_id = entries.iter().enumerate().map(|(i, e)| (e.id.as_str(), i)).collect();
     let mut out = LeaveOneOut { agree: 0, entries: entries.len(), contradicted: Vec::new() };
     for e in entries {
-        let Some((said, wanted)) = vote_without(&index, entries, &by_id, e, cfg.k, step) else { continue };
+        let Some((said, wanted, voters)) = vote_without(&index, entries, &by_id, e, cfg.k, step) else { continue };
         let own = e.current().action;
         out.agree += (said == own) as usize;
         let off = match (own, wanted) {
             // A turn among neighbours that keep the lane is what a lane change looks like in
             // a bank (it is taken at one place; `vote::lane_vote`): only the other turn
-            // contradicts it. The expert check judges turns.
+            // contradicts it, taken with room on this side (`other_way`). The expert check
+            // judges turns.
             (Action::TurnLeft | Action::TurnRight, _) => {
-                if matches!(said, Action::TurnLeft | Action::TurnRight) && said != own {
+                if said.is_turn() && said != own && other_way(&voters, said, own, &e.features) {
                     f64::INFINITY
                 } else {
                     0.0
@@ -268,6 +281,23 @@ mod tests {
         b[23].revisions[0].action = Action::TurnRight;
         let loo = leave_one_out(&b, &cfg, 1.5, 1.5);
         assert!(loo.contradicted.iter().any(|(id, _)| *id == b[23].id), "{:?}", loo.contradicted);
+    }
+
+    #[test]
+    fn the_other_turn_contradicts_only_where_it_could_have_turned_this_way() {
+        use crosswalk_base::observe::key::{Lead, Room};
+        // Turned right behind a lead with the right lane free.
+        let here = Features { lead: Some(Lead::new(10.0, 2.0)), ..Features::nothing(5.0) };
+        let with = |right: Room| {
+            let f = Features { lead: Some(Lead { right, ..Lead::new(10.0, 2.0) }), ..Features::nothing(5.0) };
+            Voter::new(&f, Action::TurnLeft, 0.1)
+        };
+        // Neighbours that turned left with as much room on the right: they could have turned
+        // right, and did not.
+        assert!(other_way(&[with(Room::free())], Action::TurnLeft, Action::TurnRight, &here));
+        // With a car beside them on the right, they could not: they say nothing of it.
+        assert!(!other_way(&[with(Room { ahead: 0.0, behind: 0.0 })], Action::TurnLeft, Action::TurnRight, &here));
+        assert!(!other_way(&[with(Room { ahead: 40.0, behind: 6.0 })], Action::TurnLeft, Action::TurnRight, &here));
     }
 
     #[test]

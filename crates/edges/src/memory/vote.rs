@@ -13,6 +13,7 @@
 //! in both (and no pedestrian), the closing speed carries over by the gap the same way.
 
 use crosswalk_base::action::Action;
+use crosswalk_base::observe::key::Room;
 use crosswalk_base::observe::Features;
 
 /// The distance to the pedestrian ahead that speeds are carried over by (the conflict
@@ -41,16 +42,30 @@ pub fn anchor(f: &Features) -> Option<Anchor> {
 /// Closer than this, a speed carries over as if from this far, m.
 pub const MIN_GAP: f64 = 1.0;
 
-/// The query of a vote: the ego's speed and its distance to the pedestrian ahead.
+/// The room in the adjacent lanes, left and right, as the key holds it (free without a
+/// lead).
+pub fn rooms(f: &Features) -> [Room; 2] {
+    f.lead.map_or([Room::free(); 2], |l| [l.left, l.right])
+}
+
+/// The query of a vote: the ego's speed, what speeds carry over by, and the room beside.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Query {
     pub speed: f64,
     pub gap: Option<Anchor>,
+    pub rooms: [Room; 2],
+    /// Behind a lead and not changing lanes (its heading within `STRAIGHT` of the road's).
+    pub straight: bool,
 }
 
 impl Query {
     pub fn of(f: &Features) -> Query {
-        Query { speed: f.v_ego, gap: anchor(f) }
+        Query { speed: f.v_ego, gap: anchor(f), rooms: rooms(f), straight: f.lead.is_some_and(|l| l.heading.abs() < STRAIGHT) }
+    }
+
+    /// A query with free adjacent lanes.
+    pub fn new(speed: f64, gap: Option<Anchor>) -> Query {
+        Query { speed, gap, rooms: [Room::free(); 2], straight: false }
     }
 }
 
@@ -64,11 +79,13 @@ pub struct Voter {
     pub action: Action,
     /// Its distance from the query (weighted, normalised).
     pub distance: f64,
+    /// The room beside in its scene, left and right (`rooms`).
+    pub rooms: [Room; 2],
 }
 
 impl Voter {
     pub fn new(f: &Features, action: Action, distance: f64) -> Voter {
-        Voter { speed: f.v_ego, gap: anchor(f), action, distance }
+        Voter { speed: f.v_ego, gap: anchor(f), action, distance, rooms: rooms(f) }
     }
 
     /// Its speed carried over to a scene anchored at `gap`: at the same deceleration to
@@ -77,12 +94,26 @@ impl Voter {
         match (self.gap, gap) {
             (Some(Anchor::Pedestrian(from)), Some(Anchor::Pedestrian(to))) => self.speed * (to / from).sqrt(),
             (Some(Anchor::Lead { gap: from, speed: lead }), Some(Anchor::Lead { gap: to, speed: lead_here })) => {
-                lead_here + (self.speed - lead) * (to / from).sqrt()
+                lead_here + closing_at(self.speed - lead, from, to)
             }
             _ => self.speed,
         }
     }
 }
+
+/// A closing speed `c` on a lead `from` m ahead, carried over to a gap of `to` m at one
+/// relative deceleration `b`: `c'·|c'| = c·|c| − 2b·(from − to)`. Closing in, `b` is the
+/// one that ends the closing at the bumper (`c²/2·from`), so `c' = c·√(to/from)`; holding
+/// the lead's speed or falling back, it is `LEAD_DECEL`. So a gap held at the lead's speed
+/// teaches that a shorter one is opened and a longer one closed.
+pub fn closing_at(c: f64, from: f64, to: f64) -> f64 {
+    let b = if c > 0.0 { (c * c / (2.0 * from)).max(LEAD_DECEL) } else { LEAD_DECEL };
+    let s = c * c.abs() - 2.0 * b * (from - to);
+    s.signum() * s.abs().sqrt()
+}
+
+/// The least relative deceleration a closing speed carries over at (`closing_at`), m/s².
+pub const LEAD_DECEL: f64 = 0.5;
 
 /// Nearness weight of a neighbour at weighted distance `d`: an exact match counts ten
 /// times one at distance 1.
@@ -146,9 +177,18 @@ pub fn wanted_range(voters: &[Voter], gap: Option<Anchor>, step: f64) -> Option<
 /// entries that keep the lane just before it, and a weighted majority of five would never
 /// change lanes. Far from every entry, the nearest is no better a guide than the rest, and a
 /// lone turn does not win. None: keep the lane.
-pub fn lane_vote(voters: &[Voter]) -> Option<Action> {
+///
+/// A turn is read as a bound, as a speed is: it says that the room it had in the lane it
+/// turned to was enough, and nothing of less. A turning neighbour with more room there,
+/// ahead or behind, than the query has does not vote. A neighbour that kept its lane behind
+/// a lead is read the same way when the query drives `straight` behind one: it says that its
+/// room beside was not enough, and nothing of more; one with less room, ahead or behind, on
+/// a side than the query has there does not vote on the lane. (Read so mid-change too, far
+/// turns back became the nearest, and `knn` weaved.)
+pub fn lane_vote(voters: &[Voter], here: [Room; 2], straight: bool) -> Option<Action> {
+    let voters: Vec<&Voter> = voters.iter().filter(|v| turn_fits(v, here) && (!straight || keep_fits(v, here))).collect();
     let nearest = voters.iter().min_by(|a, b| a.distance.total_cmp(&b.distance))?;
-    if matches!(nearest.action, Action::TurnLeft | Action::TurnRight) && nearest.distance <= LANE_NEAR {
+    if nearest.action.is_turn() && nearest.distance <= LANE_NEAR {
         return Some(nearest.action);
     }
     let total: f64 = voters.iter().map(|n| weight(n.distance)).sum();
@@ -156,6 +196,31 @@ pub fn lane_vote(voters: &[Voter]) -> Option<Action> {
         .into_iter()
         .find(|&turn| voters.iter().filter(|n| n.action == turn).map(|n| weight(n.distance)).sum::<f64>() > total / 2.0)
 }
+
+/// Whether a neighbour may vote on the lane at a query with room `here`: it keeps its lane,
+/// or it turned with no more room on that side than the query has.
+fn turn_fits(v: &Voter, here: [Room; 2]) -> bool {
+    let side = match v.action {
+        Action::TurnLeft => 0,
+        Action::TurnRight => 1,
+        _ => return true,
+    };
+    let (had, has) = (v.rooms[side], here[side]);
+    had.ahead <= has.ahead + ROOM_SLACK && had.behind <= has.behind + ROOM_SLACK
+}
+
+/// Whether a neighbour that kept its lane may vote on it at a straight query with room
+/// `here`: it turned, or it had on each side at least the room the query has (behind no
+/// lead, every lane beside is free).
+fn keep_fits(v: &Voter, here: [Room; 2]) -> bool {
+    v.action.is_turn() || (0..2).all(|s| here[s].ahead <= v.rooms[s].ahead + ROOM_SLACK && here[s].behind <= v.rooms[s].behind + ROOM_SLACK)
+}
+
+/// Heading within this of the road's counts as driving straight, rad.
+pub const STRAIGHT: f64 = 0.02;
+
+/// Room within this of a neighbour's counts as the same, m.
+pub const ROOM_SLACK: f64 = 0.5;
 
 /// Within this weighted distance the nearest neighbour's turn is taken (`lane_vote`): half
 /// of what one number of weight 1 differing across its whole range puts between two scenes.
@@ -165,7 +230,7 @@ pub const LANE_NEAR: f64 = 0.5;
 /// speed the neighbours want; and why.
 pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, String)> {
     let v = q.speed;
-    if let Some(turn) = lane_vote(voters) {
+    if let Some(turn) = lane_vote(voters, q.rooms, q.straight) {
         let n = voters.iter().filter(|n| n.action == turn).count();
         return Some((turn, format!("{n} of {} neighbours {}, the nearest among them.", voters.len(), turn.name())));
     }
@@ -206,14 +271,15 @@ pub fn lesson(f: &Features, action: Action, here: &Features, step: f64) -> Actio
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crosswalk_base::observe::key::Lead;
     use Action::*;
 
     fn n(speed: f64, action: Action, distance: f64) -> Voter {
-        Voter { speed, gap: None, action, distance }
+        Voter { speed, gap: None, action, distance, rooms: [Room::free(); 2] }
     }
 
     fn act(voters: &[Voter], v: f64) -> Action {
-        speed_vote(voters, Query { speed: v, gap: None }, 1.5).unwrap().0
+        speed_vote(voters, Query::new(v, None), 1.5).unwrap().0
     }
 
     #[test]
@@ -256,29 +322,115 @@ mod tests {
         assert_eq!(act(&boundary, 3.5), TurnRight);
         // Far from every entry, a lone nearest turn does not win.
         let far = [n(8.0, TurnLeft, 0.76), n(8.0, Idle, 0.81), n(8.0, Accelerate, 0.85), n(8.0, Decelerate, 0.86), n(8.0, Idle, 0.87)];
-        assert_eq!(lane_vote(&far), None);
+        assert_eq!(lane_vote(&far, [Room::free(); 2], false), None);
         // Two turns that together outweigh the nearest, which kept the lane.
         assert_eq!(act(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12), n(8.0, TurnLeft, 0.12)], 8.0), TurnLeft);
-        assert_eq!(lane_vote(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)]), None);
-        assert_eq!(speed_vote(&[], Query { speed: 8.0, gap: None }, 1.5), None);
+        assert_eq!(lane_vote(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)], [Room::free(); 2], false), None);
+        assert_eq!(speed_vote(&[], Query::new(8.0, None), 1.5), None);
+    }
+
+    #[test]
+    fn a_turn_says_its_room_is_enough_and_nothing_of_less() {
+        let room = |ahead, behind| Room { ahead, behind };
+        // Turned left with a car 15 m ahead in the left lane; the right lane was blocked.
+        let turned = Voter { rooms: [room(15.0, 40.0), room(0.0, 0.0)], ..n(8.0, TurnLeft, 0.1) };
+        let voters = [turned, n(8.0, Decelerate, 0.2)];
+        let free = [Room::free(); 2];
+        // More room on the left, or the same: turn. The right lane's room does not matter.
+        assert_eq!(lane_vote(&voters, free, false), Some(TurnLeft));
+        assert_eq!(lane_vote(&voters, [room(15.2, 40.0), room(0.0, 0.0)], false), Some(TurnLeft));
+        // A car 2 m ahead in the left lane, or one 5 m behind there: keep the lane, and the
+        // speed vote decides.
+        assert_eq!(lane_vote(&voters, [room(2.0, 40.0), Room::free()], false), None);
+        assert_eq!(lane_vote(&voters, [room(40.0, 5.0), Room::free()], false), None);
+        let q = Query { rooms: [room(2.0, 40.0), Room::free()], ..Query::new(8.0, None) };
+        assert_eq!(speed_vote(&voters, q, 1.5).unwrap().0, Decelerate);
+    }
+
+    #[test]
+    fn a_kept_lane_says_its_room_was_too_little_and_nothing_of_more_while_driving_straight() {
+        let room = |ahead, behind| Room { ahead, behind };
+        // Kept its lane behind a lead with a car 5 m ahead in the left lane; further off, a
+        // neighbour turned left with 20 m there.
+        let kept = Voter { rooms: [room(5.0, 40.0), room(0.0, 0.0)], ..n(3.0, Idle, 0.1) };
+        let turned = Voter { rooms: [room(20.0, 40.0), room(0.0, 0.0)], ..n(3.0, TurnLeft, 0.3) };
+        let voters = [kept, turned];
+        let open = [room(25.0, 40.0), room(0.0, 0.0)];
+        // Driving straight with 25 m on the left: the keeper had less, so only the turn votes.
+        assert_eq!(lane_vote(&voters, open, true), Some(TurnLeft));
+        // Mid-change, or with no more room than the keeper had: the keeper votes, and the lane
+        // is kept.
+        assert_eq!(lane_vote(&voters, open, false), None);
+        assert_eq!(lane_vote(&voters, [room(5.0, 40.0), room(0.0, 0.0)], true), None);
+        // A query reads straight only behind a lead with its heading along the road.
+        let behind = |heading| Features {
+            lead: Some(Lead { heading, left: open[0], right: open[1], ..Lead::new(8.0, 0.5) }),
+            ..Features::nothing(3.0)
+        };
+        assert!(Query::of(&behind(0.0)).straight);
+        assert!(!Query::of(&behind(0.1)).straight);
+        assert!(!Query::of(&Features::nothing(3.0)).straight);
+        assert_eq!(speed_vote(&voters, Query::of(&behind(0.0)), 1.5).unwrap().0, TurnLeft);
     }
 
     #[test]
     fn a_speed_carries_over_to_a_nearer_pedestrian_at_the_same_deceleration() {
         // Holding 6.5 m/s 24 m before a stopped pedestrian: 13.5 m before it, that is
         // 6.5·√(13.5/24) ≈ 4.9 m/s, so at 6.5 slow down, at 4.9 hold.
-        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), action: Idle, distance: 0.2 }];
-        let at = |v| speed_vote(&held, Query { speed: v, gap: Some(Anchor::Pedestrian(13.5)) }, 1.5).unwrap().0;
+        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), action: Idle, distance: 0.2, rooms: [Room::free(); 2] }];
+        let at = |v| speed_vote(&held, Query::new(v, Some(Anchor::Pedestrian(13.5))), 1.5).unwrap().0;
         assert_eq!(at(6.5), Decelerate);
         assert_eq!(at(4.9), Idle);
-        // Behind a lead the closing speed carries over by the gap: holding 9 m/s 30 m behind
-        // one at 5 m/s is closing at 4; 7.5 m behind one at 5 that is closing at 2.
-        let follow = [Voter { speed: 9.0, gap: Some(Anchor::Lead { gap: 30.0, speed: 5.0 }), action: Idle, distance: 0.2 }];
-        let behind = |v| speed_vote(&follow, Query { speed: v, gap: Some(Anchor::Lead { gap: 7.5, speed: 5.0 }) }, 1.5).unwrap().0;
+        // Behind a lead the closing speed carries over by the gap: closing at 4 m/s 30 m
+        // behind a lead at 5 m/s, and braking at 1 m/s² to end it at the bumper, is closing
+        // at 2 m/s 7.5 m behind it.
+        let follow = [Voter {
+            speed: 9.0,
+            gap: Some(Anchor::Lead { gap: 30.0, speed: 5.0 }),
+            action: Idle,
+            distance: 0.2,
+            rooms: [Room::free(); 2],
+        }];
+        let behind = |v| speed_vote(&follow, Query::new(v, Some(Anchor::Lead { gap: 7.5, speed: 5.0 })), 1.5).unwrap().0;
+        let fast = [Voter {
+            speed: 13.0,
+            gap: Some(Anchor::Lead { gap: 32.0, speed: 5.0 }),
+            action: Idle,
+            distance: 0.2,
+            rooms: [Room::free(); 2],
+        }];
+        assert!((closing_at(8.0, 32.0, 8.0) - 4.0).abs() < 1e-9);
+        let fast_behind = |v| speed_vote(&fast, Query::new(v, Some(Anchor::Lead { gap: 8.0, speed: 5.0 })), 1.5).unwrap().0;
+        assert_eq!(fast_behind(11.0), Decelerate);
+        assert_eq!(fast_behind(9.0), Idle);
+        // Closing at 4 m/s 30 m behind takes braking at less than LEAD_DECEL to end at the
+        // bumper: carried over at LEAD_DECEL, 7.5 m behind it the gap is opened.
+        assert!(closing_at(4.0, 30.0, 7.5) < 0.0);
         assert_eq!(behind(9.0), Decelerate);
-        assert_eq!(behind(7.0), Idle);
+        assert_eq!(behind(5.0), Decelerate);
+        assert_eq!(behind(3.0), Idle);
         // Without a pedestrian in the query, the speed carries over as it is.
-        assert_eq!(speed_vote(&held, Query { speed: 6.5, gap: None }, 1.5).unwrap().0, Idle);
+        assert_eq!(speed_vote(&held, Query::new(6.5, None), 1.5).unwrap().0, Idle);
+    }
+
+    #[test]
+    fn a_gap_held_at_the_lead_s_speed_teaches_to_open_a_shorter_one_and_close_a_longer_one() {
+        // Holding a 3 m/s lead's speed 9 m behind it.
+        let held =
+            [Voter { speed: 3.0, gap: Some(Anchor::Lead { gap: 9.0, speed: 3.0 }), action: Idle, distance: 0.1, rooms: [Room::free(); 2] }];
+        let at = |gap, v| speed_vote(&held, Query::new(v, Some(Anchor::Lead { gap, speed: 3.0 })), 1.5).unwrap().0;
+        // At the same gap: hold the lead's speed.
+        assert_eq!(at(9.0, 3.0), Idle);
+        // 1 m behind it, at its speed or a little faster: fall back (the creep into the
+        // bumper that carrying the closing speed by the gap alone allowed).
+        assert_eq!(at(1.0, 3.0), Decelerate);
+        assert_eq!(at(1.0, 3.6), Decelerate);
+        // 25 m behind it: close in.
+        assert_eq!(at(25.0, 3.0), Accelerate);
+        // The carry-over is continuous through a closing speed of 0, and odd in it.
+        assert!((closing_at(1e-6, 9.0, 1.0) - closing_at(0.0, 9.0, 1.0)).abs() < 1e-3);
+        assert!((closing_at(0.0, 9.0, 1.0) + 8f64.sqrt()).abs() < 1e-9);
+        assert!((closing_at(0.0, 9.0, 17.0) - 8f64.sqrt()).abs() < 1e-9);
     }
 
     #[test]
