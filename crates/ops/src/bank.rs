@@ -416,13 +416,12 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
         // says), or where the entry changes into a lane with a vehicle in it and the expert
         // would not, the key cannot tell them apart. Whether the lane exists, and whether a
         // change is under way (the heading), it holds.
-        use crosswalk_base::action::Action;
-        let bounded = |a: Action| {
-            e.features.lead.is_some_and(|l| {
-                let r = if a == Action::TurnLeft { l.left } else { l.right };
-                a.is_turn()
-                    && r.ahead > 0.0
-                    && (r.ahead < crosswalk_base::observe::key::ROOM || r.behind < crosswalk_base::observe::key::ROOM)
+        use crosswalk_base::observe::key::ROOM;
+        use crosswalk_edges::memory::vote::{rooms, side};
+        let bounded = |a| {
+            side(a).is_some_and(|s| {
+                let r = rooms(&e.features)[s];
+                r.ahead > 0.0 && (r.ahead < ROOM || r.behind < ROOM)
             })
         };
         let undecidable = e.features.lead.is_some() && (expert.is_turn() || bounded(e.current().action));

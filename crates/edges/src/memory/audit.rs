@@ -3,7 +3,7 @@
 //! condensation (the subset that still decides every entry as the whole bank does).
 //! `bank check` and `bank condense` print and write what this returns.
 
-use super::vote::{rooms, speed_vote, wanted_range, Query, Voter, ROOM_SLACK};
+use super::vote::{no_more_room, rooms, side, speed_vote, wanted_range, Query, Voter};
 use super::{Entry, Index, MemoryConfig};
 use crosswalk_base::action::Action;
 use crosswalk_base::observe::Features;
@@ -89,12 +89,9 @@ fn vote_without(
 /// `f`: one of them had at least the entry's room on the entry's side, so it could have
 /// changed that way too. With less, it may have been blocked there, and says nothing.
 fn other_way(voters: &[Voter], said: Action, own: Action, f: &Features) -> bool {
-    let side = usize::from(own == Action::TurnRight);
-    let has = rooms(f)[side];
-    voters.iter().filter(|v| v.action == said).any(|v| {
-        let had = v.rooms[side];
-        had.ahead >= has.ahead - ROOM_SLACK && had.behind >= has.behind - ROOM_SLACK
-    })
+    let Some(s) = side(own) else { return false };
+    let has = rooms(f)[s];
+    voters.iter().filter(|v| v.action == said).any(|v| no_more_room(has, v.rooms[s]))
 }
 
 /// What leave-one-out found over a bank.

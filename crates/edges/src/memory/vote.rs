@@ -200,20 +200,28 @@ pub fn lane_vote(voters: &[Voter], here: [Room; 2], straight: bool) -> Option<Ac
 /// Whether a neighbour may vote on the lane at a query with room `here`: it keeps its lane,
 /// or it turned with no more room on that side than the query has.
 fn turn_fits(v: &Voter, here: [Room; 2]) -> bool {
-    let side = match v.action {
-        Action::TurnLeft => 0,
-        Action::TurnRight => 1,
-        _ => return true,
-    };
-    let (had, has) = (v.rooms[side], here[side]);
-    had.ahead <= has.ahead + ROOM_SLACK && had.behind <= has.behind + ROOM_SLACK
+    side(v.action).is_none_or(|s| no_more_room(v.rooms[s], here[s]))
 }
 
 /// Whether a neighbour that kept its lane may vote on it at a straight query with room
 /// `here`: it turned, or it had on each side at least the room the query has (behind no
 /// lead, every lane beside is free).
 fn keep_fits(v: &Voter, here: [Room; 2]) -> bool {
-    v.action.is_turn() || (0..2).all(|s| here[s].ahead <= v.rooms[s].ahead + ROOM_SLACK && here[s].behind <= v.rooms[s].behind + ROOM_SLACK)
+    v.action.is_turn() || (0..2).all(|s| no_more_room(here[s], v.rooms[s]))
+}
+
+/// The side a turn changes to, as `rooms` indexes it (0 left, 1 right); None: not a turn.
+pub fn side(action: Action) -> Option<usize> {
+    match action {
+        Action::TurnLeft => Some(0),
+        Action::TurnRight => Some(1),
+        _ => None,
+    }
+}
+
+/// Whether room `a` is no more than `b`, ahead and behind, within `ROOM_SLACK`.
+pub fn no_more_room(a: Room, b: Room) -> bool {
+    a.ahead <= b.ahead + ROOM_SLACK && a.behind <= b.behind + ROOM_SLACK
 }
 
 /// Heading within this of the road's counts as driving straight, rad.
@@ -276,6 +284,11 @@ mod tests {
 
     fn n(speed: f64, action: Action, distance: f64) -> Voter {
         Voter { speed, gap: None, action, distance, rooms: [Room::free(); 2] }
+    }
+
+    /// A neighbour at `speed` `gap` m behind a lead at `lead` m/s, 0.2 away.
+    fn behind_lead(speed: f64, gap: f64, lead: f64, action: Action) -> Voter {
+        Voter { gap: Some(Anchor::Lead { gap, speed: lead }), ..n(speed, action, 0.2) }
     }
 
     fn act(voters: &[Voter], v: f64) -> Action {
@@ -384,21 +397,9 @@ mod tests {
         // Behind a lead the closing speed carries over by the gap: closing at 4 m/s 30 m
         // behind a lead at 5 m/s, and braking at 1 m/s² to end it at the bumper, is closing
         // at 2 m/s 7.5 m behind it.
-        let follow = [Voter {
-            speed: 9.0,
-            gap: Some(Anchor::Lead { gap: 30.0, speed: 5.0 }),
-            action: Idle,
-            distance: 0.2,
-            rooms: [Room::free(); 2],
-        }];
+        let follow = [behind_lead(9.0, 30.0, 5.0, Idle)];
         let behind = |v| speed_vote(&follow, Query::new(v, Some(Anchor::Lead { gap: 7.5, speed: 5.0 })), 1.5).unwrap().0;
-        let fast = [Voter {
-            speed: 13.0,
-            gap: Some(Anchor::Lead { gap: 32.0, speed: 5.0 }),
-            action: Idle,
-            distance: 0.2,
-            rooms: [Room::free(); 2],
-        }];
+        let fast = [behind_lead(13.0, 32.0, 5.0, Idle)];
         assert!((closing_at(8.0, 32.0, 8.0) - 4.0).abs() < 1e-9);
         let fast_behind = |v| speed_vote(&fast, Query::new(v, Some(Anchor::Lead { gap: 8.0, speed: 5.0 })), 1.5).unwrap().0;
         assert_eq!(fast_behind(11.0), Decelerate);
@@ -416,8 +417,7 @@ mod tests {
     #[test]
     fn a_gap_held_at_the_lead_s_speed_teaches_to_open_a_shorter_one_and_close_a_longer_one() {
         // Holding a 3 m/s lead's speed 9 m behind it.
-        let held =
-            [Voter { speed: 3.0, gap: Some(Anchor::Lead { gap: 9.0, speed: 3.0 }), action: Idle, distance: 0.1, rooms: [Room::free(); 2] }];
+        let held = [Voter { distance: 0.1, ..behind_lead(3.0, 9.0, 3.0, Idle) }];
         let at = |gap, v| speed_vote(&held, Query::new(v, Some(Anchor::Lead { gap, speed: 3.0 })), 1.5).unwrap().0;
         // At the same gap: hold the lead's speed.
         assert_eq!(at(9.0, 3.0), Idle);
