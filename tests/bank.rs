@@ -731,6 +731,52 @@ mod needs_sumo {
         assert!(err.contains("--results"), "{err}");
     }
 
+    /// A bank whose lane changes all go right still drives vehicle-traffic, where the
+    /// passes go both ways: its entries are retrieved as mirror images too (`memory.mirror`).
+    /// Without the mirror it never changes to the left and runs out of time.
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_bank_that_only_turns_right_teaches_the_left_turn_too() {
+        let tmp = support::bin::scratch();
+        let (header, entries) = jsonl::read(&shipped("scenes")).unwrap();
+        let right: Vec<_> =
+            entries.into_iter().filter(|e| e.scenario == "vehicle-traffic" && e.current().action != Action::TurnLeft).collect();
+        assert!(right.iter().filter(|e| e.current().action == Action::TurnRight).count() >= 10);
+        let bank = tmp.path().join("right.jsonl");
+        jsonl::write(&bank, &jsonl::Header { entries: Some(right.len()), ..header }, &right).unwrap();
+        let off = tmp.path().join("no-mirror.toml");
+        std::fs::write(&off, "[memory]\nmirror = false\n").unwrap();
+        let drive = |config: Option<&Path>, out: &str| {
+            let mut cmd = bin();
+            cmd.current_dir(tmp.path());
+            if let Some(c) = config {
+                cmd.arg("--config").arg(c);
+            }
+            let o = cmd
+                .args(["batch", "--scenario", "vehicle-traffic", "--policy", "knn", "--seed-range", "1001-1010", "-q", "--out-dir", out])
+                .arg("--memory")
+                .arg(&bank)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let results: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(tmp.path().join(out).join("results.json")).unwrap()).unwrap();
+            let mut lefts = 0;
+            for f in std::fs::read_dir(tmp.path().join(out).join("sessions")).unwrap() {
+                for r in crosswalk_decision::session::read_session(&f.unwrap().path()).unwrap() {
+                    if let crosswalk_decision::session::Record::Decision(d) = r {
+                        lefts += (d.parsed.action == Action::TurnLeft) as u32;
+                    }
+                }
+            }
+            (results["conditions"][0]["success_rate"].as_f64().unwrap(), lefts)
+        };
+        let (with, lefts) = drive(None, "mirror");
+        assert!(with >= 0.8 && lefts >= 5, "mirrored: {:.0} % with {lefts} left turns", with * 100.0);
+        let (without, lefts) = drive(Some(&off), "plain");
+        assert!(lefts == 0 && without <= 0.2, "unmirrored: {:.0} % with {lefts} left turns", without * 100.0);
+    }
+
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_batch_retrieves_from_a_read_only_bank() {

@@ -25,6 +25,15 @@ impl Action {
         matches!(self, Action::TurnLeft | Action::TurnRight)
     }
 
+    /// The action seen in a mirror (left and right swapped): a turn the other way.
+    pub fn mirrored(self) -> Action {
+        match self {
+            Action::TurnLeft => Action::TurnRight,
+            Action::TurnRight => Action::TurnLeft,
+            a => a,
+        }
+    }
+
     pub fn index(self) -> u8 {
         match self {
             Action::Idle => 0,
@@ -71,6 +80,15 @@ impl std::fmt::Display for Action {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_mirror_turns_the_other_way_and_keeps_the_speed_actions() {
+        assert_eq!(Action::TurnLeft.mirrored(), Action::TurnRight);
+        assert_eq!(Action::TurnRight.mirrored(), Action::TurnLeft);
+        for a in [Action::Idle, Action::Accelerate, Action::Decelerate] {
+            assert_eq!(a.mirrored(), a);
+        }
+    }
 
     #[test]
     fn index_round_trips() {

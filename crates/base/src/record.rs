@@ -90,6 +90,9 @@ pub struct Neighbour {
     pub id: String,
     pub distance: f64,
     pub rank: u32,
+    /// Retrieved as its mirror image (left and right swapped; `memory.mirror`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mirrored: bool,
 }
 
 /// An entry's label.

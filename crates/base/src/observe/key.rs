@@ -373,6 +373,25 @@ impl Features {
         Features { v_ego: v, ttc, lead, ..*self }
     }
 
+    /// The scene seen in a mirror along the road: left and right swapped (the pedestrians'
+    /// lateral offsets, the room beside, the heading). None when the conflict key cannot
+    /// tell it from the scene itself: it keeps nothing of a side but the room beside and
+    /// the heading, so only a lead with unequal rooms or a heading off the road's has a
+    /// mirror image of its own.
+    pub fn mirrored(&self) -> Option<Features> {
+        let l = self.lead?;
+        if l.left == l.right && l.heading == 0.0 {
+            return None;
+        }
+        let flip = |dy: f64, present: bool| if present { -dy } else { dy };
+        Some(Features {
+            dy: flip(self.dy, self.phase.is_some()),
+            lead: Some(Lead { left: l.right, right: l.left, heading: -l.heading, ..l }),
+            second: self.second.map(|s| Second { dy: -s.dy, ..s }),
+            ..*self
+        })
+    }
+
     /// Anything in the key present: a pedestrian ahead, a sight-blocking vehicle, a lead.
     pub fn present(&self) -> bool {
         self.phase.is_some() || self.occluder.is_some() || self.lead.is_some()
@@ -658,6 +677,34 @@ mod tests {
     use super::*;
     use crate::observe::{observe, ObserveInput};
     use crate::world::{Parked, Pedestrian, Vehicle};
+
+    #[test]
+    fn a_mirror_swaps_the_sides_and_only_a_sided_scene_has_one() {
+        let lead = Lead {
+            left: Room { ahead: 5.0, behind: 40.0 },
+            right: Room { ahead: 30.0, behind: 12.0 },
+            heading: 0.1,
+            ..Lead::new(8.0, 0.5)
+        };
+        let f = Features { lead: Some(lead), dy: 2.5, ..Features::pedestrian(20.0, 2.5, 6.0, 0.4, 5.0) };
+        let m = f.mirrored().expect("unequal rooms: a mirror image of its own");
+        let ml = m.lead.unwrap();
+        assert_eq!((ml.left, ml.right, ml.heading), (lead.right, lead.left, -0.1));
+        assert_eq!((m.dy, m.dx, m.v_ped, m.v_ego), (-2.5, 20.0, 0.4, 6.0), "the pedestrian crosses to the other side");
+        assert_eq!(m.mirrored(), Some(f), "twice is the scene itself");
+        // The conflict key cannot tell these from their mirror images.
+        assert_eq!(Features::nothing(8.0).mirrored(), None);
+        assert_eq!(Features::pedestrian(20.0, 2.5, 6.0, 0.4, 5.0).mirrored(), None);
+        assert_eq!(Features { lead: Some(Lead::new(8.0, 0.5)), ..Features::nothing(3.0) }.mirrored(), None);
+        // Nor anything else of a mirror image but the rooms and the heading.
+        let cv = |f: &Features| f.vector(Key::Conflict);
+        let (a, b) = (cv(&f), cv(&m));
+        let sided = [21, 22, 23, 24, 25];
+        for i in (0..a.len()).filter(|i| !sided.contains(i)) {
+            assert_eq!(a[i], b[i], "{}", CONFLICT_NAMES[i]);
+        }
+        assert_eq!((b[21], b[22], b[23], b[24], b[25]), (a[23], a[24], a[21], a[22], -a[25]));
+    }
 
     fn ego(speed: f64) -> Ego {
         Ego { x: 20.0, y: 0.0, heading: 0.0, speed, accel: 0.0, length: 4.5, width: 1.8 }

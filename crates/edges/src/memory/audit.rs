@@ -59,12 +59,21 @@ fn voters(
     k: usize,
     skip: Option<&str>,
 ) -> Vec<Voter> {
+    // Leaving an entry out leaves out its mirror image too: up to two hits to skip.
     index
-        .query(f, k + skip.is_some() as usize)
+        .query_sided(f, k + 2 * skip.is_some() as usize)
         .into_iter()
-        .filter(|(id, _)| Some(id.as_str()) != skip)
+        .filter(|h| Some(h.id.as_str()) != skip)
         .take(k)
-        .filter_map(|(id, d)| by_id.get(id.as_str()).map(|&i| Voter::new(&entries[i].features, entries[i].current().action, d)))
+        .filter_map(|h| {
+            by_id.get(h.id.as_str()).map(|&i| {
+                let e = &entries[i];
+                match h.mirrored {
+                    true => Voter::new(&e.features.mirrored().unwrap_or(e.features), e.current().action.mirrored(), h.distance),
+                    false => Voter::new(&e.features, e.current().action, h.distance),
+                }
+            })
+        })
         .collect()
 }
 

@@ -240,6 +240,10 @@ pub struct MemoryConfig {
     /// `bank build` drops a step closer than this (weighted distance) to a kept entry with
     /// the same action; `bank check` calls such entries near-duplicates.
     pub dedup_distance: f64,
+    /// The conflict key also retrieves each entry's mirror image (left and right swapped,
+    /// a turn the other way; `Features::mirrored`): a lane change a bank holds to one side
+    /// teaches the other side too. The other keys keep a pedestrian's side and never do.
+    pub mirror: bool,
 }
 
 impl Default for MemoryConfig {
@@ -255,6 +259,7 @@ impl Default for MemoryConfig {
             conflict_dy: 2.0,
             excluded_labels: vec![Label::Unsafe],
             dedup_distance: 0.05,
+            mirror: true,
         }
     }
 }

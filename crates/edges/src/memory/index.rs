@@ -84,6 +84,15 @@ impl Forest {
     }
 }
 
+/// One retrieved entry of `Index::query_sided`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hit {
+    pub id: String,
+    pub distance: f64,
+    /// Its mirror image is what lies near the query.
+    pub mirrored: bool,
+}
+
 pub struct Index {
     cfg: MemoryConfig,
     trees: Forest,
@@ -143,6 +152,21 @@ impl Index {
                 }
             }
         }
+    }
+
+    /// The k nearest as `query` finds them, and with `memory.mirror` (the conflict key)
+    /// the entries whose mirror image lies near: each hit says which (`Hit::mirrored`).
+    /// The mirror of an entry near the query is the entry near the query's mirror, as the
+    /// left and right lanes' ranges and weights are alike.
+    pub fn query_sided(&self, features: &Features, k: usize) -> Vec<Hit> {
+        let mut hits: Vec<Hit> = self.query(features, k).into_iter().map(|(id, distance)| Hit { id, distance, mirrored: false }).collect();
+        if let Some(m) = features.mirrored().filter(|_| self.cfg.mirror && self.cfg.key == Key::Conflict) {
+            hits.extend(self.query(&m, k).into_iter().map(|(id, distance)| Hit { id, distance, mirrored: true }));
+            // Stable: at equal distance the entry itself ranks before a mirror image.
+            hits.sort_by(|a, b| a.distance.total_cmp(&b.distance));
+            hits.truncate(k);
+        }
+        hits
     }
 
     /// The k nearest (id, weighted distance), nearest first.
@@ -224,6 +248,48 @@ mod tests {
         }
         assert_eq!(got[0].0, "l5-r0", "the free lane on the same side is nearest");
         assert!(got.iter().find(|(id, _)| id == "l0-r12").unwrap().1 > 0.2, "a mirror image is far: {got:?}");
+    }
+
+    /// A lane change the bank holds to one side is found, mirrored, for the other side; the
+    /// mirror image's distance is the entry's own distance from the query's mirror image.
+    #[test]
+    fn a_sided_query_also_finds_the_mirror_images() {
+        use crosswalk_base::observe::key::{Lead, Room};
+        let behind_lead = |left: f64, right: f64, heading: f64| Features {
+            lead: Some(Lead {
+                left: Room { ahead: left, behind: 40.0 },
+                right: Room { ahead: right, behind: 40.0 },
+                heading,
+                ..Lead::new(8.0, 0.7)
+            }),
+            ..Features::nothing(3.5)
+        };
+        let cfg = MemoryConfig::default();
+        assert!(cfg.mirror, "on by default");
+        let mut idx = Index::new(&cfg);
+        // Turned right from the leftmost lane; kept the lane with both sides blocked.
+        idx.insert("right-from-left", &behind_lead(0.0, 30.0, 0.0));
+        idx.insert("blocked", &behind_lead(3.0, 3.0, 0.0));
+        // In the rightmost lane with the left one free: the mirror image of the first.
+        let q = behind_lead(30.0, 0.0, 0.0);
+        let hits = idx.query_sided(&q, 2);
+        assert_eq!(hits[0], Hit { id: "right-from-left".into(), distance: 0.0, mirrored: true });
+        assert!(!hits[1].mirrored && hits[1].id == "blocked", "{hits:?}");
+        assert!(idx.query(&q, 2).iter().all(|(_, d)| *d > 0.5), "unmirrored, nothing is near: {:?}", idx.query(&q, 2));
+        // Mid-change to the left, the heading mirrors too.
+        let changing = behind_lead(0.0, 30.0, 0.1);
+        idx.insert("changing", &changing);
+        let m = changing.mirrored().unwrap();
+        let hit = idx.query_sided(&m, 1).remove(0);
+        assert_eq!((hit.id.as_str(), hit.distance, hit.mirrored), ("changing", 0.0, true));
+        let want = cfg.distance(&cfg.normalize(&q), &cfg.normalize(&behind_lead(30.0, 0.0, -0.1)), false);
+        let got = idx.query_sided(&q, 3).into_iter().find(|h| h.id == "changing" && h.mirrored).unwrap().distance;
+        assert!((got - want).abs() < 1e-12, "{got} against {want}");
+        // A symmetric query has no mirror image of its own: each entry once. Off, none.
+        let sym = idx.query_sided(&behind_lead(3.0, 3.0, 0.0), 3);
+        assert!(sym.iter().all(|h| !h.mirrored), "{sym:?}");
+        let off = Index { cfg: MemoryConfig { mirror: false, ..cfg.clone() }, ..idx };
+        assert!(off.query_sided(&q, 3).iter().all(|h| !h.mirrored));
     }
 
     #[test]

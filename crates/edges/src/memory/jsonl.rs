@@ -193,10 +193,17 @@ impl JsonlBank {
 impl Retriever for JsonlBank {
     fn retrieve(&self, features: &Features) -> Vec<Retrieved> {
         self.index
-            .query(features, self.cfg.k)
+            .query_sided(features, self.cfg.k)
             .into_iter()
             .enumerate()
-            .filter_map(|(i, (id, distance))| self.entries.get(&id).map(|e| Retrieved { entry: e.clone(), distance, rank: i as u32 + 1 }))
+            .filter_map(|(i, h)| {
+                self.entries.get(&h.id).map(|e| Retrieved {
+                    entry: e.clone(),
+                    distance: h.distance,
+                    rank: i as u32 + 1,
+                    mirrored: h.mirrored,
+                })
+            })
             .collect()
     }
 

@@ -26,27 +26,79 @@ use serde::{Deserialize, Serialize};
 /// One retrieved entry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Retrieved {
+    /// The entry as stored (a mirrored neighbour's entry is not mirrored: read it through
+    /// `features` and `action`).
     pub entry: Entry,
     pub distance: f64,
     pub rank: u32,
+    /// Retrieved as its mirror image (`MemoryConfig::mirror`).
+    pub mirrored: bool,
 }
 
 impl Retrieved {
     /// The session record of this neighbour.
     pub fn neighbour(&self) -> crosswalk_base::record::Neighbour {
-        crosswalk_base::record::Neighbour { id: self.entry.id.clone(), distance: self.distance, rank: self.rank }
+        crosswalk_base::record::Neighbour { id: self.entry.id.clone(), distance: self.distance, rank: self.rank, mirrored: self.mirrored }
     }
 
-    pub fn example(&self) -> Example {
-        let r = self.entry.current();
-        Example {
-            scene: self.entry.scene.clone(),
-            reasoning: r.reasoning.clone(),
-            action: r.action,
-            features: Some(self.entry.features),
-            distance: Some(self.distance),
+    /// Its scene as retrieved: the mirror image when `mirrored`.
+    pub fn features(&self) -> Features {
+        if self.mirrored {
+            self.entry.features.mirrored().unwrap_or(self.entry.features)
+        } else {
+            self.entry.features
         }
     }
+
+    /// Its action as retrieved: a turn the other way when `mirrored`.
+    pub fn action(&self) -> Action {
+        let a = self.entry.current().action;
+        if self.mirrored {
+            a.mirrored()
+        } else {
+            a
+        }
+    }
+
+    /// As a prompt's example: a mirrored one says so and swaps left and right in its words.
+    pub fn example(&self) -> Example {
+        let r = self.entry.current();
+        let (scene, reasoning) = if self.mirrored {
+            (
+                format!("(The mirror image of a stored scene: left and right swapped.)\n{}", mirror_words(&self.entry.scene)),
+                mirror_words(&r.reasoning),
+            )
+        } else {
+            (self.entry.scene.clone(), r.reasoning.clone())
+        };
+        Example { scene, reasoning, action: self.action(), features: Some(self.features()), distance: Some(self.distance) }
+    }
+}
+
+/// Text with "left" and "right" swapped (as words, and in "leftmost"), for a mirrored
+/// example.
+pub fn mirror_words(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while !rest.is_empty() {
+        let at_word = out.chars().last().is_none_or(|c| !c.is_alphanumeric());
+        let ends = |tail: &str| tail.starts_with("most") || tail.chars().next().is_none_or(|c| !c.is_alphanumeric());
+        let swap = [("left", "right"), ("right", "left"), ("Left", "Right"), ("Right", "Left")]
+            .into_iter()
+            .find(|(from, _)| at_word && rest.starts_with(from) && ends(&rest[from.len()..]));
+        match swap {
+            Some((from, to)) => {
+                out.push_str(to);
+                rest = &rest[from.len()..];
+            }
+            None => {
+                let c = rest.chars().next().expect("not empty");
+                out.push(c);
+                rest = &rest[c.len_utf8()..];
+            }
+        }
+    }
+    out
 }
 
 /// What a results file says about the bank a condition used.
@@ -161,4 +213,40 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
         source: Source::Auto { policy: "synthetic".into(), model: None },
     }
     .entry()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crosswalk_base::observe::key::{Lead, Room};
+
+    #[test]
+    fn a_mirrored_neighbour_reads_and_shows_as_its_mirror_image() {
+        let cfg = MemoryConfig::default();
+        let mut e = synthetic(1, 1, &cfg);
+        e.features = Features {
+            lead: Some(Lead { left: Room { ahead: 0.0, behind: 0.0 }, right: Room { ahead: 30.0, behind: 40.0 }, ..Lead::new(8.0, 0.7) }),
+            ..Features::nothing(3.5)
+        };
+        e.scene = "Ego in lane 3 (leftmost road lane). The right lane is clear.".into();
+        e.revisions.last_mut().unwrap().action = Action::TurnRight;
+        e.revisions.last_mut().unwrap().reasoning = "The right lane is clear, so I change to it; rightly.".into();
+        let r = Retrieved { entry: e.clone(), distance: 0.1, rank: 1, mirrored: true };
+        assert_eq!(r.action(), Action::TurnLeft);
+        assert_eq!(r.features().lead.unwrap().left.ahead, 30.0);
+        let ex = r.example();
+        assert_eq!((ex.action, ex.features), (Action::TurnLeft, Some(r.features())));
+        assert_eq!(
+            ex.scene,
+            "(The mirror image of a stored scene: left and right swapped.)\nEgo in lane 3 (rightmost road lane). The left lane is clear."
+        );
+        assert_eq!(ex.reasoning, "The left lane is clear, so I change to it; rightly.", "only whole words and word starts swap");
+        assert!(r.neighbour().mirrored);
+        // The stored entry is untouched, and an unmirrored neighbour reads as stored.
+        assert_eq!(r.entry, e);
+        let plain = Retrieved { mirrored: false, ..r };
+        assert_eq!((plain.action(), plain.example().scene), (Action::TurnRight, e.scene.clone()));
+        let rec = serde_json::to_string(&plain.neighbour()).unwrap();
+        assert!(!rec.contains("mirrored"), "unmirrored records stay as they were: {rec}");
+    }
 }

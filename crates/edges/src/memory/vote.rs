@@ -56,17 +56,30 @@ pub struct Query {
     pub rooms: [Room; 2],
     /// Behind a lead and not changing lanes (its heading within `STRAIGHT` of the road's).
     pub straight: bool,
+    /// The ego's heading against the road, rad (positive: left; `heading`).
+    pub heading: f64,
 }
 
 impl Query {
     pub fn of(f: &Features) -> Query {
-        Query { speed: f.v_ego, gap: anchor(f), rooms: rooms(f), straight: f.lead.is_some_and(|l| l.heading.abs() < STRAIGHT) }
+        Query {
+            speed: f.v_ego,
+            gap: anchor(f),
+            rooms: rooms(f),
+            straight: f.lead.is_some_and(|l| l.heading.abs() < STRAIGHT),
+            heading: heading(f),
+        }
     }
 
     /// A query with free adjacent lanes.
     pub fn new(speed: f64, gap: Option<Anchor>) -> Query {
-        Query { speed, gap, rooms: [Room::free(); 2], straight: false }
+        Query { speed, gap, rooms: [Room::free(); 2], straight: false, heading: 0.0 }
     }
+}
+
+/// The ego's heading against the road as the key holds it: with a lead (0 without).
+pub fn heading(f: &Features) -> f64 {
+    f.lead.map_or(0.0, |l| l.heading)
 }
 
 /// A neighbour as the speed vote reads it.
@@ -81,11 +94,13 @@ pub struct Voter {
     pub distance: f64,
     /// The room beside in its scene, left and right (`rooms`).
     pub rooms: [Room; 2],
+    /// The ego's heading in its scene, rad (`heading`).
+    pub heading: f64,
 }
 
 impl Voter {
     pub fn new(f: &Features, action: Action, distance: f64) -> Voter {
-        Voter { speed: f.v_ego, gap: anchor(f), action, distance, rooms: rooms(f) }
+        Voter { speed: f.v_ego, gap: anchor(f), action, distance, rooms: rooms(f), heading: heading(f) }
     }
 
     /// Its speed carried over to a scene anchored at `gap`: at the same deceleration to
@@ -185,8 +200,9 @@ pub fn wanted_range(voters: &[Voter], gap: Option<Anchor>, step: f64) -> Option<
 /// room beside was not enough, and nothing of more; one with less room, ahead or behind, on
 /// a side than the query has there does not vote on the lane. (Read so mid-change too, far
 /// turns back became the nearest, and `knn` weaved.)
-pub fn lane_vote(voters: &[Voter], here: [Room; 2], straight: bool) -> Option<Action> {
-    let voters: Vec<&Voter> = voters.iter().filter(|v| turn_fits(v, here) && (!straight || keep_fits(v, here))).collect();
+pub fn lane_vote(voters: &[Voter], q: &Query) -> Option<Action> {
+    let voters: Vec<&Voter> =
+        voters.iter().filter(|v| turn_fits(v, q.rooms, q.heading) && (!q.straight || keep_fits(v, q.rooms))).collect();
     let nearest = voters.iter().min_by(|a, b| a.distance.total_cmp(&b.distance))?;
     if nearest.action.is_turn() && nearest.distance <= LANE_NEAR {
         return Some(nearest.action);
@@ -197,10 +213,15 @@ pub fn lane_vote(voters: &[Voter], here: [Room; 2], straight: bool) -> Option<Ac
         .find(|&turn| voters.iter().filter(|n| n.action == turn).map(|n| weight(n.distance)).sum::<f64>() > total / 2.0)
 }
 
-/// Whether a neighbour may vote on the lane at a query with room `here`: it keeps its lane,
-/// or it turned with no more room on that side than the query has.
-fn turn_fits(v: &Voter, here: [Room; 2]) -> bool {
-    side(v.action).is_none_or(|s| no_more_room(v.rooms[s], here[s]))
+/// Whether a neighbour may vote on the lane at a query with room `here` and `heading`: it
+/// keeps its lane, or it turned with no more room on that side than the query has, and
+/// steering no less toward that side (within `STRAIGHT`): a turn begun along the road says
+/// nothing of one that reverses a change under way the other way.
+fn turn_fits(v: &Voter, here: [Room; 2], heading: f64) -> bool {
+    side(v.action).is_none_or(|s| {
+        let toward = |h: f64| if s == 0 { h } else { -h };
+        no_more_room(v.rooms[s], here[s]) && toward(heading) >= toward(v.heading) - STRAIGHT
+    })
 }
 
 /// Whether a neighbour that kept its lane may vote on it at a straight query with room
@@ -238,7 +259,7 @@ pub const LANE_NEAR: f64 = 0.5;
 /// speed the neighbours want; and why.
 pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, String)> {
     let v = q.speed;
-    if let Some(turn) = lane_vote(voters, q.rooms, q.straight) {
+    if let Some(turn) = lane_vote(voters, &q) {
         let n = voters.iter().filter(|n| n.action == turn).count();
         return Some((turn, format!("{n} of {} neighbours {}, the nearest among them.", voters.len(), turn.name())));
     }
@@ -283,12 +304,17 @@ mod tests {
     use Action::*;
 
     fn n(speed: f64, action: Action, distance: f64) -> Voter {
-        Voter { speed, gap: None, action, distance, rooms: [Room::free(); 2] }
+        Voter { speed, gap: None, action, distance, rooms: [Room::free(); 2], heading: 0.0 }
     }
 
     /// A neighbour at `speed` `gap` m behind a lead at `lead` m/s, 0.2 away.
     fn behind_lead(speed: f64, gap: f64, lead: f64, action: Action) -> Voter {
         Voter { gap: Some(Anchor::Lead { gap, speed: lead }), ..n(speed, action, 0.2) }
+    }
+
+    /// The lane vote at a query with room `rooms`, `straight` or not, along the road.
+    fn lanes(voters: &[Voter], rooms: [Room; 2], straight: bool) -> Option<Action> {
+        lane_vote(voters, &Query { rooms, straight, ..Query::new(3.0, None) })
     }
 
     fn act(voters: &[Voter], v: f64) -> Action {
@@ -335,10 +361,10 @@ mod tests {
         assert_eq!(act(&boundary, 3.5), TurnRight);
         // Far from every entry, a lone nearest turn does not win.
         let far = [n(8.0, TurnLeft, 0.76), n(8.0, Idle, 0.81), n(8.0, Accelerate, 0.85), n(8.0, Decelerate, 0.86), n(8.0, Idle, 0.87)];
-        assert_eq!(lane_vote(&far, [Room::free(); 2], false), None);
+        assert_eq!(lanes(&far, [Room::free(); 2], false), None);
         // Two turns that together outweigh the nearest, which kept the lane.
         assert_eq!(act(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12), n(8.0, TurnLeft, 0.12)], 8.0), TurnLeft);
-        assert_eq!(lane_vote(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)], [Room::free(); 2], false), None);
+        assert_eq!(lanes(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)], [Room::free(); 2], false), None);
         assert_eq!(speed_vote(&[], Query::new(8.0, None), 1.5), None);
     }
 
@@ -350,12 +376,12 @@ mod tests {
         let voters = [turned, n(8.0, Decelerate, 0.2)];
         let free = [Room::free(); 2];
         // More room on the left, or the same: turn. The right lane's room does not matter.
-        assert_eq!(lane_vote(&voters, free, false), Some(TurnLeft));
-        assert_eq!(lane_vote(&voters, [room(15.2, 40.0), room(0.0, 0.0)], false), Some(TurnLeft));
+        assert_eq!(lanes(&voters, free, false), Some(TurnLeft));
+        assert_eq!(lanes(&voters, [room(15.2, 40.0), room(0.0, 0.0)], false), Some(TurnLeft));
         // A car 2 m ahead in the left lane, or one 5 m behind there: keep the lane, and the
         // speed vote decides.
-        assert_eq!(lane_vote(&voters, [room(2.0, 40.0), Room::free()], false), None);
-        assert_eq!(lane_vote(&voters, [room(40.0, 5.0), Room::free()], false), None);
+        assert_eq!(lanes(&voters, [room(2.0, 40.0), Room::free()], false), None);
+        assert_eq!(lanes(&voters, [room(40.0, 5.0), Room::free()], false), None);
         let q = Query { rooms: [room(2.0, 40.0), Room::free()], ..Query::new(8.0, None) };
         assert_eq!(speed_vote(&voters, q, 1.5).unwrap().0, Decelerate);
     }
@@ -370,11 +396,11 @@ mod tests {
         let voters = [kept, turned];
         let open = [room(25.0, 40.0), room(0.0, 0.0)];
         // Driving straight with 25 m on the left: the keeper had less, so only the turn votes.
-        assert_eq!(lane_vote(&voters, open, true), Some(TurnLeft));
+        assert_eq!(lanes(&voters, open, true), Some(TurnLeft));
         // Mid-change, or with no more room than the keeper had: the keeper votes, and the lane
         // is kept.
-        assert_eq!(lane_vote(&voters, open, false), None);
-        assert_eq!(lane_vote(&voters, [room(5.0, 40.0), room(0.0, 0.0)], true), None);
+        assert_eq!(lanes(&voters, open, false), None);
+        assert_eq!(lanes(&voters, [room(5.0, 40.0), room(0.0, 0.0)], true), None);
         // A query reads straight only behind a lead with its heading along the road.
         let behind = |heading| Features {
             lead: Some(Lead { heading, left: open[0], right: open[1], ..Lead::new(8.0, 0.5) }),
@@ -387,10 +413,28 @@ mod tests {
     }
 
     #[test]
+    fn a_turn_begun_along_the_road_says_nothing_of_reversing_a_change() {
+        let room = |ahead, behind| Room { ahead, behind };
+        // Turned right from the leftmost lane, along the road, with 7.4 m free there.
+        let turned = Voter { rooms: [room(0.0, 0.0), room(7.4, 40.0)], ..n(3.5, TurnRight, 0.2) };
+        let keeper = n(3.5, Idle, 0.3);
+        let here = [room(0.0, 0.0), room(7.0, 40.0)];
+        let at = |heading: f64| lane_vote(&[turned, keeper], &Query { rooms: here, heading, ..Query::new(3.5, None) });
+        // Along the road, or already steering right: the turn votes.
+        assert_eq!(at(0.0), Some(TurnRight));
+        assert_eq!(at(-0.1), Some(TurnRight));
+        // Halfway through a change to the left: it does not, and the change goes on.
+        assert_eq!(at(0.12), None);
+        // A neighbour that turned back mid-change does speak of it.
+        let back = Voter { heading: 0.12, ..turned };
+        assert_eq!(lane_vote(&[back, keeper], &Query { rooms: here, heading: 0.12, ..Query::new(3.5, None) }), Some(TurnRight));
+    }
+
+    #[test]
     fn a_speed_carries_over_to_a_nearer_pedestrian_at_the_same_deceleration() {
         // Holding 6.5 m/s 24 m before a stopped pedestrian: 13.5 m before it, that is
         // 6.5·√(13.5/24) ≈ 4.9 m/s, so at 6.5 slow down, at 4.9 hold.
-        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), action: Idle, distance: 0.2, rooms: [Room::free(); 2] }];
+        let held = [Voter { speed: 6.5, gap: Some(Anchor::Pedestrian(24.0)), ..n(6.5, Idle, 0.2) }];
         let at = |v| speed_vote(&held, Query::new(v, Some(Anchor::Pedestrian(13.5))), 1.5).unwrap().0;
         assert_eq!(at(6.5), Decelerate);
         assert_eq!(at(4.9), Idle);

@@ -52,7 +52,7 @@ pub fn steps(records: &[Record], prompts: &PromptSet, bank: Option<&Bank>) -> (R
                             }
                             .entry()
                         });
-                        Retrieved { entry, distance: n.distance, rank: n.rank }
+                        Retrieved { entry, distance: n.distance, rank: n.rank, mirrored: n.mirrored }
                     })
                     .collect();
                 ego_trail.push((d.obs.ego.x, d.obs.ego.y));

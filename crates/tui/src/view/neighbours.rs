@@ -29,8 +29,15 @@ pub(super) fn draw_neighbours(f: &mut Frame, app: &Curation, r: Rect) {
             let cur = n.entry.current();
             let first: String = sanitize(cur.reasoning.lines().next().unwrap_or("")).chars().take(60).collect();
             ListItem::new(Text::from(vec![
-                Line::from(format!("{} d={:.3} {} [{}]", n.entry.id, n.distance, cur.action.name(), cur.label.name())),
-                Line::from(Span::styled(format!("  {}", n.entry.features.brief()), Style::default().fg(Color::Cyan))),
+                Line::from(format!(
+                    "{}{} d={:.3} {} [{}]",
+                    n.entry.id,
+                    if n.mirrored { " (mirrored)" } else { "" },
+                    n.distance,
+                    n.action().name(),
+                    cur.label.name()
+                )),
+                Line::from(Span::styled(format!("  {}", n.features().brief()), Style::default().fg(Color::Cyan))),
                 Line::from(Span::styled(format!("  {first}"), Style::default().fg(Color::Gray))),
             ]))
         })

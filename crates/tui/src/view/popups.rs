@@ -73,10 +73,11 @@ pub(super) fn entry(f: &mut Frame, n: &crosswalk_edges::memory::Retrieved, keys:
     let e = &n.entry;
     let cur = e.current();
     let text = format!(
-        "{} · rank {} · distance {:.3}\nscenario {} seed {} step {} · label {} · action {}\n\nScene:\n{}\n\nReasoning:\n{}\n\nrevisions: {}",
+        "{} · rank {} · distance {:.3}{}\nscenario {} seed {} step {} · label {} · action {}\n\nScene:\n{}\n\nReasoning:\n{}\n\nrevisions: {}",
         e.id,
         n.rank,
         n.distance,
+        if n.mirrored { format!(" · retrieved as its mirror image ({} there)", n.action().name()) } else { String::new() },
         e.scenario,
         e.seed,
         e.step,

@@ -31,9 +31,9 @@ pub(super) fn draw_prompt(f: &mut Frame, app: &Curation, keys: &Keymap, r: Rect)
     } else if !s.neighbours.is_empty() {
         lines.push(head(format!("Examples in the prompt ({})", s.neighbours.len())));
         for n in &s.neighbours {
-            let f = &n.entry.features;
+            let f = n.features();
             let ttc = if f.phase.is_some() { format!("; TTC {:.1} s", f.ttc) } else { String::new() };
-            lines.push(Line::from(format!("• {}{ttc} → {} (d {:.3})", f.brief(), n.entry.current().action.name(), n.distance)));
+            lines.push(Line::from(format!("• {}{ttc} → {} (d {:.3})", f.brief(), n.action().name(), n.distance)));
         }
     } else {
         lines.push(head("Examples in the prompt".into()));

@@ -616,10 +616,13 @@ impl Bank {
 
 impl Retriever for Bank {
     fn retrieve(&self, features: &Features) -> Vec<Retrieved> {
-        self.query(features)
+        self.index
+            .query_sided(features, self.cfg.k)
             .into_iter()
             .enumerate()
-            .filter_map(|(i, (id, distance))| self.get(&id).ok().map(|entry| Retrieved { entry, distance, rank: i as u32 + 1 }))
+            .filter_map(|(i, h)| {
+                self.get(&h.id).ok().map(|entry| Retrieved { entry, distance: h.distance, rank: i as u32 + 1, mirrored: h.mirrored })
+            })
             .collect()
     }
 
