@@ -4,7 +4,7 @@
 //! `bank check` and `bank condense` print and write what this returns.
 
 use super::vote::{no_more_room, rooms, side, speed_vote, wanted_range, Query, Voter};
-use super::{Entry, Index, MemoryConfig};
+use super::{as_retrieved, Entry, Index, MemoryConfig};
 use crosswalk_base::action::Action;
 use crosswalk_base::observe::Features;
 use serde::Serialize;
@@ -67,11 +67,8 @@ fn voters(
         .take(k)
         .filter_map(|h| {
             by_id.get(h.id.as_str()).map(|&i| {
-                let e = &entries[i];
-                match h.mirrored {
-                    true => Voter::new(&e.features.mirrored().unwrap_or(e.features), e.current().action.mirrored(), h.distance),
-                    false => Voter::new(&e.features, e.current().action, h.distance),
-                }
+                let (f, action) = as_retrieved(&entries[i].features, entries[i].current().action, h.mirrored);
+                Voter::new(&f, action, h.distance)
             })
         })
         .collect()

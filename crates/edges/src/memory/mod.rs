@@ -43,21 +43,12 @@ impl Retrieved {
 
     /// Its scene as retrieved: the mirror image when `mirrored`.
     pub fn features(&self) -> Features {
-        if self.mirrored {
-            self.entry.features.mirrored().unwrap_or(self.entry.features)
-        } else {
-            self.entry.features
-        }
+        as_retrieved(&self.entry.features, self.entry.current().action, self.mirrored).0
     }
 
     /// Its action as retrieved: a turn the other way when `mirrored`.
     pub fn action(&self) -> Action {
-        let a = self.entry.current().action;
-        if self.mirrored {
-            a.mirrored()
-        } else {
-            a
-        }
+        as_retrieved(&self.entry.features, self.entry.current().action, self.mirrored).1
     }
 
     /// As a prompt's example: a mirrored one says so and swaps left and right in its words.
@@ -72,6 +63,16 @@ impl Retrieved {
             (self.entry.scene.clone(), r.reasoning.clone())
         };
         Example { scene, reasoning, action: self.action(), features: Some(self.features()), distance: Some(self.distance) }
+    }
+}
+
+/// A stored scene and action as a neighbour retrieved them: the mirror image and a turn the
+/// other way when `mirrored` (a scene with no mirror image of its own is its own).
+pub fn as_retrieved(f: &Features, action: Action, mirrored: bool) -> (Features, Action) {
+    if mirrored {
+        (f.mirrored().unwrap_or(*f), action.mirrored())
+    } else {
+        (*f, action)
     }
 }
 

@@ -608,10 +608,6 @@ impl Bank {
     pub fn flush(&self) -> Result<(), BankError> {
         self.sync()
     }
-
-    pub fn query(&self, features: &Features) -> Vec<(String, f64)> {
-        self.index.query(features, self.cfg.k)
-    }
 }
 
 impl Retriever for Bank {
