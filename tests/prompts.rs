@@ -111,6 +111,33 @@ fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
     }
 }
 
+/// Two neighbours worded alike at the ego's speed ("Speed 9. Road clear ahead.") with two
+/// answers would ask the model one question two ways: the nearer one's answer stands, and
+/// the farther is left out. Worded alike with the same answer, both stay.
+#[test]
+fn chat_layout_never_asks_one_question_with_two_answers() {
+    use crosswalk_base::action::Action;
+    use crosswalk_base::observe::Features;
+    let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
+    let ego = Ego { speed: 9.0, ..observation(false).ego };
+    let obs = snapshot(&ego, &[], &[]);
+    let clear = |action, distance: f64| Example {
+        scene: String::new(),
+        reasoning: String::new(),
+        action,
+        features: Some(Features::nothing(9.0)),
+        distance: Some(distance),
+    };
+    // Nearest first, as retrieval gives them.
+    let p = prompts.render(&obs, (1, 3), "x", 0.5, &[clear(Action::Accelerate, 0.01), clear(Action::Idle, 0.02)]).unwrap();
+    assert_eq!(p.turns.len(), 1, "{:?}", p.turns);
+    assert_eq!((p.turns[0].user.as_str(), p.turns[0].assistant.as_str()), ("Speed 9. Road clear ahead.", "accelerate"));
+    let p = prompts.render(&obs, (1, 3), "x", 0.5, &[clear(Action::Idle, 0.01), clear(Action::Accelerate, 0.02)]).unwrap();
+    assert_eq!(p.turns.iter().map(|t| t.assistant.as_str()).collect::<Vec<_>>(), ["idle"]);
+    let p = prompts.render(&obs, (1, 3), "x", 0.5, &[clear(Action::Accelerate, 0.01), clear(Action::Accelerate, 0.02)]).unwrap();
+    assert_eq!(p.turns.len(), 2, "{:?}", p.turns);
+}
+
 #[test]
 fn chat_layout_without_neighbours_shows_its_default_examples() {
     let p = render("chat", false);

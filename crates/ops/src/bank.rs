@@ -402,7 +402,7 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
     let (_, entries) = load_entries(bank, cfg)?;
     let loo = leave_one_out(&entries, cfg, o.step, o.threshold);
     let mut reasons: BTreeMap<String, Vec<Reason>> = BTreeMap::new();
-    let (contradicted, duplicates) = (loo.contradicted.len(), near_duplicates(&entries, cfg));
+    let (contradicted, duplicates) = (loo.contradicted.len(), near_duplicates(&entries, cfg, o.step));
     for (id, r) in loo.contradicted.iter().cloned().chain(duplicates.iter().cloned()) {
         reasons.entry(id).or_default().push(r);
     }

@@ -445,12 +445,18 @@ impl PromptSet {
             Form::Chat | Form::Completion => {
                 // The retrieved examples in the layout's order; or, when nothing was
                 // retrieved, the layout's defaults (no pedestrian crossing, at their speeds).
-                let mut turns = Vec::new();
+                // One question, one answer: an example worded as a nearer one is, with
+                // another answer, is left out (two entries' lessons can read differently at
+                // the ego's speed where the scene's words do not tell them apart).
+                let mut turns: Vec<Turn> = Vec::new();
+                let mut asked: Vec<(String, Action)> = Vec::new();
                 for e in examples {
-                    turns.push(Turn {
-                        user: self.example_scene(e, obs.speed_limit)?.trim().to_string(),
-                        assistant: self.answer_text(&e.reasoning, e.action)?,
-                    });
+                    let user = self.example_scene(e, obs.speed_limit)?.trim().to_string();
+                    if asked.iter().any(|(u, a)| *u == user && *a != e.action) {
+                        continue;
+                    }
+                    asked.push((user.clone(), e.action));
+                    turns.push(Turn { user, assistant: self.answer_text(&e.reasoning, e.action)? });
                 }
                 if self.layout.example_order == ExampleOrder::NearestLast {
                     turns.reverse();

@@ -31,7 +31,9 @@ impl Reason {
                 format!("its neighbours {} (they want {wanted_speed:.1} m/s; {violation:.1} m/s off its label)", neighbours_say.name())
             }
             Reason::ExpertDisagrees { expert } => format!("the expert would {} there", expert.name()),
-            Reason::NearDuplicate { of, distance } => format!("near-duplicate of {of} ({distance:.3} away, same action)"),
+            Reason::NearDuplicate { of, distance } => {
+                format!("near-duplicate of {of} ({distance:.3} away; it alone decides this scene the same)")
+            }
             Reason::NeverRetrieved => "never retrieved by the results' episodes".into(),
         }
     }
@@ -160,16 +162,33 @@ pub fn leave_one_out(entries: &[Entry], cfg: &MemoryConfig, step: f64, threshold
     out
 }
 
-/// Pairs closer than `cfg.dedup_distance` with the same action: the later entry of each,
-/// with the earlier it repeats.
-pub fn near_duplicates(entries: &[Entry], cfg: &MemoryConfig) -> Vec<(String, Reason)> {
+/// Pairs closer than `cfg.dedup_distance` with the same action, where the earlier entry,
+/// voting alone in the later one's scene (its label read at the later one's speed, as
+/// `knn` reads it), gives the later one's action: the later entry of each, with the
+/// earlier it repeats. "Accelerate" at 9.5 m/s beside "accelerate" at 8.0 on the same
+/// empty road is no repeat: read at 9.5 the earlier wants about 8.75 and says hold, so the
+/// later one teaches a speed the bank would otherwise lack.
+pub fn near_duplicates(entries: &[Entry], cfg: &MemoryConfig, step: f64) -> Vec<(String, Reason)> {
     let mut index = Index::new(cfg);
-    let actions: std::collections::HashMap<&str, Action> = entries.iter().map(|e| (e.id.as_str(), e.current().action)).collect();
+    let by_id: std::collections::HashMap<&str, &Entry> = entries.iter().map(|e| (e.id.as_str(), e)).collect();
     let mut out = Vec::new();
     for e in entries {
+        let own = e.current().action;
         let near = index.query(&e.features, 1).into_iter().next();
+        let repeats = |of: &Entry, distance: f64| {
+            if of.current().action != own {
+                return false;
+            }
+            // A lane change is taken at one place (`vote::lane_vote`): the same turn is the
+            // same lesson.
+            own.is_turn() || {
+                let alone = [Voter::new(&of.features, own, distance)];
+                let wanted = wanted_range(&alone, Query::of(&e.features).gap, step).map(|(lo, hi)| e.features.v_ego.clamp(lo, hi));
+                wanted.is_some_and(|w| violation(own, e.features.v_ego, w, step) < step / 2.0 - 1e-9)
+            }
+        };
         if let Some((of, distance)) =
-            near.filter(|(id, d)| *d < cfg.dedup_distance && actions.get(id.as_str()) == Some(&e.current().action))
+            near.filter(|(id, d)| *d < cfg.dedup_distance && by_id.get(id.as_str()).is_some_and(|o| repeats(o, *d)))
         {
             out.push((e.id.clone(), Reason::NearDuplicate { of, distance }));
         }
@@ -303,12 +322,29 @@ mod tests {
         assert!(!other_way(&[with(Room { ahead: 40.0, behind: 6.0 })], Action::TurnLeft, Action::TurnRight, &here));
     }
 
+    /// On the empty road, "accelerate" at 9.5 m/s after "accelerate" at 8.0 is kept: read
+    /// at 9.5 the earlier wants about 8.75 and would hold, so the later teaches the cruise
+    /// above it. "Accelerate" at 7.9, which the earlier already teaches, is a repeat; so is
+    /// "decelerate" at 9.5 after "decelerate" at 8.0 (the earlier slows there too).
+    #[test]
+    fn a_near_duplicate_is_one_its_twin_already_teaches() {
+        let cfg = MemoryConfig::default();
+        let empty = |id: &str, v: f64, action: Action| Entry { features: Features::nothing(v), ..entry(id, 5.0, v, action) };
+        let ids = |b: &[Entry]| near_duplicates(b, &cfg, 1.5).into_iter().map(|(id, _)| id).collect::<Vec<_>>();
+        let up = [empty("a8", 8.0, Action::Accelerate), empty("a9.5", 9.5, Action::Accelerate), empty("a7.9", 7.9, Action::Accelerate)];
+        assert_eq!(ids(&up), ["a7.9"]);
+        let down = [empty("d8", 8.0, Action::Decelerate), empty("d9.5", 9.5, Action::Decelerate)];
+        assert_eq!(ids(&down), ["d9.5"]);
+        // The other action is never a repeat.
+        assert!(ids(&[empty("a8", 8.0, Action::Accelerate), empty("i8", 8.0, Action::Idle)]).is_empty());
+    }
+
     #[test]
     fn duplicates_and_condensation() {
         let cfg = MemoryConfig { k: 3, ..MemoryConfig::default() };
         let mut b = bank();
         b.push(entry("copy", 5.0, 4.0, Action::Decelerate));
-        let d = near_duplicates(&b, &cfg);
+        let d = near_duplicates(&b, &cfg, 1.5);
         assert_eq!(d.len(), 1, "{d:?}");
         assert!(matches!(&d[0].1, Reason::NearDuplicate { of, .. } if of == "e0-0"));
         let kept = condense(&b, &cfg, 1.5);
