@@ -157,13 +157,17 @@ impl Index {
     /// The k nearest as `query` finds them, and with `memory.mirror` (the conflict key)
     /// the entries whose mirror image lies near: each hit says which (`Hit::mirrored`).
     /// The mirror of an entry near the query is the entry near the query's mirror, as the
-    /// left and right lanes' ranges and weights are alike.
+    /// left and right lanes' ranges and weights are alike. An entry is one neighbour: where
+    /// both it and its mirror image lie among the nearest (an entry that is its own mirror
+    /// image, with no lead or equal rooms, lies as near both ways), the nearer stands.
     pub fn query_sided(&self, features: &Features, k: usize) -> Vec<Hit> {
         let mut hits: Vec<Hit> = self.query(features, k).into_iter().map(|(id, distance)| Hit { id, distance, mirrored: false }).collect();
         if let Some(m) = features.mirrored().filter(|_| self.cfg.mirror && self.cfg.key == Key::Conflict) {
             hits.extend(self.query(&m, k).into_iter().map(|(id, distance)| Hit { id, distance, mirrored: true }));
             // Stable: at equal distance the entry itself ranks before a mirror image.
             hits.sort_by(|a, b| a.distance.total_cmp(&b.distance));
+            let mut seen = std::collections::HashSet::new();
+            hits.retain(|h| seen.insert(h.id.clone()));
             hits.truncate(k);
         }
         hits
@@ -285,6 +289,11 @@ mod tests {
         let want = cfg.distance(&cfg.normalize(&q), &cfg.normalize(&behind_lead(30.0, 0.0, -0.1)), false);
         let got = idx.query_sided(&q, 3).into_iter().find(|h| h.id == "changing" && h.mirrored).unwrap().distance;
         assert!((got - want).abs() < 1e-12, "{got} against {want}");
+        // An entry is one neighbour: "blocked", its own mirror image, lies as near the
+        // query as its mirror; it comes once, as itself.
+        let all = idx.query_sided(&q, 6);
+        assert_eq!(all.len(), 3, "{all:?}");
+        assert_eq!(all.iter().filter(|h| h.id == "blocked").map(|h| h.mirrored).collect::<Vec<_>>(), [false]);
         // A symmetric query has no mirror image of its own: each entry once. Off, none.
         let sym = idx.query_sided(&behind_lead(3.0, 3.0, 0.0), 3);
         assert!(sym.iter().all(|h| !h.mirrored), "{sym:?}");
