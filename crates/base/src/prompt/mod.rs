@@ -449,13 +449,14 @@ impl PromptSet {
                 // another answer, is left out (two entries' lessons can read differently at
                 // the ego's speed where the scene's words do not tell them apart).
                 let mut turns: Vec<Turn> = Vec::new();
-                let mut asked: Vec<(String, Action)> = Vec::new();
+                // The action each turn answers, beside it.
+                let mut answered: Vec<Action> = Vec::new();
                 for e in examples {
                     let user = self.example_scene(e, obs.speed_limit)?.trim().to_string();
-                    if asked.iter().any(|(u, a)| *u == user && *a != e.action) {
+                    if turns.iter().zip(&answered).any(|(t, a)| t.user == user && *a != e.action) {
                         continue;
                     }
-                    asked.push((user.clone(), e.action));
+                    answered.push(e.action);
                     turns.push(Turn { user, assistant: self.answer_text(&e.reasoning, e.action)? });
                 }
                 if self.layout.example_order == ExampleOrder::NearestLast {

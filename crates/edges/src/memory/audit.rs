@@ -87,10 +87,15 @@ fn vote_without(
     step: f64,
 ) -> Option<(Action, Option<f64>, Vec<Voter>)> {
     let voters = voters(index, entries, by_id, &e.features, k, Some(&e.id));
-    let q = Query::of(&e.features);
-    let (action, _) = speed_vote(&voters, q, step)?;
-    let wanted = wanted_range(&voters, q.gap, step).map(|(lo, hi)| e.features.v_ego.clamp(lo, hi));
+    let (action, _) = speed_vote(&voters, Query::of(&e.features), step)?;
+    let wanted = wanted_at(&voters, &e.features, step);
     Some((action, wanted, voters))
+}
+
+/// The speed `voters` want in the scene `f`, nearest to its ego's speed (None: none of them
+/// spoke of speed).
+fn wanted_at(voters: &[Voter], f: &Features, step: f64) -> Option<f64> {
+    wanted_range(voters, Query::of(f).gap, step).map(|(lo, hi)| f.v_ego.clamp(lo, hi))
 }
 
 /// Whether neighbours that changed lanes the other way contradict a lane change `own` at
@@ -183,8 +188,7 @@ pub fn near_duplicates(entries: &[Entry], cfg: &MemoryConfig, step: f64) -> Vec<
             // same lesson.
             own.is_turn() || {
                 let alone = [Voter::new(&of.features, own, distance)];
-                let wanted = wanted_range(&alone, Query::of(&e.features).gap, step).map(|(lo, hi)| e.features.v_ego.clamp(lo, hi));
-                wanted.is_some_and(|w| violation(own, e.features.v_ego, w, step) < step / 2.0 - 1e-9)
+                wanted_at(&alone, &e.features, step).is_some_and(|w| violation(own, e.features.v_ego, w, step) < step / 2.0 - 1e-9)
             }
         };
         if let Some((of, distance)) =
