@@ -4,9 +4,9 @@ mod support;
 
 use crosswalk_base::action::Action;
 use crosswalk_base::observe::Features;
-use crosswalk_edges::memory::entry::{Label, NewEntry, Source};
-use crosswalk_edges::memory::jsonl::{self, Provenance};
-use crosswalk_edges::memory::{Bank, BankError, JsonlBank, MemoryConfig, Retriever};
+use crosswalk_memory::entry::{Label, NewEntry, Source};
+use crosswalk_memory::jsonl::{self, Provenance};
+use crosswalk_memory::{Bank, BankError, JsonlBank, MemoryConfig, Retriever};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -23,7 +23,7 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
     (o.status.code(), String::from_utf8_lossy(&o.stdout).into(), String::from_utf8_lossy(&o.stderr).into())
 }
 
-fn entry(id: &str, dx: f64, action: Action) -> crosswalk_edges::memory::Entry {
+fn entry(id: &str, dx: f64, action: Action) -> crosswalk_memory::Entry {
     let cfg = MemoryConfig::default();
     let f = Features::pedestrian(dx, 2.0, 8.0, 1.0, 4.0);
     NewEntry {
@@ -401,7 +401,7 @@ fn a_schema_one_bank_imports_retrieves_and_exports_as_schema_two() {
     let (h, entries) = jsonl::read(&old).unwrap();
     assert_eq!((h.schema_version, entries.len()), (1, 5));
     for e in &entries {
-        assert_eq!(e.schema_version, crosswalk_edges::memory::entry::ENTRY_SCHEMA_VERSION);
+        assert_eq!(e.schema_version, crosswalk_memory::entry::ENTRY_SCHEMA_VERSION);
         assert_eq!(e.features.phase, Some(crosswalk_base::observe::Phase::Crossing));
         assert!(e.features.occluder.is_none() && e.features.lead.is_none() && e.features.second.is_none());
     }
@@ -432,7 +432,7 @@ fn the_scenes_bank_covers_the_catalogue() {
     assert_eq!((h.schema_version, h.entries), (2, Some(entries.len())));
     assert!(entries.len() >= 2000, "the machine-built bank holds at least 2,000 entries: {}", entries.len());
     let names: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
-    let catalogue: Vec<String> = crosswalk_edges::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
+    let catalogue: Vec<String> = crosswalk_sim::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
     assert_eq!(names.len(), catalogue.len());
     assert!(catalogue.iter().all(|n| names.contains(n.as_str())), "{names:?}");
     // Steps with no pedestrian in view are in it too (a parked row, a lead vehicle).
@@ -452,12 +452,12 @@ fn the_curated_bank_is_small_and_says_how_it_was_made() {
     // Curated over every scenario of the catalogue (single-crossing's few corrections
     // were near-duplicates of others' and went).
     let curated: std::collections::BTreeSet<&str> = h.provenance.scenario.as_deref().unwrap_or("").split(',').collect();
-    let catalogue = crosswalk_edges::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
+    let catalogue = crosswalk_sim::scenario::Catalog::new(Path::new(ROOT).join("scenarios")).names();
     assert!(catalogue.iter().all(|n| curated.contains(n.as_str())), "{curated:?}");
     let names: std::collections::BTreeSet<&str> = entries.iter().map(|e| e.scenario.as_str()).collect();
     assert!(names.len() + 1 >= catalogue.len(), "{names:?}");
     assert!(
-        entries.iter().all(|e| e.seed <= 10 && e.source == crosswalk_edges::memory::Source::Operator),
+        entries.iter().all(|e| e.seed <= 10 && e.source == crosswalk_memory::Source::Operator),
         "curation seeds 1-10, the operator's t"
     );
     assert!(h.provenance.command.starts_with("scripts/curate-bank") && h.provenance.command.contains("--operator take-expert"));
@@ -616,7 +616,7 @@ mod needs_sumo {
             let before_out = |c: &str| c.split(" --out").next().unwrap_or("").to_string();
             assert_eq!(before_out(&h2.provenance.command), before_out(&cmd));
             assert_eq!(h2.provenance.seeds, header.provenance.seeds);
-            let strip = |v: &[crosswalk_edges::memory::Entry]| {
+            let strip = |v: &[crosswalk_memory::Entry]| {
                 v.iter()
                     .map(|e| {
                         let mut e = e.clone();

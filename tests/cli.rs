@@ -144,7 +144,7 @@ fn the_default_backend_follows_the_build_and_the_port() {
         assert!(o.status.success(), "{}", text(&o).1);
         text(&o).0.lines().find(|l| l.starts_with("sumo.backend")).unwrap_or_default().to_string()
     };
-    let built = crosswalk_edges::shim::libsumo_shim().is_ok();
+    let built = crosswalk_sim::shim::libsumo_shim().is_ok();
     let auto = backend(&[]);
     assert!(auto.contains(if built { "\"libsumo\"" } else { "\"traci\"" }) && auto.ends_with("default"), "{auto}");
     let ported = backend(&["--sumo-port", "9999"]);

@@ -7,13 +7,13 @@ mod support;
 
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_base::world::{Ego, Pedestrian, Road};
+use crosswalk_curation::{AutoDriver, PauseRule, UiAction, Verdict};
+use crosswalk_decision::config::Config;
 use crosswalk_decision::session::{read_session, Record};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::memory::{Bank, MemoryConfig};
-use crosswalk_edges::scenario::Catalog;
-use crosswalk_edges::sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
+use crosswalk_memory::{Bank, MemoryConfig};
 use crosswalk_ops::curate::{live, Front, Launch, LiveOptions};
-use crosswalk_runs::curation::{AutoDriver, PauseRule, UiAction, Verdict};
+use crosswalk_sim::scenario::Catalog;
+use crosswalk_sim::{EpisodeStart, FreeSim, SimError, Simulator, StepReport};
 use std::path::Path;
 
 use support::bin::ROOT;
@@ -165,8 +165,8 @@ fn an_audit_log_is_made_at_the_first_verdict() {
     };
     let Audit { mut app, mut effector, log, .. } = audit::open(setup, opts).unwrap();
     assert!(!logs.exists(), "nothing written on opening");
-    let back: crosswalk_runs::curation::effects::Back = std::sync::Arc::new(|_| {});
-    let fx = app.handle(crosswalk_runs::curation::Event::Action(UiAction::Reject));
+    let back: crosswalk_curation::effects::Back = std::sync::Arc::new(|_| {});
+    let fx = app.handle(crosswalk_curation::Event::Action(UiAction::Reject));
     assert!(effector.perform(fx, &app, &back, &|job| job()));
     let records = read_session(&log).unwrap();
     assert!(matches!(&records[..], [Record::Verdict(v)] if v.verdict == Verdict::Reject), "{records:?}");

@@ -6,12 +6,12 @@
 
 mod support;
 
-use crosswalk_edges::memory::{Bank, MemoryConfig};
+use crosswalk_batch::review::{self, Reviewed};
+use crosswalk_curation::effects::{Back, Reply};
+use crosswalk_curation::{Curation, Event, Feed, UiAction};
+use crosswalk_memory::{Bank, MemoryConfig};
 use crosswalk_ops::audit::{self, Audit, AuditOptions, AuditSource};
 use crosswalk_ops::{PolicyOptions, Setup, SetupOptions};
-use crosswalk_runs::curation::effects::{Back, Reply};
-use crosswalk_runs::curation::{Curation, Event, Feed, UiAction};
-use crosswalk_runs::review::{self, Reviewed};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -33,7 +33,7 @@ fn batch_on(dir: &Path, scenario: &str, out: &str, seeds: &[&str]) -> Vec<review
     let mut args = vec!["batch", "--scenario", scenario, "--policy", "knn", "--memory", "bank", "--out-dir", out];
     args.extend(seeds);
     crosswalk(dir, &args);
-    review::queue(&review::rows(&dir.join(out)).unwrap(), crosswalk_edges::llm::LlmConfig::default().unsure_below)
+    review::queue(&review::rows(&dir.join(out)).unwrap(), crosswalk_llm::LlmConfig::default().unsure_below)
 }
 
 /// What a round changed: the episodes to review (failures and near misses) on the

@@ -10,7 +10,7 @@ use std::process::Command;
 use support::bin::ROOT;
 
 fn venv_bin(name: &str) -> PathBuf {
-    crosswalk_edges::llm::local::llm_home().join("llm-venv/bin").join(name)
+    crosswalk_llm::local::llm_home().join("llm-venv/bin").join(name)
 }
 
 fn manifests() -> Vec<String> {

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The layer crates, bottom first.
-const CRATES: [&str; 6] = ["base", "edges", "decision", "runs", "tui", "ops"];
+/// Our library crates, bottom first.
+const CRATES: [&str; 9] = ["base", "sim", "memory", "llm", "learn", "decision", "batch", "tui", "ops"];
 
 /// The layer lines of a lib.rs's opening comment, top first: `//! - a, b — what they are`.
 fn layers(lib: &str) -> Vec<Vec<String>> {
@@ -264,7 +264,16 @@ fn the_checker_reads_grouped_uses_and_manifests() {
 }
 
 /// The layer crates below ops, as the binary's code names them.
-const BELOW_OPS: [&str; 5] = ["crosswalk_base", "crosswalk_edges", "crosswalk_decision", "crosswalk_runs", "crosswalk_tui"];
+const BELOW_OPS: [&str; 8] = [
+    "crosswalk_base",
+    "crosswalk_sim",
+    "crosswalk_memory",
+    "crosswalk_llm",
+    "crosswalk_learn",
+    "crosswalk_decision",
+    "crosswalk_batch",
+    "crosswalk_tui",
+];
 
 /// The paths of a `use` tree or an inline path, from just after its crate's `::`: each leaf
 /// as its segments (`a::{B, c::D}` → [a, B], [a, c, D]).
@@ -362,11 +371,11 @@ fn the_command_line_names_only_ops_and_types() {
 #[test]
 fn work_below_ops_named_by_the_command_line_is_caught() {
     let clean = "use crosswalk_base::metrics::{EpisodeMetrics, Outcome::{self, Error}};\nuse crosswalk_ops::batch::run;\n\
-                 let e = crosswalk_base::error::Error::bad_input(\"x\");\nprintln!(\"{}\", crosswalk_runs::shard::BUILD);";
+                 let e = crosswalk_base::error::Error::bad_input(\"x\");\nprintln!(\"{}\", crosswalk_batch::shard::BUILD);";
     assert_eq!(work_below_ops("a.rs", clean), Vec::<String>::new());
     for (code, want) in [
-        ("use crosswalk_edges::config::{settings, Config};", "crosswalk_edges::config::settings"),
-        ("let r = crosswalk_runs::batch::run_batch(&spec);", "crosswalk_runs::batch::run_batch"),
+        ("use crosswalk_decision::config::{settings, Config};", "crosswalk_decision::config::settings"),
+        ("let r = crosswalk_batch::batch::run_batch(&spec);", "crosswalk_batch::batch::run_batch"),
         ("use crosswalk_decision::{policy, episode::RunContext};", "crosswalk_decision::policy"),
         ("use crosswalk_tui::keymap::{\n    self,\n    Keymap,\n};", "crosswalk_tui::keymap::self"),
     ] {

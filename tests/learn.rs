@@ -4,17 +4,17 @@
 mod support;
 
 use crosswalk_base::prompt::PromptSet;
+use crosswalk_batch::train::agent::{train, TrainSpec};
+use crosswalk_batch::train::env::LearnEnv;
+use crosswalk_decision::config::Config;
 use crosswalk_decision::episode::{run_episode, RunContext};
 use crosswalk_decision::policy::{from_spec, PolicyError};
 use crosswalk_decision::session::MemoryRecorder;
-use crosswalk_edges::config::Config;
-use crosswalk_edges::learn::encode::{encode, OBS_DIM};
-use crosswalk_edges::learn::net::act;
-use crosswalk_edges::learn::net::{Algo, QNet};
-use crosswalk_edges::scenario::Catalog;
-use crosswalk_edges::sim::{Simulator, SumoSim};
-use crosswalk_runs::train::agent::{train, TrainSpec};
-use crosswalk_runs::train::env::LearnEnv;
+use crosswalk_learn::encode::{encode, OBS_DIM};
+use crosswalk_learn::net::act;
+use crosswalk_learn::net::{Algo, QNet};
+use crosswalk_sim::scenario::Catalog;
+use crosswalk_sim::{Simulator, SumoSim};
 use std::path::Path;
 
 use support::bin::ROOT;
@@ -46,7 +46,7 @@ mod needs_sumo {
     fn train_save_load_and_drive_each_baseline() {
         let config = Config::default();
         let scenario = Catalog::new(Path::new(ROOT).join("scenarios")).resolve("single-crossing").unwrap();
-        let mut sim = SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).unwrap();
+        let mut sim = SumoSim::launch(&config.sim(), &Path::new(ROOT).join("net"), false).unwrap();
         let road = sim.road().clone();
         let prompts = PromptSet::load(&Path::new(ROOT).join("prompts")).unwrap();
         let dir = support::bin::scratch();

@@ -5,13 +5,14 @@ mod support;
 
 use crosswalk_base::action::Action;
 use crosswalk_base::prompt::PromptSet;
+use crosswalk_decision::config::Config;
 use crosswalk_decision::episode::{run_episode, RunContext};
 use crosswalk_decision::policy::LlmPolicy;
 use crosswalk_decision::session::{MemoryRecorder, Record};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::llm::{self, ApiKind, ChatRequest, Endpoint, LlmClient, LlmConfig, LlmParams, LlmSetupError, ResponseCache};
-use crosswalk_edges::scenario::Catalog;
-use crosswalk_edges::sim::FreeSim;
+use crosswalk_llm as llm;
+use crosswalk_llm::{ApiKind, ChatRequest, Endpoint, LlmClient, LlmConfig, LlmParams, LlmSetupError, ResponseCache};
+use crosswalk_sim::scenario::Catalog;
+use crosswalk_sim::FreeSim;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -301,7 +302,7 @@ fn cached_answers_cost_nothing() {
 
 #[test]
 fn retrieved_examples_reach_the_model_and_the_session() {
-    use crosswalk_edges::memory::{JsonlBank, MemoryConfig};
+    use crosswalk_memory::{JsonlBank, MemoryConfig};
     let server = MockServer::start(|_, _| Reply::Json(200, chat_body("{\"reasoning\":\"keep going\",\"action\":\"idle\"}")));
     // The scene key retrieves only with something in view (the conflict key, at every step).
     let cfg = MemoryConfig { key: crosswalk_base::observe::Key::Scene, ..MemoryConfig::default() };

@@ -4,7 +4,7 @@
 
 mod support;
 
-use crosswalk_edges::llm::local::{start, LocalConfig};
+use crosswalk_llm::local::{start, LocalConfig};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

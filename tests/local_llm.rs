@@ -6,7 +6,7 @@
 mod support;
 
 use crosswalk_decision::session::{read_session, without_wall, Record};
-use crosswalk_edges::llm::local::{start, LocalConfig};
+use crosswalk_llm::local::{start, LocalConfig};
 use std::path::{Path, PathBuf};
 
 use support::bin::ROOT;
@@ -210,7 +210,7 @@ mod needs_model {
         assert!(
             // knn votes over k; the prompt shows the nearest few.
             ds.iter().filter(|d| !d.neighbours.is_empty()).all(|d| {
-                let m = crosswalk_edges::memory::MemoryConfig::default();
+                let m = crosswalk_memory::MemoryConfig::default();
                 d.neighbours.len() == m.k && d.prompt.turns.len() == m.prompt_examples
             }),
             "{:?}",

@@ -64,7 +64,7 @@ mod measure {
         // The program quits and lets go of the bank.
         tmux.gone("op");
         let keys = accepts + experts + 1;
-        let entries = crosswalk_edges::memory::Bank::open(&bank, &crosswalk_edges::memory::MemoryConfig::default())
+        let entries = crosswalk_memory::Bank::open(&bank, &crosswalk_memory::MemoryConfig::default())
             .expect("the bank opens after the program quit")
             .live_len();
         println!(

@@ -7,8 +7,8 @@ mod support;
 use crosswalk_base::observe::snapshot;
 use crosswalk_base::prompt::{AnswerForm, Example, Prompt, PromptSet};
 use crosswalk_base::world::{Ego, Pedestrian};
-use crosswalk_edges::llm::{openai, ApiKind, Endpoint, LlmParams};
-use crosswalk_edges::memory::{JsonlBank, MemoryConfig, Retriever};
+use crosswalk_llm::{openai, ApiKind, Endpoint, LlmParams};
+use crosswalk_memory::{JsonlBank, MemoryConfig, Retriever};
 use std::path::Path;
 
 use support::bin::ROOT;
@@ -73,9 +73,9 @@ fn chat_layout_sends_examples_as_turns_nearest_last_and_asks_for_the_action_name
 #[test]
 fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
     use crosswalk_base::action::Action;
+    use crosswalk_decision::config::Config;
     use crosswalk_decision::decide::DecisionStep;
-    use crosswalk_edges::config::Config;
-    use crosswalk_edges::memory::vote::lesson;
+    use crosswalk_memory::vote::lesson;
     let cfg = Config::default();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg.memory).unwrap();
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
@@ -210,15 +210,15 @@ mod needs_sumo {
     #[test]
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn the_default_prompt_shows_every_object_the_expert_acts_on() {
+        use crosswalk_decision::config::Config;
         use crosswalk_decision::episode::{run_episode, RunContext};
         use crosswalk_decision::policy::Expert;
         use crosswalk_decision::session::{MemoryRecorder, Record};
-        use crosswalk_edges::config::Config;
-        use crosswalk_edges::scenario::Catalog;
+        use crosswalk_sim::scenario::Catalog;
         let config = Config::default();
         let mut sim =
-            crosswalk_edges::sim::SumoSim::launch(&config, &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
-        let road = crosswalk_edges::sim::Simulator::road(&sim).clone();
+            crosswalk_sim::SumoSim::launch(&config.sim(), &Path::new(ROOT).join("net"), false).expect("SUMO must start for this test");
+        let road = crosswalk_sim::Simulator::road(&sim).clone();
         let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
         let catalog = Catalog::new(Path::new(ROOT).join("scenarios"));
         let expert = Expert::default();

@@ -5,13 +5,13 @@ mod support;
 use crosswalk_base::metrics::Outcome;
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_base::world::{Ego, Pedestrian, Road};
+use crosswalk_batch::batch::{run_batch, BatchSpec};
+use crosswalk_decision::config::Config;
 use crosswalk_decision::episode::{actions, run_episode, RunContext};
 use crosswalk_decision::policy::{Constant, Expert, Replay};
 use crosswalk_decision::session::{read_session, without_wall, MemoryRecorder, Record, SessionWriter};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::scenario::{Catalog, Scenario};
-use crosswalk_edges::sim::{EpisodeStart, SimError, Simulator, StepReport, SumoSim};
-use crosswalk_runs::batch::{run_batch, BatchSpec};
+use crosswalk_sim::scenario::{Catalog, Scenario};
+use crosswalk_sim::{EpisodeStart, SimError, Simulator, StepReport, SumoSim};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -20,7 +20,7 @@ fn root() -> PathBuf {
 }
 
 fn launch(config: &Config) -> SumoSim {
-    SumoSim::launch(config, &root().join("net"), false).unwrap_or_else(|e| panic!("SUMO must start for this test: {e}"))
+    SumoSim::launch(&config.sim(), &root().join("net"), false).unwrap_or_else(|e| panic!("SUMO must start for this test: {e}"))
 }
 
 fn scenario(name: &str) -> Scenario {
@@ -69,7 +69,7 @@ impl Simulator for KillDuring {
 fn missing_sumo_says_how_to_install() {
     let mut config = Config::default();
     config.sumo.binary = "/nonexistent/bin/sumo".into();
-    match SumoSim::launch(&config, &root().join("net"), false) {
+    match SumoSim::launch(&config.sim(), &root().join("net"), false) {
         Err(e @ SimError::NotFound { .. }) => {
             let m = e.to_string();
             assert!(m.contains("/nonexistent/bin/sumo") && m.contains("apt-get install -y sumo") && m.contains("scripts/setup"), "{m}");
@@ -184,7 +184,7 @@ mod needs_sumo {
             sessions_dir: None,
             concurrency: 1,
             memory: None,
-            shard: crosswalk_runs::shard::Shard::WHOLE,
+            shard: crosswalk_batch::shard::Shard::WHOLE,
             first_index: 0,
             processes: None,
         };
@@ -193,7 +193,7 @@ mod needs_sumo {
         // itself; the fourth load is seed 2's episode.
         let launcher = |_worker: usize| {
             let n = launches.fetch_add(1, Ordering::SeqCst) + 1;
-            let inner = SumoSim::launch(&config, &root().join("net"), false)?;
+            let inner = SumoSim::launch(&config.sim(), &root().join("net"), false)?;
             Ok(Box::new(KillDuring { inner, episode: 0, kill_episode: if n == 1 { 4 } else { 0 }, step: 0, kill_step: 50 })
                 as Box<dyn Simulator>)
         };
@@ -208,7 +208,7 @@ mod needs_sumo {
             assert_eq!(rows[i].outcome, Outcome::Finished, "seed {}", rows[i].seed);
         }
         assert_eq!(launches.load(Ordering::SeqCst), 2, "one SUMO for seeds 1-2, a fresh one for 3-4 (reused between episodes)");
-        let conds = crosswalk_runs::report::conditions(&rows);
+        let conds = crosswalk_batch::report::conditions(&rows);
         assert_eq!(conds[0].errors, 1);
         assert_eq!(conds[0].success_rate, Some(0.75), "the errored episode stays in the denominator");
     }
@@ -220,7 +220,7 @@ mod needs_sumo {
         let port = listener.local_addr().unwrap().port();
         let mut config = Config::default();
         config.sumo.port = port;
-        match SumoSim::launch(&config, &root().join("net"), false) {
+        match SumoSim::launch(&config.sim(), &root().join("net"), false) {
             Err(e @ SimError::PortInUse { .. }) => assert!(e.to_string().contains(&port.to_string())),
             Err(e) => panic!("wrong error: {e}"),
             Ok(_) => panic!("launched on a taken port"),
@@ -246,7 +246,7 @@ mod needs_sumo {
     #[ignore = "needs SUMO; scripts/test runs it"]
     fn a_broken_net_folder_is_reported() {
         let dir = support::bin::scratch();
-        match SumoSim::launch(&Config::default(), dir.path(), false) {
+        match SumoSim::launch(&Config::default().sim(), dir.path(), false) {
             Err(e) => assert!(e.to_string().contains("road.nod.xml"), "{e}"),
             Ok(_) => panic!("launched without a network"),
         }

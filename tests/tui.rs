@@ -4,7 +4,7 @@
 
 mod support;
 
-use crosswalk_edges::memory::{Bank, MemoryConfig};
+use crosswalk_memory::{Bank, MemoryConfig};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use support::tmux::{curate_command, Tmux};

@@ -7,6 +7,7 @@ use clap::Args;
 use crosswalk_base::error::{Error, Result};
 use crosswalk_ops::audit::{self, AuditOptions, AuditSource, WhatIf};
 use crosswalk_tui::keymap::Keymap;
+use crosswalk_tui::Terminal;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -57,7 +58,7 @@ pub fn exec(a: &AuditArgs, common: &Common) -> Result<()> {
     let memory = a.model.memory.clone();
     let what_if = (policy.is_some() || memory.is_some()).then(|| WhatIf { policy: policy.unwrap_or_else(|| "expert".into()), memory });
     let o = AuditOptions { source, bank: a.bank.clone(), what_if, policy: options, sessions: a.out_dir.clone() };
-    let done = audit::screen(setup, o, keymap)?;
+    let done = audit::screen(setup, o, Box::new(Terminal::new(keymap)))?;
     match done.logged {
         true => println!("verdicts logged to {}", done.log.display()),
         false => println!("no verdicts; nothing logged"),

@@ -6,7 +6,7 @@ use super::bank_inspect::{CheckArgs, CondenseArgs, ListArgs, StatsArgs, SynthArg
 use super::common::{Common, Env};
 use clap::{Args, Subcommand};
 use crosswalk_base::error::{Error, Result};
-use crosswalk_edges::memory::MemoryConfig;
+use crosswalk_memory::MemoryConfig;
 use crosswalk_ops::bank;
 use std::path::PathBuf;
 

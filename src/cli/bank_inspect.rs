@@ -4,7 +4,7 @@
 use super::common::Common;
 use clap::Args;
 use crosswalk_base::error::Result;
-use crosswalk_edges::memory::MemoryConfig;
+use crosswalk_memory::MemoryConfig;
 use crosswalk_ops::bank::{self, CheckOptions, ListOptions, SortBy, SynthOptions};
 use std::io::Write;
 use std::path::PathBuf;

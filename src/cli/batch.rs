@@ -7,8 +7,8 @@ use super::progress::Progress;
 use super::seeds::{shard_arg, shard_out, SeedArgs};
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
+use crosswalk_batch::shard::Shard;
 use crosswalk_ops::batch::{self, BatchEvent, BatchOptions};
-use crosswalk_runs::shard::Shard;
 use std::path::PathBuf;
 
 #[derive(Args)]

@@ -3,8 +3,8 @@
 
 use super::common::Common;
 use crosswalk_base::error::Result;
+use crosswalk_batch::bench::StepPath;
 use crosswalk_ops::bench::SimBenchEvent;
-use crosswalk_runs::bench::StepPath;
 use std::path::Path;
 
 pub fn exec(steps: u64, rounds: u32, trace: Option<&Path>, common: &Common) -> Result<()> {

@@ -40,7 +40,7 @@ pub struct SumoArg {
     /// $CROSSWALK_LIBSUMO, beside the binary, then in the build); --gui always runs
     /// sumo-gui over TraCI [default: the config's `[sumo] backend`, auto].
     #[arg(long, value_enum, value_name = "BACKEND")]
-    pub sim: Option<crosswalk_edges::config::Backend>,
+    pub sim: Option<crosswalk_decision::config::Backend>,
 }
 
 /// The set-up options of a command that reads a data folder but runs no SUMO.
@@ -69,7 +69,7 @@ pub struct Common {
     pub config: Option<PathBuf>,
     pub data_dir: Option<PathBuf>,
     pub sumo_port: Option<u16>,
-    pub sim: Option<crosswalk_edges::config::Backend>,
+    pub sim: Option<crosswalk_decision::config::Backend>,
 }
 
 /// Set-up options given after a subcommand, laid over those given before it.

@@ -5,9 +5,11 @@ use super::model::{LimitArg, ModelArgs};
 use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::Result;
-use crosswalk_ops::curate::{self, CurateOptions};
+use crosswalk_curation::{PauseRule, UiAction};
+use crosswalk_ops::curate::{self, CurateOptions, Operator};
 use crosswalk_ops::PolicyOptions;
-use crosswalk_runs::curation::{PauseRule, UiAction};
+use crosswalk_tui::keymap::Keymap;
+use crosswalk_tui::Terminal;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -95,6 +97,7 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
     if a.operator.is_none() {
         super::common::need_terminal("curate")?;
     }
+    let keymap = Keymap::load(a.keymap.as_deref())?;
     let started = std::time::Instant::now();
     let o = CurateOptions {
         scenario: a.scenario.clone(),
@@ -105,8 +108,10 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
         target: a.target,
         pause: a.pause,
         sessions: a.out_dir.clone(),
-        keymap: a.keymap.clone(),
-        operator: a.operator.map(OperatorKey::action),
+        operator: match a.operator {
+            Some(k) => Operator::Scripted(k.action()),
+            None => Operator::Screen(Box::new(Terminal::new(keymap))),
+        },
     };
     let report = curate::run(common.setup()?, o)?;
     println!("bank {}: {} entries ({})", report.bank_id, report.entries, report.bank.display());

@@ -5,9 +5,9 @@ use super::common::{Common, SimEnv};
 use super::seeds::{shard_arg, shard_out, SeedArgs};
 use clap::Args;
 use crosswalk_base::error::Result;
+use crosswalk_batch::experiments::ExperimentSpec;
+use crosswalk_batch::shard::Shard;
 use crosswalk_ops::experiments::{self, join_pools, Done, ExperimentsOptions};
-use crosswalk_runs::experiments::ExperimentSpec;
-use crosswalk_runs::shard::Shard;
 use std::path::PathBuf;
 use std::time::Instant;
 

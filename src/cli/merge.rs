@@ -2,8 +2,8 @@
 
 use clap::Args;
 use crosswalk_base::error::{Error, Result};
+use crosswalk_batch::shard::ShardDir;
 use crosswalk_ops::merge::{self, MergeDone};
-use crosswalk_runs::shard::ShardDir;
 use std::path::PathBuf;
 
 #[derive(Args)]

@@ -100,7 +100,7 @@ impl Progress {
     }
 
     /// An episode's row: its error, if it ended in one, as a line; then one more done.
-    pub fn row(&mut self, row: &crosswalk_runs::report::EpisodeRow, message: String) {
+    pub fn row(&mut self, row: &crosswalk_batch::report::EpisodeRow, message: String) {
         if let crosswalk_base::metrics::Outcome::Error { message } = &row.outcome {
             let first = message.lines().next().unwrap_or("");
             self.note(format!("{} {} seed {}: error: {first}", row.scenario, row.policy, row.seed));

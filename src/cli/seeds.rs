@@ -3,7 +3,7 @@
 
 use clap::Args;
 use crosswalk_base::error::Result;
-use crosswalk_runs::shard::Shard;
+use crosswalk_batch::shard::Shard;
 use std::path::{Path, PathBuf};
 
 /// `--seed N`, `--seeds N` or `--seed-range A-B`: the same three on every command that

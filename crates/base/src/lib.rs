@@ -9,10 +9,11 @@
 //! - prompt, metrics, parser — prompt layouts; episode metrics; answer text to action
 //! - observe — what the driver sees, and the memory features
 //! - record, geometry — the record types sessions, memory and curation share; footprints and TTC
-//! - action, world, stats, process, assets, error — the ground floor
+//! - action, world, stats, process, assets, error, config — the ground floor
 
 pub mod action;
 pub mod assets;
+pub mod config;
 pub mod error;
 pub mod geometry;
 pub mod metrics;

@@ -6,6 +6,7 @@
 //! Asking and waiting are two calls ([`DecisionStep::ask`], [`Asked::wait`]) so that a
 //! pipelined episode can keep one request in flight while the previous action executes.
 
+use crate::config::Config;
 use crate::planner::Targets;
 use crate::policy::{DecisionInput, Pending, Policy, PolicyError, Proposal};
 use crate::session::{Decision, DecisionWall};
@@ -14,8 +15,7 @@ use crosswalk_base::parser::{parse, ParseStatus, Parsed};
 use crosswalk_base::prompt::{Example, ExampleSpeed, Prompt, PromptError, PromptSet};
 use crosswalk_base::record::unix_ms;
 use crosswalk_base::world::{Pedestrian, Road};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::memory::{Retrieved, Retriever};
+use crosswalk_memory::{Retrieved, Retriever};
 use std::time::Instant;
 
 #[derive(Debug, thiserror::Error)]
@@ -103,7 +103,7 @@ fn at_query(examples: &[Example], here: &crosswalk_base::observe::Features, step
         .iter()
         .map(|e| match e.features {
             Some(f) => {
-                let action = crosswalk_edges::memory::vote::lesson(&f, e.action, here, step);
+                let action = crosswalk_memory::vote::lesson(&f, e.action, here, step);
                 // A reasoning written for another action would contradict the answer.
                 let reasoning = if action == e.action { e.reasoning.clone() } else { String::new() };
                 Example { action, reasoning, features: Some(f.at_speed(here.v_ego)), ..e.clone() }
@@ -138,7 +138,7 @@ impl Asked {
         let fallback_cause = fallback_cause(&parsed, &proposal);
         // As the policy knows it (a replay), else read from the answer's log-probabilities.
         let confidence = proposal.confidence.clone().or_else(|| match (&proposal.logprobs, parsed.status) {
-            (Some(tokens), ParseStatus::Ok) => crosswalk_edges::llm::confidence::confidence(tokens, parsed.action),
+            (Some(tokens), ParseStatus::Ok) => crosswalk_llm::confidence::confidence(tokens, parsed.action),
             _ => None,
         });
         Answered {
@@ -170,7 +170,7 @@ pub struct Answered {
     /// Time spent waiting for the answer, ms.
     pub waited_ms: f64,
     /// How sure the model was of the action, where its server gave log-probabilities.
-    pub confidence: Option<crosswalk_edges::llm::confidence::Confidence>,
+    pub confidence: Option<crosswalk_llm::confidence::Confidence>,
 }
 
 impl Answered {

@@ -10,7 +10,9 @@
 //! - policy — rules, model servers, replays, trained networks
 //! - session — the audit trail of a run
 //! - planner — the kinematic planner
+//! - config — every parameter, from TOML: the episode's, and each capability's part
 
+pub mod config;
 pub mod decide;
 pub mod episode;
 pub mod planner;

@@ -2,9 +2,9 @@
 //! x += v cos θ Δt, y += v sin θ Δt, θ += kθ(θtarget − θ), v += aΔt,
 //! a = clamp((vtarget − v)/Δt, ±amax).
 
+use crate::config::EgoConfig;
 use crosswalk_base::action::Action;
 use crosswalk_base::world::{Ego, Road};
-use crosswalk_edges::config::EgoConfig;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 

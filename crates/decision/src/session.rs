@@ -2,6 +2,7 @@
 //! step, and an episode summary. Fields that depend on wall time live under `wall`, so the
 //! same seed gives identical records once `wall` is set aside.
 
+use crate::config::Config;
 use crate::planner::Targets;
 use crosswalk_base::metrics::{EpisodeMetrics, Outcome};
 use crosswalk_base::observe::Observation;
@@ -9,8 +10,7 @@ use crosswalk_base::parser::Parsed;
 use crosswalk_base::prompt::Prompt;
 use crosswalk_base::record::{Failure, PolicyInfo};
 use crosswalk_base::world::{Pedestrian, Road};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::scenario::ScenarioInstance;
+use crosswalk_sim::scenario::ScenarioInstance;
 use serde::{Deserialize, Serialize};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -54,7 +54,7 @@ pub struct Header {
     /// When each pedestrian (in plan order) was set to start, timed to the ego's own
     /// trajectory (None: not timed so, or the ego never reached its line).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub schedule: Vec<Option<crosswalk_edges::scenario::Scheduled>>,
+    pub schedule: Vec<Option<crosswalk_sim::scenario::Scheduled>>,
     pub wall: HeaderWall,
 }
 
@@ -99,7 +99,7 @@ pub struct Decision {
     /// How sure the model was of the action (`llm::confidence`): absent where its server
     /// gave no log-probabilities, and for rule policies.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub confidence: Option<crosswalk_edges::llm::confidence::Confidence>,
+    pub confidence: Option<crosswalk_llm::confidence::Confidence>,
     pub wall: DecisionWall,
 }
 
@@ -325,10 +325,10 @@ mod tests {
         let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
         let config = Config::default();
         let prompts = crosswalk_base::prompt::PromptSet::load(&root.join("prompts")).unwrap();
-        let scenario = crosswalk_edges::scenario::Scenario::load(&root.join("scenarios/single-crossing.toml")).unwrap();
+        let scenario = crosswalk_sim::scenario::Scenario::load(&root.join("scenarios/single-crossing.toml")).unwrap();
         let ctx = crate::episode::RunContext { config: &config, prompts: &prompts, scenario: &scenario, memory: None };
         let mut rec = MemoryRecorder::default();
-        crate::episode::run_episode(&ctx, 1, &mut crosswalk_edges::sim::FreeSim::new(0.1), &mut crate::policy::Expert::default(), &mut rec)
+        crate::episode::run_episode(&ctx, 1, &mut crosswalk_sim::FreeSim::new(0.1), &mut crate::policy::Expert::default(), &mut rec)
             .unwrap();
         rec.records.iter().map(|r| serde_json::to_string(r).unwrap()).collect()
     }

@@ -6,15 +6,14 @@ use super::setup::{curated_bank, PolicyOptions, Setup};
 use crosswalk_base::error::{Error, Result};
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_base::world::Road;
+use crosswalk_batch::review::{self, Reviewed};
+use crosswalk_curation::effects::{AuditLog, Counterfactual, Effector, QueueProgress};
+use crosswalk_curation::{audit, Curation, Queue, Screen, Step};
+use crosswalk_decision::config::Config;
 use crosswalk_decision::decide::{DecisionError, DecisionStep};
 use crosswalk_decision::policy;
-use crosswalk_edges::config::Config;
-use crosswalk_edges::llm::{Connection, LlmClient};
-use crosswalk_edges::memory::{Bank, JsonlBank, Retriever};
-use crosswalk_runs::curation::effects::{AuditLog, Counterfactual, Effector};
-use crosswalk_runs::curation::{audit, Curation, Queue, Step};
-use crosswalk_runs::review::{self, Reviewed};
-use crosswalk_tui::keymap::Keymap;
+use crosswalk_llm::{Connection, LlmClient};
+use crosswalk_memory::{Bank, JsonlBank, Retriever};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -61,12 +60,10 @@ pub struct AuditDone {
     pub logged: bool,
 }
 
-/// Open the audit and run it on the terminal's screen with these keys until the operator
-/// quits.
-pub fn screen(setup: Setup, o: AuditOptions, keymap: Keymap) -> Result<AuditDone> {
+/// Open the audit and run it on the operator's screen until the operator quits.
+pub fn screen(setup: Setup, o: AuditOptions, screen: Box<dyn Screen>) -> Result<AuditDone> {
     let Audit { app, effector, log, connection } = open(setup, o)?;
-    let (tx, rx) = crosswalk_tui::channel();
-    let effector = crosswalk_tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    let effector = screen.run(app, effector)?;
     drop(connection);
     Ok(AuditDone { logged: effector.audit_log.is_some_and(|l| l.written()), log })
 }
@@ -90,7 +87,10 @@ pub fn open(mut setup: Setup, o: AuditOptions) -> Result<Audit> {
     let counterfactual = o.what_if.map(|w| counterfactual(w, client, &setup.config, prompts.clone(), &source.road)).transpose()?;
     let (entries, bank_name) = (bank.as_ref().map_or(0, |b| b.live_len()), bank.as_ref().map(|b| b.bank_id.clone()));
     let (mut app, reviewed) = match source.queue {
-        Some((queue, reviewed)) => (Curation::queued(source.road, source.steps, queue, bank_name, entries, other), Some(reviewed)),
+        Some((queue, reviewed)) => (
+            Curation::queued(source.road, source.steps, queue, bank_name, entries, other),
+            Some(Box::new(Progress(reviewed)) as Box<dyn QueueProgress>),
+        ),
         None => (Curation::recorded(source.road, source.steps, bank_name, entries, other), None),
     };
     app.unsure_below = setup.config.llm.unsure_below;
@@ -157,7 +157,7 @@ impl Source {
             )));
         }
         let reviewed = Reviewed::load(dir)?;
-        let (road, steps, queue) = audit::queue_steps(dir, &queued, &reviewed, prompts, bank)?;
+        let (road, steps, queue) = queue_steps(dir, &queued, &reviewed, prompts, bank)?;
         let stem = dir.file_name().map_or("results".into(), |s| s.to_string_lossy().to_string());
         Ok(Source { road, steps, queue: Some((queue, reviewed)), stem, notice: None })
     }
@@ -178,5 +178,47 @@ impl Source {
         });
         let stem = path.file_stem().map_or("session".into(), |s| s.to_string_lossy().to_string());
         Ok(Source { road, steps, queue: None, stem, notice })
+    }
+}
+
+/// The steps of a batch's audit queue (`audit --results DIR`): every queued episode's
+/// decision steps, one after the other, and where each episode's are, opens and stands.
+fn queue_steps(
+    dir: &std::path::Path,
+    queued: &[review::Queued],
+    reviewed: &review::Reviewed,
+    prompts: &PromptSet,
+    bank: Option<&Bank>,
+) -> Result<(Road, Vec<Step>, Queue), review::ReviewError> {
+    let mut road = Road::reference();
+    let mut all = Vec::new();
+    let mut queue = Queue::default();
+    for q in queued {
+        let records = review::session_records(dir, &q.session)?;
+        let (r, steps) = audit::steps(&records, prompts, bank);
+        if steps.is_empty() {
+            continue;
+        }
+        road = r;
+        let critical = review::critical_decision(&records).unwrap_or(0).min(steps.len() - 1);
+        queue.items.push(crosswalk_curation::QueueItem {
+            session: q.session.clone(),
+            why: q.why(),
+            first: all.len(),
+            len: steps.len(),
+            critical: all.len() + critical,
+            reviewed: reviewed.contains(&q.session),
+        });
+        all.extend(steps);
+    }
+    Ok((road, all, queue))
+}
+
+/// The audit queue's progress, kept in the batch's results folder.
+struct Progress(Reviewed);
+
+impl QueueProgress for Progress {
+    fn mark(&mut self, session: &str) -> std::result::Result<(), String> {
+        self.0.mark(session).map_err(|e| e.to_string())
     }
 }

@@ -4,11 +4,11 @@
 
 use super::setup::{PolicyOptions, Setup};
 use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_batch::batch::build::{build, BuildSpec};
+use crosswalk_batch::review::{self, EntryUse};
 use crosswalk_decision::policy;
-use crosswalk_edges::memory::jsonl::{self, Provenance};
-use crosswalk_edges::memory::{Bank, MemoryConfig};
-use crosswalk_runs::batch::build::{build, BuildSpec};
-use crosswalk_runs::review::{self, EntryUse};
+use crosswalk_memory::jsonl::{self, Provenance};
+use crosswalk_memory::{Bank, MemoryConfig};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -255,7 +255,7 @@ pub fn synth(bank: &Path, o: &SynthOptions, cfg: &MemoryConfig, out: &mut dyn Wr
         // Made and written 10 000 at a time: a million entries never sit in memory at once.
         let mut chunk = Vec::with_capacity(10_000);
         for i in ids {
-            chunk.push(crosswalk_edges::memory::synthetic(i, o.seed, cfg));
+            chunk.push(crosswalk_memory::synthetic(i, o.seed, cfg));
             if chunk.len() == 10_000 {
                 b.insert_unsynced_batch(&chunk)?;
                 chunk.clear();
@@ -267,7 +267,7 @@ pub fn synth(bank: &Path, o: &SynthOptions, cfg: &MemoryConfig, out: &mut dyn Wr
         return Ok(());
     }
     for i in ids {
-        let e = crosswalk_edges::memory::synthetic(i, o.seed, cfg);
+        let e = crosswalk_memory::synthetic(i, o.seed, cfg);
         b.insert(&e)?;
         if o.ack {
             writeln!(out, "ok {}", e.id)?;
@@ -303,7 +303,7 @@ pub struct BuildOptions {
 pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(usize, &str), out: &mut dyn Write) -> Result<()> {
     let names: Vec<String> =
         if o.scenario == "all" { setup.catalog.names() } else { o.scenario.split(',').map(|s| s.trim().to_string()).collect() };
-    let scenarios: Vec<crosswalk_edges::scenario::Scenario> = names.iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
+    let scenarios: Vec<crosswalk_sim::scenario::Scenario> = names.iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
     if scenarios.is_empty() {
         return Err(Error::bad_input(format!("--scenario {}: no scenario named", o.scenario)));
     }
@@ -372,7 +372,7 @@ pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(u
 }
 
 /// A bank's header and live entries, from a JSONL file or a bank folder.
-pub fn load_entries(path: &Path, cfg: &MemoryConfig) -> Result<(jsonl::Header, Vec<crosswalk_edges::memory::Entry>)> {
+pub fn load_entries(path: &Path, cfg: &MemoryConfig) -> Result<(jsonl::Header, Vec<crosswalk_memory::Entry>)> {
     if path.is_file() {
         return Ok(jsonl::read(path)?);
     }
@@ -398,7 +398,7 @@ pub struct CheckOptions<'a> {
 /// The suspect entries of a bank, with their reasons; a summary line on stderr's behalf
 /// goes to `out` after them (not with --json).
 pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<usize> {
-    use crosswalk_edges::memory::audit::{leave_one_out, near_duplicates, Reason};
+    use crosswalk_memory::audit::{leave_one_out, near_duplicates, Reason};
     let (_, entries) = load_entries(bank, cfg)?;
     let loo = leave_one_out(&entries, cfg, o.step, o.threshold);
     let mut reasons: BTreeMap<String, Vec<Reason>> = BTreeMap::new();
@@ -417,7 +417,7 @@ pub fn check(bank: &Path, o: &CheckOptions, cfg: &MemoryConfig, out: &mut dyn Wr
         // would not, the key cannot tell them apart. Whether the lane exists, and whether a
         // change is under way (the heading), it holds.
         use crosswalk_base::observe::key::ROOM;
-        use crosswalk_edges::memory::vote::{rooms, side};
+        use crosswalk_memory::vote::{rooms, side};
         let bounded = |a| {
             side(a).is_some_and(|s| {
                 let r = rooms(&e.features)[s];
@@ -537,12 +537,12 @@ pub fn expert_on(f: &crosswalk_base::observe::Features) -> crosswalk_base::actio
 /// Hart's condensation of a bank into `output`: the entries that still decide the whole
 /// bank's as labelled, with provenance; prints the sizes and the agreements.
 pub fn condense(bank: &Path, output: &Path, step: f64, command: &str, cfg: &MemoryConfig, out: &mut dyn Write) -> Result<()> {
-    use crosswalk_edges::memory::audit;
+    use crosswalk_memory::audit;
     let (mut header, entries) = load_entries(bank, cfg)?;
     if entries.is_empty() {
         return Err(Error::bad_input(format!("--bank {}: holds no entry to condense", bank.display())));
     }
-    let kept: Vec<crosswalk_edges::memory::Entry> = audit::condense(&entries, cfg, step).into_iter().map(|i| entries[i].clone()).collect();
+    let kept: Vec<crosswalk_memory::Entry> = audit::condense(&entries, cfg, step).into_iter().map(|i| entries[i].clone()).collect();
     let whole = audit::leave_one_out(&entries, cfg, step, f64::INFINITY);
     let by_kept = audit::agreement_with(&kept, &entries, cfg, step);
     header.bank_id = format!("{}-condensed", header.bank_id);

@@ -5,12 +5,11 @@
 use super::setup::{distinct, save_manifest, start_run, PolicyOptions, Setup};
 use crosswalk_base::error::{Context, Result};
 use crosswalk_base::metrics::Outcome;
+use crosswalk_batch::batch::{grid_description, run_batch, BatchSpec};
+use crosswalk_batch::report::{self, EpisodeRow};
+use crosswalk_batch::shard::{Manifest, Shard};
 use crosswalk_decision::policy;
-use crosswalk_edges::scenario::Scenario;
-use crosswalk_edges::sim::SumoSim;
-use crosswalk_runs::batch::{grid_description, run_batch, BatchSpec};
-use crosswalk_runs::report::{self, EpisodeRow};
-use crosswalk_runs::shard::{Manifest, Shard};
+use crosswalk_sim::scenario::Scenario;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -94,7 +93,12 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     // Shards that share a node (and are not bound to cores by the engine) spread over it.
     let concurrency = o.concurrency;
     let launch = |worker: usize| {
-        SumoSim::launch_worker(&setup.config, &setup.net_dir(), shard.index * concurrency + worker, concurrency > 1 || shard.count > 1)
+        crosswalk_sim::launch_worker(
+            &setup.config.sim(),
+            &setup.net_dir(),
+            shard.index * concurrency + worker,
+            concurrency > 1 || shard.count > 1,
+        )
     };
     let make_policy = |spec: &str| policy::from_spec(spec, client.as_ref());
     let mut errors = 0;

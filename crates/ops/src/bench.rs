@@ -4,8 +4,8 @@
 
 use super::setup::{PolicyOptions, Setup};
 use crosswalk_base::error::{Error, Result};
-use crosswalk_edges::llm::{LlmClient, LlmParams};
-use crosswalk_runs::bench::{self, DecisionFigure, LlmBench, LlmFigures, MemoryFigures, StepFigure, StepPath, StepRun};
+use crosswalk_batch::bench::{self, DecisionFigure, LlmBench, LlmFigures, MemoryFigures, StepFigure, StepPath, StepRun};
+use crosswalk_llm::{LlmClient, LlmParams};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -87,13 +87,13 @@ pub enum SimBenchEvent<'e> {
     Decision(&'e DecisionFigure),
     /// SUMO steps one way (`pin`: SUMO and the client on one core); `figure` is Err with
     /// why that way cannot run here.
-    Steps { path: StepPath, pin: bool, figure: std::result::Result<&'e StepFigure, &'e crosswalk_edges::shim::ShimError> },
+    Steps { path: StepPath, pin: bool, figure: std::result::Result<&'e StepFigure, &'e crosswalk_sim::shim::ShimError> },
     /// The traced libsumo run, in its own run after the figures.
     Trace { figure: &'e StepFigure, dir: &'e Path },
 }
 
 pub fn sim(setup: Setup, steps: u64, rounds: u32, trace: Option<&Path>, tell: &mut dyn FnMut(SimBenchEvent)) -> Result<()> {
-    let missing = crosswalk_edges::sim::libsumo::missing();
+    let missing = crosswalk_sim::libsumo::missing();
     if let (Some(_), Some(why)) = (trace, &missing) {
         return Err(Error::bad_input(format!("--trace logs the libsumo run, which this crosswalk cannot run: {why}")));
     }

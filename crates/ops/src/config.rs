@@ -2,7 +2,7 @@
 
 use super::setup::{PolicyOptions, Setup};
 use crosswalk_base::error::{Context, Result};
-use crosswalk_edges::config::{settings, Config, Setting};
+use crosswalk_decision::config::{settings, Config, Setting};
 use std::path::{Path, PathBuf};
 
 pub struct Shown {

@@ -6,14 +6,13 @@
 use super::setup::{curated_bank, PolicyOptions, Setup};
 use crosswalk_base::error::{Error, Result};
 use crosswalk_base::prompt::PromptSet;
+use crosswalk_curation::effects::{Back, Effector, Reply};
+use crosswalk_curation::{runner, AutoDriver, Curation, Event, PauseRule, Screen, UiAction};
+use crosswalk_decision::config::Config;
 use crosswalk_decision::policy;
-use crosswalk_edges::config::Config;
-use crosswalk_edges::llm::LlmClient;
-use crosswalk_edges::scenario::Scenario;
-use crosswalk_edges::sim::Simulator;
-use crosswalk_runs::curation::effects::{Back, Effector, Reply};
-use crosswalk_runs::curation::{runner, AutoDriver, Curation, Event, PauseRule, UiAction};
-use crosswalk_tui::keymap::Keymap;
+use crosswalk_llm::LlmClient;
+use crosswalk_sim::scenario::Scenario;
+use crosswalk_sim::Simulator;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
@@ -37,8 +36,8 @@ pub struct LiveOptions {
 
 /// Who gives the verdicts.
 pub enum Front {
-    /// The terminal screen, with these keys.
-    Terminal(Keymap),
+    /// The operator's screen (the terminal's, handed in by the binary).
+    Screen(Box<dyn Screen>),
     /// An operator who answers every pause alike, with no terminal; the session ends when
     /// the episodes do.
     Scripted(AutoDriver),
@@ -73,10 +72,17 @@ pub struct CurateOptions {
     pub target: Option<usize>,
     pub pause: PauseRule,
     pub sessions: PathBuf,
-    /// A keymap laid over the built-in keys (the terminal's).
-    pub keymap: Option<PathBuf>,
-    /// A scripted operator's one verdict at every pause, in place of the terminal.
-    pub operator: Option<UiAction>,
+    /// Who answers: the operator's screen, or a scripted operator's one verdict at every
+    /// pause in its place.
+    pub operator: Operator,
+}
+
+/// Who answers a curation session's pauses.
+pub enum Operator {
+    /// The operator at this screen.
+    Screen(Box<dyn Screen>),
+    /// A scripted operator: this verdict at every pause.
+    Scripted(UiAction),
 }
 
 /// Set up and run a curation session on live episodes, each on a SUMO of its own.
@@ -84,11 +90,10 @@ pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
     let default_seeds = if o.target.is_some() { (1..=10_000).collect() } else { vec![1] };
     let (scenario, seeds) = setup.one_scenario(&o.policy, o.scenario.as_deref(), o.seeds.clone(), default_seeds)?;
     let policies = std::slice::from_ref(&o.policy);
-    let keymap = Keymap::load(o.keymap.as_deref())?;
     let options = PolicyOptions { pipeline: Some(false), ..o.policy_options.clone() };
     let connection = setup.policies(policies, &options)?;
     let (config, net) = (setup.config.clone(), setup.net_dir());
-    let launch: Launch = Box::new(move || Ok(crosswalk_edges::sim::launch_apart(&config, &net)?));
+    let launch: Launch = Box::new(move || Ok(crosswalk_sim::launch_apart(&config.sim(), &net)?));
     let session = LiveOptions {
         prompts: setup.prompts()?,
         config: setup.config,
@@ -102,8 +107,8 @@ pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
         sessions: o.sessions,
     };
     let front = match o.operator {
-        Some(verdict) => Front::Scripted(AutoDriver { verdict }),
-        None => Front::Terminal(keymap),
+        Operator::Scripted(verdict) => Front::Scripted(AutoDriver { verdict }),
+        Operator::Screen(screen) => Front::Screen(screen),
     };
     let report = live(session, launch, front);
     drop(connection);
@@ -150,7 +155,7 @@ pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> 
         end
     };
     let (end, keys) = match front {
-        Front::Terminal(keymap) => (terminal(app, effector, keymap, work)?, None),
+        Front::Screen(screen) => (on_screen(app, effector, screen, work)?, None),
         Front::Scripted(auto) => {
             let (end, keys) = scripted(app, effector, auto, work);
             (end, Some(keys))
@@ -166,15 +171,19 @@ pub fn live(o: LiveOptions, launch: Launch, front: Front) -> Result<LiveReport> 
     }
 }
 
-/// The screen in the terminal; the worker's errors are shown there (only a bug ends the
+/// The operator's screen; the worker's errors are shown there (only a bug ends the
 /// command with an error).
-fn terminal(app: Curation, effector: Effector, keymap: Keymap, work: impl FnOnce(Back) -> WorkerEnd + Send + 'static) -> Result<WorkerEnd> {
-    let (tx, rx) = crosswalk_tui::channel();
+fn on_screen(
+    app: Curation,
+    effector: Effector,
+    screen: Box<dyn Screen>,
+    work: impl FnOnce(Back) -> WorkerEnd + Send + 'static,
+) -> Result<WorkerEnd> {
     let worker = std::thread::spawn({
-        let back = crosswalk_tui::back(tx.clone());
+        let back = screen.back();
         move || work(back)
     });
-    crosswalk_tui::Driver { keymap, effector }.run_blocking(app, tx, rx)?;
+    screen.run(app, effector)?;
     let end = join(worker);
     Ok(end.or_else(|(m, bug)| if bug { Err((m, bug)) } else { Ok(()) }))
 }

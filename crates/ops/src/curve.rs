@@ -8,9 +8,9 @@ use super::batch::{self, BatchEvent, BatchOptions};
 use super::setup::{PolicyOptions, Setup};
 use crosswalk_base::error::{Context, Error, Result};
 use crosswalk_base::metrics::Outcome;
-use crosswalk_edges::memory::jsonl;
-use crosswalk_runs::curve::{self, Point, Tally};
-use crosswalk_runs::shard::Shard;
+use crosswalk_batch::curve::{self, Point, Tally};
+use crosswalk_batch::shard::Shard;
+use crosswalk_memory::jsonl;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 

@@ -4,12 +4,12 @@
 
 use super::setup::{save_manifest, start_run, Setup};
 use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_batch::experiments::{self as ex, Cells, ExperimentSpec};
+use crosswalk_batch::report;
+use crosswalk_batch::shard::Manifest;
 use crosswalk_decision::policy;
-use crosswalk_edges::llm;
-use crosswalk_edges::sim::{Simulator, SumoSim};
-use crosswalk_runs::experiments::{self as ex, Cells, ExperimentSpec};
-use crosswalk_runs::report;
-use crosswalk_runs::shard::Manifest;
+use crosswalk_llm as llm;
+use crosswalk_sim::Simulator;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -77,7 +77,8 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
     }
     let sharded = spec.concurrency > 1 || spec.shard.count > 1;
     let processes = setup.processes(None, spec.shard.index * spec.concurrency, sharded);
-    let launch = |w: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), spec.shard.index * spec.concurrency + w, sharded);
+    let launch =
+        |w: usize| crosswalk_sim::launch_worker(&setup.config.sim(), &setup.net_dir(), spec.shard.index * spec.concurrency + w, sharded);
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     let mut progress = ex::GridProgress::new(&planned, spec.shard, spec.llm_decisions);

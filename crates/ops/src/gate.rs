@@ -3,11 +3,10 @@
 
 use super::setup::{distinct, Setup};
 use crosswalk_base::error::{Context, Error, Result};
+use crosswalk_batch::gate::{self, GateSpec, Thresholds};
+use crosswalk_batch::report::{self, EpisodeRow};
 use crosswalk_decision::policy;
-use crosswalk_edges::scenario::Scenario;
-use crosswalk_edges::sim::SumoSim;
-use crosswalk_runs::gate::{self, GateSpec, Thresholds};
-use crosswalk_runs::report::{self, EpisodeRow};
+use crosswalk_sim::scenario::Scenario;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -85,7 +84,7 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
     });
     let started = Instant::now();
     let concurrency = o.concurrency;
-    let launch = |worker: usize| SumoSim::launch_worker(&setup.config, &setup.net_dir(), worker, concurrency > 1);
+    let launch = |worker: usize| crosswalk_sim::launch_worker(&setup.config.sim(), &setup.net_dir(), worker, concurrency > 1);
     let make_policy = |spec: &str| policy::from_spec(spec, None);
     let (run, simulator) = gate::run_gate(&spec, &setup.config, &prompts, &launch, &make_policy, &mut |row| tell(GateEvent::Row(row)))?;
     let out = &o.out;

@@ -2,7 +2,7 @@
 //! checking whether they merge.
 
 use crosswalk_base::error::{Error, Result};
-use crosswalk_runs::shard::{self, ShardDir};
+use crosswalk_batch::shard::{self, ShardDir};
 use std::path::{Path, PathBuf};
 
 /// What a merge wrote.
@@ -38,7 +38,7 @@ pub fn check(shards: Vec<ShardDir>) -> Result<Vec<ShardDir>> {
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeDone> {
     let shards = check(shards(dirs)?)?;
     if shards[0].manifest.kind == "experiments" {
-        let markdown = crosswalk_runs::experiments::merge(&shards, out)?;
+        let markdown = crosswalk_batch::experiments::merge(&shards, out)?;
         return Ok(MergeDone::Experiments {
             markdown,
             shards: shards.len(),
@@ -47,6 +47,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeDone> {
         });
     }
     let merged = shard::merge_batch(&shards, out)?;
-    let summary = crosswalk_runs::report::summary_markdown(&merged.conditions);
+    let summary = crosswalk_batch::report::summary_markdown(&merged.conditions);
     Ok(MergeDone::Batch { merged, summary, shards: shards.len(), results: out.join("results.json") })
 }

@@ -2,7 +2,7 @@
 
 use super::setup::Setup;
 use crosswalk_base::error::{Error, Result};
-use crosswalk_edges::scenario::Scenario;
+use crosswalk_sim::scenario::Scenario;
 
 /// Every scenario in the catalogue by name, read and checked (Err says what is wrong with
 /// it); an empty catalogue is an error that says where it looked.

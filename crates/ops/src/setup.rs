@@ -4,14 +4,14 @@
 
 use crosswalk_base::error::{BadInput, Context, Error, Result};
 use crosswalk_base::prompt::PromptSet;
+use crosswalk_batch::shard::{Manifest, MANIFEST};
+use crosswalk_decision::config::Config;
 use crosswalk_decision::policy;
-use crosswalk_edges::config::Config;
-use crosswalk_edges::llm;
-use crosswalk_edges::memory::jsonl::Provenance;
-use crosswalk_edges::memory::{Bank, MemoryConfig, Retriever};
-use crosswalk_edges::scenario::{Catalog, Scenario};
-use crosswalk_edges::sim::SimError;
-use crosswalk_runs::shard::{Manifest, MANIFEST};
+use crosswalk_llm as llm;
+use crosswalk_memory::jsonl::Provenance;
+use crosswalk_memory::{Bank, MemoryConfig, Retriever};
+use crosswalk_sim::scenario::{Catalog, Scenario};
+use crosswalk_sim::SimError;
 use std::path::{Path, PathBuf};
 
 /// Where the parameters and the data come from.
@@ -24,7 +24,7 @@ pub struct SetupOptions {
     /// TraCI port for SUMO (default: a free one).
     pub sumo_port: Option<u16>,
     /// The SUMO backend (default: the config's, `auto`).
-    pub sim: Option<crosswalk_edges::config::Backend>,
+    pub sim: Option<crosswalk_decision::config::Backend>,
 }
 
 /// How policies run: the model server and its caches, pipelining, the decision limit, the
@@ -61,15 +61,15 @@ impl Setup {
         if let Some(b) = o.sim {
             config.sumo.backend = b;
         }
-        if config.sumo.backend == crosswalk_edges::config::Backend::Libsumo {
-            crosswalk_edges::sim::libsumo::available().map_err(|e| Error::bad_input(format!("--sim libsumo: {e}")))?;
+        if config.sumo.backend == crosswalk_decision::config::Backend::Libsumo {
+            crosswalk_sim::libsumo::available().map_err(|e| Error::bad_input(format!("--sim libsumo: {e}")))?;
         }
         // A shim the user named is asked for: one that is not there is their mistake, not a
         // reason for `auto` to run TraCI in silence.
         if std::env::var_os("CROSSWALK_LIBSUMO").is_some() {
-            crosswalk_edges::shim::libsumo_shim().map_err(Error::bad_input)?;
+            crosswalk_sim::shim::libsumo_shim().map_err(Error::bad_input)?;
         }
-        if config.sumo.backend == crosswalk_edges::config::Backend::Libsumo && config.sumo.port != 0 {
+        if config.sumo.backend == crosswalk_decision::config::Backend::Libsumo && config.sumo.port != 0 {
             return Err(Error::bad_input(format!(
                 "the libsumo backend (--sim or [sumo] backend) with SUMO port {} (--sumo-port or [sumo] port): libsumo runs SUMO inside crosswalk, on no port; leave out the port, or use --sim traci",
                 config.sumo.port
@@ -98,15 +98,15 @@ impl Setup {
         self.data.join("net")
     }
 
-    pub fn launch(&self, gui: bool) -> Result<Box<dyn crosswalk_edges::sim::Simulator>, SimError> {
-        crosswalk_edges::sim::launch(&self.config, &self.net_dir(), gui)
+    pub fn launch(&self, gui: bool) -> Result<Box<dyn crosswalk_sim::Simulator>, SimError> {
+        crosswalk_sim::launch(&self.config.sim(), &self.net_dir(), gui)
     }
 
     /// How a batch runs its episodes in worker processes: with the libsumo backend, always
     /// (one SUMO per process; a crash ends a worker, not the batch), over TraCI never.
-    pub fn processes(&self, memory: Option<&Path>, first_worker: usize, spread: bool) -> Option<crosswalk_runs::batch::worker::Processes> {
-        (self.config.sumo.headless_backend() == crosswalk_edges::config::Backend::Libsumo).then(|| {
-            crosswalk_runs::batch::worker::Processes {
+    pub fn processes(&self, memory: Option<&Path>, first_worker: usize, spread: bool) -> Option<crosswalk_batch::batch::worker::Processes> {
+        (self.config.sumo.headless_backend() == crosswalk_decision::config::Backend::Libsumo).then(|| {
+            crosswalk_batch::batch::worker::Processes {
                 net_dir: self.net_dir(),
                 memory: memory.map(Path::to_path_buf),
                 first_worker,
@@ -119,7 +119,7 @@ impl Setup {
     /// (opened to read: a read-only mount or a full disk still serves).
     pub fn memory(&self, path: &Option<PathBuf>) -> Result<Option<Box<dyn Retriever>>> {
         let Some(p) = path else { return Ok(None) };
-        crosswalk_edges::memory::open_retriever(p, &self.config.memory).map(Some)
+        crosswalk_memory::open_retriever(p, &self.config.memory).map(Some)
     }
 
     /// Apply the policy options; connect the model server when a policy needs it (one clear

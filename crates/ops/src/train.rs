@@ -2,9 +2,9 @@
 
 use super::setup::Setup;
 use crosswalk_base::error::{Context, Error, Result};
-use crosswalk_edges::learn::net::Algo;
-use crosswalk_runs::train::agent::{self, TrainReport};
-use crosswalk_runs::train::env::LearnEnv;
+use crosswalk_batch::train::agent::{self, TrainReport};
+use crosswalk_batch::train::env::LearnEnv;
+use crosswalk_learn::net::Algo;
 use std::path::PathBuf;
 
 pub struct TrainOptions {

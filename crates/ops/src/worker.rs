@@ -6,11 +6,11 @@ use std::ffi::OsStr;
 /// Serve as the worker `first_arg` names, and return its exit code; None when the
 /// argument names no worker (a command).
 pub fn serve(first_arg: &OsStr) -> Option<i32> {
-    if first_arg == crosswalk_edges::sim::worker::WORKER_ARG {
-        return Some(crosswalk_edges::sim::worker::serve());
+    if first_arg == crosswalk_sim::worker::WORKER_ARG {
+        return Some(crosswalk_sim::worker::serve());
     }
-    if first_arg == crosswalk_runs::batch::worker::EPISODE_WORKER_ARG {
-        return Some(crosswalk_runs::batch::worker::serve());
+    if first_arg == crosswalk_batch::batch::worker::EPISODE_WORKER_ARG {
+        return Some(crosswalk_batch::batch::worker::serve());
     }
     None
 }

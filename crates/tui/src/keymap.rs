@@ -2,7 +2,7 @@
 //! config/keymap.toml; a user TOML is merged over them.
 
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use crosswalk_runs::curation::UiAction;
+use crosswalk_curation::UiAction;
 use std::collections::HashMap;
 use std::path::Path;
 

@@ -8,8 +8,8 @@ pub mod road;
 pub mod sanitize;
 pub mod view;
 
-use crosswalk_runs::curation::effects::{Back, Effector, Reply};
-use crosswalk_runs::curation::{Curation, Event, Mode, VerdictRecord};
+use crosswalk_curation::effects::{Back, Effector, Reply};
+use crosswalk_curation::{Curation, Event, Mode, Screen, VerdictRecord};
 use keymap::{KeyMode, Keymap};
 use std::sync::Arc;
 use std::time::Duration;
@@ -24,7 +24,7 @@ pub enum UiMsg {
     Verdict(VerdictRecord),
 }
 
-pub use crosswalk_runs::curation::effects::Counterfactual;
+pub use crosswalk_curation::effects::Counterfactual;
 
 /// The terminal side of a curation session: keys and drawing here, effects performed by
 /// the session's [`Effector`].
@@ -142,15 +142,40 @@ pub fn back(tx: UnboundedSender<UiMsg>) -> Back {
     })
 }
 
+/// The curation screen in this terminal, as the workflows take it.
+pub struct Terminal {
+    keymap: Keymap,
+    tx: UnboundedSender<UiMsg>,
+    rx: UnboundedReceiver<UiMsg>,
+}
+
+impl Terminal {
+    /// A screen with these keys; the terminal is taken over only when it runs.
+    pub fn new(keymap: Keymap) -> Terminal {
+        let (tx, rx) = channel();
+        Terminal { keymap, tx, rx }
+    }
+}
+
+impl Screen for Terminal {
+    fn back(&self) -> Back {
+        back(self.tx.clone())
+    }
+    fn run(self: Box<Self>, app: Curation, effector: Effector) -> std::io::Result<Effector> {
+        let Terminal { keymap, tx, rx } = *self;
+        Driver { keymap, effector }.run_blocking(app, tx, rx)
+    }
+}
+
 /// A channel pair for the UI task.
 pub fn channel() -> (UnboundedSender<UiMsg>, UnboundedReceiver<UiMsg>) {
     unbounded_channel()
 }
 
 /// The edit a key makes in a text field (None: a key that edits nothing).
-fn edit_of(k: &crossterm::event::KeyEvent) -> Option<crosswalk_runs::curation::text::Edit> {
+fn edit_of(k: &crossterm::event::KeyEvent) -> Option<crosswalk_curation::text::Edit> {
     use crossterm::event::{KeyCode, KeyModifiers};
-    use crosswalk_runs::curation::text::Edit;
+    use crosswalk_curation::text::Edit;
     if k.modifiers.intersects(KeyModifiers::CONTROL | KeyModifiers::ALT) {
         return None;
     }

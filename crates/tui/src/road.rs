@@ -4,7 +4,7 @@
 //! policy behind a parked vehicle is drawn dimmed and marked `unseen`.
 
 use crosswalk_base::world::Road;
-use crosswalk_runs::curation::Step;
+use crosswalk_curation::Step;
 use ratatui::style::Color;
 use ratatui::symbols::Marker;
 use ratatui::widgets::canvas::{Canvas, Circle, Line, Points};

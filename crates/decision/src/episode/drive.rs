@@ -12,8 +12,8 @@ use crate::session::{Record, Recorder, Summary, SummaryWall};
 use crosswalk_base::action::Action;
 use crosswalk_base::metrics::{Outcome, PolicyStats};
 use crosswalk_base::observe::Observation;
-use crosswalk_edges::scenario::{PedestrianActor, Scheduled, Timing};
-use crosswalk_edges::sim::Simulator;
+use crosswalk_sim::scenario::{PedestrianActor, Scheduled, Timing};
+use crosswalk_sim::Simulator;
 use std::ops::ControlFlow;
 use std::time::Instant;
 

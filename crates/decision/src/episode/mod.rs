@@ -4,6 +4,7 @@
 //! advance one step or to the next decision); `drive` is the one loop over it that every
 //! run goes through, and the learning environment steps it one decision at a time.
 
+use crate::config::Config;
 use crate::decide::DecisionError;
 use crate::planner::Planner;
 use crate::policy::{Policy, PolicyError};
@@ -16,10 +17,9 @@ use crosswalk_base::parser::{ParseStatus, Parsed};
 use crosswalk_base::prompt::{PromptError, PromptSet};
 use crosswalk_base::record::unix_ms;
 use crosswalk_base::world::{Pedestrian, Road, Vehicle};
-use crosswalk_edges::config::Config;
-use crosswalk_edges::memory::Retriever;
-use crosswalk_edges::scenario::{PedestrianActor, Scenario, ScenarioInstance, Scheduled, Timing};
-use crosswalk_edges::sim::{EpisodeStart, SimError, Simulator};
+use crosswalk_memory::Retriever;
+use crosswalk_sim::scenario::{PedestrianActor, Scenario, ScenarioInstance, Scheduled, Timing};
+use crosswalk_sim::{EpisodeStart, SimError, Simulator};
 use nalgebra::Vector2;
 
 #[derive(Debug, thiserror::Error)]

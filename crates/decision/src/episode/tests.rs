@@ -1,7 +1,7 @@
 use super::*;
 use crate::policy::{Constant, Expert};
 use crate::session::{without_wall, Decision, MemoryRecorder};
-use crosswalk_edges::sim::FreeSim;
+use crosswalk_sim::FreeSim;
 use std::path::Path;
 
 fn setup() -> (Config, PromptSet, Scenario) {
@@ -93,7 +93,7 @@ fn a_waiting_pedestrian_crosses_after_the_ego_yields() {
         rec.records.iter().filter_map(|r| if let Record::Decision(d) = r { Some(d.as_ref()) } else { None }).collect();
     let first = decisions.iter().position(|d| d.obs.pedestrians.first().is_some_and(|p| p.crossing)).expect("it crossed");
     assert!(decisions[first - 1].obs.ego.speed < 0.5 && decisions[first].obs.ego.speed < 0.5, "it crossed while the ego stood");
-    assert!(decisions[first].obs.time >= 3.0 + crosswalk_edges::scenario::script::YIELD_ACCEPT, "after the ego had stood a while");
+    assert!(decisions[first].obs.time >= 3.0 + crosswalk_sim::scenario::script::YIELD_ACCEPT, "after the ego had stood a while");
     assert!(r.metrics.min_pet.is_some_and(|t| t > 1.0), "the ego crossed its path well after it: {:?}", r.metrics.min_pet);
 }
 

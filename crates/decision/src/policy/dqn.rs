@@ -2,8 +2,8 @@
 
 use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crosswalk_base::action::Action;
-use crosswalk_edges::learn::encode::encode;
-use crosswalk_edges::learn::net::{act, Algo, QNet};
+use crosswalk_learn::encode::encode;
+use crosswalk_learn::net::{act, Algo, QNet};
 use std::path::Path;
 
 pub struct DqnPolicy {

@@ -10,7 +10,7 @@
 use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
 use crosswalk_base::action::Action;
 use crosswalk_base::record::Cause;
-use crosswalk_edges::memory::vote::{speed_vote, Query, Voter};
+use crosswalk_memory::vote::{speed_vote, Query, Voter};
 
 /// How the neighbours' actions become one.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -2,7 +2,7 @@
 //! reason there is none) comes back as a proposal for the parser.
 
 use super::{DecisionInput, Pending, Policy, PolicyError, PolicyInfo, Proposal};
-use crosswalk_edges::llm::{ApiKind, ChatRequest, LlmClient};
+use crosswalk_llm::{ApiKind, ChatRequest, LlmClient};
 use std::sync::Arc;
 
 pub struct LlmPolicy {

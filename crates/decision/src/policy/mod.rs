@@ -49,10 +49,10 @@ pub struct Proposal {
     /// Wall time of the call itself (a model request), ms.
     pub latency_ms: Option<f64>,
     /// The generated tokens' log-probabilities, where the model server gave them.
-    pub logprobs: Option<Vec<crosswalk_edges::llm::confidence::TokenLogprob>>,
+    pub logprobs: Option<Vec<crosswalk_llm::confidence::TokenLogprob>>,
     /// The confidence as a policy knows it already (a replay, as recorded); else it is
     /// read from `logprobs`.
-    pub confidence: Option<crosswalk_edges::llm::confidence::Confidence>,
+    pub confidence: Option<crosswalk_llm::confidence::Confidence>,
     /// Served again from an earlier pass over the same episode (no new call).
     pub served_again: bool,
 }
@@ -141,7 +141,7 @@ pub trait Policy {
     }
     /// The crossing starts the episode about to run was recorded with (a replay), so that
     /// they need not be worked out again.
-    fn recorded_schedule(&self) -> Option<Vec<Option<crosswalk_edges::scenario::Scheduled>>> {
+    fn recorded_schedule(&self) -> Option<Vec<Option<crosswalk_sim::scenario::Scheduled>>> {
         None
     }
 }
@@ -160,7 +160,7 @@ pub fn spec_file(spec: &str) -> Option<&str> {
 /// `plan:PREFIX/CYCLE`, `hold:V`, `random:SEED`; see `ego_only`), `knn` (the speed its
 /// neighbours want), `knn-majority` (their majority action), `llm` (with the connected model), `replay:SESSION.jsonl`, `dqn:FILE`,
 /// `dueling:FILE`, `rpf:FILE`.
-pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crosswalk_edges::llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
+pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crosswalk_llm::LlmClient>>) -> Result<Box<dyn Policy>, PolicyError> {
     if let Some(driver) = ego_only::parse(spec) {
         return driver;
     }
@@ -170,9 +170,9 @@ pub fn from_spec(spec: &str, llm: Option<&std::sync::Arc<crosswalk_edges::llm::L
         "knn-majority" => Ok(Box::new(Knn::majority())),
         "llm" => Ok(Box::new(LlmPolicy::new(llm.ok_or(PolicyError::NoLlm)?.clone()))),
         s if s.starts_with("replay:") => Ok(Box::new(Replay::load(Path::new(&s["replay:".len()..]))?)),
-        s if s.contains(':') && crosswalk_edges::learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {
+        s if s.contains(':') && crosswalk_learn::net::Algo::parse(s.split(':').next().unwrap_or("")).is_some() => {
             let (algo, file) = s.split_once(':').unwrap_or_default();
-            let algo = crosswalk_edges::learn::net::Algo::parse(algo).ok_or_else(|| PolicyError::Unknown(s.into()))?;
+            let algo = crosswalk_learn::net::Algo::parse(algo).ok_or_else(|| PolicyError::Unknown(s.into()))?;
             Ok(Box::new(dqn::DqnPolicy::load(algo, Path::new(file))?))
         }
         other => Err(PolicyError::Unknown(other.into())),

@@ -14,7 +14,7 @@ struct RecordedEpisode {
     /// Where the scenario was read from (a catalogue file or the user's TOML).
     source: String,
     pipelined: bool,
-    schedule: Vec<Option<crosswalk_edges::scenario::Scheduled>>,
+    schedule: Vec<Option<crosswalk_sim::scenario::Scheduled>>,
     decisions: Vec<Recorded>,
 }
 
@@ -118,7 +118,7 @@ impl Policy for Replay {
 
     /// The recorded run's crossing starts: working them out again would replay the
     /// recorded reactions to the pedestrians in runs where they wait.
-    fn recorded_schedule(&self) -> Option<Vec<Option<crosswalk_edges::scenario::Scheduled>>> {
+    fn recorded_schedule(&self) -> Option<Vec<Option<crosswalk_sim::scenario::Scheduled>>> {
         self.current.as_ref().and_then(|k| self.episodes.get(k)).map(|e| e.schedule.clone()).filter(|s| !s.is_empty())
     }
 

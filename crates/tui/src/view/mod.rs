@@ -11,7 +11,7 @@ mod status;
 
 use super::keymap::Keymap;
 use super::road::road_canvas;
-use crosswalk_runs::curation::{Curation, Mode};
+use crosswalk_curation::{Curation, Mode};
 use ratatui::layout::{Constraint, Direction, Layout};
 use ratatui::style::{Modifier, Style};
 use ratatui::text::Span;

@@ -3,7 +3,7 @@
 use super::{pane, SPINNER};
 use crate::sanitize::sanitize;
 use crosswalk_base::parser::ParseStatus;
-use crosswalk_runs::curation::{Curation, Feed, Step};
+use crosswalk_curation::{Curation, Feed, Step};
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};

@@ -3,8 +3,8 @@
 use super::pane;
 use crate::keymap::{KeyMode, Keymap};
 use crate::sanitize::sanitize;
-use crosswalk_edges::memory::entry::Label;
-use crosswalk_runs::curation::{Curation, Editor, LabelPicker, UiAction};
+use crosswalk_curation::{Curation, Editor, LabelPicker, UiAction};
+use crosswalk_memory::entry::Label;
 use ratatui::layout::{Constraint, Direction, Layout, Rect};
 use ratatui::style::{Color, Style};
 use ratatui::text::{Line, Span};
@@ -67,7 +67,7 @@ pub(super) fn help(f: &mut Frame, app: &Curation, keys: &Keymap, area: Rect) {
 }
 
 /// A neighbour's entry read whole.
-pub(super) fn entry(f: &mut Frame, n: &crosswalk_edges::memory::Retrieved, keys: &Keymap, area: Rect) {
+pub(super) fn entry(f: &mut Frame, n: &crosswalk_memory::Retrieved, keys: &Keymap, area: Rect) {
     let r = centered(area, 80, 70);
     f.render_widget(Clear, r);
     let e = &n.entry;
@@ -114,7 +114,7 @@ fn centered(area: Rect, pct_x: u16, pct_y: u16) -> Rect {
 }
 
 /// The editor widget for a text field: its lines, its cursor, wrapped at words.
-fn text_area(t: &crosswalk_runs::curation::text::TextField) -> tui_textarea::TextArea<'static> {
+fn text_area(t: &crosswalk_curation::text::TextField) -> tui_textarea::TextArea<'static> {
     let mut ta = tui_textarea::TextArea::new(t.lines().to_vec());
     let (row, col) = t.cursor();
     ta.move_cursor(tui_textarea::CursorMove::Jump(row as u16, col as u16));

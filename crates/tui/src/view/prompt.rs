@@ -3,7 +3,7 @@
 use super::pane;
 use crate::keymap::{KeyMode, Keymap};
 use crate::sanitize::sanitize;
-use crosswalk_runs::curation::Curation;
+use crosswalk_curation::Curation;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};

@@ -2,7 +2,7 @@
 
 use crate::keymap::{KeyMode, Keymap};
 use crate::sanitize::sanitize;
-use crosswalk_runs::curation::{Curation, Feed, Mode, UiAction};
+use crosswalk_curation::{Curation, Feed, Mode, UiAction};
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style};
 use ratatui::text::{Line, Span};
