@@ -4,7 +4,7 @@
 //! calls a server.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own
-//! (tests/layers.rs checks it):
+//! (tests/it/layers.rs checks it):
 //!
 //! - prompt, metrics, parser — prompt layouts; episode metrics; answer text to action
 //! - observe — what the driver sees, and the memory features

@@ -3,7 +3,7 @@
 //! reference experiments, the benchmarks and the ego-only gate.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own
-//! (tests/layers.rs checks it):
+//! (tests/it/layers.rs checks it):
 //!
 //! - experiments, bench, gate, curve — the reference table, the benchmarks, the ego-only gate, the bank-size curve
 //! - batch, train — what runs episodes: batches and bank builds, training

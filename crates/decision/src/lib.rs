@@ -3,7 +3,7 @@
 //! replays, trained networks), the session record, the decision step and the closed loop.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own
-//! (tests/layers.rs checks it):
+//! (tests/it/layers.rs checks it):
 //!
 //! - episode — the closed loop: simulator, decision step, planner, metrics, session
 //! - decide — the decision step: retrieve, render, ask, parse, record

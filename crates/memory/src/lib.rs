@@ -3,7 +3,7 @@
 //! bank's entries against each other.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own
-//! (tests/layers.rs checks it):
+//! (tests/it/layers.rs checks it):
 //!
 //! - audit, bank — what a bank's entries say against each other; the durable sled store the curation screen writes into
 //! - jsonl — the exchange format (and a read-only in-memory bank)

@@ -4,7 +4,7 @@
 //! plays.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own
-//! (tests/layers.rs checks it):
+//! (tests/it/layers.rs checks it):
 //!
 //! - worker — libsumo in a worker process, stepped over a pipe
 //! - libsumo — SUMO's library through the shim

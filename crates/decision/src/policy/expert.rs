@@ -253,7 +253,7 @@ impl Expert {
     /// The objects the rules act on at this step (indices into the observation's lists):
     /// the pedestrian of the conflict it yields to, the crossing pedestrians walking into
     /// its path, the pedestrian at the kerb, the parked vehicle and the vehicle ahead that
-    /// set its speed. The prompt must show each of them (tests/prompts.rs).
+    /// set its speed. The prompt must show each of them (tests/it/prompts.rs).
     pub fn used(&self, obs: &Observation, road: &Road) -> Used {
         let index_of = |p: &PedestrianView| obs.pedestrians.iter().position(|q| std::ptr::eq(q, p));
         let mut pedestrians: Vec<usize> = self.assess(obs, road.kerbs()).and_then(|c| index_of(c.ped)).into_iter().collect();
