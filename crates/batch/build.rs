@@ -9,7 +9,7 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    // This crate lies two folders below the repository (crates/runs).
+    // This crate lies two folders below the repository (crates/batch).
     for watched in ["../../.git/HEAD", "../../.git/index", "../../.git/refs", "../../src", "../../crates"] {
         println!("cargo:rerun-if-changed={watched}");
     }

@@ -70,7 +70,7 @@ enum BankCommand {
     Show {
         /// The entry's id (as `bank list` shows it).
         id: String,
-        /// The bank (a folder).
+        /// The bank: a folder or a JSONL file.
         #[arg(long)]
         bank: PathBuf,
         /// The entry as one JSON line.

@@ -14,7 +14,7 @@ use std::path::PathBuf;
 /// retrieved mostly in failures.
 #[derive(Args)]
 pub struct StatsArgs {
-    /// The bank (a folder).
+    /// The bank: a folder or a JSONL file.
     #[arg(long)]
     pub bank: PathBuf,
     /// The figures as one JSON object.
@@ -28,7 +28,7 @@ pub struct StatsArgs {
 /// One line per entry.
 #[derive(Args)]
 pub struct ListArgs {
-    /// The bank (a folder).
+    /// The bank: a folder or a JSONL file.
     #[arg(long)]
     pub bank: PathBuf,
     /// Include removed entries.

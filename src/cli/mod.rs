@@ -31,7 +31,7 @@ use crosswalk_base::error::Result;
 #[derive(Parser)]
 #[command(
     name = "crosswalk",
-    version = crosswalk_batch::shard::BUILD,
+    version = crosswalk_batch::version::BUILD,
     about = "An LLM drives a car in SUMO past pedestrians: curate memory banks, run episodes, batches and benchmarks",
     after_help = "The set-up options may come before the subcommand (`crosswalk --data-dir X scenarios`) or after it; \
 each subcommand offers those it uses.

@@ -124,9 +124,14 @@ fn bank_verbs_are_idempotent_and_wrong_paths_get_the_right_hint() {
     let (code, _, err) = run(&["bank", "stats", "--bank", missing.to_str().unwrap()]);
     assert_eq!(code, Some(2));
     assert!(err.contains("no such folder") && err.contains("bank new"), "{err}");
+    // A JSONL file given as the bank reads as one (every_reading_verb_…); a bad one is
+    // the user's input, named with its line; a verb that writes says to import it.
     let file = tmp.path().join("bank.jsonl");
     std::fs::write(&file, "{}\n").unwrap();
     let (code, _, err) = run(&["bank", "list", "--bank", file.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("bank.jsonl:1:"), "{err}");
+    let (code, _, err) = run(&["bank", "rm", "--bank", file.to_str().unwrap(), "a"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("is a file, not a bank folder") && err.contains("bank import"), "{err}");
 }
@@ -829,4 +834,38 @@ fn export_without_a_scenario_writes_a_leave_one_scenario_out_bank() {
     let (code, _, err) = run(&["bank", "export", "--bank", &curated, "--without-scenario", "turnback", "-o", out.to_str().unwrap()]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--without-scenario turnback") && err.contains("turn-back"), "{err}");
+}
+
+#[test]
+fn every_reading_verb_takes_a_folder_or_a_jsonl_file_alike() {
+    let file = shipped("single-crossing");
+    let scratch = support::bin::scratch();
+    let dir = scratch.path().join("bank");
+    let (code, _, err) = run(&["bank", "import", file.to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    let (file, dir) = (file.to_str().unwrap(), dir.to_str().unwrap());
+    let (_, listed, _) = run(&["bank", "list", "--bank", file]);
+    let id = listed.split_whitespace().next().expect("an entry listed").to_string();
+    // What each verb prints, with the bank's path named as BANK (the one thing that differs).
+    let read = |bank: &str, verb: &[&str]| {
+        let mut args = vec!["bank", verb[0], "--bank", bank];
+        args.extend_from_slice(&verb[1..]);
+        let (code, out, err) = run(&args);
+        assert_eq!(code, Some(0), "bank {} --bank {bank}: {err}", verb.join(" "));
+        out.replace(bank, "BANK")
+    };
+    for verb in [&["stats"][..], &["stats", "--json"], &["list"], &["show", &id], &["check"]] {
+        assert_eq!(read(file, verb), read(dir, verb), "bank {} reads the JSONL file and its imported folder differently", verb.join(" "));
+    }
+    // Export from the file gives its entries as the folder's export does (the header's
+    // provenance says how each was made, and differs).
+    let entries = |bank: &str| read(bank, &["export"]).lines().skip(1).map(String::from).collect::<Vec<_>>();
+    assert_eq!(entries(file), entries(dir));
+    // A verb that writes refuses the file and says how to make a folder of it; the file is
+    // unchanged.
+    let before = std::fs::read(file).unwrap();
+    let (code, _, err) = run(&["bank", "rm", "--bank", file, &id]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("bank import"), "{err}");
+    assert_eq!(std::fs::read(file).unwrap(), before);
 }

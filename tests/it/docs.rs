@@ -87,6 +87,140 @@ fn a_broken_example_is_caught() {
     assert_eq!(parse_error(&commands[1]), None);
 }
 
+/// Every Markdown document of the repository: the README, CONTRIBUTING and docs/.
+fn markdown_docs() -> Vec<(String, String)> {
+    let root = Path::new(support::bin::ROOT);
+    let mut paths = vec!["README.md".to_string(), "CONTRIBUTING.md".to_string()];
+    let mut more: Vec<String> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".md"))
+        .map(|n| format!("docs/{n}"))
+        .collect();
+    more.sort();
+    paths.extend(more);
+    paths.into_iter().map(|p| (std::fs::read_to_string(root.join(&p)).unwrap(), p)).map(|(t, p)| (p, t)).collect()
+}
+
+/// The fenced blocks of a Markdown text: (the fence's language, its lines).
+fn fenced_blocks(markdown: &str) -> Vec<(String, Vec<String>)> {
+    let mut out = Vec::new();
+    let mut open: Option<(String, Vec<String>)> = None;
+    for line in markdown.lines() {
+        let fence = line.trim_start().strip_prefix("```");
+        match (fence, open.take()) {
+            (Some(lang), None) => open = Some((lang.trim().to_string(), Vec::new())),
+            (Some(_), Some(block)) => out.push(block),
+            (None, Some((lang, mut lines))) => {
+                lines.push(line.to_string());
+                open = Some((lang, lines));
+            }
+            (None, None) => {}
+        }
+    }
+    out
+}
+
+/// The lines of `shown` (a `…` line stands for lines left out) missing from `real`, or out
+/// of its order.
+fn not_in_order(shown: &[String], real: &str) -> Vec<String> {
+    let mut rest = real.lines();
+    shown.iter().filter(|l| l.trim() != "…").filter(|l| !rest.any(|r| r.trim_end() == l.trim_end())).cloned().collect()
+}
+
+/// What a documented console session prints, run as the reader would (`$ ` lines are the
+/// commands, in a scratch folder, `crosswalk` being this build); the data folder named as
+/// the docs name it.
+fn console_output(commands: &[&str]) -> String {
+    let dir = support::bin::scratch();
+    let bin_dir = Path::new(support::bin::BIN).parent().unwrap();
+    let path = format!("{}:{}", bin_dir.display(), std::env::var("PATH").unwrap_or_default());
+    let mut out = String::new();
+    for c in commands {
+        let o = std::process::Command::new("sh")
+            .args(["-c", c])
+            .current_dir(dir.path())
+            .env("PATH", &path)
+            .env("CROSSWALK_HOME", support::bin::ROOT)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{c}: {}", String::from_utf8_lossy(&o.stderr));
+        out.push_str(&String::from_utf8_lossy(&o.stdout));
+    }
+    out.replace(support::bin::ROOT, "/path/to/crosswalk")
+}
+
+#[test]
+fn every_console_output_the_docs_show_is_the_real_one() {
+    let mut checked = 0;
+    for (doc, text) in markdown_docs() {
+        for (lang, lines) in fenced_blocks(&text).into_iter().filter(|(l, _)| l == "console") {
+            let commands: Vec<&str> = lines.iter().filter_map(|l| l.strip_prefix("$ ")).collect();
+            assert!(!commands.is_empty(), "{doc}: a {lang} block with no `$ ` command");
+            let shown: Vec<String> = lines.iter().filter(|l| !l.starts_with("$ ")).cloned().collect();
+            let missing = not_in_order(&shown, &console_output(&commands));
+            assert!(
+                missing.is_empty(),
+                "{doc}: `{}` does not print these lines (in this order):\n{}",
+                commands.join("; "),
+                missing.join("\n")
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 1, "no console block read");
+}
+
+#[test]
+fn a_shown_line_the_command_does_not_print_is_caught() {
+    let real = "a 1\nb 2\nc 3\n";
+    let shown = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    assert!(not_in_order(&shown(&["a 1", "…", "c 3"]), real).is_empty());
+    assert_eq!(not_in_order(&shown(&["a 1", "b 5"]), real), ["b 5"]);
+    assert_eq!(not_in_order(&shown(&["c 3", "a 1"]), real), ["a 1"], "out of order");
+    let md = "x\n```console\n$ crosswalk config show\nmemory.k 3\n```\n```sh\nrun\n```\n";
+    assert_eq!(
+        fenced_blocks(md),
+        [("console".to_string(), shown(&["$ crosswalk config show", "memory.k 3"])), ("sh".to_string(), shown(&["run"]))]
+    );
+}
+
+/// The screens the screen tests draw: each snapshot's rows.
+fn screen_snapshots() -> Vec<(String, Vec<String>)> {
+    let dir = Path::new(support::bin::ROOT).join("tests/it/snapshots");
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        if !name.starts_with("it__screens__") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let body = text.splitn(3, "---\n").nth(2).unwrap_or("");
+        let rows = body.lines().filter_map(|l| serde_json::from_str::<String>(l).ok()).collect();
+        out.push((name, rows));
+    }
+    out
+}
+
+#[test]
+fn every_screen_the_docs_show_is_a_screen_test_s_snapshot() {
+    let snapshots = screen_snapshots();
+    assert!(snapshots.len() >= 10, "screen snapshots read: {}", snapshots.len());
+    let mut checked = 0;
+    for (doc, text) in markdown_docs() {
+        for (_, lines) in fenced_blocks(&text).into_iter().filter(|(_, l)| l.first().is_some_and(|f| f.starts_with('┌'))) {
+            assert!(
+                snapshots.iter().any(|(_, rows)| *rows == lines),
+                "{doc}: a screen beginning {:?} is none of the screen tests' snapshots (tests/it/snapshots/it__screens__*.snap); paste one",
+                lines.get(1)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "screens read in the docs: {checked}");
+}
+
 /// The command as it runs in the test: fewer seeds and steps, a small target.
 fn shortened(c: &[String]) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
@@ -151,4 +285,39 @@ mod needs_sumo {
         }
         assert!(ran >= 10, "ran {ran} commands");
     }
+}
+
+/// The rows of docs/architecture.md's "Where is it" table: (what, file, item).
+fn where_is_it(markdown: &str) -> Vec<(String, String, String)> {
+    let section = markdown.split("### Where is it").nth(1).unwrap_or("");
+    let cell = |c: &str| c.trim().trim_matches('`').to_string();
+    section
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .skip(2)
+        .filter_map(|l| {
+            let cells: Vec<&str> = l.trim().trim_matches('|').split('|').collect();
+            (cells.len() == 3).then(|| (cell(cells[0]), cell(cells[1]), cell(cells[2])))
+        })
+        .collect()
+}
+
+#[test]
+fn every_file_and_item_the_architecture_map_names_is_there() {
+    let root = Path::new(support::bin::ROOT);
+    let rows = where_is_it(&std::fs::read_to_string(root.join("docs/architecture.md")).unwrap());
+    assert!(rows.len() >= 10, "rows read from the table: {rows:?}");
+    let mut wrong = Vec::new();
+    for (what, file, item) in &rows {
+        match std::fs::read_to_string(root.join(file)) {
+            Err(_) => wrong.push(format!("{what}: {file} does not exist")),
+            Ok(code) if !code.contains(item.as_str()) => wrong.push(format!("{what}: {file} has no `{item}`")),
+            Ok(_) => {}
+        }
+    }
+    assert!(wrong.is_empty(), "docs/architecture.md, \"Where is it\":\n{}", wrong.join("\n"));
+    // The table is read as the test reads it: a row naming a missing file is caught.
+    let broken = "### Where is it\n\n| what | file | item |\n|---|---|---|\n| x | `crates/nowhere.rs` | `f` |\n";
+    assert_eq!(where_is_it(broken), [("x".to_string(), "crates/nowhere.rs".to_string(), "f".to_string())]);
 }

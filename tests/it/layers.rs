@@ -371,7 +371,7 @@ fn the_command_line_names_only_ops_and_types() {
 #[test]
 fn work_below_ops_named_by_the_command_line_is_caught() {
     let clean = "use crosswalk_base::metrics::{EpisodeMetrics, Outcome::{self, Error}};\nuse crosswalk_ops::batch::run;\n\
-                 let e = crosswalk_base::error::Error::bad_input(\"x\");\nprintln!(\"{}\", crosswalk_batch::shard::BUILD);";
+                 let e = crosswalk_base::error::Error::bad_input(\"x\");\nprintln!(\"{}\", crosswalk_batch::version::BUILD);";
     assert_eq!(work_below_ops("a.rs", clean), Vec::<String>::new());
     for (code, want) in [
         ("use crosswalk_decision::config::{settings, Config};", "crosswalk_decision::config::settings"),
@@ -382,4 +382,50 @@ fn work_below_ops_named_by_the_command_line_is_caught() {
         let wrong = work_below_ops("a.rs", code);
         assert!(wrong.len() == 1 && wrong[0].contains(want), "{code}: {wrong:?}");
     }
+}
+
+/// The crates of one capability each, side by side on base.
+const CAPABILITIES: [&str; 4] = ["sim", "memory", "llm", "learn"];
+
+#[test]
+fn the_capability_crates_name_base_and_no_crate_beside_them() {
+    let mut wrong = Vec::new();
+    for c in CAPABILITIES {
+        let path = Path::new(ROOT).join("crates").join(c).join("Cargo.toml");
+        let ours: Vec<String> =
+            dependencies(&std::fs::read_to_string(&path).unwrap()).into_iter().filter(|d| d.starts_with("crosswalk-")).collect();
+        if ours != ["crosswalk-base"] {
+            wrong.push(format!("crates/{c} depends on {ours:?}; a capability crate names crosswalk-base alone"));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn a_crate_lists_tempfile_as_a_normal_dependency_only_where_its_code_makes_temporary_files() {
+    let mut wrong = Vec::new();
+    let mut manifests: Vec<(String, PathBuf, PathBuf)> =
+        vec![("the binary".into(), Path::new(ROOT).join("Cargo.toml"), Path::new(ROOT).join("src"))];
+    manifests.extend(CRATES.iter().map(|c| {
+        (
+            format!("crates/{c}"),
+            Path::new(ROOT).join("crates").join(c).join("Cargo.toml"),
+            Path::new(ROOT).join("crates").join(c).join("src"),
+        )
+    }));
+    for (who, manifest, src) in manifests {
+        if !dependencies(&std::fs::read_to_string(&manifest).unwrap()).contains("tempfile") {
+            continue;
+        }
+        let mut files = Vec::new();
+        rust_files(&src, &mut files);
+        let used = files.iter().any(|f| {
+            let code = std::fs::read_to_string(f).unwrap();
+            !f.ends_with("tests.rs") && without_tests(&code).contains("tempfile::")
+        });
+        if !used {
+            wrong.push(format!("{who} lists tempfile under [dependencies], but only its tests use it: move it to [dev-dependencies]"));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }

@@ -75,7 +75,7 @@ fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
     use crosswalk_base::action::Action;
     use crosswalk_decision::config::Config;
     use crosswalk_decision::decide::DecisionStep;
-    use crosswalk_memory::vote::lesson;
+    use crosswalk_memory::vote::label_at_query;
     let cfg = Config::default();
     let bank = JsonlBank::load(&Path::new(ROOT).join("memory_store/single-crossing.jsonl"), &cfg.memory).unwrap();
     let prompts = PromptSet::load_layout(&Path::new(ROOT).join("prompts"), "chat").unwrap();
@@ -96,7 +96,7 @@ fn chat_layout_shows_examples_at_the_ego_s_speed_with_their_lesson_there() {
         for (t, r) in asked.prompt.turns.iter().zip(shown.iter().rev()) {
             assert!(t.user.starts_with(&format!("Speed {speed:.0}.")), "{speed}: {t:?}");
             let e = r.example();
-            let want = lesson(e.features.as_ref().unwrap(), e.action, &here, cfg.ego.a_max * cfg.episode.horizon());
+            let want = label_at_query(e.features.as_ref().unwrap(), e.action, &here, cfg.ego.a_max * cfg.episode.horizon());
             assert_eq!(t.assistant, want.name(), "{speed}: {t:?}");
         }
         // At 2 m/s far from the pedestrian no example says slow down; at 13 m/s 26 m before

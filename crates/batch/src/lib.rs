@@ -9,6 +9,7 @@
 //! - batch, train — what runs episodes: batches and bank builds, training
 //! - shard, review — a grid split over cluster jobs and merged back; what a batch's results say needs a look
 //! - report — results files, tables and intervals
+//! - version — the code version manifests record
 
 pub mod batch;
 pub mod bench;
@@ -19,3 +20,4 @@ pub mod report;
 pub mod review;
 pub mod shard;
 pub mod train;
+pub mod version;

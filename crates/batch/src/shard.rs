@@ -14,9 +14,6 @@ use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The code version: the package version and the git commit it was built from.
-pub const BUILD: &str = env!("CROSSWALK_BUILD");
-
 /// Shard `index` of `count` (0-based).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
@@ -143,7 +140,7 @@ impl Manifest {
         let jobs = shard.owned_in(0..grid_jobs);
         Manifest {
             kind: kind.into(),
-            crosswalk_build: BUILD.into(),
+            crosswalk_build: crate::version::BUILD.into(),
             fingerprint,
             grid,
             shard,

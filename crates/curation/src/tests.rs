@@ -382,7 +382,7 @@ fn a_step_beside_parked_cars_with_no_pedestrian_in_sight_can_be_stored() {
     let mut s = step(4, true, ACCEL);
     s.decision.obs.pedestrians.clear();
     s.decision.obs.critical = None;
-    s.decision.obs.features = crosswalk_base::observe::key::scene_key(&s.decision.obs.ego, &[], None, &[], &[], None);
+    s.decision.obs.features = crosswalk_base::observe::measure::scene_key(&s.decision.obs.ego, &[], None, &[], &[], None);
     p.handle(Event::Step(Box::new(s)));
     p.handle(Event::Action(UiAction::TakeExpert));
     assert!(p.message.contains("no pedestrian in view"), "{}", p.message);

@@ -97,13 +97,13 @@ impl<'a> DecisionStep<'a> {
 }
 
 /// The examples as `ExampleSpeed::Query` shows them: each at the ego's speed in `here`,
-/// with the action its label says at that speed in this scene (`vote::lesson`).
+/// with the action its label says at that speed in this scene (`vote::label_at_query`).
 fn at_query(examples: &[Example], here: &crosswalk_base::observe::Features, step: f64) -> Vec<Example> {
     examples
         .iter()
         .map(|e| match e.features {
             Some(f) => {
-                let action = crosswalk_memory::vote::lesson(&f, e.action, here, step);
+                let action = crosswalk_memory::vote::label_at_query(&f, e.action, here, step);
                 // A reasoning written for another action would contradict the answer.
                 let reasoning = if action == e.action { e.reasoning.clone() } else { String::new() };
                 Example { action, reasoning, features: Some(f.at_speed(here.v_ego)), ..e.clone() }

@@ -6,7 +6,7 @@
 //! (tests/it/layers.rs checks it):
 //!
 //! - episode — the closed loop: simulator, decision step, planner, metrics, session
-//! - decide — the decision step: retrieve, render, ask, parse, record
+//! - decide, keyed_scene — the decision step: retrieve, render, ask, parse, record; the scene a memory key describes, and the expert in it
 //! - policy — rules, model servers, replays, trained networks
 //! - session — the audit trail of a run
 //! - planner — the kinematic planner
@@ -15,6 +15,7 @@
 pub mod config;
 pub mod decide;
 pub mod episode;
+pub mod keyed_scene;
 pub mod planner;
 pub mod policy;
 pub mod session;

@@ -138,7 +138,7 @@ impl Decision {
         let o = &mut self.obs;
         o.speed_limit = speed_limit;
         o.critical = crosswalk_base::observe::critical(&o.pedestrians, &o.ego);
-        o.features = crosswalk_base::observe::key::scene_key(&o.ego, &o.pedestrians, o.critical, &o.vehicles, &o.parked, None);
+        o.features = crosswalk_base::observe::measure::scene_key(&o.ego, &o.pedestrians, o.critical, &o.vehicles, &o.parked, None);
     }
 }
 

@@ -7,7 +7,7 @@ use crate::entry::Entry;
 use crate::features::MemoryConfig;
 use crate::index::Index;
 use crate::retrieved::as_retrieved;
-use crate::vote::{no_more_room, rooms, side, speed_vote, wanted_range, Query, Voter};
+use crate::vote::{lane_gaps, no_more_room, side, speed_vote, wanted_range, Query, Voter};
 use crosswalk_base::action::Action;
 use crosswalk_base::observe::Features;
 use serde::Serialize;
@@ -106,7 +106,7 @@ fn wanted_at(voters: &[Voter], f: &Features, step: f64) -> Option<f64> {
 /// changed that way too. With less, it may have been blocked there, and says nothing.
 fn other_way(voters: &[Voter], said: Action, own: Action, f: &Features) -> bool {
     let Some(s) = side(own) else { return false };
-    let has = rooms(f)[s];
+    let has = lane_gaps(f)[s];
     voters.iter().filter(|v| v.action == said).any(|v| no_more_room(has, v.rooms[s]))
 }
 
@@ -314,19 +314,19 @@ mod tests {
 
     #[test]
     fn the_other_turn_contradicts_only_where_it_could_have_turned_this_way() {
-        use crosswalk_base::observe::key::{Lead, Room};
+        use crosswalk_base::observe::key::{LaneGap, Lead};
         // Turned right behind a lead with the right lane free.
         let here = Features { lead: Some(Lead::new(10.0, 2.0)), ..Features::nothing(5.0) };
-        let with = |right: Room| {
+        let with = |right: LaneGap| {
             let f = Features { lead: Some(Lead { right, ..Lead::new(10.0, 2.0) }), ..Features::nothing(5.0) };
             Voter::new(&f, Action::TurnLeft, 0.1)
         };
         // Neighbours that turned left with as much room on the right: they could have turned
         // right, and did not.
-        assert!(other_way(&[with(Room::free())], Action::TurnLeft, Action::TurnRight, &here));
+        assert!(other_way(&[with(LaneGap::free())], Action::TurnLeft, Action::TurnRight, &here));
         // With a car beside them on the right, they could not: they say nothing of it.
-        assert!(!other_way(&[with(Room { ahead: 0.0, behind: 0.0 })], Action::TurnLeft, Action::TurnRight, &here));
-        assert!(!other_way(&[with(Room { ahead: 40.0, behind: 6.0 })], Action::TurnLeft, Action::TurnRight, &here));
+        assert!(!other_way(&[with(LaneGap { ahead: 0.0, behind: 0.0 })], Action::TurnLeft, Action::TurnRight, &here));
+        assert!(!other_way(&[with(LaneGap { ahead: 40.0, behind: 6.0 })], Action::TurnLeft, Action::TurnRight, &here));
     }
 
     /// On the empty road, "accelerate" at 9.5 m/s after "accelerate" at 8.0 is kept: read

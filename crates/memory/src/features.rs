@@ -4,7 +4,9 @@
 
 use crate::entry::Label;
 use crosswalk_base::error::BadInput;
-use crosswalk_base::observe::key::{ABSENT_LEAD_SPEED, CONFLICT_NAMES, FEATURE_NAMES, LEAD_GAP, OCCLUDER_AHEAD, OCCLUDER_GAP, ROOM};
+use crosswalk_base::observe::key::{
+    ABSENT_LEAD_SPEED, CONFLICT_NAMES, FEATURE_NAMES, LANE_GAP_CAP, LEAD_GAP, OCCLUDER_AHEAD, OCCLUDER_GAP,
+};
 use crosswalk_base::observe::{Features, Key, Observation, TTC_CAP};
 use serde::{Deserialize, Serialize};
 
@@ -170,10 +172,10 @@ impl Default for ConflictTable {
             v_ped2: spec(-2.0, 2.0, 0.4),
             t_ped2: spec(0.0, TTC_CAP, 0.6),
             others: spec(0.0, 3.0, 0.3),
-            left_ahead: spec(0.0, ROOM, 0.8),
-            left_behind: spec(0.0, ROOM, 0.8),
-            right_ahead: spec(0.0, ROOM, 0.8),
-            right_behind: spec(0.0, ROOM, 0.8),
+            left_ahead: spec(0.0, LANE_GAP_CAP, 0.8),
+            left_behind: spec(0.0, LANE_GAP_CAP, 0.8),
+            right_ahead: spec(0.0, LANE_GAP_CAP, 0.8),
+            right_behind: spec(0.0, LANE_GAP_CAP, 0.8),
             heading: spec(-0.3, 0.3, 1.0),
         }
     }

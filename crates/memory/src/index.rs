@@ -222,15 +222,15 @@ mod tests {
     /// beside a slow lead from a blocked one.
     #[test]
     fn the_trees_hold_every_number_of_the_key() {
-        use crosswalk_base::observe::key::{Lead, Room};
+        use crosswalk_base::observe::key::{LaneGap, Lead};
         let cfg = MemoryConfig::default();
         assert_eq!(cfg.dims(), 26);
         let behind_lead = |left: f64, right: f64| Features {
             lead: Some(Lead {
                 gap: 8.0,
                 closing: 0.7,
-                left: Room { ahead: left, behind: 40.0 },
-                right: Room { ahead: right, behind: 40.0 },
+                left: LaneGap { ahead: left, behind: 40.0 },
+                right: LaneGap { ahead: right, behind: 40.0 },
                 heading: 0.0,
             }),
             ..Features::nothing(3.5)
@@ -258,11 +258,11 @@ mod tests {
     /// mirror image's distance is the entry's own distance from the query's mirror image.
     #[test]
     fn a_sided_query_also_finds_the_mirror_images() {
-        use crosswalk_base::observe::key::{Lead, Room};
+        use crosswalk_base::observe::key::{LaneGap, Lead};
         let behind_lead = |left: f64, right: f64, heading: f64| Features {
             lead: Some(Lead {
-                left: Room { ahead: left, behind: 40.0 },
-                right: Room { ahead: right, behind: 40.0 },
+                left: LaneGap { ahead: left, behind: 40.0 },
+                right: LaneGap { ahead: right, behind: 40.0 },
                 heading,
                 ..Lead::new(8.0, 0.7)
             }),

@@ -68,9 +68,9 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
         f.occluder = Some(crosswalk_base::observe::Occluder { ahead: rnd() * 50.0 - 10.0, gap: rnd() * 4.0 });
     }
     if rnd() < 0.5 {
-        let room = |a: f64, b: f64| crosswalk_base::observe::key::Room {
-            ahead: a * crosswalk_base::observe::key::ROOM,
-            behind: b * crosswalk_base::observe::key::ROOM,
+        let room = |a: f64, b: f64| crosswalk_base::observe::key::LaneGap {
+            ahead: a * crosswalk_base::observe::key::LANE_GAP_CAP,
+            behind: b * crosswalk_base::observe::key::LANE_GAP_CAP,
         };
         f.lead = Some(crosswalk_base::observe::Lead {
             gap: rnd() * 60.0,
@@ -103,14 +103,18 @@ pub fn synthetic(i: u64, seed: u64, cfg: &MemoryConfig) -> Entry {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crosswalk_base::observe::key::{Lead, Room};
+    use crosswalk_base::observe::key::{LaneGap, Lead};
 
     #[test]
     fn a_mirrored_neighbour_reads_and_shows_as_its_mirror_image() {
         let cfg = MemoryConfig::default();
         let mut e = synthetic(1, 1, &cfg);
         e.features = Features {
-            lead: Some(Lead { left: Room { ahead: 0.0, behind: 0.0 }, right: Room { ahead: 30.0, behind: 40.0 }, ..Lead::new(8.0, 0.7) }),
+            lead: Some(Lead {
+                left: LaneGap { ahead: 0.0, behind: 0.0 },
+                right: LaneGap { ahead: 30.0, behind: 40.0 },
+                ..Lead::new(8.0, 0.7)
+            }),
             ..Features::nothing(3.5)
         };
         e.scene = "Ego in lane 3 (leftmost road lane). The right lane is clear.".into();

@@ -13,13 +13,13 @@
 //! in both (and no pedestrian), the closing speed carries over by the gap the same way.
 
 use crosswalk_base::action::Action;
-use crosswalk_base::observe::key::Room;
+use crosswalk_base::observe::key::LaneGap;
 use crosswalk_base::observe::Features;
 
 /// The distance to the pedestrian ahead that speeds are carried over by (the conflict
-/// key's first, `Features::walkers`), m (at least `MIN_GAP`); None without one.
+/// key's first, `Features::approaches`), m (at least `MIN_GAP`); None without one.
 pub fn conflict_gap(f: &Features) -> Option<f64> {
-    f.walkers().0.filter(|w| w.dx > 0.0).map(|w| w.dx.max(MIN_GAP))
+    f.approaches().0.filter(|w| w.dx > 0.0).map(|w| w.dx.max(MIN_GAP))
 }
 
 /// What a speed is carried over by: the pedestrian ahead, else the lead vehicle.
@@ -44,8 +44,8 @@ pub const MIN_GAP: f64 = 1.0;
 
 /// The room in the adjacent lanes, left and right, as the key holds it (free without a
 /// lead).
-pub fn rooms(f: &Features) -> [Room; 2] {
-    f.lead.map_or([Room::free(); 2], |l| [l.left, l.right])
+pub fn lane_gaps(f: &Features) -> [LaneGap; 2] {
+    f.lead.map_or([LaneGap::free(); 2], |l| [l.left, l.right])
 }
 
 /// The query of a vote: the ego's speed, what speeds carry over by, and the room beside.
@@ -53,7 +53,7 @@ pub fn rooms(f: &Features) -> [Room; 2] {
 pub struct Query {
     pub speed: f64,
     pub gap: Option<Anchor>,
-    pub rooms: [Room; 2],
+    pub rooms: [LaneGap; 2],
     /// Behind a lead and not changing lanes (its heading within `STRAIGHT` of the road's).
     pub straight: bool,
     /// The ego's heading against the road, rad (positive: left; `heading`).
@@ -65,7 +65,7 @@ impl Query {
         Query {
             speed: f.v_ego,
             gap: anchor(f),
-            rooms: rooms(f),
+            rooms: lane_gaps(f),
             straight: f.lead.is_some_and(|l| l.heading.abs() < STRAIGHT),
             heading: heading(f),
         }
@@ -73,7 +73,7 @@ impl Query {
 
     /// A query with free adjacent lanes.
     pub fn new(speed: f64, gap: Option<Anchor>) -> Query {
-        Query { speed, gap, rooms: [Room::free(); 2], straight: false, heading: 0.0 }
+        Query { speed, gap, rooms: [LaneGap::free(); 2], straight: false, heading: 0.0 }
     }
 }
 
@@ -93,14 +93,14 @@ pub struct Voter {
     /// Its distance from the query (weighted, normalised).
     pub distance: f64,
     /// The room beside in its scene, left and right (`rooms`).
-    pub rooms: [Room; 2],
+    pub rooms: [LaneGap; 2],
     /// The ego's heading in its scene, rad (`heading`).
     pub heading: f64,
 }
 
 impl Voter {
     pub fn new(f: &Features, action: Action, distance: f64) -> Voter {
-        Voter { speed: f.v_ego, gap: anchor(f), action, distance, rooms: rooms(f), heading: heading(f) }
+        Voter { speed: f.v_ego, gap: anchor(f), action, distance, rooms: lane_gaps(f), heading: heading(f) }
     }
 
     /// Its speed carried over to a scene anchored at `gap`: at the same deceleration to
@@ -217,7 +217,7 @@ pub fn lane_vote(voters: &[Voter], q: &Query) -> Option<Action> {
 /// keeps its lane, or it turned with no more room on that side than the query has, and
 /// steering no less toward that side (within `STRAIGHT`): a turn begun along the road says
 /// nothing of one that reverses a change under way the other way.
-fn turn_fits(v: &Voter, here: [Room; 2], heading: f64) -> bool {
+fn turn_fits(v: &Voter, here: [LaneGap; 2], heading: f64) -> bool {
     side(v.action).is_none_or(|s| {
         let toward = |h: f64| if s == 0 { h } else { -h };
         no_more_room(v.rooms[s], here[s]) && toward(heading) >= toward(v.heading) - STRAIGHT
@@ -227,7 +227,7 @@ fn turn_fits(v: &Voter, here: [Room; 2], heading: f64) -> bool {
 /// Whether a neighbour that kept its lane may vote on it at a straight query with room
 /// `here`: it turned, or it had on each side at least the room the query has (behind no
 /// lead, every lane beside is free).
-fn keep_fits(v: &Voter, here: [Room; 2]) -> bool {
+fn keep_fits(v: &Voter, here: [LaneGap; 2]) -> bool {
     v.action.is_turn() || (0..2).all(|s| no_more_room(here[s], v.rooms[s]))
 }
 
@@ -241,14 +241,14 @@ pub fn side(action: Action) -> Option<usize> {
 }
 
 /// Whether room `a` is no more than `b`, ahead and behind, within `ROOM_SLACK`.
-pub fn no_more_room(a: Room, b: Room) -> bool {
+pub fn no_more_room(a: LaneGap, b: LaneGap) -> bool {
     a.ahead <= b.ahead + ROOM_SLACK && a.behind <= b.behind + ROOM_SLACK
 }
 
 /// Heading within this of the road's counts as driving straight, rad.
 pub const STRAIGHT: f64 = 0.02;
 
-/// Room within this of a neighbour's counts as the same, m.
+/// LaneGap within this of a neighbour's counts as the same, m.
 pub const ROOM_SLACK: f64 = 0.5;
 
 /// Within this weighted distance the nearest neighbour's turn is taken (`lane_vote`): half
@@ -290,7 +290,7 @@ pub fn speed_vote(voters: &[Voter], q: Query, step: f64) -> Option<(Action, Stri
 /// to the query's scene and read at the ego's speed (a turn stays a turn). The prompt's
 /// examples can be shown this way (`example_speed = "query"`): "accelerate" said at
 /// 5 m/s says nothing of 14 m/s, its bound does.
-pub fn lesson(f: &Features, action: Action, here: &Features, step: f64) -> Action {
+pub fn label_at_query(f: &Features, action: Action, here: &Features, step: f64) -> Action {
     match action {
         Action::TurnLeft | Action::TurnRight => action,
         _ => speed_vote(&[Voter::new(f, action, 0.0)], Query::of(here), step).map_or(action, |(a, _)| a),
@@ -304,7 +304,7 @@ mod tests {
     use Action::*;
 
     fn n(speed: f64, action: Action, distance: f64) -> Voter {
-        Voter { speed, gap: None, action, distance, rooms: [Room::free(); 2], heading: 0.0 }
+        Voter { speed, gap: None, action, distance, rooms: [LaneGap::free(); 2], heading: 0.0 }
     }
 
     /// A neighbour at `speed` `gap` m behind a lead at `lead` m/s, 0.2 away.
@@ -313,7 +313,7 @@ mod tests {
     }
 
     /// The lane vote at a query with room `rooms`, `straight` or not, along the road.
-    fn lanes(voters: &[Voter], rooms: [Room; 2], straight: bool) -> Option<Action> {
+    fn lanes(voters: &[Voter], rooms: [LaneGap; 2], straight: bool) -> Option<Action> {
         lane_vote(voters, &Query { rooms, straight, ..Query::new(3.0, None) })
     }
 
@@ -361,34 +361,34 @@ mod tests {
         assert_eq!(act(&boundary, 3.5), TurnRight);
         // Far from every entry, a lone nearest turn does not win.
         let far = [n(8.0, TurnLeft, 0.76), n(8.0, Idle, 0.81), n(8.0, Accelerate, 0.85), n(8.0, Decelerate, 0.86), n(8.0, Idle, 0.87)];
-        assert_eq!(lanes(&far, [Room::free(); 2], false), None);
+        assert_eq!(lanes(&far, [LaneGap::free(); 2], false), None);
         // Two turns that together outweigh the nearest, which kept the lane.
         assert_eq!(act(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12), n(8.0, TurnLeft, 0.12)], 8.0), TurnLeft);
-        assert_eq!(lanes(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)], [Room::free(); 2], false), None);
+        assert_eq!(lanes(&[n(8.0, Idle, 0.1), n(8.0, TurnLeft, 0.12)], [LaneGap::free(); 2], false), None);
         assert_eq!(speed_vote(&[], Query::new(8.0, None), 1.5), None);
     }
 
     #[test]
     fn a_turn_says_its_room_is_enough_and_nothing_of_less() {
-        let room = |ahead, behind| Room { ahead, behind };
+        let room = |ahead, behind| LaneGap { ahead, behind };
         // Turned left with a car 15 m ahead in the left lane; the right lane was blocked.
         let turned = Voter { rooms: [room(15.0, 40.0), room(0.0, 0.0)], ..n(8.0, TurnLeft, 0.1) };
         let voters = [turned, n(8.0, Decelerate, 0.2)];
-        let free = [Room::free(); 2];
+        let free = [LaneGap::free(); 2];
         // More room on the left, or the same: turn. The right lane's room does not matter.
         assert_eq!(lanes(&voters, free, false), Some(TurnLeft));
         assert_eq!(lanes(&voters, [room(15.2, 40.0), room(0.0, 0.0)], false), Some(TurnLeft));
         // A car 2 m ahead in the left lane, or one 5 m behind there: keep the lane, and the
         // speed vote decides.
-        assert_eq!(lanes(&voters, [room(2.0, 40.0), Room::free()], false), None);
-        assert_eq!(lanes(&voters, [room(40.0, 5.0), Room::free()], false), None);
-        let q = Query { rooms: [room(2.0, 40.0), Room::free()], ..Query::new(8.0, None) };
+        assert_eq!(lanes(&voters, [room(2.0, 40.0), LaneGap::free()], false), None);
+        assert_eq!(lanes(&voters, [room(40.0, 5.0), LaneGap::free()], false), None);
+        let q = Query { rooms: [room(2.0, 40.0), LaneGap::free()], ..Query::new(8.0, None) };
         assert_eq!(speed_vote(&voters, q, 1.5).unwrap().0, Decelerate);
     }
 
     #[test]
     fn a_kept_lane_says_its_room_was_too_little_and_nothing_of_more_while_driving_straight() {
-        let room = |ahead, behind| Room { ahead, behind };
+        let room = |ahead, behind| LaneGap { ahead, behind };
         // Kept its lane behind a lead with a car 5 m ahead in the left lane; further off, a
         // neighbour turned left with 20 m there.
         let kept = Voter { rooms: [room(5.0, 40.0), room(0.0, 0.0)], ..n(3.0, Idle, 0.1) };
@@ -414,7 +414,7 @@ mod tests {
 
     #[test]
     fn a_turn_begun_along_the_road_says_nothing_of_reversing_a_change() {
-        let room = |ahead, behind| Room { ahead, behind };
+        let room = |ahead, behind| LaneGap { ahead, behind };
         // Turned right from the leftmost lane, along the road, with 7.4 m free there.
         let turned = Voter { rooms: [room(0.0, 0.0), room(7.4, 40.0)], ..n(3.5, TurnRight, 0.2) };
         let keeper = n(3.5, Idle, 0.3);
@@ -482,14 +482,14 @@ mod tests {
         let ahead = Features::pedestrian(20.0, -3.0, 5.0, 1.4, 3.0);
         // Speeding up at 5 m/s 20 m before a crossing pedestrian bounds the speed from
         // below only: at 14 m/s it asks for no more speed, so hold.
-        assert_eq!(lesson(&ahead, Accelerate, &ahead, 1.5), Accelerate);
-        assert_eq!(lesson(&ahead, Accelerate, &ahead.at_speed(14.0), 1.5), Idle);
+        assert_eq!(label_at_query(&ahead, Accelerate, &ahead, 1.5), Accelerate);
+        assert_eq!(label_at_query(&ahead, Accelerate, &ahead.at_speed(14.0), 1.5), Idle);
         // Holding 5 m/s there: at 14 slow down, at 2 speed up.
-        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(14.0), 1.5), Decelerate);
-        assert_eq!(lesson(&ahead, Idle, &ahead.at_speed(2.0), 1.5), Accelerate);
+        assert_eq!(label_at_query(&ahead, Idle, &ahead.at_speed(14.0), 1.5), Decelerate);
+        assert_eq!(label_at_query(&ahead, Idle, &ahead.at_speed(2.0), 1.5), Accelerate);
         // Carried over: holding 5 m/s 20 m before it is too fast 5 m before it.
         let near = Features { dx: 5.0, ..ahead };
-        assert_eq!(lesson(&ahead, Idle, &near, 1.5), Decelerate);
-        assert_eq!(lesson(&ahead, TurnLeft, &near, 1.5), TurnLeft);
+        assert_eq!(label_at_query(&ahead, Idle, &near, 1.5), Decelerate);
+        assert_eq!(label_at_query(&ahead, TurnLeft, &near, 1.5), TurnLeft);
     }
 }

@@ -21,7 +21,7 @@
 //! ego's speed apart, lightly weighted, because `knn` reads an entry's action as a bound
 //! on the speed wanted in that scene (`policy::knn`). An empty road is a scene too.
 
-use super::{ParkedView, PedestrianView, VehicleView, TTC_CAP};
+use super::{PedestrianView, TTC_CAP};
 use crate::world::Ego;
 use serde::{Deserialize, Serialize};
 
@@ -121,10 +121,10 @@ pub struct Lead {
     pub closing: f64,
     /// The room in the adjacent lanes (entries stored before it was keyed: unknown, read
     /// as free).
-    #[serde(default = "Room::free")]
-    pub left: Room,
-    #[serde(default = "Room::free")]
-    pub right: Room,
+    #[serde(default = "LaneGap::free")]
+    pub left: LaneGap,
+    #[serde(default = "LaneGap::free")]
+    pub right: LaneGap,
     /// The ego's heading against the road, rad (positive: toward the left), as it drives
     /// behind the lead: not 0 while a lane change is under way (entries stored before it
     /// was keyed: 0).
@@ -135,32 +135,32 @@ pub struct Lead {
 impl Lead {
     /// A lead with free adjacent lanes.
     pub fn new(gap: f64, closing: f64) -> Lead {
-        Lead { gap, closing, left: Room::free(), right: Room::free(), heading: 0.0 }
+        Lead { gap, closing, left: LaneGap::free(), right: LaneGap::free(), heading: 0.0 }
     }
 }
 
-/// The free road in an adjacent lane: bumper-to-bumper gaps from the ego to the nearest
-/// vehicle there ahead and behind, capped at `ROOM`; both 0 while one is alongside.
+/// The free gap in an adjacent lane: bumper-to-bumper gaps from the ego to the nearest
+/// vehicle there ahead and behind, capped at `LANE_GAP_CAP`; both 0 while one is alongside.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Room {
+pub struct LaneGap {
     pub ahead: f64,
     pub behind: f64,
 }
 
-impl Room {
-    pub fn free() -> Room {
-        Room { ahead: ROOM, behind: ROOM }
+impl LaneGap {
+    pub fn free() -> LaneGap {
+        LaneGap { ahead: LANE_GAP_CAP, behind: LANE_GAP_CAP }
     }
 }
 
 /// The room in an adjacent lane counts up to this gap, m.
-pub const ROOM: f64 = 40.0;
+pub const LANE_GAP_CAP: f64 = 40.0;
 /// The lane width the adjacent lanes are found at, m (the reference road's).
 pub const LANE_WIDTH: f64 = 3.2;
 
-/// The second most critical pedestrian ahead.
+/// The second most critical pedestrian ahead, as the key holds it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Second {
+pub struct SecondPedestrian {
     pub dx: f64,
     pub dy: f64,
     /// Lateral speed toward the ego's path, m/s.
@@ -201,7 +201,7 @@ pub struct Features {
     #[serde(default)]
     pub lead: Option<Lead>,
     #[serde(default)]
-    pub second: Option<Second>,
+    pub second: Option<SecondPedestrian>,
     /// Pedestrians in view ahead beyond these two.
     #[serde(default)]
     pub others: u32,
@@ -278,9 +278,10 @@ pub fn time_to_path(dy: f64, toward: f64) -> f64 {
     }
 }
 
-/// A pedestrian as the conflict key reads it.
+/// How one pedestrian approaches the ego's path, as the conflict key reads it: its phase,
+/// how far ahead and aside it is, and how soon it can reach the path.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Walker {
+pub struct Approach {
     pub phase: Phase,
     pub dx: f64,
     /// From the ego's centre line, either side, m.
@@ -291,9 +292,9 @@ pub struct Walker {
     pub t_path: f64,
 }
 
-impl Walker {
-    fn new(phase: Phase, dx: f64, dy: f64, toward: f64) -> Walker {
-        Walker { phase, dx, lateral: dy.abs(), toward, t_path: time_to_path(dy, toward) }
+impl Approach {
+    fn new(phase: Phase, dx: f64, dy: f64, toward: f64) -> Approach {
+        Approach { phase, dx, lateral: dy.abs(), toward, t_path: time_to_path(dy, toward) }
     }
 }
 
@@ -387,7 +388,7 @@ impl Features {
         Some(Features {
             dy: flip(self.dy, self.phase.is_some()),
             lead: Some(Lead { left: l.right, right: l.left, heading: -l.heading, ..l }),
-            second: self.second.map(|s| Second { dy: -s.dy, ..s }),
+            second: self.second.map(|s| SecondPedestrian { dy: -s.dy, ..s }),
             ..*self
         })
     }
@@ -424,9 +425,9 @@ impl Features {
     /// The two pedestrians of the key, the one sooner in the ego's path first (then the
     /// nearer): the critical one by TTC may be the one walking out of the path while the
     /// other walks into it.
-    pub fn walkers(&self) -> (Option<Walker>, Option<Walker>) {
-        let a = self.phase.map(|p| Walker::new(p, self.dx, self.dy, self.v_ped));
-        let b = self.second.filter(|_| a.is_some()).map(|q| Walker::new(q.phase, q.dx, q.dy, q.v_ped));
+    pub fn approaches(&self) -> (Option<Approach>, Option<Approach>) {
+        let a = self.phase.map(|p| Approach::new(p, self.dx, self.dy, self.v_ped));
+        let b = self.second.filter(|_| a.is_some()).map(|q| Approach::new(q.phase, q.dx, q.dy, q.v_ped));
         match (a, b) {
             (Some(a), Some(b)) if (b.t_path, b.dx) < (a.t_path, a.dx) => (Some(b), Some(a)),
             other => other,
@@ -436,9 +437,9 @@ impl Features {
     /// The conflict key's numbers (`CONFLICT_NAMES`).
     fn conflict_vector(&self) -> Vec<f64> {
         let mut v = vec![0.0; CONFLICT_NAMES.len()];
-        let (first, second) = self.walkers();
+        let (first, second) = self.approaches();
         v[first.map_or(0, |p| p.phase.code() as usize)] = 1.0;
-        let absent = Walker { phase: Phase::Along, dx: ABSENT_DX, lateral: ABSENT_DY, toward: 0.0, t_path: TTC_CAP };
+        let absent = Approach { phase: Phase::Along, dx: ABSENT_DX, lateral: ABSENT_DY, toward: 0.0, t_path: TTC_CAP };
         let w = first.unwrap_or(absent);
         v[7] = w.dx;
         v[8] = w.lateral;
@@ -457,7 +458,7 @@ impl Features {
         v[18] = w.toward;
         v[19] = w.t_path;
         v[20] = self.others as f64;
-        let (left, right) = self.lead.map_or((Room::free(), Room::free()), |l| (l.left, l.right));
+        let (left, right) = self.lead.map_or((LaneGap::free(), LaneGap::free()), |l| (l.left, l.right));
         v[21] = left.ahead;
         v[22] = left.behind;
         v[23] = right.ahead;
@@ -485,13 +486,13 @@ impl Features {
                     Some(r) => Lead {
                         gap: v[8],
                         closing: v[9],
-                        left: Room { ahead: r[0], behind: r[1] },
-                        right: Room { ahead: r[2], behind: r[3] },
+                        left: LaneGap { ahead: r[0], behind: r[1] },
+                        right: LaneGap { ahead: r[2], behind: r[3] },
                         heading: v.get(19).copied().unwrap_or(0.0),
                     },
                     None => Lead::new(v[8], v[9]),
                 }),
-                second: Phase::from_code(v[13]).filter(|_| !v[10].is_nan()).map(|phase| Second {
+                second: Phase::from_code(v[13]).filter(|_| !v[10].is_nan()).map(|phase| SecondPedestrian {
                     dx: v[10],
                     dy: v[11],
                     v_ped: v[12],
@@ -558,120 +559,6 @@ impl Features {
     }
 }
 
-/// Whether a pedestrian is still ahead of the ego's rear.
-pub fn ahead(p: &PedestrianView, ego: &Ego) -> bool {
-    p.dx > -ego.length - 0.25
-}
-
-/// The gap between a parked vehicle's side and the ego's, m.
-pub fn side_gap(ego: &Ego, v: &ParkedView) -> f64 {
-    (v.dy.abs() - (v.width + ego.width) / 2.0).max(0.0)
-}
-
-/// A parked vehicle not yet passed, close enough ahead and to the ego's path to hide the
-/// road behind it (the key's occluder, and the compact scene's parked rows).
-pub fn blocks_sight(ego: &Ego, v: &ParkedView) -> bool {
-    v.dx < OCCLUDER_AHEAD && v.dx + v.length > -ego.length && side_gap(ego, v) < OCCLUDER_GAP
-}
-
-/// The sight-blocking vehicle the key holds: the nearest not yet passed, within reach.
-pub fn occluder(ego: &Ego, parked: &[ParkedView]) -> Option<Occluder> {
-    parked
-        .iter()
-        .filter(|v| blocks_sight(ego, v))
-        .map(|v| Occluder { ahead: v.dx, gap: side_gap(ego, v) })
-        .min_by(|a, b| a.ahead.total_cmp(&b.ahead))
-}
-
-/// The vehicle ahead in the ego's lane, with its index in `vehicles`; `carriageway`, the
-/// road's south and north edges where known, tells which adjacent lanes exist (`room`).
-pub fn lead(ego: &Ego, vehicles: &[VehicleView], carriageway: Option<(f64, f64)>) -> Option<(usize, Lead)> {
-    vehicles
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.dx > 0.0 && (v.y - ego.y).abs() < SAME_LANE)
-        .map(|(i, v)| (i, Lead::new(v.dx - (ego.length + v.length) / 2.0, ego.speed - v.speed)))
-        .filter(|(_, l)| l.gap < LEAD_GAP)
-        .min_by(|a, b| a.1.gap.total_cmp(&b.1.gap))
-        .map(|(i, l)| {
-            let (left, right) = (room(ego, vehicles, 1.0, carriageway), room(ego, vehicles, -1.0, carriageway));
-            (i, Lead { left, right, heading: ego.heading, ..l })
-        })
-}
-
-/// The vehicles in the adjacent lane on `side` (1 left, -1 right of the ego's lateral
-/// position).
-pub fn beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> impl Iterator<Item = &'v VehicleView> + 'v {
-    let y = ego.y + side * LANE_WIDTH;
-    vehicles.iter().filter(move |v| (v.y - y).abs() < LANE_WIDTH / 2.0)
-}
-
-/// Bumper to bumper along the road, from the ego to a vehicle ahead or behind it, m; 0
-/// while they overlap.
-pub fn bumper_gap(ego: &Ego, v: &VehicleView) -> f64 {
-    (v.dx.abs() - (ego.length + v.length) / 2.0).max(0.0)
-}
-
-/// The nearest vehicle (by `bumper_gap`) ahead of the ego and behind it in the adjacent
-/// lane on `side` (1 left, -1 right): the two that bound its room.
-pub fn nearest_beside<'v>(ego: &Ego, vehicles: &'v [VehicleView], side: f64) -> (Option<&'v VehicleView>, Option<&'v VehicleView>) {
-    let nearest = |ahead: bool| {
-        beside(ego, vehicles, side).filter(|v| (v.dx > 0.0) == ahead).min_by(|a, b| bumper_gap(ego, a).total_cmp(&bumper_gap(ego, b)))
-    };
-    (nearest(true), nearest(false))
-}
-
-/// The room in the adjacent lane on `side` (1 left, -1 right): none where the road has no
-/// lane there, the adjacent lane's centre lying beyond the `carriageway`'s edges (south,
-/// north; unknown: every lane exists).
-pub fn room(ego: &Ego, vehicles: &[VehicleView], side: f64, carriageway: Option<(f64, f64)>) -> Room {
-    let centre = ego.y + side * LANE_WIDTH;
-    if carriageway.is_some_and(|(south, north)| centre < south || centre > north) {
-        return Room { ahead: 0.0, behind: 0.0 };
-    }
-    let (ahead, behind) = nearest_beside(ego, vehicles, side);
-    let gap = |v: Option<&VehicleView>| v.map_or(ROOM, |v| bumper_gap(ego, v).min(ROOM));
-    let r = Room { ahead: gap(ahead), behind: gap(behind) };
-    if r.ahead == 0.0 || r.behind == 0.0 {
-        Room { ahead: 0.0, behind: 0.0 }
-    } else {
-        r
-    }
-}
-
-/// The key of a step; None when nothing in it is present.
-pub fn scene_key(
-    ego: &Ego,
-    pedestrians: &[PedestrianView],
-    critical: Option<usize>,
-    vehicles: &[VehicleView],
-    parked: &[ParkedView],
-    carriageway: Option<(f64, f64)>,
-) -> Option<Features> {
-    let mut f = Features::nothing(ego.speed);
-    let ahead_count = pedestrians.iter().filter(|p| ahead(p, ego)).count() as u32;
-    if let Some(c) = critical.filter(|&i| ahead(&pedestrians[i], ego)) {
-        let p = &pedestrians[c];
-        f.dx = p.dx;
-        f.dy = p.dy;
-        f.v_ped = toward_path(p);
-        f.ttc = p.ttc.unwrap_or(TTC_CAP).min(TTC_CAP);
-        f.phase = Some(Phase::of(p, ego));
-        let rest: Vec<PedestrianView> =
-            pedestrians.iter().enumerate().filter(|&(i, q)| i != c && ahead(q, ego)).map(|(_, q)| q.clone()).collect();
-        f.second = super::critical(&rest, ego).map(|i| {
-            let q = &rest[i];
-            Second { dx: q.dx, dy: q.dy, v_ped: toward_path(q), phase: Phase::of(q, ego) }
-        });
-        f.others = ahead_count.saturating_sub(1 + f.second.is_some() as u32);
-    } else {
-        f.others = ahead_count;
-    }
-    f.occluder = occluder(ego, parked);
-    f.lead = lead(ego, vehicles, carriageway).map(|(_, l)| l);
-    f.present().then_some(f)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -681,8 +568,8 @@ mod tests {
     #[test]
     fn a_mirror_swaps_the_sides_and_only_a_sided_scene_has_one() {
         let lead = Lead {
-            left: Room { ahead: 5.0, behind: 40.0 },
-            right: Room { ahead: 30.0, behind: 12.0 },
+            left: LaneGap { ahead: 5.0, behind: 40.0 },
+            right: LaneGap { ahead: 30.0, behind: 12.0 },
             heading: 0.1,
             ..Lead::new(8.0, 0.5)
         };
@@ -753,19 +640,19 @@ mod tests {
         // Left: one 30.25 m ahead (bumper 30.25 - 4.75 = 25.5 from centre gap), one further; right: one behind.
         let f = key(&e, &[], &[v("lead", 45.0, 0.0), v("l1", 50.25, 3.2), v("l2", 70.0, 3.3), v("r1", 2.0, -3.2)], &[]).unwrap();
         let l = f.lead.unwrap();
-        assert!((l.left.ahead - 25.5).abs() < 1e-9 && l.left.behind == ROOM, "{l:?}");
-        assert!(l.right.ahead == ROOM && (l.right.behind - 13.25).abs() < 1e-9, "{l:?}");
+        assert!((l.left.ahead - 25.5).abs() < 1e-9 && l.left.behind == LANE_GAP_CAP, "{l:?}");
+        assert!(l.right.ahead == LANE_GAP_CAP && (l.right.behind - 13.25).abs() < 1e-9, "{l:?}");
         // One alongside closes the lane both ways.
         let f = key(&e, &[], &[v("lead", 45.0, 0.0), v("r1", 21.0, -3.2)], &[]).unwrap();
-        assert_eq!(f.lead.unwrap().right, Room { ahead: 0.0, behind: 0.0 });
+        assert_eq!(f.lead.unwrap().right, LaneGap { ahead: 0.0, behind: 0.0 });
         // In the conflict key, after the count; without a lead, free.
         let at = |f: &Features, name: &str| f.vector(Key::Conflict)[CONFLICT_NAMES.iter().position(|n| *n == name).unwrap()];
-        assert_eq!((at(&f, "right_ahead"), at(&f, "right_behind"), at(&f, "left_ahead")), (0.0, 0.0, ROOM));
-        assert_eq!(at(&Features::nothing(5.0), "right_behind"), ROOM);
+        assert_eq!((at(&f, "right_ahead"), at(&f, "right_behind"), at(&f, "left_ahead")), (0.0, 0.0, LANE_GAP_CAP));
+        assert_eq!(at(&Features::nothing(5.0), "right_behind"), LANE_GAP_CAP);
         // Stored and read back with it; a vector stored before it was keyed reads as free.
         assert_eq!(Features::from_stored(&f.to_stored()), Some(f));
         let old = f.to_stored()[..15].to_vec();
-        assert_eq!(Features::from_stored(&old).unwrap().lead.unwrap().right, Room::free());
+        assert_eq!(Features::from_stored(&old).unwrap().lead.unwrap().right, LaneGap::free());
         // The ego's heading comes with the lead: a lane change under way is not a settled
         // follow. Stored before it was keyed (19 numbers): 0.
         assert_eq!(at(&f, "heading"), 0.0);
@@ -821,14 +708,14 @@ mod tests {
             let l = observe(&input).features.and_then(|f| f.lead).unwrap();
             (l.left, l.right)
         };
-        let none = Room { ahead: 0.0, behind: 0.0 };
+        let none = LaneGap { ahead: 0.0, behind: 0.0 };
         // In the middle lane both lanes beside are free.
-        assert_eq!(lead_at(0.0, road), (Room::free(), Room::free()));
+        assert_eq!(lead_at(0.0, road), (LaneGap::free(), LaneGap::free()));
         // In the left lane there is no lane further left: no room there; the right is free.
-        assert_eq!(lead_at(3.2, road), (none, Room::free()));
-        assert_eq!(lead_at(-3.2, road), (Room::free(), none));
+        assert_eq!(lead_at(3.2, road), (none, LaneGap::free()));
+        assert_eq!(lead_at(-3.2, road), (LaneGap::free(), none));
         // Without the road's edges every lane beside counts as there.
-        assert_eq!(lead_at(3.2, None), (Room::free(), Room::free()));
+        assert_eq!(lead_at(3.2, None), (LaneGap::free(), LaneGap::free()));
     }
 
     #[test]
@@ -855,10 +742,10 @@ mod tests {
     fn the_pedestrian_sooner_in_the_path_comes_first() {
         // The critical one by TTC walks out of the path; the other walks into it.
         let f = Features {
-            second: Some(Second { dx: 6.0, dy: 2.0, v_ped: 1.3, phase: Phase::Crossing }),
+            second: Some(SecondPedestrian { dx: 6.0, dy: 2.0, v_ped: 1.3, phase: Phase::Crossing }),
             ..Features { phase: Some(Phase::Leaving), ..Features::pedestrian(4.0, -3.0, 2.0, -1.4, 1.0) }
         };
-        let (first, second) = f.walkers();
+        let (first, second) = f.approaches();
         assert_eq!(first.map(|w| (w.phase, w.dx)), Some((Phase::Crossing, 6.0)));
         assert_eq!(second.map(|w| w.phase), Some(Phase::Leaving));
         let v = f.vector(Key::Conflict);

@@ -10,6 +10,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 pub mod key;
+pub mod measure;
 pub use key::{Features, Key, Lead, Occluder, Phase};
 
 /// TTC values are capped here in features and prompts, seconds.
@@ -85,7 +86,7 @@ pub struct Observation {
     /// Index into `pedestrians` of the most critical one.
     #[serde(default)]
     pub critical: Option<usize>,
-    /// The memory key, when anything in it is present (`key::scene_key`).
+    /// The memory key, when anything in it is present (`measure::scene_key`).
     pub features: Option<Features>,
 }
 
@@ -324,7 +325,7 @@ pub fn observe(input: &ObserveInput) -> Observation {
         })
         .collect();
     let critical = critical(&pedestrians, ego);
-    let features = key::scene_key(ego, &pedestrians, critical, &vehicles, &parked, input.carriageway);
+    let features = measure::scene_key(ego, &pedestrians, critical, &vehicles, &parked, input.carriageway);
     Observation {
         step: input.step,
         time: input.time,

@@ -91,7 +91,7 @@ pub enum ExampleSpeed {
     #[default]
     Own,
     /// At the ego's speed now, answered with what the example's label says there (its speed
-    /// bound carried over to this scene, as `knn` reads it: `memory::vote::lesson`).
+    /// bound carried over to this scene, as `knn` reads it: `memory::vote::label_at_query`).
     Query,
 }
 
@@ -523,7 +523,7 @@ fn sample_example() -> Example {
         features: Some(Features {
             occluder: Some(crate::observe::Occluder { ahead: 12.0, gap: 0.5 }),
             lead: Some(Lead::new(18.0, 3.0)),
-            second: Some(crate::observe::key::Second { dx: 30.0, dy: 5.0, v_ped: 0.0, phase: Phase::Waiting }),
+            second: Some(crate::observe::key::SecondPedestrian { dx: 30.0, dy: 5.0, v_ped: 0.0, phase: Phase::Waiting }),
             others: 1,
             ..Features::pedestrian(20.0, -4.0, 8.0, 1.2, 3.0)
         }),

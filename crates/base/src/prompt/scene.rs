@@ -2,7 +2,7 @@
 //! rounded to what a driver reads), the compact one-line-per-object sentences, and the
 //! memory key's words.
 
-use crate::observe::{key, Features, Lead, Observation, ParkedView, Phase, TTC_CAP};
+use crate::observe::{key, measure, Features, Lead, Observation, ParkedView, Phase, TTC_CAP};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -134,8 +134,8 @@ pub(super) fn ped_line(dx: f64, dy: f64, toward: f64, ttc: f64, phase: Phase) ->
 
 /// The room in an adjacent lane as the compact scene says it: "Left lane clear", "Left
 /// lane: a car beside me", "Right lane: a car 12 m behind, a car 30 m ahead".
-pub(super) fn room_line(side: &str, r: &key::Room) -> String {
-    let car = |gap: f64, where_: &str| (gap < key::ROOM).then(|| format!("a car {} m {where_}", f0(gap)));
+pub(super) fn room_line(side: &str, r: &key::LaneGap) -> String {
+    let car = |gap: f64, where_: &str| (gap < key::LANE_GAP_CAP).then(|| format!("a car {} m {where_}", f0(gap)));
     if r.ahead <= 0.0 && r.behind <= 0.0 {
         format!("{side} lane: a car beside me")
     } else {
@@ -192,7 +192,7 @@ const ROW_GAP: f64 = 10.0;
 /// the rows of sight-blocking vehicles not yet passed, the lead vehicle in the lane.
 pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
     let ego = &obs.ego;
-    let mut order: Vec<usize> = (0..obs.pedestrians.len()).filter(|&i| key::ahead(&obs.pedestrians[i], ego)).collect();
+    let mut order: Vec<usize> = (0..obs.pedestrians.len()).filter(|&i| measure::ahead(&obs.pedestrians[i], ego)).collect();
     order.sort_by(|&a, &b| {
         (Some(b) == obs.critical).cmp(&(Some(a) == obs.critical)).then(obs.pedestrians[a].dx.total_cmp(&obs.pedestrians[b].dx))
     });
@@ -205,7 +205,7 @@ pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
         .collect();
     let mut rows: Vec<(bool, Vec<&ParkedView>)> = Vec::new();
     for left in [false, true] {
-        let mut side: Vec<&ParkedView> = obs.parked.iter().filter(|v| (v.dy >= 0.0) == left && key::blocks_sight(ego, v)).collect();
+        let mut side: Vec<&ParkedView> = obs.parked.iter().filter(|v| (v.dy >= 0.0) == left && measure::blocks_sight(ego, v)).collect();
         side.sort_by(|a, b| a.dx.total_cmp(&b.dx));
         for v in side {
             match rows.last_mut() {
@@ -223,7 +223,7 @@ pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
         .map(|(left, row)| {
             let from = row[0].dx;
             let to = row.iter().map(|r| r.dx + r.length).fold(f64::MIN, f64::max);
-            let gap = row.iter().map(|r| key::side_gap(ego, r)).fold(f64::MAX, f64::min);
+            let gap = row.iter().map(|r| measure::side_gap(ego, r)).fold(f64::MAX, f64::min);
             RowLine {
                 count: row.len(),
                 side: if left { "left" } else { "right" },
@@ -234,7 +234,7 @@ pub fn scene_objects_ctx(obs: &Observation) -> minijinja::Value {
             }
         })
         .collect();
-    let lead = key::lead(ego, &obs.vehicles, None).map(|(_, l)| lead_line(&l));
+    let lead = measure::lead(ego, &obs.vehicles, None).map(|(_, l)| lead_line(&l));
     compact_ctx(peds, 0, parked, lead, ego.speed, obs.speed_limit)
 }
 

@@ -267,10 +267,11 @@ impl Expert {
         // Overtaking reads the room in the adjacent lanes: the vehicles that bound it.
         let free = self.free_target(obs, self.kerb_cap(obs).map(|c| c.0), self.occluder_cap(obs).map(|c| c.0));
         if self.slow_lead(obs, road, free).is_some() {
-            use crosswalk_base::observe::key::{bumper_gap, nearest_beside, ROOM};
+            use crosswalk_base::observe::key::LANE_GAP_CAP;
+            use crosswalk_base::observe::measure::{bumper_gap, nearest_beside};
             for side in [1.0, -1.0] {
                 let (ahead, behind) = nearest_beside(&obs.ego, &obs.vehicles, side);
-                let bounding = [ahead, behind].into_iter().flatten().filter(|v| bumper_gap(&obs.ego, v) < ROOM);
+                let bounding = [ahead, behind].into_iter().flatten().filter(|v| bumper_gap(&obs.ego, v) < LANE_GAP_CAP);
                 vehicles.extend(bounding.filter_map(|v| obs.vehicles.iter().position(|q| std::ptr::eq(q, v))));
             }
         }

@@ -24,6 +24,9 @@ pub enum BankError {
     Duplicate { id: String },
     #[error("{0}")]
     Invalid(String),
+    /// A JSONL bank file read as a bank that does not read.
+    #[error(transparent)]
+    File(#[from] crate::jsonl::JsonlError),
     #[error("bank {path}: {message}")]
     Storage { path: String, message: String },
     #[error("bank {path} is open to read only (it could not be opened for writing: {why}); nothing was changed")]
@@ -41,6 +44,7 @@ impl crosswalk_base::error::Classify for BankError {
             | BankError::NotABank { .. }
             | BankError::NoSuchBank { .. }
             | BankError::FileNotBank { .. }
+            | BankError::File(_)
             | BankError::Exists { .. } => Kind::BadInput,
             BankError::InUse { .. }
             | BankError::TooNew { .. }

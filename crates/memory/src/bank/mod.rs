@@ -203,13 +203,35 @@ impl Bank {
     /// Open a bank to read it (list, export, stats, retrieval). One this process cannot
     /// open for writing (sled writes even to read: a read-only mount, a full disk) is read
     /// from a private copy of its files in a temporary folder, and refuses writes.
+    /// A JSONL bank file reads the same way ([`Bank::open_file`]).
     pub fn open_read(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
+        if path.is_file() {
+            return Bank::open_file(path, cfg);
+        }
         let (shown, why) = match Bank::open(path, cfg) {
             Ok(b) => return Ok(b),
             Err(BankError::Storage { path, message }) => (path, message),
             Err(e) => return Err(e),
         };
         Bank::open_copy(path, cfg, why.clone()).map_err(|_| BankError::Storage { path: shown, message: why })
+    }
+
+    /// Open a JSONL bank file to read it as a bank folder is read: every line checked, then
+    /// its entries (with their revisions) put at once into a private bank in a temporary
+    /// folder. Writes are refused: they would not reach the file.
+    pub fn open_file(path: &Path, cfg: &MemoryConfig) -> Result<Bank, BankError> {
+        let (header, entries) = crate::jsonl::read(path)?;
+        let dir = tempfile::Builder::new().prefix("crosswalk-bank-").tempdir().map_err(|e| BankError::Storage {
+            path: path.display().to_string(),
+            message: format!("cannot make a temporary folder: {e}"),
+        })?;
+        let inside = dir.path().join("bank");
+        let mut bank = Bank::open_or_create(&inside, &header.bank_id, &header.provenance, cfg)?;
+        bank.import(&entries)?;
+        bank.path = path.to_path_buf();
+        let why = "it is a JSONL file; `crosswalk bank import FILE --bank DIR` makes a bank folder to change".to_string();
+        bank.snapshot = Some(Snapshot { _copy: dir, why });
+        Ok(bank)
     }
 
     /// Open a private copy of a bank, to read: for a worker process of a batch whose own
