@@ -24,11 +24,16 @@ below 1001, hence the default.
 
 Examples:
   crosswalk bank curve --bank memory_store/scenes.jsonl --sizes 25,50,100,200,400,800,1600,5000 --draws 3 -j 2
-  crosswalk bank curve --bank memory_store/scenes.jsonl --sizes 400 --also curated=memory_store/curated.jsonl --scenario hesitation,turn-back")]
+  crosswalk bank curve --bank memory_store/scenes.jsonl --sizes 400 --also curated=memory_store/curated.jsonl --scenario hesitation,turn-back
+  crosswalk bank curve --replot docs/curve-after.csv --out-dir curve   # redraw a run's plot")]
 pub struct CurveArgs {
     /// The bank to draw subsets from: a JSONL file or a bank folder.
-    #[arg(long)]
-    pub bank: PathBuf,
+    #[arg(long, required_unless_present = "replot")]
+    pub bank: Option<PathBuf>,
+    /// Redraw curve.md and curve.svg from an earlier run's curve.csv into --out-dir; no
+    /// episode runs (give the run's --title to keep it).
+    #[arg(long, value_name = "CSV", conflicts_with_all = ["bank", "also", "sizes", "draws"])]
+    pub replot: Option<PathBuf>,
     /// Subset sizes (a size at or above the bank's is the whole bank, run once).
     #[arg(long, value_delimiter = ',', default_value = "25,50,100,200,400,800,1600,100000")]
     pub sizes: Vec<usize>,
@@ -74,6 +79,14 @@ impl Env for CurveArgs {
 }
 
 pub fn exec(a: &CurveArgs, common: &Common) -> Result<()> {
+    if let Some(csv) = &a.replot {
+        let title = a.title.clone().unwrap_or_else(|| format!("the curve of {}", csv.display()));
+        let done = curve::replot(csv, &title, &a.out_dir)?;
+        print!("{}", done.table);
+        eprintln!("wrote {}", done.files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
+        return Ok(());
+    }
+    let Some(bank) = a.bank.clone() else { return Err(Error::bad_input("give --bank (or --replot CSV)")) };
     let setup = common.setup()?;
     let scenarios = if a.scenario.is_empty() || a.scenario.iter().any(|s| s == ALL) {
         setup.catalog.names().iter().map(|s| s.to_string()).collect()
@@ -89,12 +102,12 @@ pub fn exec(a: &CurveArgs, common: &Common) -> Result<()> {
         })
         .collect::<Result<Vec<_>>>()?;
     let title = a.title.clone().unwrap_or_else(|| {
-        format!("{} over {} ({} key), {} seeds a scenario", a.policy, a.bank.display(), setup.config.memory.key.name(), "{n}")
+        format!("{} over {} ({} key), {} seeds a scenario", a.policy, bank.display(), setup.config.memory.key.name(), "{n}")
     });
     let seeds = a.seeds.or(|| (1001..=1030).collect())?;
     let title = title.replace("{n}", &seeds.len().to_string());
     let o = CurveOptions {
-        bank: a.bank.clone(),
+        bank,
         sizes: a.sizes.clone(),
         draws: a.draws,
         also,

@@ -181,6 +181,37 @@ pub fn csv(points: &[Point]) -> String {
     s
 }
 
+/// The curve read back from its CSV (`csv`): the points in the order a run makes them
+/// (by series, then size). Err names the line that does not read.
+pub fn from_csv(text: &str) -> Result<Vec<Point>, String> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == "series,size,scenario,draw,episodes,successes,safe_successes" => {}
+        _ => return Err("line 1: not a curve's CSV (want the header series,size,scenario,draw,episodes,successes,safe_successes)".into()),
+    }
+    let mut points: BTreeMap<(String, usize), Point> = BTreeMap::new();
+    for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
+        let bad = |what: &str| format!("line {}: {what}: {line}", i + 1);
+        // The series comes first and may hold a comma; the six fields after it do not.
+        let fields: Vec<&str> = line.rsplitn(7, ',').collect();
+        let [safe, successes, episodes, draw, scenario, size, series] = fields[..] else { return Err(bad("want 7 fields")) };
+        let num = |v: &str, what: &str| v.trim().parse::<usize>().map_err(|_| bad(&format!("{what} is not a count")));
+        let (size, draw) = (num(size, "size")?, num(draw, "draw")?);
+        let t = Tally { episodes: num(episodes, "episodes")?, successes: num(successes, "successes")?, safe: num(safe, "safe_successes")? };
+        if t.successes > t.episodes || t.safe > t.successes {
+            return Err(bad("more successes than episodes, or more safe successes than successes"));
+        }
+        let p =
+            points.entry((series.to_string(), size)).or_insert_with(|| Point { series: series.to_string(), size, draws: BTreeMap::new() });
+        let draws = p.draws.entry(scenario.to_string()).or_default();
+        if draw != draws.len() {
+            return Err(bad(&format!("draw {draw} of {scenario} out of order (want {})", draws.len())));
+        }
+        draws.push(t);
+    }
+    Ok(points.into_values().collect())
+}
+
 /// The plot's geometry: the canvas, the margins, and the log-size axis's range.
 struct Frame {
     w: f64,
@@ -195,7 +226,7 @@ struct Frame {
 
 impl Frame {
     fn new(points: &[Point]) -> Frame {
-        let (w, h, left, right, top, bottom) = (760.0, 420.0, 60.0, 200.0, 40.0, 50.0);
+        let (w, h, left, right, top, bottom) = (760.0, 440.0, 60.0, 200.0, 40.0, 70.0);
         let sizes: Vec<f64> = points.iter().map(|p| (p.size.max(1) as f64).log10()).collect();
         let (lo, hi) = sizes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
         let (lo, hi) = if hi - lo < 1e-9 { (lo - 0.5, hi + 0.5) } else { (lo - 0.05, hi + 0.05) };
@@ -209,9 +240,9 @@ impl Frame {
     }
 }
 
-/// The curve as an SVG plot: success and safe success (every scenario together, with the
-/// 95 % interval as a bar, and the worst scenario dashed) against entries on a log axis,
-/// one colour a series.
+/// The curve as an SVG plot: success (solid, filled dots) and safe success (dashed, open
+/// dots) over every scenario together, each with its 95 % interval as a bar, against
+/// entries on a log axis; one colour a series, its legend its name over its two lines.
 pub fn svg(points: &[Point], title: &str) -> String {
     let f = Frame::new(points);
     let (w, h, left) = (f.w, f.h, f.left);
@@ -250,22 +281,23 @@ fn axes(s: &mut String, f: &Frame, points: &[Point]) {
     let mut ticks: Vec<usize> = points.iter().map(|p| p.size).collect();
     ticks.sort_unstable();
     ticks.dedup();
-    for t in &ticks {
+    let rows = tick_rows(&ticks.iter().map(|t| (f.x(*t), t.to_string())).collect::<Vec<_>>());
+    let below = top + ph + 40.0 + TICK_ROW * rows.iter().max().copied().unwrap_or(0) as f64;
+    for (t, &row) in ticks.iter().zip(&rows) {
         let xx = f.x(*t);
         let _ = writeln!(
             s,
             "<line x1=\"{xx:.1}\" y1=\"{top}\" x2=\"{xx:.1}\" y2=\"{:.1}\" stroke=\"#eee\"/><text x=\"{xx:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{t}</text>",
             top + ph,
-            top + ph + 16.0
+            top + ph + 16.0 + TICK_ROW * row as f64
         );
     }
-    let _ = writeln!(
-        s,
-        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">entries in the bank (log scale)</text>",
-        left + pw / 2.0,
-        f.h - 10.0
-    );
+    let _ =
+        writeln!(s, "<text x=\"{:.1}\" y=\"{below:.1}\" text-anchor=\"middle\">entries in the bank (log scale)</text>", left + pw / 2.0,);
 }
+
+/// The characters of a legend line: what the right margin holds at 12 px.
+const LEGEND_CHARS: usize = 26;
 
 /// Series `name` (the `i`th, for its colour): its success and safe-success lines with their
 /// intervals, and their two legend lines from `legend_y` down.
@@ -274,6 +306,12 @@ fn plot_series(s: &mut String, f: &Frame, points: &[Point], i: usize, name: &str
     let colour = COLOURS[i % COLOURS.len()];
     let mut ps: Vec<&Point> = points.iter().filter(|p| p.series == name).collect();
     ps.sort_by_key(|p| p.size);
+    // The legend: the series' name (wrapped to the margin), then its two lines under it.
+    for line in wrapped(name, LEGEND_CHARS) {
+        let _ =
+            writeln!(s, "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"{colour}\">{}</text>", f.left + f.pw + 12.0, *legend_y + 4.0, escape(&line));
+        *legend_y += 16.0;
+    }
     for (safe, dash, label) in [(false, "", "success"), (true, "6,3", "safe success")] {
         let pts: Vec<(f64, Cell)> = ps.iter().filter_map(|p| p.overall(safe).map(|c| (f.x(p.size), c))).collect();
         if pts.len() > 1 {
@@ -297,15 +335,52 @@ fn plot_series(s: &mut String, f: &Frame, points: &[Point], i: usize, name: &str
         let ly = *legend_y;
         let _ = writeln!(
             s,
-            "<line x1=\"{:.1}\" y1=\"{ly:.1}\" x2=\"{:.1}\" y2=\"{ly:.1}\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\"/><text x=\"{:.1}\" y=\"{:.1}\">{} {label}</text>",
-            f.left + f.pw + 12.0,
-            f.left + f.pw + 36.0,
-            f.left + f.pw + 42.0,
+            "<line x1=\"{:.1}\" y1=\"{ly:.1}\" x2=\"{:.1}\" y2=\"{ly:.1}\" stroke=\"{colour}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\"/><text x=\"{:.1}\" y=\"{:.1}\">{label}</text>",
+            f.left + f.pw + 20.0,
+            f.left + f.pw + 44.0,
+            f.left + f.pw + 50.0,
             ly + 4.0,
-            escape(name)
         );
         *legend_y += 18.0;
     }
+    *legend_y += 8.0;
+}
+
+/// The height of a row of tick labels, px: a label that would overlap one already placed
+/// goes a row down.
+const TICK_ROW: f64 = 14.0;
+/// The width a character of the 12 px labels takes, at most, px.
+const CHAR_W: f64 = 7.0;
+
+/// The row (0 first) of each tick label, centred at its x: the first row where it keeps
+/// clear of every label placed before it.
+fn tick_rows(labels: &[(f64, String)]) -> Vec<usize> {
+    let mut placed: Vec<(usize, f64, f64)> = Vec::new();
+    labels
+        .iter()
+        .map(|(x, text)| {
+            let half = text.chars().count() as f64 * CHAR_W / 2.0 + 3.0;
+            let (a, b) = (x - half, x + half);
+            let row = (0..).find(|r| placed.iter().all(|&(pr, pa, pb)| pr != *r || b <= pa || a >= pb)).unwrap_or(0);
+            placed.push((row, a, b));
+            row
+        })
+        .collect()
+}
+
+/// A series' name in lines of at most `width` characters, broken at spaces.
+fn wrapped(name: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in name.split_whitespace() {
+        match lines.last_mut() {
+            Some(l) if l.chars().count() + 1 + word.chars().count() <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
 }
 
 fn escape(t: &str) -> String {
@@ -354,5 +429,66 @@ mod tests {
         assert_eq!(csv(std::slice::from_ref(&p)).lines().count(), 5);
         let plot = svg(&[p.clone(), Point { size: 400, ..p }], "t");
         assert!(plot.starts_with("<svg") && plot.contains("<polyline") && plot.trim_end().ends_with("</svg>"));
+    }
+
+    /// The text of every `<text>` element, with its x and y.
+    fn texts(svg: &str) -> Vec<(f64, f64, String)> {
+        svg.split("<text ")
+            .skip(1)
+            .map(|t| {
+                let attr = |name: &str| {
+                    t.split(&format!("{name}=\"")).nth(1).and_then(|r| r.split('"').next()).and_then(|v| v.parse().ok()).unwrap_or(0.0)
+                };
+                let body = t.split('>').nth(1).unwrap_or("").split('<').next().unwrap_or("").to_string();
+                (attr("x"), attr("y"), body)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn tick_labels_never_overlap_and_the_legend_names_both_rates_of_each_series() {
+        let t = |n, k, safe| Tally { episodes: n, successes: k, safe };
+        let point = |series: &str, size| Point { series: series.into(), size, draws: [("a".to_string(), vec![t(10, 9, 8)])].into() };
+        let long = "random subsets of scenes.jsonl with a long name";
+        let points: Vec<Point> = [point("curated", 397), point("curated", 399)]
+            .into_iter()
+            .chain([25, 50, 100, 200, 400, 800, 1600, 3334].iter().map(|&n| point(long, n)))
+            .collect();
+        let plot = svg(&points, "t");
+        let ticks: Vec<(f64, f64, String)> = texts(&plot).into_iter().filter(|(_, _, b)| b.parse::<usize>().is_ok()).collect();
+        assert_eq!(ticks.len(), 10, "{ticks:?}");
+        for (i, a) in ticks.iter().enumerate() {
+            for b in &ticks[i + 1..] {
+                let clear = (a.0 - b.0).abs() >= (a.2.len() + b.2.len()) as f64 * CHAR_W / 2.0 || (a.1 - b.1).abs() >= TICK_ROW;
+                assert!(clear, "tick labels {} and {} overlap: {a:?} {b:?}", a.2, b.2);
+            }
+        }
+        assert!(ticks.iter().any(|t| t.1 > ticks[0].1), "397 and 399 on one row: {ticks:?}");
+        // Each series: its name (wrapped to the margin), then "success" and "safe success".
+        let legend: Vec<String> = texts(&plot).into_iter().map(|t| t.2).skip_while(|b| b != "curated").collect();
+        assert_eq!(legend[..3], ["curated", "success", "safe success"], "{legend:?}");
+        let words: Vec<String> = legend[3..].iter().take_while(|b| *b != "success").cloned().collect();
+        assert_eq!(words.join(" "), long);
+        assert!(words.iter().all(|w| w.chars().count() <= LEGEND_CHARS), "{words:?}");
+        assert_eq!(legend[3 + words.len()..], ["success", "safe success"]);
+    }
+
+    #[test]
+    fn a_curve_reads_back_from_its_csv_and_a_bad_line_is_named() {
+        let t = |n, k, safe| Tally { episodes: n, successes: k, safe };
+        let p = Point {
+            series: "random, drawn".into(),
+            size: 100,
+            draws: [("a".to_string(), vec![t(10, 9, 8), t(10, 7, 7)]), ("b".to_string(), vec![t(10, 10, 10)])].into(),
+        };
+        let q = Point { series: "curated".into(), size: 397, draws: [("a".to_string(), vec![t(30, 30, 29)])].into() };
+        let points = vec![q, p];
+        let back = from_csv(&csv(&points)).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(csv(&back), csv(&points));
+        assert_eq!(svg(&back, "t"), svg(&points, "t"));
+        let e = from_csv("series,size,scenario,draw,episodes,successes,safe_successes\nx,10,a,0,5,6,1\n").unwrap_err();
+        assert!(e.starts_with("line 2:"), "{e}");
+        assert!(from_csv("size,series\n").unwrap_err().starts_with("line 1:"));
     }
 }

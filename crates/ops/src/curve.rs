@@ -128,3 +128,20 @@ pub fn run(setup: &dyn Fn() -> Result<Setup>, o: &CurveOptions, tell: &mut dyn F
     }
     Ok(CurveDone { points, table, files })
 }
+
+/// Redraw a curve's table and plot from its CSV (`curve.csv` of an earlier run): no
+/// episode runs. Writes curve.md and curve.svg into `out`.
+pub fn replot(csv: &std::path::Path, title: &str, out: &std::path::Path) -> Result<CurveDone> {
+    let text = std::fs::read_to_string(csv).with_context(|| format!("cannot read {}", csv.display()))?;
+    let points = curve::from_csv(&text).map_err(|e| Error::bad_input(format!("{}: {e}", csv.display())))?;
+    if points.is_empty() {
+        return Err(Error::bad_input(format!("{}: no rows to plot", csv.display())));
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let table = curve::markdown(&points, title);
+    let files = vec![out.join("curve.md"), out.join("curve.svg")];
+    for (path, text) in files.iter().zip([table.clone(), curve::svg(&points, title)]) {
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(CurveDone { points, table, files })
+}
