@@ -18,6 +18,7 @@ mod experiments;
 mod gate;
 mod merge;
 mod model;
+mod ncap;
 mod progress;
 mod run;
 mod scenarios;
@@ -80,6 +81,8 @@ enum Command {
     Gate(gate::GateArgs),
     /// List the scenario catalogue.
     Scenarios(scenarios::ScenariosArgs),
+    /// The Euro NCAP suite's test cases, read from OpenSCENARIO (`--list`).
+    Ncap(ncap::NcapArgs),
     /// Print SUMO steps/s and µs per decision for the non-LLM work (`bench`), or the
     /// model server's latency and decisions/s with pipelining and concurrency (`bench llm`).
     Bench(bench::BenchArgs),
@@ -115,6 +118,7 @@ impl Cli {
             Command::Experiments(a) => experiments::exec(a, &env.with(&a.env)),
             Command::Gate(a) => gate::exec(a, &env.with(&a.env)),
             Command::Scenarios(a) => scenarios::exec(a, &env.with(&a.env)),
+            Command::Ncap(a) => ncap::exec(a),
             Command::Bench(a) => bench::exec(a, &env.with(&a.env)),
             Command::Config(a) => config::exec(a, env),
             Command::Completions(a) => completions::completions(a),

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// Our library crates, bottom first.
-const CRATES: [&str; 9] = ["base", "sim", "memory", "llm", "learn", "decision", "batch", "tui", "ops"];
+const CRATES: [&str; 11] = ["base", "sim", "memory", "llm", "learn", "openscenario", "decision", "batch", "curation", "tui", "ops"];
 
 /// The layer lines of a lib.rs's opening comment, top first: `//! - a, b — what they are`.
 fn layers(lib: &str) -> Vec<Vec<String>> {
@@ -264,14 +264,16 @@ fn the_checker_reads_grouped_uses_and_manifests() {
 }
 
 /// The layer crates below ops, as the binary's code names them.
-const BELOW_OPS: [&str; 8] = [
+const BELOW_OPS: [&str; 10] = [
     "crosswalk_base",
     "crosswalk_sim",
     "crosswalk_memory",
     "crosswalk_llm",
     "crosswalk_learn",
+    "crosswalk_openscenario",
     "crosswalk_decision",
     "crosswalk_batch",
+    "crosswalk_curation",
     "crosswalk_tui",
 ];
 
@@ -385,7 +387,7 @@ fn work_below_ops_named_by_the_command_line_is_caught() {
 }
 
 /// The crates of one capability each, side by side on base.
-const CAPABILITIES: [&str; 4] = ["sim", "memory", "llm", "learn"];
+const CAPABILITIES: [&str; 5] = ["sim", "memory", "llm", "learn", "openscenario"];
 
 #[test]
 fn the_capability_crates_name_base_and_no_crate_beside_them() {

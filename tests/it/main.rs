@@ -17,6 +17,7 @@ mod learn;
 mod llm;
 mod llm_pool;
 mod local_llm;
+mod ncap;
 mod operator_cost;
 mod prompts;
 mod screens;

@@ -13,6 +13,7 @@ pub mod curve;
 pub mod experiments;
 pub mod gate;
 pub mod merge;
+pub mod ncap;
 pub mod run;
 pub mod scenarios;
 pub mod setup;
