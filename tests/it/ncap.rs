@@ -171,6 +171,13 @@ fn bad_input_is_named_by_file_and_line_and_nothing_panics() {
         ),
         ("a missing catalog", "../Catalogs/Pedestrians", "../Catalogs/Walkers", "../Catalogs/Walkers", "Catalogs/Walkers"),
         ("a missing road file", "StraightRoad_NCAP_noRoadmarks.xodr", "NoSuchRoad.xodr", "NoSuchRoad.xodr", "NoSuchRoad.xodr is not there"),
+        (
+            "a lane the road does not have",
+            "<LanePosition roadId=\"0\" laneId=\"-1\" s=\"$Ego_initS\">",
+            "<LanePosition roadId=\"0\" laneId=\"-3\" s=\"$Ego_initS\">",
+            "laneId=\"-3\"",
+            "road 0 has no lane -3 at s = 50 (its lanes: -2, -1, 1, 2)",
+        ),
     ];
     for (what, from, to, at, says) in cases {
         let Some((_tmp, path)) = broken(|t| t.replacen(from, to, 1)) else { return };

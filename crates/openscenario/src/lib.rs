@@ -13,12 +13,14 @@
 //! - entity — what each entity is, its box and performance
 //! - catalog — catalogs and their entries
 //! - params — parameter declarations, overrides and constraints
+//! - odr — the OpenDRIVE roads, far enough to place a lane position
 //! - expr, xml — `${…}` expressions; a file's XML tree and the error that names a line
 
 pub mod catalog;
 pub mod distribution;
 pub mod entity;
 pub mod expr;
+pub mod odr;
 pub mod params;
 pub mod scenario;
 pub mod suite;

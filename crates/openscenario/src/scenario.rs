@@ -8,6 +8,7 @@
 use crate::catalog::Catalogs;
 use crate::entity::{self, Entity};
 use crate::expr::Value;
+use crate::odr::Network;
 use crate::params::{self, Params};
 use crate::xml::{child, children, elements, find, Source, XoscError};
 use std::collections::BTreeMap;
@@ -78,8 +79,9 @@ pub struct Init {
 pub struct Scenario {
     pub file: PathBuf,
     pub params: Params,
-    /// The OpenDRIVE file its `RoadNetwork` names.
+    /// The OpenDRIVE file its `RoadNetwork` names, and its roads.
     pub road: PathBuf,
+    pub network: Network,
     pub entities: Vec<Entity>,
     pub init: BTreeMap<String, Init>,
     pub story: Vec<StoryAction>,
@@ -126,11 +128,14 @@ pub fn read_source(src: &Source, overrides: &BTreeMap<String, Value>) -> Result<
     if !road.is_file() {
         return Err(src.error(logic, format!("the road file {} is not there", road.display())));
     }
+    let network = Network::read(&road)?;
     let entities_node = child(root, "Entities").ok_or_else(|| src.error(root, "no Entities"))?;
     let entities = entity::read(src, entities_node, &params, &catalogs)?;
     let board = child(root, "Storyboard").ok_or_else(|| src.error(root, "no Storyboard"))?;
-    let mut s = Scenario { file: src.path.clone(), params, road, entities, init: BTreeMap::new(), story: Vec::new(), notes: Vec::new() };
-    let reader = Reader { src, catalogs: &catalogs };
+    let mut s =
+        Scenario { file: src.path.clone(), params, road, network, entities, init: BTreeMap::new(), story: Vec::new(), notes: Vec::new() };
+    let network = s.network.clone();
+    let reader = Reader { src, catalogs: &catalogs, network: &network };
     if let Some(init) = child(board, "Init") {
         reader.init(init, &mut s)?;
     }
@@ -146,6 +151,8 @@ pub fn read_source(src: &Source, overrides: &BTreeMap<String, Value>) -> Result<
 struct Reader<'a> {
     src: &'a Source,
     catalogs: &'a Catalogs,
+    /// Where lane positions must lie.
+    network: &'a Network,
 }
 
 impl Reader<'_> {
@@ -246,13 +253,14 @@ impl Reader<'_> {
             Ok(x as i32)
         };
         Ok(match kind.tag_name().name() {
-            "LanePosition" => Position::Lane {
-                road: p.text(src, kind, "roadId")?,
-                lane: int(kind, "laneId")?,
-                s: p.number(src, kind, "s")?,
-                offset: p.number_or(src, kind, "offset", 0.0)?,
-                heading: child(kind, "Orientation").map(|o| p.number_or(src, o, "h", 0.0)).transpose()?,
-            },
+            "LanePosition" => {
+                let (road, lane, s, offset) =
+                    (p.text(src, kind, "roadId")?, int(kind, "laneId")?, p.number(src, kind, "s")?, p.number_or(src, kind, "offset", 0.0)?);
+                // The lane must be on the road, and `s` within it.
+                self.network.place(&road, lane, s, offset).map_err(|m| src.error(kind, m))?;
+                let heading = child(kind, "Orientation").map(|o| p.number_or(src, o, "h", 0.0)).transpose()?;
+                Position::Lane { road, lane, s, offset, heading }
+            }
             "RoadPosition" => {
                 Position::Road { road: p.text(src, kind, "roadId")?, s: p.number(src, kind, "s")?, t: p.number_or(src, kind, "t", 0.0)? }
             }
@@ -305,8 +313,9 @@ impl Reader<'_> {
             return self.waypoints(src, route, p);
         }
         let reference = child(holder, "CatalogReference").ok_or_else(|| src.error(holder, "no Route or CatalogReference"))?;
-        self.catalogs
-            .with_entry(src, reference, p, |file, node, own| Reader { src: file, catalogs: self.catalogs }.waypoints(file, node, own))
+        self.catalogs.with_entry(src, reference, p, |file, node, own| {
+            Reader { src: file, catalogs: self.catalogs, network: self.network }.waypoints(file, node, own)
+        })
     }
 
     fn waypoints(&self, file: &Source, route: roxmltree::Node, p: &Params) -> Result<Vec<Position>, XoscError> {
@@ -349,7 +358,7 @@ impl Reader<'_> {
             }
             other => return Err(file.unsupported(kind, format!("a {other} trajectory (a polyline is read)"))),
         }
-        let reader = Reader { src: file, catalogs: self.catalogs };
+        let reader = Reader { src: file, catalogs: self.catalogs, network: self.network };
         let vertices = children(kind, "Vertex")
             .map(|v| child(v, "Position").ok_or_else(|| file.error(v, "no Position")).and_then(|pos| reader.position(pos, p)))
             .collect::<Result<Vec<_>, _>>()?;
