@@ -215,3 +215,88 @@ fn the_command_lists_the_suite_and_a_missing_suite_is_named() {
     assert_eq!(cpnco["cases"].as_array().map(Vec::len), Some(11));
     assert!(rows.iter().any(|r| r["refused"].as_str().is_some_and(|w| w.contains("reversing"))));
 }
+
+mod needs_sumo {
+    use super::*;
+    use crosswalk_openscenario::odr::Network;
+    use crosswalk_sim::opendrive;
+
+    const ROAD: &str = r#"<OpenDRIVE><road id="0" junction="-1" length="300"><planView>
+<geometry hdg="0" length="300" s="0" x="0" y="0"><line/></geometry></planView>
+<lanes><laneSection s="0">
+<left><lane id="1" type="driving"><width a="3.5" b="0" c="0" d="0" sOffset="0"/></lane></left>
+<center><lane id="0" type="none"/></center>
+<right><lane id="-1" type="driving"><width a="3.5" b="0" c="0" d="0" sOffset="0"/></lane><lane id="-2" type="driving"><width a="3.5" b="0" c="0" d="0" sOffset="0"/></lane></right>
+</laneSection></lanes></road></OpenDRIVE>"#;
+
+    /// The shape of the SUMO lane that OpenDRIVE lane `lane` of road `road` became (its
+    /// `origId`; not the sidewalk netconvert guessed beside it), as points.
+    fn lane_shape(net: &Path, road: &str, lane: i32) -> Vec<(f64, f64)> {
+        let text = std::fs::read_to_string(net).unwrap();
+        let doc = roxmltree::Document::parse(&text).unwrap();
+        let orig = format!("{road}_{lane}");
+        let found = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("lane") && n.attribute("allow") != Some("pedestrian"))
+            .find(|n| {
+                n.children()
+                    .any(|p| p.has_tag_name("param") && p.attribute("key") == Some("origId") && p.attribute("value") == Some(orig.as_str()))
+            })
+            .unwrap_or_else(|| panic!("no SUMO lane for {orig}"));
+        found
+            .attribute("shape")
+            .unwrap()
+            .split_whitespace()
+            .map(|p| {
+                let (x, y) = p.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect()
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn an_opendrive_road_converts_once_and_its_lanes_lie_where_the_reader_places_them() {
+        let tmp = support::bin::scratch();
+        let xodr = tmp.path().join("road.xodr");
+        std::fs::write(&xodr, ROAD).unwrap();
+        let cache = tmp.path().join("cache");
+        let first = opendrive::network(&xodr, &cache, "netconvert").unwrap_or_else(|e| panic!("{e}"));
+        assert!(first.converted && first.net.is_file());
+        let again = opendrive::network(&xodr, &cache, "netconvert").unwrap();
+        assert_eq!(again, opendrive::Converted { net: first.net.clone(), converted: false }, "the second run reads the cache");
+        // netconvert keeps OpenDRIVE's coordinates: each lane's centre where odr places it.
+        let roads = Network::read(&xodr).unwrap();
+        for lane in [-2, -1, 1] {
+            let shape = lane_shape(&first.net, "0", lane);
+            let (x0, y0) = shape[0];
+            // A lane of positive id runs against s: its shape starts at the road's end.
+            let at = roads.place("0", lane, x0.clamp(0.0, 300.0), 0.0).unwrap();
+            assert!((at.y - y0).abs() < 0.05, "lane {lane}: SUMO's centre y {y0}, the reader's {}", at.y);
+        }
+        // Another road is another network; a broken one is netconvert's error, naming it.
+        std::fs::write(&xodr, ROAD.replace("length=\"300\"", "length=\"320\"")).unwrap();
+        let other = opendrive::network(&xodr, &cache, "netconvert").unwrap();
+        assert!(other.converted && other.net != first.net);
+        std::fs::write(&xodr, "<OpenDRIVE><road").unwrap();
+        let e = opendrive::network(&xodr, &cache, "netconvert").unwrap_err().to_string();
+        assert!(e.contains("road.xodr"), "{e}");
+        assert_eq!(
+            std::fs::read_dir(&cache).unwrap().filter(|e| e.as_ref().unwrap().path().to_string_lossy().contains("partial")).count(),
+            0
+        );
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn the_suite_s_roads_convert() {
+        let Some(dir) = suite_dir() else { return };
+        let tmp = support::bin::scratch();
+        for road in ["StraightRoad_NCAP_noRoadmarks.xodr", "X-Intersection_NCAP_noRoadmarks.xodr"] {
+            let xodr = dir.join("OpenDRIVE/NCAP").join(road);
+            let c = opendrive::network(&xodr, tmp.path(), "netconvert").unwrap_or_else(|e| panic!("{road}: {e}"));
+            let text = std::fs::read_to_string(&c.net).unwrap();
+            assert!(text.contains("<edge id=\"-0\""), "{road}: no edge -0");
+        }
+    }
+}

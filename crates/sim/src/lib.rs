@@ -8,7 +8,7 @@
 //!
 //! - worker — libsumo in a worker process, stepped over a pipe
 //! - libsumo — SUMO's library through the shim
-//! - sumo — SUMO over TraCI
+//! - sumo, opendrive — SUMO over TraCI; an OpenDRIVE road converted by netconvert once, cached
 //! - network, pipe, traci — the networks and routes SUMO loads; the worker's pipe; the TraCI wire
 //! - simulator — the trait the episode loop drives, its start and step report, its errors; an in-memory one
 //! - scenario, config — scripted pedestrians and traffic; the `[sumo]` parameters
@@ -17,6 +17,7 @@
 pub mod config;
 pub mod libsumo;
 pub mod network;
+pub mod opendrive;
 pub mod pipe;
 pub mod scenario;
 pub mod shim;

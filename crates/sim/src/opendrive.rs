@@ -1,0 +1,68 @@
+//! An OpenDRIVE road as a SUMO network: converted by netconvert once, with its sidewalks and
+//! crossings guessed, and kept under a cache folder by the content hash of the file (and of
+//! the options), so the next run of any scenario on the same road reads it at once.
+
+use crate::network::sumo_home;
+use crate::simulator::SimError;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// netconvert's options for an OpenDRIVE import; part of the cache key. OpenDRIVE's
+/// coordinates are kept (no offset), and each lane keeps its road and lane id as its
+/// `origId` parameter (`0_-1`: road 0, lane -1; a guessed sidewalk carries the id of the
+/// lane it was added beside, and allows only pedestrians).
+const OPTIONS: [&str; 5] =
+    ["--sidewalks.guess", "--crossings.guess", "--no-turnarounds", "--offset.disable-normalization", "--output.original-names"];
+
+/// A converted network, and whether this call ran netconvert (false: from the cache).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Converted {
+    pub net: PathBuf,
+    pub converted: bool,
+}
+
+/// The SUMO network of the OpenDRIVE file `xodr`, from `cache` (made if missing) or
+/// converted with `netconvert` into it.
+pub fn network(xodr: &Path, cache: &Path, netconvert: &str) -> Result<Converted, SimError> {
+    let io = |what: String| move |e: std::io::Error| SimError::Io(format!("{what}: {e}"));
+    let text = std::fs::read(xodr).map_err(io(format!("cannot read the road {}", xodr.display())))?;
+    let mut hash = Sha256::new();
+    hash.update(&text);
+    for o in OPTIONS {
+        hash.update(o.as_bytes());
+    }
+    let key: String = hash.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect();
+    let stem = xodr.file_stem().map_or("road".into(), |s| s.to_string_lossy().to_string());
+    let net = cache.join(format!("{stem}-{key}.net.xml"));
+    if net.is_file() {
+        return Ok(Converted { net, converted: false });
+    }
+    std::fs::create_dir_all(cache).map_err(io(format!("cannot create the network cache {}", cache.display())))?;
+    // Written beside, then renamed: a run stopped mid-way leaves no half network behind.
+    let partial = cache.join(format!("{stem}-{key}.{}.partial.net.xml", std::process::id()));
+    let output = Command::new(netconvert)
+        .env("SUMO_HOME", sumo_home())
+        .arg("--opendrive-files")
+        .arg(xodr)
+        .args(OPTIONS)
+        .arg("--output-file")
+        .arg(&partial)
+        .output()
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => SimError::NotFound { binary: netconvert.into() },
+            _ => SimError::Netconvert { context: netconvert.into(), message: e.to_string() },
+        })?;
+    let said = String::from_utf8_lossy(&output.stderr).trim().to_string();
+    if !output.status.success() || !partial.is_file() {
+        let _ = std::fs::remove_file(&partial);
+        let hint = if said.contains("Edge has no lanes") || said.contains("type map") || said.contains("types could not be loaded") {
+            format!(" (netconvert's OpenDRIVE type maps are missing under {}/data/typemap: install the Debian package sumo-tools, or run scripts/setup)", sumo_home())
+        } else {
+            String::new()
+        };
+        return Err(SimError::Netconvert { context: xodr.display().to_string(), message: format!("{said}{hint}") });
+    }
+    std::fs::rename(&partial, &net).map_err(io(format!("cannot move {} into place", partial.display())))?;
+    Ok(Converted { net, converted: true })
+}
