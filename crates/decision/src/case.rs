@@ -1,0 +1,236 @@
+//! An OpenSCENARIO test case as an episode's world: the ego where and as fast as the case
+//! starts it, the VRU as a scripted pedestrian timed to the ego as the case's
+//! `SynchronizeAction` times it, and the obstructing cars as parked vehicles. Coordinates
+//! are the road's own (netconvert keeps them), a footprint's centre as crosswalk places it.
+//!
+//! The VRU's acceleration over its first metres (`TargetDistanceSteadyState`) is walked at
+//! half its final speed: a uniform acceleration from standstill takes as long over that
+//! distance, so the VRU reaches the impact point when the case says.
+
+use crosswalk_base::world::{Ego, Parked};
+use crosswalk_openscenario::entity::{Entity, Kind};
+use crosswalk_openscenario::odr::Placed;
+use crosswalk_openscenario::{Position, Scenario, StoryAction, TestCase};
+use crosswalk_sim::scenario::script::{PedestrianPlan, PlanStart, PlanTarget, Step};
+use crosswalk_sim::scenario::Pass;
+
+/// What a case puts on the road.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseWorld {
+    pub name: String,
+    /// The ego at its start: footprint centre, heading, test speed.
+    pub ego: Ego,
+    /// The ego's braking bound, m/s² (`Performance maxDeceleration`).
+    pub max_deceleration: Option<f64>,
+    /// The VRU, and what it is.
+    pub vru: PedestrianPlan,
+    pub vru_kind: Kind,
+    pub parked: Vec<Parked>,
+    /// Where the ego's front meets the VRU if neither changes course: the x of the VRU's
+    /// near edge, and the VRU's centre's lateral place then, from the ego's centre line.
+    pub impact_x: f64,
+    pub impact_lateral: f64,
+}
+
+/// Why a case cannot be put on the road yet.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{case}: {why}")]
+pub struct CaseError {
+    pub case: String,
+    pub why: String,
+}
+
+/// The world of a crossing case (the VRU on a trajectory across the ego's lane, timed by a
+/// `SynchronizeAction`: CPNA, CPFA, CPNCO).
+pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
+    let s = &case.scenario;
+    let fail = |why: String| CaseError { case: case.name.clone(), why };
+    let ego_e = s.entity("Ego").ok_or_else(|| fail("no entity `Ego`".into()))?;
+    let (vru_name, vru_e) = s
+        .entities
+        .iter()
+        .find(|e| e.kind.vulnerable())
+        .map(|e| (e.name.clone(), e))
+        .ok_or_else(|| fail("no pedestrian, cyclist or motorcyclist".into()))?;
+    let sync = s.story.iter().find_map(|a| match a {
+        StoryAction::Synchronize { actor, master, master_at, target, final_speed, steady_distance }
+            if *actor == vru_name && master == "Ego" =>
+        {
+            Some((master_at, target, *final_speed, *steady_distance))
+        }
+        _ => None,
+    });
+    let Some((master_at, target, v, steady)) = sync else {
+        return Err(fail(format!("`{vru_name}` is not timed to the ego by a SynchronizeAction (only the crossing cases are driven yet)")));
+    };
+    let ego_init = s.init.get("Ego").ok_or_else(|| fail("the ego has no init".into()))?;
+    let start = place(s, ego_init.position.as_ref().ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
+    let speed = ego_init.speed.ok_or_else(|| fail("the ego has no start speed".into()))?;
+    let ego = footprint(ego_e, start, speed);
+    // The VRU's trajectory across the lane, its target on it, and the ego at that moment.
+    let trajectory =
+        s.init.get(&vru_name).and_then(|i| i.trajectory.as_ref()).ok_or_else(|| fail(format!("`{vru_name}` follows no trajectory")))?;
+    let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>().map_err(&fail)?;
+    let (a, b) = (ends[0], ends[ends.len() - 1]);
+    if ends.len() != 2 || (a.x - b.x).abs() > 0.01 {
+        return Err(fail(format!("the trajectory `{}` is not a straight crossing of the road", trajectory.name)));
+    }
+    let &Position::OnTrajectory { s: target_s } = target else {
+        return Err(fail("the VRU's target is not a place on its trajectory".into()));
+    };
+    let dir = (b.y - a.y).signum();
+    let target_y = a.y + dir * target_s;
+    let master = place(s, master_at).map_err(&fail)?;
+    // The ego's reference point (its rear axle) is at `master` when the VRU is at its
+    // target: its front is then `center_x + length / 2` ahead of it.
+    let impact_front = master.x + ego_e.center_x + ego_e.length / 2.0;
+    let radius = vru_e.width / 2.0;
+    let accel_to = target_s - steady.unwrap_or(target_s).min(target_s);
+    let mut steps = Vec::new();
+    if accel_to > 1e-6 {
+        steps.push(Step::Walk { to: PlanTarget::Y(a.y + dir * accel_to), speed: v / 2.0 });
+    }
+    steps.push(Step::Walk { to: PlanTarget::Y(b.y), speed: v });
+    // Timed by the ego's front reaching the VRU's centre line; the case times its front
+    // reaching the VRU's near edge, `radius / speed` earlier.
+    let vru = PedestrianPlan {
+        id: "ped0".into(),
+        radius,
+        x: impact_front + radius,
+        start_y: a.y,
+        kerbs: (a.y.min(b.y), a.y.max(b.y)),
+        start: PlanStart::Impact { offset: target_y - ego.y, delay: -radius / speed.max(0.1), pass: Pass::First, lane_y: None },
+        steps,
+        crosses: true,
+    };
+    let parked = s
+        .entities
+        .iter()
+        .filter(|e| e.kind == Kind::Car && e.name != "Ego")
+        .map(|e| {
+            let pos =
+                s.init.get(&e.name).and_then(|i| i.position.as_ref()).ok_or_else(|| fail(format!("`{}` has no start position", e.name)))?;
+            let at = place(s, pos).map_err(&fail)?;
+            let f = footprint(e, at, 0.0);
+            Ok(Parked { id: format!("parked{}", e.name), x: f.x, y: f.y, length: e.length, width: e.width })
+        })
+        .collect::<Result<Vec<_>, CaseError>>()?;
+    Ok(CaseWorld {
+        name: case.name.clone(),
+        ego,
+        max_deceleration: ego_e.max_deceleration,
+        vru,
+        vru_kind: vru_e.kind,
+        parked,
+        impact_x: impact_front,
+        impact_lateral: target_y - ego.y,
+    })
+}
+
+/// An entity's footprint at `at` (its reference point), moving at `speed`.
+fn footprint(e: &Entity, at: Placed, speed: f64) -> Ego {
+    Ego {
+        x: at.x + e.center_x * at.heading.cos(),
+        y: at.y + e.center_x * at.heading.sin(),
+        heading: at.heading,
+        speed,
+        accel: 0.0,
+        length: e.length,
+        width: e.width,
+    }
+}
+
+/// A position of the case on its road; a relative one from the entity it names.
+fn place(s: &Scenario, p: &Position) -> Result<Placed, String> {
+    match p {
+        Position::Lane { road, lane, s: along, offset, .. } => s.network.place(road, *lane, *along, *offset),
+        Position::RelativeLane { entity, dlane, ds, offset } => {
+            let Some(Position::Lane { road, lane, s: along, .. }) = s.init.get(entity).and_then(|i| i.position.as_ref()) else {
+                return Err(format!("a position relative to `{entity}`, which has no lane position"));
+            };
+            let lane = if *dlane == 0 { *lane } else { lane + dlane };
+            s.network.place(road, lane, along + ds, *offset)
+        }
+        other => Err(format!("a position this driver does not place yet: {other:?}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crosswalk_base::geometry::{rect_disc_contact, Rect};
+    use crosswalk_sim::scenario::PedestrianActor;
+    use nalgebra::Vector2;
+
+    /// Drive the case's ego straight at its test speed (the constant driver) with the VRU
+    /// on its script, until they touch: where on the ego's front the VRU is then, from the
+    /// ego's centre line, m (None: they never touch).
+    pub(crate) fn contact_lateral(w: &CaseWorld) -> Option<f64> {
+        let dt = 0.01;
+        let mut ego = w.ego;
+        let mut actor = PedestrianActor::new(w.vru.clone(), ego.speed);
+        for step in 0..20_000 {
+            let time = step as f64 * dt;
+            actor.advance(dt, time, &ego);
+            let rect = Rect { center: Vector2::new(ego.x, ego.y), heading: ego.heading, length: ego.length, width: ego.width };
+            let p = &actor.state;
+            if rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius) {
+                return Some(p.y - ego.y);
+            }
+            ego.x += ego.speed * dt;
+        }
+        None
+    }
+
+    /// The cases of a variation file of the suite beside the repository, if it is there.
+    pub(crate) fn suite_cases(file: &str) -> Option<Vec<TestCase>> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/ncap");
+        let path = crosswalk_openscenario::suite::folder(&dir).join("Variations").join(file);
+        if !path.is_file() {
+            eprintln!("skipped: no Euro NCAP suite at {} (clone vectorgrp/OSC-NCAP-scenarios there)", dir.display());
+            return None;
+        }
+        Some(crosswalk_openscenario::suite::read_file(&path).unwrap().cases)
+    }
+
+    #[test]
+    fn the_constant_driver_meets_the_vru_where_the_case_says() {
+        for file in [
+            "NCAP_AEB_VRU_CPNA-25_Variation_2023.xosc",
+            "NCAP_AEB_VRU_CPNA-75_Variation_2023.xosc",
+            "NCAP_AEB_VRU_CPFA-50_Variation_2023.xosc",
+            "NCAP_AEB_VRU_CPNCO-50_Variation_2023.xosc",
+        ] {
+            let Some(cases) = suite_cases(file) else { return };
+            assert!(cases.len() >= 11, "{file}");
+            for case in &cases {
+                let w = world(case).unwrap_or_else(|e| panic!("{e}"));
+                // The declared point: H = width × overlap − width / 2, on the VRU's side.
+                let overlap = case.scenario.number("Overlap").unwrap() / 100.0;
+                let h = w.ego.width * overlap - w.ego.width / 2.0;
+                let side = case.scenario.number("VRU_trajectoryOrientation").unwrap_or(1.0);
+                let want = side * h;
+                let got = contact_lateral(&w).unwrap_or_else(|| panic!("{}: the constant driver never touches the VRU", case.name));
+                assert!(
+                    (got - want).abs() <= 0.15,
+                    "{}: contact {got:.3} m from the ego's centre line, the case says {want:.3}",
+                    case.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_obstructing_cars_stand_beside_the_ego_s_lane_ahead_of_the_child() {
+        let Some(cases) = suite_cases("NCAP_AEB_VRU_CPNCO-50_50kph_2023.xosc") else { return };
+        let w = world(&cases[0]).unwrap();
+        assert_eq!(w.vru_kind, Kind::Pedestrian { child: true });
+        assert_eq!(w.parked.len(), 2, "{:?}", w.parked);
+        for p in &w.parked {
+            assert!(p.x < w.vru.x, "{} stands past the child, not before it", p.id);
+            assert!((p.y - w.ego.y).abs() > w.ego.width, "{} in the ego's path", p.id);
+            assert_eq!((p.y - w.ego.y).signum(), (w.vru.start_y - w.ego.y).signum(), "{} on the other side from the child", p.id);
+        }
+        assert_eq!(w.max_deceleration, Some(10.0));
+    }
+}
