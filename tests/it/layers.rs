@@ -5,7 +5,13 @@
 //!   items and `tests.rs` files) uses is on a line below its own in the crate's `lib.rs`
 //!   opening comment, so no import cycle follows;
 //! - only the screen crate (`crates/tui`) depends on a UI crate (ratatui, crossterm,
-//!   tui-textarea); the binary may for its tests only.
+//!   tui-textarea); the binary may for its tests only;
+//! - the capability crates (sim, memory, llm, learn, openscenario) name crosswalk-base
+//!   alone, so none can import another (an import from memory into sim does not compile:
+//!   sim's manifest has no crosswalk-memory);
+//! - a crate lists tempfile as a normal dependency only where its code makes temporary
+//!   files (elsewhere it is a dev-dependency);
+//! - the binary names nothing below ops but types.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -263,7 +269,7 @@ fn the_checker_reads_grouped_uses_and_manifests() {
     assert_eq!(dependencies(manifest), ["ratatui", "serde"].iter().map(|s| s.to_string()).collect());
 }
 
-/// The layer crates below ops, as the binary's code names them.
+/// Our crates below ops, as the binary's code names them.
 const BELOW_OPS: [&str; 10] = [
     "crosswalk_base",
     "crosswalk_sim",

@@ -1,5 +1,5 @@
-//! One decision and one episode, over the edges' traits (`sim::Simulator`,
-//! `memory::Retriever`): the kinematic planner, the policies (rules, model servers,
+//! One decision and one episode, over the capabilities' traits (`crosswalk_sim::Simulator`,
+//! `crosswalk_memory::Retriever`): the kinematic planner, the policies (rules, model servers,
 //! replays, trained networks), the session record, the decision step and the closed loop.
 //!
 //! Layers, top to bottom; a module uses only modules on the lines below its own

@@ -1,6 +1,6 @@
 //! Running the bank-size curve (`crosswalk bank curve`): random subsets of a bank by size,
 //! and whole banks beside them, each driven by `knn` over the same scenarios and seeds;
-//! writes curve.md, curve.csv and curve.svg (`runs::curve`), with the subsets' banks and
+//! writes curve.md, curve.csv and curve.svg (`crosswalk_batch::curve`), with the subsets' banks and
 //! each batch's results kept under the output folder.
 
 use super::bank::load_entries;
