@@ -71,13 +71,21 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
     let trajectory =
         s.init.get(&vru_name).and_then(|i| i.trajectory.as_ref()).ok_or_else(|| fail(format!("`{vru_name}` follows no trajectory")))?;
     let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>().map_err(&fail)?;
-    let (a, b) = (ends[0], ends[ends.len() - 1]);
-    if ends.len() != 2 || (a.x - b.x).abs() > 0.01 {
+    let [a, b] = ends[..] else {
+        return Err(fail(format!("the trajectory `{}` has {} vertices, not the two of a crossing", trajectory.name, ends.len())));
+    };
+    let across = (b.y - a.y).abs();
+    if (a.x - b.x).abs() > 0.01 || across < 0.1 {
         return Err(fail(format!("the trajectory `{}` is not a straight crossing of the road", trajectory.name)));
     }
     let &Position::OnTrajectory { s: target_s } = target else {
         return Err(fail("the VRU's target is not a place on its trajectory".into()));
     };
+    if v.is_nan() || v <= 0.0 || steady.is_some_and(|d| d.is_nan() || d < 0.0) || !(0.0..=across).contains(&target_s) {
+        return Err(fail(format!(
+            "the VRU's synchronisation does not hold: final speed {v} m/s, steady over {steady:?} m, target {target_s} m along a crossing of {across:.2} m"
+        )));
+    }
     let dir = (b.y - a.y).signum();
     let target_y = a.y + dir * target_s;
     let master = place(s, master_at).map_err(&fail)?;
@@ -91,30 +99,26 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
         steps.push(Step::Walk { to: PlanTarget::Y(a.y + dir * accel_to), speed: v / 2.0 });
     }
     steps.push(Step::Walk { to: PlanTarget::Y(b.y), speed: v });
-    // Timed by the ego's front reaching the VRU's centre line; the case times its front
-    // reaching the VRU's near edge, `radius / speed` earlier.
+    // The actor times the ego's front reaching its line; the case times the moment the
+    // front is at `impact_front`, that much before.
+    // On its trajectory's own line; the ego's front is at `impact_front` at the moment the
+    // case names (the VRU's near edge, where the case's sizes agree with the catalog's).
     let vru = PedestrianPlan {
         id: "ped0".into(),
         radius,
-        x: impact_front + radius,
+        x: a.x,
         start_y: a.y,
         kerbs: (a.y.min(b.y), a.y.max(b.y)),
-        start: PlanStart::Impact { offset: target_y - ego.y, delay: -radius / speed.max(0.1), pass: Pass::First, lane_y: None },
+        start: PlanStart::Impact {
+            offset: target_y - ego.y,
+            delay: (impact_front - a.x) / speed.max(0.1),
+            pass: Pass::First,
+            lane_y: None,
+        },
         steps,
         crosses: true,
     };
-    let parked = s
-        .entities
-        .iter()
-        .filter(|e| e.kind == Kind::Car && e.name != "Ego")
-        .map(|e| {
-            let pos =
-                s.init.get(&e.name).and_then(|i| i.position.as_ref()).ok_or_else(|| fail(format!("`{}` has no start position", e.name)))?;
-            let at = place(s, pos).map_err(&fail)?;
-            let f = footprint(e, at, 0.0);
-            Ok(Parked { id: format!("parked{}", e.name), x: f.x, y: f.y, length: e.length, width: e.width })
-        })
-        .collect::<Result<Vec<_>, CaseError>>()?;
+    let parked = parked_cars(s).map_err(&fail)?;
     Ok(CaseWorld {
         name: case.name.clone(),
         ego,
@@ -125,6 +129,19 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
         impact_x: impact_front,
         impact_lateral: target_y - ego.y,
     })
+}
+
+/// The cars of a case other than the ego, standing where its init puts them.
+fn parked_cars(s: &Scenario) -> Result<Vec<Parked>, String> {
+    s.entities
+        .iter()
+        .filter(|e| e.kind == Kind::Car && e.name != "Ego")
+        .map(|e| {
+            let pos = s.init.get(&e.name).and_then(|i| i.position.as_ref()).ok_or_else(|| format!("`{}` has no start position", e.name))?;
+            let f = footprint(e, place(s, pos)?, 0.0);
+            Ok(Parked { id: format!("parked{}", e.name), x: f.x, y: f.y, length: e.length, width: e.width })
+        })
+        .collect()
 }
 
 /// An entity's footprint at `at` (its reference point), moving at `speed`.
@@ -148,7 +165,12 @@ fn place(s: &Scenario, p: &Position) -> Result<Placed, String> {
             let Some(Position::Lane { road, lane, s: along, .. }) = s.init.get(entity).and_then(|i| i.position.as_ref()) else {
                 return Err(format!("a position relative to `{entity}`, which has no lane position"));
             };
-            let lane = if *dlane == 0 { *lane } else { lane + dlane };
+            // Lanes are numbered from the centre out, with no lane 0: step over it.
+            let mut to = lane + dlane;
+            if to == 0 || (*lane < 0) != (to < 0) {
+                to += dlane.signum();
+            }
+            let lane = to;
             s.network.place(road, lane, along + ds, *offset)
         }
         other => Err(format!("a position this driver does not place yet: {other:?}")),

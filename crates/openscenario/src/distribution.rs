@@ -9,6 +9,9 @@ use crate::xml::{child, children, elements, Source, XoscError};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+/// The most values one range may give (a step too small for its range is a mistake).
+const MAX_VALUES: usize = 100_000;
+
 /// One concrete case: a value for each varied parameter, in the file's order.
 pub type Case = Vec<(String, Value)>;
 
@@ -85,10 +88,16 @@ fn single(src: &Source, d: roxmltree::Node) -> Result<Vec<Case>, XoscError> {
         let step = num(range, "stepWidth")?;
         let limits = child(range, "Range").ok_or_else(|| src.error(range, "no Range"))?;
         let (lo, hi) = (num(limits, "lowerLimit")?, num(limits, "upperLimit")?);
-        if step.is_nan() || step <= 0.0 || hi < lo {
+        if !(lo.is_finite() && hi.is_finite() && step.is_finite()) || step <= 0.0 || hi < lo {
             return Err(src.error(range, format!("`{name}`: a range from {lo} to {hi} by {step} holds no value")));
         }
-        let n = ((hi - lo) / step + 1e-9).floor() as usize + 1;
+        let count = ((hi - lo) / step + 1e-9).floor() + 1.0;
+        if count > MAX_VALUES as f64 {
+            return Err(
+                src.error(range, format!("`{name}`: a range from {lo} to {hi} by {step} holds {count} values, more than {MAX_VALUES}"))
+            );
+        }
+        let n = count as usize;
         return Ok((0..n).map(|i| one(Value::Number(round(lo + i as f64 * step)))).collect());
     }
     Err(match elements(d).next() {
@@ -162,5 +171,12 @@ mod tests {
         assert!(e.unsupported && e.line == 2 && e.element == "Stochastic", "{e}");
         let e = dist(r#"<Deterministic><DeterministicSingleParameterDistribution parameterName="x"><DistributionRange stepWidth="5"><Range lowerLimit="10" upperLimit="5"/></DistributionRange></DeterministicSingleParameterDistribution></Deterministic>"#).unwrap_err();
         assert!(e.to_string().contains("holds no value"), "{e}");
+        let range = |lo: &str, hi: &str, step: &str| {
+            dist(&format!(
+                r#"<Deterministic><DeterministicSingleParameterDistribution parameterName="x"><DistributionRange stepWidth="{step}"><Range lowerLimit="{lo}" upperLimit="{hi}"/></DistributionRange></DeterministicSingleParameterDistribution></Deterministic>"#
+            ))
+        };
+        assert!(range("0", "inf", "1").unwrap_err().to_string().contains("holds no value"));
+        assert!(range("0", "10", "1e-12").unwrap_err().to_string().contains("more than 100000"));
     }
 }

@@ -77,6 +77,9 @@ pub fn read(src: &Source, entities: roxmltree::Node, scope: &Params, catalogs: &
 }
 
 fn entity(src: &Source, node: roxmltree::Node, p: &Params, name: &str) -> Result<Entity, XoscError> {
+    if !matches!(node.tag_name().name(), "Vehicle" | "Pedestrian") {
+        return Err(src.unsupported(node, format!("an entity that is a {} (vehicles and pedestrians are read)", node.tag_name().name())));
+    }
     let model = p.text(src, node, "name")?;
     let bbox = child(node, "BoundingBox").ok_or_else(|| src.error(node, format!("`{model}` has no BoundingBox")))?;
     let dims = child(bbox, "Dimensions").ok_or_else(|| src.error(bbox, "no Dimensions"))?;

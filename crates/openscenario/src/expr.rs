@@ -21,7 +21,8 @@ impl Value {
     pub fn number(&self) -> Option<f64> {
         match self {
             Value::Number(x) => Some(*x),
-            Value::Text(t) => t.trim().parse().ok(),
+            // "inf" and "nan" parse as floats; neither is a parameter's number.
+            Value::Text(t) => t.trim().parse::<f64>().ok().filter(|x| x.is_finite()),
             Value::Bool(_) => None,
         }
     }
@@ -61,8 +62,25 @@ enum Token {
     Comma,
 }
 
+impl Token {
+    /// As the expression writes it.
+    fn shown(&self) -> String {
+        match self {
+            Token::Num(x) => format!("`{x}`"),
+            Token::Param(p) => format!("`${p}`"),
+            Token::Word(w) => format!("`{w}`"),
+            Token::Op(o) => format!("`{o}`"),
+            Token::Open => "`(`".into(),
+            Token::Close => "`)`".into(),
+            Token::Comma => "`,`".into(),
+        }
+    }
+}
+
 fn tokens(src: &str, expr: &str) -> Result<Vec<Token>, ExprError> {
     let syntax = |message: String| ExprError::Syntax { expr: expr.to_string(), message };
+    // Characters are counted in the text the errors quote (`${` included).
+    let base = expr.find(src).map_or(0, |b| expr[..b].chars().count());
     let chars: Vec<char> = src.chars().collect();
     let mut out = Vec::new();
     let mut i = 0;
@@ -83,7 +101,7 @@ fn tokens(src: &str, expr: &str) -> Result<Vec<Token>, ExprError> {
             '$' => {
                 let (name, j) = name_at(i + 1);
                 if name.is_empty() {
-                    return Err(syntax(format!("a `$` with no parameter name at character {}", i + 1)));
+                    return Err(syntax(format!("a `$` with no parameter name at character {}", base + i + 1)));
                 }
                 out.push(Token::Param(name));
                 i = j;
@@ -123,7 +141,7 @@ fn tokens(src: &str, expr: &str) -> Result<Vec<Token>, ExprError> {
                     out.push(Token::Op(op));
                     i += 1;
                 } else {
-                    return Err(syntax(format!("unexpected `{c}` at character {}", i + 1)));
+                    return Err(syntax(format!("unexpected `{c}` at character {}", base + i + 1)));
                 }
             }
         }
@@ -157,6 +175,14 @@ impl Eval<'_> {
     }
     fn num(&self, v: Value, what: &str) -> Result<f64, ExprError> {
         v.number().ok_or_else(|| self.syntax(format!("{what} wants a number, not `{}`", v.text())))
+    }
+    /// A result, unless it overflowed.
+    fn finite(&self, x: f64) -> Result<Value, ExprError> {
+        if x.is_finite() {
+            Ok(Value::Number(x))
+        } else {
+            Err(ExprError::Domain { expr: self.expr.to_string(), message: "a result too large for a number".into() })
+        }
     }
     fn truth(&self, v: Value) -> Result<bool, ExprError> {
         match v {
@@ -213,7 +239,7 @@ impl Eval<'_> {
             self.at += 1;
             let (a, b) = (self.num(v, op)?, self.product()?);
             let b = self.num(b, op)?;
-            v = Value::Number(if op == "+" { a + b } else { a - b });
+            v = self.finite(if op == "+" { a + b } else { a - b })?;
         }
         Ok(v)
     }
@@ -226,11 +252,11 @@ impl Eval<'_> {
             if op != "*" && b == 0.0 {
                 return Err(ExprError::DivisionByZero { expr: self.expr.to_string() });
             }
-            v = Value::Number(match op {
+            v = self.finite(match op {
                 "*" => a * b,
                 "/" => a / b,
                 _ => a % b,
-            });
+            })?;
         }
         Ok(v)
     }
@@ -261,7 +287,7 @@ impl Eval<'_> {
             Token::Word(w) if w == "pi" => Ok(Value::Number(std::f64::consts::PI)),
             Token::Word(w) if w == "true" || w == "false" => Ok(Value::Bool(w == "true")),
             Token::Word(w) => self.call(&w),
-            other => Err(self.syntax(format!("unexpected {other:?}"))),
+            other => Err(self.syntax(format!("unexpected {}", other.shown()))),
         }
     }
     fn call(&mut self, name: &str) -> Result<Value, ExprError> {
@@ -378,7 +404,7 @@ pub fn evaluate(src: &str, shown: &str, lookup: &dyn Fn(&str) -> Option<Value>) 
     let mut e = Eval { tokens: tokens(src, shown)?, at: 0, expr: shown, lookup };
     let v = e.or()?;
     if e.at < e.tokens.len() {
-        return Err(e.syntax(format!("unexpected {:?} after a whole expression", e.tokens[e.at])));
+        return Err(e.syntax(format!("unexpected {} after a whole expression", e.tokens[e.at].shown())));
     }
     Ok(v)
 }
@@ -432,5 +458,9 @@ mod tests {
         }
         assert!(matches!(eval("${sqrt(-1)}"), Err(ExprError::Domain { .. })));
         assert!(eval("${1/$zero}").unwrap_err().to_string().contains("divides by zero"));
+        assert!(matches!(eval("${1e308*10}"), Err(ExprError::Domain { .. })));
+        assert!(eval("${1 # 2}").unwrap_err().to_string().contains("unexpected `#` at character 5"), "{}", eval("${1 # 2}").unwrap_err());
+        assert!(eval("${1 2}").unwrap_err().to_string().contains("unexpected `2` after a whole expression"));
+        assert_eq!(Value::Text("inf".into()).number(), None);
     }
 }

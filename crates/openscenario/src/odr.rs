@@ -154,6 +154,9 @@ impl Network {
         let mut roads = BTreeMap::new();
         for r in children(root, "road") {
             let id = r.attribute("id").ok_or_else(|| src.error(r, "a road with no id"))?.to_string();
+            if r.attribute("rule") == Some("LHT") {
+                return Err(src.unsupported(r, format!("road {id} drives on the left (rule=\"LHT\"); right-hand traffic is read")));
+            }
             let plan = child(r, "planView").ok_or_else(|| src.error(r, format!("road {id} has no planView")))?;
             let mut geometry = Vec::new();
             for g in children(plan, "geometry") {
@@ -182,8 +185,15 @@ impl Network {
                 let mut widths = BTreeMap::new();
                 for side in ["left", "right"] {
                     for lane in child(ls, side).into_iter().flat_map(|sd| children(sd, "lane")) {
-                        let lid: i32 =
-                            lane.attribute("id").and_then(|v| v.parse().ok()).ok_or_else(|| src.error(lane, "a lane with no id"))?;
+                        let lid: i32 = match lane.attribute("id") {
+                            None => return Err(src.error(lane, "a lane with no id")),
+                            Some(v) => v.trim().parse().map_err(|_| src.error(lane, format!("lane id `{v}` is not a whole number")))?,
+                        };
+                        if child(lane, "border").is_some() {
+                            return Err(
+                                src.unsupported(lane, format!("road {id}: lane {lid}'s outline by <border> (lanes by <width> are read)"))
+                            );
+                        }
                         let pieces = children(lane, "width").map(|w| cubic(w, "sOffset")).collect::<Result<Vec<_>, _>>()?;
                         widths.insert(lid, pieces);
                     }

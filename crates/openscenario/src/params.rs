@@ -98,7 +98,10 @@ pub fn declare(src: &Source, decls: Option<roxmltree::Node>, overrides: &BTreeMa
             None => p.attr(src, d, "value")?.ok_or_else(|| src.error(d, format!("parameter `{name}` has no value")))?,
         };
         let v = typed(src, d, name, kind, v)?;
-        check_constraints(src, d, name, &v)?;
+        check_constraints(src, d, name, &v, &p)?;
+        if p.get(name).is_some() {
+            return Err(src.error(d, format!("parameter `{name}` is declared twice")));
+        }
         p.set(name, v);
     }
     if let Some(name) = overrides.keys().find(|n| p.get(n).is_none()) {
@@ -117,8 +120,13 @@ fn typed(src: &Source, d: roxmltree::Node, name: &str, kind: &str, v: Value) -> 
             if x.fract() != 0.0 {
                 return Err(bad("not a whole number"));
             }
-            if kind != "int" && x < 0.0 {
-                return Err(bad("negative"));
+            let (lo, hi) = match kind {
+                "int" => (i32::MIN as f64, i32::MAX as f64),
+                "unsignedInt" => (0.0, u32::MAX as f64),
+                _ => (0.0, u16::MAX as f64),
+            };
+            if !(lo..=hi).contains(&x) {
+                return Err(bad(&format!("outside {lo} to {hi}")));
             }
             Value::Number(x)
         }
@@ -131,7 +139,7 @@ fn typed(src: &Source, d: roxmltree::Node, name: &str, kind: &str, v: Value) -> 
     })
 }
 
-fn check_constraints(src: &Source, d: roxmltree::Node, name: &str, v: &Value) -> Result<(), XoscError> {
+fn check_constraints(src: &Source, d: roxmltree::Node, name: &str, v: &Value, scope: &Params) -> Result<(), XoscError> {
     let groups: Vec<roxmltree::Node> = children(d, "ConstraintGroup").collect();
     if groups.is_empty() {
         return Ok(());
@@ -142,14 +150,19 @@ fn check_constraints(src: &Source, d: roxmltree::Node, name: &str, v: &Value) ->
         let mut words = Vec::new();
         for c in children(*g, "ValueConstraint") {
             let rule = c.attribute("rule").unwrap_or("");
-            let bound = c.attribute("value").unwrap_or("");
-            words.push(format!("{rule} {bound}"));
-            let ok = match (v.number(), bound.trim().parse::<f64>()) {
-                (Some(x), Ok(b)) => holds(rule, x, b).ok_or_else(|| src.error(c, format!("no constraint rule `{rule}`")))?,
-                _ => match rule {
-                    "equalTo" => v.text() == bound,
-                    "notEqualTo" => v.text() != bound,
-                    _ => return Err(src.error(c, format!("`{rule} {bound}` on the non-numeric value `{}`", v.text()))),
+            let written = c.attribute("value").unwrap_or("");
+            // A bound may be a parameter or an expression too.
+            let bound = expr::attribute(written, &|n| scope.get(n)).map_err(|e| src.error(c, format!("value=\"{written}\": {e}")))?;
+            words.push(format!("{rule} {}", bound.text()));
+            let ok = match (v.number(), bound.number()) {
+                (Some(x), Some(b)) => holds(rule, x, b).ok_or_else(|| src.error(c, format!("no constraint rule `{rule}`")))?,
+                (x, _) => match rule {
+                    "equalTo" => v.text() == bound.text(),
+                    "notEqualTo" => v.text() != bound.text(),
+                    _ => {
+                        let which = if x.is_none() { format!("the value `{}`", v.text()) } else { format!("the bound `{}`", bound.text()) };
+                        return Err(src.error(c, format!("`{rule}` needs numbers, and {which} is not one")));
+                    }
                 },
             };
             if !ok && first_failed.is_none() {
@@ -236,5 +249,21 @@ mod tests {
             e.to_string().starts_with("t.xosc:1: <ParameterDeclaration>: value=\"${$y+1}\": `${$y+1}`: no parameter `y` is declared"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_bound_may_be_a_parameter_and_names_and_ranges_are_checked() {
+        let decls = |body: &str| format!("<a><ParameterDeclarations>{body}</ParameterDeclarations></a>");
+        let bound = r#"<ParameterDeclaration name="Min" parameterType="double" value="3"/>
+<ParameterDeclaration name="x" parameterType="double" value="6"><ConstraintGroup><ValueConstraint value="$Min" rule="greaterThan"/></ConstraintGroup></ParameterDeclaration>"#;
+        assert!(params(&decls(bound), &[]).is_ok());
+        let e = params(&decls(bound), &[("x", "2")]).unwrap_err();
+        assert!(e.to_string().contains("(greaterThan 3)"), "{e}");
+        let twice = r#"<ParameterDeclaration name="x" parameterType="double" value="1"/><ParameterDeclaration name="x" parameterType="double" value="2"/>"#;
+        assert!(params(&decls(twice), &[]).unwrap_err().to_string().contains("declared twice"));
+        let short = r#"<ParameterDeclaration name="n" parameterType="unsignedShort" value="70000"/>"#;
+        assert!(params(&decls(short), &[]).unwrap_err().to_string().contains("outside 0 to 65535"));
+        let int = r#"<ParameterDeclaration name="n" parameterType="int" value="3e9"/>"#;
+        assert!(params(&decls(int), &[]).unwrap_err().to_string().contains("outside"));
     }
 }

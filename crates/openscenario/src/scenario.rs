@@ -420,6 +420,9 @@ impl Reader<'_> {
                 let master_pos = child(kind, "TargetPositionMaster").ok_or_else(|| src.error(kind, "no TargetPositionMaster"))?;
                 let target = child(kind, "TargetPosition").ok_or_else(|| src.error(kind, "no TargetPosition"))?;
                 let target = match child(target, "TrajectoryPosition") {
+                    Some(tp) if p.number_or(src, tp, "t", 0.0)?.abs() > 1e-9 => {
+                        return Err(src.unsupported(tp, "a place beside a trajectory (`t` other than 0)"))
+                    }
                     Some(tp) => Position::OnTrajectory { s: p.number(src, tp, "s")? },
                     None => self.position(target, &p)?,
                 };
@@ -455,15 +458,22 @@ impl Reader<'_> {
         let conds: Vec<roxmltree::Node> = children(t, "ConditionGroup").flat_map(|g| children(g, "Condition")).collect();
         if let [c] = conds[..] {
             if let Some(rd) = find(c, "RelativeDistanceCondition") {
-                let from = find(c, "TriggeringEntities")
-                    .and_then(|te| child(te, "EntityRef"))
-                    .ok_or_else(|| src.error(c, "no triggering entity"))?;
-                return Ok(Trigger::Near {
-                    from: p.text(src, from, "entityRef")?,
-                    to: p.text(src, rd, "entityRef")?,
-                    distance: p.number(src, rd, "value")?,
-                    freespace: rd.attribute("freespace") == Some("true"),
-                });
+                // Only "within this longitudinal distance" is a `Near`; another rule or
+                // measure is kept as described, not read as one.
+                let rule = p.text(src, rd, "rule")?;
+                let measure = rd.attribute("relativeDistanceType").map(|_| p.text(src, rd, "relativeDistanceType")).transpose()?;
+                if matches!(rule.as_str(), "lessThan" | "lessOrEqual") && measure.as_deref().is_none_or(|m| m == "longitudinal") {
+                    let from = find(c, "TriggeringEntities")
+                        .and_then(|te| child(te, "EntityRef"))
+                        .ok_or_else(|| src.error(c, "no triggering entity"))?;
+                    let freespace = rd.attribute("freespace").map(|_| p.text(src, rd, "freespace")).transpose()?;
+                    return Ok(Trigger::Near {
+                        from: p.text(src, from, "entityRef")?,
+                        to: p.text(src, rd, "entityRef")?,
+                        distance: p.number(src, rd, "value")?,
+                        freespace: matches!(freespace.as_deref(), Some("true" | "1")),
+                    });
+                }
             }
         }
         let names: Vec<&str> = conds.iter().map(|c| c.attribute("name").unwrap_or("?")).collect();
