@@ -26,6 +26,9 @@ pub struct NcapArgs {
     pub json: bool,
 }
 
+/// The range the physical bound sees within, m (the default `episode.perception_range`).
+const PERCEPTION_RANGE: f64 = 60.0;
+
 pub fn exec(a: &NcapArgs) -> Result<()> {
     if !a.list {
         return Err(Error::bad_input(
@@ -35,8 +38,10 @@ pub fn exec(a: &NcapArgs) -> Result<()> {
     let suite = crosswalk_ops::ncap::read(&a.suite, &mut |_, _, _| {})?;
     for f in &suite.files {
         let file = f.path.strip_prefix(&suite.folder).unwrap_or(&f.path).display().to_string();
+        let views: Vec<(&str, crosswalk_ops::ncap::CaseView)> =
+            f.cases.iter().map(|c| (c.name.as_str(), crosswalk_ops::ncap::view(c, PERCEPTION_RANGE))).collect();
         if a.json {
-            let cases: Vec<&str> = f.cases.iter().map(|c| c.name.as_str()).collect();
+            let cases: Vec<serde_json::Value> = views.iter().map(|(name, v)| v.json(name)).collect();
             let refused = f.refused.as_ref().map(|e| e.to_string());
             println!(
                 "{}",
@@ -48,8 +53,8 @@ pub fn exec(a: &NcapArgs) -> Result<()> {
             Some(e) => println!("{file}: {} declared, refused: {e}", f.declared),
             None => {
                 println!("{file}: {} of {} cases", f.cases.len(), f.declared);
-                for c in &f.cases {
-                    println!("  {}", c.name);
+                for (name, v) in &views {
+                    println!("  {}", v.line(name));
                 }
             }
         }

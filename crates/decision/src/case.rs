@@ -7,12 +7,15 @@
 //! half its final speed: a uniform acceleration from standstill takes as long over that
 //! distance, so the VRU reaches the impact point when the case says.
 
+use crosswalk_base::geometry::{rect_disc_contact, Rect};
+use crosswalk_base::observe::in_sight;
 use crosswalk_base::world::{Ego, Parked};
 use crosswalk_openscenario::entity::{Entity, Kind};
 use crosswalk_openscenario::odr::Placed;
 use crosswalk_openscenario::{Position, Scenario, StoryAction, TestCase};
 use crosswalk_sim::scenario::script::{PedestrianPlan, PlanStart, PlanTarget, Step};
-use crosswalk_sim::scenario::Pass;
+use crosswalk_sim::scenario::{Pass, PedestrianActor};
+use nalgebra::Vector2;
 
 /// What a case puts on the road.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,6 +134,58 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
     })
 }
 
+/// The physical bound of a case: whether a driver that brakes at the ego's
+/// `maxDeceleration` from the first moment it can see the VRU (in its line of sight past the
+/// parked cars, within `range`) stops short of it, the VRU walking its script as it would
+/// for the constant driver. A red cell this calls unavoidable is "no driver could", not
+/// "this driver did not".
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// When the VRU is first in sight, s, and how far the ego's front is then from the
+    /// impact line, m (None: never in sight before the impact).
+    pub seen: Option<(f64, f64)>,
+    pub avoidable: bool,
+}
+
+/// The case's physical bound (see [`Bound`]); `dt` is the step of the check, s.
+pub fn physical_bound(w: &CaseWorld, range: f64, dt: f64) -> Bound {
+    let decel = w.max_deceleration.unwrap_or(crosswalk_base::config::EgoConfig::default().a_max);
+    // The VRU's places over time, as the constant driver meets them.
+    let mut ego = w.ego;
+    let mut actor = PedestrianActor::new(w.vru.clone(), ego.speed);
+    let mut track = Vec::new();
+    let mut seen = None;
+    for step in 0..((60.0 / dt) as usize) {
+        let time = step as f64 * dt;
+        actor.advance(dt, time, &ego);
+        let p = actor.state.clone();
+        let near = (p.x - ego.x).hypot(p.y - ego.y) <= range;
+        if seen.is_none() && near && in_sight(&ego, &p, &w.parked) && ego.front_x() < w.impact_x {
+            seen = Some((time, w.impact_x - ego.front_x()));
+        }
+        track.push(p);
+        if ego.front_x() > w.impact_x + w.ego.length {
+            break;
+        }
+        ego.x += ego.speed * dt;
+    }
+    let Some((t_seen, _)) = seen else { return Bound { seen, avoidable: false } };
+    // Brake from then on: does the ego touch the VRU where it walks?
+    let mut ego = w.ego;
+    for (step, p) in track.iter().enumerate() {
+        let time = step as f64 * dt;
+        let rect = Rect { center: Vector2::new(ego.x, ego.y), heading: ego.heading, length: ego.length, width: ego.width };
+        if rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius) {
+            return Bound { seen, avoidable: false };
+        }
+        if time >= t_seen {
+            ego.speed = (ego.speed - decel * dt).max(0.0);
+        }
+        ego.x += ego.speed * dt;
+    }
+    Bound { seen, avoidable: true }
+}
+
 /// The cars of a case other than the ego, standing where its init puts them.
 fn parked_cars(s: &Scenario) -> Result<Vec<Parked>, String> {
     s.entities
@@ -180,9 +235,6 @@ fn place(s: &Scenario, p: &Position) -> Result<Placed, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crosswalk_base::geometry::{rect_disc_contact, Rect};
-    use crosswalk_sim::scenario::PedestrianActor;
-    use nalgebra::Vector2;
 
     /// Drive the case's ego straight at its test speed (the constant driver) with the VRU
     /// on its script, until they touch: where on the ego's front the VRU is then, from the
@@ -254,5 +306,37 @@ mod tests {
             assert_eq!((p.y - w.ego.y).signum(), (w.vru.start_y - w.ego.y).signum(), "{} on the other side from the child", p.id);
         }
         assert_eq!(w.max_deceleration, Some(10.0));
+    }
+
+    #[test]
+    fn the_physical_bound_tells_a_visible_crossing_from_a_hidden_child() {
+        // The adult in plain view is seen from the start, or from the edge of the range:
+        // with 10 m/s² of braking it can be avoided at every test speed.
+        let range = 60.0;
+        let Some(open) = suite_cases("NCAP_AEB_VRU_CPNA-25_Variation_2023.xosc") else { return };
+        for case in &open {
+            let w = world(case).unwrap();
+            let b = physical_bound(&w, range, 0.01);
+            let from = (w.impact_x - w.ego.front_x()).min(range - w.ego.length);
+            assert!(b.avoidable && b.seen.is_some_and(|(_, d)| d >= from - 0.5), "{}: {b:?}, in sight from {from:.1} m", case.name);
+        }
+        // The child behind the parked cars comes into sight late, under 2 s before the
+        // impact at every speed, and not at the start; once a speed cannot be avoided, no
+        // faster one can.
+        let Some(hidden) = suite_cases("NCAP_AEB_VRU_CPNCO-50_Variation_2023.xosc") else { return };
+        let bounds: Vec<(String, f64, Bound)> = hidden
+            .iter()
+            .map(|c| {
+                let w = world(c).unwrap();
+                (c.name.clone(), w.ego.speed, physical_bound(&w, range, 0.01))
+            })
+            .collect();
+        for (name, v, b) in &bounds {
+            let (t, d) = b.seen.unwrap_or_else(|| panic!("{name}: never in sight"));
+            assert!(t > 0.0 && d / v < 2.0, "{name}: in sight at {t:.2} s, {d:.1} m ({:.2} s) before the impact", d / v);
+        }
+        assert!(bounds[0].2.avoidable, "{bounds:?}");
+        let first_red = bounds.iter().position(|(_, _, b)| !b.avoidable).unwrap_or(bounds.len());
+        assert!(bounds[first_red..].iter().all(|(_, _, b)| !b.avoidable), "{bounds:?}");
     }
 }

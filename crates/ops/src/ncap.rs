@@ -2,7 +2,8 @@
 //! folder read into its concrete test cases, and why a file is refused.
 
 use crosswalk_base::error::{Error, Result};
-use crosswalk_openscenario::suite::{self, SuiteFile};
+use crosswalk_decision::case::{self, Bound, CaseError, CaseWorld};
+use crosswalk_openscenario::suite::{self, SuiteFile, TestCase};
 use std::path::{Path, PathBuf};
 
 /// A suite, read.
@@ -36,4 +37,53 @@ pub fn read(dir: &Path, progress: &mut dyn FnMut(usize, usize, &Path)) -> Result
         files.push(suite::read_file(p)?);
     }
     Ok(Suite { folder: suite::folder(dir), files })
+}
+
+/// A case as the road will hold it: its world (or why it cannot be put on the road yet),
+/// and its physical bound.
+pub struct CaseView {
+    pub world: std::result::Result<CaseWorld, CaseError>,
+    pub bound: Option<Bound>,
+}
+
+/// The driver's perception range the bound sees within, m (`episode.perception_range`).
+pub fn view(case: &TestCase, perception_range: f64) -> CaseView {
+    let world = case::world(case);
+    let bound = world.as_ref().ok().map(|w| case::physical_bound(w, perception_range, 0.01));
+    CaseView { world, bound }
+}
+
+impl CaseView {
+    /// One line of `ncap --list`.
+    pub fn line(&self, name: &str) -> String {
+        match (&self.world, self.bound) {
+            (Ok(w), Some(b)) => format!(
+                "{name}: {} crossing, meets the ego's front {:+.2} m from its centre line; {}",
+                w.vru_kind.name(),
+                w.impact_lateral,
+                match b.seen {
+                    Some((_, d)) if b.avoidable => format!("avoidable (in sight {d:.1} m before)"),
+                    Some((_, d)) => format!("no driver could avoid it (in sight {d:.1} m before)"),
+                    None => "never in sight before the impact".to_string(),
+                }
+            ),
+            (Err(e), _) => format!("{name}: not on the road yet: {}", e.why),
+            (Ok(_), None) => name.to_string(),
+        }
+    }
+
+    /// As `ncap --list --json` gives it.
+    pub fn json(&self, name: &str) -> serde_json::Value {
+        match &self.world {
+            Ok(w) => serde_json::json!({
+                "name": name,
+                "vru": w.vru_kind.name(),
+                "impact_x": w.impact_x,
+                "impact_lateral": w.impact_lateral,
+                "avoidable": self.bound.map(|b| b.avoidable),
+                "seen_m": self.bound.and_then(|b| b.seen).map(|(_, d)| d),
+            }),
+            Err(e) => serde_json::json!({ "name": name, "not_yet": e.why }),
+        }
+    }
 }
