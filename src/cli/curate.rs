@@ -5,8 +5,8 @@ use super::model::{LimitArg, ModelArgs};
 use super::seeds::SeedArgs;
 use clap::Args;
 use crosswalk_base::error::Result;
-use crosswalk_curation::{PauseRule, UiAction};
-use crosswalk_ops::curate::{self, CurateOptions, Operator};
+use crosswalk_curation::{AutoDriver, PauseRule, UiAction};
+use crosswalk_ops::curate::{self, CurateOptions, Front};
 use crosswalk_ops::PolicyOptions;
 use crosswalk_tui::keymap::Keymap;
 use crosswalk_tui::Terminal;
@@ -108,9 +108,9 @@ pub fn exec(a: &CurateArgs, common: &Common) -> Result<()> {
         target: a.target,
         pause: a.pause,
         sessions: a.out_dir.clone(),
-        operator: match a.operator {
-            Some(k) => Operator::Scripted(k.action()),
-            None => Operator::Screen(Box::new(Terminal::new(keymap))),
+        front: match a.operator {
+            Some(k) => Front::Scripted(AutoDriver { verdict: k.action() }),
+            None => Front::Screen(Box::new(Terminal::new(keymap))),
         },
     };
     let report = curate::run(common.setup()?, o)?;

@@ -99,7 +99,13 @@ fn markdown_docs() -> Vec<(String, String)> {
         .collect();
     more.sort();
     paths.extend(more);
-    paths.into_iter().map(|p| (std::fs::read_to_string(root.join(&p)).unwrap(), p)).map(|(t, p)| (p, t)).collect()
+    paths
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(root.join(&p)).unwrap();
+            (p, text)
+        })
+        .collect()
 }
 
 /// The fenced blocks of a Markdown text: (the fence's language, its lines).

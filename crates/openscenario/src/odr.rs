@@ -124,8 +124,7 @@ impl Road {
 
 /// Lane `id`'s width at `s` in section `sec` (its pieces measured from the section's start).
 fn width_at(sec: &LaneSection, id: i32, s: f64) -> f64 {
-    let ds = s - sec.s;
-    sec.widths.get(&id).map_or(0.0, |pieces| pieces.iter().rev().find(|p| p.s0 <= ds + 1e-9).or(pieces.first()).map_or(0.0, |p| p.at(ds)))
+    sec.widths.get(&id).map_or(0.0, |pieces| piecewise(pieces, s - sec.s))
 }
 
 /// The roads of an OpenDRIVE file, by id.

@@ -208,7 +208,7 @@ impl Reader<'_> {
                 let Some(r) = elements(action).next() else { return Err(src.error(action, "an empty RoutingAction")) };
                 match r.tag_name().name() {
                     "FollowTrajectoryAction" => out.trajectory = Some(self.trajectory_of(r, p, who)?),
-                    "AssignRouteAction" => out.route = Some(self.route(r, p)?),
+                    "AssignRouteAction" => out.route = Some(self.route_of(r, p)?),
                     other => return Err(src.unsupported(r, format!("the routing action {other}"))),
                 }
             }
@@ -373,10 +373,6 @@ impl Reader<'_> {
             }
         }
         Ok(Trajectory { name, vertices })
-    }
-
-    fn route(&self, action: roxmltree::Node, p: &Params) -> Result<Vec<Position>, XoscError> {
-        self.route_of(action, p)
     }
 
     fn story(&self, story: roxmltree::Node, s: &mut Scenario) -> Result<(), XoscError> {

@@ -7,7 +7,7 @@ use super::setup::{curated_bank, PolicyOptions, Setup};
 use crosswalk_base::error::{Error, Result};
 use crosswalk_base::prompt::PromptSet;
 use crosswalk_curation::effects::{Back, Effector, Reply};
-use crosswalk_curation::{runner, AutoDriver, Curation, Event, PauseRule, Screen, UiAction};
+use crosswalk_curation::{runner, AutoDriver, Curation, Event, PauseRule, Screen};
 use crosswalk_decision::config::Config;
 use crosswalk_decision::policy;
 use crosswalk_llm::LlmClient;
@@ -72,17 +72,8 @@ pub struct CurateOptions {
     pub target: Option<usize>,
     pub pause: PauseRule,
     pub sessions: PathBuf,
-    /// Who answers: the operator's screen, or a scripted operator's one verdict at every
-    /// pause in its place.
-    pub operator: Operator,
-}
-
-/// Who answers a curation session's pauses.
-pub enum Operator {
-    /// The operator at this screen.
-    Screen(Box<dyn Screen>),
-    /// A scripted operator: this verdict at every pause.
-    Scripted(UiAction),
+    /// Who answers: the operator's screen, or a scripted operator in its place.
+    pub front: Front,
 }
 
 /// Set up and run a curation session on live episodes, each on a SUMO of its own.
@@ -106,11 +97,7 @@ pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
         pause: o.pause,
         sessions: o.sessions,
     };
-    let front = match o.operator {
-        Operator::Scripted(verdict) => Front::Scripted(AutoDriver { verdict }),
-        Operator::Screen(screen) => Front::Screen(screen),
-    };
-    let report = live(session, launch, front);
+    let report = live(session, launch, o.front);
     drop(connection);
     report
 }
