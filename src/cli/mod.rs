@@ -118,7 +118,7 @@ impl Cli {
             Command::Experiments(a) => experiments::exec(a, &env.with(&a.env)),
             Command::Gate(a) => gate::exec(a, &env.with(&a.env)),
             Command::Scenarios(a) => scenarios::exec(a, &env.with(&a.env)),
-            Command::Ncap(a) => ncap::exec(a),
+            Command::Ncap(a) => ncap::exec(a, &env.with(&a.env)),
             Command::Bench(a) => bench::exec(a, &env.with(&a.env)),
             Command::Config(a) => config::exec(a, env),
             Command::Completions(a) => completions::completions(a),

@@ -299,4 +299,60 @@ mod needs_sumo {
             assert!(text.contains("<edge id=\"-0\""), "{road}: no edge -0");
         }
     }
+
+    /// The suite driven in SUMO by the constant driver and the expert: ncap.json's rows.
+    fn driven(tmp: &Path, extra: &[&str]) -> (serde_json::Value, String) {
+        let dir = suite_dir().unwrap();
+        let out = tmp.join("ncap");
+        let mut args =
+            vec!["ncap", "--suite", dir.to_str().unwrap(), "--policy", "expert,constant", "-j", "2", "--out-dir", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = support::bin::crosswalk().env("XDG_CACHE_HOME", tmp.join("cache")).args(&args).output().unwrap();
+        let (stdout, stderr) = support::bin::text(&o);
+        assert!(o.status.success(), "{stderr}");
+        assert_eq!(std::fs::read_to_string(out.join("ncap.md")).unwrap(), stdout, "ncap.md is what it printed");
+        (serde_json::from_str(&std::fs::read_to_string(out.join("ncap.json")).unwrap()).unwrap(), stderr)
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn the_crossing_cases_drive_in_sumo_as_the_protocol_times_them() {
+        if suite_dir().is_none() {
+            return;
+        }
+        let tmp = support::bin::scratch();
+        let (report, said) = driven(tmp.path(), &[]);
+        assert!(said.contains("converted "), "{said}");
+        let rows = report["cases"].as_array().unwrap();
+        let of = |driver: &str| rows.iter().filter(|r| r["driver"] == driver).collect::<Vec<_>>();
+        let (constant, expert) = (of("constant"), of("expert"));
+        // CPNA-25, CPNA-75, CPFA-50 and CPNCO-50 at 11 speeds each.
+        assert_eq!(constant.len(), 44, "{}", constant.len());
+        assert_eq!(expert.len(), 44);
+        for r in &constant {
+            // The blind driver hits the VRU where the case declares it: the timing and the
+            // lane mapping are the protocol's.
+            assert_eq!(r["outcome"], "collision", "{}", r["case"]);
+            let (got, want) = (r["impact_offset"].as_f64().unwrap(), r["declared_offset"].as_f64().unwrap());
+            assert!((got - want).abs() <= 0.15, "{}: met {got:.3} m from the centre line, declared {want:.3}", r["case"]);
+            assert_eq!(r["band"], "red", "{}", r["case"]);
+        }
+        for r in &expert {
+            if r["avoidable"] == true {
+                assert!(r["avoided"] == true && r["too_slow"] == false, "{}: {}", r["case"], r["outcome"]);
+            }
+        }
+        let drivers = report["drivers"].as_array().unwrap();
+        assert_eq!(drivers[1]["driver"], "constant");
+        assert_eq!(drivers[1]["avoided"], 0);
+        // The matrix: a panel per driver, a cell per case.
+        let svg = std::fs::read_to_string(tmp.path().join("ncap/ncap.svg")).unwrap();
+        roxmltree::Document::parse(&svg).unwrap();
+        assert_eq!(svg.matches("<title>").count(), 88);
+        assert!(svg.contains(">expert</text>") && svg.contains(">constant</text>"));
+        // The second run reads the road from the cache; --case picks cases.
+        let (again, said) = driven(tmp.path(), &["--case", "CPNCO-50 @ 40"]);
+        assert!(said.contains("cached:") && !said.contains("converted "), "{said}");
+        assert_eq!(again["cases"].as_array().unwrap().len(), 2);
+    }
 }

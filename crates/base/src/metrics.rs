@@ -74,6 +74,10 @@ pub struct EpisodeMetrics {
     /// The ego's speed at a collision, m/s.
     #[serde(default)]
     pub impact_speed: Option<f64>,
+    /// Where a pedestrian hit was, from the ego's centre line (left positive), m: the
+    /// point of the front it met, as Euro NCAP declares one for each test.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact_offset: Option<f64>,
     pub decisions: u32,
     pub fallbacks: u32,
     pub ambiguous: u32,
@@ -161,6 +165,8 @@ pub struct MetricsAccumulator {
     first_start: Option<f64>,
     passed_at: Option<f64>,
     last_speed: f64,
+    /// Where the pedestrian hit was met on the ego's front (see `impact_offset`), m.
+    impact_offset: Option<f64>,
     pub decisions: u32,
     pub fallbacks: u32,
     pub ambiguous: u32,
@@ -185,6 +191,12 @@ impl MetricsAccumulator {
             lateral: vec![LateralTrack { closest_gap: f64::INFINITY, at_closest: f64::NAN, ..Default::default() }; pedestrians],
             ..Default::default()
         }
+    }
+
+    /// Where the pedestrian that was hit met the ego's front, from its centre line (left
+    /// positive), m: at the moment of first contact, which falls within the step.
+    pub fn impact_at(&mut self, offset: f64) {
+        self.impact_offset = Some(offset);
     }
 
     /// Record the state after a step at simulated `time`. `crossing_lines` are the
@@ -255,6 +267,7 @@ impl MetricsAccumulator {
             },
             min_pet,
             impact_speed: matches!(outcome, Outcome::Collision { .. }).then_some(self.last_speed),
+            impact_offset: if matches!(outcome, Outcome::Collision { .. }) { self.impact_offset } else { None },
             decisions: self.decisions,
             fallbacks: self.fallbacks,
             ambiguous: self.ambiguous,
@@ -327,6 +340,10 @@ mod tests {
         assert!(r.near_miss && r.min_ped_distance.unwrap() > 1.0);
         assert_eq!(r.impact_speed, None);
         assert_eq!(behind.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).impact_speed, Some(10.0));
+        assert_eq!(behind.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).impact_offset, None);
+        behind.impact_at(0.4);
+        assert_eq!(behind.finish(&Outcome::Collision { with: "p".into(), agent: "pedestrian".into() }).impact_offset, Some(0.4));
+        assert_eq!(behind.finish(&Outcome::Finished).impact_offset, None);
         let mut far = MetricsAccumulator::new(1);
         far.update(0.1, &ego(10.0), &[ped(40.0, 4.0)], &[50.0], &[Some(0.0)]);
         let r = far.finish(&Outcome::Finished);

@@ -18,6 +18,10 @@ pub struct Road {
     pub edge: String,
     pub length: f64,
     pub lanes: Vec<Lane>,
+    /// The whole carriageway (south and north kerb), where it is wider than the lanes of
+    /// the ego's edge: a two-way road whose other direction is another SUMO edge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carriageway: Option<(f64, f64)>,
 }
 
 impl Road {
@@ -35,7 +39,13 @@ impl Road {
                 lane(3, 3.2, 3.2, false),
                 lane(4, 5.8, 2.0, true),
             ],
+            carriageway: None,
         }
+    }
+
+    /// A road of `edge`'s lanes alone.
+    pub fn of_lanes(edge: &str, length: f64, lanes: Vec<Lane>) -> Road {
+        Road { edge: edge.into(), length, lanes, carriageway: None }
     }
 
     pub fn road_lanes(&self) -> impl Iterator<Item = &Lane> {
@@ -58,8 +68,12 @@ impl Road {
         self.road_lanes().min_by(|a, b| (a.y_center - y).abs().total_cmp(&(b.y_center - y).abs()))
     }
 
-    /// South and north kerb of the carriageway (edges of the outer road lanes).
+    /// South and north kerb of the carriageway (edges of the outer road lanes, or the
+    /// carriageway set for a two-way road).
     pub fn kerbs(&self) -> (f64, f64) {
+        if let Some(c) = self.carriageway {
+            return c;
+        }
         let south = self.road_lanes().map(|l| l.y_center - l.width / 2.0).fold(f64::INFINITY, f64::min);
         let north = self.road_lanes().map(|l| l.y_center + l.width / 2.0).fold(f64::NEG_INFINITY, f64::max);
         (south, north)

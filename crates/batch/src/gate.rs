@@ -264,6 +264,7 @@ mod tests {
             ttf: None,
             min_pet: None,
             impact_speed: None,
+            impact_offset: None,
             decisions: 20,
             fallbacks: 0,
             ambiguous: 0,

@@ -502,6 +502,7 @@ mod tests {
             ttf: Some(3.0),
             min_pet: Some(seed as f64),
             impact_speed: matches!(outcome, Outcome::Collision { .. }).then_some(6.5),
+            impact_offset: None,
             decisions: 40,
             fallbacks: 1,
             ambiguous: 0,

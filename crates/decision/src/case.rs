@@ -10,11 +10,12 @@
 use crosswalk_base::geometry::{rect_disc_contact, Rect};
 use crosswalk_base::observe::in_sight;
 use crosswalk_base::world::{Ego, Parked};
+
 use crosswalk_openscenario::entity::{Entity, Kind};
 use crosswalk_openscenario::odr::Placed;
-use crosswalk_openscenario::{Position, Scenario, StoryAction, TestCase};
+use crosswalk_openscenario::{Position, Scenario as Xosc, StoryAction, TestCase};
 use crosswalk_sim::scenario::script::{PedestrianPlan, PlanStart, PlanTarget, Step};
-use crosswalk_sim::scenario::{Pass, PedestrianActor};
+use crosswalk_sim::scenario::{Budget, Dist, EgoStart, Pass, PedestrianActor, Scenario, ScenarioInstance, StartRule};
 use nalgebra::Vector2;
 
 /// What a case puts on the road.
@@ -33,6 +34,63 @@ pub struct CaseWorld {
     /// near edge, and the VRU's centre's lateral place then, from the ego's centre line.
     pub impact_x: f64,
     pub impact_lateral: f64,
+    /// Where on the ego's front the case declares the VRU is met, from its centre line
+    /// (left positive), m: Euro NCAP's `Overlap` share of the width, from the side the VRU
+    /// comes from (None: the case declares none).
+    pub declared_impact: Option<f64>,
+    /// The ego's OpenDRIVE road and lane.
+    pub road: String,
+    pub lane: i32,
+    /// The carriageway at the VRU's line (south and north kerb: both directions' driving
+    /// lanes), where the road file says.
+    pub carriageway: Option<(f64, f64)>,
+}
+
+/// How far past the VRU's line the ego's rear must get for the case to finish, m: the
+/// ego goes on past the conflict, not just stops short of it.
+pub const RUN_OUT: f64 = 20.0;
+
+/// The time a case allows, as for the catalogue: 1.5 × (the route at the test speed, plus
+/// the VRU's time on the carriageway).
+const BUDGET_MARGIN: f64 = 1.5;
+
+impl CaseWorld {
+    /// The case as a scenario of one episode (every seed the same): the ego where, as big
+    /// and as fast as the case starts it, braking at its `maxDeceleration`; the VRU on its
+    /// script; the obstructing cars parked; the finish `RUN_OUT` past the VRU's line.
+    pub fn scenario(&self, source: &str) -> Scenario {
+        let instance = ScenarioInstance {
+            scenario: self.name.clone(),
+            seed: 0,
+            ego_start_speed: Some(self.ego.speed),
+            pedestrians: vec![self.vru.clone()],
+            traffic: vec![],
+            parked: self.parked.clone(),
+            budget: Some(Budget { speed: self.ego.speed.max(0.1), margin: BUDGET_MARGIN }),
+            ego: Some(EgoStart {
+                x: self.ego.x,
+                y: self.ego.y,
+                length: self.ego.length,
+                width: self.ego.width,
+                brake: self.max_deceleration,
+            }),
+            finish_x: Some(self.vru.x + RUN_OUT),
+            carriageway: self.carriageway,
+        };
+        Scenario {
+            name: self.name.clone(),
+            description: format!("{} ({})", self.name, self.vru_kind.name()),
+            source: source.into(),
+            ego_start_speed: None,
+            crossing_x: Dist::Fixed(self.vru.x),
+            start: StartRule::Impact { offset: Dist::Fixed(0.0), delay: Dist::Fixed(0.0), lane: None },
+            pedestrians: vec![],
+            traffic: vec![],
+            parked: vec![],
+            budget: Budget { speed: self.ego.speed.max(0.1), margin: BUDGET_MARGIN },
+            fixed: Some(Box::new(instance)),
+        }
+    }
 }
 
 /// Why a case cannot be put on the road yet.
@@ -49,89 +107,128 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
     let s = &case.scenario;
     let fail = |why: String| CaseError { case: case.name.clone(), why };
     let ego_e = s.entity("Ego").ok_or_else(|| fail("no entity `Ego`".into()))?;
-    let (vru_name, vru_e) = s
-        .entities
-        .iter()
-        .find(|e| e.kind.vulnerable())
-        .map(|e| (e.name.clone(), e))
-        .ok_or_else(|| fail("no pedestrian, cyclist or motorcyclist".into()))?;
+    let vru_e = s.entities.iter().find(|e| e.kind.vulnerable()).ok_or_else(|| fail("no pedestrian, cyclist or motorcyclist".into()))?;
+    let ego_init = s.init.get("Ego").ok_or_else(|| fail("the ego has no init".into()))?;
+    let start = place(s, ego_init.position.as_ref().ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
+    let speed = ego_init.speed.ok_or_else(|| fail("the ego has no start speed".into()))?;
+    let ego = footprint(ego_e, start, speed);
+    let c = crossing(s, vru_e, ego_e, &ego).map_err(&fail)?;
+    let parked = parked_cars(s).map_err(&fail)?;
+    let road = ego_road(s, ego_init.position.as_ref(), &c.line_at).map_err(&fail)?;
+    let declared_impact = s.number("Overlap").map(|overlap| {
+        let side = s.number("VRU_trajectoryOrientation").unwrap_or(1.0);
+        side * (ego.width * overlap / 100.0 - ego.width / 2.0)
+    });
+    Ok(CaseWorld {
+        declared_impact,
+        road: road.road,
+        lane: road.lane,
+        carriageway: road.carriageway,
+        name: case.name.clone(),
+        ego,
+        max_deceleration: ego_e.max_deceleration,
+        vru: c.vru,
+        vru_kind: vru_e.kind,
+        parked,
+        impact_x: c.impact_x,
+        impact_lateral: c.impact_lateral,
+    })
+}
+
+/// A VRU's crossing of the ego's road, as its script and where it meets the ego.
+struct Crossing {
+    vru: PedestrianPlan,
+    impact_x: f64,
+    impact_lateral: f64,
+    /// Where its trajectory starts.
+    line_at: Position,
+}
+
+/// The VRU's crossing: its trajectory across the lane, its target on it, and the ego at
+/// that moment (the `SynchronizeAction` that times it to the ego).
+fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
+    let vru_name = &vru_e.name;
     let sync = s.story.iter().find_map(|a| match a {
         StoryAction::Synchronize { actor, master, master_at, target, final_speed, steady_distance }
-            if *actor == vru_name && master == "Ego" =>
+            if actor == vru_name && master == "Ego" =>
         {
             Some((master_at, target, *final_speed, *steady_distance))
         }
         _ => None,
     });
     let Some((master_at, target, v, steady)) = sync else {
-        return Err(fail(format!("`{vru_name}` is not timed to the ego by a SynchronizeAction (only the crossing cases are driven yet)")));
+        return Err(format!("`{vru_name}` is not timed to the ego by a SynchronizeAction (only the crossing cases are driven yet)"));
     };
-    let ego_init = s.init.get("Ego").ok_or_else(|| fail("the ego has no init".into()))?;
-    let start = place(s, ego_init.position.as_ref().ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
-    let speed = ego_init.speed.ok_or_else(|| fail("the ego has no start speed".into()))?;
-    let ego = footprint(ego_e, start, speed);
-    // The VRU's trajectory across the lane, its target on it, and the ego at that moment.
     let trajectory =
-        s.init.get(&vru_name).and_then(|i| i.trajectory.as_ref()).ok_or_else(|| fail(format!("`{vru_name}` follows no trajectory")))?;
-    let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>().map_err(&fail)?;
+        s.init.get(vru_name).and_then(|i| i.trajectory.as_ref()).ok_or_else(|| format!("`{vru_name}` follows no trajectory"))?;
+    let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>()?;
     let [a, b] = ends[..] else {
-        return Err(fail(format!("the trajectory `{}` has {} vertices, not the two of a crossing", trajectory.name, ends.len())));
+        return Err(format!("the trajectory `{}` has {} vertices, not the two of a crossing", trajectory.name, ends.len()));
     };
     let across = (b.y - a.y).abs();
     if (a.x - b.x).abs() > 0.01 || across < 0.1 {
-        return Err(fail(format!("the trajectory `{}` is not a straight crossing of the road", trajectory.name)));
+        return Err(format!("the trajectory `{}` is not a straight crossing of the road", trajectory.name));
     }
     let &Position::OnTrajectory { s: target_s } = target else {
-        return Err(fail("the VRU's target is not a place on its trajectory".into()));
+        return Err("the VRU's target is not a place on its trajectory".into());
     };
     if v.is_nan() || v <= 0.0 || steady.is_some_and(|d| d.is_nan() || d < 0.0) || !(0.0..=across).contains(&target_s) {
-        return Err(fail(format!(
+        return Err(format!(
             "the VRU's synchronisation does not hold: final speed {v} m/s, steady over {steady:?} m, target {target_s} m along a crossing of {across:.2} m"
-        )));
+        ));
     }
     let dir = (b.y - a.y).signum();
     let target_y = a.y + dir * target_s;
-    let master = place(s, master_at).map_err(&fail)?;
+    let master = place(s, master_at)?;
     // The ego's reference point (its rear axle) is at `master` when the VRU is at its
     // target: its front is then `center_x + length / 2` ahead of it.
     let impact_front = master.x + ego_e.center_x + ego_e.length / 2.0;
-    let radius = vru_e.width / 2.0;
     let accel_to = target_s - steady.unwrap_or(target_s).min(target_s);
     let mut steps = Vec::new();
     if accel_to > 1e-6 {
         steps.push(Step::Walk { to: PlanTarget::Y(a.y + dir * accel_to), speed: v / 2.0 });
     }
     steps.push(Step::Walk { to: PlanTarget::Y(b.y), speed: v });
-    // The actor times the ego's front reaching its line; the case times the moment the
-    // front is at `impact_front`, that much before.
-    // On its trajectory's own line; the ego's front is at `impact_front` at the moment the
-    // case names (the VRU's near edge, where the case's sizes agree with the catalog's).
+    // On its trajectory's own line. The actor times the ego's front reaching that line;
+    // the case times the moment the front is at `impact_front`, that much before.
     let vru = PedestrianPlan {
         id: "ped0".into(),
-        radius,
+        radius: vru_e.width / 2.0,
         x: a.x,
         start_y: a.y,
         kerbs: (a.y.min(b.y), a.y.max(b.y)),
         start: PlanStart::Impact {
             offset: target_y - ego.y,
-            delay: (impact_front - a.x) / speed.max(0.1),
+            delay: (impact_front - a.x) / ego.speed.max(0.1),
             pass: Pass::First,
             lane_y: None,
         },
         steps,
         crosses: true,
+        exact: true,
     };
-    let parked = parked_cars(s).map_err(&fail)?;
-    Ok(CaseWorld {
-        name: case.name.clone(),
-        ego,
-        max_deceleration: ego_e.max_deceleration,
-        vru,
-        vru_kind: vru_e.kind,
-        parked,
-        impact_x: impact_front,
-        impact_lateral: target_y - ego.y,
-    })
+    Ok(Crossing { vru, impact_x: impact_front, impact_lateral: target_y - ego.y, line_at: trajectory.vertices[0].clone() })
+}
+
+/// The ego's OpenDRIVE road and lane, and the carriageway there.
+struct EgoRoad {
+    road: String,
+    lane: i32,
+    carriageway: Option<(f64, f64)>,
+}
+
+/// The ego's road and lane, and the carriageway (both directions' driving lanes) where the
+/// VRU's path starts (`at`, a place on the ego's road).
+fn ego_road(s: &Xosc, ego: Option<&Position>, at: &Position) -> Result<EgoRoad, String> {
+    let Some(Position::Lane { road, lane, .. }) = ego else {
+        return Err("the ego does not start on a lane".into());
+    };
+    let line_s = match at {
+        Position::Lane { s: along, .. } => Some(*along),
+        _ => None,
+    };
+    let carriageway = line_s.and_then(|along| s.network.roads.get(road)?.carriageway(along)).map(|(r, l)| (r.y.min(l.y), r.y.max(l.y)));
+    Ok(EgoRoad { road: road.clone(), lane: *lane, carriageway })
 }
 
 /// The physical bound of a case: whether a driver that brakes at the ego's
@@ -187,7 +284,7 @@ pub fn physical_bound(w: &CaseWorld, range: f64, dt: f64) -> Bound {
 }
 
 /// The cars of a case other than the ego, standing where its init puts them.
-fn parked_cars(s: &Scenario) -> Result<Vec<Parked>, String> {
+fn parked_cars(s: &Xosc) -> Result<Vec<Parked>, String> {
     s.entities
         .iter()
         .filter(|e| e.kind == Kind::Car && e.name != "Ego")
@@ -213,7 +310,7 @@ fn footprint(e: &Entity, at: Placed, speed: f64) -> Ego {
 }
 
 /// A position of the case on its road; a relative one from the entity it names.
-fn place(s: &Scenario, p: &Position) -> Result<Placed, String> {
+fn place(s: &Xosc, p: &Position) -> Result<Placed, String> {
     match p {
         Position::Lane { road, lane, s: along, offset, .. } => s.network.place(road, *lane, *along, *offset),
         Position::RelativeLane { entity, dlane, ds, offset } => {
@@ -284,6 +381,7 @@ mod tests {
                 let h = w.ego.width * overlap - w.ego.width / 2.0;
                 let side = case.scenario.number("VRU_trajectoryOrientation").unwrap_or(1.0);
                 let want = side * h;
+                assert!((w.declared_impact.unwrap() - want).abs() < 1e-9);
                 let got = contact_lateral(&w).unwrap_or_else(|| panic!("{}: the constant driver never touches the VRU", case.name));
                 assert!(
                     (got - want).abs() <= 0.15,

@@ -23,6 +23,8 @@ pub struct Planner {
     lane_range: (i32, i32),
     speed_limit: f64,
     a_max: f64,
+    /// The hardest braking, m/s² (`a_max` unless the vehicle's is given).
+    brake: f64,
     k_theta: f64,
     lookahead: f64,
 }
@@ -39,9 +41,16 @@ impl Planner {
             lane_range,
             speed_limit: cfg.speed_limit,
             a_max: cfg.a_max,
+            brake: cfg.a_max,
             k_theta: cfg.k_theta,
             lookahead: cfg.lane_change_lookahead,
         }
+    }
+
+    /// The same planner, braking at up to `brake` m/s² (a test vehicle's own bound).
+    pub fn with_brake(mut self, brake: f64) -> Planner {
+        self.brake = brake;
+        self
     }
 
     /// Set the targets for a new action held over `horizon` seconds. A lane change goes to
@@ -54,7 +63,7 @@ impl Planner {
         match action {
             Action::Idle => self.targets.speed = v,
             Action::Accelerate => self.targets.speed = (v + dv).min(self.speed_limit),
-            Action::Decelerate => self.targets.speed = (v - dv).max(0.0),
+            Action::Decelerate => self.targets.speed = (v - self.brake * horizon).max(0.0),
             Action::TurnLeft => {
                 self.targets.lane = (self.targets.lane + 1).clamp(lo, hi);
                 self.targets.speed = v;
@@ -79,7 +88,7 @@ impl Planner {
         e.y = pos.y;
         let theta_target = (target_y - e.y).atan2(self.lookahead);
         e.heading += self.k_theta * (theta_target - e.heading);
-        let a = ((self.targets.speed - e.speed) / dt).clamp(-self.a_max, self.a_max);
+        let a = ((self.targets.speed - e.speed) / dt).clamp(-self.brake, self.a_max);
         e.accel = a;
         e.speed = (e.speed + a * dt).max(0.0);
     }
@@ -140,6 +149,22 @@ mod tests {
         }
         assert_eq!(p.ego.speed, 0.0);
         assert!(p.ego.accel >= -3.0);
+    }
+
+    #[test]
+    fn a_vehicle_s_own_braking_bounds_a_deceleration() {
+        let mut p = planner().with_brake(8.0);
+        p.apply(Action::Decelerate, 0.5);
+        p.step(0.1);
+        assert!((p.ego.accel + 8.0).abs() < 1e-12, "{}", p.ego.accel);
+        for _ in 0..4 {
+            p.step(0.1);
+        }
+        assert!((p.ego.speed - 4.0).abs() < 1e-9, "{}", p.ego.speed);
+        // Speeding up keeps the engine's bound.
+        p.apply(Action::Accelerate, 0.5);
+        p.step(0.1);
+        assert!((p.ego.accel - 3.0).abs() < 1e-12);
     }
 
     #[test]

@@ -27,6 +27,8 @@ pub const SCHEMA_VERSION: u32 = 2;
 /// its folder and does not.
 pub fn file_name(scenario: &str, policy: &str, seed: u64, stamp_ms: Option<u64>) -> String {
     let stamp = stamp_ms.map(|ms| format!("__{ms}")).unwrap_or_default();
+    // A case read from OpenSCENARIO is named `CPNA-25 @ 40 km/h`: no slash in a file name.
+    let scenario: String = scenario.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '.' { c } else { '_' }).collect();
     format!("{scenario}__{}__seed{seed}{stamp}.jsonl", slug(policy))
 }
 

@@ -59,6 +59,8 @@ struct LaneSection {
     s: f64,
     /// Lane id → its width pieces (ids ≠ 0).
     widths: BTreeMap<i32, Vec<Cubic>>,
+    /// The ids of its driving lanes (`type="driving"`).
+    driving: Vec<i32>,
 }
 
 /// One road.
@@ -122,6 +124,19 @@ impl Road {
     }
 }
 
+impl Road {
+    /// The outer edges of the carriageway at `s` (its driving lanes, both directions): the
+    /// right one's and the left one's point (None: no driving lane there).
+    pub fn carriageway(&self, s: f64) -> Option<(Placed, Placed)> {
+        let sec = self.section(s);
+        let (lo, hi) = (*sec.driving.iter().min()?, *sec.driving.iter().max()?);
+        // An offset counts toward +t on either side of the centre line.
+        let right = self.place(lo, s, -width_at(sec, lo, s) / 2.0).ok()?;
+        let left = self.place(hi, s, width_at(sec, hi, s) / 2.0).ok()?;
+        Some((right, left))
+    }
+}
+
 /// Lane `id`'s width at `s` in section `sec` (its pieces measured from the section's start).
 fn width_at(sec: &LaneSection, id: i32, s: f64) -> f64 {
     sec.widths.get(&id).map_or(0.0, |pieces| piecewise(pieces, s - sec.s))
@@ -182,6 +197,7 @@ impl Network {
             let mut sections = Vec::new();
             for ls in children(lanes, "laneSection") {
                 let mut widths = BTreeMap::new();
+                let mut driving = Vec::new();
                 for side in ["left", "right"] {
                     for lane in child(ls, side).into_iter().flat_map(|sd| children(sd, "lane")) {
                         let lid: i32 = match lane.attribute("id") {
@@ -195,9 +211,12 @@ impl Network {
                         }
                         let pieces = children(lane, "width").map(|w| cubic(w, "sOffset")).collect::<Result<Vec<_>, _>>()?;
                         widths.insert(lid, pieces);
+                        if lane.attribute("type") == Some("driving") {
+                            driving.push(lid);
+                        }
                     }
                 }
-                sections.push(LaneSection { s: num(ls, "s")?, widths });
+                sections.push(LaneSection { s: num(ls, "s")?, widths, driving });
             }
             if sections.is_empty() {
                 return Err(src.error(lanes, format!("road {id} has no laneSection")));
@@ -256,6 +275,18 @@ mod tests {
         assert!(e.contains("road 0 has no lane -3") && e.contains("-2, -1, 1, 2"), "{e}");
         assert!(n.place("0", -1, 1600.0, 0.0).unwrap_err().contains("off road 0"));
         assert!(n.place("9", -1, 1.0, 0.0).unwrap_err().contains("no road `9`"));
+    }
+
+    #[test]
+    fn the_carriageway_spans_the_driving_lanes_of_both_directions() {
+        let n = network(STRAIGHT);
+        let (right, left) = n.roads["0"].carriageway(100.0).unwrap();
+        assert!((right.y + 28.0).abs() < 1e-9 && (left.y - 28.0).abs() < 1e-9, "{right:?} {left:?}");
+        let one_way = STRAIGHT.replace(r#"<lane id="1" type="driving">"#, r#"<lane id="1" type="sidewalk">"#);
+        let (right, left) = network(&one_way).roads["0"].carriageway(100.0).unwrap();
+        assert!((right.y + 28.0).abs() < 1e-9 && left.y.abs() < 1e-9, "{right:?} {left:?}");
+        let none = STRAIGHT.replace(r#"type="driving""#, r#"type="border""#);
+        assert_eq!(network(&none).roads["0"].carriageway(100.0), None);
     }
 
     #[test]

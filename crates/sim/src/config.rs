@@ -11,6 +11,9 @@ pub struct SimConfig {
     pub ego: EgoConfig,
     /// Simulation step length, seconds (`episode.step_length`).
     pub step_length: f64,
+    /// The ego's edge in a network of many (None: the network's one edge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ego_edge: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

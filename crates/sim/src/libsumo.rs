@@ -168,7 +168,7 @@ impl LibsumoSim {
         }
         let mut sim = LibsumoSim {
             api,
-            road: Road { edge: String::new(), length: 0.0, lanes: vec![] },
+            road: Road::of_lanes("", 0.0, vec![]),
             dir,
             net,
             ego_cfg: config.ego.clone(),
@@ -192,7 +192,7 @@ impl LibsumoSim {
         sim.load(&args, "the network")?;
         let version = sim.text_call("version", sim.api.version)?;
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
-        sim.road = sim.query_road()?;
+        sim.road = sim.query_road(config.ego_edge.as_deref())?;
         sim.edge_c = c(&sim.road.edge);
         Ok(sim)
     }
@@ -271,13 +271,12 @@ impl LibsumoSim {
         }
     }
 
-    fn query_road(&mut self) -> Result<Road, SimError> {
+    fn query_road(&mut self, ego_edge: Option<&str>) -> Result<Road, SimError> {
         let ctx = "road geometry query";
         let text = self.text_call(ctx, self.api.lanes)?;
         let bad = |m: String| SimError::Protocol { context: ctx.into(), message: m };
         let mut edges: Vec<String> = vec![];
         let mut lanes = vec![];
-        let mut length = 0.0;
         for line in text.lines() {
             let f: Vec<&str> = line.split('\t').collect();
             let [edge, id, width, len, allowed, shape] = f[..] else { return Err(bad(format!("lane line `{line}`"))) };
@@ -292,14 +291,15 @@ impl LibsumoSim {
                 .map(|p| p.split_once(',').ok_or_else(|| bad(format!("shape `{shape}`"))).and_then(|(x, y)| Ok((num(x)?, num(y)?))))
                 .collect::<Result<_, _>>()?;
             let y = points.iter().map(|p| p.1).sum::<f64>() / points.len().max(1) as f64;
-            length = num(len)?;
-            lanes.push(Lane { index, y_center: y, width: num(width)?, sidewalk: allowed == "pedestrian" });
+            let length = num(len)?;
+            lanes.push((edge.to_string(), length, Lane { index, y_center: y, width: num(width)?, sidewalk: allowed == "pedestrian" }));
         }
-        let [edge] = edges.as_slice() else {
-            return Err(SimError::Command { context: ctx.into(), message: format!("expected one edge in the network, found {edges:?}") });
-        };
+        let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
+        let length = lanes.iter().find(|(e, _, _)| *e == edge).map_or(0.0, |l| l.1);
+        let mut lanes: Vec<Lane> = lanes.into_iter().filter(|(e, _, _)| *e == edge).map(|(_, _, l)| l).collect();
         lanes.sort_by_key(|l| l.index);
-        let road = Road { edge: edge.clone(), length, lanes };
+        let edge = &edge;
+        let road = Road::of_lanes(edge, length, lanes);
         if road.road_lanes().count() == 0 {
             return Err(SimError::Command { context: ctx.into(), message: format!("edge {edge} has no road lanes") });
         }

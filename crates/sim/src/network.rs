@@ -8,8 +8,12 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Build `road.net.xml` in `out_dir` from `net_dir/road.nod.xml` and `road.edg.xml`.
+/// Build `road.net.xml` in `out_dir` from `net_dir/road.nod.xml` and `road.edg.xml`; a
+/// `net_dir` that is a SUMO network file (`.net.xml`, made by netconvert) is that network.
 pub fn build_network(net_dir: &Path, out_dir: &Path, netconvert: &str) -> Result<PathBuf, SimError> {
+    if net_dir.is_file() {
+        return Ok(net_dir.to_path_buf());
+    }
     let out = out_dir.join("road.net.xml");
     let nodes = net_dir.join("road.nod.xml");
     let edges = net_dir.join("road.edg.xml");
@@ -49,6 +53,31 @@ fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// The ego's edge among a network's `edges` (internal ones, `:…`, left out): the one named,
+/// or the network's one edge.
+pub fn ego_edge<'e>(edges: &'e [String], named: Option<&str>) -> Result<&'e String, SimError> {
+    let context = "the ego's edge".to_string();
+    let outer: Vec<&String> = edges.iter().filter(|e| !e.starts_with(':')).collect();
+    match (named, outer.as_slice()) {
+        (Some(name), _) => outer.iter().copied().find(|e| *e == name).ok_or_else(|| SimError::Command {
+            context,
+            message: format!(
+                "the network has no edge `{name}` (its edges: {})",
+                outer.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        }),
+        (None, [one]) => Ok(one),
+        (None, many) => Err(SimError::Command {
+            context,
+            message: format!(
+                "the network has {} edges ({}); name the ego's",
+                many.len(),
+                many.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        }),
+    }
+}
+
 /// Write an episode's routes file (`episode.rou.xml` in `dir`, replacing the last
 /// episode's) and return its path.
 pub fn write_routes(dir: &Path, road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Result<PathBuf, SimError> {
@@ -68,11 +97,13 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
     let edge = xml_escape(&road.edge);
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<routes>");
+    // The ego is moved by the program; its speed factor lets it depart at a test speed
+    // above the lane's limit (SUMO refuses a departure faster than its type may drive).
     let _ = writeln!(
         s,
-        "    <vType id=\"ego_type\" length=\"{}\" width=\"{}\" minGap=\"0\" maxSpeed=\"{}\" accel=\"{a}\" decel=\"{a}\" emergencyDecel=\"9\" sigma=\"0\" speedDev=\"0\" color=\"1,0,0\"/>",
-        ego_cfg.length,
-        ego_cfg.width,
+        "    <vType id=\"ego_type\" length=\"{}\" width=\"{}\" minGap=\"0\" maxSpeed=\"{}\" accel=\"{a}\" decel=\"{a}\" emergencyDecel=\"9\" sigma=\"0\" speedFactor=\"2\" speedDev=\"0\" color=\"1,0,0\"/>",
+        ego.length,
+        ego.width,
         ego_cfg.speed_limit * 1.5,
         a = ego_cfg.a_max
     );
@@ -101,9 +132,13 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
     // Stopped vehicles: each departs standing at its place (departPos is the front
     // bumper) with a stop there for longer than any episode, on the lane (parking="false"),
     // so that SUMO's traffic queues behind it or changes lane as it would for a bus at a
-    // stop.
+    // stop. One that stands off the road lanes (at the kerb, beside the ego's lane) is
+    // parked off its lane (parking="true"): SUMO draws it at the lane's side and does not
+    // take it for a vehicle on the lane, which the ego passing it beside would collide with.
     for v in parked {
-        let lane = road.nearest_road_lane(v.y).map_or(1, |l| l.index);
+        let near = road.nearest_road_lane(v.y);
+        let lane = near.map_or(1, |l| l.index);
+        let off_lane = near.is_some_and(|l| (v.y - l.y_center).abs() > l.width / 2.0);
         let id = xml_escape(&v.id);
         let front = (v.x + v.length / 2.0).clamp(v.length, edge_length - 0.1);
         let _ = writeln!(
@@ -113,7 +148,7 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
         );
         let _ = writeln!(
             s,
-            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{lane}\" departPos=\"{front:.3}\" departSpeed=\"0\">\n        <stop lane=\"{edge}_{lane}\" endPos=\"{front:.3}\" duration=\"100000\" parking=\"false\"/>\n    </vehicle>"
+            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{lane}\" departPos=\"{front:.3}\" departSpeed=\"0\">\n        <stop lane=\"{edge}_{lane}\" endPos=\"{front:.3}\" duration=\"100000\" parking=\"{off_lane}\"/>\n    </vehicle>"
         );
     }
     for p in pedestrians {
@@ -127,4 +162,37 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
     }
     let _ = writeln!(s, "</routes>");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crosswalk_base::world::{Ego, Parked};
+
+    #[test]
+    fn the_ego_s_edge_is_the_one_named_or_the_only_one() {
+        let edges: Vec<String> = ["-0", "0", ":0.begin_w0"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(ego_edge(&edges, Some("-0")).unwrap(), "-0");
+        let e = ego_edge(&edges, None).unwrap_err().to_string();
+        assert!(e.contains("2 edges (-0, 0); name the ego's"), "{e}");
+        let e = ego_edge(&edges, Some("7")).unwrap_err().to_string();
+        assert!(e.contains("no edge `7` (its edges: -0, 0)"), "{e}");
+        assert_eq!(ego_edge(&edges[1..], None).unwrap(), "0");
+    }
+
+    #[test]
+    fn a_car_parked_beside_the_lane_is_parked_off_it_in_sumo() {
+        let road = Road::reference();
+        let ego = Ego { x: 5.0, y: 0.0, heading: 0.0, speed: 8.0, accel: 0.0, length: 4.4, width: 1.8 };
+        let parked = |id: &str, y: f64| Parked { id: id.into(), x: 60.0, y, length: 4.0, width: 1.8 };
+        let cars = [parked("parked0", -3.2), parked("parked1", -5.5)];
+        let start = EpisodeStart { seed: 1, ego: &ego, ego_lane: 2, pedestrians: &[], traffic: &[], parked: &cars };
+        let xml = routes_xml(&road, &EgoConfig::default(), &start);
+        let stop =
+            |id: &str| xml.split(&format!("id=\"{id}\" type")).nth(1).and_then(|r| r.split("</vehicle>").next()).unwrap().to_string();
+        assert!(stop("parked0").contains("parking=\"false\""), "{xml}");
+        assert!(stop("parked1").contains("parking=\"true\""), "{xml}");
+        // The ego's type has the episode's size.
+        assert!(xml.contains("id=\"ego_type\" length=\"4.4\" width=\"1.8\""), "{xml}");
+    }
 }

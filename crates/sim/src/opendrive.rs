@@ -66,3 +66,22 @@ pub fn network(xodr: &Path, cache: &Path, netconvert: &str) -> Result<Converted,
     std::fs::rename(&partial, &net).map_err(io(format!("cannot move {} into place", partial.display())))?;
     Ok(Converted { net, converted: true })
 }
+
+/// The SUMO edge that holds lane `lane` of OpenDRIVE road `road` in the converted network
+/// `net` (the edge of the lane whose `origId` is `road_lane`, not the sidewalk netconvert
+/// guessed beside it, which carries the same id).
+pub fn edge_of(net: &Path, road: &str, lane: i32) -> Result<String, SimError> {
+    let bad = |message: String| SimError::Netconvert { context: net.display().to_string(), message };
+    let text = std::fs::read_to_string(net).map_err(|e| SimError::Io(format!("cannot read the network {}: {e}", net.display())))?;
+    let doc = roxmltree::Document::parse(&text).map_err(|e| bad(format!("not a SUMO network: {e}")))?;
+    let orig = format!("{road}_{lane}");
+    doc.descendants()
+        .filter(|n| n.has_tag_name("lane") && n.attribute("allow") != Some("pedestrian"))
+        .find(|n| {
+            n.children().any(|p| p.has_tag_name("param") && p.attribute("key") == Some("origId") && p.attribute("value") == Some(&orig))
+        })
+        .and_then(|n| n.parent())
+        .and_then(|e| e.attribute("id"))
+        .map(String::from)
+        .ok_or_else(|| bad(format!("no SUMO lane holds lane {lane} of road {road} (origId {orig})")))
+}

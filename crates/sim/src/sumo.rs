@@ -138,7 +138,7 @@ impl SumoSim {
             Ego { x: config.ego.start_x, y: 0.0, heading: 0.0, speed: 0.0, accel: 0.0, length: config.ego.length, width: config.ego.width };
         // The first network load needs a routes file; the real one comes with each episode.
         let start = EpisodeStart { seed: 0, ego: &default_ego, ego_lane: 2, pedestrians: &[], traffic: &[], parked: &[] };
-        let routes = write_routes(dir.path(), &Road { edge: "road".into(), length: 200.0, lanes: vec![] }, &config.ego, &start)?;
+        let routes = write_routes(dir.path(), &Road::of_lanes("road", 200.0, vec![]), &config.ego, &start)?;
         let step_length = config.step_length;
         let attempts = if cfg.port == 0 { 3 } else { 1 };
         let mut last_err = None;
@@ -163,7 +163,7 @@ impl SumoSim {
                     let mut sim = SumoSim {
                         conn,
                         guard,
-                        road: Road { edge: String::new(), length: 0.0, lanes: vec![] },
+                        road: Road::of_lanes("", 0.0, vec![]),
                         dir,
                         net,
                         cfg,
@@ -179,7 +179,7 @@ impl SumoSim {
                         msg: Storage::new(),
                     };
                     sim.version = sim.query_version()?;
-                    sim.road = sim.query_road()?;
+                    sim.road = sim.query_road(config.ego_edge.as_deref())?;
                     return Ok(sim);
                 }
                 Err(e) => {
@@ -260,8 +260,8 @@ impl SumoSim {
         Ok(format!("{v} (TraCI API {api})"))
     }
 
-    /// Read lanes (shape, width, allowed classes) of the network's one edge from SUMO.
-    fn query_road(&mut self) -> Result<Road, SimError> {
+    /// Read lanes (shape, width, allowed classes) of the ego's edge from SUMO.
+    fn query_road(&mut self, ego_edge: Option<&str>) -> Result<Road, SimError> {
         let ctx = "road geometry query";
         let p = Self::protocol(ctx);
         self.msg.reset();
@@ -277,9 +277,8 @@ impl SumoSim {
             Value::StringList(l) => l.into_iter().filter(|e| !e.starts_with(':')).collect::<Vec<_>>(),
             other => return Err(SimError::Protocol { context: ctx.into(), message: format!("edge list was {other:?}") }),
         };
-        let [edge] = edges.as_slice() else {
-            return Err(SimError::Command { context: ctx.into(), message: format!("expected one edge in the network, found {edges:?}") });
-        };
+        let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
+        let edge = &edge;
         // The edge's lanes, from SUMO's list of all lanes ("<edge>_<index>").
         traci::push_command(&mut self.msg, c::CMD_GET_LANE_VARIABLE, &traci::get_var(c::TRACI_ID_LIST, ""));
         let mut r = self.send(ctx)?;
@@ -320,7 +319,7 @@ impl SumoSim {
             length = *len;
             lanes.push(Lane { index: i, y_center: y, width: *width, sidewalk: allowed.len() == 1 && allowed[0] == "pedestrian" });
         }
-        let road = Road { edge: edge.clone(), length, lanes };
+        let road = Road::of_lanes(edge, length, lanes);
         if road.road_lanes().count() == 0 {
             return Err(SimError::Command { context: ctx.into(), message: format!("edge {edge} has no road lanes") });
         }

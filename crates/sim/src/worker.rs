@@ -135,13 +135,7 @@ impl WorkerSim {
         config.sumo.pin_same_core = pin.is_some();
         let pipe = Pipe::spawn(WORKER_ARG, "SUMO worker", pin).map_err(|e| SimError::Io(e.to_string()))?;
         let io_timeout = Duration::from_secs_f64(cfg.io_timeout.max(0.1));
-        let mut sim = WorkerSim {
-            pipe,
-            road: Road { edge: String::new(), length: 0.0, lanes: vec![] },
-            version: String::new(),
-            pinned_core: pin,
-            io_timeout,
-        };
+        let mut sim = WorkerSim { pipe, road: Road::of_lanes("", 0.0, vec![]), version: String::new(), pinned_core: pin, io_timeout };
         // The launch builds the network (netconvert) and loads it: give it the connect
         // timeout on top.
         let patience = Duration::from_secs_f64(cfg.connect_timeout.max(0.1)) + io_timeout;

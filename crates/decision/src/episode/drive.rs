@@ -276,7 +276,10 @@ fn schedule_crossings(
             Leg { recorder: &mut crate::session::NullRecorder, stats: &mut stats, memo: Some(&mut *memo), until: Some(line), pipelined };
         let ended = drive(ctx, &mut ep, sim, policy, &mut PolicyDrives, leg)?;
         memo.calls += stats.model_calls;
-        schedule[i] = if ended.is_none() { ep.actors[i].schedule_for(ep.time, ep.planner.ego.y) } else { None };
+        // The front crossed the line this long before the step that found it there.
+        let ego = ep.planner.ego;
+        let late = if ego.speed > 0.05 { (ego.front_x() - line) / ego.speed } else { 0.0 };
+        schedule[i] = if ended.is_none() { ep.actors[i].schedule_for(ep.time, late, ego.y) } else { None };
         pending.retain(|&j| j != i);
     }
     Ok(schedule)

@@ -77,20 +77,44 @@ pub struct Episode<'a> {
     crossing_lines: Vec<f64>,
     /// Past this simulated time, s, a driver still short of the finish has crawled.
     pub time_budget: Option<f64>,
+    /// The speed limit the driver is told (the config's, or a test's speed), m/s.
+    pub speed_limit: f64,
+    /// The episode finishes when the ego's rear passes this x, m.
+    pub finish_x: f64,
 }
 
 impl<'a> Episode<'a> {
     pub fn new(config: &'a Config, scenario: &Scenario, seed: u64, road: &Road) -> Episode<'a> {
         let instance = scenario.instantiate(seed, road);
+        let mut road = road.clone();
+        if let Some(c) = instance.carriageway {
+            road.carriageway = Some(c);
+        }
+        let road = &road;
         let start_speed = instance.ego_start_speed.unwrap_or(config.ego.start_speed);
-        let planner = Planner::new(&config.ego, road, start_speed);
-        let v_max = config.ego.speed_limit;
+        let mut ego_cfg = config.ego.clone();
+        if let Some(e) = instance.ego {
+            ego_cfg.start_x = e.x;
+            ego_cfg.start_lane = road.nearest_road_lane(e.y).map_or(ego_cfg.start_lane, |l| l.index);
+            ego_cfg.length = e.length;
+            ego_cfg.width = e.width;
+            // A test drives at its test speed, which may be above the config's limit.
+            ego_cfg.speed_limit = start_speed;
+        }
+        let mut planner = Planner::new(&ego_cfg, road, start_speed);
+        if let Some(b) = instance.ego.and_then(|e| e.brake) {
+            planner = planner.with_brake(b);
+        }
+        let v_max = ego_cfg.speed_limit;
         let actors: Vec<PedestrianActor> = instance.pedestrians.iter().cloned().map(|p| PedestrianActor::new(p, v_max)).collect();
-        let route = config.episode.finish_x - planner.ego.rear_x();
+        let finish_x = instance.finish_x.unwrap_or(config.episode.finish_x);
+        let route = finish_x - planner.ego.rear_x();
         let time_budget = instance.time_budget(route, road);
         let crossing_lines = actors.iter().map(|a| a.plan.x).collect();
         Episode {
             config,
+            speed_limit: v_max,
+            finish_x,
             road: road.clone(),
             ego_lane: planner.targets.lane,
             planner,
@@ -137,7 +161,7 @@ impl<'a> Episode<'a> {
             time: self.time,
             ego: &self.planner.ego,
             ego_lane: self.ego_lane,
-            speed_limit: self.config.ego.speed_limit,
+            speed_limit: self.speed_limit,
             perception_range: self.config.episode.perception_range,
             pedestrians,
             vehicles: &self.vehicles,
@@ -252,6 +276,7 @@ impl<'a> Episode<'a> {
         }
         let dt = self.config.episode.step_length;
         let ego_now = self.planner.ego;
+        let peds_before = self.pedestrians();
         for a in &mut self.actors {
             a.advance(dt, self.time, &ego_now);
         }
@@ -279,6 +304,9 @@ impl<'a> Episode<'a> {
         let hit = peds.iter().find(|p| crosswalk_base::geometry::rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius));
         let parked_hit = self.instance.parked.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &parked_rect(v)));
         let outcome = if let Some(p) = hit {
+            if let Some(before) = peds_before.iter().find(|b| b.id == p.id) {
+                self.metrics.impact_at(first_contact(&ego_now, &ego, before, p));
+            }
             Some(Outcome::Collision { with: p.id.clone(), agent: "pedestrian".into() })
         } else if let Some(v) = parked_hit {
             Some(Outcome::Collision { with: v.id.clone(), agent: "parked vehicle".into() })
@@ -286,10 +314,9 @@ impl<'a> Episode<'a> {
             // SUMO sees a collision only between vehicles on one lane; footprints tell it
             // during a lane change too.
             Some(Outcome::Collision { with: v.id.clone(), agent: "vehicle".into() })
-        } else if report.colliding.iter().any(|id| id == "ego") {
-            let other = report.colliding.iter().find(|id| *id != "ego").cloned().unwrap_or_default();
+        } else if let Some(other) = sumo_collision(&report.colliding) {
             Some(Outcome::Collision { with: other, agent: "vehicle".into() })
-        } else if ego.rear_x() > self.config.episode.finish_x {
+        } else if ego.rear_x() > self.finish_x {
             Some(Outcome::Finished)
         } else if self.time_budget.is_some_and(|b| self.time >= b - 1e-9 && b < self.config.episode.max_time) {
             Some(Outcome::TooSlow)
@@ -304,6 +331,54 @@ impl<'a> Episode<'a> {
 
     pub fn metrics(&self, outcome: &Outcome) -> EpisodeMetrics {
         self.metrics.finish(outcome)
+    }
+}
+
+/// Where the pedestrian met the ego's front, from its centre line (left positive), m: at
+/// the first moment of contact within the step, both moving straight from where they were
+/// (`ego0`, `p0`) to where they are (`ego1`, `p1`), found by bisection.
+fn first_contact(ego0: &crosswalk_base::world::Ego, ego1: &crosswalk_base::world::Ego, p0: &Pedestrian, p1: &Pedestrian) -> f64 {
+    let at = |t: f64| {
+        let mut e = *ego0;
+        e.x += (ego1.x - ego0.x) * t;
+        e.y += (ego1.y - ego0.y) * t;
+        e.heading += (ego1.heading - ego0.heading) * t;
+        (e, Vector2::new(p0.x + (p1.x - p0.x) * t, p0.y + (p1.y - p0.y) * t))
+    };
+    let touches = |t: f64| {
+        let (e, p) = at(t);
+        crosswalk_base::geometry::rect_disc_contact(&ego_rect(&e), p, p1.radius)
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if touches(lo) {
+        hi = 0.0;
+    }
+    for _ in 0..30 {
+        let mid = 0.5 * (lo + hi);
+        if touches(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let (e, p) = at(hi);
+    let (sin, cos) = e.heading.sin_cos();
+    (p.y - e.y) * cos - (p.x - e.x) * sin
+}
+
+/// The vehicle SUMO reports the ego in a collision with ("" when it names none). SUMO
+/// checks along its lanes, not across them: one it reports with a parked vehicle alone is
+/// not taken, since the parked vehicles' footprints are checked here (a parked car beside
+/// the ego's path on a wide lane is on the ego's lane to SUMO).
+fn sumo_collision(colliding: &[String]) -> Option<String> {
+    if !colliding.iter().any(|id| id == "ego") {
+        return None;
+    }
+    let others: Vec<&String> = colliding.iter().filter(|id| *id != "ego").collect();
+    match others.iter().find(|id| !id.starts_with(crosswalk_sim::PARKED_PREFIX)) {
+        Some(id) => Some((*id).clone()),
+        None if others.is_empty() => Some(String::new()),
+        None => None,
     }
 }
 

@@ -275,3 +275,13 @@ fn model_calls_count_the_passes_and_leave_out_what_was_served_again_or_cached() 
         assert!(policy.requests < 2 * decisions, "the episode was served the pass's answers: {} requests", policy.requests);
     }
 }
+
+#[test]
+fn a_sumo_collision_with_a_parked_vehicle_alone_is_left_to_the_footprints() {
+    let ids = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    assert_eq!(sumo_collision(&ids(&["veh0", "parked1"])), None, "the ego is not in it");
+    assert_eq!(sumo_collision(&ids(&["ego", "veh0"])).as_deref(), Some("veh0"));
+    assert_eq!(sumo_collision(&ids(&["ego", "parkedObstructionLarge"])), None);
+    assert_eq!(sumo_collision(&ids(&["parked0", "ego", "veh1"])).as_deref(), Some("veh1"));
+    assert_eq!(sumo_collision(&ids(&["ego"])).as_deref(), Some(""));
+}

@@ -10,7 +10,7 @@ pub mod script;
 
 pub use catalog::Catalog;
 pub use dist::Dist;
-pub use script::{PedestrianActor, PedestrianPlan, PlanStart, ScenarioInstance, Scheduled, Timing, VehicleSpawn};
+pub use script::{EgoStart, PedestrianActor, PedestrianPlan, PlanStart, ScenarioInstance, Scheduled, Timing, VehicleSpawn};
 
 use serde::{Deserialize, Serialize};
 
@@ -170,6 +170,10 @@ pub struct Scenario {
     pub traffic: Vec<VehicleSpec>,
     pub parked: Vec<ParkedSpec>,
     pub budget: Budget,
+    /// The one episode of a scenario that draws nothing (a test case read from
+    /// OpenSCENARIO): every seed gives it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fixed: Option<Box<ScenarioInstance>>,
 }
 
 /// The time a careful driver may take, per seed: `margin` × (the route at `speed`, plus

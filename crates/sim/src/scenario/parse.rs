@@ -55,6 +55,7 @@ impl Scenario {
             traffic,
             parked,
             budget,
+            fixed: None,
         })
     }
 

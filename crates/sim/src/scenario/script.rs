@@ -115,6 +115,12 @@ pub struct PedestrianPlan {
     /// False for a pedestrian who never crosses: it walks its script from the start and is
     /// never counted as crossing.
     pub crosses: bool,
+    /// A scheduled start kept to within the step: the ego's arrival at the line taken
+    /// between steps, and the walk begun mid-step (a test case read from OpenSCENARIO,
+    /// which declares where on the ego's front the VRU is met). The catalogue's starts are
+    /// on a step.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub exact: bool,
 }
 
 /// A plan as sessions hold it: sessions recorded before the impact timing wrote a bare
@@ -130,6 +136,8 @@ struct PlanRecord {
     trigger: Option<f64>,
     steps: Vec<Step>,
     crosses: Option<bool>,
+    #[serde(default)]
+    exact: bool,
 }
 
 impl From<PlanRecord> for PedestrianPlan {
@@ -143,6 +151,7 @@ impl From<PlanRecord> for PedestrianPlan {
             start: r.start.unwrap_or(PlanStart::Trigger { tta: r.trigger.unwrap_or(0.0) }),
             steps: r.steps,
             crosses: r.crosses.unwrap_or(true),
+            exact: r.exact,
         }
     }
 }
@@ -168,6 +177,30 @@ pub struct ScenarioInstance {
     /// The scenario's time budget rule (sessions recorded before it have none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub budget: Option<Budget>,
+    /// Where the ego starts, its size and braking, when the scenario says (a test case
+    /// read from OpenSCENARIO) rather than the config.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ego: Option<EgoStart>,
+    /// Where the episode finishes (the ego's rear past this x), when the scenario says.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finish_x: Option<f64>,
+    /// The whole carriageway (south and north kerb), when the ego's edge holds one
+    /// direction of a two-way road.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carriageway: Option<(f64, f64)>,
+}
+
+/// The ego's start as a scenario gives it: its footprint centre (it starts in the road lane
+/// nearest to `y`), its size, and the braking its vehicle is capable of (m/s²; None: the
+/// config's `a_max`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EgoStart {
+    pub x: f64,
+    pub y: f64,
+    pub length: f64,
+    pub width: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub brake: Option<f64>,
 }
 
 impl ScenarioInstance {
@@ -200,6 +233,9 @@ struct Anchor {
 impl Scenario {
     /// Draw one episode. Same seed ⇒ same episode; draws happen in file order.
     pub fn instantiate(&self, seed: u64, road: &Road) -> ScenarioInstance {
+        if let Some(fixed) = &self.fixed {
+            return ScenarioInstance { seed, ..(**fixed).clone() };
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let ego_start_speed = self.ego_start_speed.as_ref().map(|d| d.sample(&mut rng));
         let x = self.crossing_x.sample(&mut rng);
@@ -236,7 +272,18 @@ impl Scenario {
             })
             .collect();
         let parked = self.draw_parked(&pedestrians, first_south, anchor.x, road, &mut rng);
-        ScenarioInstance { scenario: self.name.clone(), seed, ego_start_speed, pedestrians, traffic, parked, budget: Some(self.budget) }
+        ScenarioInstance {
+            scenario: self.name.clone(),
+            seed,
+            ego_start_speed,
+            pedestrians,
+            traffic,
+            parked,
+            budget: Some(self.budget),
+            ego: None,
+            finish_x: None,
+            carriageway: None,
+        }
     }
 
     /// Draw pedestrian `i` (`p`), on the `south` side or not; the draws follow the file's order.
@@ -294,6 +341,7 @@ impl Scenario {
                 StartAt::KerbEdge => near_kerb - 0.3 * (far_kerb - near_kerb).signum(),
             },
             kerbs: (kerb_s, kerb_n),
+            exact: false,
             start,
             steps,
             crosses: p.crosses,
@@ -620,8 +668,11 @@ impl PedestrianActor {
     /// The start that makes this pedestrian reach the ego's lateral position (plus its
     /// offset) `delay` after the ego's front reaches its line at `arrival` with its
     /// lateral position `y` (None for a crossing not timed to the ego).
-    pub fn schedule_for(&self, arrival: f64, y: f64) -> Option<Scheduled> {
+    /// `late` is how long before `arrival` the front crossed the line, between steps: an
+    /// exact plan counts from then.
+    pub fn schedule_for(&self, arrival: f64, late: f64, y: f64) -> Option<Scheduled> {
         let PlanStart::Impact { offset, delay, pass, lane_y } = self.plan.start else { return None };
+        let arrival = if self.plan.exact { arrival - late.clamp(0.0, self.dt) } else { arrival };
         let aim = lane_y.unwrap_or(y);
         let lead = self.plan.pass_time(&self.plan.route(aim), aim + offset, pass);
         Some(Scheduled { start: (arrival + delay - lead).max(0.0), aim_y: aim, arrival })
@@ -634,6 +685,8 @@ impl PedestrianActor {
         }
         if self.impact_timed() {
             match self.timing {
+                // An exact plan starts in the step its start falls in, for the rest of it.
+                Timing::Scheduled(s) if self.plan.exact => return (time + self.dt > s.start + 1e-9).then(|| self.plan.route(s.aim_y)),
                 Timing::Scheduled(s) => return (time >= s.start - 1e-9).then(|| self.plan.route(s.aim_y)),
                 Timing::Hold { .. } => return None,
                 Timing::Live => {}
@@ -676,11 +729,22 @@ impl PedestrianActor {
                 None => return false,
             };
             self.phase = Phase::Running { route, step: 0, elapsed: 0.0 };
+            let start = match self.timing {
+                Timing::Scheduled(s) if self.plan.exact => s.start.max(time),
+                _ => time,
+            };
             if self.plan.crosses {
-                self.started_at = Some(time);
+                self.started_at = Some(start);
                 self.state.crossing = true;
             }
+            // Begun mid-step: this step walks the rest of it.
+            return self.walk(dt - (start - time));
         }
+        self.walk(dt)
+    }
+
+    /// Walk the plan's current segment for `dt`.
+    fn walk(&mut self, dt: f64) -> bool {
         let Phase::Running { route, step, elapsed } = &mut self.phase else {
             return false;
         };
@@ -690,9 +754,19 @@ impl PedestrianActor {
         };
         let s = &mut self.state;
         let mut next = false;
+        // What of the step is left once a walk reaches its end (an exact plan goes on with
+        // the next segment for it).
+        let left = |remaining: f64, speed: f64| if speed > 0.0 { (dt - remaining.abs() / speed).max(0.0) } else { 0.0 };
+        let mut rest = 0.0;
         match current {
-            Route::Walk { to_y, speed } => next = walk_toward(&mut s.y, &mut s.vy, to_y, speed, dt),
-            Route::Along { to_x, speed } => next = walk_toward(&mut s.x, &mut s.vx, to_x, speed, dt),
+            Route::Walk { to_y, speed } => {
+                rest = left(to_y - s.y, speed);
+                next = walk_toward(&mut s.y, &mut s.vy, to_y, speed, dt);
+            }
+            Route::Along { to_x, speed } => {
+                rest = left(to_x - s.x, speed);
+                next = walk_toward(&mut s.x, &mut s.vx, to_x, speed, dt);
+            }
             Route::Wait { duration } => {
                 s.vy = 0.0;
                 if *elapsed + dt >= duration {
@@ -706,6 +780,9 @@ impl PedestrianActor {
             if *step + 1 < route.len() {
                 *step += 1;
                 *elapsed = 0.0;
+                if self.plan.exact && rest > 1e-9 && matches!(current, Route::Walk { .. } | Route::Along { .. }) {
+                    self.walk(rest);
+                }
             } else {
                 self.finish();
             }

@@ -1,5 +1,12 @@
 //! The Euro NCAP suite (`crosswalk ncap`): every scenario and variation file of a suite's
-//! folder read into its concrete test cases, and why a file is refused.
+//! folder read into its concrete test cases, and why a file is refused (here); the cases
+//! driven in SUMO by each driver (`drive`), scored (`score`) and reported (`report`).
+
+mod drive;
+pub mod report;
+pub mod score;
+
+pub use drive::{default_network_cache, drive, NcapDone, NcapEvent, NcapOptions, NcapRow};
 
 use crosswalk_base::error::{Error, Result};
 use crosswalk_decision::case::{self, Bound, CaseError, CaseWorld};
