@@ -326,9 +326,23 @@ mod needs_sumo {
         let rows = report["cases"].as_array().unwrap();
         let of = |driver: &str| rows.iter().filter(|r| r["driver"] == driver).collect::<Vec<_>>();
         let (constant, expert) = (of("constant"), of("expert"));
-        // CPNA-25, CPNA-75, CPFA-50 and CPNCO-50 at 11 speeds each.
-        assert_eq!(constant.len(), 44, "{}", constant.len());
-        assert_eq!(expert.len(), 44);
+        // The crossings (CPNA-25, CPNA-75, CPFA-50, CPNCO-50) at 11 speeds each, and the
+        // VRUs along the lane (CPLA-25 and CBLA-25 at 7, CPLA-50 at 9, CBLA-50 at 8).
+        let count = |test: &str| expert.iter().filter(|r| r["test"] == test).count();
+        let families = [
+            ("CPNA-25", 11),
+            ("CPNA-75", 11),
+            ("CPFA-50", 11),
+            ("CPNCO-50", 11),
+            ("CPLA-25", 7),
+            ("CPLA-50", 9),
+            ("CBLA-25", 7),
+            ("CBLA-50", 8),
+        ];
+        for (test, n) in families {
+            assert_eq!(count(test), n, "{test}");
+        }
+        assert_eq!(constant.len(), expert.len());
         for r in &constant {
             // The blind driver hits the VRU where the case declares it: the timing and the
             // lane mapping are the protocol's.
@@ -348,7 +362,7 @@ mod needs_sumo {
         // The matrix: a panel per driver, a cell per case.
         let svg = std::fs::read_to_string(tmp.path().join("ncap/ncap.svg")).unwrap();
         roxmltree::Document::parse(&svg).unwrap();
-        assert_eq!(svg.matches("<title>").count(), 88);
+        assert_eq!(svg.matches("<title>").count(), 2 * expert.len());
         assert!(svg.contains(">expert</text>") && svg.contains(">constant</text>"));
         // The second run reads the road from the cache; --case picks cases.
         let (again, said) = driven(tmp.path(), &["--case", "CPNCO-50 @ 40"]);

@@ -13,7 +13,7 @@ use crosswalk_base::world::{Ego, Parked};
 
 use crosswalk_openscenario::entity::{Entity, Kind};
 use crosswalk_openscenario::odr::Placed;
-use crosswalk_openscenario::{Position, Scenario as Xosc, StoryAction, TestCase};
+use crosswalk_openscenario::{Position, Scenario as Xosc, StoryAction, TestCase, Trigger};
 use crosswalk_sim::scenario::script::{PedestrianPlan, PlanStart, PlanTarget, Step};
 use crosswalk_sim::scenario::{Budget, Dist, EgoStart, Pass, PedestrianActor, Scenario, ScenarioInstance, StartRule};
 use nalgebra::Vector2;
@@ -34,6 +34,9 @@ pub struct CaseWorld {
     /// near edge, and the VRU's centre's lateral place then, from the ego's centre line.
     pub impact_x: f64,
     pub impact_lateral: f64,
+    /// The VRU goes along the ego's lane ahead of it (CPLA, CBLA), not across it: the
+    /// case ends once the ego follows it (see [`FOLLOW_GAP`]) or has passed it.
+    pub along: bool,
     /// Where on the ego's front the case declares the VRU is met, from its centre line
     /// (left positive), m: Euro NCAP's `Overlap` share of the width, from the side the VRU
     /// comes from (None: the case declares none).
@@ -49,6 +52,11 @@ pub struct CaseWorld {
 /// How far past the VRU's line the ego's rear must get for the case to finish, m: the
 /// ego goes on past the conflict, not just stops short of it.
 pub const RUN_OUT: f64 = 20.0;
+
+/// A case with the VRU going along the lane also ends once the ego follows it: within
+/// this gap behind it, m, no faster than it (as the protocol's test ends at the VRU's
+/// speed); or when the ego has passed it by `RUN_OUT`.
+pub const FOLLOW_GAP: f64 = 6.0;
 
 /// The time a case allows, as for the catalogue: 1.5 × (the route at the test speed, plus
 /// the VRU's time on the carriageway).
@@ -74,7 +82,8 @@ impl CaseWorld {
                 width: self.ego.width,
                 brake: self.max_deceleration,
             }),
-            finish_x: Some(self.vru.x + RUN_OUT),
+            finish_x: Some(self.impact_x.max(self.vru.x) + RUN_OUT),
+            finish_behind: self.along.then_some(FOLLOW_GAP),
             carriageway: self.carriageway,
         };
         Scenario {
@@ -112,14 +121,16 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
     let start = place(s, ego_init.position.as_ref().ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
     let speed = ego_init.speed.ok_or_else(|| fail("the ego has no start speed".into()))?;
     let ego = footprint(ego_e, start, speed);
-    let c = crossing(s, vru_e, ego_e, &ego).map_err(&fail)?;
+    let along = !s.story.iter().any(|a| matches!(a, StoryAction::Synchronize { actor, .. } if *actor == vru_e.name));
+    let c = if along { ahead(s, vru_e, &ego) } else { crossing(s, vru_e, ego_e, &ego) }.map_err(&fail)?;
     let parked = parked_cars(s).map_err(&fail)?;
     let road = ego_road(s, ego_init.position.as_ref(), &c.line_at).map_err(&fail)?;
     let declared_impact = s.number("Overlap").map(|overlap| {
         let side = s.number("VRU_trajectoryOrientation").unwrap_or(1.0);
         side * (ego.width * overlap / 100.0 - ego.width / 2.0)
     });
-    Ok(CaseWorld {
+    let mut w = CaseWorld {
+        along,
         declared_impact,
         road: road.road,
         lane: road.lane,
@@ -132,7 +143,76 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
         parked,
         impact_x: c.impact_x,
         impact_lateral: c.impact_lateral,
-    })
+    };
+    // A VRU going along the lane is met where the ego catches up with it.
+    if along {
+        let meet = meeting(&w, 0.01).ok_or_else(|| fail("the ego at its test speed never catches up with the VRU".into()))?;
+        w.impact_x = meet;
+    }
+    Ok(w)
+}
+
+/// Where the ego's front is when, driving straight on at its test speed, it first touches
+/// the VRU walking its script (None: it never does within a minute), m.
+pub fn meeting(w: &CaseWorld, dt: f64) -> Option<f64> {
+    let mut ego = w.ego;
+    let mut actor = PedestrianActor::new(w.vru.clone(), ego.speed);
+    for step in 0..((60.0 / dt) as usize) {
+        actor.advance(dt, step as f64 * dt, &ego);
+        let rect = Rect { center: Vector2::new(ego.x, ego.y), heading: ego.heading, length: ego.length, width: ego.width };
+        let p = &actor.state;
+        if rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius) {
+            return Some(ego.front_x());
+        }
+        ego.x += ego.speed * dt;
+    }
+    None
+}
+
+/// A VRU ahead in the ego's lane, going its way (CPLA, CBLA): placed relative to the ego,
+/// it sets off when the ego's front comes within the trigger distance of its back
+/// (`RelativeDistanceCondition`, freespace), reaches its final speed over the
+/// acceleration's time (walked at half that speed), and goes on along the road.
+fn ahead(s: &Xosc, vru_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
+    let vru_name = &vru_e.name;
+    let speed = s.story.iter().find_map(|a| match a {
+        StoryAction::Speed { actor, speed, seconds, trigger: Trigger::Near { from, to, distance, freespace } }
+            if actor == vru_name && from == "Ego" && to == vru_name =>
+        {
+            Some((*speed, *seconds, *distance, *freespace))
+        }
+        _ => None,
+    });
+    let Some((v, seconds, trigger, freespace)) = speed else {
+        return Err(format!("`{vru_name}` is neither timed to the ego by a SynchronizeAction nor set off by its approach"));
+    };
+    let init = s.init.get(vru_name).and_then(|i| i.position.as_ref()).ok_or_else(|| format!("`{vru_name}` has no start position"))?;
+    let at = place(s, init)?;
+    if v.is_nan() || v <= 0.0 || seconds.is_nan() || seconds < 0.0 || trigger.is_nan() || (at.heading - ego.heading).abs() > 0.1 {
+        return Err(format!("`{vru_name}` does not go along the ego's lane: final speed {v} m/s over {seconds} s, trigger {trigger} m"));
+    }
+    let half = vru_e.length / 2.0;
+    let x = at.x + vru_e.center_x;
+    // The trigger is taken at the test speed, as a time to the VRU's line (its centre).
+    let gap = trigger + if freespace { half } else { 0.0 };
+    let accel = v * seconds / 2.0;
+    let mut steps = Vec::new();
+    if accel > 1e-6 {
+        steps.push(Step::Walk { to: PlanTarget::Along(accel), speed: v / 2.0 });
+    }
+    steps.push(Step::Walk { to: PlanTarget::Along(s.network.roads.values().map(|r| r.length).fold(0.0, f64::max)), speed: v });
+    let vru = PedestrianPlan {
+        id: "ped0".into(),
+        radius: vru_e.width.max(vru_e.length) / 2.0,
+        x,
+        start_y: at.y,
+        kerbs: (at.y - 0.01, at.y + 0.01),
+        start: PlanStart::Trigger { tta: gap / ego.speed.max(0.1) },
+        steps,
+        crosses: true,
+        exact: true,
+    };
+    Ok(Crossing { vru, impact_x: x - half, impact_lateral: at.y - ego.y, line_at: init.clone() })
 }
 
 /// A VRU's crossing of the ego's road, as its script and where it meets the ego.

@@ -104,7 +104,7 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
         "    <vType id=\"ego_type\" length=\"{}\" width=\"{}\" minGap=\"0\" maxSpeed=\"{}\" accel=\"{a}\" decel=\"{a}\" emergencyDecel=\"9\" sigma=\"0\" speedFactor=\"2\" speedDev=\"0\" color=\"1,0,0\"/>",
         ego.length,
         ego.width,
-        ego_cfg.speed_limit * 1.5,
+        ego_cfg.speed_limit.max(ego.speed) * 1.5,
         a = ego_cfg.a_max
     );
     let _ = writeln!(s, "    <vType id=\"ped_type\" vClass=\"pedestrian\" width=\"0.5\" length=\"0.5\" speedDev=\"0\"/>");

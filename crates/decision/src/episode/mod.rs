@@ -316,7 +316,7 @@ impl<'a> Episode<'a> {
             Some(Outcome::Collision { with: v.id.clone(), agent: "vehicle".into() })
         } else if let Some(other) = sumo_collision(&report.colliding) {
             Some(Outcome::Collision { with: other, agent: "vehicle".into() })
-        } else if ego.rear_x() > self.finish_x {
+        } else if ego.rear_x() > self.finish_x || self.instance.finish_behind.is_some_and(|gap| following(&ego, &peds, gap)) {
             Some(Outcome::Finished)
         } else if self.time_budget.is_some_and(|b| self.time >= b - 1e-9 && b < self.config.episode.max_time) {
             Some(Outcome::TooSlow)
@@ -332,6 +332,16 @@ impl<'a> Episode<'a> {
     pub fn metrics(&self, outcome: &Outcome) -> EpisodeMetrics {
         self.metrics.finish(outcome)
     }
+}
+
+/// Whether the ego follows a pedestrian going its way in its path: within `gap` behind it,
+/// m, no faster than it (less a tolerance of 0.3 m/s).
+fn following(ego: &crosswalk_base::world::Ego, peds: &[Pedestrian], gap: f64) -> bool {
+    peds.iter().any(|p| {
+        let behind = p.x - p.radius - ego.front_x();
+        let in_path = (p.y - ego.y).abs() < ego.width / 2.0 + p.radius;
+        p.vx > 0.1 && in_path && (0.0..=gap).contains(&behind) && ego.speed <= p.vx + 0.3
+    })
 }
 
 /// Where the pedestrian met the ego's front, from its centre line (left positive), m: at

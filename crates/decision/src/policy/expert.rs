@@ -149,6 +149,7 @@ impl Expert {
         let v = obs.ego.speed;
         obs.pedestrians
             .iter()
+            .filter(|p| !self.goes_my_way(obs, p))
             .filter(|p| self.conflicts(obs, p, kerbs) || p.ttc.is_some_and(|t| t < self.ttc_brake))
             .map(|p| {
                 let room = p.dx - 0.25 - self.stop_gap;
@@ -187,6 +188,27 @@ impl Expert {
             .map(|v| {
                 let cap = (self.occluded_speed.powi(2) + 2.0 * self.occluded_decel * v.dx.max(0.0)).sqrt();
                 (cap, v)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// A pedestrian or cyclist ahead in the ego's path going its way (along the lane, not
+    /// across it): the expert follows it as it would a slow vehicle (`walker_cap`) rather
+    /// than stop for it.
+    fn goes_my_way(&self, obs: &Observation, p: &PedestrianView) -> bool {
+        let half = obs.ego.width / 2.0 + 0.5 + self.lateral_margin;
+        p.dx > 0.0 && p.vx > 0.3 && p.vy.abs() < 0.3 && p.dy.abs() < half
+    }
+
+    /// The speed that keeps a safe gap behind the nearest pedestrian or cyclist ahead going
+    /// the ego's way (see `goes_my_way`), with it.
+    fn walker_cap<'a>(&self, obs: &'a Observation) -> Option<(f64, &'a PedestrianView)> {
+        obs.pedestrians
+            .iter()
+            .filter(|p| self.goes_my_way(obs, p))
+            .map(|p| {
+                let room = p.dx - 1.0 - self.follow_gap - self.time_headway * p.vx;
+                ((p.vx * p.vx + 2.0 * self.follow_decel * room).max(0.0).sqrt(), p)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
@@ -259,6 +281,7 @@ impl Expert {
         let mut pedestrians: Vec<usize> = self.assess(obs, road.kerbs()).and_then(|c| index_of(c.ped)).into_iter().collect();
         pedestrians.extend(approaching(obs));
         pedestrians.extend(self.kerb_cap(obs).and_then(|(_, p)| index_of(p)));
+        pedestrians.extend(self.walker_cap(obs).and_then(|(_, p)| index_of(p)));
         pedestrians.sort_unstable();
         pedestrians.dedup();
         let parked = self.occluder_cap(obs).and_then(|(_, v)| obs.parked.iter().position(|q| std::ptr::eq(q, v))).into_iter().collect();
@@ -339,8 +362,19 @@ impl Expert {
         let kerb = self.kerb_cap(obs);
         let occluder = self.occluder_cap(obs);
         let follow = self.follow_cap(obs);
+        let walker = self.walker_cap(obs);
         let free = self.free_target(obs, kerb.map(|c| c.0), occluder.map(|c| c.0));
         let target = follow.map_or(free, |c| free.min(c.0));
+        if let Some((cap, p)) = walker.filter(|(c, _)| *c < target) {
+            let verb = if v > cap + 0.3 {
+                (Action::Decelerate, "I slow down to keep a safe gap behind it")
+            } else if v < cap - 0.5 && v + self.speed_step <= cap + 0.5 {
+                (Action::Accelerate, "I close up to a safe gap behind it")
+            } else {
+                (Action::Idle, "I follow it at a safe gap")
+            };
+            return (verb.0, format!("{} is {:.1} m ahead in my path, going my way at {:.1} m/s; {}.", p.id, p.dx, p.vx, verb.1));
+        }
         if let Some((action, side, slow)) = self.overtake(obs, road, free) {
             return (
                 action,
@@ -413,6 +447,21 @@ mod tests {
 
     fn ped(x: f64, y: f64, vy: f64, crossing: bool) -> Pedestrian {
         Pedestrian { id: "ped0".into(), x, y, vx: 0.0, vy, radius: 0.25, crossing, from_y: None }
+    }
+
+    #[test]
+    fn follows_a_pedestrian_going_its_way_in_its_path() {
+        let walker = |x: f64, vx: f64| Pedestrian { vx, ..ped(x, 0.3, 0.0, true) };
+        // Fast and closing: slow down; at its pace a few metres behind: follow, not stop.
+        assert_eq!(decide(10.0, walker(45.0, 1.4)), Action::Decelerate);
+        let (action, why) = {
+            let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 1.4, accel: 0.0, length: 4.5, width: 1.8 };
+            Expert::default().choose(&snapshot(&ego, &[walker(33.0, 1.4)], &[]), &Road::reference())
+        };
+        assert_ne!(action, Action::Decelerate, "{why}");
+        assert!(why.contains("going my way"), "{why}");
+        // Standing in the road, it is yielded to as before.
+        assert_eq!(decide(10.0, walker(45.0, 0.0)), Action::Decelerate);
     }
 
     #[test]

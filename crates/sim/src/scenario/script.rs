@@ -188,6 +188,11 @@ pub struct ScenarioInstance {
     /// direction of a two-way road.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub carriageway: Option<(f64, f64)>,
+    /// The episode also finishes when the ego follows a pedestrian going its way in its
+    /// path: within this gap behind it, m, no faster than it (a test with a VRU along the
+    /// lane ends so).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finish_behind: Option<f64>,
 }
 
 /// The ego's start as a scenario gives it: its footprint centre (it starts in the road lane
@@ -283,6 +288,7 @@ impl Scenario {
             ego: None,
             finish_x: None,
             carriageway: None,
+            finish_behind: None,
         }
     }
 
