@@ -369,4 +369,62 @@ mod needs_sumo {
         assert!(said.contains("cached:") && !said.contains("converted "), "{said}");
         assert_eq!(again["cases"].as_array().unwrap().len(), 2);
     }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn an_openscenario_file_is_a_scenario_of_batch_and_run() {
+        let Some(dir) = suite_dir() else { return };
+        let tmp = support::bin::scratch();
+        let variations = suite::folder(&dir).join("Variations");
+        let file = variations.join("NCAP_AEB_VRU_CPNCO-50_Variation_2023.xosc");
+        let file = file.to_str().unwrap();
+        let run = |args: &[&str]| {
+            let o = support::bin::crosswalk().env("XDG_CACHE_HOME", tmp.path().join("cache")).args(args).output().unwrap();
+            let (out, err) = support::bin::text(&o);
+            (o.status.code(), out, err)
+        };
+        // A variation is one condition per case, in a batch like any scenario's.
+        let out = tmp.path().join("batch");
+        let (code, _, err) = run(&[
+            "batch",
+            "--scenario",
+            file,
+            "--policy",
+            "expert,constant",
+            "--seeds",
+            "1",
+            "-j",
+            "2",
+            "--out-dir",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+        let conditions = results["conditions"].as_array().unwrap();
+        assert_eq!(conditions.len(), 22);
+        for c in conditions.iter().filter(|c| c["policy"] == "constant") {
+            assert_eq!(c["success_rate"].as_f64(), Some(0.0), "{}", c["scenario"]);
+        }
+        assert!(conditions.iter().any(|c| c["scenario"] == "CPNCO-50 @ 40 km/h"));
+        // `run` drives one case: a file of many says how to name one.
+        let (code, _, err) = run(&["run", "--scenario", file, "--out-dir", tmp.path().to_str().unwrap()]);
+        assert_eq!(code, Some(2));
+        assert!(err.contains("11 cases; name one, as FILE.xosc#CASE"), "{err}");
+        let one = format!("{file}#CPNCO-50 @ 40 km/h");
+        let (code, said, err) = run(&["run", "--scenario", &one, "--policy", "expert", "--out-dir", tmp.path().to_str().unwrap()]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(said.contains("finished"), "{said}");
+        let (code, _, err) = run(&["run", "--scenario", &format!("{file}#CPNCO-50 @ 41 km/h"), "--out-dir", tmp.path().to_str().unwrap()]);
+        assert_eq!(code, Some(2));
+        assert!(err.contains("has no case `CPNCO-50 @ 41 km/h`") && err.contains("CPNCO-50 @ 40 km/h"), "{err}");
+        // One run drives one road; a refused file says why.
+        let (code, _, err) =
+            run(&["batch", "--scenario", &format!("single-crossing,{one}"), "--seeds", "1", "--out-dir", out.to_str().unwrap()]);
+        assert_eq!(code, Some(2));
+        assert!(err.contains("run them apart"), "{err}");
+        let cpta = suite::folder(&dir).join("NCAP_AEB_VRU_CPTA_2023.xosc");
+        let (code, _, err) = run(&["run", "--scenario", cpta.to_str().unwrap(), "--out-dir", tmp.path().to_str().unwrap()]);
+        assert_eq!(code, Some(2));
+        assert!(err.contains("a turn across a junction"), "{err}");
+    }
 }

@@ -202,7 +202,7 @@ fn ahead(s: &Xosc, vru_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
     }
     steps.push(Step::Walk { to: PlanTarget::Along(s.network.roads.values().map(|r| r.length).fold(0.0, f64::max)), speed: v });
     let vru = PedestrianPlan {
-        id: "ped0".into(),
+        id: vru_id(vru_e.kind),
         radius: vru_e.width.max(vru_e.length) / 2.0,
         x,
         start_y: at.y,
@@ -272,7 +272,7 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
     // On its trajectory's own line. The actor times the ego's front reaching that line;
     // the case times the moment the front is at `impact_front`, that much before.
     let vru = PedestrianPlan {
-        id: "ped0".into(),
+        id: vru_id(vru_e.kind),
         radius: vru_e.width / 2.0,
         x: a.x,
         start_y: a.y,
@@ -288,6 +288,12 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
         exact: true,
     };
     Ok(Crossing { vru, impact_x: impact_front, impact_lateral: target_y - ego.y, line_at: trajectory.vertices[0].clone() })
+}
+
+/// The VRU's id, as the prompt and the screen name it: what it is (`adult0`, `child0`,
+/// `cyclist0`, `motorcyclist0`).
+fn vru_id(kind: Kind) -> String {
+    format!("{}0", kind.name())
 }
 
 /// The ego's OpenDRIVE road and lane, and the carriageway there.

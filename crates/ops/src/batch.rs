@@ -58,7 +58,7 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     distinct("--policy", &o.policies)?;
     distinct("seeds", &o.seeds)?;
     let (out, shard) = (&o.out, o.shard);
-    let scenarios: Vec<Scenario> = o.scenarios.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?;
+    let scenarios: Vec<Scenario> = setup.resolve(&o.scenarios)?;
     setup.options(&o.policy);
     let prompts = setup.prompts()?;
     if shard.count > 1 {
@@ -93,12 +93,7 @@ pub fn run(mut setup: Setup, o: &BatchOptions, tell: &mut dyn FnMut(BatchEvent))
     // Shards that share a node (and are not bound to cores by the engine) spread over it.
     let concurrency = o.concurrency;
     let launch = |worker: usize| {
-        crosswalk_sim::launch_worker(
-            &setup.config.sim(),
-            &setup.net_dir(),
-            shard.index * concurrency + worker,
-            concurrency > 1 || shard.count > 1,
-        )
+        crosswalk_sim::launch_worker(&setup.sim(), &setup.net_dir(), shard.index * concurrency + worker, concurrency > 1 || shard.count > 1)
     };
     let make_policy = |spec: &str| policy::from_spec(spec, client.as_ref());
     let mut errors = 0;

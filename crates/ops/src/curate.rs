@@ -60,7 +60,8 @@ pub struct LiveReport {
 
 /// A curation session as the command gives it: what to drive, with what, and who answers.
 pub struct CurateOptions {
-    /// A catalogue name or a TOML file; None: single-crossing, or a replay's own.
+    /// A catalogue name, a TOML file or an OpenSCENARIO case (`FILE.xosc#CASE`); None:
+    /// single-crossing, or a replay's own.
     pub scenario: Option<String>,
     pub policy: String,
     /// None: seed 1 (with a target, seeds from 1 until it is met), or a replay's own.
@@ -83,8 +84,8 @@ pub fn run(mut setup: Setup, o: CurateOptions) -> Result<LiveReport> {
     let policies = std::slice::from_ref(&o.policy);
     let options = PolicyOptions { pipeline: Some(false), ..o.policy_options.clone() };
     let connection = setup.policies(policies, &options)?;
-    let (config, net) = (setup.config.clone(), setup.net_dir());
-    let launch: Launch = Box::new(move || Ok(crosswalk_sim::launch_apart(&config.sim(), &net)?));
+    let (sim, net) = (setup.sim(), setup.net_dir());
+    let launch: Launch = Box::new(move || Ok(crosswalk_sim::launch_apart(&sim, &net)?));
     let session = LiveOptions {
         prompts: setup.prompts()?,
         config: setup.config,

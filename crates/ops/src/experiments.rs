@@ -77,8 +77,7 @@ pub fn run(mut setup: Setup, o: ExperimentsOptions, say: &mut dyn FnMut(&str)) -
     }
     let sharded = spec.concurrency > 1 || spec.shard.count > 1;
     let processes = setup.processes(None, spec.shard.index * spec.concurrency, sharded);
-    let launch =
-        |w: usize| crosswalk_sim::launch_worker(&setup.config.sim(), &setup.net_dir(), spec.shard.index * spec.concurrency + w, sharded);
+    let launch = |w: usize| crosswalk_sim::launch_worker(&setup.sim(), &setup.net_dir(), spec.shard.index * spec.concurrency + w, sharded);
     let baseline_policy = |s: &str| policy::from_spec(s, None);
     let baselines: Vec<ex::Planned> = planned.iter().filter(|p| p.cell.model.is_none()).cloned().collect();
     let mut progress = ex::GridProgress::new(&planned, spec.shard, spec.llm_decisions);

@@ -41,7 +41,7 @@ pub struct GateDone {
     pub failed: Vec<String>,
 }
 
-pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Result<GateDone> {
+pub fn run(mut setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Result<GateDone> {
     let seeds = &o.seeds;
     setup.check_concurrency(o.concurrency)?;
     distinct("--scenario", &o.scenarios)?;
@@ -49,7 +49,7 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
     let scenarios: Vec<Scenario> = if o.scenarios.is_empty() {
         setup.catalog.names().iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?
     } else {
-        o.scenarios.iter().map(|s| setup.catalog.resolve(s)).collect::<Result<_, _>>()?
+        setup.resolve(&o.scenarios)?
     };
     if scenarios.is_empty() {
         return Err(Error::bad_input(format!("no scenario in {}", setup.catalog.dir.display())));
@@ -84,7 +84,7 @@ pub fn run(setup: Setup, o: &GateOptions, tell: &mut dyn FnMut(GateEvent)) -> Re
     });
     let started = Instant::now();
     let concurrency = o.concurrency;
-    let launch = |worker: usize| crosswalk_sim::launch_worker(&setup.config.sim(), &setup.net_dir(), worker, concurrency > 1);
+    let launch = |worker: usize| crosswalk_sim::launch_worker(&setup.sim(), &setup.net_dir(), worker, concurrency > 1);
     let make_policy = |spec: &str| policy::from_spec(spec, None);
     let (run, simulator) = gate::run_gate(&spec, &setup.config, &prompts, &launch, &make_policy, &mut |row| tell(GateEvent::Row(row)))?;
     let out = &o.out;

@@ -47,6 +47,9 @@ pub struct Setup {
     pub config: Config,
     pub data: PathBuf,
     pub catalog: Catalog,
+    /// The SUMO network of the OpenSCENARIO cases resolved (`resolve`), and the ego's edge
+    /// in it; None: the repository's own road (net/).
+    pub network: Option<(PathBuf, String)>,
 }
 
 impl Setup {
@@ -79,7 +82,7 @@ impl Setup {
         config.sumo.backend = config.sumo.headless_backend();
         let data = o.data_dir.clone().unwrap_or_else(crosswalk_base::assets::data_dir);
         let catalog = Catalog::new(data.join("scenarios"));
-        Ok(Setup { config, data, catalog })
+        Ok(Setup { config, data, catalog, network: None })
     }
 
     /// The prompt layout the config names, or the default for the model.
@@ -94,12 +97,58 @@ impl Setup {
         Ok(PromptSet::load_layout(&self.data.join("prompts"), &layout)?)
     }
 
+    /// The network the episodes run on: the OpenSCENARIO cases' (see `resolve`), or the
+    /// repository's road (net/).
     pub fn net_dir(&self) -> PathBuf {
-        self.data.join("net")
+        self.network.as_ref().map_or_else(|| self.data.join("net"), |(net, _)| net.clone())
+    }
+
+    /// What the simulator takes from the config, with the ego's edge of the cases' network.
+    pub fn sim(&self) -> crosswalk_sim::config::SimConfig {
+        crosswalk_sim::config::SimConfig { ego_edge: self.network.as_ref().map(|(_, e)| e.clone()), ..self.config.sim() }
     }
 
     pub fn launch(&self, gui: bool) -> Result<Box<dyn crosswalk_sim::Simulator>, SimError> {
-        crosswalk_sim::launch(&self.config.sim(), &self.net_dir(), gui)
+        crosswalk_sim::launch(&self.sim(), &self.net_dir(), gui)
+    }
+
+    /// The scenarios `specs` name: catalogue names, TOML files, and OpenSCENARIO files
+    /// (`FILE.xosc`: each of its cases; `FILE.xosc#CASE`: that one), whose road becomes
+    /// the run's network. One run drives one road: cases on different roads, or a case and
+    /// a catalogue scenario, are refused together.
+    pub fn resolve(&mut self, specs: &[String]) -> Result<Vec<Scenario>> {
+        let mut out = Vec::new();
+        let mut catalogue = None;
+        for spec in specs {
+            if !spec.contains(".xosc") {
+                catalogue.get_or_insert(spec.clone());
+                out.push(self.catalog.resolve(spec)?);
+                continue;
+            }
+            let cache = crate::ncap::default_network_cache();
+            let netconvert = crate::ncap::netconvert_beside(&self.config.sumo.binary);
+            for (scenario, net, edge) in crate::ncap::scenarios_of(spec, self.config.episode.perception_range, &cache, &netconvert)? {
+                match &self.network {
+                    Some((n, e)) if (n, e) != (&net, &edge) => {
+                        return Err(Error::bad_input(format!(
+                            "--scenario {spec}: its case {} is on another road ({}) than the cases before it ({}); one run drives one road (`crosswalk ncap` drives a whole suite)",
+                            scenario.name,
+                            net.display(),
+                            n.display()
+                        )))
+                    }
+                    _ => self.network = Some((net, edge)),
+                }
+                out.push(scenario);
+            }
+        }
+        if let (Some(name), Some((net, _))) = (catalogue, &self.network) {
+            return Err(Error::bad_input(format!(
+                "--scenario {name} drives the repository's road, and the OpenSCENARIO cases given with it {}; run them apart",
+                net.display()
+            )));
+        }
+        Ok(out)
     }
 
     /// How a batch runs its episodes in worker processes: with the libsumo backend, always
@@ -108,6 +157,7 @@ impl Setup {
         (self.config.sumo.headless_backend() == crosswalk_decision::config::Backend::Libsumo).then(|| {
             crosswalk_batch::batch::worker::Processes {
                 net_dir: self.net_dir(),
+                ego_edge: self.network.as_ref().map(|(_, e)| e.clone()),
                 memory: memory.map(Path::to_path_buf),
                 first_worker,
                 spread,
@@ -167,7 +217,7 @@ impl Setup {
     /// `default_seeds` when nothing says otherwise; a replay of several scenarios needs
     /// `--scenario`.
     pub fn one_scenario(
-        &self,
+        &mut self,
         policy: &str,
         scenario: Option<&str>,
         seeds: Option<Vec<u64>>,
@@ -178,7 +228,16 @@ impl Setup {
         let [scenario] = &scenarios[..] else {
             return Err(Error::bad_input(format!("--policy {policy}: the session holds several scenarios; give --scenario")));
         };
-        Ok((self.catalog.resolve(scenario)?, seeds))
+        let mut resolved = self.resolve(std::slice::from_ref(scenario))?;
+        if resolved.len() > 1 {
+            let names: Vec<String> = resolved.iter().map(|s| s.source.clone()).collect();
+            return Err(Error::bad_input(format!(
+                "--scenario {scenario}: {} cases; name one, as FILE.xosc#CASE ({})",
+                resolved.len(),
+                names.join(", ")
+            )));
+        }
+        Ok((resolved.remove(0), seeds))
     }
 
     /// The scenarios and seeds to run `policies` on: as given, else, when a policy is a

@@ -252,7 +252,11 @@ pub(super) fn observation_ctx(obs: &Observation, road_lanes: (i32, i32)) -> mini
         .iter()
         .map(|p| {
             let toward = -p.dy.signum() * p.vy;
-            let motion = if p.vy.abs() < 0.05 {
+            let motion = if p.vy.abs() < 0.05 && p.crossing && p.vx.abs() > 0.3 {
+                // In the road and going along it (a VRU ahead in the lane).
+                let way = if p.vx > 0.0 { "going my way" } else { "coming toward me" };
+                format!("in the road, {way} at {} m/s", f1(p.vx.abs()))
+            } else if p.vy.abs() < 0.05 {
                 if p.crossing {
                     "standing in the crossing".to_string()
                 } else {

@@ -28,8 +28,10 @@ pub const EPISODE_WORKER_ARG: &str = "__episode-worker";
 /// How a batch runs its episodes in worker processes (the libsumo backend).
 #[derive(Debug, Clone)]
 pub struct Processes {
-    /// The network folder (`net/`).
+    /// The network folder (`net/`), or a SUMO network file.
     pub net_dir: PathBuf,
+    /// The ego's edge in a network of many.
+    pub ego_edge: Option<String>,
     /// The bank behind the batch's `memory`, for each worker to open.
     pub memory: Option<PathBuf>,
     /// The number of this batch's first worker among all that share the node (shards),
@@ -53,6 +55,7 @@ enum RequestOut<'a> {
         prompts_dir: &'a Path,
         layout: &'a str,
         net_dir: &'a Path,
+        ego_edge: Option<&'a str>,
         memory: Option<&'a Path>,
         sessions_dir: Option<&'a Path>,
         /// The core SUMO runs on (the config's own stays as it is: sessions record it).
@@ -73,6 +76,8 @@ enum Request {
         prompts_dir: PathBuf,
         layout: String,
         net_dir: PathBuf,
+        #[serde(default)]
+        ego_edge: Option<String>,
         memory: Option<PathBuf>,
         sessions_dir: Option<PathBuf>,
         pin: Option<usize>,
@@ -129,10 +134,11 @@ pub fn serve() -> i32 {
 
 fn handle(served: &mut Option<Served>, req: Request) -> Reply {
     match req {
-        Request::Hello { mut config, prompts_dir, layout, net_dir, memory, sessions_dir, pin } => {
+        Request::Hello { mut config, prompts_dir, layout, net_dir, ego_edge, memory, sessions_dir, pin } => {
             config.sumo.backend = Backend::Libsumo;
             let mut sim_config = config.sim();
             sim_config.sumo.pin_core = pin;
+            sim_config.ego_edge = ego_edge;
             let prompts = match PromptSet::load_layout(&prompts_dir, &layout) {
                 Ok(p) => p,
                 Err(e) => return Reply::Failed { message: e.to_string(), bad_input: true },
@@ -219,6 +225,7 @@ impl EpisodeWorker {
             prompts_dir: &shared.prompts.dir,
             layout: &shared.prompts.layout_name,
             net_dir: &p.net_dir,
+            ego_edge: p.ego_edge.as_deref(),
             memory: p.memory.as_deref(),
             sessions_dir: shared.spec.sessions_dir.as_deref(),
         };

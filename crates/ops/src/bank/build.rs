@@ -54,7 +54,7 @@ pub struct BuildOptions {
 pub fn build_bank(mut setup: Setup, o: &BuildOptions, progress: &mut dyn FnMut(usize, &str), out: &mut dyn Write) -> Result<()> {
     let names: Vec<String> =
         if o.scenario == "all" { setup.catalog.names() } else { o.scenario.split(',').map(|s| s.trim().to_string()).collect() };
-    let scenarios: Vec<crosswalk_sim::scenario::Scenario> = names.iter().map(|n| setup.catalog.resolve(n)).collect::<Result<_, _>>()?;
+    let scenarios: Vec<crosswalk_sim::scenario::Scenario> = setup.resolve(&names)?;
     if scenarios.is_empty() {
         return Err(Error::bad_input(format!("--scenario {}: no scenario named", o.scenario)));
     }

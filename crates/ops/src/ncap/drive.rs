@@ -139,7 +139,7 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
         by_road.entry((xodr, w.road.clone(), w.lane)).or_default().push(d);
     }
     let cache = o.network_cache.clone().unwrap_or_else(default_network_cache);
-    let netconvert = netconvert_beside(&setup.config.sumo.binary);
+    let netconvert = super::netconvert_beside(&setup.config.sumo.binary);
     let (mut rows, mut simulator, mut netconvert_s) = (Vec::new(), String::new(), 0.0);
     let mut index = 0;
     for ((xodr, road, lane), cases) in &by_road {
@@ -222,14 +222,6 @@ fn write_reports(out: &Path, rows: &[NcapRow], drivers: &[String], markdown: &st
 
 fn world(d: &Driven) -> &CaseWorld {
     d.view.world.as_ref().expect("only cases with a world are driven")
-}
-
-/// netconvert beside the SUMO binary the config names (or on the PATH).
-fn netconvert_beside(sumo: &str) -> String {
-    Path::new(sumo)
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string())
 }
 
 /// A driven episode as the report gives it.

@@ -11,6 +11,7 @@ pub use drive::{default_network_cache, drive, NcapDone, NcapEvent, NcapOptions, 
 use crosswalk_base::error::{Error, Result};
 use crosswalk_decision::case::{self, Bound, CaseError, CaseWorld};
 use crosswalk_openscenario::suite::{self, SuiteFile, TestCase};
+use crosswalk_sim::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 /// A suite, read.
@@ -93,4 +94,50 @@ impl CaseView {
             Err(e) => serde_json::json!({ "name": name, "not_yet": e.why }),
         }
     }
+}
+
+/// The cases a `--scenario FILE.xosc` names (`FILE.xosc#CASE` names one of its cases), each
+/// as a scenario, with the SUMO network it is driven on and the ego's edge there (its road
+/// converted by netconvert into `cache` once). A case that cannot be put on the road yet is
+/// refused with why.
+pub fn scenarios_of(spec: &str, range: f64, cache: &Path, netconvert: &str) -> Result<Vec<(Scenario, PathBuf, String)>> {
+    let (file, only) = match spec.split_once(".xosc#") {
+        Some((f, case)) => (format!("{f}.xosc"), Some(case)),
+        None => (spec.to_string(), None),
+    };
+    let path = Path::new(&file);
+    if !path.is_file() {
+        return Err(Error::bad_input(format!("--scenario {spec}: no such file {file}")));
+    }
+    let f = suite::read_file(path)?;
+    if let Some(e) = f.refused {
+        return Err(Error::bad_input(format!("--scenario {spec}: {e}")));
+    }
+    let names: Vec<&str> = f.cases.iter().map(|c| c.name.as_str()).collect();
+    let cases: Vec<&TestCase> = f.cases.iter().filter(|c| only.is_none_or(|n| c.name == n)).collect();
+    if cases.is_empty() {
+        return Err(Error::bad_input(format!(
+            "--scenario {spec}: {file} has no case `{}` (its cases: {})",
+            only.unwrap_or(""),
+            names.join(", ")
+        )));
+    }
+    let mut out = Vec::new();
+    for case in cases {
+        let v = view(case, range);
+        let w = v.world.map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
+        let xodr = std::fs::canonicalize(&case.scenario.road).unwrap_or_else(|_| case.scenario.road.clone());
+        let net = crosswalk_sim::opendrive::network(&xodr, cache, netconvert)?;
+        let edge = crosswalk_sim::opendrive::edge_of(&net.net, &w.road, w.lane)?;
+        out.push((w.scenario(&format!("{file}#{}", case.name)), net.net, edge));
+    }
+    Ok(out)
+}
+
+/// netconvert beside the SUMO binary the config names (or on the PATH).
+pub fn netconvert_beside(sumo: &str) -> String {
+    Path::new(sumo)
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string())
 }
