@@ -53,10 +53,13 @@ pub struct CaseWorld {
 /// ego goes on past the conflict, not just stops short of it.
 pub const RUN_OUT: f64 = 20.0;
 
-/// A case with the VRU going along the lane also ends once the ego follows it: within
-/// this gap behind it, m, no faster than it (as the protocol's test ends at the VRU's
-/// speed); or when the ego has passed it by `RUN_OUT`.
+/// A case with the VRU going along the lane ends once the ego follows it: within this gap
+/// plus two seconds of the VRU's speed behind it, m, no faster than it (as the protocol's
+/// test ends at the VRU's speed); or when the ego has passed it by this gap.
 pub const FOLLOW_GAP: f64 = 6.0;
+
+/// The finish line of a case with the VRU along the lane: out of reach, m.
+const ALONG_FINISH: f64 = 1.0e6;
 
 /// The time a case allows, as for the catalogue: 1.5 × (the route at the test speed, plus
 /// the VRU's time on the carriageway).
@@ -82,7 +85,9 @@ impl CaseWorld {
                 width: self.ego.width,
                 brake: self.max_deceleration,
             }),
-            finish_x: Some(self.impact_x.max(self.vru.x) + RUN_OUT),
+            // A VRU along the lane is never left behind by reaching a line: the case ends
+            // when the ego follows it or has passed it (`finish_behind`).
+            finish_x: Some(if self.along { ALONG_FINISH } else { self.impact_x.max(self.vru.x) + RUN_OUT }),
             finish_behind: self.along.then_some(FOLLOW_GAP),
             carriageway: self.carriageway,
         };
@@ -193,7 +198,7 @@ fn ahead(s: &Xosc, vru_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
     }
     let half = vru_e.length / 2.0;
     let x = at.x + vru_e.center_x;
-    // The trigger is taken at the test speed, as a time to the VRU's line (its centre).
+    // The trigger is the ego's front that far from the VRU's back (freespace), or centre.
     let gap = trigger + if freespace { half } else { 0.0 };
     let accel = v * seconds / 2.0;
     let mut steps = Vec::new();
@@ -207,7 +212,7 @@ fn ahead(s: &Xosc, vru_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
         x,
         start_y: at.y,
         kerbs: (at.y - 0.01, at.y + 0.01),
-        start: PlanStart::Trigger { tta: gap / ego.speed.max(0.1) },
+        start: PlanStart::Within { gap },
         steps,
         crosses: true,
         exact: true,

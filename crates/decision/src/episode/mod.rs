@@ -334,14 +334,17 @@ impl<'a> Episode<'a> {
     }
 }
 
-/// Whether the ego follows a pedestrian going its way in its path: within `gap` behind it,
-/// m, no faster than it (less a tolerance of 0.3 m/s).
+/// Whether the ego follows a pedestrian going its way in its path (within `gap` plus two
+/// seconds of its speed behind it, m, no faster than it, less a tolerance of 0.3 m/s), or
+/// has passed every pedestrian by `gap`.
 fn following(ego: &crosswalk_base::world::Ego, peds: &[Pedestrian], gap: f64) -> bool {
-    peds.iter().any(|p| {
-        let behind = p.x - p.radius - ego.front_x();
-        let in_path = (p.y - ego.y).abs() < ego.width / 2.0 + p.radius;
-        p.vx > 0.1 && in_path && (0.0..=gap).contains(&behind) && ego.speed <= p.vx + 0.3
-    })
+    let passed = !peds.is_empty() && peds.iter().all(|p| ego.rear_x() > p.x + p.radius + gap);
+    passed
+        || peds.iter().any(|p| {
+            let behind = p.x - p.radius - ego.front_x();
+            let in_path = (p.y - ego.y).abs() < ego.width / 2.0 + p.radius;
+            p.vx > 0.1 && in_path && (0.0..=gap + 2.0 * p.vx).contains(&behind) && ego.speed <= p.vx + 0.3
+        })
 }
 
 /// Where the pedestrian met the ego's front, from its centre line (left positive), m: at

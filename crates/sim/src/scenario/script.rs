@@ -89,6 +89,9 @@ pub enum PlanStart {
     /// When the ego's time to arrival at the crossing line (current speed) falls below
     /// `tta` seconds.
     Trigger { tta: f64 },
+    /// When the ego's front comes within `gap` metres of the pedestrian's line, whatever
+    /// its speed (OpenSCENARIO's `RelativeDistanceCondition`).
+    Within { gap: f64 },
     /// So as to reach the ego's y (or `lane_y`, a fixed lane's centre) + `offset` `delay`
     /// seconds after the ego's front would reach the line, holding its lane, speed and
     /// acceleration. Relative targets count from the same y.
@@ -702,6 +705,10 @@ impl PedestrianActor {
             PlanStart::Trigger { tta } => {
                 let t = self.ego_time_to_arrival(ego);
                 (t >= 0.0 && t <= tta).then(|| self.plan.route(ego.y))
+            }
+            PlanStart::Within { gap } => {
+                let d = self.plan.x - ego.front_x();
+                (d <= gap).then(|| self.plan.route(ego.y))
             }
             PlanStart::Impact { offset, delay, pass, lane_y } => {
                 let v_max = self.ego_v_max.max(ego.speed);
