@@ -326,10 +326,15 @@ mod needs_sumo {
         let rows = report["cases"].as_array().unwrap();
         let of = |driver: &str| rows.iter().filter(|r| r["driver"] == driver).collect::<Vec<_>>();
         let (constant, expert) = (of("constant"), of("expert"));
-        // The crossings (CPNA-25, CPNA-75, CPFA-50, CPNCO-50) at 11 speeds each, and the
-        // VRUs along the lane (CPLA-25 and CBLA-25 at 7, CPLA-50 at 9, CBLA-50 at 8).
+        // The crossings on the straight road (CPNA-25, CPNA-75, CPFA-50, CPNCO-50) and the
+        // cyclists crossing at the X-intersection (CBNA-50, CBNAO-50, CBFA-50) at 11 speeds
+        // each, and the VRUs along the lane (CPLA-25 and CBLA-25 at 7, CPLA-50 at 9, CBLA-50
+        // at 8).
         let count = |test: &str| expert.iter().filter(|r| r["test"] == test).count();
         let families = [
+            ("CBNA-50", 11),
+            ("CBNAO-50", 11),
+            ("CBFA-50", 11),
             ("CPNA-25", 11),
             ("CPNA-75", 11),
             ("CPFA-50", 11),
@@ -347,15 +352,21 @@ mod needs_sumo {
             // The blind driver hits the VRU where the case declares it: the timing and the
             // lane mapping are the protocol's.
             assert_eq!(r["outcome"], "collision", "{}", r["case"]);
-            let (got, want) = (r["impact_offset"].as_f64().unwrap(), r["declared_offset"].as_f64().unwrap());
-            assert!((got - want).abs() <= 0.15, "{}: met {got:.3} m from the centre line, declared {want:.3}", r["case"]);
+            if let Some(want) = r["declared_offset"].as_f64() {
+                let got = r["impact_offset"].as_f64().unwrap();
+                assert!((got - want).abs() <= 0.15, "{}: met {got:.3} m from the centre line, declared {want:.3}", r["case"]);
+            }
             assert_eq!(r["band"], "red", "{}", r["case"]);
         }
+        // The expert avoids every case the bound calls avoidable, in the protocol's view (a
+        // cyclist running into it at a standstill counts as avoided there), and on time.
         for r in &expert {
             if r["avoidable"] == true {
-                assert!(r["avoided"] == true && r["too_slow"] == false, "{}: {}", r["case"], r["outcome"]);
+                assert!(r["band"] == "green" && r["too_slow"] == false, "{}: {}", r["case"], r["outcome"]);
             }
         }
+        let declared = constant.iter().filter(|r| r["declared_offset"].is_number()).count();
+        assert!(declared >= 75, "{declared} cases declare their impact point");
         let drivers = report["drivers"].as_array().unwrap();
         assert_eq!(drivers[1]["driver"], "constant");
         assert_eq!(drivers[1]["avoided"], 0);

@@ -22,6 +22,9 @@ pub struct Road {
     /// the ego's edge: a two-way road whose other direction is another SUMO edge.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub carriageway: Option<(f64, f64)>,
+    /// The edges the ego's route goes on to past `edge` (through a junction), in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub onward: Vec<String>,
 }
 
 impl Road {
@@ -40,12 +43,13 @@ impl Road {
                 lane(4, 5.8, 2.0, true),
             ],
             carriageway: None,
+            onward: vec![],
         }
     }
 
     /// A road of `edge`'s lanes alone.
     pub fn of_lanes(edge: &str, length: f64, lanes: Vec<Lane>) -> Road {
-        Road { edge: edge.into(), length, lanes, carriageway: None }
+        Road { edge: edge.into(), length, lanes, carriageway: None, onward: vec![] }
     }
 
     pub fn road_lanes(&self) -> impl Iterator<Item = &Lane> {

@@ -47,6 +47,9 @@ pub struct CaseWorld {
     /// The carriageway at the VRU's line (south and north kerb: both directions' driving
     /// lanes), where the road file says.
     pub carriageway: Option<(f64, f64)>,
+    /// The OpenDRIVE roads and lanes the ego's route goes on to past its own (through a
+    /// junction), in order.
+    pub onward: Vec<(String, i32)>,
 }
 
 /// How far past the VRU's line the ego's rear must get for the case to finish, m: the
@@ -61,8 +64,8 @@ pub const FOLLOW_GAP: f64 = 6.0;
 /// The finish line of a case with the VRU along the lane: out of reach, m.
 const ALONG_FINISH: f64 = 1.0e6;
 
-/// The time a case allows, as for the catalogue: 1.5 × (the route at the test speed, plus
-/// the VRU's time on the carriageway).
+/// The time a case allows, as for the catalogue: 1.5 × (the route at the test speed, or at
+/// the catalogue's 10 m/s when the test is faster, plus the VRU's time on the carriageway).
 const BUDGET_MARGIN: f64 = 1.5;
 
 impl CaseWorld {
@@ -77,7 +80,7 @@ impl CaseWorld {
             pedestrians: vec![self.vru.clone()],
             traffic: vec![],
             parked: self.parked.clone(),
-            budget: Some(Budget { speed: self.ego.speed.max(0.1), margin: BUDGET_MARGIN }),
+            budget: Some(Budget { speed: self.ego.speed.clamp(0.1, Budget::default().speed), margin: BUDGET_MARGIN }),
             ego: Some(EgoStart {
                 x: self.ego.x,
                 y: self.ego.y,
@@ -101,7 +104,7 @@ impl CaseWorld {
             pedestrians: vec![],
             traffic: vec![],
             parked: vec![],
-            budget: Budget { speed: self.ego.speed.max(0.1), margin: BUDGET_MARGIN },
+            budget: Budget { speed: self.ego.speed.clamp(0.1, Budget::default().speed), margin: BUDGET_MARGIN },
             fixed: Some(Box::new(instance)),
         }
     }
@@ -140,6 +143,7 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
         road: road.road,
         lane: road.lane,
         carriageway: road.carriageway,
+        onward: road.onward,
         name: case.name.clone(),
         ego,
         max_deceleration: ego_e.max_deceleration,
@@ -244,19 +248,14 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
     let Some((master_at, target, v, steady)) = sync else {
         return Err(format!("`{vru_name}` is not timed to the ego by a SynchronizeAction (only the crossing cases are driven yet)"));
     };
-    let trajectory =
-        s.init.get(vru_name).and_then(|i| i.trajectory.as_ref()).ok_or_else(|| format!("`{vru_name}` follows no trajectory"))?;
-    let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>()?;
-    let [a, b] = ends[..] else {
-        return Err(format!("the trajectory `{}` has {} vertices, not the two of a crossing", trajectory.name, ends.len()));
-    };
+    let (a, b, target_s, line_at) = vru_path(s, vru_name, target)?;
     let across = (b.y - a.y).abs();
     if (a.x - b.x).abs() > 0.01 || across < 0.1 {
-        return Err(format!("the trajectory `{}` is not a straight crossing of the road", trajectory.name));
+        return Err(format!(
+            "`{vru_name}`'s path is not a straight crossing of the road: from ({:.2}, {:.2}) to ({:.2}, {:.2})",
+            a.x, a.y, b.x, b.y
+        ));
     }
-    let &Position::OnTrajectory { s: target_s } = target else {
-        return Err("the VRU's target is not a place on its trajectory".into());
-    };
     if v.is_nan() || v <= 0.0 || steady.is_some_and(|d| d.is_nan() || d < 0.0) || !(0.0..=across).contains(&target_s) {
         return Err(format!(
             "the VRU's synchronisation does not hold: final speed {v} m/s, steady over {steady:?} m, target {target_s} m along a crossing of {across:.2} m"
@@ -269,16 +268,30 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
     // target: its front is then `center_x + length / 2` ahead of it.
     let impact_front = master.x + ego_e.center_x + ego_e.length / 2.0;
     let accel_to = target_s - steady.unwrap_or(target_s).min(target_s);
+    // Its approach at half its final speed, unless that is too slow to be at its target
+    // when the ego at its test speed is at the impact: a SynchronizeAction then speeds it up.
+    let available = (impact_front - ego.front_x()) / ego.speed.max(0.1);
+    let steady_time = (target_s - accel_to) / v;
+    let approach = if accel_to > 1e-6 && accel_to / (v / 2.0) + steady_time > available && available > steady_time + 1e-6 {
+        accel_to / (available - steady_time)
+    } else {
+        v / 2.0
+    };
     let mut steps = Vec::new();
     if accel_to > 1e-6 {
-        steps.push(Step::Walk { to: PlanTarget::Y(a.y + dir * accel_to), speed: v / 2.0 });
+        steps.push(Step::Walk { to: PlanTarget::Y(a.y + dir * accel_to), speed: approach });
     }
     steps.push(Step::Walk { to: PlanTarget::Y(b.y), speed: v });
     // On its trajectory's own line. The actor times the ego's front reaching that line;
     // the case times the moment the front is at `impact_front`, that much before.
     let vru = PedestrianPlan {
         id: vru_id(vru_e.kind),
-        radius: vru_e.width / 2.0,
+        // A cyclist is a disc as long as its bicycle: its front wheel reaches the ego first.
+        radius: if vru_e.kind.vulnerable() && !matches!(vru_e.kind, Kind::Pedestrian { .. }) {
+            vru_e.width.max(vru_e.length) / 2.0
+        } else {
+            vru_e.width / 2.0
+        },
         x: a.x,
         start_y: a.y,
         kerbs: (a.y.min(b.y), a.y.max(b.y)),
@@ -292,7 +305,37 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
         crosses: true,
         exact: true,
     };
-    Ok(Crossing { vru, impact_x: impact_front, impact_lateral: target_y - ego.y, line_at: trajectory.vertices[0].clone() })
+    Ok(Crossing { vru, impact_x: impact_front, impact_lateral: target_y - ego.y, line_at })
+}
+
+/// How far past its start on its route a VRU's crossing is drawn to, m.
+const ROUTE_CROSSING: f64 = 40.0;
+
+/// The VRU's path across the road: its trajectory's two vertices, or its route from where it
+/// starts on it to `ROUTE_CROSSING` on; how far along it its synchronisation target is; and
+/// where the path starts, as the file gives it.
+fn vru_path(s: &Xosc, vru_name: &str, target: &Position) -> Result<(Placed, Placed, f64, Position), String> {
+    let init = s.init.get(vru_name).ok_or_else(|| format!("`{vru_name}` has no init"))?;
+    if let Some(trajectory) = &init.trajectory {
+        let ends: Vec<Placed> = trajectory.vertices.iter().map(|p| place(s, p)).collect::<Result<_, _>>()?;
+        let [a, b] = ends[..] else {
+            return Err(format!("the trajectory `{}` has {} vertices, not the two of a crossing", trajectory.name, ends.len()));
+        };
+        let &Position::OnTrajectory { s: target_s } = target else {
+            return Err("the VRU's target is not a place on its trajectory".into());
+        };
+        return Ok((a, b, target_s, trajectory.vertices[0].clone()));
+    }
+    let Some(start @ Position::Route { waypoints, path_s, lane, offset }) = &init.position else {
+        return Err(format!("`{vru_name}` follows no trajectory and starts on no route"));
+    };
+    let a = place(s, start)?;
+    let on = Position::Route { waypoints: waypoints.clone(), path_s: path_s + ROUTE_CROSSING, lane: *lane, offset: *offset };
+    let b = place(s, &on)?;
+    let Position::Route { path_s: target_path, .. } = target else {
+        return Err("the VRU's target is not a place on its route".into());
+    };
+    Ok((a, b, target_path - path_s, start.clone()))
 }
 
 /// The VRU's id, as the prompt and the screen name it: what it is (`adult0`, `child0`,
@@ -306,11 +349,27 @@ struct EgoRoad {
     road: String,
     lane: i32,
     carriageway: Option<(f64, f64)>,
+    /// The roads (and lanes) its route goes on to, past junctions.
+    onward: Vec<(String, i32)>,
 }
 
 /// The ego's road and lane, and the carriageway (both directions' driving lanes) where the
 /// VRU's path starts (`at`, a place on the ego's road).
 fn ego_road(s: &Xosc, ego: Option<&Position>, at: &Position) -> Result<EgoRoad, String> {
+    // On a route: its first road, and the roads past it (through junctions).
+    if let Some(Position::Route { waypoints, lane, .. }) = ego {
+        let (from, to) = route_ends(waypoints)?;
+        let legs = s.network.route(from, to)?;
+        let lane = lane.unwrap_or(from.1);
+        let onward = legs
+            .iter()
+            .skip(1)
+            .filter(|l| s.network.roads.get(&l.road).is_some_and(|r| r.junction.is_none()))
+            .map(|l| (l.road.clone(), if l.to >= l.from { -lane.abs() } else { lane.abs() }))
+            .collect();
+        let carriageway = s.network.roads.get(from.0).and_then(|r| r.carriageway(from.2)).map(|(r, l)| (r.y.min(l.y), r.y.max(l.y)));
+        return Ok(EgoRoad { road: from.0.to_string(), lane, carriageway, onward });
+    }
     let Some(Position::Lane { road, lane, .. }) = ego else {
         return Err("the ego does not start on a lane".into());
     };
@@ -319,7 +378,7 @@ fn ego_road(s: &Xosc, ego: Option<&Position>, at: &Position) -> Result<EgoRoad, 
         _ => None,
     };
     let carriageway = line_s.and_then(|along| s.network.roads.get(road)?.carriageway(along)).map(|(r, l)| (r.y.min(l.y), r.y.max(l.y)));
-    Ok(EgoRoad { road: road.clone(), lane: *lane, carriageway })
+    Ok(EgoRoad { road: road.clone(), lane: *lane, carriageway, onward: vec![] })
 }
 
 /// The physical bound of a case: whether a driver that brakes at the ego's
@@ -416,7 +475,35 @@ fn place(s: &Xosc, p: &Position) -> Result<Placed, String> {
             let lane = to;
             s.network.place(road, lane, along + ds, *offset)
         }
+        Position::RelativeObject { entity, dx, dy } => {
+            let at = s
+                .init
+                .get(entity)
+                .and_then(|i| i.position.as_ref())
+                .ok_or_else(|| format!("a position relative to `{entity}`, which has no start position"))?;
+            let base = place(s, at)?;
+            let (sin, cos) = base.heading.sin_cos();
+            Ok(Placed { x: base.x + dx * cos - dy * sin, y: base.y + dx * sin + dy * cos, heading: base.heading })
+        }
+        Position::Route { waypoints, path_s, lane, offset } => {
+            let (from, to) = route_ends(waypoints)?;
+            s.network.place_on_route(from, to, *path_s, lane.unwrap_or(0), *offset)
+        }
         other => Err(format!("a position this driver does not place yet: {other:?}")),
+    }
+}
+
+/// A route's start `(road, lane, s)` and end `(road, s)`.
+type RouteEnds<'a> = ((&'a str, i32, f64), (&'a str, f64));
+
+/// A route's first and last waypoints, as the network routes them: `(road, lane, s)` and
+/// `(road, s)`.
+fn route_ends(waypoints: &[Position]) -> Result<RouteEnds<'_>, String> {
+    match (waypoints.first(), waypoints.last()) {
+        (Some(Position::Lane { road: r0, lane, s: s0, .. }), Some(Position::Lane { road: r1, s: s1, .. })) => {
+            Ok(((r0.as_str(), *lane, *s0), (r1.as_str(), *s1)))
+        }
+        _ => Err("a route whose waypoints are not lane positions".into()),
     }
 }
 

@@ -73,6 +73,33 @@ pub struct Road {
     geometry: Vec<Geometry>,
     lane_offset: Vec<Cubic>,
     sections: Vec<LaneSection>,
+    /// What its start and its end join (`<link>`).
+    pub predecessor: Option<Link>,
+    pub successor: Option<Link>,
+}
+
+/// What a road's end joins: another road (at its start or its end), or a junction.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Link {
+    Road { id: String, at_start: bool },
+    Junction(String),
+}
+
+/// One road of a route, driven from `from` to `to` (s; `to` < `from` against s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leg {
+    pub road: String,
+    pub from: f64,
+    pub to: f64,
+}
+
+impl Leg {
+    fn forward(&self) -> bool {
+        self.to >= self.from
+    }
+    fn length(&self) -> f64 {
+        (self.to - self.from).abs()
+    }
 }
 
 /// A point placed on the network: x, y and the heading of the lane there (rad).
@@ -84,6 +111,12 @@ pub struct Placed {
 }
 
 impl Road {
+    /// The point `t` to the left of the reference line at `s`, heading along the road.
+    pub fn place_t(&self, s: f64, t: f64) -> Placed {
+        let (x, y, h) = self.reference(s.clamp(0.0, self.length));
+        Placed { x: x - t * h.sin(), y: y + t * h.cos(), heading: h }
+    }
+
     /// The reference line's point at `s`, and its heading.
     fn reference(&self, s: f64) -> (f64, f64, f64) {
         let g = self.geometry.iter().rev().find(|g| g.s <= s + 1e-9).unwrap_or(&self.geometry[0]);
@@ -140,6 +173,16 @@ impl Road {
 /// Lane `id`'s width at `s` in section `sec` (its pieces measured from the section's start).
 fn width_at(sec: &LaneSection, id: i32, s: f64) -> f64 {
     sec.widths.get(&id).map_or(0.0, |pieces| piecewise(pieces, s - sec.s))
+}
+
+/// What a road's `end` (`predecessor` or `successor`) joins, as its `<link>` says.
+fn link(road: roxmltree::Node, end: &str) -> Option<Link> {
+    let l = child(child(road, "link")?, end)?;
+    let id = l.attribute("elementId")?.to_string();
+    match l.attribute("elementType") {
+        Some("junction") => Some(Link::Junction(id)),
+        _ => Some(Link::Road { id, at_start: l.attribute("contactPoint") != Some("end") }),
+    }
 }
 
 /// The roads of an OpenDRIVE file, by id.
@@ -209,11 +252,8 @@ impl Network {
                                 src.unsupported(lane, format!("road {id}: lane {lid}'s outline by <border> (lanes by <width> are read)"))
                             );
                         }
-                        let pieces = children(lane, "width").map(|w| cubic(w, "sOffset")).collect::<Result<Vec<_>, _>>()?;
-                        widths.insert(lid, pieces);
-                        if lane.attribute("type") == Some("driving") {
-                            driving.push(lid);
-                        }
+                        widths.insert(lid, children(lane, "width").map(|w| cubic(w, "sOffset")).collect::<Result<Vec<_>, _>>()?);
+                        driving.extend((lane.attribute("type") == Some("driving")).then_some(lid));
                     }
                 }
                 sections.push(LaneSection { s: num(ls, "s")?, widths, driving });
@@ -222,12 +262,103 @@ impl Network {
                 return Err(src.error(lanes, format!("road {id} has no laneSection")));
             }
             let junction = r.attribute("junction").filter(|j| *j != "-1").map(String::from);
-            roads.insert(id.clone(), Road { id, length: num(r, "length")?, junction, geometry, lane_offset, sections });
+            let (predecessor, successor) = (link(r, "predecessor"), link(r, "successor"));
+            roads.insert(
+                id.clone(),
+                Road { id, length: num(r, "length")?, junction, geometry, lane_offset, sections, predecessor, successor },
+            );
         }
         if roads.is_empty() {
             return Err(src.error(root, "no road"));
         }
         Ok(Network { roads })
+    }
+
+    /// The roads a route drives from `(road, lane, s)` to `(road, s)`: along s on a lane of
+    /// negative id, against it on a positive one, through a junction by its connecting road
+    /// to the next road. Err says where no way goes on.
+    pub fn route(&self, from: (&str, i32, f64), to: (&str, f64)) -> Result<Vec<Leg>, String> {
+        self.legs(from, to).map_err(|e| format!("no route from road {} to road {}: {e}", from.0, to.0))
+    }
+
+    fn legs(&self, from: (&str, i32, f64), to: (&str, f64)) -> Result<Vec<Leg>, String> {
+        let road = |id: &str| self.roads.get(id).ok_or_else(|| format!("a route through road `{id}`, which the network lacks"));
+        let (mut id, mut forward, mut s) = (from.0.to_string(), from.1 < 0, from.2);
+        let mut legs = Vec::new();
+        for _ in 0..16 {
+            let r = road(&id)?;
+            if id == to.0 && (to.1 - s) * if forward { 1.0 } else { -1.0 } >= -1e-9 {
+                legs.push(Leg { road: id, from: s, to: to.1 });
+                return Ok(legs);
+            }
+            legs.push(Leg { road: id.clone(), from: s, to: if forward { r.length } else { 0.0 } });
+            let link = if forward { &r.successor } else { &r.predecessor };
+            let (next, at_start) = match link {
+                Some(Link::Road { id: n, at_start }) => (n.clone(), *at_start),
+                Some(Link::Junction(j)) => self.through(j, &id, forward, to.0)?,
+                None => return Err(format!("road {id} ends with no road or junction beyond it")),
+            };
+            forward = at_start;
+            s = if forward { 0.0 } else { road(&next)?.length };
+            id = next;
+        }
+        Err("it is more than 16 roads long".into())
+    }
+
+    /// The connecting road of junction `junction` that leaves road `from` (at its end when
+    /// `forward`), preferring the one that leads to road `toward`; and whether it is entered
+    /// at its start.
+    fn through(&self, junction: &str, from: &str, forward: bool, toward: &str) -> Result<(String, bool), String> {
+        let joins = |l: &Option<Link>| matches!(l, Some(Link::Road { id, at_start }) if id == from && *at_start != forward);
+        let leads = |l: &Option<Link>| matches!(l, Some(Link::Road { id, .. }) if id == toward);
+        let mut ways: Vec<(String, bool, bool)> = self
+            .roads
+            .values()
+            .filter(|r| r.junction.as_deref() == Some(junction))
+            .filter_map(|r| {
+                if joins(&r.predecessor) {
+                    Some((r.id.clone(), true, leads(&r.successor)))
+                } else if joins(&r.successor) {
+                    Some((r.id.clone(), false, leads(&r.predecessor)))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        ways.sort_by_key(|w| !w.2);
+        ways.into_iter()
+            .next()
+            .map(|(id, at_start, _)| (id, at_start))
+            .ok_or_else(|| format!("junction {junction} has no connecting road from road {from}"))
+    }
+
+    /// The place `path_s` along a route from `from` to `to`, in the lane `lane` steps from
+    /// the centre (its sign taken from each road's direction; 0: on the reference line),
+    /// `offset` to the left as the route drives.
+    pub fn place_on_route(&self, from: (&str, i32, f64), to: (&str, f64), path_s: f64, lane: i32, offset: f64) -> Result<Placed, String> {
+        let legs = self.route(from, to)?;
+        let mut left = path_s.max(0.0);
+        for (i, leg) in legs.iter().enumerate() {
+            if left <= leg.length() + 1e-9 || i + 1 == legs.len() {
+                let s = if leg.forward() { leg.from + left } else { leg.from - left };
+                let r = &self.roads[&leg.road];
+                let s = s.clamp(0.0, r.length);
+                if lane == 0 {
+                    // On the reference line, `offset` being t (as the route drives).
+                    let mut p = r.place_t(s, if leg.forward() { offset } else { -offset });
+                    if !leg.forward() {
+                        p.heading += std::f64::consts::PI;
+                    }
+                    return Ok(p);
+                }
+                let lane = if leg.forward() { -lane.abs() } else { lane.abs() };
+                // A route's offset is to the left as the route drives: toward +t along s, toward
+                // -t against it.
+                return r.place(lane, s, if leg.forward() { offset } else { -offset });
+            }
+            left -= leg.length();
+        }
+        Err("an empty route".into())
     }
 
     /// Lane `lane` of road `road` at `s`, `offset` to the lane's left; Err says what the
@@ -275,6 +406,48 @@ mod tests {
         assert!(e.contains("road 0 has no lane -3") && e.contains("-2, -1, 1, 2"), "{e}");
         assert!(n.place("0", -1, 1600.0, 0.0).unwrap_err().contains("off road 0"));
         assert!(n.place("9", -1, 1.0, 0.0).unwrap_err().contains("no road `9`"));
+    }
+
+    #[test]
+    fn a_route_goes_through_a_junction_by_its_connecting_road() {
+        let lanes = r#"<lanes><laneSection s="0"><left><lane id="1" type="driving"><width a="3.5" sOffset="0"/></lane></left>
+<right><lane id="-1" type="driving"><width a="3.5" sOffset="0"/></lane></right></laneSection></lanes>"#;
+        let road = |id: &str, junction: &str, link: &str, x: f64, length: f64| {
+            format!(
+                r#"<road id="{id}" junction="{junction}" length="{length}"><link>{link}</link><planView><geometry hdg="0" length="{length}" s="0" x="{x}" y="0"><line/></geometry></planView>{lanes}</road>"#
+            )
+        };
+        let text = format!(
+            "<OpenDRIVE>{}{}{}{}</OpenDRIVE>",
+            road("A", "-1", r#"<successor elementType="junction" elementId="J"/>"#, 0.0, 100.0),
+            road(
+                "C",
+                "J",
+                r#"<predecessor elementType="road" elementId="A" contactPoint="end"/><successor elementType="road" elementId="B" contactPoint="start"/>"#,
+                100.0,
+                10.0
+            ),
+            road(
+                "D",
+                "J",
+                r#"<predecessor elementType="road" elementId="A" contactPoint="end"/><successor elementType="road" elementId="E" contactPoint="start"/>"#,
+                100.0,
+                10.0
+            ),
+            road("B", "-1", r#"<predecessor elementType="junction" elementId="J"/>"#, 110.0, 100.0),
+        );
+        let n = network(&text);
+        let legs = n.route(("A", -1, 20.0), ("B", 50.0)).unwrap();
+        let roads: Vec<&str> = legs.iter().map(|l| l.road.as_str()).collect();
+        assert_eq!(roads, ["A", "C", "B"], "the connecting road that leads to B, not to E");
+        let p = n.place_on_route(("A", -1, 20.0), ("B", 50.0), 85.0, -1, 0.0).unwrap();
+        assert!((p.x - 105.0).abs() < 1e-9 && (p.y + 1.75).abs() < 1e-9, "{p:?}");
+        let p = n.place_on_route(("A", -1, 20.0), ("B", 50.0), 100.0, -1, 0.5).unwrap();
+        assert!((p.x - 120.0).abs() < 1e-9 && (p.y + 1.25).abs() < 1e-9, "{p:?}");
+        // Against s on the way back: the lane of positive id, the offset to the driver's left.
+        let p = n.place_on_route(("B", 1, 50.0), ("A", 0.0), 60.0, 1, 0.5).unwrap();
+        assert!((p.x - 100.0).abs() < 1e-9 && (p.y - 1.25).abs() < 1e-9, "{p:?}");
+        assert!(n.route(("A", -1, 0.0), ("Z", 1.0)).unwrap_err().contains("Z"));
     }
 
     #[test]

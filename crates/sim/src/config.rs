@@ -11,7 +11,8 @@ pub struct SimConfig {
     pub ego: EgoConfig,
     /// Simulation step length, seconds (`episode.step_length`).
     pub step_length: f64,
-    /// The ego's edge in a network of many (None: the network's one edge).
+    /// The ego's edge in a network of many (None: the network's one edge), and the edges
+    /// its route goes on to past it, separated by spaces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ego_edge: Option<String>,
 }

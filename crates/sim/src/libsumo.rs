@@ -100,6 +100,8 @@ pub struct LibsumoSim {
     road: Road,
     dir: tempfile::TempDir,
     net: PathBuf,
+    /// SUMO's sublane model is on (a network file given, not the repository's road).
+    sublane: bool,
     ego_cfg: EgoConfig,
     step_length: f64,
     pinned_core: Option<usize>,
@@ -171,6 +173,7 @@ impl LibsumoSim {
             road: Road::of_lanes("", 0.0, vec![]),
             dir,
             net,
+            sublane: net_dir.is_file(),
             ego_cfg: config.ego.clone(),
             step_length: config.step_length,
             pinned_core,
@@ -188,7 +191,7 @@ impl LibsumoSim {
         };
         let routes = sim.dir.path().join("episode.rou.xml");
         std::fs::write(&routes, "<routes/>\n").map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
-        let args = base_args(&sim.net, &routes, 0, sim.step_length);
+        let args = base_args(&sim.net, &routes, 0, sim.step_length, sim.sublane);
         sim.load(&args, "the network")?;
         let version = sim.text_call("version", sim.api.version)?;
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
@@ -295,11 +298,12 @@ impl LibsumoSim {
             lanes.push((edge.to_string(), length, Lane { index, y_center: y, width: num(width)?, sidewalk: allowed == "pedestrian" }));
         }
         let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
+        let onward = crate::network::onward(&edges, ego_edge)?;
         let length = lanes.iter().find(|(e, _, _)| *e == edge).map_or(0.0, |l| l.1);
         let mut lanes: Vec<Lane> = lanes.into_iter().filter(|(e, _, _)| *e == edge).map(|(_, _, l)| l).collect();
         lanes.sort_by_key(|l| l.index);
         let edge = &edge;
-        let road = Road::of_lanes(edge, length, lanes);
+        let road = Road { onward, ..Road::of_lanes(edge, length, lanes) };
         if road.road_lanes().count() == 0 {
             return Err(SimError::Command { context: ctx.into(), message: format!("edge {edge} has no road lanes") });
         }
@@ -438,7 +442,7 @@ impl Simulator for LibsumoSim {
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
-        let args = base_args(&self.net, &routes, start.seed, self.step_length);
+        let args = base_args(&self.net, &routes, start.seed, self.step_length, self.sublane);
         self.load(&args, "the episode")?;
         self.trace_load(&args, &routes)?;
         // The ego and the persons depart at time 0 and exist after the first step.

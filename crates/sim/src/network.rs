@@ -56,6 +56,7 @@ fn xml_escape(s: &str) -> String {
 /// The ego's edge among a network's `edges` (internal ones, `:…`, left out): the one named,
 /// or the network's one edge.
 pub fn ego_edge<'e>(edges: &'e [String], named: Option<&str>) -> Result<&'e String, SimError> {
+    let named = named.and_then(|n| n.split_whitespace().next());
     let context = "the ego's edge".to_string();
     let outer: Vec<&String> = edges.iter().filter(|e| !e.starts_with(':')).collect();
     match (named, outer.as_slice()) {
@@ -76,6 +77,20 @@ pub fn ego_edge<'e>(edges: &'e [String], named: Option<&str>) -> Result<&'e Stri
             ),
         }),
     }
+}
+
+/// The edges past the ego's own that a route spec (`ego_edge`: the ego's edge, then its
+/// route's) names, each checked against the network's.
+pub fn onward(edges: &[String], named: Option<&str>) -> Result<Vec<String>, SimError> {
+    named
+        .map(|n| n.split_whitespace().skip(1).map(String::from).collect::<Vec<_>>())
+        .unwrap_or_default()
+        .into_iter()
+        .map(|e| match edges.contains(&e) {
+            true => Ok(e),
+            false => Err(SimError::Command { context: "the ego's route".into(), message: format!("the network has no edge `{e}`") }),
+        })
+        .collect()
 }
 
 /// Write an episode's routes file (`episode.rou.xml` in `dir`, replacing the last
@@ -108,7 +123,8 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
         a = ego_cfg.a_max
     );
     let _ = writeln!(s, "    <vType id=\"ped_type\" vClass=\"pedestrian\" width=\"0.5\" length=\"0.5\" speedDev=\"0\"/>");
-    let _ = writeln!(s, "    <route id=\"through\" edges=\"{edge}\"/>");
+    let onward: String = road.onward.iter().map(|e| format!(" {}", xml_escape(e))).collect();
+    let _ = writeln!(s, "    <route id=\"through\" edges=\"{edge}{onward}\"/>");
     let front = ego.front_x();
     let _ = writeln!(
         s,
@@ -139,6 +155,10 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
         let near = road.nearest_road_lane(v.y);
         let lane = near.map_or(1, |l| l.index);
         let off_lane = near.is_some_and(|l| (v.y - l.y_center).abs() > l.width / 2.0);
+        // Off the lane's centre but on it: where it stands across the lane (SUMO's sublane
+        // model places it so; without it SUMO keeps it on the centre line).
+        let lat = near.map_or(0.0, |l| v.y - l.y_center);
+        let lat = if !off_lane && lat.abs() > 0.01 { format!(" departPosLat=\"{lat:.3}\"") } else { String::new() };
         let id = xml_escape(&v.id);
         let front = (v.x + v.length / 2.0).clamp(v.length, edge_length - 0.1);
         let _ = writeln!(
@@ -148,7 +168,7 @@ pub fn routes_xml(road: &Road, ego_cfg: &EgoConfig, start: &EpisodeStart) -> Str
         );
         let _ = writeln!(
             s,
-            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{lane}\" departPos=\"{front:.3}\" departSpeed=\"0\">\n        <stop lane=\"{edge}_{lane}\" endPos=\"{front:.3}\" duration=\"100000\" parking=\"{off_lane}\"/>\n    </vehicle>"
+            "    <vehicle id=\"{id}\" type=\"type_{id}\" route=\"through\" depart=\"0\" departLane=\"{lane}\" departPos=\"{front:.3}\" departSpeed=\"0\"{lat}>\n        <stop lane=\"{edge}_{lane}\" endPos=\"{front:.3}\" duration=\"100000\" parking=\"{off_lane}\"/>\n    </vehicle>"
         );
     }
     for p in pedestrians {

@@ -45,6 +45,8 @@ pub struct SumoSim {
     road: Road,
     dir: tempfile::TempDir,
     net: PathBuf,
+    /// SUMO's sublane model is on (a network file given, not the repository's road).
+    sublane: bool,
     cfg: SumoConfig,
     ego_cfg: EgoConfig,
     step_length: f64,
@@ -130,15 +132,16 @@ impl SumoSim {
             return Err(SimError::NotFound { binary });
         }
         let net = build_network(net_dir, dir.path(), &netconvert)?;
+        let sublane = net_dir.is_file();
         let pin = (cfg.pin_same_core && !gui).then(|| cfg.pin_core.or_else(current_core)).flatten();
         if let Some(core) = pin {
             pin_current_thread(core);
         }
-        let default_ego =
-            Ego { x: config.ego.start_x, y: 0.0, heading: 0.0, speed: 0.0, accel: 0.0, length: config.ego.length, width: config.ego.width };
         // The first network load needs a routes file; the real one comes with each episode.
-        let start = EpisodeStart { seed: 0, ego: &default_ego, ego_lane: 2, pedestrians: &[], traffic: &[], parked: &[] };
-        let routes = write_routes(dir.path(), &Road::of_lanes("road", 200.0, vec![]), &config.ego, &start)?;
+        // An empty one: the network's edges are not known yet (a network of many edges has
+        // no `road`).
+        let routes = dir.path().join("episode.rou.xml");
+        std::fs::write(&routes, "<routes/>\n").map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
         let step_length = config.step_length;
         let attempts = if cfg.port == 0 { 3 } else { 1 };
         let mut last_err = None;
@@ -147,7 +150,7 @@ impl SumoSim {
             let log = dir.path().join(format!("sumo-{attempt}.log"));
             let mut cmd = Command::new(&binary);
             cmd.env("SUMO_HOME", sumo_home());
-            cmd.args(base_args(&net, &routes, 0, step_length));
+            cmd.args(base_args(&net, &routes, 0, step_length, sublane));
             cmd.arg("--remote-port").arg(port.to_string());
             if gui {
                 cmd.args(["--start", "--quit-on-end", "--window-size", GUI_WINDOW, "--delay", &cfg.gui_delay_ms.to_string()]);
@@ -166,6 +169,7 @@ impl SumoSim {
                         road: Road::of_lanes("", 0.0, vec![]),
                         dir,
                         net,
+                        sublane,
                         cfg,
                         ego_cfg: config.ego.clone(),
                         step_length,
@@ -278,6 +282,7 @@ impl SumoSim {
             other => return Err(SimError::Protocol { context: ctx.into(), message: format!("edge list was {other:?}") }),
         };
         let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
+        let onward = crate::network::onward(&edges, ego_edge)?;
         let edge = &edge;
         // The edge's lanes, from SUMO's list of all lanes ("<edge>_<index>").
         traci::push_command(&mut self.msg, c::CMD_GET_LANE_VARIABLE, &traci::get_var(c::TRACI_ID_LIST, ""));
@@ -319,7 +324,7 @@ impl SumoSim {
             length = *len;
             lanes.push(Lane { index: i, y_center: y, width: *width, sidewalk: allowed.len() == 1 && allowed[0] == "pedestrian" });
         }
-        let road = Road::of_lanes(edge, length, lanes);
+        let road = Road { onward, ..Road::of_lanes(edge, length, lanes) };
         if road.road_lanes().count() == 0 {
             return Err(SimError::Command { context: ctx.into(), message: format!("edge {edge} has no road lanes") });
         }
@@ -375,8 +380,11 @@ impl SumoSim {
     }
 }
 
-pub(super) fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64) -> Vec<String> {
-    vec![
+/// SUMO's arguments for a load. `sublane`: SUMO's sublane model (0.5 m), so that vehicles
+/// stand where they are across a lane (a user's network, whose lanes may be wide; the
+/// repository's road does without, as it was measured).
+pub(super) fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64, sublane: bool) -> Vec<String> {
+    let mut args = vec![
         "--net-file".into(),
         net.display().to_string(),
         "--route-files".into(),
@@ -395,7 +403,11 @@ pub(super) fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64) 
         "-1".into(),
         "--pedestrian.model".into(),
         "striping".into(),
-    ]
+    ];
+    if sublane {
+        args.extend(["--lateral-resolution".into(), "0.5".into()]);
+    }
+    args
 }
 
 /// Find a program on PATH (or an explicit path).
@@ -422,7 +434,7 @@ impl Simulator for SumoSim {
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
-        let mut args = base_args(&self.net, &routes, start.seed, self.step_length);
+        let mut args = base_args(&self.net, &routes, start.seed, self.step_length, self.sublane);
         if self.gui {
             args.extend(["--start".into(), "--quit-on-end".into(), "--delay".into(), self.cfg.gui_delay_ms.to_string()]);
         }

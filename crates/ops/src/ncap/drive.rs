@@ -131,18 +131,19 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
     let memory = setup.memory(&o.memory)?;
     std::fs::create_dir_all(&o.out).with_context(|| format!("cannot create the results folder {}", o.out.display()))?;
     // The cases by the road they are driven on: one network, one SUMO each.
-    let mut by_road: BTreeMap<(PathBuf, String, i32), Vec<&Driven>> = BTreeMap::new();
+    type Road = (PathBuf, String, i32, Vec<(String, i32)>);
+    let mut by_road: BTreeMap<Road, Vec<&Driven>> = BTreeMap::new();
     for d in &driven {
         let w = world(d);
         let xodr = &d.case.scenario.road;
         let xodr = std::fs::canonicalize(xodr).unwrap_or_else(|_| xodr.clone());
-        by_road.entry((xodr, w.road.clone(), w.lane)).or_default().push(d);
+        by_road.entry((xodr, w.road.clone(), w.lane, w.onward.clone())).or_default().push(d);
     }
     let cache = o.network_cache.clone().unwrap_or_else(default_network_cache);
     let netconvert = super::netconvert_beside(&setup.config.sumo.binary);
     let (mut rows, mut simulator, mut netconvert_s) = (Vec::new(), String::new(), 0.0);
     let mut index = 0;
-    for ((xodr, road, lane), cases) in &by_road {
+    for ((xodr, road, lane, onward), cases) in &by_road {
         let t = Instant::now();
         let net = opendrive::network(xodr, &cache, &netconvert)?;
         let seconds = t.elapsed().as_secs_f64();
@@ -150,7 +151,7 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
             netconvert_s += seconds;
         }
         tell(NcapEvent::Network { road: xodr, converted: net.converted, seconds });
-        let edge = opendrive::edge_of(&net.net, road, *lane)?;
+        let edge = super::route_edges(&net.net, (road, *lane), onward)?;
         let mut sim_config = setup.config.sim();
         sim_config.ego_edge = Some(edge);
         let scenarios: Vec<Scenario> = cases.iter().map(|d| d.scenario.clone()).collect();

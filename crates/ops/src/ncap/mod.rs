@@ -128,10 +128,20 @@ pub fn scenarios_of(spec: &str, range: f64, cache: &Path, netconvert: &str) -> R
         let w = v.world.map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
         let xodr = std::fs::canonicalize(&case.scenario.road).unwrap_or_else(|_| case.scenario.road.clone());
         let net = crosswalk_sim::opendrive::network(&xodr, cache, netconvert)?;
-        let edge = crosswalk_sim::opendrive::edge_of(&net.net, &w.road, w.lane)?;
+        let edge = route_edges(&net.net, (&w.road, w.lane), &w.onward)?;
         out.push((w.scenario(&format!("{file}#{}", case.name)), net.net, edge));
     }
     Ok(out)
+}
+
+/// The ego's SUMO edge for its OpenDRIVE road and lane, then those of the roads its route
+/// goes on to, separated by spaces (`sumo`'s `ego_edge`).
+pub fn route_edges(net: &Path, ego: (&str, i32), onward: &[(String, i32)]) -> Result<String> {
+    let mut edges = vec![crosswalk_sim::opendrive::edge_of(net, ego.0, ego.1)?];
+    for (road, lane) in onward {
+        edges.push(crosswalk_sim::opendrive::edge_of(net, road, *lane)?);
+    }
+    Ok(edges.join(" "))
 }
 
 /// netconvert beside the SUMO binary the config names (or on the PATH).

@@ -52,6 +52,7 @@ fn cell(r: &NcapRow) -> String {
     match (r.avoided, r.too_slow, r.impact_kmh) {
         (true, true, _) => format!("{} (avoided)", r.outcome),
         (true, false, _) => "avoided".into(),
+        (false, _, Some(v)) if v * 1000.0 < super::score::STANDSTILL * 3600.0 => "stood; the VRU ran into it (green)".into(),
         (false, _, Some(v)) => format!("hit at {v:.0} km/h ({})", r.band.name()),
         (false, _, None) => r.outcome.clone(),
     }

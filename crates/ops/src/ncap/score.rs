@@ -14,6 +14,10 @@ use serde::Serialize;
 pub const PROTOCOL: &str = "the five-colour grid of the Euro NCAP Assessment Protocol – Vulnerable Road User Protection \
 (AEB VRU section), with crosswalk's bands by the share of the test speed removed (see docs/ncap.md)";
 
+/// Slower than this at the impact, m/s, the ego stood: the VRU ran into it, which the
+/// grid counts as avoided (crosswalk's outcome stays the collision).
+pub const STANDSTILL: f64 = 0.1;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Band {
@@ -28,7 +32,8 @@ impl Band {
     /// The band of a case driven at `test` m/s that hit the VRU at `impact` m/s (None:
     /// avoided).
     pub fn of(test: f64, impact: Option<f64>) -> Band {
-        let Some(v) = impact else { return Band::Green };
+        // Avoided, or at a standstill when the VRU ran into the ego.
+        let Some(v) = impact.filter(|v| *v >= STANDSTILL) else { return Band::Green };
         let removed = if test > 0.0 { 1.0 - v / test } else { 0.0 };
         match removed {
             r if r >= 0.75 => Band::Yellow,
@@ -78,6 +83,7 @@ mod tests {
     fn a_band_is_the_share_of_the_test_speed_taken_off() {
         let v = 40.0 / 3.6;
         assert_eq!(Band::of(v, None), Band::Green);
+        assert_eq!(Band::of(v, Some(0.05)), Band::Green, "standing when it was hit");
         assert_eq!(Band::of(v, Some(0.2 * v)), Band::Yellow);
         assert_eq!(Band::of(v, Some(0.25 * v)), Band::Yellow);
         assert_eq!(Band::of(v, Some(0.4 * v)), Band::Orange);
