@@ -276,8 +276,19 @@ mod needs_sumo {
         std::fs::copy(Path::new(support::bin::ROOT).join("scenarios/kerb-dart.toml"), dir.path().join("my-scenario.toml")).unwrap();
         // The shipped banks, as the documented paths name them from the repository.
         std::os::unix::fs::symlink(Path::new(support::bin::ROOT).join("memory_store"), dir.path().join("memory_store")).unwrap();
+        // The Euro NCAP suite, as the docs name a clone of it, when it is beside the
+        // repository; without it its commands are skipped, saying so.
+        let suite = Path::new(support::bin::ROOT).join("../shared/ncap");
+        let have_suite = suite.join("OpenSCENARIO").is_dir();
+        if have_suite {
+            std::os::unix::fs::symlink(&suite, dir.path().join("OSC-NCAP-scenarios")).unwrap();
+        }
         let mut ran = 0;
         for (doc, c) in all_documented().iter().filter(|(_, c)| !runs_elsewhere(c)) {
+            if !have_suite && c.iter().any(|w| w.contains("OSC-NCAP-scenarios")) {
+                eprintln!("skipped: {doc}: crosswalk {} (no Euro NCAP suite at {})", c.join(" "), suite.display());
+                continue;
+            }
             let mut args = shortened(c);
             if args.iter().any(|w| w.contains("sessions/FILE.jsonl")) {
                 // The session the documented run before it wrote.
