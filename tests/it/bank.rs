@@ -268,7 +268,7 @@ fn shipped(name: &str) -> PathBuf {
 #[test]
 fn shipped_banks_import_with_their_sizes() {
     let tmp = support::bin::scratch();
-    for (name, n) in [("single-crossing", 82), ("turn-back", 114)] {
+    for (name, n) in [("single-crossing", 82), ("turn-back", 114), ("ncap", 421)] {
         let dir = tmp.path().join(name);
         let (code, out, err) = run(&["bank", "import", shipped(name).to_str().unwrap(), "--bank", dir.to_str().unwrap()]);
         assert_eq!(code, Some(0), "{out}{err}");
@@ -276,7 +276,10 @@ fn shipped_banks_import_with_their_sizes() {
         assert_eq!(code, Some(0), "{err}");
         let stats: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(stats["entries"], n);
-        assert_eq!(stats["by_scenario"][name], n);
+        // The suite's bank holds the catalogue's scenarios and the suite's cases.
+        if name != "ncap" {
+            assert_eq!(stats["by_scenario"][name], n);
+        }
         // Exported again, the file holds the same entries.
         let out_file = tmp.path().join(format!("{name}-export.jsonl"));
         let (code, _, err) = run(&["bank", "export", "--bank", dir.to_str().unwrap(), "-o", out_file.to_str().unwrap()]);
