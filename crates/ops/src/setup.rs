@@ -126,8 +126,8 @@ impl Setup {
                 continue;
             }
             let cache = crate::ncap::default_network_cache();
-            let netconvert = crate::ncap::netconvert_beside(&self.config.sumo.binary);
-            for (scenario, net, edge) in crate::ncap::scenarios_of(spec, self.config.episode.perception_range, &cache, &netconvert)? {
+            let netconvert = crosswalk_sim::network::netconvert_beside(&self.config.sumo.binary);
+            for (scenario, net, edge) in crate::ncap::scenarios_of(spec, &cache, &netconvert)? {
                 match &self.network {
                     Some((n, e)) if (n, e) != (&net, &edge) => {
                         return Err(Error::bad_input(format!(

@@ -159,10 +159,7 @@ impl LibsumoSim {
             .tempdir()
             .map_err(|e| SimError::Io(format!("cannot create a work folder for SUMO: {e}")))?;
         let cfg = &config.sumo;
-        let netconvert = Path::new(&cfg.binary)
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string());
+        let netconvert = crate::network::netconvert_beside(&cfg.binary);
         let net = build_network(net_dir, dir.path(), &netconvert)?;
         let pinned_core = cfg.pin_same_core.then(|| cfg.pin_core.or_else(current_core)).flatten();
         if let Some(core) = pinned_core {
@@ -297,8 +294,7 @@ impl LibsumoSim {
             let length = num(len)?;
             lanes.push((edge.to_string(), length, Lane { index, y_center: y, width: num(width)?, sidewalk: allowed == "pedestrian" }));
         }
-        let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
-        let onward = crate::network::onward(&edges, ego_edge)?;
+        let (edge, onward) = crate::network::ego_route(&edges, ego_edge)?;
         let length = lanes.iter().find(|(e, _, _)| *e == edge).map_or(0.0, |l| l.1);
         let mut lanes: Vec<Lane> = lanes.into_iter().filter(|(e, _, _)| *e == edge).map(|(_, _, l)| l).collect();
         lanes.sort_by_key(|l| l.index);

@@ -45,6 +45,14 @@ pub fn build_network(net_dir: &Path, out_dir: &Path, netconvert: &str) -> Result
     Ok(out)
 }
 
+/// netconvert beside the SUMO binary `sumo` names (or on the PATH, for a bare name).
+pub fn netconvert_beside(sumo: &str) -> String {
+    Path::new(sumo)
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string())
+}
+
 pub fn sumo_home() -> String {
     std::env::var("SUMO_HOME").unwrap_or_else(|_| "/usr/share/sumo".into())
 }
@@ -53,44 +61,32 @@ fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// The ego's edge among a network's `edges` (internal ones, `:…`, left out): the one named,
-/// or the network's one edge.
-pub fn ego_edge<'e>(edges: &'e [String], named: Option<&str>) -> Result<&'e String, SimError> {
-    let named = named.and_then(|n| n.split_whitespace().next());
-    let context = "the ego's edge".to_string();
+/// The ego's edge among a network's `edges` (internal ones, `:…`, left out), and the edges
+/// its route goes on to: as `named` gives them (the ego's edge, then its route's, separated
+/// by spaces; each checked against the network's), or the network's one edge.
+pub fn ego_route(edges: &[String], named: Option<&str>) -> Result<(String, Vec<String>), SimError> {
     let outer: Vec<&String> = edges.iter().filter(|e| !e.starts_with(':')).collect();
-    match (named, outer.as_slice()) {
-        (Some(name), _) => outer.iter().copied().find(|e| *e == name).ok_or_else(|| SimError::Command {
-            context,
-            message: format!(
-                "the network has no edge `{name}` (its edges: {})",
-                outer.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ")
-            ),
-        }),
-        (None, [one]) => Ok(one),
-        (None, many) => Err(SimError::Command {
-            context,
-            message: format!(
-                "the network has {} edges ({}); name the ego's",
-                many.len(),
-                many.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ")
-            ),
-        }),
-    }
-}
-
-/// The edges past the ego's own that a route spec (`ego_edge`: the ego's edge, then its
-/// route's) names, each checked against the network's.
-pub fn onward(edges: &[String], named: Option<&str>) -> Result<Vec<String>, SimError> {
-    named
-        .map(|n| n.split_whitespace().skip(1).map(String::from).collect::<Vec<_>>())
-        .unwrap_or_default()
-        .into_iter()
-        .map(|e| match edges.contains(&e) {
-            true => Ok(e),
-            false => Err(SimError::Command { context: "the ego's route".into(), message: format!("the network has no edge `{e}`") }),
+    let list = |v: &[&String]| v.iter().map(|e| e.as_str()).collect::<Vec<_>>().join(", ");
+    let missing = |context: &str, message: String| SimError::Command { context: context.into(), message };
+    let mut names = named.into_iter().flat_map(str::split_whitespace);
+    let edge = match (names.next(), outer.as_slice()) {
+        (Some(name), _) => outer
+            .iter()
+            .find(|e| **e == name)
+            .map(|e| e.to_string())
+            .ok_or_else(|| missing("the ego's edge", format!("the network has no edge `{name}` (its edges: {})", list(&outer))))?,
+        (None, [one]) => one.to_string(),
+        (None, many) => {
+            return Err(missing("the ego's edge", format!("the network has {} edges ({}); name the ego's", many.len(), list(many))))
+        }
+    };
+    let onward = names
+        .map(|e| match edges.iter().any(|n| n == e) {
+            true => Ok(e.to_string()),
+            false => Err(missing("the ego's route", format!("the network has no edge `{e}`"))),
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    Ok((edge, onward))
 }
 
 /// Write an episode's routes file (`episode.rou.xml` in `dir`, replacing the last
@@ -192,12 +188,16 @@ mod tests {
     #[test]
     fn the_ego_s_edge_is_the_one_named_or_the_only_one() {
         let edges: Vec<String> = ["-0", "0", ":0.begin_w0"].iter().map(|s| s.to_string()).collect();
-        assert_eq!(ego_edge(&edges, Some("-0")).unwrap(), "-0");
-        let e = ego_edge(&edges, None).unwrap_err().to_string();
+        assert_eq!(ego_route(&edges, Some("-0")).unwrap(), ("-0".to_string(), vec![]));
+        let e = ego_route(&edges, None).unwrap_err().to_string();
         assert!(e.contains("2 edges (-0, 0); name the ego's"), "{e}");
-        let e = ego_edge(&edges, Some("7")).unwrap_err().to_string();
+        let e = ego_route(&edges, Some("7")).unwrap_err().to_string();
         assert!(e.contains("no edge `7` (its edges: -0, 0)"), "{e}");
-        assert_eq!(ego_edge(&edges[1..], None).unwrap(), "0");
+        assert_eq!(ego_route(&edges[1..], None).unwrap().0, "0");
+        // Its route on: each edge the network's.
+        assert_eq!(ego_route(&edges, Some("-0 0")).unwrap(), ("-0".to_string(), vec!["0".to_string()]));
+        let e = ego_route(&edges, Some("-0 9")).unwrap_err().to_string();
+        assert!(e.contains("the ego's route") && e.contains("no edge `9`"), "{e}");
     }
 
     #[test]

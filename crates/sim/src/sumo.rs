@@ -81,11 +81,6 @@ pub(super) fn heading_from_sumo(angle: f64) -> f64 {
     (90.0 - angle).to_radians()
 }
 
-/// The program `name` in the folder of `binary` (when it names one), else `name` on PATH.
-fn beside(binary: &str, name: &str) -> String {
-    Path::new(binary).parent().filter(|p| !p.as_os_str().is_empty()).map_or(name.to_string(), |p| p.join(name).display().to_string())
-}
-
 /// The configured port (refused when taken), or a free one for 0.
 fn pick_port(configured: u16) -> Result<u16, SimError> {
     if configured == 0 {
@@ -126,7 +121,7 @@ impl SumoSim {
             .prefix("crosswalk-sumo-")
             .tempdir()
             .map_err(|e| SimError::Io(format!("cannot create a work folder for SUMO: {e}")))?;
-        let netconvert = beside(&binary, "netconvert");
+        let netconvert = crate::network::netconvert_beside(&binary);
         // A binary that does not exist is reported as such, before netconvert is tried.
         if which(&binary).is_none() {
             return Err(SimError::NotFound { binary });
@@ -281,8 +276,7 @@ impl SumoSim {
             Value::StringList(l) => l.into_iter().filter(|e| !e.starts_with(':')).collect::<Vec<_>>(),
             other => return Err(SimError::Protocol { context: ctx.into(), message: format!("edge list was {other:?}") }),
         };
-        let edge = crate::network::ego_edge(&edges, ego_edge)?.clone();
-        let onward = crate::network::onward(&edges, ego_edge)?;
+        let (edge, onward) = crate::network::ego_route(&edges, ego_edge)?;
         let edge = &edge;
         // The edge's lanes, from SUMO's list of all lanes ("<edge>_<index>").
         traci::push_command(&mut self.msg, c::CMD_GET_LANE_VARIABLE, &traci::get_var(c::TRACI_ID_LIST, ""));

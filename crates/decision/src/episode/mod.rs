@@ -81,16 +81,14 @@ pub struct Episode<'a> {
     pub speed_limit: f64,
     /// The episode finishes when the ego's rear passes this x, m.
     pub finish_x: f64,
+    /// Each pedestrian's place before the step under way (for where a collision began).
+    before: Vec<(f64, f64)>,
 }
 
 impl<'a> Episode<'a> {
     pub fn new(config: &'a Config, scenario: &Scenario, seed: u64, road: &Road) -> Episode<'a> {
         let instance = scenario.instantiate(seed, road);
-        let mut road = road.clone();
-        if let Some(c) = instance.carriageway {
-            road.carriageway = Some(c);
-        }
-        let road = &road;
+        let road = Road { carriageway: instance.carriageway.or(road.carriageway), ..road.clone() };
         let start_speed = instance.ego_start_speed.unwrap_or(config.ego.start_speed);
         let mut ego_cfg = config.ego.clone();
         if let Some(e) = instance.ego {
@@ -101,7 +99,7 @@ impl<'a> Episode<'a> {
             // A test drives at its test speed, which may be above the config's limit.
             ego_cfg.speed_limit = start_speed;
         }
-        let mut planner = Planner::new(&ego_cfg, road, start_speed);
+        let mut planner = Planner::new(&ego_cfg, &road, start_speed);
         if let Some(b) = instance.ego.and_then(|e| e.brake) {
             planner = planner.with_brake(b);
         }
@@ -109,13 +107,14 @@ impl<'a> Episode<'a> {
         let actors: Vec<PedestrianActor> = instance.pedestrians.iter().cloned().map(|p| PedestrianActor::new(p, v_max)).collect();
         let finish_x = instance.finish_x.unwrap_or(config.episode.finish_x);
         let route = finish_x - planner.ego.rear_x();
-        let time_budget = instance.time_budget(route, road);
+        let time_budget = instance.time_budget(route, &road);
         let crossing_lines = actors.iter().map(|a| a.plan.x).collect();
         Episode {
             config,
             speed_limit: v_max,
             finish_x,
-            road: road.clone(),
+            before: Vec::with_capacity(actors.len()),
+            road,
             ego_lane: planner.targets.lane,
             planner,
             metrics: MetricsAccumulator::new(actors.len()),
@@ -276,7 +275,8 @@ impl<'a> Episode<'a> {
         }
         let dt = self.config.episode.step_length;
         let ego_now = self.planner.ego;
-        let peds_before = self.pedestrians();
+        self.before.clear();
+        self.before.extend(self.actors.iter().map(|a| (a.state.x, a.state.y)));
         for a in &mut self.actors {
             a.advance(dt, self.time, &ego_now);
         }
@@ -301,12 +301,11 @@ impl<'a> Episode<'a> {
         let started: Vec<Option<f64>> = self.actors.iter().map(|a| a.started_at).collect();
         self.metrics.update(self.time, &ego, &peds, &self.crossing_lines, &started);
         let rect = ego_rect(&ego);
-        let hit = peds.iter().find(|p| crosswalk_base::geometry::rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius));
+        let hit = peds.iter().position(|p| crosswalk_base::geometry::rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius));
         let parked_hit = self.instance.parked.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &parked_rect(v)));
-        let outcome = if let Some(p) = hit {
-            if let Some(before) = peds_before.iter().find(|b| b.id == p.id) {
-                self.metrics.impact_at(first_contact(&ego_now, &ego, before, p));
-            }
+        let outcome = if let Some(i) = hit {
+            let p = &peds[i];
+            self.metrics.impact_at(first_contact(&ego_now, &ego, self.before[i], p));
             Some(Outcome::Collision { with: p.id.clone(), agent: "pedestrian".into() })
         } else if let Some(v) = parked_hit {
             Some(Outcome::Collision { with: v.id.clone(), agent: "parked vehicle".into() })
@@ -350,13 +349,13 @@ fn following(ego: &crosswalk_base::world::Ego, peds: &[Pedestrian], gap: f64) ->
 /// Where the pedestrian met the ego's front, from its centre line (left positive), m: at
 /// the first moment of contact within the step, both moving straight from where they were
 /// (`ego0`, `p0`) to where they are (`ego1`, `p1`), found by bisection.
-fn first_contact(ego0: &crosswalk_base::world::Ego, ego1: &crosswalk_base::world::Ego, p0: &Pedestrian, p1: &Pedestrian) -> f64 {
+fn first_contact(ego0: &crosswalk_base::world::Ego, ego1: &crosswalk_base::world::Ego, p0: (f64, f64), p1: &Pedestrian) -> f64 {
     let at = |t: f64| {
         let mut e = *ego0;
         e.x += (ego1.x - ego0.x) * t;
         e.y += (ego1.y - ego0.y) * t;
         e.heading += (ego1.heading - ego0.heading) * t;
-        (e, Vector2::new(p0.x + (p1.x - p0.x) * t, p0.y + (p1.y - p0.y) * t))
+        (e, Vector2::new(p0.0 + (p1.x - p0.0) * t, p0.1 + (p1.y - p0.1) * t))
     };
     let touches = |t: f64| {
         let (e, p) = at(t);

@@ -131,16 +131,12 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
     let memory = setup.memory(&o.memory)?;
     std::fs::create_dir_all(&o.out).with_context(|| format!("cannot create the results folder {}", o.out.display()))?;
     // The cases by the road they are driven on: one network, one SUMO each.
-    type Road = (PathBuf, String, i32, Vec<(String, i32)>);
-    let mut by_road: BTreeMap<Road, Vec<&Driven>> = BTreeMap::new();
+    let mut by_road: BTreeMap<super::RoadKey, Vec<&Driven>> = BTreeMap::new();
     for d in &driven {
-        let w = world(d);
-        let xodr = &d.case.scenario.road;
-        let xodr = std::fs::canonicalize(xodr).unwrap_or_else(|_| xodr.clone());
-        by_road.entry((xodr, w.road.clone(), w.lane, w.onward.clone())).or_default().push(d);
+        by_road.entry(super::road_key(&d.case, world(d))).or_default().push(d);
     }
     let cache = o.network_cache.clone().unwrap_or_else(default_network_cache);
-    let netconvert = super::netconvert_beside(&setup.config.sumo.binary);
+    let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
     let (mut rows, mut simulator, mut netconvert_s) = (Vec::new(), String::new(), 0.0);
     let mut index = 0;
     for ((xodr, road, lane, onward), cases) in &by_road {

@@ -12,6 +12,7 @@ use crosswalk_base::error::{Error, Result};
 use crosswalk_decision::case::{self, Bound, CaseError, CaseWorld};
 use crosswalk_openscenario::suite::{self, SuiteFile, TestCase};
 use crosswalk_sim::scenario::Scenario;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// A suite, read.
@@ -100,7 +101,7 @@ impl CaseView {
 /// as a scenario, with the SUMO network it is driven on and the ego's edge there (its road
 /// converted by netconvert into `cache` once). A case that cannot be put on the road yet is
 /// refused with why.
-pub fn scenarios_of(spec: &str, range: f64, cache: &Path, netconvert: &str) -> Result<Vec<(Scenario, PathBuf, String)>> {
+pub fn scenarios_of(spec: &str, cache: &Path, netconvert: &str) -> Result<Vec<(Scenario, PathBuf, String)>> {
     let (file, only) = match spec.split_once(".xosc#") {
         Some((f, case)) => (format!("{f}.xosc"), Some(case)),
         None => (spec.to_string(), None),
@@ -122,16 +123,31 @@ pub fn scenarios_of(spec: &str, range: f64, cache: &Path, netconvert: &str) -> R
             names.join(", ")
         )));
     }
+    // The cases of one file share their road: each road and route is looked up once.
+    let mut networks: BTreeMap<RoadKey, (PathBuf, String)> = BTreeMap::new();
     let mut out = Vec::new();
     for case in cases {
-        let v = view(case, range);
-        let w = v.world.map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
-        let xodr = std::fs::canonicalize(&case.scenario.road).unwrap_or_else(|_| case.scenario.road.clone());
-        let net = crosswalk_sim::opendrive::network(&xodr, cache, netconvert)?;
-        let edge = route_edges(&net.net, (&w.road, w.lane), &w.onward)?;
-        out.push((w.scenario(&format!("{file}#{}", case.name)), net.net, edge));
+        let w = case::world(case).map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
+        let key = road_key(case, &w);
+        if !networks.contains_key(&key) {
+            let net = crosswalk_sim::opendrive::network(&key.0, cache, netconvert)?;
+            let edge = route_edges(&net.net, (&w.road, w.lane), &w.onward)?;
+            networks.insert(key.clone(), (net.net, edge));
+        }
+        let (net, edge) = networks[&key].clone();
+        out.push((w.scenario(&format!("{file}#{}", case.name)), net, edge));
     }
     Ok(out)
+}
+
+/// What a case is driven on: its OpenDRIVE file (canonical), the ego's road and lane, and
+/// the roads its route goes on to.
+pub(crate) type RoadKey = (PathBuf, String, i32, Vec<(String, i32)>);
+
+/// A case's [`RoadKey`].
+pub(crate) fn road_key(case: &TestCase, w: &CaseWorld) -> RoadKey {
+    let xodr = &case.scenario.road;
+    (std::fs::canonicalize(xodr).unwrap_or_else(|_| xodr.clone()), w.road.clone(), w.lane, w.onward.clone())
 }
 
 /// The ego's SUMO edge for its OpenDRIVE road and lane, then those of the roads its route
@@ -142,12 +158,4 @@ pub fn route_edges(net: &Path, ego: (&str, i32), onward: &[(String, i32)]) -> Re
         edges.push(crosswalk_sim::opendrive::edge_of(net, road, *lane)?);
     }
     Ok(edges.join(" "))
-}
-
-/// netconvert beside the SUMO binary the config names (or on the PATH).
-pub fn netconvert_beside(sumo: &str) -> String {
-    Path::new(sumo)
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .map_or("netconvert".to_string(), |p| p.join("netconvert").display().to_string())
 }

@@ -164,7 +164,7 @@ pub fn svg(rows: &[NcapRow], drivers: &[String]) -> String {
                     r#"<rect x="{x:.0}" y="{y:.0}" width="{w:.0}" height="{w:.0}" fill="{}" stroke="white"><title>{} — {}</title></rect>"#,
                     r.band.rgb(),
                     escape(&r.case),
-                    escape(&cell_text(r)),
+                    escape(&self::cell(r)),
                     w = cell
                 );
                 if r.avoidable == Some(false) {
@@ -203,10 +203,6 @@ pub fn svg(rows: &[NcapRow], drivers: &[String]) -> String {
     let _ = writeln!(s, r#"<text x="4" y="{:.0}">✕ no driver could avoid it (physical bound) · ○ too slow</text>"#, ly + 18.0);
     let _ = writeln!(s, "</svg>");
     s
-}
-
-fn cell_text(r: &NcapRow) -> String {
-    cell(r)
 }
 
 fn escape(s: &str) -> String {
