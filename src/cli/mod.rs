@@ -79,7 +79,8 @@ enum Command {
     /// The benchmark gate: a family of ego-only drivers (they never look at a pedestrian)
     /// beside the expert; writes gate.md and exits 1 when one of them passes a scenario.
     Gate(gate::GateArgs),
-    /// List the scenario catalogue.
+    /// List the scenario catalogue; check a scenario file (`check`); generate scenarios from
+    /// a network's crossings on a route (`generate`).
     Scenarios(scenarios::ScenariosArgs),
     /// The Euro NCAP suite's test cases, read from OpenSCENARIO (`--list`).
     Ncap(ncap::NcapArgs),

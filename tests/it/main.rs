@@ -18,6 +18,7 @@ mod llm;
 mod llm_pool;
 mod local_llm;
 mod ncap;
+mod networks;
 mod operator_cost;
 mod prompts;
 mod screens;

@@ -5,6 +5,12 @@
 
 use nalgebra::{Rotation2, Vector2};
 
+/// A point of the route frame `path` in the world.
+pub fn point_in_world(path: Option<&crate::frame::Path>, x: f64, y: f64) -> Vector2<f64> {
+    let (x, y) = path.map_or((x, y), |p| p.to_world(x, y));
+    Vector2::new(x, y)
+}
+
 /// An oriented rectangle: centre, heading (rad), length along the heading, width across.
 #[derive(Debug, Clone, Copy)]
 pub struct Rect {
@@ -15,6 +21,13 @@ pub struct Rect {
 }
 
 impl Rect {
+    /// The footprint of a rectangle in the route frame `path`, in the world (a straight
+    /// frame: itself). Collisions are decided there, where a turn does not bend it.
+    pub fn in_world(&self, path: Option<&crate::frame::Path>) -> Rect {
+        let (x, y, heading) = crate::frame::pose_to_world(path, self.center.x, self.center.y, self.heading);
+        Rect { center: Vector2::new(x, y), heading, ..*self }
+    }
+
     /// A world point expressed in the rectangle's frame (x along the heading).
     fn into_local(self, p: Vector2<f64>) -> Vector2<f64> {
         Rotation2::new(-self.heading) * (p - self.center)

@@ -10,11 +10,13 @@
 //! - observe — what the driver sees, and the memory features
 //! - record, geometry — the record types sessions, memory and curation share; footprints and TTC
 //! - action, world, stats, process, assets, error, config — the ground floor
+//! - frame — the route frame: along and across the ego's route, and the world
 
 pub mod action;
 pub mod assets;
 pub mod config;
 pub mod error;
+pub mod frame;
 pub mod geometry;
 pub mod metrics;
 pub mod observe;

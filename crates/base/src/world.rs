@@ -25,6 +25,10 @@ pub struct Road {
     /// The edges the ego's route goes on to past `edge` (through a junction), in order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub onward: Vec<String>,
+    /// Where the route runs in the world, when it is not straight along world x: the frame
+    /// every position here is in (x along the route, y across it; `crate::frame`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<crate::frame::Path>,
 }
 
 impl Road {
@@ -44,12 +48,18 @@ impl Road {
             ],
             carriageway: None,
             onward: vec![],
+            path: None,
         }
     }
 
     /// A road of `edge`'s lanes alone.
     pub fn of_lanes(edge: &str, length: f64, lanes: Vec<Lane>) -> Road {
-        Road { edge: edge.into(), length, lanes, carriageway: None, onward: vec![] }
+        Road { edge: edge.into(), length, lanes, carriageway: None, onward: vec![], path: None }
+    }
+
+    /// The length of the ego's route: its path's, or the edge's.
+    pub fn route_length(&self) -> f64 {
+        self.path.as_ref().map_or(self.length, |p| p.length())
     }
 
     pub fn road_lanes(&self) -> impl Iterator<Item = &Lane> {

@@ -106,6 +106,10 @@ impl CaseWorld {
             parked: vec![],
             budget: Budget { speed: self.ego.speed.clamp(0.1, Budget::default().speed), margin: BUDGET_MARGIN },
             fixed: Some(Box::new(instance)),
+            network: None,
+            crossing_id: None,
+            at_crossing: None,
+            finish_x: None,
         }
     }
 }

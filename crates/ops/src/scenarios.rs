@@ -1,8 +1,12 @@
-//! Listing the scenario catalogue, each scenario checked.
+//! The scenarios: the catalogue listed, each scenario checked; a scenario on a SUMO
+//! network resolved against it (its route, its crossing), checked, and a network's
+//! crossings on a route generated into scenarios.
 
 use super::setup::Setup;
 use crosswalk_base::error::{Error, Result};
-use crosswalk_sim::scenario::Scenario;
+use crosswalk_sim::route::{CrossingOnRoute, Network, RouteGeometry};
+use crosswalk_sim::scenario::{CrossingPlace, Dist, NetworkSpec, Scenario};
+use std::path::{Path, PathBuf};
 
 /// Every scenario in the catalogue by name, read and checked (Err says what is wrong with
 /// it); an empty catalogue is an error that says where it looked.
@@ -15,4 +19,217 @@ pub fn list(setup: &Setup) -> Result<Vec<(String, Result<Scenario>)>> {
         )));
     }
     Ok(names.into_iter().map(|name| (name.clone(), setup.catalog.resolve(&name).map_err(Error::from))).collect())
+}
+
+/// A scenario's network opened: the network file (an `.osm` or `.xodr` converted, cached),
+/// the route through it, and the crossings the route passes.
+pub struct OnNetwork {
+    pub net: PathBuf,
+    pub route: Vec<String>,
+    pub network: Network,
+    pub geometry: RouteGeometry,
+    pub crossings: Vec<CrossingOnRoute>,
+}
+
+impl OnNetwork {
+    /// The route as the simulator takes it: the ego's edge, then the edges on.
+    pub fn route_spec(&self) -> String {
+        self.route.join(" ")
+    }
+
+    /// Whether the network has any lane for pedestrians alone (sidewalks).
+    pub fn has_sidewalks(&self) -> bool {
+        self.network.edges.iter().any(|e| e.function.is_empty() && e.lanes.iter().any(|l| l.sidewalk))
+    }
+}
+
+/// The SUMO network in `file`: a `.net.xml` as it is, an OpenStreetMap `.osm` or OpenDRIVE
+/// `.xodr` file converted by netconvert (with sidewalks and crossings) into `cache` once.
+pub fn network_file(file: &Path, cache: &Path, netconvert: &str) -> Result<PathBuf> {
+    if !file.is_file() {
+        return Err(Error::bad_input(format!("the network {} does not exist", file.display())));
+    }
+    let name = file.to_string_lossy().to_lowercase();
+    let converted = if name.ends_with(".osm") || name.ends_with(".osm.xml") {
+        crosswalk_sim::opendrive::osm_network(file, cache, netconvert)
+    } else if name.ends_with(".xodr") {
+        crosswalk_sim::opendrive::network(file, cache, netconvert)
+    } else {
+        return Ok(file.to_path_buf());
+    };
+    converted.map(|c| c.net).map_err(|e| Error::bad_input(format!("the network {} could not be converted: {e}", file.display())))
+}
+
+/// Open `spec`'s network and its route.
+pub fn open_network(spec: &NetworkSpec, cache: &Path, netconvert: &str) -> Result<OnNetwork> {
+    let net = network_file(&spec.file, cache, netconvert)?;
+    let network = Network::read(&net).map_err(|e| Error::bad_input(e.to_string()))?;
+    let geometry = network.route(&spec.route).map_err(|e| Error::bad_input(format!("{}: {e}", spec.file.display())))?;
+    let crossings = network.crossings_on(&geometry);
+    Ok(OnNetwork { net, route: spec.route.clone(), network, geometry, crossings })
+}
+
+/// Metres a scenario's episode runs on past its crossing.
+const FINISH_PAST: f64 = 25.0;
+
+/// A scenario on a network, resolved: its crossing found on the route (its place along the
+/// route and its kerbs), its finish past it; with the network it opened.
+pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -> Result<(Scenario, OnNetwork)> {
+    let Some(spec) = scenario.network.clone() else {
+        return Err(Error::failure(format!("scenario {} names no network", scenario.name)));
+    };
+    let on = open_network(&spec, cache, netconvert).map_err(|e| e.context(format!("scenario {}", scenario.source)))?;
+    let where_ = |m: String| Error::bad_input(format!("scenario {}: {m}", scenario.source));
+    if let Some(id) = &scenario.crossing_id {
+        let Some(c) = on.crossings.iter().find(|c| &c.id == id) else {
+            let passes: Vec<&str> = on.crossings.iter().map(|c| c.id.as_str()).collect();
+            let passes = if passes.is_empty() { "none".to_string() } else { passes.join(", ") };
+            return Err(where_(match on.network.edge(id).filter(|e| e.function == "crossing") {
+                Some(_) => format!("the crossing `{id}` is not on the ego's route (the route passes: {passes})"),
+                None if !on.has_sidewalks() => format!(
+                    "the network {} has no crossing `{id}`: it has no sidewalks or crossings at all (make it with netconvert's --sidewalks.guess --crossings.guess, or give an .osm file)",
+                    on.net.display()
+                ),
+                None => format!("the network {} has no crossing `{id}` (the route passes: {passes})", on.net.display()),
+            }));
+        };
+        scenario.crossing_x = Dist::Fixed(c.s);
+        scenario.at_crossing = Some(CrossingPlace { s: c.s, kerbs: c.ends });
+        scenario.finish_x = Some((c.s + FINISH_PAST).min(on.geometry.path.length() - 1.0));
+    } else if !scenario.pedestrians.is_empty() && !on.has_sidewalks() {
+        return Err(where_(format!(
+            "the network {} has no sidewalks for its pedestrians (make it with netconvert's --sidewalks.guess --crossings.guess)",
+            on.net.display()
+        )));
+    }
+    if scenario.finish_x.is_none() {
+        scenario.finish_x = Some(on.geometry.path.length() - 1.0);
+    }
+    Ok((scenario, on))
+}
+
+/// What `scenarios check` found in a scenario file.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Checked {
+    pub name: String,
+    pub description: String,
+    /// The network file driven (after conversion), and its counts.
+    pub network: Option<String>,
+    pub edges: usize,
+    pub crossings: usize,
+    /// The route: each edge, its lane, and where it begins along the route (m).
+    pub route: Vec<(String, i32, f64)>,
+    pub route_length: f64,
+    /// The crossings the route passes.
+    pub on_route: Vec<CrossingOnRoute>,
+    /// Each pedestrian's conflict with the ego: where it crosses the ego's path along the
+    /// route, and when the ego, holding its start speed, gets there.
+    pub conflicts: Vec<String>,
+}
+
+/// Read and check a scenario file, with its network and route when it names one.
+pub fn check(file: &Path, setup: &Setup, cache: &Path) -> Result<Checked> {
+    let scenario = Scenario::load(file)?;
+    let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
+    let ego = &setup.config.ego;
+    let v = scenario.ego_start_speed.as_ref().map_or(setup.config.ego.start_speed, |d| d.mean());
+    let mut out = Checked {
+        name: scenario.name.clone(),
+        description: scenario.description.clone(),
+        network: None,
+        edges: 0,
+        crossings: 0,
+        route: vec![],
+        route_length: 0.0,
+        on_route: vec![],
+        conflicts: vec![],
+    };
+    let (scenario, line) = match scenario.network.is_some() {
+        true => {
+            let (scenario, on) = resolve_network(scenario, cache, &netconvert)?;
+            out.network = Some(on.net.display().to_string());
+            out.edges = on.network.roads().count();
+            out.crossings = on.network.crossings().count();
+            out.route = on.geometry.legs.clone();
+            out.route_length = on.geometry.path.length();
+            out.on_route = on.crossings.clone();
+            let line = scenario.at_crossing.map(|c| c.s);
+            (scenario, line)
+        }
+        false => (scenario, None),
+    };
+    let at = line.unwrap_or_else(|| scenario.crossing_x.mean());
+    for (i, p) in scenario.pedestrians.iter().enumerate() {
+        let x = at + p.x_offset.mean();
+        let eta = if v > 0.0 { format!("{:.1} s", (x - ego.start_x - ego.length / 2.0) / v) } else { "never (it starts standing)".into() };
+        out.conflicts.push(format!(
+            "ped{i} crosses the ego's path {:.1} m along its route{}; the ego's front reaches it at {v:.1} m/s in {eta}",
+            x - ego.start_x,
+            scenario.crossing_id.as_ref().map_or(String::new(), |id| format!(" (crossing {id})")),
+        ));
+    }
+    Ok(out)
+}
+
+/// One generated scenario: its file, the crossing it is at.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Generated {
+    pub file: PathBuf,
+    pub crossing: String,
+    pub s: f64,
+}
+
+/// A crossing nearer than this to the ego's start is left out: no driver could stop for it.
+const MIN_RUN_UP: f64 = 25.0;
+
+/// Write one crossing scenario per crossing the route through `net` passes, into `out`:
+/// a pedestrian from a random side timed to meet the ego there, as single-crossing does on
+/// the repository's road. Returns what it wrote and the crossings it left out (and why).
+pub fn generate(net: &Path, route: &[String], out: &Path, setup: &Setup, cache: &Path) -> Result<(Vec<Generated>, Vec<String>)> {
+    let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
+    let file = std::path::absolute(net).map_err(|e| Error::bad_input(format!("{}: {e}", net.display())))?;
+    let on = open_network(&NetworkSpec { file: file.clone(), route: route.to_vec() }, cache, &netconvert)?;
+    if !on.has_sidewalks() {
+        return Err(Error::bad_input(format!(
+            "the network {} has no sidewalks: nobody can walk its crossings (make it with netconvert's --sidewalks.guess --crossings.guess, or give an .osm file)",
+            net.display()
+        )));
+    }
+    if on.crossings.is_empty() {
+        return Err(Error::bad_input(format!("the route {} passes no crossing of {}", route.join(","), net.display())));
+    }
+    std::fs::create_dir_all(out).map_err(|e| Error::failure(format!("cannot create {}: {e}", out.display())))?;
+    let stem = net.file_name().map_or("net".to_string(), |s| s.to_string_lossy().split('.').next().unwrap_or("net").to_string());
+    let (mut written, mut skipped) = (vec![], vec![]);
+    let start = setup.config.ego.start_x;
+    for c in &on.crossings {
+        if c.s < start + MIN_RUN_UP {
+            skipped.push(format!("{}: {:.1} m from the ego's start, nearer than {MIN_RUN_UP} m", c.id, c.s - start));
+            continue;
+        }
+        let tag: String = c.id.chars().map(|ch| if ch.is_ascii_alphanumeric() { ch } else { '-' }).collect();
+        let name = format!("{stem}{}", tag.trim_end_matches('-'));
+        let name = name.replace("--", "-");
+        let path = out.join(format!("{name}.toml"));
+        let text = format!(
+            "# Generated by `crosswalk scenarios generate --net {net} --route {route}`: a pedestrian\n\
+             # crosses at {id}, {s:.1} m along the route, timed to meet the ego there.\n\
+             name = \"{name}\"\n\
+             description = \"A pedestrian crosses at {id} of {stem}, {s:.0} m along the route, timed to meet the ego.\"\n\n\
+             [network]\nfile = \"{file}\"\nroute = [{edges}]\n\n\
+             [crossing]\nid = \"{id}\"\nimpact_offset = {{ uniform = [-0.5, 0.5] }}\nimpact_delay = {{ uniform = [-0.3, 0.6] }}\n\n\
+             [[pedestrian]]\nside = \"random\"\nspeed = {{ uniform = [1.2, 1.6] }}\nradius = 0.25\nscript = [{{ walk = \"far\" }}]\n",
+            net = net.display(),
+            route = route.join(","),
+            id = c.id,
+            s = c.s,
+            file = file.display(),
+            edges = route.iter().map(|e| format!("\"{e}\"")).collect::<Vec<_>>().join(", "),
+        );
+        Scenario::parse(&text, &path.display().to_string())
+            .map_err(|e| Error::failure(format!("a generated scenario does not read back: {e}")))?;
+        std::fs::write(&path, text).map_err(|e| Error::failure(format!("cannot write {}: {e}", path.display())))?;
+        written.push(Generated { file: path, crossing: c.id.clone(), s: c.s });
+    }
+    Ok((written, skipped))
 }

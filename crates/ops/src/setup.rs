@@ -119,36 +119,49 @@ impl Setup {
     pub fn resolve(&mut self, specs: &[String]) -> Result<Vec<Scenario>> {
         let mut out = Vec::new();
         let mut catalogue = None;
+        let cache = crate::ncap::default_network_cache();
+        let netconvert = crosswalk_sim::network::netconvert_beside(&self.config.sumo.binary);
         for spec in specs {
             if !spec.contains(".xosc") {
-                catalogue.get_or_insert(spec.clone());
-                out.push(self.catalog.resolve(spec)?);
+                let scenario = self.catalog.resolve(spec)?;
+                if scenario.network.is_none() {
+                    catalogue.get_or_insert(spec.clone());
+                    out.push(scenario);
+                    continue;
+                }
+                let (scenario, on) = crate::scenarios::resolve_network(scenario, &cache, &netconvert)?;
+                self.adopt_network(spec, &scenario.name, on.net.clone(), on.route_spec())?;
+                out.push(scenario);
                 continue;
             }
-            let cache = crate::ncap::default_network_cache();
-            let netconvert = crosswalk_sim::network::netconvert_beside(&self.config.sumo.binary);
             for (scenario, net, edge) in crate::ncap::scenarios_of(spec, &cache, &netconvert)? {
-                match &self.network {
-                    Some((n, e)) if (n, e) != (&net, &edge) => {
-                        return Err(Error::bad_input(format!(
-                            "--scenario {spec}: its case {} is on another road ({}) than the cases before it ({}); one run drives one road (`crosswalk ncap` drives a whole suite)",
-                            scenario.name,
-                            net.display(),
-                            n.display()
-                        )))
-                    }
-                    _ => self.network = Some((net, edge)),
-                }
+                self.adopt_network(spec, &scenario.name, net, edge)?;
                 out.push(scenario);
             }
         }
         if let (Some(name), Some((net, _))) = (catalogue, &self.network) {
             return Err(Error::bad_input(format!(
-                "--scenario {name} drives the repository's road, and the OpenSCENARIO cases given with it {}; run them apart",
+                "--scenario {name} drives the repository's road, and the scenarios given with it {}; run them apart",
                 net.display()
             )));
         }
         Ok(out)
+    }
+
+    /// Take `net` and the ego's route `edge` for the run, unless a scenario before drives
+    /// another (one run drives one road).
+    fn adopt_network(&mut self, spec: &str, name: &str, net: PathBuf, edge: String) -> Result<()> {
+        match &self.network {
+            Some((n, e)) if (n, e) != (&net, &edge) => Err(Error::bad_input(format!(
+                "--scenario {spec}: {name} is on another road or route ({} `{edge}`) than the scenarios before it ({} `{e}`); one run drives one road (`crosswalk ncap` drives a whole suite)",
+                net.display(),
+                n.display()
+            ))),
+            _ => {
+                self.network = Some((net, edge));
+                Ok(())
+            }
+        }
     }
 
     /// How a batch runs its episodes in worker processes: with the libsumo backend, always

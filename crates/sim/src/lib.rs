@@ -9,7 +9,7 @@
 //! - worker — libsumo in a worker process, stepped over a pipe
 //! - libsumo — SUMO's library through the shim
 //! - sumo, opendrive — SUMO over TraCI; an OpenDRIVE road converted by netconvert once, cached
-//! - network, pipe, traci — the networks and routes SUMO loads; the worker's pipe; the TraCI wire
+//! - network, route, pipe, traci — the networks and routes SUMO loads; the ego's route through a network file, in its frame; the worker's pipe; the TraCI wire
 //! - simulator — the trait the episode loop drives, its start and step report, its errors; an in-memory one
 //! - scenario, config — scripted pedestrians and traffic; the `[sumo]` parameters
 //! - shim — where the libsumo shim is
@@ -19,6 +19,7 @@ pub mod libsumo;
 pub mod network;
 pub mod opendrive;
 pub mod pipe;
+pub mod route;
 pub mod scenario;
 pub mod shim;
 pub mod simulator;

@@ -193,6 +193,10 @@ impl LibsumoSim {
         let version = sim.text_call("version", sim.api.version)?;
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
         sim.road = sim.query_road(config.ego_edge.as_deref())?;
+        if sim.sublane {
+            sim.road =
+                crate::route::Network::read(&sim.net)?.road_in_frame(std::mem::replace(&mut sim.road, Road::of_lanes("", 0.0, vec![])))?;
+        }
         sim.edge_c = c(&sim.road.edge);
         Ok(sim)
     }
@@ -310,35 +314,34 @@ impl LibsumoSim {
 impl LibsumoSim {
     /// Move the ego and the pedestrians to their planned places, and step.
     fn move_actors(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<(), SimError> {
-        let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
-        let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);
+        let (front, heading) = crate::simulator::ego_front(self.road.path.as_ref(), ego);
         let lane = self.road.nearest_road_lane(ego.y).map_or(-1, |l| l.index);
         let (edge, ego_id) = (&self.edge_c, &self.ego_c);
         let (err, errlen) = (self.err.as_mut_ptr().cast::<c_char>(), self.err.len());
         // SAFETY: the C strings live for the calls; `err` is a buffer of `errlen`.
-        let rc = unsafe {
-            (self.api.move_vehicle)(ego_id.as_ptr(), edge.as_ptr(), lane, front.0, front.1, sumo_angle(ego.heading), 2, err, errlen)
-        };
+        let rc =
+            unsafe { (self.api.move_vehicle)(ego_id.as_ptr(), edge.as_ptr(), lane, front.0, front.1, sumo_angle(heading), 2, err, errlen) };
         self.check(rc, "moveToXY of the ego")?;
         if let Some(t) = self.trace.as_mut() {
-            let (edge, angle) = (&self.road.edge, sumo_angle(ego.heading));
+            let (edge, angle) = (&self.road.edge, sumo_angle(heading));
             t.line(format_args!("vehicle\t{EGO}\t{edge}\t{lane}\t{:?}\t{:?}\t{angle:?}\t2", front.0, front.1));
         }
         if self.ped_angles.len() < pedestrians.len() {
             self.ped_angles.resize(pedestrians.len(), 0.0);
         }
         for (i, p) in pedestrians.iter().enumerate() {
-            if p.vx != 0.0 || p.vy != 0.0 {
-                self.ped_angles[i] = sumo_angle(p.vy.atan2(p.vx));
+            let (x, y, walking) = crate::simulator::pedestrian_in_world(self.road.path.as_ref(), p);
+            if let Some(a) = walking {
+                self.ped_angles[i] = sumo_angle(a);
             }
             let id = c(&p.id);
             let (err, errlen) = (self.err.as_mut_ptr().cast::<c_char>(), self.err.len());
             // SAFETY: as above.
-            let rc = unsafe { (self.api.move_person)(id.as_ptr(), edge.as_ptr(), p.x, p.y, self.ped_angles[i], 2, err, errlen) };
+            let rc = unsafe { (self.api.move_person)(id.as_ptr(), edge.as_ptr(), x, y, self.ped_angles[i], 2, err, errlen) };
             self.check(rc, &format!("moveToXY of pedestrian {}", p.id))?;
             if let Some(t) = self.trace.as_mut() {
                 let (edge, angle) = (&self.road.edge, self.ped_angles[i]);
-                t.line(format_args!("person\t{}\t{edge}\t{:?}\t{:?}\t{angle:?}\t2", p.id, p.x, p.y));
+                t.line(format_args!("person\t{}\t{edge}\t{x:?}\t{y:?}\t{angle:?}\t2", p.id));
             }
         }
         // SAFETY: as above.
@@ -458,6 +461,6 @@ impl Simulator for LibsumoSim {
 
     fn step(&mut self, ego: &Ego, pedestrians: &[Pedestrian]) -> Result<StepReport, SimError> {
         self.move_actors(ego, pedestrians)?;
-        self.read_step(ego)
+        Ok(self.read_step(ego)?.in_frame(self.road.path.as_ref()))
     }
 }

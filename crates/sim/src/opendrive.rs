@@ -1,6 +1,7 @@
-//! An OpenDRIVE road as a SUMO network: converted by netconvert once, with its sidewalks and
-//! crossings guessed, and kept under a cache folder by the content hash of the file (and of
-//! the options), so the next run of any scenario on the same road reads it at once.
+//! An OpenDRIVE road, or an OpenStreetMap map, as a SUMO network: converted by netconvert
+//! once, with its sidewalks and crossings guessed, and kept under a cache folder by the
+//! content hash of the file (and of the options), so the next run of any scenario on the
+//! same road reads it at once.
 
 use crate::network::sumo_home;
 use crate::simulator::SimError;
@@ -15,6 +16,12 @@ use std::process::Command;
 const OPTIONS: [&str; 5] =
     ["--sidewalks.guess", "--crossings.guess", "--no-turnarounds", "--offset.disable-normalization", "--output.original-names"];
 
+/// netconvert's options for an OpenStreetMap import: the sidewalks the map tags, and guessed
+/// where it tags none, with crossings at the junctions (Debian's SUMO 1.15 has no
+/// `--osm.crossings`); part of the cache key.
+const OSM_OPTIONS: [&str; 6] =
+    ["--osm.sidewalks", "--sidewalks.guess", "--crossings.guess", "--no-turnarounds", "--geometry.remove", "--output.original-names"];
+
 /// A converted network, and whether this call ran netconvert (false: from the cache).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Converted {
@@ -25,11 +32,20 @@ pub struct Converted {
 /// The SUMO network of the OpenDRIVE file `xodr`, from `cache` (made if missing) or
 /// converted with `netconvert` into it.
 pub fn network(xodr: &Path, cache: &Path, netconvert: &str) -> Result<Converted, SimError> {
+    convert(xodr, "--opendrive-files", &OPTIONS, cache, netconvert)
+}
+
+/// The SUMO network of the OpenStreetMap file `osm`, as [`network`] does it.
+pub fn osm_network(osm: &Path, cache: &Path, netconvert: &str) -> Result<Converted, SimError> {
+    convert(osm, "--osm-files", &OSM_OPTIONS, cache, netconvert)
+}
+
+fn convert(xodr: &Path, input: &str, options: &[&str], cache: &Path, netconvert: &str) -> Result<Converted, SimError> {
     let io = |what: String| move |e: std::io::Error| SimError::Io(format!("{what}: {e}"));
     let text = std::fs::read(xodr).map_err(io(format!("cannot read the road {}", xodr.display())))?;
     let mut hash = Sha256::new();
     hash.update(&text);
-    for o in OPTIONS {
+    for o in options {
         hash.update(o.as_bytes());
     }
     let key: String = hash.finalize().iter().take(8).map(|b| format!("{b:02x}")).collect();
@@ -43,9 +59,9 @@ pub fn network(xodr: &Path, cache: &Path, netconvert: &str) -> Result<Converted,
     let partial = cache.join(format!("{stem}-{key}.{}.partial.net.xml", std::process::id()));
     let output = Command::new(netconvert)
         .env("SUMO_HOME", sumo_home())
-        .arg("--opendrive-files")
+        .arg(input)
         .arg(xodr)
-        .args(OPTIONS)
+        .args(options)
         .arg("--output-file")
         .arg(&partial)
         .output()
@@ -61,6 +77,7 @@ pub fn network(xodr: &Path, cache: &Path, netconvert: &str) -> Result<Converted,
         } else {
             String::new()
         };
+        let said = if said.is_empty() { "it wrote no network".to_string() } else { said };
         return Err(SimError::Netconvert { context: xodr.display().to_string(), message: format!("{said}{hint}") });
     }
     std::fs::rename(&partial, &net).map_err(io(format!("cannot move {} into place", partial.display())))?;

@@ -64,6 +64,33 @@ pub struct StepReport {
     pub colliding: Vec<String>,
 }
 
+impl StepReport {
+    /// The report of a simulator working in the world, in the route frame `path` sets
+    /// (none: the world is the frame).
+    pub fn in_frame(mut self, path: Option<&crosswalk_base::frame::Path>) -> StepReport {
+        let Some(path) = path else { return self };
+        self.ego_xy = path.to_frame(self.ego_xy.0, self.ego_xy.1);
+        for v in &mut self.vehicles {
+            (v.x, v.y, v.heading) = crosswalk_base::frame::pose_to_frame(Some(path), v.x, v.y, v.heading);
+        }
+        self
+    }
+}
+
+/// The ego's front bumper centre and heading in the world, from its pose in the frame.
+pub fn ego_front(path: Option<&crosswalk_base::frame::Path>, ego: &Ego) -> ((f64, f64), f64) {
+    let (x, y, heading) = crosswalk_base::frame::pose_to_world(path, ego.x, ego.y, ego.heading);
+    let (hx, hy) = (heading.cos(), heading.sin());
+    ((x + hx * ego.length / 2.0, y + hy * ego.length / 2.0), heading)
+}
+
+/// A pedestrian's place in the world, and the way it walks (radians from east) when it does.
+pub fn pedestrian_in_world(path: Option<&crosswalk_base::frame::Path>, p: &Pedestrian) -> (f64, f64, Option<f64>) {
+    let (x, y) = path.map_or((p.x, p.y), |path| path.to_world(p.x, p.y));
+    let (vx, vy) = crosswalk_base::frame::rotate_at(path, p.x, (p.vx, p.vy), 1.0);
+    (x, y, (p.vx != 0.0 || p.vy != 0.0).then(|| vy.atan2(vx)))
+}
+
 pub trait Simulator {
     /// The road geometry, as the simulator's network describes it.
     fn road(&self) -> &Road;

@@ -179,6 +179,9 @@ impl SumoSim {
                     };
                     sim.version = sim.query_version()?;
                     sim.road = sim.query_road(config.ego_edge.as_deref())?;
+                    if sim.sublane {
+                        sim.road = crate::route::Network::read(&sim.net)?.road_in_frame(sim.road)?;
+                    }
                     return Ok(sim);
                 }
                 Err(e) => {
@@ -489,23 +492,24 @@ impl Simulator for SumoSim {
         if shot_due {
             self.screenshot()?;
         }
-        let (hx, hy) = (ego.heading.cos(), ego.heading.sin());
-        let front = (ego.x + hx * ego.length / 2.0, ego.y + hy * ego.length / 2.0);
+        let path = self.road.path.as_ref();
+        let (front, heading) = crate::simulator::ego_front(path, ego);
         let lane = self.road.nearest_road_lane(ego.y).map_or(-1, |l| l.index);
         let edge = self.road.edge.clone();
         traci::push_command(
             &mut self.msg,
             c::CMD_SET_VEHICLE_VARIABLE,
-            &traci::move_to_xy(EGO, &edge, Some(lane), front.0, front.1, sumo_angle(ego.heading), 2),
+            &traci::move_to_xy(EGO, &edge, Some(lane), front.0, front.1, sumo_angle(heading), 2),
         );
         if self.ped_angles.len() < pedestrians.len() {
             self.ped_angles.resize(pedestrians.len(), 0.0);
         }
         for (p, angle) in pedestrians.iter().zip(self.ped_angles.iter_mut()) {
-            if p.vx != 0.0 || p.vy != 0.0 {
-                *angle = sumo_angle(p.vy.atan2(p.vx));
+            let (x, y, walking) = crate::simulator::pedestrian_in_world(path, p);
+            if let Some(a) = walking {
+                *angle = sumo_angle(a);
             }
-            traci::push_command(&mut self.msg, c::CMD_SET_PERSON_VARIABLE, &traci::move_to_xy(&p.id, &edge, None, p.x, p.y, *angle, 2));
+            traci::push_command(&mut self.msg, c::CMD_SET_PERSON_VARIABLE, &traci::move_to_xy(&p.id, &edge, None, x, y, *angle, 2));
         }
         traci::push_command(&mut self.msg, c::CMD_SIMSTEP, &traci::sim_step());
         let mut r = self.send("step")?;
@@ -518,7 +522,7 @@ impl Simulator for SumoSim {
         }
         Self::status(&mut r, c::CMD_SIMSTEP, "step")?;
         let subs = traci::read_subscriptions(&mut r).map_err(Self::protocol("step results"))?;
-        step_report(subs, ego.length)
+        Ok(step_report(subs, ego.length)?.in_frame(self.road.path.as_ref()))
     }
 }
 

@@ -11,6 +11,7 @@ use crate::policy::{Policy, PolicyError};
 use crate::session::{Header, HeaderWall, Record, SCHEMA_VERSION};
 use crosswalk_base::action::Action;
 use crosswalk_base::error::{Classify, Kind};
+use crosswalk_base::geometry::point_in_world;
 use crosswalk_base::metrics::{EpisodeMetrics, MetricsAccumulator, Outcome, PolicyStats};
 use crosswalk_base::observe::{ego_rect, observe, parked_rect, vehicle_rect, Observation, ObserveInput};
 use crosswalk_base::parser::{ParseStatus, Parsed};
@@ -300,16 +301,21 @@ impl<'a> Episode<'a> {
         self.vehicles = report.vehicles;
         let started: Vec<Option<f64>> = self.actors.iter().map(|a| a.started_at).collect();
         self.metrics.update(self.time, &ego, &peds, &self.crossing_lines, &started);
-        let rect = ego_rect(&ego);
-        let hit = peds.iter().position(|p| crosswalk_base::geometry::rect_disc_contact(&rect, Vector2::new(p.x, p.y), p.radius));
-        let parked_hit = self.instance.parked.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &parked_rect(v)));
+        // Footprints meet in the world (the route frame bends them in a turn).
+        let path = self.road.path.as_ref();
+        let rect = ego_rect(&ego).in_world(path);
+        let hit = peds.iter().position(|p| crosswalk_base::geometry::rect_disc_contact(&rect, point_in_world(path, p.x, p.y), p.radius));
+        let parked_hit =
+            self.instance.parked.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &parked_rect(v).in_world(path)));
         let outcome = if let Some(i) = hit {
             let p = &peds[i];
             self.metrics.impact_at(first_contact(&ego_now, &ego, self.before[i], p));
             Some(Outcome::Collision { with: p.id.clone(), agent: "pedestrian".into() })
         } else if let Some(v) = parked_hit {
             Some(Outcome::Collision { with: v.id.clone(), agent: "parked vehicle".into() })
-        } else if let Some(v) = self.vehicles.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &vehicle_rect(v))) {
+        } else if let Some(v) =
+            self.vehicles.iter().find(|v| crosswalk_base::geometry::rects_overlap(&rect, &vehicle_rect(v).in_world(path)))
+        {
             // SUMO sees a collision only between vehicles on one lane; footprints tell it
             // during a lane change too.
             Some(Outcome::Collision { with: v.id.clone(), agent: "vehicle".into() })

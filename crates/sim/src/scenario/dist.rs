@@ -54,6 +54,15 @@ impl Dist {
     }
 
     /// Smallest and largest value the distribution can produce.
+    /// Its middle value: the fixed one, the midpoint of a uniform, a normal's mean.
+    pub fn mean(&self) -> f64 {
+        match *self {
+            Dist::Fixed(v) => v,
+            Dist::Uniform { low, high } => 0.5 * (low + high),
+            Dist::Normal { mean, .. } => mean,
+        }
+    }
+
     pub fn bounds(&self) -> (f64, f64) {
         match *self {
             Dist::Fixed(v) => (v, v),

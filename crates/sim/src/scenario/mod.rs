@@ -174,6 +174,38 @@ pub struct Scenario {
     /// OpenSCENARIO): every seed gives it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fixed: Option<Box<ScenarioInstance>>,
+    /// The SUMO network it runs on and the ego's route through it (none: the repository's
+    /// road).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<NetworkSpec>,
+    /// The crossing the pedestrians cross, by its id in the network (`[crossing] id`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossing_id: Option<String>,
+    /// That crossing found on the route: where along it, and its kerbs across it. Set
+    /// when the scenario is resolved against its network.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub at_crossing: Option<CrossingPlace>,
+    /// Where the episode finishes along the route (the config's `finish_x` when none), m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub finish_x: Option<f64>,
+}
+
+/// `[network]`: a SUMO network (`.net.xml`, or an OpenStreetMap `.osm` file netconvert
+/// converts with its sidewalks and crossings), and the ego's route through it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NetworkSpec {
+    /// As the file gives it, resolved against the scenario file's directory.
+    pub file: std::path::PathBuf,
+    pub route: Vec<String>,
+}
+
+/// A network crossing on the ego's route, in the route frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CrossingPlace {
+    /// Along the route, m.
+    pub s: f64,
+    /// Its two ends (the kerbs it joins) across the route, right first, m.
+    pub kerbs: (f64, f64),
 }
 
 /// The time a careful driver may take, per seed: `margin` × (the route at `speed`, plus

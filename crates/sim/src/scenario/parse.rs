@@ -3,8 +3,8 @@
 
 use super::raw::{Checker, RawCrossing, RawParked, RawPedestrian, RawScenario, RawSegment, RawVehicle};
 use super::{
-    Budget, Dist, ParkedLane, ParkedSide, ParkedSpec, Pass, PedestrianSpec, Scenario, ScenarioError, Segment, Side, StartAt, StartRule,
-    Target, VehicleSpec,
+    Budget, Dist, NetworkSpec, ParkedLane, ParkedSide, ParkedSpec, Pass, PedestrianSpec, Scenario, ScenarioError, Segment, Side, StartAt,
+    StartRule, Target, VehicleSpec,
 };
 use crosswalk_base::config::line_col;
 use std::path::Path;
@@ -44,7 +44,33 @@ impl Scenario {
                 Budget { speed: pick(&b.speed, "speed", d.speed, 1.0, 30.0)?, margin: pick(&b.margin, "margin", d.margin, 1.0, 10.0)? }
             }
         };
+        let network = match &raw.network {
+            None => None,
+            Some(n) => {
+                if n.file.get_ref().trim().is_empty() {
+                    return Err(c.err(n.file.span(), "network.file", "must name a .net.xml or .osm file"));
+                }
+                if n.route.get_ref().is_empty() {
+                    return Err(c.err(n.route.span(), "network.route", "must name the ego's edges, in order"));
+                }
+                let dir = Path::new(path).parent().unwrap_or(Path::new(""));
+                Some(NetworkSpec { file: dir.join(n.file.get_ref()), route: n.route.get_ref().clone() })
+            }
+        };
+        let crossing_id = raw.crossing.as_ref().and_then(|c| c.id.as_ref());
+        match (crossing_id, &network, raw.crossing.as_ref().and_then(|c| c.x.as_ref())) {
+            (Some(id), None, _) => return Err(c.err(id.span(), "crossing.id", "a crossing id needs a [network] to find it in")),
+            (Some(_), _, Some(x)) => {
+                return Err(c.err(x.span(), "crossing.x", "give either `x` or `id` (a crossing of the network), not both"))
+            }
+            _ => {}
+        }
+        let crossing_id = crossing_id.map(|i| i.get_ref().clone());
         Ok(Scenario {
+            network,
+            crossing_id,
+            at_crossing: None,
+            finish_x: None,
             name: raw.name.into_inner(),
             description: raw.description,
             source: path.into(),

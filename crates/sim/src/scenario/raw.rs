@@ -22,6 +22,14 @@ pub(super) struct RawScenario {
     #[serde(default)]
     pub(super) parked: Vec<RawParked>,
     pub(super) budget: Option<RawBudget>,
+    pub(super) network: Option<RawNetwork>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawNetwork {
+    pub(super) file: Spanned<String>,
+    pub(super) route: Spanned<Vec<String>>,
 }
 
 #[derive(Deserialize)]
@@ -53,6 +61,7 @@ pub(super) struct RawEgo {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawCrossing {
     pub(super) x: Option<Spanned<toml::Value>>,
+    pub(super) id: Option<Spanned<String>>,
     pub(super) trigger: Option<Spanned<toml::Value>>,
     pub(super) impact_offset: Option<Spanned<toml::Value>>,
     pub(super) impact_delay: Option<Spanned<toml::Value>>,

@@ -289,7 +289,7 @@ impl Scenario {
             parked,
             budget: Some(self.budget),
             ego: None,
-            finish_x: None,
+            finish_x: self.finish_x,
             carriageway: None,
             finish_behind: None,
         }
@@ -305,8 +305,12 @@ impl Scenario {
         road: &Road,
         rng: &mut ChaCha8Rng,
     ) -> PedestrianPlan {
-        let (kerb_s, kerb_n) = road.kerbs();
-        let (walk_s, walk_n) = road.sidewalk_centers();
+        // At a network's crossing, its ends are the kerbs, and a sidewalk's centre is a
+        // metre beyond.
+        let ((kerb_s, kerb_n), (walk_s, walk_n)) = match &self.at_crossing {
+            Some(c) => (c.kerbs, (c.kerbs.0 - 1.0, c.kerbs.1 + 1.0)),
+            None => (road.kerbs(), road.sidewalk_centers()),
+        };
         let x = anchor.x + p.x_offset.sample(rng);
         let timing = anchor.timing + p.trigger_offset.sample(rng);
         let start = match self.start {
@@ -343,7 +347,7 @@ impl Scenario {
         PedestrianPlan {
             id: format!("ped{i}"),
             radius: p.radius,
-            x: x.clamp(0.0, road.length),
+            x: x.clamp(0.0, road.route_length()),
             start_y: match p.start_at {
                 StartAt::Sidewalk => near_walk,
                 StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),

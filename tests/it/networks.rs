@@ -1,0 +1,129 @@
+//! Scenarios on SUMO networks: a route through a junction, its crossings, the scenarios
+//! `scenarios generate` writes for them, and bad networks and routes refused in words.
+//! The hand-made networks are tests/fixtures/networks/; the grid is made by netgenerate at
+//! test time (needs_sumo).
+
+use crate::support::bin::{self, run_in, scratch, text};
+use std::path::{Path, PathBuf};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(bin::ROOT).join("tests/fixtures/networks").join(name)
+}
+
+/// A scenario file on `net` with `route`, its pedestrian crossing at `crossing`.
+fn scenario(dir: &Path, net: &Path, route: &[&str], crossing: &str) -> PathBuf {
+    let path = dir.join("s.toml");
+    let route: Vec<String> = route.iter().map(|e| format!("\"{e}\"")).collect();
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"t\"\n[network]\nfile = \"{}\"\nroute = [{}]\n[crossing]\nid = \"{crossing}\"\n[[pedestrian]]\nside = \"random\"\nspeed = 1.4\nscript = [{{ walk = \"far\" }}]\n",
+            net.display(),
+            route.join(", ")
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn check_finds_the_route_through_the_turn_and_its_crossing() {
+    let dir = scratch();
+    let s = scenario(dir.path(), &fixture("turn.net.xml"), &["in", "up"], ":J_c0");
+    let out = run_in(dir.path(), &["scenarios", "check", s.to_str().unwrap(), "--json"]);
+    let (o, e) = text(&out);
+    assert!(out.status.success(), "{e}");
+    let v: serde_json::Value = serde_json::from_str(&o).unwrap();
+    assert_eq!(v["edges"], 4, "in, out, up, on: {o}");
+    assert_eq!(v["route"][1][0], "up");
+    let on = v["on_route"].as_array().unwrap();
+    assert_eq!(on.len(), 1);
+    // The crossing lies 2 m up the northbound edge, past the turn's internal lane.
+    let s_up = v["route"][1][2].as_f64().unwrap();
+    assert!((on[0]["s"].as_f64().unwrap() - (s_up + 2.0)).abs() < 1e-6, "{o}");
+    assert!(v["conflicts"][0].as_str().unwrap().contains("crossing :J_c0"), "{o}");
+}
+
+#[test]
+fn bad_networks_and_routes_are_refused_in_words() {
+    let dir = scratch();
+    let check = |net: &Path, route: &[&str], crossing: &str| {
+        let s = scenario(dir.path(), net, route, crossing);
+        let out = run_in(dir.path(), &["scenarios", "check", s.to_str().unwrap()]);
+        let (_, e) = text(&out);
+        assert_eq!(out.status.code(), Some(2), "bad input: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+        e
+    };
+    let turn = fixture("turn.net.xml");
+    let e = check(&turn, &["up", "in"], ":J_c0");
+    assert!(e.contains("the route does not connect: no lane of `up` leads to `in`"), "{e}");
+    let e = check(&turn, &["in", "nowhere"], ":J_c0");
+    assert!(e.contains("has no edge `nowhere`"), "{e}");
+    let e = check(&turn, &["in", "up"], ":K_c9");
+    assert!(e.contains("has no crossing `:K_c9` (the route passes: :J_c0)"), "{e}");
+    let e = check(&turn, &["in", "on"], ":J_c0");
+    assert!(e.contains("the crossing `:J_c0` is not on the ego's route (the route passes: none)"), "{e}");
+    let e = check(&fixture("plain.net.xml"), &["a", "b"], ":J_c0");
+    assert!(e.contains("no sidewalks or crossings at all"), "{e}");
+    let e = check(&dir.path().join("missing.net.xml"), &["a"], ":J_c0");
+    assert!(e.contains("missing.net.xml does not exist"), "{e}");
+    std::fs::write(dir.path().join("garbage.net.xml"), "<routes/>").unwrap();
+    let e = check(&dir.path().join("garbage.net.xml"), &["a"], ":J_c0");
+    assert!(e.contains("not a SUMO network"), "{e}");
+    // generate says the same of a network without sidewalks.
+    let out = run_in(dir.path(), &["scenarios", "generate", "--net", fixture("plain.net.xml").to_str().unwrap(), "--route", "a,b"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out).1.contains("has no sidewalks"), "{}", text(&out).1);
+}
+
+mod needs_sumo {
+    use super::*;
+
+    /// A 3 × 3 grid of 100 m blocks with sidewalks and crossings, made by netgenerate.
+    fn grid(dir: &Path) -> PathBuf {
+        let net = dir.join("grid.net.xml");
+        let out = std::process::Command::new("netgenerate")
+            .env("SUMO_HOME", "/usr/share/sumo")
+            .args(["--grid", "--grid.number", "3", "--grid.length", "100", "--sidewalks.guess", "--crossings.guess", "-o"])
+            .arg(&net)
+            .output()
+            .expect("netgenerate runs (scripts/setup installs sumo)");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        net
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn a_grid_s_crossings_become_scenarios_the_ego_drives_through_its_turns() {
+        let dir = scratch();
+        let net = grid(dir.path());
+        let out =
+            run_in(dir.path(), &["scenarios", "generate", "--net", net.to_str().unwrap(), "--route", "A0B0,B0B1,B1C1", "--out-dir", "gen"]);
+        let (o, e) = text(&out);
+        assert!(out.status.success(), "{e}");
+        // Left at B0, right at B1: the crossing before and after each turn.
+        let files: Vec<PathBuf> =
+            o.lines().filter(|l| l.contains(".toml")).map(|l| PathBuf::from(l.split_whitespace().next().unwrap())).collect();
+        assert_eq!(files.len(), 4, "{o}");
+        for c in [":B0_c2", ":B0_c0", ":B1_c2", ":B1_c1"] {
+            assert!(o.contains(&format!("crossing {c} at")), "{c}: {o}");
+        }
+        let list: Vec<String> = files.iter().map(|f| dir.path().join(f).display().to_string()).collect();
+        let out = run_in(
+            dir.path(),
+            &["batch", "--scenario", &list.join(","), "--policy", "expert,constant", "--seeds", "4", "-j", "2", "--out-dir", "b"],
+        );
+        let (_, e) = text(&out);
+        assert!(out.status.success(), "SUMO held the ego on its route through both turns: {e}");
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("b/results.json")).unwrap()).unwrap();
+        let rows = results["conditions"].as_array().unwrap_or_else(|| panic!("{results}"));
+        let rate = |policy: &str, what: &str| -> Vec<f64> {
+            rows.iter().filter(|r| r["policy"] == policy).map(|r| r[what].as_f64().unwrap_or_else(|| panic!("{what} in {r}"))).collect()
+        };
+        assert!(rate("constant", "collisions").iter().all(|&c| c == 4.0), "the constant driver meets every pedestrian: {results}");
+        let expert: f64 = rate("expert", "collisions").iter().sum();
+        assert!(expert <= 4.0, "the expert yields at most crossings: {results}");
+    }
+}
