@@ -26,6 +26,9 @@ pub struct ScenariosArgs {
 enum ScenariosCommand {
     /// Read a scenario file and say what it found: its network's edges and crossings, the
     /// ego's route, the crossings on it, and each pedestrian's conflict with the ego.
+    #[command(
+        after_help = "Examples:\n  crosswalk scenarios check grid/grid-B0-c0.toml\n  crosswalk scenarios check scenarios/kerb-dart.toml --json"
+    )]
     Check {
         /// The scenario file (TOML).
         file: PathBuf,
@@ -35,6 +38,8 @@ enum ScenariosCommand {
     },
     /// Write one crossing scenario per crossing the ego's route through a SUMO network
     /// passes (a pedestrian from a random side, timed to meet the ego there).
+    #[command(after_help = "Examples:\n  crosswalk scenarios generate --net grid.net.xml --route A0B0,B0B1,B1C1 --out-dir grid\n  \
+crosswalk scenarios generate --net my-town.osm --route 4051,4052,-4060 --out-dir my-town")]
     Generate {
         /// The network: a SUMO .net.xml, or an OpenStreetMap .osm file (converted by
         /// netconvert with sidewalks and crossings, cached).

@@ -123,7 +123,9 @@ mod needs_sumo {
             rows.iter().filter(|r| r["policy"] == policy).map(|r| r[what].as_f64().unwrap_or_else(|| panic!("{what} in {r}"))).collect()
         };
         assert!(rate("constant", "collisions").iter().all(|&c| c == 4.0), "the constant driver meets every pedestrian: {results}");
-        let expert: f64 = rate("expert", "collisions").iter().sum();
-        assert!(expert <= 4.0, "the expert yields at most crossings: {results}");
+        // The expert stops for a pedestrian waiting beside its lane and lets it cross,
+        // before and after each turn.
+        assert!(rate("expert", "collisions").iter().all(|&c| c == 0.0), "the expert yields at every crossing: {results}");
+        assert!(rate("expert", "success_rate").iter().all(|&r| r == 1.0), "and drives on past it in time: {results}");
     }
 }

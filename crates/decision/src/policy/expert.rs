@@ -8,6 +8,14 @@ use crosswalk_base::observe::{Observation, ParkedView, PedestrianView, VehicleVi
 use crosswalk_base::world::Road;
 use serde::{Deserialize, Serialize};
 
+/// A pedestrian's radius as the kerb rule takes it, m.
+const PED_RADIUS: f64 = 0.25;
+/// The braking the kerb rule counts on, m/s², ...
+const KERB_BRAKE: f64 = 3.0;
+/// ... after this long to see a step out and act (a decision's horizon and the planner's
+/// lag), s.
+const KERB_REACT: f64 = 0.6;
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Expert {
     /// Speed to hold when the road is clear, m/s.
@@ -166,14 +174,23 @@ impl Expert {
         approaching(obs).next().is_some()
     }
 
-    /// The speed to keep for pedestrians standing on a sidewalk ahead, with the nearest one.
+    /// The speed to keep for pedestrians standing on a sidewalk ahead, with the nearest one:
+    /// `kerb_speed` within `kerb_hold` of its line; but for one standing so near the ego's
+    /// path that it could step into it before the ego stopped from that speed, the expert
+    /// stops before its line and lets it cross (as at a zebra crossing beside its lane).
     fn kerb_cap<'a>(&self, obs: &'a Observation) -> Option<(f64, &'a PedestrianView)> {
         obs.pedestrians
             .iter()
             .filter(|p| !p.crossing && p.vy.abs() < 0.05 && p.dx > 0.0 && p.dx < 50.0)
             .map(|p| {
                 let room = (p.dx - 0.25 - self.stop_gap).max(0.0);
-                ((self.kerb_speed.powi(2) + 2.0 * self.kerb_decel * (room - self.kerb_hold).max(0.0)).sqrt(), p)
+                let gap = (p.dy.abs() - obs.ego.width / 2.0 - PED_RADIUS).max(0.0);
+                let safe = 2.0 * KERB_BRAKE * (gap / self.max_ped_speed - KERB_REACT);
+                // One that has crossed already (it came from the other kerb) does not step out again.
+                let crossed = p.from_y.is_some_and(|y| (y - obs.ego.y).signum() != p.dy.signum());
+                let still = p.vx.abs() < 0.05 && !crossed;
+                let (hold, within) = if still && safe < self.kerb_speed { (0.0, 0.0) } else { (self.kerb_speed, self.kerb_hold) };
+                ((hold * hold + 2.0 * self.kerb_decel * (room - within).max(0.0)).sqrt(), p)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
@@ -480,6 +497,25 @@ mod tests {
         assert_eq!(decide(6.0, ped(22.25 + 25.0, -5.8, 0.0, false)), Action::Idle);
         // Further out it may go faster, down to the kerb speed at 1.5 m/s².
         assert_eq!(decide(6.0, ped(22.25 + 60.0, -5.8, 0.0, false)), Action::Accelerate);
+    }
+
+    #[test]
+    fn stops_for_a_pedestrian_waiting_beside_its_lane_and_lets_it_cross() {
+        // Waiting 2.3 m from the ego's centre (a sidewalk beside its lane): it could step in
+        // before the ego stopped from the kerb speed, so the ego stops before its line.
+        let (action, why) = {
+            let ego = Ego { x: 20.0, y: 0.0, heading: 0.0, speed: 5.0, accel: 0.0, length: 4.5, width: 1.8 };
+            Expert::default().choose(&snapshot(&ego, &[ped(22.25 + 8.0, -2.3, 0.0, false)], &[]), &Road::reference())
+        };
+        assert_eq!(action, Action::Decelerate, "{why}");
+        assert!(why.contains("stands at the kerb"), "{why}");
+        // Stopped there, it stays until the pedestrian has crossed.
+        assert_ne!(decide(0.0, ped(22.25 + 2.5, -2.3, 0.0, false)), Action::Accelerate);
+        // Across the road already (it came from the other kerb): no longer waited for.
+        let crossed = Pedestrian { from_y: Some(2.3), ..ped(22.25 + 2.5, -2.3, 0.0, false) };
+        assert_eq!(decide(0.0, crossed), Action::Accelerate);
+        // A lane's width further away, the kerb speed holds as before.
+        assert_eq!(decide(6.0, ped(22.25 + 3.0, -5.8, 0.0, false)), Action::Idle);
     }
 
     #[test]
