@@ -71,10 +71,11 @@ pub fn exec(a: &NcapArgs, common: &Common) -> Result<()> {
         return drive(a, common);
     }
     let suite = crosswalk_ops::ncap::read(&a.suite, &mut |_, _, _| {})?;
+    let converter = crosswalk_ops::ncap::Converter::of(&common.setup()?, None);
     for f in &suite.files {
         let file = f.path.strip_prefix(&suite.folder).unwrap_or(&f.path).display().to_string();
         let views: Vec<(&str, crosswalk_ops::ncap::CaseView)> =
-            f.cases.iter().map(|c| (c.name.as_str(), crosswalk_ops::ncap::view(c, PERCEPTION_RANGE))).collect();
+            f.cases.iter().map(|c| (c.name.as_str(), crosswalk_ops::ncap::view(c, PERCEPTION_RANGE, &converter))).collect();
         if a.json {
             let cases: Vec<serde_json::Value> = views.iter().map(|(name, v)| v.json(name)).collect();
             let refused = f.refused.as_ref().map(|e| e.to_string());

@@ -54,14 +54,14 @@ fn every_file_of_the_suite_reads_with_the_cases_it_declares() {
         if f.variation {
             assert_eq!(f.declared, declared_in(path), "{name}: the cases it declares");
         }
-        // The turns across a junction, reversing, and the motorcyclist's turn are refused,
-        // with their reason; every other file reads whole.
-        let turns = ["CPTA", "CPRA", "CMFtap"].iter().find(|t| name.contains(*t));
+        // Reversing, and the motorcyclist's turn (whose scenario file the suite lacks), are
+        // refused with their reason; every other file reads whole, the turns across the
+        // junction (CPTA) too.
+        let turns = ["CPRA", "CMFtap"].iter().find(|t| name.contains(*t));
         match (&f.refused, turns) {
             (Some(e), Some(t)) => {
                 let why = e.to_string();
                 let want = match *t {
-                    "CPTA" => "a turn across a junction",
                     "CPRA" => "reversing",
                     _ => "is not in the suite",
                 };
@@ -73,10 +73,10 @@ fn every_file_of_the_suite_reads_with_the_cases_it_declares() {
                 read += f.cases.len();
             }
             (Some(e), None) => panic!("{name} is refused: {e}"),
-            (None, Some(_)) => panic!("{name} reads, but a turn or reversing should be refused"),
+            (None, Some(_)) => panic!("{name} reads, but reversing should be refused"),
         }
     }
-    assert_eq!(refused.len(), 15, "{refused:?}");
+    assert_eq!(refused.len(), 8, "{refused:?}");
     assert!(read >= 120, "{read} cases read");
 }
 
@@ -328,10 +328,16 @@ mod needs_sumo {
         let (constant, expert) = (of("constant"), of("expert"));
         // The crossings on the straight road (CPNA-25, CPNA-75, CPFA-50, CPNCO-50) and the
         // cyclists crossing at the X-intersection (CBNA-50, CBNAO-50, CBFA-50) at 11 speeds
-        // each, and the VRUs along the lane (CPLA-25 and CBLA-25 at 7, CPLA-50 at 9, CBLA-50
-        // at 8).
+        // each, the VRUs along the lane (CPLA-25 and CBLA-25 at 7, CPLA-50 at 9, CBLA-50
+        // at 8), and the ego turning across the junction's crossing (CPTA: farside with
+        // the pedestrian walking the ego's way and the other way at 10, 15 and 20 km/h;
+        // nearside at 10 km/h).
         let count = |test: &str| expert.iter().filter(|r| r["test"] == test).count();
         let families = [
+            ("CPTAfs", 3),
+            ("CPTAfo", 3),
+            ("CPTAns", 1),
+            ("CPTAno", 1),
             ("CBNA-50", 11),
             ("CBNAO-50", 11),
             ("CBFA-50", 11),
@@ -433,9 +439,14 @@ mod needs_sumo {
             run(&["batch", "--scenario", &format!("single-crossing,{one}"), "--seeds", "1", "--out-dir", out.to_str().unwrap()]);
         assert_eq!(code, Some(2));
         assert!(err.contains("run them apart"), "{err}");
-        let cpta = suite::folder(&dir).join("NCAP_AEB_VRU_CPTA_2023.xosc");
-        let (code, _, err) = run(&["run", "--scenario", cpta.to_str().unwrap(), "--out-dir", tmp.path().to_str().unwrap()]);
+        let cpra = suite::folder(&dir).join("NCAP_AEB_VRU_CPRA_Cs_2023.xosc");
+        let (code, _, err) = run(&["run", "--scenario", cpra.to_str().unwrap(), "--out-dir", tmp.path().to_str().unwrap()]);
         assert_eq!(code, Some(2));
-        assert!(err.contains("a turn across a junction"), "{err}");
+        assert!(err.contains("reversing"), "{err}");
+        // The turn across the junction drives in `run` too: the expert lets the pedestrian cross.
+        let cpta = suite::folder(&dir).join("NCAP_AEB_VRU_CPTA_2023.xosc");
+        let (code, said, err) = run(&["run", "--scenario", cpta.to_str().unwrap(), "--out-dir", tmp.path().to_str().unwrap()]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(said.contains("finished"), "{said}");
     }
 }

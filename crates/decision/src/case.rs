@@ -50,7 +50,29 @@ pub struct CaseWorld {
     /// The OpenDRIVE roads and lanes the ego's route goes on to past its own (through a
     /// junction), in order.
     pub onward: Vec<(String, i32)>,
+    /// The ego turns at a junction (CPTA): the SUMO edges of its route, and the world is
+    /// in that route's frame (x along it, y across it).
+    pub turn: Option<Turned>,
 }
+
+/// A case whose ego turns at a junction, put in its route's frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Turned {
+    /// The ego's SUMO edges, its own first (as `sumo`'s `ego_edge`).
+    pub edges: String,
+    pub left: bool,
+}
+
+/// Which way an ego's trajectory turns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Turn {
+    Left,
+    Right,
+}
+
+/// Where a turning case's ego route runs: given the ego's OpenDRIVE road and lane and the
+/// way it turns, its SUMO edges and their route's centre line (or why not).
+pub type FrameOf<'a> = &'a dyn Fn(&str, i32, Turn) -> Result<(String, crosswalk_base::frame::Path), String>;
 
 /// How far past the VRU's line the ego's rear must get for the case to finish, m: the
 /// ego goes on past the conflict, not just stops short of it.
@@ -125,18 +147,48 @@ pub struct CaseError {
 /// The world of a crossing case (the VRU on a trajectory across the ego's lane, timed by a
 /// `SynchronizeAction`: CPNA, CPFA, CPNCO).
 pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
+    world_with(case, &|_, _, _| Err("the ego turns at a junction: its route needs the network".into()))
+}
+
+/// [`world`], with `frame` giving a turning ego's route (CPTA).
+pub fn world_with(case: &TestCase, frame: FrameOf) -> Result<CaseWorld, CaseError> {
     let s = &case.scenario;
     let fail = |why: String| CaseError { case: case.name.clone(), why };
     let ego_e = s.entity("Ego").ok_or_else(|| fail("no entity `Ego`".into()))?;
     let vru_e = s.entities.iter().find(|e| e.kind.vulnerable()).ok_or_else(|| fail("no pedestrian, cyclist or motorcyclist".into()))?;
     let ego_init = s.init.get("Ego").ok_or_else(|| fail("the ego has no init".into()))?;
-    let start = place(s, ego_init.position.as_ref().ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
+    // On a clothoid trajectory (a turn), the ego starts where it starts.
+    let trajectory = ego_init.trajectory.as_ref().filter(|t| !t.clothoids.is_empty());
+    let start_at = ego_init.position.as_ref().or(trajectory.and_then(|t| t.vertices.first()));
+    let start = place(s, start_at.ok_or_else(|| fail("the ego has no start position".into()))?).map_err(&fail)?;
     let speed = ego_init.speed.ok_or_else(|| fail("the ego has no start speed".into()))?;
-    let ego = footprint(ego_e, start, speed);
+    let mut ego = footprint(ego_e, start, speed);
+    let turn = match trajectory.map(|t| t.turn()) {
+        Some(a) if a > 0.3 => Some(Turn::Left),
+        Some(a) if a < -0.3 => Some(Turn::Right),
+        _ => None,
+    };
+    let mut turned = None;
+    let mut route_frame = None;
+    if let Some(t) = turn {
+        let Some(Position::Lane { road, lane, .. }) = start_at else {
+            return Err(fail("a turning ego that does not start on a lane".into()));
+        };
+        let (edges, path) = frame(road, *lane, t).map_err(&fail)?;
+        let (x, y, heading) = crosswalk_base::frame::pose_to_frame(Some(&path), ego.x, ego.y, ego.heading);
+        ego = Ego { x, y, heading, ..ego };
+        turned = Some(Turned { edges, left: t == Turn::Left });
+        route_frame = Some(path);
+    }
     let along = !s.story.iter().any(|a| matches!(a, StoryAction::Synchronize { actor, .. } if *actor == vru_e.name));
-    let c = if along { ahead(s, vru_e, &ego) } else { crossing(s, vru_e, ego_e, &ego) }.map_err(&fail)?;
+    let c = if along { ahead(s, vru_e, &ego) } else { crossing(s, vru_e, ego_e, &ego, route_frame.as_ref()) }.map_err(&fail)?;
     let parked = parked_cars(s).map_err(&fail)?;
-    let road = ego_road(s, ego_init.position.as_ref(), &c.line_at).map_err(&fail)?;
+    let road = match start_at {
+        Some(Position::Lane { road, lane, .. }) if turned.is_some() => {
+            EgoRoad { road: road.clone(), lane: *lane, carriageway: None, onward: vec![] }
+        }
+        _ => ego_road(s, ego_init.position.as_ref(), &c.line_at).map_err(&fail)?,
+    };
     let declared_impact = s.number("Overlap").map(|overlap| {
         let side = s.number("VRU_trajectoryOrientation").unwrap_or(1.0);
         side * (ego.width * overlap / 100.0 - ego.width / 2.0)
@@ -156,6 +208,7 @@ pub fn world(case: &TestCase) -> Result<CaseWorld, CaseError> {
         parked,
         impact_x: c.impact_x,
         impact_lateral: c.impact_lateral,
+        turn: turned,
     };
     // A VRU going along the lane is met where the ego catches up with it.
     if along {
@@ -239,7 +292,7 @@ struct Crossing {
 
 /// The VRU's crossing: its trajectory across the lane, its target on it, and the ego at
 /// that moment (the `SynchronizeAction` that times it to the ego).
-fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Crossing, String> {
+fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego, frame: Option<&crosswalk_base::frame::Path>) -> Result<Crossing, String> {
     let vru_name = &vru_e.name;
     let sync = s.story.iter().find_map(|a| match a {
         StoryAction::Synchronize { actor, master, master_at, target, final_speed, steady_distance }
@@ -253,6 +306,23 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
         return Err(format!("`{vru_name}` is not timed to the ego by a SynchronizeAction (only the crossing cases are driven yet)"));
     };
     let (a, b, target_s, line_at) = vru_path(s, vru_name, target)?;
+    // In a turning ego's frame, the VRU's line crosses its route where its offset changes
+    // sign: it is taken across the route there, its lengths (and so its speeds) scaled by
+    // how much of its line lies across the route, so that it keeps its times.
+    let (a, b, scale) = match frame {
+        None => (a, b, 1.0),
+        Some(f) => {
+            let (sa, da) = f.to_frame(a.x, a.y);
+            let (sb, db) = f.to_frame(b.x, b.y);
+            if da.signum() == db.signum() {
+                return Err(format!("`{vru_name}`'s path does not cross the ego's route through the junction"));
+            }
+            let at = sa + (sb - sa) * da / (da - db);
+            let k = (db - da).abs() / (b.x - a.x).hypot(b.y - a.y).max(1e-9);
+            (Placed { x: at, y: da, heading: 0.0 }, Placed { x: at, y: db, heading: 0.0 }, k)
+        }
+    };
+    let (target_s, v, steady) = (target_s * scale, v * scale, steady.map(|d| d * scale));
     let across = (b.y - a.y).abs();
     if (a.x - b.x).abs() > 0.01 || across < 0.1 {
         return Err(format!(
@@ -266,11 +336,18 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego) -> Result<Cross
         ));
     }
     let dir = (b.y - a.y).signum();
-    let target_y = a.y + dir * target_s;
-    let master = place(s, master_at)?;
+    // A turning case's synchronisation corrects for its clothoid's offset from the lane
+    // centre and its side slip at the impact; on the route's centre line the VRU is met
+    // where the case names it, at the centre of the ego's front (the `-50` of CPTA).
+    let target_y = if frame.is_some() { ego.y } else { a.y + dir * target_s };
+    let target_s = (target_y - a.y).abs();
     // The ego's reference point (its rear axle) is at `master` when the VRU is at its
-    // target: its front is then `center_x + length / 2` ahead of it.
-    let impact_front = master.x + ego_e.center_x + ego_e.length / 2.0;
+    // target: its front is then `center_x + length / 2` ahead of it. A turning ego's front
+    // then touches the VRU's near side where its line crosses the route.
+    let impact_front = match frame {
+        Some(_) => a.x - vru_e.width / 2.0,
+        None => place(s, master_at)?.x + ego_e.center_x + ego_e.length / 2.0,
+    };
     let accel_to = target_s - steady.unwrap_or(target_s).min(target_s);
     // Its approach at half its final speed, unless that is too slow to be at its target
     // when the ego at its test speed is at the impact: a SynchronizeAction then speeds it up.
@@ -492,6 +569,17 @@ fn place(s: &Xosc, p: &Position) -> Result<Placed, String> {
         Position::Route { waypoints, path_s, lane, offset } => {
             let (from, to) = route_ends(waypoints)?;
             s.network.place_on_route(from, to, *path_s, lane.unwrap_or(0), *offset)
+        }
+        Position::Road { road, s: along, t } => {
+            let r = s.network.roads.get(road).ok_or_else(|| format!("no road `{road}` in the road file"))?;
+            Ok(r.place_t(*along, *t))
+        }
+        Position::Along { vertices, s: along, t } => {
+            let pts: Vec<Placed> = vertices.iter().map(|v| place(s, v)).collect::<Result<_, _>>()?;
+            let path = crosswalk_base::frame::Path::new(&pts.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>())
+                .ok_or_else(|| "a trajectory of no length".to_string())?;
+            let (x, y) = path.to_world(*along, *t);
+            Ok(Placed { x, y, heading: path.heading_at(*along) })
         }
         other => Err(format!("a position this driver does not place yet: {other:?}")),
     }

@@ -27,6 +27,6 @@ pub mod suite;
 pub mod xml;
 
 pub use expr::Value;
-pub use scenario::{Position, Scenario, StoryAction, Trajectory, Trigger};
+pub use scenario::{Clothoid, Position, Scenario, StoryAction, Trajectory, Trigger};
 pub use suite::{SuiteFile, TestCase};
 pub use xml::XoscError;

@@ -25,6 +25,8 @@ pub enum Position {
     RelativeLane { entity: String, dlane: i32, ds: f64, offset: f64 },
     /// `TrajectoryPosition`: `s` along the entity's own trajectory.
     OnTrajectory { s: f64 },
+    /// `TrajectoryPosition` on a polyline it names: `s` along it and `t` to its left.
+    Along { vertices: Vec<Position>, s: f64, t: f64 },
     /// `RelativeObjectPosition`: metres from another entity, in its own frame (`dx` ahead,
     /// `dy` to its left).
     RelativeObject { entity: String, dx: f64, dy: f64 },
@@ -37,8 +39,27 @@ pub enum Position {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
     pub name: String,
-    /// A polyline's vertices.
+    /// A polyline's vertices; a clothoid spline's start.
     pub vertices: Vec<Position>,
+    /// A clothoid spline's segments, in order (none for a polyline).
+    pub clothoids: Vec<Clothoid>,
+}
+
+/// One segment of a clothoid spline: its curvature from start to end (1/m, left
+/// positive), over its length (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clothoid {
+    pub curvature_start: f64,
+    pub curvature_end: f64,
+    pub length: f64,
+}
+
+impl Trajectory {
+    /// The heading a clothoid spline turns through, radians (left positive; 0 for a
+    /// polyline).
+    pub fn turn(&self) -> f64 {
+        self.clothoids.iter().map(|c| 0.5 * (c.curvature_start + c.curvature_end) * c.length).sum()
+    }
 }
 
 /// What starts a story action.
@@ -298,10 +319,19 @@ impl Reader<'_> {
                     }
                 }
             }
+            "TrajectoryPosition" => {
+                let (along, t) = (p.number(src, kind, "s")?, p.number_or(src, kind, "t", 0.0)?);
+                match child(kind, "TrajectoryRef").map(|_| self.trajectory_of(kind, p, "a position")).transpose()? {
+                    Some(tr) if tr.clothoids.is_empty() => Position::Along { vertices: tr.vertices, s: along, t },
+                    _ if t.abs() > 1e-9 => return Err(src.unsupported(kind, "a place beside a clothoid trajectory (`t` other than 0)")),
+                    _ => Position::OnTrajectory { s: along },
+                }
+            }
             other => {
-                return Err(
-                    src.unsupported(kind, format!("a {other} (lane, road, relative-lane, relative-object and route positions are read)"))
-                )
+                return Err(src.unsupported(
+                    kind,
+                    format!("a {other} (lane, road, relative-lane, relative-object, route and trajectory positions are read)"),
+                ))
             }
         })
     }
@@ -346,19 +376,30 @@ impl Reader<'_> {
         let name = p.text(file, t, "name")?;
         let shape = child(t, "Shape").ok_or_else(|| file.error(t, "no Shape"))?;
         let Some(kind) = elements(shape).next() else { return Err(file.error(shape, "an empty Shape")) };
+        let reader = Reader { src: file, catalogs: self.catalogs, network: self.network };
         match kind.tag_name().name() {
             "Polyline" => {}
-            "ClothoidSpline" | "Clothoid" => {
-                return Err(file.unsupported(
-                    kind,
-                    format!(
-                    "`{who}` follows the clothoid trajectory `{name}`: a turn across a junction (the turning cases come with junctions)"
-                ),
-                ))
+            "ClothoidSpline" => {
+                let mut clothoids = Vec::new();
+                let mut start = None;
+                for seg in children(kind, "ClothoidSplineSegment") {
+                    if start.is_none() {
+                        let at = child(seg, "PositionStart")
+                            .and_then(|ps| elements(ps).next().map(|_| ps))
+                            .ok_or_else(|| file.error(seg, "the spline's first segment has no PositionStart"))?;
+                        start = Some(reader.position(at, p)?);
+                    }
+                    clothoids.push(Clothoid {
+                        curvature_start: p.number(file, seg, "curvatureStart")?,
+                        curvature_end: p.number(file, seg, "curvatureEnd")?,
+                        length: p.number(file, seg, "length")?,
+                    });
+                }
+                let Some(start) = start else { return Err(file.error(kind, format!("the clothoid spline `{name}` has no segment"))) };
+                return Ok(Trajectory { name, vertices: vec![start], clothoids });
             }
-            other => return Err(file.unsupported(kind, format!("a {other} trajectory (a polyline is read)"))),
+            other => return Err(file.unsupported(kind, format!("a {other} trajectory (a polyline or a clothoid spline is read)"))),
         }
-        let reader = Reader { src: file, catalogs: self.catalogs, network: self.network };
         let vertices = children(kind, "Vertex")
             .map(|v| child(v, "Position").ok_or_else(|| file.error(v, "no Position")).and_then(|pos| reader.position(pos, p)))
             .collect::<Result<Vec<_>, _>>()?;
@@ -372,7 +413,7 @@ impl Reader<'_> {
                 }
             }
         }
-        Ok(Trajectory { name, vertices })
+        Ok(Trajectory { name, vertices, clothoids: vec![] })
     }
 
     fn story(&self, story: roxmltree::Node, s: &mut Scenario) -> Result<(), XoscError> {
@@ -481,6 +522,10 @@ impl Reader<'_> {
 fn along(p: &Position) -> Option<f64> {
     match p {
         Position::Lane { s, .. } | Position::Road { s, .. } => Some(*s),
-        Position::RelativeLane { .. } | Position::RelativeObject { .. } | Position::Route { .. } | Position::OnTrajectory { .. } => None,
+        Position::RelativeLane { .. }
+        | Position::RelativeObject { .. }
+        | Position::Route { .. }
+        | Position::OnTrajectory { .. }
+        | Position::Along { .. } => None,
     }
 }

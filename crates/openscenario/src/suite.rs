@@ -106,13 +106,22 @@ pub fn read_file(path: &Path) -> Result<SuiteFile, XoscError> {
     Ok(out)
 }
 
-/// The parameters that take more than one value over the cases, but for the id and the
-/// speed (which every name shows).
+/// The parameters that take more than one value over the cases, but for the id, the
+/// speed (which every name shows), and those the speed sets (a value set pairing each
+/// speed with its own trajectory, as CPTA's does).
 fn varied(cases: &[Case]) -> Vec<String> {
     let mut out = Vec::new();
+    let speed = |c: &Case| c.iter().find(|(k, _)| k == "Ego_speed_kph").map(|(_, v)| v.text());
     if let Some(first) = cases.first() {
         for (i, (name, v)) in first.iter().enumerate() {
-            if name != "Scenario_ID" && name != "Ego_speed_kph" && cases.iter().any(|c| c.get(i).map(|x| &x.1) != Some(v)) {
+            if name == "Scenario_ID" || name == "Ego_speed_kph" || cases.iter().all(|c| c.get(i).map(|x| &x.1) == Some(v)) {
+                continue;
+            }
+            let by_speed = speed(first).is_some()
+                && cases.iter().all(|c| {
+                    cases.iter().filter(|d| speed(d) == speed(c)).all(|d| d.get(i).map(|x| x.1.text()) == c.get(i).map(|x| x.1.text()))
+                });
+            if !by_speed {
                 out.push(name.clone());
             }
         }

@@ -41,6 +41,8 @@ struct Connection {
     from_lane: i32,
     to_lane: i32,
     via: Option<String>,
+    /// SUMO's direction of the turn: `s` straight, `l` left, `r` right, `t` turnaround.
+    dir: String,
 }
 
 /// A SUMO network file, read.
@@ -133,6 +135,7 @@ impl Network {
                     from_lane: lane("fromLane"),
                     to_lane: lane("toLane"),
                     via: n.attribute("via").map(String::from),
+                    dir: attr("dir"),
                 });
             }
         }
@@ -151,6 +154,19 @@ impl Network {
 
     pub fn crossings(&self) -> impl Iterator<Item = &NetEdge> {
         self.edges.iter().filter(|e| e.function == "crossing")
+    }
+
+    /// The road edge `from` leads to by a turn SUMO marks `dir` (`l` left, `r` right, `s`
+    /// straight on).
+    pub fn turn(&self, from: &str, dir: &str) -> Option<String> {
+        self.connections
+            .iter()
+            .find(|c| {
+                c.from == from
+                    && c.dir == dir
+                    && self.edge(&c.to).is_some_and(|e| e.function.is_empty() && e.lanes.iter().any(|l| !l.sidewalk))
+            })
+            .map(|c| c.to.clone())
     }
 
     fn lane_of(&self, lane_id: &str) -> Option<&NetLane> {

@@ -114,7 +114,8 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
     distinct("--policy", &o.policies)?;
     let started = Instant::now();
     let suite = super::read(&o.suite, &mut |_, _, _| {})?;
-    let (driven, not_yet) = drivable(&suite, &o.only, setup.config.episode.perception_range);
+    let converter = super::Converter::of(&setup, o.network_cache.clone());
+    let (driven, not_yet) = drivable(&suite, &o.only, setup.config.episode.perception_range, &converter);
     if driven.is_empty() {
         return Err(Error::bad_input(format!(
             "no case of the suite at {} can be driven{}",
@@ -135,11 +136,10 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
     for d in &driven {
         by_road.entry(super::road_key(&d.case, world(d))).or_default().push(d);
     }
-    let cache = o.network_cache.clone().unwrap_or_else(default_network_cache);
-    let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
+    let (cache, netconvert) = (converter.cache.clone(), converter.netconvert.clone());
     let (mut rows, mut simulator, mut netconvert_s) = (Vec::new(), String::new(), 0.0);
     let mut index = 0;
-    for ((xodr, road, lane, onward), cases) in &by_road {
+    for ((xodr, road, lane, onward, turn), cases) in &by_road {
         let t = Instant::now();
         let net = opendrive::network(xodr, &cache, &netconvert)?;
         let seconds = t.elapsed().as_secs_f64();
@@ -147,7 +147,10 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
             netconvert_s += seconds;
         }
         tell(NcapEvent::Network { road: xodr, converted: net.converted, seconds });
-        let edge = super::route_edges(&net.net, (road, *lane), onward)?;
+        let edge = match turn {
+            Some(edges) => edges.clone(),
+            None => super::route_edges(&net.net, (road, *lane), onward)?,
+        };
         let mut sim_config = setup.config.sim();
         sim_config.ego_edge = Some(edge);
         let scenarios: Vec<Scenario> = cases.iter().map(|d| d.scenario.clone()).collect();
@@ -183,7 +186,7 @@ pub fn drive(mut setup: Setup, o: &NcapOptions, tell: &mut dyn FnMut(NcapEvent))
 
 /// The cases of the suite that can be put on the road (each name once: a scenario file and
 /// its variation both give its first speed), those `only` names; and how many cannot yet.
-fn drivable(suite: &super::Suite, only: &[String], range: f64) -> (Vec<Driven>, usize) {
+fn drivable(suite: &super::Suite, only: &[String], range: f64, converter: &super::Converter) -> (Vec<Driven>, usize) {
     let mut seen = std::collections::BTreeSet::new();
     let (mut driven, mut not_yet) = (Vec::new(), 0);
     for f in suite.files.iter().filter(|f| f.refused.is_none()) {
@@ -194,7 +197,7 @@ fn drivable(suite: &super::Suite, only: &[String], range: f64) -> (Vec<Driven>, 
             if !seen.insert(case.name.clone()) {
                 continue;
             }
-            let v = view(case, range);
+            let v = view(case, range, converter);
             let Ok(w) = &v.world else {
                 not_yet += 1;
                 continue;

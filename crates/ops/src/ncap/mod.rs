@@ -55,9 +55,55 @@ pub struct CaseView {
     pub bound: Option<Bound>,
 }
 
+/// Where the suite's roads are converted to SUMO networks (a cache folder), and by which
+/// netconvert.
+#[derive(Debug, Clone)]
+pub struct Converter {
+    pub cache: PathBuf,
+    pub netconvert: String,
+}
+
+impl Converter {
+    /// The netconvert beside the setup's SUMO, into `cache` (the default cache when none).
+    pub fn of(setup: &crate::Setup, cache: Option<PathBuf>) -> Converter {
+        Converter {
+            cache: cache.unwrap_or_else(default_network_cache),
+            netconvert: crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary),
+        }
+    }
+
+    /// A turning ego's route through the network of `xodr`: from the SUMO edge of its
+    /// OpenDRIVE road and lane, the turn SUMO's junction makes that way; its edges (as
+    /// `ego_edge`) and their centre line.
+    pub fn turn_route(
+        &self,
+        xodr: &Path,
+        road: &str,
+        lane: i32,
+        turn: case::Turn,
+    ) -> std::result::Result<(String, crosswalk_base::frame::Path), String> {
+        let net = crosswalk_sim::opendrive::network(xodr, &self.cache, &self.netconvert).map_err(|e| e.to_string())?.net;
+        let edge = crosswalk_sim::opendrive::edge_of(&net, road, lane).map_err(|e| e.to_string())?;
+        let n = crosswalk_sim::route::Network::read(&net).map_err(|e| e.to_string())?;
+        let (dir, way) = match turn {
+            case::Turn::Left => ("l", "left"),
+            case::Turn::Right => ("r", "right"),
+        };
+        let next = n.turn(&edge, dir).ok_or_else(|| format!("the junction past SUMO edge {edge} has no turn to the {way}"))?;
+        let edges = vec![edge, next];
+        let g = n.route(&edges).map_err(|e| e.to_string())?;
+        Ok((edges.join(" "), g.path))
+    }
+
+    /// A case's world, a turning ego's route found in its road's network.
+    pub fn world(&self, case: &TestCase) -> std::result::Result<CaseWorld, CaseError> {
+        case::world_with(case, &|road, lane, t| self.turn_route(&case.scenario.road, road, lane, t))
+    }
+}
+
 /// The driver's perception range the bound sees within, m (`episode.perception_range`).
-pub fn view(case: &TestCase, perception_range: f64) -> CaseView {
-    let world = case::world(case);
+pub fn view(case: &TestCase, perception_range: f64, converter: &Converter) -> CaseView {
+    let world = converter.world(case);
     let bound = world.as_ref().ok().map(|w| case::physical_bound(w, perception_range, 0.01));
     CaseView { world, bound }
 }
@@ -126,12 +172,16 @@ pub fn scenarios_of(spec: &str, cache: &Path, netconvert: &str) -> Result<Vec<(S
     // The cases of one file share their road: each road and route is looked up once.
     let mut networks: BTreeMap<RoadKey, (PathBuf, String)> = BTreeMap::new();
     let mut out = Vec::new();
+    let converter = Converter { cache: cache.to_path_buf(), netconvert: netconvert.to_string() };
     for case in cases {
-        let w = case::world(case).map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
+        let w = converter.world(case).map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
         let key = road_key(case, &w);
         if !networks.contains_key(&key) {
             let net = crosswalk_sim::opendrive::network(&key.0, cache, netconvert)?;
-            let edge = route_edges(&net.net, (&w.road, w.lane), &w.onward)?;
+            let edge = match &w.turn {
+                Some(t) => t.edges.clone(),
+                None => route_edges(&net.net, (&w.road, w.lane), &w.onward)?,
+            };
             networks.insert(key.clone(), (net.net, edge));
         }
         let (net, edge) = networks[&key].clone();
@@ -142,12 +192,19 @@ pub fn scenarios_of(spec: &str, cache: &Path, netconvert: &str) -> Result<Vec<(S
 
 /// What a case is driven on: its OpenDRIVE file (canonical), the ego's road and lane, and
 /// the roads its route goes on to.
-pub(crate) type RoadKey = (PathBuf, String, i32, Vec<(String, i32)>);
+/// A turning ego's SUMO edges come last (none for one that goes straight on).
+pub(crate) type RoadKey = (PathBuf, String, i32, Vec<(String, i32)>, Option<String>);
 
 /// A case's [`RoadKey`].
 pub(crate) fn road_key(case: &TestCase, w: &CaseWorld) -> RoadKey {
     let xodr = &case.scenario.road;
-    (std::fs::canonicalize(xodr).unwrap_or_else(|_| xodr.clone()), w.road.clone(), w.lane, w.onward.clone())
+    (
+        std::fs::canonicalize(xodr).unwrap_or_else(|_| xodr.clone()),
+        w.road.clone(),
+        w.lane,
+        w.onward.clone(),
+        w.turn.as_ref().map(|t| t.edges.clone()),
+    )
 }
 
 /// The ego's SUMO edge for its OpenDRIVE road and lane, then those of the roads its route
