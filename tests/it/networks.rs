@@ -1,7 +1,8 @@
 //! Scenarios on SUMO networks: a route through a junction, its crossings, the scenarios
 //! `scenarios generate` writes for them, and bad networks and routes refused in words.
-//! The hand-made networks are tests/fixtures/networks/; the grid is made by netgenerate at
-//! test time (needs_sumo).
+//! The hand-made networks and the small OpenStreetMap town (town.osm: a crossroads of
+//! streets tagged with sidewalks) are tests/fixtures/networks/; the grid is made by
+//! netgenerate at test time (needs_sumo).
 
 use crate::support::bin::{self, run_in, scratch, text};
 use std::path::{Path, PathBuf};
@@ -127,5 +128,103 @@ mod needs_sumo {
         // before and after each turn.
         assert!(rate("expert", "collisions").iter().all(|&c| c == 0.0), "the expert yields at every crossing: {results}");
         assert!(rate("expert", "success_rate").iter().all(|&r| r == 1.0), "and drives on past it in time: {results}");
+    }
+
+    /// `scenarios generate` over the shipped OpenStreetMap town, into `dir/town`: the files.
+    pub(super) fn town_files(dir: &Path) -> Vec<String> {
+        town(dir)
+    }
+
+    fn town(dir: &Path) -> Vec<String> {
+        let osm = fixture("town.osm");
+        let out = crosswalk()
+            .env("XDG_CACHE_HOME", dir.join("cache"))
+            .args(["scenarios", "generate", "--net", osm.to_str().unwrap(), "--route", "101#0,102#1", "--out-dir"])
+            .arg(dir.join("town"))
+            .output()
+            .unwrap();
+        let (o, e) = text(&out);
+        assert!(out.status.success(), "{e}");
+        // The left turn at the crossroads passes the crossing before it and the one after.
+        assert!(o.contains("crossing :2_c2 at") && o.contains("crossing :2_c3 at"), "{o}");
+        o.lines().filter(|l| l.contains(".toml")).map(|l| l.split_whitespace().next().unwrap().to_string()).collect()
+    }
+
+    fn crosswalk() -> std::process::Command {
+        bin::crosswalk()
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn an_openstreetmap_town_is_imported_its_crossings_generated_and_driven() {
+        let dir = scratch();
+        let files = town(dir.path());
+        assert_eq!(files.len(), 2, "{files:?}");
+        let cache = dir.path().join("cache");
+        let run = |args: &[&str]| crosswalk().env("XDG_CACHE_HOME", &cache).current_dir(dir.path()).args(args).output().unwrap();
+        let out = run(&["scenarios", "check", &files[1]]);
+        let (o, e) = text(&out);
+        assert!(out.status.success(), "{e}");
+        assert!(o.contains("crossings on the route: 2") && o.contains("edge 102#1"), "{o}");
+        let out = run(&["run", "--scenario", &files[1], "--policy", "expert", "--out-dir", "s"]);
+        let (o, e) = text(&out);
+        assert!(out.status.success(), "{e}");
+        assert!(o.contains("outcome: finished"), "{o}");
+        let out = run(&["batch", "--scenario", &files.join(","), "--policy", "expert,constant", "--seeds", "3", "--out-dir", "b"]);
+        assert!(out.status.success(), "{}", text(&out).1);
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("b/results.json")).unwrap()).unwrap();
+        for c in results["conditions"].as_array().unwrap() {
+            let want = if c["policy"] == "constant" { 3.0 } else { 0.0 };
+            assert_eq!(c["collisions"].as_f64(), Some(want), "{c}");
+        }
+    }
+
+    #[test]
+    #[ignore = "needs SUMO; scripts/test runs it"]
+    fn an_openstreetmap_file_netconvert_rejects_is_named() {
+        let dir = scratch();
+        let bad = dir.path().join("broken.osm");
+        std::fs::write(&bad, "<osm version=\"0.6\"><way id=\"1\"><nd ref=\"7\"/>").unwrap();
+        let out = crosswalk()
+            .env("XDG_CACHE_HOME", dir.path().join("cache"))
+            .args(["scenarios", "generate", "--net", bad.to_str().unwrap(), "--route", "1"])
+            .output()
+            .unwrap();
+        let (_, e) = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{e}");
+        assert!(e.contains("broken.osm could not be converted") && e.contains("netconvert"), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+        // Nothing half-made is left in the cache.
+        let cached: Vec<_> =
+            std::fs::read_dir(dir.path().join("cache/crosswalk/networks")).map(|d| d.flatten().collect()).unwrap_or_default();
+        assert!(cached.is_empty(), "{cached:?}");
+    }
+}
+
+mod needs_tmux {
+    use super::*;
+    use crate::support::tmux::{curate_command, Tmux};
+
+    /// The curation screen on a scenario generated from the OpenStreetMap town: the ego's
+    /// decisions at the turn are stored into a bank.
+    #[test]
+    #[ignore = "needs SUMO and tmux; scripts/test runs it"]
+    fn curate_runs_on_a_scenario_of_an_openstreetmap_town() {
+        let dir = scratch();
+        let files = needs_sumo::town_files(dir.path());
+        let tmux = Tmux::new("osm");
+        let command = curate_command(dir.path(), &format!("--scenario {} --seed 1 --policy expert --pause every", files[1]));
+        tmux.start("t1", &format!("export XDG_CACHE_HOME={}; {command}", dir.path().join("cache").display()));
+        let s = tmux.wait("t1", "the screen paused at a decision", |s| s.contains("Prompt") && s.contains("PAUSED"));
+        tmux.keys("t1", "a");
+        tmux.wait("t1", "an entry stored", |s| s.contains("bank bank 1"));
+        tmux.keys("t1", "q");
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        while !tmux.cmd(&["list-sessions"]).is_empty() && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        let bank = crosswalk_memory::Bank::open(&dir.path().join("bank"), &crosswalk_memory::MemoryConfig::default()).unwrap();
+        assert_eq!(bank.live_len(), 1);
     }
 }
