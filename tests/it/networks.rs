@@ -216,7 +216,7 @@ mod needs_tmux {
         let tmux = Tmux::new("osm");
         let command = curate_command(dir.path(), &format!("--scenario {} --seed 1 --policy expert --pause every", files[1]));
         tmux.start("t1", &format!("export XDG_CACHE_HOME={}; {command}", dir.path().join("cache").display()));
-        let s = tmux.wait("t1", "the screen paused at a decision", |s| s.contains("Prompt") && s.contains("PAUSED"));
+        tmux.wait("t1", "the screen paused at a decision", |s| s.contains("Prompt") && s.contains("PAUSED"));
         tmux.keys("t1", "a");
         tmux.wait("t1", "an entry stored", |s| s.contains("bank bank 1"));
         tmux.keys("t1", "q");
