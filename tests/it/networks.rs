@@ -124,6 +124,36 @@ mod needs_sumo {
             rows.iter().filter(|r| r["policy"] == policy).map(|r| r[what].as_f64().unwrap_or_else(|| panic!("{what} in {r}"))).collect()
         };
         assert!(rate("constant", "collisions").iter().all(|&c| c == 4.0), "the constant driver meets every pedestrian: {results}");
+        // Vehicles from a route file drive beside the ego: one oncoming on the road it
+        // turns into is seen in the route's frame, in the lane to its left, coming at it.
+        let cars = dir.path().join("cars.rou.xml");
+        std::fs::write(
+            &cars,
+            r#"<routes><vType id="car" maxSpeed="11"/><vehicle id="car0" type="car" depart="0" departSpeed="max"><route edges="A1B1 B1B0 B0A0"/></vehicle></routes>"#,
+        )
+        .unwrap();
+        let with_cars = dir.path().join("cars.toml");
+        let toml = std::fs::read_to_string(dir.path().join(&files[1])).unwrap();
+        std::fs::write(&with_cars, toml.replace("\n[crossing]", &format!("vehicles = \"{}\"\n\n[crossing]", cars.display()))).unwrap();
+        let out = run_in(dir.path(), &["run", "--scenario", with_cars.to_str().unwrap(), "--policy", "expert", "--out-dir", "cars"]);
+        assert!(out.status.success(), "{}", text(&out).1);
+        let session = std::fs::read_dir(dir.path().join("cars")).unwrap().flatten().next().unwrap().path();
+        let seen: Vec<(f64, f64)> = std::fs::read_to_string(&session)
+            .unwrap()
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(|r| r["type"] == "decision")
+            .flat_map(|r| r["vehicles"].as_array().cloned().unwrap_or_default())
+            .map(|v| (v["x"].as_f64().unwrap(), v["y"].as_f64().unwrap()))
+            .collect();
+        assert!(seen.len() >= 3, "the oncoming car is seen: {seen:?}");
+        assert!(seen.iter().all(|&(_, y)| (y - 3.2).abs() < 0.5), "in the lane to the ego's left: {seen:?}");
+        assert!(seen.windows(2).any(|w| w[1].0 < w[0].0), "coming at the ego: {seen:?}");
+        let missing = dir.path().join("missing.toml");
+        std::fs::write(&missing, std::fs::read_to_string(&with_cars).unwrap().replace("cars.rou.xml", "nowhere.rou.xml")).unwrap();
+        let out = run_in(dir.path(), &["run", "--scenario", missing.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(text(&out).1.contains("nowhere.rou.xml does not exist"), "{}", text(&out).1);
         // The expert stops for a pedestrian waiting beside its lane and lets it cross,
         // before and after each turn.
         assert!(rate("expert", "collisions").iter().all(|&c| c == 0.0), "the expert yields at every crossing: {results}");

@@ -91,7 +91,13 @@ impl crosswalk_base::error::Classify for ConfigError {
 impl Config {
     /// What the simulator takes from it.
     pub fn sim(&self) -> SimConfig {
-        SimConfig { sumo: self.sumo.clone(), ego: self.ego.clone(), step_length: self.episode.step_length, ego_edge: None }
+        SimConfig {
+            sumo: self.sumo.clone(),
+            ego: self.ego.clone(),
+            step_length: self.episode.step_length,
+            ego_edge: None,
+            route_files: vec![],
+        }
     }
 
     pub fn load(path: &Path) -> Result<Config, ConfigError> {

@@ -80,6 +80,9 @@ pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -
     };
     let on = open_network(&spec, cache, netconvert).map_err(|e| e.context(format!("scenario {}", scenario.source)))?;
     let where_ = |m: String| Error::bad_input(format!("scenario {}: {m}", scenario.source));
+    if let Some(v) = spec.vehicles.as_ref().filter(|v| !v.is_file()) {
+        return Err(where_(format!("its vehicles' route file {} does not exist", v.display())));
+    }
     if let Some(id) = &scenario.crossing_id {
         let Some(c) = on.crossings.iter().find(|c| &c.id == id) else {
             let passes: Vec<&str> = on.crossings.iter().map(|c| c.id.as_str()).collect();
@@ -188,7 +191,7 @@ const MIN_RUN_UP: f64 = 25.0;
 pub fn generate(net: &Path, route: &[String], out: &Path, setup: &Setup, cache: &Path) -> Result<(Vec<Generated>, Vec<String>)> {
     let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
     let file = std::path::absolute(net).map_err(|e| Error::bad_input(format!("{}: {e}", net.display())))?;
-    let on = open_network(&NetworkSpec { file: file.clone(), route: route.to_vec() }, cache, &netconvert)?;
+    let on = open_network(&NetworkSpec { file: file.clone(), route: route.to_vec(), vehicles: None }, cache, &netconvert)?;
     if !on.has_sidewalks() {
         return Err(Error::bad_input(format!(
             "the network {} has no sidewalks: nobody can walk its crossings (make it with netconvert's --sidewalks.guess --crossings.guess, or give an .osm file)",

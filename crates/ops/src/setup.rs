@@ -50,6 +50,9 @@ pub struct Setup {
     /// The SUMO network of the OpenSCENARIO cases resolved (`resolve`), and the ego's edge
     /// in it; None: the repository's own road (net/).
     pub network: Option<(PathBuf, String)>,
+    /// Route files of vehicles beside the ego, from a network scenario's `[network]
+    /// vehicles` (one set per run).
+    pub route_files: Vec<PathBuf>,
 }
 
 impl Setup {
@@ -82,7 +85,7 @@ impl Setup {
         config.sumo.backend = config.sumo.headless_backend();
         let data = o.data_dir.clone().unwrap_or_else(crosswalk_base::assets::data_dir);
         let catalog = Catalog::new(data.join("scenarios"));
-        Ok(Setup { config, data, catalog, network: None })
+        Ok(Setup { config, data, catalog, network: None, route_files: vec![] })
     }
 
     /// The prompt layout the config names, or the default for the model.
@@ -105,7 +108,11 @@ impl Setup {
 
     /// What the simulator takes from the config, with the ego's edge of the cases' network.
     pub fn sim(&self) -> crosswalk_sim::config::SimConfig {
-        crosswalk_sim::config::SimConfig { ego_edge: self.network.as_ref().map(|(_, e)| e.clone()), ..self.config.sim() }
+        crosswalk_sim::config::SimConfig {
+            ego_edge: self.network.as_ref().map(|(_, e)| e.clone()),
+            route_files: self.route_files.clone(),
+            ..self.config.sim()
+        }
     }
 
     pub fn launch(&self, gui: bool) -> Result<Box<dyn crosswalk_sim::Simulator>, SimError> {
@@ -131,6 +138,14 @@ impl Setup {
                 }
                 let (scenario, on) = crate::scenarios::resolve_network(scenario, &cache, &netconvert)?;
                 self.adopt_network(spec, &scenario.name, on.net.clone(), on.route_spec())?;
+                let vehicles: Vec<PathBuf> = scenario.network.iter().filter_map(|n| n.vehicles.clone()).collect();
+                if !out.is_empty() && vehicles != self.route_files {
+                    return Err(Error::bad_input(format!(
+                        "--scenario {spec}: {} has other vehicles ([network] vehicles) than the scenarios before it; one run drives one set",
+                        scenario.name
+                    )));
+                }
+                self.route_files = vehicles;
                 out.push(scenario);
                 continue;
             }
@@ -171,6 +186,7 @@ impl Setup {
             crosswalk_batch::batch::worker::Processes {
                 net_dir: self.net_dir(),
                 ego_edge: self.network.as_ref().map(|(_, e)| e.clone()),
+                route_files: self.route_files.clone(),
                 memory: memory.map(Path::to_path_buf),
                 first_worker,
                 spread,

@@ -15,6 +15,10 @@ pub struct SimConfig {
     /// its route goes on to past it, separated by spaces.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ego_edge: Option<String>,
+    /// SUMO route files whose vehicles drive the network beside the ego (a scenario's
+    /// `[network] vehicles`), loaded with each episode's own.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub route_files: Vec<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

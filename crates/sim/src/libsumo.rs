@@ -102,6 +102,8 @@ pub struct LibsumoSim {
     net: PathBuf,
     /// SUMO's sublane model is on (a network file given, not the repository's road).
     sublane: bool,
+    /// Route files of vehicles beside the ego, loaded with each episode.
+    route_files: Vec<PathBuf>,
     ego_cfg: EgoConfig,
     step_length: f64,
     pinned_core: Option<usize>,
@@ -171,6 +173,7 @@ impl LibsumoSim {
             dir,
             net,
             sublane: net_dir.is_file(),
+            route_files: config.route_files.clone(),
             ego_cfg: config.ego.clone(),
             step_length: config.step_length,
             pinned_core,
@@ -188,7 +191,7 @@ impl LibsumoSim {
         };
         let routes = sim.dir.path().join("episode.rou.xml");
         std::fs::write(&routes, "<routes/>\n").map_err(|e| SimError::Io(format!("cannot write {}: {e}", routes.display())))?;
-        let args = base_args(&sim.net, &routes, 0, sim.step_length, sim.sublane);
+        let args = base_args(&sim.net, &routes, &[], 0, sim.step_length, sim.sublane);
         sim.load(&args, "the network")?;
         let version = sim.text_call("version", sim.api.version)?;
         sim.version = version.replace(" (TraCI API ", " (libsumo, API ");
@@ -441,7 +444,7 @@ impl Simulator for LibsumoSim {
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
-        let args = base_args(&self.net, &routes, start.seed, self.step_length, self.sublane);
+        let args = base_args(&self.net, &routes, &self.route_files, start.seed, self.step_length, self.sublane);
         self.load(&args, "the episode")?;
         self.trace_load(&args, &routes)?;
         // The ego and the persons depart at time 0 and exist after the first step.

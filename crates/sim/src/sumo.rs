@@ -47,6 +47,8 @@ pub struct SumoSim {
     net: PathBuf,
     /// SUMO's sublane model is on (a network file given, not the repository's road).
     sublane: bool,
+    /// Route files of vehicles beside the ego, loaded with each episode.
+    route_files: Vec<PathBuf>,
     cfg: SumoConfig,
     ego_cfg: EgoConfig,
     step_length: f64,
@@ -145,7 +147,7 @@ impl SumoSim {
             let log = dir.path().join(format!("sumo-{attempt}.log"));
             let mut cmd = Command::new(&binary);
             cmd.env("SUMO_HOME", sumo_home());
-            cmd.args(base_args(&net, &routes, 0, step_length, sublane));
+            cmd.args(base_args(&net, &routes, &[], 0, step_length, sublane));
             cmd.arg("--remote-port").arg(port.to_string());
             if gui {
                 cmd.args(["--start", "--quit-on-end", "--window-size", GUI_WINDOW, "--delay", &cfg.gui_delay_ms.to_string()]);
@@ -165,6 +167,7 @@ impl SumoSim {
                         dir,
                         net,
                         sublane,
+                        route_files: config.route_files.clone(),
                         cfg,
                         ego_cfg: config.ego.clone(),
                         step_length,
@@ -380,12 +383,13 @@ impl SumoSim {
 /// SUMO's arguments for a load. `sublane`: SUMO's sublane model (0.5 m), so that vehicles
 /// stand where they are across a lane (a user's network, whose lanes may be wide; the
 /// repository's road does without, as it was measured).
-pub(super) fn base_args(net: &Path, routes: &Path, seed: u64, step_length: f64, sublane: bool) -> Vec<String> {
+pub(super) fn base_args(net: &Path, routes: &Path, extra: &[PathBuf], seed: u64, step_length: f64, sublane: bool) -> Vec<String> {
+    let files: Vec<String> = std::iter::once(routes).chain(extra.iter().map(PathBuf::as_path)).map(|p| p.display().to_string()).collect();
     let mut args = vec![
         "--net-file".into(),
         net.display().to_string(),
         "--route-files".into(),
-        routes.display().to_string(),
+        files.join(","),
         "--seed".into(),
         seed.to_string(),
         "--step-length".into(),
@@ -431,7 +435,7 @@ impl Simulator for SumoSim {
 
     fn start_episode(&mut self, start: &EpisodeStart) -> Result<(), SimError> {
         let routes = write_routes(self.dir.path(), &self.road, &self.ego_cfg, start)?;
-        let mut args = base_args(&self.net, &routes, start.seed, self.step_length, self.sublane);
+        let mut args = base_args(&self.net, &routes, &self.route_files, start.seed, self.step_length, self.sublane);
         if self.gui {
             args.extend(["--start".into(), "--quit-on-end".into(), "--delay".into(), self.cfg.gui_delay_ms.to_string()]);
         }

@@ -32,6 +32,8 @@ pub struct Processes {
     pub net_dir: PathBuf,
     /// The ego's edge in a network of many.
     pub ego_edge: Option<String>,
+    /// Route files of vehicles beside the ego (`SimConfig::route_files`).
+    pub route_files: Vec<PathBuf>,
     /// The bank behind the batch's `memory`, for each worker to open.
     pub memory: Option<PathBuf>,
     /// The number of this batch's first worker among all that share the node (shards),
@@ -56,6 +58,7 @@ enum RequestOut<'a> {
         layout: &'a str,
         net_dir: &'a Path,
         ego_edge: Option<&'a str>,
+        route_files: &'a [PathBuf],
         memory: Option<&'a Path>,
         sessions_dir: Option<&'a Path>,
         /// The core SUMO runs on (the config's own stays as it is: sessions record it).
@@ -78,6 +81,8 @@ enum Request {
         net_dir: PathBuf,
         #[serde(default)]
         ego_edge: Option<String>,
+        #[serde(default)]
+        route_files: Vec<PathBuf>,
         memory: Option<PathBuf>,
         sessions_dir: Option<PathBuf>,
         pin: Option<usize>,
@@ -134,11 +139,12 @@ pub fn serve() -> i32 {
 
 fn handle(served: &mut Option<Served>, req: Request) -> Reply {
     match req {
-        Request::Hello { mut config, prompts_dir, layout, net_dir, ego_edge, memory, sessions_dir, pin } => {
+        Request::Hello { mut config, prompts_dir, layout, net_dir, ego_edge, route_files, memory, sessions_dir, pin } => {
             config.sumo.backend = Backend::Libsumo;
             let mut sim_config = config.sim();
             sim_config.sumo.pin_core = pin;
             sim_config.ego_edge = ego_edge;
+            sim_config.route_files = route_files;
             let prompts = match PromptSet::load_layout(&prompts_dir, &layout) {
                 Ok(p) => p,
                 Err(e) => return Reply::Failed { message: e.to_string(), bad_input: true },
@@ -226,6 +232,7 @@ impl EpisodeWorker {
             layout: &shared.prompts.layout_name,
             net_dir: &p.net_dir,
             ego_edge: p.ego_edge.as_deref(),
+            route_files: &p.route_files,
             memory: p.memory.as_deref(),
             sessions_dir: shared.spec.sessions_dir.as_deref(),
         };

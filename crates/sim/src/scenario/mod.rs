@@ -197,6 +197,10 @@ pub struct NetworkSpec {
     /// As the file gives it, resolved against the scenario file's directory.
     pub file: std::path::PathBuf,
     pub route: Vec<String>,
+    /// A SUMO route file of vehicles that drive the network beside the ego (`vehicles`),
+    /// resolved against the scenario file's directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicles: Option<std::path::PathBuf>,
 }
 
 /// A network crossing on the ego's route, in the route frame.

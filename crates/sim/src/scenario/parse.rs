@@ -54,7 +54,8 @@ impl Scenario {
                     return Err(c.err(n.route.span(), "network.route", "must name the ego's edges, in order"));
                 }
                 let dir = Path::new(path).parent().unwrap_or(Path::new(""));
-                Some(NetworkSpec { file: dir.join(n.file.get_ref()), route: n.route.get_ref().clone() })
+                let vehicles = n.vehicles.as_ref().map(|v| dir.join(v.get_ref()));
+                Some(NetworkSpec { file: dir.join(n.file.get_ref()), route: n.route.get_ref().clone(), vehicles })
             }
         };
         let crossing_id = raw.crossing.as_ref().and_then(|c| c.id.as_ref());

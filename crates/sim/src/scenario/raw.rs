@@ -30,6 +30,7 @@ pub(super) struct RawScenario {
 pub(super) struct RawNetwork {
     pub(super) file: Spanned<String>,
     pub(super) route: Spanned<Vec<String>>,
+    pub(super) vehicles: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
