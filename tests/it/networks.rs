@@ -46,6 +46,36 @@ fn check_finds_the_route_through_the_turn_and_its_crossing() {
 }
 
 #[test]
+fn a_pedestrian_steps_off_a_sidewalk_of_the_route_away_from_the_crossings() {
+    let dir = scratch();
+    let s = scenario(dir.path(), &fixture("turn.net.xml"), &["in", "up"], ":J_c0");
+    let with = |sidewalk: &str| {
+        let toml = std::fs::read_to_string(&s).unwrap().replace("id = \":J_c0\"", &format!("sidewalk = \"{sidewalk}\"\nat = 40.0"));
+        std::fs::write(&s, toml).unwrap();
+        let out = run_in(dir.path(), &["scenarios", "check", s.to_str().unwrap(), "--json"]);
+        let (o, e) = text(&out);
+        (out.status.code(), o, e)
+    };
+    // 40 m up the northbound edge's sidewalk: the route's turn lies before it.
+    let (code, o, e) = with("up_0");
+    assert_eq!(code, Some(0), "{e}");
+    let v: serde_json::Value = serde_json::from_str(&o).unwrap();
+    let conflict = v["conflicts"][0].as_str().unwrap();
+    assert!(conflict.contains("off the sidewalk up_0"), "{conflict}");
+    let along: f64 = conflict.split(" m along").next().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+    let up = v["route"][1][2].as_f64().unwrap();
+    assert!((along + 5.0 - (up + 40.0)).abs() < 0.06, "{conflict}: the edge begins {up} m along the route");
+    for (lane, want) in [("up_1", "is not a sidewalk"), ("up_9", "has no lane `up_9`")] {
+        let s2 = scenario(dir.path(), &fixture("turn.net.xml"), &["in", "up"], ":J_c0");
+        let toml = std::fs::read_to_string(&s2).unwrap().replace("id = \":J_c0\"", &format!("sidewalk = \"{lane}\""));
+        std::fs::write(&s2, toml).unwrap();
+        let out = run_in(dir.path(), &["scenarios", "check", s2.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(text(&out).1.contains(want), "{lane}: {}", text(&out).1);
+    }
+}
+
+#[test]
 fn bad_networks_and_routes_are_refused_in_words() {
     let dir = scratch();
     let check = |net: &Path, route: &[&str], crossing: &str| {

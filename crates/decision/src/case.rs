@@ -130,6 +130,7 @@ impl CaseWorld {
             fixed: Some(Box::new(instance)),
             network: None,
             crossing_id: None,
+            crossing_sidewalk: None,
             at_crossing: None,
             finish_x: None,
         }

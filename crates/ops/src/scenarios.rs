@@ -99,6 +99,47 @@ pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -
         scenario.crossing_x = Dist::Fixed(c.s);
         scenario.at_crossing = Some(CrossingPlace { s: c.s, kerbs: c.ends });
         scenario.finish_x = Some((c.s + FINISH_PAST).min(on.geometry.path.length() - 1.0));
+    } else if let Some((lane_id, at)) = &scenario.crossing_sidewalk {
+        let Some(lane) = on.network.lane_of(lane_id) else {
+            return Err(where_(format!("the network {} has no lane `{lane_id}` (a sidewalk's lane id: EDGE_INDEX)", on.net.display())));
+        };
+        if !lane.sidewalk {
+            return Err(where_(format!("the lane `{lane_id}` is not a sidewalk (cars may use it)")));
+        }
+        let shape =
+            crosswalk_base::frame::Path::new(&lane.shape).ok_or_else(|| where_(format!("the sidewalk `{lane_id}` has no length")))?;
+        let at = at.unwrap_or(shape.length() / 2.0);
+        if at > shape.length() {
+            return Err(where_(format!("`at` = {at} m is past the end of the sidewalk `{lane_id}` ({:.1} m long)", shape.length())));
+        }
+        let (x, y) = shape.to_world(at, 0.0);
+        let (s, d) = on.geometry.path.to_frame(x, y);
+        if d.abs() > 15.0 || s < 0.0 || s > on.geometry.path.length() {
+            return Err(where_(format!("the sidewalk `{lane_id}` at {at} m is not beside the ego's route ({:.1} m from it)", d.abs())));
+        }
+        // The carriageway there: the road lanes of the sidewalk's edge and of the way back.
+        let edge = lane_id.rsplit_once('_').map_or(lane_id.as_str(), |(e, _)| e);
+        let (mut right, mut left) = (f64::INFINITY, f64::NEG_INFINITY);
+        let here = on.network.edge(edge).into_iter().chain(
+            on.network
+                .edges
+                .iter()
+                .filter(|e| e.function.is_empty() && on.network.edge(edge).is_some_and(|me| e.from == me.to && e.to == me.from)),
+        );
+        for l in here.flat_map(|e| e.lanes.iter()).filter(|l| !l.sidewalk) {
+            let Some(p) = crosswalk_base::frame::Path::new(&l.shape) else { continue };
+            let (sl, _) = p.to_frame(x, y);
+            let (lx, ly) = p.to_world(sl, 0.0);
+            let (_, dl) = on.geometry.path.to_frame(lx, ly);
+            right = right.min(dl - l.width / 2.0);
+            left = left.max(dl + l.width / 2.0);
+        }
+        if !right.is_finite() {
+            return Err(where_(format!("the sidewalk `{lane_id}` lies beside no road lane")));
+        }
+        scenario.crossing_x = Dist::Fixed(s);
+        scenario.at_crossing = Some(CrossingPlace { s, kerbs: (right, left) });
+        scenario.finish_x = Some((s + FINISH_PAST).min(on.geometry.path.length() - 1.0));
     } else if !scenario.pedestrians.is_empty() && !on.has_sidewalks() {
         return Err(where_(format!(
             "the network {} has no sidewalks for its pedestrians (make it with netconvert's --sidewalks.guess --crossings.guess)",
@@ -168,7 +209,11 @@ pub fn check(file: &Path, setup: &Setup, cache: &Path) -> Result<Checked> {
         out.conflicts.push(format!(
             "ped{i} crosses the ego's path {:.1} m along its route{}; the ego's front reaches it at {v:.1} m/s in {eta}",
             x - ego.start_x,
-            scenario.crossing_id.as_ref().map_or(String::new(), |id| format!(" (crossing {id})")),
+            match (&scenario.crossing_id, &scenario.crossing_sidewalk) {
+                (Some(id), _) => format!(" (crossing {id})"),
+                (None, Some((lane, _))) => format!(" (off the sidewalk {lane})"),
+                _ => String::new(),
+            },
         ));
     }
     Ok(out)

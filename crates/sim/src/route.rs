@@ -169,7 +169,8 @@ impl Network {
             .map(|c| c.to.clone())
     }
 
-    fn lane_of(&self, lane_id: &str) -> Option<&NetLane> {
+    /// The lane `lane_id` (`EDGE_INDEX`).
+    pub fn lane_of(&self, lane_id: &str) -> Option<&NetLane> {
         let (edge, _) = lane_id.rsplit_once('_')?;
         self.edge(edge)?.lanes.iter().find(|l| l.id == lane_id)
     }

@@ -181,6 +181,11 @@ pub struct Scenario {
     /// The crossing the pedestrians cross, by its id in the network (`[crossing] id`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub crossing_id: Option<String>,
+    /// Or the sidewalk lane the pedestrians step off, and where along it, m (its middle
+    /// when none): a crossing away from the network's crossings (`[crossing] sidewalk`,
+    /// `at`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossing_sidewalk: Option<(String, Option<f64>)>,
     /// That crossing found on the route: where along it, and its kerbs across it. Set
     /// when the scenario is resolved against its network.
     #[serde(default, skip_serializing_if = "Option::is_none")]

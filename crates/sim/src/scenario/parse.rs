@@ -44,32 +44,11 @@ impl Scenario {
                 Budget { speed: pick(&b.speed, "speed", d.speed, 1.0, 30.0)?, margin: pick(&b.margin, "margin", d.margin, 1.0, 10.0)? }
             }
         };
-        let network = match &raw.network {
-            None => None,
-            Some(n) => {
-                if n.file.get_ref().trim().is_empty() {
-                    return Err(c.err(n.file.span(), "network.file", "must name a .net.xml or .osm file"));
-                }
-                if n.route.get_ref().is_empty() {
-                    return Err(c.err(n.route.span(), "network.route", "must name the ego's edges, in order"));
-                }
-                let dir = Path::new(path).parent().unwrap_or(Path::new(""));
-                let vehicles = n.vehicles.as_ref().map(|v| dir.join(v.get_ref()));
-                Some(NetworkSpec { file: dir.join(n.file.get_ref()), route: n.route.get_ref().clone(), vehicles })
-            }
-        };
-        let crossing_id = raw.crossing.as_ref().and_then(|c| c.id.as_ref());
-        match (crossing_id, &network, raw.crossing.as_ref().and_then(|c| c.x.as_ref())) {
-            (Some(id), None, _) => return Err(c.err(id.span(), "crossing.id", "a crossing id needs a [network] to find it in")),
-            (Some(_), _, Some(x)) => {
-                return Err(c.err(x.span(), "crossing.x", "give either `x` or `id` (a crossing of the network), not both"))
-            }
-            _ => {}
-        }
-        let crossing_id = crossing_id.map(|i| i.get_ref().clone());
+        let (network, crossing_id, crossing_sidewalk) = network_place(&c, &raw, path)?;
         Ok(Scenario {
             network,
             crossing_id,
+            crossing_sidewalk,
             at_crossing: None,
             finish_x: None,
             name: raw.name.into_inner(),
@@ -91,6 +70,51 @@ impl Scenario {
         let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read { path: p.clone(), source })?;
         Scenario::parse(&text, &p)
     }
+}
+
+/// `[network]` and where on it the pedestrians cross: a crossing's `id`, or a `sidewalk`
+/// lane (and `at`, metres along it).
+type NetworkPlace = (Option<NetworkSpec>, Option<String>, Option<(String, Option<f64>)>);
+
+fn network_place(c: &Checker, raw: &RawScenario, path: &str) -> Result<NetworkPlace, ScenarioError> {
+    let network = match &raw.network {
+        None => None,
+        Some(n) => {
+            if n.file.get_ref().trim().is_empty() {
+                return Err(c.err(n.file.span(), "network.file", "must name a .net.xml or .osm file"));
+            }
+            if n.route.get_ref().is_empty() {
+                return Err(c.err(n.route.span(), "network.route", "must name the ego's edges, in order"));
+            }
+            let dir = Path::new(path).parent().unwrap_or(Path::new(""));
+            let vehicles = n.vehicles.as_ref().map(|v| dir.join(v.get_ref()));
+            Some(NetworkSpec { file: dir.join(n.file.get_ref()), route: n.route.get_ref().clone(), vehicles })
+        }
+    };
+    let crossing_id = raw.crossing.as_ref().and_then(|c| c.id.as_ref());
+    match (crossing_id, &network, raw.crossing.as_ref().and_then(|c| c.x.as_ref())) {
+        (Some(id), None, _) => return Err(c.err(id.span(), "crossing.id", "a crossing id needs a [network] to find it in")),
+        (Some(_), _, Some(x)) => {
+            return Err(c.err(x.span(), "crossing.x", "give either `x` or `id` (a crossing of the network), not both"))
+        }
+        _ => {}
+    }
+    let crossing_id = crossing_id.map(|i| i.get_ref().clone());
+    let sidewalk = raw.crossing.as_ref().and_then(|c| c.sidewalk.as_ref());
+    match (sidewalk, &network, &crossing_id, raw.crossing.as_ref().and_then(|c| c.x.as_ref())) {
+        (Some(w), None, _, _) => return Err(c.err(w.span(), "crossing.sidewalk", "a sidewalk needs a [network] to find it in")),
+        (Some(w), _, Some(_), _) => {
+            return Err(c.err(w.span(), "crossing.sidewalk", "give either `id` (a crossing) or `sidewalk`, not both"))
+        }
+        (Some(_), _, _, Some(x)) => return Err(c.err(x.span(), "crossing.x", "give either `x` or `sidewalk` (and `at`), not both")),
+        _ => {}
+    }
+    if let Some(at) = raw.crossing.as_ref().and_then(|c| c.at.as_ref()).filter(|a| *a.get_ref() < 0.0 || sidewalk.is_none()) {
+        return Err(c.err(at.span(), "crossing.at", "metres along the `sidewalk` lane (0 or more), with a `sidewalk`"));
+    }
+    let crossing_sidewalk =
+        sidewalk.map(|w| (w.get_ref().clone(), raw.crossing.as_ref().and_then(|c| c.at.as_ref()).map(|a| *a.get_ref())));
+    Ok((network, crossing_id, crossing_sidewalk))
 }
 
 /// `[crossing]`: where the crossing is, and when the pedestrians start: the reference's

@@ -63,6 +63,8 @@ pub(super) struct RawEgo {
 pub(super) struct RawCrossing {
     pub(super) x: Option<Spanned<toml::Value>>,
     pub(super) id: Option<Spanned<String>>,
+    pub(super) sidewalk: Option<Spanned<String>>,
+    pub(super) at: Option<Spanned<f64>>,
     pub(super) trigger: Option<Spanned<toml::Value>>,
     pub(super) impact_offset: Option<Spanned<toml::Value>>,
     pub(super) impact_delay: Option<Spanned<toml::Value>>,
