@@ -276,6 +276,8 @@ mod needs_sumo {
         std::fs::copy(Path::new(support::bin::ROOT).join("scenarios/kerb-dart.toml"), dir.path().join("my-scenario.toml")).unwrap();
         // The shipped banks, as the documented paths name them from the repository.
         std::os::unix::fs::symlink(Path::new(support::bin::ROOT).join("memory_store"), dir.path().join("memory_store")).unwrap();
+        // The networks the tests ship, as the documented paths name them.
+        std::os::unix::fs::symlink(Path::new(support::bin::ROOT).join("tests"), dir.path().join("tests")).unwrap();
         // The Euro NCAP suite, as the docs name a clone of it, when it is beside the
         // repository; without it its commands are skipped, saying so.
         let suite = Path::new(support::bin::ROOT).join("../shared/ncap");
