@@ -154,6 +154,28 @@ mod needs_sumo {
             rows.iter().filter(|r| r["policy"] == policy).map(|r| r[what].as_f64().unwrap_or_else(|| panic!("{what} in {r}"))).collect()
         };
         assert!(rate("constant", "collisions").iter().all(|&c| c == 4.0), "the constant driver meets every pedestrian: {results}");
+        // A route straight on through the grid (along world x, its own frame) meets its
+        // pedestrians where its crossings are too.
+        let out =
+            run_in(dir.path(), &["scenarios", "generate", "--net", net.to_str().unwrap(), "--route", "A0B0,B0C0", "--out-dir", "straight"]);
+        let (o, e) = text(&out);
+        assert!(out.status.success(), "{e}");
+        let straight: Vec<String> = o
+            .lines()
+            .filter(|l| l.contains(".toml"))
+            .map(|l| dir.path().join(l.split_whitespace().next().unwrap()).display().to_string())
+            .collect();
+        let out = run_in(
+            dir.path(),
+            &["batch", "--scenario", &straight.join(","), "--policy", "expert,constant", "--seeds", "3", "--out-dir", "bs"],
+        );
+        assert!(out.status.success(), "{}", text(&out).1);
+        let results: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("bs/results.json")).unwrap()).unwrap();
+        for c in results["conditions"].as_array().unwrap() {
+            let want = if c["policy"] == "constant" { 3.0 } else { 0.0 };
+            assert_eq!(c["collisions"].as_f64(), Some(want), "{c}");
+        }
         // Vehicles from a route file drive beside the ego: one oncoming on the road it
         // turns into is seen in the route's frame, in the lane to its left, coming at it.
         let cars = dir.path().join("cars.rou.xml");

@@ -8,11 +8,36 @@
 use serde::{Deserialize, Serialize};
 
 /// A route's centre line in world coordinates, with the distance along it at each point.
+/// It is written as its points, and read back through [`Path::new`] (a session's header
+/// with fewer than two distinct points is refused, not a path that panics).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Points", into = "Points")]
 pub struct Path {
     points: Vec<(f64, f64)>,
     /// The distance along the route at each point, from the first (0).
     along: Vec<f64>,
+}
+
+/// A path as it is written: its points.
+#[derive(Serialize, Deserialize)]
+struct Points {
+    points: Vec<(f64, f64)>,
+}
+
+impl TryFrom<Points> for Path {
+    type Error = String;
+    fn try_from(p: Points) -> Result<Path, String> {
+        if p.points.iter().any(|q| !q.0.is_finite() || !q.1.is_finite()) {
+            return Err("a route path with a point that is not a number".into());
+        }
+        Path::new(&p.points).ok_or_else(|| format!("a route path of {} points: it needs two apart", p.points.len()))
+    }
+}
+
+impl From<Path> for Points {
+    fn from(p: Path) -> Points {
+        Points { points: p.points }
+    }
 }
 
 /// Points closer than this are one (netconvert repeats a lane's last point as the next
@@ -81,6 +106,36 @@ impl Path {
         let t = s - self.along[i];
         let (px, py) = self.points[i];
         (px + ux * t - uy * d, py + uy * t + ux * d)
+    }
+
+    /// Where the world segment from `a` to `b` first crosses the route: the distance along
+    /// the route there, and the angle between the two, radians in [0, π/2] (None: it does
+    /// not cross it).
+    pub fn crossing(&self, a: (f64, f64), b: (f64, f64)) -> Option<(f64, f64)> {
+        let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+        let elen = ex.hypot(ey);
+        if elen < SAME {
+            return None;
+        }
+        let mut best: Option<(f64, f64, f64)> = None;
+        for i in 0..self.points.len() - 1 {
+            let p = self.points[i];
+            let (ux, uy) = self.direction(i);
+            let len = self.along[i + 1] - self.along[i];
+            // p + u·t = a + e·k, with 0 ≤ t ≤ len and 0 ≤ k ≤ 1.
+            let det = ux * (-ey) - uy * (-ex);
+            if det.abs() < 1e-12 {
+                continue;
+            }
+            let (rx, ry) = (a.0 - p.0, a.1 - p.1);
+            let t = (rx * (-ey) - ry * (-ex)) / det;
+            let k = (ux * ry - uy * rx) / det;
+            if (-1e-9..=len + 1e-9).contains(&t) && (-1e-9..=1.0 + 1e-9).contains(&k) && best.is_none_or(|b| k < b.2) {
+                let cos = ((ux * ex + uy * ey) / elen).abs().min(1.0);
+                best = Some((self.along[i] + t, cos.acos(), k));
+            }
+        }
+        best.map(|(s, angle, _)| (s, angle))
     }
 
     /// A world point in the frame: the distance along the route of its nearest point, and
@@ -196,6 +251,29 @@ mod tests {
         let (x, y) = p.to_world(s, 2.0);
         assert!((x - 28.0).abs() < 1e-9 && (y - 15.0).abs() < 1e-9, "({x}, {y})");
         assert!((p.heading_at(s) - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_line_across_the_turn_is_found_where_it_crosses_and_at_its_angle() {
+        let p = left_turn();
+        // Across the northbound leg, 5 m up it: square to it.
+        let (s, angle) = p.crossing((25.0, 15.0), (35.0, 15.0)).unwrap();
+        assert!((s - (p.length() - 15.0)).abs() < 1e-9 && (angle - std::f64::consts::FRAC_PI_2).abs() < 1e-9, "{s} {angle}");
+        // Along the eastbound leg's other lane, then on through the turn: at a shallow angle
+        // where it meets the curve (an oncoming vehicle's line).
+        let (s, angle) = p.crossing((40.0, 3.0), (-10.0, 3.0)).unwrap();
+        assert!(s > 20.0 && s < p.length() - 20.0 && angle < 1.0, "{s} {angle}");
+        assert!(p.crossing((0.0, 5.0), (10.0, 5.0)).is_none());
+    }
+
+    #[test]
+    fn a_path_is_written_as_its_points_and_read_back_only_when_it_is_one() {
+        let p = left_turn();
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(text.starts_with("{\"points\":[") && !text.contains("along"), "{text}");
+        assert_eq!(serde_json::from_str::<Path>(&text).unwrap(), p);
+        let e = serde_json::from_str::<Path>("{\"points\":[[1.0,2.0]]}").unwrap_err().to_string();
+        assert!(e.contains("needs two apart"), "{e}");
     }
 
     #[test]

@@ -60,7 +60,6 @@ pub struct CaseWorld {
 pub struct Turned {
     /// The ego's SUMO edges, its own first (as `sumo`'s `ego_edge`).
     pub edges: String,
-    pub left: bool,
 }
 
 /// Which way an ego's trajectory turns.
@@ -178,12 +177,17 @@ pub fn world_with(case: &TestCase, frame: FrameOf) -> Result<CaseWorld, CaseErro
         let (edges, path) = frame(road, *lane, t).map_err(&fail)?;
         let (x, y, heading) = crosswalk_base::frame::pose_to_frame(Some(&path), ego.x, ego.y, ego.heading);
         ego = Ego { x, y, heading, ..ego };
-        turned = Some(Turned { edges, left: t == Turn::Left });
+        turned = Some(Turned { edges });
         route_frame = Some(path);
     }
     let along = !s.story.iter().any(|a| matches!(a, StoryAction::Synchronize { actor, .. } if *actor == vru_e.name));
     let c = if along { ahead(s, vru_e, &ego) } else { crossing(s, vru_e, ego_e, &ego, route_frame.as_ref()) }.map_err(&fail)?;
-    let parked = parked_cars(s).map_err(&fail)?;
+    let mut parked = parked_cars(s).map_err(&fail)?;
+    if let Some(f) = &route_frame {
+        for v in &mut parked {
+            (v.x, v.y) = f.to_frame(v.x, v.y);
+        }
+    }
     let road = match start_at {
         Some(Position::Lane { road, lane, .. }) if turned.is_some() => {
             EgoRoad { road: road.clone(), lane: *lane, carriageway: None, onward: vec![] }
@@ -312,16 +316,7 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego, frame: Option<&
     // how much of its line lies across the route, so that it keeps its times.
     let (a, b, scale) = match frame {
         None => (a, b, 1.0),
-        Some(f) => {
-            let (sa, da) = f.to_frame(a.x, a.y);
-            let (sb, db) = f.to_frame(b.x, b.y);
-            if da.signum() == db.signum() {
-                return Err(format!("`{vru_name}`'s path does not cross the ego's route through the junction"));
-            }
-            let at = sa + (sb - sa) * da / (da - db);
-            let k = (db - da).abs() / (b.x - a.x).hypot(b.y - a.y).max(1e-9);
-            (Placed { x: at, y: da, heading: 0.0 }, Placed { x: at, y: db, heading: 0.0 }, k)
-        }
+        Some(f) => across_route(f, a, b, vru_name)?,
     };
     let (target_s, v, steady) = (target_s * scale, v * scale, steady.map(|d| d * scale));
     let across = (b.y - a.y).abs();
@@ -389,6 +384,36 @@ fn crossing(s: &Xosc, vru_e: &Entity, ego_e: &Entity, ego: &Ego, frame: Option<&
     };
     Ok(Crossing { vru, impact_x: impact_front, impact_lateral: target_y - ego.y, line_at })
 }
+
+/// A VRU's line from `a` to `b` (world) in a turning ego's route frame `f`: across the
+/// route where it crosses it, its ends' offsets kept; and the share of its length that lies
+/// across the route (its lengths and speeds are scaled by it, so that it keeps its times).
+fn across_route(f: &crosswalk_base::frame::Path, a: Placed, b: Placed, vru_name: &str) -> Result<(Placed, Placed, f64), String> {
+    let Some((at, angle)) = f.crossing((a.x, a.y), (b.x, b.y)) else {
+        return Err(format!("`{vru_name}`'s path does not cross the ego's route through the junction"));
+    };
+    if angle < CROSSING_ANGLE {
+        return Err(format!(
+            "`{vru_name}`'s path meets the ego's turn at {:.0}°: it comes along the road (an oncoming vehicle, as in CMFtap), not across it, and a VRU on such a line is not put on the road yet",
+            angle.to_degrees()
+        ));
+    }
+    let (sa, da) = f.to_frame(a.x, a.y);
+    let (sb, db) = f.to_frame(b.x, b.y);
+    // Seen from the route, the line must run across it, not along it (an oncoming
+    // vehicle's line projects onto the route far before and past the crossing).
+    if (sa - at).abs() + (sb - at).abs() > 0.5 * (db - da).abs() {
+        return Err(format!(
+            "`{vru_name}`'s path runs along the ego's route through the turn, not across it (an oncoming vehicle, as in CMFtap): a VRU on such a line is not put on the road yet"
+        ));
+    }
+    let k = (db - da).abs() / (b.x - a.x).hypot(b.y - a.y).max(1e-9);
+    Ok((Placed { x: at, y: da, heading: 0.0 }, Placed { x: at, y: db, heading: 0.0 }, k))
+}
+
+/// A turning ego's VRU crosses its route at this angle or more (radians, 50°); one on a line
+/// nearer the route's own direction comes along the road.
+const CROSSING_ANGLE: f64 = 0.8727;
 
 /// How far past its start on its route a VRU's crossing is drawn to, m.
 const ROUTE_CROSSING: f64 = 40.0;

@@ -77,6 +77,20 @@ pub struct RouteGeometry {
     pub legs: Vec<(String, i32, f64)>,
 }
 
+impl RouteGeometry {
+    /// A place `s` along the route and `d` across it, in the coordinates the episode works
+    /// in: the route's frame, or the world when the route runs straight along world x
+    /// (then [`Network::road_in_frame`] gives the road no path).
+    pub fn episode_xy(&self, s: f64, d: f64) -> (f64, f64) {
+        if self.path.along_x() {
+            let (x0, y0) = self.path.points()[0];
+            (x0 + s, y0 + d)
+        } else {
+            (s, d)
+        }
+    }
+}
+
 fn parse_shape(text: &str) -> Option<Vec<(f64, f64)>> {
     text.split_whitespace()
         .map(|p| {
@@ -108,8 +122,11 @@ impl Network {
                 let mut lanes = Vec::new();
                 for l in n.children().filter(|l| l.has_tag_name("lane")) {
                     let id = l.attribute("id").unwrap_or_default().to_string();
-                    let shape =
-                        l.attribute("shape").and_then(parse_shape).ok_or_else(|| bad(format!("lane {id} has no shape SUMO could draw")))?;
+                    let shape = l
+                        .attribute("shape")
+                        .and_then(parse_shape)
+                        .filter(|s| s.len() >= 2)
+                        .ok_or_else(|| bad(format!("lane {id} has no shape SUMO could draw")))?;
                     lanes.push(NetLane {
                         index: l.attribute("index").and_then(|i| i.parse().ok()).unwrap_or(0),
                         width: l.attribute("width").and_then(|w| w.parse().ok()).unwrap_or(3.2),
@@ -176,24 +193,25 @@ impl Network {
     }
 
     fn road_edge(&self, id: &str, context: &str) -> Result<&NetEdge, SimError> {
-        let e = self.edge(id).filter(|e| e.function.is_empty()).ok_or_else(|| SimError::Command {
-            context: context.into(),
-            message: format!("the network {} has no edge `{id}`", self.file.display()),
-        })?;
+        let e = self.edge(id).filter(|e| e.function.is_empty()).ok_or_else(|| self.refused(context, format!("it has no edge `{id}`")))?;
         if e.lanes.iter().all(|l| l.sidewalk) {
-            return Err(SimError::Command {
-                context: context.into(),
-                message: format!("edge `{id}` has only sidewalks: no lane a car may drive"),
-            });
+            return Err(self.refused(context, format!("its edge `{id}` has only sidewalks: no lane a car may drive")));
         }
         Ok(e)
+    }
+
+    /// What is wrong with `context` in this network, naming its file.
+    fn refused(&self, context: &str, what: String) -> SimError {
+        SimError::Command { context: context.into(), message: format!("the network {}: {what}", self.file.display()) }
     }
 
     /// The route through `edges` (in order): each must lead to the next through a
     /// connection of a lane a car may drive.
     pub fn route(&self, edges: &[String]) -> Result<RouteGeometry, SimError> {
         let ctx = "the ego's route";
-        let first = edges.first().ok_or_else(|| SimError::Command { context: ctx.into(), message: "the route names no edge".into() })?;
+        if edges.is_empty() {
+            return Err(SimError::Command { context: ctx.into(), message: "the route names no edge".into() });
+        }
         let mut current: Option<i32> = None;
         let mut points: Vec<(f64, f64)> = Vec::new();
         let mut legs = Vec::new();
@@ -206,7 +224,6 @@ impl Network {
                 points.push(p);
             }
         };
-        self.road_edge(first, ctx)?;
         for (i, id) in edges.iter().enumerate() {
             let edge = self.road_edge(id, ctx)?;
             let Some(next) = edges.get(i + 1) else {
@@ -226,25 +243,43 @@ impl Network {
                     v.dedup();
                     v
                 };
-                return Err(SimError::Command {
-                    context: ctx.into(),
-                    message: format!(
+                return Err(self.refused(
+                    ctx,
+                    format!(
                         "the route does not connect: no lane of `{id}` leads to `{next}` (`{id}` leads to {})",
                         if leads.is_empty() { "nothing".to_string() } else { leads.join(", ") }
                     ),
-                });
+                ));
             };
             let lane = edge.lanes.iter().find(|l| l.index == conn.from_lane).unwrap_or(&edge.lanes[0]);
             legs.push((id.clone(), conn.from_lane, at));
-            push(&mut points, &mut at, &lane.shape);
+            // A turn made from another lane than the one arrived on: the centre line moves
+            // across to it over the edge's first half (at most 20 m), not sideways at once.
+            let shape = match (current, RoutePath::new(&lane.shape)) {
+                (Some(l), Some(p)) if l != conn.from_lane => {
+                    let from = (p.length() / 2.0).min(20.0);
+                    let mut rest = vec![p.to_world(from, 0.0)];
+                    let mut along = 0.0;
+                    for w in lane.shape.windows(2) {
+                        along += f64::hypot(w[1].0 - w[0].0, w[1].1 - w[0].1);
+                        if along > from {
+                            rest.push(w[1]);
+                        }
+                    }
+                    rest
+                }
+                _ => lane.shape.clone(),
+            };
+            push(&mut points, &mut at, &shape);
             // Through the junction: the connection's internal lane, and any it goes on through.
             let mut via = conn.via.clone();
             let mut guard = 0;
             while let Some(v) = via.take() {
                 guard += 1;
-                if let Some(l) = self.lane_of(&v) {
-                    push(&mut points, &mut at, &l.shape);
-                }
+                let l = self
+                    .lane_of(&v)
+                    .ok_or_else(|| self.refused(ctx, format!("the junction lane `{v}` from `{id}` to `{next}` is missing")))?;
+                push(&mut points, &mut at, &l.shape);
                 let internal = v.rsplit_once('_').map_or(v.as_str(), |(e, _)| e).to_string();
                 via = self.connections.iter().find(|c| c.from == internal && c.to == *next).and_then(|c| c.via.clone());
                 if guard > 8 {
@@ -253,8 +288,7 @@ impl Network {
             }
             current = Some(conn.to_lane);
         }
-        let path = RoutePath::new(&points)
-            .ok_or_else(|| SimError::Command { context: ctx.into(), message: format!("the route {} has no length", edges.join(" ")) })?;
+        let path = RoutePath::new(&points).ok_or_else(|| self.refused(ctx, format!("the route {} has no length", edges.join(" "))))?;
         Ok(RouteGeometry { path, legs })
     }
 

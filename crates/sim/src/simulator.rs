@@ -57,7 +57,8 @@ pub struct StepReport {
     /// Simulation time after the step, as the simulator counts it.
     pub time: f64,
     pub ego_lane: i32,
-    /// The ego position the simulator holds (footprint centre), to check placement.
+    /// The ego position the simulator holds (footprint centre, in the world), to check
+    /// placement.
     pub ego_xy: (f64, f64),
     pub vehicles: Vec<Vehicle>,
     /// Vehicles the simulator reports in a collision this step.
@@ -67,9 +68,9 @@ pub struct StepReport {
 impl StepReport {
     /// The report of a simulator working in the world, in the route frame `path` sets
     /// (none: the world is the frame).
+    /// The ego's place stays the world's: it is checked there.
     pub fn in_frame(mut self, path: Option<&crosswalk_base::frame::Path>) -> StepReport {
         let Some(path) = path else { return self };
-        self.ego_xy = path.to_frame(self.ego_xy.0, self.ego_xy.1);
         for v in &mut self.vehicles {
             (v.x, v.y, v.heading) = crosswalk_base::frame::pose_to_frame(Some(path), v.x, v.y, v.heading);
         }

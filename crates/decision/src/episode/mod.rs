@@ -92,6 +92,10 @@ impl<'a> Episode<'a> {
         let road = Road { carriageway: instance.carriageway.or(road.carriageway), ..road.clone() };
         let start_speed = instance.ego_start_speed.unwrap_or(config.ego.start_speed);
         let mut ego_cfg = config.ego.clone();
+        // On a route through junctions the ego starts in the route's lane (the frame's 0).
+        if road.path.is_some() {
+            ego_cfg.start_lane = road.nearest_road_lane(0.0).map_or(ego_cfg.start_lane, |l| l.index);
+        }
         if let Some(e) = instance.ego {
             ego_cfg.start_x = e.x;
             ego_cfg.start_lane = road.nearest_road_lane(e.y).map_or(ego_cfg.start_lane, |l| l.index);
@@ -287,17 +291,24 @@ impl<'a> Episode<'a> {
         self.step += 1;
         self.time = self.step as f64 * dt;
         let ego = self.planner.ego;
-        let off = (report.ego_xy.0 - ego.x).hypot(report.ego_xy.1 - ego.y);
+        // Where SUMO holds it is checked in the world, where it was put.
+        let placed = point_in_world(self.road.path.as_ref(), ego.x, ego.y);
+        let off = (report.ego_xy.0 - placed.x).hypot(report.ego_xy.1 - placed.y);
         if off > PLACEMENT_TOLERANCE {
             return Err(SimError::Command {
                 context: format!("step {}", self.step),
                 message: format!(
                     "SUMO holds the ego at ({:.2}, {:.2}) but it was moved to ({:.2}, {:.2})",
-                    report.ego_xy.0, report.ego_xy.1, ego.x, ego.y
+                    report.ego_xy.0, report.ego_xy.1, placed.x, placed.y
                 ),
             });
         }
-        self.ego_lane = report.ego_lane;
+        // On a route through junctions SUMO's lane is that of whichever edge the ego is on:
+        // the road's lane is the one nearest in the frame.
+        self.ego_lane = match &self.road.path {
+            Some(_) => self.road.nearest_road_lane(ego.y).map_or(report.ego_lane, |l| l.index),
+            None => report.ego_lane,
+        };
         self.vehicles = report.vehicles;
         let started: Vec<Option<f64>> = self.actors.iter().map(|a| a.started_at).collect();
         self.metrics.update(self.time, &ego, &peds, &self.crossing_lines, &started);

@@ -53,7 +53,6 @@ impl Dist {
         }
     }
 
-    /// Smallest and largest value the distribution can produce.
     /// Its middle value: the fixed one, the midpoint of a uniform, a normal's mean.
     pub fn mean(&self) -> f64 {
         match *self {
@@ -63,6 +62,7 @@ impl Dist {
         }
     }
 
+    /// Smallest and largest value the distribution can produce.
     pub fn bounds(&self) -> (f64, f64) {
         match *self {
             Dist::Fixed(v) => (v, v),
