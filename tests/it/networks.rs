@@ -111,6 +111,17 @@ fn bad_networks_and_routes_are_refused_in_words() {
 mod needs_sumo {
     use super::*;
 
+    /// A batch of the expert and the constant driver over 3 seeds ran, and in `out`'s
+    /// results the constant driver meets the pedestrian in every episode, the expert in none.
+    fn constant_hits_and_expert_yields(batch: &std::process::Output, out: &Path) {
+        assert!(batch.status.success(), "{}", text(batch).1);
+        let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+        for c in results["conditions"].as_array().unwrap() {
+            let want = if c["policy"] == "constant" { 3.0 } else { 0.0 };
+            assert_eq!(c["collisions"].as_f64(), Some(want), "{c}");
+        }
+    }
+
     /// A 3 × 3 grid of 100 m blocks with sidewalks and crossings, made by netgenerate.
     fn grid(dir: &Path) -> PathBuf {
         let net = dir.join("grid.net.xml");
@@ -165,17 +176,13 @@ mod needs_sumo {
             .filter(|l| l.contains(".toml"))
             .map(|l| dir.path().join(l.split_whitespace().next().unwrap()).display().to_string())
             .collect();
-        let out = run_in(
-            dir.path(),
-            &["batch", "--scenario", &straight.join(","), "--policy", "expert,constant", "--seeds", "3", "--out-dir", "bs"],
+        constant_hits_and_expert_yields(
+            &run_in(
+                dir.path(),
+                &["batch", "--scenario", &straight.join(","), "--policy", "expert,constant", "--seeds", "3", "--out-dir", "bs"],
+            ),
+            &dir.path().join("bs"),
         );
-        assert!(out.status.success(), "{}", text(&out).1);
-        let results: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("bs/results.json")).unwrap()).unwrap();
-        for c in results["conditions"].as_array().unwrap() {
-            let want = if c["policy"] == "constant" { 3.0 } else { 0.0 };
-            assert_eq!(c["collisions"].as_f64(), Some(want), "{c}");
-        }
         // Vehicles from a route file drive beside the ego: one oncoming on the road it
         // turns into is seen in the route's frame, in the lane to its left, coming at it.
         let cars = dir.path().join("cars.rou.xml");
@@ -253,13 +260,7 @@ mod needs_sumo {
         assert!(out.status.success(), "{e}");
         assert!(o.contains("outcome: finished"), "{o}");
         let out = run(&["batch", "--scenario", &files.join(","), "--policy", "expert,constant", "--seeds", "3", "--out-dir", "b"]);
-        assert!(out.status.success(), "{}", text(&out).1);
-        let results: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join("b/results.json")).unwrap()).unwrap();
-        for c in results["conditions"].as_array().unwrap() {
-            let want = if c["policy"] == "constant" { 3.0 } else { 0.0 };
-            assert_eq!(c["collisions"].as_f64(), Some(want), "{c}");
-        }
+        constant_hits_and_expert_yields(&out, &dir.path().join("b"));
     }
 
     #[test]

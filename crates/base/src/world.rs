@@ -57,11 +57,6 @@ impl Road {
         Road { edge: edge.into(), length, lanes, carriageway: None, onward: vec![], path: None }
     }
 
-    /// The length of the ego's route: its path's, or the edge's.
-    pub fn route_length(&self) -> f64 {
-        self.path.as_ref().map_or(self.length, |p| p.length())
-    }
-
     pub fn road_lanes(&self) -> impl Iterator<Item = &Lane> {
         self.lanes.iter().filter(|l| !l.sidewalk)
     }

@@ -36,11 +36,6 @@ impl OnNetwork {
     pub fn route_spec(&self) -> String {
         self.route.join(" ")
     }
-
-    /// Whether the network has any lane for pedestrians alone (sidewalks).
-    pub fn has_sidewalks(&self) -> bool {
-        self.network.edges.iter().any(|e| e.function.is_empty() && e.lanes.iter().any(|l| l.sidewalk))
-    }
 }
 
 /// The SUMO network in `file`: a `.net.xml` as it is, an OpenStreetMap `.osm` or OpenDRIVE
@@ -89,7 +84,7 @@ pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -
             let passes = if passes.is_empty() { "none".to_string() } else { passes.join(", ") };
             return Err(where_(match on.network.edge(id).filter(|e| e.function == "crossing") {
                 Some(_) => format!("the crossing `{id}` is not on the ego's route (the route passes: {passes})"),
-                None if !on.has_sidewalks() => format!(
+                None if !on.network.has_sidewalks() => format!(
                     "the network {} has no crossing `{id}`: it has no sidewalks or crossings at all (make it with netconvert's --sidewalks.guess --crossings.guess, or give an .osm file)",
                     on.net.display()
                 ),
@@ -123,12 +118,7 @@ pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -
         // The carriageway there: the road lanes of the sidewalk's edge and of the way back.
         let edge = lane_id.rsplit_once('_').map_or(lane_id.as_str(), |(e, _)| e);
         let (mut right, mut left) = (f64::INFINITY, f64::NEG_INFINITY);
-        let here = on.network.edge(edge).into_iter().chain(
-            on.network
-                .edges
-                .iter()
-                .filter(|e| e.function.is_empty() && on.network.edge(edge).is_some_and(|me| e.from == me.to && e.to == me.from)),
-        );
+        let here = on.network.edge(edge).into_iter().flat_map(|e| std::iter::once(e).chain(on.network.way_back(e)));
         for l in here.flat_map(|e| e.lanes.iter()).filter(|l| !l.sidewalk) {
             let Some(p) = crosswalk_base::frame::Path::new(&l.shape) else { continue };
             let (sl, _) = p.to_frame(x, y);
@@ -141,7 +131,7 @@ pub fn resolve_network(mut scenario: Scenario, cache: &Path, netconvert: &str) -
             return Err(where_(format!("the sidewalk `{lane_id}` lies beside no road lane")));
         }
         place(&mut scenario, &on, s, (right, left));
-    } else if !scenario.pedestrians.is_empty() && !on.has_sidewalks() {
+    } else if !scenario.pedestrians.is_empty() && !on.network.has_sidewalks() {
         return Err(where_(format!(
             "the network {} has no sidewalks for its pedestrians (make it with netconvert's --sidewalks.guess --crossings.guess)",
             on.net.display()
@@ -250,7 +240,7 @@ pub fn generate(net: &Path, route: &[String], out: &Path, setup: &Setup, cache: 
     let netconvert = crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary);
     let file = std::path::absolute(net).map_err(|e| Error::bad_input(format!("{}: {e}", net.display())))?;
     let on = open_network(&NetworkSpec { file: file.clone(), route: route.to_vec(), vehicles: None }, cache, &netconvert)?;
-    if !on.has_sidewalks() {
+    if !on.network.has_sidewalks() {
         return Err(Error::bad_input(format!(
             "the network {} has no sidewalks: nobody can walk its crossings (make it with netconvert's --sidewalks.guess --crossings.guess, or give an .osm file)",
             net.display()

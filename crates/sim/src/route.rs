@@ -169,6 +169,16 @@ impl Network {
         self.edges.iter().filter(|e| e.function.is_empty() && e.lanes.iter().any(|l| !l.sidewalk))
     }
 
+    /// The road edge that runs the other way between the same junctions as `edge`.
+    pub fn way_back(&self, edge: &NetEdge) -> Option<&NetEdge> {
+        self.edges.iter().find(|e| e.function.is_empty() && e.from == edge.to && e.to == edge.from)
+    }
+
+    /// Whether any road edge has a lane for pedestrians alone (a sidewalk).
+    pub fn has_sidewalks(&self) -> bool {
+        self.edges.iter().any(|e| e.function.is_empty() && e.lanes.iter().any(|l| l.sidewalk))
+    }
+
     pub fn crossings(&self) -> impl Iterator<Item = &NetEdge> {
         self.edges.iter().filter(|e| e.function == "crossing")
     }
@@ -312,8 +322,7 @@ impl Network {
         let lanes: Vec<Lane> =
             edge.lanes.iter().map(|l| Lane { index: l.index, y_center: offset(&l.shape), width: l.width, sidewalk: l.sidewalk }).collect();
         let mut road = Road { lanes, path: None, ..world };
-        let back = self.edges.iter().find(|e| e.function.is_empty() && e.from == edge.to && e.to == edge.from);
-        if let Some(back) = back {
+        if let Some(back) = self.way_back(edge) {
             let (mut south, mut north) = road.kerbs();
             for l in back.lanes.iter().filter(|l| !l.sidewalk) {
                 let d = offset(&l.shape);

@@ -55,33 +55,43 @@ pub struct CaseView {
     pub bound: Option<Bound>,
 }
 
+/// A turning ego's route (its SUMO edges and centre line), or why there is none.
+type TurnRoute = std::result::Result<(String, crosswalk_base::frame::Path), String>;
+
 /// Where the suite's roads are converted to SUMO networks (a cache folder), and by which
-/// netconvert.
-#[derive(Debug, Clone)]
+/// netconvert; with the turning routes found so far (every case of a turn shares one: its
+/// road is hashed and its network read once, not once a case).
+#[derive(Debug)]
 pub struct Converter {
     pub cache: PathBuf,
     pub netconvert: String,
+    routes: std::cell::RefCell<BTreeMap<(PathBuf, String, i32, bool), TurnRoute>>,
 }
 
 impl Converter {
+    pub fn new(cache: PathBuf, netconvert: String) -> Converter {
+        Converter { cache, netconvert, routes: Default::default() }
+    }
+
     /// The netconvert beside the setup's SUMO, into `cache` (the default cache when none).
     pub fn of(setup: &crate::Setup, cache: Option<PathBuf>) -> Converter {
-        Converter {
-            cache: cache.unwrap_or_else(default_network_cache),
-            netconvert: crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary),
-        }
+        Converter::new(cache.unwrap_or_else(default_network_cache), crosswalk_sim::network::netconvert_beside(&setup.config.sumo.binary))
     }
 
     /// A turning ego's route through the network of `xodr`: from the SUMO edge of its
     /// OpenDRIVE road and lane, the turn SUMO's junction makes that way; its edges (as
     /// `ego_edge`) and their centre line.
-    pub fn turn_route(
-        &self,
-        xodr: &Path,
-        road: &str,
-        lane: i32,
-        turn: case::Turn,
-    ) -> std::result::Result<(String, crosswalk_base::frame::Path), String> {
+    pub fn turn_route(&self, xodr: &Path, road: &str, lane: i32, turn: case::Turn) -> TurnRoute {
+        let key = (xodr.to_path_buf(), road.to_string(), lane, turn == case::Turn::Left);
+        if let Some(found) = self.routes.borrow().get(&key) {
+            return found.clone();
+        }
+        let found = self.find_turn_route(xodr, road, lane, turn);
+        self.routes.borrow_mut().insert(key, found.clone());
+        found
+    }
+
+    fn find_turn_route(&self, xodr: &Path, road: &str, lane: i32, turn: case::Turn) -> TurnRoute {
         let net = crosswalk_sim::opendrive::network(xodr, &self.cache, &self.netconvert).map_err(|e| e.to_string())?.net;
         let edge = crosswalk_sim::opendrive::edge_of(&net, road, lane).map_err(|e| e.to_string())?;
         let n = crosswalk_sim::route::Network::read(&net).map_err(|e| e.to_string())?;
@@ -172,7 +182,7 @@ pub fn scenarios_of(spec: &str, cache: &Path, netconvert: &str) -> Result<Vec<(S
     // The cases of one file share their road: each road and route is looked up once.
     let mut networks: BTreeMap<RoadKey, (PathBuf, String)> = BTreeMap::new();
     let mut out = Vec::new();
-    let converter = Converter { cache: cache.to_path_buf(), netconvert: netconvert.to_string() };
+    let converter = Converter::new(cache.to_path_buf(), netconvert.to_string());
     for case in cases {
         let w = converter.world(case).map_err(|e| Error::bad_input(format!("--scenario {spec}: {file}: {e}")))?;
         let key = road_key(case, &w);

@@ -347,8 +347,8 @@ impl Scenario {
         PedestrianPlan {
             id: format!("ped{i}"),
             radius: p.radius,
-            // On the repository's road, within it; a network's crossing is where it is.
-            x: if self.at_crossing.is_some() { x } else { x.clamp(0.0, road.route_length()) },
+            // On the repository's road, within it; on a network, where its crossing is.
+            x: if self.network.is_some() { x } else { x.clamp(0.0, road.length) },
             start_y: match p.start_at {
                 StartAt::Sidewalk => near_walk,
                 StartAt::Kerb => near_kerb + 0.5 * (far_kerb - near_kerb).signum(),
